@@ -1,0 +1,40 @@
+"""visionfit: find ellipses in images and fit ellipses to point sets, with proof.
+
+The fitting core: :func:`fit` with the study's six methods (:data:`METHODS`),
+the :class:`Conic` and :class:`Ellipse` models, point-set input/output,
+generation and transforms.
+"""
+
+from .conic import Conic
+from .ellipse import Ellipse
+from .errors import ConicError, FitError, PointFileError, VisionfitError
+from .fitting import INVARIANT_METHODS, METHODS, FitResult, fit
+from .points import (
+    ellipse_points,
+    load_points,
+    perturb,
+    rotate,
+    save_points,
+    translate,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Conic",
+    "ConicError",
+    "Ellipse",
+    "FitError",
+    "FitResult",
+    "INVARIANT_METHODS",
+    "METHODS",
+    "PointFileError",
+    "VisionfitError",
+    "ellipse_points",
+    "fit",
+    "load_points",
+    "perturb",
+    "rotate",
+    "save_points",
+    "translate",
+]

@@ -1,0 +1,23 @@
+"""Exceptions raised by visionfit.
+
+Every error that bad input can cause is a :class:`VisionfitError`; the CLI turns
+them into one line on stderr and a non-zero exit status.
+"""
+
+
+class VisionfitError(Exception):
+    """Base class of every error visionfit raises on purpose."""
+
+
+class FitError(VisionfitError, ValueError):
+    """The points cannot be fitted: wrong shape, too few distinct points,
+    non-finite values, collinear data, or a numerically hopeless input."""
+
+
+class PointFileError(VisionfitError, ValueError):
+    """A point file is missing, unreadable or not in a supported format."""
+
+
+class ConicError(VisionfitError, ValueError):
+    """A conic was asked for something it does not have, such as the centre of a
+    parabola or the ellipse of a hyperbola."""
