@@ -274,9 +274,10 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     >>> r = visionfit.fit(pts, "bookstein")
     >>> r.kind, [round(v, 6) for v in r.ellipse.semi_axes]
     ('ellipse', [5.0, 2.0])
-    >>> g = visionfit.fit(pts + [[0.01, -0.01]] * 10 + [[-0.01, 0.01]] * 10, "geometric")
-    >>> g.status
-    'converged'
+    >>> noisy = visionfit.perturb(pts, 0.05, seed=1)
+    >>> g = visionfit.fit(noisy, "geometric")
+    >>> g.status, g.iterations < 20
+    ('converged', True)
     """
     if method not in METHODS:
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")

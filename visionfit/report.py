@@ -6,11 +6,18 @@ import math
 
 
 def truncate(value: float, digits: int = 4) -> str:
-    """Truncate (not round) to ``digits`` decimals, as the study's tables did."""
+    """Truncate (not round) to ``digits`` decimals, as the study's tables did.
+
+    The value is first rounded to 9 decimals, so that floating-point noise such
+    as 3.9999999999 shows as 4.0000 rather than 3.9999.
+
+    >>> truncate(0.98765), truncate(3.9999999999), truncate(-1.23456)
+    ('0.9876', '4.0000', '-1.2345')
+    """
     if value is None or not math.isfinite(value):
         return "-"
     factor = 10**digits
-    t = math.trunc(value * factor) / factor
+    t = math.trunc(round(value, 9) * factor) / factor
     return f"{t:.{digits}f}".replace("-0.0000", "0.0000")
 
 

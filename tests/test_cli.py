@@ -1,0 +1,62 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import SAMPLES
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "visionfit", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_help():
+    r = run("--help")
+    assert r.returncode == 0 and "fit" in r.stdout
+    assert run("fit", "--help").returncode == 0
+
+
+def test_demo_prints_the_six_methods():
+    r = run("demo")
+    assert r.returncode == 0, r.stderr
+    for m in ["paton", "rosin", "gander", "bookstein", "fitzgibbon", "geometric"]:
+        assert m in r.stdout
+
+
+def test_fit_json():
+    r = run("fit", str(SAMPLES / "points" / "ptsesp1.txt"), "--json")
+    assert r.returncode == 0, r.stderr
+    fits = {f["method"]: f for f in json.loads(r.stdout)["fits"]}
+    assert fits["paton"]["kind"] == "hyperbola"
+    assert fits["fitzgibbon"]["kind"] == "ellipse" and len(fits["fitzgibbon"]["semi_axes"]) == 2
+    assert fits["geometric"]["status"] == "unbounded"
+
+
+def test_fit_one_method_table():
+    r = run("fit", str(SAMPLES / "points" / "ptsruido1a.txt"), "--method", "geometric")
+    assert r.returncode == 0
+    row = r.stdout.splitlines()[2].split()
+    assert row[:2] == ["geometric", "ellipse"] and "converged" in row
+    # the file's six decimals put the exact fit within 1e-7 of (10, 4): truncation shows 3.9999 or 4.0000
+    assert "(10.0000," in r.stdout and ("3.9999)" in r.stdout or "4.0000)" in r.stdout)
+
+
+@pytest.mark.parametrize("content, message", [
+    (None, "cannot read"),
+    ("3\n0 0\n1 0\n0 1\n", "at least 5 distinct points"),
+    ("2\n0 0\n1 x\n", "not a number"),
+])
+def test_errors_are_one_line(tmp_path, content, message):
+    path = tmp_path / "pts.txt"
+    if content is not None:
+        path.write_text(content)
+    r = run("fit", str(path))
+    assert r.returncode != 0
+    assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in r.stderr
+
+
+def test_unknown_method_is_a_usage_error():
+    r = run("fit", str(SAMPLES / "points" / "ptsinv1.txt"), "--method", "ransac")
+    assert r.returncode == 2 and "invalid choice" in r.stderr
