@@ -31,6 +31,8 @@ def test_fit_json():
     assert fits["paton"]["kind"] == "hyperbola"
     assert fits["fitzgibbon"]["kind"] == "ellipse" and len(fits["fitzgibbon"]["semi_axes"]) == 2
     assert fits["geometric"]["status"] == "unbounded"
+    table = run("fit", str(SAMPLES / "points" / "ptsesp1.txt")).stdout
+    assert "geometric: no finite best ellipse" in table
 
 
 def test_fit_one_method_table():

@@ -100,9 +100,9 @@ def test_fitzgibbon_agrees_with_opencv_direct_and_skimage(rng):
         ours = vf.fit(pts32, "fitzgibbon").ellipse
         cv = vf.Ellipse.from_opencv(cv2.fitEllipseDirect(pts32.astype(np.float32)))
         sk = vf.Ellipse.from_skimage(EllipseModel.from_estimate(pts32))
-        # float32 precision: OpenCV computes in float32-sized steps on pixel-scale data
-        assert ellipse_error(cv, ours) < 2e-5
-        assert ellipse_error(sk, ours) < 1e-6
+        # OpenCV returns a float32 RotatedRect: ~1e-7 relative to coordinates near 600
+        assert ellipse_error(cv, ours) < 1e-5
+        assert ellipse_error(sk, ours) < 1e-9
 
 
 def test_opencv_fitellipse_is_a_different_method_on_partial_data(rng):

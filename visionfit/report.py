@@ -55,4 +55,6 @@ def format_table(rows: list[dict], columns=None) -> str:
 
 
 def fit_table(results) -> str:
-    return format_table([fit_row(r) for r in results])
+    """The table, then one line per fit that did not converge, saying why."""
+    notes = [f"{r.method}: {r.message}" for r in results if r.status not in ("solved", "converged")]
+    return "\n".join([format_table([fit_row(r) for r in results]), *notes])
