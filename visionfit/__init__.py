@@ -6,6 +6,8 @@ generation and transforms.
 """
 
 from .conic import Conic
+from .crosscheck import CrossCheck, crosscheck
+from .draw import render, save_image
 from .ellipse import Ellipse
 from .errors import ConicError, FitError, PointFileError, VisionfitError
 from .fitting import INVARIANT_METHODS, METHODS, FitResult, fit
@@ -22,6 +24,10 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Conic",
+    "CrossCheck",
+    "crosscheck",
+    "render",
+    "save_image",
     "ConicError",
     "Ellipse",
     "FitError",

@@ -1,0 +1,61 @@
+"""Rendering speed: 50 ellipses on a 4000x3000 colour image.
+
+Times ``visionfit.render`` (anti-aliased sub-pixel polylines, centres and axes marked,
+labels) against drawing the same ellipses with ``cv2.ellipse`` (LINE_AA, integer
+geometry, no labels) on the same image, in the same run. Usage::
+
+    python scripts/bench_render.py [--repeat 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import cv2
+import numpy as np
+
+import visionfit as vf
+
+
+def scene(seed: int = 0):
+    rng = np.random.default_rng(seed)
+    image = rng.integers(0, 255, (3000, 4000, 3), dtype=np.uint8)
+    ellipses = [vf.Ellipse(rng.uniform([200, 200], [3800, 2800]), rng.uniform([20, 10], [600, 300]),
+                           rng.uniform(0, np.pi)) for _ in range(50)]
+    return image, ellipses
+
+
+def cv2_draw(image, ellipses):
+    out = image.copy()
+    for e in ellipses:
+        (cx, cy), (w, h), deg = e.to_opencv()
+        cv2.ellipse(out, (round(cx), round(cy)), (round(w / 2), round(h / 2)), deg, 0, 360, (0, 200, 255), 7,
+                    cv2.LINE_AA)
+    return out
+
+
+def median_time(func, repeat):
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    args = parser.parse_args()
+    image, ellipses = scene()
+    ours = median_time(lambda: vf.render(image, ellipses, centers=True, axes=True), args.repeat)
+    peer = median_time(lambda: cv2_draw(image, ellipses), args.repeat)
+    print("| task | visionfit.render (ms) | cv2.ellipse loop (ms) | ratio |")
+    print("|---|---:|---:|---:|")
+    print(f"| 50 ellipses on 4000x3000 BGR | {1e3 * ours:.0f} | {1e3 * peer:.0f} | {ours / peer:.1f}x |")
+
+
+if __name__ == "__main__":
+    main()

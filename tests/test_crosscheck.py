@@ -1,0 +1,62 @@
+import json
+import math
+
+import numpy as np
+import pytest
+
+import visionfit as vf
+from visionfit.crosscheck import PEERS, crosscheck, crosscheck_table
+
+
+def test_known_relations_on_noisy_partial_data(rng):
+    for _ in range(10):
+        true = vf.Ellipse(rng.uniform(100, 500, 2), rng.uniform([50, 15], [150, 45]), rng.uniform(0, math.pi))
+        t0 = rng.uniform(0, 6)
+        pts = true.sample(60, t0, t0 + rng.uniform(2, 5)) + rng.normal(0, 1.0, (60, 2))
+        cc = crosscheck(pts.astype(np.float32).astype(float), reference="fitzgibbon")
+        # fitzgibbon = cv2.fitEllipseDirect = skimage.EllipseModel (the same direct method)
+        for peer in ("cv2.fitEllipseDirect", "skimage.EllipseModel"):
+            row = cc.row(peer)
+            assert row.center_distance < 1e-4 * true.a
+            assert max(abs(d) for d in row.semi_axis_differences) < 1e-4 * true.a
+            assert row.iou > 1 - 1e-5
+        assert cc.row("fitzgibbon").iou == pytest.approx(1.0)
+
+
+def test_cv2_fitellipse_differs_on_partial_noisy_data(rng):
+    true = vf.Ellipse((300, 200), (120, 40), 0.4)
+    pts = true.sample(50, 0, 2.0) + rng.normal(0, 1.5, (50, 2))
+    cc = crosscheck(pts, reference="fitzgibbon")
+    assert cc.row("cv2.fitEllipse").center_distance > 0.1
+    assert cc.row("geometric").rms_distance <= min(r.rms_distance for r in cc.rows if r.rms_distance) + 1e-9
+
+
+def test_every_row_is_present_and_serialises():
+    pts = vf.Ellipse((50, 40), (30, 12), 0.5).sample(40, 0, 3)
+    cc = crosscheck(pts)
+    assert [r.name for r in cc.rows] == list(vf.METHODS) + list(PEERS)
+    d = json.loads(json.dumps(cc.to_dict()))
+    assert d["reference"] == "geometric" and len(d["rows"]) == len(cc.rows)
+    assert "cv2.fitEllipseAMS" in crosscheck_table(cc)
+
+
+def test_angle_is_not_compared_for_near_circles():
+    pts = vf.Ellipse((10, 10), (5, 4.99), 0.3).sample(30) + 0.001 * np.sin(np.arange(30))[:, None]
+    row = crosscheck(pts).row("cv2.fitEllipse")
+    assert row.angle_difference is None and "near-circle" in row.note
+
+
+def test_a_method_without_an_ellipse_gets_a_row_not_an_exception():
+    from tests.conftest import sample_points
+
+    cc = crosscheck(sample_points("ptsesp1"), reference="fitzgibbon")
+    assert cc.row("paton").kind == "hyperbola" and cc.row("paton").ellipse is None
+    geo = cc.row("geometric")
+    assert geo.ellipse is None and "unbounded" in geo.note
+
+
+def test_bad_input():
+    with pytest.raises(vf.FitError):
+        crosscheck([[0, 0], [1, 1]])
+    with pytest.raises(vf.FitError, match="unknown reference"):
+        crosscheck(vf.Ellipse((0, 0), (2, 1), 0).sample(10), reference="ransac")

@@ -1,0 +1,196 @@
+"""Cross-check: every visionfit method and OpenCV's and scikit-image's fits on the same points.
+
+All results are converted to visionfit's convention (centre, semi-axes a >= b, angle of
+the major axis in [0, pi)) and compared with a chosen reference fit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .ellipse import Ellipse
+from .errors import FitError
+from .fitting import METHODS, as_points, check_fittable, fit
+
+PEERS = ("cv2.fitEllipse", "cv2.fitEllipseDirect", "cv2.fitEllipseAMS", "skimage.EllipseModel")
+
+#: Below this relative axis difference (a - b) / a the angle of an ellipse means little.
+NEAR_CIRCLE = 0.01
+
+
+def _peer_fit(name: str, pts: np.ndarray) -> Ellipse:
+    if name.startswith("cv2."):
+        import cv2
+
+        func = getattr(cv2, name.split(".", 1)[1])
+        try:
+            rect = func(pts.astype(np.float32))
+        except cv2.error as exc:
+            raise FitError(f"{name} failed: {str(exc).strip().splitlines()[-1]}") from None
+        return Ellipse.from_opencv(rect)
+    from skimage.measure import EllipseModel
+
+    model = EllipseModel.from_estimate(pts)
+    if not model:
+        raise FitError(f"{name} failed: {model}")
+    return Ellipse.from_skimage(model)
+
+
+@dataclass
+class CrossCheckRow:
+    """One method's answer and its differences from the reference.
+
+    ``center_distance``, ``semi_axis_differences`` (a - a_ref, b - b_ref), ``angle_difference``
+    (radians, modulo pi, in [0, pi/2]; None when either ellipse is a near-circle),
+    ``iou`` (area overlap with the reference) and ``rms_distance`` (RMS orthogonal distance
+    to the points). Fields are None when the method gave no ellipse; ``error`` then says why.
+    """
+
+    name: str
+    kind: str
+    ellipse: Ellipse | None
+    rms_distance: float | None = None
+    center_distance: float | None = None
+    semi_axis_differences: tuple[float, float] | None = None
+    angle_difference: float | None = None
+    iou: float | None = None
+    note: str = ""
+    error: str = ""
+
+    def to_dict(self) -> dict:
+        d = {"name": self.name, "kind": self.kind,
+             "ellipse": None if self.ellipse is None else self.ellipse.to_dict(),
+             "rms_distance": self.rms_distance, "center_distance": self.center_distance,
+             "semi_axis_differences": None if self.semi_axis_differences is None else list(self.semi_axis_differences),
+             "angle_difference": self.angle_difference, "iou": self.iou}
+        if self.note:
+            d["note"] = self.note
+        if self.error:
+            d["error"] = self.error
+        return d
+
+
+@dataclass
+class CrossCheck:
+    """All rows of a cross-check, the reference's name and the number of points."""
+
+    reference: str
+    n_points: int
+    rows: list[CrossCheckRow] = field(default_factory=list)
+
+    def row(self, name: str) -> CrossCheckRow:
+        for r in self.rows:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+    def to_dict(self) -> dict:
+        return {"reference": self.reference, "n_points": self.n_points, "rows": [r.to_dict() for r in self.rows]}
+
+
+def _is_near_circle(e: Ellipse) -> bool:
+    return (e.a - e.b) / e.a < NEAR_CIRCLE
+
+
+def _compare(row: CrossCheckRow, ref: Ellipse | None, pts: np.ndarray) -> None:
+    e = row.ellipse
+    if e is None:
+        return
+    row.rms_distance = float(np.sqrt(np.mean(e.distance(pts) ** 2)))
+    if ref is None:
+        return
+    row.center_distance = float(math.hypot(e.center[0] - ref.center[0], e.center[1] - ref.center[1]))
+    row.semi_axis_differences = (e.a - ref.a, e.b - ref.b)
+    if _is_near_circle(e) or _is_near_circle(ref):
+        row.note = "near-circle: angle not meaningful"
+    else:
+        row.angle_difference = abs(math.remainder(e.angle - ref.angle, math.pi))
+    row.iou = e.iou(ref)
+
+
+def _own_row(method: str, pts: np.ndarray) -> CrossCheckRow:
+    try:
+        result = fit(pts, method, normalize=True)
+    except FitError as exc:
+        return CrossCheckRow(method, "none", None, error=str(exc))
+    note = "" if result.converged else f"{result.status}: {result.message}"
+    return CrossCheckRow(method, result.kind, result.ellipse, note=note)
+
+
+def _peer_row(name: str, pts: np.ndarray) -> CrossCheckRow:
+    try:
+        return CrossCheckRow(name, "ellipse", _peer_fit(name, pts))
+    except FitError as exc:
+        return CrossCheckRow(name, "none", None, error=str(exc))
+
+
+def crosscheck(points, reference: str = "geometric", methods=None) -> CrossCheck:
+    """Fit the points with every method and every peer; compare each with the reference.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 2)
+    reference : str
+        The row the others are compared with: a visionfit method or a peer name
+        (``"cv2.fitEllipse"``, ``"cv2.fitEllipseDirect"``, ``"cv2.fitEllipseAMS"``,
+        ``"skimage.EllipseModel"``).
+    methods : sequence of str, optional
+        visionfit methods to include (default: all of :data:`visionfit.METHODS`).
+        visionfit's algebraic fits run with ``normalize=True`` here, as an image
+        pipeline would use them.
+
+    Returns
+    -------
+    CrossCheck
+
+    Raises
+    ------
+    FitError
+        For points no method can fit, or an unknown reference. A method that
+        fails on valid points gets a row with its ``error`` instead.
+
+    Examples
+    --------
+    >>> import visionfit as vf
+    >>> pts = vf.Ellipse((50, 40), (30, 12), 0.5).sample(40, 0, 3)
+    >>> cc = vf.crosscheck(pts)
+    >>> round(cc.row("cv2.fitEllipseDirect").iou, 6), round(cc.row("fitzgibbon").center_distance, 9)
+    (1.0, 0.0)
+    """
+    pts = as_points(points)
+    check_fittable(pts)
+    methods = list(METHODS if methods is None else methods)
+    names = methods + list(PEERS)
+    if reference not in names:
+        raise FitError(f"unknown reference {reference!r}; choose one of {', '.join(names)}")
+    rows = [_own_row(m, pts) for m in methods] + [_peer_row(p, pts) for p in PEERS]
+    ref = next(r for r in rows if r.name == reference).ellipse
+    for r in rows:
+        _compare(r, ref, pts)
+    return CrossCheck(reference=reference, n_points=len(pts), rows=rows)
+
+
+def crosscheck_table(check: CrossCheck) -> str:
+    """The cross-check as a plain-text table (values truncated to four decimals)."""
+    from .report import format_table, truncate
+
+    columns = [("name", "method"), ("kind", "kind"), ("center", "centre"), ("axes", "semi-axes"),
+               ("angle", "angle"), ("dc", "d centre"), ("da", "d a"), ("db", "d b"), ("dangle", "d angle"),
+               ("iou", "IoU"), ("rms", "RMS dist."), ("note", "note")]
+    rows = []
+    for r in check.rows:
+        e = r.ellipse
+        d = r.semi_axis_differences or (None, None)
+        rows.append({
+            "name": r.name + (" (ref)" if r.name == check.reference else ""), "kind": r.kind,
+            "center": "-" if e is None else f"({truncate(e.center[0])}, {truncate(e.center[1])})",
+            "axes": "-" if e is None else f"({truncate(e.a)}, {truncate(e.b)})",
+            "angle": "-" if e is None else truncate(e.angle),
+            "dc": truncate(r.center_distance), "da": truncate(d[0]), "db": truncate(d[1]),
+            "dangle": truncate(r.angle_difference), "iou": truncate(r.iou), "rms": truncate(r.rms_distance),
+            "note": r.error or r.note,
+        })
+    return format_table(rows, columns)
