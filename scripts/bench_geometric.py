@@ -10,25 +10,15 @@ writes a markdown table. Usage::
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 import visionfit as vf
+from timing import median_time
 
 SIZES = (1_000, 10_000, 100_000)
-
-
-def best_time(func, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def measure(repeat: int) -> list[dict]:
@@ -37,8 +27,8 @@ def measure(repeat: int) -> list[dict]:
         pts = vf.ellipse_points((1500, 900), (300, 120), 0.7, n, noise=1.0, seed=n)
         pts32 = pts.astype(np.float32)
         result = vf.fit(pts, "geometric")
-        ours = best_time(lambda: vf.fit(pts, "geometric"), repeat)
-        peer = best_time(lambda: cv2.fitEllipse(pts32), repeat)
+        ours = median_time(lambda: vf.fit(pts, "geometric"), repeat)
+        peer = median_time(lambda: cv2.fitEllipse(pts32), repeat)
         rows.append({"n": n, "ours": ours, "cv2": peer, "iterations": result.iterations, "status": result.status})
     return rows
 

@@ -10,13 +10,12 @@ geometry, no labels) on the same image, in the same run. Usage::
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import cv2
 import numpy as np
 
 import visionfit as vf
+from timing import median_time
 
 
 def scene(seed: int = 0):
@@ -34,15 +33,6 @@ def cv2_draw(image, ellipses):
         cv2.ellipse(out, (round(cx), round(cy)), (round(w / 2), round(h / 2)), deg, 0, 360, (0, 200, 255), 7,
                     cv2.LINE_AA)
     return out
-
-
-def median_time(func, repeat):
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def main() -> None:
