@@ -20,7 +20,7 @@ from timing import median_time
 
 def scene(seed: int = 0):
     rng = np.random.default_rng(seed)
-    image = rng.integers(0, 255, (3000, 4000, 3), dtype=np.uint8)
+    image = rng.integers(0, 255, (3000, 4000, 3), dtype=np.uint8)  # RGB
     ellipses = [vf.Ellipse(rng.uniform([200, 200], [3800, 2800]), rng.uniform([20, 10], [600, 300]),
                            rng.uniform(0, np.pi)) for _ in range(50)]
     return image, ellipses
@@ -30,7 +30,7 @@ def cv2_draw(image, ellipses):
     out = image.copy()
     for e in ellipses:
         (cx, cy), (w, h), deg = e.to_opencv()
-        cv2.ellipse(out, (round(cx), round(cy)), (round(w / 2), round(h / 2)), deg, 0, 360, (0, 200, 255), 7,
+        cv2.ellipse(out, (round(cx), round(cy)), (round(w / 2), round(h / 2)), deg, 0, 360, (255, 200, 0), 7,
                     cv2.LINE_AA)
     return out
 
@@ -44,7 +44,7 @@ def main() -> None:
     peer = median_time(lambda: cv2_draw(image, ellipses), args.repeat)
     print("| task | visionfit.render (ms) | cv2.ellipse loop (ms) | ratio |")
     print("|---|---:|---:|---:|")
-    print(f"| 50 ellipses on 4000x3000 BGR | {1e3 * ours:.0f} | {1e3 * peer:.0f} | {ours / peer:.1f}x |")
+    print(f"| 50 ellipses on 4000x3000 RGB | {1e3 * ours:.0f} | {1e3 * peer:.0f} | {ours / peer:.1f}x |")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ import pytest
 
 import visionfit as vf
 from visionfit.crosscheck import crosscheck
-from visionfit.draw import DrawError, render, save_image, to_bgr8
+from visionfit.draw import DrawError, render, save_image, to_rgb8
 
 
 def _ink(img, background):
@@ -26,7 +26,7 @@ def test_the_ellipse_is_drawn_where_it_is():
     np.zeros((50, 60), np.uint8), np.zeros((50, 60, 3), np.uint8), np.zeros((50, 60, 4), np.uint8),
     np.zeros((50, 60), np.uint16), np.random.default_rng(0).random((50, 60)), np.zeros((50, 60), bool),
 ])
-def test_input_kinds_give_bgr8_of_the_same_size(image):
+def test_input_kinds_give_rgb8_of_the_same_size(image):
     out = render(image, vf.Ellipse((30, 25), (20, 10), 0.0))
     assert out.shape == (50, 60, 3) and out.dtype == np.uint8
 
@@ -53,9 +53,9 @@ def test_hyperbolas_and_crosschecks_render():
 
 def test_bad_inputs():
     with pytest.raises(DrawError):
-        to_bgr8(np.zeros((4, 4, 2)))
+        to_rgb8(np.zeros((4, 4, 2)))
     with pytest.raises(DrawError):
-        to_bgr8(np.full((4, 4), np.nan))
+        to_rgb8(np.full((4, 4), np.nan))
     with pytest.raises(DrawError):
         render(np.zeros((10, 10)), ["not an ellipse"])
 
@@ -69,3 +69,13 @@ def test_save_image(tmp_path):
         save_image(tmp_path / "a.gif", img)
     with pytest.raises(DrawError, match="cannot write"):
         save_image(tmp_path / "missing" / "a.png", img)
+
+
+def test_saved_files_keep_rgb_order(tmp_path):
+    import cv2
+
+    img = np.zeros((10, 10, 3), np.uint8)
+    img[..., 0] = 255  # pure red in RGB
+    save_image(tmp_path / "red.png", img)
+    bgr = cv2.imread(str(tmp_path / "red.png"))
+    assert bgr[0, 0].tolist() == [0, 0, 255]

@@ -19,17 +19,17 @@ from .errors import VisionfitError
 _SHIFT = 4
 _FIX = 1 << _SHIFT
 
-#: BGR colours, chosen to stay distinguishable on photographs.
-PALETTE = [(0, 200, 255), (255, 120, 0), (60, 220, 60), (230, 60, 230), (40, 40, 255),
-           (255, 255, 0), (0, 140, 255), (180, 105, 255), (255, 0, 120), (120, 255, 180)]
+#: RGB colours, chosen to stay distinguishable on photographs.
+PALETTE = [(255, 200, 0), (0, 120, 255), (60, 220, 60), (230, 60, 230), (255, 40, 40),
+           (0, 255, 255), (255, 140, 0), (255, 105, 180), (120, 0, 255), (180, 255, 120)]
 
 
 class DrawError(VisionfitError, ValueError):
     """The image or the things to draw cannot be rendered."""
 
 
-def to_bgr8(image) -> np.ndarray:
-    """A displayable 8-bit BGR copy of a gray, BGR or BGRA image of any numeric dtype.
+def to_rgb8(image) -> np.ndarray:
+    """A displayable 8-bit RGB copy of a gray, RGB or RGBA image of any numeric dtype.
 
     Integer images keep their scale (uint16 is divided by 257); float and other
     images are stretched from their minimum to their maximum.
@@ -54,9 +54,9 @@ def to_bgr8(image) -> np.ndarray:
     else:
         raise DrawError(f"cannot draw on an image of dtype {img.dtype}")
     if out.ndim == 2 or out.shape[2] == 1:
-        return cv2.cvtColor(out.reshape(out.shape[0], out.shape[1]), cv2.COLOR_GRAY2BGR)
+        return cv2.cvtColor(out.reshape(out.shape[0], out.shape[1]), cv2.COLOR_GRAY2RGB)
     if out.shape[2] == 4:
-        return cv2.cvtColor(out, cv2.COLOR_BGRA2BGR)
+        return cv2.cvtColor(out, cv2.COLOR_RGBA2RGB)
     return out.copy()
 
 
@@ -179,7 +179,8 @@ def render(image, things, *, labels: bool = True, centers: bool = False, axes: b
     Parameters
     ----------
     image : ndarray
-        Gray (H, W), BGR (H, W, 3) or BGRA (H, W, 4), any numeric dtype (see :func:`to_bgr8`).
+        Gray (H, W), RGB (H, W, 3) or RGBA (H, W, 4), any numeric dtype (see :func:`to_rgb8`).
+        Arrays are in RGB order, as everywhere in visionfit (scikit-image's order).
     things : Ellipse, FitResult, Detection, CrossCheck, or a sequence of them
         Detections are labelled "id: score"; fit results by their method; hyperbolas
         are drawn as their two branches.
@@ -191,13 +192,13 @@ def render(image, things, *, labels: bool = True, centers: bool = False, axes: b
         A legend of colour to method; by default shown when several methods are drawn.
     thickness, font_scale : optional
         Override the size-dependent defaults of :func:`style_for`.
-    color : (B, G, R), optional
+    color : (R, G, B), optional
         One colour for everything instead of the palette.
 
     Returns
     -------
     ndarray
-        An 8-bit BGR image of the input's height and width.
+        An 8-bit RGB image of the input's height and width.
 
     Examples
     --------
@@ -206,7 +207,7 @@ def render(image, things, *, labels: bool = True, centers: bool = False, axes: b
     >>> out.shape, out.dtype.name, int(out[60, 80].max()) > 0
     ((120, 160, 3), 'uint8', True)
     """
-    img = to_bgr8(image)
+    img = to_rgb8(image)
     items = _as_items(things)
     auto_t, auto_s = style_for(img.shape)
     thickness = thickness or auto_t
@@ -243,13 +244,14 @@ def _draw_points(img, pts, color):
 
 
 def save_image(path, image) -> None:
-    """Write a PNG or JPEG (by extension); a visionfit error when that is not possible."""
+    """Write an RGB (or gray) image as PNG or JPEG, by extension; a visionfit error when that fails."""
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
     if ext not in (".png", ".jpg", ".jpeg"):
         raise DrawError(f"{path}: write .png, .jpg or .jpeg")
+    img = to_rgb8(image)
     try:
-        ok = cv2.imwrite(path, image)
+        ok = cv2.imwrite(path, cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
     except cv2.error as exc:
         raise DrawError(f"{path}: cannot write the image ({str(exc).strip().splitlines()[-1]})") from None
     if not ok:
