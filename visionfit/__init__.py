@@ -2,12 +2,13 @@
 
 The fitting core: :func:`fit` with the study's six methods (:data:`METHODS`),
 the :class:`Conic` and :class:`Ellipse` models, point-set input/output,
-generation and transforms.
+generation and transforms; and :func:`detect`, the ellipses in an image.
 """
 
 from .conic import Conic
 from .ellipse import Ellipse
-from .errors import ConicError, FitError, PointFileError, VisionfitError
+from .detect import Detection, detect
+from .errors import ConicError, FitError, ImageError, ParameterError, PointFileError, VisionfitError
 from .fitting import INVARIANT_METHODS, METHODS, FitResult, fit
 from .points import (
     ellipse_points,
@@ -23,13 +24,17 @@ __version__ = "0.1.0"
 __all__ = [
     "Conic",
     "ConicError",
+    "Detection",
     "Ellipse",
     "FitError",
     "FitResult",
+    "ImageError",
     "INVARIANT_METHODS",
     "METHODS",
+    "ParameterError",
     "PointFileError",
     "VisionfitError",
+    "detect",
     "ellipse_points",
     "fit",
     "load_points",
