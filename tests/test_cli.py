@@ -1,14 +1,12 @@
 import json
-import subprocess
-import sys
 
 import pytest
 
-from tests.conftest import SAMPLES
+from tests.conftest import SAMPLES, run_cli
 
 
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "visionfit", *args], capture_output=True, text=True, timeout=120)
+def run(*args, cwd=None):
+    return run_cli(*args, cwd=cwd)
 
 
 def test_help():
@@ -17,8 +15,8 @@ def test_help():
     assert run("fit", "--help").returncode == 0
 
 
-def test_demo_prints_the_six_methods():
-    r = run("demo")
+def test_fit_prints_the_six_methods():
+    r = run("fit", str(SAMPLES / "points" / "ptsfig2_2.txt"))
     assert r.returncode == 0, r.stderr
     for m in ["paton", "rosin", "gander", "bookstein", "fitzgibbon", "geometric"]:
         assert m in r.stdout

@@ -1,17 +1,14 @@
-"""The ``visionfit`` command line."""
+"""The ``visionfit`` command line: fit, detect, compare, demo (and the study's experiments)."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from . import __version__
+from . import commands
 from .errors import VisionfitError
-from .fitting import METHODS, fit
-from .points import load_points
-from .report import fit_table
-from .sample_data import sample_points_path
+from .fitting import METHODS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -19,54 +16,73 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _methods(choice: str) -> list[str]:
-    return list(METHODS) if choice == "all" else [choice]
+def _add_fit(sub) -> None:
+    p = sub.add_parser("fit", help="fit a point file with one or all methods",
+                       description="Fit a point file (the study's format, or two columns / CSV) and print "
+                                   "the study's table: centre, semi-axes, eccentricity, rotation per method.")
+    p.add_argument("points", help="point file")
+    p.add_argument("--method", "-m", default="all", choices=[*METHODS, "all"], help="method (default: all)")
+    p.add_argument("--normalize", action="store_true",
+                   help="centre and scale the points before an algebraic fit")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--plot", metavar="OUT", help="also write a figure of the points and fits (.png, .svg, .eps)")
+    p.add_argument("--labels", action="store_true", help="number the points in the figure")
+    p.set_defaults(func=commands.fit_command)
 
 
-def _fit_all(points, methods, normalize):
-    return [fit(points, m, normalize=normalize) for m in methods]
+def _add_detect_options(p) -> None:
+    p.add_argument("--fitter", choices=METHODS, help="final fitter (default: geometric)")
+    p.add_argument("--min-score", type=float, help="smallest supported fraction of the perimeter (default 0.55)")
+    p.add_argument("--min-axis", type=float, help="smallest semi-minor axis in pixels (default 4)")
+    p.add_argument("--max-axis", type=float, help="largest semi-major axis in pixels (default: image size)")
+    p.add_argument("--sigma", type=float, help="Gaussian smoothing before the gradient, pixels (default 1)")
 
 
-def _print_fits(results, as_json: bool, source: str) -> None:
-    if as_json:
-        print(json.dumps({"points": source, "fits": [r.to_dict() for r in results]}, indent=2))
-    else:
-        print(fit_table(results))
+def _add_detect(sub) -> None:
+    p = sub.add_parser("detect", help="detect ellipses in images",
+                       description="Detect ellipses in one or more images; write annotated images, print "
+                                   "a table, JSON or CSV.")
+    p.add_argument("images", nargs="+", metavar="IMAGE", help="image files (PNG, JPEG, TIFF, BMP, ...)")
+    p.add_argument("-o", "--output", help="annotated image: a .png/.jpg file for one input, else a folder")
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="print JSON (one object per image, a list for several)")
+    fmt.add_argument("--csv", action="store_true", help="print CSV, one row per detection")
+    p.add_argument("--points", action="store_true", help="include the supporting edge points in JSON and drawings")
+    _add_detect_options(p)
+    p.set_defaults(func=commands.detect_command)
 
 
-def cmd_fit(args) -> int:
-    points = load_points(args.points)
-    results = _fit_all(points, _methods(args.method), args.normalize)
-    _print_fits(results, args.json, args.points)
-    return 0
+def _add_compare(sub) -> None:
+    p = sub.add_parser("compare", help="cross-check every method against OpenCV and scikit-image",
+                       description="Fit the same points with every visionfit method and cv2.fitEllipse, "
+                                   "cv2.fitEllipseDirect, cv2.fitEllipseAMS and skimage.EllipseModel, and "
+                                   "compare each with a reference. INPUT is a point file, or an image whose "
+                                   "detections are cross-checked one by one from their supporting points.")
+    p.add_argument("input", metavar="POINTS|IMAGE")
+    p.add_argument("--reference", default="geometric", help="the row the others are compared with")
+    p.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    p.add_argument("-o", "--output", help="write an overlay of all the fits (.png or .jpg; .svg for point files)")
+    _add_detect_options(p)
+    p.set_defaults(func=commands.compare_command)
 
 
-def cmd_demo(args) -> int:
-    path = sample_points_path(args.sample)
-    points = load_points(path)
-    print(f"visionfit demo: the study's six methods on {path.name} ({len(points)} points)\n")
-    _print_fits(_fit_all(points, METHODS, False), args.json, str(path))
-    return 0
+def _add_demo(sub) -> None:
+    p = sub.add_parser("demo", help="detect, cross-check and draw the shipped glass-rim sample",
+                       description="Run the whole pipeline on the shipped glass-rim image: detect the rim, "
+                                   "cross-check its points against OpenCV and scikit-image, and write the "
+                                   "annotated images and a JSON report into a folder.")
+    p.add_argument("-o", "--output", help="output folder (default: a new ./visionfit-demo-<time> folder)")
+    p.set_defaults(func=commands.demo_command)
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="visionfit", description="Find ellipses in images and fit ellipses to point sets.")
     parser.add_argument("--version", action="version", version=f"visionfit {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    p = sub.add_parser("fit", help="fit a point file with one or all methods",
-                       description="Fit a point file (the study's format, or two columns / CSV).")
-    p.add_argument("points", help="point file")
-    p.add_argument("--method", "-m", default="all", choices=[*METHODS, "all"], help="method (default: all)")
-    p.add_argument("--normalize", action="store_true",
-                   help="centre and scale the points before an algebraic fit")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.set_defaults(func=cmd_fit)
-
-    d = sub.add_parser("demo", help="fit all six methods to a shipped sample and print the table")
-    d.add_argument("--sample", default="ptsfig2_2", help="shipped point set (default: ptsfig2_2)")
-    d.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    d.set_defaults(func=cmd_demo)
+    _add_fit(sub)
+    _add_detect(sub)
+    _add_compare(sub)
+    _add_demo(sub)
     return parser
 
 
@@ -80,3 +96,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("visionfit: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        return 141
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -118,10 +118,17 @@ def _draw_marks(img, ellipse: Ellipse, color, thickness, center, axes):
             cv2.line(img, tuple(a), tuple(b), color, thickness, cv2.LINE_AA, _SHIFT)
 
 
-def _put_label(img, text, anchor, color, scale, thickness):
+def _put_label(img, text, anchor, color, scale, thickness, taken):
+    """Write a label near ``anchor``, moved down past labels already placed (``taken`` boxes)."""
     (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, thickness)
     x = int(np.clip(anchor[0], 2, max(2, img.shape[1] - w - 2)))
     y = int(np.clip(anchor[1], h + 2, max(h + 2, img.shape[0] - base - 2)))
+    for _ in range(20):
+        box = (x, y - h - 2, x + w, y + base + 2)
+        if not any(box[0] < t[2] and t[0] < box[2] and box[1] < t[3] and t[1] < box[3] for t in taken):
+            break
+        y += h + base + 4
+    taken.append((x, y - h - 2, x + w, y + base + 2))
     cv2.putText(img, text, (x, y), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), thickness + 2, cv2.LINE_AA)
     cv2.putText(img, text, (x, y), cv2.FONT_HERSHEY_SIMPLEX, scale, color, thickness, cv2.LINE_AA)
 
@@ -213,7 +220,7 @@ def render(image, things, *, labels: bool = True, centers: bool = False, axes: b
     thickness = thickness or auto_t
     scale = font_scale or auto_s
     groups = list(dict.fromkeys(it.group for it in items if it.group is not None))
-    colors = {}
+    colors, taken = {}, []
     for i, it in enumerate(items):
         key = it.group if it.group is not None else i
         colors.setdefault(key, color or PALETTE[len(colors) % len(PALETTE)])
@@ -230,7 +237,7 @@ def render(image, things, *, labels: bool = True, centers: bool = False, axes: b
                 _draw_polyline(img, pl, c, thickness, False)
             anchor = lines[0][len(lines[0]) // 2] if lines else None
         if labels and it.label and anchor is not None and not (legend or (legend is None and len(groups) > 1)):
-            _put_label(img, it.label, (anchor[0] + 4, anchor[1] - 4), c, scale, max(1, thickness // 2))
+            _put_label(img, it.label, (anchor[0] + 4, anchor[1] - 4), c, scale, max(1, thickness // 2), taken)
     if legend or (legend is None and len(groups) > 1):
         _draw_legend(img, [(g, colors[g]) for g in groups], scale, max(1, thickness // 2))
     return img
