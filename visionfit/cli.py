@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from . import __version__
 from .errors import VisionfitError
@@ -49,6 +50,20 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_experiments(args) -> int:
+    from . import experiments
+
+    out_dir = Path(args.output)
+    options = {} if args.trials is None else {"trials": args.trials}
+    report = experiments.run(args.name, out_dir, seed=args.seed, **options)
+    for result in report.experiments.values():
+        print(f"{result.name}: {' '.join(result.findings)}\n")
+    n_tables = sum(len(r.tables) for r in report.experiments.values())
+    n_figures = sum(len(r.figures) for r in report.experiments.values())
+    print(f"wrote {report.path} with {n_tables} tables (tables/*.csv) and {n_figures} figures (figures/*.png)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="visionfit", description="Find ellipses in images and fit ellipses to point sets.")
     parser.add_argument("--version", action="version", version=f"visionfit {__version__}")
@@ -67,6 +82,20 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--sample", default="ptsfig2_2", help="shipped point set (default: ptsfig2_2)")
     d.add_argument("--json", action="store_true", help="print JSON instead of a table")
     d.set_defaults(func=cmd_demo)
+
+    from .experiments import DEFAULT_SEED, NAMES
+
+    e = sub.add_parser("experiments", help="rerun the study's experiments: report.md, CSV tables, PNG figures",
+                       description="Rerun the study's experiments on the shipped point sets and write "
+                                   "report.md, results.json, tables/*.csv and figures/*.png into a folder.")
+    e.add_argument("name", choices=NAMES, help="which experiment (all: every one)")
+    e.add_argument("-o", "--output", default="visionfit-experiments",
+                   help="output folder, created if needed (default: ./visionfit-experiments)")
+    e.add_argument("--seed", type=int, default=DEFAULT_SEED,
+                   help=f"seed of the noise experiment (default: {DEFAULT_SEED})")
+    e.add_argument("--trials", type=int, default=None,
+                   help="noise sweep: seeded trials per noise level (default: 100)")
+    e.set_defaults(func=cmd_experiments)
     return parser
 
 
