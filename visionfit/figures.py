@@ -48,7 +48,7 @@ MAX_VIEW_ASPECT = 1.6
 _PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 
 _SAMPLES = 720
-_INSIDE_LEGEND = 3
+_LEGEND_WIDTH = 2.8
 
 
 @dataclass(frozen=True)
@@ -209,13 +209,12 @@ def new_figure(width: float = 6.4, height: float = 5.2) -> Figure:
     return fig
 
 
-def _figure_for(view, n_legend: int) -> Figure:
+def _figure_for(view) -> Figure:
     """A figure whose plot area has the view's shape, with room for an outside legend."""
     w, h = view[1] - view[0], view[3] - view[2]
     side = 5.0
     width, height = (side, side * h / w) if w >= h else (side * w / h, side)
-    extra = 2.8 if n_legend > _INSIDE_LEGEND else 0.0
-    return new_figure(width + 0.9 + extra, height + 0.9)
+    return new_figure(width + 0.9 + _LEGEND_WIDTH, height + 0.9)
 
 
 def plot_fits(points=None, curves=(), *, labels: bool = False, title: str | None = None, ax=None,
@@ -243,7 +242,7 @@ def plot_fits(points=None, curves=(), *, labels: bool = False, title: str | None
     pts = None if points is None else np.asarray(points, dtype=float).reshape(-1, 2)
     view = tuple(view) if view is not None else auto_view(pts, curves)
     if ax is None:
-        ax = _figure_for(view, len(curves) + (pts is not None)).add_subplot()
+        ax = _figure_for(view).add_subplot()
     for i, curve in enumerate(curves):
         _draw_curve(ax, curve, view, i)
     if pts is not None and len(pts):
@@ -272,11 +271,8 @@ def _label_points(ax, pts) -> None:
 
 
 def _legend(ax) -> None:
-    handles, names = ax.get_legend_handles_labels()
-    if len(handles) <= _INSIDE_LEGEND:
-        ax.legend(loc="best", fontsize="small", framealpha=0.9)
-    else:
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", borderaxespad=0.0)
+    """Outside the axes, on the right, so that it never hides a point or a curve."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", borderaxespad=0.0)
 
 
 def save_figure(fig: Figure, path, dpi: int = 150) -> str:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from ..conic import Conic
 from ..figures import Curve, METHOD_COLORS, fit_curve, new_figure, plot_fits
@@ -170,7 +171,7 @@ def _sweep_table(name, stats, trials, seed) -> Table:
 
 
 def _sweep_figure(name, stats):
-    fig = new_figure(13.0, 3.9)
+    fig = new_figure(14.0, 4.0)
     axes = fig.subplots(1, 3)
     sigmas = list(stats)
     panels = (("median_rel_da", "median |error of a| / a\n(trials with an ellipse)", True),
@@ -181,14 +182,19 @@ def _sweep_figure(name, stats):
             ax.plot(sigmas, [stats[s][m][key] for s in sigmas], marker="o", color=METHOD_COLORS[m], label=m,
                     linestyle="--" if m in ("paton", "rosin") else "-", markersize=4)
         ax.set_xscale("log")
+        ax.set_xticks(sigmas, [f"{s:g}" for s in sigmas])
+        ax.xaxis.set_minor_formatter(NullFormatter())
         if log:
             ax.set_yscale("log")
+            ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.yaxis.set_minor_formatter(NullFormatter())
         else:
             ax.set_ylim(-0.03, 1.03)
         ax.set_xlabel("noise sigma")
         ax.set_title(label, fontsize="medium")
         ax.grid(True, which="both", color="#dddddd", linewidth=0.6)
-    axes[0].legend(fontsize="small")
+    axes[-1].legend(loc="upper left", bbox_to_anchor=(1.03, 1.0), fontsize="small", borderaxespad=0.0)
     fig.suptitle(f"{name}: error against noise level")
     return fig
 
