@@ -14,7 +14,7 @@ Examples
 >>> pts = visionfit.Ellipse((0, 0), (3, 1), 0.3).sample(12)
 >>> fig = plot_fits(pts, [visionfit.fit(pts, "fitzgibbon")], labels=True)
 >>> [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
-['points', 'fitzgibbon (ellipse)']
+['fitzgibbon (ellipse)', 'points']
 """
 
 from __future__ import annotations
