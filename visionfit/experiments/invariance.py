@@ -18,8 +18,8 @@ INVARIANCE_TOL = 1e-6
 
 #: (point set, origin of the new axes, rotation of the new axes, how the study put it)
 CASES = (
-    ("ptsinv1", (6.0, -6.0), 0.0, "every point moved by (-6, +6) (the origin translated to (-6, 6))"),
-    ("ptsinv2", (7.0, 7.0), math.pi / 4, "the origin translated to (7, 7) and the axes rotated by pi/4"),
+    ("ptsinv1", (6.0, -6.0), 0.0, "every point moved by (-6, +6), as the samples' README specifies"),
+    ("ptsinv2", (7.0, 7.0), math.pi / 4, "new axes with their origin at (7, 7), rotated by pi/4"),
 )
 
 STUDY = ("gander, bookstein, fitzgibbon and geometric give the same semi-axes and eccentricity; "

@@ -159,8 +159,9 @@ def _sd(v):
 
 SWEEP_COLUMNS = [("sigma", "sigma"), ("method", "method"), ("ellipse_rate", "ellipse rate"),
                  ("mean_da", "mean err a"), ("sd_da", "sd err a"), ("mean_db", "mean err b"), ("sd_db", "sd err b"),
-                 ("mean_de", "mean err ecc."), ("sd_de", "sd err ecc."), ("median_de", "median err ecc. (all)"),
-                 ("iqr_de", "IQR err ecc. (all)"), ("more_elongated", "frac. more elongated")]
+                 ("mean_de", "mean err ecc."), ("sd_de", "sd err ecc."), ("median_rel_da", "median abs err a / a"),
+                 ("median_de", "median err ecc. (all)"), ("median_abs_de", "median abs err ecc. (all)"),
+                 ("iqr_de", "IQR err ecc. (all)"), ("more_elongated", "frac. more elongated (all)")]
 
 
 def _sweep_table(name, stats, trials, seed) -> Table:
@@ -205,15 +206,15 @@ def _bias_clause(per: dict) -> str:
     mixed = [m for m in per if m not in more and m not in less]
     parts = []
     if more:
-        parts.append(f"{names(more)} come out more elongated (in "
-                     + names(pct(per[m]["more_elongated"]) for m in more) + " of trials)")
+        parts.append(f"{names(more)} {'are' if len(more) > 1 else 'is'} more elongated than the reference in "
+                     + names(pct(per[m]["more_elongated"]) for m in more) + " of trials")
     if less:
-        parts.append(f"{names(less)} less elongated (in "
-                     + names(pct(1 - per[m]["more_elongated"]) for m in less) + " of trials)")
+        parts.append(f"{names(less)} {'are' if len(less) > 1 else 'is'} less elongated in "
+                     + names(pct(1 - per[m]["more_elongated"]) for m in less))
     if mixed:
-        parts.append(f"{names(mixed)} show no consistent bias (median error of eccentricity "
-                     + names(cell(per[m]["median_de"]) for m in mixed) + ")")
-    return "; ".join(parts)
+        parts.append(f"{names(mixed)} show{'' if len(mixed) > 1 else 's'} no consistent bias (median "
+                     "eccentricity error " + names(cell(per[m]["median_de"]) for m in mixed) + ")")
+    return names(parts)
 
 
 def _sweep_finding(sweeps: dict, trials: int, sigma: float) -> str:
@@ -221,17 +222,15 @@ def _sweep_finding(sweeps: dict, trials: int, sigma: float) -> str:
     top = max(sweeps[spread])
     worst = max(max(s["median_rel_da"], s["median_rel_db"]) for s in sweeps[spread][top].values())
     per = sweeps[curved][sigma]
-    failing = [m for m, s in per.items() if s["ellipse_rate"] < 0.95]
-    best = min(per, key=lambda m: per[m]["median_abs_de"])
+    ranked = sorted(per, key=lambda m: per[m]["median_abs_de"])
+    failing = [m for m in METHODS if per[m]["ellipse_rate"] < 1]
     sentence = (f"Over {trials} seeds per noise level, on {spread} every method's median semi-axis error stays "
-                f"within {pct(worst)} even at sigma {top:g}; on {curved} at sigma {sigma:g} ")
+                f"within {pct(worst)} even at sigma {top:g}; on {curved} at sigma {sigma:g} " + _bias_clause(per))
     if failing:
-        sentence += (f"{names(failing)} give no ellipse in "
-                     + names(pct(1 - per[m]["ellipse_rate"]) for m in failing)
-                     + " of trials, ")
-    return (sentence + _bias_clause(per) + f", and {best} has the smallest median eccentricity error "
-            f"({cell(per[best]['median_abs_de'])}) with an ellipse in {pct(per[best]['ellipse_rate'])} "
-            "of trials.")
+        sentence += ("; the trials without an ellipse are "
+                     + names(f"{pct(1 - per[m]['ellipse_rate'])} for {m}" for m in failing))
+    return (sentence + "; the median |eccentricity error| ranks "
+            + ", ".join(f"{m} {cell(per[m]['median_abs_de'])}" for m in ranked) + ".")
 
 
 def run(out: Output, *, seed: int = 0, sigma: float = SIGMA, sigmas=SWEEP_SIGMAS, trials: int = TRIALS,
