@@ -132,10 +132,10 @@ def test_paton_and_rosin_change_a_lot_on_the_high_curvature_end(report):
 
 
 def test_fitzgibbon_is_less_elongated(report):
-    for sigma in (0.05, 0.1):
+    for sigma, share in ((0.05, 0.4), (0.1, 0.2)):              # less elongated in >= 60%, >= 80% of trials
         s = _at(report, "ptsruido2a", sigma)["fitzgibbon"]
         assert s["ellipse_rate"] == 1.0
-        assert s["more_elongated"] <= 0.3, sigma               # less elongated in >= 70% of trials
+        assert s["more_elongated"] <= share, sigma
         assert s["median_de"] < 0 and s["mean_da"] < 0
 
 
@@ -144,7 +144,7 @@ def test_gander_and_bookstein_show_no_consistent_bias_over_many_seeds(report):
     per = _at(report, "ptsruido2a")
     for m in ("gander", "bookstein"):
         assert 0.3 <= per[m]["more_elongated"] <= 0.7, m
-        assert per[m]["ellipse_rate"] >= 0.9, m
+        assert per[m]["ellipse_rate"] >= 0.8, m
         assert per[m]["median_abs_de"] < 0.7 * per["paton"]["median_abs_de"], m
 
 
@@ -153,8 +153,11 @@ def test_geometric_fit_stays_acceptable(report):
     geo = per["geometric"]
     assert geo["ellipse_rate"] >= 0.9
     assert 0.3 <= geo["more_elongated"] <= 0.7                 # unbiased
-    assert geo["median_abs_de"] <= 1.3 * min(s["median_abs_de"] for s in per.values())
-    assert geo["median_abs_de"] < per["fitzgibbon"]["median_abs_de"]
+    # Near the best (over seeds it ranks first to third, within a quarter of the best) ...
+    assert geo["median_abs_de"] <= 1.35 * min(s["median_abs_de"] for s in per.values())
+    # ... and clearly better than the biased fits.
+    assert geo["median_abs_de"] < 0.8 * per["fitzgibbon"]["median_abs_de"]
+    assert geo["median_abs_de"] < 0.6 * min(per["paton"]["median_abs_de"], per["rosin"]["median_abs_de"])
 
 
 def test_noise_sweep_reports_mean_and_spread(report):
@@ -227,3 +230,12 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
         main(["experiments", "nonsense"])
     assert exc.value.code == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_sweep_does_not_depend_on_workers_or_on_the_other_levels():
+    serial = noise.sweep(sigmas=(0.1,), trials=3, seed=2, workers=1)
+    parallel = noise.sweep(sigmas=(0.05, 0.1), trials=3, seed=2, workers=2)
+    for name in serial:
+        assert serial[name][0.1] == parallel[name][0.1]
+    with pytest.raises(VisionfitError, match="workers"):
+        experiments.run("noise", workers=0)

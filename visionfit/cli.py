@@ -54,7 +54,9 @@ def cmd_experiments(args) -> int:
     from . import experiments
 
     out_dir = Path(args.output)
-    options = {} if args.trials is None else {"trials": args.trials}
+    options = {"workers": args.jobs} if args.jobs is not None else {}
+    if args.trials is not None:
+        options["trials"] = args.trials
     report = experiments.run(args.name, out_dir, seed=args.seed, **options)
     for result in report.experiments.values():
         print(f"{result.name}: {' '.join(result.findings)}\n")
@@ -95,6 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"seed of the noise experiment (default: {DEFAULT_SEED})")
     e.add_argument("--trials", type=int, default=None,
                    help="noise sweep: seeded trials per noise level (default: 100)")
+    e.add_argument("--jobs", "-j", type=int, default=None,
+                   help="noise sweep: worker processes (default: one per CPU; the results do not depend on it)")
     e.set_defaults(func=cmd_experiments)
     return parser
 

@@ -71,11 +71,12 @@ def run(name: str = "all", out_dir=None, *, seed: int = DEFAULT_SEED, figures: b
     figures : bool
         Draw the figures (only when writing to ``out_dir``).
     **options
-        For ``noise``: ``sigma`` (the study-style run), ``sigmas`` and ``trials`` (the sweep).
+        For ``noise``: ``sigma`` (the study-style run), ``sigmas`` and ``trials`` (the sweep),
+        ``workers`` (processes for the sweep; default one per CPU, 1 for none).
     """
     if name not in NAMES:
         raise VisionfitError(f"unknown experiment {name!r}; choose one of {', '.join(NAMES)}")
-    unknown = set(options) - {"sigma", "sigmas", "trials"}
+    unknown = set(options) - {"sigma", "sigmas", "trials", "workers"}
     if unknown:
         raise VisionfitError(f"unexpected experiment options {sorted(unknown)}")
     _check_noise_options(options)
@@ -98,6 +99,9 @@ def _check_noise_options(options: dict) -> None:
     sigmas = list(options.get("sigmas", ())) + ([options["sigma"]] if "sigma" in options else [])
     if any(not (isinstance(s, (int, float)) and s > 0) for s in sigmas):
         raise VisionfitError(f"noise sigmas must be positive numbers, got {sigmas}")
+    workers = options.get("workers")
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise VisionfitError(f"workers must be a whole number of at least 1, got {workers!r}")
     trials = options.get("trials", noise.TRIALS)
     if not (isinstance(trials, int) and trials >= 2):
         raise VisionfitError(f"trials must be a whole number of at least 2, got {trials!r}")

@@ -15,6 +15,8 @@ and the fraction of those is reported beside them.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
@@ -115,17 +117,37 @@ def _single_finding(data: dict, sigma, seed) -> str:
 
 
 # --- the many-seed sweep -------------------------------------------------------------------
-def sweep(name: str, sigmas=SWEEP_SIGMAS, trials: int = TRIALS, seed: int = 0, index: int = 0) -> dict:
-    """Error statistics ``{sigma: {method: stats}}`` over ``trials`` seeded perturbations per sigma."""
+def _trials(name: str, index: int, sigma: float, trials: int, seed: int) -> dict:
+    """``{method: stats}`` over ``trials`` perturbations of one point set at one sigma.
+
+    The random stream depends only on (seed, point set, sigma), so a level's
+    numbers do not change when other levels are added to the sweep.
+    """
     ref, pts = reference(name), sample(name)
-    out = {}
-    for k, sigma in enumerate(sigmas):
-        rng = np.random.default_rng([seed, index, k])
-        errs = {m: [] for m in METHODS}
-        for _ in range(trials):
-            for m, r in fit_all(perturb(pts, sigma, rng)).items():
-                errs[m].append(_errors(r, ref))
-        out[sigma] = {m: _stats(e, ref) for m, e in errs.items()}
+    rng = np.random.default_rng([seed, index, round(sigma * 1e9)])
+    errs = {m: [] for m in METHODS}
+    for _ in range(trials):
+        for m, r in fit_all(perturb(pts, sigma, rng)).items():
+            errs[m].append(_errors(r, ref))
+    return {m: _stats(e, ref) for m, e in errs.items()}
+
+
+def sweep(sigmas=SWEEP_SIGMAS, trials: int = TRIALS, seed: int = 0, workers: int | None = None) -> dict:
+    """Error statistics ``{point set: {sigma: {method: stats}}}`` for both noise point sets.
+
+    The (point set, sigma) cells run in ``workers`` processes (default: one per
+    CPU; 1 runs them here); the results do not depend on it.
+    """
+    cells = [(name, i, float(s), trials, seed) for i, name in enumerate(REFERENCES) for s in sigmas]
+    workers = min(len(cells), os.cpu_count() or 1) if workers is None else workers
+    if workers > 1 and len(cells) > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            stats = list(pool.map(_trials, *zip(*cells)))
+    else:
+        stats = [_trials(*cell) for cell in cells]
+    out = {name: {} for name in REFERENCES}
+    for (name, _, sigma, _, _), st in zip(cells, stats):
+        out[name][sigma] = st
     return out
 
 
@@ -234,15 +256,15 @@ def _sweep_finding(sweeps: dict, trials: int, sigma: float) -> str:
 
 
 def run(out: Output, *, seed: int = 0, sigma: float = SIGMA, sigmas=SWEEP_SIGMAS, trials: int = TRIALS,
-        **_) -> ExperimentResult:
-    single, tables, figures, sweeps = {}, [], [], {}
+        workers: int | None = None, **_) -> ExperimentResult:
+    single, tables, figures = {}, [], []
     for i, name in enumerate(REFERENCES):
         single[name], table, figs = _single(name, sigma, seed, i, out)
         tables.append(table)
         figures += figs
     sigmas = tuple(sorted(set(sigmas) | {sigma}))
-    for i, name in enumerate(REFERENCES):
-        sweeps[name] = sweep(name, sigmas, trials, seed, i)
+    sweeps = sweep(sigmas, trials, seed, workers)
+    for name in REFERENCES:
         tables.append(_sweep_table(name, sweeps[name], trials, seed))
         figures += [f for f in [out.figure(f"noise_sweep_{name}", lambda n=name: _sweep_figure(n, sweeps[n]))] if f]
     setup = ("Reference ellipses " + names(f"{REFERENCES[n][1]} ({n}, {len(sample(n))} {REFERENCES[n][2]})"
