@@ -20,21 +20,23 @@ True
 
 from __future__ import annotations
 
+import importlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
 
 from .. import __version__
 from ..errors import VisionfitError
-from . import invariance, noise, shapes
 from ._common import ExperimentResult, Output, Table
 from .report import report_markdown
 
+#: Experiment name -> (module, function); imported on first use, so that the
+#: command line does not load matplotlib just to list the names.
 EXPERIMENTS = {
-    "invariance": invariance.run,
-    "specificity": shapes.specificity,
-    "eccentricity": shapes.eccentricity,
-    "noise": noise.run,
+    "invariance": ("invariance", "run"),
+    "specificity": ("shapes", "specificity"),
+    "eccentricity": ("shapes", "eccentricity"),
+    "noise": ("noise", "run"),
 }
 NAMES = (*EXPERIMENTS, "all")
 DEFAULT_SEED = 0
@@ -82,7 +84,7 @@ def run(name: str = "all", out_dir=None, *, seed: int = DEFAULT_SEED, figures: b
     _check_noise_options(options)
     out = Output(out_dir, figures)
     chosen = list(EXPERIMENTS) if name == "all" else [name]
-    results = {n: EXPERIMENTS[n](out, seed=int(seed), **options) for n in chosen}
+    results = {n: _experiment(n)(out, seed=int(seed), **options) for n in chosen}
     for r in results.values():
         out.tables(r.tables)
     markdown = report_markdown(list(results.values()), f"visionfit experiments {name} --seed {seed}",
@@ -95,6 +97,11 @@ def run(name: str = "all", out_dir=None, *, seed: int = DEFAULT_SEED, figures: b
     return report
 
 
+def _experiment(name: str):
+    module, function = EXPERIMENTS[name]
+    return getattr(importlib.import_module(f"{__name__}.{module}"), function)
+
+
 def _check_noise_options(options: dict) -> None:
     sigmas = list(options.get("sigmas", ())) + ([options["sigma"]] if "sigma" in options else [])
     if any(not (isinstance(s, (int, float)) and s > 0) for s in sigmas):
@@ -102,7 +109,7 @@ def _check_noise_options(options: dict) -> None:
     workers = options.get("workers")
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise VisionfitError(f"workers must be a whole number of at least 1, got {workers!r}")
-    trials = options.get("trials", noise.TRIALS)
+    trials = options.get("trials", 2)
     if not (isinstance(trials, int) and trials >= 2):
         raise VisionfitError(f"trials must be a whole number of at least 2, got {trials!r}")
 

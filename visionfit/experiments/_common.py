@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VisionfitError
-from ..figures import save_figure
 from ..fitting import METHODS, fit
 from ..points import load_points
 from ..report import truncate
@@ -185,6 +184,8 @@ class Output:
         """Draw ``make()`` (a function returning a Figure) and save it as figures/NAME.png."""
         if not self.draw:
             return None
+        from ..figures import save_figure
+
         rel = f"figures/{name}.png"
         save_figure(make(), self.out_dir / rel)
         return rel
