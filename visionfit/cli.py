@@ -96,7 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=int, default=DEFAULT_SEED,
                    help=f"seed of the noise experiment (default: {DEFAULT_SEED})")
     e.add_argument("--trials", type=int, default=None,
-                   help="noise sweep: seeded trials per noise level (default: 100)")
+                   help="noise sweep: seeded trials per noise level (default: 60)")
     e.add_argument("--jobs", "-j", type=int, default=None,
                    help="noise sweep: worker processes (default: one per CPU; the results do not depend on it)")
     e.set_defaults(func=cmd_experiments)

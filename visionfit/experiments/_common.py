@@ -16,6 +16,10 @@ from ..report import truncate
 from ..sample_data import sample_points_path
 
 
+#: Resolution of the experiments' PNG figures (legible, and quick to render for 50-odd figures).
+FIGURE_DPI = 120
+
+
 def sample(name: str) -> np.ndarray:
     """One of the shipped point sets."""
     return load_points(sample_points_path(name))
@@ -187,7 +191,7 @@ class Output:
         from ..figures import save_figure
 
         rel = f"figures/{name}.png"
-        save_figure(make(), self.out_dir / rel)
+        save_figure(make(), self.out_dir / rel, dpi=FIGURE_DPI)
         return rel
 
     def tables(self, tables) -> None:

@@ -37,7 +37,7 @@ REFERENCES = {
 }
 SIGMA = 0.1
 SWEEP_SIGMAS = (0.025, 0.05, 0.1, 0.2)
-TRIALS = 100
+TRIALS = 60
 #: A method is "consistently" more (less) elongated when this fraction of trials says so.
 CONSISTENT = 0.75
 
