@@ -75,6 +75,24 @@ def _add_demo(sub) -> None:
     p.set_defaults(func=commands.demo_command)
 
 
+def _add_experiments(sub) -> None:
+    from .experiments import DEFAULT_SEED, NAMES
+
+    e = sub.add_parser("experiments", help="rerun the study's experiments: report.md, CSV tables, PNG figures",
+                       description="Rerun the study's experiments on the shipped point sets and write "
+                                   "report.md, results.json, tables/*.csv and figures/*.png into a folder.")
+    e.add_argument("name", choices=NAMES, help="which experiment (all: every one)")
+    e.add_argument("-o", "--output", default="visionfit-experiments",
+                   help="output folder, created if needed (default: ./visionfit-experiments)")
+    e.add_argument("--seed", type=int, default=DEFAULT_SEED,
+                   help=f"seed of the noise experiment (default: {DEFAULT_SEED})")
+    e.add_argument("--trials", type=int, default=None,
+                   help="noise sweep: seeded trials per noise level (default: 60)")
+    e.add_argument("--jobs", "-j", type=int, default=None,
+                   help="noise sweep: worker processes (default: one per CPU; the results do not depend on it)")
+    e.set_defaults(func=commands.experiments_command)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="visionfit", description="Find ellipses in images and fit ellipses to point sets.")
     parser.add_argument("--version", action="version", version=f"visionfit {__version__}")
@@ -83,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_detect(sub)
     _add_compare(sub)
     _add_demo(sub)
+    _add_experiments(sub)
     return parser
 
 

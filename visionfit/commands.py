@@ -278,3 +278,19 @@ def _print_demo(sample, detections, rim, true_rim, matches, check, files) -> Non
     print(crosscheck_table(check) + "\n")
     for label, path in files.items():
         print(f"wrote {path}")
+
+
+# --- experiments -------------------------------------------------------------------------
+def experiments_command(args) -> int:
+    from . import experiments
+
+    options = {"workers": args.jobs} if args.jobs is not None else {}
+    if args.trials is not None:
+        options["trials"] = args.trials
+    report = experiments.run(args.name, Path(args.output), seed=args.seed, **options)
+    for result in report.experiments.values():
+        print(f"{result.name}: {' '.join(result.findings)}\n")
+    n_tables = sum(len(r.tables) for r in report.experiments.values())
+    n_figures = sum(len(r.figures) for r in report.experiments.values())
+    print(f"wrote {report.path} with {n_tables} tables (tables/*.csv) and {n_figures} figures (figures/*.png)")
+    return 0
