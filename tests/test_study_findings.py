@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import visionfit as vf
-from visionfit.points import change_axes
+from visionfit.points import change_axes, translate
 from tests.conftest import sample_points
 
 ALGEBRAIC = ["paton", "rosin", "gander", "bookstein", "fitzgibbon"]
@@ -16,10 +16,16 @@ def _shape(result):
     return np.array([*result.conic.semi_axes, result.conic.eccentricity])
 
 
-@pytest.mark.parametrize("name, origin, angle", [("ptsinv1", (-6, 6), 0.0), ("ptsinv2", (7, 7), math.pi / 4)])
-def test_invariance(name, origin, angle):
+def _moved(name):
+    """The study's second versions: ptsinv1 with (-6, +6) added to every point (as its README
+    says); ptsinv2 in axes with the origin at (7, 7), turned by pi/4."""
     pts = sample_points(name)
-    moved = change_axes(pts, origin, angle)
+    return pts, (translate(pts, (-6, 6)) if name == "ptsinv1" else change_axes(pts, (7, 7), math.pi / 4))
+
+
+@pytest.mark.parametrize("name", ["ptsinv1", "ptsinv2"])
+def test_invariance(name):
+    pts, moved = _moved(name)
     for method in vf.METHODS:
         before, after = _shape(vf.fit(pts, method)), _shape(vf.fit(moved, method))
         if method in vf.INVARIANT_METHODS:

@@ -199,12 +199,16 @@ def _own_fits(points, check):
                 yield result
 
 
+_PEER_COLORS = {"cv2.fitEllipse": "#e377c2", "cv2.fitEllipseDirect": "#17becf", "cv2.fitEllipseAMS": "#bcbd22",
+                "skimage.EllipseModel": "#7f7f7f"}
+
+
 def _peer_curve(row):
     if row.ellipse is None:
         return None
-    from .figures import fit_curve
+    from .figures import Curve
 
-    return fit_curve(row.ellipse, label=row.name)
+    return Curve(row.ellipse.to_conic(), row.name, "reference", _PEER_COLORS.get(row.name))
 
 
 def _compare_image(args) -> int:
