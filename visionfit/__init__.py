@@ -10,7 +10,7 @@ from .crosscheck import CrossCheck, crosscheck
 from .draw import render, save_image
 from .ellipse import Ellipse
 from .errors import ConicError, FitError, PointFileError, VisionfitError
-from .fitting import INVARIANT_METHODS, METHODS, FitResult, fit
+from .fitting import INVARIANT_METHODS, METHODS, RECOMMENDED_METHOD, STUDY_METHODS, FitResult, fit
 from .points import (
     ellipse_points,
     load_points,
@@ -19,6 +19,7 @@ from .points import (
     save_points,
     translate,
 )
+from .uncertainty import PARAMETERS, kcr_bound
 
 __version__ = "0.1.0"
 
@@ -34,10 +35,14 @@ __all__ = [
     "FitResult",
     "INVARIANT_METHODS",
     "METHODS",
+    "PARAMETERS",
     "PointFileError",
+    "RECOMMENDED_METHOD",
+    "STUDY_METHODS",
     "VisionfitError",
     "ellipse_points",
     "fit",
+    "kcr_bound",
     "load_points",
     "perturb",
     "rotate",

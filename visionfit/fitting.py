@@ -13,11 +13,24 @@ from .conic import Conic
 from .ellipse import Ellipse
 from .errors import ConicError, FitError
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius
+from .sampson import fit_sampson_ellipse
+from .statistical import STATISTICAL_FITTERS
+from .uncertainty import fit_covariance, standard_errors
 
-METHODS = ("paton", "rosin", "gander", "bookstein", "fitzgibbon", "geometric")
+#: The study's six methods.
+STUDY_METHODS = ("paton", "rosin", "gander", "bookstein", "fitzgibbon", "geometric")
+
+#: Every method: the study's six, then the statistically motivated ones.
+METHODS = STUDY_METHODS + ("taubin", "hyper", "sampson")
 
 #: Methods whose answer does not change when the points are moved rigidly.
-INVARIANT_METHODS = ("gander", "bookstein", "fitzgibbon", "geometric")
+INVARIANT_METHODS = ("gander", "bookstein", "fitzgibbon", "geometric", "taubin", "hyper", "sampson")
+
+#: The most accurate method on the benchmark (scripts/bench_fit.py), for users who measure.
+RECOMMENDED_METHOD = "sampson"
+
+#: Every closed-form fitter by name. The statistical ones always work in normalised coordinates.
+CLOSED_FORM_FITTERS = {**ALGEBRAIC_FITTERS, **STATISTICAL_FITTERS}
 
 #: Points whose spread is below this fraction of their distance from the origin
 #: cannot be fitted in raw coordinates: the quartic columns of the design matrix
@@ -68,6 +81,15 @@ class FitResult:
         0 for the closed-form methods.
     details : dict
         Method-specific extras (for the geometric fit: solver, initial method, cost).
+    covariance : ndarray (5, 5) or None
+        Estimated covariance of (cx, cy, a, b, angle) (order
+        :data:`visionfit.uncertainty.PARAMETERS`) for the geometric and sampson
+        fits: first-order (Gauss-Newton) covariance of the fit under isotropic
+        Gaussian noise on the points, with ``sigma`` estimated from the residuals
+        (see :mod:`visionfit.uncertainty`). None for the closed-form methods.
+    sigma : float
+        Estimated noise level ``sqrt(sum d_i^2 / (N - 5))``, d_i the orthogonal
+        distances; NaN when there is no covariance.
     """
 
     method: str
@@ -83,6 +105,13 @@ class FitResult:
     message: str = "closed-form solution"
     iterations: int = 0
     details: dict = field(default_factory=dict)
+    covariance: np.ndarray | None = None
+    sigma: float = math.nan
+
+    @property
+    def std_errors(self) -> dict | None:
+        """Standard errors ``{"cx", "cy", "a", "b", "angle": float}``, or None."""
+        return standard_errors(self.covariance)
 
     def to_dict(self) -> dict:
         """A JSON-ready summary (coordinates as plain floats)."""
@@ -107,6 +136,9 @@ class FitResult:
             out.update(self.ellipse.to_dict(), eccentricity=self.ellipse.eccentricity,
                        area=self.ellipse.area, perimeter=self.ellipse.perimeter)
         out.update({k: v for k, v in self.details.items() if isinstance(v, (str, int, float, bool))})
+        if self.covariance is not None:
+            out.update(sigma=_json_float(self.sigma), std_errors=self.std_errors,
+                       covariance=[[float(v) for v in row] for row in self.covariance])
         return out
 
 
@@ -164,8 +196,8 @@ def _offset_guard(method: str, centroid, radius) -> None:
 
 
 def _algebraic_fit(pts, method, normalize, centroid, radius) -> Conic:
-    fitter = ALGEBRAIC_FITTERS[method]
-    if normalize:
+    fitter = CLOSED_FORM_FITTERS[method]
+    if normalize or method in STATISTICAL_FITTERS:
         q = (pts - centroid) / radius
         conic = Conic.from_reference(fitter(q), centroid, radius)
     else:
@@ -201,32 +233,49 @@ def _result(method, pts, conic, normalized, ellipse=None, **extra) -> FitResult:
                      n_points=len(pts), normalized=normalized, **extra)
 
 
-def _geometric(pts, centroid, radius, *, init="fitzgibbon", solver="lm", normalize=True, **options):
-    if init not in ALGEBRAIC_FITTERS:
-        raise FitError(f"geometric: init must be one of {sorted(ALGEBRAIC_FITTERS)}, got {init!r}")
-    if solver not in SOLVERS:
-        raise FitError(f"geometric: solver must be one of {SOLVERS}, got {solver!r}")
+def _start_ellipse(method, pts, centroid, radius, init, normalize) -> tuple[Ellipse, str]:
+    """The starting ellipse and the method that gave it (init None: hyper, else fitzgibbon)."""
+    if init is None:
+        for name in ("hyper", "fitzgibbon"):
+            start = _algebraic_fit(pts, name, True, centroid, radius)
+            if start.kind == "ellipse":
+                return start.to_ellipse(), name
+    if init not in CLOSED_FORM_FITTERS:
+        raise FitError(f"{method}: init must be one of {sorted(CLOSED_FORM_FITTERS)}, got {init!r}")
     start = _algebraic_fit(pts, init, normalize, centroid, radius)
     if start.kind != "ellipse":
-        raise FitError(f"geometric: the initial {init} fit is a {start.kind}, not an ellipse; "
+        raise FitError(f"{method}: the initial {init} fit is a {start.kind}, not an ellipse; "
                        "start from fitzgibbon, which always gives one")
-    e0 = start.to_ellipse()
-    sol = fit_geometric_ellipse(pts, e0.center, e0.semi_axes, e0.angle, solver=solver, **options)
-    details = {"solver": solver, "init": init, "cost": sol.cost}
+    return start.to_ellipse(), init
+
+
+def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="lm", **options):
+    e0, init = _start_ellipse(method, pts, centroid, radius, init, normalize)
+    details = {"init": init}
+    if method == "geometric":
+        if solver not in SOLVERS:
+            raise FitError(f"geometric: solver must be one of {SOLVERS}, got {solver!r}")
+        sol = fit_geometric_ellipse(pts, e0.center, e0.semi_axes, e0.angle, solver=solver, **options)
+        details["solver"] = solver
+    else:
+        sol = fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle, **options)
+    details["cost"] = sol.cost
     common = dict(iterations=sol.iterations, status=sol.status, message=sol.message,
                   converged=sol.converged, details=details)
     if sol.status in ("unbounded", "degenerate"):
         details["last_center"] = [float(v) for v in sol.center]
         details["last_semi_axes"] = [float(v) for v in sol.semi_axes]
-        return FitResult(method="geometric", conic=None, kind="none", ellipse=None,
+        return FitResult(method=method, conic=None, kind="none", ellipse=None,
                          rms_algebraic=math.nan, rms_orthogonal=math.nan,
                          n_points=len(pts), normalized=normalize, **common)
     ellipse = Ellipse(sol.center, sol.semi_axes, sol.angle)
-    return _result("geometric", pts, ellipse.to_conic(), normalize, ellipse=ellipse, **common)
+    covariance, sigma = fit_covariance(ellipse, pts)
+    return _result(method, pts, ellipse.to_conic(), normalize, ellipse=ellipse,
+                   covariance=covariance, sigma=sigma, **common)
 
 
 def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **options) -> FitResult:
-    """Fit a conic or ellipse to 2-D points with one of the study's six methods.
+    """Fit a conic or ellipse to 2-D points with any of :data:`METHODS`.
 
     Parameters
     ----------
@@ -244,17 +293,29 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
           Invariant, always an ellipse.
         - ``"geometric"``: min sum of squared orthogonal distances (Levenberg-Marquardt
           or Gauss-Newton, O(N) per iteration). Invariant, always an ellipse or a
-          status saying there is no finite one.
+          status saying there is no finite one. Reports ``covariance``.
+        - ``"taubin"``: min ||D a||^2 / sum ||grad (d_i . a)||^2 (Taubin 1991).
+          Invariant, any conic.
+        - ``"hyper"``: HyperLS, Kanatani and Rangarajan's hyper least squares
+          (2011): Taubin's normalisation plus the terms that cancel the
+          second-order bias. Invariant, any conic.
+        - ``"sampson"``: min sum of squared Sampson distances by Levenberg-Marquardt
+          over (cx, cy, a, b, angle), started from hyper (fitzgibbon when hyper is
+          not an ellipse). Invariant, always an ellipse or a status saying there is
+          no finite one. Reports ``covariance``. See :data:`RECOMMENDED_METHOD`.
     normalize : bool, optional
         For the algebraic methods: centre the points on their centroid and scale
         them to unit RMS radius, fit, and map the conic back. Off by default, so
         that paton and rosin show the dependence on coordinates the study is about.
-        The geometric fit always computes in normalised coordinates; for it this
-        option applies to its initial algebraic fit (default True there, False elsewhere).
+        Taubin, hyper, sampson and geometric always compute in normalised
+        coordinates (they are invariant, so only rounding would differ); for the
+        geometric and sampson fits this option applies to an explicit ``init``
+        fit (default True there, False elsewhere).
     **options
-        For ``"geometric"``: ``init`` (algebraic method for the start, default
+        For ``"geometric"``: ``init`` (closed-form method for the start, default
         "fitzgibbon"), ``solver`` ("lm" or "gn"), ``xtol``, ``ftol``, ``max_iter``,
-        ``max_axis_ratio``.
+        ``max_axis_ratio``. For ``"sampson"``: the same but ``solver``; ``init``
+        defaults to hyper, falling back to fitzgibbon.
 
     Returns
     -------
@@ -283,11 +344,11 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     pts = as_points(points)
     centroid, radius = check_fittable(pts)
-    if method == "geometric":
+    if method in _ITERATIVE_OPTIONS:
         normalize = True if normalize is None else bool(normalize)
-        options = _checked(options)
+        options = _checked(method, options)
         with _numerical_failures_as_fit_errors(method):
-            return _geometric(pts, centroid, radius, normalize=normalize, **options)
+            return _iterative(method, pts, centroid, radius, normalize=normalize, **options)
     if options:
         raise FitError(f"{method}: unexpected options {sorted(options)}")
     normalize = bool(normalize)
@@ -312,11 +373,15 @@ def _numerical_failures_as_fit_errors(method: str):
         raise FitError(f"{method}: the fit failed numerically for these points ({exc})") from None
 
 
-_GEOMETRIC_OPTIONS = {"init", "solver", "xtol", "ftol", "max_iter", "max_axis_ratio"}
+_ITERATIVE_OPTIONS = {
+    "geometric": {"init", "solver", "xtol", "ftol", "max_iter", "max_axis_ratio"},
+    "sampson": {"init", "xtol", "ftol", "max_iter", "max_axis_ratio"},
+}
+_DEFAULT_INIT = {"geometric": "fitzgibbon", "sampson": None}
 
 
-def _checked(options: dict) -> dict:
-    unknown = set(options) - _GEOMETRIC_OPTIONS
+def _checked(method: str, options: dict) -> dict:
+    unknown = set(options) - _ITERATIVE_OPTIONS[method]
     if unknown:
-        raise FitError(f"geometric: unexpected options {sorted(unknown)}")
-    return options
+        raise FitError(f"{method}: unexpected options {sorted(unknown)}")
+    return {"init": _DEFAULT_INIT[method], **options}

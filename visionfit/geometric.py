@@ -67,6 +67,22 @@ def _cost(points, p, t) -> float:
     return float(np.sum(res * res))
 
 
+def parameter_jacobian(p, t, local):
+    """Derivatives of the frame residuals ``r_i = Q^T (x_i - z) - (a cos t_i, b sin t_i)``.
+
+    Returns ``(j1, j2, J0, J1)``: the t_i-column ``(j1_i, j2_i)`` of point i and
+    its (N, 5) rows ``J0``, ``J1`` for p = (z1, z2, a, b, alpha); ``local`` is
+    ``Q^T (x_i - z)``.
+    """
+    _, _, a, b, alpha = p
+    n = len(t)
+    ct, st = np.cos(t), np.sin(t)
+    c, s = math.cos(alpha), math.sin(alpha)
+    J0 = np.column_stack([np.full(n, -c), np.full(n, -s), -ct, np.zeros(n), local[:, 1]])
+    J1 = np.column_stack([np.full(n, s), np.full(n, -c), np.zeros(n), -st, -local[:, 0]])
+    return a * st, -b * ct, J0, J1
+
+
 def _step(points, p, t, lam):
     """One damped Gauss-Newton step (lam = 0: plain Gauss-Newton).
 
@@ -75,14 +91,8 @@ def _step(points, p, t, lam):
     the projected rows form the reduced least-squares problem for dp, solved
     by QR. Returns (dp, dt, predicted cost of the linear model, gradient).
     """
-    _, _, a, b, alpha = p
     res, local = _residuals(points, p, t)
-    n = len(points)
-    ct, st = np.cos(t), np.sin(t)
-    c, s = math.cos(alpha), math.sin(alpha)
-    j1, j2 = a * st, -b * ct
-    J0 = np.column_stack([np.full(n, -c), np.full(n, -s), -ct, np.zeros(n), local[:, 1]])
-    J1 = np.column_stack([np.full(n, s), np.full(n, -c), np.zeros(n), -st, -local[:, 0]])
+    j1, j2, J0, J1 = parameter_jacobian(p, t, local)
     mu2 = lam * (j1 * j1 + j2 * j2)
     vv = j1 * j1 + j2 * j2 + mu2
     vJ = j1[:, None] * J0 + j2[:, None] * J1

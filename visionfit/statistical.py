@@ -1,0 +1,159 @@
+"""Statistically motivated algebraic fits: Taubin and HyperLS.
+
+Both solve a generalised eigenproblem ``M theta = lambda N theta`` in Kanatani's
+notation (K. Kanatani, Y. Sugaya, Y. Kanazawa, *Ellipse Fitting for Computer
+Vision*, Morgan & Claypool 2016, chapter 2): each point gives the vector
+``xi = (x^2, 2xy, y^2, 2 f0 x, 2 f0 y, f0^2)``, ``M = (1/n) sum xi xi^T`` and
+``V0[xi] = (d xi/dx)(d xi/dx)^T + (d xi/dy)(d xi/dy)^T`` is the normalised
+first-order covariance of xi under isotropic noise. The conic is
+``(xi, theta) = 0``, i.e. ``a = (th1, 2 th2, th3, 2 th4, 2 th5, th6)`` in the
+project's coefficient order (with f0 = 1).
+
+- **Taubin** (G. Taubin, IEEE PAMI 13(11), 1991): ``N = (1/n) sum V0[xi]``,
+  the gradient-weighted normalisation. Invariant under similarities, not
+  guaranteed to give an ellipse.
+- **HyperLS** (K. Kanatani and P. Rangarajan, "Hyper least squares fitting of
+  circles and ellipses", Computational Statistics & Data Analysis 55(6),
+  2197-2208, 2011): ``N`` adds the terms that cancel the second-order bias::
+
+      N = (1/n) sum (V0[xi_a] + 2 S[xi_a e^T])
+          - (1/n^2) sum ((xi_a, M5^- xi_a) V0[xi_a] + 2 S[V0[xi_a] M5^- xi_a xi_a^T])
+
+  with ``e = (1, 0, 1, 0, 0, 0)`` (the expectation of the second-order noise
+  term of xi, divided by sigma^2), ``S[A] = (A + A^T)/2`` and ``M5^-`` the
+  rank-5 truncated pseudo-inverse of M. N is not definite; theta is the
+  eigenvector for the smallest ``|lambda|``.
+
+Numerics: the points are always centred and scaled to unit RMS radius first
+(f0 = 1 there; both fits are similarity invariant, so only rounding changes).
+M is never formed: with the triangular factor ``R`` of the stacked xi and its
+SVD ``R / sqrt(n) = U S V^T``, the pencil becomes the symmetric 6x6 problem
+``S^-1 V^T N V S^-1 w = mu w`` (mu = 1/lambda), theta = V S^-1 w for the
+largest ``|mu|``; ``M5^-`` is ``V5 S5^-2 V5^T`` from the same SVD.
+
+Everything here works on stacks of padded point sets (shape (K, n, 2) with a
+(K, n) mask of real points) so that :func:`visionfit.fit_many` runs thousands
+of fits at once; a single fit is a stack of one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: theta (Kanatani's xi space, f0 = 1) to the coefficients (A, B, C, D, E, F).
+XI_TO_COEFFS = np.array([1.0, 2.0, 1.0, 2.0, 2.0, 1.0])
+
+_E = np.array([1.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+
+#: Singular values of the xi matrix below this fraction of the largest are clipped
+#: (exact, noise-free points make the smallest one vanish).
+_SV_FLOOR = 1e-14
+
+
+def xi_vectors(q: np.ndarray, mask: np.ndarray):
+    """xi and its derivatives d xi/dx, d xi/dy, each (K, n, 6), zero on padding."""
+    x, y = q[..., 0], q[..., 1]
+    m = mask.astype(float)
+    one, zero = m, np.zeros_like(x)
+    xi = np.stack([x * x, 2 * x * y, y * y, 2 * x, 2 * y, one], axis=-1) * m[..., None]
+    dx = np.stack([2 * x, 2 * y, zero, 2 * one, zero, zero], axis=-1) * m[..., None]
+    dy = np.stack([zero, 2 * x, 2 * y, zero, 2 * one, zero], axis=-1) * m[..., None]
+    return xi, dx, dy
+
+
+def _sym(A):
+    return (A + np.swapaxes(A, -1, -2)) / 2
+
+
+def _gram(A, B=None, weights=None):
+    """Stacked ``sum_a w_a A_a B_a^T`` for (K, n, 6) arrays."""
+    B = A if B is None else B
+    if weights is not None:
+        A = A * weights[..., None]
+    return np.swapaxes(A, -1, -2) @ B
+
+
+def taubin_matrix(dx, dy, counts):
+    """``N = (1/n) sum V0[xi]``."""
+    return (_gram(dx) + _gram(dy)) / counts[:, None, None]
+
+
+def hyper_matrix(xi, dx, dy, counts, V, s):
+    """HyperLS's N (see the module docstring), from the SVD ``R/sqrt(n) = U diag(s) V^T``."""
+    n = counts[:, None, None]
+    V5 = V[:, :, :5]
+    M5 = (V5 / s[:, None, :5] ** 2) @ np.swapaxes(V5, -1, -2)
+    m = xi @ M5                                   # rows M5^- xi_a (M5 symmetric)
+    lev = np.sum(m * xi, axis=-1)                 # (xi_a, M5^- xi_a)
+    first = _gram(dx) + _gram(dy) + 2 * _sym(np.sum(xi, axis=1)[:, :, None] * _E[None, None, :])
+    # V0[xi] M5^- xi xi^T = dx (dx . m) xi^T + dy (dy . m) xi^T
+    cross = _gram(dx, xi, np.sum(dx * m, axis=-1)) + _gram(dy, xi, np.sum(dy * m, axis=-1))
+    second = _gram(dx, weights=lev) + _gram(dy, weights=lev) + 2 * _sym(cross)
+    return first / n - second / n**2
+
+
+def xi_svd(xi, counts):
+    """``V`` and ``s`` of ``R / sqrt(n) = U diag(s) V^T``, R the QR factor of the stacked xi.
+
+    Householder QR then a 6x6 SVD: M = V diag(s^2) V^T is never formed. The
+    singular values are floored at a tiny fraction of the largest, so exact
+    (noise-free) points keep a finite, dominant direction.
+    """
+    R = np.linalg.qr(xi, mode="r")
+    _, s, Vt = np.linalg.svd(R / np.sqrt(counts)[:, None, None])
+    return np.swapaxes(Vt, -1, -2), np.maximum(s, _SV_FLOOR * s[:, :1])
+
+
+def solve_pencil(V, s, N):
+    """Unit theta (K, 6) of ``M theta = lambda N theta`` for the smallest |lambda|."""
+    T = V / s[:, None, :]                          # V S^-1
+    K = _sym(np.swapaxes(T, -1, -2) @ N @ T)
+    mu, w = np.linalg.eigh(K)
+    pick = np.where(np.abs(mu[:, -1]) >= np.abs(mu[:, 0]), 5, 0)
+    w = np.take_along_axis(w, pick[:, None, None], axis=2)[..., 0]
+    theta = np.einsum("kij,kj->ki", T, w)
+    return theta / np.linalg.norm(theta, axis=1, keepdims=True)
+
+
+def fit_stack(q, mask, method: str) -> np.ndarray:
+    """Coefficients (K, 6) of the "taubin" or "hyper" fit to each padded, normalised set."""
+    counts = mask.sum(axis=1).astype(float)
+    xi, dx, dy = xi_vectors(q, mask)
+    V, s = xi_svd(xi, counts)
+    if method == "taubin":
+        N = taubin_matrix(dx, dy, counts)
+    else:
+        N = hyper_matrix(xi, dx, dy, counts, V, s)
+    return solve_pencil(V, s, N) * XI_TO_COEFFS
+
+
+def fit_taubin(q: np.ndarray) -> np.ndarray:
+    """Taubin's fit to one normalised (N, 2) point set; coefficients in q's frame.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    >>> a = fit_taubin(np.column_stack([2 * np.cos(t), np.sin(t)]))
+    >>> np.round(a / a[0], 6) + 0.0
+    array([ 1.,  0.,  4.,  0.,  0., -4.])
+    """
+    return fit_stack(q[None], np.ones((1, len(q)), bool), "taubin")[0]
+
+
+def fit_hyper(q: np.ndarray) -> np.ndarray:
+    """HyperLS (Kanatani and Rangarajan 2011) on one normalised point set.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    >>> a = fit_hyper(np.column_stack([2 * np.cos(t), np.sin(t)]))
+    >>> np.round(a / a[0], 6) + 0.0
+    array([ 1.,  0.,  4.,  0.,  0., -4.])
+    """
+    return fit_stack(q[None], np.ones((1, len(q)), bool), "hyper")[0]
+
+
+#: The fits here, by name; each takes points already centred and scaled to unit RMS radius.
+STATISTICAL_FITTERS = {"taubin": fit_taubin, "hyper": fit_hyper}
