@@ -20,6 +20,7 @@ from .points import (
     translate,
 )
 from .uncertainty import PARAMETERS, kcr_bound
+from .batch import fit_many
 
 __version__ = "0.1.0"
 
@@ -42,6 +43,7 @@ __all__ = [
     "VisionfitError",
     "ellipse_points",
     "fit",
+    "fit_many",
     "kcr_bound",
     "load_points",
     "perturb",

@@ -42,8 +42,12 @@ def _least_squares_qr(M: np.ndarray, rhs: np.ndarray, method: str) -> np.ndarray
 
 
 def fit_paton(points: np.ndarray) -> np.ndarray:
-    """Minimise ||D a|| subject to ||a|| = 1: the last right singular vector of D."""
-    _, _, vt = np.linalg.svd(design_matrix(points), full_matrices=False)
+    """Minimise ||D a|| subject to ||a|| = 1: the last right singular vector of D.
+
+    With exactly five points D is 5 x 6 and its null vector is the sixth right
+    singular vector, so the full V is needed then.
+    """
+    _, _, vt = np.linalg.svd(design_matrix(points), full_matrices=len(points) < 6)
     return vt[-1]
 
 

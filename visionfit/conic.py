@@ -104,6 +104,14 @@ class Conic:
         conic._reference = ref / np.linalg.norm(ref)
         return conic
 
+    @classmethod
+    def _trusted(cls, coeffs: np.ndarray, origin, scale: float, reference: np.ndarray) -> "Conic":
+        """A conic from already validated parts (batch fits): finite, read-only
+        coefficients, a positive scale and the unit-norm reference coefficients; no checks."""
+        conic = object.__new__(cls)
+        conic.coeffs, conic.origin, conic.scale, conic._reference = coeffs, origin, scale, reference
+        return conic
+
     def __repr__(self) -> str:
         A, B, C, D, E, F = self.coeffs
         return f"Conic(A={A:.6g}, B={B:.6g}, C={C:.6g}, D={D:.6g}, E={E:.6g}, F={F:.6g}; {self.kind})"

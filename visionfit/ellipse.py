@@ -60,6 +60,15 @@ class Ellipse:
         object.__setattr__(self, "semi_axes", (p, q))
         object.__setattr__(self, "angle", wrap_angle(angle))
 
+    @classmethod
+    def _trusted(cls, center: tuple, semi_axes: tuple, angle: float) -> "Ellipse":
+        """An ellipse from canonical float parameters (a >= b > 0, angle in [0, pi)); no checks."""
+        e = object.__new__(cls)
+        object.__setattr__(e, "center", center)
+        object.__setattr__(e, "semi_axes", semi_axes)
+        object.__setattr__(e, "angle", angle)
+        return e
+
     # --- scalar properties --------------------------------------------------------
     @property
     def a(self) -> float:
@@ -190,7 +199,10 @@ def foot_points_local(local, p, q):
 
 
 def _closest_on_canonical(u, v, a, b):
-    """Foot points on x^2/a^2 + y^2/b^2 = 1 for points (u, v) in the first quadrant, a >= b."""
+    """Foot points on x^2/a^2 + y^2/b^2 = 1 for points (u, v) in the first quadrant, a >= b.
+
+    a and b are scalars or arrays with one value per point.
+    """
     n = u.shape[0]
     foot = np.zeros((n, 2))
     on_axis = v <= 0
@@ -201,6 +213,8 @@ def _closest_on_canonical(u, v, a, b):
 
     general = ~on_axis
     uu, vv = u[general], v[general]
+    if np.ndim(a):
+        a, b = a[general], b[general]
     z0, z1 = uu / a, vv / b
     r0 = (a / b) ** 2
     gap = (a - b) * (a + b) / (b * b)
@@ -223,11 +237,12 @@ def _secular_root(n0, z1, gap, g):
     w = np.maximum(z1, n0 - gap)
     w = np.where(g > 0, np.maximum(w, np.hypot(n0 / (gap + 1), z1)), w)
     active = g != 0
+    gaps = np.broadcast_to(gap, w.shape)
     for _ in range(_NEWTON_STEPS):
-        wa, na, za = w[active], n0[active], z1[active]
-        p0, p1 = na / (wa + gap), za / wa
+        wa, na, za, ga = w[active], n0[active], z1[active], gaps[active]
+        p0, p1 = na / (wa + ga), za / wa
         f = p0 * p0 + p1 * p1 - 1.0
-        df = -2.0 * (p0 * p0 / (wa + gap) + p1 * p1 / wa)
+        df = -2.0 * (p0 * p0 / (wa + ga) + p1 * p1 / wa)
         step = np.maximum(-f / df, 0.0)
         w[active] = wa + step
         done = step <= 1e-16 * wa

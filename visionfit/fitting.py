@@ -12,7 +12,8 @@ from .algebraic import ALGEBRAIC_FITTERS, design_matrix
 from .conic import Conic
 from .ellipse import Ellipse
 from .errors import ConicError, FitError
-from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius
+from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
+from .jeffreys import fit_jeffreys_ellipse
 from .sampson import fit_sampson_ellipse
 from .statistical import STATISTICAL_FITTERS
 from .uncertainty import fit_covariance, standard_errors
@@ -21,10 +22,11 @@ from .uncertainty import fit_covariance, standard_errors
 STUDY_METHODS = ("paton", "rosin", "gander", "bookstein", "fitzgibbon", "geometric")
 
 #: Every method: the study's six, then the statistically motivated ones.
-METHODS = STUDY_METHODS + ("taubin", "hyper", "sampson")
+METHODS = STUDY_METHODS + ("taubin", "hyper", "sampson", "jeffreys")
 
 #: Methods whose answer does not change when the points are moved rigidly.
-INVARIANT_METHODS = ("gander", "bookstein", "fitzgibbon", "geometric", "taubin", "hyper", "sampson")
+INVARIANT_METHODS = ("gander", "bookstein", "fitzgibbon", "geometric", "taubin", "hyper", "sampson",
+                     "jeffreys")
 
 #: The most accurate method on the benchmark (scripts/bench_fit.py), for users who measure.
 RECOMMENDED_METHOD = "sampson"
@@ -223,13 +225,14 @@ def _rms_orthogonal(pts, conic) -> float:
     return math.nan
 
 
-def _result(method, pts, conic, normalized, ellipse=None, **extra) -> FitResult:
+def _result(method, pts, conic, normalized, ellipse=None, rms_orthogonal=None, **extra) -> FitResult:
     kind = conic.kind
     if ellipse is None and kind == "ellipse":
         ellipse = conic.to_ellipse()
+    if rms_orthogonal is None:
+        rms_orthogonal = _rms_orthogonal(pts, conic)
     return FitResult(method=method, conic=conic, kind=kind, ellipse=ellipse,
-                     rms_algebraic=_rms_algebraic(pts, conic),
-                     rms_orthogonal=_rms_orthogonal(pts, conic),
+                     rms_algebraic=_rms_algebraic(pts, conic), rms_orthogonal=rms_orthogonal,
                      n_points=len(pts), normalized=normalized, **extra)
 
 
@@ -257,8 +260,12 @@ def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="l
             raise FitError(f"geometric: solver must be one of {SOLVERS}, got {solver!r}")
         sol = fit_geometric_ellipse(pts, e0.center, e0.semi_axes, e0.angle, solver=solver, **options)
         details["solver"] = solver
-    else:
+    elif method == "sampson":
         sol = fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle, **options)
+    else:
+        sol = fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle)
+        if sol.status not in ("unbounded", "degenerate"):
+            sol = fit_jeffreys_ellipse(pts, sol.center, sol.semi_axes, sol.angle, **options)
     details["cost"] = sol.cost
     common = dict(iterations=sol.iterations, status=sol.status, message=sol.message,
                   converged=sol.converged, details=details)
@@ -269,9 +276,13 @@ def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="l
                          rms_algebraic=math.nan, rms_orthogonal=math.nan,
                          n_points=len(pts), normalized=normalize, **common)
     ellipse = Ellipse(sol.center, sol.semi_axes, sol.angle)
-    covariance, sigma = fit_covariance(ellipse, pts)
+    feet = None
+    if method == "geometric":   # the solver's own feet: no second foot-point solve
+        feet = (solution_parameters(sol, ellipse), sol.cost)
+    covariance, sigma, rss = fit_covariance(ellipse, pts, feet)
     return _result(method, pts, ellipse.to_conic(), normalize, ellipse=ellipse,
-                   covariance=covariance, sigma=sigma, **common)
+                   rms_orthogonal=math.sqrt(rss / len(pts)), covariance=covariance, sigma=sigma,
+                   **common)
 
 
 def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **options) -> FitResult:
@@ -302,7 +313,11 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         - ``"sampson"``: min sum of squared Sampson distances by Levenberg-Marquardt
           over (cx, cy, a, b, angle), started from hyper (fitzgibbon when hyper is
           not an ellipse). Invariant, always an ellipse or a status saying there is
-          no finite one. Reports ``covariance``. See :data:`RECOMMENDED_METHOD`.
+          no finite one. Reports ``covariance``.
+        - ``"jeffreys"``: the orthogonal-distance fit penalised by the Jeffreys
+          prior (Firth's bias-reduced maximum likelihood, :mod:`visionfit.jeffreys`),
+          started from sampson. Invariant, always an ellipse; the most accurate on
+          short noisy arcs. Reports ``covariance``. See :data:`RECOMMENDED_METHOD`.
     normalize : bool, optional
         For the algebraic methods: centre the points on their centroid and scale
         them to unit RMS radius, fit, and map the conic back. Off by default, so
@@ -315,7 +330,9 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         For ``"geometric"``: ``init`` (closed-form method for the start, default
         "fitzgibbon"), ``solver`` ("lm" or "gn"), ``xtol``, ``ftol``, ``max_iter``,
         ``max_axis_ratio``. For ``"sampson"``: the same but ``solver``; ``init``
-        defaults to hyper, falling back to fitzgibbon.
+        defaults to hyper, falling back to fitzgibbon. For ``"jeffreys"``: ``init``
+        (for its sampson start), ``xtol``, ``max_iter``, ``sigma`` (noise level;
+        default estimated from the start's residuals).
 
     Returns
     -------
@@ -376,8 +393,9 @@ def _numerical_failures_as_fit_errors(method: str):
 _ITERATIVE_OPTIONS = {
     "geometric": {"init", "solver", "xtol", "ftol", "max_iter", "max_axis_ratio"},
     "sampson": {"init", "xtol", "ftol", "max_iter", "max_axis_ratio"},
+    "jeffreys": {"init", "xtol", "max_iter", "sigma"},
 }
-_DEFAULT_INIT = {"geometric": "fitzgibbon", "sampson": None}
+_DEFAULT_INIT = {"geometric": "fitzgibbon", "sampson": None, "jeffreys": None}
 
 
 def _checked(method: str, options: dict) -> dict:

@@ -39,7 +39,7 @@ class GeometricSolution:
     center: tuple[float, float]
     semi_axes: tuple[float, float]
     angle: float
-    t: np.ndarray
+    t: np.ndarray          # foot parameters on (center, semi_axes, angle) as returned
     iterations: int
     status: str
     message: str
@@ -83,37 +83,97 @@ def parameter_jacobian(p, t, local):
     return a * st, -b * ct, J0, J1
 
 
+_QR_CHUNK = 1 << 14
+
+#: Largest diagonal ratio of the Cholesky factor for which it replaces QR in a step.
+_CHOLESKY_COND = 1e4
+
+
+def tall_qr_r(A: np.ndarray) -> np.ndarray:
+    """R of ``A = QR`` for a tall, narrow A: Householder QR of row blocks, then
+    of their stacked R factors (same R up to row signs; cache-sized blocks)."""
+    if len(A) <= 2 * _QR_CHUNK:
+        return np.linalg.qr(A, mode="r")
+    parts = [np.linalg.qr(A[i:i + _QR_CHUNK], mode="r") for i in range(0, len(A), _QR_CHUNK)]
+    return np.linalg.qr(np.vstack(parts), mode="r")
+
+
+def step_factor(A: np.ndarray) -> np.ndarray:
+    """Triangular R with ``R^T R = A^T A`` for the reduced step problem ``[J | r]``.
+
+    The Cholesky factor of the 6x6 cross-product matrix when the 5x5 part is
+    well conditioned (diagonal ratio below ``_CHOLESKY_COND``: its relative
+    error is then below about eps * 1e8, ample for a step that is accepted
+    on the exact cost); Householder QR (:func:`tall_qr_r`) otherwise, so
+    nearly singular problems (ellipses running off to infinity) keep QR's accuracy.
+    """
+    G = A.T @ A
+    try:
+        L = np.linalg.cholesky(G[:5, :5])
+    except np.linalg.LinAlgError:
+        return tall_qr_r(A)
+    d = np.abs(np.diag(L))
+    if not d.min() > d.max() / _CHOLESKY_COND:
+        return tall_qr_r(A)
+    R = np.zeros((6, 6))
+    R[:5, :5] = L.T
+    R[:5, 5] = np.linalg.solve(L, G[:5, 5])
+    R[5, 5] = math.sqrt(max(G[5, 5] - float(R[:5, 5] @ R[:5, 5]), 0.0))
+    return R
+
+
 def _step(points, p, t, lam):
     """One damped Gauss-Newton step (lam = 0: plain Gauss-Newton).
 
-    Per point, the rows ``[j_t | J_p]`` (and, when damped, ``[mu_i | 0]``) are
-    projected orthogonally to the t-column j_t, which eliminates dt_i exactly;
-    the projected rows form the reduced least-squares problem for dp, solved
-    by QR. Returns (dp, dt, predicted cost of the linear model, gradient).
+    Per point, the rows ``[J_p | j_t]`` of its two residuals (and, when damped,
+    the row ``[0 | mu_i]``) are projected orthogonally to the t-column
+    ``c_i = (j1, j2, mu_i)``, which eliminates dt_i exactly. In the orthonormal
+    basis of that complement the projection is two rows per point: along the
+    curve normal ``(-j2, j1, 0) / |j|`` (the only one when undamped) and along
+    ``(j1 mu, j2 mu, -|j|^2) / (|j| |c|)``. These rows (built directly from the
+    parametric derivatives of :func:`parameter_jacobian`), with the Marquardt
+    damping rows of p, form the reduced least-squares problem for dp, solved
+    through their triangular factor (:func:`step_factor`). Returns (dp, dt, predicted cost of the linear
+    model, gradient).
     """
+    _, _, a, b, alpha = p
     res, local = _residuals(points, p, t)
-    j1, j2, J0, J1 = parameter_jacobian(p, t, local)
-    mu2 = lam * (j1 * j1 + j2 * j2)
-    vv = j1 * j1 + j2 * j2 + mu2
-    vJ = j1[:, None] * J0 + j2[:, None] * J1
-    ve = j1 * res[:, 0] + j2 * res[:, 1]
-    w, q = vJ / vv[:, None], ve / vv
-    blocks = [
-        np.column_stack([J0 - j1[:, None] * w, res[:, 0] - j1 * q]),
-        np.column_stack([J1 - j2[:, None] * w, res[:, 1] - j2 * q]),
-    ]
+    n = len(t)
+    ct, st = np.cos(t), np.sin(t)
+    c, s = math.cos(alpha), math.sin(alpha)
+    j1, j2 = a * st, -b * ct
+    jn = np.hypot(j1, j2)
+    n1, n2 = -j2 / jn, j1 / jn                       # unit normal, frame coordinates
+    l0, l1 = local[:, 0], local[:, 1]
+    rows = 2 * n + 5 if lam > 0 else n
+    A = np.zeros((rows, 6), order="F")
+    # normal rows: n1 * J0 + n2 * J1, with J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0)
+    A[:n, 0] = n2 * s - n1 * c
+    A[:n, 1] = -n1 * s - n2 * c
+    A[:n, 2] = -n1 * ct
+    A[:n, 3] = -n2 * st
+    A[:n, 4] = n1 * l1 - n2 * l0
+    A[:n, 5] = n1 * res[:, 0] + n2 * res[:, 1]
+    # tangent combination j1 * J0 + j2 * J1 (and its residual), per unit |j|
+    T = np.empty((n, 6))
+    T[:, 0] = (j2 * s - j1 * c) / jn
+    T[:, 1] = (-j1 * s - j2 * c) / jn
+    T[:, 2] = -j1 * ct / jn
+    T[:, 3] = -j2 * st / jn
+    T[:, 4] = (j1 * l1 - j2 * l0) / jn
+    T[:, 5] = (j1 * res[:, 0] + j2 * res[:, 1]) / jn
     if lam > 0:
-        mu = np.sqrt(mu2)
-        blocks.append(np.column_stack([-mu[:, None] * w, -mu * q]))
-        col = np.sqrt(np.sum(J0 * J0, axis=0) + np.sum(J1 * J1, axis=0))
-        blocks.append(np.column_stack([np.diag(math.sqrt(lam) * col), np.zeros(5)]))
-    R = np.linalg.qr(np.vstack(blocks), mode="r")
+        A[n:2 * n] = T * math.sqrt(lam / (1 + lam))
+        col = np.sqrt([n, n, float(ct @ ct), float(st @ st), float(l0 @ l0 + l1 @ l1)])
+        A[2 * n:, :5] = np.diag(math.sqrt(lam) * col)
+    R = step_factor(A)
     dp = np.linalg.lstsq(R[:5, :5], -R[:5, 5], rcond=None)[0]
-    dt = -(vJ @ dp + ve) / vv
-    lin0 = res[:, 0] + j1 * dt + J0 @ dp
-    lin1 = res[:, 1] + j2 * dt + J1 @ dp
-    grad = np.concatenate([J0.T @ res[:, 0] + J1.T @ res[:, 1], j1 * res[:, 0] + j2 * res[:, 1]])
-    return dp, dt, float(np.sum(lin0 * lin0 + lin1 * lin1)), grad
+    tangential = T[:, :5] @ dp + T[:, 5]
+    dt = -tangential / (jn * (1 + lam))
+    normal = A[:n, :5] @ dp + A[:n, 5]
+    predicted = float(normal @ normal) + float(tangential @ tangential) * (lam / (1 + lam)) ** 2
+    grad = np.concatenate([A[:n, :5].T @ A[:n, 5] + T[:, :5].T @ T[:, 5], T[:, 5] * jn])
+    return dp, dt, predicted, grad
 
 
 def _start(points, center, semi_axes, angle):
@@ -124,12 +184,58 @@ def _start(points, center, semi_axes, angle):
     return p, t
 
 
-def _foot_parameters(points, p):
-    """The t_i of the exact nearest points of the ellipse p (variable projection)."""
+def _foot_parameters(points, p, t0=None):
+    """The t_i of the exact nearest points of the ellipse p (variable projection).
+
+    From a warm start t0 (the previous iterate), Newton's method on the
+    orthogonality condition ``f(t) = u1 a sin t - u2 b cos t - (a^2 - b^2) sin t cos t``
+    converges in a few steps. A point's nearest foot lies in the point's own
+    quadrant of the ellipse frame, where f has exactly one root; a Newton
+    result that converged there is that foot. The others (and all of them
+    without t0) go to the closed-form-bracketed solver of :mod:`visionfit.ellipse`.
+    """
     zx, zy, a, b, alpha = p
     local = (points - np.array([zx, zy])) @ _rotation(alpha)
-    foot = foot_points_local(local, abs(a), abs(b))
-    return np.arctan2(foot[:, 1] / b, foot[:, 0] / a)
+    t = np.empty(len(local))
+    todo = np.ones(len(local), bool)
+    if t0 is not None:
+        t, done = _foot_newton(local, a, b, np.array(t0, dtype=float))
+        todo = ~done
+    if np.any(todo):
+        foot = foot_points_local(local[todo], abs(a), abs(b))
+        t[todo] = np.arctan2(foot[:, 1] / b, foot[:, 0] / a)
+    return t
+
+
+_FOOT_NEWTON_STEPS = 8
+
+
+def _foot_newton(local, a, b, t):
+    """Newton on f(t) from t; returns (t, converged in the point's own quadrant)."""
+    u1, u2 = local[:, 0] * a, local[:, 1] * b
+    gap = a * a - b * b
+    tol = 1e-13 * (np.abs(u1) + np.abs(u2) + abs(gap))
+    for _ in range(_FOOT_NEWTON_STEPS):
+        c, s = np.cos(t), np.sin(t)
+        f = u1 * s - u2 * c - gap * s * c
+        df = u1 * c + u2 * s - gap * (c * c - s * s)
+        converged = (np.abs(f) <= tol) & (df > 0)
+        if np.all(converged):
+            break
+        t = t - f / np.where(df > 0, df, np.inf)
+    same_quadrant = (u1 * c > 0) & (u2 * s > 0)
+    return t, converged & same_quadrant
+
+
+def solution_parameters(sol: "GeometricSolution", ellipse) -> np.ndarray:
+    """The solver's foot parameters t_i re-expressed on ``ellipse`` (canonical
+    a >= b and angle, which may swap the solver's axes or flip their signs)."""
+    a, b = sol.semi_axes
+    c, s = math.cos(sol.angle), math.sin(sol.angle)
+    x, y = a * np.cos(sol.t), b * np.sin(sol.t)
+    model = np.column_stack([c * x - s * y + sol.center[0], s * x + c * y + sol.center[1]])
+    local = ellipse.to_local(model)
+    return np.arctan2(local[:, 1] / ellipse.b, local[:, 0] / ellipse.a)
 
 
 def _no_descent(grad, gtol=1e-6):
@@ -200,7 +306,7 @@ def fit_geometric_ellipse(
     extent = float(np.max(np.hypot(q[:, 0], q[:, 1])))
     p, t = _start(q, (np.asarray(center) - centroid) / scale, np.asarray(semi_axes) / scale, angle)
     initial_cost = _cost(q, p, t)
-    t = _foot_parameters(q, p)
+    t = _foot_parameters(q, p, t)
     cost = _cost(q, p, t)
     axis_history = []
     lam, nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
@@ -210,7 +316,7 @@ def fit_geometric_ellipse(
         iterations += 1
         dp, dt, predicted, grad = _step(q, p, t, lam)
         new_p = p + dp
-        new_t = _foot_parameters(q, new_p) if min(abs(new_p[2]), abs(new_p[3])) > 0 else t + dt
+        new_t = _foot_parameters(q, new_p, t + dt) if min(abs(new_p[2]), abs(new_p[3])) > 0 else t + dt
         new_cost = _cost(q, new_p, new_t)
         small = np.all(np.abs(dp) <= xtol * (1 + np.abs(p))) and np.max(np.abs(dt)) <= xtol
         if solver == "lm" and not new_cost <= cost:
@@ -246,6 +352,10 @@ def fit_geometric_ellipse(
     if status == "converged" and not cost < initial_cost * (1 + 1e-12) + 1e-300:
         status, message = "stalled", "the fit did not lower the cost of its starting ellipse"
     zx, zy, a, b, alpha = p
+    if a < 0:                       # a cos t = |a| cos(pi - t), sin unchanged
+        t = math.pi - t
+    if b < 0:                       # b sin t = |b| sin(-t), cos unchanged
+        t = -t
     return GeometricSolution(
         center=(float(zx * scale + centroid[0]), float(zy * scale + centroid[1])),
         semi_axes=(abs(float(a)) * scale, abs(float(b)) * scale),

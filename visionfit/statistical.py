@@ -127,6 +127,17 @@ def fit_stack(q, mask, method: str) -> np.ndarray:
     return solve_pencil(V, s, N) * XI_TO_COEFFS
 
 
+def _single(q: np.ndarray):
+    """One set as a stack of one, padded to six rows so its QR factor is square."""
+    n = len(q)
+    width = max(n, 6)
+    stack = np.zeros((1, width, 2))
+    stack[0, :n] = q
+    mask = np.zeros((1, width), bool)
+    mask[0, :n] = True
+    return stack, mask
+
+
 def fit_taubin(q: np.ndarray) -> np.ndarray:
     """Taubin's fit to one normalised (N, 2) point set; coefficients in q's frame.
 
@@ -138,7 +149,7 @@ def fit_taubin(q: np.ndarray) -> np.ndarray:
     >>> np.round(a / a[0], 6) + 0.0
     array([ 1.,  0.,  4.,  0.,  0., -4.])
     """
-    return fit_stack(q[None], np.ones((1, len(q)), bool), "taubin")[0]
+    return fit_stack(*_single(q), "taubin")[0]
 
 
 def fit_hyper(q: np.ndarray) -> np.ndarray:
@@ -152,7 +163,7 @@ def fit_hyper(q: np.ndarray) -> np.ndarray:
     >>> np.round(a / a[0], 6) + 0.0
     array([ 1.,  0.,  4.,  0.,  0., -4.])
     """
-    return fit_stack(q[None], np.ones((1, len(q)), bool), "hyper")[0]
+    return fit_stack(*_single(q), "hyper")[0]
 
 
 #: The fits here, by name; each takes points already centred and scaled to unit RMS radius.

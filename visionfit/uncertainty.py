@@ -105,31 +105,37 @@ def foot_parameters(ellipse: Ellipse, points) -> tuple[np.ndarray, np.ndarray]:
     return np.arctan2(foot[:, 1] / b, foot[:, 0] / a), dist
 
 
-def fit_covariance(ellipse: Ellipse, points) -> tuple[np.ndarray | None, float]:
-    """(covariance, sigma) of a fitted ellipse, sigma estimated from the residuals.
+def fit_covariance(ellipse: Ellipse, points, feet=None) -> tuple[np.ndarray | None, float, float]:
+    """(covariance, sigma, RSS) of a fitted ellipse, sigma estimated from the residuals.
 
     First-order covariance of the maximum-likelihood fit: the bound evaluated
-    at the fit, with ``sigma^2 = sum d_i^2 / (N - 5)``. Returns (None, sigma)
-    when it is undefined (N <= 5, zero residuals, a circle).
+    at the fit, with ``sigma^2 = RSS / (N - 5)``, RSS the sum of squared
+    orthogonal distances. ``feet`` = (t, RSS) when the fit already knows them
+    (the parameters of the feet on ``ellipse``); else they are computed.
+    The covariance is None when undefined (N <= 5, zero residuals, a circle).
 
     Examples
     --------
     >>> import visionfit
     >>> e = visionfit.Ellipse((0, 0), (10, 5), 0.3)
     >>> pts = visionfit.perturb(e.sample(200), 0.05, seed=1)
-    >>> cov, sigma = fit_covariance(e, pts)
+    >>> cov, sigma, rss = fit_covariance(e, pts)
     >>> round(sigma, 2), cov.shape
     (0.05, (5, 5))
     """
-    t, dist = foot_parameters(ellipse, points)
-    dof = len(dist) - 5
+    if feet is None:
+        t, dist = foot_parameters(ellipse, points)
+        rss = float(np.sum(dist * dist))
+    else:
+        t, rss = feet
+    dof = len(t) - 5
     if dof <= 0:
-        return None, math.nan
-    sigma = math.sqrt(float(np.sum(dist * dist)) / dof)
+        return None, math.nan, rss
+    sigma = math.sqrt(rss / dof)
     try:
-        return kcr_bound(ellipse, t, sigma), sigma
+        return kcr_bound(ellipse, t, sigma), sigma, rss
     except FitError:
-        return None, sigma
+        return None, sigma, rss
 
 
 def standard_errors(covariance) -> dict | None:

@@ -1,0 +1,251 @@
+"""The fitting benchmark: accuracy against the KCR bound, and speed against OpenCV.
+
+Rerun with::
+
+    python scripts/bench_fit.py            # full run (a few minutes)
+    python scripts/bench_fit.py --quick    # smoke run (seconds)
+
+It writes a markdown report (default ``scripts/results/bench_fit.md``) and
+prints it. Every speed figure is a ratio against the named peer measured in
+the same run, on the same points.
+
+Accuracy: 100 points evenly spaced in t along an arc of the ellipse with
+centre (0, 0), semi-axes (100, 50) and angle 0, isotropic Gaussian noise of
+standard deviation sigma; for each parameter p of (cx, cy, a, b) the RMS error
+over the trials divided by the KCR bound's standard deviation of p
+(``visionfit.kcr_bound``). 1.0 is the physical limit for unbiased estimators.
+A trial in which a method returns no ellipse (a hyperbola, an unbounded fit,
+an error) counts as a failure and is left out of that method's RMS; the
+failures are listed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+from skimage.measure import EllipseModel
+
+import visionfit
+from visionfit import Ellipse, FitError
+
+TRUTH = Ellipse((0.0, 0.0), (100.0, 50.0), 0.0)
+N_POINTS = 100
+REGIMES = [
+    ("full arc, sigma 1.0", 2 * math.pi, 1.0),
+    ("half arc, sigma 0.5", math.pi, 0.5),
+    ("quarter arc, sigma 0.1", math.pi / 2, 0.1),
+    ("quarter arc, sigma 0.5", math.pi / 2, 0.5),
+]
+
+
+def _cv2(fn):
+    return lambda pts: Ellipse.from_opencv(fn(pts.astype(np.float32)))
+
+
+def _skimage(pts):
+    model = EllipseModel.from_estimate(pts) if hasattr(EllipseModel, "from_estimate") else None
+    if model is None:
+        model = EllipseModel()
+        if not model.estimate(pts):
+            return None
+    return Ellipse.from_skimage(model) if model else None
+
+
+def _visionfit(method):
+    def run(pts):
+        r = visionfit.fit(pts, method)
+        return r.ellipse
+    return run
+
+
+def fitters() -> dict:
+    out = {m: _visionfit(m) for m in visionfit.METHODS}
+    out.update({
+        "cv2.fitEllipse": _cv2(cv2.fitEllipse),
+        "cv2.fitEllipseDirect": _cv2(cv2.fitEllipseDirect),
+        "cv2.fitEllipseAMS": _cv2(cv2.fitEllipseAMS),
+        "skimage EllipseModel": _skimage,
+    })
+    return out
+
+
+def sample_t(arc: float) -> np.ndarray:
+    full = math.isclose(arc, 2 * math.pi)
+    return np.linspace(0.0, arc, N_POINTS, endpoint=not full)
+
+
+def _params(e: Ellipse) -> np.ndarray:
+    return np.array([e.center[0], e.center[1], e.semi_axes[0], e.semi_axes[1]])
+
+
+def accuracy(trials: int, seed: int = 0) -> list[dict]:
+    """Per regime and method: RMS error / KCR standard deviation of cx, cy, a, b."""
+    rows = []
+    methods = fitters()
+    truth = _params(TRUTH)
+    for name, arc, sigma in REGIMES:
+        t = sample_t(arc)
+        bound = np.sqrt(np.diag(visionfit.kcr_bound(TRUTH, t, sigma))[:4])
+        clean = TRUTH.point_at(t)
+        rng = np.random.default_rng(seed)
+        noisy = [clean + rng.normal(0.0, sigma, clean.shape) for _ in range(trials)]
+        for method, run in methods.items():
+            errors, failures = [], 0
+            for pts in noisy:
+                try:
+                    e = run(pts)
+                except (FitError, cv2.error):
+                    e = None
+                if e is None:
+                    failures += 1
+                    continue
+                errors.append(_params(e) - truth)
+            ratio = (np.sqrt(np.mean(np.square(errors), axis=0)) / bound
+                     if errors else np.full(4, math.nan))
+            rows.append({"regime": name, "method": method, "ratios": ratio,
+                         "mean": float(np.mean(ratio)), "failures": failures, "trials": trials})
+    return rows
+
+
+def accuracy_table(rows) -> str:
+    regimes = [r[0] for r in REGIMES]
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    by = {(r["regime"], r["method"]): r for r in rows}
+    head = "| method | " + " | ".join(regimes) + " |\n|---|" + "---|" * len(regimes) + "\n"
+    lines = []
+    for m in methods:
+        cells = []
+        for g in regimes:
+            r = by[(g, m)]
+            cell = f"{r['mean']:.3f} ({r['ratios'].max():.3f})"
+            if r["failures"]:
+                cell += f", {r['failures']} fail"
+            cells.append(cell)
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return head + "\n".join(lines) + "\n"
+
+
+# --- speed ---------------------------------------------------------------------------
+
+def best_time(fn, repeats: int, min_time: float = 0.05) -> float:
+    """Median of ``repeats`` timings of fn, each averaged over enough calls to last min_time."""
+    fn()
+    start = time.perf_counter()
+    fn()
+    once = time.perf_counter() - start
+    calls = max(1, int(min_time / max(once, 1e-9)))
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        samples.append((time.perf_counter() - start) / calls)
+    return statistics.median(samples)
+
+
+def noisy_ellipse(n: int, sigma: float = 1.0, seed: int = 1) -> np.ndarray:
+    t = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    return TRUTH.point_at(t) + np.random.default_rng(seed).normal(0.0, sigma, (n, 2))
+
+
+def latency(sizes, repeats: int) -> str:
+    head = ("| method | " + " | ".join(f"{n} pts" for n in sizes) + " |\n|---|"
+            + "---|" * len(sizes) + "\n")
+    data = {n: noisy_ellipse(n) for n in sizes}
+    f32 = {n: p.astype(np.float32) for n, p in data.items()}
+    peers = {n: (best_time(lambda n=n: cv2.fitEllipse(f32[n]), repeats),
+                 best_time(lambda n=n: cv2.fitEllipseDirect(f32[n]), repeats)) for n in sizes}
+    lines = []
+    for label, i in (("cv2.fitEllipse", 0), ("cv2.fitEllipseDirect", 1)):
+        lines.append(f"| {label} | " + " | ".join(f"{peers[n][i] * 1e6:.0f} us" for n in sizes) + " |")
+    for m in visionfit.METHODS:
+        cells = []
+        for n in sizes:
+            t = best_time(lambda n=n: visionfit.fit(data[n], m), repeats)
+            cells.append(f"{t * 1e6:.0f} us ({t / peers[n][0]:.1f}x / {t / peers[n][1]:.1f}x)")
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    note = ("\nCells: time per call, then (ratio to cv2.fitEllipse / ratio to "
+            "cv2.fitEllipseDirect); cv2 gets float32 points prepared in advance.\n")
+    return head + "\n".join(lines) + "\n" + note
+
+
+def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, float]:
+    rng = np.random.default_rng(2)
+    sets = []
+    for _ in range(n_sets):
+        e = Ellipse(rng.uniform(-50, 50, 2), rng.uniform(10, 100, 2), rng.uniform(0, math.pi))
+        t0 = rng.uniform(0, 2 * math.pi)
+        t = np.linspace(t0, t0 + rng.uniform(math.pi, 2 * math.pi), n_points)
+        sets.append(e.point_at(t) + rng.normal(0, 0.5, (n_points, 2)))
+    f32 = [s.astype(np.float32) for s in sets]
+    loop = best_time(lambda: [cv2.fitEllipseDirect(s) for s in f32], repeats, 0)
+    many = best_time(lambda: visionfit.fit_many(sets, "fitzgibbon"), repeats, 0)
+    many_n = best_time(lambda: visionfit.fit_many(sets, "fitzgibbon", normalize=True), repeats, 0)
+    text = (f"| what | time | speed-up over the cv2 loop |\n|---|---|---|\n"
+            f"| Python loop of cv2.fitEllipseDirect (float32 prepared) | {loop * 1e3:.1f} ms | 1.00x |\n"
+            f"| `fit_many(sets, \"fitzgibbon\")` | {many * 1e3:.1f} ms | {loop / many:.2f}x |\n"
+            f"| `fit_many(sets, \"fitzgibbon\", normalize=True)` | {many_n * 1e3:.1f} ms | "
+            f"{loop / many_n:.2f}x |\n")
+    return text, loop / many
+
+
+def scaling(sizes, repeats: int) -> tuple[str, dict]:
+    lines = ["| points | geometric | cv2.fitEllipse | ratio |", "|---|---|---|---|"]
+    times = {}
+    for n in sizes:
+        pts = noisy_ellipse(n)
+        f32 = pts.astype(np.float32)
+        g = best_time(lambda: visionfit.fit(pts, "geometric"), repeats, 0)
+        c = best_time(lambda: cv2.fitEllipse(f32), repeats)
+        times[n] = (g, c)
+        lines.append(f"| {n} | {g * 1e3:.2f} ms | {c * 1e3:.3f} ms | {g / c:.1f}x |")
+    return "\n".join(lines) + "\n", times
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="few trials and small sizes (smoke run)")
+    parser.add_argument("--trials", type=int, default=None, help="Monte-Carlo trials per regime")
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bench_fit.md")
+    parser.add_argument("--only", choices=["accuracy", "speed"], default=None)
+    args = parser.parse_args(argv)
+    quick = args.quick
+    trials = args.trials or (20 if quick else 300)
+    repeats = 2 if quick else 5
+    parts = [f"# visionfit fitting benchmark\n\nCommand: `python scripts/bench_fit.py"
+             f"{' --quick' if quick else ''}`; numpy {np.__version__}, OpenCV {cv2.__version__}.\n"]
+    if args.only in (None, "accuracy"):
+        rows = accuracy(trials)
+        parts.append(f"## Accuracy: RMS error / KCR bound ({trials} trials per regime)\n\n"
+                     "Cells: mean over cx, cy, a, b (worst of the four). 1.0 is the limit.\n\n"
+                     + accuracy_table(rows))
+    if args.only in (None, "speed"):
+        sizes = [20, 100] if quick else [20, 100, 1000, 10000]
+        parts.append("## Latency per call\n\n" + latency(sizes, repeats))
+        n_sets = 500 if quick else 10000
+        text, speedup = batch(n_sets, 50, repeats)
+        parts.append(f"## Many fits at once: {n_sets} sets of 50 points\n\n" + text)
+        gsizes = [1000, 10000] if quick else [1000, 10000, 100000]
+        text, times = scaling(gsizes, 1 if quick else 3)
+        grow = times[gsizes[-1]][0] / times[gsizes[-2]][0]
+        parts.append("## Geometric fit against cv2.fitEllipse on the same points\n\n" + text
+                     + f"\n10x more points ({gsizes[-2]} -> {gsizes[-1]}) cost {grow:.1f}x more time "
+                     f"(target: well under 25x); at {gsizes[-1]} points the geometric fit takes "
+                     f"{times[gsizes[-1]][0] * 1e3:.0f} ms, {times[gsizes[-1]][0] / times[gsizes[-1]][1]:.1f}x "
+                     "cv2.fitEllipse (target: within 20x).\n")
+    report = "\n".join(parts)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(report)
+    print(report)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
