@@ -48,7 +48,8 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
         prepended to the message.
     residuals : bool
         Compute ``rms_orthogonal`` (exact point-to-curve distances, the most
-        expensive part of a batch). False leaves it NaN for the closed-form methods.
+        expensive part of a batch). False leaves it NaN for the closed-form
+        methods (sets refitted one by one, see below, still get it).
 
     Returns
     -------
@@ -60,6 +61,20 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     FitError
         An unknown method, option or ``errors`` value; with ``errors="raise"``,
         the first set that cannot be fitted.
+
+    Notes
+    -----
+    The closed-form methods are vectorised: each set's normalised design
+    matrix is reduced to a 6x6 triangular factor from its moments (Cholesky of
+    ``D^T D``, see :func:`visionfit.stacked.moment_factor`), and every method
+    is solved from those factors for all sets at once. Forming ``D^T D``
+    squares the condition number, so sets whose factor is poorly conditioned
+    (exact or nearly exact points, near-degenerate sets), and any set a
+    vectorised check cannot clear, are fitted by :func:`fit` itself. The
+    invariant methods (gander, bookstein, fitzgibbon) are solved in
+    normalised coordinates whatever ``normalize`` says (their answer is the
+    same, up to rounding); ``normalized`` in the results reports what was
+    asked. Answers agree with :func:`fit` to about 1e-8 relative.
 
     Examples
     --------

@@ -81,6 +81,8 @@ class Conic:
     [2.0, 1.0]
     """
 
+    __slots__ = ("coeffs", "origin", "scale", "_reference")
+
     def __init__(self, coeffs, *, origin=(0.0, 0.0), scale: float = 1.0):
         self.coeffs = _as_coefficients(coeffs)
         self.coeffs.setflags(write=False)

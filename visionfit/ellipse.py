@@ -19,7 +19,7 @@ from .errors import ConicError
 _NEWTON_STEPS = 60
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Ellipse:
     """An ellipse ``center + Q(angle) (a cos t, b sin t)``.
 

@@ -49,7 +49,7 @@ MIN_RAW_RADIUS = 1e-60
 COLLINEAR_TOL = 1e-10
 
 
-@dataclass
+@dataclass(slots=True)
 class FitResult:
     """What a fit returns.
 
@@ -368,7 +368,7 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
             return _iterative(method, pts, centroid, radius, normalize=normalize, **options)
     if options:
         raise FitError(f"{method}: unexpected options {sorted(options)}")
-    normalize = bool(normalize)
+    normalize = bool(normalize) or method in STATISTICAL_FITTERS
     with _numerical_failures_as_fit_errors(method):
         conic = _algebraic_fit(pts, method, normalize, centroid, radius)
         return _result(method, pts, conic, normalize)

@@ -2,12 +2,19 @@
 
 Both solve a generalised eigenproblem ``M theta = lambda N theta`` in Kanatani's
 notation (K. Kanatani, Y. Sugaya, Y. Kanazawa, *Ellipse Fitting for Computer
-Vision*, Morgan & Claypool 2016, chapter 2): each point gives the vector
-``xi = (x^2, 2xy, y^2, 2 f0 x, 2 f0 y, f0^2)``, ``M = (1/n) sum xi xi^T`` and
+Vision*, Morgan & Claypool 2016, chapter 2): each point gives a vector xi of
+its monomials, ``M = (1/n) sum xi xi^T`` and
 ``V0[xi] = (d xi/dx)(d xi/dx)^T + (d xi/dy)(d xi/dy)^T`` is the normalised
 first-order covariance of xi under isotropic noise. The conic is
-``(xi, theta) = 0``, i.e. ``a = (th1, 2 th2, th3, 2 th4, 2 th5, th6)`` in the
-project's coefficient order (with f0 = 1).
+``(xi, theta) = 0``.
+
+Kanatani writes ``xi = (x^2, 2xy, y^2, 2 f0 x, 2 f0 y, f0^2)``; here
+``xi = (x^2, sqrt2 xy, y^2, sqrt2 x, sqrt2 y, 1)`` (f0 = 1 after normalising),
+the basis in which a rotation of the plane acts orthogonally on xi. Taubin's
+fit does not depend on the basis; HyperLS does, through the truncated
+pseudo-inverse below, and in this basis it is exactly invariant under
+rotation (in Kanatani's only to leading order). The coefficients are
+``a = (th1, sqrt2 th2, th3, sqrt2 th4, sqrt2 th5, th6)``.
 
 - **Taubin** (G. Taubin, IEEE PAMI 13(11), 1991): ``N = (1/n) sum V0[xi]``,
   the gradient-weighted normalisation. Invariant under similarities, not
@@ -38,10 +45,12 @@ of fits at once; a single fit is a stack of one.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-#: theta (Kanatani's xi space, f0 = 1) to the coefficients (A, B, C, D, E, F).
-XI_TO_COEFFS = np.array([1.0, 2.0, 1.0, 2.0, 2.0, 1.0])
+#: theta (the xi basis above) to the coefficients (A, B, C, D, E, F).
+XI_TO_COEFFS = np.array([1.0, math.sqrt(2), 1.0, math.sqrt(2), math.sqrt(2), 1.0])
 
 _E = np.array([1.0, 0.0, 1.0, 0.0, 0.0, 0.0])
 
@@ -55,9 +64,10 @@ def xi_vectors(q: np.ndarray, mask: np.ndarray):
     x, y = q[..., 0], q[..., 1]
     m = mask.astype(float)
     one, zero = m, np.zeros_like(x)
-    xi = np.stack([x * x, 2 * x * y, y * y, 2 * x, 2 * y, one], axis=-1) * m[..., None]
-    dx = np.stack([2 * x, 2 * y, zero, 2 * one, zero, zero], axis=-1) * m[..., None]
-    dy = np.stack([zero, 2 * x, 2 * y, zero, 2 * one, zero], axis=-1) * m[..., None]
+    r = math.sqrt(2)
+    xi = np.stack([x * x, r * x * y, y * y, r * x, r * y, one], axis=-1) * m[..., None]
+    dx = np.stack([2 * x, r * y, zero, r * one, zero, zero], axis=-1) * m[..., None]
+    dy = np.stack([zero, r * x, 2 * y, zero, r * one, zero], axis=-1) * m[..., None]
     return xi, dx, dy
 
 

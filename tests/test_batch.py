@@ -1,0 +1,116 @@
+"""fit_many: the same answers as fit, set by set; bad sets reported, never fatal."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import visionfit
+from visionfit import Ellipse, FitError, fit, fit_many
+
+CLOSED_FORM = ["paton", "rosin", "gander", "bookstein", "fitzgibbon", "taubin", "hyper"]
+
+
+def _sets(count=120, seed=4):
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        e = Ellipse(rng.uniform(-60, 160, 2), rng.uniform(5, 100, 2), rng.uniform(0, math.pi))
+        n = int(rng.integers(5, 200))
+        t0 = rng.uniform(0, 2 * math.pi)
+        t = np.linspace(t0, t0 + rng.uniform(0.8, 2 * math.pi), n)
+        out.append(e.point_at(t) + rng.normal(0, rng.uniform(0, 1.5), (n, 2)))
+    out.append(Ellipse((3, 4), (9, 2), 1.0).sample(30))          # exact points
+    return out
+
+
+def _params(r):
+    if r.ellipse is not None:
+        e = r.ellipse
+        return np.array([*e.center, *e.semi_axes]), e.semi_axes[0]
+    c, axes, _ = r.conic.geometry if r.kind == "hyperbola" else ((0, 0), (0, 0), 0)
+    return np.array([*c, *axes]), max(1.0, axes[0])
+
+
+@pytest.mark.parametrize("normalize", [None, True])
+@pytest.mark.parametrize("method", CLOSED_FORM)
+def test_identical_to_fit_one_by_one(method, normalize):
+    sets = _sets()
+    many = fit_many(sets, method, normalize=normalize)
+    for pts, r in zip(sets, many):
+        single = fit(pts, method, normalize=normalize)
+        assert (r.kind, r.status, r.normalized, r.n_points) == \
+            (single.kind, single.status, single.normalized, single.n_points)
+        a = r.conic.coeffs / np.linalg.norm(r.conic.coeffs)
+        b = single.conic.coeffs / np.linalg.norm(single.conic.coeffs)
+        assert min(np.abs(a - b).max(), np.abs(a + b).max()) < 1e-8
+        p, scale = _params(r)
+        q, _ = _params(single)
+        np.testing.assert_allclose(p, q, atol=1e-7 * scale)
+        if r.ellipse is not None:
+            assert r.ellipse.angle == pytest.approx(single.ellipse.angle, abs=1e-7)
+        spread = single.rms_orthogonal + 1e-9 * scale
+        assert abs(r.rms_orthogonal - single.rms_orthogonal) <= 1e-7 * spread
+        assert r.rms_algebraic == pytest.approx(single.rms_algebraic, rel=1e-6, abs=1e-12)
+
+
+def _error_of(pts, method):
+    try:
+        fit(pts, method)
+    except FitError as exc:
+        return str(exc)
+    return None
+
+
+def test_bad_sets_are_reported_in_place_and_do_not_sink_the_others():
+    good = Ellipse((1, 2), (6, 3), 0.5).sample(20)
+    bad = {
+        "too few": good[:4],
+        "nan": np.vstack([good[:10], [[np.nan, 1.0]]]),
+        "inf": np.vstack([good[:10], [[np.inf, 1.0]]]),
+        "shape": np.zeros((10, 3)),
+        "ragged": [[1, 2], [3]],
+        "text": "points",
+        "collinear": np.column_stack([np.arange(10.0), 2 * np.arange(10.0)]),
+        "repeated": np.repeat(good[:4], 5, axis=0),
+        "far": good + 1e9,                      # raw fit refuses huge offsets
+        "huge": good * 1e60,
+    }
+    sets = [good] + list(bad.values()) + [good]
+    for method in ["fitzgibbon", "rosin", "hyper", "geometric", "sampson"]:
+        results = fit_many(sets, method)
+        assert len(results) == len(sets)
+        assert results[0].status == results[-1].status == fit(good, method).status
+        for (name, pts), r in zip(bad.items(), results[1:-1]):
+            message = _error_of(pts, method)
+            if message is None:             # e.g. sampson copes with a huge offset
+                assert r.status != "error", (method, name)
+                continue
+            assert (r.status, r.kind, r.conic, r.converged) == ("error", "none", None, False)
+            assert r.message == message, (method, name)
+            json.dumps(r.to_dict())
+
+
+def test_errors_raise_mode_and_argument_checks():
+    sets = [Ellipse((0, 0), (3, 1), 0).sample(10), [[0, 0]] * 3]
+    with pytest.raises(FitError, match="point set 1"):
+        fit_many(sets, "fitzgibbon", errors="raise")
+    with pytest.raises(FitError):
+        fit_many(sets, "nope")
+    with pytest.raises(FitError):
+        fit_many(sets, "fitzgibbon", errors="ignore")
+    with pytest.raises(FitError):
+        fit_many(sets, "fitzgibbon", max_iter=3)
+    assert fit_many([], "hyper") == []
+
+
+def test_iterative_methods_and_residuals_flag():
+    sets = _sets(6)
+    for r, pts in zip(fit_many(sets, "geometric", max_iter=50), sets):
+        assert r.ellipse == fit(pts, "geometric", max_iter=50).ellipse
+    fast = fit_many(sets[:-1], "fitzgibbon", residuals=False)   # noisy sets: all vectorised
+    assert all(math.isnan(r.rms_orthogonal) for r in fast)
+    sets = sets[:-1]
+    assert [r.ellipse for r in fast] == [r.ellipse for r in fit_many(sets, "fitzgibbon")]
+    json.dumps([r.to_dict() for r in fast])

@@ -1,0 +1,76 @@
+"""The KCR bound against a dense numerical Fisher matrix, and fit standard errors against Monte Carlo."""
+
+import math
+
+import numpy as np
+import pytest
+
+import visionfit
+from visionfit import Ellipse, FitError, kcr_bound
+
+
+def _model(params, t):
+    cx, cy, a, b, alpha = params
+    c, s = math.cos(alpha), math.sin(alpha)
+    x, y = a * np.cos(t), b * np.sin(t)
+    return np.column_stack([cx + c * x - s * y, cy + s * x + c * y]).ravel()
+
+
+def _dense_bound(e, t, sigma, h=1e-6):
+    """Fisher matrix of (p, t_1..t_N) by central differences, then the Schur complement."""
+    theta = np.concatenate([[*e.center, *e.semi_axes, e.angle], t])
+    J = np.empty((2 * len(t), len(theta)))
+    for k in range(len(theta)):
+        up, down = theta.copy(), theta.copy()
+        up[k] += h
+        down[k] -= h
+        J[:, k] = (_model(up[:5], up[5:]) - _model(down[:5], down[5:])) / (2 * h)
+    F = J.T @ J / sigma**2
+    Fpp, Fpt, Ftt = F[:5, :5], F[:5, 5:], F[5:, 5:]
+    return np.linalg.inv(Fpp - Fpt @ np.linalg.solve(Ftt, Fpt.T))
+
+
+@pytest.mark.parametrize("arc", [2 * math.pi, math.pi / 2])
+def test_bound_matches_the_dense_numerical_computation(arc):
+    e = Ellipse((4.0, -3.0), (100.0, 50.0), 0.7)
+    t = np.linspace(0.2, 0.2 + arc, 40)
+    np.testing.assert_allclose(kcr_bound(e, t, 0.5), _dense_bound(e, t, 0.5), rtol=1e-6)
+
+
+def test_bound_scales_with_sigma_squared_and_rejects_nonsense():
+    e = Ellipse((0, 0), (10, 5), 0.2)
+    t = np.linspace(0, 6, 30)
+    np.testing.assert_allclose(kcr_bound(e, t, 2.0), 4 * kcr_bound(e, t, 1.0))
+    for bad in (0.0, -1.0, math.nan):
+        with pytest.raises(FitError):
+            kcr_bound(e, t, bad)
+    with pytest.raises(FitError):
+        kcr_bound(e, t[:4], 1.0)
+    with pytest.raises(FitError, match="singular"):
+        kcr_bound(Ellipse((0, 0), (5, 5), 0.0), t, 1.0)     # a circle has no angle
+
+
+@pytest.mark.parametrize("method", ["geometric", "sampson"])
+def test_reported_standard_errors_match_the_monte_carlo_spread(method):
+    e = Ellipse((20.0, 10.0), (100.0, 50.0), 0.4)
+    t = np.linspace(0, math.pi, 80)
+    clean = e.point_at(t)
+    rng = np.random.default_rng(3)
+    estimates, reported, sigmas = [], [], []
+    for _ in range(150):
+        r = visionfit.fit(clean + rng.normal(0, 0.8, clean.shape), method)
+        estimates.append([*r.ellipse.center, *r.ellipse.semi_axes, r.ellipse.angle])
+        reported.append(list(r.std_errors.values()))
+        sigmas.append(r.sigma)
+    observed = np.std(estimates, axis=0, ddof=1)
+    # 150 trials: the observed spread itself is uncertain by about 6%, so 20% is a real test
+    np.testing.assert_allclose(np.mean(reported, axis=0), observed, rtol=0.2)
+    assert np.mean(sigmas) == pytest.approx(0.8, rel=0.03)
+
+
+def test_covariance_travels_in_to_dict():
+    pts = visionfit.perturb(Ellipse((0, 0), (10, 4), 0.3).sample(50), 0.1, seed=1)
+    d = visionfit.fit(pts, "geometric").to_dict()
+    assert set(d["std_errors"]) == set(visionfit.PARAMETERS)
+    assert len(d["covariance"]) == 5 and d["sigma"] == pytest.approx(0.1, rel=0.3)
+    assert "covariance" not in visionfit.fit(pts, "fitzgibbon").to_dict()
