@@ -23,17 +23,24 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import sys
 import time
 from pathlib import Path
 
-import cv2
-import numpy as np
-from skimage.measure import EllipseModel
+if __name__ == "__main__" and "--threads" not in sys.argv:
+    # One BLAS thread, like OpenCV's single-threaded fits: on a shared machine
+    # multi-threaded BLAS on small arrays measures contention, not the code.
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
 
-import visionfit
-from visionfit import Ellipse, FitError
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+from skimage.measure import EllipseModel  # noqa: E402
+
+import visionfit  # noqa: E402
+from visionfit import Ellipse, FitError  # noqa: E402
 
 TRUTH = Ellipse((0.0, 0.0), (100.0, 50.0), 0.0)
 N_POINTS = 100
@@ -109,9 +116,19 @@ def accuracy(trials: int, seed: int = 0) -> list[dict]:
                 errors.append(_params(e) - truth)
             ratio = (np.sqrt(np.mean(np.square(errors), axis=0)) / bound
                      if errors else np.full(4, math.nan))
-            rows.append({"regime": name, "method": method, "ratios": ratio,
+            bias = (np.mean(errors, axis=0) / bound) if errors else np.full(4, math.nan)
+            rows.append({"regime": name, "method": method, "ratios": ratio, "bias": bias,
                          "mean": float(np.mean(ratio)), "failures": failures, "trials": trials})
     return rows
+
+
+def bias_table(rows, regime) -> str:
+    lines = ["| method | cx | cy | a | b |", "|---|---|---|---|---|"]
+    for r in rows:
+        if r["regime"] == regime:
+            cells = ("-" if math.isnan(v) else f"{v:+.2f}" for v in r["bias"])
+            lines.append(f"| {r['method']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def accuracy_table(rows) -> str:
@@ -155,20 +172,20 @@ def noisy_ellipse(n: int, sigma: float = 1.0, seed: int = 1) -> np.ndarray:
     return TRUTH.point_at(t) + np.random.default_rng(seed).normal(0.0, sigma, (n, 2))
 
 
-def latency(sizes, repeats: int) -> str:
+def latency(sizes, repeats: int, min_time: float) -> str:
     head = ("| method | " + " | ".join(f"{n} pts" for n in sizes) + " |\n|---|"
             + "---|" * len(sizes) + "\n")
     data = {n: noisy_ellipse(n) for n in sizes}
     f32 = {n: p.astype(np.float32) for n, p in data.items()}
-    peers = {n: (best_time(lambda n=n: cv2.fitEllipse(f32[n]), repeats),
-                 best_time(lambda n=n: cv2.fitEllipseDirect(f32[n]), repeats)) for n in sizes}
+    peers = {n: (best_time(lambda n=n: cv2.fitEllipse(f32[n]), repeats, min_time),
+                 best_time(lambda n=n: cv2.fitEllipseDirect(f32[n]), repeats, min_time)) for n in sizes}
     lines = []
     for label, i in (("cv2.fitEllipse", 0), ("cv2.fitEllipseDirect", 1)):
         lines.append(f"| {label} | " + " | ".join(f"{peers[n][i] * 1e6:.0f} us" for n in sizes) + " |")
     for m in visionfit.METHODS:
         cells = []
         for n in sizes:
-            t = best_time(lambda n=n: visionfit.fit(data[n], m), repeats)
+            t = best_time(lambda n=n: visionfit.fit(data[n], m), repeats, min_time)
             cells.append(f"{t * 1e6:.0f} us ({t / peers[n][0]:.1f}x / {t / peers[n][1]:.1f}x)")
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     note = ("\nCells: time per call, then (ratio to cv2.fitEllipse / ratio to "
@@ -186,14 +203,20 @@ def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, float]:
         sets.append(e.point_at(t) + rng.normal(0, 0.5, (n_points, 2)))
     f32 = [s.astype(np.float32) for s in sets]
     loop = best_time(lambda: [cv2.fitEllipseDirect(s) for s in f32], repeats, 0)
-    many = best_time(lambda: visionfit.fit_many(sets, "fitzgibbon"), repeats, 0)
-    many_n = best_time(lambda: visionfit.fit_many(sets, "fitzgibbon", normalize=True), repeats, 0)
-    text = (f"| what | time | speed-up over the cv2 loop |\n|---|---|---|\n"
-            f"| Python loop of cv2.fitEllipseDirect (float32 prepared) | {loop * 1e3:.1f} ms | 1.00x |\n"
-            f"| `fit_many(sets, \"fitzgibbon\")` | {many * 1e3:.1f} ms | {loop / many:.2f}x |\n"
-            f"| `fit_many(sets, \"fitzgibbon\", normalize=True)` | {many_n * 1e3:.1f} ms | "
-            f"{loop / many_n:.2f}x |\n")
-    return text, loop / many
+    loop64 = best_time(lambda: [cv2.fitEllipseDirect(s.astype(np.float32)) for s in sets], repeats, 0)
+    runs = [("`fit_many(sets, \"fitzgibbon\")`", dict()),
+            ("`fit_many(sets, \"fitzgibbon\", residuals=False)`", dict(residuals=False)),
+            ("`fit_many(sets, \"hyper\")`", dict(method="hyper"))]
+    lines = ["| what | time | speed-up over the cv2 loop |", "|---|---|---|",
+             f"| Python loop of cv2.fitEllipseDirect (float32 prepared in advance) | {loop * 1e3:.1f} ms | 1.00x |",
+             f"| the same loop converting each float64 set | {loop64 * 1e3:.1f} ms | {loop / loop64:.2f}x |"]
+    speedups = []
+    for label, kw in runs:
+        method = kw.pop("method", "fitzgibbon")
+        t = best_time(lambda: visionfit.fit_many(sets, method, **kw), repeats, 0)
+        speedups.append(loop / t)
+        lines.append(f"| {label} | {t * 1e3:.1f} ms | {loop / t:.2f}x |")
+    return "\n".join(lines) + "\n", speedups[0]
 
 
 def scaling(sizes, repeats: int) -> tuple[str, dict]:
@@ -215,21 +238,30 @@ def main(argv=None) -> int:
     parser.add_argument("--trials", type=int, default=None, help="Monte-Carlo trials per regime")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bench_fit.md")
     parser.add_argument("--only", choices=["accuracy", "speed"], default=None)
+    parser.add_argument("--threads", action="store_true",
+                        help="keep the BLAS thread settings of the environment (default: one thread)")
     args = parser.parse_args(argv)
     quick = args.quick
-    trials = args.trials or (20 if quick else 300)
-    repeats = 2 if quick else 5
+    trials = args.trials or (10 if quick else 300)
+    repeats = 1 if quick else 5
+    if not args.threads:
+        cv2.setNumThreads(1)
     parts = [f"# visionfit fitting benchmark\n\nCommand: `python scripts/bench_fit.py"
-             f"{' --quick' if quick else ''}`; numpy {np.__version__}, OpenCV {cv2.__version__}.\n"]
+             f"{' --quick' if quick else ''}`; numpy {np.__version__}, OpenCV {cv2.__version__}, "
+             f"{'threads as in the environment' if args.threads else 'one BLAS and OpenCV thread'}; "
+             f"{os.cpu_count()} CPUs.\n"]
     if args.only in (None, "accuracy"):
         rows = accuracy(trials)
+        hard = REGIMES[-1][0]
         parts.append(f"## Accuracy: RMS error / KCR bound ({trials} trials per regime)\n\n"
-                     "Cells: mean over cx, cy, a, b (worst of the four). 1.0 is the limit.\n\n"
-                     + accuracy_table(rows))
+                     "Cells: mean over cx, cy, a, b (worst of the four). 1.0 is the limit for "
+                     "unbiased estimators.\n\n" + accuracy_table(rows)
+                     + f"\nMean error / KCR standard deviation (bias) in the hard regime ({hard}):\n\n"
+                     + bias_table(rows, hard))
     if args.only in (None, "speed"):
         sizes = [20, 100] if quick else [20, 100, 1000, 10000]
-        parts.append("## Latency per call\n\n" + latency(sizes, repeats))
-        n_sets = 500 if quick else 10000
+        parts.append("## Latency per call\n\n" + latency(sizes, repeats, 0.005 if quick else 0.05))
+        n_sets = 300 if quick else 10000
         text, speedup = batch(n_sets, 50, repeats)
         parts.append(f"## Many fits at once: {n_sets} sets of 50 points\n\n" + text)
         gsizes = [1000, 10000] if quick else [1000, 10000, 100000]

@@ -20,6 +20,7 @@ import numpy as np
 from .conic import DEGENERATE_TOL, PARABOLA_TOL, Conic
 from .ellipse import Ellipse, _closest_on_canonical
 from .errors import FitError
+from .geometric import _foot_newton
 from .fitting import (MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, METHODS, MIN_RAW_RADIUS, FitResult,
                       _ITERATIVE_OPTIONS, fit)
 from .hyperbola import hyperbola_distance
@@ -313,12 +314,17 @@ def _rms_orthogonal(Q, mask, n, kinds, center, axes, angle) -> np.ndarray:
         c, s = np.cos(angle[ell])[:, None], np.sin(angle[ell])[:, None]
         dx = Q[ell, :, 0] - center[ell, :1]
         dy = Q[ell, :, 1] - center[ell, 1:]
-        u0, u1 = (c * dx + s * dy).ravel(), (-s * dx + c * dy).ravel()
+        u0, u1 = np.abs(c * dx + s * dy).ravel(), np.abs(-s * dx + c * dy).ravel()
         shape = dx.shape
         a = np.broadcast_to(axes[ell, :1], shape).ravel()
         b = np.broadcast_to(axes[ell, 1:], shape).ravel()
-        foot = _closest_on_canonical(np.abs(u0), np.abs(u1), a, b)
-        d2 = (np.abs(u0) - foot[:, 0]) ** 2 + (np.abs(u1) - foot[:, 1]) ** 2
+        # warm Newton from the study's angle, validated; the bracketed solver for the rest
+        t, done = _foot_newton(np.column_stack([u0, u1]), a, b, np.arctan2(u1 / b, u0 / a))
+        foot = np.column_stack([a * np.cos(t), b * np.sin(t)])
+        rest = ~done
+        if np.any(rest):
+            foot[rest] = _closest_on_canonical(u0[rest], u1[rest], a[rest], b[rest])
+        d2 = (u0 - foot[:, 0]) ** 2 + (u1 - foot[:, 1]) ** 2
         out[ell] = np.sqrt(np.sum(d2.reshape(shape) * mask[ell], axis=1) / n[ell])
     for k in np.nonzero(kinds == "hyperbola")[0]:
         dist = hyperbola_distance(Q[k][mask[k]], center[k], axes[k], angle[k])

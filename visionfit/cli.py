@@ -8,7 +8,7 @@ import sys
 
 from . import __version__
 from .errors import VisionfitError
-from .fitting import METHODS, fit
+from .fitting import METHODS, STUDY_METHODS, fit
 from .points import load_points
 from .report import fit_table
 from .sample_data import sample_points_path
@@ -45,7 +45,7 @@ def cmd_demo(args) -> int:
     path = sample_points_path(args.sample)
     points = load_points(path)
     print(f"visionfit demo: the study's six methods on {path.name} ({len(points)} points)\n")
-    _print_fits(_fit_all(points, METHODS, False), args.json, str(path))
+    _print_fits(_fit_all(points, STUDY_METHODS, False), args.json, str(path))
     return 0
 
 

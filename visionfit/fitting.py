@@ -28,8 +28,12 @@ METHODS = STUDY_METHODS + ("taubin", "hyper", "sampson", "jeffreys")
 INVARIANT_METHODS = ("gander", "bookstein", "fitzgibbon", "geometric", "taubin", "hyper", "sampson",
                      "jeffreys")
 
-#: The most accurate method on the benchmark (scripts/bench_fit.py), for users who measure.
-RECOMMENDED_METHOD = "sampson"
+#: The most accurate method for users who measure, decided by scripts/bench_fit.py: the
+#: lowest RMS error of cx, cy, a, b in all four regimes (full arc sigma 1: 1.005 x the KCR
+#: bound; half arc sigma 0.5: 1.02; quarter arc sigma 0.1: 1.04; quarter arc sigma 0.5: 0.95,
+#: where geometric and sampson reach 1.39 and cv2.fitEllipse 1.29). It trades a small bias on
+#: short noisy arcs for a much lighter tail; "sampson" is the fastest first-order optimal fit.
+RECOMMENDED_METHOD = "jeffreys"
 
 #: Every closed-form fitter by name. The statistical ones always work in normalised coordinates.
 CLOSED_FORM_FITTERS = {**ALGEBRAIC_FITTERS, **STATISTICAL_FITTERS}

@@ -33,42 +33,48 @@ import numpy as np
 
 from .ellipse import Ellipse
 from .errors import ConicError
-from .geometric import GeometricSolution, rms_radius
-from .uncertainty import foot_parameters, normal_jacobian
+from .geometric import GeometricSolution, _foot_parameters, rms_radius, tall_qr_r
+from .uncertainty import normal_jacobian
 
 _STEP = 1e-6
 
 
-def _terms(q, p):
-    """(sum d^2, log det G^T G, G, signed d) at p, or None if p is no ellipse."""
+def _terms(q, p, t0=None):
+    """(sum d^2, log det G^T G, G, signed d, ellipse, t) at p, or None if p is no ellipse.
+
+    The feet are found from ``t0`` (those of a nearby ellipse) when given.
+    """
     try:
         e = Ellipse((p[0], p[1]), (p[2], p[3]), p[4])
     except ConicError:
         return None
-    t, _ = foot_parameters(e, q)
+    canonical = _canonical(e)
+    if t0 is not None and np.max(np.abs(canonical - p)) > 1e-12 * (1 + np.max(np.abs(p))):
+        t0 = None                                   # axes swapped or angle wrapped: start afresh
+    t = _foot_parameters(q, canonical, t0)
     G = normal_jacobian(e, t)
     local = e.to_local(q)
     foot = np.column_stack([e.a * np.cos(t), e.b * np.sin(t)])
     normal = np.column_stack([e.b * np.cos(t), e.a * np.sin(t)])
     normal /= np.hypot(normal[:, 0], normal[:, 1])[:, None]
     d = np.sum((local - foot) * normal, axis=1)
-    R = np.linalg.qr(G, mode="r")
+    R = tall_qr_r(G)
     logdet = 2 * float(np.sum(np.log(np.abs(np.diag(R)))))
-    return float(d @ d), logdet, G, d, e
+    return float(d @ d), logdet, G, d, e, t
 
 
 def _canonical(e: Ellipse) -> np.ndarray:
     return np.array([*e.center, *e.semi_axes, e.angle])
 
 
-def _penalty_gradient(q, p):
+def _penalty_gradient(q, p, t):
     grad = np.zeros(5)
     for k in range(5):
         h = _STEP * (1 + abs(p[k]))
         up, down = p.copy(), p.copy()
         up[k] += h
         down[k] -= h
-        tu, td = _terms(q, up), _terms(q, down)
+        tu, td = _terms(q, up, t), _terms(q, down, t)
         if tu is None or td is None:
             return None
         grad[k] = (tu[1] - td[1]) / (2 * h)
@@ -107,17 +113,17 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
     iterations = 0
     while iterations < max_iter:
         iterations += 1
-        _, _, G, d, _ = current
-        pen = _penalty_gradient(q, p)
+        _, _, G, d, _, t = current
+        pen = _penalty_gradient(q, p, t)
         if pen is None:
             status, message = "stalled", "the penalty's gradient left the ellipses"
             break
-        R = np.linalg.qr(G, mode="r")
+        R = tall_qr_r(G)
         grad = 2 * G.T @ d - s2 * pen
         step = -np.linalg.solve(R, np.linalg.solve(R.T, grad)) / 2
         accepted = False
         for _ in range(30):
-            trial = _terms(q, p + step)
+            trial = _terms(q, p + step, t)
             if trial is not None and trial[0] - s2 * trial[1] <= objective:
                 accepted = True
                 break
