@@ -80,8 +80,10 @@ class FitResult:
     converged : bool
         True for the closed-form methods and for an iterative fit that met its tolerance.
     status : str
-        "solved" for the closed-form methods; for the geometric fit one of
-        "converged", "max_iterations", "unbounded", "degenerate", "stalled".
+        "solved" for the closed-form methods; for the iterative fits (geometric,
+        sampson, jeffreys) one of "converged", "max_iterations", "unbounded",
+        "degenerate", "stalled"; "error" for a set :func:`visionfit.fit_many`
+        could not fit (``message`` holds the FitError's text, ``conic`` is None).
     message : str
     iterations : int
         0 for the closed-form methods.
