@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -40,6 +39,7 @@ import numpy as np  # noqa: E402
 from skimage.measure import EllipseModel  # noqa: E402
 
 import visionfit  # noqa: E402
+from timing import median_time  # noqa: E402
 from visionfit import Ellipse, FitError  # noqa: E402
 
 TRUTH = Ellipse((0.0, 0.0), (100.0, 50.0), 0.0)
@@ -152,19 +152,13 @@ def accuracy_table(rows) -> str:
 # --- speed ---------------------------------------------------------------------------
 
 def best_time(fn, repeats: int, min_time: float = 0.05) -> float:
-    """Median of ``repeats`` timings of fn, each averaged over enough calls to last min_time."""
+    """Median time per call of fn (``timing.median_time``), each sample looping
+    over enough calls to last about min_time."""
     fn()
     start = time.perf_counter()
     fn()
-    once = time.perf_counter() - start
-    calls = max(1, int(min_time / max(once, 1e-9)))
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        samples.append((time.perf_counter() - start) / calls)
-    return statistics.median(samples)
+    calls = max(1, int(min_time / max(time.perf_counter() - start, 1e-9)))
+    return median_time(lambda: [fn() for _ in range(calls)], repeats) / calls
 
 
 def noisy_ellipse(n: int, sigma: float = 1.0, seed: int = 1) -> np.ndarray:

@@ -62,25 +62,10 @@ def _residuals(points, p, t):
     return res, local
 
 
-def _cost(points, p, t) -> float:
-    res, _ = _residuals(points, p, t)
-    return float(np.sum(res * res))
-
-
-def parameter_jacobian(p, t, local):
-    """Derivatives of the frame residuals ``r_i = Q^T (x_i - z) - (a cos t_i, b sin t_i)``.
-
-    Returns ``(j1, j2, J0, J1)``: the t_i-column ``(j1_i, j2_i)`` of point i and
-    its (N, 5) rows ``J0``, ``J1`` for p = (z1, z2, a, b, alpha); ``local`` is
-    ``Q^T (x_i - z)``.
-    """
-    _, _, a, b, alpha = p
-    n = len(t)
-    ct, st = np.cos(t), np.sin(t)
-    c, s = math.cos(alpha), math.sin(alpha)
-    J0 = np.column_stack([np.full(n, -c), np.full(n, -s), -ct, np.zeros(n), local[:, 1]])
-    J1 = np.column_stack([np.full(n, s), np.full(n, -c), np.zeros(n), -st, -local[:, 0]])
-    return a * st, -b * ct, J0, J1
+def _cost(points, p, t):
+    """(cost, (residuals, local)): the residuals are reused by the next step."""
+    res, local = _residuals(points, p, t)
+    return float(np.sum(res * res)), (res, local)
 
 
 _QR_CHUNK = 1 << 14
@@ -98,8 +83,9 @@ def tall_qr_r(A: np.ndarray) -> np.ndarray:
     return np.linalg.qr(np.vstack(parts), mode="r")
 
 
-def step_factor(A: np.ndarray) -> np.ndarray:
-    """Triangular R with ``R^T R = A^T A`` for the reduced step problem ``[J | r]``.
+def step_factor(blocks) -> np.ndarray:
+    """Triangular R with ``R^T R = A^T A`` for the reduced step problem ``A = [J | r]``,
+    A the row blocks stacked.
 
     The Cholesky factor of the 6x6 cross-product matrix when the 5x5 part is
     well conditioned (diagonal ratio below ``_CHOLESKY_COND``: its relative
@@ -107,14 +93,14 @@ def step_factor(A: np.ndarray) -> np.ndarray:
     on the exact cost); Householder QR (:func:`tall_qr_r`) otherwise, so
     nearly singular problems (ellipses running off to infinity) keep QR's accuracy.
     """
-    G = A.T @ A
+    G = sum(B.T @ B for B in blocks)
     try:
         L = np.linalg.cholesky(G[:5, :5])
     except np.linalg.LinAlgError:
-        return tall_qr_r(A)
+        return tall_qr_r(np.vstack(blocks))
     d = np.abs(np.diag(L))
     if not d.min() > d.max() / _CHOLESKY_COND:
-        return tall_qr_r(A)
+        return tall_qr_r(np.vstack(blocks))
     R = np.zeros((6, 6))
     R[:5, :5] = L.T
     R[:5, 5] = np.linalg.solve(L, G[:5, 5])
@@ -122,7 +108,7 @@ def step_factor(A: np.ndarray) -> np.ndarray:
     return R
 
 
-def _step(points, p, t, lam):
+def _step(points, p, t, lam, evaluated):
     """One damped Gauss-Newton step (lam = 0: plain Gauss-Newton).
 
     Per point, the rows ``[J_p | j_t]`` of its two residuals (and, when damped,
@@ -131,13 +117,15 @@ def _step(points, p, t, lam):
     basis of that complement the projection is two rows per point: along the
     curve normal ``(-j2, j1, 0) / |j|`` (the only one when undamped) and along
     ``(j1 mu, j2 mu, -|j|^2) / (|j| |c|)``. These rows (built directly from the
-    parametric derivatives of :func:`parameter_jacobian`), with the Marquardt
+    derivatives ``J0 = (-c, -s, -cos t, 0, l1)``, ``J1 = (s, -c, 0, -sin t, -l0)``
+    of the frame residual ``r = Q^T (x - z) - (a cos t, b sin t)``, l its
+    ``Q^T (x - z)``, and ``j = (a sin t, -b cos t)``), with the Marquardt
     damping rows of p, form the reduced least-squares problem for dp, solved
     through their triangular factor (:func:`step_factor`). Returns (dp, dt, predicted cost of the linear
     model, gradient).
     """
     _, _, a, b, alpha = p
-    res, local = _residuals(points, p, t)
+    res, local = evaluated
     n = len(t)
     ct, st = np.cos(t), np.sin(t)
     c, s = math.cos(alpha), math.sin(alpha)
@@ -145,15 +133,14 @@ def _step(points, p, t, lam):
     jn = np.hypot(j1, j2)
     n1, n2 = -j2 / jn, j1 / jn                       # unit normal, frame coordinates
     l0, l1 = local[:, 0], local[:, 1]
-    rows = 2 * n + 5 if lam > 0 else n
-    A = np.zeros((rows, 6), order="F")
+    A = np.empty((n, 6), order="F")
     # normal rows: n1 * J0 + n2 * J1, with J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0)
-    A[:n, 0] = n2 * s - n1 * c
-    A[:n, 1] = -n1 * s - n2 * c
-    A[:n, 2] = -n1 * ct
-    A[:n, 3] = -n2 * st
-    A[:n, 4] = n1 * l1 - n2 * l0
-    A[:n, 5] = n1 * res[:, 0] + n2 * res[:, 1]
+    A[:, 0] = n2 * s - n1 * c
+    A[:, 1] = -n1 * s - n2 * c
+    A[:, 2] = -n1 * ct
+    A[:, 3] = -n2 * st
+    A[:, 4] = n1 * l1 - n2 * l0
+    A[:, 5] = n1 * res[:, 0] + n2 * res[:, 1]
     # tangent combination j1 * J0 + j2 * J1 (and its residual), per unit |j|
     T = np.empty((n, 6))
     T[:, 0] = (j2 * s - j1 * c) / jn
@@ -162,17 +149,17 @@ def _step(points, p, t, lam):
     T[:, 3] = -j2 * st / jn
     T[:, 4] = (j1 * l1 - j2 * l0) / jn
     T[:, 5] = (j1 * res[:, 0] + j2 * res[:, 1]) / jn
+    blocks = [A]
     if lam > 0:
-        A[n:2 * n] = T * math.sqrt(lam / (1 + lam))
         col = np.sqrt([n, n, float(ct @ ct), float(st @ st), float(l0 @ l0 + l1 @ l1)])
-        A[2 * n:, :5] = np.diag(math.sqrt(lam) * col)
-    R = step_factor(A)
+        blocks += [T * math.sqrt(lam / (1 + lam)), np.column_stack([np.diag(math.sqrt(lam) * col), np.zeros(5)])]
+    R = step_factor(blocks)
     dp = np.linalg.lstsq(R[:5, :5], -R[:5, 5], rcond=None)[0]
     tangential = T[:, :5] @ dp + T[:, 5]
     dt = -tangential / (jn * (1 + lam))
-    normal = A[:n, :5] @ dp + A[:n, 5]
+    normal = A[:, :5] @ dp + A[:, 5]
     predicted = float(normal @ normal) + float(tangential @ tangential) * (lam / (1 + lam)) ** 2
-    grad = np.concatenate([A[:n, :5].T @ A[:n, 5] + T[:, :5].T @ T[:, 5], T[:, 5] * jn])
+    grad = np.concatenate([A[:, :5].T @ A[:, 5] + T[:, :5].T @ T[:, 5], T[:, 5] * jn])
     return dp, dt, predicted, grad
 
 
@@ -305,19 +292,19 @@ def fit_geometric_ellipse(
     q = (pts - centroid) / scale
     extent = float(np.max(np.hypot(q[:, 0], q[:, 1])))
     p, t = _start(q, (np.asarray(center) - centroid) / scale, np.asarray(semi_axes) / scale, angle)
-    initial_cost = _cost(q, p, t)
+    initial_cost, _ = _cost(q, p, t)
     t = _foot_parameters(q, p, t)
-    cost = _cost(q, p, t)
+    cost, evaluated = _cost(q, p, t)
     axis_history = []
     lam, nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
     status, message = "max_iterations", f"stopped after {max_iter} iterations without converging"
     iterations = 0
     while iterations < max_iter:
         iterations += 1
-        dp, dt, predicted, grad = _step(q, p, t, lam)
+        dp, dt, predicted, grad = _step(q, p, t, lam, evaluated)
         new_p = p + dp
         new_t = _foot_parameters(q, new_p, t + dt) if min(abs(new_p[2]), abs(new_p[3])) > 0 else t + dt
-        new_cost = _cost(q, new_p, new_t)
+        new_cost, new_evaluated = _cost(q, new_p, new_t)
         small = np.all(np.abs(dp) <= xtol * (1 + np.abs(p))) and np.max(np.abs(dt)) <= xtol
         if solver == "lm" and not new_cost <= cost:
             lam, nu = lam * nu, nu * 2
@@ -329,7 +316,7 @@ def fit_geometric_ellipse(
             gain = min(1.0, (cost - new_cost) / max(cost - predicted, 1e-300))
             lam, nu = max(lam * max(1 / 3, 1 - (2 * gain - 1) ** 3), 1e-15), 2.0
         relative_drop = (cost - new_cost) / max(cost, 1e-300)
-        p, t, cost = new_p, new_t, new_cost
+        p, t, cost, evaluated = new_p, new_t, new_cost, new_evaluated
         axis = max(abs(p[2]), abs(p[3]))
         axis_history.append(axis)
         status, message = _check_iterate(p, axis, extent, max_axis_ratio)

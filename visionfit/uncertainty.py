@@ -30,7 +30,7 @@ import numpy as np
 
 from .ellipse import Ellipse, foot_points_local
 from .errors import FitError
-from .geometric import parameter_jacobian
+from .geometric import tall_qr_r
 
 #: Order of the parameters in every covariance matrix.
 PARAMETERS = ("cx", "cy", "a", "b", "angle")
@@ -40,14 +40,19 @@ _RANK_TOL = 1e-12
 
 
 def normal_jacobian(ellipse: Ellipse, t) -> np.ndarray:
-    """G (N, 5): derivative of each point's normal displacement w.r.t. (cx, cy, a, b, angle)."""
+    """G (N, 5): derivative of each point's normal displacement w.r.t. (cx, cy, a, b, angle).
+
+    The derivatives of the model point, rotated into the ellipse frame, at the
+    sample positions, projected on the unit normal ``(b cos t, a sin t) / |.|``.
+    """
     a, b = ellipse.semi_axes
-    p = (*ellipse.center, a, b, ellipse.angle)
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
     t = np.asarray(t, dtype=float).reshape(-1)
-    local = np.column_stack([a * np.cos(t), b * np.sin(t)])
-    j1, j2, J0, J1 = parameter_jacobian(p, t, local)
-    norm = np.hypot(j1, j2)
-    return (-j2 / norm)[:, None] * J0 + (j1 / norm)[:, None] * J1
+    ct, st = np.cos(t), np.sin(t)
+    norm = np.hypot(b * ct, a * st)
+    n1, n2 = b * ct / norm, a * st / norm
+    return np.column_stack([n2 * s - n1 * c, -n1 * s - n2 * c, -n1 * ct, -n2 * st,
+                            (n1 * b * st - n2 * a * ct)])
 
 
 def kcr_bound(ellipse: Ellipse, t, sigma: float) -> np.ndarray:
@@ -87,7 +92,7 @@ def kcr_bound(ellipse: Ellipse, t, sigma: float) -> np.ndarray:
     t = np.asarray(t, dtype=float).reshape(-1)
     if len(t) < 5 or not np.all(np.isfinite(t)):
         raise FitError("the bound needs at least five finite sample positions")
-    R = np.linalg.qr(normal_jacobian(ellipse, t), mode="r")
+    R = tall_qr_r(normal_jacobian(ellipse, t))
     diag = np.abs(np.diag(R))
     if diag.min() <= _RANK_TOL * diag.max():
         raise FitError("the information matrix is singular (a circle has no angle, or too few "
