@@ -56,16 +56,18 @@ def _rotation(alpha):
 
 
 def _residuals(points, p, t):
+    """Frame residuals, the points in the frame, and cos t, sin t."""
     zx, zy, a, b, alpha = p
     local = (points - np.array([zx, zy])) @ _rotation(alpha)
-    res = local - np.column_stack([a * np.cos(t), b * np.sin(t)])
-    return res, local
+    ct, st = np.cos(t), np.sin(t)
+    res = local - np.column_stack([a * ct, b * st])
+    return res, local, ct, st
 
 
 def _cost(points, p, t):
     """(cost, (residuals, local)): the residuals are reused by the next step."""
-    res, local = _residuals(points, p, t)
-    return float(np.sum(res * res)), (res, local)
+    evaluated = _residuals(points, p, t)
+    return float(np.sum(evaluated[0] ** 2)), evaluated
 
 
 _QR_CHUNK = 1 << 14
@@ -125,9 +127,8 @@ def _step(points, p, t, lam, evaluated):
     model, gradient).
     """
     _, _, a, b, alpha = p
-    res, local = evaluated
+    res, local, ct, st = evaluated
     n = len(t)
-    ct, st = np.cos(t), np.sin(t)
     c, s = math.cos(alpha), math.sin(alpha)
     j1, j2 = a * st, -b * ct
     jn = np.hypot(j1, j2)
