@@ -1,17 +1,20 @@
 """visionfit: find ellipses in images and fit ellipses to point sets, with proof.
 
-The fitting core: :func:`fit` with the study's six methods (:data:`METHODS`),
-the :class:`Conic` and :class:`Ellipse` models, point-set input/output,
-generation and transforms; and :func:`detect`, the ellipses in an image.
+- Fitting: :func:`fit` with the study's six methods and the statistically better
+  ones (:data:`METHODS`), :func:`fit_many`, the accuracy limit :func:`kcr_bound`,
+  the :class:`Conic` and :class:`Ellipse` models, point sets (:mod:`visionfit.points`).
+- Detection: :func:`detect` returns :class:`Detection` objects.
+- Proof: :func:`crosscheck` against OpenCV and scikit-image, :func:`render` on the image.
 """
 
+from .batch import fit_many
 from .conic import Conic
 from .crosscheck import CrossCheck, crosscheck
+from .detect import Detection, detect
 from .draw import render, save_image
 from .ellipse import Ellipse
-from .detect import Detection, detect
 from .errors import ConicError, FitError, ImageError, ParameterError, PointFileError, VisionfitError
-from .fitting import INVARIANT_METHODS, METHODS, FitResult, fit
+from .fitting import INVARIANT_METHODS, METHODS, RECOMMENDED_METHOD, STUDY_METHODS, FitResult, fit
 from .points import (
     ellipse_points,
     load_points,
@@ -20,16 +23,14 @@ from .points import (
     save_points,
     translate,
 )
+from .uncertainty import PARAMETERS, kcr_bound
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Conic",
-    "CrossCheck",
-    "crosscheck",
-    "render",
-    "save_image",
     "ConicError",
+    "CrossCheck",
     "Detection",
     "Ellipse",
     "FitError",
@@ -37,15 +38,23 @@ __all__ = [
     "ImageError",
     "INVARIANT_METHODS",
     "METHODS",
+    "PARAMETERS",
     "ParameterError",
     "PointFileError",
+    "RECOMMENDED_METHOD",
+    "STUDY_METHODS",
     "VisionfitError",
+    "crosscheck",
     "detect",
     "ellipse_points",
     "fit",
+    "fit_many",
+    "kcr_bound",
     "load_points",
     "perturb",
+    "render",
     "rotate",
+    "save_image",
     "save_points",
     "translate",
 ]

@@ -81,6 +81,8 @@ class Conic:
     [2.0, 1.0]
     """
 
+    __slots__ = ("coeffs", "origin", "scale", "_reference")
+
     def __init__(self, coeffs, *, origin=(0.0, 0.0), scale: float = 1.0):
         self.coeffs = _as_coefficients(coeffs)
         self.coeffs.setflags(write=False)
@@ -102,6 +104,14 @@ class Conic:
         H = similarity_matrix(origin, scale)
         conic = cls(coefficients_from_matrix(H.T @ conic_matrix(ref) @ H), origin=origin, scale=scale)
         conic._reference = ref / np.linalg.norm(ref)
+        return conic
+
+    @classmethod
+    def _trusted(cls, coeffs: np.ndarray, origin, scale: float, reference: np.ndarray) -> "Conic":
+        """A conic from already validated parts (batch fits): finite, read-only
+        coefficients, a positive scale and the unit-norm reference coefficients; no checks."""
+        conic = object.__new__(cls)
+        conic.coeffs, conic.origin, conic.scale, conic._reference = coeffs, origin, scale, reference
         return conic
 
     def __repr__(self) -> str:
