@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VisionfitError
-from ..fitting import METHODS, fit
+from ..fitting import STUDY_METHODS, fit
 from ..points import load_points
 from ..report import truncate
 from ..sample_data import sample_points_path
@@ -27,7 +27,7 @@ def sample(name: str) -> np.ndarray:
 
 def fit_all(points) -> dict:
     """``{method: FitResult}`` for the six methods, in raw coordinates (as the study did)."""
-    return {m: fit(points, m) for m in METHODS}
+    return {m: fit(points, m) for m in STUDY_METHODS}
 
 
 def shape_of(result) -> dict:

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..conic import similarity_matrix
 from ..figures import Curve, METHOD_COLORS, plot_fits
-from ..fitting import METHODS
+from ..fitting import STUDY_METHODS
 from ..points import change_axes
 from ._common import SHAPE_COLUMNS, ExperimentResult, Output, Table, fit_all, names, pct, sample, shape_of
 
@@ -45,7 +45,7 @@ def _case(name, origin, angle, how, out: Output):
     back = np.linalg.inv(similarity_matrix(origin, 1.0, angle))
     before, after = fit_all(pts), fit_all(moved)
     rows, comparison, figures = [], {}, []
-    for m in METHODS:
+    for m in STUDY_METHODS:
         after_back = after[m].conic.transformed(back)
         comparison[m] = _compare(before[m], after_back, after[m])
         rows += [dict(shape_of(before[m]), version="original"), dict(shape_of(after[m]), version="moved")]
@@ -68,8 +68,8 @@ def _is_invariant(c: dict) -> bool:
 
 
 def _finding(data: dict) -> str:
-    invariant = [m for m in METHODS if all(_is_invariant(data[s][m]) for s in data)]
-    variant = [m for m in METHODS if m not in invariant]
+    invariant = [m for m in STUDY_METHODS if all(_is_invariant(data[s][m]) for s in data)]
+    variant = [m for m in STUDY_METHODS if m not in invariant]
     worst_inv = max((data[s][m]["axes_change"] for s in data for m in invariant), default=0.0)
     sentence = (f"Moving the points leaves the semi-axes and eccentricity of {names(invariant)} unchanged "
                 f"on {names(list(data))} (largest relative change {worst_inv:.1e})")

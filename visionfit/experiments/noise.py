@@ -23,7 +23,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from ..conic import Conic
 from ..figures import Curve, METHOD_COLORS, fit_curve, new_figure, plot_fits
-from ..fitting import METHODS
+from ..fitting import STUDY_METHODS
 from ..points import perturb
 from ._common import (ExperimentResult, Output, Table, by_kind, cell, fit_all, names, pct, returns, sample,
                       shape_of)
@@ -125,7 +125,7 @@ def _trials(name: str, index: int, sigma: float, trials: int, seed: int) -> dict
     """
     ref, pts = reference(name), sample(name)
     rng = np.random.default_rng([seed, index, round(sigma * 1e9)])
-    errs = {m: [] for m in METHODS}
+    errs = {m: [] for m in STUDY_METHODS}
     for _ in range(trials):
         for m, r in fit_all(perturb(pts, sigma, rng)).items():
             errs[m].append(_errors(r, ref))
@@ -201,7 +201,7 @@ def _sweep_figure(name, stats):
               ("median_abs_de", "median |error of eccentricity|\n(all trials)", True),
               ("ellipse_rate", "fraction of trials giving an ellipse", False))
     for ax, (key, label, log) in zip(axes, panels):
-        for m in METHODS:
+        for m in STUDY_METHODS:
             ax.plot(sigmas, [stats[s][m][key] for s in sigmas], marker="o", color=METHOD_COLORS[m], label=m,
                     linestyle="--" if m in ("paton", "rosin") else "-", markersize=4)
         ax.set_xscale("log")
@@ -245,7 +245,7 @@ def _sweep_finding(sweeps: dict, trials: int, sigma: float) -> str:
     worst = max(max(s["median_rel_da"], s["median_rel_db"]) for s in sweeps[spread][top].values())
     per = sweeps[curved][sigma]
     ranked = sorted(per, key=lambda m: per[m]["median_abs_de"])
-    failing = [m for m in METHODS if per[m]["ellipse_rate"] < 1]
+    failing = [m for m in STUDY_METHODS if per[m]["ellipse_rate"] < 1]
     sentence = (f"Over {trials} seeds per noise level, on {spread} every method's median semi-axis error stays "
                 f"within {pct(worst)} even at sigma {top:g}; on {curved} at sigma {sigma:g} " + _bias_clause(per))
     if failing:

@@ -12,11 +12,11 @@ import math
 from statistics import median
 
 from ..figures import fit_curve, plot_fits
-from ..fitting import METHODS
+from ..fitting import STUDY_METHODS
 from ._common import (SHAPE_COLUMNS, ExperimentResult, Output, Table, by_kind, cell, fit_all, names, pct,
                       returns, sample, shape_of)
 
-ALGEBRAIC = tuple(m for m in METHODS if m != "geometric")
+ALGEBRAIC = tuple(m for m in STUDY_METHODS if m != "geometric")
 
 SPECIFICITY_SETS = {"ptsesp1": "points along a hyperbola", "ptsesp2": "points along a very elongated ellipse"}
 ECCENTRICITY_SETS = {"ptsexcen1": "points along a long, thin ellipse",
