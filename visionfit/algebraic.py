@@ -12,7 +12,6 @@ and return the coefficient vector, in the coordinates they were given.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import qr, solve_triangular
 
 from .errors import FitError
 
@@ -38,7 +37,7 @@ def _least_squares_qr(M: np.ndarray, rhs: np.ndarray, method: str) -> np.ndarray
     if diag.min() <= RANK_TOL * diag.max():
         raise FitError(f"{method}: the least-squares system is rank-deficient for these points "
                        "(they lie on a degenerate conic, or the constraint excludes their conic)")
-    return solve_triangular(R, Q.T @ rhs) / norms
+    return np.linalg.solve(R, Q.T @ rhs) / norms
 
 
 def fit_paton(points: np.ndarray) -> np.ndarray:
@@ -79,8 +78,8 @@ def _reduced_quadratic_system(points: np.ndarray):
     D1, D2 = D[:, :3], D[:, 3:]
     Q2, R2 = np.linalg.qr(D2)
     proj = Q2.T @ D1
-    T = -solve_triangular(R2, proj)
-    R = qr(D1 - Q2 @ proj, mode="r")[0][:3, :3]
+    T = -np.linalg.solve(R2, proj)
+    R = np.linalg.qr(D1 - Q2 @ proj, mode="r")
     return R, T
 
 

@@ -81,7 +81,7 @@ class Conic:
     [2.0, 1.0]
     """
 
-    __slots__ = ("coeffs", "origin", "scale", "_reference")
+    __slots__ = ("coeffs", "origin", "scale", "_reference", "_kind")
 
     def __init__(self, coeffs, *, origin=(0.0, 0.0), scale: float = 1.0):
         self.coeffs = _as_coefficients(coeffs)
@@ -91,6 +91,7 @@ class Conic:
         if not (self.scale > 0 and math.isfinite(self.scale)):
             raise ConicError(f"conic scale must be positive and finite, got {scale}")
         self._reference = None
+        self._kind = None
 
     @classmethod
     def from_reference(cls, reference_coeffs, origin, scale) -> "Conic":
@@ -112,6 +113,7 @@ class Conic:
         coefficients, a positive scale and the unit-norm reference coefficients; no checks."""
         conic = object.__new__(cls)
         conic.coeffs, conic.origin, conic.scale, conic._reference = coeffs, origin, scale, reference
+        conic._kind = None
         return conic
 
     def __repr__(self) -> str:
@@ -188,7 +190,9 @@ class Conic:
         points), and an ellipse equation with no real points (x^2 + y^2 + 1 = 0)
         is degenerate too.
         """
-        return classify(self._reference_coefficients())
+        if self._kind is None:
+            self._kind = classify(self._reference_coefficients())
+        return self._kind
 
     @property
     def is_central(self) -> bool:

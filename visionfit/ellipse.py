@@ -17,6 +17,10 @@ from .conic import Conic, wrap_angle
 from .errors import ConicError
 
 _NEWTON_STEPS = 60
+#: Newton steps taken on the whole array before only the unconverged points are iterated.
+_WHOLE_ARRAY_STEPS = 8
+#: Relative Newton step that counts as converged: a few units in the last place.
+_ROUNDING = 8e-15
 
 
 @dataclass(frozen=True, slots=True)
@@ -225,29 +229,45 @@ def _closest_on_canonical(u, v, a, b):
     return foot
 
 
+def _newton_step(w, n0, z1, gap, lower):
+    """The Newton step for F(w) = (n0 / (w + gap))^2 + (z1 / w)^2 - 1, kept at or above ``lower``."""
+    p0, p1 = n0 / (w + gap), z1 / w
+    f = p0 * p0 + p1 * p1 - 1.0
+    df = -2.0 * (p0 * p0 / (w + gap) + p1 * p1 / w)
+    return np.maximum(w - f / df, lower) - w
+
+
 def _secular_root(n0, z1, gap, g):
     """Root w > 0 of F(w) = (n0 / (w + gap))^2 + (z1 / w)^2 - 1.
 
     This is Eberly's secular equation in w = s + 1 (gap = a^2/b^2 - 1), which
     keeps full relative precision when the root is tiny (points near the
-    major axis, inside). F is convex and decreasing for w > 0; z1, n0 - gap and,
-    outside the ellipse (g > 0), hypot(z0, z1) are points where F >= 0, so
-    Newton's method from their maximum rises monotonically to the root.
+    major axis, inside). F is convex and decreasing for w > 0, so a Newton step
+    from either side lands at or left of the root, and from the left the
+    iteration rises monotonically to it. ``lower`` is the largest of z1,
+    n0 - gap and, outside the ellipse (g > 0), hypot(z0, z1): points where
+    F >= 0, i.e. lower bounds of the root; every iterate is kept above it.
+    The start is one Newton step from w = 1 (where F = g), exact to first
+    order for points near the ellipse, so fitted points converge in a few steps.
     """
-    w = np.maximum(z1, n0 - gap)
-    w = np.where(g > 0, np.maximum(w, np.hypot(n0 / (gap + 1), z1)), w)
-    active = g != 0
-    gaps = np.broadcast_to(gap, w.shape)
+    lower = np.maximum(z1, n0 - gap)
+    lower = np.where(g > 0, np.maximum(lower, np.hypot(n0 / (gap + 1), z1)), lower)
+    gaps = np.broadcast_to(gap, lower.shape)
+    w = np.maximum(1.0 + g / (2.0 * ((n0 / (gap + 1)) ** 2 / (gap + 1) + z1 * z1)), lower)
+    converged = False
+    for _ in range(_WHOLE_ARRAY_STEPS):
+        step = _newton_step(w, n0, z1, gaps, lower)
+        w += step
+        if np.all(np.abs(step) <= _ROUNDING * w):
+            converged = True
+            break
+    active = ~(np.abs(step) <= _ROUNDING * w) & (g != 0) if not converged else np.zeros(w.shape, dtype=bool)
     for _ in range(_NEWTON_STEPS):
-        wa, na, za, ga = w[active], n0[active], z1[active], gaps[active]
-        p0, p1 = na / (wa + ga), za / wa
-        f = p0 * p0 + p1 * p1 - 1.0
-        df = -2.0 * (p0 * p0 / (wa + ga) + p1 * p1 / wa)
-        step = np.maximum(-f / df, 0.0)
-        w[active] = wa + step
-        done = step <= 1e-16 * wa
-        if np.all(done):
+        if not active.any():
             break
         idx = np.nonzero(active)[0]
-        active[idx[done]] = False
+        wa = w[idx]
+        step = _newton_step(wa, n0[idx], z1[idx], gaps[idx], lower[idx])
+        w[idx] = wa + step
+        active[idx[np.abs(step) <= _ROUNDING * (wa + step)]] = False
     return np.where(g == 0, 1.0, w)

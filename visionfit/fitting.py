@@ -172,7 +172,7 @@ def as_points(points) -> np.ndarray:
 
 
 def _count_distinct(pts: np.ndarray) -> int:
-    return int(np.unique(pts, axis=0).shape[0])
+    return int(np.unique(pts[:, 0] + 1j * pts[:, 1]).size)
 
 
 def check_fittable(pts: np.ndarray) -> tuple[np.ndarray, float]:
