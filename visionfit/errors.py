@@ -21,3 +21,12 @@ class PointFileError(VisionfitError, ValueError):
 class ConicError(VisionfitError, ValueError):
     """A conic was asked for something it does not have, such as the centre of a
     parabola or the ellipse of a hyperbola."""
+
+
+class ImageError(VisionfitError, ValueError):
+    """An image is missing, unreadable, not an image, or an array of the wrong
+    shape, dtype or content (empty, NaN-filled) to detect ellipses in."""
+
+
+class ParameterError(VisionfitError, ValueError):
+    """A detection parameter is out of its range or of the wrong type."""

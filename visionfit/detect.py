@@ -1,0 +1,320 @@
+"""``detect``: the ellipses in an image.
+
+Pipeline (each step its own module): :mod:`~visionfit.imageio` (path or array to
+gray) -> :mod:`~visionfit.edges` (smoothing, gradient, Canny with automatic
+thresholds, sub-pixel edge points) -> :mod:`~visionfit.arcs` (chains, arcs) ->
+:mod:`~visionfit.candidates` (ellipses from single arcs and arc pairs) ->
+:mod:`~visionfit.validate` (perimeter support with gradient agreement, coverage)
+-> here: candidates are verified in order of size, each verified ellipse claims
+its edge points (so they do not propose it again), duplicates of the same
+polarity are removed, and the survivors are refitted with the registry fitter on
+all their supporting edge points and sorted by score.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .candidates import Candidate, direct_fit, generate, in_axis_range
+from .arcs import find_arcs
+from .conic import Conic
+from .edges import DEFAULT_SIGMA, EdgeMap, detect_edges
+from .ellipse import Ellipse
+from .errors import FitError, ParameterError
+from .fitting import METHODS, FitResult, fit
+from .imageio import to_gray
+from .validate import support
+
+#: Default parameters of :func:`detect` (see its docstring).
+DEFAULTS = {
+    "min_axis": 4.0,
+    "max_axis": None,
+    "min_score": 0.55,
+    "min_coverage": 0.5,
+    "fitter": "geometric",
+    "sigma": DEFAULT_SIGMA,
+    "thresholds": None,
+    "tolerance": 1.0,
+    "angle_tolerance": 20.0,
+    "max_rms": 0.5,
+    "duplicate_iou": 0.9,
+    "correct_blur": True,
+}
+
+#: Variance (px^2) of the blur the gradient adds to the Gaussian's: the Sobel
+#: kernel and the pixel footprint. Curved edges found at the gradient maximum of
+#: an image blurred by variance s^2 lie s^2 k / 2 inside the true edge (k the
+#: curvature); measured on anti-aliased discs.
+GRADIENT_BLUR_VARIANCE = 0.47
+
+_SMALLEST_SIDE = 8
+
+
+@dataclass
+class Detection:
+    """One detected ellipse.
+
+    Attributes
+    ----------
+    ellipse : Ellipse
+        The ellipse (after the blur-bias correction when ``correct_blur``).
+    score : float
+        Supported fraction of the perimeter, 0..1.
+    coverage : float
+        Fraction of the ellipse's sectors with support.
+    polarity : int
+        +1 when the ellipse is darker than its outside (gradient points out), -1 when brighter.
+    points : ndarray, shape (N, 2)
+        The sub-pixel edge points that support it (those it was fitted to).
+    fit : FitResult
+        The fit to ``points`` (residual ``fit.rms_orthogonal``, status, iterations).
+    method : str
+        The fitter that made ``fit``.
+    source : str
+        What proposed it: "arc" or "arc pair".
+    """
+
+    ellipse: Ellipse
+    score: float
+    coverage: float
+    polarity: int
+    points: np.ndarray = field(repr=False)
+    fit: FitResult = field(repr=False)
+    method: str = "geometric"
+    source: str = "arc"
+
+    def to_dict(self) -> dict:
+        """JSON-ready, and :meth:`from_dict` restores it exactly."""
+        return {
+            "ellipse": self.ellipse.to_dict(),
+            "score": self.score,
+            "coverage": self.coverage,
+            "polarity": self.polarity,
+            "points": self.points.tolist(),
+            "fit": self.fit.to_dict(),
+            "method": self.method,
+            "source": self.source,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Detection":
+        return cls(ellipse=Ellipse.from_dict(d["ellipse"]), score=float(d["score"]),
+                   coverage=float(d["coverage"]), polarity=int(d["polarity"]),
+                   points=np.asarray(d["points"], dtype=float).reshape(-1, 2),
+                   fit=fit_result_from_dict(d["fit"]), method=d["method"], source=d["source"])
+
+
+_FIT_FIELDS = {"method", "kind", "coefficients", "rms_algebraic", "rms_orthogonal", "n_points",
+               "normalized", "converged", "status", "message", "iterations", "center",
+               "semi_axes", "angle", "eccentricity", "area", "perimeter"}
+
+
+def fit_result_from_dict(d: dict) -> FitResult:
+    """Rebuild a :class:`FitResult` from its ``to_dict()``."""
+    conic = None if d["coefficients"] is None else Conic(d["coefficients"])
+    ellipse = Ellipse(d["center"], d["semi_axes"], d["angle"]) if "area" in d else None
+    nan = float("nan")
+    return FitResult(method=d["method"], conic=conic, kind=d["kind"], ellipse=ellipse,
+                     rms_algebraic=nan if d["rms_algebraic"] is None else d["rms_algebraic"],
+                     rms_orthogonal=nan if d["rms_orthogonal"] is None else d["rms_orthogonal"],
+                     n_points=d["n_points"], normalized=d["normalized"], converged=d["converged"],
+                     status=d["status"], message=d["message"], iterations=d["iterations"],
+                     details={k: v for k, v in d.items() if k not in _FIT_FIELDS})
+
+
+def detect(image, **params) -> list[Detection]:
+    """Find the ellipses in an image.
+
+    Parameters
+    ----------
+    image : str, path-like or array_like
+        A path to an image file, or an array (H, W), (H, W, 1|2|3|4) of bool,
+        integer or float values (RGB channel order for arrays).
+    min_axis : float, default 4.0
+        Smallest semi-minor axis, pixels.
+    max_axis : float, optional
+        Largest semi-major axis, pixels; default the image's larger side.
+    min_score : float, default 0.55
+        Smallest supported fraction of the perimeter.
+    min_coverage : float, default 0.5
+        Smallest fraction of the 24 sectors of the ellipse with support.
+    fitter : str, default "geometric"
+        Final fit of the supporting points, one of :data:`visionfit.METHODS`
+        (algebraic fitters run in normalised coordinates).
+    sigma : float, default 1.0
+        Gaussian smoothing before the gradient, pixels.
+    thresholds : (low, high), optional
+        Canny thresholds in gray levels per pixel (0..255 scale); automatic by default
+        (:func:`visionfit.edges.auto_thresholds`).
+    tolerance : float, default 1.0
+        Largest distance (pixels) of a supporting edge point from the ellipse.
+    angle_tolerance : float, default 20
+        Largest angle (degrees) between a supporting point's gradient and the ellipse normal.
+    max_rms : float, default 0.5
+        Largest RMS orthogonal distance of the supporting points to the fitted ellipse.
+    duplicate_iou : float, default 0.9
+        Detections of the same polarity overlapping more than this are one ellipse;
+        the two sides of a rim (opposite polarity) are always kept apart.
+    correct_blur : bool, default True
+        Undo the inward shift of curved edges that the smoothing causes (``s^2 k / 2``).
+
+    Returns
+    -------
+    list of Detection
+        Sorted by decreasing score. A constant or tiny image gives an empty list.
+
+    Raises
+    ------
+    ImageError
+        For a missing or unreadable file, an empty array, a wrong shape or dtype, or NaN values.
+    ParameterError
+        For an unknown or out-of-range parameter.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> yy, xx = np.mgrid[0:100, 0:120]
+    >>> img = np.where(((xx - 60.5) / 30) ** 2 + ((yy - 50) / 18) ** 2 <= 1, 200, 40)
+    >>> [d.ellipse.center for d in detect(img.astype(np.uint8))] != []
+    True
+    """
+    p = _parameters(params)
+    gray = to_gray(image)
+    if min(gray.shape) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
+        return []
+    if p["max_axis"] is None:
+        p["max_axis"] = float(max(gray.shape))
+    edges = detect_edges(gray, p["sigma"], p["thresholds"])
+    if len(edges) < 5:
+        return []
+    found = _verified(generate(edges, find_arcs(edges), p["min_axis"], p["max_axis"]), edges, p)
+    found = _without_duplicates(found, p["duplicate_iou"])
+    detections = [d for d in (_final(e, s, c, edges, p) for e, s, c in found) if d is not None]
+    detections.sort(key=lambda d: -d.score)
+    return detections
+
+
+def _parameters(params: dict) -> dict:
+    unknown = set(params) - set(DEFAULTS)
+    if unknown:
+        raise ParameterError(f"unknown detect parameters {sorted(unknown)}; known: {sorted(DEFAULTS)}")
+    p = {**DEFAULTS, **params}
+    for name in ("min_axis", "min_score", "min_coverage", "sigma", "tolerance", "angle_tolerance",
+                 "max_rms", "duplicate_iou"):
+        p[name] = _number(name, p[name])
+    if p["max_axis"] is not None:
+        p["max_axis"] = _number("max_axis", p["max_axis"])
+        if p["max_axis"] < p["min_axis"]:
+            raise ParameterError(f"max_axis ({p['max_axis']}) is smaller than min_axis ({p['min_axis']})")
+    if p["min_axis"] <= 0 or p["tolerance"] <= 0 or p["max_rms"] <= 0:
+        raise ParameterError("min_axis, tolerance and max_rms must be positive")
+    for name in ("min_score", "min_coverage", "duplicate_iou"):
+        if not 0 <= p[name] <= 1:
+            raise ParameterError(f"{name} must be in [0, 1], got {p[name]}")
+    if not 0 < p["angle_tolerance"] < 90:
+        raise ParameterError(f"angle_tolerance must be in (0, 90) degrees, got {p['angle_tolerance']}")
+    if p["sigma"] < 0 or p["sigma"] > 20:
+        raise ParameterError(f"sigma must be in [0, 20], got {p['sigma']}")
+    if p["fitter"] not in METHODS:
+        raise ParameterError(f"unknown fitter {p['fitter']!r}; choose one of {', '.join(METHODS)}")
+    if p["thresholds"] is not None:
+        low, high = (_number("thresholds", v) for v in p["thresholds"])
+        if not 0 <= low <= high:
+            raise ParameterError(f"thresholds must be 0 <= low <= high, got {p['thresholds']}")
+        p["thresholds"] = (low, high)
+    p["angle_tolerance"] = math.radians(p["angle_tolerance"])
+    return p
+
+
+def _number(name, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def _verified(candidates: list[Candidate], edges: EdgeMap, p: dict) -> list[tuple]:
+    """Verify candidates in order; each verified ellipse claims its supporting edge points."""
+    claimed = np.zeros(len(edges), dtype=bool)
+    out = []
+    for cand in candidates:
+        if claimed[cand.ids].mean() > 0.5:
+            continue
+        result = _verify(cand, edges, p)
+        if result is not None:
+            claimed[result[1].ids] = True
+            out.append(result)
+    return out
+
+
+def _verify(cand: Candidate, edges: EdgeMap, p: dict):
+    """Collect support loosely, refit, collect tightly, refit: (ellipse, support, candidate) or None."""
+    ellipse = cand.ellipse
+    tol, ang = 2 * p["tolerance"], 1.5 * p["angle_tolerance"]
+    for _ in range(3):
+        s = support(ellipse, cand.polarity, edges, tol, ang)
+        if s.score < 0.5 * p["min_score"] or len(s.ids) < 6:
+            return None
+        fitted = direct_fit(edges.points[s.ids])
+        if fitted is None or not in_axis_range(fitted[0], p["min_axis"], p["max_axis"]):
+            return None
+        ellipse = fitted[0]
+        tol, ang = p["tolerance"], p["angle_tolerance"]
+    s = support(ellipse, cand.polarity, edges, tol, ang)
+    if s.score < p["min_score"] or s.coverage < p["min_coverage"] or len(s.ids) < 6:
+        return None
+    return ellipse, s, cand
+
+
+def _without_duplicates(found: list[tuple], max_iou: float) -> list[tuple]:
+    found = sorted(found, key=lambda f: -f[1].score)
+    kept = []
+    for ellipse, s, cand in found:
+        if all(c.polarity != cand.polarity or ellipse.iou(e) <= max_iou for e, _, c in kept):
+            kept.append((ellipse, s, cand))
+    return kept
+
+
+def _final(ellipse: Ellipse, s, cand: Candidate, edges: EdgeMap, p: dict):
+    points = edges.points[s.ids]
+    try:
+        result = fit(points, p["fitter"], normalize=True)
+    except FitError:
+        return None
+    if result.ellipse is None or result.rms_orthogonal > p["max_rms"]:
+        return None
+    final = result.ellipse
+    if p["correct_blur"]:
+        final = _blur_corrected(final, points, p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
+    if not in_axis_range(final, p["min_axis"], p["max_axis"]):
+        return None
+    s = support(final, cand.polarity, edges, p["tolerance"], p["angle_tolerance"])
+    if s.score < p["min_score"]:
+        return None
+    return Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
+                     points=points, fit=result, method=p["fitter"], source=cand.source)
+
+
+def _blur_corrected(ellipse: Ellipse, points: np.ndarray, variance: float) -> Ellipse:
+    """Semi-axes grown so the ellipse's normal displacement best matches ``variance * k / 2``.
+
+    At parameter t the normal displacement of the semi-axes' changes (da, db) is
+    ``(b cos^2 t da + a sin^2 t db) / W`` and the curvature is ``a b / W^3``, with
+    ``W = sqrt(a^2 sin^2 t + b^2 cos^2 t)``; (da, db) is their least-squares match
+    over the supporting points.
+    """
+    a, b = ellipse.semi_axes
+    local = ellipse.to_local(points)
+    t = np.arctan2(local[:, 1] / b, local[:, 0] / a)
+    c2, s2 = np.cos(t) ** 2, np.sin(t) ** 2
+    w = np.sqrt(a * a * s2 + b * b * c2)
+    design = np.column_stack([b * c2 / w, a * s2 / w])
+    target = 0.5 * variance * a * b / w**3
+    (da, db), *_ = np.linalg.lstsq(design, target, rcond=None)
+    return Ellipse(ellipse.center, (a + da, b + db), ellipse.angle)

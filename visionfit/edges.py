@@ -1,0 +1,145 @@
+"""Edges with sub-pixel precision: smoothing, gradient, Canny with automatic thresholds,
+and refinement of every edge pixel to the maximum of the gradient magnitude.
+
+The refinement follows Devernay's scheme: for an edge pixel whose gradient is
+mostly horizontal the magnitudes of its left and right neighbours, mostly
+vertical its upper and lower ones, give a parabola whose vertex is the edge's
+crossing of that row (or column). The parabola is fitted to the logarithm of
+the magnitude, which is exact for a Gaussian-blurred step edge: its gradient
+profile along any line is a Gaussian. Everything is vectorised over the edge
+pixels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+#: Gaussian smoothing applied before the gradient, in pixels.
+DEFAULT_SIGMA = 1.0
+
+#: The low Canny threshold as a fraction of the high one.
+DEFAULT_LOW_RATIO = 0.4
+
+#: Smallest automatic high threshold, in gray levels per pixel (0..255 image scale).
+MIN_HIGH_THRESHOLD = 2.0
+
+#: Gradients are scaled by this before being rounded to the int16 OpenCV's Canny wants.
+_CANNY_SCALE = 16.0
+
+
+@dataclass
+class EdgeMap:
+    """Sub-pixel edge points of an image and where they came from.
+
+    Attributes
+    ----------
+    points : ndarray, shape (N, 2)
+        Sub-pixel (x, y) positions.
+    normals : ndarray, shape (N, 2)
+        Unit gradient directions (pointing from dark to bright).
+    magnitude : ndarray, shape (N,)
+        Gradient magnitude (gray levels per pixel on the 0..255 scale).
+    pixels : ndarray, shape (N, 2), int
+        The integer (x, y) pixel each point was refined from.
+    index : ndarray, shape (H, W), int32
+        ``index[y, x]`` is the point refined from pixel (x, y), or -1.
+    thresholds : (float, float)
+        The Canny thresholds used (low, high), in gray levels per pixel.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    magnitude: np.ndarray
+    pixels: np.ndarray
+    index: np.ndarray
+    thresholds: tuple[float, float]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.index.shape
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+
+def gradient(gray: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray, np.ndarray]:
+    """Smoothed image derivatives (d/dx, d/dy) in gray levels per pixel (Gaussian, then Sobel / 8)."""
+    smooth = cv2.GaussianBlur(gray, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE) if sigma > 0 else gray
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3, scale=0.125, borderType=cv2.BORDER_REPLICATE)
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3, scale=0.125, borderType=cv2.BORDER_REPLICATE)
+    return gx, gy
+
+
+def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO) -> tuple[float, float]:
+    """Canny thresholds from the distribution of the gradient magnitude.
+
+    The high threshold is the largest of: the 85th percentile of the magnitude
+    (most of a photograph is not edge), four times its median (the noise and
+    texture floor), and :data:`MIN_HIGH_THRESHOLD` (for noiseless images).
+    """
+    sample = magnitude[::2, ::2]
+    p50, p85 = np.percentile(sample, [50, 85])
+    high = max(float(p85), 4.0 * float(p50), MIN_HIGH_THRESHOLD)
+    return low_ratio * high, high
+
+
+def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None,
+                 low_ratio: float = DEFAULT_LOW_RATIO) -> EdgeMap:
+    """Canny edges of a gray float image, refined to sub-pixel positions.
+
+    Parameters
+    ----------
+    gray : ndarray, shape (H, W), float32
+        On a 0..255 scale (see :func:`visionfit.imageio.to_gray`).
+    sigma : float
+        Gaussian smoothing before the gradient.
+    thresholds : (low, high), optional
+        Canny thresholds in gray levels per pixel; automatic when omitted.
+    low_ratio : float
+        Low threshold as a fraction of the automatic high one.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> img = np.zeros((40, 40), np.float32); img[:, 20:] = 255
+    >>> em = detect_edges(img)
+    >>> bool(np.allclose(em.points[:, 0], 19.5, atol=0.01))
+    True
+    """
+    gx, gy = gradient(gray, sigma)
+    mag = cv2.magnitude(gx, gy)
+    low, high = auto_thresholds(mag, low_ratio) if thresholds is None else map(float, thresholds)
+    dx = np.clip(gx * _CANNY_SCALE, -32767, 32767).astype(np.int16)
+    dy = np.clip(gy * _CANNY_SCALE, -32767, 32767).astype(np.int16)
+    mask = cv2.Canny(dx, dy, low * _CANNY_SCALE, high * _CANNY_SCALE, L2gradient=True)
+    ys, xs = np.nonzero(mask)
+    return _refine(xs, ys, gx, gy, mag, (float(low), float(high)))
+
+
+def _refine(xs, ys, gx, gy, mag, thresholds) -> EdgeMap:
+    h, w = mag.shape
+    inside = (xs > 0) & (xs < w - 1) & (ys > 0) & (ys < h - 1)
+    xs, ys = xs[inside], ys[inside]
+    gxs, gys = gx[ys, xs].astype(np.float64), gy[ys, xs].astype(np.float64)
+    horizontal = np.abs(gxs) >= np.abs(gys)
+    sx, sy = horizontal.astype(np.intp), (~horizontal).astype(np.intp)
+    floor = np.float32(1e-6)
+    m0 = np.log(np.maximum(mag[ys, xs], floor)).astype(np.float64)
+    mm = np.log(np.maximum(mag[ys - sy, xs - sx], floor)).astype(np.float64)
+    mp = np.log(np.maximum(mag[ys + sy, xs + sx], floor)).astype(np.float64)
+    curvature = mm - 2 * m0 + mp
+    with np.errstate(divide="ignore", invalid="ignore"):
+        offset = np.where(curvature < 0, 0.5 * (mm - mp) / curvature, 0.0)
+    keep = np.abs(offset) <= 1.0
+    xs, ys, offset, horizontal = xs[keep], ys[keep], offset[keep], horizontal[keep]
+    gxs, gys = gxs[keep], gys[keep]
+    points = np.column_stack([xs + np.where(horizontal, offset, 0.0), ys + np.where(horizontal, 0.0, offset)])
+    norm = np.hypot(gxs, gys)
+    normals = np.column_stack([gxs / norm, gys / norm])
+    index = np.full((h, w), -1, dtype=np.int32)
+    index[ys, xs] = np.arange(len(xs), dtype=np.int32)
+    return EdgeMap(points=points, normals=normals, magnitude=norm,
+                   pixels=np.column_stack([xs, ys]), index=index, thresholds=thresholds)

@@ -1,0 +1,129 @@
+"""Image input for detection: read a path or take an array, and make it one gray float image.
+
+Accepted: a path to any file OpenCV can decode, or an array of shape (H, W),
+(H, W, 1), (H, W, 2) (gray + alpha), (H, W, 3) (RGB) or (H, W, 4) (RGBA), of
+dtype bool, any integer type, or any float type. Arrays are taken to be RGB
+(scikit-image's and imageio's order); files are decoded by OpenCV, which gives
+BGR, and converted. Alpha is ignored. The result is float32 on a 0..255 scale:
+integer images are scaled by their dtype's range, bool images map to 0/255,
+float images by their own finite minimum and maximum (so any range works).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .errors import ImageError
+
+#: Luma weights (ITU-R BT.601, as OpenCV and scikit-image's rgb2gray use near enough) for R, G, B.
+RGB_WEIGHTS = np.array([0.299, 0.587, 0.114], dtype=np.float32)
+
+#: Largest image side accepted (guards against memory exhaustion from absurd shapes).
+MAX_SIDE = 1 << 15
+
+
+def read_image(path) -> np.ndarray:
+    """Read an image file into an array (gray, or RGB/RGBA in RGB order).
+
+    Raises
+    ------
+    ImageError
+        When the file does not exist, is a directory, or cannot be decoded as an image.
+    """
+    path = Path(os.fspath(path))
+    if not path.exists():
+        raise ImageError(f"image file not found: {path}")
+    if not path.is_file():
+        raise ImageError(f"not a file: {path}")
+    data = np.fromfile(str(path), dtype=np.uint8)
+    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    if image is None:
+        raise ImageError(f"cannot read {path} as an image (unknown format or corrupt file)")
+    if image.ndim == 3 and image.shape[2] == 3:
+        image = image[:, :, ::-1]
+    elif image.ndim == 3 and image.shape[2] == 4:
+        image = image[:, :, [2, 1, 0, 3]]
+    return image
+
+
+def to_gray(image) -> np.ndarray:
+    """A path or array as a gray float32 image on a 0..255 scale.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> to_gray(np.array([[0, 65535]], dtype=np.uint16)).tolist()
+    [[0.0, 255.0]]
+    >>> to_gray(np.zeros((2, 2, 3), dtype=np.uint8)).shape
+    (2, 2)
+    """
+    if isinstance(image, (str, os.PathLike)):
+        image = read_image(image)
+    arr = _as_array(image)
+    if arr.dtype == bool:
+        return _luma(arr.astype(np.float32) * np.float32(255.0)).astype(np.float32)
+    if np.issubdtype(arr.dtype, np.integer):
+        info = np.iinfo(arr.dtype)
+        gray = _luma(arr.astype(np.float64) - float(info.min))
+        return (gray * (255.0 / (float(info.max) - float(info.min)))).astype(np.float32)
+    return _rescale_float(arr)
+
+
+def _as_array(image) -> np.ndarray:
+    if isinstance(image, (bytes, bytearray)):
+        raise ImageError("got bytes; pass a path or an array (decode image bytes with cv2.imdecode)")
+    try:
+        arr = np.asarray(image)
+    except (TypeError, ValueError) as exc:
+        raise ImageError(f"the image is not an array of numbers: {exc}") from None
+    if not (arr.dtype == bool or np.issubdtype(arr.dtype, np.integer)
+            or np.issubdtype(arr.dtype, np.floating)):
+        raise ImageError(f"image dtype {arr.dtype} is not supported; use bool, integer or float")
+    if arr.ndim not in (2, 3):
+        raise ImageError(f"an image must have shape (H, W) or (H, W, C), got {arr.shape}")
+    if arr.ndim == 3 and arr.shape[2] not in (1, 2, 3, 4):
+        raise ImageError(f"an image needs 1, 2 (gray+alpha), 3 (RGB) or 4 (RGBA) channels, "
+                         f"got shape {arr.shape}")
+    if arr.size == 0:
+        raise ImageError(f"the image is empty (shape {arr.shape})")
+    if max(arr.shape[:2]) > MAX_SIDE:
+        raise ImageError(f"image side {max(arr.shape[:2])} exceeds the supported maximum {MAX_SIDE}")
+    return arr
+
+
+def _luma(arr: np.ndarray) -> np.ndarray:
+    """The gray channel: the first of gray(+alpha), the weighted sum of RGB(A); alpha ignored."""
+    if arr.ndim == 2:
+        return arr
+    if arr.shape[2] in (1, 2):
+        return arr[:, :, 0]
+    return arr[:, :, :3] @ RGB_WEIGHTS.astype(arr.dtype)
+
+
+def _rescale_float(arr: np.ndarray) -> np.ndarray:
+    arr = arr.astype(np.float64, copy=False)
+    peak = float(np.max(np.abs(arr))) if np.isfinite(arr).all() else np.nan
+    if not np.isfinite(peak):
+        _reject_non_finite(arr)
+    if peak == 0:
+        return np.zeros(arr.shape[:2], dtype=np.float32)
+    gray = _luma(arr / peak)
+    lo, hi = float(gray.min()), float(gray.max())
+    if peak <= 1 and lo >= 0:
+        lo, hi = 0.0, 1.0 / peak
+    span = hi - lo
+    if span <= 1e-12:
+        return np.zeros(gray.shape, dtype=np.float32)
+    return ((gray - lo) * (255.0 / span)).astype(np.float32)
+
+
+def _reject_non_finite(arr: np.ndarray):
+    finite = np.isfinite(arr)
+    if not finite.any():
+        raise ImageError("the image has no finite values (all NaN or infinite)")
+    raise ImageError(f"the image contains {int((~finite).sum())} NaN or infinite values; "
+                     "replace them (e.g. with numpy.nan_to_num) before detecting")

@@ -1,0 +1,89 @@
+"""Validation of an ellipse against the edge map.
+
+The ellipse is sampled at least once per pixel of arc length. A sample is
+*supported* when an edge point lies within ``tolerance`` pixels of it across the
+curve (and within one pixel along it) and that point's gradient agrees with the
+ellipse's normal: within ``angle_tolerance`` and with the ellipse's polarity
+(gradient pointing out of a dark ellipse, into a bright one). The score is the
+supported fraction of the perimeter; the angular coverage is the fraction of
+the ellipse's sectors that have support at all. Lookups go through the edge
+map's pixel index (a (2r + 1)^2 window per sample), vectorised over samples.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .edges import EdgeMap
+from .ellipse import Ellipse
+
+#: Sectors (equal parameter ranges) counted for angular coverage.
+SECTORS = 24
+
+
+@dataclass
+class Support:
+    """How well an ellipse is backed by the edge map."""
+
+    score: float
+    coverage: float
+    ids: np.ndarray
+
+
+def _samples(ellipse: Ellipse):
+    """Sample parameters, points, outward unit normals and arc-length weights."""
+    a, b = ellipse.semi_axes
+    m = max(24, int(math.ceil(2 * math.pi * a)))
+    t = np.linspace(0.0, 2 * math.pi, m, endpoint=False)
+    c, s = np.cos(t), np.sin(t)
+    rot = ellipse._rotation()
+    pts = np.column_stack([a * c, b * s]) @ rot.T + np.asarray(ellipse.center)
+    normal = np.column_stack([b * c, a * s])
+    speed = np.hypot(normal[:, 0], normal[:, 1])
+    normal = (normal / speed[:, None]) @ rot.T
+    return t, pts, normal, speed
+
+
+_OFFSETS = np.array([(dx, dy) for dy in range(-2, 3) for dx in range(-2, 3)], dtype=np.intp)
+
+
+def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 1.0,
+            angle_tolerance: float = math.radians(20.0)) -> Support:
+    """Perimeter support of ``ellipse`` in ``edges`` (see the module docstring).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit.edges import detect_edges
+    >>> yy, xx = np.mgrid[0:80, 0:80]
+    >>> img = (255 * ((xx - 40.0) ** 2 + (yy - 40.0) ** 2 <= 400)).astype(np.float32)
+    >>> s = support(Ellipse((40, 40), (20, 20), 0), -1, detect_edges(img))
+    >>> s.score > 0.95, s.coverage
+    (True, 1.0)
+    """
+    t, pts, normal, speed = _samples(ellipse)
+    h, w = edges.shape
+    base = np.rint(pts).astype(np.intp)
+    cand = base[:, None, :] + _OFFSETS[None, :, :]
+    inside = (cand[..., 0] >= 0) & (cand[..., 0] < w) & (cand[..., 1] >= 0) & (cand[..., 1] < h)
+    ids = np.full(inside.shape, -1, dtype=np.intp)
+    ids[inside] = edges.index[cand[..., 1][inside], cand[..., 0][inside]]
+    row, col = np.nonzero(ids >= 0)
+    eid = ids[row, col]
+    delta = edges.points[eid] - pts[row]
+    n = normal[row]
+    across = np.abs(delta[:, 0] * n[:, 0] + delta[:, 1] * n[:, 1])
+    along = np.abs(delta[:, 0] * n[:, 1] - delta[:, 1] * n[:, 0])
+    agree = polarity * np.sum(edges.normals[eid] * n, axis=1) >= math.cos(angle_tolerance)
+    ok = (across <= tolerance) & (along <= 1.0) & agree
+    supported = np.zeros(len(t), dtype=bool)
+    supported[row[ok]] = True
+    score = float(np.sum(speed[supported]) / np.sum(speed))
+    sector = (np.arange(len(t)) * SECTORS) // len(t)
+    hits = np.bincount(sector, weights=supported, minlength=SECTORS)
+    sizes = np.bincount(sector, minlength=SECTORS)
+    coverage = float(np.mean(hits >= np.maximum(1, sizes // 3)))
+    return Support(score=score, coverage=coverage, ids=np.unique(eid[ok]))
