@@ -2,14 +2,15 @@
 
 The fitting core: :func:`fit` with the study's six methods (:data:`METHODS`),
 the :class:`Conic` and :class:`Ellipse` models, point-set input/output,
-generation and transforms.
+generation and transforms; and :func:`detect`, the ellipses in an image.
 """
 
 from .conic import Conic
 from .crosscheck import CrossCheck, crosscheck
 from .draw import render, save_image
 from .ellipse import Ellipse
-from .errors import ConicError, FitError, PointFileError, VisionfitError
+from .detect import Detection, detect
+from .errors import ConicError, FitError, ImageError, ParameterError, PointFileError, VisionfitError
 from .fitting import INVARIANT_METHODS, METHODS, FitResult, fit
 from .points import (
     ellipse_points,
@@ -29,13 +30,17 @@ __all__ = [
     "render",
     "save_image",
     "ConicError",
+    "Detection",
     "Ellipse",
     "FitError",
     "FitResult",
+    "ImageError",
     "INVARIANT_METHODS",
     "METHODS",
+    "ParameterError",
     "PointFileError",
     "VisionfitError",
+    "detect",
     "ellipse_points",
     "fit",
     "load_points",

@@ -1,0 +1,1 @@
+"""Benchmark support: synthetic scenes with exact ground truth (:mod:`visionfit.bench.scenes`)."""
