@@ -83,15 +83,8 @@ def in_axis_range(ellipse: Ellipse, min_axis: float, max_axis: float) -> bool:
     return ellipse.b >= min_axis and ellipse.a <= max_axis
 
 
-def generate(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -> list[Candidate]:
-    """All candidates, those backed by more edge points first."""
-    found = _from_single_arcs(edges, arcs, min_axis, max_axis)
-    found += _from_pairs(edges, arcs, min_axis, max_axis)
-    found.sort(key=lambda c: -len(c.ids))
-    return found
-
-
-def _from_single_arcs(edges, arcs, min_axis, max_axis) -> list[Candidate]:
+def from_single_arcs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -> list[Candidate]:
+    """Candidates from arcs that turn at least :data:`MIN_SINGLE_TURN`, longest first."""
     out = []
     for arc in arcs:
         if arc.turn < MIN_SINGLE_TURN:
@@ -102,6 +95,7 @@ def _from_single_arcs(edges, arcs, min_axis, max_axis) -> list[Candidate]:
         ellipse, rms = fitted
         if rms <= MAX_CANDIDATE_RMS and in_axis_range(ellipse, min_axis, max_axis):
             out.append(Candidate(ellipse, arc.polarity, arc.ids, "arc"))
+    out.sort(key=lambda c: -len(c.ids))
     return out
 
 
@@ -119,7 +113,8 @@ def _arc_frames(edges, arcs):
     return mids, inward
 
 
-def _from_pairs(edges, arcs, min_axis, max_axis) -> list[Candidate]:
+def from_pairs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -> list[Candidate]:
+    """Candidates from compatible pairs of arcs (see the module docstring), largest first."""
     if len(arcs) < 2:
         return []
     mids, inward = _arc_frames(edges, arcs)
@@ -137,6 +132,7 @@ def _from_pairs(edges, arcs, min_axis, max_axis) -> list[Candidate]:
             cand = _pair_candidate(edges, arcs[i], arcs[j], min_axis, max_axis)
             if cand is not None:
                 out.append(cand)
+    out.sort(key=lambda c: -len(c.ids))
     return out
 
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .candidates import Candidate, direct_fit, generate, in_axis_range
+from .candidates import Candidate, direct_fit, from_pairs, from_single_arcs, in_axis_range
 from .arcs import find_arcs
 from .conic import Conic
 from .edges import DEFAULT_SIGMA, EdgeMap, detect_edges
@@ -32,7 +32,7 @@ from .validate import support
 DEFAULTS = {
     "min_axis": 4.0,
     "max_axis": None,
-    "min_score": 0.55,
+    "min_score": 0.66,
     "min_coverage": 0.5,
     "fitter": "geometric",
     "sigma": DEFAULT_SIGMA,
@@ -42,6 +42,7 @@ DEFAULTS = {
     "max_rms": 0.5,
     "duplicate_iou": 0.9,
     "correct_blur": True,
+    "max_fit_points": 160,
 }
 
 #: Variance (px^2) of the blur the gradient adds to the Gaussian's: the Sobel
@@ -51,6 +52,9 @@ DEFAULTS = {
 GRADIENT_BLUR_VARIANCE = 0.47
 
 _SMALLEST_SIDE = 8
+
+#: Verified ellipses at least this well supported claim their edge points.
+CLAIM_SCORE = 0.8
 
 
 @dataclass
@@ -67,6 +71,9 @@ class Detection:
         Fraction of the ellipse's sectors with support.
     polarity : int
         +1 when the ellipse is darker than its outside (gradient points out), -1 when brighter.
+    contrast : float
+        Median gradient magnitude of the supporting points, in units of the high
+        Canny threshold (so 1.0 is the weakest edge Canny starts a chain from).
     points : ndarray, shape (N, 2)
         The sub-pixel edge points that support it (those it was fitted to).
     fit : FitResult
@@ -81,6 +88,7 @@ class Detection:
     score: float
     coverage: float
     polarity: int
+    contrast: float
     points: np.ndarray = field(repr=False)
     fit: FitResult = field(repr=False)
     method: str = "geometric"
@@ -93,6 +101,7 @@ class Detection:
             "score": self.score,
             "coverage": self.coverage,
             "polarity": self.polarity,
+            "contrast": self.contrast,
             "points": self.points.tolist(),
             "fit": self.fit.to_dict(),
             "method": self.method,
@@ -103,6 +112,7 @@ class Detection:
     def from_dict(cls, d: dict) -> "Detection":
         return cls(ellipse=Ellipse.from_dict(d["ellipse"]), score=float(d["score"]),
                    coverage=float(d["coverage"]), polarity=int(d["polarity"]),
+                   contrast=float(d["contrast"]),
                    points=np.asarray(d["points"], dtype=float).reshape(-1, 2),
                    fit=fit_result_from_dict(d["fit"]), method=d["method"], source=d["source"])
 
@@ -137,7 +147,7 @@ def detect(image, **params) -> list[Detection]:
         Smallest semi-minor axis, pixels.
     max_axis : float, optional
         Largest semi-major axis, pixels; default the image's larger side.
-    min_score : float, default 0.55
+    min_score : float, default 0.66
         Smallest supported fraction of the perimeter.
     min_coverage : float, default 0.5
         Smallest fraction of the 24 sectors of the ellipse with support.
@@ -160,6 +170,10 @@ def detect(image, **params) -> list[Detection]:
         the two sides of a rim (opposite polarity) are always kept apart.
     correct_blur : bool, default True
         Undo the inward shift of curved edges that the smoothing causes (``s^2 k / 2``).
+    max_fit_points : int, default 160
+        The final fit uses at most this many of the supporting points, evenly
+        spread (the geometric fit's cost grows with them; its accuracy barely does
+        beyond this many sub-pixel points).
 
     Returns
     -------
@@ -190,7 +204,7 @@ def detect(image, **params) -> list[Detection]:
     edges = detect_edges(gray, p["sigma"], p["thresholds"])
     if len(edges) < 5:
         return []
-    found = _verified(generate(edges, find_arcs(edges), p["min_axis"], p["max_axis"]), edges, p)
+    found = _search(edges, find_arcs(edges), p)
     found = _without_duplicates(found, p["duplicate_iou"])
     detections = [d for d in (_final(e, s, c, edges, p) for e, s, c in found) if d is not None]
     detections.sort(key=lambda d: -d.score)
@@ -202,6 +216,9 @@ def _parameters(params: dict) -> dict:
     if unknown:
         raise ParameterError(f"unknown detect parameters {sorted(unknown)}; known: {sorted(DEFAULTS)}")
     p = {**DEFAULTS, **params}
+    if isinstance(p["max_fit_points"], bool) or not isinstance(p["max_fit_points"], (int, np.integer)) \
+            or p["max_fit_points"] < 5:
+        raise ParameterError(f"max_fit_points must be an integer >= 5, got {p['max_fit_points']!r}")
     for name in ("min_axis", "min_score", "min_coverage", "sigma", "tolerance", "angle_tolerance",
                  "max_rms", "duplicate_iou"):
         p[name] = _number(name, p[name])
@@ -239,16 +256,31 @@ def _number(name, value) -> float:
     return v
 
 
-def _verified(candidates: list[Candidate], edges: EdgeMap, p: dict) -> list[tuple]:
-    """Verify candidates in order; each verified ellipse claims its supporting edge points."""
+def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
+    """Verify single-arc candidates, then pairs of the arcs no verified ellipse explains.
+
+    Each verified ellipse with a score of at least :data:`CLAIM_SCORE` claims its
+    supporting edge points; a candidate whose own points are mostly claimed
+    already is skipped. Weaker ones claim nothing, so that a better candidate of
+    the same edges still gets its turn (duplicates go later).
+    """
     claimed = np.zeros(len(edges), dtype=bool)
+    found = _verified(from_single_arcs(edges, arcs, p["min_axis"], p["max_axis"]), edges, p, claimed)
+    free = [arc for arc in arcs if claimed[arc.ids].mean() <= 0.5]
+    found += _verified(from_pairs(edges, free, p["min_axis"], p["max_axis"]), edges, p, claimed)
+    return found
+
+
+def _verified(candidates: list[Candidate], edges: EdgeMap, p: dict, claimed: np.ndarray) -> list[tuple]:
+    """Verify candidates in order, claiming the support of each verified one."""
     out = []
     for cand in candidates:
         if claimed[cand.ids].mean() > 0.5:
             continue
         result = _verify(cand, edges, p)
         if result is not None:
-            claimed[result[1].ids] = True
+            if result[1].score >= CLAIM_SCORE:
+                claimed[result[1].ids] = True
             out.append(result)
     return out
 
@@ -257,7 +289,7 @@ def _verify(cand: Candidate, edges: EdgeMap, p: dict):
     """Collect support loosely, refit, collect tightly, refit: (ellipse, support, candidate) or None."""
     ellipse = cand.ellipse
     tol, ang = 2 * p["tolerance"], 1.5 * p["angle_tolerance"]
-    for _ in range(3):
+    for _ in range(2):
         s = support(ellipse, cand.polarity, edges, tol, ang)
         if s.score < 0.5 * p["min_score"] or len(s.ids) < 6:
             return None
@@ -273,18 +305,33 @@ def _verify(cand: Candidate, edges: EdgeMap, p: dict):
 
 
 def _without_duplicates(found: list[tuple], max_iou: float) -> list[tuple]:
+    """Best first; drop one of the same polarity that overlaps a kept one by more than
+    ``max_iou`` or shares half of its supporting edge points with it."""
     found = sorted(found, key=lambda f: -f[1].score)
     kept = []
     for ellipse, s, cand in found:
-        if all(c.polarity != cand.polarity or ellipse.iou(e) <= max_iou for e, _, c in kept):
+        if not any(c.polarity == cand.polarity and _same(ellipse, s, e, t, max_iou) for e, t, c in kept):
             kept.append((ellipse, s, cand))
     return kept
+
+
+def _same(first, first_support, second, second_support, max_iou) -> bool:
+    shared = np.intersect1d(first_support.ids, second_support.ids, assume_unique=True).size
+    if shared >= 0.5 * min(first_support.ids.size, second_support.ids.size):
+        return True
+    return _near(first, second) and first.iou(second) > max_iou
+
+
+def _near(first: Ellipse, second: Ellipse) -> bool:
+    """Whether the two could overlap much: similar size and centres closer than the smaller's minor axis."""
+    return (math.dist(first.center, second.center) < min(first.b, second.b)
+            and 0.5 < first.a / second.a < 2.0)
 
 
 def _final(ellipse: Ellipse, s, cand: Candidate, edges: EdgeMap, p: dict):
     points = edges.points[s.ids]
     try:
-        result = fit(points, p["fitter"], normalize=True)
+        result = fit(_spread(points, p["max_fit_points"]), p["fitter"], normalize=True)
     except FitError:
         return None
     if result.ellipse is None or result.rms_orthogonal > p["max_rms"]:
@@ -297,8 +344,16 @@ def _final(ellipse: Ellipse, s, cand: Candidate, edges: EdgeMap, p: dict):
     s = support(final, cand.polarity, edges, p["tolerance"], p["angle_tolerance"])
     if s.score < p["min_score"]:
         return None
+    contrast = float(np.median(edges.magnitude[s.ids])) / edges.thresholds[1]
     return Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
-                     points=points, fit=result, method=p["fitter"], source=cand.source)
+                     contrast=contrast, points=points, fit=result, method=p["fitter"], source=cand.source)
+
+
+def _spread(points: np.ndarray, most: int) -> np.ndarray:
+    """At most ``most`` of the points, evenly spread over their order (edge-map order is by row)."""
+    if len(points) <= most:
+        return points
+    return points[np.linspace(0, len(points) - 1, most).round().astype(np.intp)]
 
 
 def _blur_corrected(ellipse: Ellipse, points: np.ndarray, variance: float) -> Ellipse:

@@ -6,7 +6,10 @@ curve (and within one pixel along it) and that point's gradient agrees with the
 ellipse's normal: within ``angle_tolerance`` and with the ellipse's polarity
 (gradient pointing out of a dark ellipse, into a bright one). The score is the
 supported fraction of the perimeter; the angular coverage is the fraction of
-the ellipse's sectors that have support at all. Lookups go through the edge
+the ellipse's sectors that have support at all. Support only counts in runs of
+at least ``min_run`` pixels of perimeter (gaps of up to ``GAP`` samples bridged):
+scattered texture edges that happen to touch an ellipse here and there do not
+make it an ellipse. Lookups go through the edge
 map's pixel index (a (2r + 1)^2 window per sample), vectorised over samples.
 """
 
@@ -22,6 +25,10 @@ from .ellipse import Ellipse
 
 #: Sectors (equal parameter ranges) counted for angular coverage.
 SECTORS = 24
+#: Unsupported gaps of at most this many samples (about a pixel each) do not break a run.
+GAP = 2
+#: Default shortest run of support that counts, pixels of perimeter.
+MIN_RUN = 10.0
 
 
 @dataclass
@@ -31,6 +38,8 @@ class Support:
     score: float
     coverage: float
     ids: np.ndarray
+    supported: np.ndarray
+    weights: np.ndarray
 
 
 def _samples(ellipse: Ellipse):
@@ -51,7 +60,7 @@ _OFFSETS = np.array([(dx, dy) for dy in range(-2, 3) for dx in range(-2, 3)], dt
 
 
 def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 1.0,
-            angle_tolerance: float = math.radians(20.0)) -> Support:
+            angle_tolerance: float = math.radians(20.0), min_run: float = MIN_RUN) -> Support:
     """Perimeter support of ``ellipse`` in ``edges`` (see the module docstring).
 
     Examples
@@ -77,13 +86,40 @@ def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 
     n = normal[row]
     across = np.abs(delta[:, 0] * n[:, 0] + delta[:, 1] * n[:, 1])
     along = np.abs(delta[:, 0] * n[:, 1] - delta[:, 1] * n[:, 0])
-    agree = polarity * np.sum(edges.normals[eid] * n, axis=1) >= math.cos(angle_tolerance)
+    agree = (polarity if polarity else 1) * np.sum(edges.normals[eid] * n, axis=1) >= math.cos(angle_tolerance)
+    if polarity == 0:
+        agree |= -np.sum(edges.normals[eid] * n, axis=1) >= math.cos(angle_tolerance)
     ok = (across <= tolerance) & (along <= 1.0) & agree
     supported = np.zeros(len(t), dtype=bool)
     supported[row[ok]] = True
+    supported &= _in_long_runs(supported, speed * (2 * math.pi / len(t)), min_run)
     score = float(np.sum(speed[supported]) / np.sum(speed))
     sector = (np.arange(len(t)) * SECTORS) // len(t)
     hits = np.bincount(sector, weights=supported, minlength=SECTORS)
     sizes = np.bincount(sector, minlength=SECTORS)
     coverage = float(np.mean(hits >= np.maximum(1, sizes // 3)))
-    return Support(score=score, coverage=coverage, ids=np.unique(eid[ok]))
+    ids = np.unique(eid[ok & supported[row]])
+    return Support(score=score, coverage=coverage, ids=ids, supported=supported, weights=speed)
+
+
+def _in_long_runs(supported: np.ndarray, lengths: np.ndarray, min_run: float) -> np.ndarray:
+    """Samples in cyclic runs of support (gaps up to GAP bridged) at least min_run long."""
+    if supported.all() or not supported.any():
+        return supported.copy()
+    before = np.zeros_like(supported)
+    after = np.zeros_like(supported)
+    for k in range(1, GAP + 1):
+        before |= np.roll(supported, k)
+        after |= np.roll(supported, -k)
+    bridged = supported | (before & after)
+    if bridged.all():
+        return supported.copy()
+    start = int(np.flatnonzero(~bridged)[0])
+    rolled = np.roll(bridged, -start)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], rolled.view(np.int8), [0]])))
+    starts, ends = edges[::2], edges[1::2]
+    cumulative = np.concatenate([[0.0], np.cumsum(np.roll(lengths, -start))])
+    long_run = cumulative[ends] - cumulative[starts] >= min_run
+    run_of = np.cumsum(np.isin(np.arange(len(rolled)), starts)) - 1
+    keep = rolled & long_run[np.maximum(run_of, 0)]
+    return np.roll(keep, start)

@@ -115,10 +115,11 @@ def _place(rng, shape, n, a_range, min_ratio=0.45, gap=4.0, tries=400, existing=
     return out
 
 
-def _contrasting(rng, level, low=45.0, high=100.0):
-    """A gray level at least ``low`` away from ``level``, within 0..255."""
+def _contrasting(rng, level, low=45.0, high=100.0, up=None):
+    """A gray level at least ``low`` away from ``level`` (above it if ``up``), within 0..255."""
     step = rng.uniform(low, high)
-    up = level + step <= 255 and (level - step < 0 or rng.random() < 0.5)
+    if up is None or not (0 <= level + (step if up else -step) <= 255):
+        up = level + step <= 255 and (level - step < 0 or rng.random() < 0.5)
     return float(level + step if up else level - step)
 
 
@@ -170,12 +171,17 @@ def _overlapping(rng, img, clean):
                 if 2 < e.center[0] - e.a and e.center[0] + e.a < w - 2 and 2 < e.center[1] - e.a \
                         and e.center[1] + e.a < h - 2:
                     group.append(e)
+            up = bool(rng.random() < 0.5)
             for e in group:
-                paint(img, e, _contrasting(rng, base, 80, 130), alpha=0.6)
+                # alternate darker and brighter, so that every boundary stays visible
+                paint(img, e, _contrasting(rng, base, 80, 130, up), alpha=0.6)
+                up = not up
         else:
-            scales = np.sort(rng.uniform(0.3, 0.85, int(rng.integers(1, 3))))[::-1]
-            group = [seed_e] + [Ellipse(seed_e.center, (seed_e.a * s, seed_e.b * s), seed_e.angle)
-                                for s in scales if seed_e.b * s >= 8]
+            group = [seed_e]
+            for s in np.sort(rng.uniform(0.3, 0.85, int(rng.integers(1, 3))))[::-1]:
+                # rings narrower than 6 px would merge under blur: they are not drawn
+                if seed_e.b * s >= 8 and group[-1].b - seed_e.b * s >= 6:
+                    group.append(Ellipse(seed_e.center, (seed_e.a * s, seed_e.b * s), seed_e.angle))
             level = base
             for e in group:
                 level = _contrasting(rng, level, 50, 110)
