@@ -180,15 +180,18 @@ def _pieces(turns, lengths) -> list[tuple[int, int]]:
 
 
 def _straight_sides(turns, lengths) -> np.ndarray:
-    """Sides far longer than the curvature at their ends allows (a curve of curvature k
-    is approximated to tolerance eps by sides of length about sqrt(8 eps / k))."""
-    side_turn = np.zeros(len(lengths))
+    """Sides far longer than the curvature near their ends allows (a curve of curvature k
+    is approximated to tolerance eps by sides of length about sqrt(8 eps / k)).
+
+    Side k runs from vertex k to k + 1; ``turns[j]`` is the turn at vertex j + 1.
+    """
+    n = len(lengths)
     ends = np.abs(turns)
-    side_turn[:-1] = np.maximum(side_turn[:-1], ends)
-    side_turn[1:] = np.maximum(side_turn[1:], ends)
-    mean_len = np.empty(len(lengths))
-    mean_len[:] = lengths
-    mean_len[:-1] = 0.5 * (lengths[:-1] + lengths[1:])
+    # the sharpest turn within two vertices of either end (a corner is often cut in two turns)
+    padded = np.concatenate([np.zeros(2), ends, np.zeros(2)])
+    side_turn = np.max(np.stack([padded[k:k + n] for k in range(4)]), axis=0)
+    neighbour = np.minimum(np.concatenate([lengths[1:], [np.inf]]), np.concatenate([[np.inf], lengths[:-1]]))
+    mean_len = 0.5 * (lengths + np.where(np.isfinite(neighbour), neighbour, lengths))
     curvature = side_turn / np.maximum(mean_len, 1e-9)
     expected = np.sqrt(8 * POLY_EPSILON / np.maximum(curvature, 1e-9))
     return lengths > STRAIGHT_RATIO * expected
