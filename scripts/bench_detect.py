@@ -45,6 +45,10 @@ def run_visionfit(image):
     return [d.ellipse for d in visionfit.detect(image)]
 
 
+def run_visionfit_direct(image):
+    return [d.ellipse for d in visionfit.detect(image, fitter="fitzgibbon")]
+
+
 def run_contours(image):
     """Canny (median-based thresholds) + findContours + fitEllipse, with a residual filter."""
     gray = as_uint8(image)
@@ -125,7 +129,8 @@ def run_hough(image):
 
 
 def detectors(with_hough: bool):
-    found = {"visionfit": run_visionfit, "Canny+findContours+fitEllipse": run_contours}
+    found = {"visionfit": run_visionfit, "visionfit (fitter=fitzgibbon)": run_visionfit_direct,
+             "Canny+findContours+fitEllipse": run_contours}
     if hasattr(cv2, "ximgproc"):
         found["EdgeDrawing.detectEllipses"] = make_edge_drawing()
         found["ximgproc.findEllipses"] = run_find_ellipses

@@ -1,7 +1,7 @@
 """Candidate ellipses: from single long arcs, and from pairs of arcs that belong together.
 
 Two arcs can lie on one ellipse only if they have the same gradient polarity,
-each lies on the concave side of the other, they are no farther apart than the
+each lies on the concave side of the other, they turn enough together, they are no farther apart than the
 largest allowed ellipse, and the ellipse fitted to their union passes close to
 the points of both. Pairs are looked up among each arc's ``k`` nearest
 neighbours (a k-d tree over the arcs' midpoints), never over all combinations:
@@ -30,6 +30,8 @@ from .geometric import rms_radius
 
 #: Smallest turn (radians) of a single arc that may propose an ellipse on its own.
 MIN_SINGLE_TURN = np.deg2rad(75.0)
+#: Smallest total turn (radians) of the two arcs of a pair: flatter pairs fix no ellipse.
+MIN_PAIR_TURN = np.deg2rad(60.0)
 #: Arcs of a pair must be among each other's this many nearest neighbours.
 NEIGHBOURS = 8
 #: Largest RMS Sampson distance (pixels) of a candidate's points to its ellipse.
@@ -127,7 +129,8 @@ def from_pairs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float
             if not np.isfinite(d) or (min(i, j), max(i, j)) in seen:
                 continue
             seen.add((min(i, j), max(i, j)))
-            if polarity[i] != polarity[j] or not _mutually_concave(mids, inward, i, j):
+            if polarity[i] != polarity[j] or arcs[i].turn + arcs[j].turn < MIN_PAIR_TURN \
+                    or not _mutually_concave(mids, inward, i, j):
                 continue
             cand = _pair_candidate(edges, arcs[i], arcs[j], min_axis, max_axis)
             if cand is not None:

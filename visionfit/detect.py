@@ -34,7 +34,7 @@ DEFAULTS = {
     "max_axis": None,
     "min_score": 0.66,
     "min_coverage": 0.5,
-    "fitter": "geometric",
+    "fitter": "auto",
     "sigma": DEFAULT_SIGMA,
     "thresholds": None,
     "tolerance": 1.0,
@@ -52,6 +52,10 @@ DEFAULTS = {
 GRADIENT_BLUR_VARIANCE = 0.47
 
 _SMALLEST_SIDE = 8
+
+#: With ``fitter="auto"``, support covering at least this fraction of the sectors is fitted
+#: with fitzgibbon, less with the geometric fit.
+FULL_COVERAGE = 0.95
 
 #: Verified ellipses at least this well supported claim their edge points.
 CLAIM_SCORE = 0.8
@@ -151,9 +155,13 @@ def detect(image, **params) -> list[Detection]:
         Smallest supported fraction of the perimeter.
     min_coverage : float, default 0.5
         Smallest fraction of the 24 sectors of the ellipse with support.
-    fitter : str, default "geometric"
-        Final fit of the supporting points, one of :data:`visionfit.METHODS`
-        (algebraic fitters run in normalised coordinates).
+    fitter : str, default "auto"
+        Final fit of the supporting points: one of :data:`visionfit.METHODS`
+        (algebraic fitters run in normalised coordinates), or "auto": the
+        geometric fit when the support leaves part of the ellipse uncovered
+        (coverage below :data:`FULL_COVERAGE`), where algebraic fits are biased,
+        and fitzgibbon when it goes all round, where both agree to well under a
+        hundredth of a pixel and fitzgibbon is several times faster.
     sigma : float, default 1.0
         Gaussian smoothing before the gradient, pixels.
     thresholds : (low, high), optional
@@ -235,7 +243,7 @@ def _parameters(params: dict) -> dict:
         raise ParameterError(f"angle_tolerance must be in (0, 90) degrees, got {p['angle_tolerance']}")
     if p["sigma"] < 0 or p["sigma"] > 20:
         raise ParameterError(f"sigma must be in [0, 20], got {p['sigma']}")
-    if p["fitter"] not in METHODS:
+    if p["fitter"] not in METHODS and p["fitter"] != "auto":
         raise ParameterError(f"unknown fitter {p['fitter']!r}; choose one of {', '.join(METHODS)}")
     if p["thresholds"] is not None:
         low, high = (_number("thresholds", v) for v in p["thresholds"])
@@ -330,8 +338,11 @@ def _near(first: Ellipse, second: Ellipse) -> bool:
 
 def _final(ellipse: Ellipse, s, cand: Candidate, edges: EdgeMap, p: dict):
     points = edges.points[s.ids]
+    method = p["fitter"]
+    if method == "auto":
+        method = "fitzgibbon" if s.coverage >= FULL_COVERAGE else "geometric"
     try:
-        result = fit(_spread(points, p["max_fit_points"]), p["fitter"], normalize=True)
+        result = fit(_spread(points, p["max_fit_points"]), method, normalize=True)
     except FitError:
         return None
     if result.ellipse is None or result.rms_orthogonal > p["max_rms"]:
@@ -346,7 +357,7 @@ def _final(ellipse: Ellipse, s, cand: Candidate, edges: EdgeMap, p: dict):
         return None
     contrast = float(np.median(edges.magnitude[s.ids])) / edges.thresholds[1]
     return Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
-                     contrast=contrast, points=points, fit=result, method=p["fitter"], source=cand.source)
+                     contrast=contrast, points=points, fit=result, method=method, source=cand.source)
 
 
 def _spread(points: np.ndarray, most: int) -> np.ndarray:

@@ -10,7 +10,8 @@ the ellipse's sectors that have support at all. Support only counts in runs of
 at least ``min_run`` pixels of perimeter (gaps of up to ``GAP`` samples bridged):
 scattered texture edges that happen to touch an ellipse here and there do not
 make it an ellipse. Lookups go through the edge
-map's pixel index (a (2r + 1)^2 window per sample), vectorised over samples.
+map's pixel index (a 3 x 3 window per sample for tolerances up to a pixel, 5 x 5
+beyond), vectorised over samples.
 """
 
 from __future__ import annotations
@@ -56,7 +57,13 @@ def _samples(ellipse: Ellipse):
     return t, pts, normal, speed
 
 
-_OFFSETS = np.array([(dx, dy) for dy in range(-2, 3) for dx in range(-2, 3)], dtype=np.intp)
+def _window(radius: int) -> np.ndarray:
+    return np.array([(dx, dy) for dy in range(-radius, radius + 1) for dx in range(-radius, radius + 1)],
+                    dtype=np.intp)
+
+
+#: Pixel offsets searched around each sample, by tolerance: up to 1 px a 3 x 3 window, beyond 5 x 5.
+_WINDOWS = {1: _window(1), 2: _window(2)}
 
 
 def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 1.0,
@@ -76,7 +83,7 @@ def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 
     t, pts, normal, speed = _samples(ellipse)
     h, w = edges.shape
     base = np.rint(pts).astype(np.intp)
-    cand = base[:, None, :] + _OFFSETS[None, :, :]
+    cand = base[:, None, :] + _WINDOWS[1 if tolerance <= 1.0 else 2][None, :, :]
     inside = (cand[..., 0] >= 0) & (cand[..., 0] < w) & (cand[..., 1] >= 0) & (cand[..., 1] < h)
     ids = np.full(inside.shape, -1, dtype=np.intp)
     ids[inside] = edges.index[cand[..., 1][inside], cand[..., 0][inside]]
