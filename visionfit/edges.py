@@ -46,6 +46,9 @@ class EdgeMap:
         The integer (x, y) pixel each point was refined from.
     index : ndarray, shape (H, W), int32
         ``index[y, x]`` is the point refined from pixel (x, y), or -1.
+    nearest : ndarray, shape (H, W), int32
+        ``nearest[y, x]`` is the point refined from the edge pixel nearest to
+        pixel (x, y) (a distance transform with labels); -1 when there are no edges.
     thresholds : (float, float)
         The Canny thresholds used (low, high), in gray levels per pixel.
     """
@@ -55,6 +58,7 @@ class EdgeMap:
     magnitude: np.ndarray
     pixels: np.ndarray
     index: np.ndarray
+    nearest: np.ndarray
     thresholds: tuple[float, float]
 
     @property
@@ -141,5 +145,16 @@ def _refine(xs, ys, gx, gy, mag, thresholds) -> EdgeMap:
     normals = np.column_stack([gxs / norm, gys / norm])
     index = np.full((h, w), -1, dtype=np.int32)
     index[ys, xs] = np.arange(len(xs), dtype=np.int32)
-    return EdgeMap(points=points, normals=normals, magnitude=norm,
-                   pixels=np.column_stack([xs, ys]), index=index, thresholds=thresholds)
+    return EdgeMap(points=points, normals=normals, magnitude=norm, pixels=np.column_stack([xs, ys]),
+                   index=index, nearest=_nearest_point(index), thresholds=thresholds)
+
+
+def _nearest_point(index: np.ndarray) -> np.ndarray:
+    """For every pixel, the index of the edge point of the nearest edge pixel (-1 without edges)."""
+    edge = index >= 0
+    if not edge.any():
+        return np.full(index.shape, -1, dtype=np.int32)
+    _, labels = cv2.distanceTransformWithLabels((~edge).astype(np.uint8), cv2.DIST_L2, 3,
+                                                labelType=cv2.DIST_LABEL_PIXEL)
+    # DIST_LABEL_PIXEL numbers the edge pixels from 1 in raster order, as np.flatnonzero does.
+    return index.ravel()[np.flatnonzero(edge.ravel())][labels - 1]

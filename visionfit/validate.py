@@ -10,8 +10,8 @@ the ellipse's sectors that have support at all. Support only counts in runs of
 at least ``min_run`` pixels of perimeter (gaps of up to ``GAP`` samples bridged):
 scattered texture edges that happen to touch an ellipse here and there do not
 make it an ellipse. Lookups go through the edge
-map's pixel index (a 3 x 3 window per sample for tolerances up to a pixel, 5 x 5
-beyond), vectorised over samples.
+map's nearest-edge-point map (one probe per sample for tolerances up to a pixel,
+three along the normal beyond), vectorised over samples.
 """
 
 from __future__ import annotations
@@ -57,13 +57,8 @@ def _samples(ellipse: Ellipse):
     return t, pts, normal, speed
 
 
-def _window(radius: int) -> np.ndarray:
-    return np.array([(dx, dy) for dy in range(-radius, radius + 1) for dx in range(-radius, radius + 1)],
-                    dtype=np.intp)
-
-
-#: Pixel offsets searched around each sample, by tolerance: up to 1 px a 3 x 3 window, beyond 5 x 5.
-_WINDOWS = {1: _window(1), 2: _window(2)}
+#: Probes per sample, as offsets along the ellipse normal in pixels, by tolerance.
+_PROBES = {1: np.array([0.0]), 2: np.array([-1.0, 0.0, 1.0])}
 
 
 def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 1.0,
@@ -82,11 +77,11 @@ def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 
     """
     t, pts, normal, speed = _samples(ellipse)
     h, w = edges.shape
-    base = np.rint(pts).astype(np.intp)
-    cand = base[:, None, :] + _WINDOWS[1 if tolerance <= 1.0 else 2][None, :, :]
-    inside = (cand[..., 0] >= 0) & (cand[..., 0] < w) & (cand[..., 1] >= 0) & (cand[..., 1] < h)
-    ids = np.full(inside.shape, -1, dtype=np.intp)
-    ids[inside] = edges.index[cand[..., 1][inside], cand[..., 0][inside]]
+    probes = _PROBES[1 if tolerance <= 1.0 else 2]
+    at = pts[:, None, :] + probes[None, :, None] * normal[:, None, :]
+    px = np.clip(np.rint(at[..., 0]).astype(np.intp), 0, w - 1)
+    py = np.clip(np.rint(at[..., 1]).astype(np.intp), 0, h - 1)
+    ids = edges.nearest[py, px]
     row, col = np.nonzero(ids >= 0)
     eid = ids[row, col]
     delta = edges.points[eid] - pts[row]
