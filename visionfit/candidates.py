@@ -86,19 +86,34 @@ def in_axis_range(ellipse: Ellipse, min_axis: float, max_axis: float) -> bool:
 
 
 def from_single_arcs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -> list[Candidate]:
-    """Candidates from arcs that turn at least :data:`MIN_SINGLE_TURN`, longest first."""
+    """Candidates from arcs that turn at least :data:`MIN_SINGLE_TURN`, longest first.
+
+    An arc whose points fit no ellipse well (it runs on into a crossing line, say)
+    is tried again in pieces that each turn about :data:`MIN_SINGLE_TURN`.
+    """
     out = []
     for arc in arcs:
         if arc.turn < MIN_SINGLE_TURN:
             continue
-        fitted = direct_fit(edges.points[arc.ids])
-        if fitted is None:
-            continue
-        ellipse, rms = fitted
-        if rms <= MAX_CANDIDATE_RMS and in_axis_range(ellipse, min_axis, max_axis):
-            out.append(Candidate(ellipse, arc.polarity, arc.ids, "arc"))
+        cand = _arc_candidate(edges, arc.ids, arc.polarity, min_axis, max_axis)
+        if cand is None and arc.turn >= 2 * MIN_SINGLE_TURN:
+            pieces = np.array_split(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
+            out += [c for c in (_arc_candidate(edges, ids, arc.polarity, min_axis, max_axis)
+                                for ids in pieces) if c is not None]
+        elif cand is not None:
+            out.append(cand)
     out.sort(key=lambda c: -len(c.ids))
     return out
+
+
+def _arc_candidate(edges, ids, polarity, min_axis, max_axis):
+    fitted = direct_fit(edges.points[ids])
+    if fitted is None:
+        return None
+    ellipse, rms = fitted
+    if rms <= MAX_CANDIDATE_RMS and in_axis_range(ellipse, min_axis, max_axis):
+        return Candidate(ellipse, polarity, ids, "arc")
+    return None
 
 
 def _arc_frames(edges, arcs):
