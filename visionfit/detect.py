@@ -32,7 +32,7 @@ from .validate import support
 DEFAULTS = {
     "min_axis": 4.0,
     "max_axis": None,
-    "min_score": 0.66,
+    "min_score": 0.6,
     "min_coverage": 0.5,
     "fitter": "auto",
     "sigma": DEFAULT_SIGMA,
@@ -151,7 +151,7 @@ def detect(image, **params) -> list[Detection]:
         Smallest semi-minor axis, pixels.
     max_axis : float, optional
         Largest semi-major axis, pixels; default the image's larger side.
-    min_score : float, default 0.66
+    min_score : float, default 0.6
         Smallest supported fraction of the perimeter.
     min_coverage : float, default 0.5
         Smallest fraction of the 24 sectors of the ellipse with support.
