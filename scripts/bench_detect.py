@@ -11,7 +11,7 @@ one-to-one (maximum matching, then largest total IoU). Reported: precision,
 recall, F, median centre error and median semi-axis error of the matches, and
 the median time per image.
 
-    python scripts/bench_detect.py                 # 12 scenes per family, writes scripts/results/bench_detect.md
+    OPENBLAS_NUM_THREADS=1 python scripts/bench_detect.py   # 12 scenes per family, writes scripts/results/bench_detect.md
     python scripts/bench_detect.py --scenes 3 --small 2 --out /tmp/quick.md
 """
 
@@ -111,7 +111,11 @@ def run_hough(image):
 
     gray = as_uint8(image)
     edges = canny(gray, sigma=1.5)
-    result = hough_ellipse(edges, accuracy=10, threshold=8, min_size=8, max_size=60)
+    # min_size and max_size bound the full major axis; accuracy is the minor-axis bin (px)
+    result = hough_ellipse(edges, accuracy=3, threshold=6, min_size=12, max_size=2 * 25)
+    if len(result) == 0:
+        return []
+    result = result[(result["b"] >= MIN_AXIS) & (result["a"] >= MIN_AXIS)]
     if len(result) == 0:
         return []
     result.sort(order="accumulator")
@@ -218,7 +222,7 @@ def table(title, tallies, families=True):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=12, help="scenes per family (480x360)")
-    ap.add_argument("--small", type=int, default=3, help="small 160x120 scenes per family for hough_ellipse (0: skip)")
+    ap.add_argument("--small", type=int, default=2, help="small 160x120 scenes per family for hough_ellipse (0: skip)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_detect.md"))
     args = ap.parse_args(argv)
     dets = detectors(with_hough=False)

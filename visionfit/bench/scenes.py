@@ -93,7 +93,9 @@ def _texture(rng, shape, amplitude):
 
 
 def _random_ellipse(rng, shape, a_range=(10, 60), min_ratio=0.45, margin=4):
-    a = rng.uniform(*a_range)
+    """Sizes are given for a 360-pixel-high image and scale with smaller ones (never below 6 px)."""
+    scale = min(1.0, min(shape) / 360)
+    a = max(6.0, rng.uniform(*a_range) * scale)
     b = a * rng.uniform(min_ratio, 1.0)
     h, w = shape
     cx = rng.uniform(a + margin, w - a - margin)
