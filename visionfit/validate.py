@@ -9,9 +9,9 @@ supported fraction of the perimeter; the angular coverage is the fraction of
 the ellipse's sectors that have support at all. Support only counts in runs of
 at least ``min_run`` pixels of perimeter (gaps of up to ``GAP`` samples bridged):
 scattered texture edges that happen to touch an ellipse here and there do not
-make it an ellipse. Lookups go through the edge
-map's nearest-edge-point map (one probe per sample for tolerances up to a pixel,
-three along the normal beyond), vectorised over samples.
+make it an ellipse. Lookups go through the edge map's nearest-edge-point map
+(one probe per sample for tolerances up to a pixel, three along the normal
+beyond), vectorised over samples.
 """
 
 from __future__ import annotations
@@ -34,7 +34,12 @@ MIN_RUN = 10.0
 
 @dataclass
 class Support:
-    """How well an ellipse is backed by the edge map."""
+    """How well an ellipse is backed by the edge map.
+
+    ``score`` is the supported fraction of the perimeter, ``coverage`` the fraction
+    of sectors with support, ``ids`` the supporting edge points, ``supported`` and
+    ``weights`` the per-sample support and arc-length weight.
+    """
 
     score: float
     coverage: float
@@ -65,6 +70,9 @@ def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 
             angle_tolerance: float = math.radians(20.0), min_run: float = MIN_RUN) -> Support:
     """Perimeter support of ``ellipse`` in ``edges`` (see the module docstring).
 
+    ``polarity`` is +1 for an ellipse darker than its surroundings (gradients
+    point out of it), -1 for a brighter one, 0 to accept either.
+
     Examples
     --------
     >>> import numpy as np
@@ -88,9 +96,8 @@ def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 
     n = normal[row]
     across = np.abs(delta[:, 0] * n[:, 0] + delta[:, 1] * n[:, 1])
     along = np.abs(delta[:, 0] * n[:, 1] - delta[:, 1] * n[:, 0])
-    agree = (polarity if polarity else 1) * np.sum(edges.normals[eid] * n, axis=1) >= math.cos(angle_tolerance)
-    if polarity == 0:
-        agree |= -np.sum(edges.normals[eid] * n, axis=1) >= math.cos(angle_tolerance)
+    cosine = np.sum(edges.normals[eid] * n, axis=1)
+    agree = (np.abs(cosine) if polarity == 0 else polarity * cosine) >= math.cos(angle_tolerance)
     ok = (across <= tolerance) & (along <= 1.0) & agree
     supported = np.zeros(len(t), dtype=bool)
     supported[row[ok]] = True
