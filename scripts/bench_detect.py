@@ -11,6 +11,18 @@ one-to-one (maximum matching, then largest total IoU). Reported: precision,
 recall, F, median centre error and median semi-axis error of the matches, and
 the median time per image.
 
+The contrib peers need ``cv2.ximgproc``. opencv-contrib-python-headless is a superset
+of the opencv-python-headless the project depends on, but the two wheels share the
+``cv2`` package (installing both leaves them overwriting each other's files), so in a
+benchmark environment replace one with the other (same version):
+
+    pip uninstall -y opencv-python-headless
+    pip install opencv-contrib-python-headless==<the same version>
+
+(``pip check`` then reports visionfit's opencv-python-headless requirement as unmet;
+everything visionfit uses is present.) Small-matrix linear algebra is much faster
+with a single BLAS thread on this kind of machine, for every Python peer alike:
+
     OPENBLAS_NUM_THREADS=1 python scripts/bench_detect.py   # 12 scenes per family, writes scripts/results/bench_detect.md
     python scripts/bench_detect.py --scenes 3 --small 2 --out /tmp/quick.md
 """
