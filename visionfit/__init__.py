@@ -8,8 +8,8 @@ generation and transforms; and :func:`detect`, the ellipses in an image.
 from .conic import Conic
 from .crosscheck import CrossCheck, crosscheck
 from .draw import render, save_image
-from .ellipse import Ellipse
 from .detect import Detection, detect
+from .ellipse import Ellipse
 from .errors import ConicError, FitError, ImageError, ParameterError, PointFileError, VisionfitError
 from .fitting import INVARIANT_METHODS, METHODS, FitResult, fit
 from .points import (
