@@ -57,6 +57,9 @@ _SMALLEST_SIDE = 8
 #: with fitzgibbon, less with the geometric fit.
 FULL_COVERAGE = 0.95
 
+#: Tight support this complete needs no second refinement during verification.
+COMPLETE_SCORE = 0.98
+
 #: Verified ellipses at least this well supported claim their edge points.
 CLAIM_SCORE = 0.8
 
@@ -294,13 +297,16 @@ def _verified(candidates: list[Candidate], edges: EdgeMap, p: dict, claimed: np.
 
 
 def _verify(cand: Candidate, edges: EdgeMap, p: dict):
-    """Collect support loosely, refit, collect tightly, refit: (ellipse, support, candidate) or None."""
+    """Collect support loosely and refit, then tightly and refit (unless the support is
+    already complete): (ellipse, support, candidate) or None."""
     ellipse = cand.ellipse
     tol, ang = 2 * p["tolerance"], 1.5 * p["angle_tolerance"]
     for _ in range(2):
         s = support(ellipse, cand.polarity, edges, tol, ang)
         if s.score < 0.5 * p["min_score"] or len(s.ids) < 6:
             return None
+        if tol == p["tolerance"] and s.score >= COMPLETE_SCORE:
+            return ellipse, s, cand
         fitted = direct_fit(edges.points[s.ids])
         if fitted is None or not in_axis_range(fitted[0], p["min_axis"], p["max_axis"]):
             return None
