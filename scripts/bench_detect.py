@@ -20,7 +20,9 @@ benchmark environment replace one with the other (same version):
     pip install opencv-contrib-python-headless==<the same version>
 
 (``pip check`` then reports visionfit's opencv-python-headless requirement as unmet;
-everything visionfit uses is present.) Small-matrix linear algebra is much faster
+everything visionfit uses is present. A later ``pip install -e .`` puts
+opencv-python-headless back over the shared files, and the contrib modules are gone
+again: reinstall the contrib wheel with ``--no-deps --force-reinstall`` after it.) Small-matrix linear algebra is much faster
 with a single BLAS thread on this kind of machine, for every Python peer alike:
 
     OPENBLAS_NUM_THREADS=1 python scripts/bench_detect.py   # 12 scenes per family, writes scripts/results/bench_detect.md
@@ -147,9 +149,13 @@ def run_hough(image):
 def detectors(with_hough: bool):
     found = {"visionfit": run_visionfit, "visionfit (fitter=fitzgibbon)": run_visionfit_direct,
              "Canny+findContours+fitEllipse": run_contours}
-    if hasattr(cv2, "ximgproc"):
+    contrib = getattr(cv2, "ximgproc", None)
+    if hasattr(contrib, "createEdgeDrawing"):
         found["EdgeDrawing.detectEllipses"] = make_edge_drawing()
+    if hasattr(contrib, "findEllipses"):
         found["ximgproc.findEllipses"] = run_find_ellipses
+    if len(found) < 4:
+        print("note: this cv2 lacks the contrib ellipse detectors (see the docstring)", file=sys.stderr)
     if with_hough:
         found["skimage hough_ellipse"] = run_hough
     return found
