@@ -154,7 +154,7 @@ def detectors(with_hough: bool):
         found["EdgeDrawing.detectEllipses"] = make_edge_drawing()
     if hasattr(contrib, "findEllipses"):
         found["ximgproc.findEllipses"] = run_find_ellipses
-    if len(found) < 4:
+    if not (hasattr(contrib, "createEdgeDrawing") and hasattr(contrib, "findEllipses")):
         print("note: this cv2 lacks the contrib ellipse detectors (see the docstring)", file=sys.stderr)
     if with_hough:
         found["skimage hough_ellipse"] = run_hough
