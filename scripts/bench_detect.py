@@ -11,7 +11,21 @@ one-to-one (maximum matching, then largest total IoU). Reported: precision,
 recall, F, median centre error and median semi-axis error of the matches, and
 the median time per image.
 
-    python scripts/bench_detect.py                 # 12 scenes per family, writes scripts/results/bench_detect.md
+The contrib peers need ``cv2.ximgproc``. opencv-contrib-python-headless is a superset
+of the opencv-python-headless the project depends on, but the two wheels share the
+``cv2`` package (installing both leaves them overwriting each other's files), so in a
+benchmark environment replace one with the other (same version):
+
+    pip uninstall -y opencv-python-headless
+    pip install opencv-contrib-python-headless==<the same version>
+
+(``pip check`` then reports visionfit's opencv-python-headless requirement as unmet;
+everything visionfit uses is present. A later ``pip install -e .`` puts
+opencv-python-headless back over the shared files, and the contrib modules are gone
+again: reinstall the contrib wheel with ``--no-deps --force-reinstall`` after it.) Small-matrix linear algebra is much faster
+with a single BLAS thread on this kind of machine, for every Python peer alike:
+
+    OPENBLAS_NUM_THREADS=1 python scripts/bench_detect.py   # 12 scenes per family, writes scripts/results/bench_detect.md
     python scripts/bench_detect.py --scenes 3 --small 2 --out /tmp/quick.md
 """
 
@@ -43,6 +57,10 @@ def as_uint8(image):
 
 def run_visionfit(image):
     return [d.ellipse for d in visionfit.detect(image)]
+
+
+def run_visionfit_direct(image):
+    return [d.ellipse for d in visionfit.detect(image, fitter="fitzgibbon")]
 
 
 def run_contours(image):
@@ -107,7 +125,11 @@ def run_hough(image):
 
     gray = as_uint8(image)
     edges = canny(gray, sigma=1.5)
-    result = hough_ellipse(edges, accuracy=10, threshold=8, min_size=8, max_size=60)
+    # min_size and max_size bound the full major axis; accuracy is the minor-axis bin (px)
+    result = hough_ellipse(edges, accuracy=3, threshold=6, min_size=12, max_size=2 * 25)
+    if len(result) == 0:
+        return []
+    result = result[(result["b"] >= MIN_AXIS) & (result["a"] >= MIN_AXIS)]
     if len(result) == 0:
         return []
     result.sort(order="accumulator")
@@ -125,10 +147,15 @@ def run_hough(image):
 
 
 def detectors(with_hough: bool):
-    found = {"visionfit": run_visionfit, "Canny+findContours+fitEllipse": run_contours}
-    if hasattr(cv2, "ximgproc"):
+    found = {"visionfit": run_visionfit, "visionfit (fitter=fitzgibbon)": run_visionfit_direct,
+             "Canny+findContours+fitEllipse": run_contours}
+    contrib = getattr(cv2, "ximgproc", None)
+    if hasattr(contrib, "createEdgeDrawing"):
         found["EdgeDrawing.detectEllipses"] = make_edge_drawing()
+    if hasattr(contrib, "findEllipses"):
         found["ximgproc.findEllipses"] = run_find_ellipses
+    if not (hasattr(contrib, "createEdgeDrawing") and hasattr(contrib, "findEllipses")):
+        print("note: this cv2 lacks the contrib ellipse detectors (see the docstring)", file=sys.stderr)
     if with_hough:
         found["skimage hough_ellipse"] = run_hough
     return found
@@ -213,7 +240,7 @@ def table(title, tallies, families=True):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=12, help="scenes per family (480x360)")
-    ap.add_argument("--small", type=int, default=3, help="small 160x120 scenes per family for hough_ellipse (0: skip)")
+    ap.add_argument("--small", type=int, default=2, help="small 160x120 scenes per family for hough_ellipse (0: skip)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_detect.md"))
     args = ap.parse_args(argv)
     dets = detectors(with_hough=False)

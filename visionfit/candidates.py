@@ -1,7 +1,7 @@
 """Candidate ellipses: from single long arcs, and from pairs of arcs that belong together.
 
 Two arcs can lie on one ellipse only if they have the same gradient polarity,
-each lies on the concave side of the other, they are no farther apart than the
+each lies on the concave side of the other, they turn enough together, they are no farther apart than the
 largest allowed ellipse, and the ellipse fitted to their union passes close to
 the points of both. Pairs are looked up among each arc's ``k`` nearest
 neighbours (a k-d tree over the arcs' midpoints), never over all combinations:
@@ -30,6 +30,8 @@ from .geometric import rms_radius
 
 #: Smallest turn (radians) of a single arc that may propose an ellipse on its own.
 MIN_SINGLE_TURN = np.deg2rad(75.0)
+#: Smallest total turn (radians) of the two arcs of a pair: flatter pairs fix no ellipse.
+MIN_PAIR_TURN = np.deg2rad(60.0)
 #: Arcs of a pair must be among each other's this many nearest neighbours.
 NEIGHBOURS = 8
 #: Largest RMS Sampson distance (pixels) of a candidate's points to its ellipse.
@@ -84,19 +86,34 @@ def in_axis_range(ellipse: Ellipse, min_axis: float, max_axis: float) -> bool:
 
 
 def from_single_arcs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -> list[Candidate]:
-    """Candidates from arcs that turn at least :data:`MIN_SINGLE_TURN`, longest first."""
+    """Candidates from arcs that turn at least :data:`MIN_SINGLE_TURN`, longest first.
+
+    An arc whose points fit no ellipse well (it runs on into a crossing line, say)
+    is tried again in pieces that each turn about :data:`MIN_SINGLE_TURN`.
+    """
     out = []
     for arc in arcs:
         if arc.turn < MIN_SINGLE_TURN:
             continue
-        fitted = direct_fit(edges.points[arc.ids])
-        if fitted is None:
-            continue
-        ellipse, rms = fitted
-        if rms <= MAX_CANDIDATE_RMS and in_axis_range(ellipse, min_axis, max_axis):
-            out.append(Candidate(ellipse, arc.polarity, arc.ids, "arc"))
+        cand = _arc_candidate(edges, arc.ids, arc.polarity, min_axis, max_axis)
+        if cand is None and arc.turn >= 2 * MIN_SINGLE_TURN:
+            pieces = np.array_split(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
+            out += [c for c in (_arc_candidate(edges, ids, arc.polarity, min_axis, max_axis)
+                                for ids in pieces) if c is not None]
+        elif cand is not None:
+            out.append(cand)
     out.sort(key=lambda c: -len(c.ids))
     return out
+
+
+def _arc_candidate(edges, ids, polarity, min_axis, max_axis):
+    fitted = direct_fit(edges.points[ids])
+    if fitted is None:
+        return None
+    ellipse, rms = fitted
+    if rms <= MAX_CANDIDATE_RMS and in_axis_range(ellipse, min_axis, max_axis):
+        return Candidate(ellipse, polarity, ids, "arc")
+    return None
 
 
 def _arc_frames(edges, arcs):
@@ -127,7 +144,8 @@ def from_pairs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float
             if not np.isfinite(d) or (min(i, j), max(i, j)) in seen:
                 continue
             seen.add((min(i, j), max(i, j)))
-            if polarity[i] != polarity[j] or not _mutually_concave(mids, inward, i, j):
+            if polarity[i] != polarity[j] or arcs[i].turn + arcs[j].turn < MIN_PAIR_TURN \
+                    or not _mutually_concave(mids, inward, i, j):
                 continue
             cand = _pair_candidate(edges, arcs[i], arcs[j], min_axis, max_axis)
             if cand is not None:
