@@ -32,8 +32,9 @@ from .validate import support
 DEFAULTS = {
     "min_axis": 4.0,
     "max_axis": None,
-    "min_score": 0.6,
+    "min_score": 0.66,
     "min_coverage": 0.5,
+    "min_contrast": 1.0,
     "fitter": "auto",
     "sigma": DEFAULT_SIGMA,
     "thresholds": None,
@@ -154,10 +155,14 @@ def detect(image, **params) -> list[Detection]:
         Smallest semi-minor axis, pixels.
     max_axis : float, optional
         Largest semi-major axis, pixels; default the image's larger side.
-    min_score : float, default 0.6
+    min_score : float, default 0.66
         Smallest supported fraction of the perimeter.
     min_coverage : float, default 0.5
         Smallest fraction of the 24 sectors of the ellipse with support.
+    min_contrast : float, default 1.0
+        Smallest median gradient magnitude along the support, in units of the
+        Canny high threshold (``Detection.contrast``): faint edges that only just
+        passed edge detection do not make an ellipse on their own.
     fitter : str, default "auto"
         Final fit of the supporting points: one of :data:`visionfit.METHODS`
         (algebraic fitters run in normalised coordinates), or "auto": the
@@ -230,7 +235,7 @@ def _parameters(params: dict) -> dict:
     if isinstance(p["max_fit_points"], bool) or not isinstance(p["max_fit_points"], (int, np.integer)) \
             or p["max_fit_points"] < 5:
         raise ParameterError(f"max_fit_points must be an integer >= 5, got {p['max_fit_points']!r}")
-    for name in ("min_axis", "min_score", "min_coverage", "sigma", "tolerance", "angle_tolerance",
+    for name in ("min_axis", "min_score", "min_coverage", "min_contrast", "sigma", "tolerance", "angle_tolerance",
                  "max_rms", "duplicate_iou"):
         p[name] = _number(name, p[name])
     if p["max_axis"] is not None:
@@ -362,6 +367,8 @@ def _final(ellipse: Ellipse, s, cand: Candidate, edges: EdgeMap, p: dict):
     if s.score < p["min_score"]:
         return None
     contrast = float(np.median(edges.magnitude[s.ids])) / edges.thresholds[1]
+    if contrast < p["min_contrast"]:
+        return None
     return Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
                      contrast=contrast, points=points, fit=result, method=method, source=cand.source)
 
