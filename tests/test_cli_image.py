@@ -1,6 +1,7 @@
 """The image commands from the shell: detect, compare, demo (and their bad inputs)."""
 
 import json
+
 import cv2
 import numpy as np
 import pytest

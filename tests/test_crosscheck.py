@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import visionfit as vf
-from visionfit.crosscheck import PEERS, crosscheck, crosscheck_table
+from visionfit.cross_check import PEERS, crosscheck, crosscheck_table
 
 
 def test_known_relations_on_noisy_partial_data(rng):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import visionfit as vf
-from visionfit.crosscheck import crosscheck
+from visionfit.cross_check import crosscheck
 from visionfit.draw import DrawError, render, save_image, to_rgb8
 
 

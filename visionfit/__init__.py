@@ -9,8 +9,8 @@
 
 from .batch import fit_many
 from .conic import Conic
-from .crosscheck import CrossCheck, crosscheck
-from .detect import Detection, detect
+from .cross_check import CrossCheck, crosscheck
+from .detection import Detection, detect
 from .draw import render, save_image
 from .ellipse import Ellipse
 from .errors import ConicError, FitError, ImageError, ParameterError, PointFileError, VisionfitError

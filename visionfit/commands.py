@@ -10,7 +10,7 @@ import math
 import sys
 from pathlib import Path
 
-from .crosscheck import crosscheck, crosscheck_table
+from .cross_check import crosscheck, crosscheck_table
 from .draw import render, save_image
 from .ellipse import Ellipse
 from .errors import VisionfitError
@@ -80,7 +80,7 @@ def detection_summary(detection, index: int, with_points: bool = False) -> dict:
 
 
 def _read_and_detect(path: str, params: dict):
-    from .detect import detect
+    from .detection import detect
     from .imageio import read_image
 
     image = read_image(path)

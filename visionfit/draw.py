@@ -158,7 +158,7 @@ class _Item:
 
 
 def _as_items(things) -> list[_Item]:
-    from .crosscheck import CrossCheck
+    from .cross_check import CrossCheck
     from .fitting import FitResult
 
     if isinstance(things, (Ellipse, FitResult, CrossCheck)) or hasattr(things, "score"):
