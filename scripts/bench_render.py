@@ -4,12 +4,13 @@ Times ``visionfit.render`` (anti-aliased sub-pixel polylines, centres and axes m
 labels) against drawing the same ellipses with ``cv2.ellipse`` (LINE_AA, integer
 geometry, no labels) on the same image, in the same run. Usage::
 
-    python scripts/bench_render.py [--repeat 5]
+    python scripts/bench_render.py [--repeat 5] [--out scripts/results/bench_render.md]
 """
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -38,13 +39,15 @@ def cv2_draw(image, ellipses):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_render.md"))
     args = parser.parse_args()
     image, ellipses = scene()
     ours = median_time(lambda: vf.render(image, ellipses, centers=True, axes=True), args.repeat)
     peer = median_time(lambda: cv2_draw(image, ellipses), args.repeat)
-    print("| task | visionfit.render (ms) | cv2.ellipse loop (ms) | ratio |")
-    print("|---|---:|---:|---:|")
-    print(f"| 50 ellipses on 4000x3000 RGB | {1e3 * ours:.0f} | {1e3 * peer:.0f} | {ours / peer:.1f}x |")
+    table = ("| task | visionfit.render (ms) | cv2.ellipse loop (ms) | ratio |\n|---|---:|---:|---:|\n"
+             f"| 50 ellipses on 4000x3000 RGB | {1e3 * ours:.0f} | {1e3 * peer:.0f} | {ours / peer:.1f}x |\n")
+    Path(args.out).write_text(table)
+    print(table)
 
 
 if __name__ == "__main__":
