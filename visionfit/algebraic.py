@@ -72,15 +72,14 @@ def _reduced_quadratic_system(points: np.ndarray):
     remains is ``||R u||^2`` with R the triangular factor of the part of D1
     orthogonal to the columns of D2. ``R^T R`` is the reduced scatter matrix
     ``S11 - S12 S22^-1 S12^T`` of Halir and Flusser, obtained here without
-    forming ``D^T D``.
+    forming ``D^T D``: one QR of the design matrix with its columns ordered
+    (x, y, 1, x^2, xy, y^2) gives both, as its trailing 3x3 block (R) and from
+    its leading rows (T).
     """
-    D = design_matrix(points)
-    D1, D2 = D[:, :3], D[:, 3:]
-    Q2, R2 = np.linalg.qr(D2)
-    proj = Q2.T @ D1
-    T = -np.linalg.solve(R2, proj)
-    R = np.linalg.qr(D1 - Q2 @ proj, mode="r")
-    return R, T
+    x, y = points[:, 0], points[:, 1]
+    R = np.linalg.qr(np.column_stack([x, y, np.ones_like(x), x * x, x * y, y * y]), mode="r")
+    T = -np.linalg.solve(R[:3, :3], R[:3, 3:])
+    return R[3:, 3:], T
 
 
 def fit_bookstein(points: np.ndarray) -> np.ndarray:
