@@ -71,7 +71,7 @@ def detection_summary(detection, index: int, with_points: bool = False) -> dict:
            "eccentricity": e.eccentricity, "method": detection.method,
            "rms_distance": _json_number(detection.fit.rms_orthogonal), "n_points": int(len(detection.points)),
            "fit_status": detection.fit.status}
-    std = getattr(detection.fit, "std_errors", None)
+    std = detection.fit.std_errors
     if std is not None:
         out["std_errors"] = {k: _json_number(float(v)) for k, v in dict(std).items()}
     if with_points:
@@ -175,7 +175,8 @@ def compare_command(args) -> int:
     points = load_points(args.input)
     check = crosscheck(points, reference=args.reference)
     if args.output:
-        curves = [r for r in _own_fits(points, check)] + [_peer_curve(r) for r in check.rows if _is_peer(r.name)]
+        curves = [r.fit for r in check.rows if r.fit is not None and r.fit.conic is not None]
+        curves += [_peer_curve(r) for r in check.rows if _is_peer(r.name)]
         _plot_points(points, [c for c in curves if c is not None], args.output, title=Path(args.input).name)
     if args.json:
         _print_json({"points": args.input, "crosscheck": check.to_dict()})
@@ -189,14 +190,6 @@ def compare_command(args) -> int:
 
 def _is_peer(name: str) -> bool:
     return name not in METHODS
-
-
-def _own_fits(points, check):
-    for r in check.rows:
-        if not _is_peer(r.name) and not r.error:
-            result = fit(points, r.name, normalize=True)
-            if result.conic is not None:
-                yield result
 
 
 _PEER_COLORS = {"cv2.fitEllipse": "#e377c2", "cv2.fitEllipseDirect": "#17becf", "cv2.fitEllipseAMS": "#bcbd22",

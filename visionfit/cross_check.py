@@ -47,6 +47,8 @@ class CrossCheckRow:
     (radians, modulo pi, in [0, pi/2]; None when either ellipse is a near-circle),
     ``iou`` (area overlap with the reference) and ``rms_distance`` (RMS orthogonal distance
     to the points). Fields are None when the method gave no ellipse; ``error`` then says why.
+    ``fit`` is the full :class:`~visionfit.FitResult` of a visionfit method (None for
+    the peers), e.g. to draw a hyperbola the row has no ellipse for.
     """
 
     name: str
@@ -58,6 +60,7 @@ class CrossCheckRow:
     angle_difference: float | None = None
     iou: float | None = None
     note: str = ""
+    fit: object = field(default=None, repr=False, compare=False)
     error: str = ""
 
     def to_dict(self) -> dict:
@@ -117,7 +120,7 @@ def _own_row(method: str, pts: np.ndarray) -> CrossCheckRow:
     except FitError as exc:
         return CrossCheckRow(method, "none", None, error=str(exc))
     note = "" if result.converged else f"{result.status}: {result.message}"
-    return CrossCheckRow(method, result.kind, result.ellipse, note=note)
+    return CrossCheckRow(method, result.kind, result.ellipse, note=note, fit=result)
 
 
 def _peer_row(name: str, pts: np.ndarray) -> CrossCheckRow:

@@ -36,6 +36,7 @@ from .errors import VisionfitError
 METHOD_COLORS = {
     "paton": "#1f77b4", "rosin": "#ff7f0e", "gander": "#2ca02c",
     "bookstein": "#d62728", "fitzgibbon": "#9467bd", "geometric": "#8c564b",
+    "taubin": "#393b79", "hyper": "#637939", "sampson": "#8c6d31", "jeffreys": "#843c39",
 }
 REFERENCE_COLOR = "#222222"
 STYLES = {"reference": "-", "obtained": "--"}
