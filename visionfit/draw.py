@@ -15,6 +15,7 @@ import numpy as np
 
 from .ellipse import Ellipse
 from .errors import VisionfitError
+from .hyperbola import hyperbola_branches
 
 _SHIFT = 4
 _FIX = 1 << _SHIFT
@@ -87,12 +88,8 @@ def conic_polylines(conic, shape, max_segment: float = 1.5) -> list[np.ndarray]:
     reach = math.hypot(shape[0], shape[1]) + math.hypot(cx, cy)
     s_max = math.asinh(max(reach / max(q, 1e-12), 1.0))
     n = int(np.clip(reach / max_segment, 64, 20000))
-    s = np.linspace(-s_max, s_max, n)
-    c, si = math.cos(angle), math.sin(angle)
     lines = []
-    for sign in (1.0, -1.0):
-        u, v = sign * p * np.cosh(s), q * np.sinh(s)
-        pts = np.column_stack([cx + c * u - si * v, cy + si * u + c * v])
+    for pts in hyperbola_branches((cx, cy), (p, q), angle, np.linspace(-s_max, s_max, n)):
         keep = (np.abs(pts[:, 0]) < 4 * shape[1] + 10) & (np.abs(pts[:, 1]) < 4 * shape[0] + 10)
         if keep.sum() >= 2:
             lines.append(pts[keep])

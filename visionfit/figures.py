@@ -31,6 +31,7 @@ from matplotlib.lines import Line2D
 from .conic import Conic
 from .ellipse import Ellipse
 from .errors import VisionfitError
+from .hyperbola import hyperbola_branches
 
 #: One colour per method, the same in every figure.
 METHOD_COLORS = {
@@ -150,12 +151,7 @@ def _hyperbola_branches(conic: Conic, view) -> list[np.ndarray]:
     # Uniform in t resolves the vertex, uniform in sinh(t) resolves the far arms.
     t = np.unique(np.concatenate([np.linspace(-t_max, t_max, _SAMPLES),
                                   np.arcsinh(np.linspace(-math.sinh(t_max), math.sinh(t_max), _SAMPLES))]))
-    rot = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
-    branches = []
-    for sign in (1.0, -1.0):
-        local = np.column_stack([sign * a * np.cosh(t), b * np.sinh(t)])
-        branches.append(_clip(local @ rot.T + [cx, cy], view))
-    return branches
+    return [_clip(branch, view) for branch in hyperbola_branches((cx, cy), (a, b), angle, t)]
 
 
 def _clip(line: np.ndarray, view) -> np.ndarray:

@@ -47,3 +47,15 @@ def _fallback_near_axes(best, u, semi_axes):
     a = semi_axes[0]
     vertex = np.hypot(np.abs(u[:, 0]) - a, u[:, 1])
     return np.where(np.isfinite(best), np.minimum(best, vertex), vertex)
+
+
+def hyperbola_branches(center, semi_axes, angle, s) -> list[np.ndarray]:
+    """Points of both branches at parameters ``s``: ``center + Q(angle) (+-a cosh s, b sinh s)``."""
+    (cx, cy), (a, b) = center, semi_axes
+    c, si = math.cos(angle), math.sin(angle)
+    s = np.asarray(s, dtype=float)
+    branches = []
+    for sign in (1.0, -1.0):
+        u, v = sign * a * np.cosh(s), b * np.sinh(s)
+        branches.append(np.column_stack([cx + c * u - si * v, cy + si * u + c * v]))
+    return branches
