@@ -24,7 +24,8 @@ from .geometric import _foot_newton
 from .fitting import (MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, METHODS, MIN_RAW_RADIUS, FitResult,
                       _ITERATIVE_OPTIONS, fit)
 from .hyperbola import hyperbola_distance
-from .stacked import (FRAME_FREE, STANDARD_ORDER, moment_factor, raw_monomial_map, solve_stack,
+from .stacked import (_LINEAR_FIRST, FRAME_FREE, centred_scatter, raw_monomial_map, scatter_factor, solve_stack,
+                      to_caller_frame,
                       solve_statistical)
 from .statistical import STATISTICAL_FITTERS
 
@@ -66,8 +67,8 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     Notes
     -----
     The closed-form methods are vectorised: each set's normalised design
-    matrix is reduced to a 6x6 triangular factor from its moments (Cholesky of
-    ``D^T D``, see :func:`visionfit.stacked.moment_factor`), and every method
+    matrix is reduced to a 6x6 triangular factor from its scatter matrix (Cholesky of
+    ``D^T D``, see :func:`visionfit.stacked.scatter_factor`), and every method
     is solved from those factors for all sets at once. Forming ``D^T D``
     squares the condition number, so sets whose factor is poorly conditioned
     (exact or nearly exact points, near-degenerate sets), and any set a
@@ -96,9 +97,8 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     if options:
         raise FitError(f"{method}: unexpected options {sorted(options)}")
     results: list = [None] * len(sets)
-    fast, arrays = _shape_screen(sets)
-    for members, Q, mask in _stacks(fast, arrays):
-        _fit_stack(method, normalize, residuals, Q, mask, members, results)
+    for members, Q, mask, n in _stacks(*_gather(sets)):
+        _fit_stack(method, normalize, residuals, Q, mask, n, members, results)
     for i, r in enumerate(results):
         if r is None:
             results[i] = _fit_one(i, sets[i], method, normalize, errors, {})
@@ -124,61 +124,85 @@ def _length(points) -> int:
         return 0
 
 
-def _shape_screen(sets):
-    """Indices of sets that are float (N >= 5, 2) arrays, and the converted arrays."""
-    arrays, fast = [], []
-    for i, s in enumerate(sets):
-        try:
-            a = np.asarray(s, dtype=float)
-        except (TypeError, ValueError):
-            a = None
-        arrays.append(a)
-        if a is not None and a.ndim == 2 and a.shape[1] == 2 and a.shape[0] >= 5:
-            fast.append(i)
-    return fast, arrays
+def _gather(sets):
+    """(flat, offsets, sizes, fast): the points of every set that is a numeric (N >= 5, 2)
+    array, in one float (P, 2) array, where each set starts in it and its size; ``fast``
+    lists those sets. The others are left to the single fit."""
+    flat = _concatenated(sets)
+    if flat is not None:
+        sizes = np.fromiter(map(len, sets), np.intp, len(sets))
+        return flat, np.cumsum(sizes) - sizes, sizes, np.nonzero(sizes >= 5)[0]
+    arrays = [_as_float(s) for s in sets]
+    fast = [i for i, a in enumerate(arrays) if a is not None and a.ndim == 2 and a.shape[1] == 2
+            and a.shape[0] >= 5]
+    sizes = np.zeros(len(sets), np.intp)
+    sizes[fast] = [len(arrays[i]) for i in fast]
+    flat = np.concatenate([arrays[i] for i in fast]) if fast else np.zeros((0, 2))
+    offsets = np.zeros(len(sets), np.intp)
+    offsets[fast] = np.cumsum(sizes[fast]) - sizes[fast]
+    return flat, offsets, sizes, np.array(fast, np.intp)
+
+
+def _concatenated(sets):
+    """All sets as one float (P, 2) array when each is an (N, 2) array of numbers, else None."""
+    if not sets:
+        return None
+    try:
+        flat = np.concatenate(sets)
+    except (TypeError, ValueError):
+        return None
+    if flat.ndim != 2 or flat.shape[1] != 2 or flat.dtype.kind not in "biuf":
+        return None
+    return flat.astype(float, copy=False)
+
+
+def _as_float(points):
+    try:
+        return np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        return None
 
 
 #: Most padded points in one stack (bounds the temporaries).
-STACK_POINTS = 1 << 16
+STACK_POINTS = 1 << 18
 
 
-def _stacks(indices, arrays):
-    """(members, Q, mask): the sets grouped by size (within a power of two) into
-    zero-padded (K, width, 2) stacks; equal sizes are stacked without padding."""
-    if not indices:
+def _stacks(flat, offsets, sizes, indices):
+    """(members, Q, mask, sizes): the sets grouped by size (within a power of two) into
+    zero-padded (K, width, 2) stacks; runs of equal-size sets are views of ``flat``."""
+    if not len(indices):
         return
-    sizes = np.array([len(arrays[i]) for i in indices])
-    keys = np.ceil(np.log2(sizes)).astype(int)
+    keys = np.ceil(np.log2(sizes[indices])).astype(int)
     for key in np.unique(keys):
-        group = np.asarray(indices)[keys == key]
-        gsizes = sizes[keys == key]
-        width = max(int(gsizes.max()), 6)
+        group = indices[keys == key]
+        width = max(int(sizes[group].max()), 6)
         per = max(1, STACK_POINTS // width)
         for lo in range(0, len(group), per):
-            members, nb = group[lo:lo + per], gsizes[lo:lo + per]
-            if np.all(nb == width):
-                Q = np.stack([arrays[i] for i in members])
-                yield members, Q, np.ones(Q.shape[:2], bool)
+            members = group[lo:lo + per]
+            nb, start = sizes[members], offsets[members]
+            if np.all(nb == width) and np.all(np.diff(start) == width):
+                Q = flat[start[0]:start[0] + width * len(members)].reshape(len(members), width, 2)
+                yield members, Q, np.ones(Q.shape[:2], bool), nb
                 continue
             rows = np.repeat(np.arange(len(members)), nb)
             cols = np.arange(int(nb.sum())) - np.repeat(np.cumsum(nb) - nb, nb)
             Q = np.zeros((len(members), width, 2))
-            Q[rows, cols] = np.concatenate([arrays[i] for i in members])
+            Q[rows, cols] = flat[np.repeat(start, nb) + cols]
             mask = np.zeros((len(members), width), bool)
             mask[rows, cols] = True
-            yield members, Q, mask
+            yield members, Q, mask, nb
 
 
-def _fit_stack(method, normalize, residuals, Q, mask, index, results) -> None:
+def _fit_stack(method, normalize, residuals, Q, mask, n, index, results) -> None:
     """Fit one stack of padded sets, writing a FitResult for every set it can vouch for."""
     with np.errstate(all="ignore"):
-        n = mask.sum(axis=1)
-        sums = Q.sum(axis=1)
+        K, width = mask.shape
+        padded = not np.all(n == width)
+        sums = Q.reshape(K, 2 * width) @ np.tile(np.eye(2), (width, 1))
         bad = ~np.all(np.isfinite(sums), axis=1)
         centroid = np.where(bad[:, None], 0.0, sums / n[:, None])
-        cx = (Q[..., 0] - centroid[:, :1]) * mask
-        cy = (Q[..., 1] - centroid[:, 1:]) * mask
-        radius = np.sqrt(np.sum(cx * cx + cy * cy, axis=1) / n)
+        scatter = centred_scatter(Q, centroid, mask if padded else None)
+        radius = np.sqrt((scatter[:, 0, 0] + scatter[:, 1, 1]) / n)
         bad |= ~(radius > 0) | ~np.isfinite(radius)
         bad |= np.max(np.abs(centroid), axis=1) + np.sqrt(n) * radius > MAX_COORDINATE
         radius = np.where(bad, 1.0, radius)
@@ -186,42 +210,45 @@ def _fit_stack(method, normalize, residuals, Q, mask, index, results) -> None:
         if frame == "raw":
             offset = np.hypot(centroid[:, 0], centroid[:, 1])
             bad |= (radius < MIN_RAW_RADIUS) | (offset > MAX_RAW_OFFSET_RATIO * radius)
-        Rp, ok = moment_factor(cx, cy, mask, radius)
+        Rp, ok = scatter_factor(scatter, radius)
         ok &= ~bad
-        L = raw_monomial_map(centroid, radius)
+        L = raw_monomial_map(centroid, radius) if frame == "raw" else None
         if method in STATISTICAL_FITTERS:
             coeffs = np.full((len(n), 6), np.nan)
             live = np.nonzero(ok)[0]
             if len(live):
-                q = np.stack([cx[live], cy[live]], axis=-1) / radius[live, None, None]
+                q = (Q[live] - centroid[live, None, :]) * (mask[live, :, None] / radius[live, None, None])
                 coeffs[live], solved = solve_statistical(method, q, mask[live])
                 ok[live] &= solved
         else:
-            coeffs, solved = solve_stack(method, Rp, L if frame == "raw" else None)
+            coeffs, solved = solve_stack(method, Rp, L)
             ok &= solved
         if frame == "raw":
             caller, ref = coeffs, np.einsum("kji,kj->ki", L, coeffs)
         else:
             ref = coeffs
-            caller = np.einsum("kji,kj->ki", raw_monomial_map(-centroid / radius[:, None], 1.0 / radius), ref)
+            caller = to_caller_frame(ref, centroid, radius)
         ok &= np.all(np.isfinite(caller), axis=1) & np.all(np.isfinite(ref), axis=1)
         sel = np.nonzero(ok)[0]
         if not len(sel):
             return
         caller, ref, n, centroid, radius = caller[sel], ref[sel], n[sel], centroid[sel], radius[sel]
+        # D_raw a = D_norm L^T a, and L^T caller = ref: the residual of the unit-norm caller
+        # coefficients is R ref / ||caller||
+        residual = np.einsum("kij,kj->ki", Rp[sel], ref[:, _LINEAR_FIRST])
+        rms_alg = np.linalg.norm(residual, axis=1) / (np.linalg.norm(caller, axis=1) * np.sqrt(n))
         ref = ref / np.linalg.norm(ref, axis=1, keepdims=True)
-        unit = caller / np.linalg.norm(caller, axis=1, keepdims=True)
-        M = Rp[sel][:, :, STANDARD_ORDER] @ np.swapaxes(L[sel], 1, 2)
-        rms_alg = np.linalg.norm(np.einsum("kij,kj->ki", M, unit), axis=1) / np.sqrt(n)
         kinds = classify_stack(ref)
         center, axes, angle = central_geometry_stack(ref, kinds)
         center = centroid + radius[:, None] * center
         axes = axes * radius[:, None]
-        rms_orth = np.full(len(sel), np.nan)
+        rms_orth = np.full(len(sel), math.nan)
         if residuals:
-            rms_orth = _rms_orthogonal(Q[sel], mask[sel], n, kinds, center, axes, angle)
+            every = len(sel) == len(Q)
+            rms_orth = _deferred_residuals(Q if every else Q[sel], mask if every else mask[sel], n, kinds,
+                                           center, axes, angle)
     _wrap_results(method, frame == "normalised" or bool(normalize), caller, ref, centroid, radius,
-                  n, kinds, center, axes, angle, rms_alg, rms_orth, [index[k] for k in sel], results)
+                  n, kinds, center, axes, angle, rms_alg, rms_orth, index[sel].tolist(), results)
 
 
 def _frame(method, normalize) -> str:
@@ -235,13 +262,110 @@ def _frame(method, normalize) -> str:
 def _wrap_results(method, normalized, caller, ref, centroid, radius, n, kinds, center, axes, angle,
                   rms_alg, rms_orth, targets, results) -> None:
     caller.setflags(write=False)
-    origins = [tuple(c) for c in centroid.tolist()]
-    columns = zip(origins, center.tolist(), axes.tolist(), angle.tolist(), rms_alg.tolist(),
-                  rms_orth.tolist(), radius.tolist(), n.tolist(), kinds.tolist(), targets)
-    for k, (origin, cen, ax, ang, ra, ro, sc, npts, kind, target) in enumerate(columns):
-        conic = Conic._trusted(caller[k], origin, sc, ref[k])
-        ellipse = Ellipse._trusted(tuple(cen), tuple(ax), ang) if kind == "ellipse" else None
-        results[target] = FitResult(method, conic, kind, ellipse, ra, ro, npts, normalized)
+    stack = _SolvedStack(method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
+                         angle, rms_alg, rms_orth)
+    new = object.__new__
+    for k, target in enumerate(targets):
+        r = new(StackedFitResult)
+        r._stack, r._k = stack, k
+        results[target] = r
+
+
+class _SolvedStack:
+    """The arrays of one solved stack, shared by its results."""
+
+    __slots__ = ("method", "normalized", "caller", "ref", "origins", "radius", "n", "kinds", "center",
+                 "axes", "angle", "rms_alg", "_residuals")
+
+    def __init__(self, method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
+                 angle, rms_alg, residuals):
+        self.method, self.normalized, self.caller, self.ref = method, normalized, caller, ref
+        self.origins, self.radius, self.n, self.kinds = centroid, radius, n, kinds
+        self.center, self.axes, self.angle, self.rms_alg = center, axes, angle, rms_alg
+        self._residuals = residuals
+
+    def residual(self, k) -> float:
+        if callable(self._residuals):
+            self._residuals = self._residuals()
+        return float(self._residuals[k])
+
+    def conic(self, k) -> Conic:
+        x, y = self.origins[k]
+        return Conic._trusted(self.caller[k], (float(x), float(y)), float(self.radius[k]), self.ref[k])
+
+    def ellipse(self, k) -> Ellipse | None:
+        if self.kinds[k] != "ellipse":
+            return None
+        (x, y), (a, b) = self.center[k].tolist(), self.axes[k].tolist()
+        return Ellipse._trusted((x, y), (a, b), float(self.angle[k]))
+
+
+class StackedFitResult(FitResult):
+    """A :class:`~visionfit.FitResult` of :func:`fit_many`'s vectorised path.
+
+    It reads its values from the arrays its stack was solved in, and builds its
+    ``conic`` and ``ellipse`` when they are first read; ``rms_orthogonal`` of
+    the whole stack is computed, vectorised, when the first one is read. It is
+    read-only and otherwise behaves as the FitResult that :func:`visionfit.fit`
+    returns for the same points.
+    """
+
+    __slots__ = ("_stack", "_k", "_conic", "_ellipse", "_details")
+
+    converged = True
+    status = "solved"
+    message = "closed-form solution"
+    iterations = 0
+    covariance = None
+    sigma = math.nan
+
+    @property
+    def method(self) -> str:
+        return self._stack.method
+
+    @property
+    def normalized(self) -> bool:
+        return self._stack.normalized
+
+    @property
+    def kind(self) -> str:
+        return str(self._stack.kinds[self._k])
+
+    @property
+    def n_points(self) -> int:
+        return int(self._stack.n[self._k])
+
+    @property
+    def rms_algebraic(self) -> float:
+        return float(self._stack.rms_alg[self._k])
+
+    @property
+    def rms_orthogonal(self) -> float:
+        return self._stack.residual(self._k)
+
+    @property
+    def details(self) -> dict:
+        try:
+            return self._details
+        except AttributeError:
+            self._details = {}
+            return self._details
+
+    @property
+    def conic(self) -> Conic:
+        try:
+            return self._conic
+        except AttributeError:
+            self._conic = self._stack.conic(self._k)
+            return self._conic
+
+    @property
+    def ellipse(self) -> Ellipse | None:
+        try:
+            return self._ellipse
+        except AttributeError:
+            self._ellipse = self._stack.ellipse(self._k)
+            return self._ellipse
 
 
 # --- classification, geometry and residuals of stacks (mirroring visionfit.conic) -----------
@@ -250,14 +374,14 @@ def classify_stack(a) -> np.ndarray:
     """:func:`visionfit.conic.classify` for unit-norm coefficient rows."""
     A, B, C, D, E, F = a.T
     quad = A * A + B * B / 2 + C * C
-    mats = np.stack([np.column_stack([A, B / 2, D / 2]), np.column_stack([B / 2, C, E / 2]),
-                     np.column_stack([D / 2, E / 2, F])], axis=1)
+    b, d, e = B / 2, D / 2, E / 2
+    det = A * (C * F - e * e) - b * (b * F - e * d) + d * (b * e - C * d)
     disc = B * B - 4 * A * C
     with np.errstate(divide="ignore", invalid="ignore"):
         f0 = _central_constant(a)
     kinds = np.where(disc > 0, "hyperbola", np.where(f0 * (A + C) < 0, "ellipse", "degenerate"))
     kinds = np.where((quad == 0) | (np.abs(disc) <= PARABOLA_TOL * quad), "parabola", kinds)
-    return np.where(np.abs(np.linalg.det(mats)) <= DEGENERATE_TOL, "degenerate", kinds)
+    return np.where(np.abs(det) <= DEGENERATE_TOL, "degenerate", kinds)
 
 
 def _center(a):
@@ -304,6 +428,14 @@ def central_geometry_stack(a, kinds):
     nan = ~central
     center[nan], axes[nan] = np.nan, np.nan
     return center, axes, np.where(nan, np.nan, angle)
+
+
+def _deferred_residuals(Q, mask, n, kinds, center, axes, angle):
+    """A function computing :func:`_rms_orthogonal` of the stack when first called."""
+    def compute():
+        with np.errstate(all="ignore"):
+            return _rms_orthogonal(Q, mask, n, kinds, center, axes, angle)
+    return compute
 
 
 def _rms_orthogonal(Q, mask, n, kinds, center, axes, angle) -> np.ndarray:

@@ -33,41 +33,57 @@ def design_stack(q: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.stack([x * x, x * y, y * y, x, y, m], axis=-1) * m[..., None]
 
 
-# Entry (r, c) of D^T D, columns linear first (x, y, 1, x^2, xy, y^2), is the moment x^i y^j:
-_COLUMN_POWERS = [(1, 0), (0, 1), (0, 0), (2, 0), (1, 1), (0, 2)]
-_POWER_I = np.array([[a[0] + b[0] for b in _COLUMN_POWERS] for a in _COLUMN_POWERS])
-_POWER_J = np.array([[a[1] + b[1] for b in _COLUMN_POWERS] for a in _COLUMN_POWERS])
+#: Points per block of the scatter products (their monomial rows then stay in cache).
+_SCATTER_CHUNK = 1 << 15
+
+#: The degree of each column, linear first (x, y, 1, x^2, xy, y^2).
+_DEGREES = np.array([1, 1, 0, 2, 2, 2])
 
 
-def _powers(v, mask):
-    """(K, n, 5): v^0 .. v^4 (v^0 is the mask, so padding rows are zero)."""
-    out = np.empty(v.shape + (5,))
-    out[..., 0] = mask
-    out[..., 1] = v
-    np.multiply(v, v, out=out[..., 2])
-    np.multiply(out[..., 2], v, out=out[..., 3])
-    np.multiply(out[..., 2], out[..., 2], out=out[..., 4])
-    return out
+def centred_scatter(Q: np.ndarray, centroid: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+    """(K, 6, 6): ``D^T D`` of each set's centred points, columns linear first.
 
-
-def moment_factor(cx: np.ndarray, cy: np.ndarray, mask: np.ndarray, radius: np.ndarray):
-    """Triangular factor of each set's normalised design matrix, from its moments.
-
-    ``cx``, ``cy`` (K, n) are the centred coordinates, zero on padding, and
-    ``radius`` (K,) the scale: the moments ``sum x^i y^j`` (i, j <= 4) of the
-    centred points come from one stacked product of their power tables and
-    are divided by ``radius^(i+j)``, which gives ``S = D^T D`` of the
-    normalised points (columns linear first: x, y, 1, x^2, xy, y^2). S is
-    factored ``S = R^T R`` by a Cholesky factorisation vectorised over the
-    sets. Forming S squares the condition number of D, so a set is flagged
-    (ok False) unless every pivot keeps more than ``_PIVOT_SCREEN`` of its
-    column's length (the sine of the angle to the previous columns); flagged
-    sets are refitted by the QR-based single fit.
+    ``Q`` (K, n, 2) holds the sets, ``centroid`` (K, 2) their centroids and
+    ``mask`` (K, n) their real points (None when there is no padding). The
+    monomial rows x, y, 1, x^2, xy, y^2 are built block by block, one
+    contiguous plane per monomial, and multiplied set by set as strided views.
     """
-    moments = np.swapaxes(_powers(cx, mask), 1, 2) @ _powers(cy, mask)
-    inv = 1.0 / radius[:, None]
-    moments *= (inv ** np.arange(5))[:, :, None] * (inv ** np.arange(5))[:, None, :]
-    return cholesky_stack(moments[:, _POWER_I, _POWER_J])
+    per = max(1, _SCATTER_CHUNK // Q.shape[1])
+    blocks = []
+    for lo in range(0, len(Q), per):
+        q, c = Q[lo:lo + per], centroid[lo:lo + per]
+        planes = np.empty((6,) + q.shape[:2])
+        x, y = planes[0], planes[1]
+        np.subtract(q[..., 0], c[:, :1], out=x)
+        np.subtract(q[..., 1], c[:, 1:], out=y)
+        if mask is None:
+            planes[2] = 1.0
+        else:
+            planes[2] = mask[lo:lo + per]
+            x *= planes[2]
+            y *= planes[2]
+        np.multiply(x, x, out=planes[3])
+        np.multiply(x, y, out=planes[4])
+        np.multiply(y, y, out=planes[5])
+        rows = planes.transpose(1, 0, 2)
+        blocks.append(rows @ np.swapaxes(rows, 1, 2))
+    return np.concatenate(blocks)
+
+
+def scatter_factor(scatter: np.ndarray, radius: np.ndarray):
+    """Triangular factor of each set's normalised design matrix, from its scatter matrix.
+
+    ``scatter`` (K, 6, 6) is ``D^T D`` of the centred points
+    (:func:`centred_scatter`) and ``radius`` (K,) the scale: entry (i, j)
+    divided by ``radius^(deg i + deg j)`` gives ``D^T D`` of the normalised
+    points. It is factored ``S = R^T R`` by a Cholesky factorisation
+    vectorised over the sets. Forming S squares the condition number of D, so
+    a set is flagged (ok False) unless every pivot keeps more than
+    ``_PIVOT_SCREEN`` of its column's length (the sine of the angle to the
+    previous columns); flagged sets are refitted by the QR-based single fit.
+    """
+    w = (1.0 / radius[:, None]) ** _DEGREES
+    return cholesky_stack(scatter * (w[:, :, None] * w[:, None, :]))
 
 
 #: A Cholesky pivot must keep this fraction (a sine) of its column's length.
@@ -75,17 +91,39 @@ _PIVOT_SCREEN = 1e-4
 
 
 def cholesky_stack(S: np.ndarray):
-    """Upper R with ``R^T R = S`` for each (6, 6) S; ok False where a pivot is too small."""
+    """Upper R with ``R^T R = S`` for each (6, 6) S; ok False where a pivot is too small.
+
+    Unrolled over the 21 entries, each a (K,) array, which keeps numpy's
+    per-call overhead independent of the stack's shape.
+    """
     K, m, _ = S.shape
-    R = np.zeros_like(S)
+    entry = [[S[:, i, j] for j in range(m)] for i in range(m)]
+    r = [[None] * m for _ in range(m)]
     ok = np.ones(K, bool)
     for j in range(m):
-        d = S[:, j, j] - np.sum(R[:, :j, j] ** 2, axis=1)
-        ok &= d > _PIVOT_SCREEN**2 * S[:, j, j]
-        r = np.sqrt(np.where(ok, d, 1.0))
-        R[:, j, j] = r
-        R[:, j, j + 1:] = (S[:, j, j + 1:] - np.einsum("ki,kij->kj", R[:, :j, j], R[:, :j, j + 1:])) / r[:, None]
+        d = entry[j][j] - sum(r[i][j] * r[i][j] for i in range(j)) if j else entry[j][j]
+        ok &= d > _PIVOT_SCREEN**2 * entry[j][j]
+        r[j][j] = np.sqrt(np.where(ok, d, 1.0))
+        inv = 1.0 / r[j][j]
+        for c in range(j + 1, m):
+            dot = sum(r[i][j] * r[i][c] for i in range(j)) if j else 0.0
+            r[j][c] = (entry[j][c] - dot) * inv
+    R = np.zeros_like(S)
+    for i in range(m):
+        for j in range(i, m):
+            R[:, i, j] = r[i][j]
     return R, ok
+
+
+def to_caller_frame(ref: np.ndarray, centroid: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """Coefficients (K, 6) in p of the conics with coefficients ``ref`` in ``q = (p - centroid) / scale``."""
+    A, B, C, D, E, F = ref.T
+    cx, cy = centroid[:, 0], centroid[:, 1]
+    s2, s = scale * scale, scale
+    D2 = (-2 * A * cx - B * cy) / s2 + D / s
+    E2 = (-B * cx - 2 * C * cy) / s2 + E / s
+    F2 = (A * cx * cx + B * cx * cy + C * cy * cy) / s2 - (D * cx + E * cy) / s + F
+    return np.column_stack([A / s2, B / s2, C / s2, D2, E2, F2])
 
 
 def raw_monomial_map(centroid: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -179,20 +217,26 @@ def _top_eigenvector(K):
     characteristic cubic, the vector as the largest cross product of two rows
     of ``K - lambda I`` (they span its 2-D row space when lambda is simple).
     """
-    q = np.trace(K, axis1=1, axis2=2) / 3
-    off = K[:, 0, 1] ** 2 + K[:, 0, 2] ** 2 + K[:, 1, 2] ** 2
-    diag = np.diagonal(K, axis1=1, axis2=2) - q[:, None]
-    p = np.sqrt((np.sum(diag**2, axis=1) + 2 * off) / 6)
+    a, b, c = K[:, 0, 0], K[:, 0, 1], K[:, 0, 2]
+    d, e, f = K[:, 1, 1], K[:, 1, 2], K[:, 2, 2]
+    q = (a + d + f) / 3
+    a0, d0, f0 = a - q, d - q, f - q
+    p = np.sqrt((a0 * a0 + d0 * d0 + f0 * f0 + 2 * (b * b + c * c + e * e)) / 6)
     p = np.where(p > 0, p, 1.0)
-    B = (K - q[:, None, None] * np.eye(3)) / p[:, None, None]
-    phi = np.arccos(np.clip(np.linalg.det(B) / 2, -1.0, 1.0)) / 3
-    A = K - (q + 2 * p * np.cos(phi))[:, None, None] * np.eye(3)
-    cands = np.stack([np.cross(A[:, 0], A[:, 1]), np.cross(A[:, 0], A[:, 2]),
-                      np.cross(A[:, 1], A[:, 2])], axis=1)
-    norms = np.linalg.norm(cands, axis=2)
+    det = a0 * (d0 * f0 - e * e) - b * (b * f0 - e * c) + c * (b * e - d0 * c)
+    lam = q + 2 * p * np.cos(np.arccos(np.clip(det / (2 * p**3), -1.0, 1.0)) / 3)
+    a1, d1, f1 = a - lam, d - lam, f - lam
+    rows = ((a1, b, c), (b, d1, e), (c, e, f1))
+    cands = np.stack([np.stack(_cross(rows[i], rows[j]), axis=1) for i, j in ((0, 1), (0, 2), (1, 2))],
+                     axis=1)
+    norms = np.sqrt(np.einsum("kij,kij->ki", cands, cands))
     best = np.argmax(norms, axis=1)
-    v = cands[np.arange(len(K)), best]
-    return v / norms[np.arange(len(K)), best][:, None]
+    pick = np.arange(len(K))
+    return cands[pick, best] / norms[pick, best][:, None]
+
+
+def _cross(u, v):
+    return u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]
 
 
 _SOLVERS = {"paton": _paton, "rosin": _rosin, "gander": _gander, "bookstein": _bookstein,
