@@ -39,7 +39,7 @@ import numpy as np  # noqa: E402
 from skimage.measure import EllipseModel  # noqa: E402
 
 import visionfit  # noqa: E402
-from timing import median_time  # noqa: E402
+from timing import interleaved_medians, median_time  # noqa: E402
 from visionfit import Ellipse, FitError  # noqa: E402
 
 TRUTH = Ellipse((0.0, 0.0), (100.0, 50.0), 0.0)
@@ -196,18 +196,23 @@ def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, float]:
         t = np.linspace(t0, t0 + rng.uniform(math.pi, 2 * math.pi), n_points)
         sets.append(e.point_at(t) + rng.normal(0, 0.5, (n_points, 2)))
     f32 = [s.astype(np.float32) for s in sets]
-    loop = best_time(lambda: [cv2.fitEllipseDirect(s) for s in f32], repeats, 0)
-    loop64 = best_time(lambda: [cv2.fitEllipseDirect(s.astype(np.float32)) for s in sets], repeats, 0)
-    runs = [("`fit_many(sets, \"fitzgibbon\")`", dict()),
-            ("`fit_many(sets, \"fitzgibbon\", residuals=False)`", dict(residuals=False)),
-            ("`fit_many(sets, \"hyper\")`", dict(method="hyper"))]
+    runs = [("`fit_many(sets, \"fitzgibbon\")`", "fitzgibbon", lambda rs: rs),
+            ("the same, then reading every result's `ellipse`", "fitzgibbon",
+             lambda rs: [r.ellipse for r in rs]),
+            ("the same, then reading every result's `rms_orthogonal`", "fitzgibbon",
+             lambda rs: [r.rms_orthogonal for r in rs]),
+            ("`fit_many(sets, \"hyper\")`", "hyper", lambda rs: rs)]
+    funcs = [lambda: [cv2.fitEllipseDirect(s) for s in f32],
+             lambda: [cv2.fitEllipseDirect(s.astype(np.float32)) for s in sets]]
+    funcs += [lambda method=method, use=use: use(visionfit.fit_many(sets, method)) for _, method, use in runs]
+    for func in funcs:
+        func()
+    loop, loop64, *times = interleaved_medians(funcs, repeats)
     lines = ["| what | time | speed-up over the cv2 loop |", "|---|---|---|",
              f"| Python loop of cv2.fitEllipseDirect (float32 prepared in advance) | {loop * 1e3:.1f} ms | 1.00x |",
              f"| the same loop converting each float64 set | {loop64 * 1e3:.1f} ms | {loop / loop64:.2f}x |"]
     speedups = []
-    for label, kw in runs:
-        method = kw.pop("method", "fitzgibbon")
-        t = best_time(lambda: visionfit.fit_many(sets, method, **kw), repeats, 0)
+    for (label, _, _), t in zip(runs, times):
         speedups.append(loop / t)
         lines.append(f"| {label} | {t * 1e3:.1f} ms | {loop / t:.2f}x |")
     return "\n".join(lines) + "\n", speedups[0]
@@ -256,7 +261,7 @@ def main(argv=None) -> int:
         sizes = [20, 100] if quick else [20, 100, 1000, 10000]
         parts.append("## Latency per call\n\n" + latency(sizes, repeats, 0.005 if quick else 0.05))
         n_sets = 300 if quick else 10000
-        text, speedup = batch(n_sets, 50, repeats)
+        text, speedup = batch(n_sets, 50, 3 if quick else 11)
         parts.append(f"## Many fits at once: {n_sets} sets of 50 points\n\n" + text)
         gsizes = [1000, 10000] if quick else [1000, 10000, 100000]
         text, times = scaling(gsizes, 1 if quick else 3)

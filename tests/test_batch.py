@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import visionfit
-from visionfit import Ellipse, FitError, fit, fit_many
+from visionfit import Ellipse, FitError, FitResult, fit, fit_many
 
 CLOSED_FORM = ["paton", "rosin", "gander", "bookstein", "fitzgibbon", "taubin", "hyper"]
 
@@ -114,3 +114,31 @@ def test_iterative_methods_and_residuals_flag():
     sets = sets[:-1]
     assert [r.ellipse for r in fast] == [r.ellipse for r in fit_many(sets, "fitzgibbon")]
     json.dumps([r.to_dict() for r in fast])
+
+
+def test_sets_that_concatenate_still_get_their_own_errors():
+    good = Ellipse((1, 2), (6, 3), 0.5).sample(20)
+    nan = good.copy()
+    nan[3] = np.nan
+    sets = [good, good[:4], nan, good.astype(np.float32), good.round().astype(int).tolist(), good]
+    results = fit_many(sets, "fitzgibbon")
+    assert [r.status for r in results] == ["solved", "error", "error", "solved", "solved", "solved"]
+    assert results[1].message == _error_of(good[:4], "fitzgibbon")
+    assert results[2].message == _error_of(nan, "fitzgibbon")
+    for pts, r in zip(sets[3:5], results[3:5]):
+        np.testing.assert_allclose(r.ellipse.center, fit(pts, "fitzgibbon").ellipse.center, atol=1e-9)
+
+
+def test_batch_results_are_read_only_and_copy_to_plain_results():
+    import copy
+    import pickle
+    sets = _sets(8)[:-1]
+    for r in fit_many(sets, "hyper"):
+        assert type(r) is not FitResult and isinstance(r, FitResult)
+        with pytest.raises(AttributeError):
+            r.status = "changed"
+        for twin in (pickle.loads(pickle.dumps(r)), copy.copy(r)):
+            assert type(twin) is FitResult
+            assert (twin.ellipse, twin.kind, twin.rms_orthogonal, twin.rms_algebraic, twin.n_points) == \
+                (r.ellipse, r.kind, r.rms_orthogonal, r.rms_algebraic, r.n_points)
+            assert twin.to_dict() == r.to_dict()

@@ -1,14 +1,15 @@
 """Many fits at once: :func:`fit_many`.
 
 The closed-form methods run vectorised over all point sets (see
-:mod:`visionfit.stacked`): validation, centring, the QR factors, the solves,
-classification, geometry and residuals are whole-array operations; Python
-only loops over size buckets and, at the end, to wrap each answer in a
-:class:`~visionfit.FitResult`. Sets that a vectorised screen cannot clear
-(non-finite values, too few points, near-collinear or repeated points, huge
-offsets, a failed rank test) are handed to :func:`visionfit.fit` one by one,
-so every set gets exactly the single-fit answer or error. The geometric and
-sampson fits loop over :func:`visionfit.fit`.
+:mod:`visionfit.stacked`): the inputs are concatenated once, and validation,
+centring, the scatter matrices and their factors, the solves,
+classification and geometry are whole-array operations on stacks of sets of
+similar size. The results are :class:`StackedFitResult` objects that read
+their values from those arrays and build their conic and ellipse only when
+asked. Sets that a vectorised screen cannot clear (non-finite values, too few
+points, near-collinear or repeated points, huge offsets, a failed rank test)
+are handed to :func:`visionfit.fit` one by one, so every set gets exactly the
+single-fit answer or error. The iterative fits loop over :func:`visionfit.fit`.
 """
 
 from __future__ import annotations
@@ -49,9 +50,11 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
         affected. "raise": the first such set raises its FitError, its index
         prepended to the message.
     residuals : bool
-        Compute ``rms_orthogonal`` (exact point-to-curve distances, the most
-        expensive part of a batch). False leaves it NaN for the closed-form
-        methods (sets refitted one by one, see below, still get it).
+        Whether the closed-form results offer ``rms_orthogonal`` (exact
+        point-to-curve distances). They are computed, for every set of a stack
+        at once, the first time one of them is read; False leaves them NaN and
+        lets the results drop the points (sets refitted one by one, see
+        below, still get them).
 
     Returns
     -------
@@ -73,7 +76,11 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     squares the condition number, so sets whose factor is poorly conditioned
     (exact or nearly exact points, near-degenerate sets), and any set a
     vectorised check cannot clear, are fitted by :func:`fit` itself. The
-    invariant methods (gander, bookstein, fitzgibbon) are solved in
+    results of the vectorised path are :class:`StackedFitResult` objects:
+    read-only FitResults whose conic and ellipse are built when first read
+    (with residuals=True a stack keeps its points, for the residuals, as long
+    as one of its results is alive).
+    The invariant methods (gander, bookstein, fitzgibbon) are solved in
     normalised coordinates whatever ``normalize`` says (their answer is the
     same, up to rounding); ``normalized`` in the results reports what was
     asked. Answers agree with :func:`fit` to about 1e-8 relative.
@@ -275,7 +282,7 @@ class _SolvedStack:
     """The arrays of one solved stack, shared by its results."""
 
     __slots__ = ("method", "normalized", "caller", "ref", "origins", "radius", "n", "kinds", "center",
-                 "axes", "angle", "rms_alg", "_residuals")
+                 "axes", "angle", "rms_alg", "_residuals", "_rows", "_is_ellipse")
 
     def __init__(self, method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
                  angle, rms_alg, residuals):
@@ -283,6 +290,7 @@ class _SolvedStack:
         self.origins, self.radius, self.n, self.kinds = centroid, radius, n, kinds
         self.center, self.axes, self.angle, self.rms_alg = center, axes, angle, rms_alg
         self._residuals = residuals
+        self._rows = self._is_ellipse = None
 
     def residual(self, k) -> float:
         if callable(self._residuals):
@@ -294,10 +302,13 @@ class _SolvedStack:
         return Conic._trusted(self.caller[k], (float(x), float(y)), float(self.radius[k]), self.ref[k])
 
     def ellipse(self, k) -> Ellipse | None:
-        if self.kinds[k] != "ellipse":
+        if self._rows is None:
+            self._rows = np.column_stack([self.center, self.axes, self.angle]).tolist()
+            self._is_ellipse = (self.kinds == "ellipse").tolist()
+        if not self._is_ellipse[k]:
             return None
-        (x, y), (a, b) = self.center[k].tolist(), self.axes[k].tolist()
-        return Ellipse._trusted((x, y), (a, b), float(self.angle[k]))
+        x, y, a, b, angle = self._rows[k]
+        return Ellipse._trusted((x, y), (a, b), angle)
 
 
 class StackedFitResult(FitResult):
@@ -306,8 +317,8 @@ class StackedFitResult(FitResult):
     It reads its values from the arrays its stack was solved in, and builds its
     ``conic`` and ``ellipse`` when they are first read; ``rms_orthogonal`` of
     the whole stack is computed, vectorised, when the first one is read. It is
-    read-only and otherwise behaves as the FitResult that :func:`visionfit.fit`
-    returns for the same points.
+    read-only (copies and pickles are plain FitResults) and otherwise behaves
+    as the FitResult that :func:`visionfit.fit` returns for the same points.
     """
 
     __slots__ = ("_stack", "_k", "_conic", "_ellipse", "_details")
@@ -318,6 +329,9 @@ class StackedFitResult(FitResult):
     iterations = 0
     covariance = None
     sigma = math.nan
+
+    def __reduce__(self):
+        return FitResult, tuple(getattr(self, f) for f in FitResult.__dataclass_fields__)
 
     @property
     def method(self) -> str:

@@ -26,13 +26,6 @@ from .statistical import fit_stack
 _LINEAR_FIRST = [3, 4, 5, 0, 1, 2]
 
 
-def design_stack(q: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Rows (x^2, xy, y^2, x, y, 1), shape (K, n, 6), zero on padding."""
-    x, y = q[..., 0], q[..., 1]
-    m = mask.astype(float)
-    return np.stack([x * x, x * y, y * y, x, y, m], axis=-1) * m[..., None]
-
-
 #: Points per block of the scatter products (their monomial rows then stay in cache).
 _SCATTER_CHUNK = 1 << 15
 
