@@ -29,7 +29,10 @@ def test_invariance(name):
     for method in vf.METHODS:
         before, after = _shape(vf.fit(pts, method)), _shape(vf.fit(moved, method))
         if method in vf.INVARIANT_METHODS:
-            assert after == pytest.approx(before, rel=1e-8), method
+            # the iterative fits stop once the cost falls by less than ftol = 1e-14 (relative) a
+            # step, which pins the parameters of this flat minimum to about sqrt(1e-14) = 1e-7
+            tol = 1e-7 if method in ("geometric", "sampson", "jeffreys") else 1e-8
+            assert after == pytest.approx(before, rel=tol), method
         else:
             assert np.max(np.abs(after - before) / before) > 1e-3, method
 

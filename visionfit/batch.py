@@ -465,7 +465,7 @@ def _rms_orthogonal(Q, mask, n, kinds, center, axes, angle) -> np.ndarray:
         a = np.broadcast_to(axes[ell, :1], shape).ravel()
         b = np.broadcast_to(axes[ell, 1:], shape).ravel()
         # warm Newton from the study's angle, validated; the bracketed solver for the rest
-        t, done = _foot_newton(np.column_stack([u0, u1]), a, b, np.arctan2(u1 / b, u0 / a))
+        t, done, _, _ = _foot_newton(np.column_stack([u0, u1]), a, b, np.arctan2(u1 / b, u0 / a))
         foot = np.column_stack([a * np.cos(t), b * np.sin(t)])
         rest = ~done
         if np.any(rest):

@@ -55,19 +55,26 @@ def _rotation(alpha):
     return np.array([[c, -s], [s, c]])
 
 
-def _residuals(points, p, t):
-    """Frame residuals, the points in the frame, and cos t, sin t."""
+def _residuals(points, p, t, trig=None):
+    """Frame residuals, the points in the frame, and cos t, sin t (``trig``, when known)."""
     zx, zy, a, b, alpha = p
-    local = (points - np.array([zx, zy])) @ _rotation(alpha)
-    ct, st = np.cos(t), np.sin(t)
-    res = local - np.column_stack([a * ct, b * st])
+    c, s = math.cos(alpha), math.sin(alpha)
+    dx, dy = points[:, 0] - zx, points[:, 1] - zy
+    local = np.empty_like(points)
+    local[:, 0] = c * dx + s * dy
+    local[:, 1] = c * dy - s * dx
+    ct, st = (np.cos(t), np.sin(t)) if trig is None else trig
+    res = np.empty_like(points)
+    np.subtract(local[:, 0], a * ct, out=res[:, 0])
+    np.subtract(local[:, 1], b * st, out=res[:, 1])
     return res, local, ct, st
 
 
-def _cost(points, p, t):
-    """(cost, (residuals, local)): the residuals are reused by the next step."""
-    evaluated = _residuals(points, p, t)
-    return float(np.sum(evaluated[0] ** 2)), evaluated
+def _cost(points, p, t, trig=None):
+    """(cost, (residuals, local, cos t, sin t)): the residuals are reused by the next step."""
+    evaluated = _residuals(points, p, t, trig)
+    res = evaluated[0].reshape(-1)
+    return float(res @ res), evaluated
 
 
 _QR_CHUNK = 1 << 14
@@ -85,24 +92,23 @@ def tall_qr_r(A: np.ndarray) -> np.ndarray:
     return np.linalg.qr(np.vstack(parts), mode="r")
 
 
-def step_factor(blocks) -> np.ndarray:
-    """Triangular R with ``R^T R = A^T A`` for the reduced step problem ``A = [J | r]``,
-    A the row blocks stacked.
+def step_factor(G: np.ndarray, blocks) -> np.ndarray:
+    """Triangular R with ``R^T R = G = A^T A`` for the reduced step problem ``A = [J | r]``,
+    A the row blocks stacked (``blocks()`` builds them).
 
-    The Cholesky factor of the 6x6 cross-product matrix when the 5x5 part is
+    The Cholesky factor of the 6x6 cross-product matrix G when its 5x5 part is
     well conditioned (diagonal ratio below ``_CHOLESKY_COND``: its relative
     error is then below about eps * 1e8, ample for a step that is accepted
     on the exact cost); Householder QR (:func:`tall_qr_r`) otherwise, so
     nearly singular problems (ellipses running off to infinity) keep QR's accuracy.
     """
-    G = sum(B.T @ B for B in blocks)
     try:
         L = np.linalg.cholesky(G[:5, :5])
     except np.linalg.LinAlgError:
-        return tall_qr_r(np.vstack(blocks))
+        return tall_qr_r(np.vstack(blocks()))
     d = np.abs(np.diag(L))
     if not d.min() > d.max() / _CHOLESKY_COND:
-        return tall_qr_r(np.vstack(blocks))
+        return tall_qr_r(np.vstack(blocks()))
     R = np.zeros((6, 6))
     R[:5, :5] = L.T
     R[:5, 5] = np.linalg.solve(L, G[:5, 5])
@@ -131,36 +137,48 @@ def _step(points, p, t, lam, evaluated):
     n = len(t)
     c, s = math.cos(alpha), math.sin(alpha)
     j1, j2 = a * st, -b * ct
-    jn = np.hypot(j1, j2)
+    jn = np.sqrt(j1 * j1 + j2 * j2)
     n1, n2 = -j2 / jn, j1 / jn                       # unit normal, frame coordinates
     l0, l1 = local[:, 0], local[:, 1]
-    A = np.empty((n, 6), order="F")
-    # normal rows: n1 * J0 + n2 * J1, with J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0)
-    A[:, 0] = n2 * s - n1 * c
-    A[:, 1] = -n1 * s - n2 * c
-    A[:, 2] = -n1 * ct
-    A[:, 3] = -n2 * st
-    A[:, 4] = n1 * l1 - n2 * l0
-    A[:, 5] = n1 * res[:, 0] + n2 * res[:, 1]
-    # tangent combination j1 * J0 + j2 * J1 (and its residual), per unit |j|
-    T = np.empty((n, 6))
-    T[:, 0] = (j2 * s - j1 * c) / jn
-    T[:, 1] = (-j1 * s - j2 * c) / jn
-    T[:, 2] = -j1 * ct / jn
-    T[:, 3] = -j2 * st / jn
-    T[:, 4] = (j1 * l1 - j2 * l0) / jn
-    T[:, 5] = (j1 * res[:, 0] + j2 * res[:, 1]) / jn
-    blocks = [A]
+    r0, r1 = res[:, 0], res[:, 1]
+    # normal rows n1 J0 + n2 J1 and tangent rows (j1 J0 + j2 J1) / |j| = n2 J0 - n1 J1, with
+    # J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0); last column: the residual
+    A = np.empty((6, n))
+    A[0] = n2 * s - n1 * c
+    A[1] = -n1 * s - n2 * c
+    np.multiply(n1, -ct, out=A[2])
+    np.multiply(n2, -st, out=A[3])
+    A[4] = n1 * l1 - n2 * l0
+    A[5] = n1 * r0 + n2 * r1
+    T = np.empty((6, n))
+    T[0] = A[1]
+    np.negative(A[0], out=T[1])
+    np.multiply(n2, -ct, out=T[2])
+    np.multiply(n1, st, out=T[3])
+    T[4] = n2 * l1 + n1 * l0
+    T[5] = n2 * r0 - n1 * r1
+    GA, GT = A @ A.T, T @ T.T
+    w = lam / (1 + lam)
+    G = GA
     if lam > 0:
         col = np.sqrt([n, n, float(ct @ ct), float(st @ st), float(l0 @ l0 + l1 @ l1)])
-        blocks += [T * math.sqrt(lam / (1 + lam)), np.column_stack([np.diag(math.sqrt(lam) * col), np.zeros(5)])]
-    R = step_factor(blocks)
+        G = GA + w * GT
+        G[np.arange(5), np.arange(5)] += lam * col**2
+
+    def blocks():
+        out = [A.T]
+        if lam > 0:
+            out += [T.T * math.sqrt(w), np.column_stack([np.diag(math.sqrt(lam) * col), np.zeros(5)])]
+        return out
+
+    R = step_factor(G, blocks)
     dp = np.linalg.lstsq(R[:5, :5], -R[:5, 5], rcond=None)[0]
-    tangential = T[:, :5] @ dp + T[:, 5]
+    full = np.append(dp, 1.0)
+    tangential = full @ T
     dt = -tangential / (jn * (1 + lam))
-    normal = A[:, :5] @ dp + A[:, 5]
-    predicted = float(normal @ normal) + float(tangential @ tangential) * (lam / (1 + lam)) ** 2
-    grad = np.concatenate([A[:, :5].T @ A[:, 5] + T[:, :5].T @ T[:, 5], T[:, 5] * jn])
+    normal = full @ A
+    predicted = float(normal @ normal) + float(tangential @ tangential) * w**2
+    grad = np.concatenate([GA[:5, 5] + GT[:5, 5], T[5] * jn])
     return dp, dt, predicted, grad
 
 
@@ -173,7 +191,12 @@ def _start(points, center, semi_axes, angle):
 
 
 def _foot_parameters(points, p, t0=None):
-    """The t_i of the exact nearest points of the ellipse p (variable projection).
+    """The t_i of the exact nearest points of the ellipse p (variable projection)."""
+    return _feet(points, p, t0)[0]
+
+
+def _feet(points, p, t0=None):
+    """(t, (cos t, sin t)) of the exact nearest points of the ellipse p.
 
     From a warm start t0 (the previous iterate), Newton's method on the
     orthogonality condition ``f(t) = u1 a sin t - u2 b cos t - (a^2 - b^2) sin t cos t``
@@ -185,34 +208,63 @@ def _foot_parameters(points, p, t0=None):
     zx, zy, a, b, alpha = p
     local = (points - np.array([zx, zy])) @ _rotation(alpha)
     t = np.empty(len(local))
+    ct, st = np.empty(len(local)), np.empty(len(local))
     todo = np.ones(len(local), bool)
     if t0 is not None:
-        t, done = _foot_newton(local, a, b, np.array(t0, dtype=float))
+        t, done, ct, st = _foot_newton(local, a, b, np.array(t0, dtype=float))
         todo = ~done
     if np.any(todo):
         foot = foot_points_local(local[todo], abs(a), abs(b))
         t[todo] = np.arctan2(foot[:, 1] / b, foot[:, 0] / a)
-    return t
+        ct[todo], st[todo] = np.cos(t[todo]), np.sin(t[todo])
+    return t, (ct, st)
 
 
 _FOOT_NEWTON_STEPS = 8
 
 
 def _foot_newton(local, a, b, t):
-    """Newton on f(t) from t; returns (t, converged in the point's own quadrant)."""
+    """Halley's method on f(t) from t: (t, converged in the point's own quadrant, cos t, sin t).
+
+    ``a`` and ``b`` are scalars or one value per point. Converged points stay
+    put; once most have converged the rest continue alone. cos t and sin t
+    are those of the returned t where it converged. A Halley step that does
+    not point downhill falls back to Newton's.
+    """
     u1, u2 = local[:, 0] * a, local[:, 1] * b
-    gap = a * a - b * b
-    tol = 1e-13 * (np.abs(u1) + np.abs(u2) + abs(gap))
+    gap = np.broadcast_to(a * a - b * b, u1.shape)
+    tol = 1e-13 * (np.abs(u1) + np.abs(u2) + np.abs(gap))
+    t = np.array(t, dtype=float)
+    good = np.zeros(len(t), bool)
+    cos_t, sin_t = np.empty(len(t)), np.empty(len(t))
+    active = np.arange(len(t))
+    tt = t
     for _ in range(_FOOT_NEWTON_STEPS):
-        c, s = np.cos(t), np.sin(t)
-        f = u1 * s - u2 * c - gap * s * c
+        c, s = np.cos(tt), np.sin(tt)
+        sc = s * c
+        f = u1 * s - u2 * c - gap * sc
         df = u1 * c + u2 * s - gap * (c * c - s * s)
         converged = (np.abs(f) <= tol) & (df > 0)
         if np.all(converged):
             break
-        t = t - f / np.where(df > 0, df, np.inf)
-    same_quadrant = (u1 * c > 0) & (u2 * s > 0)
-    return t, converged & same_quadrant
+        ddf = u2 * c - u1 * s + 4 * gap * sc
+        den = 2 * df * df - f * ddf
+        step = np.where((df > 0) & (den > 0), 2 * f * df / den, f / np.where(df > 0, df, np.inf))
+        step[converged] = 0.0
+        left = ~converged
+        if 2 * np.count_nonzero(left) < len(tt):
+            _record(active[converged], tt[converged], c[converged], s[converged], (u1 * c > 0)[converged]
+                    & (u2 * s > 0)[converged], t, cos_t, sin_t, good)
+            active, u1, u2, gap, tol = active[left], u1[left], u2[left], gap[left], tol[left]
+            tt, c, s, converged = tt[left] - step[left], c[left], s[left], converged[left]
+        else:
+            tt = tt - step
+    _record(active, tt, c, s, converged & (u1 * c > 0) & (u2 * s > 0), t, cos_t, sin_t, good)
+    return t, good, cos_t, sin_t
+
+
+def _record(index, t_done, c, s, good_done, t, cos_t, sin_t, good):
+    t[index], cos_t[index], sin_t[index], good[index] = t_done, c, s, good_done
 
 
 def solution_parameters(sol: "GeometricSolution", ellipse) -> np.ndarray:
@@ -294,8 +346,8 @@ def fit_geometric_ellipse(
     extent = float(np.max(np.hypot(q[:, 0], q[:, 1])))
     p, t = _start(q, (np.asarray(center) - centroid) / scale, np.asarray(semi_axes) / scale, angle)
     initial_cost, _ = _cost(q, p, t)
-    t = _foot_parameters(q, p, t)
-    cost, evaluated = _cost(q, p, t)
+    t, trig = _feet(q, p, t)
+    cost, evaluated = _cost(q, p, t, trig)
     axis_history = []
     lam, nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
     status, message = "max_iterations", f"stopped after {max_iter} iterations without converging"
@@ -304,8 +356,8 @@ def fit_geometric_ellipse(
         iterations += 1
         dp, dt, predicted, grad = _step(q, p, t, lam, evaluated)
         new_p = p + dp
-        new_t = _foot_parameters(q, new_p, t + dt) if min(abs(new_p[2]), abs(new_p[3])) > 0 else t + dt
-        new_cost, new_evaluated = _cost(q, new_p, new_t)
+        new_t, trig = _feet(q, new_p, t + dt) if min(abs(new_p[2]), abs(new_p[3])) > 0 else (t + dt, None)
+        new_cost, new_evaluated = _cost(q, new_p, new_t, trig)
         small = np.all(np.abs(dp) <= xtol * (1 + np.abs(p))) and np.max(np.abs(dt)) <= xtol
         if solver == "lm" and not new_cost <= cost:
             lam, nu = lam * nu, nu * 2
