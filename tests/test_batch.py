@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-import visionfit
 from visionfit import Ellipse, FitError, FitResult, fit, fit_many
 
 CLOSED_FORM = ["paton", "rosin", "gander", "bookstein", "fitzgibbon", "taubin", "hyper"]

@@ -10,7 +10,7 @@ import pytest
 from visionfit import experiments
 from visionfit.cli import main
 from visionfit.errors import VisionfitError
-from visionfit.experiments import invariance, noise, shapes
+from visionfit.experiments import invariance, noise
 from visionfit.experiments._common import sample
 
 INVARIANT = ("gander", "bookstein", "fitzgibbon", "geometric")

@@ -27,7 +27,6 @@ backtracking line search; every evaluation is O(N).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

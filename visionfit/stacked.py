@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .algebraic import _BOOKSTEIN_WEIGHTS, _FITZGIBBON_CONSTRAINT_INV, RANK_TOL
+from .algebraic import _BOOKSTEIN_WEIGHTS, RANK_TOL
 from .statistical import fit_stack
 
 #: Columns of D in the order (x, y, 1, x^2, xy, y^2): linear part first.
@@ -162,56 +162,57 @@ def _gander(M, Rp=None):
     return np.column_stack([1.0 - C, B, C, D, E, F]), ok
 
 
-def _upper_inverse3(R):
-    """Inverses of stacked 3x3 upper-triangular matrices (back substitution)."""
-    a, b, c, d, e, f = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2], R[:, 1, 1], R[:, 1, 2], R[:, 2, 2]
-    inv = np.zeros_like(R)
-    inv[:, 0, 0], inv[:, 1, 1], inv[:, 2, 2] = 1 / a, 1 / d, 1 / f
-    inv[:, 0, 1] = -b / (a * d)
-    inv[:, 1, 2] = -e / (d * f)
-    inv[:, 0, 2] = (b * e - c * d) / (a * d * f)
-    return inv
-
-
-def _reduced(Rp):
-    """(R, T) of :func:`visionfit.algebraic._reduced_quadratic_system` from the factor
-    of D with its linear columns first: ``Rp = [[R2, R2 T'], [0, R]]``, T = -R2^-1 (R2 T')."""
-    return Rp[:, 3:, 3:], -_upper_inverse3(Rp[:, :3, :3]) @ Rp[:, :3, 3:]
-
-
 def _bookstein(M, Rp):
-    R, T = _reduced(Rp)
     scale = np.sqrt(_BOOKSTEIN_WEIGHTS)
-    _, _, vt = np.linalg.svd(R / scale[None, None, :])
+    _, _, vt = np.linalg.svd(Rp[:, 3:, 3:] / scale[None, None, :])
     u = vt[:, -1] / scale
-    return np.concatenate([u, np.einsum("kij,kj->ki", T, u)], axis=1), np.ones(len(M), bool)
+    return np.concatenate([u, _linear_part(Rp, u)], axis=1), np.ones(len(Rp), bool)
 
 
-_CONSTRAINT = np.linalg.inv(_FITZGIBBON_CONSTRAINT_INV)
+def _upper_entries(R):
+    """The six upper entries (a, b, c, d, e, f) of stacked 3x3 upper-triangular R, and
+    those of its inverse (back substitution)."""
+    a, b, c, d, e, f = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2], R[:, 1, 1], R[:, 1, 2], R[:, 2, 2]
+    return (a, b, c, d, e, f), (1 / a, -b / (a * d), (b * e - c * d) / (a * d * f), 1 / d,
+                                -e / (d * f), 1 / f)
 
 
 def _fitzgibbon(M, Rp):
     """The positive eigenvector of ``C^-1 W``, W = R^T R, through the symmetric
-    ``R^-T C R^-1 y = mu y`` (its one positive eigenvalue, u = R^-1 y), in closed form."""
-    R, T = _reduced(Rp)
-    Ri = _upper_inverse3(R)
-    y = _top_eigenvector(np.swapaxes(Ri, 1, 2) @ _CONSTRAINT @ Ri)
-    u = np.einsum("kij,kj->ki", Ri, y)
+    ``R^-T C R^-1 y = mu y`` (its one positive eigenvalue, u = R^-1 y), in closed form.
+
+    With C = [[0, 0, 2], [0, -1, 0], [2, 0, 0]] and ``R^-1`` upper triangular,
+    ``R^-T C R^-1`` has the entries written out below.
+    """
+    _, (i00, i01, i02, i11, i12, i22) = _upper_entries(Rp[:, 3:, 3:])
+    zero = np.zeros(len(Rp))
+    y0, y1, y2 = _top_eigenvector(zero, zero, 2 * i00 * i22, -i11 * i11, 2 * i01 * i22 - i11 * i12,
+                                  4 * i02 * i22 - i12 * i12)
+    u = np.column_stack([i00 * y0 + i01 * y1 + i02 * y2, i11 * y1 + i12 * y2, i22 * y2])
     cond = 4 * u[:, 0] * u[:, 2] - u[:, 1] ** 2
     ok = cond > 0
     u = u / np.sqrt(np.where(ok, cond, 1.0))[:, None]
-    return np.concatenate([u, np.einsum("kij,kj->ki", T, u)], axis=1), ok
+    return np.concatenate([u, _linear_part(Rp, u)], axis=1), ok
 
 
-def _top_eigenvector(K):
-    """Unit eigenvector of the largest eigenvalue of stacked symmetric 3x3 matrices.
+def _linear_part(Rp, u):
+    """The linear coefficients ``T u`` of :func:`visionfit.algebraic._reduced_quadratic_system`
+    from the factor of D with its linear columns first, ``Rp = [[R2, R2 T'], [0, R]]``:
+    ``T u = -R2^-1 (R2 T') u``, without forming T."""
+    v = np.einsum("kij,kj->ki", Rp[:, :3, 3:], u)
+    _, (i00, i01, i02, i11, i12, i22) = _upper_entries(Rp[:, :3, :3])
+    v0, v1, v2 = v.T
+    return -np.column_stack([i00 * v0 + i01 * v1 + i02 * v2, i11 * v1 + i12 * v2, i22 * v2])
+
+
+def _top_eigenvector(a, b, c, d, e, f):
+    """Unit eigenvector (three (K,) arrays) of the largest eigenvalue of the symmetric
+    3x3 matrices ``[[a, b, c], [b, d, e], [c, e, f]]`` (entries (K,) arrays).
 
     The eigenvalue by the trigonometric formula for the roots of the
     characteristic cubic, the vector as the largest cross product of two rows
     of ``K - lambda I`` (they span its 2-D row space when lambda is simple).
     """
-    a, b, c = K[:, 0, 0], K[:, 0, 1], K[:, 0, 2]
-    d, e, f = K[:, 1, 1], K[:, 1, 2], K[:, 2, 2]
     q = (a + d + f) / 3
     a0, d0, f0 = a - q, d - q, f - q
     p = np.sqrt((a0 * a0 + d0 * d0 + f0 * f0 + 2 * (b * b + c * c + e * e)) / 6)
@@ -224,8 +225,9 @@ def _top_eigenvector(K):
                      axis=1)
     norms = np.sqrt(np.einsum("kij,kij->ki", cands, cands))
     best = np.argmax(norms, axis=1)
-    pick = np.arange(len(K))
-    return cands[pick, best] / norms[pick, best][:, None]
+    pick = np.arange(len(a))
+    v = cands[pick, best] / norms[pick, best][:, None]
+    return v[:, 0], v[:, 1], v[:, 2]
 
 
 def _cross(u, v):
@@ -252,9 +254,11 @@ def solve_stack(method, Rp, L=None):
     normalised monomials to raw ones. The coefficients are in the raw frame
     when L is given, else in the normalised one.
     """
-    M = Rp[:, :, STANDARD_ORDER]
-    if L is not None:
-        M = M @ np.swapaxes(L, 1, 2)
+    M = None
+    if method not in ("bookstein", "fitzgibbon"):      # they work on Rp's blocks
+        M = Rp[:, :, STANDARD_ORDER]
+        if L is not None:
+            M = M @ np.swapaxes(L, 1, 2)
     coeffs, ok = _SOLVERS[method](M, Rp)
     return coeffs, ok & np.all(np.isfinite(coeffs), axis=1) & np.any(coeffs != 0, axis=1)
 
