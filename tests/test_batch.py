@@ -75,6 +75,7 @@ def test_bad_sets_are_reported_in_place_and_do_not_sink_the_others():
         "repeated": np.repeat(good[:4], 5, axis=0),
         "far": good + 1e9,                      # raw fit refuses huge offsets
         "huge": good * 1e60,
+        "complex": good + 1j,
     }
     sets = [good] + list(bad.values()) + [good]
     for method in ["fitzgibbon", "rosin", "hyper", "geometric", "sampson"]:

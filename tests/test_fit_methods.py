@@ -189,6 +189,7 @@ BAD_INPUTS = {
     "repeated": [[0, 0], [1, 0], [0, 1], [1, 1]] * 5,
     "collinear": np.c_[np.arange(10.0), 3 * np.arange(10.0) - 2],
     "huge": [[1e60, 0], [0, 1e60], [1e60, 1e60], [2e60, 3e60], [5e60, 1e60]],
+    "complex": SMALL.sample(12) + 0.5j,
 }
 
 

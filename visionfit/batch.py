@@ -23,7 +23,7 @@ from .ellipse import Ellipse, _closest_on_canonical
 from .errors import FitError
 from .geometric import _foot_newton
 from .fitting import (MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, METHODS, MIN_RAW_RADIUS, FitResult,
-                      _ITERATIVE_OPTIONS, fit)
+                      _ITERATIVE_OPTIONS, fit, is_complex)
 from .hyperbola import hyperbola_distance
 from .stacked import (_LINEAR_FIRST, FRAME_FREE, centred_scatter, raw_monomial_map, scatter_factor, solve_stack,
                       to_caller_frame,
@@ -164,6 +164,8 @@ def _concatenated(sets):
 
 
 def _as_float(points):
+    if is_complex(points):
+        return None
     try:
         return np.asarray(points, dtype=float)
     except (TypeError, ValueError):

@@ -154,8 +154,18 @@ def _json_float(v: float):
     return float(v) if math.isfinite(v) else None
 
 
+def is_complex(points) -> bool:
+    """Whether the points hold complex numbers (which a float conversion would truncate)."""
+    try:
+        return bool(np.iscomplexobj(points))
+    except (TypeError, ValueError):
+        return False
+
+
 def as_points(points) -> np.ndarray:
     """Validate a point set and return it as a float (N, 2) array."""
+    if is_complex(points):
+        raise FitError("points must be real numbers, got complex values")
     try:
         arr = np.asarray(points, dtype=float)
     except (TypeError, ValueError) as exc:
