@@ -1,4 +1,4 @@
-"""Validation of an ellipse against the edge map.
+"""Validation of ellipses against the edge map.
 
 The ellipse is sampled at least once per pixel of arc length. A sample is
 *supported* when an edge point lies within ``tolerance`` pixels of it across the
@@ -11,7 +11,8 @@ at least ``min_run`` pixels of perimeter (gaps of up to ``GAP`` samples bridged)
 scattered texture edges that happen to touch an ellipse here and there do not
 make it an ellipse. Lookups go through the edge map's nearest-edge-point map
 (one probe per sample for tolerances up to a pixel, three along the normal
-beyond), vectorised over samples.
+beyond). :func:`support_many` validates many ellipses at once: the samples of
+all of them are one array, and every step is vectorised over it.
 """
 
 from __future__ import annotations
@@ -48,18 +49,43 @@ class Support:
     weights: np.ndarray
 
 
-def _samples(ellipse: Ellipse):
-    """Sample parameters, points, outward unit normals and arc-length weights."""
-    a, b = ellipse.semi_axes
-    m = max(24, int(math.ceil(2 * math.pi * a)))
-    t = np.linspace(0.0, 2 * math.pi, m, endpoint=False)
+@dataclass
+class _Samples:
+    """The samples of K ellipses in one array: sample j belongs to ellipse ``owner[j]``,
+    whose samples are ``start[k]:start[k] + count[k]``, at position ``local[j]`` there."""
+
+    count: np.ndarray
+    start: np.ndarray
+    owner: np.ndarray
+    local: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    speed: np.ndarray
+
+    def shifted(self, k: int) -> np.ndarray:
+        """For each sample, the index of the sample ``k`` places later on the same ellipse (cyclic)."""
+        m = self.count[self.owner]
+        return self.start[self.owner] + (self.local + k) % m
+
+
+def _samples(params: np.ndarray) -> _Samples:
+    """Samples of ellipses given as rows (cx, cy, a, b, angle): parameters t = 2 pi i / m
+    with ``m = max(24, ceil(2 pi a))``, points, outward unit normals and speeds |dx/dt|."""
+    count = np.maximum(24, np.ceil(2 * math.pi * params[:, 2])).astype(np.intp)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    owner = np.repeat(np.arange(len(params)), count)
+    local = np.arange(owner.size) - start[owner]
+    t = local * (2 * math.pi / count)[owner]
     c, s = np.cos(t), np.sin(t)
-    rot = ellipse._rotation()
-    pts = np.column_stack([a * c, b * s]) @ rot.T + np.asarray(ellipse.center)
-    normal = np.column_stack([b * c, a * s])
-    speed = np.hypot(normal[:, 0], normal[:, 1])
-    normal = (normal / speed[:, None]) @ rot.T
-    return t, pts, normal, speed
+    cx, cy, a, b, angle = (params[owner, k] for k in range(5))
+    ca, sa = np.cos(angle), np.sin(angle)
+    u, v = a * c, b * s
+    points = np.column_stack([u * ca - v * sa + cx, u * sa + v * ca + cy])
+    nu, nv = b * c, a * s
+    speed = np.hypot(nu, nv)
+    nu, nv = nu / speed, nv / speed
+    normals = np.column_stack([nu * ca - nv * sa, nu * sa + nv * ca])
+    return _Samples(count, start, owner, local, points, normals, speed)
 
 
 #: Probes per sample, as offsets along the ellipse normal in pixels, by tolerance.
@@ -83,52 +109,86 @@ def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 
     >>> s.score > 0.95, s.coverage
     (True, 1.0)
     """
-    t, pts, normal, speed = _samples(ellipse)
+    return support_many([ellipse], [polarity], edges, tolerance, angle_tolerance, min_run)[0]
+
+
+def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
+                 angle_tolerance: float = math.radians(20.0), min_run: float = MIN_RUN) -> list[Support]:
+    """:func:`support` of each ellipse with its polarity, all at once (the same answers)."""
+    if len(ellipses) == 0:
+        return []
+    params = np.array([(e.center[0], e.center[1], e.semi_axes[0], e.semi_axes[1], e.angle) for e in ellipses])
+    smp = _samples(params)
+    row, eid, ok = _matches(smp, np.asarray(polarities)[smp.owner], edges, tolerance, angle_tolerance)
+    supported = np.zeros(smp.owner.size, dtype=bool)
+    supported[row[ok]] = True
+    supported &= _in_long_runs(smp, supported, min_run)
+    k = len(ellipses)
+    score = np.bincount(smp.owner, weights=smp.speed * supported, minlength=k) \
+        / np.bincount(smp.owner, weights=smp.speed, minlength=k)
+    coverage = _coverage(smp, supported, k)
+    keys = np.unique((smp.owner[row] * len(edges) + eid)[ok & supported[row]])
+    owner_of_key = keys // len(edges)
+    bounds = np.searchsorted(owner_of_key, np.arange(k + 1))
+    ids = keys - owner_of_key * len(edges)
+    ends = smp.start + smp.count
+    return [Support(score=float(score[j]), coverage=float(coverage[j]), ids=ids[bounds[j]:bounds[j + 1]],
+                    supported=supported[smp.start[j]:ends[j]], weights=smp.speed[smp.start[j]:ends[j]])
+            for j in range(k)]
+
+
+def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float, angle_tolerance: float):
+    """The edge point found at each probe of each sample: (sample, edge point, whether it supports)."""
     h, w = edges.shape
     probes = _PROBES[1 if tolerance <= 1.0 else 2]
-    at = pts[:, None, :] + probes[None, :, None] * normal[:, None, :]
+    at = smp.points[:, None, :] + probes[None, :, None] * smp.normals[:, None, :]
     px = np.clip(np.rint(at[..., 0]).astype(np.intp), 0, w - 1)
     py = np.clip(np.rint(at[..., 1]).astype(np.intp), 0, h - 1)
     ids = edges.nearest[py, px]
     row, col = np.nonzero(ids >= 0)
     eid = ids[row, col]
-    delta = edges.points[eid] - pts[row]
-    n = normal[row]
-    across = np.abs(delta[:, 0] * n[:, 0] + delta[:, 1] * n[:, 1])
-    along = np.abs(delta[:, 0] * n[:, 1] - delta[:, 1] * n[:, 0])
-    cosine = np.sum(edges.normals[eid] * n, axis=1)
-    agree = (np.abs(cosine) if polarity == 0 else polarity * cosine) >= math.cos(angle_tolerance)
-    ok = (across <= tolerance) & (along <= 1.0) & agree
-    supported = np.zeros(len(t), dtype=bool)
-    supported[row[ok]] = True
-    supported &= _in_long_runs(supported, speed * (2 * math.pi / len(t)), min_run)
-    score = float(np.sum(speed[supported]) / np.sum(speed))
-    sector = (np.arange(len(t)) * SECTORS) // len(t)
-    hits = np.bincount(sector, weights=supported, minlength=SECTORS)
-    sizes = np.bincount(sector, minlength=SECTORS)
-    coverage = float(np.mean(hits >= np.maximum(1, sizes // 3)))
-    ids = np.unique(eid[ok & supported[row]])
-    return Support(score=score, coverage=coverage, ids=ids, supported=supported, weights=speed)
+    delta = edges.points[eid] - smp.points[row]
+    nx, ny = smp.normals[row, 0], smp.normals[row, 1]
+    across = np.abs(delta[:, 0] * nx + delta[:, 1] * ny)
+    along = np.abs(delta[:, 0] * ny - delta[:, 1] * nx)
+    normals = edges.normals[eid]
+    cosine = normals[:, 0] * nx + normals[:, 1] * ny
+    pol = polarity[row]
+    agree = np.where(pol == 0, np.abs(cosine), pol * cosine) >= math.cos(angle_tolerance)
+    return row, eid, (across <= tolerance) & (along <= 1.0) & agree
 
 
-def _in_long_runs(supported: np.ndarray, lengths: np.ndarray, min_run: float) -> np.ndarray:
-    """Samples in cyclic runs of support (gaps up to GAP bridged) at least min_run long."""
-    if supported.all() or not supported.any():
-        return supported.copy()
+def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
+    """Fraction of each ellipse's sectors in which at least a third of the samples are supported."""
+    key = smp.owner * SECTORS + (smp.local * SECTORS) // smp.count[smp.owner]
+    hits = np.bincount(key, weights=supported, minlength=k * SECTORS).reshape(k, SECTORS)
+    sizes = np.bincount(key, minlength=k * SECTORS).reshape(k, SECTORS)
+    return np.mean(hits >= np.maximum(1, sizes // 3), axis=1)
+
+
+def _in_long_runs(smp: _Samples, supported: np.ndarray, min_run: float) -> np.ndarray:
+    """Samples in cyclic runs of support (gaps up to GAP bridged) at least min_run long.
+
+    Runs are labelled by their first sample; the run that wraps round the end of an
+    ellipse's samples also takes the samples at its beginning.
+    """
     before = np.zeros_like(supported)
     after = np.zeros_like(supported)
     for k in range(1, GAP + 1):
-        before |= np.roll(supported, k)
-        after |= np.roll(supported, -k)
+        before |= supported[smp.shifted(-k)]
+        after |= supported[smp.shifted(k)]
     bridged = supported | (before & after)
-    if bridged.all():
-        return supported.copy()
-    start = int(np.flatnonzero(~bridged)[0])
-    rolled = np.roll(bridged, -start)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], rolled.view(np.int8), [0]])))
-    starts, ends = edges[::2], edges[1::2]
-    cumulative = np.concatenate([[0.0], np.cumsum(np.roll(lengths, -start))])
-    long_run = cumulative[ends] - cumulative[starts] >= min_run
-    run_of = np.cumsum(np.isin(np.arange(len(rolled)), starts)) - 1
-    keep = rolled & long_run[np.maximum(run_of, 0)]
-    return np.roll(keep, start)
+    first = bridged & ~bridged[smp.shifted(-1)]
+    # an ellipse with no unbridged sample has no run start: all its support counts
+    all_round = (np.bincount(smp.owner, weights=~bridged, minlength=len(smp.count)) == 0)[smp.owner]
+    label = np.cumsum(first)
+    end = smp.start + smp.count - 1
+    previous = np.concatenate([[0], label[end[:-1]]])
+    wrapped = bridged & (label == previous[smp.owner])
+    label = np.where(wrapped, label[end][smp.owner], label) - 1
+    in_run = bridged & ~all_round
+    lengths = smp.speed * (2 * math.pi / smp.count)[smp.owner]
+    run_length = np.bincount(label[in_run], weights=lengths[in_run], minlength=int(first.sum()))
+    long_run = np.zeros(supported.size, dtype=bool)
+    long_run[in_run] = run_length[label[in_run]] >= min_run
+    return long_run | all_round
