@@ -9,8 +9,9 @@ with K arcs and N edge points the search costs O(K log K) for the tree and
 O(k N) for the fits. Larger groups form later, when a candidate is validated
 against the whole edge map and collects every edge point on its perimeter.
 
-Candidate fits are direct (Fitzgibbon, through the registry's fitter) in
-coordinates centred on the points and scaled to unit RMS radius.
+Candidate fits are direct (Fitzgibbon) in coordinates centred on the points and
+scaled to unit RMS radius, all the candidates of a kind in one batch
+(:func:`visionfit.direct.direct_fits`).
 """
 
 from __future__ import annotations
@@ -20,13 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .algebraic import ALGEBRAIC_FITTERS
 from .arcs import Arc
-from .conic import Conic
+from .direct import direct_fits
 from .edges import EdgeMap
 from .ellipse import Ellipse
-from .errors import ConicError, FitError
-from .geometric import rms_radius
 
 #: Smallest turn (radians) of a single arc that may propose an ellipse on its own.
 MIN_SINGLE_TURN = np.deg2rad(75.0)
@@ -57,27 +55,14 @@ def direct_fit(points: np.ndarray):
     >>> [round(v, 6) for v in e.semi_axes], rms < 1e-9
     ([3.0, 2.0], True)
     """
-    centroid = points.mean(axis=0)
-    scale = rms_radius(points - centroid)
-    if not scale > 0:
-        return None
-    q = (points - centroid) / scale
-    try:
-        coeffs = ALGEBRAIC_FITTERS["fitzgibbon"](q)
-        conic = Conic.from_reference(coeffs, centroid, scale)
-        ellipse = conic.to_ellipse()
-    except (FitError, ConicError, np.linalg.LinAlgError, ValueError):
-        return None
-    return ellipse, scale * _rms_sampson(coeffs, q)
+    return direct_fits(np.asarray(points, dtype=float), [len(points)])[0]
 
 
-def _rms_sampson(coeffs, q) -> float:
-    """RMS first-order (Sampson) distance of points q to the conic with these coefficients."""
-    A, B, C, D, E, F = coeffs
-    x, y = q[:, 0], q[:, 1]
-    value = A * x * x + B * x * y + C * y * y + D * x + E * y + F
-    gx, gy = 2 * A * x + B * y + D, B * x + 2 * C * y + E
-    return float(np.sqrt(np.mean(value * value / np.maximum(gx * gx + gy * gy, 1e-300))))
+def _fits_of(edges: EdgeMap, id_sets: list[np.ndarray]) -> list:
+    """:func:`~visionfit.direct.direct_fits` of the edge points of each index set."""
+    if not id_sets:
+        return []
+    return direct_fits(edges.points[np.concatenate(id_sets)], [len(ids) for ids in id_sets])
 
 
 def in_axis_range(ellipse: Ellipse, min_axis: float, max_axis: float) -> bool:
@@ -91,42 +76,39 @@ def from_single_arcs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis:
     An arc whose points fit no ellipse well (it runs on into a crossing line, say)
     is tried again in pieces that each turn about :data:`MIN_SINGLE_TURN`.
     """
+    turning = [arc for arc in arcs if arc.turn >= MIN_SINGLE_TURN]
+    whole = [_accepted(f, min_axis, max_axis) for f in _fits_of(edges, [arc.ids for arc in turning])]
+    pieces = {k: np.array_split(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
+              for k, (arc, e) in enumerate(zip(turning, whole)) if e is None and arc.turn >= 2 * MIN_SINGLE_TURN}
+    fitted = iter(_fits_of(edges, [ids for split in pieces.values() for ids in split]))
     out = []
-    for arc in arcs:
-        if arc.turn < MIN_SINGLE_TURN:
-            continue
-        cand = _arc_candidate(edges, arc.ids, arc.polarity, min_axis, max_axis)
-        if cand is None and arc.turn >= 2 * MIN_SINGLE_TURN:
-            pieces = np.array_split(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
-            out += [c for c in (_arc_candidate(edges, ids, arc.polarity, min_axis, max_axis)
-                                for ids in pieces) if c is not None]
-        elif cand is not None:
-            out.append(cand)
+    for k, (arc, ellipse) in enumerate(zip(turning, whole)):
+        if ellipse is not None:
+            out.append(Candidate(ellipse, arc.polarity, arc.ids, "arc"))
+        for ids in pieces.get(k, ()):
+            e = _accepted(next(fitted), min_axis, max_axis)
+            if e is not None:
+                out.append(Candidate(e, arc.polarity, ids, "arc"))
     out.sort(key=lambda c: -len(c.ids))
     return out
 
 
-def _arc_candidate(edges, ids, polarity, min_axis, max_axis):
-    fitted = direct_fit(edges.points[ids])
+def _accepted(fitted, min_axis, max_axis):
+    """The ellipse of a candidate fit close enough to its points and in the axis range, or None."""
     if fitted is None:
         return None
     ellipse, rms = fitted
-    if rms <= MAX_CANDIDATE_RMS and in_axis_range(ellipse, min_axis, max_axis):
-        return Candidate(ellipse, polarity, ids, "arc")
-    return None
+    return ellipse if rms <= MAX_CANDIDATE_RMS and in_axis_range(ellipse, min_axis, max_axis) else None
 
 
 def _arc_frames(edges, arcs):
     """Midpoint and unit direction towards the concave side of each arc."""
-    mids = np.empty((len(arcs), 2))
-    inward = np.empty((len(arcs), 2))
-    for k, arc in enumerate(arcs):
-        pts = edges.points[arc.ids]
-        mid = pts[len(pts) // 2]
-        chord_mid = 0.5 * (pts[0] + pts[-1])
-        d = chord_mid - mid
-        mids[k] = mid
-        inward[k] = d / max(float(np.hypot(*d)), 1e-9)
+    first = np.array([arc.ids[0] for arc in arcs])
+    middle = np.array([arc.ids[len(arc.ids) // 2] for arc in arcs])
+    last = np.array([arc.ids[-1] for arc in arcs])
+    mids = edges.points[middle]
+    d = 0.5 * (edges.points[first] + edges.points[last]) - mids
+    inward = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
     return mids, inward
 
 
@@ -134,37 +116,33 @@ def from_pairs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float
     """Candidates from compatible pairs of arcs (see the module docstring), largest first."""
     if len(arcs) < 2:
         return []
-    mids, inward = _arc_frames(edges, arcs)
-    polarity = np.array([a.polarity for a in arcs])
-    k = min(NEIGHBOURS + 1, len(arcs))
-    dist, nbr = cKDTree(mids).query(mids, k=k, distance_upper_bound=2 * max_axis)
-    out, seen = [], set()
-    for i in range(len(arcs)):
-        for d, j in zip(dist[i, 1:], nbr[i, 1:]):
-            if not np.isfinite(d) or (min(i, j), max(i, j)) in seen:
-                continue
-            seen.add((min(i, j), max(i, j)))
-            if polarity[i] != polarity[j] or arcs[i].turn + arcs[j].turn < MIN_PAIR_TURN \
-                    or not _mutually_concave(mids, inward, i, j):
-                continue
-            cand = _pair_candidate(edges, arcs[i], arcs[j], min_axis, max_axis)
-            if cand is not None:
-                out.append(cand)
+    i, j = _compatible_pairs(edges, arcs, max_axis)
+    id_sets = [np.concatenate([arcs[a].ids, arcs[b].ids]) for a, b in zip(i.tolist(), j.tolist())]
+    out = []
+    for a, ids, fitted in zip(i.tolist(), id_sets, _fits_of(edges, id_sets)):
+        ellipse = _accepted(fitted, min_axis, max_axis)
+        if ellipse is not None:
+            out.append(Candidate(ellipse, arcs[a].polarity, ids, "arc pair"))
     out.sort(key=lambda c: -len(c.ids))
     return out
 
 
-def _mutually_concave(mids, inward, i, j) -> bool:
+def _compatible_pairs(edges, arcs, max_axis):
+    """Arc pairs (i, j) among each other's nearest neighbours, each pair once, in the order
+    the neighbour lists first name them, that pass the polarity, turn and concavity tests."""
+    mids, inward = _arc_frames(edges, arcs)
+    polarity = np.array([a.polarity for a in arcs])
+    turn = np.array([a.turn for a in arcs])
+    k = min(NEIGHBOURS + 1, len(arcs))
+    dist, nbr = cKDTree(mids).query(mids, k=k, distance_upper_bound=2 * max_axis)
+    i = np.repeat(np.arange(len(arcs)), k - 1)
+    j = nbr[:, 1:].ravel()
+    found = np.isfinite(dist[:, 1:].ravel())
+    i, j = i[found], j[found]
+    key = np.minimum(i, j) * len(arcs) + np.maximum(i, j)
+    first = np.sort(np.unique(key, return_index=True)[1])
+    i, j = i[first], j[first]
     gap = mids[j] - mids[i]
-    return float(gap @ inward[i]) > 0 and float(-gap @ inward[j]) > 0
-
-
-def _pair_candidate(edges, first: Arc, second: Arc, min_axis, max_axis):
-    ids = np.concatenate([first.ids, second.ids])
-    fitted = direct_fit(edges.points[ids])
-    if fitted is None:
-        return None
-    ellipse, rms = fitted
-    if rms > MAX_CANDIDATE_RMS or not in_axis_range(ellipse, min_axis, max_axis):
-        return None
-    return Candidate(ellipse, first.polarity, ids, "arc pair")
+    concave = (np.einsum("ij,ij->i", gap, inward[i]) > 0) & (np.einsum("ij,ij->i", -gap, inward[j]) > 0)
+    keep = (polarity[i] == polarity[j]) & (turn[i] + turn[j] >= MIN_PAIR_TURN) & concave
+    return i[keep], j[keep]

@@ -1,0 +1,168 @@
+"""Direct (Fitzgibbon) ellipse fits of many point sets at once, for the detector.
+
+Each set is centred on its centroid and scaled to unit RMS radius, where the
+6x6 scatter matrix of the design matrix is well conditioned for any edge arc
+of a few pixels' extent and more; the scatter comes from fourteen moments of
+the normalised points, summed per set in one pass over all points. Halir and
+Flusser's reduction then leaves a 3x3 eigenproblem per set, solved for all
+sets together, and the classification and geometry of the conics are
+whole-array operations (the same rules as :class:`visionfit.conic.Conic`).
+The answers agree with ``fit(points, "fitzgibbon", normalize=True)`` to
+rounding (about 1e-9 relative on detector arcs); exact or nearly exact points
+are fine too, since the smallest eigenvalue is then only rounding noise around
+zero. Python loops only to wrap the results.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .conic import DEGENERATE_TOL, PARABOLA_TOL
+from .ellipse import Ellipse
+
+_CONSTRAINT_INV = np.array([[0.0, 0.0, 0.5], [0.0, -1.0, 0.0], [0.5, 0.0, 0.0]])
+#: Sets this small, or this close to collinear (the 3x3 linear block of the normalised
+#: scatter nearly singular), get no fit.
+_MIN_POINTS = 6
+_SINGULAR = 1e-10
+
+
+def direct_fits(points: np.ndarray, counts) -> list:
+    """Fitzgibbon fits of consecutive point sets: (Ellipse, RMS Sampson distance) or None each.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 2)
+        The sets one after another.
+    counts : sequence of int
+        The size of each set (summing to N).
+
+    Returns
+    -------
+    list
+        Per set, ``(ellipse, rms)`` with the RMS first-order (Sampson) distance of
+        the set's points to the fitted conic in pixels, or None when the set has
+        fewer than six points, is (nearly) collinear, or fits no ellipse.
+
+    Examples
+    --------
+    >>> pts = np.vstack([Ellipse((5, 4), (3, 2), 0.5).sample(12), Ellipse((0, 0), (9, 1), 2.0).sample(30)])
+    >>> [[round(v, 6) for v in e.semi_axes] for e, _ in direct_fits(pts, [12, 30])]
+    [[3.0, 2.0], [9.0, 1.0]]
+    """
+    counts = np.asarray(counts, dtype=np.intp)
+    k = len(counts)
+    if k == 0:
+        return []
+    usable = counts >= _MIN_POINTS
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    if not usable.all():   # reduceat cannot sum empty sets: give them one stand-in point
+        return _with_small_sets(points, counts, start, usable)
+    owner = np.repeat(np.arange(k), counts)
+    centroid = np.add.reduceat(points, start, axis=0) / counts[:, None]
+    centred = points - centroid[owner]
+    scale = np.sqrt(np.add.reduceat(np.einsum("ij,ij->i", centred, centred), start) / counts)
+    q = centred / np.where(scale > 0, scale, 1.0)[owner, None]
+    coeffs, ok = _solve(_moments(q, start), counts)
+    ok &= scale > 0
+    rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(coeffs[owner], q), start) / counts)
+    center, axes, angle, is_ellipse = _geometry(coeffs)
+    ok &= is_ellipse & np.isfinite(rms)
+    center = centroid + scale[:, None] * center
+    axes = axes * scale[:, None]
+    ok &= np.isfinite(center).all(axis=1) & np.isfinite(axes).all(axis=1) & (axes[:, 1] > 0)
+    return [(Ellipse((center[j, 0], center[j, 1]), (axes[j, 0], axes[j, 1]), angle[j]), float(rms[j]))
+            if ok[j] else None for j in range(k)]
+
+
+def _with_small_sets(points, counts, start, usable) -> list:
+    out = [None] * len(counts)
+    big = np.flatnonzero(usable)
+    if big.size:
+        pieces = np.concatenate([np.arange(start[j], start[j] + counts[j]) for j in big])
+        for j, r in zip(big, direct_fits(points[pieces], counts[big])):
+            out[j] = r
+    return out
+
+
+def _moments(q: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Per set, the sums of x^i y^j for 1 <= i + j <= 4 (14 columns, x-major)."""
+    x, y = q[:, 0], q[:, 1]
+    xx, xy, yy = x * x, x * y, y * y
+    cols = np.column_stack([x, y, xx, xy, yy, xx * x, xx * y, x * yy, yy * y,
+                            xx * xx, xx * xy, xx * yy, xy * yy, yy * yy])
+    return np.add.reduceat(cols, start, axis=0)
+
+
+def _solve(m: np.ndarray, counts: np.ndarray):
+    """Coefficients (A..F, in the normalised frame, 4AC - B^2 = 1) and which sets succeeded."""
+    k = len(m)
+    x, y, xx, xy, yy, xxx, xxy, xyy, yyy, x4, x3y, x2y2, xy3, y4 = m.T
+    n = counts.astype(float)
+    s22 = np.stack([xx, xy, x, xy, yy, y, x, y, n], axis=1).reshape(k, 3, 3)
+    s12 = np.stack([xxx, xxy, xx, xxy, xyy, xy, xyy, yyy, yy], axis=1).reshape(k, 3, 3)
+    s11 = np.stack([x4, x3y, x2y2, x3y, x2y2, xy3, x2y2, xy3, y4], axis=1).reshape(k, 3, 3)
+    ok = np.linalg.det(s22) > _SINGULAR * n**3
+    ok &= np.isfinite(m).all(axis=1)
+    s22[~ok] = np.eye(3)
+    T = -np.linalg.solve(s22, np.transpose(s12, (0, 2, 1)))
+    W = s11 + s12 @ T
+    W = 0.5 * (W + np.transpose(W, (0, 2, 1)))
+    M = _CONSTRAINT_INV @ W
+    ok &= np.isfinite(M).all(axis=(1, 2))
+    M[~ok] = np.eye(3)
+    _, vectors = np.linalg.eig(M)
+    vectors = np.real(vectors)
+    cond = 4 * vectors[:, 0] * vectors[:, 2] - vectors[:, 1] ** 2
+    best = np.argmax(cond / np.sum(vectors**2, axis=1), axis=1)
+    rows = np.arange(k)
+    cond_best = cond[rows, best]
+    ok &= cond_best > 0
+    u = vectors[rows, :, best] / np.sqrt(np.where(ok, cond_best, 1.0))[:, None]
+    return np.concatenate([u, np.einsum("kij,kj->ki", T, u)], axis=1), ok
+
+
+def _sampson_squares(c: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Squared first-order distance of each point q to its row of conic coefficients c."""
+    A, B, C, D, E, F = c.T
+    x, y = q[:, 0], q[:, 1]
+    value = A * x * x + B * x * y + C * y * y + D * x + E * y + F
+    gx, gy = 2 * A * x + B * y + D, B * x + 2 * C * y + E
+    return value * value / np.maximum(gx * gx + gy * gy, 1e-300)
+
+
+def _geometry(coeffs: np.ndarray):
+    """Centre, semi-axes (a >= b), angle in [0, pi) and whether each conic is an ellipse,
+    from its unit-norm coefficients (as :func:`visionfit.conic.classify` and the conic's geometry)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        a = coeffs / np.linalg.norm(coeffs, axis=1)[:, None]
+        A, B, C, D, E, F = a.T
+        quad = A * A + B * B / 2 + C * C
+        disc = B * B - 4 * A * C
+        det = A * (C * F - E * E / 4) - B / 2 * (B / 2 * F - E * D / 4) + D / 2 * (B / 2 * E / 2 - C * D / 2)
+        den = 4 * A * C - B * B
+        cx, cy = (B * E - 2 * C * D) / den, (B * D - 2 * A * E) / den
+        f0 = F + (D * cx + E * cy) / 2
+        is_ellipse = (np.abs(det) > DEGENERATE_TOL) & (quad > 0) & (np.abs(disc) > PARABOLA_TOL * quad) \
+            & (disc < 0) & (f0 * (A + C) < 0)
+        alpha = 0.5 * np.arctan2(B, A - C)
+        r = np.hypot(A - C, B)
+        det2 = A * C - B * B / 4
+        positive = A + C >= 0
+        big = np.where(positive, (A + C + r) / 2, (A + C - r) / 2)
+        other = np.where(big != 0, det2 / big, 0.0)
+        a1, c1 = np.where(positive, big, other), np.where(positive, other, big)
+        ax1, ax2 = np.sqrt(-f0 / a1), np.sqrt(-f0 / c1)
+    first = ax1 >= ax2
+    axes = np.column_stack([np.where(first, ax1, ax2), np.where(first, ax2, ax1)])
+    angle = _wrap(np.where(first, alpha, alpha + math.pi / 2))
+    return np.column_stack([cx, cy]), axes, angle, is_ellipse
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """Angles modulo pi, in [0, pi) (as :func:`visionfit.conic.wrap_angle`)."""
+    w = np.fmod(angle, math.pi)
+    w = np.where(w < 0, w + math.pi, w)
+    return np.where(w >= math.pi, 0.0, w)
