@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .candidates import Candidate, direct_fit, from_pairs, from_single_arcs, in_axis_range
+from .candidates import Candidate, from_pairs, from_single_arcs, in_axis_range
 from .arcs import find_arcs
 from .conic import Conic
 from .edges import DEFAULT_SIGMA, EdgeMap, detect_edges
@@ -26,7 +26,8 @@ from .ellipse import Ellipse
 from .errors import FitError, ParameterError
 from .fitting import METHODS, FitResult, fit
 from .imageio import to_gray
-from .validate import support
+from .direct import direct_fits
+from .validate import support, support_many
 
 #: Default parameters of :func:`detect` (see its docstring).
 DEFAULTS = {
@@ -288,12 +289,16 @@ def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
 
 
 def _verified(candidates: list[Candidate], edges: EdgeMap, p: dict, claimed: np.ndarray) -> list[tuple]:
-    """Verify candidates in order, claiming the support of each verified one."""
+    """Verify candidates in order, claiming the support of each verified one.
+
+    Verification does not depend on the claims, so all candidates are verified
+    together first (:func:`_verify_all`); the claims then only decide which
+    results count.
+    """
     out = []
-    for cand in candidates:
+    for cand, result in zip(candidates, _verify_all(candidates, edges, p)):
         if claimed[cand.ids].mean() > 0.5:
             continue
-        result = _verify(cand, edges, p)
         if result is not None:
             if result[1].score >= CLAIM_SCORE:
                 claimed[result[1].ids] = True
@@ -301,26 +306,44 @@ def _verified(candidates: list[Candidate], edges: EdgeMap, p: dict, claimed: np.
     return out
 
 
-def _verify(cand: Candidate, edges: EdgeMap, p: dict):
-    """Collect support loosely and refit, then tightly and refit (unless the support is
-    already complete): (ellipse, support, candidate) or None."""
-    ellipse = cand.ellipse
-    tol, ang = 2 * p["tolerance"], 1.5 * p["angle_tolerance"]
-    for _ in range(2):
-        s = support(ellipse, cand.polarity, edges, tol, ang)
-        if s.score < 0.5 * p["min_score"] or len(s.ids) < 6:
-            return None
-        if tol == p["tolerance"] and s.score >= COMPLETE_SCORE:
-            return ellipse, s, cand
-        fitted = direct_fit(edges.points[s.ids])
-        if fitted is None or not in_axis_range(fitted[0], p["min_axis"], p["max_axis"]):
-            return None
-        ellipse = fitted[0]
-        tol, ang = p["tolerance"], p["angle_tolerance"]
-    s = support(ellipse, cand.polarity, edges, tol, ang)
-    if s.score < p["min_score"] or s.coverage < p["min_coverage"] or len(s.ids) < 6:
-        return None
-    return ellipse, s, cand
+def _verify_all(candidates: list[Candidate], edges: EdgeMap, p: dict) -> list:
+    """Per candidate, (ellipse, support, candidate) or None: support collected loosely and
+    refitted, then tightly and refitted (unless already complete), then checked.
+
+    Each step runs on all the candidates still alive at once.
+    """
+    results = [None] * len(candidates)
+    tol, ang = p["tolerance"], p["angle_tolerance"]
+    live = [(k, cand.ellipse) for k, cand in enumerate(candidates)]
+    for loose in (True, False):
+        scale = (2.0, 1.5) if loose else (1.0, 1.0)
+        supports = _supports(live, candidates, edges, scale[0] * tol, scale[1] * ang)
+        kept = []
+        for (k, ellipse), s in zip(live, supports):
+            if s.score < 0.5 * p["min_score"] or len(s.ids) < 6:
+                continue
+            if not loose and s.score >= COMPLETE_SCORE:
+                results[k] = (ellipse, s, candidates[k])
+            else:
+                kept.append((k, s))
+        live = _refitted(kept, edges, p)
+    for (k, ellipse), s in zip(live, _supports(live, candidates, edges, tol, ang)):
+        if s.score >= p["min_score"] and s.coverage >= p["min_coverage"] and len(s.ids) >= 6:
+            results[k] = (ellipse, s, candidates[k])
+    return results
+
+
+def _supports(live, candidates, edges, tolerance, angle_tolerance):
+    return support_many([e for _, e in live], [candidates[k].polarity for k, _ in live], edges,
+                        tolerance, angle_tolerance)
+
+
+def _refitted(supported, edges: EdgeMap, p: dict) -> list:
+    """(index, ellipse) of the direct fits to the supporting points that are in the axis range."""
+    fits = direct_fits(edges.points[np.concatenate([s.ids for _, s in supported])] if supported else None,
+                       [len(s.ids) for _, s in supported])
+    return [(k, f[0]) for (k, _), f in zip(supported, fits)
+            if f is not None and in_axis_range(f[0], p["min_axis"], p["max_axis"])]
 
 
 def _without_duplicates(found: list[tuple], max_iou: float) -> list[tuple]:
