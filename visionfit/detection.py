@@ -8,7 +8,9 @@ thresholds, sub-pixel edge points) -> :mod:`~visionfit.arcs` (chains, arcs) ->
 -> here: candidates are verified in order of size, each verified ellipse claims
 its edge points (so they do not propose it again), duplicates of the same
 polarity are removed, and the survivors are refitted with the registry fitter on
-all their supporting edge points and sorted by score.
+all their supporting edge points and sorted by score. Each step works on all
+its candidates at once (supports, fits); Python loops only over candidates,
+never over points.
 """
 
 from __future__ import annotations
@@ -18,16 +20,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .candidates import Candidate, from_pairs, from_single_arcs, in_axis_range
 from .arcs import find_arcs
+from .batch import fit_many
+from .candidates import Candidate, from_pairs, from_single_arcs, in_axis_range
 from .conic import Conic
+from .direct import direct_fits
 from .edges import DEFAULT_SIGMA, EdgeMap, detect_edges
 from .ellipse import Ellipse
-from .errors import FitError, ParameterError
-from .fitting import METHODS, FitResult, fit
+from .errors import ParameterError
+from .fitting import METHODS, FitResult
 from .imageio import to_gray
-from .direct import direct_fits
-from .validate import support, support_many
+from .validate import support_many
 
 #: Default parameters of :func:`detect` (see its docstring).
 DEFAULTS = {
@@ -223,7 +226,7 @@ def detect(image, **params) -> list[Detection]:
         return []
     found = _search(edges, find_arcs(edges), p)
     found = _without_duplicates(found, p["duplicate_iou"])
-    detections = [d for d in (_final(e, s, c, edges, p) for e, s, c in found) if d is not None]
+    detections = _finals(found, edges, p)
     detections.sort(key=lambda d: -d.score)
     return detections
 
@@ -370,30 +373,49 @@ def _near(first: Ellipse, second: Ellipse) -> bool:
             and 0.5 < first.a / second.a < 2.0)
 
 
-def _final(ellipse: Ellipse, s, cand: Candidate, edges: EdgeMap, p: dict):
-    points = edges.points[s.ids]
-    method = p["fitter"]
-    if method == "auto":
-        method = "fitzgibbon" if s.coverage >= FULL_COVERAGE else "geometric"
-    try:
-        result = fit(_spread(points, p["max_fit_points"]), method, normalize=True)
-    except FitError:
-        return None
-    if result.ellipse is None or result.rms_orthogonal > p["max_rms"]:
-        return None
-    final = result.ellipse
-    if p["correct_blur"]:
-        final = _blur_corrected(final, points, p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
-    if not in_axis_range(final, p["min_axis"], p["max_axis"]):
-        return None
-    s = support(final, cand.polarity, edges, p["tolerance"], p["angle_tolerance"])
-    if s.score < p["min_score"]:
-        return None
-    contrast = float(np.median(edges.magnitude[s.ids])) / edges.thresholds[1]
-    if contrast < p["min_contrast"]:
-        return None
-    return Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
-                     contrast=contrast, points=points, fit=result, method=method, source=cand.source)
+def _finals(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
+    """The detections: each found ellipse refitted to its supporting points (see
+    :func:`_final_fits`), then checked for support and contrast (all supports at once)."""
+    fitted = _final_fits(found, edges, p)
+    supports = support_many([f[0] for f in fitted], [f[4].polarity for f in fitted], edges,
+                            p["tolerance"], p["angle_tolerance"])
+    out = []
+    for (final, result, method, points, cand), s in zip(fitted, supports):
+        if s.score < p["min_score"]:
+            continue
+        contrast = float(np.median(edges.magnitude[s.ids])) / edges.thresholds[1]
+        if contrast >= p["min_contrast"]:
+            out.append(Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
+                                 contrast=contrast, points=points, fit=result, method=method,
+                                 source=cand.source))
+    return out
+
+
+def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
+    """(ellipse, fit, method, points, candidate) of the final fits to the supporting points
+    that succeed, lie close enough to their points and stay in the axis range, in order.
+
+    The fits of one method run as one :func:`~visionfit.fit_many` batch.
+    """
+    methods = [p["fitter"] if p["fitter"] != "auto" else "fitzgibbon" if s.coverage >= FULL_COVERAGE
+               else "geometric" for _, s, _ in found]
+    points = [edges.points[s.ids] for _, s, _ in found]
+    results = [None] * len(found)
+    for method in dict.fromkeys(methods):
+        members = [k for k, m in enumerate(methods) if m == method]
+        fits = fit_many([_spread(points[k], p["max_fit_points"]) for k in members], method, normalize=True)
+        for k, result in zip(members, fits):
+            results[k] = result
+    out = []
+    for (_, _, cand), method, pts, result in zip(found, methods, points, results):
+        if result.ellipse is None or result.rms_orthogonal > p["max_rms"]:
+            continue
+        final = result.ellipse
+        if p["correct_blur"]:
+            final = _blur_corrected(final, pts, p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
+        if in_axis_range(final, p["min_axis"], p["max_axis"]):
+            out.append((final, result, method, pts, cand))
+    return out
 
 
 def _spread(points: np.ndarray, most: int) -> np.ndarray:
