@@ -4,8 +4,8 @@ chains into arcs at corners, inflection points and straight runs.
 Chains come from OpenCV's border following (``cv2.findContours``) on the thin Canny
 map: a border visits every pixel of a one-pixel-wide curve, going out and coming back
 along open branches. Keeping only the first visit of each pixel (over all borders)
-leaves every edge pixel in exactly one ordered chain; the Python loop runs over
-borders, never over pixels.
+leaves every edge pixel in exactly one ordered chain; this is done for all borders at
+once, and the Python loops run over chains, never over pixels.
 
 Each chain is approximated by a polygon (Ramer-Douglas-Peucker, ``cv2.approxPolyDP``);
 the signed turning angles at its vertices locate corners (a large turn), inflections
@@ -73,50 +73,77 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
     """
     mask = (edges.index >= 0).astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
-    visited = np.zeros(mask.shape, dtype=bool)
+    borders = [c.reshape(-1, 2) for c in contours if len(c) >= min_points]
+    if not borders:
+        return []
+    pix = np.concatenate(borders)
+    sizes = np.array([len(b) for b in borders])
+    begin = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    starts, ends = _first_visit_runs(pix, begin, sizes, mask.shape[1])
+    border = np.searchsorted(begin, starts, side="right") - 1
+    partner = _partners(pix, begin, starts, border)
+    index = edges.index[pix[:, 1], pix[:, 0]]
+    length = ends - starts
+    length[partner >= 0] += length[partner[partner >= 0]]
+    length[partner[partner >= 0]] = 0
     chains = []
-    for contour in contours:
-        if len(contour) < min_points:
-            continue
-        for run in _first_visits(contour.reshape(-1, 2), visited):
-            if len(run) >= min_points:
-                chains.append(edges.index[run[:, 1], run[:, 0]])
+    for r in np.flatnonzero(length >= min_points).tolist():
+        k = partner[r]
+        run = index[starts[r]:ends[r]]
+        chains.append(run if k < 0 else np.concatenate([run[::-1], index[starts[k]:ends[k]]]))
     return chains
 
 
-def _first_visits(pix: np.ndarray, visited: np.ndarray) -> list[np.ndarray]:
-    """Runs of a border that visit pixels for the first time; marks them visited."""
-    lin = pix[:, 1] * visited.shape[1] + pix[:, 0]
-    _, first = np.unique(lin, return_index=True)
+def _first_visit_runs(pix, begin, sizes, width):
+    """(start, end) of the runs of border positions that visit a pixel for the first time
+    (over all borders in order), never across the end of a border."""
+    lin = pix[:, 1] * width + pix[:, 0]
     keep = np.zeros(len(pix), dtype=bool)
-    keep[first] = True
-    keep &= ~visited.ravel()[lin]
-    visited.ravel()[lin] = True
-    if not keep.any():
-        return []
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], keep.view(np.int8), [0]])))
-    runs = [pix[s:e] for s, e in zip(edges[::2], edges[1::2])]
-    return _join_at_start(runs, keep[0])
+    keep[np.unique(lin, return_index=True)[1]] = True
+    opens = np.zeros(len(pix), dtype=bool)
+    opens[begin] = True
+    closes = np.zeros(len(pix), dtype=bool)
+    closes[begin + sizes - 1] = True
+    starts = np.flatnonzero(keep & (opens | ~np.concatenate([[False], keep[:-1]])))
+    ends = np.flatnonzero(keep & (closes | ~np.concatenate([keep[1:], [False]]))) + 1
+    return starts, ends
 
 
-def _join_at_start(runs, starts_at_zero) -> list[np.ndarray]:
-    """The border starts mid-curve: the run leaving its start and the one coming back join there."""
-    if not starts_at_zero or len(runs) < 2:
-        return runs
-    head = runs[0][0]
-    for k in range(1, len(runs)):
-        if np.max(np.abs(runs[k][0] - head)) <= 1:
-            joined = np.concatenate([runs[0][::-1], runs[k]])
-            return [joined] + runs[1:k] + runs[k + 1:]
-    return runs
+def _partners(pix, begin, starts, border) -> np.ndarray:
+    """Per run, the later run of its border that it joins (-1 for none).
+
+    A border starts mid-curve: when its first position is a first visit, the run leaving
+    it and the first later run that comes back next to it are one chain, joined there.
+    """
+    partner = np.full(len(starts), -1)
+    head = begin[border]
+    leading = starts == head
+    cheb = np.max(np.abs(pix[starts] - pix[head]), axis=1)
+    has_lead = np.zeros(len(begin), dtype=bool)
+    has_lead[border[leading]] = True
+    candidate = np.flatnonzero(~leading & has_lead[border] & (cheb <= 1))
+    joined, first = np.unique(border[candidate], return_index=True)
+    lead_run = np.flatnonzero(leading)
+    partner[lead_run[np.searchsorted(border[lead_run], joined)]] = candidate[first]
+    return partner
 
 
 def split_arcs(edges: EdgeMap, chain: np.ndarray, min_points: int = MIN_POINTS) -> list[Arc]:
     """Cut one chain into convex arcs (see the module docstring)."""
+    pieces = _arc_pieces(edges, chain, _vertex_positions(edges.pixels[chain], _polygon(edges, chain)), min_points)
+    return _arcs(edges, pieces)
+
+
+def _polygon(edges: EdgeMap, chain: np.ndarray) -> np.ndarray:
+    """The chain's RDP polygon, as pixel (x, y) vertices."""
+    pix = edges.pixels[chain].astype(np.int32).reshape(-1, 1, 2)
+    return cv2.approxPolyDP(pix, POLY_EPSILON, False).reshape(-1, 2)
+
+
+def _arc_pieces(edges: EdgeMap, chain: np.ndarray, vertex: np.ndarray, min_points: int) -> list[tuple]:
+    """(ids, convexity, turn) of the arcs of a chain whose polygon vertices are at ``vertex``."""
     pix = edges.pixels[chain]
-    closed = len(chain) > 2 and np.max(np.abs(pix[0] - pix[-1])) <= 1
-    poly = cv2.approxPolyDP(pix.reshape(-1, 1, 2).astype(np.int32), POLY_EPSILON, False).reshape(-1, 2)
-    vertex = _vertex_positions(pix, poly)
+    closed = len(chain) > 2 and max(abs(int(pix[0, 0] - pix[-1, 0])), abs(int(pix[0, 1] - pix[-1, 1]))) <= 1
     if closed and vertex[-1] != len(chain) - 1:
         vertex = np.append(vertex, len(chain) - 1)
     if len(vertex) < 3:
@@ -124,15 +151,20 @@ def split_arcs(edges: EdgeMap, chain: np.ndarray, min_points: int = MIN_POINTS) 
     sides = np.diff(edges.points[chain[vertex]], axis=0)
     lengths = np.hypot(sides[:, 0], sides[:, 1])
     turns = _turning_angles(sides)
-    pieces = _pieces(turns, lengths)
-    arcs = []
-    for first, last in pieces:
+    out = []
+    for first, last in _pieces(turns, lengths):
         ids = chain[vertex[first]:vertex[last + 1] + 1]
         if len(ids) >= min_points:
+            inner = np.abs(turns[first:last])
             sign = 1 if turns[first:last].sum() > 0 else -1
-            arcs.append(Arc(ids=ids, convexity=sign, polarity=_polarity(edges, ids),
-                            turn=float(np.abs(turns[first:last]).sum() + _end_turn(turns, first, last))))
-    return arcs
+            out.append((ids, sign, float(inner.sum() + _end_turn(turns, first, last))))
+    return out
+
+
+def _arcs(edges: EdgeMap, pieces: list[tuple]) -> list[Arc]:
+    polarity = _polarities(edges, [ids for ids, _, _ in pieces])
+    return [Arc(ids=ids, convexity=sign, polarity=pol, turn=turn)
+            for (ids, sign, turn), pol in zip(pieces, polarity)]
 
 
 def _vertex_positions(pix, poly) -> np.ndarray:
@@ -160,23 +192,21 @@ def _end_turn(turns, first, last) -> float:
 def _pieces(turns, lengths) -> list[tuple[int, int]]:
     """Runs of polygon sides (first, last) with no corner, inflection or straight run inside.
 
-    Vertex k (between side k and side k + 1) has turn ``turns[k]``.
+    Vertex k (between side k and side k + 1) has turn ``turns[k]``. A piece ends at a
+    side followed by a cut (a corner or inflection at its end vertex, the chain's end,
+    or a straight side); straight sides belong to no piece.
     """
     n_sides = len(lengths)
     cut = np.abs(turns) > CORNER_ANGLE
     cut[1:] |= np.sign(turns[1:]) != np.sign(turns[:-1])
     straight = _straight_sides(turns, lengths)
-    pieces, start = [], 0
-    for k in range(n_sides):
-        end_here = k == n_sides - 1 or cut[k] or straight[k] or straight[k + 1]
-        if straight[k]:
-            start = k + 1
-            continue
-        if end_here:
-            if k > start:
-                pieces.append((start, k))
-            start = k + 1
-    return pieces
+    end_here = np.ones(n_sides, dtype=bool)
+    end_here[:-1] = cut | straight[:-1] | straight[1:]
+    boundary = np.flatnonzero(end_here | straight)
+    start = np.concatenate([[0], boundary[:-1] + 1])
+    last = boundary
+    piece = ~straight[boundary] & (last > start)
+    return list(zip(start[piece].tolist(), last[piece].tolist()))
 
 
 def _straight_sides(turns, lengths) -> np.ndarray:
@@ -189,7 +219,7 @@ def _straight_sides(turns, lengths) -> np.ndarray:
     ends = np.abs(turns)
     # the sharpest turn within two vertices of either end (a corner is often cut in two turns)
     padded = np.concatenate([np.zeros(2), ends, np.zeros(2)])
-    side_turn = np.max(np.stack([padded[k:k + n] for k in range(4)]), axis=0)
+    side_turn = np.maximum(np.maximum(padded[:n], padded[1:n + 1]), np.maximum(padded[2:n + 2], padded[3:n + 3]))
     neighbour = np.minimum(np.concatenate([lengths[1:], [np.inf]]), np.concatenate([[np.inf], lengths[:-1]]))
     mean_len = 0.5 * (lengths + np.where(np.isfinite(neighbour), neighbour, lengths))
     curvature = side_turn / np.maximum(mean_len, 1e-9)
@@ -197,18 +227,36 @@ def _straight_sides(turns, lengths) -> np.ndarray:
     return lengths > STRAIGHT_RATIO * expected
 
 
-def _polarity(edges: EdgeMap, ids) -> int:
-    """Whether the gradient points away from (+1) or towards (-1) the arc's concave side."""
-    pts = edges.points[ids]
-    n = len(ids)
-    middle = ids[n // 3: max(n // 3 + 1, 2 * n // 3)]
-    inward = 0.5 * (pts[0] + pts[-1]) - edges.points[middle].mean(axis=0)
-    return 1 if float(np.sum(edges.normals[middle] @ inward)) < 0 else -1
+def _polarities(edges: EdgeMap, id_sets: list[np.ndarray]) -> list[int]:
+    """Per arc, whether the gradient points away from (+1) or towards (-1) its concave side,
+    judged on its middle third."""
+    if not id_sets:
+        return []
+    n = np.array([len(ids) for ids in id_sets])
+    lo = n // 3
+    hi = np.maximum(lo + 1, 2 * n // 3)
+    middle = np.concatenate([ids[a:b] for ids, a, b in zip(id_sets, lo.tolist(), hi.tolist())])
+    begin = np.concatenate([[0], np.cumsum(hi - lo)[:-1]])
+    ends = edges.points[np.array([[ids[0], ids[-1]] for ids in id_sets])]
+    centre = np.add.reduceat(edges.points[middle], begin, axis=0) / (hi - lo)[:, None]
+    inward = 0.5 * (ends[:, 0] + ends[:, 1]) - centre
+    owner = np.repeat(np.arange(len(id_sets)), hi - lo)
+    dots = np.einsum("ij,ij->i", edges.normals[middle], inward[owner])
+    return np.where(np.add.reduceat(dots, begin) < 0, 1, -1).tolist()
 
 
 def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
     """All arcs of an edge map: chains, then :func:`split_arcs` on each."""
-    arcs = []
-    for chain in edge_chains(edges, min_points):
-        arcs.extend(split_arcs(edges, chain, min_points))
-    return arcs
+    chains = edge_chains(edges, min_points)
+    if not chains:
+        return []
+    # each edge pixel is in at most one chain: one map gives every polygon vertex's position
+    position = np.zeros(edges.shape, dtype=np.intp)
+    pix = edges.pixels[np.concatenate(chains)]
+    sizes = [len(c) for c in chains]
+    position[pix[:, 1], pix[:, 0]] = np.arange(len(pix)) - np.repeat(np.cumsum([0] + sizes[:-1]), sizes)
+    pieces = []
+    for chain in chains:
+        poly = _polygon(edges, chain)
+        pieces += _arc_pieces(edges, chain, np.unique(position[poly[:, 1], poly[:, 0]]), min_points)
+    return _arcs(edges, pieces)
