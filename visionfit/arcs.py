@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ._arrays import first_occurrences, unique_sorted
 from .edges import EdgeMap
 
 #: RDP tolerance of the polygon approximation, pixels.
@@ -99,7 +100,7 @@ def _first_visit_runs(pix, begin, sizes, width):
     (over all borders in order), never across the end of a border."""
     lin = pix[:, 1] * width + pix[:, 0]
     keep = np.zeros(len(pix), dtype=bool)
-    keep[np.unique(lin, return_index=True)[1]] = True
+    keep[first_occurrences(lin)] = True
     opens = np.zeros(len(pix), dtype=bool)
     opens[begin] = True
     closes = np.zeros(len(pix), dtype=bool)
@@ -122,7 +123,8 @@ def _partners(pix, begin, starts, border) -> np.ndarray:
     has_lead = np.zeros(len(begin), dtype=bool)
     has_lead[border[leading]] = True
     candidate = np.flatnonzero(~leading & has_lead[border] & (cheb <= 1))
-    joined, first = np.unique(border[candidate], return_index=True)
+    first = first_occurrences(border[candidate])
+    joined = border[candidate[first]]
     lead_run = np.flatnonzero(leading)
     partner[lead_run[np.searchsorted(border[lead_run], joined)]] = candidate[first]
     return partner
@@ -172,7 +174,7 @@ def _vertex_positions(pix, poly) -> np.ndarray:
     lin = pix[:, 1].astype(np.int64) * 100003 + pix[:, 0]
     order = np.argsort(lin)
     where = np.searchsorted(lin[order], poly[:, 1].astype(np.int64) * 100003 + poly[:, 0])
-    return np.unique(order[np.clip(where, 0, len(lin) - 1)])
+    return unique_sorted(order[np.clip(where, 0, len(lin) - 1)])
 
 
 def _turning_angles(sides) -> np.ndarray:
@@ -258,5 +260,5 @@ def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
     pieces = []
     for chain in chains:
         poly = _polygon(edges, chain)
-        pieces += _arc_pieces(edges, chain, np.unique(position[poly[:, 1], poly[:, 0]]), min_points)
+        pieces += _arc_pieces(edges, chain, unique_sorted(position[poly[:, 1], poly[:, 0]]), min_points)
     return _arcs(edges, pieces)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ._arrays import first_occurrences
 from .arcs import Arc
 from .direct import direct_fits
 from .edges import EdgeMap
@@ -140,7 +141,7 @@ def _compatible_pairs(edges, arcs, max_axis):
     found = np.isfinite(dist[:, 1:].ravel())
     i, j = i[found], j[found]
     key = np.minimum(i, j) * len(arcs) + np.maximum(i, j)
-    first = np.sort(np.unique(key, return_index=True)[1])
+    first = np.sort(first_occurrences(key))
     i, j = i[first], j[first]
     gap = mids[j] - mids[i]
     concave = (np.einsum("ij,ij->i", gap, inward[i]) > 0) & (np.einsum("ij,ij->i", -gap, inward[j]) > 0)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._arrays import unique_sorted
 from .edges import EdgeMap
 from .ellipse import Ellipse
 
@@ -127,7 +128,7 @@ def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
     score = np.bincount(smp.owner, weights=smp.speed * supported, minlength=k) \
         / np.bincount(smp.owner, weights=smp.speed, minlength=k)
     coverage = _coverage(smp, supported, k)
-    keys = np.unique((smp.owner[row] * len(edges) + eid)[ok & supported[row]])
+    keys = unique_sorted((smp.owner[row] * len(edges) + eid)[ok & supported[row]])
     owner_of_key = keys // len(edges)
     bounds = np.searchsorted(owner_of_key, np.arange(k + 1))
     ids = keys - owner_of_key * len(edges)

@@ -1,0 +1,43 @@
+"""Small array helpers for the detector's hot paths.
+
+``np.unique`` costs tens of microseconds even on a handful of integers (and a
+stable argsort with ``return_index``); these do the same jobs with one plain sort.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def unique_sorted(values: np.ndarray) -> np.ndarray:
+    """The distinct values in increasing order (``np.unique`` of an integer array).
+
+    Examples
+    --------
+    >>> unique_sorted(np.array([3, 1, 3, 2, 1])).tolist()
+    [1, 2, 3]
+    """
+    s = np.sort(values)
+    if s.size < 2:
+        return s
+    keep = np.empty(s.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    return s[keep]
+
+
+def first_occurrences(values: np.ndarray) -> np.ndarray:
+    """Positions of the first occurrence of each distinct value of a non-negative integer
+    array, in order of the values (``np.unique(values, return_index=True)[1]``).
+
+    Examples
+    --------
+    >>> first_occurrences(np.array([5, 2, 5, 0, 2])).tolist()
+    [3, 1, 0]
+    """
+    n = values.size
+    order = np.argsort(values.astype(np.int64) * n + np.arange(n))
+    s = values[order]
+    keep = np.ones(n, dtype=bool)
+    keep[1:] = s[1:] != s[:-1]
+    return order[keep]
