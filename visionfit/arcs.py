@@ -138,19 +138,19 @@ def split_arcs(edges: EdgeMap, chain: np.ndarray, min_points: int = MIN_POINTS) 
 
 def _polygon(edges: EdgeMap, chain: np.ndarray) -> np.ndarray:
     """The chain's RDP polygon, as pixel (x, y) vertices."""
-    pix = edges.pixels[chain].astype(np.int32).reshape(-1, 1, 2)
+    pix = np.take(edges.pixels, chain, axis=0).astype(np.int32).reshape(-1, 1, 2)
     return cv2.approxPolyDP(pix, POLY_EPSILON, False).reshape(-1, 2)
 
 
 def _arc_pieces(edges: EdgeMap, chain: np.ndarray, vertex: np.ndarray, min_points: int) -> list[tuple]:
     """(ids, convexity, turn) of the arcs of a chain whose polygon vertices are at ``vertex``."""
-    pix = edges.pixels[chain]
+    pix = np.take(edges.pixels, chain, axis=0)
     closed = len(chain) > 2 and max(abs(int(pix[0, 0] - pix[-1, 0])), abs(int(pix[0, 1] - pix[-1, 1]))) <= 1
     if closed and vertex[-1] != len(chain) - 1:
         vertex = np.append(vertex, len(chain) - 1)
     if len(vertex) < 3:
         return []
-    sides = np.diff(edges.points[chain[vertex]], axis=0)
+    sides = np.diff(np.take(edges.points, chain[vertex], axis=0), axis=0)
     lengths = np.hypot(sides[:, 0], sides[:, 1])
     turns = _turning_angles(sides)
     out = []
@@ -240,10 +240,10 @@ def _polarities(edges: EdgeMap, id_sets: list[np.ndarray]) -> list[int]:
     middle = np.concatenate([ids[a:b] for ids, a, b in zip(id_sets, lo.tolist(), hi.tolist())])
     begin = np.concatenate([[0], np.cumsum(hi - lo)[:-1]])
     ends = edges.points[np.array([[ids[0], ids[-1]] for ids in id_sets])]
-    centre = np.add.reduceat(edges.points[middle], begin, axis=0) / (hi - lo)[:, None]
+    centre = np.add.reduceat(np.take(edges.points, middle, axis=0), begin, axis=0) / (hi - lo)[:, None]
     inward = 0.5 * (ends[:, 0] + ends[:, 1]) - centre
     owner = np.repeat(np.arange(len(id_sets)), hi - lo)
-    dots = np.einsum("ij,ij->i", edges.normals[middle], inward[owner])
+    dots = np.einsum("ij,ij->i", np.take(edges.normals, middle, axis=0), np.repeat(inward, hi - lo, axis=0))
     return np.where(np.add.reduceat(dots, begin) < 0, 1, -1).tolist()
 
 

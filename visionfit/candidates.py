@@ -63,7 +63,7 @@ def _fits_of(edges: EdgeMap, id_sets: list[np.ndarray]) -> list:
     """:func:`~visionfit.direct.direct_fits` of the edge points of each index set."""
     if not id_sets:
         return []
-    return direct_fits(edges.points[np.concatenate(id_sets)], [len(ids) for ids in id_sets])
+    return direct_fits(np.take(edges.points, np.concatenate(id_sets), axis=0), [len(ids) for ids in id_sets])
 
 
 def in_axis_range(ellipse: Ellipse, min_axis: float, max_axis: float) -> bool:

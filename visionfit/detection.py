@@ -343,7 +343,7 @@ def _supports(live, candidates, edges, tolerance, angle_tolerance):
 
 def _refitted(supported, edges: EdgeMap, p: dict) -> list:
     """(index, ellipse) of the direct fits to the supporting points that are in the axis range."""
-    fits = direct_fits(edges.points[np.concatenate([s.ids for _, s in supported])] if supported else None,
+    fits = direct_fits(np.take(edges.points, np.concatenate([s.ids for _, s in supported]), axis=0) if supported else None,
                        [len(s.ids) for _, s in supported])
     return [(k, f[0]) for (k, _), f in zip(supported, fits)
             if f is not None and in_axis_range(f[0], p["min_axis"], p["max_axis"])]
@@ -399,7 +399,7 @@ def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
     """
     methods = [p["fitter"] if p["fitter"] != "auto" else "fitzgibbon" if s.coverage >= FULL_COVERAGE
                else "geometric" for _, s, _ in found]
-    points = [edges.points[s.ids] for _, s, _ in found]
+    points = [np.take(edges.points, s.ids, axis=0) for _, s, _ in found]
     results = [None] * len(found)
     for method in dict.fromkeys(methods):
         members = [k for k, m in enumerate(methods) if m == method]

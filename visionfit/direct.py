@@ -60,14 +60,13 @@ def direct_fits(points: np.ndarray, counts) -> list:
     start = np.concatenate([[0], np.cumsum(counts)[:-1]])
     if not usable.all():   # reduceat cannot sum empty sets: give them one stand-in point
         return _with_small_sets(points, counts, start, usable)
-    owner = np.repeat(np.arange(k), counts)
     centroid = np.add.reduceat(points, start, axis=0) / counts[:, None]
-    centred = points - centroid[owner]
+    centred = points - np.repeat(centroid, counts, axis=0)
     scale = np.sqrt(np.add.reduceat(np.einsum("ij,ij->i", centred, centred), start) / counts)
-    q = centred / np.where(scale > 0, scale, 1.0)[owner, None]
+    q = centred / np.repeat(np.where(scale > 0, scale, 1.0), counts)[:, None]
     coeffs, ok = _solve(_moments(q, start), counts)
     ok &= scale > 0
-    rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(coeffs[owner], q), start) / counts)
+    rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(np.repeat(coeffs, counts, axis=0), q), start) / counts)
     center, axes, angle, is_ellipse = _geometry(coeffs)
     ok &= is_ellipse & np.isfinite(rms)
     center = centroid + scale[:, None] * center

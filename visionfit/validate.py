@@ -52,21 +52,26 @@ class Support:
 
 @dataclass
 class _Samples:
-    """The samples of K ellipses in one array: sample j belongs to ellipse ``owner[j]``,
-    whose samples are ``start[k]:start[k] + count[k]``, at position ``local[j]`` there."""
+    """The samples of K ellipses in one array: ellipse k's are ``start[k]:start[k] + count[k]``;
+    sample j is at position ``local[j]`` of ellipse ``owner[j]``, which has ``size[j]`` samples."""
 
     count: np.ndarray
     start: np.ndarray
     owner: np.ndarray
     local: np.ndarray
-    points: np.ndarray
-    normals: np.ndarray
+    size: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    nx: np.ndarray
+    ny: np.ndarray
     speed: np.ndarray
 
-    def shifted(self, k: int) -> np.ndarray:
-        """For each sample, the index of the sample ``k`` places later on the same ellipse (cyclic)."""
-        m = self.count[self.owner]
-        return self.start[self.owner] + (self.local + k) % m
+    def neighbours(self) -> tuple[np.ndarray, np.ndarray]:
+        """For each sample, the index of the previous and of the next sample on its ellipse (cyclic)."""
+        j = np.arange(self.local.size)
+        previous = np.where(self.local == 0, j - 1 + self.size, j - 1)
+        following = np.where(self.local == self.size - 1, j + 1 - self.size, j + 1)
+        return previous, following
 
 
 def _samples(params: np.ndarray) -> _Samples:
@@ -75,22 +80,21 @@ def _samples(params: np.ndarray) -> _Samples:
     count = np.maximum(24, np.ceil(2 * math.pi * params[:, 2])).astype(np.intp)
     start = np.concatenate([[0], np.cumsum(count)[:-1]])
     owner = np.repeat(np.arange(len(params)), count)
-    local = np.arange(owner.size) - start[owner]
-    t = local * (2 * math.pi / count)[owner]
+    local = np.arange(owner.size) - np.repeat(start, count)
+    t = local * np.repeat(2 * math.pi / count, count)
     c, s = np.cos(t), np.sin(t)
-    cx, cy, a, b, angle = (params[owner, k] for k in range(5))
-    ca, sa = np.cos(angle), np.sin(angle)
+    cx, cy, a, b = (np.repeat(params[:, k], count) for k in range(4))
+    ca, sa = np.repeat(np.cos(params[:, 4]), count), np.repeat(np.sin(params[:, 4]), count)
     u, v = a * c, b * s
-    points = np.column_stack([u * ca - v * sa + cx, u * sa + v * ca + cy])
     nu, nv = b * c, a * s
     speed = np.hypot(nu, nv)
     nu, nv = nu / speed, nv / speed
-    normals = np.column_stack([nu * ca - nv * sa, nu * sa + nv * ca])
-    return _Samples(count, start, owner, local, points, normals, speed)
+    return _Samples(count, start, owner, local, np.repeat(count, count), u * ca - v * sa + cx,
+                    u * sa + v * ca + cy, nu * ca - nv * sa, nu * sa + nv * ca, speed)
 
 
 #: Probes per sample, as offsets along the ellipse normal in pixels, by tolerance.
-_PROBES = {1: np.array([0.0]), 2: np.array([-1.0, 0.0, 1.0])}
+_PROBES = {1: (0.0,), 2: (-1.0, 0.0, 1.0)}
 
 
 def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 1.0,
@@ -120,18 +124,19 @@ def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
         return []
     params = np.array([(e.center[0], e.center[1], e.semi_axes[0], e.semi_axes[1], e.angle) for e in ellipses])
     smp = _samples(params)
-    row, eid, ok = _matches(smp, np.asarray(polarities)[smp.owner], edges, tolerance, angle_tolerance)
-    supported = np.zeros(smp.owner.size, dtype=bool)
-    supported[row[ok]] = True
+    n_probes = len(_PROBES[1 if tolerance <= 1.0 else 2])
+    eid, ok = _matches(smp, np.asarray(polarities)[smp.owner], edges, tolerance, angle_tolerance)
+    supported = ok.reshape(n_probes, -1).any(axis=0)
     supported &= _in_long_runs(smp, supported, min_run)
     k = len(ellipses)
     score = np.bincount(smp.owner, weights=smp.speed * supported, minlength=k) \
         / np.bincount(smp.owner, weights=smp.speed, minlength=k)
     coverage = _coverage(smp, supported, k)
-    keys = unique_sorted((smp.owner[row] * len(edges) + eid)[ok & supported[row]])
-    owner_of_key = keys // len(edges)
+    n = max(len(edges), 1)
+    keys = unique_sorted((np.tile(smp.owner, n_probes) * n + eid)[ok & np.tile(supported, n_probes)])
+    owner_of_key = keys // n
     bounds = np.searchsorted(owner_of_key, np.arange(k + 1))
-    ids = keys - owner_of_key * len(edges)
+    ids = keys - owner_of_key * n
     ends = smp.start + smp.count
     return [Support(score=float(score[j]), coverage=float(coverage[j]), ids=ids[bounds[j]:bounds[j + 1]],
                     supported=supported[smp.start[j]:ends[j]], weights=smp.speed[smp.start[j]:ends[j]])
@@ -139,29 +144,32 @@ def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
 
 
 def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float, angle_tolerance: float):
-    """The edge point found at each probe of each sample: (sample, edge point, whether it supports)."""
+    """The edge point found at each probe of each sample, probe-major (all samples at the
+    first probe, then at the second...), and whether it supports the sample."""
     h, w = edges.shape
     probes = _PROBES[1 if tolerance <= 1.0 else 2]
-    at = smp.points[:, None, :] + probes[None, :, None] * smp.normals[:, None, :]
-    px = np.clip(np.rint(at[..., 0]).astype(np.intp), 0, w - 1)
-    py = np.clip(np.rint(at[..., 1]).astype(np.intp), 0, h - 1)
-    ids = edges.nearest[py, px]
-    row, col = np.nonzero(ids >= 0)
-    eid = ids[row, col]
-    delta = edges.points[eid] - smp.points[row]
-    nx, ny = smp.normals[row, 0], smp.normals[row, 1]
-    across = np.abs(delta[:, 0] * nx + delta[:, 1] * ny)
-    along = np.abs(delta[:, 0] * ny - delta[:, 1] * nx)
-    normals = edges.normals[eid]
+    size = len(probes) * smp.x.size
+    if len(edges) == 0:
+        return np.zeros(size, dtype=np.intp), np.zeros(size, dtype=bool)
+    px = np.concatenate([smp.x + o * smp.nx for o in probes]) if len(probes) > 1 else smp.x
+    py = np.concatenate([smp.y + o * smp.ny for o in probes]) if len(probes) > 1 else smp.y
+    col = np.clip(np.rint(px), 0, w - 1).astype(np.intp)
+    row = np.clip(np.rint(py), 0, h - 1).astype(np.intp)
+    eid = np.take(edges.nearest.ravel(), row * w + col)
+    tile = (lambda v: np.tile(v, len(probes))) if len(probes) > 1 else (lambda v: v)
+    nx, ny = tile(smp.nx), tile(smp.ny)
+    found = np.take(edges.points, eid, axis=0)
+    dx, dy = found[:, 0] - tile(smp.x), found[:, 1] - tile(smp.y)
+    normals = np.take(edges.normals, eid, axis=0)
     cosine = normals[:, 0] * nx + normals[:, 1] * ny
-    pol = polarity[row]
+    pol = tile(polarity)
     agree = np.where(pol == 0, np.abs(cosine), pol * cosine) >= math.cos(angle_tolerance)
-    return row, eid, (across <= tolerance) & (along <= 1.0) & agree
+    return eid, (np.abs(dx * nx + dy * ny) <= tolerance) & (np.abs(dx * ny - dy * nx) <= 1.0) & agree
 
 
 def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
     """Fraction of each ellipse's sectors in which at least a third of the samples are supported."""
-    key = smp.owner * SECTORS + (smp.local * SECTORS) // smp.count[smp.owner]
+    key = smp.owner * SECTORS + (smp.local * SECTORS) // smp.size
     hits = np.bincount(key, weights=supported, minlength=k * SECTORS).reshape(k, SECTORS)
     sizes = np.bincount(key, minlength=k * SECTORS).reshape(k, SECTORS)
     return np.mean(hits >= np.maximum(1, sizes // 3), axis=1)
@@ -173,22 +181,24 @@ def _in_long_runs(smp: _Samples, supported: np.ndarray, min_run: float) -> np.nd
     Runs are labelled by their first sample; the run that wraps round the end of an
     ellipse's samples also takes the samples at its beginning.
     """
-    before = np.zeros_like(supported)
-    after = np.zeros_like(supported)
-    for k in range(1, GAP + 1):
-        before |= supported[smp.shifted(-k)]
-        after |= supported[smp.shifted(k)]
+    previous, following = smp.neighbours()
+    back, ahead = previous, following
+    before, after = supported[back], supported[ahead]
+    for _ in range(GAP - 1):
+        back, ahead = previous[back], following[ahead]
+        before |= supported[back]
+        after |= supported[ahead]
     bridged = supported | (before & after)
-    first = bridged & ~bridged[smp.shifted(-1)]
+    first = bridged & ~bridged[previous]
     # an ellipse with no unbridged sample has no run start: all its support counts
-    all_round = (np.bincount(smp.owner, weights=~bridged, minlength=len(smp.count)) == 0)[smp.owner]
+    all_round = np.repeat(~np.logical_or.reduceat(~bridged, smp.start), smp.count)
     label = np.cumsum(first)
     end = smp.start + smp.count - 1
-    previous = np.concatenate([[0], label[end[:-1]]])
-    wrapped = bridged & (label == previous[smp.owner])
-    label = np.where(wrapped, label[end][smp.owner], label) - 1
+    previous_count = np.repeat(np.concatenate([[0], label[end[:-1]]]), smp.count)
+    wrapped = bridged & (label == previous_count)
+    label = np.where(wrapped, np.repeat(label[end], smp.count), label) - 1
     in_run = bridged & ~all_round
-    lengths = smp.speed * (2 * math.pi / smp.count)[smp.owner]
+    lengths = smp.speed * np.repeat(2 * math.pi / smp.count, smp.count)
     run_length = np.bincount(label[in_run], weights=lengths[in_run], minlength=int(first.sum()))
     long_run = np.zeros(supported.size, dtype=bool)
     long_run[in_run] = run_length[label[in_run]] >= min_run
