@@ -119,8 +119,9 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     dx = np.clip(gx * _CANNY_SCALE, -32767, 32767).astype(np.int16)
     dy = np.clip(gy * _CANNY_SCALE, -32767, 32767).astype(np.int16)
     mask = cv2.Canny(dx, dy, low * _CANNY_SCALE, high * _CANNY_SCALE, L2gradient=True)
-    ys, xs = np.nonzero(mask)
-    return _refine(xs, ys, gx, gy, mag, (float(low), float(high)))
+    found = cv2.findNonZero(mask)   # raster order, as np.nonzero, and much faster
+    found = np.zeros((0, 2), np.intp) if found is None else found.reshape(-1, 2).astype(np.intp)
+    return _refine(found[:, 0], found[:, 1], gx, gy, mag, (float(low), float(high)))
 
 
 def _refine(xs, ys, gx, gy, mag, thresholds) -> EdgeMap:
@@ -150,11 +151,15 @@ def _refine(xs, ys, gx, gy, mag, thresholds) -> EdgeMap:
 
 
 def _nearest_point(index: np.ndarray) -> np.ndarray:
-    """For every pixel, the index of the edge point of the nearest edge pixel (-1 without edges)."""
+    """For every pixel, the index of the edge point of the nearest edge pixel (-1 without edges).
+
+    ``index`` must number the edge pixels 0, 1, ... in raster order, as :func:`_refine` does.
+    """
     edge = index >= 0
     if not edge.any():
         return np.full(index.shape, -1, dtype=np.int32)
     _, labels = cv2.distanceTransformWithLabels((~edge).astype(np.uint8), cv2.DIST_L2, 3,
                                                 labelType=cv2.DIST_LABEL_PIXEL)
-    # DIST_LABEL_PIXEL numbers the edge pixels from 1 in raster order, as np.flatnonzero does.
-    return index.ravel()[np.flatnonzero(edge.ravel())][labels - 1]
+    # DIST_LABEL_PIXEL numbers the edge pixels from 1 in raster order, and the edge points
+    # are numbered from 0 in raster order too (see _refine).
+    return labels - 1
