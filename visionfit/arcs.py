@@ -132,41 +132,14 @@ def _partners(pix, begin, starts, border) -> np.ndarray:
 
 def split_arcs(edges: EdgeMap, chain: np.ndarray, min_points: int = MIN_POINTS) -> list[Arc]:
     """Cut one chain into convex arcs (see the module docstring)."""
-    pieces = _arc_pieces(edges, chain, _vertex_positions(edges.pixels[chain], _polygon(edges, chain)), min_points)
-    return _arcs(edges, pieces)
+    vertex = _vertex_positions(np.take(edges.pixels, chain, axis=0), _polygon(edges, chain))
+    return _split(edges, [chain], [vertex], min_points)
 
 
 def _polygon(edges: EdgeMap, chain: np.ndarray) -> np.ndarray:
     """The chain's RDP polygon, as pixel (x, y) vertices."""
     pix = np.take(edges.pixels, chain, axis=0).astype(np.int32).reshape(-1, 1, 2)
     return cv2.approxPolyDP(pix, POLY_EPSILON, False).reshape(-1, 2)
-
-
-def _arc_pieces(edges: EdgeMap, chain: np.ndarray, vertex: np.ndarray, min_points: int) -> list[tuple]:
-    """(ids, convexity, turn) of the arcs of a chain whose polygon vertices are at ``vertex``."""
-    pix = np.take(edges.pixels, chain, axis=0)
-    closed = len(chain) > 2 and max(abs(int(pix[0, 0] - pix[-1, 0])), abs(int(pix[0, 1] - pix[-1, 1]))) <= 1
-    if closed and vertex[-1] != len(chain) - 1:
-        vertex = np.append(vertex, len(chain) - 1)
-    if len(vertex) < 3:
-        return []
-    sides = np.diff(np.take(edges.points, chain[vertex], axis=0), axis=0)
-    lengths = np.hypot(sides[:, 0], sides[:, 1])
-    turns = _turning_angles(sides)
-    out = []
-    for first, last in _pieces(turns, lengths):
-        ids = chain[vertex[first]:vertex[last + 1] + 1]
-        if len(ids) >= min_points:
-            inner = np.abs(turns[first:last])
-            sign = 1 if turns[first:last].sum() > 0 else -1
-            out.append((ids, sign, float(inner.sum() + _end_turn(turns, first, last))))
-    return out
-
-
-def _arcs(edges: EdgeMap, pieces: list[tuple]) -> list[Arc]:
-    polarity = _polarities(edges, [ids for ids, _, _ in pieces])
-    return [Arc(ids=ids, convexity=sign, polarity=pol, turn=turn)
-            for (ids, sign, turn), pol in zip(pieces, polarity)]
 
 
 def _vertex_positions(pix, poly) -> np.ndarray:
@@ -177,6 +150,77 @@ def _vertex_positions(pix, poly) -> np.ndarray:
     return unique_sorted(order[np.clip(where, 0, len(lin) - 1)])
 
 
+class _Polygons:
+    """The polygons of many chains in flat arrays: chain c has vertices ``vstart[c]:`` (nv[c]
+    of them), sides ``sstart[c]:`` (nv - 1) and vertex turns ``tstart[c]:`` (nv - 2); per
+    side, ``chain`` and its position ``local`` in the chain; turn k sits between sides k and k + 1."""
+
+    def __init__(self, edges: EdgeMap, chains, vertices):
+        nv = np.array([len(v) for v in vertices])
+        self.vstart = np.concatenate([[0], np.cumsum(nv)[:-1]])
+        self.sstart = self.vstart - np.arange(len(nv))
+        self.tstart = self.sstart - np.arange(len(nv))
+        self.n_sides = nv - 1
+        offsets = np.concatenate([[0], np.cumsum([len(c) for c in chains])[:-1]])
+        self.vertex = np.concatenate(vertices)
+        ids = np.concatenate(chains)[np.repeat(offsets, nv) + self.vertex]
+        pts = np.take(edges.points, ids, axis=0)
+        inner = np.ones(len(pts) - 1, dtype=bool)    # a side joins vertices of one chain
+        inner[(self.vstart + nv - 1)[:-1]] = False
+        sides = (pts[1:] - pts[:-1])[inner]
+        self.lengths = np.hypot(sides[:, 0], sides[:, 1])
+        self.chain = np.repeat(np.arange(len(nv)), self.n_sides)
+        self.local = np.arange(len(sides)) - self.sstart[self.chain]
+        self.turns = _turning_angles(sides)[(self.local < self.n_sides[self.chain] - 1)[:-1]]
+
+    def turn_after(self, k: int, values: np.ndarray) -> np.ndarray:
+        """Per side, ``values`` at the turn k places after the side's end vertex (turn index
+        local + k), 0 where that turn is not in the chain."""
+        j = self.local + k
+        valid = (j >= 0) & (j < self.n_sides[self.chain] - 1)
+        return np.where(valid, values[np.clip(self.tstart[self.chain] + j, 0, max(len(values) - 1, 0))], 0)
+
+
+def _split(edges: EdgeMap, chains, vertices, min_points: int) -> list[Arc]:
+    """The arcs of all chains, given the positions of each chain's polygon vertices."""
+    vertices = [_closed(edges, chain, v) for chain, v in zip(chains, vertices)]
+    kept = [k for k, v in enumerate(vertices) if len(v) >= 3]
+    if not kept:
+        return []
+    chains, poly = [chains[k] for k in kept], _Polygons(edges, [chains[k] for k in kept], [vertices[k] for k in kept])
+    first, last = _pieces(poly)
+    c = poly.chain[first]
+    lo = poly.vertex[poly.vstart[c] + poly.local[first]]
+    hi = poly.vertex[poly.vstart[c] + poly.local[last] + 1] + 1
+    long = hi - lo >= min_points
+    first, last, c, lo, hi = first[long], last[long], c[long], lo[long], hi[long]
+    # the turns inside a piece: from the end of its first side to the start of its last
+    t0 = poly.tstart[c] + poly.local[first]
+    bounds = np.column_stack([t0, t0 + (last - first)]).ravel()
+    padded = np.append(poly.turns, 0.0)
+    signed = np.add.reduceat(padded, bounds)[::2] if len(bounds) else np.zeros(0)
+    total = np.add.reduceat(np.abs(padded), bounds)[::2] if len(bounds) else np.zeros(0)
+    turn = total + total / (last - first)
+    pieces = [(chains[j][a:b], 1 if s > 0 else -1, float(t))
+              for j, a, b, s, t in zip(c.tolist(), lo.tolist(), hi.tolist(), signed.tolist(), turn.tolist())]
+    return _arcs(edges, pieces)
+
+
+def _closed(edges, chain, vertex):
+    """A closed chain (ends adjacent) keeps its last point as a polygon vertex."""
+    if len(chain) > 2 and vertex[-1] != len(chain) - 1:
+        p, q = edges.pixels[chain[0]], edges.pixels[chain[-1]]
+        if max(abs(int(p[0] - q[0])), abs(int(p[1] - q[1]))) <= 1:
+            return np.append(vertex, len(chain) - 1)
+    return vertex
+
+
+def _arcs(edges: EdgeMap, pieces: list[tuple]) -> list[Arc]:
+    polarity = _polarities(edges, [ids for ids, _, _ in pieces])
+    return [Arc(ids=ids, convexity=sign, polarity=pol, turn=turn)
+            for (ids, sign, turn), pol in zip(pieces, polarity)]
+
+
 def _turning_angles(sides) -> np.ndarray:
     """Signed turn from side k to side k + 1 (length: sides - 1)."""
     a, b = sides[:-1], sides[1:]
@@ -185,44 +229,43 @@ def _turning_angles(sides) -> np.ndarray:
     return np.arctan2(cross, dot)
 
 
-def _end_turn(turns, first, last) -> float:
-    """Turning within the two end sides, estimated as half a neighbouring vertex turn each."""
-    inner = np.abs(turns[first:last])
-    return float(inner.mean()) if inner.size else 0.0
+def _pieces(poly: _Polygons) -> tuple[np.ndarray, np.ndarray]:
+    """First and last side of the runs of polygon sides with no corner, inflection or
+    straight run inside, over all chains.
 
-
-def _pieces(turns, lengths) -> list[tuple[int, int]]:
-    """Runs of polygon sides (first, last) with no corner, inflection or straight run inside.
-
-    Vertex k (between side k and side k + 1) has turn ``turns[k]``. A piece ends at a
-    side followed by a cut (a corner or inflection at its end vertex, the chain's end,
-    or a straight side); straight sides belong to no piece.
+    A piece ends at a side followed by a cut (a corner or an inflection at its end
+    vertex, the chain's end, or a straight side); straight sides belong to no piece.
     """
-    n_sides = len(lengths)
+    turns = poly.turns
     cut = np.abs(turns) > CORNER_ANGLE
-    cut[1:] |= np.sign(turns[1:]) != np.sign(turns[:-1])
-    straight = _straight_sides(turns, lengths)
-    end_here = np.ones(n_sides, dtype=bool)
-    end_here[:-1] = cut | straight[:-1] | straight[1:]
+    sign = np.sign(turns)
+    follows = np.ones(len(turns), dtype=bool)     # an inflection needs a turn before, in the chain
+    follows[poly.tstart] = False
+    cut[1:] |= (sign[1:] != sign[:-1]) & follows[1:]
+    straight = _straight_sides(poly)
+    at_end = poly.local == poly.n_sides[poly.chain] - 1
+    end_here = at_end.copy()
+    inner = ~at_end
+    idx = np.flatnonzero(inner)
+    end_here[idx] = cut[poly.tstart[poly.chain[idx]] + poly.local[idx]] | straight[idx] | straight[idx + 1]
     boundary = np.flatnonzero(end_here | straight)
     start = np.concatenate([[0], boundary[:-1] + 1])
-    last = boundary
-    piece = ~straight[boundary] & (last > start)
-    return list(zip(start[piece].tolist(), last[piece].tolist()))
+    piece = ~straight[boundary] & (boundary > start)
+    return start[piece], boundary[piece]
 
 
-def _straight_sides(turns, lengths) -> np.ndarray:
+def _straight_sides(poly: _Polygons) -> np.ndarray:
     """Sides far longer than the curvature near their ends allows (a curve of curvature k
-    is approximated to tolerance eps by sides of length about sqrt(8 eps / k)).
-
-    Side k runs from vertex k to k + 1; ``turns[j]`` is the turn at vertex j + 1.
-    """
-    n = len(lengths)
-    ends = np.abs(turns)
+    is approximated to tolerance eps by sides of length about sqrt(8 eps / k))."""
+    ends = np.abs(poly.turns)
     # the sharpest turn within two vertices of either end (a corner is often cut in two turns)
-    padded = np.concatenate([np.zeros(2), ends, np.zeros(2)])
-    side_turn = np.maximum(np.maximum(padded[:n], padded[1:n + 1]), np.maximum(padded[2:n + 2], padded[3:n + 3]))
-    neighbour = np.minimum(np.concatenate([lengths[1:], [np.inf]]), np.concatenate([[np.inf], lengths[:-1]]))
+    side_turn = np.maximum(np.maximum(poly.turn_after(-2, ends), poly.turn_after(-1, ends)),
+                           np.maximum(poly.turn_after(0, ends), poly.turn_after(1, ends)))
+    lengths = poly.lengths
+    n = poly.n_sides[poly.chain]
+    after = np.where(poly.local < n - 1, np.append(lengths[1:], np.inf), np.inf)
+    before = np.where(poly.local > 0, np.concatenate([[np.inf], lengths[:-1]]), np.inf)
+    neighbour = np.minimum(after, before)
     mean_len = 0.5 * (lengths + np.where(np.isfinite(neighbour), neighbour, lengths))
     curvature = side_turn / np.maximum(mean_len, 1e-9)
     expected = np.sqrt(8 * POLY_EPSILON / np.maximum(curvature, 1e-9))
@@ -242,7 +285,6 @@ def _polarities(edges: EdgeMap, id_sets: list[np.ndarray]) -> list[int]:
     ends = edges.points[np.array([[ids[0], ids[-1]] for ids in id_sets])]
     centre = np.add.reduceat(np.take(edges.points, middle, axis=0), begin, axis=0) / (hi - lo)[:, None]
     inward = 0.5 * (ends[:, 0] + ends[:, 1]) - centre
-    owner = np.repeat(np.arange(len(id_sets)), hi - lo)
     dots = np.einsum("ij,ij->i", np.take(edges.normals, middle, axis=0), np.repeat(inward, hi - lo, axis=0))
     return np.where(np.add.reduceat(dots, begin) < 0, 1, -1).tolist()
 
@@ -257,8 +299,8 @@ def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
     pix = edges.pixels[np.concatenate(chains)]
     sizes = [len(c) for c in chains]
     position[pix[:, 1], pix[:, 0]] = np.arange(len(pix)) - np.repeat(np.cumsum([0] + sizes[:-1]), sizes)
-    pieces = []
+    vertices = []
     for chain in chains:
         poly = _polygon(edges, chain)
-        pieces += _arc_pieces(edges, chain, unique_sorted(position[poly[:, 1], poly[:, 0]]), min_points)
-    return _arcs(edges, pieces)
+        vertices.append(unique_sorted(position[poly[:, 1], poly[:, 0]]))
+    return _split(edges, chains, vertices, min_points)

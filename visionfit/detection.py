@@ -383,7 +383,7 @@ def _finals(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
     for (final, result, method, points, cand), s in zip(fitted, supports):
         if s.score < p["min_score"]:
             continue
-        contrast = float(np.median(edges.magnitude[s.ids])) / edges.thresholds[1]
+        contrast = _median(np.take(edges.magnitude, s.ids)) / edges.thresholds[1]
         if contrast >= p["min_contrast"]:
             out.append(Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
                                  contrast=contrast, points=points, fit=result, method=method,
@@ -406,16 +406,21 @@ def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
         fits = fit_many([_spread(points[k], p["max_fit_points"]) for k in members], method, normalize=True)
         for k, result in zip(members, fits):
             results[k] = result
-    out = []
-    for (_, _, cand), method, pts, result in zip(found, methods, points, results):
-        if result.ellipse is None or result.rms_orthogonal > p["max_rms"]:
-            continue
-        final = result.ellipse
-        if p["correct_blur"]:
-            final = _blur_corrected(final, pts, p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
-        if in_axis_range(final, p["min_axis"], p["max_axis"]):
-            out.append((final, result, method, pts, cand))
-    return out
+    good = [k for k, r in enumerate(results) if r.ellipse is not None and not r.rms_orthogonal > p["max_rms"]]
+    finals = [results[k].ellipse for k in good]
+    if p["correct_blur"]:
+        finals = _blur_corrected(finals, [points[k] for k in good], p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
+    return [(final, results[k], methods[k], points[k], found[k][2]) for k, final in zip(good, finals)
+            if in_axis_range(final, p["min_axis"], p["max_axis"])]
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a short 1-D array, without its overhead."""
+    s = np.sort(values)
+    n = len(s)
+    if n == 0:
+        return math.nan
+    return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2)
 
 
 def _spread(points: np.ndarray, most: int) -> np.ndarray:
@@ -425,20 +430,30 @@ def _spread(points: np.ndarray, most: int) -> np.ndarray:
     return points[np.linspace(0, len(points) - 1, most).round().astype(np.intp)]
 
 
-def _blur_corrected(ellipse: Ellipse, points: np.ndarray, variance: float) -> Ellipse:
-    """Semi-axes grown so the ellipse's normal displacement best matches ``variance * k / 2``.
+def _blur_corrected(ellipses: list[Ellipse], point_sets: list[np.ndarray], variance: float) -> list[Ellipse]:
+    """Each ellipse with its semi-axes grown so that its normal displacement best matches
+    ``variance * k / 2`` at its points, all at once.
 
     At parameter t the normal displacement of the semi-axes' changes (da, db) is
     ``(b cos^2 t da + a sin^2 t db) / W`` and the curvature is ``a b / W^3``, with
     ``W = sqrt(a^2 sin^2 t + b^2 cos^2 t)``; (da, db) is their least-squares match
-    over the supporting points.
+    over the points (2x2 normal equations per ellipse).
     """
-    a, b = ellipse.semi_axes
-    local = ellipse.to_local(points)
-    t = np.arctan2(local[:, 1] / b, local[:, 0] / a)
+    if not ellipses:
+        return []
+    counts = np.array([len(pts) for pts in point_sets])
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    par = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
+    cx, cy, a, b, ca, sa = (np.repeat(par[:, j], counts) for j in range(6))
+    pts = np.concatenate(point_sets)
+    dx, dy = pts[:, 0] - cx, pts[:, 1] - cy
+    t = np.arctan2((sa * -dx + ca * dy) / b, (ca * dx + sa * dy) / a)
     c2, s2 = np.cos(t) ** 2, np.sin(t) ** 2
     w = np.sqrt(a * a * s2 + b * b * c2)
-    design = np.column_stack([b * c2 / w, a * s2 / w])
+    d1, d2 = b * c2 / w, a * s2 / w
     target = 0.5 * variance * a * b / w**3
-    (da, db), *_ = np.linalg.lstsq(design, target, rcond=None)
-    return Ellipse(ellipse.center, (a + da, b + db), ellipse.angle)
+    g11, g12, g22, r1, r2 = np.add.reduceat(np.column_stack([d1 * d1, d1 * d2, d2 * d2, d1 * target, d2 * target]),
+                                            start, axis=0).T
+    det = g11 * g22 - g12 * g12
+    da, db = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
+    return [Ellipse(e.center, (e.a + da[k], e.b + db[k]), e.angle) for k, e in enumerate(ellipses)]
