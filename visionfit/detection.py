@@ -225,7 +225,7 @@ def detect(image, **params) -> list[Detection]:
     if len(edges) < 5:
         return []
     found = _search(edges, find_arcs(edges), p)
-    found = _without_duplicates(found, p["duplicate_iou"])
+    found = _without_duplicates(found, p["duplicate_iou"], len(edges))
     detections = _finals(found, edges, p)
     detections.sort(key=lambda d: -d.score)
     return detections
@@ -286,7 +286,7 @@ def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
     """
     claimed = np.zeros(len(edges), dtype=bool)
     found = _verified(from_single_arcs(edges, arcs, p["min_axis"], p["max_axis"]), edges, p, claimed)
-    free = [arc for arc in arcs if claimed[arc.ids].mean() <= 0.5]
+    free = [arc for arc in arcs if 2 * np.count_nonzero(claimed[arc.ids]) <= len(arc.ids)]
     found += _verified(from_pairs(edges, free, p["min_axis"], p["max_axis"]), edges, p, claimed)
     return found
 
@@ -300,7 +300,7 @@ def _verified(candidates: list[Candidate], edges: EdgeMap, p: dict, claimed: np.
     """
     out = []
     for cand, result in zip(candidates, _verify_all(candidates, edges, p)):
-        if claimed[cand.ids].mean() > 0.5:
+        if 2 * np.count_nonzero(claimed[cand.ids]) > len(cand.ids):
             continue
         if result is not None:
             if result[1].score >= CLAIM_SCORE:
@@ -349,19 +349,24 @@ def _refitted(supported, edges: EdgeMap, p: dict) -> list:
             if f is not None and in_axis_range(f[0], p["min_axis"], p["max_axis"])]
 
 
-def _without_duplicates(found: list[tuple], max_iou: float) -> list[tuple]:
+def _without_duplicates(found: list[tuple], max_iou: float, n_points: int) -> list[tuple]:
     """Best first; drop one of the same polarity that overlaps a kept one by more than
-    ``max_iou`` or shares half of its supporting edge points with it."""
+    ``max_iou`` or shares half of its supporting edge points with it (of ``n_points`` edge points)."""
     found = sorted(found, key=lambda f: -f[1].score)
-    kept = []
+    kept, masks = [], []
     for ellipse, s, cand in found:
-        if not any(c.polarity == cand.polarity and _same(ellipse, s, e, t, max_iou) for e, t, c in kept):
+        if not any(c.polarity == cand.polarity and _same(ellipse, s, e, t, mask, max_iou)
+                   for (e, t, c), mask in zip(kept, masks)):
             kept.append((ellipse, s, cand))
+            masks.append(np.zeros(n_points, dtype=bool))
+            masks[-1][s.ids] = True
     return kept
 
 
-def _same(first, first_support, second, second_support, max_iou) -> bool:
-    shared = np.intersect1d(first_support.ids, second_support.ids, assume_unique=True).size
+def _same(first, first_support, second, second_support, second_mask, max_iou) -> bool:
+    """Whether two detections are one: half the smaller support shared (``second_mask`` marks
+    the second's supporting points), or close and overlapping by more than ``max_iou``."""
+    shared = np.count_nonzero(second_mask[first_support.ids])
     if shared >= 0.5 * min(first_support.ids.size, second_support.ids.size):
         return True
     return _near(first, second) and first.iou(second) > max_iou

@@ -85,9 +85,33 @@ def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO)
     texture floor), and :data:`MIN_HIGH_THRESHOLD` (for noiseless images).
     """
     sample = magnitude[::2, ::2]
-    p50, p85 = np.percentile(sample, [50, 85])
+    p50, p85 = percentiles(sample.ravel(), (50, 85))
     high = max(float(p85), 4.0 * float(p50), MIN_HIGH_THRESHOLD)
     return low_ratio * high, high
+
+
+def percentiles(values: np.ndarray, q) -> np.ndarray:
+    """``np.percentile(values, q)`` of a 1-D float array, bit for bit (linear interpolation),
+    with one partition and none of its general-purpose overhead.
+
+    Examples
+    --------
+    >>> v = np.array([4, 1, 3, 2, 10], np.float32)
+    >>> bool(np.all(percentiles(v, (50, 85)) == np.percentile(v, [50, 85])))
+    True
+    """
+    n = values.size
+    virtual = (n - 1) * np.true_divide(q, 100)
+    below = np.floor(virtual)
+    above = below + 1
+    at_end = virtual >= n - 1
+    below[at_end] = above[at_end] = -1
+    below, above = below.astype(np.intp), above.astype(np.intp)
+    part = np.partition(values, np.unique(np.concatenate([below, above]) % n))
+    a, b = part[below], part[above]
+    t = virtual - np.floor(virtual)
+    diff = b - a
+    return np.where(t >= 0.5, b - diff * (1 - t), a + diff * t)
 
 
 def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None,

@@ -64,6 +64,8 @@ def to_gray(image) -> np.ndarray:
     if isinstance(image, (str, os.PathLike)):
         image = read_image(image)
     arr = _as_array(image)
+    if arr.dtype == np.uint8 and arr.ndim == 2:   # the common case: already on the 0..255 scale
+        return arr.astype(np.float32)
     if arr.dtype == bool:
         return _luma(arr.astype(np.float32) * np.float32(255.0)).astype(np.float32)
     if np.issubdtype(arr.dtype, np.integer):
