@@ -17,6 +17,7 @@ all of them are one array, and every step is vectorised over it.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -53,13 +54,12 @@ class Support:
 @dataclass
 class _Samples:
     """The samples of K ellipses in one array: ellipse k's are ``start[k]:start[k] + count[k]``;
-    sample j is at position ``local[j]`` of ellipse ``owner[j]``, which has ``size[j]`` samples."""
+    sample j belongs to ellipse ``owner[j]`` and lies in sector ``sector[j]`` of it."""
 
     count: np.ndarray
     start: np.ndarray
     owner: np.ndarray
-    local: np.ndarray
-    size: np.ndarray
+    sector: np.ndarray
     x: np.ndarray
     y: np.ndarray
     nx: np.ndarray
@@ -68,29 +68,44 @@ class _Samples:
 
     def neighbours(self) -> tuple[np.ndarray, np.ndarray]:
         """For each sample, the index of the previous and of the next sample on its ellipse (cyclic)."""
-        j = np.arange(self.local.size)
-        previous = np.where(self.local == 0, j - 1 + self.size, j - 1)
-        following = np.where(self.local == self.size - 1, j + 1 - self.size, j + 1)
+        j = np.arange(self.x.size)
+        previous, following = j - 1, j + 1
+        previous[self.start] += self.count
+        following[self.start + self.count - 1] -= self.count
         return previous, following
 
 
-def _samples(params: np.ndarray) -> _Samples:
-    """Samples of ellipses given as rows (cx, cy, a, b, angle): parameters t = 2 pi i / m
-    with ``m = max(24, ceil(2 pi a))``, points, outward unit normals and speeds |dx/dt|."""
-    count = np.maximum(24, np.ceil(2 * math.pi * params[:, 2])).astype(np.intp)
+def _tables(m: int) -> np.ndarray:
+    """Rows cos t, sin t and the sector of t = 2 pi i / m for i < m (cached for small m)."""
+    return _cached_tables(m) if m <= _CACHED_SAMPLES else _make_tables(m)
+
+
+def _make_tables(m: int) -> np.ndarray:
+    t = np.arange(m) * (2 * math.pi / m)
+    return np.stack([np.cos(t), np.sin(t), (np.arange(m) * SECTORS) // m])
+
+
+#: Sample counts up to this (semi-major axes up to about 650 px) have their tables cached.
+_CACHED_SAMPLES = 4096
+_cached_tables = functools.lru_cache(maxsize=128)(_make_tables)
+
+
+def _samples(ellipses) -> _Samples:
+    """Samples of the ellipses: parameters t = 2 pi i / m with ``m = max(24, ceil(2 pi a))``,
+    points, outward unit normals and speeds |dx/dt|."""
+    rows = [(e.center[0], e.center[1], e.semi_axes[0], e.semi_axes[1], math.cos(e.angle), math.sin(e.angle))
+            for e in ellipses]
+    counts = [max(24, math.ceil(2 * math.pi * r[2])) for r in rows]
+    count = np.array(counts)
     start = np.concatenate([[0], np.cumsum(count)[:-1]])
-    owner = np.repeat(np.arange(len(params)), count)
-    local = np.arange(owner.size) - np.repeat(start, count)
-    t = local * np.repeat(2 * math.pi / count, count)
-    c, s = np.cos(t), np.sin(t)
-    cx, cy, a, b = (np.repeat(params[:, k], count) for k in range(4))
-    ca, sa = np.repeat(np.cos(params[:, 4]), count), np.repeat(np.sin(params[:, 4]), count)
+    c, s, sector = np.concatenate([_tables(m) for m in counts], axis=1)
+    cx, cy, a, b, ca, sa = np.repeat(np.array(rows), count, axis=0).T
     u, v = a * c, b * s
     nu, nv = b * c, a * s
     speed = np.hypot(nu, nv)
     nu, nv = nu / speed, nv / speed
-    return _Samples(count, start, owner, local, np.repeat(count, count), u * ca - v * sa + cx,
-                    u * sa + v * ca + cy, nu * ca - nv * sa, nu * sa + nv * ca, speed)
+    return _Samples(count, start, np.repeat(np.arange(len(rows)), count), sector.astype(np.intp),
+                    u * ca - v * sa + cx, u * sa + v * ca + cy, nu * ca - nv * sa, nu * sa + nv * ca, speed)
 
 
 #: Probes per sample, as offsets along the ellipse normal in pixels, by tolerance.
@@ -122,18 +137,16 @@ def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
     """:func:`support` of each ellipse with its polarity, all at once (the same answers)."""
     if len(ellipses) == 0:
         return []
-    params = np.array([(e.center[0], e.center[1], e.semi_axes[0], e.semi_axes[1], e.angle) for e in ellipses])
-    smp = _samples(params)
-    n_probes = len(_PROBES[1 if tolerance <= 1.0 else 2])
-    eid, ok = _matches(smp, np.asarray(polarities)[smp.owner], edges, tolerance, angle_tolerance)
-    supported = ok.reshape(n_probes, -1).any(axis=0)
+    smp = _samples(ellipses)
+    eid, ok = _matches(smp, np.asarray(polarities), edges, tolerance, angle_tolerance)
+    supported = ok.any(axis=0)
     supported &= _in_long_runs(smp, supported, min_run)
     k = len(ellipses)
-    score = np.bincount(smp.owner, weights=smp.speed * supported, minlength=k) \
-        / np.bincount(smp.owner, weights=smp.speed, minlength=k)
+    score = np.add.reduceat(smp.speed * supported, smp.start) / np.add.reduceat(smp.speed, smp.start)
     coverage = _coverage(smp, supported, k)
     n = max(len(edges), 1)
-    keys = unique_sorted((np.tile(smp.owner, n_probes) * n + eid)[ok & np.tile(supported, n_probes)])
+    probe, sample = np.nonzero(ok & supported)
+    keys = unique_sorted(smp.owner[sample] * n + eid[probe, sample])
     owner_of_key = keys // n
     bounds = np.searchsorted(owner_of_key, np.arange(k + 1))
     ids = keys - owner_of_key * n
@@ -144,32 +157,29 @@ def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
 
 
 def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float, angle_tolerance: float):
-    """The edge point found at each probe of each sample, probe-major (all samples at the
-    first probe, then at the second...), and whether it supports the sample."""
+    """The edge point found at each probe of each sample, as (probe, sample) arrays, and
+    whether it supports the sample."""
     h, w = edges.shape
-    probes = _PROBES[1 if tolerance <= 1.0 else 2]
-    size = len(probes) * smp.x.size
+    probes = np.array(_PROBES[1 if tolerance <= 1.0 else 2])[:, None]
+    shape = (len(probes), smp.x.size)
     if len(edges) == 0:
-        return np.zeros(size, dtype=np.intp), np.zeros(size, dtype=bool)
-    px = np.concatenate([smp.x + o * smp.nx for o in probes]) if len(probes) > 1 else smp.x
-    py = np.concatenate([smp.y + o * smp.ny for o in probes]) if len(probes) > 1 else smp.y
-    col = np.clip(np.rint(px), 0, w - 1).astype(np.intp)
-    row = np.clip(np.rint(py), 0, h - 1).astype(np.intp)
+        return np.zeros(shape, dtype=np.intp), np.zeros(shape, dtype=bool)
+    col = np.clip(np.rint(smp.x + probes * smp.nx), 0, w - 1).astype(np.intp)
+    row = np.clip(np.rint(smp.y + probes * smp.ny), 0, h - 1).astype(np.intp)
     eid = np.take(edges.nearest.ravel(), row * w + col)
-    tile = (lambda v: np.tile(v, len(probes))) if len(probes) > 1 else (lambda v: v)
-    nx, ny = tile(smp.nx), tile(smp.ny)
     found = np.take(edges.points, eid, axis=0)
-    dx, dy = found[:, 0] - tile(smp.x), found[:, 1] - tile(smp.y)
+    dx, dy = found[..., 0] - smp.x, found[..., 1] - smp.y
     normals = np.take(edges.normals, eid, axis=0)
-    cosine = normals[:, 0] * nx + normals[:, 1] * ny
-    pol = tile(polarity)
-    agree = np.where(pol == 0, np.abs(cosine), pol * cosine) >= math.cos(angle_tolerance)
-    return eid, (np.abs(dx * nx + dy * ny) <= tolerance) & (np.abs(dx * ny - dy * nx) <= 1.0) & agree
+    cosine = normals[..., 0] * smp.nx + normals[..., 1] * smp.ny
+    pol = np.repeat(polarity, smp.count)
+    facing = np.where(pol == 0, np.abs(cosine), pol * cosine) if (polarity == 0).any() else pol * cosine
+    near = (np.abs(dx * smp.nx + dy * smp.ny) <= tolerance) & (np.abs(dx * smp.ny - dy * smp.nx) <= 1.0)
+    return eid, near & (facing >= math.cos(angle_tolerance))
 
 
 def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
     """Fraction of each ellipse's sectors in which at least a third of the samples are supported."""
-    key = smp.owner * SECTORS + (smp.local * SECTORS) // smp.size
+    key = smp.owner * SECTORS + smp.sector
     hits = np.bincount(key, weights=supported, minlength=k * SECTORS).reshape(k, SECTORS)
     sizes = np.bincount(key, minlength=k * SECTORS).reshape(k, SECTORS)
     return np.mean(hits >= np.maximum(1, sizes // 3), axis=1)
