@@ -59,11 +59,14 @@ def direct_fit(points: np.ndarray):
     return direct_fits(np.asarray(points, dtype=float), [len(points)])[0]
 
 
-def _fits_of(edges: EdgeMap, id_sets: list[np.ndarray]) -> list:
-    """:func:`~visionfit.direct.direct_fits` of the edge points of each index set."""
+def _fits_of(edges: EdgeMap, id_sets: list[np.ndarray], min_axis: float, max_axis: float) -> list:
+    """Per index set, the ellipse of the direct fit of its edge points, or None when the fit
+    fails, is farther than :data:`MAX_CANDIDATE_RMS` from them or leaves the axis range."""
     if not id_sets:
         return []
-    return direct_fits(np.take(edges.points, np.concatenate(id_sets), axis=0), [len(ids) for ids in id_sets])
+    fits = direct_fits(np.take(edges.points, np.concatenate(id_sets), axis=0), [len(ids) for ids in id_sets],
+                       min_axis=min_axis, max_axis=max_axis, max_rms=MAX_CANDIDATE_RMS)
+    return [None if f is None else f[0] for f in fits]
 
 
 def in_axis_range(ellipse: Ellipse, min_axis: float, max_axis: float) -> bool:
@@ -78,28 +81,20 @@ def from_single_arcs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis:
     is tried again in pieces that each turn about :data:`MIN_SINGLE_TURN`.
     """
     turning = [arc for arc in arcs if arc.turn >= MIN_SINGLE_TURN]
-    whole = [_accepted(f, min_axis, max_axis) for f in _fits_of(edges, [arc.ids for arc in turning])]
+    whole = _fits_of(edges, [arc.ids for arc in turning], min_axis, max_axis)
     pieces = {k: np.array_split(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
               for k, (arc, e) in enumerate(zip(turning, whole)) if e is None and arc.turn >= 2 * MIN_SINGLE_TURN}
-    fitted = iter(_fits_of(edges, [ids for split in pieces.values() for ids in split]))
+    fitted = iter(_fits_of(edges, [ids for split in pieces.values() for ids in split], min_axis, max_axis))
     out = []
     for k, (arc, ellipse) in enumerate(zip(turning, whole)):
         if ellipse is not None:
             out.append(Candidate(ellipse, arc.polarity, arc.ids, "arc"))
         for ids in pieces.get(k, ()):
-            e = _accepted(next(fitted), min_axis, max_axis)
+            e = next(fitted)
             if e is not None:
                 out.append(Candidate(e, arc.polarity, ids, "arc"))
     out.sort(key=lambda c: -len(c.ids))
     return out
-
-
-def _accepted(fitted, min_axis, max_axis):
-    """The ellipse of a candidate fit close enough to its points and in the axis range, or None."""
-    if fitted is None:
-        return None
-    ellipse, rms = fitted
-    return ellipse if rms <= MAX_CANDIDATE_RMS and in_axis_range(ellipse, min_axis, max_axis) else None
 
 
 def _arc_frames(edges, arcs):
@@ -120,8 +115,7 @@ def from_pairs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float
     i, j = _compatible_pairs(edges, arcs, max_axis)
     id_sets = [np.concatenate([arcs[a].ids, arcs[b].ids]) for a, b in zip(i.tolist(), j.tolist())]
     out = []
-    for a, ids, fitted in zip(i.tolist(), id_sets, _fits_of(edges, id_sets)):
-        ellipse = _accepted(fitted, min_axis, max_axis)
+    for a, ids, ellipse in zip(i.tolist(), id_sets, _fits_of(edges, id_sets, min_axis, max_axis)):
         if ellipse is not None:
             out.append(Candidate(ellipse, arcs[a].polarity, ids, "arc pair"))
     out.sort(key=lambda c: -len(c.ids))

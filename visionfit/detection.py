@@ -343,10 +343,12 @@ def _supports(live, candidates, edges, tolerance, angle_tolerance):
 
 def _refitted(supported, edges: EdgeMap, p: dict) -> list:
     """(index, ellipse) of the direct fits to the supporting points that are in the axis range."""
-    fits = direct_fits(np.take(edges.points, np.concatenate([s.ids for _, s in supported]), axis=0) if supported else None,
-                       [len(s.ids) for _, s in supported])
-    return [(k, f[0]) for (k, _), f in zip(supported, fits)
-            if f is not None and in_axis_range(f[0], p["min_axis"], p["max_axis"])]
+    if not supported:
+        return []
+    fits = direct_fits(np.take(edges.points, np.concatenate([s.ids for _, s in supported]), axis=0),
+                       [len(s.ids) for _, s in supported], min_axis=p["min_axis"], max_axis=p["max_axis"],
+                       max_rms=None)
+    return [(k, f[0]) for (k, _), f in zip(supported, fits) if f is not None]
 
 
 def _without_duplicates(found: list[tuple], max_iou: float, n_points: int) -> list[tuple]:

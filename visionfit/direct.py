@@ -29,7 +29,8 @@ _MIN_POINTS = 6
 _SINGULAR = 1e-10
 
 
-def direct_fits(points: np.ndarray, counts) -> list:
+def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: float = math.inf,
+                max_rms: float | None = math.inf) -> list:
     """Fitzgibbon fits of consecutive point sets: (Ellipse, RMS Sampson distance) or None each.
 
     Parameters
@@ -38,13 +39,20 @@ def direct_fits(points: np.ndarray, counts) -> list:
         The sets one after another.
     counts : sequence of int
         The size of each set (summing to N).
+    min_axis, max_axis : float
+        Fits whose semi-minor axis is below ``min_axis`` or whose semi-major axis is
+        above ``max_axis`` give None.
+    max_rms : float or None
+        Fits farther than this (RMS Sampson distance, pixels) from their points give
+        None; None skips the distances (the RMS is then NaN).
 
     Returns
     -------
     list
         Per set, ``(ellipse, rms)`` with the RMS first-order (Sampson) distance of
         the set's points to the fitted conic in pixels, or None when the set has
-        fewer than six points, is (nearly) collinear, or fits no ellipse.
+        fewer than six points, is (nearly) collinear, fits no ellipse, or fails the
+        limits above.
 
     Examples
     --------
@@ -58,30 +66,35 @@ def direct_fits(points: np.ndarray, counts) -> list:
         return []
     usable = counts >= _MIN_POINTS
     start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    if not usable.all():   # reduceat cannot sum empty sets: give them one stand-in point
-        return _with_small_sets(points, counts, start, usable)
+    limits = {"min_axis": min_axis, "max_axis": max_axis, "max_rms": max_rms}
+    if not usable.all():   # reduceat cannot sum empty sets
+        return _with_small_sets(points, counts, start, usable, limits)
     centroid = np.add.reduceat(points, start, axis=0) / counts[:, None]
     centred = points - np.repeat(centroid, counts, axis=0)
     scale = np.sqrt(np.add.reduceat(np.einsum("ij,ij->i", centred, centred), start) / counts)
     q = centred / np.repeat(np.where(scale > 0, scale, 1.0), counts)[:, None]
     coeffs, ok = _solve(_moments(q, start), counts)
     ok &= scale > 0
-    rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(np.repeat(coeffs, counts, axis=0), q), start) / counts)
     center, axes, angle, is_ellipse = _geometry(coeffs)
-    ok &= is_ellipse & np.isfinite(rms)
     center = centroid + scale[:, None] * center
     axes = axes * scale[:, None]
-    ok &= np.isfinite(center).all(axis=1) & np.isfinite(axes).all(axis=1) & (axes[:, 1] > 0)
+    ok &= is_ellipse & np.isfinite(center).all(axis=1) & np.isfinite(axes).all(axis=1) & (axes[:, 1] > 0)
+    ok &= (axes[:, 1] >= min_axis) & (axes[:, 0] <= max_axis)
+    if max_rms is None:
+        rms = np.full(k, np.nan)
+    else:
+        rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(np.repeat(coeffs, counts, axis=0), q), start) / counts)
+        ok &= np.isfinite(rms) & (rms <= max_rms)
     return [(Ellipse((center[j, 0], center[j, 1]), (axes[j, 0], axes[j, 1]), angle[j]), float(rms[j]))
             if ok[j] else None for j in range(k)]
 
 
-def _with_small_sets(points, counts, start, usable) -> list:
+def _with_small_sets(points, counts, start, usable, limits) -> list:
     out = [None] * len(counts)
     big = np.flatnonzero(usable)
     if big.size:
         pieces = np.concatenate([np.arange(start[j], start[j] + counts[j]) for j in big])
-        for j, r in zip(big, direct_fits(points[pieces], counts[big])):
+        for j, r in zip(big, direct_fits(points[pieces], counts[big], **limits)):
             out[j] = r
     return out
 
