@@ -72,7 +72,7 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
     >>> len(chains), sum(map(len, chains)) > 70
     (1, True)
     """
-    mask = (edges.index >= 0).astype(np.uint8)
+    mask = (edges.index >= 0).view(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
     borders = [c.reshape(-1, 2) for c in contours if len(c) >= min_points]
     if not borders:

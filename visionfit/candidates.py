@@ -78,21 +78,23 @@ def from_single_arcs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis:
     """Candidates from arcs that turn at least :data:`MIN_SINGLE_TURN`, longest first.
 
     An arc whose points fit no ellipse well (it runs on into a crossing line, say)
-    is tried again in pieces that each turn about :data:`MIN_SINGLE_TURN`.
+    is tried again in pieces that each turn about :data:`MIN_SINGLE_TURN`. (The
+    pieces of every arc that turns enough are fitted in the same batch as the whole
+    arcs, and used only where the whole arc failed.)
     """
     turning = [arc for arc in arcs if arc.turn >= MIN_SINGLE_TURN]
-    whole = _fits_of(edges, [arc.ids for arc in turning], min_axis, max_axis)
-    pieces = {k: np.array_split(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
-              for k, (arc, e) in enumerate(zip(turning, whole)) if e is None and arc.turn >= 2 * MIN_SINGLE_TURN}
-    fitted = iter(_fits_of(edges, [ids for split in pieces.values() for ids in split], min_axis, max_axis))
+    pieces = [np.array_split(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
+              if arc.turn >= 2 * MIN_SINGLE_TURN else [] for arc in turning]
+    fitted = iter(_fits_of(edges, [arc.ids for arc in turning] + [ids for split in pieces for ids in split],
+                           min_axis, max_axis))
+    whole = [next(fitted) for _ in turning]
     out = []
-    for k, (arc, ellipse) in enumerate(zip(turning, whole)):
+    for arc, ellipse, split in zip(turning, whole, pieces):
+        piece_fits = [next(fitted) for _ in split]
         if ellipse is not None:
             out.append(Candidate(ellipse, arc.polarity, arc.ids, "arc"))
-        for ids in pieces.get(k, ()):
-            e = next(fitted)
-            if e is not None:
-                out.append(Candidate(e, arc.polarity, ids, "arc"))
+            continue
+        out += [Candidate(e, arc.polarity, ids, "arc") for ids, e in zip(split, piece_fits) if e is not None]
     out.sort(key=lambda c: -len(c.ids))
     return out
 

@@ -179,11 +179,12 @@ def _nearest_point(index: np.ndarray) -> np.ndarray:
 
     ``index`` must number the edge pixels 0, 1, ... in raster order, as :func:`_refine` does.
     """
-    edge = index >= 0
-    if not edge.any():
+    free = index < 0
+    if free.all():
         return np.full(index.shape, -1, dtype=np.int32)
-    _, labels = cv2.distanceTransformWithLabels((~edge).astype(np.uint8), cv2.DIST_L2, 3,
+    _, labels = cv2.distanceTransformWithLabels(free.view(np.uint8), cv2.DIST_L2, 3,
                                                 labelType=cv2.DIST_LABEL_PIXEL)
     # DIST_LABEL_PIXEL numbers the edge pixels from 1 in raster order, and the edge points
     # are numbered from 0 in raster order too (see _refine).
-    return labels - 1
+    labels -= 1
+    return labels
