@@ -294,13 +294,19 @@ def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
     chains = edge_chains(edges, min_points)
     if not chains:
         return []
+    sizes = np.array([len(c) for c in chains])
+    begin = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    pix = np.take(edges.pixels, np.concatenate(chains), axis=0)
     # each edge pixel is in at most one chain: one map gives every polygon vertex's position
     position = np.zeros(edges.shape, dtype=np.intp)
-    pix = edges.pixels[np.concatenate(chains)]
-    sizes = [len(c) for c in chains]
-    position[pix[:, 1], pix[:, 0]] = np.arange(len(pix)) - np.repeat(np.cumsum([0] + sizes[:-1]), sizes)
-    vertices = []
-    for chain in chains:
-        poly = _polygon(edges, chain)
-        vertices.append(unique_sorted(position[poly[:, 1], poly[:, 0]]))
-    return _split(edges, chains, vertices, min_points)
+    position[pix[:, 1], pix[:, 0]] = np.arange(len(pix)) - np.repeat(begin, sizes)
+    pix32 = pix.astype(np.int32).reshape(-1, 1, 2)
+    polys = [cv2.approxPolyDP(pix32[a:a + n], POLY_EPSILON, False).reshape(-1, 2)
+             for a, n in zip(begin.tolist(), sizes.tolist())]
+    corners = np.concatenate(polys)
+    owner = np.repeat(np.arange(len(chains)), [len(q) for q in polys])
+    keys = unique_sorted(owner * (int(sizes.max()) + 1) + position[corners[:, 1], corners[:, 0]])
+    chain_of_key = keys // (int(sizes.max()) + 1)
+    bounds = np.searchsorted(chain_of_key, np.arange(len(chains) + 1))
+    vertex = keys - chain_of_key * (int(sizes.max()) + 1)
+    return _split(edges, chains, [vertex[bounds[c]:bounds[c + 1]] for c in range(len(chains))], min_points)
