@@ -355,20 +355,20 @@ def _without_duplicates(found: list[tuple], max_iou: float, n_points: int) -> li
     """Best first; drop one of the same polarity that overlaps a kept one by more than
     ``max_iou`` or shares half of its supporting edge points with it (of ``n_points`` edge points)."""
     found = sorted(found, key=lambda f: -f[1].score)
-    kept, masks = [], []
+    kept = []
+    marks = np.zeros((len(found), n_points), dtype=bool)   # row k: the k-th kept one's support
     for ellipse, s, cand in found:
-        if not any(c.polarity == cand.polarity and _same(ellipse, s, e, t, mask, max_iou)
-                   for (e, t, c), mask in zip(kept, masks)):
+        shared = np.count_nonzero(marks[:len(kept), s.ids], axis=1) if kept else ()
+        if not any(c.polarity == cand.polarity and _same(ellipse, s, e, t, n, max_iou)
+                   for (e, t, c), n in zip(kept, shared)):
+            marks[len(kept), s.ids] = True
             kept.append((ellipse, s, cand))
-            masks.append(np.zeros(n_points, dtype=bool))
-            masks[-1][s.ids] = True
     return kept
 
 
-def _same(first, first_support, second, second_support, second_mask, max_iou) -> bool:
-    """Whether two detections are one: half the smaller support shared (``second_mask`` marks
-    the second's supporting points), or close and overlapping by more than ``max_iou``."""
-    shared = np.count_nonzero(second_mask[first_support.ids])
+def _same(first, first_support, second, second_support, shared, max_iou) -> bool:
+    """Whether two detections are one: ``shared`` supporting points are half the smaller
+    support, or they are close and overlap by more than ``max_iou``."""
     if shared >= 0.5 * min(first_support.ids.size, second_support.ids.size):
         return True
     return _near(first, second) and first.iou(second) > max_iou
