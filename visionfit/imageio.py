@@ -11,6 +11,7 @@ float images by their own finite minimum and maximum (so any range works).
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -107,6 +108,10 @@ def _luma(arr: np.ndarray) -> np.ndarray:
 
 
 def _rescale_float(arr: np.ndarray) -> np.ndarray:
+    if arr.ndim == 2:
+        low, high = float(arr.min()), float(arr.max())   # NaN and infinity show here too
+        if math.isfinite(low) and math.isfinite(high):
+            return _rescale_finite_gray(arr, low, high)
     arr = arr.astype(np.float64, copy=False)
     peak = float(np.max(np.abs(arr))) if np.isfinite(arr).all() else np.nan
     if not np.isfinite(peak):
@@ -121,6 +126,25 @@ def _rescale_float(arr: np.ndarray) -> np.ndarray:
     if span <= 1e-12:
         return np.zeros(gray.shape, dtype=np.float32)
     return ((gray - lo) * (255.0 / span)).astype(np.float32)
+
+
+def _rescale_finite_gray(arr: np.ndarray, low: float, high: float) -> np.ndarray:
+    """:func:`_rescale_float` of a finite 2-D array with minimum ``low`` and maximum ``high``,
+    in fewer passes: division by the peak is monotonic, so the extremes of ``arr / peak``
+    are ``low / peak`` and ``high / peak``."""
+    peak = max(abs(low), abs(high))
+    if peak == 0:
+        return np.zeros(arr.shape, dtype=np.float32)
+    gray = arr.astype(np.float64) / peak
+    lo, hi = low / peak, high / peak
+    if peak <= 1 and lo >= 0:
+        lo, hi = 0.0, 1.0 / peak
+    span = hi - lo
+    if span <= 1e-12:
+        return np.zeros(gray.shape, dtype=np.float32)
+    gray -= lo
+    gray *= 255.0 / span
+    return gray.astype(np.float32)
 
 
 def _reject_non_finite(arr: np.ndarray):
