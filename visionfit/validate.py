@@ -17,7 +17,6 @@ all of them are one array, and every step is vectorised over it.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -75,19 +74,39 @@ class _Samples:
         return previous, following
 
 
-def _tables(m: int) -> np.ndarray:
-    """Rows cos t, sin t and the sector of t = 2 pi i / m for i < m (cached for small m)."""
-    return _cached_tables(m) if m <= _CACHED_SAMPLES else _make_tables(m)
+class _Tables:
+    """Rows cos t, sin t and the sector of t = 2 pi i / m (i < m) per sample count m, cached
+    up to ``budget`` samples in all (the same ellipse sizes recur while candidates are verified)."""
+
+    def __init__(self, budget: int):
+        self.tables: dict = {}
+        self.size = 0
+        self.budget = budget
+
+    def __call__(self, counts: list[int]) -> np.ndarray:
+        """The tables of the counts, one after another; the missing ones are made together."""
+        found = {m: self.tables.get(m) for m in dict.fromkeys(counts)}
+        missing = [m for m, table in found.items() if table is None]
+        if missing:
+            found.update(_make_tables(missing))
+            if self.size + sum(missing) > self.budget:
+                self.tables, self.size = {}, 0
+            self.tables.update((m, found[m]) for m in missing)
+            self.size += sum(missing)
+        return np.concatenate([found[m] for m in counts], axis=1)
 
 
-def _make_tables(m: int) -> np.ndarray:
-    t = np.arange(m) * (2 * math.pi / m)
-    return np.stack([np.cos(t), np.sin(t), (np.arange(m) * SECTORS) // m])
+def _make_tables(counts: list[int]) -> dict:
+    sizes = np.array(counts)
+    begin = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    local = np.arange(int(sizes.sum())) - np.repeat(begin, sizes)
+    t = local * np.repeat(2 * math.pi / sizes, sizes)
+    rows = np.stack([np.cos(t), np.sin(t), (local * SECTORS) // np.repeat(sizes, sizes)])
+    return {m: rows[:, b:b + m].copy() for m, b in zip(counts, begin.tolist())}
 
 
-#: Sample counts up to this (semi-major axes up to about 650 px) have their tables cached.
-_CACHED_SAMPLES = 4096
-_cached_tables = functools.lru_cache(maxsize=128)(_make_tables)
+#: At most about 12 MB of cached sample tables.
+_tables = _Tables(budget=500_000)
 
 
 def _samples(ellipses) -> _Samples:
@@ -98,7 +117,7 @@ def _samples(ellipses) -> _Samples:
     counts = [max(24, math.ceil(2 * math.pi * r[2])) for r in rows]
     count = np.array(counts)
     start = np.concatenate([[0], np.cumsum(count)[:-1]])
-    c, s, sector = np.concatenate([_tables(m) for m in counts], axis=1)
+    c, s, sector = _tables(counts)
     cx, cy, a, b, ca, sa = np.repeat(np.array(rows), count, axis=0).T
     u, v = a * c, b * s
     nu, nv = b * c, a * s
