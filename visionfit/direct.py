@@ -27,6 +27,11 @@ _CONSTRAINT_INV = np.array([[0.0, 0.0, 0.5], [0.0, -1.0, 0.0], [0.5, 0.0, 0.0]])
 #: scatter nearly singular), get no fit.
 _MIN_POINTS = 6
 _SINGULAR = 1e-10
+#: Where the 3x3 blocks of the scatter matrix (linear x linear, quadratic x linear,
+#: quadratic x quadratic) find their moments among the 14 of :func:`_moments` and the count.
+_BLOCKS = np.array([2, 3, 0, 3, 4, 1, 0, 1, 14,
+                    5, 6, 2, 6, 7, 3, 7, 8, 4,
+                    9, 10, 11, 10, 11, 12, 11, 12, 13])
 
 
 def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: float = math.inf,
@@ -75,18 +80,20 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     q = centred / np.repeat(np.where(scale > 0, scale, 1.0), counts)[:, None]
     coeffs, ok = _solve(_moments(q, start), counts)
     ok &= scale > 0
-    center, axes, angle, is_ellipse = _geometry(coeffs)
-    center = centroid + scale[:, None] * center
-    axes = axes * scale[:, None]
-    ok &= is_ellipse & np.isfinite(center).all(axis=1) & np.isfinite(axes).all(axis=1) & (axes[:, 1] > 0)
-    ok &= (axes[:, 1] >= min_axis) & (axes[:, 0] <= max_axis)
+    cx, cy, a, b, angle, is_ellipse = _geometry(coeffs)
+    cx, cy = centroid[:, 0] + scale * cx, centroid[:, 1] + scale * cy
+    a, b = a * scale, b * scale
+    with np.errstate(invalid="ignore"):
+        ok &= is_ellipse & np.isfinite(cx) & np.isfinite(cy) & np.isfinite(a) & (b > 0)
+        ok &= (b >= min_axis) & (a <= max_axis)
     if max_rms is None:
         rms = np.full(k, np.nan)
     else:
         rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(np.repeat(coeffs, counts, axis=0), q), start) / counts)
         ok &= np.isfinite(rms) & (rms <= max_rms)
-    return [(Ellipse((center[j, 0], center[j, 1]), (axes[j, 0], axes[j, 1]), angle[j]), float(rms[j]))
-            if ok[j] else None for j in range(k)]
+    cx, cy, a, b, angle, rms = (v.tolist() for v in (cx, cy, a, b, angle, rms))
+    return [(Ellipse((cx[j], cy[j]), (a[j], b[j]), angle[j]), rms[j]) if good else None
+            for j, good in enumerate(ok.tolist())]
 
 
 def _with_small_sets(points, counts, start, usable, limits) -> list:
@@ -111,11 +118,9 @@ def _moments(q: np.ndarray, start: np.ndarray) -> np.ndarray:
 def _solve(m: np.ndarray, counts: np.ndarray):
     """Coefficients (A..F, in the normalised frame, 4AC - B^2 = 1) and which sets succeeded."""
     k = len(m)
-    x, y, xx, xy, yy, xxx, xxy, xyy, yyy, x4, x3y, x2y2, xy3, y4 = m.T
     n = counts.astype(float)
-    s22 = np.stack([xx, xy, x, xy, yy, y, x, y, n], axis=1).reshape(k, 3, 3)
-    s12 = np.stack([xxx, xxy, xx, xxy, xyy, xy, xyy, yyy, yy], axis=1).reshape(k, 3, 3)
-    s11 = np.stack([x4, x3y, x2y2, x3y, x2y2, xy3, x2y2, xy3, y4], axis=1).reshape(k, 3, 3)
+    blocks = np.concatenate([m, n[:, None]], axis=1)[:, _BLOCKS].reshape(k, 3, 3, 3)
+    s22, s12, s11 = blocks[:, 0].copy(), blocks[:, 1], blocks[:, 2]
     ok = np.linalg.det(s22) > _SINGULAR * n**3
     ok &= np.isfinite(m).all(axis=1)
     s22[~ok] = np.eye(3)
@@ -146,7 +151,7 @@ def _sampson_squares(c: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def _geometry(coeffs: np.ndarray):
-    """Centre, semi-axes (a >= b), angle in [0, pi) and whether each conic is an ellipse,
+    """Centre (x, y), semi-axes (a >= b), angle in [0, pi) and whether each conic is an ellipse,
     from its unit-norm coefficients (as :func:`visionfit.conic.classify` and the conic's geometry)."""
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         a = coeffs / np.linalg.norm(coeffs, axis=1)[:, None]
@@ -168,9 +173,8 @@ def _geometry(coeffs: np.ndarray):
         a1, c1 = np.where(positive, big, other), np.where(positive, other, big)
         ax1, ax2 = np.sqrt(-f0 / a1), np.sqrt(-f0 / c1)
     first = ax1 >= ax2
-    axes = np.column_stack([np.where(first, ax1, ax2), np.where(first, ax2, ax1)])
     angle = _wrap(np.where(first, alpha, alpha + math.pi / 2))
-    return np.column_stack([cx, cy]), axes, angle, is_ellipse
+    return cx, cy, np.where(first, ax1, ax2), np.where(first, ax2, ax1), angle, is_ellipse
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
