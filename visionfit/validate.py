@@ -169,10 +169,10 @@ def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
     owner_of_key = keys // n
     bounds = np.searchsorted(owner_of_key, np.arange(k + 1))
     ids = keys - owner_of_key * n
-    ends = smp.start + smp.count
-    return [Support(score=float(score[j]), coverage=float(coverage[j]), ids=ids[bounds[j]:bounds[j + 1]],
-                    supported=supported[smp.start[j]:ends[j]], weights=smp.speed[smp.start[j]:ends[j]])
-            for j in range(k)]
+    first, last, cuts = smp.start.tolist(), (smp.start + smp.count).tolist(), bounds.tolist()
+    return [Support(score=sc, coverage=cov, ids=ids[cuts[j]:cuts[j + 1]], supported=supported[first[j]:last[j]],
+                    weights=smp.speed[first[j]:last[j]])
+            for j, (sc, cov) in enumerate(zip(score.tolist(), coverage.tolist()))]
 
 
 def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float, angle_tolerance: float):
