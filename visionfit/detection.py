@@ -8,7 +8,9 @@ thresholds, sub-pixel edge points) -> :mod:`~visionfit.arcs` (chains, arcs) ->
 -> here: candidates are verified in order of size, each verified ellipse claims
 its edge points (so they do not propose it again), duplicates of the same
 polarity are removed, and the survivors are refitted with the registry fitter on
-all their supporting edge points and sorted by score.
+all their supporting edge points and sorted by score. Each step works on all
+its candidates at once (supports, fits); Python loops only over candidates,
+never over points.
 """
 
 from __future__ import annotations
@@ -18,15 +20,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .candidates import Candidate, direct_fit, from_pairs, from_single_arcs, in_axis_range
 from .arcs import find_arcs
+from .batch import fit_many
+from .candidates import Candidate, from_pairs, from_single_arcs, in_axis_range
 from .conic import Conic
+from .direct import direct_fits
 from .edges import DEFAULT_SIGMA, EdgeMap, detect_edges
 from .ellipse import Ellipse
-from .errors import FitError, ParameterError
-from .fitting import METHODS, FitResult, fit
+from .errors import ParameterError
+from .fitting import METHODS, FitResult
 from .imageio import to_gray
-from .validate import support
+from .validate import support_many
 
 #: Default parameters of :func:`detect` (see its docstring).
 DEFAULTS = {
@@ -221,8 +225,8 @@ def detect(image, **params) -> list[Detection]:
     if len(edges) < 5:
         return []
     found = _search(edges, find_arcs(edges), p)
-    found = _without_duplicates(found, p["duplicate_iou"])
-    detections = [d for d in (_final(e, s, c, edges, p) for e, s, c in found) if d is not None]
+    found = _without_duplicates(found, p["duplicate_iou"], len(edges))
+    detections = _finals(found, edges, p)
     detections.sort(key=lambda d: -d.score)
     return detections
 
@@ -282,18 +286,22 @@ def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
     """
     claimed = np.zeros(len(edges), dtype=bool)
     found = _verified(from_single_arcs(edges, arcs, p["min_axis"], p["max_axis"]), edges, p, claimed)
-    free = [arc for arc in arcs if claimed[arc.ids].mean() <= 0.5]
+    free = [arc for arc in arcs if 2 * np.count_nonzero(claimed[arc.ids]) <= len(arc.ids)]
     found += _verified(from_pairs(edges, free, p["min_axis"], p["max_axis"]), edges, p, claimed)
     return found
 
 
 def _verified(candidates: list[Candidate], edges: EdgeMap, p: dict, claimed: np.ndarray) -> list[tuple]:
-    """Verify candidates in order, claiming the support of each verified one."""
+    """Verify candidates in order, claiming the support of each verified one.
+
+    Verification does not depend on the claims, so all candidates are verified
+    together first (:func:`_verify_all`); the claims then only decide which
+    results count.
+    """
     out = []
-    for cand in candidates:
-        if claimed[cand.ids].mean() > 0.5:
+    for cand, result in zip(candidates, _verify_all(candidates, edges, p)):
+        if 2 * np.count_nonzero(claimed[cand.ids]) > len(cand.ids):
             continue
-        result = _verify(cand, edges, p)
         if result is not None:
             if result[1].score >= CLAIM_SCORE:
                 claimed[result[1].ids] = True
@@ -301,41 +309,66 @@ def _verified(candidates: list[Candidate], edges: EdgeMap, p: dict, claimed: np.
     return out
 
 
-def _verify(cand: Candidate, edges: EdgeMap, p: dict):
-    """Collect support loosely and refit, then tightly and refit (unless the support is
-    already complete): (ellipse, support, candidate) or None."""
-    ellipse = cand.ellipse
-    tol, ang = 2 * p["tolerance"], 1.5 * p["angle_tolerance"]
-    for _ in range(2):
-        s = support(ellipse, cand.polarity, edges, tol, ang)
-        if s.score < 0.5 * p["min_score"] or len(s.ids) < 6:
-            return None
-        if tol == p["tolerance"] and s.score >= COMPLETE_SCORE:
-            return ellipse, s, cand
-        fitted = direct_fit(edges.points[s.ids])
-        if fitted is None or not in_axis_range(fitted[0], p["min_axis"], p["max_axis"]):
-            return None
-        ellipse = fitted[0]
-        tol, ang = p["tolerance"], p["angle_tolerance"]
-    s = support(ellipse, cand.polarity, edges, tol, ang)
-    if s.score < p["min_score"] or s.coverage < p["min_coverage"] or len(s.ids) < 6:
-        return None
-    return ellipse, s, cand
+def _verify_all(candidates: list[Candidate], edges: EdgeMap, p: dict) -> list:
+    """Per candidate, (ellipse, support, candidate) or None: support collected loosely and
+    refitted, then tightly and refitted (unless already complete), then checked.
+
+    Each step runs on all the candidates still alive at once.
+    """
+    results = [None] * len(candidates)
+    tol, ang = p["tolerance"], p["angle_tolerance"]
+    live = [(k, cand.ellipse) for k, cand in enumerate(candidates)]
+    for loose in (True, False):
+        scale = (2.0, 1.5) if loose else (1.0, 1.0)
+        supports = _supports(live, candidates, edges, scale[0] * tol, scale[1] * ang)
+        kept = []
+        for (k, ellipse), s in zip(live, supports):
+            if s.score < 0.5 * p["min_score"] or len(s.ids) < 6:
+                continue
+            if not loose and s.score >= COMPLETE_SCORE:
+                results[k] = (ellipse, s, candidates[k])
+            else:
+                kept.append((k, s))
+        live = _refitted(kept, edges, p)
+    for (k, ellipse), s in zip(live, _supports(live, candidates, edges, tol, ang)):
+        if s.score >= p["min_score"] and s.coverage >= p["min_coverage"] and len(s.ids) >= 6:
+            results[k] = (ellipse, s, candidates[k])
+    return results
 
 
-def _without_duplicates(found: list[tuple], max_iou: float) -> list[tuple]:
+def _supports(live, candidates, edges, tolerance, angle_tolerance):
+    return support_many([e for _, e in live], [candidates[k].polarity for k, _ in live], edges,
+                        tolerance, angle_tolerance)
+
+
+def _refitted(supported, edges: EdgeMap, p: dict) -> list:
+    """(index, ellipse) of the direct fits to the supporting points that are in the axis range."""
+    if not supported:
+        return []
+    fits = direct_fits(np.take(edges.points, np.concatenate([s.ids for _, s in supported]), axis=0),
+                       [len(s.ids) for _, s in supported], min_axis=p["min_axis"], max_axis=p["max_axis"],
+                       max_rms=None)
+    return [(k, f[0]) for (k, _), f in zip(supported, fits) if f is not None]
+
+
+def _without_duplicates(found: list[tuple], max_iou: float, n_points: int) -> list[tuple]:
     """Best first; drop one of the same polarity that overlaps a kept one by more than
-    ``max_iou`` or shares half of its supporting edge points with it."""
+    ``max_iou`` or shares half of its supporting edge points with it (of ``n_points`` edge points)."""
     found = sorted(found, key=lambda f: -f[1].score)
     kept = []
+    marks = np.zeros((len(found), n_points), dtype=bool)   # row k: the k-th kept one's support
     for ellipse, s, cand in found:
-        if not any(c.polarity == cand.polarity and _same(ellipse, s, e, t, max_iou) for e, t, c in kept):
+        shared = np.count_nonzero(marks[:len(kept), s.ids], axis=1) if kept else ()
+        if not any(c.polarity == cand.polarity and _same(ellipse, s, e, t, n, max_iou)
+                   for (e, t, c), n in zip(kept, shared)):
+            marks[len(kept), s.ids] = True
             kept.append((ellipse, s, cand))
     return kept
 
 
-def _same(first, first_support, second, second_support, max_iou) -> bool:
-    shared = np.intersect1d(first_support.ids, second_support.ids, assume_unique=True).size
+def _same(first, first_support, second, second_support, shared, max_iou) -> bool:
+    """Whether two detections are one: ``shared`` supporting points are half the smaller
+    support, or they are close and overlap by more than ``max_iou``."""
     if shared >= 0.5 * min(first_support.ids.size, second_support.ids.size):
         return True
     return _near(first, second) and first.iou(second) > max_iou
@@ -347,30 +380,54 @@ def _near(first: Ellipse, second: Ellipse) -> bool:
             and 0.5 < first.a / second.a < 2.0)
 
 
-def _final(ellipse: Ellipse, s, cand: Candidate, edges: EdgeMap, p: dict):
-    points = edges.points[s.ids]
-    method = p["fitter"]
-    if method == "auto":
-        method = "fitzgibbon" if s.coverage >= FULL_COVERAGE else "geometric"
-    try:
-        result = fit(_spread(points, p["max_fit_points"]), method, normalize=True)
-    except FitError:
-        return None
-    if result.ellipse is None or result.rms_orthogonal > p["max_rms"]:
-        return None
-    final = result.ellipse
+def _finals(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
+    """The detections: each found ellipse refitted to its supporting points (see
+    :func:`_final_fits`), then checked for support and contrast (all supports at once)."""
+    fitted = _final_fits(found, edges, p)
+    supports = support_many([f[0] for f in fitted], [f[4].polarity for f in fitted], edges,
+                            p["tolerance"], p["angle_tolerance"])
+    out = []
+    for (final, result, method, points, cand), s in zip(fitted, supports):
+        if s.score < p["min_score"]:
+            continue
+        contrast = _median(np.take(edges.magnitude, s.ids)) / edges.thresholds[1]
+        if contrast >= p["min_contrast"]:
+            out.append(Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
+                                 contrast=contrast, points=points, fit=result, method=method,
+                                 source=cand.source))
+    return out
+
+
+def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
+    """(ellipse, fit, method, points, candidate) of the final fits to the supporting points
+    that succeed, lie close enough to their points and stay in the axis range, in order.
+
+    The fits of one method run as one :func:`~visionfit.fit_many` batch.
+    """
+    methods = [p["fitter"] if p["fitter"] != "auto" else "fitzgibbon" if s.coverage >= FULL_COVERAGE
+               else "geometric" for _, s, _ in found]
+    points = [np.take(edges.points, s.ids, axis=0) for _, s, _ in found]
+    results = [None] * len(found)
+    for method in dict.fromkeys(methods):
+        members = [k for k, m in enumerate(methods) if m == method]
+        fits = fit_many([_spread(points[k], p["max_fit_points"]) for k in members], method, normalize=True)
+        for k, result in zip(members, fits):
+            results[k] = result
+    good = [k for k, r in enumerate(results) if r.ellipse is not None and not r.rms_orthogonal > p["max_rms"]]
+    finals = [results[k].ellipse for k in good]
     if p["correct_blur"]:
-        final = _blur_corrected(final, points, p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
-    if not in_axis_range(final, p["min_axis"], p["max_axis"]):
-        return None
-    s = support(final, cand.polarity, edges, p["tolerance"], p["angle_tolerance"])
-    if s.score < p["min_score"]:
-        return None
-    contrast = float(np.median(edges.magnitude[s.ids])) / edges.thresholds[1]
-    if contrast < p["min_contrast"]:
-        return None
-    return Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
-                     contrast=contrast, points=points, fit=result, method=method, source=cand.source)
+        finals = _blur_corrected(finals, [points[k] for k in good], p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
+    return [(final, results[k], methods[k], points[k], found[k][2]) for k, final in zip(good, finals)
+            if in_axis_range(final, p["min_axis"], p["max_axis"])]
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a short 1-D array, without its overhead."""
+    s = np.sort(values)
+    n = len(s)
+    if n == 0:
+        return math.nan
+    return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2)
 
 
 def _spread(points: np.ndarray, most: int) -> np.ndarray:
@@ -380,20 +437,30 @@ def _spread(points: np.ndarray, most: int) -> np.ndarray:
     return points[np.linspace(0, len(points) - 1, most).round().astype(np.intp)]
 
 
-def _blur_corrected(ellipse: Ellipse, points: np.ndarray, variance: float) -> Ellipse:
-    """Semi-axes grown so the ellipse's normal displacement best matches ``variance * k / 2``.
+def _blur_corrected(ellipses: list[Ellipse], point_sets: list[np.ndarray], variance: float) -> list[Ellipse]:
+    """Each ellipse with its semi-axes grown so that its normal displacement best matches
+    ``variance * k / 2`` at its points, all at once.
 
     At parameter t the normal displacement of the semi-axes' changes (da, db) is
     ``(b cos^2 t da + a sin^2 t db) / W`` and the curvature is ``a b / W^3``, with
     ``W = sqrt(a^2 sin^2 t + b^2 cos^2 t)``; (da, db) is their least-squares match
-    over the supporting points.
+    over the points (2x2 normal equations per ellipse).
     """
-    a, b = ellipse.semi_axes
-    local = ellipse.to_local(points)
-    t = np.arctan2(local[:, 1] / b, local[:, 0] / a)
+    if not ellipses:
+        return []
+    counts = np.array([len(pts) for pts in point_sets])
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    par = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
+    cx, cy, a, b, ca, sa = (np.repeat(par[:, j], counts) for j in range(6))
+    pts = np.concatenate(point_sets)
+    dx, dy = pts[:, 0] - cx, pts[:, 1] - cy
+    t = np.arctan2((sa * -dx + ca * dy) / b, (ca * dx + sa * dy) / a)
     c2, s2 = np.cos(t) ** 2, np.sin(t) ** 2
     w = np.sqrt(a * a * s2 + b * b * c2)
-    design = np.column_stack([b * c2 / w, a * s2 / w])
+    d1, d2 = b * c2 / w, a * s2 / w
     target = 0.5 * variance * a * b / w**3
-    (da, db), *_ = np.linalg.lstsq(design, target, rcond=None)
-    return Ellipse(ellipse.center, (a + da, b + db), ellipse.angle)
+    g11, g12, g22, r1, r2 = np.add.reduceat(np.column_stack([d1 * d1, d1 * d2, d2 * d2, d1 * target, d2 * target]),
+                                            start, axis=0).T
+    det = g11 * g22 - g12 * g12
+    da, db = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
+    return [Ellipse(e.center, (e.a + da[k], e.b + db[k]), e.angle) for k, e in enumerate(ellipses)]

@@ -85,9 +85,33 @@ def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO)
     texture floor), and :data:`MIN_HIGH_THRESHOLD` (for noiseless images).
     """
     sample = magnitude[::2, ::2]
-    p50, p85 = np.percentile(sample, [50, 85])
+    p50, p85 = percentiles(sample.ravel(), (50, 85))
     high = max(float(p85), 4.0 * float(p50), MIN_HIGH_THRESHOLD)
     return low_ratio * high, high
+
+
+def percentiles(values: np.ndarray, q) -> np.ndarray:
+    """``np.percentile(values, q)`` of a 1-D float array, bit for bit (linear interpolation),
+    with one partition and none of its general-purpose overhead.
+
+    Examples
+    --------
+    >>> v = np.array([4, 1, 3, 2, 10], np.float32)
+    >>> bool(np.all(percentiles(v, (50, 85)) == np.percentile(v, [50, 85])))
+    True
+    """
+    n = values.size
+    virtual = (n - 1) * np.true_divide(q, 100)
+    below = np.floor(virtual)
+    above = below + 1
+    at_end = virtual >= n - 1
+    below[at_end] = above[at_end] = -1
+    below, above = below.astype(np.intp), above.astype(np.intp)
+    part = np.partition(values, np.unique(np.concatenate([below, above]) % n))
+    a, b = part[below], part[above]
+    t = virtual - np.floor(virtual)
+    diff = b - a
+    return np.where(t >= 0.5, b - diff * (1 - t), a + diff * t)
 
 
 def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None,
@@ -119,8 +143,9 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     dx = np.clip(gx * _CANNY_SCALE, -32767, 32767).astype(np.int16)
     dy = np.clip(gy * _CANNY_SCALE, -32767, 32767).astype(np.int16)
     mask = cv2.Canny(dx, dy, low * _CANNY_SCALE, high * _CANNY_SCALE, L2gradient=True)
-    ys, xs = np.nonzero(mask)
-    return _refine(xs, ys, gx, gy, mag, (float(low), float(high)))
+    found = cv2.findNonZero(mask)   # raster order, as np.nonzero, and much faster
+    found = np.zeros((0, 2), np.intp) if found is None else found.reshape(-1, 2).astype(np.intp)
+    return _refine(found[:, 0], found[:, 1], gx, gy, mag, (float(low), float(high)))
 
 
 def _refine(xs, ys, gx, gy, mag, thresholds) -> EdgeMap:
@@ -150,11 +175,16 @@ def _refine(xs, ys, gx, gy, mag, thresholds) -> EdgeMap:
 
 
 def _nearest_point(index: np.ndarray) -> np.ndarray:
-    """For every pixel, the index of the edge point of the nearest edge pixel (-1 without edges)."""
-    edge = index >= 0
-    if not edge.any():
+    """For every pixel, the index of the edge point of the nearest edge pixel (-1 without edges).
+
+    ``index`` must number the edge pixels 0, 1, ... in raster order, as :func:`_refine` does.
+    """
+    free = index < 0
+    if free.all():
         return np.full(index.shape, -1, dtype=np.int32)
-    _, labels = cv2.distanceTransformWithLabels((~edge).astype(np.uint8), cv2.DIST_L2, 3,
+    _, labels = cv2.distanceTransformWithLabels(free.view(np.uint8), cv2.DIST_L2, 3,
                                                 labelType=cv2.DIST_LABEL_PIXEL)
-    # DIST_LABEL_PIXEL numbers the edge pixels from 1 in raster order, as np.flatnonzero does.
-    return index.ravel()[np.flatnonzero(edge.ravel())][labels - 1]
+    # DIST_LABEL_PIXEL numbers the edge pixels from 1 in raster order, and the edge points
+    # are numbered from 0 in raster order too (see _refine).
+    labels -= 1
+    return labels

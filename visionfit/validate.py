@@ -1,4 +1,4 @@
-"""Validation of an ellipse against the edge map.
+"""Validation of ellipses against the edge map.
 
 The ellipse is sampled at least once per pixel of arc length. A sample is
 *supported* when an edge point lies within ``tolerance`` pixels of it across the
@@ -11,7 +11,8 @@ at least ``min_run`` pixels of perimeter (gaps of up to ``GAP`` samples bridged)
 scattered texture edges that happen to touch an ellipse here and there do not
 make it an ellipse. Lookups go through the edge map's nearest-edge-point map
 (one probe per sample for tolerances up to a pixel, three along the normal
-beyond), vectorised over samples.
+beyond). :func:`support_many` validates many ellipses at once: the samples of
+all of them are one array, and every step is vectorised over it.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._arrays import unique_sorted
 from .edges import EdgeMap
 from .ellipse import Ellipse
 
@@ -48,22 +50,85 @@ class Support:
     weights: np.ndarray
 
 
-def _samples(ellipse: Ellipse):
-    """Sample parameters, points, outward unit normals and arc-length weights."""
-    a, b = ellipse.semi_axes
-    m = max(24, int(math.ceil(2 * math.pi * a)))
-    t = np.linspace(0.0, 2 * math.pi, m, endpoint=False)
-    c, s = np.cos(t), np.sin(t)
-    rot = ellipse._rotation()
-    pts = np.column_stack([a * c, b * s]) @ rot.T + np.asarray(ellipse.center)
-    normal = np.column_stack([b * c, a * s])
-    speed = np.hypot(normal[:, 0], normal[:, 1])
-    normal = (normal / speed[:, None]) @ rot.T
-    return t, pts, normal, speed
+@dataclass
+class _Samples:
+    """The samples of K ellipses in one array: ellipse k's are ``start[k]:start[k] + count[k]``;
+    sample j belongs to ellipse ``owner[j]`` and lies in sector ``sector[j]`` of it."""
+
+    count: np.ndarray
+    start: np.ndarray
+    owner: np.ndarray
+    sector: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    nx: np.ndarray
+    ny: np.ndarray
+    speed: np.ndarray
+
+    def neighbours(self) -> tuple[np.ndarray, np.ndarray]:
+        """For each sample, the index of the previous and of the next sample on its ellipse (cyclic)."""
+        j = np.arange(self.x.size)
+        previous, following = j - 1, j + 1
+        previous[self.start] += self.count
+        following[self.start + self.count - 1] -= self.count
+        return previous, following
+
+
+class _Tables:
+    """Rows cos t, sin t and the sector of t = 2 pi i / m (i < m) per sample count m, cached
+    up to ``budget`` samples in all (the same ellipse sizes recur while candidates are verified)."""
+
+    def __init__(self, budget: int):
+        self.tables: dict = {}
+        self.size = 0
+        self.budget = budget
+
+    def __call__(self, counts: list[int]) -> np.ndarray:
+        """The tables of the counts, one after another; the missing ones are made together."""
+        found = {m: self.tables.get(m) for m in dict.fromkeys(counts)}
+        missing = [m for m, table in found.items() if table is None]
+        if missing:
+            found.update(_make_tables(missing))
+            if self.size + sum(missing) > self.budget:
+                self.tables, self.size = {}, 0
+            self.tables.update((m, found[m]) for m in missing)
+            self.size += sum(missing)
+        return np.concatenate([found[m] for m in counts], axis=1)
+
+
+def _make_tables(counts: list[int]) -> dict:
+    sizes = np.array(counts)
+    begin = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    local = np.arange(int(sizes.sum())) - np.repeat(begin, sizes)
+    t = local * np.repeat(2 * math.pi / sizes, sizes)
+    rows = np.stack([np.cos(t), np.sin(t), (local * SECTORS) // np.repeat(sizes, sizes)])
+    return {m: rows[:, b:b + m].copy() for m, b in zip(counts, begin.tolist())}
+
+
+#: At most about 12 MB of cached sample tables.
+_tables = _Tables(budget=500_000)
+
+
+def _samples(ellipses) -> _Samples:
+    """Samples of the ellipses: parameters t = 2 pi i / m with ``m = max(24, ceil(2 pi a))``,
+    points, outward unit normals and speeds |dx/dt|."""
+    rows = [(e.center[0], e.center[1], e.semi_axes[0], e.semi_axes[1], math.cos(e.angle), math.sin(e.angle))
+            for e in ellipses]
+    counts = [max(24, math.ceil(2 * math.pi * r[2])) for r in rows]
+    count = np.array(counts)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    c, s, sector = _tables(counts)
+    cx, cy, a, b, ca, sa = np.repeat(np.array(rows), count, axis=0).T
+    u, v = a * c, b * s
+    nu, nv = b * c, a * s
+    speed = np.hypot(nu, nv)
+    nu, nv = nu / speed, nv / speed
+    return _Samples(count, start, np.repeat(np.arange(len(rows)), count), sector.astype(np.intp),
+                    u * ca - v * sa + cx, u * sa + v * ca + cy, nu * ca - nv * sa, nu * sa + nv * ca, speed)
 
 
 #: Probes per sample, as offsets along the ellipse normal in pixels, by tolerance.
-_PROBES = {1: np.array([0.0]), 2: np.array([-1.0, 0.0, 1.0])}
+_PROBES = {1: (0.0,), 2: (-1.0, 0.0, 1.0)}
 
 
 def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 1.0,
@@ -83,52 +148,87 @@ def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 
     >>> s.score > 0.95, s.coverage
     (True, 1.0)
     """
-    t, pts, normal, speed = _samples(ellipse)
+    return support_many([ellipse], [polarity], edges, tolerance, angle_tolerance, min_run)[0]
+
+
+def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
+                 angle_tolerance: float = math.radians(20.0), min_run: float = MIN_RUN) -> list[Support]:
+    """:func:`support` of each ellipse with its polarity, all at once (the same answers)."""
+    if len(ellipses) == 0:
+        return []
+    smp = _samples(ellipses)
+    eid, ok = _matches(smp, np.asarray(polarities), edges, tolerance, angle_tolerance)
+    supported = ok.any(axis=0)
+    supported &= _in_long_runs(smp, supported, min_run)
+    k = len(ellipses)
+    score = np.add.reduceat(smp.speed * supported, smp.start) / np.add.reduceat(smp.speed, smp.start)
+    coverage = _coverage(smp, supported, k)
+    n = max(len(edges), 1)
+    probe, sample = np.nonzero(ok & supported)
+    keys = unique_sorted(smp.owner[sample] * n + eid[probe, sample])
+    owner_of_key = keys // n
+    bounds = np.searchsorted(owner_of_key, np.arange(k + 1))
+    ids = keys - owner_of_key * n
+    first, last, cuts = smp.start.tolist(), (smp.start + smp.count).tolist(), bounds.tolist()
+    return [Support(score=sc, coverage=cov, ids=ids[cuts[j]:cuts[j + 1]], supported=supported[first[j]:last[j]],
+                    weights=smp.speed[first[j]:last[j]])
+            for j, (sc, cov) in enumerate(zip(score.tolist(), coverage.tolist()))]
+
+
+def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float, angle_tolerance: float):
+    """The edge point found at each probe of each sample, as (probe, sample) arrays, and
+    whether it supports the sample."""
     h, w = edges.shape
-    probes = _PROBES[1 if tolerance <= 1.0 else 2]
-    at = pts[:, None, :] + probes[None, :, None] * normal[:, None, :]
-    px = np.clip(np.rint(at[..., 0]).astype(np.intp), 0, w - 1)
-    py = np.clip(np.rint(at[..., 1]).astype(np.intp), 0, h - 1)
-    ids = edges.nearest[py, px]
-    row, col = np.nonzero(ids >= 0)
-    eid = ids[row, col]
-    delta = edges.points[eid] - pts[row]
-    n = normal[row]
-    across = np.abs(delta[:, 0] * n[:, 0] + delta[:, 1] * n[:, 1])
-    along = np.abs(delta[:, 0] * n[:, 1] - delta[:, 1] * n[:, 0])
-    cosine = np.sum(edges.normals[eid] * n, axis=1)
-    agree = (np.abs(cosine) if polarity == 0 else polarity * cosine) >= math.cos(angle_tolerance)
-    ok = (across <= tolerance) & (along <= 1.0) & agree
-    supported = np.zeros(len(t), dtype=bool)
-    supported[row[ok]] = True
-    supported &= _in_long_runs(supported, speed * (2 * math.pi / len(t)), min_run)
-    score = float(np.sum(speed[supported]) / np.sum(speed))
-    sector = (np.arange(len(t)) * SECTORS) // len(t)
-    hits = np.bincount(sector, weights=supported, minlength=SECTORS)
-    sizes = np.bincount(sector, minlength=SECTORS)
-    coverage = float(np.mean(hits >= np.maximum(1, sizes // 3)))
-    ids = np.unique(eid[ok & supported[row]])
-    return Support(score=score, coverage=coverage, ids=ids, supported=supported, weights=speed)
+    probes = np.array(_PROBES[1 if tolerance <= 1.0 else 2])[:, None]
+    shape = (len(probes), smp.x.size)
+    if len(edges) == 0:
+        return np.zeros(shape, dtype=np.intp), np.zeros(shape, dtype=bool)
+    col = np.clip(np.rint(smp.x + probes * smp.nx), 0, w - 1).astype(np.intp)
+    row = np.clip(np.rint(smp.y + probes * smp.ny), 0, h - 1).astype(np.intp)
+    eid = np.take(edges.nearest.ravel(), row * w + col)
+    found = np.take(edges.points, eid, axis=0)
+    dx, dy = found[..., 0] - smp.x, found[..., 1] - smp.y
+    normals = np.take(edges.normals, eid, axis=0)
+    cosine = normals[..., 0] * smp.nx + normals[..., 1] * smp.ny
+    pol = np.repeat(polarity, smp.count)
+    facing = np.where(pol == 0, np.abs(cosine), pol * cosine) if (polarity == 0).any() else pol * cosine
+    near = (np.abs(dx * smp.nx + dy * smp.ny) <= tolerance) & (np.abs(dx * smp.ny - dy * smp.nx) <= 1.0)
+    return eid, near & (facing >= math.cos(angle_tolerance))
 
 
-def _in_long_runs(supported: np.ndarray, lengths: np.ndarray, min_run: float) -> np.ndarray:
-    """Samples in cyclic runs of support (gaps up to GAP bridged) at least min_run long."""
-    if supported.all() or not supported.any():
-        return supported.copy()
-    before = np.zeros_like(supported)
-    after = np.zeros_like(supported)
-    for k in range(1, GAP + 1):
-        before |= np.roll(supported, k)
-        after |= np.roll(supported, -k)
+def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
+    """Fraction of each ellipse's sectors in which at least a third of the samples are supported."""
+    key = smp.owner * SECTORS + smp.sector
+    hits = np.bincount(key, weights=supported, minlength=k * SECTORS).reshape(k, SECTORS)
+    sizes = np.bincount(key, minlength=k * SECTORS).reshape(k, SECTORS)
+    return np.mean(hits >= np.maximum(1, sizes // 3), axis=1)
+
+
+def _in_long_runs(smp: _Samples, supported: np.ndarray, min_run: float) -> np.ndarray:
+    """Samples in cyclic runs of support (gaps up to GAP bridged) at least min_run long.
+
+    Runs are labelled by their first sample; the run that wraps round the end of an
+    ellipse's samples also takes the samples at its beginning.
+    """
+    previous, following = smp.neighbours()
+    back, ahead = previous, following
+    before, after = supported[back], supported[ahead]
+    for _ in range(GAP - 1):
+        back, ahead = previous[back], following[ahead]
+        before |= supported[back]
+        after |= supported[ahead]
     bridged = supported | (before & after)
-    if bridged.all():
-        return supported.copy()
-    start = int(np.flatnonzero(~bridged)[0])
-    rolled = np.roll(bridged, -start)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], rolled.view(np.int8), [0]])))
-    starts, ends = edges[::2], edges[1::2]
-    cumulative = np.concatenate([[0.0], np.cumsum(np.roll(lengths, -start))])
-    long_run = cumulative[ends] - cumulative[starts] >= min_run
-    run_of = np.cumsum(np.isin(np.arange(len(rolled)), starts)) - 1
-    keep = rolled & long_run[np.maximum(run_of, 0)]
-    return np.roll(keep, start)
+    first = bridged & ~bridged[previous]
+    # an ellipse with no unbridged sample has no run start: all its support counts
+    all_round = np.repeat(~np.logical_or.reduceat(~bridged, smp.start), smp.count)
+    label = np.cumsum(first)
+    end = smp.start + smp.count - 1
+    previous_count = np.repeat(np.concatenate([[0], label[end[:-1]]]), smp.count)
+    wrapped = bridged & (label == previous_count)
+    label = np.where(wrapped, np.repeat(label[end], smp.count), label) - 1
+    in_run = bridged & ~all_round
+    lengths = smp.speed * np.repeat(2 * math.pi / smp.count, smp.count)
+    run_length = np.bincount(label[in_run], weights=lengths[in_run], minlength=int(first.sum()))
+    long_run = np.zeros(supported.size, dtype=bool)
+    long_run[in_run] = run_length[label[in_run]] >= min_run
+    return long_run | all_round
