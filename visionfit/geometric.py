@@ -92,28 +92,26 @@ def tall_qr_r(A: np.ndarray) -> np.ndarray:
     return np.linalg.qr(np.vstack(parts), mode="r")
 
 
-def step_factor(G: np.ndarray, blocks) -> np.ndarray:
-    """Triangular R with ``R^T R = G = A^T A`` for the reduced step problem ``A = [J | r]``,
-    A the row blocks stacked (``blocks()`` builds them).
+def solve_step(G: np.ndarray, blocks) -> np.ndarray:
+    """dp minimising ``||A [dp; 1]||`` for the reduced step problem ``A = [J | r]``, A the
+    row blocks stacked (``blocks()`` builds them) and ``G = A^T A``.
 
-    The Cholesky factor of the 6x6 cross-product matrix G when its 5x5 part is
-    well conditioned (diagonal ratio below ``_CHOLESKY_COND``: its relative
-    error is then below about eps * 1e8, ample for a step that is accepted
-    on the exact cost); Householder QR (:func:`tall_qr_r`) otherwise, so
-    nearly singular problems (ellipses running off to infinity) keep QR's accuracy.
+    From the normal equations of G when the Cholesky factor of its 5x5 part
+    is well conditioned (diagonal ratio below ``_CHOLESKY_COND``: the step's
+    relative error is then below about eps * 1e8, ample for a step that is
+    accepted on the exact cost); from the Householder QR factor of A
+    (:func:`tall_qr_r`) otherwise, so nearly singular problems (ellipses
+    running off to infinity) keep QR's accuracy.
     """
+    H, g = G[:5, :5], G[:5, 5]
     try:
-        L = np.linalg.cholesky(G[:5, :5])
+        d = np.abs(np.diagonal(np.linalg.cholesky(H)))
     except np.linalg.LinAlgError:
-        return tall_qr_r(np.vstack(blocks()))
-    d = np.abs(np.diag(L))
-    if not d.min() > d.max() / _CHOLESKY_COND:
-        return tall_qr_r(np.vstack(blocks()))
-    R = np.zeros((6, 6))
-    R[:5, :5] = L.T
-    R[:5, 5] = np.linalg.solve(L, G[:5, 5])
-    R[5, 5] = math.sqrt(max(G[5, 5] - float(R[:5, 5] @ R[:5, 5]), 0.0))
-    return R
+        d = None
+    if d is not None and d.min() > d.max() / _CHOLESKY_COND:
+        return np.linalg.solve(H, -g)
+    R = tall_qr_r(np.vstack(blocks()))
+    return np.linalg.lstsq(R[:5, :5], -R[:5, 5], rcond=None)[0]
 
 
 def _step(points, p, t, lam, evaluated):
@@ -129,7 +127,7 @@ def _step(points, p, t, lam, evaluated):
     of the frame residual ``r = Q^T (x - z) - (a cos t, b sin t)``, l its
     ``Q^T (x - z)``, and ``j = (a sin t, -b cos t)``), with the Marquardt
     damping rows of p, form the reduced least-squares problem for dp, solved
-    through their triangular factor (:func:`step_factor`). Returns (dp, dt, predicted cost of the linear
+    by :func:`solve_step`. Returns (dp, dt, predicted cost of the linear
     model, gradient).
     """
     _, _, a, b, alpha = p
@@ -163,7 +161,7 @@ def _step(points, p, t, lam, evaluated):
     if lam > 0:
         col = np.sqrt([n, n, float(ct @ ct), float(st @ st), float(l0 @ l0 + l1 @ l1)])
         G = GA + w * GT
-        G[np.arange(5), np.arange(5)] += lam * col**2
+        G.ravel()[0:29:7] += lam * col**2          # the 5x5 block's diagonal
 
     def blocks():
         out = [A.T]
@@ -171,12 +169,10 @@ def _step(points, p, t, lam, evaluated):
             out += [T.T * math.sqrt(w), np.column_stack([np.diag(math.sqrt(lam) * col), np.zeros(5)])]
         return out
 
-    R = step_factor(G, blocks)
-    dp = np.linalg.lstsq(R[:5, :5], -R[:5, 5], rcond=None)[0]
-    full = np.append(dp, 1.0)
-    tangential = full @ T
+    dp = solve_step(G, blocks)
+    tangential = dp @ T[:5] + T[5]
     dt = -tangential / (jn * (1 + lam))
-    normal = full @ A
+    normal = dp @ A[:5] + A[5]
     predicted = float(normal @ normal) + float(tangential @ tangential) * w**2
     grad = np.concatenate([GA[:5, 5] + GT[:5, 5], T[5] * jn])
     return dp, dt, predicted, grad
@@ -213,7 +209,7 @@ def _feet(points, p, t0=None):
     if t0 is not None:
         t, done, ct, st = _foot_newton(local, a, b, np.array(t0, dtype=float))
         todo = ~done
-    if np.any(todo):
+    if todo.any():
         foot = foot_points_local(local[todo], abs(a), abs(b))
         t[todo] = np.arctan2(foot[:, 1] / b, foot[:, 0] / a)
         ct[todo], st[todo] = np.cos(t[todo]), np.sin(t[todo])
@@ -221,6 +217,9 @@ def _feet(points, p, t0=None):
 
 
 _FOOT_NEWTON_STEPS = 8
+
+#: Below this many points, compacting the unconverged ones costs more than it saves.
+_FOOT_COMPACT = 2048
 
 
 def _foot_newton(local, a, b, t):
@@ -232,7 +231,8 @@ def _foot_newton(local, a, b, t):
     not point downhill falls back to Newton's.
     """
     u1, u2 = local[:, 0] * a, local[:, 1] * b
-    gap = np.broadcast_to(a * a - b * b, u1.shape)
+    gap = a * a - b * b
+    per_point = np.ndim(gap) > 0
     tol = 1e-13 * (np.abs(u1) + np.abs(u2) + np.abs(gap))
     t = np.array(t, dtype=float)
     good = np.zeros(len(t), bool)
@@ -245,17 +245,18 @@ def _foot_newton(local, a, b, t):
         f = u1 * s - u2 * c - gap * sc
         df = u1 * c + u2 * s - gap * (c * c - s * s)
         converged = (np.abs(f) <= tol) & (df > 0)
-        if np.all(converged):
+        if converged.all():
             break
         ddf = u2 * c - u1 * s + 4 * gap * sc
         den = 2 * df * df - f * ddf
         step = np.where((df > 0) & (den > 0), 2 * f * df / den, f / np.where(df > 0, df, np.inf))
         step[converged] = 0.0
         left = ~converged
-        if 2 * np.count_nonzero(left) < len(tt):
+        if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(left) < len(tt):
             _record(active[converged], tt[converged], c[converged], s[converged], (u1 * c > 0)[converged]
                     & (u2 * s > 0)[converged], t, cos_t, sin_t, good)
-            active, u1, u2, gap, tol = active[left], u1[left], u2[left], gap[left], tol[left]
+            active, u1, u2, tol = active[left], u1[left], u2[left], tol[left]
+            gap = gap[left] if per_point else gap
             tt, c, s, converged = tt[left] - step[left], c[left], s[left], converged[left]
         else:
             tt = tt - step
