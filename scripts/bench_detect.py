@@ -234,7 +234,26 @@ def table(title, tallies, families=True):
         if families:
             cells += "".join(f" {by_family[fam].row()[2]:.3f} |" for fam in FAMILIES)
         lines.append(cells)
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n" + speed_note(tallies)
+
+
+PEER = "EdgeDrawing.detectEllipses"
+
+
+def speed_note(tallies) -> str:
+    """Each visionfit row's time against EdgeDrawing's, image by image (the same images, timed
+    in turn): the ratio of the median times and the median of the per-image ratios."""
+    if PEER not in tallies:
+        return ""
+    peer = overall(tallies[PEER]).times
+    notes = []
+    for name, by_family in tallies.items():
+        if name.startswith("visionfit"):
+            own = overall(by_family).times
+            ratios = [a / b for a, b in zip(own, peer) if b > 0]
+            notes.append(f"{name} {statistics.median(own) / statistics.median(peer):.2f}x "
+                         f"(per image: {statistics.median(ratios):.2f}x)")
+    return f"\nTime against {PEER}: " + "; ".join(notes) + ".\n"
 
 
 def main(argv=None):
