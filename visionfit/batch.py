@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 
-from .conic import DEGENERATE_TOL, PARABOLA_TOL, Conic
+from .conic import Conic
+from .conic_stack import central_geometry_stack, classify_stack
 from .ellipse import Ellipse, _closest_on_canonical
 from .errors import FitError
 from .geometric import _foot_newton
@@ -384,67 +385,7 @@ class StackedFitResult(FitResult):
             return self._ellipse
 
 
-# --- classification, geometry and residuals of stacks (mirroring visionfit.conic) -----------
-
-def classify_stack(a) -> np.ndarray:
-    """:func:`visionfit.conic.classify` for unit-norm coefficient rows."""
-    A, B, C, D, E, F = a.T
-    quad = A * A + B * B / 2 + C * C
-    b, d, e = B / 2, D / 2, E / 2
-    det = A * (C * F - e * e) - b * (b * F - e * d) + d * (b * e - C * d)
-    disc = B * B - 4 * A * C
-    with np.errstate(divide="ignore", invalid="ignore"):
-        f0 = _central_constant(a)
-    kinds = np.where(disc > 0, "hyperbola", np.where(f0 * (A + C) < 0, "ellipse", "degenerate"))
-    kinds = np.where((quad == 0) | (np.abs(disc) <= PARABOLA_TOL * quad), "parabola", kinds)
-    return np.where(np.abs(det) <= DEGENERATE_TOL, "degenerate", kinds)
-
-
-def _center(a):
-    A, B, C, D, E, _ = a.T
-    den = 4 * A * C - B * B
-    return np.column_stack([(B * E - 2 * C * D) / den, (B * D - 2 * A * E) / den])
-
-
-def _central_constant(a):
-    center = _center(a)
-    return a[:, 5] + (a[:, 3] * center[:, 0] + a[:, 4] * center[:, 1]) / 2
-
-
-def _wrap(angle):
-    w = np.fmod(angle, math.pi)
-    w = np.where(w < 0, w + math.pi, w)
-    return np.where(w >= math.pi, 0.0, w)
-
-
-def central_geometry_stack(a, kinds):
-    """Centre, semi-axes and angle (the reference frame) of each central conic; NaN otherwise."""
-    central = (kinds == "ellipse") | (kinds == "hyperbola")
-    a = np.where(central[:, None], a, np.array([1.0, 0, 1, 0, 0, -1]))
-    A, B, C = a[:, 0], a[:, 1], a[:, 2]
-    center, f0 = _center(a), _central_constant(a)
-    alpha = 0.5 * np.arctan2(B, A - C)
-    r = np.hypot(A - C, B)
-    det2 = A * C - B * B / 4
-    with np.errstate(divide="ignore", invalid="ignore"):
-        plus = A + C >= 0
-        a1 = np.where(plus, (A + C + r) / 2, 0.0)
-        c1 = np.where(plus, np.where(a1 != 0, det2 / a1, 0.0), (A + C - r) / 2)
-        a1 = np.where(plus, a1, np.where(c1 != 0, det2 / c1, 0.0))
-        s1, s2 = -f0 / a1, -f0 / c1
-        ell = kinds == "ellipse"
-        e1, e2 = np.sqrt(np.where(ell, s1, 1.0)), np.sqrt(np.where(ell, s2, 1.0))
-        h_first = s1 > 0
-        h1 = np.sqrt(np.abs(np.where(h_first, s1, s2)))
-        h2 = np.sqrt(np.abs(np.where(h_first, s2, s1)))
-    major_first = np.where(ell, e1 >= e2, h_first)
-    axes = np.where(ell[:, None], np.column_stack([np.maximum(e1, e2), np.minimum(e1, e2)]),
-                    np.column_stack([h1, h2]))
-    angle = _wrap(np.where(major_first, alpha, alpha + math.pi / 2))
-    nan = ~central
-    center[nan], axes[nan] = np.nan, np.nan
-    return center, axes, np.where(nan, np.nan, angle)
-
+# --- residuals of stacks -------------------------------------------------------------------
 
 def _deferred_residuals(Q, mask, n, kinds, center, axes, angle):
     """A function computing :func:`_rms_orthogonal` of the stack when first called."""

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .conic import DEGENERATE_TOL, PARABOLA_TOL
+from .conic_stack import ellipse_geometry_stack
 from .ellipse import Ellipse
 
 _CONSTRAINT_INV = np.array([[0.0, 0.0, 0.5], [0.0, -1.0, 0.0], [0.5, 0.0, 0.0]])
@@ -80,9 +80,9 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     q = centred / np.repeat(np.where(scale > 0, scale, 1.0), counts)[:, None]
     coeffs, ok = _solve(_moments(q, start), counts)
     ok &= scale > 0
-    cx, cy, a, b, angle, is_ellipse = _geometry(coeffs)
-    cx, cy = centroid[:, 0] + scale * cx, centroid[:, 1] + scale * cy
-    a, b = a * scale, b * scale
+    center, axes, angle, is_ellipse = ellipse_geometry_stack(coeffs)
+    cx, cy = centroid[:, 0] + scale * center[:, 0], centroid[:, 1] + scale * center[:, 1]
+    a, b = axes[:, 0] * scale, axes[:, 1] * scale
     with np.errstate(invalid="ignore"):
         ok &= is_ellipse & np.isfinite(cx) & np.isfinite(cy) & np.isfinite(a) & (b > 0)
         ok &= (b >= min_axis) & (a <= max_axis)
@@ -148,37 +148,3 @@ def _sampson_squares(c: np.ndarray, q: np.ndarray) -> np.ndarray:
     value = A * x * x + B * x * y + C * y * y + D * x + E * y + F
     gx, gy = 2 * A * x + B * y + D, B * x + 2 * C * y + E
     return value * value / np.maximum(gx * gx + gy * gy, 1e-300)
-
-
-def _geometry(coeffs: np.ndarray):
-    """Centre (x, y), semi-axes (a >= b), angle in [0, pi) and whether each conic is an ellipse,
-    from its unit-norm coefficients (as :func:`visionfit.conic.classify` and the conic's geometry)."""
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        a = coeffs / np.linalg.norm(coeffs, axis=1)[:, None]
-        A, B, C, D, E, F = a.T
-        quad = A * A + B * B / 2 + C * C
-        disc = B * B - 4 * A * C
-        det = A * (C * F - E * E / 4) - B / 2 * (B / 2 * F - E * D / 4) + D / 2 * (B / 2 * E / 2 - C * D / 2)
-        den = 4 * A * C - B * B
-        cx, cy = (B * E - 2 * C * D) / den, (B * D - 2 * A * E) / den
-        f0 = F + (D * cx + E * cy) / 2
-        is_ellipse = (np.abs(det) > DEGENERATE_TOL) & (quad > 0) & (np.abs(disc) > PARABOLA_TOL * quad) \
-            & (disc < 0) & (f0 * (A + C) < 0)
-        alpha = 0.5 * np.arctan2(B, A - C)
-        r = np.hypot(A - C, B)
-        det2 = A * C - B * B / 4
-        positive = A + C >= 0
-        big = np.where(positive, (A + C + r) / 2, (A + C - r) / 2)
-        other = np.where(big != 0, det2 / big, 0.0)
-        a1, c1 = np.where(positive, big, other), np.where(positive, other, big)
-        ax1, ax2 = np.sqrt(-f0 / a1), np.sqrt(-f0 / c1)
-    first = ax1 >= ax2
-    angle = _wrap(np.where(first, alpha, alpha + math.pi / 2))
-    return cx, cy, np.where(first, ax1, ax2), np.where(first, ax2, ax1), angle, is_ellipse
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    """Angles modulo pi, in [0, pi) (as :func:`visionfit.conic.wrap_angle`)."""
-    w = np.fmod(angle, math.pi)
-    w = np.where(w < 0, w + math.pi, w)
-    return np.where(w >= math.pi, 0.0, w)
