@@ -71,3 +71,17 @@ def test_options_are_checked(method):
     with pytest.raises(FitError, match="init"):
         visionfit.fit(pts, method, init="nope")
     assert visionfit.fit(pts, method, init="fitzgibbon").details["init"] == "fitzgibbon"
+
+
+@pytest.mark.parametrize("method", ["geometric", "sampson", "jeffreys"])
+def test_start_from_a_given_ellipse(method):
+    """A given starting ellipse leads to the same minimum as the default algebraic start."""
+    rng = np.random.default_rng(5)
+    t = np.linspace(0.3, 3.5, 60)
+    pts = TRUE.point_at(t) + rng.normal(0, 0.3, (60, 2))
+    default = visionfit.fit(pts, method)
+    rough = visionfit.Ellipse(np.add(TRUE.center, 2.0), (TRUE.a * 0.9, TRUE.b * 1.1), TRUE.angle + 0.1)
+    given = visionfit.fit(pts, method, init=rough)
+    assert given.details["init"] == "given" and given.converged
+    np.testing.assert_allclose(given.ellipse.center, default.ellipse.center, atol=1e-5)
+    np.testing.assert_allclose(given.ellipse.semi_axes, default.ellipse.semi_axes, atol=1e-5)

@@ -27,8 +27,8 @@ from .conic import Conic
 from .direct import direct_fits
 from .edges import DEFAULT_SIGMA, EdgeMap, detect_edges
 from .ellipse import Ellipse
-from .errors import ParameterError
-from .fitting import METHODS, FitResult
+from .errors import FitError, ParameterError
+from .fitting import METHODS, FitResult, fit
 from .imageio import to_gray
 from .validate import support_many
 
@@ -402,7 +402,8 @@ def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
     """(ellipse, fit, method, points, candidate) of the final fits to the supporting points
     that succeed, lie close enough to their points and stay in the axis range, in order.
 
-    The fits of one method run as one :func:`~visionfit.fit_many` batch.
+    The closed-form fits of one method run as one :func:`~visionfit.fit_many` batch; the
+    geometric fits start from the verified ellipse.
     """
     methods = [p["fitter"] if p["fitter"] != "auto" else "fitzgibbon" if s.coverage >= FULL_COVERAGE
                else "geometric" for _, s, _ in found]
@@ -410,15 +411,27 @@ def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
     results = [None] * len(found)
     for method in dict.fromkeys(methods):
         members = [k for k, m in enumerate(methods) if m == method]
-        fits = fit_many([_spread(points[k], p["max_fit_points"]) for k in members], method, normalize=True)
+        sets = [_spread(points[k], p["max_fit_points"]) for k in members]
+        if method == "geometric":      # from the verified ellipse, not from a new algebraic fit
+            fits = [_fit_or_none(pts, method, init=found[k][0]) for k, pts in zip(members, sets)]
+        else:
+            fits = fit_many(sets, method, normalize=True)
         for k, result in zip(members, fits):
             results[k] = result
-    good = [k for k, r in enumerate(results) if r.ellipse is not None and not r.rms_orthogonal > p["max_rms"]]
+    good = [k for k, r in enumerate(results) if r is not None and r.ellipse is not None
+            and not r.rms_orthogonal > p["max_rms"]]
     finals = [results[k].ellipse for k in good]
     if p["correct_blur"]:
         finals = _blur_corrected(finals, [points[k] for k in good], p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
     return [(final, results[k], methods[k], points[k], found[k][2]) for k, final in zip(good, finals)
             if in_axis_range(final, p["min_axis"], p["max_axis"])]
+
+
+def _fit_or_none(points, method, **options):
+    try:
+        return fit(points, method, normalize=True, **options)
+    except FitError:
+        return None
 
 
 def _median(values: np.ndarray) -> float:

@@ -253,14 +253,18 @@ def _result(method, pts, conic, normalized, ellipse=None, rms_orthogonal=None, *
 
 
 def _start_ellipse(method, pts, centroid, radius, init, normalize) -> tuple[Ellipse, str]:
-    """The starting ellipse and the method that gave it (init None: hyper, else fitzgibbon)."""
+    """The starting ellipse and the method that gave it (init None: hyper, else fitzgibbon;
+    an Ellipse: that ellipse, "given")."""
+    if isinstance(init, Ellipse):
+        return init, "given"
     if init is None:
         for name in ("hyper", "fitzgibbon"):
             start = _algebraic_fit(pts, name, True, centroid, radius)
             if start.kind == "ellipse":
                 return start.to_ellipse(), name
     if init not in CLOSED_FORM_FITTERS:
-        raise FitError(f"{method}: init must be one of {sorted(CLOSED_FORM_FITTERS)}, got {init!r}")
+        raise FitError(f"{method}: init must be an Ellipse or one of {sorted(CLOSED_FORM_FITTERS)}, "
+                       f"got {init!r}")
     start = _algebraic_fit(pts, init, normalize, centroid, radius)
     if start.kind != "ellipse":
         raise FitError(f"{method}: the initial {init} fit is a {start.kind}, not an ellipse; "
@@ -344,8 +348,8 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         fit (default True there, False elsewhere).
     **options
         For ``"geometric"``: ``init`` (closed-form method for the start, default
-        "fitzgibbon"), ``solver`` ("lm" or "gn"), ``xtol``, ``ftol``, ``max_iter``,
-        ``max_axis_ratio``. For ``"sampson"``: the same but ``solver``; ``init``
+        "fitzgibbon", or an :class:`Ellipse` to start from), ``solver`` ("lm" or
+        "gn"), ``xtol``, ``ftol``, ``max_iter``, ``max_axis_ratio``. For ``"sampson"``: the same but ``solver``; ``init``
         defaults to hyper, falling back to fitzgibbon. For ``"jeffreys"``: ``init``
         (for its sampson start), ``xtol``, ``max_iter``, ``sigma`` (noise level;
         default estimated from the start's residuals).
