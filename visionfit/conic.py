@@ -175,8 +175,9 @@ class Conic:
     def _reference_coefficients(self) -> np.ndarray:
         """Unit-norm coefficients in the reference frame ``q = (p - origin) / scale``."""
         if self._reference is None:
-            Hinv = np.linalg.inv(similarity_matrix(self.origin, self.scale))
-            a = coefficients_from_matrix(Hinv.T @ self.matrix @ Hinv)
+            (ox, oy), k = self.origin, self.scale
+            to_caller = np.array([[k, 0.0, ox], [0.0, k, oy], [0.0, 0.0, 1.0]])   # p = k q + origin
+            a = coefficients_from_matrix(to_caller.T @ self.matrix @ to_caller)
             self._reference = a / np.linalg.norm(a)
         return self._reference
 

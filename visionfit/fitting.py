@@ -10,7 +10,7 @@ import numpy as np
 
 from .algebraic import ALGEBRAIC_FITTERS, design_matrix
 from .conic import Conic
-from .ellipse import Ellipse
+from .ellipse import Ellipse, foot_points_local
 from .errors import ConicError, FitError
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
@@ -229,10 +229,13 @@ def _rms_algebraic(pts, conic) -> float:
     return float(np.sqrt(np.mean((design_matrix(pts) @ a) ** 2)))
 
 
-def _rms_orthogonal(pts, conic) -> float:
+def _rms_orthogonal(pts, conic, ellipse=None) -> float:
     kind = conic.kind
     if kind == "ellipse":
-        return float(np.sqrt(np.mean(conic.to_ellipse().distance(pts) ** 2)))
+        ellipse = conic.to_ellipse() if ellipse is None else ellipse
+        local = ellipse.to_local(pts)
+        foot = foot_points_local(local, *ellipse.semi_axes)
+        return float(np.sqrt(np.mean((local[:, 0] - foot[:, 0]) ** 2 + (local[:, 1] - foot[:, 1]) ** 2)))
     if kind == "hyperbola":
         from .hyperbola import hyperbola_distance
 
@@ -246,7 +249,7 @@ def _result(method, pts, conic, normalized, ellipse=None, rms_orthogonal=None, *
     if ellipse is None and kind == "ellipse":
         ellipse = conic.to_ellipse()
     if rms_orthogonal is None:
-        rms_orthogonal = _rms_orthogonal(pts, conic)
+        rms_orthogonal = _rms_orthogonal(pts, conic, ellipse)
     return FitResult(method=method, conic=conic, kind=kind, ellipse=ellipse,
                      rms_algebraic=_rms_algebraic(pts, conic), rms_orthogonal=rms_orthogonal,
                      n_points=len(pts), normalized=normalized, **extra)
