@@ -142,3 +142,24 @@ def test_batch_results_are_read_only_and_copy_to_plain_results():
             assert (twin.ellipse, twin.kind, twin.rms_orthogonal, twin.rms_algebraic, twin.n_points) == \
                 (r.ellipse, r.kind, r.rms_orthogonal, r.rms_algebraic, r.n_points)
             assert twin.to_dict() == r.to_dict()
+
+
+def test_equal_size_sets_match_fit_one_by_one():
+    """Equal-size sets are fitted as views of one concatenation (the common case of many
+    contours resampled to one length); a bad set among them is still reported alone."""
+    rng = np.random.default_rng(11)
+    sets = []
+    for _ in range(300):
+        e = Ellipse(rng.uniform(-50, 50, 2), rng.uniform(10, 100, 2), rng.uniform(0, math.pi))
+        t0 = rng.uniform(0, 2 * math.pi)
+        sets.append(e.point_at(np.linspace(t0, t0 + rng.uniform(2, 6), 50)) + rng.normal(0, 0.5, (50, 2)))
+    sets[123] = np.full((50, 2), np.nan)
+    for method in ("fitzgibbon", "hyper"):
+        for k, r in enumerate(fit_many(sets, method)):
+            if k == 123:
+                assert r.status == "error"
+                continue
+            single = fit(sets[k], method)
+            np.testing.assert_allclose(r.ellipse.center, single.ellipse.center, atol=1e-7 * single.ellipse.a)
+            np.testing.assert_allclose(r.ellipse.semi_axes, single.ellipse.semi_axes, atol=1e-7 * single.ellipse.a)
+            assert r.rms_orthogonal == pytest.approx(single.rms_orthogonal, rel=1e-7)
