@@ -282,10 +282,11 @@ def _wrap_results(method, normalized, caller, ref, centroid, radius, n, kinds, c
 
 
 class _SolvedStack:
-    """The arrays of one solved stack, shared by its results."""
+    """The arrays of one solved stack, shared by its results, and the conics and ellipses
+    built from them so far."""
 
     __slots__ = ("method", "normalized", "caller", "ref", "origins", "radius", "n", "kinds", "center",
-                 "axes", "angle", "rms_alg", "_residuals", "_rows", "_is_ellipse")
+                 "axes", "angle", "rms_alg", "_residuals", "_conics", "_ellipses")
 
     def __init__(self, method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
                  angle, rms_alg, residuals):
@@ -293,7 +294,7 @@ class _SolvedStack:
         self.origins, self.radius, self.n, self.kinds = centroid, radius, n, kinds
         self.center, self.axes, self.angle, self.rms_alg = center, axes, angle, rms_alg
         self._residuals = residuals
-        self._rows = self._is_ellipse = None
+        self._conics = self._ellipses = None
 
     def residual(self, k) -> float:
         if callable(self._residuals):
@@ -301,30 +302,35 @@ class _SolvedStack:
         return float(self._residuals[k])
 
     def conic(self, k) -> Conic:
-        x, y = self.origins[k]
-        return Conic._trusted(self.caller[k], (float(x), float(y)), float(self.radius[k]), self.ref[k])
+        if self._conics is None:
+            self._conics = [None] * len(self.n)
+        conic = self._conics[k]
+        if conic is None:
+            x, y = self.origins[k]
+            conic = Conic._trusted(self.caller[k], (float(x), float(y)), float(self.radius[k]), self.ref[k])
+            self._conics[k] = conic
+        return conic
 
     def ellipse(self, k) -> Ellipse | None:
-        if self._rows is None:
-            self._rows = np.column_stack([self.center, self.axes, self.angle]).tolist()
-            self._is_ellipse = (self.kinds == "ellipse").tolist()
-        if not self._is_ellipse[k]:
-            return None
-        x, y, a, b, angle = self._rows[k]
-        return Ellipse._trusted((x, y), (a, b), angle)
+        if self._ellipses is None:       # all at once: one conversion of the arrays to floats
+            rows = np.column_stack([self.center, self.axes, self.angle]).tolist()
+            trusted = Ellipse._trusted
+            self._ellipses = [trusted((x, y), (a, b), angle) if ell else None
+                              for (x, y, a, b, angle), ell in zip(rows, (self.kinds == "ellipse").tolist())]
+        return self._ellipses[k]
 
 
 class StackedFitResult(FitResult):
     """A :class:`~visionfit.FitResult` of :func:`fit_many`'s vectorised path.
 
-    It reads its values from the arrays its stack was solved in, and builds its
-    ``conic`` and ``ellipse`` when they are first read; ``rms_orthogonal`` of
-    the whole stack is computed, vectorised, when the first one is read. It is
+    It reads its values from the arrays its stack was solved in. Its ``conic``
+    is built when first read; the ``ellipse`` and ``rms_orthogonal`` of the
+    whole stack are computed together when the first one is read. It is
     read-only (copies and pickles are plain FitResults) and otherwise behaves
     as the FitResult that :func:`visionfit.fit` returns for the same points.
     """
 
-    __slots__ = ("_stack", "_k", "_conic", "_ellipse", "_details")
+    __slots__ = ("_stack", "_k", "_details")
 
     converged = True
     status = "solved"
@@ -370,19 +376,11 @@ class StackedFitResult(FitResult):
 
     @property
     def conic(self) -> Conic:
-        try:
-            return self._conic
-        except AttributeError:
-            self._conic = self._stack.conic(self._k)
-            return self._conic
+        return self._stack.conic(self._k)
 
     @property
     def ellipse(self) -> Ellipse | None:
-        try:
-            return self._ellipse
-        except AttributeError:
-            self._ellipse = self._stack.ellipse(self._k)
-            return self._ellipse
+        return self._stack.ellipse(self._k)
 
 
 # --- residuals of stacks -------------------------------------------------------------------
