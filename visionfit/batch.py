@@ -78,9 +78,10 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     (exact or nearly exact points, near-degenerate sets), and any set a
     vectorised check cannot clear, are fitted by :func:`fit` itself. The
     results of the vectorised path are :class:`StackedFitResult` objects:
-    read-only FitResults whose conic and ellipse are built when first read
-    (with residuals=True a stack keeps its points, for the residuals, as long
-    as one of its results is alive).
+    read-only FitResults whose conic is built when first read, and the
+    ellipses (and residuals) of a whole stack when the first is read (with
+    residuals=True a stack keeps its points, for the residuals, as long as
+    one of its results is alive).
     The invariant methods (gander, bookstein, fitzgibbon) are solved in
     normalised coordinates whatever ``normalize`` says (their answer is the
     same, up to rounding); ``normalized`` in the results reports what was
