@@ -371,7 +371,11 @@ def _same(first, first_support, second, second_support, shared, max_iou) -> bool
     support, or they are close and overlap by more than ``max_iou``."""
     if shared >= 0.5 * min(first_support.ids.size, second_support.ids.size):
         return True
-    return _near(first, second) and first.iou(second) > max_iou
+    if not _near(first, second):
+        return False
+    small, big = sorted((first.area, second.area))
+    # IoU <= (smaller area) / (larger area): the exact IoU only when that bound allows it
+    return small > max_iou * big and first.iou(second) > max_iou
 
 
 def _near(first: Ellipse, second: Ellipse) -> bool:

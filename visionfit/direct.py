@@ -92,7 +92,8 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
         rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(np.repeat(coeffs, counts, axis=0), q), start) / counts)
         ok &= np.isfinite(rms) & (rms <= max_rms)
     cx, cy, a, b, angle, rms = (v.tolist() for v in (cx, cy, a, b, angle, rms))
-    return [(Ellipse((cx[j], cy[j]), (a[j], b[j]), angle[j]), rms[j]) if good else None
+    trusted = Ellipse._trusted     # finite, a >= b > 0 and angle in [0, pi): checked above
+    return [(trusted((cx[j], cy[j]), (a[j], b[j]), angle[j]), rms[j]) if good else None
             for j, good in enumerate(ok.tolist())]
 
 
