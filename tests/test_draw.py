@@ -78,3 +78,9 @@ def test_saved_files_keep_rgb_order(tmp_path):
     save_image(tmp_path / "red.png", img)
     bgr = cv2.imread(str(tmp_path / "red.png"))
     assert bgr[0, 0].tolist() == [0, 0, 255]
+
+
+def test_palette_gives_every_compared_fit_its_own_colour():
+    from visionfit.draw import PALETTE
+    from visionfit.cross_check import PEERS
+    assert len(set(PALETTE)) == len(PALETTE) >= len(vf.METHODS) + len(PEERS)

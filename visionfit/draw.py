@@ -20,9 +20,11 @@ from .hyperbola import hyperbola_branches
 _SHIFT = 4
 _FIX = 1 << _SHIFT
 
-#: RGB colours, chosen to stay distinguishable on photographs.
+#: RGB colours, chosen to stay distinguishable on photographs; enough for every method and
+#: the four cross-check peers of a comparison without repeats.
 PALETTE = [(255, 200, 0), (0, 120, 255), (60, 220, 60), (230, 60, 230), (255, 40, 40),
-           (0, 255, 255), (255, 140, 0), (255, 105, 180), (120, 0, 255), (180, 255, 120)]
+           (0, 255, 255), (255, 140, 0), (255, 105, 180), (120, 0, 255), (180, 255, 120),
+           (255, 255, 255), (0, 170, 140), (160, 82, 45), (150, 150, 150)]
 
 
 class DrawError(VisionfitError, ValueError):
