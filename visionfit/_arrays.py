@@ -1,7 +1,10 @@
-"""Small array helpers for the detector's hot paths.
+"""Small array helpers for the batched hot paths.
 
 ``np.unique`` costs tens of microseconds even on a handful of integers (and a
-stable argsort with ``return_index``); these do the same jobs with one plain sort.
+stable argsort with ``return_index``); :func:`unique_sorted` and
+:func:`first_occurrences` do the same jobs with one plain sort. Many sets of
+points, samples or vertices are kept one after another in flat arrays;
+:func:`segment_starts` and :func:`positions_in_segments` index them.
 """
 
 from __future__ import annotations
@@ -41,3 +44,27 @@ def first_occurrences(values: np.ndarray) -> np.ndarray:
     keep = np.ones(n, dtype=bool)
     keep[1:] = s[1:] != s[:-1]
     return order[keep]
+
+
+def segment_starts(sizes) -> np.ndarray:
+    """Where each of consecutive segments of the given sizes starts in a flat array.
+
+    Examples
+    --------
+    >>> segment_starts([3, 1, 2]).tolist()
+    [0, 3, 4]
+    """
+    sizes = np.asarray(sizes, dtype=np.intp)
+    return np.cumsum(sizes) - sizes
+
+
+def positions_in_segments(sizes) -> np.ndarray:
+    """For consecutive segments of the given sizes, each element's position in its own segment.
+
+    Examples
+    --------
+    >>> positions_in_segments([3, 1, 2]).tolist()
+    [0, 1, 2, 0, 0, 1]
+    """
+    sizes = np.asarray(sizes, dtype=np.intp)
+    return np.arange(int(sizes.sum())) - np.repeat(segment_starts(sizes), sizes)

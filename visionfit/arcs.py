@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ._arrays import first_occurrences, unique_sorted
+from ._arrays import first_occurrences, positions_in_segments, segment_starts, unique_sorted
 from .edges import EdgeMap
 
 #: RDP tolerance of the polygon approximation, pixels.
@@ -79,7 +79,7 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
         return []
     pix = np.concatenate(borders)
     sizes = np.array([len(b) for b in borders])
-    begin = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    begin = segment_starts(sizes)
     starts, ends = _first_visit_runs(pix, begin, sizes, mask.shape[1])
     border = np.searchsorted(begin, starts, side="right") - 1
     partner = _partners(pix, begin, starts, border)
@@ -157,11 +157,11 @@ class _Polygons:
 
     def __init__(self, edges: EdgeMap, chains, vertices):
         nv = np.array([len(v) for v in vertices])
-        self.vstart = np.concatenate([[0], np.cumsum(nv)[:-1]])
+        self.vstart = segment_starts(nv)
         self.sstart = self.vstart - np.arange(len(nv))
         self.tstart = self.sstart - np.arange(len(nv))
         self.n_sides = nv - 1
-        offsets = np.concatenate([[0], np.cumsum([len(c) for c in chains])[:-1]])
+        offsets = segment_starts([len(c) for c in chains])
         self.vertex = np.concatenate(vertices)
         ids = np.concatenate(chains)[np.repeat(offsets, nv) + self.vertex]
         pts = np.take(edges.points, ids, axis=0)
@@ -281,7 +281,7 @@ def _polarities(edges: EdgeMap, id_sets: list[np.ndarray]) -> list[int]:
     lo = n // 3
     hi = np.maximum(lo + 1, 2 * n // 3)
     middle = np.concatenate([ids[a:b] for ids, a, b in zip(id_sets, lo.tolist(), hi.tolist())])
-    begin = np.concatenate([[0], np.cumsum(hi - lo)[:-1]])
+    begin = segment_starts(hi - lo)
     ends = edges.points[np.array([[ids[0], ids[-1]] for ids in id_sets])]
     centre = np.add.reduceat(np.take(edges.points, middle, axis=0), begin, axis=0) / (hi - lo)[:, None]
     inward = 0.5 * (ends[:, 0] + ends[:, 1]) - centre
@@ -295,11 +295,11 @@ def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
     if not chains:
         return []
     sizes = np.array([len(c) for c in chains])
-    begin = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    begin = segment_starts(sizes)
     pix = np.take(edges.pixels, np.concatenate(chains), axis=0)
     # each edge pixel is in at most one chain: one map gives every polygon vertex's position
     position = np.zeros(edges.shape, dtype=np.intp)
-    position[pix[:, 1], pix[:, 0]] = np.arange(len(pix)) - np.repeat(begin, sizes)
+    position[pix[:, 1], pix[:, 0]] = positions_in_segments(sizes)
     pix32 = pix.astype(np.int32).reshape(-1, 1, 2)
     polys = [cv2.approxPolyDP(pix32[a:a + n], POLY_EPSILON, False).reshape(-1, 2)
              for a, n in zip(begin.tolist(), sizes.tolist())]

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from ._arrays import positions_in_segments, segment_starts
 from .conic import Conic
 from .conic_stack import central_geometry_stack, classify_stack
 from .ellipse import Ellipse, _closest_on_canonical
@@ -140,7 +141,7 @@ def _gather(sets):
     flat = _concatenated(sets)
     if flat is not None:
         sizes = np.fromiter(map(len, sets), np.intp, len(sets))
-        return flat, np.cumsum(sizes) - sizes, sizes, np.nonzero(sizes >= 5)[0]
+        return flat, segment_starts(sizes), sizes, np.nonzero(sizes >= 5)[0]
     arrays = [_as_float(s) for s in sets]
     fast = [i for i, a in enumerate(arrays) if a is not None and a.ndim == 2 and a.shape[1] == 2
             and a.shape[0] >= 5]
@@ -148,7 +149,7 @@ def _gather(sets):
     sizes[fast] = [len(arrays[i]) for i in fast]
     flat = np.concatenate([arrays[i] for i in fast]) if fast else np.zeros((0, 2))
     offsets = np.zeros(len(sets), np.intp)
-    offsets[fast] = np.cumsum(sizes[fast]) - sizes[fast]
+    offsets[fast] = segment_starts(sizes[fast])
     return flat, offsets, sizes, np.array(fast, np.intp)
 
 
@@ -196,7 +197,7 @@ def _stacks(flat, offsets, sizes, indices):
                 yield members, Q, np.ones(Q.shape[:2], bool), nb
                 continue
             rows = np.repeat(np.arange(len(members)), nb)
-            cols = np.arange(int(nb.sum())) - np.repeat(np.cumsum(nb) - nb, nb)
+            cols = positions_in_segments(nb)
             Q = np.zeros((len(members), width, 2))
             Q[rows, cols] = flat[np.repeat(start, nb) + cols]
             mask = np.zeros((len(members), width), bool)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._arrays import segment_starts
 from .arcs import find_arcs
 from .batch import fit_many
 from .candidates import Candidate, from_pairs, from_single_arcs, in_axis_range
@@ -466,7 +467,7 @@ def _blur_corrected(ellipses: list[Ellipse], point_sets: list[np.ndarray], varia
     if not ellipses:
         return []
     counts = np.array([len(pts) for pts in point_sets])
-    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    start = segment_starts(counts)
     par = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
     cx, cy, a, b, ca, sa = (np.repeat(par[:, j], counts) for j in range(6))
     pts = np.concatenate(point_sets)

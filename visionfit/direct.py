@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from ._arrays import segment_starts
 from .conic_stack import ellipse_geometry_stack
 from .ellipse import Ellipse
 
@@ -70,7 +71,7 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     if k == 0:
         return []
     usable = counts >= _MIN_POINTS
-    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    start = segment_starts(counts)
     limits = {"min_axis": min_axis, "max_axis": max_axis, "max_rms": max_rms}
     if not usable.all():   # reduceat cannot sum empty sets
         return _with_small_sets(points, counts, start, usable, limits)

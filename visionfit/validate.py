@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._arrays import unique_sorted
+from ._arrays import positions_in_segments, segment_starts, unique_sorted
 from .edges import EdgeMap
 from .ellipse import Ellipse
 
@@ -98,11 +98,10 @@ class _Tables:
 
 def _make_tables(counts: list[int]) -> dict:
     sizes = np.array(counts)
-    begin = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    local = np.arange(int(sizes.sum())) - np.repeat(begin, sizes)
+    local = positions_in_segments(sizes)
     t = local * np.repeat(2 * math.pi / sizes, sizes)
     rows = np.stack([np.cos(t), np.sin(t), (local * SECTORS) // np.repeat(sizes, sizes)])
-    return {m: rows[:, b:b + m].copy() for m, b in zip(counts, begin.tolist())}
+    return {m: rows[:, b:b + m].copy() for m, b in zip(counts, segment_starts(sizes).tolist())}
 
 
 #: At most about 12 MB of cached sample tables.
@@ -116,7 +115,7 @@ def _samples(ellipses) -> _Samples:
             for e in ellipses]
     counts = [max(24, math.ceil(2 * math.pi * r[2])) for r in rows]
     count = np.array(counts)
-    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    start = segment_starts(count)
     c, s, sector = _tables(counts)
     cx, cy, a, b, ca, sa = np.repeat(np.array(rows), count, axis=0).T
     u, v = a * c, b * s
