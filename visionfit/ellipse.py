@@ -174,15 +174,19 @@ class Ellipse:
         foot point is found by bisection on the secular equation (Eberly,
         "Distance from a point to an ellipse"), not by Newton iteration.
         """
-        u = self.to_local(points)
-        foot = foot_points_local(u, self.a, self.b)
-        dist = np.hypot(u[:, 0] - foot[:, 0], u[:, 1] - foot[:, 1])
+        u, foot = self._local_feet(points)
         world = foot @ self._rotation().T + np.asarray(self.center)
-        return world, dist
+        return world, np.hypot(u[:, 0] - foot[:, 0], u[:, 1] - foot[:, 1])
 
     def distance(self, points) -> np.ndarray:
         """Orthogonal (Euclidean) distance from each (N, 2) point to the ellipse."""
-        return self.closest_points(points)[1]
+        u, foot = self._local_feet(points)
+        return np.hypot(u[:, 0] - foot[:, 0], u[:, 1] - foot[:, 1])
+
+    def _local_feet(self, points):
+        """The points and their nearest points on the ellipse, in the ellipse's frame."""
+        u = self.to_local(points)
+        return u, foot_points_local(u, self.a, self.b)
 
     def iou(self, other: "Ellipse") -> float:
         """Intersection over union of the two elliptical regions (closed form per arc)."""

@@ -10,7 +10,7 @@ import numpy as np
 
 from .algebraic import ALGEBRAIC_FITTERS, design_matrix
 from .conic import Conic
-from .ellipse import Ellipse, foot_points_local
+from .ellipse import Ellipse
 from .errors import ConicError, FitError
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
@@ -233,9 +233,7 @@ def _rms_orthogonal(pts, conic, ellipse=None) -> float:
     kind = conic.kind
     if kind == "ellipse":
         ellipse = conic.to_ellipse() if ellipse is None else ellipse
-        local = ellipse.to_local(pts)
-        foot = foot_points_local(local, *ellipse.semi_axes)
-        return float(np.sqrt(np.mean((local[:, 0] - foot[:, 0]) ** 2 + (local[:, 1] - foot[:, 1]) ** 2)))
+        return float(np.sqrt(np.mean(ellipse.distance(pts) ** 2)))
     if kind == "hyperbola":
         from .hyperbola import hyperbola_distance
 
