@@ -50,19 +50,22 @@ class GeometricSolution:
         return self.status == "converged"
 
 
-def _rotation(alpha):
-    c, s = math.cos(alpha), math.sin(alpha)
-    return np.array([[c, -s], [s, c]])
-
-
-def _residuals(points, p, t, trig=None):
-    """Frame residuals, the points in the frame, and cos t, sin t (``trig``, when known)."""
-    zx, zy, a, b, alpha = p
+def _in_frame(points, p):
+    """The points in the frame of the ellipse p = (zx, zy, a, b, alpha): ``Q(alpha)^T (x - z)``."""
+    zx, zy, _, _, alpha = p
     c, s = math.cos(alpha), math.sin(alpha)
     dx, dy = points[:, 0] - zx, points[:, 1] - zy
     local = np.empty_like(points)
     local[:, 0] = c * dx + s * dy
     local[:, 1] = c * dy - s * dx
+    return local
+
+
+def _residuals(points, p, t, trig=None, local=None):
+    """Frame residuals, the points in the frame, and cos t, sin t (``trig`` and ``local``,
+    when already known)."""
+    a, b = p[2], p[3]
+    local = _in_frame(points, p) if local is None else local
     ct, st = (np.cos(t), np.sin(t)) if trig is None else trig
     res = np.empty_like(points)
     np.subtract(local[:, 0], a * ct, out=res[:, 0])
@@ -70,9 +73,9 @@ def _residuals(points, p, t, trig=None):
     return res, local, ct, st
 
 
-def _cost(points, p, t, trig=None):
+def _cost(points, p, t, trig=None, local=None):
     """(cost, (residuals, local, cos t, sin t)): the residuals are reused by the next step."""
-    evaluated = _residuals(points, p, t, trig)
+    evaluated = _residuals(points, p, t, trig, local)
     res = evaluated[0].reshape(-1)
     return float(res @ res), evaluated
 
@@ -181,7 +184,7 @@ def _step(points, p, t, lam, evaluated):
 def _start(points, center, semi_axes, angle):
     """Initial parameters, and t_i = arg(x'_i / a + i y'_i / b) as in the study."""
     p = np.array([center[0], center[1], semi_axes[0], semi_axes[1], angle], dtype=float)
-    local = (points - p[:2]) @ _rotation(angle)
+    local = _in_frame(points, p)
     t = np.arctan2(local[:, 1] / p[3], local[:, 0] / p[2])
     return p, t
 
@@ -192,7 +195,8 @@ def _foot_parameters(points, p, t0=None):
 
 
 def _feet(points, p, t0=None):
-    """(t, (cos t, sin t)) of the exact nearest points of the ellipse p.
+    """(t, (cos t, sin t), the points in the ellipse's frame) of the exact nearest points of
+    the ellipse p.
 
     From a warm start t0 (the previous iterate), Newton's method on the
     orthogonality condition ``f(t) = u1 a sin t - u2 b cos t - (a^2 - b^2) sin t cos t``
@@ -201,8 +205,8 @@ def _feet(points, p, t0=None):
     result that converged there is that foot. The others (and all of them
     without t0) go to the closed-form-bracketed solver of :mod:`visionfit.ellipse`.
     """
-    zx, zy, a, b, alpha = p
-    local = (points - np.array([zx, zy])) @ _rotation(alpha)
+    a, b = p[2], p[3]
+    local = _in_frame(points, p)
     t = np.empty(len(local))
     ct, st = np.empty(len(local)), np.empty(len(local))
     todo = np.ones(len(local), bool)
@@ -213,7 +217,7 @@ def _feet(points, p, t0=None):
         foot = foot_points_local(local[todo], abs(a), abs(b))
         t[todo] = np.arctan2(foot[:, 1] / b, foot[:, 0] / a)
         ct[todo], st[todo] = np.cos(t[todo]), np.sin(t[todo])
-    return t, (ct, st)
+    return t, (ct, st), local
 
 
 _FOOT_NEWTON_STEPS = 8
@@ -347,8 +351,8 @@ def fit_geometric_ellipse(
     extent = float(np.max(np.hypot(q[:, 0], q[:, 1])))
     p, t = _start(q, (np.asarray(center) - centroid) / scale, np.asarray(semi_axes) / scale, angle)
     initial_cost, _ = _cost(q, p, t)
-    t, trig = _feet(q, p, t)
-    cost, evaluated = _cost(q, p, t, trig)
+    t, trig, local = _feet(q, p, t)
+    cost, evaluated = _cost(q, p, t, trig, local)
     axis_history = []
     lam, nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
     status, message = "max_iterations", f"stopped after {max_iter} iterations without converging"
@@ -357,8 +361,11 @@ def fit_geometric_ellipse(
         iterations += 1
         dp, dt, predicted, grad = _step(q, p, t, lam, evaluated)
         new_p = p + dp
-        new_t, trig = _feet(q, new_p, t + dt) if min(abs(new_p[2]), abs(new_p[3])) > 0 else (t + dt, None)
-        new_cost, new_evaluated = _cost(q, new_p, new_t, trig)
+        if min(abs(new_p[2]), abs(new_p[3])) > 0:
+            new_t, trig, local = _feet(q, new_p, t + dt)
+        else:
+            new_t, trig, local = t + dt, None, None
+        new_cost, new_evaluated = _cost(q, new_p, new_t, trig, local)
         small = np.all(np.abs(dp) <= xtol * (1 + np.abs(p))) and np.max(np.abs(dt)) <= xtol
         if solver == "lm" and not new_cost <= cost:
             lam, nu = lam * nu, nu * 2
