@@ -27,9 +27,8 @@ from .geometric import _foot_newton
 from .fitting import (MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, METHODS, MIN_RAW_RADIUS, FitResult,
                       _ITERATIVE_OPTIONS, fit, is_complex)
 from .hyperbola import hyperbola_distance
-from .stacked import (_LINEAR_FIRST, FRAME_FREE, centred_scatter, raw_monomial_map, scatter_factor, solve_stack,
-                      to_caller_frame,
-                      solve_statistical)
+from .stacked import (_LINEAR_FIRST, FRAME_FREE, centred_scatter, raw_monomial_map, scatter_factor,
+                      solve_stack, solve_statistical, to_caller_frame)
 from .statistical import STATISTICAL_FITTERS
 
 ERROR_STATUS = "error"

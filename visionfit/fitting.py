@@ -350,8 +350,9 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     **options
         For ``"geometric"``: ``init`` (closed-form method for the start, default
         "fitzgibbon", or an :class:`Ellipse` to start from), ``solver`` ("lm" or
-        "gn"), ``xtol``, ``ftol``, ``max_iter``, ``max_axis_ratio``. For ``"sampson"``: the same but ``solver``; ``init``
-        defaults to hyper, falling back to fitzgibbon. For ``"jeffreys"``: ``init``
+        "gn"), ``xtol``, ``ftol``, ``max_iter``, ``max_axis_ratio``. For
+        ``"sampson"``: the same but ``solver``; ``init`` defaults to hyper,
+        falling back to fitzgibbon. For ``"jeffreys"``: ``init``
         (for its sampson start), ``xtol``, ``max_iter``, ``sigma`` (noise level;
         default estimated from the start's residuals).
 
