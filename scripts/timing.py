@@ -8,12 +8,7 @@ import time
 
 def median_time(func, repeat: int) -> float:
     """Median wall time of ``func()`` over ``repeat`` calls, in seconds."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+    return interleaved_medians([func], repeat)[0]
 
 
 def interleaved_medians(funcs, repeat: int) -> list[float]:
