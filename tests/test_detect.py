@@ -162,6 +162,30 @@ def test_sub_pixel_edges_of_a_straight_step_and_a_disc():
     assert np.std(r) < 0.03
 
 
+@pytest.mark.parametrize("reach", [3, 5])
+def test_nearest_edge_map_is_the_exact_nearest_within_its_reach(reach):
+    from scipy import ndimage
+    em = detect_edges(make_scene("outlines", 2).image, reach=reach)
+    distance, (iy, ix) = ndimage.distance_transform_edt(em.index < 0, return_indices=True)
+    within = distance <= reach
+    assert np.all(em.nearest[~within] == -1)
+    found = em.pixels[em.nearest[within]]
+    yy, xx = np.nonzero(within)
+    # the edge pixel it names is a nearest one (ties may name another at the same distance)
+    assert np.allclose(np.hypot(found[:, 0] - xx, found[:, 1] - yy), distance[within])
+    assert np.array_equal(em.nearest[em.index >= 0], em.index[em.index >= 0])
+
+
+def test_reach_covers_every_edge_point_that_can_support_a_sample():
+    from visionfit.validate import reach
+    for tolerance, probe in ((0.5, 0.0), (1.0, 0.0), (1.5, 1.0), (2.0, 1.0), (3.0, 1.0)):
+        farthest = 1.0 + math.hypot(tolerance, 1.0) + probe + math.sqrt(0.5)
+        r = reach(tolerance)
+        # pixel distances are square roots of integers: every one up to the bound is in reach
+        assert r * r >= math.floor(farthest**2)
+        assert (r - 1) ** 2 < math.floor(farthest**2)                # and no more than needed
+
+
 def test_arcs_split_at_corners_and_skip_straight_runs():
     img = np.full((120, 160), 30, np.float32)
     img[20:100, 20:70] = 220                         # a rectangle: corners and straight sides only

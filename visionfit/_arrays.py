@@ -68,3 +68,26 @@ def positions_in_segments(sizes) -> np.ndarray:
     """
     sizes = np.asarray(sizes, dtype=np.intp)
     return np.arange(int(sizes.sum())) - np.repeat(segment_starts(sizes), sizes)
+
+
+def null_vectors_3x3(r0, r1, r2) -> tuple[np.ndarray, np.ndarray]:
+    """For stacked 3x3 matrices of rank 2 given by their rows (each a tuple of three (K,)
+    arrays), a null vector each: the largest of the cross products of two rows (they
+    span the row space), unnormalised, and its squared norm.
+
+    Examples
+    --------
+    >>> one = np.ones(1)
+    >>> v, n2 = null_vectors_3x3((one, 0 * one, -one), (0 * one, one, -one), (one, one, -2 * one))
+    >>> (v / np.sqrt(n2)[:, None] * np.sqrt(3)).round(6).tolist()
+    [[1.0, 1.0, 1.0]]
+    """
+    cands = np.stack([np.stack(_cross(u, v), axis=1) for u, v in ((r0, r1), (r0, r2), (r1, r2))], axis=1)
+    norms = np.einsum("kij,kij->ki", cands, cands)
+    best = np.argmax(norms, axis=1)
+    pick = np.arange(len(best))
+    return cands[pick, best], norms[pick, best]
+
+
+def _cross(u, v):
+    return u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]

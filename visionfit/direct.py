@@ -4,13 +4,19 @@ Each set is centred on its centroid and scaled to unit RMS radius, where the
 6x6 scatter matrix of the design matrix is well conditioned for any edge arc
 of a few pixels' extent and more; the scatter comes from fourteen moments of
 the normalised points, summed per set in one pass over all points. Halir and
-Flusser's reduction then leaves a 3x3 eigenproblem per set, solved for all
-sets together, and the classification and geometry of the conics are
-whole-array operations (the same rules as :class:`visionfit.conic.Conic`).
-The answers agree with ``fit(points, "fitzgibbon", normalize=True)`` to
-rounding (about 1e-9 relative on detector arcs); exact or nearly exact points
-are fine too, since the smallest eigenvalue is then only rounding noise around
-zero. Python loops only to wrap the results.
+Flusser's reduction then leaves the 3x3 eigenproblem ``C^-1 W u = mu u`` per
+set, solved in closed form for all sets together: its eigenvalues are real
+(W is positive semi-definite) and the wanted one, the only positive one, is the
+largest, found by the trigonometric formula for the characteristic cubic and
+a Newton step; u is the largest cross product of two rows of ``C^-1 W - mu I``.
+Exact or nearly exact points are fine, since mu is then only rounding noise
+around zero and still the largest. The classification and geometry of the
+conics are whole-array operations (the same rules as
+:class:`visionfit.conic.Conic`). The ellipses agree with ``fit(points,
+"fitzgibbon", normalize=True)`` to about 1e-7 of their size on detector arcs,
+and to about 1e-4 on the flattest (minor axes of a tenth of a pixel), which
+is ample for verification (the detector's final fits are separate). Python
+loops only to wrap the results.
 """
 
 from __future__ import annotations
@@ -19,11 +25,10 @@ import math
 
 import numpy as np
 
-from ._arrays import segment_starts
+from ._arrays import null_vectors_3x3, segment_starts
 from .conic_stack import ellipse_geometry_stack
 from .ellipse import Ellipse
 
-_CONSTRAINT_INV = np.array([[0.0, 0.0, 0.5], [0.0, -1.0, 0.0], [0.5, 0.0, 0.0]])
 #: Sets this small, or this close to collinear (the 3x3 linear block of the normalised
 #: scatter nearly singular), get no fit.
 _MIN_POINTS = 6
@@ -119,28 +124,56 @@ def _moments(q: np.ndarray, start: np.ndarray) -> np.ndarray:
 
 def _solve(m: np.ndarray, counts: np.ndarray):
     """Coefficients (A..F, in the normalised frame, 4AC - B^2 = 1) and which sets succeeded."""
-    k = len(m)
     n = counts.astype(float)
-    blocks = np.concatenate([m, n[:, None]], axis=1)[:, _BLOCKS].reshape(k, 3, 3, 3)
-    s22, s12, s11 = blocks[:, 0].copy(), blocks[:, 1], blocks[:, 2]
-    ok = np.linalg.det(s22) > _SINGULAR * n**3
-    ok &= np.isfinite(m).all(axis=1)
-    s22[~ok] = np.eye(3)
-    T = -np.linalg.solve(s22, np.transpose(s12, (0, 2, 1)))
+    blocks = np.concatenate([m, n[:, None]], axis=1)[:, _BLOCKS].reshape(len(m), 3, 3, 3)
+    s22, s12, s11 = blocks[:, 0], blocks[:, 1], blocks[:, 2]
+    adjugate, det = _adjugate(s22)
+    ok = (det > _SINGULAR * n**3) & np.isfinite(m).all(axis=1)
+    T = -(adjugate @ np.transpose(s12, (0, 2, 1))) / np.where(ok, det, 1.0)[:, None, None]
     W = s11 + s12 @ T
-    W = 0.5 * (W + np.transpose(W, (0, 2, 1)))
-    M = _CONSTRAINT_INV @ W
-    ok &= np.isfinite(M).all(axis=(1, 2))
-    M[~ok] = np.eye(3)
-    _, vectors = np.linalg.eig(M)
-    vectors = np.real(vectors)
-    cond = 4 * vectors[:, 0] * vectors[:, 2] - vectors[:, 1] ** 2
-    best = np.argmax(cond / np.sum(vectors**2, axis=1), axis=1)
-    rows = np.arange(k)
-    cond_best = cond[rows, best]
-    ok &= cond_best > 0
-    u = vectors[rows, :, best] / np.sqrt(np.where(ok, cond_best, 1.0))[:, None]
+    w00, w01, w02, w11, w12, w22 = (0.5 * (W[:, i, j] + W[:, j, i]) for i, j in _UPPER)
+    # C^-1 W (C the constraint matrix) has the rows (W2 / 2, -W1, W0 / 2)
+    rows = ((0.5 * w02, 0.5 * w12, 0.5 * w22), (-w01, -w11, -w12), (0.5 * w00, 0.5 * w01, 0.5 * w02))
+    trace = w02 - w11
+    minors = w01 * w12 - w02 * w11 + 0.25 * (w02 * w02 - w00 * w22)
+    det_w = w00 * (w11 * w22 - w12 * w12) - w01 * (w01 * w22 - w12 * w02) + w02 * (w01 * w12 - w11 * w02)
+    lam = _largest_root(-trace, minors, -0.25 * det_w)
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rows
+    u, _ = null_vectors_3x3((m00 - lam, m01, m02), (m10, m11 - lam, m12), (m20, m21, m22 - lam))
+    cond = 4 * u[:, 0] * u[:, 2] - u[:, 1] ** 2
+    ok &= np.isfinite(cond) & (cond > 0)
+    u = u / np.sqrt(np.where(ok, cond, 1.0))[:, None]
     return np.concatenate([u, np.einsum("kij,kj->ki", T, u)], axis=1), ok
+
+
+_UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+def _adjugate(s: np.ndarray):
+    """Adjugates and determinants of symmetric 3x3 matrices (K, 3, 3)."""
+    a, b, c, d, e, f = (s[:, i, j] for i, j in _UPPER)
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+    adjugate = np.stack([c00, c01, c02, c01, c11, c12, c02, c12, c22], axis=1).reshape(-1, 3, 3)
+    return adjugate, a * c00 + b * c01 + c * c02
+
+
+def _largest_root(a2, a1, a0):
+    """The largest root of ``x^3 + a2 x^2 + a1 x + a0`` whose roots are all real (the
+    eigenvalues of C^-1 W, W positive semi-definite), by the trigonometric formula and one
+    Newton step."""
+    shift = a2 / 3
+    p = a1 - a2 * shift
+    q = 2 * shift**3 - shift * a1 + a0
+    radius = np.sqrt(np.maximum(-p / 3, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cosine = np.clip(np.where(radius > 0, -q / (2 * radius**3), 0.0), -1.0, 1.0)
+    x = 2 * radius * np.cos(np.arccos(cosine) / 3) - shift
+    slope = (3 * x + 2 * a2) * x + a1
+    value = ((x + a2) * x + a1) * x + a0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = np.where(slope > 0, value / slope, 0.0)
+    return x - step
 
 
 def _sampson_squares(c: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ pixels.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -25,6 +26,11 @@ DEFAULT_LOW_RATIO = 0.4
 
 #: Smallest automatic high threshold, in gray levels per pixel (0..255 image scale).
 MIN_HIGH_THRESHOLD = 2.0
+
+#: How far (pixels) the nearest-edge map reaches from the edges by default: beyond it no
+#: edge point can support a sample at tolerances up to a pixel (see
+#: :func:`visionfit.validate.reach`).
+DEFAULT_REACH = 3
 
 #: Gradients are scaled by this before being rounded to the int16 OpenCV's Canny wants.
 _CANNY_SCALE = 16.0
@@ -48,9 +54,11 @@ class EdgeMap:
         ``index[y, x]`` is the point refined from pixel (x, y), or -1.
     nearest : ndarray, shape (H, W), int32
         ``nearest[y, x]`` is the point refined from the edge pixel nearest to
-        pixel (x, y) (a distance transform with labels); -1 when there are no edges.
+        pixel (x, y) when that is at most ``reach`` pixels away, else -1.
     thresholds : (float, float)
         The Canny thresholds used (low, high), in gray levels per pixel.
+    reach : int
+        How far ``nearest`` reaches from the edge pixels, pixels.
     """
 
     points: np.ndarray
@@ -60,6 +68,7 @@ class EdgeMap:
     index: np.ndarray
     nearest: np.ndarray
     thresholds: tuple[float, float]
+    reach: int = DEFAULT_REACH
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -91,8 +100,11 @@ def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO)
 
 
 def percentiles(values: np.ndarray, q) -> np.ndarray:
-    """``np.percentile(values, q)`` of a 1-D float array, bit for bit (linear interpolation),
-    with one partition and none of its general-purpose overhead.
+    """``np.percentile(values, q)`` of a 1-D float array, bit for bit (linear interpolation).
+
+    The order statistics it needs are selected in increasing order, each by one
+    partition of what lies above the previous one (one partition with all of them
+    at once is several times slower on images' many equal magnitudes).
 
     Examples
     --------
@@ -102,20 +114,24 @@ def percentiles(values: np.ndarray, q) -> np.ndarray:
     """
     n = values.size
     virtual = (n - 1) * np.true_divide(q, 100)
-    below = np.floor(virtual)
-    above = below + 1
-    at_end = virtual >= n - 1
-    below[at_end] = above[at_end] = -1
-    below, above = below.astype(np.intp), above.astype(np.intp)
-    part = np.partition(values, np.unique(np.concatenate([below, above]) % n))
-    a, b = part[below], part[above]
-    t = virtual - np.floor(virtual)
+    below = np.floor(virtual).astype(np.intp)
+    above = np.minimum(below + 1, n - 1)
+    work = values.copy()
+    selected, done = {}, 0
+    for rank in sorted(set(below.tolist()) | set(above.tolist())):
+        rest = work[done:]
+        rest.partition(rank - done)
+        selected[rank] = rest[rank - done]
+        done = rank + 1
+    a = np.array([selected[r] for r in below.tolist()])
+    b = np.array([selected[r] for r in above.tolist()])
+    t = virtual - below
     diff = b - a
     return np.where(t >= 0.5, b - diff * (1 - t), a + diff * t)
 
 
 def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None,
-                 low_ratio: float = DEFAULT_LOW_RATIO) -> EdgeMap:
+                 low_ratio: float = DEFAULT_LOW_RATIO, reach: int = DEFAULT_REACH) -> EdgeMap:
     """Canny edges of a gray float image, refined to sub-pixel positions.
 
     Parameters
@@ -128,6 +144,8 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
         Canny thresholds in gray levels per pixel; automatic when omitted.
     low_ratio : float
         Low threshold as a fraction of the automatic high one.
+    reach : int
+        How far (pixels) the nearest-edge map ``EdgeMap.nearest`` reaches from the edges.
 
     Examples
     --------
@@ -145,10 +163,10 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     mask = cv2.Canny(dx, dy, low * _CANNY_SCALE, high * _CANNY_SCALE, L2gradient=True)
     found = cv2.findNonZero(mask)   # raster order, as np.nonzero, and much faster
     found = np.zeros((0, 2), np.intp) if found is None else found.reshape(-1, 2).astype(np.intp)
-    return _refine(found[:, 0], found[:, 1], gx, gy, mag, (float(low), float(high)))
+    return _refine(found[:, 0], found[:, 1], gx, gy, mag, (float(low), float(high)), int(reach))
 
 
-def _refine(xs, ys, gx, gy, mag, thresholds) -> EdgeMap:
+def _refine(xs, ys, gx, gy, mag, thresholds, reach) -> EdgeMap:
     h, w = mag.shape
     inside = (xs > 0) & (xs < w - 1) & (ys > 0) & (ys < h - 1)
     xs, ys = xs[inside], ys[inside]
@@ -171,20 +189,32 @@ def _refine(xs, ys, gx, gy, mag, thresholds) -> EdgeMap:
     index = np.full((h, w), -1, dtype=np.int32)
     index[ys, xs] = np.arange(len(xs), dtype=np.int32)
     return EdgeMap(points=points, normals=normals, magnitude=norm, pixels=np.column_stack([xs, ys]),
-                   index=index, nearest=_nearest_point(index), thresholds=thresholds)
+                   index=index, nearest=_nearest_point(xs, ys, (h, w), reach), thresholds=thresholds,
+                   reach=reach)
 
 
-def _nearest_point(index: np.ndarray) -> np.ndarray:
-    """For every pixel, the index of the edge point of the nearest edge pixel (-1 without edges).
+def _nearest_point(xs: np.ndarray, ys: np.ndarray, shape: tuple[int, int], reach: int) -> np.ndarray:
+    """For every pixel at most ``reach`` from an edge pixel, the index of the point of the
+    nearest one (exact Euclidean distance; ties to the later offset); -1 elsewhere.
 
-    ``index`` must number the edge pixels 0, 1, ... in raster order, as :func:`_refine` does.
+    Point k was refined from pixel (xs[k], ys[k]). All edge pixels write their indices
+    at one offset at a time, the farthest offsets first, so the nearest write wins.
     """
-    free = index < 0
-    if free.all():
-        return np.full(index.shape, -1, dtype=np.int32)
-    _, labels = cv2.distanceTransformWithLabels(free.view(np.uint8), cv2.DIST_L2, 3,
-                                                labelType=cv2.DIST_LABEL_PIXEL)
-    # DIST_LABEL_PIXEL numbers the edge pixels from 1 in raster order, and the edge points
-    # are numbered from 0 in raster order too (see _refine).
-    labels -= 1
-    return labels
+    h, w = shape
+    padded = np.full((h + 2 * reach, w + 2 * reach), -1, dtype=np.int32)
+    flat = padded.ravel()
+    base = (ys + reach) * padded.shape[1] + (xs + reach)
+    ids = np.arange(xs.size, dtype=np.int32)
+    for offset in _disc_offsets(padded.shape[1], reach).tolist():
+        flat[base + offset] = ids
+    return np.ascontiguousarray(padded[reach:h + reach, reach:w + reach])
+
+
+@functools.lru_cache(maxsize=16)
+def _disc_offsets(row_length: int, radius: int) -> np.ndarray:
+    """Flat offsets of the pixels of a disc in rows of ``row_length``, farthest first."""
+    dy, dx = np.mgrid[-radius:radius + 1, -radius:radius + 1]
+    d2 = (dx * dx + dy * dy).ravel()
+    inside = d2 <= radius * radius
+    flat = (dy.ravel() * row_length + dx.ravel())[inside]
+    return flat[np.argsort(-d2[inside], kind="stable")]

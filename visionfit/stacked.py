@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._arrays import null_vectors_3x3
 from .algebraic import _BOOKSTEIN_WEIGHTS, RANK_TOL
 from .statistical import fit_stack
 
@@ -220,18 +221,9 @@ def _top_eigenvector(a, b, c, d, e, f):
     det = a0 * (d0 * f0 - e * e) - b * (b * f0 - e * c) + c * (b * e - d0 * c)
     lam = q + 2 * p * np.cos(np.arccos(np.clip(det / (2 * p**3), -1.0, 1.0)) / 3)
     a1, d1, f1 = a - lam, d - lam, f - lam
-    rows = ((a1, b, c), (b, d1, e), (c, e, f1))
-    cands = np.stack([np.stack(_cross(rows[i], rows[j]), axis=1) for i, j in ((0, 1), (0, 2), (1, 2))],
-                     axis=1)
-    norms = np.sqrt(np.einsum("kij,kij->ki", cands, cands))
-    best = np.argmax(norms, axis=1)
-    pick = np.arange(len(a))
-    v = cands[pick, best] / norms[pick, best][:, None]
+    v, norm2 = null_vectors_3x3((a1, b, c), (b, d1, e), (c, e, f1))
+    v = v / np.sqrt(norm2)[:, None]
     return v[:, 0], v[:, 1], v[:, 2]
-
-
-def _cross(u, v):
-    return u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]
 
 
 _SOLVERS = {"paton": _paton, "rosin": _rosin, "gander": _gander, "bookstein": _bookstein,

@@ -11,7 +11,8 @@ at least ``min_run`` pixels of perimeter (gaps of up to ``GAP`` samples bridged)
 scattered texture edges that happen to touch an ellipse here and there do not
 make it an ellipse. Lookups go through the edge map's nearest-edge-point map
 (one probe per sample for tolerances up to a pixel, three along the normal
-beyond). :func:`support_many` validates many ellipses at once: the samples of
+beyond); the map must reach :func:`reach` pixels from the edges for every edge
+point that could support a sample to be found. :func:`support_many` validates many ellipses at once: the samples of
 all of them are one array, and every step is vectorised over it.
 """
 
@@ -130,6 +131,28 @@ def _samples(ellipses) -> _Samples:
 _PROBES = {1: (0.0,), 2: (-1.0, 0.0, 1.0)}
 
 
+def _probes(tolerance: float) -> tuple:
+    return _PROBES[1 if tolerance <= 1.0 else 2]
+
+
+def reach(tolerance: float) -> int:
+    """How far (pixels) the nearest-edge map must reach for validation at ``tolerance``.
+
+    A supporting point lies within ``sqrt(tolerance^2 + 1)`` of its sample and within
+    a pixel of its own pixel; the probe is up to a pixel from the sample along the
+    normal, and its pixel within ``sqrt(2) / 2`` of it.
+
+    Examples
+    --------
+    >>> reach(1.0), reach(2.0)
+    (3, 5)
+    """
+    probe = max(abs(o) for o in _probes(tolerance))
+    farthest = 1.0 + math.hypot(tolerance, 1.0) + probe + math.sqrt(0.5)
+    squared = math.floor(farthest * farthest)      # pixel distances are square roots of integers
+    return math.isqrt(squared - 1) + 1
+
+
 def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 1.0,
             angle_tolerance: float = math.radians(20.0), min_run: float = MIN_RUN) -> Support:
     """Perimeter support of ``ellipse`` in ``edges`` (see the module docstring).
@@ -178,7 +201,7 @@ def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: flo
     """The edge point found at each probe of each sample, as (probe, sample) arrays, and
     whether it supports the sample."""
     h, w = edges.shape
-    probes = np.array(_PROBES[1 if tolerance <= 1.0 else 2])[:, None]
+    probes = np.array(_probes(tolerance))[:, None]
     shape = (len(probes), smp.x.size)
     if len(edges) == 0:
         return np.zeros(shape, dtype=np.intp), np.zeros(shape, dtype=bool)
@@ -192,7 +215,7 @@ def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: flo
     pol = np.repeat(polarity, smp.count)
     facing = np.where(pol == 0, np.abs(cosine), pol * cosine) if (polarity == 0).any() else pol * cosine
     near = (np.abs(dx * smp.nx + dy * smp.ny) <= tolerance) & (np.abs(dx * smp.ny - dy * smp.nx) <= 1.0)
-    return eid, near & (facing >= math.cos(angle_tolerance))
+    return eid, near & (facing >= math.cos(angle_tolerance)) & (eid >= 0)
 
 
 def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
