@@ -177,13 +177,22 @@ def test_nearest_edge_map_is_the_exact_nearest_within_its_reach(reach):
 
 
 def test_reach_covers_every_edge_point_that_can_support_a_sample():
-    from visionfit.validate import reach
-    for tolerance, probe in ((0.5, 0.0), (1.0, 0.0), (1.5, 1.0), (2.0, 1.0), (3.0, 1.0)):
-        farthest = 1.0 + math.hypot(tolerance, 1.0) + probe + math.sqrt(0.5)
-        r = reach(tolerance)
-        # pixel distances are square roots of integers: every one up to the bound is in reach
-        assert r * r >= math.floor(farthest**2)
-        assert (r - 1) ** 2 < math.floor(farthest**2)                # and no more than needed
+    from visionfit.validate import _probes, reach
+    rng = np.random.default_rng(4)
+    m = 50000
+    for tolerance in (0.5, 1.0, 1.5, 2.0, 3.0):
+        probes = np.array(_probes(tolerance))
+        # an edge point refined from pixel (0, 0) by up to a pixel along x or y ...
+        offset = rng.uniform(-1, 1, (m, 1)) * np.eye(2)[rng.integers(0, 2, m)]
+        # ... supporting a sample with any normal: within tolerance across, a pixel along
+        theta = rng.uniform(0, 2 * np.pi, m)
+        normal = np.column_stack([np.cos(theta), np.sin(theta)])
+        tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
+        across, along = rng.uniform(-tolerance, tolerance, (m, 1)), rng.uniform(-1, 1, (m, 1))
+        sample = offset - across * normal - along * tangent
+        closest = probes[np.argmin(np.abs(across - probes[None]), axis=1)][:, None]
+        probe_pixel = np.rint(sample + closest * normal)
+        assert np.hypot(probe_pixel[:, 0], probe_pixel[:, 1]).max() <= reach(tolerance) + 1e-9, tolerance
 
 
 def test_arcs_split_at_corners_and_skip_straight_runs():

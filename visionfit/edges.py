@@ -70,6 +70,11 @@ class EdgeMap:
     thresholds: tuple[float, float]
     reach: int = DEFAULT_REACH
 
+    @functools.cached_property
+    def columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """x, y, normal x and normal y of the points, each a contiguous array (for lookups)."""
+        return tuple(np.ascontiguousarray(a[:, j]) for a in (self.points, self.normals) for j in (0, 1))
+
     @property
     def shape(self) -> tuple[int, int]:
         return self.index.shape
@@ -158,8 +163,9 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     gx, gy = gradient(gray, sigma)
     mag = cv2.magnitude(gx, gy)
     low, high = auto_thresholds(mag, low_ratio) if thresholds is None else map(float, thresholds)
-    dx = np.clip(gx * _CANNY_SCALE, -32767, 32767).astype(np.int16)
-    dy = np.clip(gy * _CANNY_SCALE, -32767, 32767).astype(np.int16)
+    # scaled, rounded and saturated to int16 in one pass each
+    dx = cv2.multiply(gx, _CANNY_SCALE, dtype=cv2.CV_16S)
+    dy = cv2.multiply(gy, _CANNY_SCALE, dtype=cv2.CV_16S)
     mask = cv2.Canny(dx, dy, low * _CANNY_SCALE, high * _CANNY_SCALE, L2gradient=True)
     found = cv2.findNonZero(mask)   # raster order, as np.nonzero, and much faster
     found = np.zeros((0, 2), np.intp) if found is None else found.reshape(-1, 2).astype(np.intp)

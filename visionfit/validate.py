@@ -118,7 +118,7 @@ def _samples(ellipses) -> _Samples:
     count = np.array(counts)
     start = segment_starts(count)
     c, s, sector = _tables(counts)
-    cx, cy, a, b, ca, sa = np.repeat(np.array(rows), count, axis=0).T
+    cx, cy, a, b, ca, sa = np.repeat(np.array(rows).T, count, axis=1)
     u, v = a * c, b * s
     nu, nv = b * c, a * s
     speed = np.hypot(nu, nv)
@@ -136,19 +136,24 @@ def _probes(tolerance: float) -> tuple:
 
 
 def reach(tolerance: float) -> int:
-    """How far (pixels) the nearest-edge map must reach for validation at ``tolerance``.
+    """How far (pixels) the nearest-edge map must reach for validation at ``tolerance``:
+    far enough that every edge point that could support a sample is within reach of
+    the probe closest to it.
 
-    A supporting point lies within ``sqrt(tolerance^2 + 1)`` of its sample and within
-    a pixel of its own pixel; the probe is up to a pixel from the sample along the
-    normal, and its pixel within ``sqrt(2) / 2`` of it.
+    A supporting point lies within ``tolerance`` of its sample across the curve and a
+    pixel along it, so within ``hypot(gap, 1)`` of the closest probe, ``gap`` the
+    largest distance across the curve from a point to its closest probe; its pixel is
+    within a pixel of it, and the probe's pixel within ``sqrt(2) / 2`` of the probe.
 
     Examples
     --------
-    >>> reach(1.0), reach(2.0)
-    (3, 5)
+    >>> reach(1.0), reach(2.0), reach(3.0)
+    (3, 3, 4)
     """
-    probe = max(abs(o) for o in _probes(tolerance))
-    farthest = 1.0 + math.hypot(tolerance, 1.0) + probe + math.sqrt(0.5)
+    probes = sorted(_probes(tolerance))
+    gap = max([tolerance - probes[-1], probes[0] + tolerance]
+              + [(b - a) / 2 for a, b in zip(probes, probes[1:])])
+    farthest = 1.0 + math.hypot(gap, 1.0) + math.sqrt(0.5)
     squared = math.floor(farthest * farthest)      # pixel distances are square roots of integers
     return math.isqrt(squared - 1) + 1
 
@@ -201,17 +206,21 @@ def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: flo
     """The edge point found at each probe of each sample, as (probe, sample) arrays, and
     whether it supports the sample."""
     h, w = edges.shape
-    probes = np.array(_probes(tolerance))[:, None]
+    probes = _probes(tolerance)
     shape = (len(probes), smp.x.size)
     if len(edges) == 0:
         return np.zeros(shape, dtype=np.intp), np.zeros(shape, dtype=bool)
-    col = np.clip(np.rint(smp.x + probes * smp.nx), 0, w - 1).astype(np.intp)
-    row = np.clip(np.rint(smp.y + probes * smp.ny), 0, h - 1).astype(np.intp)
-    eid = np.take(edges.nearest.ravel(), row * w + col)
-    found = np.take(edges.points, eid, axis=0)
-    dx, dy = found[..., 0] - smp.x, found[..., 1] - smp.y
-    normals = np.take(edges.normals, eid, axis=0)
-    cosine = normals[..., 0] * smp.nx + normals[..., 1] * smp.ny
+    if len(probes) == 1:
+        at_x, at_y = smp.x[None], smp.y[None]
+    else:
+        offsets = np.array(probes)[:, None]
+        at_x, at_y = smp.x + offsets * smp.nx, smp.y + offsets * smp.ny
+    col = np.minimum(np.maximum(np.rint(at_x), 0), w - 1)
+    row = np.minimum(np.maximum(np.rint(at_y), 0), h - 1)
+    eid = edges.nearest.ravel().take((row * w + col).astype(np.intp))
+    px, py, gx, gy = edges.columns
+    dx, dy = px.take(eid) - smp.x, py.take(eid) - smp.y
+    cosine = gx.take(eid) * smp.nx + gy.take(eid) * smp.ny
     pol = np.repeat(polarity, smp.count)
     facing = np.where(pol == 0, np.abs(cosine), pol * cosine) if (polarity == 0).any() else pol * cosine
     near = (np.abs(dx * smp.nx + dy * smp.ny) <= tolerance) & (np.abs(dx * smp.ny - dy * smp.nx) <= 1.0)
@@ -223,7 +232,7 @@ def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
     key = smp.owner * SECTORS + smp.sector
     hits = np.bincount(key, weights=supported, minlength=k * SECTORS).reshape(k, SECTORS)
     sizes = np.bincount(key, minlength=k * SECTORS).reshape(k, SECTORS)
-    return np.mean(hits >= np.maximum(1, sizes // 3), axis=1)
+    return np.count_nonzero(hits >= np.maximum(1, sizes // 3), axis=1) / SECTORS
 
 
 def _in_long_runs(smp: _Samples, supported: np.ndarray, min_run: float) -> np.ndarray:
