@@ -39,12 +39,14 @@ MAX_CANDIDATE_RMS = 1.0
 
 @dataclass
 class Candidate:
-    """An ellipse proposed by one arc or a group of arcs."""
+    """An ellipse proposed by one arc or a group of arcs (``arcs``: their indices in the
+    list of arcs it came from; ``ids``: its edge points)."""
 
     ellipse: Ellipse
     polarity: int
     ids: np.ndarray
     source: str
+    arcs: tuple = ()
 
 
 def direct_fit(points: np.ndarray):
@@ -82,19 +84,19 @@ def from_single_arcs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis:
     pieces of every arc that turns enough are fitted in the same batch as the whole
     arcs, and used only where the whole arc failed.)
     """
-    turning = [arc for arc in arcs if arc.turn >= MIN_SINGLE_TURN]
+    turning = [(k, arc) for k, arc in enumerate(arcs) if arc.turn >= MIN_SINGLE_TURN]
     pieces = [np.array_split(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
-              if arc.turn >= 2 * MIN_SINGLE_TURN else [] for arc in turning]
-    fitted = iter(_fits_of(edges, [arc.ids for arc in turning] + [ids for split in pieces for ids in split],
+              if arc.turn >= 2 * MIN_SINGLE_TURN else [] for _, arc in turning]
+    fitted = iter(_fits_of(edges, [arc.ids for _, arc in turning] + [ids for split in pieces for ids in split],
                            min_axis, max_axis))
     whole = [next(fitted) for _ in turning]
     out = []
-    for arc, ellipse, split in zip(turning, whole, pieces):
+    for (k, arc), ellipse, split in zip(turning, whole, pieces):
         piece_fits = [next(fitted) for _ in split]
         if ellipse is not None:
-            out.append(Candidate(ellipse, arc.polarity, arc.ids, "arc"))
+            out.append(Candidate(ellipse, arc.polarity, arc.ids, "arc", (k,)))
             continue
-        out += [Candidate(e, arc.polarity, ids, "arc") for ids, e in zip(split, piece_fits) if e is not None]
+        out += [Candidate(e, arc.polarity, ids, "arc", (k,)) for ids, e in zip(split, piece_fits) if e is not None]
     out.sort(key=lambda c: -len(c.ids))
     return out
 
@@ -117,9 +119,9 @@ def from_pairs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float
     i, j = _compatible_pairs(edges, arcs, max_axis)
     id_sets = [np.concatenate([arcs[a].ids, arcs[b].ids]) for a, b in zip(i.tolist(), j.tolist())]
     out = []
-    for a, ids, ellipse in zip(i.tolist(), id_sets, _fits_of(edges, id_sets, min_axis, max_axis)):
+    for a, b, ids, ellipse in zip(i.tolist(), j.tolist(), id_sets, _fits_of(edges, id_sets, min_axis, max_axis)):
         if ellipse is not None:
-            out.append(Candidate(ellipse, arcs[a].polarity, ids, "arc pair"))
+            out.append(Candidate(ellipse, arcs[a].polarity, ids, "arc pair", (a, b)))
     out.sort(key=lambda c: -len(c.ids))
     return out
 

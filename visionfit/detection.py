@@ -292,25 +292,28 @@ def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
 
     Each verified ellipse with a score of at least :data:`CLAIM_SCORE` claims its
     supporting edge points; a candidate whose own points are mostly claimed
-    already is skipped. Weaker ones claim nothing, so that a better candidate of
-    the same edges still gets its turn (duplicates go later).
+    already is skipped, and so is a pair with an arc that is. Weaker ones claim
+    nothing, so that a better candidate of the same edges still gets its turn
+    (duplicates go later). Verification does not depend on the claims, so all
+    candidates, single and pairs, are verified together first (:func:`_verify_all`);
+    the claims then only decide which results count.
     """
+    singles = from_single_arcs(edges, arcs, p["min_axis"], p["max_axis"])
+    pairs = from_pairs(edges, arcs, p["min_axis"], p["max_axis"])
+    results = _verify_all(singles + pairs, edges, p)
     claimed = np.zeros(len(edges), dtype=bool)
-    found = _verified(from_single_arcs(edges, arcs, p["min_axis"], p["max_axis"]), edges, p, claimed)
-    free = [arc for arc in arcs if 2 * np.count_nonzero(claimed[arc.ids]) <= len(arc.ids)]
-    found += _verified(from_pairs(edges, free, p["min_axis"], p["max_axis"]), edges, p, claimed)
+    found = _claiming(singles, results[:len(singles)], claimed)
+    free = [2 * np.count_nonzero(claimed[arc.ids]) <= len(arc.ids) for arc in arcs]
+    open_pairs = [(c, r) for c, r in zip(pairs, results[len(singles):]) if all(free[k] for k in c.arcs)]
+    found += _claiming([c for c, _ in open_pairs], [r for _, r in open_pairs], claimed)
     return found
 
 
-def _verified(candidates: list[Candidate], edges: EdgeMap, p: dict, claimed: np.ndarray) -> list[tuple]:
-    """Verify candidates in order, claiming the support of each verified one.
-
-    Verification does not depend on the claims, so all candidates are verified
-    together first (:func:`_verify_all`); the claims then only decide which
-    results count.
-    """
+def _claiming(candidates: list[Candidate], results: list, claimed: np.ndarray) -> list[tuple]:
+    """The verified results of the candidates in order, each claiming its support (see
+    :func:`_search`)."""
     out = []
-    for cand, result in zip(candidates, _verify_all(candidates, edges, p)):
+    for cand, result in zip(candidates, results):
         if 2 * np.count_nonzero(claimed[cand.ids]) > len(cand.ids):
             continue
         if result is not None:
