@@ -76,29 +76,36 @@ def in_axis_range(ellipse: Ellipse, min_axis: float, max_axis: float) -> bool:
     return ellipse.b >= min_axis and ellipse.a <= max_axis
 
 
-def from_single_arcs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -> list[Candidate]:
-    """Candidates from arcs that turn at least :data:`MIN_SINGLE_TURN`, longest first.
+def propose(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -> tuple[list, list]:
+    """The candidates of the arcs: (from single arcs, from pairs of arcs), each largest first.
 
-    An arc whose points fit no ellipse well (it runs on into a crossing line, say)
-    is tried again in pieces that each turn about :data:`MIN_SINGLE_TURN`. (The
-    pieces of every arc that turns enough are fitted in the same batch as the whole
-    arcs, and used only where the whole arc failed.)
+    Single arcs must turn at least :data:`MIN_SINGLE_TURN`. An arc whose points fit
+    no ellipse well (it runs on into a crossing line, say) is tried again in pieces
+    that each turn about :data:`MIN_SINGLE_TURN` (the pieces of every arc that turns
+    enough are fitted with the rest, and used only where the whole arc failed).
+    Pairs are the compatible ones of the module docstring. All the fits are one
+    batch.
     """
     turning = [(k, arc) for k, arc in enumerate(arcs) if arc.turn >= MIN_SINGLE_TURN]
     pieces = [np.array_split(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
               if arc.turn >= 2 * MIN_SINGLE_TURN else [] for _, arc in turning]
-    fitted = iter(_fits_of(edges, [arc.ids for _, arc in turning] + [ids for split in pieces for ids in split],
-                           min_axis, max_axis))
+    i, j = _compatible_pairs(edges, arcs, max_axis) if len(arcs) >= 2 else (np.zeros(0, int),) * 2
+    pair_sets = [np.concatenate([arcs[a].ids, arcs[b].ids]) for a, b in zip(i.tolist(), j.tolist())]
+    fitted = iter(_fits_of(edges, [arc.ids for _, arc in turning] + [ids for split in pieces for ids in split]
+                           + pair_sets, min_axis, max_axis))
     whole = [next(fitted) for _ in turning]
-    out = []
+    singles = []
     for (k, arc), ellipse, split in zip(turning, whole, pieces):
         piece_fits = [next(fitted) for _ in split]
         if ellipse is not None:
-            out.append(Candidate(ellipse, arc.polarity, arc.ids, "arc", (k,)))
+            singles.append(Candidate(ellipse, arc.polarity, arc.ids, "arc", (k,)))
             continue
-        out += [Candidate(e, arc.polarity, ids, "arc", (k,)) for ids, e in zip(split, piece_fits) if e is not None]
-    out.sort(key=lambda c: -len(c.ids))
-    return out
+        singles += [Candidate(e, arc.polarity, ids, "arc", (k,)) for ids, e in zip(split, piece_fits) if e is not None]
+    pairs = [Candidate(ellipse, arcs[a].polarity, ids, "arc pair", (a, b))
+             for a, b, ids, ellipse in zip(i.tolist(), j.tolist(), pair_sets, fitted) if ellipse is not None]
+    singles.sort(key=lambda c: -len(c.ids))
+    pairs.sort(key=lambda c: -len(c.ids))
+    return singles, pairs
 
 
 def _arc_frames(edges, arcs):
@@ -110,20 +117,6 @@ def _arc_frames(edges, arcs):
     d = 0.5 * (edges.points[first] + edges.points[last]) - mids
     inward = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
     return mids, inward
-
-
-def from_pairs(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -> list[Candidate]:
-    """Candidates from compatible pairs of arcs (see the module docstring), largest first."""
-    if len(arcs) < 2:
-        return []
-    i, j = _compatible_pairs(edges, arcs, max_axis)
-    id_sets = [np.concatenate([arcs[a].ids, arcs[b].ids]) for a, b in zip(i.tolist(), j.tolist())]
-    out = []
-    for a, b, ids, ellipse in zip(i.tolist(), j.tolist(), id_sets, _fits_of(edges, id_sets, min_axis, max_axis)):
-        if ellipse is not None:
-            out.append(Candidate(ellipse, arcs[a].polarity, ids, "arc pair", (a, b)))
-    out.sort(key=lambda c: -len(c.ids))
-    return out
 
 
 def _compatible_pairs(edges, arcs, max_axis):

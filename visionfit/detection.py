@@ -5,8 +5,9 @@ gray) -> :mod:`~visionfit.edges` (smoothing, gradient, Canny with automatic
 thresholds, sub-pixel edge points) -> :mod:`~visionfit.arcs` (chains, arcs) ->
 :mod:`~visionfit.candidates` (ellipses from single arcs and arc pairs) ->
 :mod:`~visionfit.validate` (perimeter support with gradient agreement, coverage)
--> here: candidates are verified in order of size, each verified ellipse claims
-its edge points (so they do not propose it again), duplicates of the same
+-> here: all candidates are verified together, then accepted in order (single
+arcs by size, then arc pairs), each accepted ellipse claiming its edge points
+(candidates made mostly of them are skipped), duplicates of the same
 polarity are removed, and the survivors are refitted with the registry fitter on
 all their supporting edge points and sorted by score. Each step works on all
 its candidates at once (supports, fits); Python loops only over candidates,
@@ -23,7 +24,7 @@ import numpy as np
 from ._arrays import segment_starts
 from .arcs import find_arcs
 from .batch import fit_many
-from .candidates import Candidate, from_pairs, from_single_arcs, in_axis_range
+from .candidates import Candidate, in_axis_range, propose
 from .conic import Conic
 from .direct import direct_fits
 from .edges import DEFAULT_SIGMA, EdgeMap, detect_edges
@@ -298,8 +299,7 @@ def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
     candidates, single and pairs, are verified together first (:func:`_verify_all`);
     the claims then only decide which results count.
     """
-    singles = from_single_arcs(edges, arcs, p["min_axis"], p["max_axis"])
-    pairs = from_pairs(edges, arcs, p["min_axis"], p["max_axis"])
+    singles, pairs = propose(edges, arcs, p["min_axis"], p["max_axis"])
     results = _verify_all(singles + pairs, edges, p)
     claimed = np.zeros(len(edges), dtype=bool)
     found = _claiming(singles, results[:len(singles)], claimed)
