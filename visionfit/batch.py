@@ -177,13 +177,19 @@ def _as_float(points):
 #: Most padded points in one stack (bounds the temporaries).
 STACK_POINTS = 1 << 18
 
+#: A batch whose sets fit in this many padded points forms a single stack.
+SMALL_BATCH_POINTS = 1 << 13
+
 
 def _stacks(flat, offsets, sizes, indices):
-    """(members, Q, mask, sizes): the sets grouped by size (within a power of two) into
-    zero-padded (K, width, 2) stacks; runs of equal-size sets are views of ``flat``."""
+    """(members, Q, mask, sizes): the sets grouped by size (within a power of two; all in
+    one when they fit in :data:`SMALL_BATCH_POINTS`) into zero-padded (K, width, 2)
+    stacks; runs of equal-size sets are views of ``flat``."""
     if not len(indices):
         return
     keys = np.ceil(np.log2(sizes[indices])).astype(int)
+    if len(indices) * int(sizes[indices].max()) <= SMALL_BATCH_POINTS:
+        keys[:] = 0      # padding a small batch costs less than a second stack
     for key in np.unique(keys):
         group = indices[keys == key]
         width = max(int(sizes[group].max()), 6)
