@@ -121,7 +121,7 @@ def _samples(ellipses) -> _Samples:
     cx, cy, a, b, ca, sa = np.repeat(np.array(rows).T, count, axis=1)
     u, v = a * c, b * s
     nu, nv = b * c, a * s
-    speed = np.hypot(nu, nv)
+    speed = np.sqrt(nu * nu + nv * nv)
     nu, nv = nu / speed, nv / speed
     return _Samples(count, start, np.repeat(np.arange(len(rows)), count), sector.astype(np.intp),
                     u * ca - v * sa + cx, u * sa + v * ca + cy, nu * ca - nv * sa, nu * sa + nv * ca, speed)
@@ -232,7 +232,7 @@ def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
     key = smp.owner * SECTORS + smp.sector
     hits = np.bincount(key, weights=supported, minlength=k * SECTORS).reshape(k, SECTORS)
     sizes = np.bincount(key, minlength=k * SECTORS).reshape(k, SECTORS)
-    return np.count_nonzero(hits >= np.maximum(1, sizes // 3), axis=1) / SECTORS
+    return np.add.reduce(hits >= np.maximum(1, sizes // 3), axis=1, dtype=np.intp) / SECTORS
 
 
 def _in_long_runs(smp: _Samples, supported: np.ndarray, min_run: float) -> np.ndarray:
