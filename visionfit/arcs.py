@@ -72,7 +72,7 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
     >>> len(chains), sum(map(len, chains)) > 70
     (1, True)
     """
-    mask = (edges.index >= 0).view(np.uint8)
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
     contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
     borders = [c.reshape(-1, 2) for c in contours if len(c) >= min_points]
     if not borders:
@@ -83,7 +83,7 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
     starts, ends = _first_visit_runs(pix, begin, sizes, mask.shape[1])
     border = np.searchsorted(begin, starts, side="right") - 1
     partner = _partners(pix, begin, starts, border)
-    index = edges.index[pix[:, 1], pix[:, 0]]
+    index = edges.index.ravel().take(pix[:, 1] * mask.shape[1] + pix[:, 0])
     length = ends - starts
     length[partner >= 0] += length[partner[partner >= 0]]
     length[partner[partner >= 0]] = 0
@@ -298,7 +298,7 @@ def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
     begin = segment_starts(sizes)
     pix = np.take(edges.pixels, np.concatenate(chains), axis=0)
     # each edge pixel is in at most one chain: one map gives every polygon vertex's position
-    position = np.zeros(edges.shape, dtype=np.intp)
+    position = np.zeros(edges.shape, dtype=np.int32)
     position[pix[:, 1], pix[:, 0]] = positions_in_segments(sizes)
     pix32 = pix.astype(np.int32).reshape(-1, 1, 2)
     polys = [cv2.approxPolyDP(pix32[a:a + n], POLY_EPSILON, False).reshape(-1, 2)
