@@ -82,11 +82,17 @@ def null_vectors_3x3(r0, r1, r2) -> tuple[np.ndarray, np.ndarray]:
     >>> (v / np.sqrt(n2)[:, None] * np.sqrt(3)).round(6).tolist()
     [[1.0, 1.0, 1.0]]
     """
-    cands = np.stack([np.stack(_cross(u, v), axis=1) for u, v in ((r0, r1), (r0, r2), (r1, r2))], axis=1)
-    norms = np.einsum("kij,kij->ki", cands, cands)
-    best = np.argmax(norms, axis=1)
-    pick = np.arange(len(best))
-    return cands[pick, best], norms[pick, best]
+    best, best_norm = None, None
+    for u, v in ((r0, r1), (r0, r2), (r1, r2)):
+        c = _cross(u, v)
+        norm = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
+        if best is None:
+            best, best_norm = c, norm
+        else:
+            larger = norm > best_norm
+            best = tuple(np.where(larger, new, old) for new, old in zip(c, best))
+            best_norm = np.maximum(norm, best_norm)
+    return np.stack(best, axis=1), best_norm
 
 
 def _cross(u, v):

@@ -79,7 +79,7 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     start = segment_starts(counts)
     limits = {"min_axis": min_axis, "max_axis": max_axis, "max_rms": max_rms}
     if not usable.all():   # reduceat cannot sum empty sets
-        return _with_small_sets(points, counts, start, usable, limits)
+        return _with_small_sets(points, counts, usable, limits)
     centroid = np.add.reduceat(points, start, axis=0) / counts[:, None]
     centred = points - np.repeat(centroid, counts, axis=0)
     scale = np.sqrt(np.add.reduceat(np.einsum("ij,ij->i", centred, centred), start) / counts)
@@ -103,12 +103,12 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
             for j, good in enumerate(ok.tolist())]
 
 
-def _with_small_sets(points, counts, start, usable, limits) -> list:
+def _with_small_sets(points, counts, usable, limits) -> list:
     out = [None] * len(counts)
     big = np.flatnonzero(usable)
     if big.size:
-        pieces = np.concatenate([np.arange(start[j], start[j] + counts[j]) for j in big])
-        for j, r in zip(big, direct_fits(points[pieces], counts[big], **limits)):
+        fits = direct_fits(points[np.repeat(usable, counts)], counts[big], **limits)
+        for j, r in zip(big.tolist(), fits):
             out[j] = r
     return out
 
@@ -116,10 +116,16 @@ def _with_small_sets(points, counts, start, usable, limits) -> list:
 def _moments(q: np.ndarray, start: np.ndarray) -> np.ndarray:
     """Per set, the sums of x^i y^j for 1 <= i + j <= 4 (14 columns, x-major)."""
     x, y = q[:, 0], q[:, 1]
-    xx, xy, yy = x * x, x * y, y * y
-    cols = np.column_stack([x, y, xx, xy, yy, xx * x, xx * y, x * yy, yy * y,
-                            xx * xx, xx * xy, xx * yy, xy * yy, yy * yy])
-    return np.add.reduceat(cols, start, axis=0)
+    rows = np.empty((14, len(q)))
+    xx, xy, yy = rows[2], rows[3], rows[4]
+    rows[0], rows[1] = x, y
+    np.multiply(x, x, out=xx)
+    np.multiply(x, y, out=xy)
+    np.multiply(y, y, out=yy)
+    for k, (first, second) in enumerate(((xx, x), (xx, y), (yy, x), (yy, y), (xx, xx), (xx, xy), (xx, yy),
+                                         (xy, yy), (yy, yy)), start=5):
+        np.multiply(first, second, out=rows[k])
+    return np.add.reduceat(rows, start, axis=1).T
 
 
 def _solve(m: np.ndarray, counts: np.ndarray):
