@@ -116,6 +116,31 @@ def test_iterative_methods_and_residuals_flag():
     json.dumps([r.to_dict() for r in fast])
 
 
+@pytest.mark.parametrize("solver", ["lm", "gn"])
+def test_geometric_fits_in_lockstep_are_the_single_fits(solver):
+    rng = np.random.default_rng(8)
+    sets = []
+    for _ in range(25):       # partial arcs, noisy: some converge slowly, some run off to infinity
+        e = Ellipse(tuple(rng.uniform(-50, 50, 2)), (rng.uniform(5, 80), rng.uniform(1, 40)), rng.uniform(0, 3))
+        n = int(rng.integers(6, 150))
+        t = rng.uniform(0, 6.3) + np.linspace(0, rng.uniform(0.5, 6.3), n)
+        sets.append(e.point_at(t) + rng.normal(0, rng.choice([0.05, 0.5, 2.0]), (n, 2)))
+    sets.insert(3, [[0, 0], [1, 1], [2, 2], [3, 3], [4, 4]])         # collinear: an error in place
+    starts = [None if k == 3 else fit(s, "fitzgibbon", normalize=True).ellipse for k, s in enumerate(sets)]
+    starts = [e if e is not None else "fitzgibbon" for e in starts]
+    for init in ("fitzgibbon", starts):
+        many = fit_many(sets, "geometric", init=init, solver=solver, max_iter=60)
+        for k, (r, pts) in enumerate(zip(many, sets)):
+            if k == 3:
+                assert r.status == "error" and "collinear" in r.message
+                continue
+            one = fit(pts, "geometric", init=init if isinstance(init, str) else init[k], solver=solver, max_iter=60)
+            assert r.to_dict() == one.to_dict()
+    assert {r.status for r in many} >= {"converged", "unbounded"}
+    with pytest.raises(FitError, match="init has 2 entries for 26 point sets"):
+        fit_many(sets, "geometric", init=starts[:2])
+
+
 def test_sets_that_concatenate_still_get_their_own_errors():
     good = Ellipse((1, 2), (6, 3), 0.5).sample(20)
     nan = good.copy()

@@ -9,7 +9,9 @@ their values from those arrays and build their conic and ellipse only when
 asked. Sets that a vectorised screen cannot clear (non-finite values, too few
 points, near-collinear or repeated points, huge offsets, a failed rank test)
 are handed to :func:`visionfit.fit` one by one, so every set gets exactly the
-single-fit answer or error. The iterative fits loop over :func:`visionfit.fit`.
+single-fit answer or error. The iterative fits loop over :func:`visionfit.fit`,
+except the geometric ones, whose runs go in lockstep with the per-point work of all
+sets shared (:mod:`visionfit.geometric_batch`).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from .ellipse import Ellipse, _closest_on_canonical
 from .errors import FitError
 from .geometric import _foot_newton
 from .fitting import (MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, METHODS, MIN_RAW_RADIUS, FitResult,
-                      _ITERATIVE_OPTIONS, fit, is_complex)
+                      _ITERATIVE_OPTIONS, fit, geometric_in_lockstep, is_complex)
 from .hyperbola import hyperbola_distance
 from .stacked import (_LINEAR_FIRST, FRAME_FREE, centred_scatter, raw_monomial_map, scatter_factor,
                       solve_stack, solve_statistical, to_caller_frame)
@@ -43,7 +45,8 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     point_sets : iterable of array_like, each (N_k, 2)
         The sets may have different sizes.
     method, normalize, **options
-        As for :func:`visionfit.fit` (options only for the iterative methods).
+        As for :func:`visionfit.fit` (options only for the iterative methods). ``init``
+        may also give one start per set: a list or tuple as long as the sets.
     errors : {"report", "raise"}
         What a set that cannot be fitted produces. "report" (default): a
         :class:`FitResult` with ``status == "error"``, ``kind == "none"``, no
@@ -102,7 +105,7 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
         raise FitError(f"errors must be 'report' or 'raise', got {errors!r}")
     sets = list(point_sets)
     if method in _ITERATIVE_OPTIONS:
-        return [_fit_one(i, s, method, normalize, errors, options) for i, s in enumerate(sets)]
+        return _fit_iterative(sets, method, normalize, errors, options)
     if options:
         raise FitError(f"{method}: unexpected options {sorted(options)}")
     results: list = [None] * len(sets)
@@ -112,6 +115,22 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
         if r is None:
             results[i] = _fit_one(i, sets[i], method, normalize, errors, {})
     return results
+
+
+def _fit_iterative(sets, method, normalize, errors, options) -> list[FitResult]:
+    """The iterative fits, ``init`` shared or one per set; the geometric ones in lockstep."""
+    init = options.get("init")
+    if isinstance(init, (list, tuple)):
+        if len(init) != len(sets):
+            raise FitError(f"{method}: init has {len(init)} entries for {len(sets)} point sets")
+        per_set = [{**options, "init": start} for start in init]
+    else:
+        per_set = [options] * len(sets)
+    results = [None] * len(sets)
+    if method == "geometric":
+        results = geometric_in_lockstep(sets, True if normalize is None else bool(normalize), per_set)
+    return [r if r is not None else _fit_one(i, sets[i], method, normalize, errors, per_set[i])
+            for i, r in enumerate(results)]
 
 
 def _fit_one(index, points, method, normalize, errors, options) -> FitResult:

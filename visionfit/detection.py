@@ -29,8 +29,8 @@ from .conic import Conic
 from .direct import direct_fits
 from .edges import DEFAULT_SIGMA, EdgeMap, detect_edges
 from .ellipse import Ellipse
-from .errors import FitError, ParameterError
-from .fitting import METHODS, FitResult, fit
+from .errors import ParameterError
+from .fitting import METHODS, FitResult
 from .imageio import to_gray
 from .validate import reach, support_many
 
@@ -72,10 +72,11 @@ COMPLETE_SCORE = 0.98
 LOOSE_TOLERANCE = 2.0
 
 #: Parameter-step tolerance of the final geometric fits (relative, in units of the points'
-#: RMS radius; the fit's own default is 1e-10). Their last steps then move the ellipse by
-#: about a millionth of its size, and the answers differ from the default's by under
-#: 1e-6 px on the benchmark scenes, with two fewer iterations on average.
-FINAL_XTOL = 1e-6
+#: RMS radius; the fit's own default is 1e-10). Gauss-Newton steps shrink quadratically,
+#: so the ellipse after a step of this size is much closer still: on the benchmark
+#: scenes the centres and semi-axes differ from the default's by under 4e-5 px (a
+#: hundredth of the detector's accuracy), with 2.6 iterations instead of 5.7 on average.
+FINAL_XTOL = 1e-4
 
 #: Verified ellipses at least this well supported claim their edge points.
 CLAIM_SCORE = 0.8
@@ -431,25 +432,18 @@ def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
         members = [k for k, m in enumerate(methods) if m == method]
         sets = [_spread(points[k], p["max_fit_points"]) for k in members]
         if method == "geometric":      # from the verified ellipse, not from a new algebraic fit
-            fits = [_fit_or_none(pts, method, init=found[k][0], xtol=FINAL_XTOL) for k, pts in zip(members, sets)]
+            fits = fit_many(sets, method, normalize=True, init=[found[k][0] for k in members], xtol=FINAL_XTOL)
         else:
             fits = fit_many(sets, method, normalize=True)
         for k, result in zip(members, fits):
             results[k] = result
-    good = [k for k, r in enumerate(results) if r is not None and r.ellipse is not None
+    good = [k for k, r in enumerate(results) if r.ellipse is not None
             and not r.rms_orthogonal > p["max_rms"]]
     finals = [results[k].ellipse for k in good]
     if p["correct_blur"]:
         finals = _blur_corrected(finals, [points[k] for k in good], p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
     return [(final, results[k], methods[k], points[k], found[k][2]) for k, final in zip(good, finals)
             if in_axis_range(final, p["min_axis"], p["max_axis"])]
-
-
-def _fit_or_none(points, method, **options):
-    try:
-        return fit(points, method, normalize=True, **options)
-    except FitError:
-        return None
 
 
 def _median(values: np.ndarray) -> float:

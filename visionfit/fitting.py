@@ -13,6 +13,7 @@ from .conic import Conic
 from .ellipse import Ellipse
 from .errors import ConicError, FitError
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
+from .geometric_batch import fit_geometric_many
 from .jeffreys import fit_jeffreys_ellipse
 from .sampson import fit_sampson_ellipse
 from .statistical import STATISTICAL_FITTERS
@@ -277,8 +278,7 @@ def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="l
     e0, init = _start_ellipse(method, pts, centroid, radius, init, normalize)
     details = {"init": init}
     if method == "geometric":
-        if solver not in SOLVERS:
-            raise FitError(f"geometric: solver must be one of {SOLVERS}, got {solver!r}")
+        check_solver(solver)
         sol = fit_geometric_ellipse(pts, e0.center, e0.semi_axes, e0.angle, solver=solver, **options)
         details["solver"] = solver
     elif method == "sampson":
@@ -287,6 +287,16 @@ def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="l
         sol = fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle)
         if sol.status not in ("unbounded", "degenerate"):
             sol = fit_jeffreys_ellipse(pts, sol.center, sol.semi_axes, sol.angle, **options)
+    return iterative_result(method, pts, normalize, details, sol)
+
+
+def check_solver(solver) -> None:
+    if solver not in SOLVERS:
+        raise FitError(f"geometric: solver must be one of {SOLVERS}, got {solver!r}")
+
+
+def iterative_result(method, pts, normalize, details, sol) -> FitResult:
+    """The FitResult of an iterative fit's solution ``sol`` to the points ``pts``."""
     details["cost"] = sol.cost
     common = dict(iterations=sol.iterations, status=sol.status, message=sol.message,
                   converged=sol.converged, details=details)
@@ -304,6 +314,37 @@ def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="l
     return _result(method, pts, ellipse.to_conic(), normalize, ellipse=ellipse,
                    rms_orthogonal=math.sqrt(rss / len(pts)), covariance=covariance, sigma=sigma,
                    **common)
+
+
+def geometric_in_lockstep(sets, normalize: bool, options: list[dict]) -> list:
+    """The geometric fits of the point sets (options[k] for set k: they may differ only in
+    ``init``), their LM runs in lockstep (:mod:`visionfit.geometric_batch`). Per set a
+    FitResult equal to ``fit(set, "geometric", ...)``, or None where that set must be
+    fitted alone (it is invalid, or its start failed: the single fit gives its error)."""
+    results, ready = [None] * len(sets), []
+    for i, (points, opts) in enumerate(zip(sets, options)):
+        try:
+            with _numerical_failures_as_fit_errors("geometric"):
+                opts = _checked("geometric", opts)
+                check_solver(opts.get("solver", "lm"))
+                pts = as_points(points)
+                centroid, radius = check_fittable(pts)
+                e0, init = _start_ellipse("geometric", pts, centroid, radius, opts["init"], normalize)
+        except FitError:
+            continue
+        ready.append((i, pts, e0, init))
+    if not ready:
+        return results
+    shared = {k: v for k, v in options[ready[0][0]].items() if k != "init"}
+    solver = shared.setdefault("solver", "lm")
+    try:
+        with _numerical_failures_as_fit_errors("geometric"):
+            solutions = fit_geometric_many([r[1] for r in ready], [r[2] for r in ready], **shared)
+            for (i, pts, _, init), sol in zip(ready, solutions):
+                results[i] = iterative_result("geometric", pts, normalize, {"init": init, "solver": solver}, sol)
+    except FitError:
+        return [None] * len(sets)
+    return results
 
 
 def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **options) -> FitResult:

@@ -134,9 +134,14 @@ def _step(points, p, t, lam, evaluated):
     model, gradient).
     """
     _, _, a, b, alpha = p
+    rows = step_rows(a, b, math.cos(alpha), math.sin(alpha), evaluated)
+    return step_solve(rows, evaluated, lam)
+
+
+def step_rows(a, b, c, s, evaluated):
+    """The rows (A, T, |j|) of :func:`_step` for the evaluated points; a, b, c = cos alpha and
+    s = sin alpha are scalars or one value per point (many fits at once)."""
     res, local, ct, st = evaluated
-    n = len(t)
-    c, s = math.cos(alpha), math.sin(alpha)
     j1, j2 = a * st, -b * ct
     jn = np.sqrt(j1 * j1 + j2 * j2)
     n1, n2 = -j2 / jn, j1 / jn                       # unit normal, frame coordinates
@@ -144,24 +149,33 @@ def _step(points, p, t, lam, evaluated):
     r0, r1 = res[:, 0], res[:, 1]
     # normal rows n1 J0 + n2 J1 and tangent rows (j1 J0 + j2 J1) / |j| = n2 J0 - n1 J1, with
     # J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0); last column: the residual
-    A = np.empty((6, n))
+    A = np.empty((6, len(ct)))
     A[0] = n2 * s - n1 * c
     A[1] = -n1 * s - n2 * c
     np.multiply(n1, -ct, out=A[2])
     np.multiply(n2, -st, out=A[3])
     A[4] = n1 * l1 - n2 * l0
     A[5] = n1 * r0 + n2 * r1
-    T = np.empty((6, n))
+    T = np.empty((6, len(ct)))
     T[0] = A[1]
     np.negative(A[0], out=T[1])
     np.multiply(n2, -ct, out=T[2])
     np.multiply(n1, st, out=T[3])
     T[4] = n2 * l1 + n1 * l0
     T[5] = n2 * r0 - n1 * r1
+    return A, T, jn
+
+
+def step_solve(rows, evaluated, lam):
+    """(dp, dt, predicted cost, gradient) of :func:`_step` from its rows (one fit's)."""
+    A, T, jn = rows
+    _, local, ct, st = evaluated
+    n = len(ct)
     GA, GT = A @ A.T, T @ T.T
     w = lam / (1 + lam)
     G = GA
     if lam > 0:
+        l0, l1 = local[:, 0], local[:, 1]
         col = np.sqrt([n, n, float(ct @ ct), float(st @ st), float(l0 @ l0 + l1 @ l1)])
         G = GA + w * GT
         G.ravel()[0:29:7] += lam * col**2          # the 5x5 block's diagonal
@@ -344,73 +358,113 @@ def fit_geometric_ellipse(
         ellipse), "degenerate" (the ellipse collapsed to a segment) or "stalled"
         (LM found no step that lowers the cost, away from a stationary point).
     """
-    pts = np.asarray(points, dtype=float)
-    centroid = pts.mean(axis=0)
-    scale = rms_radius(pts - centroid)
-    q = (pts - centroid) / scale
-    extent = float(np.max(np.hypot(q[:, 0], q[:, 1])))
-    p, t = _start(q, (np.asarray(center) - centroid) / scale, np.asarray(semi_axes) / scale, angle)
-    initial_cost, _ = _cost(q, p, t)
-    t, trig, local = _feet(q, p, t)
+    run = Run(points, center, semi_axes, angle, solver=solver, xtol=xtol, ftol=ftol, max_iter=max_iter,
+              max_axis_ratio=max_axis_ratio)
+    run.start(*_feet(run.q, run.p, run.t))
+    while not run.done:
+        dp, dt, predicted, grad = _step(run.q, run.p, run.t, run.lam, run.evaluated)
+        new_p = run.p + dp
+        run.attempt(new_p, dp, dt, predicted, grad, *evaluate(run.q, new_p, run.t + dt))
+    return run.solution()
+
+
+def evaluate(q, p, t):
+    """(t, cost, evaluated) at the feet of q on the ellipse p, from the warm start t."""
+    if min(abs(p[2]), abs(p[3])) > 0:
+        t, trig, local = _feet(q, p, t)
+    else:
+        trig, local = None, None
     cost, evaluated = _cost(q, p, t, trig, local)
-    axis_history = []
-    lam, nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
-    status, message = "max_iterations", f"stopped after {max_iter} iterations without converging"
-    iterations = 0
-    while iterations < max_iter:
-        iterations += 1
-        dp, dt, predicted, grad = _step(q, p, t, lam, evaluated)
-        new_p = p + dp
-        if min(abs(new_p[2]), abs(new_p[3])) > 0:
-            new_t, trig, local = _feet(q, new_p, t + dt)
-        else:
-            new_t, trig, local = t + dt, None, None
-        new_cost, new_evaluated = _cost(q, new_p, new_t, trig, local)
-        small = np.all(np.abs(dp) <= xtol * (1 + np.abs(p))) and np.max(np.abs(dt)) <= xtol
-        if solver == "lm" and not new_cost <= cost:
-            lam, nu = lam * nu, nu * 2
-            if lam > 1e12 or small:
-                status, message = _no_descent(grad)
-                break
-            continue
-        if solver == "lm":
+    return t, cost, evaluated
+
+
+class Run:
+    """One LM (or Gauss-Newton) run of :func:`fit_geometric_ellipse`: the state, and the
+    decision on each attempted step. The caller computes the steps and their costs
+    (one run at a time, or many runs in lockstep)."""
+
+    def __init__(self, points, center, semi_axes, angle, *, solver, xtol, ftol, max_iter, max_axis_ratio):
+        pts = np.asarray(points, dtype=float)
+        self.centroid = pts.mean(axis=0)
+        self.scale = rms_radius(pts - self.centroid)
+        self.q = (pts - self.centroid) / self.scale
+        self.extent = float(np.max(np.hypot(self.q[:, 0], self.q[:, 1])))
+        self.p, self.t = _start(self.q, (np.asarray(center) - self.centroid) / self.scale,
+                                np.asarray(semi_axes) / self.scale, angle)
+        self.initial_cost, _ = _cost(self.q, self.p, self.t)
+        self.solver, self.xtol, self.ftol = solver, xtol, ftol
+        self.max_iter, self.max_axis_ratio = max_iter, max_axis_ratio
+        self.lam, self.nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
+        self.status, self.message = "max_iterations", f"stopped after {max_iter} iterations without converging"
+        self.iterations = 0
+        self.axis_history = []
+        self.done = max_iter <= 0
+
+    def start(self, t, trig, local):
+        """Begin from the feet (t, (cos t, sin t), local) of the points on the start."""
+        self.t = t
+        self.cost, self.evaluated = _cost(self.q, self.p, t, trig, local)
+
+    def attempt(self, new_p, dp, dt, predicted, grad, new_t, new_cost, new_evaluated) -> None:
+        """Accept or reject the step (dp, dt) to new_p, whose feet new_t, cost and evaluation
+        are given."""
+        self.iterations += 1
+        p, cost = self.p, self.cost
+        small = np.all(np.abs(dp) <= self.xtol * (1 + np.abs(p))) and np.max(np.abs(dt)) <= self.xtol
+        lm = self.solver == "lm"
+        if lm and not new_cost <= cost:
+            self.lam, self.nu = self.lam * self.nu, self.nu * 2
+            if self.lam > 1e12 or small:
+                self._stop(*_no_descent(grad))
+            else:
+                self.done = self.iterations >= self.max_iter
+            return
+        if lm:
             gain = min(1.0, (cost - new_cost) / max(cost - predicted, 1e-300))
-            lam, nu = max(lam * max(1 / 3, 1 - (2 * gain - 1) ** 3), 1e-15), 2.0
+            self.lam, self.nu = max(self.lam * max(1 / 3, 1 - (2 * gain - 1) ** 3), 1e-15), 2.0
         relative_drop = (cost - new_cost) / max(cost, 1e-300)
-        p, t, cost, evaluated = new_p, new_t, new_cost, new_evaluated
-        axis = max(abs(p[2]), abs(p[3]))
-        axis_history.append(axis)
-        status, message = _check_iterate(p, axis, extent, max_axis_ratio)
+        self.p, self.t, self.cost, self.evaluated = new_p, new_t, new_cost, new_evaluated
+        axis = max(abs(new_p[2]), abs(new_p[3]))
+        self.axis_history.append(axis)
+        status, message = _check_iterate(new_p, axis, self.extent, self.max_axis_ratio)
         if status != "running":
-            break
-        if small:
-            status, message = "converged", f"step below xtol={xtol:g}"
-            break
-        if solver == "lm" and 0 <= relative_drop < ftol:
-            status, message = "converged", f"relative cost decrease below ftol={ftol:g}"
-            break
-        status, message = "max_iterations", f"stopped after {max_iter} iterations without converging"
-    if status == "max_iterations" and _still_growing(axis_history, extent):
-        status = "unbounded"
-        message = (
-            f"no finite best ellipse: after {iterations} iterations the major semi-axis is "
-            f"{axis_history[-1] / extent:.3g} data extents and still growing, while the cost "
-            "barely falls (the points follow a hyperbola or a nearly straight line)"
+            self._stop(status, message)
+        elif small:
+            self._stop("converged", f"step below xtol={self.xtol:g}")
+        elif lm and 0 <= relative_drop < self.ftol:
+            self._stop("converged", f"relative cost decrease below ftol={self.ftol:g}")
+        else:
+            self.status = "max_iterations"
+            self.message = f"stopped after {self.max_iter} iterations without converging"
+            self.done = self.iterations >= self.max_iter
+
+    def _stop(self, status, message):
+        self.status, self.message, self.done = status, message, True
+
+    def solution(self) -> GeometricSolution:
+        status, message, t = self.status, self.message, self.t
+        if status == "max_iterations" and _still_growing(self.axis_history, self.extent):
+            status = "unbounded"
+            message = (
+                f"no finite best ellipse: after {self.iterations} iterations the major semi-axis is "
+                f"{self.axis_history[-1] / self.extent:.3g} data extents and still growing, while the cost "
+                "barely falls (the points follow a hyperbola or a nearly straight line)"
+            )
+        if status == "converged" and not self.cost < self.initial_cost * (1 + 1e-12) + 1e-300:
+            status, message = "stalled", "the fit did not lower the cost of its starting ellipse"
+        zx, zy, a, b, alpha = self.p
+        if a < 0:                       # a cos t = |a| cos(pi - t), sin unchanged
+            t = math.pi - t
+        if b < 0:                       # b sin t = |b| sin(-t), cos unchanged
+            t = -t
+        scale, centroid = self.scale, self.centroid
+        return GeometricSolution(
+            center=(float(zx * scale + centroid[0]), float(zy * scale + centroid[1])),
+            semi_axes=(abs(float(a)) * scale, abs(float(b)) * scale),
+            angle=float(alpha),
+            t=t,
+            iterations=self.iterations,
+            status=status,
+            message=message,
+            cost=self.cost * scale * scale,
         )
-    if status == "converged" and not cost < initial_cost * (1 + 1e-12) + 1e-300:
-        status, message = "stalled", "the fit did not lower the cost of its starting ellipse"
-    zx, zy, a, b, alpha = p
-    if a < 0:                       # a cos t = |a| cos(pi - t), sin unchanged
-        t = math.pi - t
-    if b < 0:                       # b sin t = |b| sin(-t), cos unchanged
-        t = -t
-    return GeometricSolution(
-        center=(float(zx * scale + centroid[0]), float(zy * scale + centroid[1])),
-        semi_axes=(abs(float(a)) * scale, abs(float(b)) * scale),
-        angle=float(alpha),
-        t=t,
-        iterations=iterations,
-        status=status,
-        message=message,
-        cost=cost * scale * scale,
-    )

@@ -1,0 +1,108 @@
+"""Many geometric fits at once: the runs of :func:`visionfit.geometric.fit_geometric_ellipse`
+in lockstep.
+
+Each point set keeps its own Levenberg-Marquardt run (:class:`~visionfit.geometric.Run`:
+its damping, its decisions, its stopping rule), so every fit takes the same steps
+as it would alone. What is shared is the per-point work of an iteration, done for
+the points of all unfinished runs in one array: the frame coordinates, the foot
+points (Halley's iteration with each point's own semi-axes) and the rows of the
+reduced step problem. Each run's small reduced problem is solved on its own,
+with the operations of a single fit, so the answers are those of one-at-a-time
+fits (to the last bit on the tests' sets).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._arrays import segment_starts
+from .ellipse import Ellipse, foot_points_local
+from .geometric import GeometricSolution, Run, _foot_newton, _residuals, evaluate, step_rows, step_solve
+
+
+def fit_geometric_many(point_sets, starts: list[Ellipse], **options) -> list[GeometricSolution]:
+    """:func:`~visionfit.geometric.fit_geometric_ellipse` of each point set from its
+    starting ellipse (``options`` as there, shared by all).
+
+    Examples
+    --------
+    >>> import visionfit
+    >>> e = visionfit.Ellipse((3, 2), (5, 2), 0.4)
+    >>> pts = [visionfit.perturb(e.sample(30), 0.05, seed=s) for s in (1, 2)]
+    >>> sols = fit_geometric_many(pts, [e, e])
+    >>> [s.status for s in sols]
+    ['converged', 'converged']
+    """
+    defaults = {"solver": "lm", "xtol": 1e-10, "ftol": 1e-14, "max_iter": 200, "max_axis_ratio": 1e3}
+    runs = [Run(pts, e.center, e.semi_axes, e.angle, **{**defaults, **options})
+            for pts, e in zip(point_sets, starts)]
+    for run, feet in zip(runs, _feet_many(runs, [r.p for r in runs], [r.t for r in runs])):
+        run.start(*feet)
+    active = [r for r in runs if not r.done]
+    while active:
+        steps = _steps_many(active)
+        new_ps = [r.p + step[0] for r, step in zip(active, steps)]
+        evaluations = _evaluate_many(active, new_ps, [r.t + step[1] for r, step in zip(active, steps)])
+        for r, (dp, dt, predicted, grad), new_p, ev in zip(active, steps, new_ps, evaluations):
+            r.attempt(new_p, dp, dt, predicted, grad, *ev)
+        active = [r for r in active if not r.done]
+    return [r.solution() for r in runs]
+
+
+def _bounds(runs) -> tuple[np.ndarray, list[int]]:
+    counts = np.array([len(r.q) for r in runs])
+    return counts, segment_starts(counts).tolist() + [int(counts.sum())]
+
+
+def _steps_many(runs) -> list[tuple]:
+    """Each run's step (dp, dt, predicted cost, gradient), the rows of all runs computed
+    together (:func:`~visionfit.geometric.step_rows`), each run's reduced problem solved
+    on its own (:func:`~visionfit.geometric.step_solve`, as in a single fit)."""
+    counts, cut = _bounds(runs)
+    par = np.array([(r.p[2], r.p[3], math.cos(r.p[4]), math.sin(r.p[4])) for r in runs])
+    a, b, c, s = np.repeat(par, counts, axis=0).T
+    A, T, jn = step_rows(a, b, c, s, tuple(np.concatenate([r.evaluated[j] for r in runs]) for j in range(4)))
+    return [step_solve((np.ascontiguousarray(A[:, lo:hi]), np.ascontiguousarray(T[:, lo:hi]), jn[lo:hi]),
+                       r.evaluated, r.lam) for r, lo, hi in zip(runs, cut[:-1], cut[1:])]
+
+
+def _evaluate_many(runs, ps, ts) -> list[tuple]:
+    """:func:`~visionfit.geometric.evaluate` of each run's points on its ellipse p from t."""
+    out = [None] * len(runs)
+    regular = [k for k, p in enumerate(ps) if min(abs(p[2]), abs(p[3])) > 0]
+    for k in set(range(len(runs))) - set(regular):
+        out[k] = evaluate(runs[k].q, ps[k], ts[k])
+    chosen = [runs[k] for k in regular]
+    for k, run, (t, trig, local) in zip(regular, chosen, _feet_many(chosen, [ps[k] for k in regular],
+                                                                   [ts[k] for k in regular])):
+        evaluated = _residuals(run.q, ps[k], t, trig, local)
+        res = evaluated[0].reshape(-1)
+        out[k] = (t, float(res @ res), evaluated)
+    return out
+
+
+def _feet_many(runs, ps, ts) -> list[tuple]:
+    """Per run, ``_feet(run.q, p, t)``: (t, (cos t, sin t), local), for all runs together."""
+    if not runs:
+        return []
+    counts, cut = _bounds(runs)
+    par = np.array([(p[0], p[1], p[2], p[3], math.cos(p[4]), math.sin(p[4])) for p in ps])
+    zx, zy, a, b, c, s = np.repeat(par, counts, axis=0).T
+    q = np.concatenate([r.q for r in runs])
+    dx, dy = q[:, 0] - zx, q[:, 1] - zy
+    local = np.empty_like(q)
+    local[:, 0] = c * dx + s * dy
+    local[:, 1] = c * dy - s * dx
+    t, done, ct, st = _foot_newton(local, a, b, np.concatenate(ts))
+    out = []
+    for p, lo, hi in zip(ps, cut[:-1], cut[1:]):
+        tk, ck, sk, lk = t[lo:hi], ct[lo:hi], st[lo:hi], local[lo:hi]
+        todo = ~done[lo:hi]
+        if todo.any():
+            foot = foot_points_local(lk[todo], abs(p[2]), abs(p[3]))
+            tk[todo] = np.arctan2(foot[:, 1] / p[3], foot[:, 0] / p[2])
+            ck[todo], sk[todo] = np.cos(tk[todo]), np.sin(tk[todo])
+        out.append((tk, (ck, sk), lk))
+    return out
