@@ -7,7 +7,8 @@ vertical its upper and lower ones, give a parabola whose vertex is the edge's
 crossing of that row (or column). The parabola is fitted to the logarithm of
 the magnitude, which is exact for a Gaussian-blurred step edge: its gradient
 profile along any line is a Gaussian. Everything is vectorised over the edge
-pixels.
+pixels. The edge map also holds, for every pixel near an edge, the exact nearest
+edge point (:attr:`EdgeMap.nearest`), which validation looks samples up in.
 """
 
 from __future__ import annotations

@@ -11,6 +11,9 @@ back-substitutes the t_i, so a step costs O(N) time and memory.
 Computation is done in coordinates centred on the centroid and scaled by the
 RMS radius of the points; the orthogonal distance is invariant under that
 similarity, so the answer is the same and only rounding improves.
+
+The iteration's state and its decisions on each step are a :class:`Run`, so that
+many fits can also go in lockstep (:mod:`visionfit.geometric_batch`).
 """
 
 from __future__ import annotations
