@@ -13,13 +13,15 @@ fits (to the last bit on the tests' sets).
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
 
 from ._arrays import segment_starts
 from .ellipse import Ellipse, foot_points_local
-from .geometric import GeometricSolution, Run, _foot_newton, _residuals, evaluate, step_rows, step_solve
+from .geometric import (GeometricSolution, Run, _foot_newton, _residuals, evaluate, fit_geometric_ellipse,
+                        step_rows, step_solve)
 
 
 def fit_geometric_many(point_sets, starts: list[Ellipse], **options) -> list[GeometricSolution]:
@@ -35,8 +37,7 @@ def fit_geometric_many(point_sets, starts: list[Ellipse], **options) -> list[Geo
     >>> [s.status for s in sols]
     ['converged', 'converged']
     """
-    defaults = {"solver": "lm", "xtol": 1e-10, "ftol": 1e-14, "max_iter": 200, "max_axis_ratio": 1e3}
-    runs = [Run(pts, e.center, e.semi_axes, e.angle, **{**defaults, **options})
+    runs = [Run(pts, e.center, e.semi_axes, e.angle, **{**_DEFAULTS, **options})
             for pts, e in zip(point_sets, starts)]
     for run, feet in zip(runs, _feet_many(runs, [r.p for r in runs], [r.t for r in runs])):
         run.start(*feet)
@@ -49,6 +50,11 @@ def fit_geometric_many(point_sets, starts: list[Ellipse], **options) -> list[Geo
             r.attempt(new_p, dp, dt, predicted, grad, *ev)
         active = [r for r in active if not r.done]
     return [r.solution() for r in runs]
+
+
+#: The keyword defaults of the single fit (solver, xtol, ftol, max_iter, max_axis_ratio).
+_DEFAULTS = {name: p.default for name, p in inspect.signature(fit_geometric_ellipse).parameters.items()
+             if p.kind is inspect.Parameter.KEYWORD_ONLY}
 
 
 def _bounds(runs) -> tuple[np.ndarray, list[int]]:
