@@ -176,6 +176,26 @@ def test_nearest_edge_map_is_the_exact_nearest_within_its_reach(reach):
     assert np.array_equal(em.nearest[em.index >= 0], em.index[em.index >= 0])
 
 
+def test_far_reaching_nearest_edge_map_comes_from_a_distance_transform():
+    from scipy import ndimage
+    from visionfit.edges import DISC_REACH
+    reach = DISC_REACH + 4
+    em = detect_edges(make_scene("outlines", 2).image, reach=reach)
+    distance = ndimage.distance_transform_edt(em.index < 0)
+    yy, xx = np.nonzero(distance <= 0.9 * reach)
+    found = em.pixels[em.nearest[yy, xx]]
+    # chamfer distances are within a few per cent of the Euclidean ones
+    assert np.all(em.nearest[yy, xx] >= 0)
+    assert np.all(np.hypot(found[:, 0] - xx, found[:, 1] - yy) <= 1.1 * distance[yy, xx] + 1e-9)
+    assert np.all(em.nearest[distance > 1.1 * reach] == -1)
+
+
+def test_a_huge_tolerance_needs_no_huge_map():
+    img = disc_image(Ellipse((60.3, 50.7), (25, 18), 0.3))
+    found = detect(img, tolerance=1e6)     # the nearest-edge map is then a distance transform
+    assert all(isinstance(d, Detection) for d in found)
+
+
 def test_reach_covers_every_edge_point_that_can_support_a_sample():
     from visionfit.validate import _probes, reach
     rng = np.random.default_rng(4)

@@ -33,6 +33,10 @@ MIN_HIGH_THRESHOLD = 2.0
 #: :func:`visionfit.validate.reach`).
 DEFAULT_REACH = 3
 
+#: Largest reach of the exact nearest-edge map (a disc of offsets); farther reaches use a
+#: distance transform.
+DISC_REACH = 8
+
 #: Gradients are scaled by this before being rounded to the int16 OpenCV's Canny wants.
 _CANNY_SCALE = 16.0
 
@@ -206,8 +210,12 @@ def _nearest_point(xs: np.ndarray, ys: np.ndarray, shape: tuple[int, int], reach
 
     Point k was refined from pixel (xs[k], ys[k]). All edge pixels write their indices
     at one offset at a time, the farthest offsets first, so the nearest write wins.
+    Beyond :data:`DISC_REACH` (a disc of hundreds of offsets) OpenCV's labelled distance
+    transform (3x3 chamfer distances) gives the map instead, cut off at ``reach``.
     """
     h, w = shape
+    if reach > DISC_REACH:
+        return _nearest_by_transform(xs, ys, shape, reach)
     padded = np.full((h + 2 * reach, w + 2 * reach), -1, dtype=np.int32)
     flat = padded.ravel()
     base = (ys + reach) * padded.shape[1] + (xs + reach)
@@ -215,6 +223,18 @@ def _nearest_point(xs: np.ndarray, ys: np.ndarray, shape: tuple[int, int], reach
     for offset in _disc_offsets(padded.shape[1], reach).tolist():
         flat[base + offset] = ids
     return np.ascontiguousarray(padded[reach:h + reach, reach:w + reach])
+
+
+def _nearest_by_transform(xs, ys, shape, reach) -> np.ndarray:
+    free = np.ones(shape, dtype=np.uint8)
+    free[ys, xs] = 0
+    if xs.size == 0:
+        return np.full(shape, -1, dtype=np.int32)
+    distance, labels = cv2.distanceTransformWithLabels(free, cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL)
+    # the labels number the edge pixels from 1 in raster order, as the points are numbered from 0
+    labels -= 1
+    labels[distance > reach] = -1
+    return labels
 
 
 @functools.lru_cache(maxsize=16)
