@@ -90,6 +90,10 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     same, up to rounding); ``normalized`` in the results reports what was
     asked. Answers agree with :func:`fit` to about 1e-8 relative.
 
+    The iterative methods are fitted one set at a time, except the geometric
+    fit: its runs go in lockstep, sharing the per-point work of each iteration
+    (:mod:`visionfit.geometric_batch`), with exactly the single fits' answers.
+
     Examples
     --------
     >>> import visionfit
