@@ -56,7 +56,11 @@ class GeometricSolution:
 def _in_frame(points, p):
     """The points in the frame of the ellipse p = (zx, zy, a, b, alpha): ``Q(alpha)^T (x - z)``."""
     zx, zy, _, _, alpha = p
-    c, s = math.cos(alpha), math.sin(alpha)
+    return in_rotated_frame(points, zx, zy, math.cos(alpha), math.sin(alpha))
+
+
+def in_rotated_frame(points, zx, zy, c, s):
+    """``Q^T (x - z)`` with Q the rotation by (c, s) = (cos, sin): scalars or one per point."""
     dx, dy = points[:, 0] - zx, points[:, 1] - zy
     local = np.empty_like(points)
     local[:, 0] = c * dx + s * dy
@@ -230,11 +234,17 @@ def _feet(points, p, t0=None):
     if t0 is not None:
         t, done, ct, st = _foot_newton(local, a, b, np.array(t0, dtype=float))
         todo = ~done
+    closed_form_feet(local, a, b, todo, t, ct, st)
+    return t, (ct, st), local
+
+
+def closed_form_feet(local, a, b, todo, t, ct, st) -> None:
+    """Write t, cos t and sin t of the feet of the points ``todo`` from the closed-form-bracketed
+    solver (scalar a and b)."""
     if todo.any():
         foot = foot_points_local(local[todo], abs(a), abs(b))
         t[todo] = np.arctan2(foot[:, 1] / b, foot[:, 0] / a)
         ct[todo], st[todo] = np.cos(t[todo]), np.sin(t[todo])
-    return t, (ct, st), local
 
 
 _FOOT_NEWTON_STEPS = 8

@@ -19,9 +19,9 @@ import math
 import numpy as np
 
 from ._arrays import segment_starts
-from .ellipse import Ellipse, foot_points_local
-from .geometric import (GeometricSolution, Run, _foot_newton, _residuals, evaluate, fit_geometric_ellipse,
-                        step_rows, step_solve)
+from .ellipse import Ellipse
+from .geometric import (GeometricSolution, Run, _foot_newton, _residuals, closed_form_feet, evaluate,
+                        fit_geometric_ellipse, in_rotated_frame, step_rows, step_solve)
 
 
 def fit_geometric_many(point_sets, starts: list[Ellipse], **options) -> list[GeometricSolution]:
@@ -96,19 +96,11 @@ def _feet_many(runs, ps, ts) -> list[tuple]:
     counts, cut = _bounds(runs)
     par = np.array([(p[0], p[1], p[2], p[3], math.cos(p[4]), math.sin(p[4])) for p in ps])
     zx, zy, a, b, c, s = np.repeat(par, counts, axis=0).T
-    q = np.concatenate([r.q for r in runs])
-    dx, dy = q[:, 0] - zx, q[:, 1] - zy
-    local = np.empty_like(q)
-    local[:, 0] = c * dx + s * dy
-    local[:, 1] = c * dy - s * dx
+    local = in_rotated_frame(np.concatenate([r.q for r in runs]), zx, zy, c, s)
     t, done, ct, st = _foot_newton(local, a, b, np.concatenate(ts))
     out = []
     for p, lo, hi in zip(ps, cut[:-1], cut[1:]):
         tk, ck, sk, lk = t[lo:hi], ct[lo:hi], st[lo:hi], local[lo:hi]
-        todo = ~done[lo:hi]
-        if todo.any():
-            foot = foot_points_local(lk[todo], abs(p[2]), abs(p[3]))
-            tk[todo] = np.arctan2(foot[:, 1] / p[3], foot[:, 0] / p[2])
-            ck[todo], sk[todo] = np.cos(tk[todo]), np.sin(tk[todo])
+        closed_form_feet(lk, p[2], p[3], ~done[lo:hi], tk, ck, sk)
         out.append((tk, (ck, sk), lk))
     return out
