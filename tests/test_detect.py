@@ -277,6 +277,15 @@ def test_grid_ellipses_are_exact_images_of_the_circles():
     assert np.max(e.distance(image)) < 1e-9 * e.a
 
 
+def test_grid_views_keep_their_field_of_view_in_large_images():
+    from visionfit.bench.scenes import _homography
+    rng = np.random.default_rng(0)
+    centres = [(x, y) for x in np.arange(-2.5, 3) for y in np.arange(-2, 2.5)]
+    for shape in ((360, 480), (3000, 4000)):
+        for _ in range(30):        # no circle of the board crosses the horizon: all are ellipses
+            assert len(grid_ellipses(_homography(rng, shape, 6.0), centres, 0.35)) == len(centres)
+
+
 def test_rendered_coverage_has_the_exact_area():
     e = Ellipse((40.3, 30.1), (20.5, 11.2), 0.7)
     _, cov = coverage(e, (80, 100))

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..conic import Conic
 from ..ellipse import Ellipse
+from ..errors import ConicError
 
 FAMILIES = ("discs", "outlines", "overlapping", "grid")
 
@@ -196,7 +197,7 @@ def _homography(rng, shape, board_size):
     """A perspective view of a board of side ``board_size`` centred in the image."""
     h, w = shape
     tilt, turn, spin = rng.uniform(0, 0.9), rng.uniform(0, 2 * math.pi), rng.uniform(0, 2 * math.pi)
-    f = 600.0
+    f = 600.0 * max(1.0, min(h, w) / 360)       # the same field of view in larger images
     R = cv2.Rodrigues(np.array([tilt * math.cos(turn), tilt * math.sin(turn), 0.0]))[0] @ \
         cv2.Rodrigues(np.array([0.0, 0.0, spin]))[0]
     depth = f * board_size / (0.75 * min(h, w))
@@ -210,10 +211,11 @@ def grid_ellipses(H, centers, radius) -> list[Ellipse]:
     out = []
     for cx, cy in centers:
         C = np.array([[1, 0, -cx], [0, 1, -cy], [-cx, -cy, cx * cx + cy * cy - radius * radius]])
-        image_centre = H @ [cx, cy, 1.0]
+        image_centre, image_rim = H @ [cx, cy, 1.0], H @ [cx + radius, cy, 1.0]
         origin = image_centre[:2] / image_centre[2]
-        # Work in image coordinates q = (p - origin) / scale, where the conic is well scaled.
-        scale = 10.0
+        # Work in image coordinates q = (p - origin) / scale, with scale about the ellipse's
+        # size, where the conic is well scaled.
+        scale = max(1.0, float(np.hypot(*(image_rim[:2] / image_rim[2] - origin))))
         S = np.array([[scale, 0, origin[0]], [0, scale, origin[1]], [0, 0, 1.0]])
         G = np.linalg.solve(H, S)
         M = G.T @ C @ G
@@ -232,7 +234,10 @@ def _grid(rng, img, clean):
     centers = [(x, y) for y in ys for x in xs]
     for _ in range(50):
         H = _homography(rng, (h, w), pitch * max(cols, rows))
-        truth = grid_ellipses(H, centers, radius)
+        try:
+            truth = grid_ellipses(H, centers, radius)
+        except ConicError:           # a circle's image is no ellipse under this homography
+            continue
         if all(e.b >= 5 and 3 < e.center[0] - e.a and e.center[0] + e.a < w - 3 and
                3 < e.center[1] - e.a and e.center[1] + e.a < h - 3 for e in truth):
             break
