@@ -85,3 +85,13 @@ def test_start_from_a_given_ellipse(method):
     assert given.details["init"] == "given" and given.converged
     np.testing.assert_allclose(given.ellipse.center, default.ellipse.center, atol=1e-5)
     np.testing.assert_allclose(given.ellipse.semi_axes, default.ellipse.semi_axes, atol=1e-5)
+
+
+def test_a_far_given_start_that_runs_off_says_so():
+    e = Ellipse((0, 0), (10, 5), 0.3)
+    pts = visionfit.perturb(e.sample(40), 0.05, seed=1)
+    far = Ellipse((60, 0), (5, 5), 0.0)
+    assert visionfit.fit(pts, "geometric", init=far).converged            # LM recovers
+    r = visionfit.fit(pts, "geometric", init=far, solver="gn")           # plain Gauss-Newton does not
+    assert r.status == "unbounded" and "given starting ellipse is too far" in r.message
+    assert "given starting" not in visionfit.fit(pts[:12], "geometric", solver="gn").message

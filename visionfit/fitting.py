@@ -298,7 +298,10 @@ def check_solver(solver) -> None:
 def iterative_result(method, pts, normalize, details, sol) -> FitResult:
     """The FitResult of an iterative fit's solution ``sol`` to the points ``pts``."""
     details["cost"] = sol.cost
-    common = dict(iterations=sol.iterations, status=sol.status, message=sol.message,
+    message = sol.message
+    if sol.status == "unbounded" and details.get("init") == "given":
+        message += "; or the given starting ellipse is too far from the points (try the default start)"
+    common = dict(iterations=sol.iterations, status=sol.status, message=message,
                   converged=sol.converged, details=details)
     if sol.status in ("unbounded", "degenerate"):
         details["last_center"] = [float(v) for v in sol.center]
