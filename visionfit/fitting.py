@@ -275,12 +275,9 @@ def _start_ellipse(method, pts, centroid, radius, init, normalize) -> tuple[Elli
 
 
 def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="lm", **options):
-    e0, init = _start_ellipse(method, pts, centroid, radius, init, normalize)
-    details = {"init": init}
+    e0, details = _iterative_start(method, pts, centroid, radius, init, normalize, solver)
     if method == "geometric":
-        check_solver(solver)
         sol = fit_geometric_ellipse(pts, e0.center, e0.semi_axes, e0.angle, solver=solver, **options)
-        details["solver"] = solver
     elif method == "sampson":
         sol = fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle, **options)
     else:
@@ -290,9 +287,14 @@ def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="l
     return iterative_result(method, pts, normalize, details, sol)
 
 
-def check_solver(solver) -> None:
+def _iterative_start(method, pts, centroid, radius, init, normalize, solver="lm") -> tuple[Ellipse, dict]:
+    """The starting ellipse of an iterative fit and the result's first details (init, solver)."""
+    e0, init = _start_ellipse(method, pts, centroid, radius, init, normalize)
+    if method != "geometric":
+        return e0, {"init": init}
     if solver not in SOLVERS:
         raise FitError(f"geometric: solver must be one of {SOLVERS}, got {solver!r}")
+    return e0, {"init": init, "solver": solver}
 
 
 def iterative_result(method, pts, normalize, details, sol) -> FitResult:
@@ -328,23 +330,21 @@ def geometric_in_lockstep(sets, normalize: bool, options: list[dict]) -> list:
     for i, (points, opts) in enumerate(zip(sets, options)):
         try:
             with _numerical_failures_as_fit_errors("geometric"):
-                opts = _checked("geometric", opts)
-                check_solver(opts.get("solver", "lm"))
                 pts = as_points(points)
                 centroid, radius = check_fittable(pts)
-                e0, init = _start_ellipse("geometric", pts, centroid, radius, opts["init"], normalize)
+                opts = _checked("geometric", opts)
+                ready.append((i, pts, *_iterative_start("geometric", pts, centroid, radius, opts["init"], normalize,
+                                                        opts.get("solver", "lm"))))
         except FitError:
             continue
-        ready.append((i, pts, e0, init))
     if not ready:
         return results
     shared = {k: v for k, v in options[ready[0][0]].items() if k != "init"}
-    solver = shared.setdefault("solver", "lm")
     try:
         with _numerical_failures_as_fit_errors("geometric"):
             solutions = fit_geometric_many([r[1] for r in ready], [r[2] for r in ready], **shared)
-            for (i, pts, _, init), sol in zip(ready, solutions):
-                results[i] = iterative_result("geometric", pts, normalize, {"init": init, "solver": solver}, sol)
+            for (i, pts, _, details), sol in zip(ready, solutions):
+                results[i] = iterative_result("geometric", pts, normalize, details, sol)
     except FitError:
         return [None] * len(sets)
     return results

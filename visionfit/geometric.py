@@ -446,9 +446,7 @@ class Run:
             self._stop("converged", f"step below xtol={self.xtol:g}")
         elif lm and 0 <= relative_drop < self.ftol:
             self._stop("converged", f"relative cost decrease below ftol={self.ftol:g}")
-        else:
-            self.status = "max_iterations"
-            self.message = f"stopped after {self.max_iter} iterations without converging"
+        else:          # the status is still the initial "max_iterations": only _stop changes it
             self.done = self.iterations >= self.max_iter
 
     def _stop(self, status, message):

@@ -20,7 +20,7 @@ import numpy as np
 
 from ._arrays import segment_starts
 from .ellipse import Ellipse
-from .geometric import (GeometricSolution, Run, _foot_newton, _residuals, closed_form_feet, evaluate,
+from .geometric import (GeometricSolution, Run, _cost, _foot_newton, closed_form_feet, evaluate,
                         fit_geometric_ellipse, in_rotated_frame, step_rows, step_solve)
 
 
@@ -83,9 +83,7 @@ def _evaluate_many(runs, ps, ts) -> list[tuple]:
     chosen = [runs[k] for k in regular]
     for k, run, (t, trig, local) in zip(regular, chosen, _feet_many(chosen, [ps[k] for k in regular],
                                                                    [ts[k] for k in regular])):
-        evaluated = _residuals(run.q, ps[k], t, trig, local)
-        res = evaluated[0].reshape(-1)
-        out[k] = (t, float(res @ res), evaluated)
+        out[k] = (t, *_cost(run.q, ps[k], t, trig, local))
     return out
 
 
