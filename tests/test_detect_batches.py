@@ -83,3 +83,13 @@ def test_array_helpers_match_numpy():
         assert np.array_equal(first_occurrences(v), np.unique(v, return_index=True)[1])
         f = rng.random(n + 1).astype(np.float32)
         assert np.array_equal(percentiles(f, (50, 85)), np.percentile(f, [50, 85]))
+
+
+def test_support_refuses_an_edge_map_that_does_not_reach_far_enough(scene_edges):
+    scene, edges = scene_edges                      # the default reach: tolerances up to 2 px
+    e = scene.ellipses[0]
+    assert support(e, 0, edges, tolerance=2.0).score > 0.5
+    with pytest.raises(visionfit.ParameterError, match="reaches 4 px; this one reaches 3 px"):
+        support(e, 0, edges, tolerance=3.0)
+    far = detect_edges(to_gray(scene.image), reach=4)
+    assert support(e, 0, far, tolerance=3.0).score >= support(e, 0, edges, tolerance=2.0).score

@@ -226,10 +226,10 @@ def _nearest_point(xs: np.ndarray, ys: np.ndarray, shape: tuple[int, int], reach
 
 
 def _nearest_by_transform(xs, ys, shape, reach) -> np.ndarray:
-    free = np.ones(shape, dtype=np.uint8)
-    free[ys, xs] = 0
     if xs.size == 0:
         return np.full(shape, -1, dtype=np.int32)
+    free = np.ones(shape, dtype=np.uint8)
+    free[ys, xs] = 0
     distance, labels = cv2.distanceTransformWithLabels(free, cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL)
     # the labels number the edge pixels from 1 in raster order, as the points are numbered from 0
     labels -= 1

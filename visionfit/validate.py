@@ -12,8 +12,9 @@ scattered texture edges that happen to touch an ellipse here and there do not
 make it an ellipse. Lookups go through the edge map's nearest-edge-point map
 (one probe per sample for tolerances up to a pixel, three along the normal
 beyond); the map must reach :func:`reach` pixels from the edges for every edge
-point that could support a sample to be found. :func:`support_many` validates many ellipses at once: the samples of
-all of them are one array, and every step is vectorised over it.
+point that could support a sample to be found. :func:`support_many` validates
+many ellipses at once: the samples of all of them are one array, and every step
+is vectorised over it.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 from ._arrays import positions_in_segments, segment_starts, unique_sorted
 from .edges import EdgeMap
 from .ellipse import Ellipse
+from .errors import ParameterError
 
 #: Sectors (equal parameter ranges) counted for angular coverage.
 SECTORS = 24
@@ -180,7 +182,15 @@ def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 
 
 def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
                  angle_tolerance: float = math.radians(20.0), min_run: float = MIN_RUN) -> list[Support]:
-    """:func:`support` of each ellipse with its polarity, all at once (the same answers)."""
+    """:func:`support` of each ellipse with its polarity, all at once (the same answers).
+
+    Raises ParameterError when the edge map's nearest-edge map does not reach far enough
+    for ``tolerance`` (:func:`reach`; ``detect_edges(..., reach=...)`` makes one that does).
+    """
+    if edges.reach < reach(tolerance):
+        raise ParameterError(f"validation at tolerance {tolerance:g} needs an edge map that reaches "
+                             f"{reach(tolerance)} px; this one reaches {edges.reach} px "
+                             f"(detect_edges(..., reach={reach(tolerance)}))")
     if len(ellipses) == 0:
         return []
     smp = _samples(ellipses)
