@@ -91,5 +91,7 @@ def test_support_refuses_an_edge_map_that_does_not_reach_far_enough(scene_edges)
     assert support(e, 0, edges, tolerance=2.0).score > 0.5
     with pytest.raises(visionfit.ParameterError, match="reaches 4 px; this one reaches 3 px"):
         support(e, 0, edges, tolerance=3.0)
+    with pytest.raises(visionfit.ParameterError, match="2 ellipses but 1 polarities"):
+        support_many([e, e], [1], edges)
     far = detect_edges(to_gray(scene.image), reach=4)
     assert support(e, 0, far, tolerance=3.0).score >= support(e, 0, edges, tolerance=2.0).score

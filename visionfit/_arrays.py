@@ -82,17 +82,19 @@ def null_vectors_3x3(r0, r1, r2) -> tuple[np.ndarray, np.ndarray]:
     >>> (v / np.sqrt(n2)[:, None] * np.sqrt(3)).round(6).tolist()
     [[1.0, 1.0, 1.0]]
     """
-    best, best_norm = None, None
-    for u, v in ((r0, r1), (r0, r2), (r1, r2)):
+    best = _cross(r0, r1)
+    best_norm = _squared_norm(best)
+    for u, v in ((r0, r2), (r1, r2)):
         c = _cross(u, v)
-        norm = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
-        if best is None:
-            best, best_norm = c, norm
-        else:
-            larger = norm > best_norm
-            best = tuple(np.where(larger, new, old) for new, old in zip(c, best))
-            best_norm = np.maximum(norm, best_norm)
+        norm = _squared_norm(c)
+        larger = norm > best_norm           # ties keep the earlier product, as argmax would
+        best = tuple(np.where(larger, new, old) for new, old in zip(c, best))
+        best_norm = np.maximum(norm, best_norm)
     return np.stack(best, axis=1), best_norm
+
+
+def _squared_norm(v):
+    return v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
 
 
 def _cross(u, v):

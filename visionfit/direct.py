@@ -76,10 +76,10 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     if k == 0:
         return []
     usable = counts >= _MIN_POINTS
-    start = segment_starts(counts)
-    limits = {"min_axis": min_axis, "max_axis": max_axis, "max_rms": max_rms}
     if not usable.all():   # reduceat cannot sum empty sets
-        return _with_small_sets(points, counts, usable, limits)
+        return _with_small_sets(points, counts, usable,
+                                {"min_axis": min_axis, "max_axis": max_axis, "max_rms": max_rms})
+    start = segment_starts(counts)
     centroid = np.add.reduceat(points, start, axis=0) / counts[:, None]
     centred = points - np.repeat(centroid, counts, axis=0)
     scale = np.sqrt(np.add.reduceat(np.einsum("ij,ij->i", centred, centred), start) / counts)

@@ -191,6 +191,8 @@ def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
         raise ParameterError(f"validation at tolerance {tolerance:g} needs an edge map that reaches "
                              f"{reach(tolerance)} px; this one reaches {edges.reach} px "
                              f"(detect_edges(..., reach={reach(tolerance)}))")
+    if len(polarities) != len(ellipses):
+        raise ParameterError(f"{len(ellipses)} ellipses but {len(polarities)} polarities")
     if len(ellipses) == 0:
         return []
     smp = _samples(ellipses)
