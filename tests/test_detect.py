@@ -190,6 +190,12 @@ def test_far_reaching_nearest_edge_map_comes_from_a_distance_transform():
     assert np.all(em.nearest[distance > 1.1 * reach] == -1)
 
 
+@pytest.mark.parametrize("reach", [-1, 2.5, True, "3"])
+def test_bad_reach_is_a_parameter_error(reach):
+    with pytest.raises(ParameterError, match="reach must be a non-negative integer"):
+        detect_edges(disc_image(), reach=reach)
+
+
 def test_a_huge_tolerance_needs_no_huge_map():
     img = disc_image(Ellipse((60.3, 50.7), (25, 18), 0.3))
     found = detect(img, tolerance=1e6)     # the nearest-edge map is then a distance transform

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .errors import ParameterError
+
 #: Gaussian smoothing applied before the gradient, in pixels.
 DEFAULT_SIGMA = 1.0
 
@@ -165,6 +167,8 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     >>> bool(np.allclose(em.points[:, 0], 19.5, atol=0.01))
     True
     """
+    if isinstance(reach, bool) or not isinstance(reach, (int, np.integer)) or reach < 0:
+        raise ParameterError(f"reach must be a non-negative integer number of pixels, got {reach!r}")
     gx, gy = gradient(gray, sigma)
     mag = cv2.magnitude(gx, gy)
     low, high = auto_thresholds(mag, low_ratio) if thresholds is None else map(float, thresholds)
