@@ -242,18 +242,24 @@ PEER = "EdgeDrawing.detectEllipses"
 
 def speed_note(tallies) -> str:
     """Each visionfit row's time against EdgeDrawing's, image by image (the same images, timed
-    in turn): the ratio of the median times and the median of the per-image ratios."""
+    in turn): the ratio of the median times and the median of the per-image ratios, overall
+    and per family (ratio of the median times)."""
     if PEER not in tallies:
         return ""
-    peer = overall(tallies[PEER]).times
     notes = []
     for name, by_family in tallies.items():
         if name.startswith("visionfit"):
-            own = overall(by_family).times
+            own, peer = overall(by_family).times, overall(tallies[PEER]).times
             ratios = [a / b for a, b in zip(own, peer) if b > 0]
-            notes.append(f"{name} {statistics.median(own) / statistics.median(peer):.2f}x "
-                         f"(per image: {statistics.median(ratios):.2f}x)")
+            families = ", ".join(f"{fam} {_median_ratio(by_family[fam].times, tallies[PEER][fam].times):.2f}x"
+                                 for fam in by_family if by_family[fam].times)
+            notes.append(f"{name} {_median_ratio(own, peer):.2f}x (per image: {statistics.median(ratios):.2f}x; "
+                         f"by family: {families})")
     return f"\nTime against {PEER}: " + "; ".join(notes) + ".\n"
+
+
+def _median_ratio(own, peer) -> float:
+    return statistics.median(own) / statistics.median(peer)
 
 
 def main(argv=None):

@@ -310,6 +310,22 @@ def scene_matches(scenes):
     return 2 * tp / (n_found + n_truth), float(np.median(centre)), float(np.median(axis))
 
 
+def test_final_geometric_tolerance_changes_the_ellipses_by_under_1e4_px(monkeypatch):
+    import visionfit.detection as detection
+    images = [make_scene("outlines", seed).image for seed in range(4)]
+    loose = [detect(im) for im in images]
+    monkeypatch.setattr(detection, "FINAL_XTOL", 1e-10)      # the geometric fit's own default
+    tight = [detect(im) for im in images]
+    compared = 0
+    for a, b in zip(loose, tight):
+        assert [d.method for d in a] == [d.method for d in b]
+        for d, e in zip(a, b):
+            compared += d.method == "geometric"
+            assert math.dist(d.ellipse.center, e.ellipse.center) < 1e-4
+            assert max(abs(u - v) for u, v in zip(d.ellipse.semi_axes, e.ellipse.semi_axes)) < 1e-4
+    assert compared >= 5
+
+
 def test_benchmark_scenes_are_found():
     # Two scenes per family with blur, noise and clutter (the benchmark script runs many more).
     f, _, _ = scene_matches([make_scene(fam, seed) for fam in FAMILIES for seed in (0, 1)])

@@ -73,9 +73,9 @@ LOOSE_TOLERANCE = 2.0
 
 #: Parameter-step tolerance of the final geometric fits (relative, in units of the points'
 #: RMS radius; the fit's own default is 1e-10). Gauss-Newton steps shrink quadratically,
-#: so the ellipse after a step of this size is much closer still: on the benchmark
-#: scenes the centres and semi-axes differ from the default's by under 4e-5 px (a
-#: hundredth of the detector's accuracy), with 2.6 iterations instead of 5.7 on average.
+#: so the ellipse after a step of this size is much closer still: on benchmark scenes
+#: the centres and semi-axes differ from the default's by under 1e-4 px (tested; the
+#: detector's accuracy is about 0.004 px), with fewer iterations.
 FINAL_XTOL = 1e-4
 
 #: Verified ellipses at least this well supported claim their edge points.
