@@ -8,6 +8,7 @@ import sys
 from . import __version__
 from . import commands
 from .errors import VisionfitError
+from .detection import DEFAULTS
 from .fitting import METHODS
 
 
@@ -31,11 +32,15 @@ def _add_fit(sub) -> None:
 
 
 def _add_detect_options(p) -> None:
-    p.add_argument("--fitter", choices=METHODS, help="final fitter (default: geometric)")
-    p.add_argument("--min-score", type=float, help="smallest supported fraction of the perimeter (default 0.55)")
-    p.add_argument("--min-axis", type=float, help="smallest semi-minor axis in pixels (default 4)")
+    p.add_argument("--fitter", choices=("auto", *METHODS),
+                   help=f"final fitter (default {DEFAULTS['fitter']}: geometric for partly covered ellipses, "
+                        "fitzgibbon for complete ones)")
+    p.add_argument("--min-score", type=float,
+                   help=f"smallest supported fraction of the perimeter (default {DEFAULTS['min_score']:g})")
+    p.add_argument("--min-axis", type=float, help=f"smallest semi-minor axis in pixels (default {DEFAULTS['min_axis']:g})")
     p.add_argument("--max-axis", type=float, help="largest semi-major axis in pixels (default: image size)")
-    p.add_argument("--sigma", type=float, help="Gaussian smoothing before the gradient, pixels (default 1)")
+    p.add_argument("--sigma", type=float,
+                   help=f"Gaussian smoothing before the gradient, pixels (default {DEFAULTS['sigma']:g})")
 
 
 def _add_detect(sub) -> None:
