@@ -37,10 +37,10 @@ if __name__ == "__main__" and "--threads" not in sys.argv:
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from skimage.measure import EllipseModel  # noqa: E402
+from timing import interleaved_medians, median_time  # noqa: E402
 
 import visionfit  # noqa: E402
-from timing import interleaved_medians, median_time  # noqa: E402
-from visionfit import Ellipse, FitError  # noqa: E402
+from visionfit import Ellipse, FitError
 
 TRUTH = Ellipse((0.0, 0.0), (100.0, 50.0), 0.0)
 N_POINTS = 100

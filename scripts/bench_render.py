@@ -14,9 +14,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from timing import median_time
 
 import visionfit as vf
-from timing import median_time
 
 
 def scene(seed: int = 0):

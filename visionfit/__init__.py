@@ -2,36 +2,42 @@
 
 - Fitting: :func:`fit` with the study's six methods and the statistically better
   ones (:data:`METHODS`), :func:`fit_many`, the accuracy limit :func:`kcr_bound`,
-  the :class:`Conic` and :class:`Ellipse` models, point sets (:mod:`visionfit.points`).
+  the :class:`Conic` and :class:`Ellipse` models, point sets
+  (:mod:`visionfit.geometry.points`, :mod:`visionfit.io.point_files`).
 - Detection: :func:`detect` returns :class:`Detection` objects.
 - Proof: :func:`crosscheck` against OpenCV and scikit-image, :func:`render` on the image.
+
+The package is built in rooms, each a sub-package that imports only the rooms
+below it (see the README's "Architecture"): ``geometry`` and ``io`` at the bottom,
+then ``fitting``, ``detection``, ``cross_check``, ``drawing``, and on top
+``experiments``, ``bench`` and ``cli``. This module only gathers the public API.
 """
 
-from .batch import fit_many
-from .conic import Conic
-from .cross_check import CrossCheck, crosscheck
+from ._version import __version__ as __version__
+from .cross_check import CrossCheck, crosscheck, crosscheck_table
 from .detection import Detection, detect
-from .draw import render, save_image
-from .ellipse import Ellipse
-from .errors import ConicError, FitError, ImageError, ParameterError, PointFileError, VisionfitError
-from .fitting import INVARIANT_METHODS, METHODS, RECOMMENDED_METHOD, STUDY_METHODS, FitResult, fit
-from .points import (
-    ellipse_points,
-    load_points,
-    perturb,
-    rotate,
-    save_points,
-    translate,
+from .drawing import render
+from .errors import ConicError, DrawError, FitError, ImageError, ParameterError, PointFileError, VisionfitError
+from .fitting import (
+                     INVARIANT_METHODS,
+                     METHODS,
+                     PARAMETERS,
+                     RECOMMENDED_METHOD,
+                     STUDY_METHODS,
+                     FitResult,
+                     fit,
+                     fit_many,
+                     kcr_bound,
 )
-from .uncertainty import PARAMETERS, kcr_bound
-
-__version__ = "0.1.0"
+from .geometry import Conic, Ellipse, change_axes, ellipse_points, perturb, rotate, translate
+from .io import load_points, read_image, save_image, save_points
 
 __all__ = [
     "Conic",
     "ConicError",
     "CrossCheck",
     "Detection",
+    "DrawError",
     "Ellipse",
     "FitError",
     "FitResult",
@@ -44,7 +50,9 @@ __all__ = [
     "RECOMMENDED_METHOD",
     "STUDY_METHODS",
     "VisionfitError",
+    "change_axes",
     "crosscheck",
+    "crosscheck_table",
     "detect",
     "ellipse_points",
     "fit",
@@ -52,6 +60,7 @@ __all__ = [
     "kcr_bound",
     "load_points",
     "perturb",
+    "read_image",
     "render",
     "rotate",
     "save_image",

@@ -1,7 +1,10 @@
 """Cross-check: every visionfit method and OpenCV's and scikit-image's fits on the same points.
 
 All results are converted to visionfit's convention (centre, semi-axes a >= b, angle of
-the major axis in [0, pi)) and compared with a chosen reference fit.
+the major axis in [0, pi)) and compared with a chosen reference fit. (The module is
+``cross_check`` so that the function :func:`~visionfit.crosscheck` does not hide it.)
+
+Rooms it may import: geometry, io, fitting.
 """
 
 from __future__ import annotations
@@ -11,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .ellipse import Ellipse
 from .errors import FitError
-from .fitting import METHODS, as_points, check_fittable, fit
+from .fitting.registry import METHODS, as_points, check_fittable, fit
+from .geometry.conics import Ellipse
 
 PEERS = ("cv2.fitEllipse", "cv2.fitEllipseDirect", "cv2.fitEllipseAMS", "skimage.EllipseModel")
 
@@ -178,7 +181,7 @@ def crosscheck(points, reference: str = "geometric", methods=None) -> CrossCheck
 
 def crosscheck_table(check: CrossCheck) -> str:
     """The cross-check as a plain-text table (values truncated to four decimals)."""
-    from .report import format_table, truncate
+    from .io.tables import format_table, truncate
 
     columns = [("name", "method"), ("kind", "kind"), ("center", "centre"), ("axes", "semi-axes"),
                ("angle", "angle"), ("dc", "d centre"), ("da", "d a"), ("db", "d b"), ("dangle", "d angle"),

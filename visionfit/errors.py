@@ -30,3 +30,7 @@ class ImageError(VisionfitError, ValueError):
 
 class ParameterError(VisionfitError, ValueError):
     """A detection parameter is out of its range or of the wrong type."""
+
+
+class DrawError(VisionfitError, ValueError):
+    """The image or the things to draw cannot be rendered or written."""

@@ -1,1 +1,4 @@
-"""Benchmark support: synthetic scenes with exact ground truth (:mod:`visionfit.bench.scenes`)."""
+"""Benchmark support: synthetic scenes with exact ground truth (:mod:`visionfit.bench.scenes`).
+
+Rooms it may import: geometry.
+"""

@@ -25,9 +25,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from ..conic import Conic
-from ..ellipse import Ellipse
 from ..errors import ConicError
+from ..geometry.conics import Conic, Ellipse
 
 FAMILIES = ("discs", "outlines", "overlapping", "grid")
 

@@ -10,6 +10,8 @@
 finding) and, given a folder, writes ``report.md``, ``results.json``,
 ``tables/*.csv`` and ``figures/*.png`` into it.
 
+Rooms it may import: geometry, io, fitting, drawing.
+
 Examples
 --------
 >>> from visionfit import experiments
@@ -25,7 +27,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import __version__
+from .._version import __version__
 from ..errors import VisionfitError
 from ._common import ExperimentResult, Output, Table
 from .report import report_markdown

@@ -10,11 +10,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VisionfitError
-from ..fitting import STUDY_METHODS, fit
-from ..points import load_points
-from ..report import truncate
-from ..sample_data import sample_points_path
-
+from ..fitting.registry import STUDY_METHODS, fit
+from ..io.point_files import load_points
+from ..io.samples import sample_points_path
+from ..io.tables import truncate
 
 #: Resolution of the experiments' PNG figures (legible, and quick to render for 50-odd figures).
 FIGURE_DPI = 120
@@ -188,7 +187,7 @@ class Output:
         """Draw ``make()`` (a function returning a Figure) and save it as figures/NAME.png."""
         if not self.draw:
             return None
-        from ..figures import save_figure
+        from ..drawing.figures import save_figure
 
         rel = f"figures/{name}.png"
         save_figure(make(), self.out_dir / rel, dpi=FIGURE_DPI)

@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 
-from ..conic import similarity_matrix
-from ..figures import Curve, METHOD_COLORS, plot_fits
-from ..fitting import STUDY_METHODS
-from ..points import change_axes
+from ..drawing.figures import Curve, plot_fits
+from ..drawing.palette import METHOD_COLORS
+from ..fitting.registry import STUDY_METHODS
+from ..geometry.conic_algebra import similarity_matrix
+from ..geometry.points import change_axes
 from ._common import SHAPE_COLUMNS, ExperimentResult, Output, Table, fit_all, names, pct, sample, shape_of
 
 #: Relative change of semi-axes and eccentricity below which a method counts as invariant

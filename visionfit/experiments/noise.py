@@ -21,12 +21,12 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-from ..conic import Conic
-from ..figures import Curve, METHOD_COLORS, fit_curve, new_figure, plot_fits
-from ..fitting import STUDY_METHODS
-from ..points import perturb
-from ._common import (ExperimentResult, Output, Table, by_kind, cell, fit_all, names, pct, returns, sample,
-                      shape_of)
+from ..drawing.figures import Curve, fit_curve, new_figure, plot_fits
+from ..drawing.palette import METHOD_COLORS
+from ..fitting.registry import STUDY_METHODS
+from ..geometry.conics import Conic
+from ..geometry.points import perturb
+from ._common import ExperimentResult, Output, Table, by_kind, cell, fit_all, names, pct, returns, sample, shape_of
 
 #: The study's reference ellipses, by their conic equations.
 REFERENCES = {

@@ -11,10 +11,22 @@ from __future__ import annotations
 import math
 from statistics import median
 
-from ..figures import fit_curve, plot_fits
-from ..fitting import STUDY_METHODS
-from ._common import (SHAPE_COLUMNS, ExperimentResult, Output, Table, by_kind, cell, fit_all, names, pct,
-                      returns, sample, shape_of)
+from ..drawing.figures import fit_curve, plot_fits
+from ..fitting.registry import STUDY_METHODS
+from ._common import (
+    SHAPE_COLUMNS,
+    ExperimentResult,
+    Output,
+    Table,
+    by_kind,
+    cell,
+    fit_all,
+    names,
+    pct,
+    returns,
+    sample,
+    shape_of,
+)
 
 ALGEBRAIC = tuple(m for m in STUDY_METHODS if m != "geometric")
 

@@ -1,0 +1,87 @@
+import math
+
+import numpy as np
+import pytest
+
+import visionfit as vf
+from tests.conftest import SAMPLES
+from visionfit.geometry.points import change_axes
+from visionfit.io.point_files import parse_points
+
+STUDY_SETS = {"ptsfig2_2": 10, "ptsinv1": 8, "ptsinv2": 8, "ptsesp1": 20, "ptsesp2": 10,
+              "ptsexcen1": 10, "ptsexcen2": 10, "ptsruido1a": 32, "ptsruido2a": 13}
+
+
+@pytest.mark.parametrize("name, n", sorted(STUDY_SETS.items()))
+def test_the_study_sets_ship_and_load(name, n):
+    pts = vf.load_points(SAMPLES / "points" / f"{name}.txt")
+    assert pts.shape == (n, 2)
+
+
+def test_round_trip_study_format_and_csv(tmp_path, rng):
+    pts = rng.normal(0, 10, (17, 2))
+    vf.save_points(tmp_path / "p.txt", pts)
+    assert (tmp_path / "p.txt").read_text().splitlines()[0] == "17"
+    np.testing.assert_allclose(vf.load_points(tmp_path / "p.txt"), pts, atol=1e-6)
+    vf.save_points(tmp_path / "p.csv", pts)
+    np.testing.assert_array_equal(vf.load_points(tmp_path / "p.csv"), pts)
+
+
+def test_plain_two_column_variants():
+    assert parse_points("1 2\n3 4\n5 6\n").tolist() == [[1, 2], [3, 4], [5, 6]]
+    assert parse_points("x;y\n1;2\n3;4\n").tolist() == [[1, 2], [3, 4]]
+    assert parse_points("# comment\n1, 2\n\n3,4\n").tolist() == [[1, 2], [3, 4]]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("", "no points"),
+    ("3\n1 2\n3 4\n", "says 3 points but 2 follow"),
+    ("2\n1 2\n3 x\n", "not a number"),
+    ("2.5\n1 2\n", "not a whole number"),
+    ("1 2 3\n4 5 6\n", "expected two numbers"),
+    ("1 nan\n2 3\n", "NaN or infinity"),
+])
+def test_malformed_point_files(text, message):
+    with pytest.raises(vf.PointFileError, match=message):
+        parse_points(text)
+
+
+def test_unreadable_files(tmp_path):
+    with pytest.raises(vf.PointFileError, match="cannot read"):
+        vf.load_points(tmp_path / "missing.txt")
+    (tmp_path / "bin.txt").write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff\xfe")
+    with pytest.raises(vf.PointFileError, match="not a text file"):
+        vf.load_points(tmp_path / "bin.txt")
+    with pytest.raises(vf.PointFileError, match="cannot read"):
+        vf.load_points(tmp_path)
+
+
+def test_generated_points_lie_on_the_ellipse_and_noise_is_seeded():
+    pts = vf.ellipse_points((1, 2), (5, 3), 0.3, n=40, t_range=(0, math.pi))
+    e = vf.Ellipse((1, 2), (5, 3), 0.3)
+    assert np.max(e.distance(pts)) < 1e-12
+    assert np.allclose(pts[0], e.point_at(0.0)) and np.allclose(pts[-1], e.point_at(math.pi))
+    a = vf.ellipse_points((1, 2), (5, 3), n=400, noise=0.5, seed=7)
+    b = vf.ellipse_points((1, 2), (5, 3), n=400, noise=0.5, seed=7)
+    np.testing.assert_array_equal(a, b)
+    resid = a - vf.ellipse_points((1, 2), (5, 3), n=400)
+    assert np.std(resid) == pytest.approx(0.5, rel=0.1)
+
+
+def test_generation_rejects_nonsense():
+    with pytest.raises(vf.FitError):
+        vf.ellipse_points((0, 0), (2, 1), n=0)
+    with pytest.raises(vf.FitError):
+        vf.ellipse_points((0, 0), (2, 1), n=5, noise=-1)
+
+
+def test_transforms():
+    p = np.array([[1.0, 0.0], [0.0, 2.0]])
+    np.testing.assert_allclose(vf.translate(p, (1, -1)), [[2, -1], [1, 1]])
+    np.testing.assert_allclose(vf.rotate(p, math.pi / 2), [[0, 1], [-2, 0]], atol=1e-15)
+    np.testing.assert_allclose(vf.rotate(p, math.pi, about=(1, 0)), [[1, 0], [2, -2]], atol=1e-15)
+    # the study's change of axes: the new origin at (7, 7), axes turned by pi/4
+    q = change_axes([[7.0, 8.0]], (7, 7), math.pi / 4)
+    np.testing.assert_allclose(q, [[math.sqrt(0.5), math.sqrt(0.5)]])
+    noisy = vf.perturb(np.zeros((1000, 2)), 0.1, seed=1)
+    assert np.std(noisy) == pytest.approx(0.1, rel=0.1)

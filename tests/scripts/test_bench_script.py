@@ -1,0 +1,22 @@
+"""The benchmark script runs end to end in quick mode and writes its report."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import visionfit
+
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "bench_fit.py"
+
+
+def test_quick_run_writes_every_section(tmp_path):
+    out = tmp_path / "bench.md"
+    done = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--trials", "2", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    text = out.read_text()
+    for heading in ("## Accuracy", "## Latency per call", "## Many fits at once",
+                    "## Geometric fit against cv2.fitEllipse"):
+        assert heading in text
+    for name in (*visionfit.METHODS, "cv2.fitEllipse", "cv2.fitEllipseAMS", "skimage EllipseModel"):
+        assert f"| {name} |" in text

@@ -1,0 +1,128 @@
+"""The ``visionfit`` command line: fit, detect, compare, demo (and the study's experiments)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .._version import __version__
+from ..detection.pipeline import DEFAULTS
+from ..errors import VisionfitError
+from ..fitting.registry import METHODS
+from . import commands
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _add_fit(sub) -> None:
+    p = sub.add_parser("fit", help="fit a point file with one or all methods",
+                       description="Fit a point file (the study's format, or two columns / CSV) and print "
+                                   "the study's table: centre, semi-axes, eccentricity, rotation per method.")
+    p.add_argument("points", help="point file")
+    p.add_argument("--method", "-m", default="all", choices=[*METHODS, "all"], help="method (default: all)")
+    p.add_argument("--normalize", action="store_true",
+                   help="centre and scale the points before an algebraic fit")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--plot", metavar="OUT", help="also write a figure of the points and fits (.png, .svg, .eps)")
+    p.add_argument("--labels", action="store_true", help="number the points in the figure")
+    p.set_defaults(func=commands.fit_command)
+
+
+def _add_detect_options(p) -> None:
+    p.add_argument("--fitter", choices=("auto", *METHODS),
+                   help=f"final fitter (default {DEFAULTS['fitter']}: geometric for partly covered ellipses, "
+                        "fitzgibbon for complete ones)")
+    p.add_argument("--min-score", type=float,
+                   help=f"smallest supported fraction of the perimeter (default {DEFAULTS['min_score']:g})")
+    p.add_argument("--min-axis", type=float, help=f"smallest semi-minor axis in pixels (default {DEFAULTS['min_axis']:g})")
+    p.add_argument("--max-axis", type=float, help="largest semi-major axis in pixels (default: image size)")
+    p.add_argument("--sigma", type=float,
+                   help=f"Gaussian smoothing before the gradient, pixels (default {DEFAULTS['sigma']:g})")
+
+
+def _add_detect(sub) -> None:
+    p = sub.add_parser("detect", help="detect ellipses in images",
+                       description="Detect ellipses in one or more images; write annotated images, print "
+                                   "a table, JSON or CSV.")
+    p.add_argument("images", nargs="+", metavar="IMAGE", help="image files (PNG, JPEG, TIFF, BMP, ...)")
+    p.add_argument("-o", "--output", help="annotated image: a .png/.jpg file for one input, else a folder")
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="print JSON (one object per image, a list for several)")
+    fmt.add_argument("--csv", action="store_true", help="print CSV, one row per detection")
+    p.add_argument("--points", action="store_true", help="include the supporting edge points in JSON and drawings")
+    _add_detect_options(p)
+    p.set_defaults(func=commands.detect_command)
+
+
+def _add_compare(sub) -> None:
+    p = sub.add_parser("compare", help="cross-check every method against OpenCV and scikit-image",
+                       description="Fit the same points with every visionfit method and cv2.fitEllipse, "
+                                   "cv2.fitEllipseDirect, cv2.fitEllipseAMS and skimage.EllipseModel, and "
+                                   "compare each with a reference. INPUT is a point file, or an image whose "
+                                   "detections are cross-checked one by one from their supporting points.")
+    p.add_argument("input", metavar="POINTS|IMAGE")
+    p.add_argument("--reference", default="geometric", help="the row the others are compared with")
+    p.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    p.add_argument("-o", "--output", help="write an overlay of all the fits (.png or .jpg; .svg for point files)")
+    _add_detect_options(p)
+    p.set_defaults(func=commands.compare_command)
+
+
+def _add_demo(sub) -> None:
+    p = sub.add_parser("demo", help="detect, cross-check and draw the shipped glass-rim sample",
+                       description="Run the whole pipeline on the shipped glass-rim image: detect the rim, "
+                                   "cross-check its points against OpenCV and scikit-image, and write the "
+                                   "annotated images and a JSON report into a folder.")
+    p.add_argument("-o", "--output", help="output folder (default: a new ./visionfit-demo-<time> folder)")
+    p.set_defaults(func=commands.demo_command)
+
+
+def _add_experiments(sub) -> None:
+    from ..experiments import DEFAULT_SEED, NAMES
+
+    e = sub.add_parser("experiments", help="rerun the study's experiments: report.md, CSV tables, PNG figures",
+                       description="Rerun the study's experiments on the shipped point sets and write "
+                                   "report.md, results.json, tables/*.csv and figures/*.png into a folder.")
+    e.add_argument("name", choices=NAMES, help="which experiment (all: every one)")
+    e.add_argument("-o", "--output", default="visionfit-experiments",
+                   help="output folder, created if needed (default: ./visionfit-experiments)")
+    e.add_argument("--seed", type=int, default=DEFAULT_SEED,
+                   help=f"seed of the noise experiment (default: {DEFAULT_SEED})")
+    e.add_argument("--trials", type=int, default=None,
+                   help="noise sweep: seeded trials per noise level (default: 60)")
+    e.add_argument("--jobs", "-j", type=int, default=None,
+                   help="noise sweep: worker processes (default: one per CPU; the results do not depend on it)")
+    e.set_defaults(func=commands.experiments_command)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="visionfit", description="Find ellipses in images and fit ellipses to point sets.")
+    parser.add_argument("--version", action="version", version=f"visionfit {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_fit(sub)
+    _add_detect(sub)
+    _add_compare(sub)
+    _add_demo(sub)
+    _add_experiments(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except VisionfitError as exc:
+        print(f"visionfit: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("visionfit: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 141
+
+
+if __name__ == "__main__":
+    sys.exit(main())

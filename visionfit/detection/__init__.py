@@ -1,0 +1,17 @@
+"""Detection: ellipses found in images, stage by stage.
+
+The modules read as the pipeline: :mod:`.edges` (gray image, smoothing, Canny
+with automatic thresholds, sub-pixel edge points with gradients, the nearest-edge
+map) -> :mod:`.arcs` (edge chains split at corners, inflections and straight
+runs) -> :mod:`.candidates` (ellipses proposed from single arcs and consistent arc
+pairs) -> :mod:`.candidate_fits` (the batched direct fits of the candidates) ->
+:mod:`.verification` (support of each ellipse by edge points whose gradient agrees
+with its normal, angular coverage) -> :mod:`.pipeline` (:func:`~visionfit.detect`:
+the stages in order, claims, duplicates, final fits, :class:`~visionfit.Detection`).
+
+Rooms it may import: geometry, io, fitting.
+"""
+
+from .pipeline import DEFAULTS, Detection, detect
+
+__all__ = ["DEFAULTS", "Detection", "detect"]

@@ -1,0 +1,312 @@
+"""Edge chains and arcs: link the sub-pixel edge points into ordered chains, then cut the
+chains into arcs at corners, inflection points and straight runs.
+
+Chains come from OpenCV's border following (``cv2.findContours``) on the thin Canny
+map: a border visits every pixel of a one-pixel-wide curve, going out and coming back
+along open branches. Keeping only the first visit of each pixel (over all borders)
+leaves every edge pixel in exactly one ordered chain; this is done for all borders at
+once, and the Python loops run over chains, never over pixels.
+
+Each chain is approximated by a polygon (Ramer-Douglas-Peucker, ``cv2.approxPolyDP``);
+the signed turning angles at its vertices locate corners (a large turn), inflections
+(a change of sign) and straight runs (a side much longer than the local curvature
+allows). An arc is a run of vertices between cuts that turns one way only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .._arrays import first_occurrences, positions_in_segments, segment_starts, unique_sorted
+from .edges import EdgeMap
+
+#: RDP tolerance of the polygon approximation, pixels.
+POLY_EPSILON = 0.75
+#: A turn sharper than this (radians) at a polygon vertex is a corner.
+CORNER_ANGLE = np.deg2rad(60.0)
+#: A polygon side longer than this many times the side the neighbouring curvature
+#: predicts is a straight run.
+STRAIGHT_RATIO = 3.0
+#: Chains and arcs with fewer points are dropped.
+MIN_POINTS = 8
+
+
+@dataclass
+class Arc:
+    """A convex piece of an edge chain.
+
+    Attributes
+    ----------
+    ids : ndarray of int
+        Indices of its points in the :class:`~visionfit.detection.edges.EdgeMap`, in chain order.
+    convexity : int
+        +1 when the chain turns counter-clockwise in (x, y) (positive cross products), -1 otherwise.
+    polarity : int
+        +1 when the gradient points away from the centre of curvature (darker on the
+        concave side), -1 when towards it (brighter on the concave side).
+    turn : float
+        Total absolute turning of the arc's polygon, radians (its angular span for a circle).
+    """
+
+    ids: np.ndarray
+    convexity: int
+    polarity: int
+    turn: float
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+
+def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray]:
+    """Ordered chains of edge-point indices, each edge point in at most one chain.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit.detection.edges import detect_edges
+    >>> img = np.zeros((60, 60), np.float32); img[20:40, 20:40] = 255
+    >>> chains = edge_chains(detect_edges(img))
+    >>> len(chains), sum(map(len, chains)) > 70
+    (1, True)
+    """
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
+    contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    borders = [c.reshape(-1, 2) for c in contours if len(c) >= min_points]
+    if not borders:
+        return []
+    pix = np.concatenate(borders)
+    sizes = np.array([len(b) for b in borders])
+    begin = segment_starts(sizes)
+    starts, ends = _first_visit_runs(pix, begin, sizes, mask.shape[1])
+    border = np.searchsorted(begin, starts, side="right") - 1
+    partner = _partners(pix, begin, starts, border)
+    index = edges.index.ravel().take(pix[:, 1] * mask.shape[1] + pix[:, 0])
+    length = ends - starts
+    length[partner >= 0] += length[partner[partner >= 0]]
+    length[partner[partner >= 0]] = 0
+    chains = []
+    for r in np.flatnonzero(length >= min_points).tolist():
+        k = partner[r]
+        run = index[starts[r]:ends[r]]
+        chains.append(run if k < 0 else np.concatenate([run[::-1], index[starts[k]:ends[k]]]))
+    return chains
+
+
+def _first_visit_runs(pix, begin, sizes, width):
+    """(start, end) of the runs of border positions that visit a pixel for the first time
+    (over all borders in order), never across the end of a border."""
+    lin = pix[:, 1] * width + pix[:, 0]
+    keep = np.zeros(len(pix), dtype=bool)
+    keep[first_occurrences(lin)] = True
+    opens = np.zeros(len(pix), dtype=bool)
+    opens[begin] = True
+    closes = np.zeros(len(pix), dtype=bool)
+    closes[begin + sizes - 1] = True
+    starts = np.flatnonzero(keep & (opens | ~np.concatenate([[False], keep[:-1]])))
+    ends = np.flatnonzero(keep & (closes | ~np.concatenate([keep[1:], [False]]))) + 1
+    return starts, ends
+
+
+def _partners(pix, begin, starts, border) -> np.ndarray:
+    """Per run, the later run of its border that it joins (-1 for none).
+
+    A border starts mid-curve: when its first position is a first visit, the run leaving
+    it and the first later run that comes back next to it are one chain, joined there.
+    """
+    partner = np.full(len(starts), -1)
+    head = begin[border]
+    leading = starts == head
+    cheb = np.max(np.abs(pix[starts] - pix[head]), axis=1)
+    has_lead = np.zeros(len(begin), dtype=bool)
+    has_lead[border[leading]] = True
+    candidate = np.flatnonzero(~leading & has_lead[border] & (cheb <= 1))
+    first = first_occurrences(border[candidate])
+    joined = border[candidate[first]]
+    lead_run = np.flatnonzero(leading)
+    partner[lead_run[np.searchsorted(border[lead_run], joined)]] = candidate[first]
+    return partner
+
+
+def split_arcs(edges: EdgeMap, chain: np.ndarray, min_points: int = MIN_POINTS) -> list[Arc]:
+    """Cut one chain into convex arcs (see the module docstring)."""
+    vertex = _vertex_positions(np.take(edges.pixels, chain, axis=0), _polygon(edges, chain))
+    return _split(edges, [chain], [vertex], min_points)
+
+
+def _polygon(edges: EdgeMap, chain: np.ndarray) -> np.ndarray:
+    """The chain's RDP polygon, as pixel (x, y) vertices."""
+    pix = np.take(edges.pixels, chain, axis=0).astype(np.int32).reshape(-1, 1, 2)
+    return cv2.approxPolyDP(pix, POLY_EPSILON, False).reshape(-1, 2)
+
+
+def _vertex_positions(pix, poly) -> np.ndarray:
+    """Positions in the chain of the polygon's vertices (the chain's pixels are distinct)."""
+    lin = pix[:, 1].astype(np.int64) * 100003 + pix[:, 0]
+    order = np.argsort(lin)
+    where = np.searchsorted(lin[order], poly[:, 1].astype(np.int64) * 100003 + poly[:, 0])
+    return unique_sorted(order[np.clip(where, 0, len(lin) - 1)])
+
+
+class _Polygons:
+    """The polygons of many chains in flat arrays: chain c has vertices ``vstart[c]:`` (nv[c]
+    of them), sides ``sstart[c]:`` (nv - 1) and vertex turns ``tstart[c]:`` (nv - 2); per
+    side, ``chain`` and its position ``local`` in the chain; turn k sits between sides k and k + 1."""
+
+    def __init__(self, edges: EdgeMap, chains, vertices):
+        nv = np.array([len(v) for v in vertices])
+        self.vstart = segment_starts(nv)
+        self.sstart = self.vstart - np.arange(len(nv))
+        self.tstart = self.sstart - np.arange(len(nv))
+        self.n_sides = nv - 1
+        offsets = segment_starts([len(c) for c in chains])
+        self.vertex = np.concatenate(vertices)
+        ids = np.concatenate(chains)[np.repeat(offsets, nv) + self.vertex]
+        pts = np.take(edges.points, ids, axis=0)
+        inner = np.ones(len(pts) - 1, dtype=bool)    # a side joins vertices of one chain
+        inner[(self.vstart + nv - 1)[:-1]] = False
+        sides = (pts[1:] - pts[:-1])[inner]
+        self.lengths = np.hypot(sides[:, 0], sides[:, 1])
+        self.chain = np.repeat(np.arange(len(nv)), self.n_sides)
+        self.local = np.arange(len(sides)) - self.sstart[self.chain]
+        self.turns = _turning_angles(sides)[(self.local < self.n_sides[self.chain] - 1)[:-1]]
+
+    def turn_after(self, k: int, values: np.ndarray) -> np.ndarray:
+        """Per side, ``values`` at the turn k places after the side's end vertex (turn index
+        local + k), 0 where that turn is not in the chain."""
+        j = self.local + k
+        valid = (j >= 0) & (j < self.n_sides[self.chain] - 1)
+        return np.where(valid, values[np.clip(self.tstart[self.chain] + j, 0, max(len(values) - 1, 0))], 0)
+
+
+def _split(edges: EdgeMap, chains, vertices, min_points: int) -> list[Arc]:
+    """The arcs of all chains, given the positions of each chain's polygon vertices."""
+    vertices = [_closed(edges, chain, v) for chain, v in zip(chains, vertices)]
+    kept = [k for k, v in enumerate(vertices) if len(v) >= 3]
+    if not kept:
+        return []
+    chains, poly = [chains[k] for k in kept], _Polygons(edges, [chains[k] for k in kept], [vertices[k] for k in kept])
+    first, last = _pieces(poly)
+    c = poly.chain[first]
+    lo = poly.vertex[poly.vstart[c] + poly.local[first]]
+    hi = poly.vertex[poly.vstart[c] + poly.local[last] + 1] + 1
+    long = hi - lo >= min_points
+    first, last, c, lo, hi = first[long], last[long], c[long], lo[long], hi[long]
+    # the turns inside a piece: from the end of its first side to the start of its last
+    t0 = poly.tstart[c] + poly.local[first]
+    bounds = np.column_stack([t0, t0 + (last - first)]).ravel()
+    padded = np.append(poly.turns, 0.0)
+    signed = np.add.reduceat(padded, bounds)[::2] if len(bounds) else np.zeros(0)
+    total = np.add.reduceat(np.abs(padded), bounds)[::2] if len(bounds) else np.zeros(0)
+    turn = total + total / (last - first)
+    pieces = [(chains[j][a:b], 1 if s > 0 else -1, float(t))
+              for j, a, b, s, t in zip(c.tolist(), lo.tolist(), hi.tolist(), signed.tolist(), turn.tolist())]
+    return _arcs(edges, pieces)
+
+
+def _closed(edges, chain, vertex):
+    """A closed chain (ends adjacent) keeps its last point as a polygon vertex."""
+    if len(chain) > 2 and vertex[-1] != len(chain) - 1:
+        p, q = edges.pixels[chain[0]], edges.pixels[chain[-1]]
+        if max(abs(int(p[0] - q[0])), abs(int(p[1] - q[1]))) <= 1:
+            return np.append(vertex, len(chain) - 1)
+    return vertex
+
+
+def _arcs(edges: EdgeMap, pieces: list[tuple]) -> list[Arc]:
+    polarity = _polarities(edges, [ids for ids, _, _ in pieces])
+    return [Arc(ids=ids, convexity=sign, polarity=pol, turn=turn)
+            for (ids, sign, turn), pol in zip(pieces, polarity)]
+
+
+def _turning_angles(sides) -> np.ndarray:
+    """Signed turn from side k to side k + 1 (length: sides - 1)."""
+    a, b = sides[:-1], sides[1:]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
+    return np.arctan2(cross, dot)
+
+
+def _pieces(poly: _Polygons) -> tuple[np.ndarray, np.ndarray]:
+    """First and last side of the runs of polygon sides with no corner, inflection or
+    straight run inside, over all chains.
+
+    A piece ends at a side followed by a cut (a corner or an inflection at its end
+    vertex, the chain's end, or a straight side); straight sides belong to no piece.
+    """
+    turns = poly.turns
+    cut = np.abs(turns) > CORNER_ANGLE
+    sign = np.sign(turns)
+    follows = np.ones(len(turns), dtype=bool)     # an inflection needs a turn before, in the chain
+    follows[poly.tstart] = False
+    cut[1:] |= (sign[1:] != sign[:-1]) & follows[1:]
+    straight = _straight_sides(poly)
+    at_end = poly.local == poly.n_sides[poly.chain] - 1
+    end_here = at_end.copy()
+    inner = ~at_end
+    idx = np.flatnonzero(inner)
+    end_here[idx] = cut[poly.tstart[poly.chain[idx]] + poly.local[idx]] | straight[idx] | straight[idx + 1]
+    boundary = np.flatnonzero(end_here | straight)
+    start = np.concatenate([[0], boundary[:-1] + 1])
+    piece = ~straight[boundary] & (boundary > start)
+    return start[piece], boundary[piece]
+
+
+def _straight_sides(poly: _Polygons) -> np.ndarray:
+    """Sides far longer than the curvature near their ends allows (a curve of curvature k
+    is approximated to tolerance eps by sides of length about sqrt(8 eps / k))."""
+    ends = np.abs(poly.turns)
+    # the sharpest turn within two vertices of either end (a corner is often cut in two turns)
+    side_turn = np.maximum(np.maximum(poly.turn_after(-2, ends), poly.turn_after(-1, ends)),
+                           np.maximum(poly.turn_after(0, ends), poly.turn_after(1, ends)))
+    lengths = poly.lengths
+    n = poly.n_sides[poly.chain]
+    after = np.where(poly.local < n - 1, np.append(lengths[1:], np.inf), np.inf)
+    before = np.where(poly.local > 0, np.concatenate([[np.inf], lengths[:-1]]), np.inf)
+    neighbour = np.minimum(after, before)
+    mean_len = 0.5 * (lengths + np.where(np.isfinite(neighbour), neighbour, lengths))
+    curvature = side_turn / np.maximum(mean_len, 1e-9)
+    expected = np.sqrt(8 * POLY_EPSILON / np.maximum(curvature, 1e-9))
+    return lengths > STRAIGHT_RATIO * expected
+
+
+def _polarities(edges: EdgeMap, id_sets: list[np.ndarray]) -> list[int]:
+    """Per arc, whether the gradient points away from (+1) or towards (-1) its concave side,
+    judged on its middle third."""
+    if not id_sets:
+        return []
+    n = np.array([len(ids) for ids in id_sets])
+    lo = n // 3
+    hi = np.maximum(lo + 1, 2 * n // 3)
+    middle = np.concatenate([ids[a:b] for ids, a, b in zip(id_sets, lo.tolist(), hi.tolist())])
+    begin = segment_starts(hi - lo)
+    ends = edges.points[np.array([[ids[0], ids[-1]] for ids in id_sets])]
+    centre = np.add.reduceat(np.take(edges.points, middle, axis=0), begin, axis=0) / (hi - lo)[:, None]
+    inward = 0.5 * (ends[:, 0] + ends[:, 1]) - centre
+    dots = np.einsum("ij,ij->i", np.take(edges.normals, middle, axis=0), np.repeat(inward, hi - lo, axis=0))
+    return np.where(np.add.reduceat(dots, begin) < 0, 1, -1).tolist()
+
+
+def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
+    """All arcs of an edge map: chains, then :func:`split_arcs` on each."""
+    chains = edge_chains(edges, min_points)
+    if not chains:
+        return []
+    sizes = np.array([len(c) for c in chains])
+    begin = segment_starts(sizes)
+    pix = np.take(edges.pixels, np.concatenate(chains), axis=0)
+    # each edge pixel is in at most one chain: one map gives every polygon vertex's position
+    position = np.zeros(edges.shape, dtype=np.int32)
+    position[pix[:, 1], pix[:, 0]] = positions_in_segments(sizes)
+    pix32 = pix.astype(np.int32).reshape(-1, 1, 2)
+    polys = [cv2.approxPolyDP(pix32[a:a + n], POLY_EPSILON, False).reshape(-1, 2)
+             for a, n in zip(begin.tolist(), sizes.tolist())]
+    corners = np.concatenate(polys)
+    owner = np.repeat(np.arange(len(chains)), [len(q) for q in polys])
+    keys = unique_sorted(owner * (int(sizes.max()) + 1) + position[corners[:, 1], corners[:, 0]])
+    chain_of_key = keys // (int(sizes.max()) + 1)
+    bounds = np.searchsorted(chain_of_key, np.arange(len(chains) + 1))
+    vertex = keys - chain_of_key * (int(sizes.max()) + 1)
+    return _split(edges, chains, [vertex[bounds[c]:bounds[c + 1]] for c in range(len(chains))], min_points)

@@ -1,0 +1,191 @@
+"""Direct (Fitzgibbon) ellipse fits of many point sets at once, for the detector.
+
+Each set is centred on its centroid and scaled to unit RMS radius, where the
+6x6 scatter matrix of the design matrix is well conditioned for any edge arc
+of a few pixels' extent and more; the scatter comes from fourteen moments of
+the normalised points, summed per set in one pass over all points. Halir and
+Flusser's reduction then leaves the 3x3 eigenproblem ``C^-1 W u = mu u`` per
+set, solved in closed form for all sets together: its eigenvalues are real
+(W is positive semi-definite) and the wanted one, the only positive one, is the
+largest, found by the trigonometric formula for the characteristic cubic and
+a Newton step; u is the largest cross product of two rows of ``C^-1 W - mu I``.
+Exact or nearly exact points are fine, since mu is then only rounding noise
+around zero and still the largest. The classification and geometry of the
+conics are whole-array operations (the same rules as
+:class:`visionfit.geometry.conics.Conic`). The ellipses agree with ``fit(points,
+"fitzgibbon", normalize=True)`` to about 1e-7 of their size on detector arcs,
+and to about 1e-4 on the flattest (minor axes of a tenth of a pixel), which
+is ample for verification (the detector's final fits are separate). Python
+loops only to wrap the results.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._arrays import null_vectors_3x3, segment_starts
+from ..geometry.conic_arrays import ellipse_geometry_stack
+from ..geometry.conics import Ellipse
+
+#: Sets this small, or this close to collinear (the 3x3 linear block of the normalised
+#: scatter nearly singular), get no fit.
+_MIN_POINTS = 6
+_SINGULAR = 1e-10
+#: Where the 3x3 blocks of the scatter matrix (linear x linear, quadratic x linear,
+#: quadratic x quadratic) find their moments among the 14 of :func:`_moments` and the count.
+_BLOCKS = np.array([2, 3, 0, 3, 4, 1, 0, 1, 14,
+                    5, 6, 2, 6, 7, 3, 7, 8, 4,
+                    9, 10, 11, 10, 11, 12, 11, 12, 13])
+
+
+def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: float = math.inf,
+                max_rms: float | None = math.inf) -> list:
+    """Fitzgibbon fits of consecutive point sets: (Ellipse, RMS Sampson distance) or None each.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 2)
+        The sets one after another.
+    counts : sequence of int
+        The size of each set (summing to N).
+    min_axis, max_axis : float
+        Fits whose semi-minor axis is below ``min_axis`` or whose semi-major axis is
+        above ``max_axis`` give None.
+    max_rms : float or None
+        Fits farther than this (RMS Sampson distance, pixels) from their points give
+        None; None skips the distances (the RMS is then NaN).
+
+    Returns
+    -------
+    list
+        Per set, ``(ellipse, rms)`` with the RMS first-order (Sampson) distance of
+        the set's points to the fitted conic in pixels, or None when the set has
+        fewer than six points, is (nearly) collinear, fits no ellipse, or fails the
+        limits above.
+
+    Examples
+    --------
+    >>> pts = np.vstack([Ellipse((5, 4), (3, 2), 0.5).sample(12), Ellipse((0, 0), (9, 1), 2.0).sample(30)])
+    >>> [[round(v, 6) for v in e.semi_axes] for e, _ in direct_fits(pts, [12, 30])]
+    [[3.0, 2.0], [9.0, 1.0]]
+    """
+    counts = np.asarray(counts, dtype=np.intp)
+    k = len(counts)
+    if k == 0:
+        return []
+    usable = counts >= _MIN_POINTS
+    if not usable.all():   # reduceat cannot sum empty sets
+        return _with_small_sets(points, counts, usable,
+                                {"min_axis": min_axis, "max_axis": max_axis, "max_rms": max_rms})
+    start = segment_starts(counts)
+    centroid = np.add.reduceat(points, start, axis=0) / counts[:, None]
+    centred = points - np.repeat(centroid, counts, axis=0)
+    scale = np.sqrt(np.add.reduceat(np.einsum("ij,ij->i", centred, centred), start) / counts)
+    q = centred / np.repeat(np.where(scale > 0, scale, 1.0), counts)[:, None]
+    coeffs, ok = _solve(_moments(q, start), counts)
+    ok &= scale > 0
+    center, axes, angle, is_ellipse = ellipse_geometry_stack(coeffs)
+    cx, cy = centroid[:, 0] + scale * center[:, 0], centroid[:, 1] + scale * center[:, 1]
+    a, b = axes[:, 0] * scale, axes[:, 1] * scale
+    with np.errstate(invalid="ignore"):
+        ok &= is_ellipse & np.isfinite(cx) & np.isfinite(cy) & np.isfinite(a) & (b > 0)
+        ok &= (b >= min_axis) & (a <= max_axis)
+    if max_rms is None:
+        rms = np.full(k, np.nan)
+    else:
+        rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(np.repeat(coeffs, counts, axis=0), q), start) / counts)
+        ok &= np.isfinite(rms) & (rms <= max_rms)
+    cx, cy, a, b, angle, rms = (v.tolist() for v in (cx, cy, a, b, angle, rms))
+    trusted = Ellipse._trusted     # finite, a >= b > 0 and angle in [0, pi): checked above
+    return [(trusted((cx[j], cy[j]), (a[j], b[j]), angle[j]), rms[j]) if good else None
+            for j, good in enumerate(ok.tolist())]
+
+
+def _with_small_sets(points, counts, usable, limits) -> list:
+    out = [None] * len(counts)
+    big = np.flatnonzero(usable)
+    if big.size:
+        fits = direct_fits(points[np.repeat(usable, counts)], counts[big], **limits)
+        for j, r in zip(big.tolist(), fits):
+            out[j] = r
+    return out
+
+
+def _moments(q: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Per set, the sums of x^i y^j for 1 <= i + j <= 4 (14 columns, x-major)."""
+    x, y = q[:, 0], q[:, 1]
+    rows = np.empty((14, len(q)))
+    xx, xy, yy = rows[2], rows[3], rows[4]
+    rows[0], rows[1] = x, y
+    np.multiply(x, x, out=xx)
+    np.multiply(x, y, out=xy)
+    np.multiply(y, y, out=yy)
+    for k, (first, second) in enumerate(((xx, x), (xx, y), (yy, x), (yy, y), (xx, xx), (xx, xy), (xx, yy),
+                                         (xy, yy), (yy, yy)), start=5):
+        np.multiply(first, second, out=rows[k])
+    return np.add.reduceat(rows, start, axis=1).T
+
+
+def _solve(m: np.ndarray, counts: np.ndarray):
+    """Coefficients (A..F, in the normalised frame, 4AC - B^2 = 1) and which sets succeeded."""
+    n = counts.astype(float)
+    blocks = np.concatenate([m, n[:, None]], axis=1)[:, _BLOCKS].reshape(len(m), 3, 3, 3)
+    s22, s12, s11 = blocks[:, 0], blocks[:, 1], blocks[:, 2]
+    adjugate, det = _adjugate(s22)
+    ok = (det > _SINGULAR * n**3) & np.isfinite(m).all(axis=1)
+    T = -(adjugate @ np.transpose(s12, (0, 2, 1))) / np.where(ok, det, 1.0)[:, None, None]
+    W = s11 + s12 @ T
+    w00, w01, w02, w11, w12, w22 = (0.5 * (W[:, i, j] + W[:, j, i]) for i, j in _UPPER)
+    # C^-1 W (C the constraint matrix) has the rows (W2 / 2, -W1, W0 / 2)
+    rows = ((0.5 * w02, 0.5 * w12, 0.5 * w22), (-w01, -w11, -w12), (0.5 * w00, 0.5 * w01, 0.5 * w02))
+    trace = w02 - w11
+    minors = w01 * w12 - w02 * w11 + 0.25 * (w02 * w02 - w00 * w22)
+    det_w = w00 * (w11 * w22 - w12 * w12) - w01 * (w01 * w22 - w12 * w02) + w02 * (w01 * w12 - w11 * w02)
+    lam = _largest_root(-trace, minors, -0.25 * det_w)
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rows
+    u, _ = null_vectors_3x3((m00 - lam, m01, m02), (m10, m11 - lam, m12), (m20, m21, m22 - lam))
+    cond = 4 * u[:, 0] * u[:, 2] - u[:, 1] ** 2
+    ok &= np.isfinite(cond) & (cond > 0)
+    u = u / np.sqrt(np.where(ok, cond, 1.0))[:, None]
+    return np.concatenate([u, np.einsum("kij,kj->ki", T, u)], axis=1), ok
+
+
+_UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+def _adjugate(s: np.ndarray):
+    """Adjugates and determinants of symmetric 3x3 matrices (K, 3, 3)."""
+    a, b, c, d, e, f = (s[:, i, j] for i, j in _UPPER)
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+    adjugate = np.stack([c00, c01, c02, c01, c11, c12, c02, c12, c22], axis=1).reshape(-1, 3, 3)
+    return adjugate, a * c00 + b * c01 + c * c02
+
+
+def _largest_root(a2, a1, a0):
+    """The largest root of ``x^3 + a2 x^2 + a1 x + a0`` whose roots are all real (the
+    eigenvalues of C^-1 W, W positive semi-definite), by the trigonometric formula and one
+    Newton step."""
+    shift = a2 / 3
+    p = a1 - a2 * shift
+    q = 2 * shift**3 - shift * a1 + a0
+    radius = np.sqrt(np.maximum(-p / 3, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cosine = np.clip(np.where(radius > 0, -q / (2 * radius**3), 0.0), -1.0, 1.0)
+    x = 2 * radius * np.cos(np.arccos(cosine) / 3) - shift
+    slope = (3 * x + 2 * a2) * x + a1
+    value = ((x + a2) * x + a1) * x + a0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = np.where(slope > 0, value / slope, 0.0)
+    return x - step
+
+
+def _sampson_squares(c: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Squared first-order distance of each point q to its row of conic coefficients c."""
+    A, B, C, D, E, F = c.T
+    x, y = q[:, 0], q[:, 1]
+    value = A * x * x + B * x * y + C * y * y + D * x + E * y + F
+    gx, gy = 2 * A * x + B * y + D, B * x + 2 * C * y + E
+    return value * value / np.maximum(gx * gx + gy * gy, 1e-300)

@@ -1,0 +1,251 @@
+"""Edges with sub-pixel precision: smoothing, gradient, Canny with automatic thresholds,
+and refinement of every edge pixel to the maximum of the gradient magnitude.
+
+The refinement follows Devernay's scheme: for an edge pixel whose gradient is
+mostly horizontal the magnitudes of its left and right neighbours, mostly
+vertical its upper and lower ones, give a parabola whose vertex is the edge's
+crossing of that row (or column). The parabola is fitted to the logarithm of
+the magnitude, which is exact for a Gaussian-blurred step edge: its gradient
+profile along any line is a Gaussian. Everything is vectorised over the edge
+pixels. The edge map also holds, for every pixel near an edge, the exact nearest
+edge point (:attr:`EdgeMap.nearest`), which validation looks samples up in.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..errors import ParameterError
+
+#: Gaussian smoothing applied before the gradient, in pixels.
+DEFAULT_SIGMA = 1.0
+
+#: The low Canny threshold as a fraction of the high one.
+DEFAULT_LOW_RATIO = 0.4
+
+#: Smallest automatic high threshold, in gray levels per pixel (0..255 image scale).
+MIN_HIGH_THRESHOLD = 2.0
+
+#: How far (pixels) the nearest-edge map reaches from the edges by default: beyond it no
+#: edge point can support a sample at tolerances up to a pixel (see
+#: :func:`visionfit.detection.verification.reach`).
+DEFAULT_REACH = 3
+
+#: Largest reach of the exact nearest-edge map (a disc of offsets); farther reaches use a
+#: distance transform.
+DISC_REACH = 8
+
+#: Gradients are scaled by this before being rounded to the int16 OpenCV's Canny wants.
+_CANNY_SCALE = 16.0
+
+
+@dataclass
+class EdgeMap:
+    """Sub-pixel edge points of an image and where they came from.
+
+    Attributes
+    ----------
+    points : ndarray, shape (N, 2)
+        Sub-pixel (x, y) positions.
+    normals : ndarray, shape (N, 2)
+        Unit gradient directions (pointing from dark to bright).
+    magnitude : ndarray, shape (N,)
+        Gradient magnitude (gray levels per pixel on the 0..255 scale).
+    pixels : ndarray, shape (N, 2), int
+        The integer (x, y) pixel each point was refined from.
+    index : ndarray, shape (H, W), int32
+        ``index[y, x]`` is the point refined from pixel (x, y), or -1.
+    nearest : ndarray, shape (H, W), int32
+        ``nearest[y, x]`` is the point refined from the edge pixel nearest to
+        pixel (x, y) when that is at most ``reach`` pixels away, else -1.
+    thresholds : (float, float)
+        The Canny thresholds used (low, high), in gray levels per pixel.
+    reach : int
+        How far ``nearest`` reaches from the edge pixels, pixels.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    magnitude: np.ndarray
+    pixels: np.ndarray
+    index: np.ndarray
+    nearest: np.ndarray
+    thresholds: tuple[float, float]
+    reach: int = DEFAULT_REACH
+
+    @functools.cached_property
+    def columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """x, y, normal x and normal y of the points, each a contiguous array (for lookups)."""
+        return tuple(np.ascontiguousarray(a[:, j]) for a in (self.points, self.normals) for j in (0, 1))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.index.shape
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+
+def gradient(gray: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray, np.ndarray]:
+    """Smoothed image derivatives (d/dx, d/dy) in gray levels per pixel (Gaussian, then Sobel / 8)."""
+    smooth = cv2.GaussianBlur(gray, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE) if sigma > 0 else gray
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3, scale=0.125, borderType=cv2.BORDER_REPLICATE)
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3, scale=0.125, borderType=cv2.BORDER_REPLICATE)
+    return gx, gy
+
+
+def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO) -> tuple[float, float]:
+    """Canny thresholds from the distribution of the gradient magnitude.
+
+    The high threshold is the largest of: the 85th percentile of the magnitude
+    (most of a photograph is not edge), four times its median (the noise and
+    texture floor), and :data:`MIN_HIGH_THRESHOLD` (for noiseless images).
+    """
+    sample = magnitude[::2, ::2]
+    p50, p85 = percentiles(sample.ravel(), (50, 85))
+    high = max(float(p85), 4.0 * float(p50), MIN_HIGH_THRESHOLD)
+    return low_ratio * high, high
+
+
+def percentiles(values: np.ndarray, q) -> np.ndarray:
+    """``np.percentile(values, q)`` of a 1-D float array, bit for bit (linear interpolation).
+
+    The order statistics it needs are selected in increasing order, each by one
+    partition of what lies above the previous one (one partition with all of them
+    at once is several times slower on images' many equal magnitudes).
+
+    Examples
+    --------
+    >>> v = np.array([4, 1, 3, 2, 10], np.float32)
+    >>> bool(np.all(percentiles(v, (50, 85)) == np.percentile(v, [50, 85])))
+    True
+    """
+    n = values.size
+    virtual = (n - 1) * np.true_divide(q, 100)
+    below = np.floor(virtual).astype(np.intp)
+    above = np.minimum(below + 1, n - 1)
+    work = values.copy()
+    selected, done = {}, 0
+    for rank in sorted(set(below.tolist()) | set(above.tolist())):
+        rest = work[done:]
+        rest.partition(rank - done)
+        selected[rank] = rest[rank - done]
+        done = rank + 1
+    a = np.array([selected[r] for r in below.tolist()])
+    b = np.array([selected[r] for r in above.tolist()])
+    t = virtual - below
+    diff = b - a
+    return np.where(t >= 0.5, b - diff * (1 - t), a + diff * t)
+
+
+def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None,
+                 low_ratio: float = DEFAULT_LOW_RATIO, reach: int = DEFAULT_REACH) -> EdgeMap:
+    """Canny edges of a gray float image, refined to sub-pixel positions.
+
+    Parameters
+    ----------
+    gray : ndarray, shape (H, W), float32
+        On a 0..255 scale (see :func:`visionfit.io.images.to_gray`).
+    sigma : float
+        Gaussian smoothing before the gradient.
+    thresholds : (low, high), optional
+        Canny thresholds in gray levels per pixel; automatic when omitted.
+    low_ratio : float
+        Low threshold as a fraction of the automatic high one.
+    reach : int
+        How far (pixels) the nearest-edge map ``EdgeMap.nearest`` reaches from the edges.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> img = np.zeros((40, 40), np.float32); img[:, 20:] = 255
+    >>> em = detect_edges(img)
+    >>> bool(np.allclose(em.points[:, 0], 19.5, atol=0.01))
+    True
+    """
+    if isinstance(reach, bool) or not isinstance(reach, (int, np.integer)) or reach < 0:
+        raise ParameterError(f"reach must be a non-negative integer number of pixels, got {reach!r}")
+    gx, gy = gradient(gray, sigma)
+    mag = cv2.magnitude(gx, gy)
+    low, high = auto_thresholds(mag, low_ratio) if thresholds is None else map(float, thresholds)
+    # scaled, rounded and saturated to int16 in one pass each
+    dx = cv2.multiply(gx, _CANNY_SCALE, dtype=cv2.CV_16S)
+    dy = cv2.multiply(gy, _CANNY_SCALE, dtype=cv2.CV_16S)
+    mask = cv2.Canny(dx, dy, low * _CANNY_SCALE, high * _CANNY_SCALE, L2gradient=True)
+    found = cv2.findNonZero(mask)   # raster order, as np.nonzero, and much faster
+    found = np.zeros((0, 2), np.intp) if found is None else found.reshape(-1, 2).astype(np.intp)
+    return _refine(found[:, 0], found[:, 1], gx, gy, mag, (float(low), float(high)), int(reach))
+
+
+def _refine(xs, ys, gx, gy, mag, thresholds, reach) -> EdgeMap:
+    h, w = mag.shape
+    inside = (xs > 0) & (xs < w - 1) & (ys > 0) & (ys < h - 1)
+    xs, ys = xs[inside], ys[inside]
+    gxs, gys = gx[ys, xs].astype(np.float64), gy[ys, xs].astype(np.float64)
+    horizontal = np.abs(gxs) >= np.abs(gys)
+    sx, sy = horizontal.astype(np.intp), (~horizontal).astype(np.intp)
+    floor = np.float32(1e-6)
+    m0 = np.log(np.maximum(mag[ys, xs], floor)).astype(np.float64)
+    mm = np.log(np.maximum(mag[ys - sy, xs - sx], floor)).astype(np.float64)
+    mp = np.log(np.maximum(mag[ys + sy, xs + sx], floor)).astype(np.float64)
+    curvature = mm - 2 * m0 + mp
+    with np.errstate(divide="ignore", invalid="ignore"):
+        offset = np.where(curvature < 0, 0.5 * (mm - mp) / curvature, 0.0)
+    keep = np.abs(offset) <= 1.0
+    xs, ys, offset, horizontal = xs[keep], ys[keep], offset[keep], horizontal[keep]
+    gxs, gys = gxs[keep], gys[keep]
+    points = np.column_stack([xs + np.where(horizontal, offset, 0.0), ys + np.where(horizontal, 0.0, offset)])
+    norm = np.hypot(gxs, gys)
+    normals = np.column_stack([gxs / norm, gys / norm])
+    index = np.full((h, w), -1, dtype=np.int32)
+    index[ys, xs] = np.arange(len(xs), dtype=np.int32)
+    return EdgeMap(points=points, normals=normals, magnitude=norm, pixels=np.column_stack([xs, ys]),
+                   index=index, nearest=_nearest_point(xs, ys, (h, w), reach), thresholds=thresholds,
+                   reach=reach)
+
+
+def _nearest_point(xs: np.ndarray, ys: np.ndarray, shape: tuple[int, int], reach: int) -> np.ndarray:
+    """For every pixel at most ``reach`` from an edge pixel, the index of the point of the
+    nearest one (exact Euclidean distance; ties to the later offset); -1 elsewhere.
+
+    Point k was refined from pixel (xs[k], ys[k]). All edge pixels write their indices
+    at one offset at a time, the farthest offsets first, so the nearest write wins.
+    Beyond :data:`DISC_REACH` (a disc of hundreds of offsets) OpenCV's labelled distance
+    transform (3x3 chamfer distances) gives the map instead, cut off at ``reach``.
+    """
+    h, w = shape
+    if reach > DISC_REACH:
+        return _nearest_by_transform(xs, ys, shape, reach)
+    padded = np.full((h + 2 * reach, w + 2 * reach), -1, dtype=np.int32)
+    flat = padded.ravel()
+    base = (ys + reach) * padded.shape[1] + (xs + reach)
+    ids = np.arange(xs.size, dtype=np.int32)
+    for offset in _disc_offsets(padded.shape[1], reach).tolist():
+        flat[base + offset] = ids
+    return np.ascontiguousarray(padded[reach:h + reach, reach:w + reach])
+
+
+def _nearest_by_transform(xs, ys, shape, reach) -> np.ndarray:
+    if xs.size == 0:
+        return np.full(shape, -1, dtype=np.int32)
+    free = np.ones(shape, dtype=np.uint8)
+    free[ys, xs] = 0
+    distance, labels = cv2.distanceTransformWithLabels(free, cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL)
+    # the labels number the edge pixels from 1 in raster order, as the points are numbered from 0
+    labels -= 1
+    labels[distance > reach] = -1
+    return labels
+
+
+@functools.lru_cache(maxsize=16)
+def _disc_offsets(row_length: int, radius: int) -> np.ndarray:
+    """Flat offsets of the pixels of a disc in rows of ``row_length``, farthest first."""
+    dy, dx = np.mgrid[-radius:radius + 1, -radius:radius + 1]
+    d2 = (dx * dx + dy * dy).ravel()
+    inside = d2 <= radius * radius
+    flat = (dy.ravel() * row_length + dx.ravel())[inside]
+    return flat[np.argsort(-d2[inside], kind="stable")]

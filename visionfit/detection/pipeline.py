@@ -1,0 +1,490 @@
+"""``detect``: the ellipses in an image.
+
+Pipeline (each step its own module): :mod:`~visionfit.io.images` (path or array to
+gray) -> :mod:`~visionfit.detection.edges` (smoothing, gradient, Canny with automatic
+thresholds, sub-pixel edge points) -> :mod:`~visionfit.detection.arcs` (chains, arcs) ->
+:mod:`~visionfit.detection.candidates` (ellipses from single arcs and arc pairs) ->
+:mod:`~visionfit.detection.verification` (perimeter support with gradient agreement, coverage)
+-> here: all candidates are verified together, then accepted in order (single
+arcs by size, then arc pairs), each accepted ellipse claiming its edge points
+(candidates made mostly of them are skipped), duplicates of the same
+polarity are removed, and the survivors are refitted with the registry fitter on
+all their supporting edge points and sorted by score. Each step works on all
+its candidates at once (supports, fits); Python loops only over candidates,
+never over points.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._arrays import segment_starts
+from ..errors import ParameterError
+from ..fitting.many.dispatch import fit_many
+from ..fitting.registry import METHODS, FitResult
+from ..geometry.conics import Conic, Ellipse
+from ..io.images import to_gray
+from .arcs import find_arcs
+from .candidate_fits import direct_fits
+from .candidates import Candidate, in_axis_range, propose
+from .edges import DEFAULT_SIGMA, EdgeMap, detect_edges
+from .verification import reach, support_many
+
+#: Default parameters of :func:`detect` (see its docstring).
+DEFAULTS = {
+    "min_axis": 4.0,
+    "max_axis": None,
+    "min_score": 0.66,
+    "min_coverage": 0.5,
+    "min_contrast": 1.0,
+    "fitter": "auto",
+    "sigma": DEFAULT_SIGMA,
+    "thresholds": None,
+    "tolerance": 1.0,
+    "angle_tolerance": 20.0,
+    "max_rms": 0.5,
+    "duplicate_iou": 0.9,
+    "correct_blur": True,
+    "max_fit_points": 160,
+}
+
+#: Variance (px^2) of the blur the gradient adds to the Gaussian's: the Sobel
+#: kernel and the pixel footprint. Curved edges found at the gradient maximum of
+#: an image blurred by variance s^2 lie s^2 k / 2 inside the true edge (k the
+#: curvature); measured on anti-aliased discs.
+GRADIENT_BLUR_VARIANCE = 0.47
+
+_SMALLEST_SIDE = 8
+
+#: With ``fitter="auto"``, support covering at least this fraction of the sectors is fitted
+#: with fitzgibbon, less with the geometric fit.
+FULL_COVERAGE = 0.95
+
+#: Tight support this complete needs no second refinement during verification.
+COMPLETE_SCORE = 0.98
+
+#: The first support of a candidate is collected this many times farther from it than
+#: ``tolerance`` (and with 1.5 times the angle tolerance), to refit it from.
+LOOSE_TOLERANCE = 2.0
+
+#: Parameter-step tolerance of the final geometric fits (relative, in units of the points'
+#: RMS radius; the fit's own default is 1e-10). Gauss-Newton steps shrink quadratically,
+#: so the ellipse after a step of this size is much closer still: on benchmark scenes
+#: the centres and semi-axes differ from the default's by under 1e-4 px (tested; the
+#: detector's accuracy is about 0.004 px), with fewer iterations.
+FINAL_XTOL = 1e-4
+
+#: Verified ellipses at least this well supported claim their edge points.
+CLAIM_SCORE = 0.8
+
+
+@dataclass
+class Detection:
+    """One detected ellipse.
+
+    Attributes
+    ----------
+    ellipse : Ellipse
+        The ellipse (after the blur-bias correction when ``correct_blur``).
+    score : float
+        Supported fraction of the perimeter, 0..1.
+    coverage : float
+        Fraction of the ellipse's sectors with support.
+    polarity : int
+        +1 when the ellipse is darker than its outside (gradient points out), -1 when brighter.
+    contrast : float
+        Median gradient magnitude of the supporting points, in units of the high
+        Canny threshold (so 1.0 is the weakest edge Canny starts a chain from).
+    points : ndarray, shape (N, 2)
+        The sub-pixel edge points that support it (those it was fitted to).
+    fit : FitResult
+        The fit to ``points`` (residual ``fit.rms_orthogonal``, status, iterations).
+    method : str
+        The fitter that made ``fit``.
+    source : str
+        What proposed it: "arc" or "arc pair".
+    """
+
+    ellipse: Ellipse
+    score: float
+    coverage: float
+    polarity: int
+    contrast: float
+    points: np.ndarray = field(repr=False)
+    fit: FitResult = field(repr=False)
+    method: str = "geometric"
+    source: str = "arc"
+
+    def to_dict(self) -> dict:
+        """JSON-ready, and :meth:`from_dict` restores it exactly."""
+        return {
+            "ellipse": self.ellipse.to_dict(),
+            "score": self.score,
+            "coverage": self.coverage,
+            "polarity": self.polarity,
+            "contrast": self.contrast,
+            "points": self.points.tolist(),
+            "fit": self.fit.to_dict(),
+            "method": self.method,
+            "source": self.source,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Detection":
+        return cls(ellipse=Ellipse.from_dict(d["ellipse"]), score=float(d["score"]),
+                   coverage=float(d["coverage"]), polarity=int(d["polarity"]),
+                   contrast=float(d["contrast"]),
+                   points=np.asarray(d["points"], dtype=float).reshape(-1, 2),
+                   fit=fit_result_from_dict(d["fit"]), method=d["method"], source=d["source"])
+
+
+_FIT_FIELDS = {"method", "kind", "coefficients", "rms_algebraic", "rms_orthogonal", "n_points",
+               "normalized", "converged", "status", "message", "iterations", "center",
+               "semi_axes", "angle", "eccentricity", "area", "perimeter"}
+
+
+def fit_result_from_dict(d: dict) -> FitResult:
+    """Rebuild a :class:`FitResult` from its ``to_dict()``."""
+    conic = None if d["coefficients"] is None else Conic(d["coefficients"])
+    ellipse = Ellipse(d["center"], d["semi_axes"], d["angle"]) if "area" in d else None
+    nan = float("nan")
+    return FitResult(method=d["method"], conic=conic, kind=d["kind"], ellipse=ellipse,
+                     rms_algebraic=nan if d["rms_algebraic"] is None else d["rms_algebraic"],
+                     rms_orthogonal=nan if d["rms_orthogonal"] is None else d["rms_orthogonal"],
+                     n_points=d["n_points"], normalized=d["normalized"], converged=d["converged"],
+                     status=d["status"], message=d["message"], iterations=d["iterations"],
+                     details={k: v for k, v in d.items() if k not in _FIT_FIELDS})
+
+
+def detect(image, **params) -> list[Detection]:
+    """Find the ellipses in an image.
+
+    Parameters
+    ----------
+    image : str, path-like or array_like
+        A path to an image file, or an array (H, W), (H, W, 1|2|3|4) of bool,
+        integer or float values (RGB channel order for arrays).
+    min_axis : float, default 4.0
+        Smallest semi-minor axis, pixels.
+    max_axis : float, optional
+        Largest semi-major axis, pixels; default the image's larger side.
+    min_score : float, default 0.66
+        Smallest supported fraction of the perimeter.
+    min_coverage : float, default 0.5
+        Smallest fraction of the 24 sectors of the ellipse with support.
+    min_contrast : float, default 1.0
+        Smallest median gradient magnitude along the support, in units of the
+        Canny high threshold (``Detection.contrast``): faint edges that only just
+        passed edge detection do not make an ellipse on their own.
+    fitter : str, default "auto"
+        Final fit of the supporting points: one of :data:`visionfit.METHODS`
+        (algebraic fitters run in normalised coordinates), or "auto": the
+        geometric fit when the support leaves part of the ellipse uncovered
+        (coverage below :data:`FULL_COVERAGE`), where algebraic fits are biased,
+        and fitzgibbon when it goes all round, where both agree to well under a
+        hundredth of a pixel and fitzgibbon is several times faster.
+    sigma : float, default 1.0
+        Gaussian smoothing before the gradient, pixels.
+    thresholds : (low, high), optional
+        Canny thresholds in gray levels per pixel (0..255 scale); automatic by default
+        (:func:`visionfit.detection.edges.auto_thresholds`).
+    tolerance : float, default 1.0
+        Largest distance (pixels) of a supporting edge point from the ellipse.
+    angle_tolerance : float, default 20
+        Largest angle (degrees) between a supporting point's gradient and the ellipse normal.
+    max_rms : float, default 0.5
+        Largest RMS orthogonal distance of the supporting points to the fitted ellipse.
+    duplicate_iou : float, default 0.9
+        Detections of the same polarity overlapping more than this are one ellipse;
+        the two sides of a rim (opposite polarity) are always kept apart.
+    correct_blur : bool, default True
+        Undo the inward shift of curved edges that the smoothing causes (``s^2 k / 2``).
+    max_fit_points : int, default 160
+        The final fit uses at most this many of the supporting points, evenly
+        spread (the geometric fit's cost grows with them; its accuracy barely does
+        beyond this many sub-pixel points).
+
+    Returns
+    -------
+    list of Detection
+        Sorted by decreasing score. A constant or tiny image gives an empty list.
+
+    Raises
+    ------
+    ImageError
+        For a missing or unreadable file, an empty array, a wrong shape or dtype, or NaN values.
+    ParameterError
+        For an unknown or out-of-range parameter.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> yy, xx = np.mgrid[0:100, 0:120]
+    >>> img = np.where(((xx - 60.5) / 30) ** 2 + ((yy - 50) / 18) ** 2 <= 1, 200, 40)
+    >>> [d.ellipse.center for d in detect(img.astype(np.uint8))] != []
+    True
+    """
+    p = _parameters(params)
+    gray = to_gray(image)
+    if min(gray.shape) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
+        return []
+    if p["max_axis"] is None:
+        p["max_axis"] = float(max(gray.shape))
+    edges = detect_edges(gray, p["sigma"], p["thresholds"], reach=reach(LOOSE_TOLERANCE * p["tolerance"]))
+    if len(edges) < 5:
+        return []
+    found = _search(edges, find_arcs(edges), p)
+    found = _without_duplicates(found, p["duplicate_iou"], len(edges))
+    detections = _finals(found, edges, p)
+    detections.sort(key=lambda d: -d.score)
+    return detections
+
+
+def _parameters(params: dict) -> dict:
+    unknown = set(params) - set(DEFAULTS)
+    if unknown:
+        raise ParameterError(f"unknown detect parameters {sorted(unknown)}; known: {sorted(DEFAULTS)}")
+    p = {**DEFAULTS, **params}
+    if isinstance(p["max_fit_points"], bool) or not isinstance(p["max_fit_points"], (int, np.integer)) \
+            or p["max_fit_points"] < 5:
+        raise ParameterError(f"max_fit_points must be an integer >= 5, got {p['max_fit_points']!r}")
+    for name in ("min_axis", "min_score", "min_coverage", "min_contrast", "sigma", "tolerance", "angle_tolerance",
+                 "max_rms", "duplicate_iou"):
+        p[name] = _number(name, p[name])
+    if p["max_axis"] is not None:
+        p["max_axis"] = _number("max_axis", p["max_axis"])
+        if p["max_axis"] < p["min_axis"]:
+            raise ParameterError(f"max_axis ({p['max_axis']}) is smaller than min_axis ({p['min_axis']})")
+    if p["min_axis"] <= 0 or p["tolerance"] <= 0 or p["max_rms"] <= 0:
+        raise ParameterError("min_axis, tolerance and max_rms must be positive")
+    for name in ("min_score", "min_coverage", "duplicate_iou"):
+        if not 0 <= p[name] <= 1:
+            raise ParameterError(f"{name} must be in [0, 1], got {p[name]}")
+    if not 0 < p["angle_tolerance"] < 90:
+        raise ParameterError(f"angle_tolerance must be in (0, 90) degrees, got {p['angle_tolerance']}")
+    if p["sigma"] < 0 or p["sigma"] > 20:
+        raise ParameterError(f"sigma must be in [0, 20], got {p['sigma']}")
+    if p["fitter"] not in METHODS and p["fitter"] != "auto":
+        raise ParameterError(f"unknown fitter {p['fitter']!r}; choose one of {', '.join(METHODS)}")
+    if p["thresholds"] is not None:
+        low, high = (_number("thresholds", v) for v in p["thresholds"])
+        if not 0 <= low <= high:
+            raise ParameterError(f"thresholds must be 0 <= low <= high, got {p['thresholds']}")
+        p["thresholds"] = (low, high)
+    p["angle_tolerance"] = math.radians(p["angle_tolerance"])
+    return p
+
+
+def _number(name, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
+    """Verify single-arc candidates, then pairs of the arcs no verified ellipse explains.
+
+    Each verified ellipse with a score of at least :data:`CLAIM_SCORE` claims its
+    supporting edge points; a candidate whose own points are mostly claimed
+    already is skipped, and so is a pair with an arc that is. Weaker ones claim
+    nothing, so that a better candidate of the same edges still gets its turn
+    (duplicates go later). Verification does not depend on the claims, so all
+    candidates, single and pairs, are verified together first (:func:`_verify_all`);
+    the claims then only decide which results count.
+    """
+    singles, pairs = propose(edges, arcs, p["min_axis"], p["max_axis"])
+    results = _verify_all(singles + pairs, edges, p)
+    claimed = np.zeros(len(edges), dtype=bool)
+    found = _claiming(singles, results[:len(singles)], claimed)
+    free = [2 * np.count_nonzero(claimed[arc.ids]) <= len(arc.ids) for arc in arcs]
+    open_pairs = [(c, r) for c, r in zip(pairs, results[len(singles):]) if all(free[k] for k in c.arcs)]
+    found += _claiming([c for c, _ in open_pairs], [r for _, r in open_pairs], claimed)
+    return found
+
+
+def _claiming(candidates: list[Candidate], results: list, claimed: np.ndarray) -> list[tuple]:
+    """The verified results of the candidates in order, each claiming its support (see
+    :func:`_search`)."""
+    out = []
+    for cand, result in zip(candidates, results):
+        if 2 * np.count_nonzero(claimed[cand.ids]) > len(cand.ids):
+            continue
+        if result is not None:
+            if result[1].score >= CLAIM_SCORE:
+                claimed[result[1].ids] = True
+            out.append(result)
+    return out
+
+
+def _verify_all(candidates: list[Candidate], edges: EdgeMap, p: dict) -> list:
+    """Per candidate, (ellipse, support, candidate) or None: support collected loosely and
+    refitted, then tightly and refitted (unless already complete), then checked.
+
+    Each step runs on all the candidates still alive at once.
+    """
+    results = [None] * len(candidates)
+    tol, ang = p["tolerance"], p["angle_tolerance"]
+    live = [(k, cand.ellipse) for k, cand in enumerate(candidates)]
+    for loose in (True, False):
+        scale = (LOOSE_TOLERANCE, 1.5) if loose else (1.0, 1.0)
+        supports = _supports(live, candidates, edges, scale[0] * tol, scale[1] * ang)
+        kept = []
+        for (k, ellipse), s in zip(live, supports):
+            if s.score < 0.5 * p["min_score"] or len(s.ids) < 6:
+                continue
+            if not loose and s.score >= COMPLETE_SCORE:
+                results[k] = (ellipse, s, candidates[k])
+            else:
+                kept.append((k, s))
+        live = _refitted(kept, edges, p)
+    for (k, ellipse), s in zip(live, _supports(live, candidates, edges, tol, ang)):
+        if s.score >= p["min_score"] and s.coverage >= p["min_coverage"] and len(s.ids) >= 6:
+            results[k] = (ellipse, s, candidates[k])
+    return results
+
+
+def _supports(live, candidates, edges, tolerance, angle_tolerance):
+    return support_many([e for _, e in live], [candidates[k].polarity for k, _ in live], edges,
+                        tolerance, angle_tolerance)
+
+
+def _refitted(supported, edges: EdgeMap, p: dict) -> list:
+    """(index, ellipse) of the direct fits to the supporting points that are in the axis range."""
+    if not supported:
+        return []
+    fits = direct_fits(np.take(edges.points, np.concatenate([s.ids for _, s in supported]), axis=0),
+                       [len(s.ids) for _, s in supported], min_axis=p["min_axis"], max_axis=p["max_axis"],
+                       max_rms=None)
+    return [(k, f[0]) for (k, _), f in zip(supported, fits) if f is not None]
+
+
+def _without_duplicates(found: list[tuple], max_iou: float, n_points: int) -> list[tuple]:
+    """Best first; drop one of the same polarity that overlaps a kept one by more than
+    ``max_iou`` or shares half of its supporting edge points with it (of ``n_points`` edge points)."""
+    found = sorted(found, key=lambda f: -f[1].score)
+    kept = []
+    marks = np.zeros((len(found), n_points), dtype=bool)   # row k: the k-th kept one's support
+    for ellipse, s, cand in found:
+        shared = np.count_nonzero(marks[:len(kept), s.ids], axis=1) if kept else ()
+        if not any(c.polarity == cand.polarity and _same(ellipse, s, e, t, n, max_iou)
+                   for (e, t, c), n in zip(kept, shared)):
+            marks[len(kept), s.ids] = True
+            kept.append((ellipse, s, cand))
+    return kept
+
+
+def _same(first, first_support, second, second_support, shared, max_iou) -> bool:
+    """Whether two detections are one: ``shared`` supporting points are half the smaller
+    support, or they are close and overlap by more than ``max_iou``."""
+    if shared >= 0.5 * min(first_support.ids.size, second_support.ids.size):
+        return True
+    if not _near(first, second):
+        return False
+    small, big = sorted((first.area, second.area))
+    # IoU <= (smaller area) / (larger area): the exact IoU only when that bound allows it
+    return small > max_iou * big and first.iou(second) > max_iou
+
+
+def _near(first: Ellipse, second: Ellipse) -> bool:
+    """Whether the two could overlap much: similar size and centres closer than the smaller's minor axis."""
+    return (math.dist(first.center, second.center) < min(first.b, second.b)
+            and 0.5 < first.a / second.a < 2.0)
+
+
+def _finals(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
+    """The detections: each found ellipse refitted to its supporting points (see
+    :func:`_final_fits`), then checked for support and contrast (all supports at once)."""
+    fitted = _final_fits(found, edges, p)
+    supports = support_many([f[0] for f in fitted], [f[4].polarity for f in fitted], edges,
+                            p["tolerance"], p["angle_tolerance"])
+    out = []
+    for (final, result, method, points, cand), s in zip(fitted, supports):
+        if s.score < p["min_score"]:
+            continue
+        contrast = _median(np.take(edges.magnitude, s.ids)) / edges.thresholds[1]
+        if contrast >= p["min_contrast"]:
+            out.append(Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
+                                 contrast=contrast, points=points, fit=result, method=method,
+                                 source=cand.source))
+    return out
+
+
+def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
+    """(ellipse, fit, method, points, candidate) of the final fits to the supporting points
+    that succeed, lie close enough to their points and stay in the axis range, in order.
+
+    The closed-form fits of one method run as one :func:`~visionfit.fit_many` batch; the
+    geometric fits start from the verified ellipse.
+    """
+    methods = [p["fitter"] if p["fitter"] != "auto" else "fitzgibbon" if s.coverage >= FULL_COVERAGE
+               else "geometric" for _, s, _ in found]
+    points = [np.take(edges.points, s.ids, axis=0) for _, s, _ in found]
+    results = [None] * len(found)
+    for method in dict.fromkeys(methods):
+        members = [k for k, m in enumerate(methods) if m == method]
+        sets = [_spread(points[k], p["max_fit_points"]) for k in members]
+        if method == "geometric":      # from the verified ellipse, not from a new algebraic fit
+            fits = fit_many(sets, method, normalize=True, init=[found[k][0] for k in members], xtol=FINAL_XTOL)
+        else:
+            fits = fit_many(sets, method, normalize=True)
+        for k, result in zip(members, fits):
+            results[k] = result
+    good = [k for k, r in enumerate(results) if r.ellipse is not None
+            and not r.rms_orthogonal > p["max_rms"]]
+    finals = [results[k].ellipse for k in good]
+    if p["correct_blur"]:
+        finals = _blur_corrected(finals, [points[k] for k in good], p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
+    return [(final, results[k], methods[k], points[k], found[k][2]) for k, final in zip(good, finals)
+            if in_axis_range(final, p["min_axis"], p["max_axis"])]
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a short 1-D array, without its overhead."""
+    s = np.sort(values)
+    n = len(s)
+    if n == 0:
+        return math.nan
+    return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2)
+
+
+def _spread(points: np.ndarray, most: int) -> np.ndarray:
+    """At most ``most`` of the points, evenly spread over their order (edge-map order is by row)."""
+    if len(points) <= most:
+        return points
+    return points[np.linspace(0, len(points) - 1, most).round().astype(np.intp)]
+
+
+def _blur_corrected(ellipses: list[Ellipse], point_sets: list[np.ndarray], variance: float) -> list[Ellipse]:
+    """Each ellipse with its semi-axes grown so that its normal displacement best matches
+    ``variance * k / 2`` at its points, all at once.
+
+    At parameter t the normal displacement of the semi-axes' changes (da, db) is
+    ``(b cos^2 t da + a sin^2 t db) / W`` and the curvature is ``a b / W^3``, with
+    ``W = sqrt(a^2 sin^2 t + b^2 cos^2 t)``; (da, db) is their least-squares match
+    over the points (2x2 normal equations per ellipse).
+    """
+    if not ellipses:
+        return []
+    counts = np.array([len(pts) for pts in point_sets])
+    start = segment_starts(counts)
+    par = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
+    cx, cy, a, b, ca, sa = (np.repeat(par[:, j], counts) for j in range(6))
+    pts = np.concatenate(point_sets)
+    dx, dy = pts[:, 0] - cx, pts[:, 1] - cy
+    t = np.arctan2((sa * -dx + ca * dy) / b, (ca * dx + sa * dy) / a)
+    c2, s2 = np.cos(t) ** 2, np.sin(t) ** 2
+    w = np.sqrt(a * a * s2 + b * b * c2)
+    d1, d2 = b * c2 / w, a * s2 / w
+    target = 0.5 * variance * a * b / w**3
+    g11, g12, g22, r1, r2 = np.add.reduceat(np.column_stack([d1 * d1, d1 * d2, d2 * d2, d1 * target, d2 * target]),
+                                            start, axis=0).T
+    det = g11 * g22 - g12 * g12
+    da, db = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
+    return [Ellipse(e.center, (e.a + da[k], e.b + db[k]), e.angle) for k, e in enumerate(ellipses)]

@@ -1,0 +1,277 @@
+"""Validation of ellipses against the edge map.
+
+The ellipse is sampled at least once per pixel of arc length. A sample is
+*supported* when an edge point lies within ``tolerance`` pixels of it across the
+curve (and within one pixel along it) and that point's gradient agrees with the
+ellipse's normal: within ``angle_tolerance`` and with the ellipse's polarity
+(gradient pointing out of a dark ellipse, into a bright one). The score is the
+supported fraction of the perimeter; the angular coverage is the fraction of
+the ellipse's sectors that have support at all. Support only counts in runs of
+at least ``min_run`` pixels of perimeter (gaps of up to ``GAP`` samples bridged):
+scattered texture edges that happen to touch an ellipse here and there do not
+make it an ellipse. Lookups go through the edge map's nearest-edge-point map
+(one probe per sample for tolerances up to a pixel, three along the normal
+beyond); the map must reach :func:`reach` pixels from the edges for every edge
+point that could support a sample to be found. :func:`support_many` validates
+many ellipses at once: the samples of all of them are one array, and every step
+is vectorised over it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._arrays import positions_in_segments, segment_starts, unique_sorted
+from ..errors import ParameterError
+from ..geometry.conics import Ellipse
+from .edges import EdgeMap
+
+#: Sectors (equal parameter ranges) counted for angular coverage.
+SECTORS = 24
+#: Unsupported gaps of at most this many samples (about a pixel each) do not break a run.
+GAP = 2
+#: Default shortest run of support that counts, pixels of perimeter.
+MIN_RUN = 10.0
+
+
+@dataclass
+class Support:
+    """How well an ellipse is backed by the edge map.
+
+    ``score`` is the supported fraction of the perimeter, ``coverage`` the fraction
+    of sectors with support, ``ids`` the supporting edge points, ``supported`` and
+    ``weights`` the per-sample support and arc-length weight.
+    """
+
+    score: float
+    coverage: float
+    ids: np.ndarray
+    supported: np.ndarray
+    weights: np.ndarray
+
+
+@dataclass
+class _Samples:
+    """The samples of K ellipses in one array: ellipse k's are ``start[k]:start[k] + count[k]``;
+    sample j belongs to ellipse ``owner[j]`` and lies in sector ``sector[j]`` of it."""
+
+    count: np.ndarray
+    start: np.ndarray
+    owner: np.ndarray
+    sector: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    nx: np.ndarray
+    ny: np.ndarray
+    speed: np.ndarray
+
+    def neighbours(self) -> tuple[np.ndarray, np.ndarray]:
+        """For each sample, the index of the previous and of the next sample on its ellipse (cyclic)."""
+        j = np.arange(self.x.size)
+        previous, following = j - 1, j + 1
+        previous[self.start] += self.count
+        following[self.start + self.count - 1] -= self.count
+        return previous, following
+
+
+class _Tables:
+    """Rows cos t, sin t and the sector of t = 2 pi i / m (i < m) per sample count m, cached
+    up to ``budget`` samples in all (the same ellipse sizes recur while candidates are verified)."""
+
+    def __init__(self, budget: int):
+        self.tables: dict = {}
+        self.size = 0
+        self.budget = budget
+
+    def __call__(self, counts: list[int]) -> np.ndarray:
+        """The tables of the counts, one after another; the missing ones are made together."""
+        found = {m: self.tables.get(m) for m in dict.fromkeys(counts)}
+        missing = [m for m, table in found.items() if table is None]
+        if missing:
+            found.update(_make_tables(missing))
+            if self.size + sum(missing) > self.budget:
+                self.tables, self.size = {}, 0
+            self.tables.update((m, found[m]) for m in missing)
+            self.size += sum(missing)
+        return np.concatenate([found[m] for m in counts], axis=1)
+
+
+def _make_tables(counts: list[int]) -> dict:
+    sizes = np.array(counts)
+    local = positions_in_segments(sizes)
+    t = local * np.repeat(2 * math.pi / sizes, sizes)
+    rows = np.stack([np.cos(t), np.sin(t), (local * SECTORS) // np.repeat(sizes, sizes)])
+    return {m: rows[:, b:b + m].copy() for m, b in zip(counts, segment_starts(sizes).tolist())}
+
+
+#: At most about 12 MB of cached sample tables.
+_tables = _Tables(budget=500_000)
+
+
+def _samples(ellipses) -> _Samples:
+    """Samples of the ellipses: parameters t = 2 pi i / m with ``m = max(24, ceil(2 pi a))``,
+    points, outward unit normals and speeds |dx/dt|."""
+    rows = [(e.center[0], e.center[1], e.semi_axes[0], e.semi_axes[1], math.cos(e.angle), math.sin(e.angle))
+            for e in ellipses]
+    counts = [max(24, math.ceil(2 * math.pi * r[2])) for r in rows]
+    count = np.array(counts)
+    start = segment_starts(count)
+    c, s, sector = _tables(counts)
+    cx, cy, a, b, ca, sa = np.repeat(np.array(rows).T, count, axis=1)
+    u, v = a * c, b * s
+    nu, nv = b * c, a * s
+    speed = np.sqrt(nu * nu + nv * nv)
+    nu, nv = nu / speed, nv / speed
+    return _Samples(count, start, np.repeat(np.arange(len(rows)), count), sector.astype(np.intp),
+                    u * ca - v * sa + cx, u * sa + v * ca + cy, nu * ca - nv * sa, nu * sa + nv * ca, speed)
+
+
+#: Probes per sample, as offsets along the ellipse normal in pixels, by tolerance.
+_PROBES = {1: (0.0,), 2: (-1.0, 0.0, 1.0)}
+
+
+def _probes(tolerance: float) -> tuple:
+    return _PROBES[1 if tolerance <= 1.0 else 2]
+
+
+def reach(tolerance: float) -> int:
+    """How far (pixels) the nearest-edge map must reach for validation at ``tolerance``:
+    far enough that every edge point that could support a sample is within reach of
+    the probe closest to it.
+
+    A supporting point lies within ``tolerance`` of its sample across the curve and a
+    pixel along it, so within ``hypot(gap, 1)`` of the closest probe, ``gap`` the
+    largest distance across the curve from a point to its closest probe; its pixel is
+    within a pixel of it, and the probe's pixel within ``sqrt(2) / 2`` of the probe.
+
+    Examples
+    --------
+    >>> reach(1.0), reach(2.0), reach(3.0)
+    (3, 3, 4)
+    """
+    probes = sorted(_probes(tolerance))
+    gap = max([tolerance - probes[-1], probes[0] + tolerance]
+              + [(b - a) / 2 for a, b in zip(probes, probes[1:])])
+    farthest = 1.0 + math.hypot(gap, 1.0) + math.sqrt(0.5)
+    squared = math.floor(farthest * farthest)      # pixel distances are square roots of integers
+    return math.isqrt(squared - 1) + 1
+
+
+def support(ellipse: Ellipse, polarity: int, edges: EdgeMap, tolerance: float = 1.0,
+            angle_tolerance: float = math.radians(20.0), min_run: float = MIN_RUN) -> Support:
+    """Perimeter support of ``ellipse`` in ``edges`` (see the module docstring).
+
+    ``polarity`` is +1 for an ellipse darker than its surroundings (gradients
+    point out of it), -1 for a brighter one, 0 to accept either.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit.detection.edges import detect_edges
+    >>> yy, xx = np.mgrid[0:80, 0:80]
+    >>> img = (255 * ((xx - 40.0) ** 2 + (yy - 40.0) ** 2 <= 400)).astype(np.float32)
+    >>> s = support(Ellipse((40, 40), (20, 20), 0), -1, detect_edges(img))
+    >>> s.score > 0.95, s.coverage
+    (True, 1.0)
+    """
+    return support_many([ellipse], [polarity], edges, tolerance, angle_tolerance, min_run)[0]
+
+
+def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
+                 angle_tolerance: float = math.radians(20.0), min_run: float = MIN_RUN) -> list[Support]:
+    """:func:`support` of each ellipse with its polarity, all at once (the same answers).
+
+    Raises ParameterError when the edge map's nearest-edge map does not reach far enough
+    for ``tolerance`` (:func:`reach`; ``detect_edges(..., reach=...)`` makes one that does).
+    """
+    if edges.reach < reach(tolerance):
+        raise ParameterError(f"validation at tolerance {tolerance:g} needs an edge map that reaches "
+                             f"{reach(tolerance)} px; this one reaches {edges.reach} px "
+                             f"(detect_edges(..., reach={reach(tolerance)}))")
+    if len(polarities) != len(ellipses):
+        raise ParameterError(f"{len(ellipses)} ellipses but {len(polarities)} polarities")
+    if len(ellipses) == 0:
+        return []
+    smp = _samples(ellipses)
+    eid, ok = _matches(smp, np.asarray(polarities), edges, tolerance, angle_tolerance)
+    supported = ok.any(axis=0)
+    supported &= _in_long_runs(smp, supported, min_run)
+    k = len(ellipses)
+    score = np.add.reduceat(smp.speed * supported, smp.start) / np.add.reduceat(smp.speed, smp.start)
+    coverage = _coverage(smp, supported, k)
+    n = max(len(edges), 1)
+    probe, sample = np.nonzero(ok & supported)
+    keys = unique_sorted(smp.owner[sample] * n + eid[probe, sample])
+    owner_of_key = keys // n
+    bounds = np.searchsorted(owner_of_key, np.arange(k + 1))
+    ids = keys - owner_of_key * n
+    first, last, cuts = smp.start.tolist(), (smp.start + smp.count).tolist(), bounds.tolist()
+    return [Support(score=sc, coverage=cov, ids=ids[cuts[j]:cuts[j + 1]], supported=supported[first[j]:last[j]],
+                    weights=smp.speed[first[j]:last[j]])
+            for j, (sc, cov) in enumerate(zip(score.tolist(), coverage.tolist()))]
+
+
+def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float, angle_tolerance: float):
+    """The edge point found at each probe of each sample, as (probe, sample) arrays, and
+    whether it supports the sample."""
+    h, w = edges.shape
+    probes = _probes(tolerance)
+    shape = (len(probes), smp.x.size)
+    if len(edges) == 0:
+        return np.zeros(shape, dtype=np.intp), np.zeros(shape, dtype=bool)
+    if len(probes) == 1:
+        at_x, at_y = smp.x[None], smp.y[None]
+    else:
+        offsets = np.array(probes)[:, None]
+        at_x, at_y = smp.x + offsets * smp.nx, smp.y + offsets * smp.ny
+    col = np.minimum(np.maximum(np.rint(at_x), 0), w - 1)
+    row = np.minimum(np.maximum(np.rint(at_y), 0), h - 1)
+    eid = edges.nearest.ravel().take((row * w + col).astype(np.intp))
+    px, py, gx, gy = edges.columns
+    dx, dy = px.take(eid) - smp.x, py.take(eid) - smp.y
+    cosine = gx.take(eid) * smp.nx + gy.take(eid) * smp.ny
+    pol = np.repeat(polarity, smp.count)
+    facing = np.where(pol == 0, np.abs(cosine), pol * cosine) if (polarity == 0).any() else pol * cosine
+    near = (np.abs(dx * smp.nx + dy * smp.ny) <= tolerance) & (np.abs(dx * smp.ny - dy * smp.nx) <= 1.0)
+    return eid, near & (facing >= math.cos(angle_tolerance)) & (eid >= 0)
+
+
+def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
+    """Fraction of each ellipse's sectors in which at least a third of the samples are supported."""
+    key = smp.owner * SECTORS + smp.sector
+    hits = np.bincount(key, weights=supported, minlength=k * SECTORS).reshape(k, SECTORS)
+    sizes = np.bincount(key, minlength=k * SECTORS).reshape(k, SECTORS)
+    return np.add.reduce(hits >= np.maximum(1, sizes // 3), axis=1, dtype=np.intp) / SECTORS
+
+
+def _in_long_runs(smp: _Samples, supported: np.ndarray, min_run: float) -> np.ndarray:
+    """Samples in cyclic runs of support (gaps up to GAP bridged) at least min_run long.
+
+    Runs are labelled by their first sample; the run that wraps round the end of an
+    ellipse's samples also takes the samples at its beginning.
+    """
+    previous, following = smp.neighbours()
+    back, ahead = previous, following
+    before, after = supported[back], supported[ahead]
+    for _ in range(GAP - 1):
+        back, ahead = previous[back], following[ahead]
+        before |= supported[back]
+        after |= supported[ahead]
+    bridged = supported | (before & after)
+    first = bridged & ~bridged[previous]
+    # an ellipse with no unbridged sample has no run start: all its support counts
+    all_round = np.repeat(~np.logical_or.reduceat(~bridged, smp.start), smp.count)
+    label = np.cumsum(first)
+    end = smp.start + smp.count - 1
+    previous_count = np.repeat(np.concatenate([[0], label[end[:-1]]]), smp.count)
+    wrapped = bridged & (label == previous_count)
+    label = np.where(wrapped, np.repeat(label[end], smp.count), label) - 1
+    in_run = bridged & ~all_round
+    lengths = smp.speed * np.repeat(2 * math.pi / smp.count, smp.count)
+    run_length = np.bincount(label[in_run], weights=lengths[in_run], minlength=int(first.sum()))
+    long_run = np.zeros(supported.size, dtype=bool)
+    long_run[in_run] = run_length[label[in_run]] >= min_run
+    return long_run | all_round

@@ -1,0 +1,481 @@
+"""The geometric (orthogonal-distance) ellipse fit, O(N) per iteration.
+
+Model: ``x(t) = z + Q(alpha) (a cos t, b sin t)``, unknowns p = (z1, z2, a, b,
+alpha) and one t_i per point. With the residual of point i rotated into the
+ellipse frame, ``r_i = Q^T (x_i - z) - (a cos t_i, b sin t_i)``, each t_i enters
+only its own two residuals. Every step eliminates the t_i point by point (a
+projection orthogonal to each point's t-column, the Givens/Schur step of the
+study), solves the small reduced least-squares problem for p by QR, and
+back-substitutes the t_i, so a step costs O(N) time and memory.
+
+Computation is done in coordinates centred on the centroid and scaled by the
+RMS radius of the points; the orthogonal distance is invariant under that
+similarity, so the answer is the same and only rounding improves.
+
+The iteration's state and its decisions on each step are a :class:`Run`, so that
+many fits can also go in lockstep (:mod:`visionfit.fitting.many.lockstep`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry.ellipse_distance import foot_points_local
+
+
+def rms_radius(centred: np.ndarray) -> float:
+    """sqrt(mean(|p|^2)) without underflow or overflow for tiny or huge coordinates."""
+    peak = float(np.max(np.abs(centred)))
+    if peak == 0:
+        return 0.0
+    scaled = centred / peak
+    return peak * math.sqrt(float(np.mean(np.sum(scaled * scaled, axis=1))))
+
+SOLVERS = ("lm", "gn")
+
+
+@dataclass
+class GeometricSolution:
+    center: tuple[float, float]
+    semi_axes: tuple[float, float]
+    angle: float
+    t: np.ndarray          # foot parameters on (center, semi_axes, angle) as returned
+    iterations: int
+    status: str
+    message: str
+    cost: float
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+
+def _in_frame(points, p):
+    """The points in the frame of the ellipse p = (zx, zy, a, b, alpha): ``Q(alpha)^T (x - z)``."""
+    zx, zy, _, _, alpha = p
+    return in_rotated_frame(points, zx, zy, math.cos(alpha), math.sin(alpha))
+
+
+def in_rotated_frame(points, zx, zy, c, s):
+    """``Q^T (x - z)`` with Q the rotation by (c, s) = (cos, sin): scalars or one per point."""
+    dx, dy = points[:, 0] - zx, points[:, 1] - zy
+    local = np.empty_like(points)
+    local[:, 0] = c * dx + s * dy
+    local[:, 1] = c * dy - s * dx
+    return local
+
+
+def _residuals(points, p, t, trig=None, local=None):
+    """Frame residuals, the points in the frame, and cos t, sin t (``trig`` and ``local``,
+    when already known)."""
+    a, b = p[2], p[3]
+    local = _in_frame(points, p) if local is None else local
+    ct, st = (np.cos(t), np.sin(t)) if trig is None else trig
+    res = np.empty_like(points)
+    np.subtract(local[:, 0], a * ct, out=res[:, 0])
+    np.subtract(local[:, 1], b * st, out=res[:, 1])
+    return res, local, ct, st
+
+
+def _cost(points, p, t, trig=None, local=None):
+    """(cost, (residuals, local, cos t, sin t)): the residuals are reused by the next step."""
+    evaluated = _residuals(points, p, t, trig, local)
+    res = evaluated[0].reshape(-1)
+    return float(res @ res), evaluated
+
+
+_QR_CHUNK = 1 << 14
+
+#: Largest diagonal ratio of the Cholesky factor for which it replaces QR in a step.
+_CHOLESKY_COND = 1e4
+
+
+def tall_qr_r(A: np.ndarray) -> np.ndarray:
+    """R of ``A = QR`` for a tall, narrow A: Householder QR of row blocks, then
+    of their stacked R factors (same R up to row signs; cache-sized blocks)."""
+    if len(A) <= 2 * _QR_CHUNK:
+        return np.linalg.qr(A, mode="r")
+    parts = [np.linalg.qr(A[i:i + _QR_CHUNK], mode="r") for i in range(0, len(A), _QR_CHUNK)]
+    return np.linalg.qr(np.vstack(parts), mode="r")
+
+
+def solve_step(G: np.ndarray, blocks) -> np.ndarray:
+    """dp minimising ``||A [dp; 1]||`` for the reduced step problem ``A = [J | r]``, A the
+    row blocks stacked (``blocks()`` builds them) and ``G = A^T A``.
+
+    From the normal equations of G when the Cholesky factor of its 5x5 part
+    is well conditioned (diagonal ratio below ``_CHOLESKY_COND``: the step's
+    relative error is then below about eps * 1e8, ample for a step that is
+    accepted on the exact cost); from the Householder QR factor of A
+    (:func:`tall_qr_r`) otherwise, so nearly singular problems (ellipses
+    running off to infinity) keep QR's accuracy.
+    """
+    H, g = G[:5, :5], G[:5, 5]
+    try:
+        d = np.abs(np.diagonal(np.linalg.cholesky(H)))
+    except np.linalg.LinAlgError:
+        d = None
+    if d is not None and d.min() > d.max() / _CHOLESKY_COND:
+        return np.linalg.solve(H, -g)
+    R = tall_qr_r(np.vstack(blocks()))
+    return np.linalg.lstsq(R[:5, :5], -R[:5, 5], rcond=None)[0]
+
+
+def _step(points, p, t, lam, evaluated):
+    """One damped Gauss-Newton step (lam = 0: plain Gauss-Newton).
+
+    Per point, the rows ``[J_p | j_t]`` of its two residuals (and, when damped,
+    the row ``[0 | mu_i]``) are projected orthogonally to the t-column
+    ``c_i = (j1, j2, mu_i)``, which eliminates dt_i exactly. In the orthonormal
+    basis of that complement the projection is two rows per point: along the
+    curve normal ``(-j2, j1, 0) / |j|`` (the only one when undamped) and along
+    ``(j1 mu, j2 mu, -|j|^2) / (|j| |c|)``. These rows (built directly from the
+    derivatives ``J0 = (-c, -s, -cos t, 0, l1)``, ``J1 = (s, -c, 0, -sin t, -l0)``
+    of the frame residual ``r = Q^T (x - z) - (a cos t, b sin t)``, l its
+    ``Q^T (x - z)``, and ``j = (a sin t, -b cos t)``), with the Marquardt
+    damping rows of p, form the reduced least-squares problem for dp, solved
+    by :func:`solve_step`. Returns (dp, dt, predicted cost of the linear
+    model, gradient).
+    """
+    _, _, a, b, alpha = p
+    rows = step_rows(a, b, math.cos(alpha), math.sin(alpha), evaluated)
+    return step_solve(rows, evaluated, lam)
+
+
+def step_rows(a, b, c, s, evaluated):
+    """The rows (A, T, |j|) of :func:`_step` for the evaluated points; a, b, c = cos alpha and
+    s = sin alpha are scalars or one value per point (many fits at once)."""
+    res, local, ct, st = evaluated
+    j1, j2 = a * st, -b * ct
+    jn = np.sqrt(j1 * j1 + j2 * j2)
+    n1, n2 = -j2 / jn, j1 / jn                       # unit normal, frame coordinates
+    l0, l1 = local[:, 0], local[:, 1]
+    r0, r1 = res[:, 0], res[:, 1]
+    # normal rows n1 J0 + n2 J1 and tangent rows (j1 J0 + j2 J1) / |j| = n2 J0 - n1 J1, with
+    # J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0); last column: the residual
+    A = np.empty((6, len(ct)))
+    A[0] = n2 * s - n1 * c
+    A[1] = -n1 * s - n2 * c
+    np.multiply(n1, -ct, out=A[2])
+    np.multiply(n2, -st, out=A[3])
+    A[4] = n1 * l1 - n2 * l0
+    A[5] = n1 * r0 + n2 * r1
+    T = np.empty((6, len(ct)))
+    T[0] = A[1]
+    np.negative(A[0], out=T[1])
+    np.multiply(n2, -ct, out=T[2])
+    np.multiply(n1, st, out=T[3])
+    T[4] = n2 * l1 + n1 * l0
+    T[5] = n2 * r0 - n1 * r1
+    return A, T, jn
+
+
+def step_solve(rows, evaluated, lam):
+    """(dp, dt, predicted cost, gradient) of :func:`_step` from its rows (one fit's)."""
+    A, T, jn = rows
+    _, local, ct, st = evaluated
+    n = len(ct)
+    GA, GT = A @ A.T, T @ T.T
+    w = lam / (1 + lam)
+    G = GA
+    if lam > 0:
+        l0, l1 = local[:, 0], local[:, 1]
+        col = np.sqrt([n, n, float(ct @ ct), float(st @ st), float(l0 @ l0 + l1 @ l1)])
+        G = GA + w * GT
+        G.ravel()[0:29:7] += lam * col**2          # the 5x5 block's diagonal
+
+    def blocks():
+        out = [A.T]
+        if lam > 0:
+            out += [T.T * math.sqrt(w), np.column_stack([np.diag(math.sqrt(lam) * col), np.zeros(5)])]
+        return out
+
+    dp = solve_step(G, blocks)
+    tangential = dp @ T[:5] + T[5]
+    dt = -tangential / (jn * (1 + lam))
+    normal = dp @ A[:5] + A[5]
+    predicted = float(normal @ normal) + float(tangential @ tangential) * w**2
+    grad = np.concatenate([GA[:5, 5] + GT[:5, 5], T[5] * jn])
+    return dp, dt, predicted, grad
+
+
+def _start(points, center, semi_axes, angle):
+    """Initial parameters, and t_i = arg(x'_i / a + i y'_i / b) as in the study."""
+    p = np.array([center[0], center[1], semi_axes[0], semi_axes[1], angle], dtype=float)
+    local = _in_frame(points, p)
+    t = np.arctan2(local[:, 1] / p[3], local[:, 0] / p[2])
+    return p, t
+
+
+def _foot_parameters(points, p, t0=None):
+    """The t_i of the exact nearest points of the ellipse p (variable projection)."""
+    return _feet(points, p, t0)[0]
+
+
+def _feet(points, p, t0=None):
+    """(t, (cos t, sin t), the points in the ellipse's frame) of the exact nearest points of
+    the ellipse p.
+
+    From a warm start t0 (the previous iterate), Newton's method on the
+    orthogonality condition ``f(t) = u1 a sin t - u2 b cos t - (a^2 - b^2) sin t cos t``
+    converges in a few steps. A point's nearest foot lies in the point's own
+    quadrant of the ellipse frame, where f has exactly one root; a Newton
+    result that converged there is that foot. The others (and all of them
+    without t0) go to the closed-form-bracketed solver of :mod:`visionfit.geometry.ellipse_distance`.
+    """
+    a, b = p[2], p[3]
+    local = _in_frame(points, p)
+    t = np.empty(len(local))
+    ct, st = np.empty(len(local)), np.empty(len(local))
+    todo = np.ones(len(local), bool)
+    if t0 is not None:
+        t, done, ct, st = _foot_newton(local, a, b, np.array(t0, dtype=float))
+        todo = ~done
+    closed_form_feet(local, a, b, todo, t, ct, st)
+    return t, (ct, st), local
+
+
+def closed_form_feet(local, a, b, todo, t, ct, st) -> None:
+    """Write t, cos t and sin t of the feet of the points ``todo`` from the closed-form-bracketed
+    solver (scalar a and b)."""
+    if todo.any():
+        foot = foot_points_local(local[todo], abs(a), abs(b))
+        t[todo] = np.arctan2(foot[:, 1] / b, foot[:, 0] / a)
+        ct[todo], st[todo] = np.cos(t[todo]), np.sin(t[todo])
+
+
+_FOOT_NEWTON_STEPS = 8
+
+#: Below this many points, compacting the unconverged ones costs more than it saves.
+_FOOT_COMPACT = 2048
+
+
+def _foot_newton(local, a, b, t):
+    """Halley's method on f(t) from t: (t, converged in the point's own quadrant, cos t, sin t).
+
+    ``a`` and ``b`` are scalars or one value per point. Converged points stay
+    put; once most have converged the rest continue alone. cos t and sin t
+    are those of the returned t where it converged. A Halley step that does
+    not point downhill falls back to Newton's.
+    """
+    u1, u2 = local[:, 0] * a, local[:, 1] * b
+    gap = a * a - b * b
+    per_point = np.ndim(gap) > 0
+    tol = 1e-13 * (np.abs(u1) + np.abs(u2) + np.abs(gap))
+    t = np.array(t, dtype=float)
+    good = np.zeros(len(t), bool)
+    cos_t, sin_t = np.empty(len(t)), np.empty(len(t))
+    active = np.arange(len(t))
+    tt = t
+    for _ in range(_FOOT_NEWTON_STEPS):
+        c, s = np.cos(tt), np.sin(tt)
+        sc = s * c
+        f = u1 * s - u2 * c - gap * sc
+        df = u1 * c + u2 * s - gap * (c * c - s * s)
+        converged = (np.abs(f) <= tol) & (df > 0)
+        if converged.all():
+            break
+        ddf = u2 * c - u1 * s + 4 * gap * sc
+        den = 2 * df * df - f * ddf
+        step = np.where((df > 0) & (den > 0), 2 * f * df / den, f / np.where(df > 0, df, np.inf))
+        step[converged] = 0.0
+        left = ~converged
+        if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(left) < len(tt):
+            _record(active[converged], tt[converged], c[converged], s[converged], (u1 * c > 0)[converged]
+                    & (u2 * s > 0)[converged], t, cos_t, sin_t, good)
+            active, u1, u2, tol = active[left], u1[left], u2[left], tol[left]
+            gap = gap[left] if per_point else gap
+            tt, c, s, converged = tt[left] - step[left], c[left], s[left], converged[left]
+        else:
+            tt = tt - step
+    _record(active, tt, c, s, converged & (u1 * c > 0) & (u2 * s > 0), t, cos_t, sin_t, good)
+    return t, good, cos_t, sin_t
+
+
+def _record(index, t_done, c, s, good_done, t, cos_t, sin_t, good):
+    t[index], cos_t[index], sin_t[index], good[index] = t_done, c, s, good_done
+
+
+def solution_parameters(sol: "GeometricSolution", ellipse) -> np.ndarray:
+    """The solver's foot parameters t_i re-expressed on ``ellipse`` (canonical
+    a >= b and angle, which may swap the solver's axes or flip their signs)."""
+    a, b = sol.semi_axes
+    c, s = math.cos(sol.angle), math.sin(sol.angle)
+    x, y = a * np.cos(sol.t), b * np.sin(sol.t)
+    model = np.column_stack([c * x - s * y + sol.center[0], s * x + c * y + sol.center[1]])
+    local = ellipse.to_local(model)
+    return np.arctan2(local[:, 1] / ellipse.b, local[:, 0] / ellipse.a)
+
+
+def _no_descent(grad, gtol=1e-6):
+    """No damped step lowers the cost: a minimum if the gradient is (numerically) zero."""
+    gnorm = float(np.max(np.abs(grad)))
+    if gnorm <= gtol:
+        return "converged", "no step lowers the cost further (at a minimum)"
+    return "stalled", f"no step lowers the cost (gradient {gnorm:.3g})"
+
+
+def _check_iterate(p, axis, extent, max_axis_ratio):
+    """Stop at once when the ellipse runs off to infinity or collapses to a segment."""
+    if axis > max_axis_ratio * extent or math.hypot(p[0], p[1]) > max_axis_ratio * extent:
+        return "unbounded", (
+            f"no finite best ellipse: a semi-axis grew to {axis / extent:.3g} times the "
+            "data's extent (the points follow a hyperbola or a nearly straight line)"
+        )
+    if min(abs(p[2]), abs(p[3])) < 1e-9 * extent:
+        return "degenerate", "the ellipse collapsed to a line segment"
+    return "running", ""
+
+
+def _still_growing(history, extent) -> bool:
+    """Over the last quarter of the iterations the major axis grew by more than 10%."""
+    if len(history) < 8:
+        return False
+    recent = history[-max(2, len(history) // 4):]
+    return recent[-1] > 3 * extent and recent[-1] > 1.1 * recent[0]
+
+
+def fit_geometric_ellipse(
+    points,
+    center,
+    semi_axes,
+    angle,
+    *,
+    solver: str = "lm",
+    xtol: float = 1e-10,
+    ftol: float = 1e-14,
+    max_iter: int = 200,
+    max_axis_ratio: float = 1e3,
+) -> GeometricSolution:
+    """Least-squares orthogonal-distance fit from an initial ellipse.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 2)
+    center, semi_axes, angle : the starting ellipse.
+    solver : "lm" (Levenberg-Marquardt, default) or "gn" (Gauss-Newton as in the study).
+    xtol : stop when every parameter step is below ``xtol`` relative to the
+        parameter (lengths in units of the data's RMS radius, angles in radians).
+    ftol : LM also stops when an accepted step lowers the cost by less than this fraction.
+    max_iter : most iterations.
+    max_axis_ratio : a semi-axis (or the centre's distance) beyond this many data
+        extents means the best ellipse runs off to infinity: status "unbounded".
+
+    Returns
+    -------
+    GeometricSolution
+        ``status`` is "converged", "max_iterations", "unbounded" (no finite best
+        ellipse), "degenerate" (the ellipse collapsed to a segment) or "stalled"
+        (LM found no step that lowers the cost, away from a stationary point).
+    """
+    run = Run(points, center, semi_axes, angle, solver=solver, xtol=xtol, ftol=ftol, max_iter=max_iter,
+              max_axis_ratio=max_axis_ratio)
+    run.start(*_feet(run.q, run.p, run.t))
+    while not run.done:
+        dp, dt, predicted, grad = _step(run.q, run.p, run.t, run.lam, run.evaluated)
+        new_p = run.p + dp
+        run.attempt(new_p, dp, dt, predicted, grad, *evaluate(run.q, new_p, run.t + dt))
+    return run.solution()
+
+
+def evaluate(q, p, t):
+    """(t, cost, evaluated) at the feet of q on the ellipse p, from the warm start t."""
+    if min(abs(p[2]), abs(p[3])) > 0:
+        t, trig, local = _feet(q, p, t)
+    else:
+        trig, local = None, None
+    cost, evaluated = _cost(q, p, t, trig, local)
+    return t, cost, evaluated
+
+
+class Run:
+    """One LM (or Gauss-Newton) run of :func:`fit_geometric_ellipse`: the state, and the
+    decision on each attempted step. The caller computes the steps and their costs
+    (one run at a time, or many runs in lockstep)."""
+
+    def __init__(self, points, center, semi_axes, angle, *, solver, xtol, ftol, max_iter, max_axis_ratio):
+        pts = np.asarray(points, dtype=float)
+        self.centroid = pts.mean(axis=0)
+        self.scale = rms_radius(pts - self.centroid)
+        self.q = (pts - self.centroid) / self.scale
+        self.extent = float(np.max(np.hypot(self.q[:, 0], self.q[:, 1])))
+        self.p, self.t = _start(self.q, (np.asarray(center) - self.centroid) / self.scale,
+                                np.asarray(semi_axes) / self.scale, angle)
+        self.initial_cost, _ = _cost(self.q, self.p, self.t)
+        self.solver, self.xtol, self.ftol = solver, xtol, ftol
+        self.max_iter, self.max_axis_ratio = max_iter, max_axis_ratio
+        self.lam, self.nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
+        self.status, self.message = "max_iterations", f"stopped after {max_iter} iterations without converging"
+        self.iterations = 0
+        self.axis_history = []
+        self.done = max_iter <= 0
+
+    def start(self, t, trig, local):
+        """Begin from the feet (t, (cos t, sin t), local) of the points on the start."""
+        self.t = t
+        self.cost, self.evaluated = _cost(self.q, self.p, t, trig, local)
+
+    def attempt(self, new_p, dp, dt, predicted, grad, new_t, new_cost, new_evaluated) -> None:
+        """Accept or reject the step (dp, dt) to new_p, whose feet new_t, cost and evaluation
+        are given."""
+        self.iterations += 1
+        p, cost = self.p, self.cost
+        small = np.all(np.abs(dp) <= self.xtol * (1 + np.abs(p))) and np.max(np.abs(dt)) <= self.xtol
+        lm = self.solver == "lm"
+        if lm and not new_cost <= cost:
+            self.lam, self.nu = self.lam * self.nu, self.nu * 2
+            if self.lam > 1e12 or small:
+                self._stop(*_no_descent(grad))
+            else:
+                self.done = self.iterations >= self.max_iter
+            return
+        if lm:
+            gain = min(1.0, (cost - new_cost) / max(cost - predicted, 1e-300))
+            self.lam, self.nu = max(self.lam * max(1 / 3, 1 - (2 * gain - 1) ** 3), 1e-15), 2.0
+        relative_drop = (cost - new_cost) / max(cost, 1e-300)
+        self.p, self.t, self.cost, self.evaluated = new_p, new_t, new_cost, new_evaluated
+        axis = max(abs(new_p[2]), abs(new_p[3]))
+        self.axis_history.append(axis)
+        status, message = _check_iterate(new_p, axis, self.extent, self.max_axis_ratio)
+        if status != "running":
+            self._stop(status, message)
+        elif small:
+            self._stop("converged", f"step below xtol={self.xtol:g}")
+        elif lm and 0 <= relative_drop < self.ftol:
+            self._stop("converged", f"relative cost decrease below ftol={self.ftol:g}")
+        else:          # the status is still the initial "max_iterations": only _stop changes it
+            self.done = self.iterations >= self.max_iter
+
+    def _stop(self, status, message):
+        self.status, self.message, self.done = status, message, True
+
+    def solution(self) -> GeometricSolution:
+        status, message, t = self.status, self.message, self.t
+        if status == "max_iterations" and _still_growing(self.axis_history, self.extent):
+            status = "unbounded"
+            message = (
+                f"no finite best ellipse: after {self.iterations} iterations the major semi-axis is "
+                f"{self.axis_history[-1] / self.extent:.3g} data extents and still growing, while the cost "
+                "barely falls (the points follow a hyperbola or a nearly straight line)"
+            )
+        if status == "converged" and not self.cost < self.initial_cost * (1 + 1e-12) + 1e-300:
+            status, message = "stalled", "the fit did not lower the cost of its starting ellipse"
+        zx, zy, a, b, alpha = self.p
+        if a < 0:                       # a cos t = |a| cos(pi - t), sin unchanged
+            t = math.pi - t
+        if b < 0:                       # b sin t = |b| sin(-t), cos unchanged
+            t = -t
+        scale, centroid = self.scale, self.centroid
+        return GeometricSolution(
+            center=(float(zx * scale + centroid[0]), float(zy * scale + centroid[1])),
+            semi_axes=(abs(float(a)) * scale, abs(float(b)) * scale),
+            angle=float(alpha),
+            t=t,
+            iterations=self.iterations,
+            status=status,
+            message=message,
+            cost=self.cost * scale * scale,
+        )

@@ -1,0 +1,16 @@
+"""Many fits at once: :func:`~visionfit.fit_many`.
+
+- :mod:`.dispatch` — ``fit_many`` itself: gathers the sets into stacks, solves
+  them and returns lazy, read-only results;
+- :mod:`.scatter` — the stacked linear algebra of the closed-form methods
+  (scatter matrices in each set's frame, their Cholesky factors, the per-method
+  solves);
+- :mod:`.lockstep` — the geometric fits of many sets run in lockstep, each with
+  the single fit's own steps and stopping rule.
+
+Rooms it may import: geometry (and the rest of fitting).
+"""
+
+from .dispatch import StackedFitResult, fit_many
+
+__all__ = ["StackedFitResult", "fit_many"]

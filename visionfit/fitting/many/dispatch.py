@@ -1,0 +1,469 @@
+"""Many fits at once: :func:`fit_many`.
+
+The closed-form methods run vectorised over all point sets (see
+:mod:`visionfit.fitting.many.scatter`): the inputs are concatenated once, and validation,
+centring, the scatter matrices and their factors, the solves,
+classification and geometry are whole-array operations on stacks of sets of
+similar size. The results are :class:`StackedFitResult` objects that read
+their values from those arrays and build their conic and ellipse only when
+asked. Sets that a vectorised screen cannot clear (non-finite values, too few
+points, near-collinear or repeated points, huge offsets, a failed rank test)
+are handed to :func:`visionfit.fit` one by one, so every set gets exactly the
+single-fit answer or error. The iterative fits loop over :func:`visionfit.fit`,
+except the geometric ones, whose runs go in lockstep with the per-point work of all
+sets shared (:mod:`visionfit.fitting.many.lockstep`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..._arrays import positions_in_segments, segment_starts
+from ...errors import FitError
+from ...geometry.conic_arrays import central_geometry_stack, classify_stack
+from ...geometry.conics import Conic, Ellipse
+from ...geometry.ellipse_distance import _closest_on_canonical
+from ...geometry.hyperbola import hyperbola_distance
+from ..geometric import _foot_newton
+from ..registry import (
+    _ITERATIVE_OPTIONS,
+    MAX_COORDINATE,
+    MAX_RAW_OFFSET_RATIO,
+    METHODS,
+    MIN_RAW_RADIUS,
+    FitResult,
+    fit,
+    is_complex,
+)
+from ..statistical import STATISTICAL_FITTERS
+from .lockstep import geometric_in_lockstep
+from .scatter import (
+    _LINEAR_FIRST,
+    FRAME_FREE,
+    STACKED_METHODS,
+    centred_scatter,
+    raw_monomial_map,
+    scatter_factor,
+    solve_stack,
+    solve_statistical,
+    to_caller_frame,
+)
+
+ERROR_STATUS = "error"
+
+
+def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None = None,
+             errors: str = "report", residuals: bool = True, **options) -> list[FitResult]:
+    """Fit every point set with one method; the same answers as :func:`fit` one by one.
+
+    Parameters
+    ----------
+    point_sets : iterable of array_like, each (N_k, 2)
+        The sets may have different sizes.
+    method, normalize, **options
+        As for :func:`visionfit.fit` (options only for the iterative methods). ``init``
+        may also give one start per set: a list or tuple as long as the sets.
+    errors : {"report", "raise"}
+        What a set that cannot be fitted produces. "report" (default): a
+        :class:`FitResult` with ``status == "error"``, ``kind == "none"``, no
+        conic and the FitError's text as ``message``; the other sets are not
+        affected. "raise": the first such set raises its FitError, its index
+        prepended to the message.
+    residuals : bool
+        Whether the closed-form results offer ``rms_orthogonal`` (exact
+        point-to-curve distances). They are computed, for every set of a stack
+        at once, the first time one of them is read; False leaves them NaN and
+        lets the results drop the points (sets refitted one by one, see
+        below, still get them).
+
+    Returns
+    -------
+    list of FitResult
+        One per input set, in order.
+
+    Raises
+    ------
+    FitError
+        An unknown method, option or ``errors`` value; with ``errors="raise"``,
+        the first set that cannot be fitted.
+
+    Notes
+    -----
+    The closed-form methods are vectorised: each set's normalised design
+    matrix is reduced to a 6x6 triangular factor from its scatter matrix (Cholesky of
+    ``D^T D``, see :func:`visionfit.fitting.many.scatter.scatter_factor`), and every method
+    is solved from those factors for all sets at once. Forming ``D^T D``
+    squares the condition number, so sets whose factor is poorly conditioned
+    (exact or nearly exact points, near-degenerate sets), and any set a
+    vectorised check cannot clear, are fitted by :func:`fit` itself. The
+    results of the vectorised path are :class:`StackedFitResult` objects:
+    read-only FitResults whose conic is built when first read, and the
+    ellipses (and residuals) of a whole stack when the first is read (with
+    residuals=True a stack keeps its points, for the residuals, as long as
+    one of its results is alive).
+    The invariant methods (gander, bookstein, fitzgibbon) are solved in
+    normalised coordinates whatever ``normalize`` says (their answer is the
+    same, up to rounding); ``normalized`` in the results reports what was
+    asked. Answers agree with :func:`fit` to about 1e-8 relative.
+
+    The iterative methods are fitted one set at a time, except the geometric
+    fit: its runs go in lockstep, sharing the per-point work of each iteration
+    (:mod:`visionfit.fitting.many.lockstep`), with exactly the single fits' answers.
+
+    Examples
+    --------
+    >>> import visionfit
+    >>> sets = [visionfit.Ellipse((0, 0), (5, 3), 0.2).sample(12), [[0, 0], [1, 1]]]
+    >>> [r.status for r in visionfit.fit_many(sets, "fitzgibbon")]
+    ['solved', 'error']
+    >>> [round(v, 6) for v in visionfit.fit_many(sets[:1], "hyper")[0].ellipse.semi_axes]
+    [5.0, 3.0]
+    """
+    if method not in METHODS:
+        raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if errors not in ("report", "raise"):
+        raise FitError(f"errors must be 'report' or 'raise', got {errors!r}")
+    sets = list(point_sets)
+    if method in _ITERATIVE_OPTIONS:
+        return _fit_iterative(sets, method, normalize, errors, options)
+    if options:
+        raise FitError(f"{method}: unexpected options {sorted(options)}")
+    if method not in STACKED_METHODS:
+        return [_fit_one(i, points, method, normalize, errors, {}) for i, points in enumerate(sets)]
+    results: list = [None] * len(sets)
+    for members, Q, mask, n in _stacks(*_gather(sets)):
+        _fit_stack(method, normalize, residuals, Q, mask, n, members, results)
+    for i, r in enumerate(results):
+        if r is None:
+            results[i] = _fit_one(i, sets[i], method, normalize, errors, {})
+    return results
+
+
+def _fit_iterative(sets, method, normalize, errors, options) -> list[FitResult]:
+    """The iterative fits, ``init`` shared or one per set; the geometric ones in lockstep."""
+    init = options.get("init")
+    if isinstance(init, (list, tuple)):
+        if len(init) != len(sets):
+            raise FitError(f"{method}: init has {len(init)} entries for {len(sets)} point sets")
+        per_set = [{**options, "init": start} for start in init]
+    else:
+        per_set = [options] * len(sets)
+    results = [None] * len(sets)
+    if method == "geometric":
+        results = geometric_in_lockstep(sets, True if normalize is None else bool(normalize), per_set)
+    return [r if r is not None else _fit_one(i, sets[i], method, normalize, errors, per_set[i])
+            for i, r in enumerate(results)]
+
+
+def _fit_one(index, points, method, normalize, errors, options) -> FitResult:
+    try:
+        return fit(points, method, normalize=normalize, **options)
+    except FitError as exc:
+        if errors == "raise":
+            raise FitError(f"point set {index}: {exc}") from None
+        return FitResult(method=method, conic=None, kind="none", ellipse=None,
+                         rms_algebraic=math.nan, rms_orthogonal=math.nan,
+                         n_points=_length(points), normalized=bool(normalize), converged=False,
+                         status=ERROR_STATUS, message=str(exc))
+
+
+def _length(points) -> int:
+    try:
+        return len(points)
+    except TypeError:
+        return 0
+
+
+def _gather(sets):
+    """(flat, offsets, sizes, fast): the points of every set that is a numeric (N >= 5, 2)
+    array, in one float (P, 2) array, where each set starts in it and its size; ``fast``
+    lists those sets. The others are left to the single fit."""
+    flat = _concatenated(sets)
+    if flat is not None:
+        sizes = np.fromiter(map(len, sets), np.intp, len(sets))
+        return flat, segment_starts(sizes), sizes, np.nonzero(sizes >= 5)[0]
+    arrays = [_as_float(s) for s in sets]
+    fast = [i for i, a in enumerate(arrays) if a is not None and a.ndim == 2 and a.shape[1] == 2
+            and a.shape[0] >= 5]
+    sizes = np.zeros(len(sets), np.intp)
+    sizes[fast] = [len(arrays[i]) for i in fast]
+    flat = np.concatenate([arrays[i] for i in fast]) if fast else np.zeros((0, 2))
+    offsets = np.zeros(len(sets), np.intp)
+    offsets[fast] = segment_starts(sizes[fast])
+    return flat, offsets, sizes, np.array(fast, np.intp)
+
+
+def _concatenated(sets):
+    """All sets as one float (P, 2) array when each is an (N, 2) array of numbers, else None."""
+    if not sets:
+        return None
+    try:
+        flat = np.concatenate(sets)
+    except (TypeError, ValueError):
+        return None
+    if flat.ndim != 2 or flat.shape[1] != 2 or flat.dtype.kind not in "biuf":
+        return None
+    return flat.astype(float, copy=False)
+
+
+def _as_float(points):
+    if is_complex(points):
+        return None
+    try:
+        return np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        return None
+
+
+#: Most padded points in one stack (bounds the temporaries).
+STACK_POINTS = 1 << 18
+
+#: A batch whose sets fit in this many padded points forms a single stack.
+SMALL_BATCH_POINTS = 1 << 13
+
+
+def _stacks(flat, offsets, sizes, indices):
+    """(members, Q, mask, sizes): the sets grouped by size (within a power of two; all in
+    one when they fit in :data:`SMALL_BATCH_POINTS`) into zero-padded (K, width, 2)
+    stacks; runs of equal-size sets are views of ``flat``."""
+    if not len(indices):
+        return
+    keys = np.ceil(np.log2(sizes[indices])).astype(int)
+    if len(indices) * int(sizes[indices].max()) <= SMALL_BATCH_POINTS:
+        keys[:] = 0      # padding a small batch costs less than a second stack
+    for key in np.unique(keys):
+        group = indices[keys == key]
+        width = max(int(sizes[group].max()), 6)
+        per = max(1, STACK_POINTS // width)
+        for lo in range(0, len(group), per):
+            members = group[lo:lo + per]
+            nb, start = sizes[members], offsets[members]
+            if np.all(nb == width) and np.all(np.diff(start) == width):
+                Q = flat[start[0]:start[0] + width * len(members)].reshape(len(members), width, 2)
+                yield members, Q, np.ones(Q.shape[:2], bool), nb
+                continue
+            rows = np.repeat(np.arange(len(members)), nb)
+            cols = positions_in_segments(nb)
+            Q = np.zeros((len(members), width, 2))
+            Q[rows, cols] = flat[np.repeat(start, nb) + cols]
+            mask = np.zeros((len(members), width), bool)
+            mask[rows, cols] = True
+            yield members, Q, mask, nb
+
+
+def _fit_stack(method, normalize, residuals, Q, mask, n, index, results) -> None:
+    """Fit one stack of padded sets, writing a FitResult for every set it can vouch for."""
+    with np.errstate(all="ignore"):
+        K, width = mask.shape
+        padded = not np.all(n == width)
+        sums = Q.reshape(K, 2 * width) @ np.tile(np.eye(2), (width, 1))
+        bad = ~np.all(np.isfinite(sums), axis=1)
+        centroid = np.where(bad[:, None], 0.0, sums / n[:, None])
+        scatter = centred_scatter(Q, centroid, mask if padded else None)
+        radius = np.sqrt((scatter[:, 0, 0] + scatter[:, 1, 1]) / n)
+        bad |= ~(radius > 0) | ~np.isfinite(radius)
+        bad |= np.max(np.abs(centroid), axis=1) + np.sqrt(n) * radius > MAX_COORDINATE
+        radius = np.where(bad, 1.0, radius)
+        frame = _frame(method, normalize)
+        if frame == "raw":
+            offset = np.hypot(centroid[:, 0], centroid[:, 1])
+            bad |= (radius < MIN_RAW_RADIUS) | (offset > MAX_RAW_OFFSET_RATIO * radius)
+        Rp, ok = scatter_factor(scatter, radius)
+        ok &= ~bad
+        L = raw_monomial_map(centroid, radius) if frame == "raw" else None
+        if method in STATISTICAL_FITTERS:
+            coeffs = np.full((len(n), 6), np.nan)
+            live = np.nonzero(ok)[0]
+            if len(live):
+                q = (Q[live] - centroid[live, None, :]) * (mask[live, :, None] / radius[live, None, None])
+                coeffs[live], solved = solve_statistical(method, q, mask[live])
+                ok[live] &= solved
+        else:
+            coeffs, solved = solve_stack(method, Rp, L)
+            ok &= solved
+        if frame == "raw":
+            caller, ref = coeffs, np.einsum("kji,kj->ki", L, coeffs)
+        else:
+            ref = coeffs
+            caller = to_caller_frame(ref, centroid, radius)
+        ok &= np.all(np.isfinite(caller), axis=1) & np.all(np.isfinite(ref), axis=1)
+        sel = np.nonzero(ok)[0]
+        if not len(sel):
+            return
+        caller, ref, n, centroid, radius = caller[sel], ref[sel], n[sel], centroid[sel], radius[sel]
+        # D_raw a = D_norm L^T a, and L^T caller = ref: the residual of the unit-norm caller
+        # coefficients is R ref / ||caller||
+        residual = np.einsum("kij,kj->ki", Rp[sel], ref[:, _LINEAR_FIRST])
+        rms_alg = np.linalg.norm(residual, axis=1) / (np.linalg.norm(caller, axis=1) * np.sqrt(n))
+        ref = ref / np.linalg.norm(ref, axis=1, keepdims=True)
+        kinds = classify_stack(ref)
+        center, axes, angle = central_geometry_stack(ref, kinds)
+        center = centroid + radius[:, None] * center
+        axes = axes * radius[:, None]
+        rms_orth = np.full(len(sel), math.nan)
+        if residuals:
+            every = len(sel) == len(Q)
+            rms_orth = _deferred_residuals(Q if every else Q[sel], mask if every else mask[sel], n, kinds,
+                                           center, axes, angle)
+    _wrap_results(method, frame == "normalised" or bool(normalize), caller, ref, centroid, radius,
+                  n, kinds, center, axes, angle, rms_alg, rms_orth, index[sel].tolist(), results)
+
+
+def _frame(method, normalize) -> str:
+    """Where a stack is solved: "normalised" (asked for, or always), "either"
+    (invariant: same answer in any frame, solved normalised) or "raw"."""
+    if bool(normalize) or method in STATISTICAL_FITTERS:
+        return "normalised"
+    return "either" if method in FRAME_FREE else "raw"
+
+
+def _wrap_results(method, normalized, caller, ref, centroid, radius, n, kinds, center, axes, angle,
+                  rms_alg, rms_orth, targets, results) -> None:
+    caller.setflags(write=False)
+    stack = _SolvedStack(method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
+                         angle, rms_alg, rms_orth)
+    new = object.__new__
+    for k, target in enumerate(targets):
+        r = new(StackedFitResult)
+        r._stack, r._k = stack, k
+        results[target] = r
+
+
+class _SolvedStack:
+    """The arrays of one solved stack, shared by its results, and the conics and ellipses
+    built from them so far."""
+
+    __slots__ = ("method", "normalized", "caller", "ref", "origins", "radius", "n", "kinds", "center",
+                 "axes", "angle", "rms_alg", "_residuals", "_conics", "_ellipses")
+
+    def __init__(self, method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
+                 angle, rms_alg, residuals):
+        self.method, self.normalized, self.caller, self.ref = method, normalized, caller, ref
+        self.origins, self.radius, self.n, self.kinds = centroid, radius, n, kinds
+        self.center, self.axes, self.angle, self.rms_alg = center, axes, angle, rms_alg
+        self._residuals = residuals
+        self._conics = self._ellipses = None
+
+    def residual(self, k) -> float:
+        if callable(self._residuals):
+            self._residuals = self._residuals()
+        return float(self._residuals[k])
+
+    def conic(self, k) -> Conic:
+        if self._conics is None:
+            self._conics = [None] * len(self.n)
+        conic = self._conics[k]
+        if conic is None:
+            x, y = self.origins[k]
+            conic = Conic._trusted(self.caller[k], (float(x), float(y)), float(self.radius[k]), self.ref[k])
+            self._conics[k] = conic
+        return conic
+
+    def ellipse(self, k) -> Ellipse | None:
+        if self._ellipses is None:       # all at once: one conversion of the arrays to floats
+            rows = np.column_stack([self.center, self.axes, self.angle]).tolist()
+            trusted = Ellipse._trusted
+            self._ellipses = [trusted((x, y), (a, b), angle) if ell else None
+                              for (x, y, a, b, angle), ell in zip(rows, (self.kinds == "ellipse").tolist())]
+        return self._ellipses[k]
+
+
+class StackedFitResult(FitResult):
+    """A :class:`~visionfit.FitResult` of :func:`fit_many`'s vectorised path.
+
+    It reads its values from the arrays its stack was solved in. Its ``conic``
+    is built when first read; the ``ellipse`` and ``rms_orthogonal`` of the
+    whole stack are computed together when the first one is read. It is
+    read-only (copies and pickles are plain FitResults) and otherwise behaves
+    as the FitResult that :func:`visionfit.fit` returns for the same points.
+    """
+
+    __slots__ = ("_stack", "_k", "_details")
+
+    converged = True
+    status = "solved"
+    message = "closed-form solution"
+    iterations = 0
+    covariance = None
+    sigma = math.nan
+
+    def __reduce__(self):
+        return FitResult, tuple(getattr(self, f) for f in FitResult.__dataclass_fields__)
+
+    @property
+    def method(self) -> str:
+        return self._stack.method
+
+    @property
+    def normalized(self) -> bool:
+        return self._stack.normalized
+
+    @property
+    def kind(self) -> str:
+        return str(self._stack.kinds[self._k])
+
+    @property
+    def n_points(self) -> int:
+        return int(self._stack.n[self._k])
+
+    @property
+    def rms_algebraic(self) -> float:
+        return float(self._stack.rms_alg[self._k])
+
+    @property
+    def rms_orthogonal(self) -> float:
+        return self._stack.residual(self._k)
+
+    @property
+    def details(self) -> dict:
+        try:
+            return self._details
+        except AttributeError:
+            self._details = {}
+            return self._details
+
+    @property
+    def conic(self) -> Conic:
+        return self._stack.conic(self._k)
+
+    @property
+    def ellipse(self) -> Ellipse | None:
+        return self._stack.ellipse(self._k)
+
+
+# --- residuals of stacks -------------------------------------------------------------------
+
+def _deferred_residuals(Q, mask, n, kinds, center, axes, angle):
+    """A function computing :func:`_rms_orthogonal` of the stack when first called."""
+    def compute():
+        with np.errstate(all="ignore"):
+            return _rms_orthogonal(Q, mask, n, kinds, center, axes, angle)
+    return compute
+
+
+def _rms_orthogonal(Q, mask, n, kinds, center, axes, angle) -> np.ndarray:
+    """RMS exact orthogonal distance of each padded set to its ellipse or hyperbola."""
+    out = np.full(len(n), np.nan)
+    ell = np.nonzero(kinds == "ellipse")[0]
+    if len(ell):
+        c, s = np.cos(angle[ell])[:, None], np.sin(angle[ell])[:, None]
+        dx = Q[ell, :, 0] - center[ell, :1]
+        dy = Q[ell, :, 1] - center[ell, 1:]
+        u0, u1 = np.abs(c * dx + s * dy).ravel(), np.abs(-s * dx + c * dy).ravel()
+        shape = dx.shape
+        a = np.broadcast_to(axes[ell, :1], shape).ravel()
+        b = np.broadcast_to(axes[ell, 1:], shape).ravel()
+        # warm Newton from the study's angle, validated; the bracketed solver for the rest
+        t, done, _, _ = _foot_newton(np.column_stack([u0, u1]), a, b, np.arctan2(u1 / b, u0 / a))
+        foot = np.column_stack([a * np.cos(t), b * np.sin(t)])
+        rest = ~done
+        if np.any(rest):
+            foot[rest] = _closest_on_canonical(u0[rest], u1[rest], a[rest], b[rest])
+        d2 = (u0 - foot[:, 0]) ** 2 + (u1 - foot[:, 1]) ** 2
+        out[ell] = np.sqrt(np.sum(d2.reshape(shape) * mask[ell], axis=1) / n[ell])
+    for k in np.nonzero(kinds == "hyperbola")[0]:
+        dist = hyperbola_distance(Q[k][mask[k]], center[k], axes[k], angle[k])
+        out[k] = math.sqrt(float(np.mean(dist**2)))
+    return out

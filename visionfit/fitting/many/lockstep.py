@@ -1,0 +1,152 @@
+"""Many geometric fits at once: the runs of :func:`visionfit.fitting.geometric.fit_geometric_ellipse`
+in lockstep.
+
+Each point set keeps its own Levenberg-Marquardt run (:class:`~visionfit.fitting.geometric.Run`:
+its damping, its decisions, its stopping rule), so every fit takes the same steps
+as it would alone. What is shared is the per-point work of an iteration, done for
+the points of all unfinished runs in one array: the frame coordinates, the foot
+points (Halley's iteration with each point's own semi-axes) and the rows of the
+reduced step problem. Each run's small reduced problem is solved on its own,
+with the operations of a single fit, so the answers are those of one-at-a-time
+fits (to the last bit on the tests' sets).
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+
+import numpy as np
+
+from ..._arrays import segment_starts
+from ...errors import FitError
+from ...geometry.conics import Ellipse
+from ..geometric import (
+    GeometricSolution,
+    Run,
+    _cost,
+    _foot_newton,
+    closed_form_feet,
+    evaluate,
+    fit_geometric_ellipse,
+    in_rotated_frame,
+    step_rows,
+    step_solve,
+)
+from ..registry import (
+    _checked,
+    _iterative_start,
+    _numerical_failures_as_fit_errors,
+    as_points,
+    check_fittable,
+    iterative_result,
+)
+
+
+def fit_geometric_many(point_sets, starts: list[Ellipse], **options) -> list[GeometricSolution]:
+    """:func:`~visionfit.fitting.geometric.fit_geometric_ellipse` of each point set from its
+    starting ellipse (``options`` as there, shared by all).
+
+    Examples
+    --------
+    >>> import visionfit
+    >>> e = visionfit.Ellipse((3, 2), (5, 2), 0.4)
+    >>> pts = [visionfit.perturb(e.sample(30), 0.05, seed=s) for s in (1, 2)]
+    >>> sols = fit_geometric_many(pts, [e, e])
+    >>> [s.status for s in sols]
+    ['converged', 'converged']
+    """
+    runs = [Run(pts, e.center, e.semi_axes, e.angle, **{**_DEFAULTS, **options})
+            for pts, e in zip(point_sets, starts)]
+    for run, feet in zip(runs, _feet_many(runs, [r.p for r in runs], [r.t for r in runs])):
+        run.start(*feet)
+    active = [r for r in runs if not r.done]
+    while active:
+        steps = _steps_many(active)
+        new_ps = [r.p + step[0] for r, step in zip(active, steps)]
+        evaluations = _evaluate_many(active, new_ps, [r.t + step[1] for r, step in zip(active, steps)])
+        for r, (dp, dt, predicted, grad), new_p, ev in zip(active, steps, new_ps, evaluations):
+            r.attempt(new_p, dp, dt, predicted, grad, *ev)
+        active = [r for r in active if not r.done]
+    return [r.solution() for r in runs]
+
+
+#: The keyword defaults of the single fit (solver, xtol, ftol, max_iter, max_axis_ratio).
+_DEFAULTS = {name: p.default for name, p in inspect.signature(fit_geometric_ellipse).parameters.items()
+             if p.kind is inspect.Parameter.KEYWORD_ONLY}
+
+
+def _bounds(runs) -> tuple[np.ndarray, list[int]]:
+    counts = np.array([len(r.q) for r in runs])
+    return counts, segment_starts(counts).tolist() + [int(counts.sum())]
+
+
+def _steps_many(runs) -> list[tuple]:
+    """Each run's step (dp, dt, predicted cost, gradient), the rows of all runs computed
+    together (:func:`~visionfit.fitting.geometric.step_rows`), each run's reduced problem solved
+    on its own (:func:`~visionfit.fitting.geometric.step_solve`, as in a single fit)."""
+    counts, cut = _bounds(runs)
+    par = np.array([(r.p[2], r.p[3], math.cos(r.p[4]), math.sin(r.p[4])) for r in runs])
+    a, b, c, s = np.repeat(par, counts, axis=0).T
+    A, T, jn = step_rows(a, b, c, s, tuple(np.concatenate([r.evaluated[j] for r in runs]) for j in range(4)))
+    return [step_solve((np.ascontiguousarray(A[:, lo:hi]), np.ascontiguousarray(T[:, lo:hi]), jn[lo:hi]),
+                       r.evaluated, r.lam) for r, lo, hi in zip(runs, cut[:-1], cut[1:])]
+
+
+def _evaluate_many(runs, ps, ts) -> list[tuple]:
+    """:func:`~visionfit.fitting.geometric.evaluate` of each run's points on its ellipse p from t."""
+    out = [None] * len(runs)
+    regular = [k for k, p in enumerate(ps) if min(abs(p[2]), abs(p[3])) > 0]
+    for k in set(range(len(runs))) - set(regular):
+        out[k] = evaluate(runs[k].q, ps[k], ts[k])
+    chosen = [runs[k] for k in regular]
+    for k, run, (t, trig, local) in zip(regular, chosen, _feet_many(chosen, [ps[k] for k in regular],
+                                                                   [ts[k] for k in regular])):
+        out[k] = (t, *_cost(run.q, ps[k], t, trig, local))
+    return out
+
+
+def _feet_many(runs, ps, ts) -> list[tuple]:
+    """Per run, ``_feet(run.q, p, t)``: (t, (cos t, sin t), local), for all runs together."""
+    if not runs:
+        return []
+    counts, cut = _bounds(runs)
+    par = np.array([(p[0], p[1], p[2], p[3], math.cos(p[4]), math.sin(p[4])) for p in ps])
+    zx, zy, a, b, c, s = np.repeat(par, counts, axis=0).T
+    local = in_rotated_frame(np.concatenate([r.q for r in runs]), zx, zy, c, s)
+    t, done, ct, st = _foot_newton(local, a, b, np.concatenate(ts))
+    out = []
+    for p, lo, hi in zip(ps, cut[:-1], cut[1:]):
+        tk, ck, sk, lk = t[lo:hi], ct[lo:hi], st[lo:hi], local[lo:hi]
+        closed_form_feet(lk, p[2], p[3], ~done[lo:hi], tk, ck, sk)
+        out.append((tk, (ck, sk), lk))
+    return out
+
+
+def geometric_in_lockstep(sets, normalize: bool, options: list[dict]) -> list:
+    """The geometric fits of the point sets (options[k] for set k: they may differ only in
+    ``init``), their LM runs in lockstep (:func:`fit_geometric_many`). Per set a
+    FitResult equal to ``fit(set, "geometric", ...)``, or None where that set must be
+    fitted alone (it is invalid, or its start failed: the single fit gives its error)."""
+    results, ready = [None] * len(sets), []
+    for i, (points, opts) in enumerate(zip(sets, options)):
+        try:
+            with _numerical_failures_as_fit_errors("geometric"):
+                pts = as_points(points)
+                centroid, radius = check_fittable(pts)
+                opts = _checked("geometric", opts)
+                ready.append((i, pts, *_iterative_start("geometric", pts, centroid, radius, opts["init"], normalize,
+                                                        opts.get("solver", "lm"))))
+        except FitError:
+            continue
+    if not ready:
+        return results
+    shared = {k: v for k, v in options[ready[0][0]].items() if k != "init"}
+    try:
+        with _numerical_failures_as_fit_errors("geometric"):
+            solutions = fit_geometric_many([r[1] for r in ready], [r[2] for r in ready], **shared)
+            for (i, pts, _, details), sol in zip(ready, solutions):
+                results[i] = iterative_result("geometric", pts, normalize, details, sol)
+    except FitError:
+        return [None] * len(sets)
+    return results

@@ -1,0 +1,440 @@
+"""One entry point for every fitting method: :func:`fit`, returning a :class:`FitResult`."""
+
+from __future__ import annotations
+
+import math
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConicError, FitError
+from ..geometry.conics import Conic, Ellipse
+from .algebraic import ALGEBRAIC_FITTERS, design_matrix
+from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
+from .jeffreys import fit_jeffreys_ellipse
+from .sampson import fit_sampson_ellipse
+from .statistical import STATISTICAL_FITTERS
+from .uncertainty import fit_covariance, standard_errors
+
+#: The study's six methods.
+STUDY_METHODS = ("paton", "rosin", "gander", "bookstein", "fitzgibbon", "geometric")
+
+#: Every method: the study's six, then the statistically motivated ones.
+METHODS = STUDY_METHODS + ("taubin", "hyper", "sampson", "jeffreys")
+
+#: Methods whose answer does not change when the points are moved rigidly.
+INVARIANT_METHODS = ("gander", "bookstein", "fitzgibbon", "geometric", "taubin", "hyper", "sampson",
+                     "jeffreys")
+
+#: The most accurate method for users who measure, decided by scripts/bench_fit.py: the
+#: lowest RMS error of cx, cy, a, b in all four regimes (full arc sigma 1: 1.005 x the KCR
+#: bound; half arc sigma 0.5: 1.02; quarter arc sigma 0.1: 1.04; quarter arc sigma 0.5: 0.95,
+#: where geometric and sampson reach 1.39 and cv2.fitEllipse 1.29). It trades a small bias on
+#: short noisy arcs for a much lighter tail; "sampson" is the fastest first-order optimal fit.
+RECOMMENDED_METHOD = "jeffreys"
+
+#: Every closed-form fitter by name. The statistical ones always work in normalised coordinates.
+CLOSED_FORM_FITTERS = {**ALGEBRAIC_FITTERS, **STATISTICAL_FITTERS}
+
+#: Points whose spread is below this fraction of their distance from the origin
+#: cannot be fitted in raw coordinates: the quartic columns of the design matrix
+#: would lose every significant digit of the shape.
+MAX_RAW_OFFSET_RATIO = 1e4
+
+#: Largest coordinate magnitude accepted (squares and products must stay finite).
+MAX_COORDINATE = 1e50
+
+#: Smallest RMS radius a raw-coordinate algebraic fit accepts (its quartic terms would underflow).
+MIN_RAW_RADIUS = 1e-60
+
+#: Points whose second singular value (centred) is below this fraction of the first are collinear.
+COLLINEAR_TOL = 1e-10
+
+
+@dataclass(slots=True)
+class FitResult:
+    """What a fit returns.
+
+    Attributes
+    ----------
+    method : str
+        The method's name, one of :data:`METHODS`.
+    conic : Conic or None
+        The fitted conic, in the caller's coordinates; None when the geometric
+        fit found no finite ellipse (status "unbounded" or "degenerate").
+    kind : str
+        ``conic.kind``: "ellipse", "hyperbola", "parabola" or "degenerate";
+        "none" when there is no conic.
+    ellipse : Ellipse or None
+        The fitted ellipse when ``kind == "ellipse"``.
+    rms_algebraic : float
+        ``sqrt(mean((D a)^2))`` with the coefficients scaled to ``||a|| = 1``.
+    rms_orthogonal : float
+        RMS Euclidean distance from the points to the fitted curve (ellipses and
+        hyperbolas; NaN for parabolas and degenerate conics).
+    n_points : int
+    normalized : bool
+        Whether the points were centred and scaled before an algebraic fit.
+    converged : bool
+        True for the closed-form methods and for an iterative fit that met its tolerance.
+    status : str
+        "solved" for the closed-form methods; for the iterative fits (geometric,
+        sampson, jeffreys) one of "converged", "max_iterations", "unbounded",
+        "degenerate", "stalled"; "error" for a set :func:`visionfit.fit_many`
+        could not fit (``message`` holds the FitError's text, ``conic`` is None).
+    message : str
+    iterations : int
+        0 for the closed-form methods.
+    details : dict
+        Method-specific extras (for the geometric fit: solver, initial method, cost).
+    covariance : ndarray (5, 5) or None
+        Estimated covariance of (cx, cy, a, b, angle) (order
+        :data:`visionfit.fitting.uncertainty.PARAMETERS`) for the geometric and sampson
+        fits: first-order (Gauss-Newton) covariance of the fit under isotropic
+        Gaussian noise on the points, with ``sigma`` estimated from the residuals
+        (see :mod:`visionfit.fitting.uncertainty`). None for the closed-form methods.
+    sigma : float
+        Estimated noise level ``sqrt(sum d_i^2 / (N - 5))``, d_i the orthogonal
+        distances; NaN when there is no covariance.
+    """
+
+    method: str
+    conic: Conic
+    kind: str
+    ellipse: Ellipse | None
+    rms_algebraic: float
+    rms_orthogonal: float
+    n_points: int
+    normalized: bool = False
+    converged: bool = True
+    status: str = "solved"
+    message: str = "closed-form solution"
+    iterations: int = 0
+    details: dict = field(default_factory=dict)
+    covariance: np.ndarray | None = None
+    sigma: float = math.nan
+
+    @property
+    def std_errors(self) -> dict | None:
+        """Standard errors ``{"cx", "cy", "a", "b", "angle": float}``, or None."""
+        return standard_errors(self.covariance)
+
+    def to_dict(self) -> dict:
+        """A JSON-ready summary (coordinates as plain floats)."""
+        out = {
+            "method": self.method,
+            "kind": self.kind,
+            "coefficients": None if self.conic is None else [float(v) for v in self.conic.coeffs],
+            "rms_algebraic": _json_float(self.rms_algebraic),
+            "rms_orthogonal": _json_float(self.rms_orthogonal),
+            "n_points": self.n_points,
+            "normalized": self.normalized,
+            "converged": self.converged,
+            "status": self.status,
+            "message": self.message,
+            "iterations": self.iterations,
+        }
+        if self.kind in ("ellipse", "hyperbola"):
+            center, axes, angle = self.conic.geometry
+            out.update(center=list(center), semi_axes=list(axes), angle=angle,
+                       eccentricity=self.conic.eccentricity)
+        if self.ellipse is not None:
+            out.update(self.ellipse.to_dict(), eccentricity=self.ellipse.eccentricity,
+                       area=self.ellipse.area, perimeter=self.ellipse.perimeter)
+        out.update({k: v for k, v in self.details.items() if isinstance(v, (str, int, float, bool))})
+        if self.covariance is not None:
+            out.update(sigma=_json_float(self.sigma), std_errors=self.std_errors,
+                       covariance=[[float(v) for v in row] for row in self.covariance])
+        return out
+
+
+def _json_float(v: float):
+    return float(v) if math.isfinite(v) else None
+
+
+def is_complex(points) -> bool:
+    """Whether the points hold complex numbers (which a float conversion would truncate)."""
+    try:
+        return bool(np.iscomplexobj(points))
+    except (TypeError, ValueError):
+        return False
+
+
+def as_points(points) -> np.ndarray:
+    """Validate a point set and return it as a float (N, 2) array."""
+    if is_complex(points):
+        raise FitError("points must be real numbers, got complex values")
+    try:
+        arr = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise FitError(f"points must be numbers in an (N, 2) array: {exc}") from None
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise FitError(f"points must have shape (N, 2), got {arr.shape}")
+    if arr.shape[0] == 0:
+        raise FitError("no points given")
+    if not np.all(np.isfinite(arr)):
+        raise FitError("points contain NaN or infinity")
+    if np.max(np.abs(arr)) > MAX_COORDINATE:
+        raise FitError(f"coordinates beyond +-{MAX_COORDINATE:g} cannot be fitted; rescale the points")
+    return arr
+
+
+def _count_distinct(pts: np.ndarray) -> int:
+    return int(np.unique(pts[:, 0] + 1j * pts[:, 1]).size)
+
+
+def check_fittable(pts: np.ndarray) -> tuple[np.ndarray, float]:
+    """Reject point sets no conic fit can use; return (centroid, RMS radius)."""
+    distinct = _count_distinct(pts[:: max(1, len(pts) // 64)])
+    if distinct < 5:
+        distinct = _count_distinct(pts)
+    if distinct < 5:
+        raise FitError(f"an ellipse needs at least 5 distinct points, got {distinct}")
+    centroid = pts.mean(axis=0)
+    centred = pts - centroid
+    radius = rms_radius(centred)
+    sv = np.linalg.svd(centred / radius, compute_uv=False)
+    if sv[1] <= COLLINEAR_TOL * sv[0]:
+        raise FitError("the points are collinear: no ellipse passes through them")
+    return centroid, radius
+
+
+def _offset_guard(method: str, centroid, radius) -> None:
+    if radius < MIN_RAW_RADIUS:
+        raise FitError(f"{method}: the points spread only {radius:.3g}; a fit in raw coordinates "
+                       "would underflow; pass normalize=True")
+    offset = float(np.hypot(*centroid))
+    if offset > MAX_RAW_OFFSET_RATIO * radius:
+        raise FitError(
+            f"{method}: the points lie {offset:.3g} from the origin but spread only {radius:.3g}; "
+            "a fit in raw coordinates would lose all precision; pass normalize=True"
+        )
+
+
+def _algebraic_fit(pts, method, normalize, centroid, radius) -> Conic:
+    fitter = CLOSED_FORM_FITTERS[method]
+    if normalize or method in STATISTICAL_FITTERS:
+        q = (pts - centroid) / radius
+        conic = Conic.from_reference(fitter(q), centroid, radius)
+    else:
+        _offset_guard(method, centroid, radius)
+        conic = Conic(fitter(pts), origin=centroid, scale=radius)
+    return conic
+
+
+def _rms_algebraic(pts, conic) -> float:
+    a = conic.coeffs / np.linalg.norm(conic.coeffs)
+    return float(np.sqrt(np.mean((design_matrix(pts) @ a) ** 2)))
+
+
+def _rms_orthogonal(pts, conic, ellipse=None) -> float:
+    kind = conic.kind
+    if kind == "ellipse":
+        ellipse = conic.to_ellipse() if ellipse is None else ellipse
+        return float(np.sqrt(np.mean(ellipse.distance(pts) ** 2)))
+    if kind == "hyperbola":
+        from ..geometry.hyperbola import hyperbola_distance
+
+        center, axes, angle = conic.geometry
+        return float(np.sqrt(np.mean(hyperbola_distance(pts, center, axes, angle) ** 2)))
+    return math.nan
+
+
+def _result(method, pts, conic, normalized, ellipse=None, rms_orthogonal=None, **extra) -> FitResult:
+    kind = conic.kind
+    if ellipse is None and kind == "ellipse":
+        ellipse = conic.to_ellipse()
+    if rms_orthogonal is None:
+        rms_orthogonal = _rms_orthogonal(pts, conic, ellipse)
+    return FitResult(method=method, conic=conic, kind=kind, ellipse=ellipse,
+                     rms_algebraic=_rms_algebraic(pts, conic), rms_orthogonal=rms_orthogonal,
+                     n_points=len(pts), normalized=normalized, **extra)
+
+
+def _start_ellipse(method, pts, centroid, radius, init, normalize) -> tuple[Ellipse, str]:
+    """The starting ellipse and the method that gave it (init None: hyper, else fitzgibbon;
+    an Ellipse: that ellipse, "given")."""
+    if isinstance(init, Ellipse):
+        return init, "given"
+    if init is None:
+        for name in ("hyper", "fitzgibbon"):
+            start = _algebraic_fit(pts, name, True, centroid, radius)
+            if start.kind == "ellipse":
+                return start.to_ellipse(), name
+    if init not in CLOSED_FORM_FITTERS:
+        raise FitError(f"{method}: init must be an Ellipse or one of {sorted(CLOSED_FORM_FITTERS)}, "
+                       f"got {init!r}")
+    start = _algebraic_fit(pts, init, normalize, centroid, radius)
+    if start.kind != "ellipse":
+        raise FitError(f"{method}: the initial {init} fit is a {start.kind}, not an ellipse; "
+                       "start from fitzgibbon, which always gives one")
+    return start.to_ellipse(), init
+
+
+def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="lm", **options):
+    e0, details = _iterative_start(method, pts, centroid, radius, init, normalize, solver)
+    if method == "geometric":
+        sol = fit_geometric_ellipse(pts, e0.center, e0.semi_axes, e0.angle, solver=solver, **options)
+    elif method == "sampson":
+        sol = fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle, **options)
+    else:
+        sol = fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle)
+        if sol.status not in ("unbounded", "degenerate"):
+            sol = fit_jeffreys_ellipse(pts, sol.center, sol.semi_axes, sol.angle, **options)
+    return iterative_result(method, pts, normalize, details, sol)
+
+
+def _iterative_start(method, pts, centroid, radius, init, normalize, solver="lm") -> tuple[Ellipse, dict]:
+    """The starting ellipse of an iterative fit and the result's first details (init, solver)."""
+    e0, init = _start_ellipse(method, pts, centroid, radius, init, normalize)
+    if method != "geometric":
+        return e0, {"init": init}
+    if solver not in SOLVERS:
+        raise FitError(f"geometric: solver must be one of {SOLVERS}, got {solver!r}")
+    return e0, {"init": init, "solver": solver}
+
+
+def iterative_result(method, pts, normalize, details, sol) -> FitResult:
+    """The FitResult of an iterative fit's solution ``sol`` to the points ``pts``."""
+    details["cost"] = sol.cost
+    message = sol.message
+    if sol.status == "unbounded" and details.get("init") == "given":
+        message += "; or the given starting ellipse is too far from the points (try the default start)"
+    common = dict(iterations=sol.iterations, status=sol.status, message=message,
+                  converged=sol.converged, details=details)
+    if sol.status in ("unbounded", "degenerate"):
+        details["last_center"] = [float(v) for v in sol.center]
+        details["last_semi_axes"] = [float(v) for v in sol.semi_axes]
+        return FitResult(method=method, conic=None, kind="none", ellipse=None,
+                         rms_algebraic=math.nan, rms_orthogonal=math.nan,
+                         n_points=len(pts), normalized=normalize, **common)
+    ellipse = Ellipse(sol.center, sol.semi_axes, sol.angle)
+    feet = None
+    if method == "geometric":   # the solver's own feet: no second foot-point solve
+        feet = (solution_parameters(sol, ellipse), sol.cost)
+    covariance, sigma, rss = fit_covariance(ellipse, pts, feet)
+    return _result(method, pts, ellipse.to_conic(), normalize, ellipse=ellipse,
+                   rms_orthogonal=math.sqrt(rss / len(pts)), covariance=covariance, sigma=sigma,
+                   **common)
+
+
+def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **options) -> FitResult:
+    """Fit a conic or ellipse to 2-D points with any of :data:`METHODS`.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 2)
+        At least five distinct, finite, non-collinear (x, y) points.
+    method : str
+        One of :data:`METHODS`:
+
+        - ``"paton"``: min ||D a||^2 s.t. ||a|| = 1 (SVD). Not invariant, any conic.
+        - ``"rosin"``: min ||D a||^2 s.t. F = 1 (QR). Not invariant; fails for
+          conics through the origin. Any conic.
+        - ``"gander"``: min ||D a||^2 s.t. A + C = 1 (QR). Invariant, any conic.
+        - ``"bookstein"``: min ||D a||^2 s.t. A^2 + B^2/2 + C^2 = 1. Invariant, any conic.
+        - ``"fitzgibbon"``: min ||D a||^2 s.t. 4AC - B^2 = 1 (Halir-Flusser).
+          Invariant, always an ellipse.
+        - ``"geometric"``: min sum of squared orthogonal distances (Levenberg-Marquardt
+          or Gauss-Newton, O(N) per iteration). Invariant, always an ellipse or a
+          status saying there is no finite one. Reports ``covariance``.
+        - ``"taubin"``: min ||D a||^2 / sum ||grad (d_i . a)||^2 (Taubin 1991).
+          Invariant, any conic.
+        - ``"hyper"``: HyperLS, Kanatani and Rangarajan's hyper least squares
+          (2011): Taubin's normalisation plus the terms that cancel the
+          second-order bias. Invariant, any conic.
+        - ``"sampson"``: min sum of squared Sampson distances by Levenberg-Marquardt
+          over (cx, cy, a, b, angle), started from hyper (fitzgibbon when hyper is
+          not an ellipse). Invariant, always an ellipse or a status saying there is
+          no finite one. Reports ``covariance``.
+        - ``"jeffreys"``: the orthogonal-distance fit penalised by the Jeffreys
+          prior (Firth's bias-reduced maximum likelihood, :mod:`visionfit.fitting.jeffreys`),
+          started from sampson. Invariant, always an ellipse; the most accurate on
+          short noisy arcs. Reports ``covariance``. See :data:`RECOMMENDED_METHOD`.
+    normalize : bool, optional
+        For the algebraic methods: centre the points on their centroid and scale
+        them to unit RMS radius, fit, and map the conic back. Off by default, so
+        that paton and rosin show the dependence on coordinates the study is about.
+        Taubin, hyper, sampson and geometric always compute in normalised
+        coordinates (they are invariant, so only rounding would differ); for the
+        geometric and sampson fits this option applies to an explicit ``init``
+        fit (default True there, False elsewhere).
+    **options
+        For ``"geometric"``: ``init`` (closed-form method for the start, default
+        "fitzgibbon", or an :class:`Ellipse` to start from), ``solver`` ("lm" or
+        "gn"), ``xtol``, ``ftol``, ``max_iter``, ``max_axis_ratio``. For
+        ``"sampson"``: the same but ``solver``; ``init`` defaults to hyper,
+        falling back to fitzgibbon. For ``"jeffreys"``: ``init``
+        (for its sampson start), ``xtol``, ``max_iter``, ``sigma`` (noise level;
+        default estimated from the start's residuals).
+
+    Returns
+    -------
+    FitResult
+
+    Raises
+    ------
+    FitError
+        For fewer than five distinct points, NaN or infinity, a wrong shape,
+        collinear points, coordinates too far from the origin for a raw
+        algebraic fit, an unknown method or option.
+
+    Examples
+    --------
+    >>> import visionfit
+    >>> pts = visionfit.Ellipse((3, 2), (5, 2), 0.4).sample(20)
+    >>> r = visionfit.fit(pts, "bookstein")
+    >>> r.kind, [round(v, 6) for v in r.ellipse.semi_axes]
+    ('ellipse', [5.0, 2.0])
+    >>> noisy = visionfit.perturb(pts, 0.05, seed=1)
+    >>> g = visionfit.fit(noisy, "geometric")
+    >>> g.status, g.iterations < 20
+    ('converged', True)
+    """
+    if method not in METHODS:
+        raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    pts = as_points(points)
+    centroid, radius = check_fittable(pts)
+    if method in _ITERATIVE_OPTIONS:
+        normalize = True if normalize is None else bool(normalize)
+        options = _checked(method, options)
+        with _numerical_failures_as_fit_errors(method):
+            return _iterative(method, pts, centroid, radius, normalize=normalize, **options)
+    if options:
+        raise FitError(f"{method}: unexpected options {sorted(options)}")
+    normalize = bool(normalize) or method in STATISTICAL_FITTERS
+    with _numerical_failures_as_fit_errors(method):
+        conic = _algebraic_fit(pts, method, normalize, centroid, radius)
+        return _result(method, pts, conic, normalize)
+
+
+@contextmanager
+def _numerical_failures_as_fit_errors(method: str):
+    """Inputs at the edge of floating point can still break a factorisation: say so as a FitError."""
+    try:
+        with np.errstate(all="ignore"):
+            yield
+    except FitError:
+        raise
+    except ConicError as exc:
+        raise FitError(f"{method}: the fit produced no usable conic ({exc})") from None
+    except ValueError as exc:
+        raise FitError(f"{method}: the fit failed numerically for these points ({exc})") from None
+    except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError, OverflowError) as exc:
+        raise FitError(f"{method}: the fit failed numerically for these points ({exc})") from None
+
+
+_ITERATIVE_OPTIONS = {
+    "geometric": {"init", "solver", "xtol", "ftol", "max_iter", "max_axis_ratio"},
+    "sampson": {"init", "xtol", "ftol", "max_iter", "max_axis_ratio"},
+    "jeffreys": {"init", "xtol", "max_iter", "sigma"},
+}
+_DEFAULT_INIT = {"geometric": "fitzgibbon", "sampson": None, "jeffreys": None}
+
+
+def _checked(method: str, options: dict) -> dict:
+    unknown = set(options) - _ITERATIVE_OPTIONS[method]
+    if unknown:
+        raise FitError(f"{method}: unexpected options {sorted(unknown)}")
+    return {"init": _DEFAULT_INIT[method], **options}

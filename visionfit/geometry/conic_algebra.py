@@ -1,0 +1,124 @@
+"""The algebra of conics ``A x^2 + B xy + C y^2 + D x + E y + F = 0``, on coefficient arrays.
+
+The matrix form, changes of frame, classification by the discriminant and the
+determinant, and the centre, semi-axes and angle of central conics. The
+:class:`~visionfit.Conic` class is built on these functions.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ConicError
+
+KINDS = ("ellipse", "hyperbola", "parabola", "degenerate")
+
+#: Relative tolerance under which the discriminant counts as zero (parabola).
+PARABOLA_TOL = 1e-10
+#: Relative tolerance under which det of the conic matrix counts as zero.
+DEGENERATE_TOL = 1e-12
+
+
+def _as_coefficients(coeffs) -> np.ndarray:
+    arr = np.asarray(coeffs, dtype=float).reshape(-1)
+    if arr.shape != (6,):
+        raise ConicError(f"a conic has 6 coefficients (A, B, C, D, E, F), got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise ConicError("conic coefficients must be finite")
+    if not np.any(arr):
+        raise ConicError("all six conic coefficients are zero")
+    return arr
+
+
+def conic_matrix(coeffs) -> np.ndarray:
+    """The symmetric 3x3 matrix M with ``[x y 1] M [x y 1]^T`` equal to the conic."""
+    A, B, C, D, E, F = coeffs
+    return np.array([[A, B / 2, D / 2], [B / 2, C, E / 2], [D / 2, E / 2, F]])
+
+
+def coefficients_from_matrix(M) -> np.ndarray:
+    M = (np.asarray(M, dtype=float) + np.asarray(M, dtype=float).T) / 2
+    return np.array([M[0, 0], 2 * M[0, 1], M[1, 1], 2 * M[0, 2], 2 * M[1, 2], M[2, 2]])
+
+
+def similarity_matrix(origin=(0.0, 0.0), scale=1.0, angle=0.0) -> np.ndarray:
+    """Homogeneous 3x3 map ``q = R(-angle) (p - origin) / scale``.
+
+    This is the change of coordinates that moves the origin to ``origin``,
+    rotates the axes by ``angle`` and divides lengths by ``scale``.
+    """
+    c, s = math.cos(angle), math.sin(angle)
+    ox, oy = origin
+    R = np.array([[c, s], [-s, c]]) / scale
+    H = np.eye(3)
+    H[:2, :2] = R
+    H[:2, 2] = -R @ np.array([ox, oy], dtype=float)
+    return H
+
+
+def wrap_angle(angle: float) -> float:
+    """Angle modulo pi, in [0, pi)."""
+    w = math.fmod(angle, math.pi)
+    if w < 0:
+        w += math.pi
+    return 0.0 if w >= math.pi else w
+
+
+def classify(a) -> str:
+    """Kind of the conic with unit-norm coefficients ``a`` (see :attr:`Conic.kind`)."""
+    A, B, C = a[:3]
+    quad = A * A + B * B / 2 + C * C
+    if abs(np.linalg.det(conic_matrix(a))) <= DEGENERATE_TOL:
+        return "degenerate"
+    disc = B * B - 4 * A * C
+    if quad == 0 or abs(disc) <= PARABOLA_TOL * quad:
+        return "parabola"
+    if disc > 0:
+        return "hyperbola"
+    return "ellipse" if _central_constant(a) * (A + C) < 0 else "degenerate"
+
+
+def _center(a) -> tuple[float, float]:
+    A, B, C, D, E, _ = a
+    den = 4 * A * C - B * B
+    if den == 0:
+        raise ConicError("a parabola (B^2 = 4AC) has no centre")
+    return (float((B * E - 2 * C * D) / den), float((B * D - 2 * A * E) / den))
+
+
+def _central_constant(a) -> float:
+    """F', the conic's value at its centre (the constant term after moving there)."""
+    cx, cy = _center(a)
+    return float(a[5] + (a[3] * cx + a[4] * cy) / 2)
+
+
+def _principal_coefficients(a) -> tuple[float, float, float]:
+    """(alpha, A', C'): the rotation by alpha = atan2(B, A - C) / 2 removes the xy term."""
+    A, B, C = (float(v) for v in a[:3])
+    alpha = 0.5 * math.atan2(B, A - C)
+    r = math.hypot(A - C, B)
+    det2 = A * C - B * B / 4
+    if A + C >= 0:
+        a1 = (A + C + r) / 2
+        c1 = det2 / a1 if a1 != 0 else 0.0
+    else:
+        c1 = (A + C - r) / 2
+        a1 = det2 / c1 if c1 != 0 else 0.0
+    return alpha, a1, c1
+
+
+def _central_geometry(a, kind):
+    center = _center(a)
+    f0 = _central_constant(a)
+    alpha, a1, c1 = _principal_coefficients(a)
+    s1, s2 = -f0 / a1, -f0 / c1
+    if kind == "ellipse":
+        ax1, ax2 = math.sqrt(s1), math.sqrt(s2)
+        if ax1 >= ax2:
+            return center, (ax1, ax2), wrap_angle(alpha)
+        return center, (ax2, ax1), wrap_angle(alpha + math.pi / 2)
+    if s1 > 0:
+        return center, (math.sqrt(s1), math.sqrt(-s2)), wrap_angle(alpha)
+    return center, (math.sqrt(s2), math.sqrt(-s1)), wrap_angle(alpha + math.pi / 2)

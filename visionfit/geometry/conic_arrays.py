@@ -1,0 +1,104 @@
+"""Classification and geometry of many conics at once (mirroring :class:`visionfit.geometry.conics.Conic`).
+
+Coefficient rows (A, B, C, D, E, F) are classified with the same scale-aware
+tolerances as :func:`visionfit.geometry.conic_algebra.classify`, and the centre, semi-axes and
+angle of the central ones come from the same closed forms, as whole-array
+operations. :func:`visionfit.fit_many` and the detector's batched direct fits
+(:mod:`visionfit.detection.candidate_fits`) use them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .conic_algebra import DEGENERATE_TOL, PARABOLA_TOL
+
+#: Kind names by code (:func:`kind_codes`).
+KIND_NAMES = np.array(["ellipse", "hyperbola", "parabola", "degenerate"])
+ELLIPSE, HYPERBOLA, PARABOLA, DEGENERATE = range(4)
+
+
+def kind_codes(a) -> np.ndarray:
+    """:func:`visionfit.geometry.conic_algebra.classify` for unit-norm coefficient rows, as codes into
+    :data:`KIND_NAMES`."""
+    A, B, C, D, E, F = a.T
+    quad = A * A + B * B / 2 + C * C
+    b, d, e = B / 2, D / 2, E / 2
+    det = A * (C * F - e * e) - b * (b * F - e * d) + d * (b * e - C * d)
+    disc = B * B - 4 * A * C
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cx, cy = _center(A, B, C, D, E)
+        f0 = F + (D * cx + E * cy) / 2
+    codes = np.where(disc > 0, HYPERBOLA, np.where(f0 * (A + C) < 0, ELLIPSE, DEGENERATE))
+    codes[(quad == 0) | (np.abs(disc) <= PARABOLA_TOL * quad)] = PARABOLA
+    codes[np.abs(det) <= DEGENERATE_TOL] = DEGENERATE
+    return codes
+
+
+def classify_stack(a) -> np.ndarray:
+    """:func:`visionfit.geometry.conic_algebra.classify` for unit-norm coefficient rows: the kind names."""
+    return KIND_NAMES[kind_codes(a)]
+
+
+def _center(A, B, C, D, E):
+    den = 4 * A * C - B * B
+    return (B * E - 2 * C * D) / den, (B * D - 2 * A * E) / den
+
+
+def _wrap(angle):
+    w = np.fmod(angle, math.pi)
+    w = np.where(w < 0, w + math.pi, w)
+    return np.where(w >= math.pi, 0.0, w)
+
+
+def central_geometry_stack(a, kinds):
+    """Centre, semi-axes and angle (the reference frame) of each central conic; NaN otherwise.
+
+    ``kinds`` are the rows' kind names (:func:`classify_stack`)."""
+    return _central_geometry(a, kinds == "ellipse", kinds == "hyperbola")
+
+
+def _central_geometry(a, ell, hyp):
+    central = ell | hyp
+    a = np.where(central[:, None], a, np.array([1.0, 0, 1, 0, 0, -1]))
+    A, B, C, D, E, F = a.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cx, cy = _center(A, B, C, D, E)
+        f0 = F + (D * cx + E * cy) / 2
+        alpha = 0.5 * np.arctan2(B, A - C)
+        r = np.hypot(A - C, B)
+        det2 = A * C - B * B / 4
+        plus = A + C >= 0
+        a1 = np.where(plus, (A + C + r) / 2, 0.0)
+        c1 = np.where(plus, np.where(a1 != 0, det2 / a1, 0.0), (A + C - r) / 2)
+        a1 = np.where(plus, a1, np.where(c1 != 0, det2 / c1, 0.0))
+        s1, s2 = -f0 / a1, -f0 / c1
+        e1, e2 = np.sqrt(np.where(ell, s1, 1.0)), np.sqrt(np.where(ell, s2, 1.0))
+        major_first = e1 >= e2
+        axes = np.empty((len(a), 2))
+        axes[:, 0], axes[:, 1] = np.maximum(e1, e2), np.minimum(e1, e2)
+        if hyp.any():
+            h_first = s1 > 0
+            major_first = np.where(ell, major_first, h_first)
+            axes[hyp, 0] = np.sqrt(np.abs(np.where(h_first, s1, s2)))[hyp]
+            axes[hyp, 1] = np.sqrt(np.abs(np.where(h_first, s2, s1)))[hyp]
+    center = np.empty((len(a), 2))
+    center[:, 0], center[:, 1] = cx, cy
+    angle = _wrap(np.where(major_first, alpha, alpha + math.pi / 2))
+    if not central.all():
+        nan = ~central
+        center[nan], axes[nan], angle[nan] = np.nan, np.nan, np.nan
+    return center, axes, angle
+
+
+def ellipse_geometry_stack(coeffs):
+    """(centre (K, 2), semi-axes (K, 2), angle (K,), is_ellipse (K,)) of coefficient rows of
+    any scale; NaN geometry where a row is not an ellipse or hyperbola."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        a = coeffs / np.linalg.norm(coeffs, axis=1)[:, None]
+        codes = kind_codes(a)
+        ell = codes == ELLIPSE
+        center, axes, angle = _central_geometry(a, ell, codes == HYPERBOLA)
+    return center, axes, angle, ell
