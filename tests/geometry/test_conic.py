@@ -94,3 +94,19 @@ def test_geometry_of_a_non_central_conic_is_an_error():
 def test_bad_coefficients(bad):
     with pytest.raises(vf.ConicError):
         vf.Conic(bad)
+
+
+@pytest.mark.parametrize("coeffs, options, says", [
+    ("abcdef", {}, "six real numbers"),
+    ([1, 0, 1, 0, 0, "x"], {}, "six real numbers"),
+    ([1, 0, 1, 0, 0, 1j], {}, "six real numbers"),
+    ([1, 0, 1, 0, 0, object()], {}, "six real numbers"),
+    ([1, 2], {}, "6 coefficients"),
+    ([1, 0, 1, 0, 0, -1], {"origin": (0,)}, "origin must be two numbers"),
+    ([1, 0, 1, 0, 0, -1], {"origin": "ab"}, "origin must be two numbers"),
+    ([1, 0, 1, 0, 0, -1], {"scale": "x"}, "scale must be a real number"),
+    ([1, 0, 1, 0, 0, -1], {"scale": None}, "scale must be a real number"),
+])
+def test_malformed_conic_arguments_are_conic_errors(coeffs, options, says):
+    with pytest.raises(vf.ConicError, match=says):
+        vf.Conic(coeffs, **options)

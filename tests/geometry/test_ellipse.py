@@ -132,3 +132,18 @@ def _same(e1, e2, tol=1e-12):
     same_angle = abs(math.remainder(e1.angle - e2.angle, math.pi)) <= tol * 10
     return (np.allclose(e1.center, e2.center, atol=tol * scale)
             and np.allclose(e1.semi_axes, e2.semi_axes, atol=tol * scale) and same_angle)
+
+
+@pytest.mark.parametrize("args, says", [
+    (((0,), (1, 1), 0), "centre must be two numbers"),
+    (("ab", (1, 1), 0), "centre must be two numbers"),
+    ((None, (1, 1), 0), "centre must be two numbers"),
+    (((0, 0), (1, 1, 1), 0), "semi-axes must be two numbers"),
+    (((0, 0), ([1], 1), 0), "semi-axes must be two real numbers"),
+    (((0, 0), (1, 1j), 0), "semi-axes must be two real numbers"),
+    (((0, 0), (2, 1), "x"), "angle must be a real number"),
+    (((0, 0), (2, 1), None), "angle must be a real number"),
+])
+def test_malformed_ellipse_arguments_are_conic_errors(args, says):
+    with pytest.raises(vf.ConicError, match=says):
+        vf.Ellipse(*args)

@@ -22,7 +22,12 @@ DEGENERATE_TOL = 1e-12
 
 
 def _as_coefficients(coeffs) -> np.ndarray:
-    arr = np.asarray(coeffs, dtype=float).reshape(-1)
+    if isinstance(coeffs, (str, bytes)) or np.iscomplexobj(coeffs):
+        raise ConicError(f"conic coefficients must be six real numbers, got {coeffs!r}")
+    try:
+        arr = np.asarray(coeffs, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ConicError(f"conic coefficients must be six real numbers, got {coeffs!r}") from None
     if arr.shape != (6,):
         raise ConicError(f"a conic has 6 coefficients (A, B, C, D, E, F), got {arr.size}")
     if not np.all(np.isfinite(arr)):

@@ -34,6 +34,32 @@ from .ellipse_distance import foot_points_local
 from .overlap import intersection_area
 
 
+def _real_number(value, what: str) -> float:
+    """``value`` as a float, or a ConicError naming ``what`` it should have been."""
+    if isinstance(value, (str, bytes)) or np.iscomplexobj(value):
+        raise ConicError(f"{what} must be a real number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ConicError(f"{what} must be a real number, got {value!r}") from None
+
+
+def _number_pair(values, what: str) -> tuple[float, float]:
+    """``values`` as two floats, or a ConicError naming ``what`` they should have been."""
+    if isinstance(values, (str, bytes)):
+        raise ConicError(f"{what} must be two numbers, got {values!r}")
+    try:
+        items = list(values)
+    except TypeError:
+        raise ConicError(f"{what} must be two numbers, got {values!r}") from None
+    if len(items) != 2:
+        raise ConicError(f"{what} must be two numbers, got {len(items)}: {values!r}")
+    try:
+        return _real_number(items[0], what), _real_number(items[1], what)
+    except ConicError:
+        raise ConicError(f"{what} must be two real numbers, got {values!r}") from None
+
+
 class Conic:
     """A conic section ``A x^2 + B xy + C y^2 + D x + E y + F = 0``.
 
@@ -62,8 +88,8 @@ class Conic:
     def __init__(self, coeffs, *, origin=(0.0, 0.0), scale: float = 1.0):
         self.coeffs = _as_coefficients(coeffs)
         self.coeffs.setflags(write=False)
-        self.origin = (float(origin[0]), float(origin[1]))
-        self.scale = float(scale)
+        self.origin = _number_pair(origin, "conic origin")
+        self.scale = _real_number(scale, "conic scale")
         if not (self.scale > 0 and math.isfinite(self.scale)):
             raise ConicError(f"conic scale must be positive and finite, got {scale}")
         self._reference = None
@@ -250,9 +276,9 @@ class Ellipse:
     angle: float
 
     def __post_init__(self):
-        cx, cy = (float(v) for v in self.center)
-        p, q = (float(v) for v in self.semi_axes)
-        angle = float(self.angle)
+        cx, cy = _number_pair(self.center, "ellipse centre")
+        p, q = _number_pair(self.semi_axes, "ellipse semi-axes")
+        angle = _real_number(self.angle, "ellipse angle")
         values = (cx, cy, p, q, angle)
         if not all(math.isfinite(v) for v in values):
             raise ConicError(f"ellipse parameters must be finite, got {values}")
