@@ -17,7 +17,9 @@ KINDS = ("ellipse", "hyperbola", "parabola", "degenerate")
 
 #: Relative tolerance under which the discriminant counts as zero (parabola).
 PARABOLA_TOL = 1e-10
-#: Relative tolerance under which det of the conic matrix counts as zero.
+#: Tolerance under which a conic counts as degenerate: for a central conic, its value at
+#: its centre relative to the size of its quadratic part at the centre's distance
+#: (:func:`central_value_ratio`); for a nearly parabolic one, det of the unit-norm matrix.
 DEGENERATE_TOL = 1e-12
 
 
@@ -72,17 +74,40 @@ def wrap_angle(angle: float) -> float:
 
 
 def classify(a) -> str:
-    """Kind of the conic with unit-norm coefficients ``a`` (see :attr:`Conic.kind`)."""
+    """Kind of the conic with unit-norm coefficients ``a`` (see :attr:`Conic.kind`).
+
+    A conic whose discriminant is not (relatively) zero is central: it is degenerate
+    (a line pair, a point) when its value at its centre is negligible against its
+    quadratic part over the centre's distance from the origin plus one unit
+    (:func:`central_value_ratio`), so the verdict depends on the conic's own shape,
+    size and position, not on how large its coefficients happen to be. A nearly
+    parabolic conic is degenerate (parallel or double lines) when the determinant of
+    its unit-norm matrix is below :data:`DEGENERATE_TOL`.
+    """
     A, B, C = a[:3]
     quad = A * A + B * B / 2 + C * C
-    if abs(np.linalg.det(conic_matrix(a))) <= DEGENERATE_TOL:
-        return "degenerate"
     disc = B * B - 4 * A * C
     if quad == 0 or abs(disc) <= PARABOLA_TOL * quad:
-        return "parabola"
+        return "degenerate" if abs(np.linalg.det(conic_matrix(a))) <= DEGENERATE_TOL else "parabola"
+    if central_value_ratio(a) <= DEGENERATE_TOL:
+        return "degenerate"
     if disc > 0:
         return "hyperbola"
     return "ellipse" if _central_constant(a) * (A + C) < 0 else "degenerate"
+
+
+def central_value_ratio(a) -> float:
+    """``|F'| / (sqrt(A^2 + B^2/2 + C^2) (1 + |c|^2))`` for a central conic: F' its value
+    at its centre c, so about (smaller semi-axis / (1 + distance of the centre))^2.
+
+    Zero for line pairs and points; not changed by scaling the coefficients, and a
+    pixel-sized ellipse hundreds of pixels from the origin scores far above any
+    rounding (an ellipse 252 x 87 px at (265, 452): 0.03).
+    """
+    A, B, C = a[:3]
+    cx, cy = _center(a)
+    quad = math.sqrt(A * A + B * B / 2 + C * C)
+    return abs(_central_constant(a)) / (quad * (1 + cx * cx + cy * cy))
 
 
 def _center(a) -> tuple[float, float]:

@@ -28,12 +28,14 @@ def kind_codes(a) -> np.ndarray:
     b, d, e = B / 2, D / 2, E / 2
     det = A * (C * F - e * e) - b * (b * F - e * d) + d * (b * e - C * d)
     disc = B * B - 4 * A * C
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         cx, cy = _center(A, B, C, D, E)
         f0 = F + (D * cx + E * cy) / 2
+        central_ratio = np.abs(f0) / (np.sqrt(quad) * (1 + cx * cx + cy * cy))
     codes = np.where(disc > 0, HYPERBOLA, np.where(f0 * (A + C) < 0, ELLIPSE, DEGENERATE))
-    codes[(quad == 0) | (np.abs(disc) <= PARABOLA_TOL * quad)] = PARABOLA
-    codes[np.abs(det) <= DEGENERATE_TOL] = DEGENERATE
+    codes[central_ratio <= DEGENERATE_TOL] = DEGENERATE
+    near_parabola = (quad == 0) | (np.abs(disc) <= PARABOLA_TOL * quad)
+    codes[near_parabola] = np.where(np.abs(det[near_parabola]) <= DEGENERATE_TOL, DEGENERATE, PARABOLA)
     return codes
 
 

@@ -189,9 +189,11 @@ class Conic:
 
         Decided in the reference frame (see the class docstring) on unit-norm
         coefficients: ``|B^2 - 4AC| <= PARABOLA_TOL (A^2 + B^2/2 + C^2)`` is a
-        parabola, ``|det M| <= DEGENERATE_TOL`` is degenerate (line pairs, single
-        points), and an ellipse equation with no real points (x^2 + y^2 + 1 = 0)
-        is degenerate too.
+        parabola (degenerate when ``|det M| <= DEGENERATE_TOL``: parallel or double
+        lines); a central conic whose value at its centre is negligible against
+        its size and position (line pairs, single points; see
+        :func:`~visionfit.geometry.conic_algebra.central_value_ratio`) is degenerate,
+        and so is an ellipse equation with no real points (x^2 + y^2 + 1 = 0).
         """
         if self._kind is None:
             self._kind = classify(self._reference_coefficients())
