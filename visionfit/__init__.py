@@ -10,29 +10,41 @@
 The package is built in rooms, each a sub-package that imports only the rooms
 below it (see the README's "Architecture"): ``geometry`` and ``io`` at the bottom,
 then ``fitting``, ``detection``, ``cross_check``, ``drawing``, and on top
-``experiments``, ``bench`` and ``cli``. This module only gathers the public API.
+``experiments``, ``bench`` and ``cli``. This module only gathers the public API,
+and lazily (PEP 562): ``import visionfit`` loads no room, and so neither numpy nor
+OpenCV, until a name is first used, which keeps the command line's start-up short
+and interruptible.
 """
 
+from __future__ import annotations
+
+import importlib
+
 from ._version import __version__ as __version__
-from .cross_check import CrossCheck, crosscheck, crosscheck_table
-from .detection import Detection, detect
-from .drawing import render
-from .errors import ConicError, DrawError, FitError, ImageError, ParameterError, PointFileError, VisionfitError
-from .fitting import (
-                     INVARIANT_METHODS,
-                     METHODS,
-                     PARAMETERS,
-                     RECOMMENDED_METHOD,
-                     STUDY_METHODS,
-                     FitResult,
-                     fit,
-                     fit_many,
-                     kcr_bound,
-)
-from .geometry import Conic, Ellipse, change_axes, ellipse_points, perturb, rotate, translate
-from .io import load_points, read_image, save_image, save_points
+
+#: Every public name and the module it comes from.
+_SOURCES = {
+    "CrossCheck": "cross_check", "crosscheck": "cross_check", "crosscheck_table": "cross_check",
+    "Detection": "detection", "detect": "detection",
+    "render": "drawing",
+    **dict.fromkeys(("ConicError", "DrawError", "FitError", "ImageError", "ParameterError", "PointFileError",
+                     "VisionfitError"), "errors"),
+    **dict.fromkeys(("INVARIANT_METHODS", "METHODS", "PARAMETERS", "RECOMMENDED_METHOD", "STUDY_METHODS",
+                     "FitResult", "fit", "fit_many", "kcr_bound"), "fitting"),
+    **dict.fromkeys(("Conic", "Ellipse", "change_axes", "ellipse_points", "perturb", "rotate", "translate"),
+                    "geometry"),
+    **dict.fromkeys(("load_points", "read_image", "save_image", "save_points"), "io"),
+}
+
+#: The sub-packages, importable as attributes too (``visionfit.cross_check.crosscheck_table``).
+_ROOMS = ("geometry", "io", "fitting", "detection", "cross_check", "drawing", "experiments", "bench", "cli")
 
 __all__ = [
+    "INVARIANT_METHODS",
+    "METHODS",
+    "PARAMETERS",
+    "RECOMMENDED_METHOD",
+    "STUDY_METHODS",
     "Conic",
     "ConicError",
     "CrossCheck",
@@ -42,13 +54,8 @@ __all__ = [
     "FitError",
     "FitResult",
     "ImageError",
-    "INVARIANT_METHODS",
-    "METHODS",
-    "PARAMETERS",
     "ParameterError",
     "PointFileError",
-    "RECOMMENDED_METHOD",
-    "STUDY_METHODS",
     "VisionfitError",
     "change_axes",
     "crosscheck",
@@ -67,3 +74,19 @@ __all__ = [
     "save_points",
     "translate",
 ]
+
+
+def __getattr__(name: str):
+    """Import the room that holds ``name`` on first use (PEP 562)."""
+    if name in _ROOMS:
+        return importlib.import_module(f".{name}", __name__)
+    room = _SOURCES.get(name)
+    if room is None:
+        raise AttributeError(f"module 'visionfit' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{room}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__) | set(_ROOMS))

@@ -15,10 +15,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import FitError
-from .fitting.registry import METHODS, as_points, check_fittable, fit
+from .fitting.registry import (
+    METHODS,
+    RECOMMENDED_METHOD,
+    as_points,
+    check_fittable,
+    fit,
+)
 from .geometry.conics import Ellipse
 
 PEERS = ("cv2.fitEllipse", "cv2.fitEllipseDirect", "cv2.fitEllipseAMS", "skimage.EllipseModel")
+
+#: Where the reference goes when the requested one gives no ellipse: the first of these
+#: with an ellipse (fitzgibbon always has one), else the first row with one.
+FALLBACK_REFERENCES = (RECOMMENDED_METHOD, "fitzgibbon", "cv2.fitEllipseDirect")
 
 #: Below this relative axis difference (a - b) / a the angle of an ellipse means little.
 NEAR_CIRCLE = 0.01
@@ -81,11 +91,19 @@ class CrossCheckRow:
 
 @dataclass
 class CrossCheck:
-    """All rows of a cross-check, the reference's name and the number of points."""
+    """All rows of a cross-check, the reference's name and the number of points.
+
+    ``reference`` is the row the differences are measured from. When the requested
+    reference gave no ellipse, another row was used: ``requested_reference`` is then
+    the one asked for and ``reference_note`` says why it was replaced (both are
+    empty otherwise).
+    """
 
     reference: str
     n_points: int
     rows: list[CrossCheckRow] = field(default_factory=list)
+    requested_reference: str = ""
+    reference_note: str = ""
 
     def row(self, name: str) -> CrossCheckRow:
         for r in self.rows:
@@ -94,7 +112,11 @@ class CrossCheck:
         raise KeyError(name)
 
     def to_dict(self) -> dict:
-        return {"reference": self.reference, "n_points": self.n_points, "rows": [r.to_dict() for r in self.rows]}
+        d = {"reference": self.reference, "n_points": self.n_points, "rows": [r.to_dict() for r in self.rows]}
+        if self.requested_reference:
+            d["requested_reference"] = self.requested_reference
+            d["reference_note"] = self.reference_note
+        return d
 
 
 def _is_near_circle(e: Ellipse) -> bool:
@@ -142,7 +164,10 @@ def crosscheck(points, reference: str = "geometric", methods=None) -> CrossCheck
     reference : str
         The row the others are compared with: a visionfit method or a peer name
         (``"cv2.fitEllipse"``, ``"cv2.fitEllipseDirect"``, ``"cv2.fitEllipseAMS"``,
-        ``"skimage.EllipseModel"``).
+        ``"skimage.EllipseModel"``). When it gives no ellipse (a hyperbola, or a
+        geometric fit with no finite best ellipse), the first of
+        :data:`FALLBACK_REFERENCES` that has one is used instead, and the
+        result's ``requested_reference`` and ``reference_note`` say so.
     methods : sequence of str, optional
         visionfit methods to include (default: all of :data:`visionfit.METHODS`).
         visionfit's algebraic fits run with ``normalize=True`` here, as an image
@@ -173,10 +198,26 @@ def crosscheck(points, reference: str = "geometric", methods=None) -> CrossCheck
     if reference not in names:
         raise FitError(f"unknown reference {reference!r}; choose one of {', '.join(names)}")
     rows = [_own_row(m, pts) for m in methods] + [_peer_row(p, pts) for p in PEERS]
-    ref = next(r for r in rows if r.name == reference).ellipse
+    check = CrossCheck(reference=reference, n_points=len(pts), rows=rows)
+    _choose_reference(check)
+    ref = check.row(check.reference).ellipse
     for r in rows:
         _compare(r, ref, pts)
-    return CrossCheck(reference=reference, n_points=len(pts), rows=rows)
+    return check
+
+
+def _choose_reference(check: CrossCheck) -> None:
+    """Replace a reference without an ellipse by the first fallback that has one, saying why."""
+    asked = check.row(check.reference)
+    if asked.ellipse is not None:
+        return
+    with_ellipse = [r.name for r in check.rows if r.ellipse is not None]
+    order = [n for n in FALLBACK_REFERENCES if n in with_ellipse] + with_ellipse
+    if not order:
+        return
+    why = asked.error or asked.note or f"it gave a {asked.kind}, not an ellipse"
+    check.requested_reference, check.reference = check.reference, order[0]
+    check.reference_note = f"{asked.name} gave no ellipse ({why}); compared with {order[0]} instead"
 
 
 def crosscheck_table(check: CrossCheck) -> str:
@@ -199,4 +240,5 @@ def crosscheck_table(check: CrossCheck) -> str:
             "dangle": truncate(r.angle_difference), "iou": truncate(r.iou), "rms": truncate(r.rms_distance),
             "note": r.error or r.note,
         })
-    return format_table(rows, columns)
+    table = format_table(rows, columns)
+    return f"{table}\nreference: {check.reference_note}" if check.reference_note else table

@@ -60,3 +60,23 @@ def test_bad_input():
         crosscheck([[0, 0], [1, 1]])
     with pytest.raises(vf.FitError, match="unknown reference"):
         crosscheck(vf.Ellipse((0, 0), (2, 1), 0).sample(10), reference="ransac")
+
+
+def test_a_reference_without_an_ellipse_falls_back_and_says_so():
+    from tests.conftest import sample_points
+
+    cc = crosscheck(sample_points("ptsesp1"))          # the default reference, geometric, is unbounded here
+    assert cc.requested_reference == "geometric" and cc.reference == "fitzgibbon"
+    assert "geometric gave no ellipse" in cc.reference_note and "unbounded" in cc.reference_note
+    # the difference columns are filled, measured from the fallback
+    assert cc.row("cv2.fitEllipseDirect").iou > 0.999 and cc.row("cv2.fitEllipse").center_distance > 0.1
+    assert "compared with fitzgibbon instead" in crosscheck_table(cc)
+    d = cc.to_dict()
+    assert d["reference"] == "fitzgibbon" and d["requested_reference"] == "geometric"
+    hyperbola = crosscheck(sample_points("ptsesp1"), reference="paton")
+    assert hyperbola.reference == "fitzgibbon" and "hyperbola" in hyperbola.reference_note
+
+
+def test_a_reference_with_an_ellipse_is_kept():
+    cc = crosscheck(vf.Ellipse((50, 40), (30, 12), 0.5).sample(40, 0, 3))
+    assert cc.reference == "geometric" and cc.requested_reference == "" and "requested_reference" not in cc.to_dict()

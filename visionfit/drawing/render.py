@@ -2,12 +2,17 @@
 
 Curves are drawn anti-aliased at sub-pixel precision (OpenCV polylines with 4
 fractional bits), in OpenCV's pixel convention: integer coordinates are pixel
-centres. Line width and font scale follow the image size.
+centres, each over a dark outline so that it stays visible on any background.
+Line width and font scale follow the image size. Labels are placed where they
+cover no curve, centre mark or other label (:mod:`.labels`); legends are drawn by
+:mod:`.legend`, inside the image or in a panel beside it.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
+import os
 
 import cv2
 import numpy as np
@@ -15,21 +20,29 @@ import numpy as np
 from ..errors import DrawError
 from ..geometry.conics import Ellipse
 from ..geometry.hyperbola import hyperbola_branches
-from ..io.images import to_rgb8
-from .palette import PALETTE
+from ..io.images import read_image, to_rgb8
+from .labels import (
+    FONT,
+    Occupancy,
+    ellipse_candidates,
+    fixed,
+    place_label,
+    point_candidates,
+    text_box,
+)
+from .legend import draw_legend
+from .palette import OUTLINE, PALETTE, parse_color
 
 _SHIFT = 4
-_FIX = 1 << _SHIFT
+#: Largest line thickness and font scale accepted.
+MAX_THICKNESS = 100
+MAX_FONT_SCALE = 20.0
 
 
 def style_for(shape) -> tuple[int, float]:
     """(line thickness, font scale) for an image of this shape."""
     size = min(shape[0], shape[1])
     return max(1, round(size / 400)), max(0.35, size / 900)
-
-
-def _fixed(points) -> np.ndarray:
-    return np.round(np.asarray(points, dtype=np.float64) * _FIX).astype(np.int32)
 
 
 def ellipse_polyline(ellipse: Ellipse, max_segment: float = 1.5) -> np.ndarray:
@@ -57,113 +70,147 @@ def conic_polylines(conic, shape, max_segment: float = 1.5) -> list[np.ndarray]:
     return lines
 
 
-def _draw_polyline(img, pts, color, thickness, closed):
-    cv2.polylines(img, [_fixed(pts)], closed, color, thickness, cv2.LINE_AA, _SHIFT)
+class Item:
+    """What one thing to draw reduces to: an ellipse or conic, a label, points, a legend name.
+
+    ``group`` is the legend entry (items of one group share a colour); ``color``
+    fixes the colour instead of taking the next of the palette.
+    """
+
+    def __init__(self, ellipse=None, conic=None, label="", points=None, group=None, color=None):
+        self.ellipse, self.conic, self.label, self.points = ellipse, conic, label, points
+        self.group, self.color = group, color
 
 
-def _draw_marks(img, ellipse: Ellipse, color, thickness, center, axes):
-    if axes:
-        for t in (0.0, math.pi / 2):
-            ends = ellipse.point_at(np.array([t, t + math.pi]))
-            cv2.line(img, tuple(_fixed(ends[0])), tuple(_fixed(ends[1])), color, max(1, thickness // 2),
-                     cv2.LINE_AA, _SHIFT)
-    if center:
-        r = 3 * thickness + 2
-        cx, cy = ellipse.center
-        for d in ((r, 0), (0, r)):
-            a = _fixed((cx - d[0], cy - d[1]))
-            b = _fixed((cx + d[0], cy + d[1]))
-            cv2.line(img, tuple(a), tuple(b), color, thickness, cv2.LINE_AA, _SHIFT)
+def _is_detection(t) -> bool:
+    return hasattr(t, "ellipse") and hasattr(t, "score") and not isinstance(t, type)
 
 
-def _put_label(img, text, anchor, color, scale, thickness, taken):
-    """Write a label near ``anchor``, moved down past labels already placed (``taken`` boxes)."""
-    (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, thickness)
-    x = int(np.clip(anchor[0], 2, max(2, img.shape[1] - w - 2)))
-    y = int(np.clip(anchor[1], h + 2, max(h + 2, img.shape[0] - base - 2)))
-    for _ in range(20):
-        box = (x, y - h - 2, x + w, y + base + 2)
-        if not any(box[0] < t[2] and t[0] < box[2] and box[1] < t[3] and t[1] < box[3] for t in taken):
-            break
-        y += h + base + 4
-    taken.append((x, y - h - 2, x + w, y + base + 2))
-    cv2.putText(img, text, (x, y), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), thickness + 2, cv2.LINE_AA)
-    cv2.putText(img, text, (x, y), cv2.FONT_HERSHEY_SIMPLEX, scale, color, thickness, cv2.LINE_AA)
-
-
-def _draw_legend(img, entries, scale, thickness):
-    pad = int(8 * scale) + 4
-    sizes = [cv2.getTextSize(name, cv2.FONT_HERSHEY_SIMPLEX, scale, thickness)[0] for name, _ in entries]
-    line_h = max(h for _, h in sizes) + pad
-    swatch = 3 * line_h // 2
-    width = swatch + max(w for w, _ in sizes) + 3 * pad
-    height = line_h * len(entries) + pad
-    x0, y0 = pad, pad
-    roi = img[y0:y0 + height, x0:x0 + width]
-    roi[:] = (0.35 * roi).astype(np.uint8)
-    for i, (name, color) in enumerate(entries):
-        y = y0 + pad + i * line_h + line_h // 2
-        cv2.line(img, (x0 + pad, y), (x0 + pad + swatch, y), color, max(2, thickness + 1), cv2.LINE_AA)
-        cv2.putText(img, name, (x0 + 2 * pad + swatch, y + line_h // 3), cv2.FONT_HERSHEY_SIMPLEX, scale,
-                    (255, 255, 255), thickness, cv2.LINE_AA)
-
-
-class _Item:
-    """What one thing to draw reduces to: an ellipse or conic, a label, points, a legend name."""
-
-    def __init__(self, ellipse=None, conic=None, label="", points=None, group=None):
-        self.ellipse, self.conic, self.label, self.points, self.group = ellipse, conic, label, points, group
-
-
-def _as_items(things) -> list[_Item]:
+def _as_items(things) -> list[Item]:
     from ..cross_check import CrossCheck
     from ..fitting.registry import FitResult
 
-    if isinstance(things, (Ellipse, FitResult, CrossCheck)) or hasattr(things, "score"):
+    if things is None:
+        raise DrawError("nothing to draw: got None; give ellipses, fit results, detections or a cross-check "
+                        "(an empty list draws nothing)")
+    if isinstance(things, (Ellipse, FitResult, CrossCheck)) or _is_detection(things):
         things = [things]
+    elif isinstance(things, (str, bytes, dict)) or not hasattr(things, "__iter__"):
+        raise DrawError(f"cannot draw a {type(things).__name__}: give ellipses, fit results, detections or a "
+                        "cross-check, or a list of them")
     items = []
     for i, t in enumerate(things):
         if isinstance(t, Ellipse):
-            items.append(_Item(ellipse=t, label=str(i)))
+            items.append(Item(ellipse=t, label=str(i)))
         elif isinstance(t, FitResult):
-            items.append(_Item(ellipse=t.ellipse, conic=t.conic, label=t.method, group=t.method))
+            items.append(Item(ellipse=t.ellipse, conic=t.conic, label=t.method, group=t.method))
         elif isinstance(t, CrossCheck):
-            items.extend(_Item(ellipse=r.ellipse, label=r.name, group=r.name) for r in t.rows if r.ellipse)
-        elif hasattr(t, "ellipse") and hasattr(t, "score"):
-            items.append(_Item(ellipse=t.ellipse, label=f"{i}: {t.score:.2f}", points=getattr(t, "points", None)))
+            items.extend(crosscheck_items(t))
+        elif _is_detection(t) and isinstance(t.ellipse, Ellipse):
+            items.append(Item(ellipse=t.ellipse, label=f"{i}: {float(t.score):.2f}", points=getattr(t, "points", None)))
         else:
-            raise DrawError(f"cannot draw a {type(t).__name__}: give ellipses, fit results, detections or a cross-check")
+            raise DrawError(f"cannot draw a {type(t).__name__} (item {i}): give ellipses, fit results, detections "
+                            "or a cross-check")
     return items
 
 
+def crosscheck_items(check, agree_iou: float = 0.99) -> list[Item]:
+    """The reference row, and every row whose ellipse differs from it (IoU below ``agree_iou``).
+
+    The rows that agree with the reference are not drawn over it (they would hide
+    each other); the reference's legend entry counts them.
+    """
+    ref = next((r for r in check.rows if r.name == check.reference), None)
+    agreeing = [r for r in check.rows if r is not ref and r.ellipse is not None and r.iou is not None
+                and r.iou >= agree_iou]
+    items = []
+    if ref is not None and ref.ellipse is not None:
+        name = f"{ref.name} (ref)" + (f" and {len(agreeing)} within IoU {agree_iou:g}" if agreeing else "")
+        items.append(Item(ellipse=ref.ellipse, label=ref.name, group=name))
+    for r in check.rows:
+        if r is not ref and r not in agreeing and r.ellipse is not None:
+            items.append(Item(ellipse=r.ellipse, label=r.name, group=r.name))
+    return items
+
+
+def as_drawable_image(image) -> np.ndarray:
+    """The image (a path, or an array of any numeric dtype) as an 8-bit RGB copy to draw on."""
+    if isinstance(image, (str, os.PathLike)):
+        image = read_image(image)
+    if image is None:
+        raise DrawError("no image: got None")
+    try:
+        arr = np.asarray(image)
+    except (TypeError, ValueError) as exc:
+        raise DrawError(f"the image is not an array of numbers ({exc})") from None
+    if arr.dtype != bool and not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
+        raise DrawError(f"cannot draw on an image of dtype {arr.dtype}: use bool, integer or float pixels")
+    return to_rgb8(arr)
+
+
+def _check_thickness(thickness):
+    if thickness is None:
+        return None
+    if isinstance(thickness, bool) or not isinstance(thickness, numbers.Integral) \
+            or not 1 <= thickness <= MAX_THICKNESS:
+        raise DrawError(f"thickness must be a whole number of pixels from 1 to {MAX_THICKNESS}, got {thickness!r}")
+    return int(thickness)
+
+
+def _check_font_scale(scale):
+    if scale is None:
+        return None
+    if isinstance(scale, bool) or not isinstance(scale, numbers.Real) or not 0 < scale <= MAX_FONT_SCALE:
+        raise DrawError(f"font_scale must be a number above 0 and at most {MAX_FONT_SCALE:g}, got {scale!r}")
+    return float(scale)
+
+
+def _check_legend(legend):
+    if legend not in (None, True, False, "outside"):
+        raise DrawError(f"legend must be True, False, None (automatic) or 'outside', got {legend!r}")
+    return legend
+
+
 def render(image, things, *, labels: bool = True, centers: bool = False, axes: bool = False,
-           points: bool = False, legend: bool | None = None, thickness: int | None = None,
+           points: bool = False, legend: bool | str | None = None, thickness: int | None = None,
            font_scale: float | None = None, color=None) -> np.ndarray:
     """Draw ellipses, fit results, detections or a cross-check on a copy of the image.
 
     Parameters
     ----------
-    image : ndarray
-        Gray (H, W), RGB (H, W, 3) or RGBA (H, W, 4), any numeric dtype (see :func:`to_rgb8`).
+    image : ndarray or path
+        Gray (H, W), RGB (H, W, 3) or RGBA (H, W, 4), any numeric dtype (see :func:`to_rgb8`),
+        or the path of an image file (read with :func:`visionfit.io.images.read_image`).
         Arrays are in RGB order, as everywhere in visionfit (scikit-image's order).
     things : Ellipse, FitResult, Detection, CrossCheck, or a sequence of them
         Detections are labelled "id: score"; fit results by their method; hyperbolas
-        are drawn as their two branches.
+        are drawn as their two branches. A cross-check draws its reference and the
+        rows that differ from it (the others would coincide with it).
     labels, centers, axes : bool
         Draw labels, a centre cross, the two axes.
     points : bool
         Overlay each detection's supporting edge points.
-    legend : bool, optional
-        A legend of colour to method; by default shown when several methods are drawn.
-    thickness, font_scale : optional
-        Override the size-dependent defaults of :func:`style_for`.
-    color : (R, G, B), optional
-        One colour for everything instead of the palette.
+    legend : bool, 'outside' or None
+        A legend of colour to method: True inside the image (in its emptiest corner),
+        ``"outside"`` in a panel to the right of the image (the result is wider), None
+        (default) inside when several methods are drawn.
+    thickness : int, optional
+        Line thickness in pixels, 1 to 100; default from the image size (:func:`style_for`).
+    font_scale : float, optional
+        OpenCV font scale, above 0 and at most 20; default from the image size.
+    color : name, '#rrggbb' or (R, G, B), optional
+        One colour for everything instead of the palette; the names are those of
+        :data:`visionfit.drawing.palette.COLOR_NAMES`.
 
     Returns
     -------
     ndarray
-        An 8-bit RGB image of the input's height and width.
+        An 8-bit RGB image of the input's height and width (wider with ``legend="outside"``).
+
+    Raises
+    ------
+    DrawError
+        For an image that cannot be drawn on, things that cannot be drawn, or a bad option.
 
     Examples
     --------
@@ -172,37 +219,113 @@ def render(image, things, *, labels: bool = True, centers: bool = False, axes: b
     >>> out.shape, out.dtype.name, int(out[60, 80].max()) > 0
     ((120, 160, 3), 'uint8', True)
     """
-    img = to_rgb8(image)
-    items = _as_items(things)
+    options = {"thickness": _check_thickness(thickness), "font_scale": _check_font_scale(font_scale),
+               "color": None if color is None else parse_color(color), "legend": _check_legend(legend)}
+    img = as_drawable_image(image)
+    return draw_items(img, _as_items(things), labels=labels, centers=centers, axes=axes, points=points, **options)
+
+
+def draw_items(img, items, *, labels=True, centers=False, axes=False, points=False, legend=None, thickness=None,
+               font_scale=None, color=None, notes=()) -> np.ndarray:
+    """Draw prepared :class:`Item` s on the RGB image ``img`` (changed in place and returned,
+    or a wider copy with ``legend="outside"``); ``notes`` are extra legend lines of text."""
     auto_t, auto_s = style_for(img.shape)
-    thickness = thickness or auto_t
-    scale = font_scale or auto_s
+    thickness, scale = thickness or auto_t, font_scale or auto_s
+    colors = _colors(items, color)
     groups = list(dict.fromkeys(it.group for it in items if it.group is not None))
-    colors, taken = {}, []
-    for i, it in enumerate(items):
-        key = it.group if it.group is not None else i
-        colors.setdefault(key, color or PALETTE[len(colors) % len(PALETTE)])
-        c = colors[key]
+    show_legend = legend if legend is not None else len(groups) > 1
+    if show_legend and not groups and not notes:
+        raise DrawError("legend requested, but nothing drawn has a legend entry (fit results or a cross-check)")
+    occupied = Occupancy(img.shape)
+    anchors = [_draw_curves(img, it, colors[id(it)], thickness, occupied) for it in items]
+    for it in items:
         if points and it.points is not None and len(it.points):
-            _draw_points(img, it.points, c)
-        if it.ellipse is not None:
-            _draw_polyline(img, ellipse_polyline(it.ellipse), c, thickness, True)
-            _draw_marks(img, it.ellipse, c, thickness, centers, axes)
-            anchor = it.ellipse.point_at(np.array([-math.pi / 2]))[0] if it.ellipse else None
-        else:
-            lines = conic_polylines(it.conic, img.shape) if it.conic is not None else []
-            for pl in lines:
-                _draw_polyline(img, pl, c, thickness, False)
-            anchor = lines[0][len(lines[0]) // 2] if lines else None
-        if labels and it.label and anchor is not None and not (legend or (legend is None and len(groups) > 1)):
-            _put_label(img, it.label, (anchor[0] + 4, anchor[1] - 4), c, scale, max(1, thickness // 2), taken)
-    if legend or (legend is None and len(groups) > 1):
-        _draw_legend(img, [(g, colors[g]) for g in groups], scale, max(1, thickness // 2))
+            _draw_points(img, it.points, colors[id(it)])
+        if it.ellipse is not None and (centers or axes):
+            _draw_marks(img, it.ellipse, colors[id(it)], thickness, centers, axes, occupied)
+    if labels and not show_legend:
+        text_t = max(1, thickness // 2)
+        for it, anchor in zip(items, anchors):
+            if it.label and anchor is not None:
+                _put_label(img, it.label, anchor, colors[id(it)], scale, text_t, occupied, 2 + thickness)
+    if show_legend:
+        entries = [(g, next(colors[id(it)] for it in items if it.group == g)) for g in groups]
+        img = draw_legend(img, entries + [(n, None) for n in notes], scale, max(1, thickness // 2),
+                          outside=show_legend == "outside", occupied=occupied)
     return img
 
 
+def _colors(items, color) -> dict:
+    """The colour of each item, by ``id``: fixed, shared by its group, or the next of the palette."""
+    by_key, out = {}, {}
+    for i, it in enumerate(items):
+        key = it.group if it.group is not None else ("item", i)
+        if key not in by_key:
+            by_key[key] = it.color or color or PALETTE[len(by_key) % len(PALETTE)]
+        out[id(it)] = it.color or by_key[key]
+    return out
+
+
+def _draw_polyline(img, pts, color, thickness, closed):
+    pts = [fixed(pts)]
+    cv2.polylines(img, pts, closed, OUTLINE, thickness + 2, cv2.LINE_AA, _SHIFT)
+    cv2.polylines(img, pts, closed, color, thickness, cv2.LINE_AA, _SHIFT)
+
+
+def _draw_curves(img, item, color, thickness, occupied):
+    """Draw the item's curve; return where its label goes (candidate positions) or None."""
+    gap = thickness + 3
+    if item.ellipse is not None:
+        line = ellipse_polyline(item.ellipse)
+        _draw_polyline(img, line, color, thickness, True)
+        occupied.add_polyline(line, True, thickness + 2)
+        return ellipse_candidates(item.ellipse, gap)
+    lines = conic_polylines(item.conic, img.shape) if item.conic is not None else []
+    for pl in lines:
+        _draw_polyline(img, pl, color, thickness, False)
+        occupied.add_polyline(pl, False, thickness + 2)
+    inside = [pl[(pl[:, 0] >= 0) & (pl[:, 0] < img.shape[1]) & (pl[:, 1] >= 0) & (pl[:, 1] < img.shape[0])]
+              for pl in lines]
+    inside = [pl for pl in inside if len(pl)]
+    return point_candidates(inside[0][len(inside[0]) // 2], gap) if inside else None
+
+
+def _mark_radius(ellipse: Ellipse, thickness: int) -> float:
+    """Half the length of a centre cross: small enough to leave a small ellipse visible."""
+    return max(1.5, min(3 * thickness + 2, 0.4 * ellipse.b))
+
+
+def _draw_marks(img, ellipse: Ellipse, color, thickness, center, axes, occupied):
+    if axes:
+        for t in (0.0, math.pi / 2):
+            ends = ellipse.point_at(np.array([t, t + math.pi]))
+            _draw_segment(img, ends[0], ends[1], color, max(1, thickness // 2))
+    if center:
+        r = _mark_radius(ellipse, thickness)
+        width = max(1, min(thickness, int(r // 2)))
+        cx, cy = ellipse.center
+        for dx, dy in ((r, 0), (0, r)):
+            a, b = (cx - dx, cy - dy), (cx + dx, cy + dy)
+            _draw_segment(img, a, b, color, width)
+            occupied.add_segment(a, b, width + 2)
+
+
+def _draw_segment(img, a, b, color, width):
+    a, b = tuple(fixed(a)), tuple(fixed(b))
+    cv2.line(img, a, b, OUTLINE, width + 2, cv2.LINE_AA, _SHIFT)
+    cv2.line(img, a, b, color, width, cv2.LINE_AA, _SHIFT)
+
+
+def _put_label(img, text, candidates, color, scale, thickness, occupied, gap):
+    x, y, box = place_label(occupied, text_box(text, scale, thickness), candidates)
+    occupied.add_box(box)
+    cv2.putText(img, text, (x, y), FONT, scale, OUTLINE, thickness + 2, cv2.LINE_AA)
+    cv2.putText(img, text, (x, y), FONT, scale, color, thickness, cv2.LINE_AA)
+
+
 def _draw_points(img, pts, color):
-    p = np.round(np.asarray(pts, dtype=float)).astype(int)
+    p = np.asarray(pts, dtype=float).reshape(-1, 2)
+    p = np.round(p[np.isfinite(p).all(axis=1)]).astype(np.int64)
     ok = (p[:, 0] >= 0) & (p[:, 0] < img.shape[1]) & (p[:, 1] >= 0) & (p[:, 1] < img.shape[0])
     p = p[ok]
     img[p[:, 1], p[:, 0]] = (255 - np.asarray(color)) // 2 + 64
