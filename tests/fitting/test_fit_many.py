@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+import visionfit as vf
 from visionfit import Ellipse, FitError, FitResult, fit, fit_many
 
 CLOSED_FORM = ["paton", "rosin", "gander", "bookstein", "fitzgibbon", "taubin", "hyper"]
@@ -210,3 +211,17 @@ def test_a_new_closed_form_method_without_a_stacked_solver_is_fitted_set_by_set(
         expected = fit(sets[k], "fitzgibbon")
         assert results[k].method == "direct_copy"
         np.testing.assert_allclose(results[k].ellipse.semi_axes, expected.ellipse.semi_axes, rtol=1e-12)
+
+
+@pytest.mark.parametrize("method", vf.METHODS)
+@pytest.mark.parametrize("scale", [1e301, 1e-301])
+def test_a_set_that_cannot_be_fitted_gets_its_own_error(method, scale):
+    good = vf.Ellipse((3, 2), (5, 2), 0.4).sample(20)
+    results = vf.fit_many([good * scale, good, good + 1.0], method)
+    assert results[0].status == "error" and results[0].kind == "none" and results[0].message
+    alone = [vf.fit(good, method), vf.fit(good + 1.0, method)]
+    for r, single in zip(results[1:], alone):
+        assert r.kind == single.kind == "ellipse"
+        assert np.allclose(r.ellipse.semi_axes, single.ellipse.semi_axes, rtol=1e-8)
+    with pytest.raises(vf.FitError, match="point set 0"):
+        vf.fit_many([good * scale, good], method, errors="raise")

@@ -162,15 +162,21 @@ def is_complex(points) -> bool:
 
 
 def as_points(points) -> np.ndarray:
-    """Validate a point set and return it as a float (N, 2) array."""
+    """Validate a point set and return it as a float (N, 2) array.
+
+    An (N, 1, 2) array, the shape of an OpenCV contour from ``cv2.findContours``,
+    is taken as its N points.
+    """
     if is_complex(points):
         raise FitError("points must be real numbers, got complex values")
     try:
         arr = np.asarray(points, dtype=float)
     except (TypeError, ValueError) as exc:
         raise FitError(f"points must be numbers in an (N, 2) array: {exc}") from None
+    if arr.ndim == 3 and arr.shape[1:] == (1, 2):     # an OpenCV contour (cv2.findContours)
+        arr = arr.reshape(-1, 2)
     if arr.ndim != 2 or arr.shape[1] != 2:
-        raise FitError(f"points must have shape (N, 2), got {arr.shape}")
+        raise FitError(f"points must have shape (N, 2) (or (N, 1, 2), an OpenCV contour), got {arr.shape}")
     if arr.shape[0] == 0:
         raise FitError("no points given")
     if not np.all(np.isfinite(arr)):

@@ -134,7 +134,11 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
         return [_fit_one(i, points, method, normalize, errors, {}) for i, points in enumerate(sets)]
     results: list = [None] * len(sets)
     for members, Q, mask, n in _stacks(*_gather(sets)):
-        _fit_stack(method, normalize, residuals, Q, mask, n, members, results)
+        try:
+            _fit_stack(method, normalize, residuals, Q, mask, n, members, results)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError, OverflowError):
+            for i in members:          # left to the single fit, which says what went wrong
+                results[i] = None
     for i, r in enumerate(results):
         if r is None:
             results[i] = _fit_one(i, sets[i], method, normalize, errors, {})
@@ -180,6 +184,7 @@ def _gather(sets):
     """(flat, offsets, sizes, fast): the points of every set that is a numeric (N >= 5, 2)
     array, in one float (P, 2) array, where each set starts in it and its size; ``fast``
     lists those sets. The others are left to the single fit."""
+    sets = [_as_contour_points(s) for s in sets]
     flat = _concatenated(sets)
     if flat is not None:
         sizes = np.fromiter(map(len, sets), np.intp, len(sets))
@@ -193,6 +198,13 @@ def _gather(sets):
     offsets = np.zeros(len(sets), np.intp)
     offsets[fast] = segment_starts(sizes[fast])
     return flat, offsets, sizes, np.array(fast, np.intp)
+
+
+def _as_contour_points(points):
+    """An OpenCV contour, shape (N, 1, 2), as its (N, 2) points; anything else unchanged."""
+    if isinstance(points, np.ndarray) and points.ndim == 3 and points.shape[1:] == (1, 2):
+        return points.reshape(-1, 2)
+    return points
 
 
 def _concatenated(sets):
@@ -271,7 +283,13 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results) -> None
             offset = np.hypot(centroid[:, 0], centroid[:, 1])
             bad |= (radius < MIN_RAW_RADIUS) | (offset > MAX_RAW_OFFSET_RATIO * radius)
         Rp, ok = scatter_factor(scatter, radius)
-        ok &= ~bad
+        live = np.nonzero(ok & ~bad)[0]         # the others never reach the stacked solvers
+        if not len(live):
+            return
+        if len(live) < K:
+            Q, mask, n, index = Q[live], mask[live], n[live], index[live]
+            centroid, radius, Rp = centroid[live], radius[live], Rp[live]
+        ok = np.ones(len(live), bool)
         L = raw_monomial_map(centroid, radius) if frame == "raw" else None
         if method in STATISTICAL_FITTERS:
             coeffs = np.full((len(n), 6), np.nan)
