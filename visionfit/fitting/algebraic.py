@@ -113,6 +113,41 @@ def fit_fitzgibbon(points: np.ndarray) -> np.ndarray:
     return np.concatenate([u, T @ u])
 
 
+#: Singular values of the reduced factor below this fraction of the largest: the points lie
+#: on those conics to rounding.
+EXACT_TOL = 1e-9
+
+#: 4AC - B^2 of a unit (A, B, C) within this of zero is on the parabola boundary.
+BOUNDARY_TOL = 1e-8
+
+
+def _constraint_matrix() -> np.ndarray:
+    """K with ``u^T K u = 4AC - B^2`` for u = (A, B, C)."""
+    return np.array([[0.0, 0.0, 2.0], [0.0, -1.0, 0.0], [2.0, 0.0, 0.0]])
+
+
+def no_ellipse_through(points: np.ndarray) -> bool:
+    """Whether the (normalised) points lie, to rounding, only on conics none of which is
+    clearly an ellipse, with the best of them on the parabola boundary: a line pair
+    that contains four collinear points, two parallel lines, a parabola.
+
+    Fitzgibbon's eigenvector is then decided by rounding (an ellipse in one frame, a
+    degenerate conic or no solution in another); points exactly on a hyperbola or on
+    two crossing lines in general position (one such conic, clearly not an ellipse)
+    still give its well-determined ellipse.
+    """
+    R, _ = _reduced_quadratic_system(points)
+    _, sv, vt = np.linalg.svd(R)               # R has fewer than 3 rows for five points
+    sv = np.concatenate([sv, np.zeros(3 - len(sv))])
+    null = vt[sv <= EXACT_TOL * sv[0]]
+    if not len(null):
+        return False
+    best = float(np.linalg.eigvalsh(null @ _constraint_matrix() @ null.T)[-1])
+    if best > BOUNDARY_TOL:
+        return False                         # the points lie on an ellipse
+    return len(null) > 1 or best >= -BOUNDARY_TOL
+
+
 ALGEBRAIC_FITTERS = {
     "paton": fit_paton,
     "rosin": fit_rosin,

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import ConicError, FitError
 from ..geometry.conics import Conic, Ellipse
-from .algebraic import ALGEBRAIC_FITTERS, design_matrix
+from .algebraic import ALGEBRAIC_FITTERS, design_matrix, no_ellipse_through
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
 from .sampson import fit_sampson_ellipse
@@ -220,13 +220,29 @@ def _offset_guard(method: str, centroid, radius) -> None:
 
 def _algebraic_fit(pts, method, normalize, centroid, radius) -> Conic:
     fitter = CLOSED_FORM_FITTERS[method]
-    if normalize or method in STATISTICAL_FITTERS:
-        q = (pts - centroid) / radius
+    normalised = normalize or method in STATISTICAL_FITTERS
+    if not normalised:
+        _offset_guard(method, centroid, radius)
+    q = (pts - centroid) / radius
+    if method == "fitzgibbon" and no_ellipse_through(q):     # decided in one frame for both
+        raise FitError(_NO_ELLIPSE)
+    if normalised:
         conic = Conic.from_reference(fitter(q), centroid, radius)
     else:
-        _offset_guard(method, centroid, radius)
         conic = Conic(fitter(pts), origin=centroid, scale=radius)
+    if method == "fitzgibbon" and conic.kind != "ellipse":
+        raise FitError(f"fitzgibbon: the best conic with 4AC - B^2 = 1 is {_a(conic.kind)}, "
+                       "not an ellipse (the points lie close to a degenerate conic)")
     return conic
+
+
+_NO_ELLIPSE = ("fitzgibbon: the points lie on a line pair or two parallel lines (such as four "
+               "collinear points and one more) or on a parabola, and no ellipse is closest to them")
+
+
+def _a(kind: str) -> str:
+    """The kind with its article: "an ellipse", "a degenerate conic"."""
+    return {"ellipse": "an ellipse", "degenerate": "a degenerate conic"}.get(kind, f"a {kind}")
 
 
 def _rms_algebraic(pts, conic) -> float:
@@ -264,18 +280,29 @@ def _start_ellipse(method, pts, centroid, radius, init, normalize) -> tuple[Elli
     if isinstance(init, Ellipse):
         return init, "given"
     if init is None:
-        for name in ("hyper", "fitzgibbon"):
-            start = _algebraic_fit(pts, name, True, centroid, radius)
-            if start.kind == "ellipse":
-                return start.to_ellipse(), name
+        hyper = _algebraic_fit(pts, "hyper", True, centroid, radius)
+        if hyper.kind == "ellipse":
+            return hyper.to_ellipse(), "hyper"
+        return _fitzgibbon_start(method, pts, True, centroid, radius, f"hyper gives {_a(hyper.kind)}"), "fitzgibbon"
     if init not in CLOSED_FORM_FITTERS:
         raise FitError(f"{method}: init must be an Ellipse or one of {sorted(CLOSED_FORM_FITTERS)}, "
                        f"got {init!r}")
+    if init == "fitzgibbon":
+        return _fitzgibbon_start(method, pts, normalize, centroid, radius), init
     start = _algebraic_fit(pts, init, normalize, centroid, radius)
     if start.kind != "ellipse":
-        raise FitError(f"{method}: the initial {init} fit is a {start.kind}, not an ellipse; "
-                       "start from fitzgibbon, which always gives one")
+        raise FitError(f"{method}: the initial {init} fit is {_a(start.kind)}, not an ellipse; "
+                       "start from fitzgibbon, which gives an ellipse whenever the points allow one")
     return start.to_ellipse(), init
+
+
+def _fitzgibbon_start(method, pts, normalize, centroid, radius, before="") -> Ellipse:
+    """Fitzgibbon's ellipse as a start, or a FitError that says why there is none."""
+    try:
+        return _algebraic_fit(pts, "fitzgibbon", normalize, centroid, radius).to_ellipse()
+    except FitError as exc:
+        also = f"{before}, and " if before else ""
+        raise FitError(f"{method}: no starting ellipse: {also}{exc}") from None
 
 
 def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="lm", **options):

@@ -307,6 +307,9 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results) -> None
             ref = coeffs
             caller = to_caller_frame(ref, centroid, radius)
         ok &= np.all(np.isfinite(caller), axis=1) & np.all(np.isfinite(ref), axis=1)
+        if method == "fitzgibbon":          # its non-ellipses get the single fit's FitError
+            with np.errstate(all="ignore"):
+                ok &= classify_stack(ref / np.linalg.norm(ref, axis=1, keepdims=True)) == "ellipse"
         sel = np.nonzero(ok)[0]
         if not len(sel):
             return
