@@ -20,9 +20,14 @@ growing along a short arc) the penalty grows and pulls the estimate back.
 The result is biased (towards the better-determined ellipses) and may have an
 RMS error below the KCR bound, which holds for unbiased estimators only.
 
-Solved by Gauss-Newton on the data term with the exact gradient of both
-terms (the penalty's by central differences), from the ML solution, with a
-backtracking line search; every evaluation is O(N).
+Solved by a Newton-type iteration with the exact gradient of both terms (the
+penalty's by central differences): the data term's curvature is Gauss-Newton's
+``2 G^T G``, the penalty's is learnt from its gradients along the steps
+(symmetric rank-one updates; without it the iteration converges only
+linearly, 50 to 130 steps on the study's samples, against 9 to 34 with it),
+from the ML solution, with a backtracking line search; every evaluation is
+O(N). A start that fits the points to rounding is returned as it is: with no
+noise the penalty has no weight.
 """
 
 from __future__ import annotations
@@ -79,6 +84,44 @@ def _penalty_gradient(q, p, t):
     return grad
 
 
+#: A start whose sum of squared distances is below this per point (in units of the RMS
+#: radius squared) fits to rounding: there is no noise level to weigh the penalty by.
+_EXACT_RSS = 1e-24
+
+
+def _objective(terms, s2) -> float:
+    """The penalised cost; +inf where the information is singular (a circle's angle)."""
+    if s2 == 0:
+        return terms[0]
+    return terms[0] - s2 * terms[1] if np.isfinite(terms[1]) else np.inf
+
+
+def _newton_step(G, curvature, grad) -> np.ndarray:
+    """The step minimising the quadratic model ``2 G^T G + curvature`` of the penalised cost;
+    Gauss-Newton's (the data term's curvature alone) where that model is not convex,
+    and a least-squares step where G is singular."""
+    H = 2 * G.T @ G
+    for model in (H + curvature, H):
+        try:
+            np.linalg.cholesky(model)
+        except np.linalg.LinAlgError:
+            continue
+        step = -np.linalg.solve(model, grad)
+        if np.all(np.isfinite(step)):
+            return step
+    return -np.linalg.lstsq(H, grad, rcond=None)[0]
+
+
+def _secant_update(curvature, step, change) -> np.ndarray:
+    """Symmetric rank-one update of the penalty's Hessian from its gradient ``change``
+    over ``step`` (skipped when the update is ill-defined)."""
+    r = change - curvature @ step
+    den = float(r @ step)
+    if abs(den) <= 1e-8 * np.linalg.norm(r) * np.linalg.norm(step):
+        return curvature
+    return curvature + np.outer(r, r) / den
+
+
 def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | None = None,
                          xtol: float = 1e-7, max_iter: int = 50) -> GeometricSolution:
     """Jeffreys-penalised orthogonal-distance fit from a starting ellipse (the ML fit).
@@ -90,7 +133,9 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
     sigma : noise level; default: estimated from the residuals of the start.
     xtol : stop when the step is below this, relative to the parameters
         (lengths in units of the data's RMS radius).
-    max_iter : most Gauss-Newton steps.
+    max_iter : most steps (default 50; each costs about a dozen O(N) evaluations).
+        The study's samples converge in 9 to 34; status "max_iterations" when
+        the budget runs out first.
 
     Returns
     -------
@@ -106,9 +151,13 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
                            (semi_axes[0] / scale, semi_axes[1] / scale), angle))
     current = _terms(q, p)
     s2 = (current[0] / max(len(q) - 5, 1)) if sigma is None else (sigma / scale) ** 2
-    objective = current[0] - s2 * current[1]
     status, message = "max_iterations", f"stopped after {max_iter} iterations without converging"
     iterations = 0
+    if current[0] <= _EXACT_RSS * len(q) and sigma is None:
+        max_iter, status, message = 0, "converged", "the start fits the points to rounding (no noise to penalise)"
+    objective = _objective(current, s2)
+    curvature = np.zeros((5, 5))       # the penalty's part of the Hessian, learnt from its gradients
+    previous = None
     while iterations < max_iter:
         iterations += 1
         _, _, G, d, _, t = current
@@ -116,21 +165,23 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
         if pen is None:
             status, message = "stalled", "the penalty's gradient left the ellipses"
             break
-        R = tall_qr_r(G)
+        if previous is not None:
+            curvature = _secant_update(curvature, previous[0], -s2 * (pen - previous[1]))
         grad = 2 * G.T @ d - s2 * pen
-        step = -np.linalg.solve(R, np.linalg.solve(R.T, grad)) / 2
+        step = _newton_step(G, curvature, grad)
         accepted = False
         for _ in range(30):
             trial = _terms(q, p + step, t)
-            if trial is not None and trial[0] - s2 * trial[1] <= objective:
+            if trial is not None and _objective(trial, s2) <= objective:
                 accepted = True
                 break
             step /= 2
         if not accepted:
             status, message = "stalled", "no step lowers the penalised cost"
             break
+        previous = (step, pen)
         p = _canonical(trial[4])
-        current, objective = trial, trial[0] - s2 * trial[1]
+        current, objective = trial, _objective(trial, s2)
         if np.all(np.abs(step) <= xtol * (1 + np.abs(p))):
             status, message = "converged", f"step below xtol={xtol:g}"
             break

@@ -399,8 +399,10 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         "gn"), ``xtol``, ``ftol``, ``max_iter``, ``max_axis_ratio``. For
         ``"sampson"``: the same but ``solver``; ``init`` defaults to hyper,
         falling back to fitzgibbon. For ``"jeffreys"``: ``init``
-        (for its sampson start), ``xtol``, ``max_iter``, ``sigma`` (noise level;
-        default estimated from the start's residuals).
+        (for its sampson start), ``xtol`` (default 1e-7), ``max_iter`` (most
+        steps of the penalised iteration, default 50: the study's samples
+        converge in 9 to 34), ``sigma`` (noise level; default estimated from the
+        start's residuals).
 
     Returns
     -------
