@@ -1,0 +1,157 @@
+// The image panel: open an image, detect its ellipses, inspect one, export the results.
+
+import * as api from "./api.js";
+import { num } from "./fits.js";
+import { svgElement } from "./plot.js";
+
+const $ = (id) => document.getElementById(id);
+const PALETTE = ["#ffc800", "#0078ff", "#3cdc3c", "#e63ce6", "#ff2828", "#00ffff", "#ff8c00", "#ff69b4"];
+
+function parameters() {
+  const value = (id) => (Number.isNaN($(id).valueAsNumber) ? null : $(id).valueAsNumber);
+  return { min_score: value("det-min-score"), sigma: value("det-sigma"), min_axis: value("det-min-axis"),
+    fitter: $("det-fitter").value || null };
+}
+
+function colorOf(index) {
+  return $("det-palette").checked ? PALETTE[index % PALETTE.length] : $("det-color").value;
+}
+
+function infoTable(rows) {
+  const table = document.createElement("table");
+  table.className = "data-table";
+  for (const [name, value] of rows) {
+    const tr = table.insertRow();
+    tr.insertCell().textContent = name;
+    tr.insertCell().textContent = value;
+  }
+  return table;
+}
+
+function crosscheckTable(check) {
+  const table = document.createElement("table");
+  table.className = "data-table crosscheck";
+  const head = table.createTHead().insertRow();
+  for (const title of ["name", "kind", "centre", "semi-axes", "IoU", "RMS", "note"]) {
+    const th = document.createElement("th");
+    th.textContent = title;
+    head.appendChild(th);
+  }
+  const body = table.createTBody();
+  for (const row of check.rows) {
+    const tr = body.insertRow();
+    const e = row.ellipse;
+    for (const text of [row.name, row.kind, e ? `(${num(e.center[0])}, ${num(e.center[1])})` : "—",
+      e ? `(${num(e.semi_axes[0])}, ${num(e.semi_axes[1])})` : "—", num(row.iou), num(row.rms_distance),
+      row.error || row.note || ""]) tr.insertCell().textContent = text;
+  }
+  return table;
+}
+
+export function setupImages(session, setStatus, attempt) {
+  const view = $("image-view");
+  const state = { image: null, result: null, selected: -1 };
+  const fitter = $("det-fitter");
+  for (const name of ["", "auto", ...session.methods]) {
+    const option = document.createElement("option");
+    option.value = name;
+    option.textContent = name || `default (${session.detect_defaults.fitter})`;
+    fitter.appendChild(option);
+  }
+  $("det-min-score").placeholder = String(session.detect_defaults.min_score);
+  $("det-sigma").placeholder = String(session.detect_defaults.sigma);
+  $("det-min-axis").placeholder = String(session.detect_defaults.min_axis);
+
+  function show(info) {
+    state.image = info;
+    state.result = null;
+    state.selected = -1;
+    view.replaceChildren();
+    view.setAttribute("viewBox", `-0.5 -0.5 ${info.width} ${info.height}`);
+    svgElement("image", { href: api.withToken(`/api/images/${info.id}/preview.png`), x: -0.5, y: -0.5,
+      width: info.width, height: info.height, preserveAspectRatio: "none" }, view);
+    svgElement("g", { id: "detections" }, view);
+    svgElement("g", { id: "support" }, view);
+    $("detection-info").replaceChildren();
+    const scaled = info.preview_width < info.width ? ` (shown scaled to ${info.preview_width}x${info.preview_height})` : "";
+    $("image-summary").textContent = `${info.name}: ${info.width}x${info.height} pixels${scaled}`;
+    setStatus(`opened ${info.name}; press Detect`);
+  }
+
+  function requireImage() {
+    if (!state.image) throw new api.ApiError("open an image first");
+    return state.image;
+  }
+
+  function draw() {
+    const group = view.querySelector("#detections");
+    group.replaceChildren();
+    const bySize = state.result.detections.map((d, i) => [d.semi_axes[0] * d.semi_axes[1], i]).sort((p, q) => q[0] - p[0]);
+    for (const [, i] of bySize) { // the smallest on top, so that a click inside it finds it
+      const d = state.result.detections[i];
+      const [cx, cy] = d.center, [a, b] = d.semi_axes;
+      const node = svgElement("ellipse", { class: `detection${i === state.selected ? " selected" : ""}`, cx, cy,
+        rx: a, ry: b, transform: `rotate(${(d.angle * 180) / Math.PI} ${cx} ${cy})`, stroke: colorOf(i),
+        "data-index": i }, group);
+      node.addEventListener("click", () => attempt(() => select(i)));
+    }
+  }
+
+  async function detect() {
+    const image = requireImage();
+    setStatus(`detecting ellipses in ${image.name}…`);
+    state.result = await api.post(`/api/images/${image.id}/detect`, parameters());
+    state.selected = -1;
+    draw();
+    view.querySelector("#support").replaceChildren();
+    $("detection-info").replaceChildren();
+    setStatus(`${image.name}: ${state.result.detections.length} ellipse(s) found; click one for its numbers`);
+  }
+
+  async function select(index) {
+    const image = requireImage();
+    const d = state.result.detections[index];
+    state.selected = index;
+    draw();
+    const support = view.querySelector("#support");
+    support.replaceChildren();
+    const r = Math.max(image.width, image.height) / 600;
+    for (const [x, y] of d.points || []) svgElement("circle", { class: "support", cx: x, cy: y, r }, support);
+    const info = $("detection-info");
+    const std = d.std_errors ? Object.entries(d.std_errors).map(([k, v]) => `${k} ±${num(v, 3)}`).join(", ") : "—";
+    info.replaceChildren(infoTable([["detection", String(d.id)], ["centre", `(${num(d.center[0])}, ${num(d.center[1])})`],
+      ["semi-axes", `(${num(d.semi_axes[0])}, ${num(d.semi_axes[1])})`], ["angle", num(d.angle)],
+      ["eccentricity", num(d.eccentricity)], ["score", num(d.score)], ["coverage", num(d.coverage)],
+      ["polarity", String(d.polarity)], ["method", d.method], ["RMS distance", num(d.rms_distance)],
+      ["supporting points", String(d.n_points)], ["fit status", d.fit_status], ["std. errors", std]]));
+    const check = await api.get(`/api/images/${image.id}/detections/${index}/crosscheck`);
+    const title = document.createElement("h4");
+    title.textContent = `cross-check (reference ${check.reference}, ${check.n_points} points)`;
+    info.append(title, crosscheckTable(check));
+  }
+
+  async function saveAnnotated() {
+    const image = requireImage();
+    const body = { ...parameters(), color: $("det-palette").checked ? null : $("det-color").value, show_points: false };
+    api.saveBlob(await api.postForBlob(`/api/images/${image.id}/annotated.png`, body),
+      `${image.name.replace(/\.[^.]*$/, "")}_detections.png`);
+  }
+
+  function saveDetections() {
+    if (!state.result) throw new api.ApiError("run Detect first");
+    const detections = state.result.detections.map(({ points, ...rest }) => rest);
+    const json = JSON.stringify({ ...state.result, detections }, null, 2) + "\n";
+    api.saveBlob(json, `${state.image.name.replace(/\.[^.]*$/, "")}_detections.json`, "application/json");
+  }
+
+  $("image-file").addEventListener("change", (e) => {
+    const file = e.target.files[0];
+    if (file) attempt(async () => show(await api.upload("/api/images", file)));
+  });
+  $("detect").addEventListener("click", () => attempt(detect));
+  $("save-annotated").addEventListener("click", () => attempt(saveAnnotated));
+  $("save-detections").addEventListener("click", () => attempt(saveDetections));
+  $("det-palette").addEventListener("change", () => state.result && draw());
+  $("det-color").addEventListener("change", () => state.result && draw());
+  return { show };
+}
