@@ -18,9 +18,36 @@ and interruptible.
 
 from __future__ import annotations
 
-import importlib
+import os
+import signal
+import sys
 
-from ._version import __version__ as __version__
+
+def _imported_to_run_the_command_line() -> bool:
+    """Whether this import is ``python -m visionfit`` or the ``visionfit`` script starting."""
+    argv0 = sys.argv[0] if sys.argv else ""
+    if argv0 == "-m":    # set so while ``python -m`` imports the package
+        return "visionfit" in sys.orig_argv or "-mvisionfit" in sys.orig_argv
+    return os.path.basename(argv0) == "visionfit"
+
+
+def _interrupted_at_start_up(signum, frame):
+    """Ctrl-C before the command line's own handling is in place: the usual line and status, at once
+    (nothing has been written that would need cleaning up)."""
+    try:
+        os.write(2, b"visionfit: interrupted\n")
+    finally:
+        os._exit(130)
+
+
+_interrupted_at_start_up.visionfit_start_up = True   # visionfit.cli.main replaces it by KeyboardInterrupt
+
+if _imported_to_run_the_command_line():   # first of all, so that no Ctrl-C of the start-up shows a traceback
+    signal.signal(signal.SIGINT, _interrupted_at_start_up)
+
+import importlib  # noqa: E402  (after the interrupt handling, which must come first)
+
+from ._version import __version__ as __version__  # noqa: E402
 
 #: Every public name and the module it comes from.
 _SOURCES = {

@@ -1,5 +1,7 @@
+"""``python -m visionfit``: the command line, with Ctrl-C caught before the heavy imports."""
+
 import sys
 
-from .cli.parser import main
+from .cli import main
 
 sys.exit(main())

@@ -220,9 +220,27 @@ def _choose_reference(check: CrossCheck) -> None:
     check.reference_note = f"{asked.name} gave no ellipse ({why}); compared with {order[0]} instead"
 
 
+#: Beyond this magnitude, table cells show numbers in ``%g`` style instead of 40 digits.
+LARGE_NUMBER = 1e6
+
+
+def table_number(value) -> str:
+    """A table cell: truncated to four decimals, or ``%.6g`` beyond :data:`LARGE_NUMBER`.
+
+    >>> table_number(2.71828), table_number(-1.5e40), table_number(None)
+    ('2.7182', '-1.5e+40', '-')
+    """
+    from .io.tables import truncate
+
+    if value is not None and math.isfinite(value) and abs(value) >= LARGE_NUMBER:
+        return f"{value:.6g}"
+    return truncate(value)
+
+
 def crosscheck_table(check: CrossCheck) -> str:
-    """The cross-check as a plain-text table (values truncated to four decimals)."""
-    from .io.tables import format_table, truncate
+    """The cross-check as a plain-text table (values truncated to four decimals, %g beyond 1e6)."""
+    from .io.tables import format_table
+
 
     columns = [("name", "method"), ("kind", "kind"), ("center", "centre"), ("axes", "semi-axes"),
                ("angle", "angle"), ("dc", "d centre"), ("da", "d a"), ("db", "d b"), ("dangle", "d angle"),
@@ -233,12 +251,52 @@ def crosscheck_table(check: CrossCheck) -> str:
         d = r.semi_axis_differences or (None, None)
         rows.append({
             "name": r.name + (" (ref)" if r.name == check.reference else ""), "kind": r.kind,
-            "center": "-" if e is None else f"({truncate(e.center[0])}, {truncate(e.center[1])})",
-            "axes": "-" if e is None else f"({truncate(e.a)}, {truncate(e.b)})",
-            "angle": "-" if e is None else truncate(e.angle),
-            "dc": truncate(r.center_distance), "da": truncate(d[0]), "db": truncate(d[1]),
-            "dangle": truncate(r.angle_difference), "iou": truncate(r.iou), "rms": truncate(r.rms_distance),
+            "center": "-" if e is None else f"({table_number(e.center[0])}, {table_number(e.center[1])})",
+            "axes": "-" if e is None else f"({table_number(e.a)}, {table_number(e.b)})",
+            "angle": "-" if e is None else table_number(e.angle),
+            "dc": table_number(r.center_distance), "da": table_number(d[0]), "db": table_number(d[1]),
+            "dangle": table_number(r.angle_difference), "iou": table_number(r.iou), "rms": table_number(r.rms_distance),
             "note": r.error or r.note,
         })
     table = format_table(rows, columns)
     return f"{table}\nreference: {check.reference_note}" if check.reference_note else table
+
+
+#: Rows whose ellipse overlaps the one they are compared with at least this much agree with it.
+AGREE_IOU = 0.99
+
+
+@dataclass
+class Agreement:
+    """Which rows of a cross-check agree with an ellipse: ``agree`` (names), ``differ``
+    ((name, IoU) pairs, least IoU first), ``none`` (rows with no ellipse) and ``least``
+    (the (name, IoU) of the row that overlaps least, None when no row has an ellipse)."""
+
+    agree: list
+    differ: list
+    none: list
+    least: tuple | None = None
+
+
+def agreement(check: CrossCheck, ellipse: Ellipse | None = None, agree_iou: float = AGREE_IOU) -> Agreement:
+    """Sort the rows by their overlap with ``ellipse`` (default: the reference's ellipse).
+
+    Examples
+    --------
+    >>> pts = Ellipse((50, 40), (30, 12), 0.5).sample(40, 0, 3)
+    >>> agreement(crosscheck(pts)).differ
+    []
+    """
+    if ellipse is None:
+        ellipse = check.row(check.reference).ellipse
+    agree, ious, none = [], [], []
+    for r in check.rows:
+        if r.ellipse is None or ellipse is None:
+            none.append(r.name)
+            continue
+        ious.append((r.name, r.ellipse.iou(ellipse)))
+        if ious[-1][1] >= agree_iou:
+            agree.append(r.name)
+    ious.sort(key=lambda pair: pair[1])
+    differ = [pair for pair in ious if pair[1] < agree_iou]
+    return Agreement(agree, differ, none, ious[0] if ious else None)

@@ -65,7 +65,7 @@ def test_blank_image_is_an_empty_list(images):
     (["compare", "{images}/text.png"], "cannot read"),
     (["compare", "{points}/ptsinv1.txt", "--reference", "ransac"], "unknown reference"),
     (["detect", "{glass}", "--fitter", "ransac"], "invalid choice"),
-    (["detect", "{glass}", "--min-score", "2"], "min_score"),
+    (["detect", "{glass}", "--min-score", "2"], "--min-score must be in [0, 1]"),
     (["detect", "{glass}", "{glass}", "-o", "one.png"], "folder"),
     (["fit", "{points}/ptsinv1.txt", "--plot", "fig.gif"], ".png"),
 ])
@@ -92,7 +92,9 @@ def test_compare_image(tmp_path):
     assert r.returncode == 0, r.stderr
     dets = json.loads(r.stdout)["detections"]
     assert dets and all(len(d["crosscheck"]["rows"]) >= 10 for d in dets)
-    assert cv2.imread(str(tmp_path / "cmp.png")).shape == (480, 640, 3)
+    drawn = cv2.imread(str(tmp_path / "cmp.png"))
+    # the image, and the legend in a panel to its right
+    assert drawn.shape[0] == 480 and drawn.shape[1] > 640 and (drawn[:, :640] != 0).any()
 
 
 def test_demo_hits_the_rim_and_writes_its_files(tmp_path):

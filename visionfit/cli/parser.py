@@ -6,15 +6,42 @@ import argparse
 import sys
 
 from .._version import __version__
+from ..cross_check import PEERS
 from ..detection.pipeline import DEFAULTS
 from ..errors import VisionfitError
 from ..fitting.registry import METHODS
-from . import commands
+from . import commands, demo, image_commands
+from .output import UsageError, discard, report_error
+from .quiet import silence_opencv_log
+
+#: Exit status of a command line that cannot be carried out as written (argparse's).
+USAGE = 2
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(USAGE, f"{self.prog}: error: {message}\n")
+
+
+def whole_number(least: int):
+    """An argparse type: a whole number of at least ``least``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < least:
+            raise argparse.ArgumentTypeError(f"must be at least {least}, got {value}")
+        return value
+    return parse
+
+
+def reference_name(text: str) -> str:
+    """An argparse type: a visionfit method or a cross-check peer."""
+    names = (*METHODS, *PEERS)
+    if text not in names:
+        raise argparse.ArgumentTypeError(f"unknown reference {text!r}; choose one of {', '.join(names)}")
+    return text
 
 
 def _add_fit(sub) -> None:
@@ -48,13 +75,14 @@ def _add_detect(sub) -> None:
                        description="Detect ellipses in one or more images; write annotated images, print "
                                    "a table, JSON or CSV.")
     p.add_argument("images", nargs="+", metavar="IMAGE", help="image files (PNG, JPEG, TIFF, BMP, ...)")
-    p.add_argument("-o", "--output", help="annotated image: a .png/.jpg file for one input, else a folder")
+    p.add_argument("-o", "--output", help="annotated images: a .png, .jpg, .tif or .bmp file for one input, "
+                                          "else a folder (created if needed)")
     fmt = p.add_mutually_exclusive_group()
     fmt.add_argument("--json", action="store_true", help="print JSON (one object per image, a list for several)")
     fmt.add_argument("--csv", action="store_true", help="print CSV, one row per detection")
     p.add_argument("--points", action="store_true", help="include the supporting edge points in JSON and drawings")
     _add_detect_options(p)
-    p.set_defaults(func=commands.detect_command)
+    p.set_defaults(func=image_commands.detect_command)
 
 
 def _add_compare(sub) -> None:
@@ -64,11 +92,16 @@ def _add_compare(sub) -> None:
                                    "compare each with a reference. INPUT is a point file, or an image whose "
                                    "detections are cross-checked one by one from their supporting points.")
     p.add_argument("input", metavar="POINTS|IMAGE")
-    p.add_argument("--reference", default="geometric", help="the row the others are compared with")
+    p.add_argument("--reference", default="geometric", type=reference_name,
+                   help="the row the others are compared with (default geometric; when it gives no ellipse, "
+                        "the first of jeffreys, fitzgibbon that does)")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
-    p.add_argument("-o", "--output", help="write an overlay of all the fits (.png or .jpg; .svg for point files)")
+    p.add_argument("--details", action="store_true",
+                   help="for an image: print every detection's full cross-check table, not the summary")
+    p.add_argument("-o", "--output", help="write an overlay of the fits (.png, .jpg, .tif or .bmp; also .svg, "
+                                          ".eps or .pdf for point files)")
     _add_detect_options(p)
-    p.set_defaults(func=commands.compare_command)
+    p.set_defaults(func=image_commands.compare_command)
 
 
 def _add_demo(sub) -> None:
@@ -77,7 +110,7 @@ def _add_demo(sub) -> None:
                                    "cross-check its points against OpenCV and scikit-image, and write the "
                                    "annotated images and a JSON report into a folder.")
     p.add_argument("-o", "--output", help="output folder (default: a new ./visionfit-demo-<time> folder)")
-    p.set_defaults(func=commands.demo_command)
+    p.set_defaults(func=demo.demo_command)
 
 
 def _add_experiments(sub) -> None:
@@ -89,11 +122,11 @@ def _add_experiments(sub) -> None:
     e.add_argument("name", choices=NAMES, help="which experiment (all: every one)")
     e.add_argument("-o", "--output", default="visionfit-experiments",
                    help="output folder, created if needed (default: ./visionfit-experiments)")
-    e.add_argument("--seed", type=int, default=DEFAULT_SEED,
+    e.add_argument("--seed", type=whole_number(0), default=DEFAULT_SEED,
                    help=f"seed of the noise experiment (default: {DEFAULT_SEED})")
-    e.add_argument("--trials", type=int, default=None,
-                   help="noise sweep: seeded trials per noise level (default: 60)")
-    e.add_argument("--jobs", "-j", type=int, default=None,
+    e.add_argument("--trials", type=whole_number(2), default=None,
+                   help="noise sweep: seeded trials per noise level, at least 2 (default: 60)")
+    e.add_argument("--jobs", "-j", type=whole_number(1), default=None,
                    help="noise sweep: worker processes (default: one per CPU; the results do not depend on it)")
     e.set_defaults(func=commands.experiments_command)
 
@@ -110,19 +143,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
+def run(argv=None) -> int:
+    """Parse ``argv`` and run the sub-command; errors become one line on stderr and an exit status.
+
+    0 on success, 1 when the input cannot be processed, 2 for a command line that
+    cannot be carried out (argparse's status), 141 when standard output is closed
+    (a pipe whose reader stopped). Ctrl-C is handled by :func:`visionfit.cli.main`.
+    """
     args = build_parser().parse_args(argv)
+    silence_opencv_log()
     try:
         return args.func(args)
+    except UsageError as exc:
+        print(f"visionfit {args.command}: error: {exc}", file=sys.stderr)
+        return USAGE
     except VisionfitError as exc:
-        print(f"visionfit: error: {exc}", file=sys.stderr)
+        report_error(exc)
         return 1
-    except KeyboardInterrupt:
-        print("visionfit: interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:
+        discard(sys.stdout)
         return 141
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+__all__ = ["build_parser", "run"]

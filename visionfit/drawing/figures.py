@@ -28,9 +28,10 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from ..errors import VisionfitError
+from ..errors import DrawError, VisionfitError
 from ..geometry.conics import Conic, Ellipse
 from ..geometry.hyperbola import hyperbola_branches
+from ..io.files import describe_os_error, replacing
 from .palette import FIGURE_PALETTE, METHOD_COLORS, REFERENCE_COLOR
 
 STYLES = {"reference": "-", "obtained": "--"}
@@ -265,14 +266,20 @@ def _legend(ax) -> None:
 
 
 def save_figure(fig: Figure, path, dpi: int = 150) -> str:
-    """Write the figure; the format follows the extension (png, svg, eps, pdf)."""
+    """Write the figure; the format follows the extension (png, svg, eps, pdf).
+
+    The figure is written whole or not at all (:func:`visionfit.io.files.replacing`):
+    a full disk, an error or Ctrl-C leaves no partial file. A failed write is a
+    :class:`~visionfit.DrawError` that says why.
+    """
     path = os.fspath(path)
     fmt = os.path.splitext(path)[1].lower().lstrip(".")
     if fmt not in SAVE_FORMATS:
         raise VisionfitError(f"{path}: cannot save a figure as {fmt or 'a file without extension'!r}; "
                              f"use one of {', '.join(SAVE_FORMATS)}")
     try:
-        fig.savefig(path, format=fmt, dpi=dpi, bbox_inches="tight", pad_inches=0.08)
+        with replacing(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight", pad_inches=0.08)
     except OSError as exc:
-        raise VisionfitError(f"{path}: cannot write the figure ({exc.strerror or exc})") from None
+        raise DrawError(f"{path}: cannot write the figure ({describe_os_error(exc)})") from None
     return path

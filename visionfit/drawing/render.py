@@ -74,12 +74,15 @@ class Item:
     """What one thing to draw reduces to: an ellipse or conic, a label, points, a legend name.
 
     ``group`` is the legend entry (items of one group share a colour); ``color``
-    fixes the colour instead of taking the next of the palette.
+    fixes the colour instead of taking the next of the palette. ``named_by_legend``
+    (default: when it has a group) leaves the label out when a legend is drawn.
     """
 
-    def __init__(self, ellipse=None, conic=None, label="", points=None, group=None, color=None):
+    def __init__(self, ellipse=None, conic=None, label="", points=None, group=None, color=None,
+                 named_by_legend=None):
         self.ellipse, self.conic, self.label, self.points = ellipse, conic, label, points
         self.group, self.color = group, color
+        self.named_by_legend = group is not None if named_by_legend is None else named_by_legend
 
 
 def _is_detection(t) -> bool:
@@ -243,11 +246,11 @@ def draw_items(img, items, *, labels=True, centers=False, axes=False, points=Fal
             _draw_points(img, it.points, colors[id(it)])
         if it.ellipse is not None and (centers or axes):
             _draw_marks(img, it.ellipse, colors[id(it)], thickness, centers, axes, occupied)
-    if labels and not show_legend:
+    if labels:
         text_t = max(1, thickness // 2)
         for it, anchor in zip(items, anchors):
-            if it.label and anchor is not None:
-                _put_label(img, it.label, anchor, colors[id(it)], scale, text_t, occupied, 2 + thickness)
+            if it.label and anchor is not None and not (show_legend and it.named_by_legend):
+                _put_label(img, it.label, anchor, colors[id(it)], scale, text_t, occupied)
     if show_legend:
         entries = [(g, next(colors[id(it)] for it in items if it.group == g)) for g in groups]
         img = draw_legend(img, entries + [(n, None) for n in notes], scale, max(1, thickness // 2),
@@ -316,7 +319,7 @@ def _draw_segment(img, a, b, color, width):
     cv2.line(img, a, b, color, width, cv2.LINE_AA, _SHIFT)
 
 
-def _put_label(img, text, candidates, color, scale, thickness, occupied, gap):
+def _put_label(img, text, candidates, color, scale, thickness, occupied):
     x, y, box = place_label(occupied, text_box(text, scale, thickness), candidates)
     occupied.add_box(box)
     cv2.putText(img, text, (x, y), FONT, scale, OUTLINE, thickness + 2, cv2.LINE_AA)

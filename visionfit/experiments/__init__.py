@@ -29,6 +29,7 @@ from pathlib import Path
 
 from .._version import __version__
 from ..errors import VisionfitError
+from ..io.files import describe_os_error, write_text
 from ._common import ExperimentResult, Output, Table
 from .report import report_markdown
 
@@ -117,10 +118,11 @@ def _check_noise_options(options: dict) -> None:
 
 
 def _write(path: Path, text: str) -> None:
+    """Write UTF-8 text whole or not at all (see :func:`visionfit.io.files.write_text`)."""
     try:
-        path.write_text(text, encoding="utf-8")
+        write_text(path, text)
     except OSError as exc:
-        raise VisionfitError(f"{path}: cannot write ({exc.strerror or exc})") from None
+        raise VisionfitError(f"{path}: cannot write ({describe_os_error(exc)})") from None
 
 
 __all__ = ["DEFAULT_SEED", "EXPERIMENTS", "NAMES", "ExperimentResult", "Report", "Table", "run"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -11,6 +12,7 @@ import numpy as np
 
 from ..errors import VisionfitError
 from ..fitting.registry import STUDY_METHODS, fit
+from ..io.files import describe_os_error, write_text
 from ..io.point_files import load_points
 from ..io.samples import sample_points_path
 from ..io.tables import truncate
@@ -108,10 +110,15 @@ class Table:
         return "\n".join(lines)
 
     def write_csv(self, path: Path) -> None:
-        with open(path, "w", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh)
-            writer.writerow([key for key, _ in self.columns])
-            writer.writerows(self.text_rows())
+        """Write the table as CSV, whole or not at all (a VisionfitError saying why when it fails)."""
+        buf = io.StringIO()
+        writer = csv.writer(buf)
+        writer.writerow([key for key, _ in self.columns])
+        writer.writerows(self.text_rows())
+        try:
+            write_text(path, buf.getvalue())
+        except OSError as exc:
+            raise VisionfitError(f"{path}: cannot write ({describe_os_error(exc)})") from None
 
     def to_dict(self) -> dict:
         return {"name": self.name, "title": self.title, "columns": [k for k, _ in self.columns],
@@ -181,7 +188,7 @@ class Output:
                 (self.out_dir / "tables").mkdir(parents=True, exist_ok=True)
             except OSError as exc:
                 raise VisionfitError(f"{self.out_dir}: cannot create the output folder "
-                                     f"({exc.strerror or exc})") from None
+                                     f"({describe_os_error(exc)})") from None
 
     def figure(self, name: str, make) -> str | None:
         """Draw ``make()`` (a function returning a Figure) and save it as figures/NAME.png."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -141,14 +142,30 @@ def sweep(sigmas=SWEEP_SIGMAS, trials: int = TRIALS, seed: int = 0, workers: int
     cells = [(name, i, float(s), trials, seed) for i, name in enumerate(REFERENCES) for s in sigmas]
     workers = min(len(cells), os.cpu_count() or 1) if workers is None else workers
     if workers > 1 and len(cells) > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            stats = list(pool.map(_trials, *zip(*cells)))
+        stats = _in_workers(cells, workers)
     else:
         stats = [_trials(*cell) for cell in cells]
     out = {name: {} for name in REFERENCES}
     for (name, _, sigma, _, _), st in zip(cells, stats):
         out[name][sigma] = st
     return out
+
+
+def _in_workers(cells: list, workers: int) -> list:
+    """The cells' statistics from worker processes that leave Ctrl-C to this one: on an
+    interrupt (or any error) the cells not started are cancelled, and it propagates here."""
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+    try:
+        stats = list(pool.map(_trials, *zip(*cells)))
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+    return stats
+
+
+def _ignore_interrupts() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _stats(errs: list, ref: Conic) -> dict:
