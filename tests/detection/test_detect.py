@@ -70,8 +70,11 @@ def test_bool_image_and_path(tmp_path):
 
 def test_rgb_arrays_are_read_as_rgb():
     img = np.zeros((2, 2, 3), np.uint8)
-    img[..., 0] = 255
-    assert to_gray(img)[0, 0] == pytest.approx(0.299 * 255, rel=1e-5)
+    img[0, 0, 0] = 255     # red
+    img[0, 1, 2] = 255     # blue; the rest black
+    gray = to_gray(img)    # stretched: black 0, the brightest (red, luma weight 0.299) 255
+    assert gray[0, 0] == 255 and gray[1, 1] == 0
+    assert gray[0, 1] == pytest.approx(255 * 0.114 / 0.299, rel=1e-5)
 
 
 @pytest.mark.parametrize("image, message", [

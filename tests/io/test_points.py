@@ -85,3 +85,77 @@ def test_transforms():
     np.testing.assert_allclose(q, [[math.sqrt(0.5), math.sqrt(0.5)]])
     noisy = vf.perturb(np.zeros((1000, 2)), 0.1, seed=1)
     assert np.std(noisy) == pytest.approx(0.1, rel=0.1)
+
+
+# --- nothing dropped or misread on load ----------------------------------------------------
+@pytest.mark.parametrize("count", ["inf", "1e400", "nan", "-3", "2.0", "+2", "0x2", "2_0"])
+def test_a_count_line_that_is_not_a_whole_number_is_an_error_naming_the_line(count):
+    with pytest.raises(vf.PointFileError, match=r"<text>:1: the point count .* is not a whole number"):
+        parse_points(f"{count}\n1 2\n3 4\n")
+
+
+def test_a_byte_order_mark_drops_no_point(tmp_path):
+    path = tmp_path / "bom.txt"
+    path.write_bytes(b"\xef\xbb\xbf1.5 2\n3 4\n5 6\n")
+    assert vf.load_points(path).tolist() == [[1.5, 2], [3, 4], [5, 6]]
+    path.write_bytes(b"\xef\xbb\xbf2\n1 2\n3 4\n")
+    assert vf.load_points(path).tolist() == [[1, 2], [3, 4]]
+    assert parse_points("\ufeffx,y\n1,2\n").tolist() == [[1, 2]]
+
+
+@pytest.mark.parametrize("text, line", [
+    ("1 2x\n3 4\n5 6\n", 1),          # was taken for a header: the first point vanished
+    ("1_00 2\n3 4\n", 1),             # was read as 100
+    ("3 points\n1 2\n3 4\n5 6\n", 1),
+    ("x y\n1 2\n3 1_0\n", 3),
+    ("# points\n\n1 2\n3 4\n5;6;\n7 8 9\n", 6),
+    ("2\n1 2\n0x10 4\n", 3),
+])
+def test_a_malformed_line_is_an_error_naming_its_number(text, line):
+    with pytest.raises(vf.PointFileError, match=f"<text>:{line}: "):
+        parse_points(text)
+
+
+@pytest.mark.parametrize("header", ["x y", "X;Y", "x,y", "col_1, col_2", "points"])
+def test_only_a_header_of_words_is_skipped(header):
+    assert parse_points(f"{header}\n1 2\n3 4\n").tolist() == [[1, 2], [3, 4]]
+
+
+def test_numbers_in_plain_decimal_spellings_are_read():
+    text = "+1.5 -2.\n.5 1e3\n-1E-3 7\n"
+    assert parse_points(text).tolist() == [[1.5, -2.0], [0.5, 1000.0], [-0.001, 7.0]]
+    with pytest.raises(vf.PointFileError, match="<text>:2: .*NaN or infinity"):
+        parse_points("1 2\n3 1e400\n")
+
+
+# --- written whole or not at all ------------------------------------------------------------
+def test_a_failed_save_leaves_the_previous_file_and_no_partial_one(tmp_path, monkeypatch):
+    import errno
+    import os
+
+    from visionfit.io import files
+
+    path = tmp_path / "points.txt"
+    vf.save_points(path, [[1, 2], [3, 4], [5, 6]])
+    before = path.read_bytes()
+
+    def disk_full(fd):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(files.os, "fsync", disk_full)
+    with pytest.raises(vf.PointFileError, match="disk is full"):
+        vf.save_points(path, np.zeros((1000, 2)))
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["points.txt"]
+
+
+def test_ctrl_c_during_a_save_leaves_no_truncated_file(tmp_path, monkeypatch):
+    from visionfit.io import files
+
+    def interrupted(fd):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(files.os, "fsync", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        vf.save_points(tmp_path / "new.csv", np.ones((50, 2)))
+    assert list(tmp_path.iterdir()) == []

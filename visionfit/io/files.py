@@ -79,11 +79,10 @@ def replacing(path, *, make_parents: bool = False):
 
 def write_bytes(path, data: bytes, *, make_parents: bool = False) -> None:
     """Write ``data`` to ``path`` whole or not at all (see :func:`replacing`)."""
-    with replacing(path, make_parents=make_parents) as tmp:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
+    with replacing(path, make_parents=make_parents) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def write_text(path, text: str, *, make_parents: bool = False) -> None:

@@ -1,12 +1,19 @@
-"""Image input for detection: read a path or take an array, and make it one gray float image.
+"""Images read and written, and made into one gray float image (detection) or 8-bit RGB (drawing).
 
 Accepted: a path to any file OpenCV can decode, or an array of shape (H, W),
 (H, W, 1), (H, W, 2) (gray + alpha), (H, W, 3) (RGB) or (H, W, 4) (RGBA), of
 dtype bool, any integer type, or any float type. Arrays are taken to be RGB
 (scikit-image's and imageio's order); files are decoded by OpenCV, which gives
-BGR, and converted. Alpha is ignored. The result is float32 on a 0..255 scale:
-integer images are scaled by their dtype's range, bool images map to 0/255,
-float images by their own finite minimum and maximum (so any range works).
+BGR, and converted. Alpha is ignored. :func:`to_gray` gives float32 on a 0..255
+scale that spans the image's own range: its darkest pixel is 0 and its brightest
+255, whatever the dtype, so that the same picture at any gain and offset gives the
+same detections.
+
+Files are read whole into memory and decoded with ``cv2.imdecode`` (so any file
+name the operating system accepts works); before decoding, the header gives the
+size (:mod:`visionfit.io.image_header`), and images over ``max_pixels`` are refused.
+Files are written with ``cv2.imencode`` and :func:`visionfit.io.files.write_bytes`,
+whole or not at all.
 """
 
 from __future__ import annotations
@@ -18,32 +25,64 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..errors import DrawError, ImageError
+from ..errors import DrawError, ImageError, ParameterError
+from .files import describe_os_error, write_bytes
+from .image_header import ORIENTED_FORMATS, apply_orientation, read_header
 
 #: Luma weights (ITU-R BT.601, as OpenCV and scikit-image's rgb2gray use near enough) for R, G, B.
 RGB_WEIGHTS = np.array([0.299, 0.587, 0.114], dtype=np.float32)
 
-#: Largest image side accepted (guards against memory exhaustion from absurd shapes).
-MAX_SIDE = 1 << 15
+#: Largest image read or detected in by default, in pixels (100 megapixels): a file
+#: whose header claims more is refused before it is decoded (a small compressed file
+#: can decode to gigabytes). ``read_image(path, max_pixels=...)`` and
+#: ``detect(image, max_pixels=...)`` set another limit.
+DEFAULT_MAX_PIXELS = 100_000_000
+
+#: The extensions :func:`save_image` writes, and the format each names.
+WRITABLE_EXTENSIONS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".tif": "TIFF", ".tiff": "TIFF",
+                       ".bmp": "BMP"}
+
+#: Rows of pixels converted at a time by :func:`to_gray` hold about this many pixels
+#: (bounds the float64 working copy).
+_CHUNK_PIXELS = 1 << 20
 
 
-def read_image(path) -> np.ndarray:
+def check_max_pixels(max_pixels) -> int:
+    """``max_pixels`` as an int, or a :class:`ParameterError` when it is not a positive integer."""
+    if isinstance(max_pixels, bool) or not isinstance(max_pixels, (int, np.integer)) or max_pixels < 1:
+        raise ParameterError(f"max_pixels must be a positive integer number of pixels, got {max_pixels!r}")
+    return int(max_pixels)
+
+
+def read_image(path, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
     """Read an image file into an array (gray, or RGB/RGBA in RGB order).
+
+    Parameters
+    ----------
+    path : str or path-like
+        Any file OpenCV can decode. Its EXIF orientation is applied as ``cv2.imread``
+        applies it (JPEG, PNG, WebP), so coordinates match OpenCV's.
+    max_pixels : int, default :data:`DEFAULT_MAX_PIXELS`
+        Largest width x height accepted; larger images are refused, from their header
+        when Pillow can read it (PNG, JPEG, TIFF, BMP, WebP, GIF, PNM and more), else
+        after decoding.
 
     Raises
     ------
     ImageError
-        When the file does not exist, is a directory, or cannot be decoded as an image.
+        When the file does not exist, is a directory, cannot be read (permission denied),
+        is empty, cannot be decoded as an image, or is larger than ``max_pixels``.
     """
+    max_pixels = check_max_pixels(max_pixels)
     path = Path(os.fspath(path))
-    if not path.exists():
-        raise ImageError(f"image file not found: {path}")
-    if not path.is_file():
-        raise ImageError(f"not a file: {path}")
-    data = np.fromfile(str(path), dtype=np.uint8)
-    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
-    if image is None:
-        raise ImageError(f"cannot read {path} as an image (unknown format or corrupt file)")
+    data = _file_bytes(path)
+    header = read_header(data)
+    if header is not None:
+        _check_size(path, header.width, header.height, max_pixels)
+    image = _decode(path, data)
+    _check_size(path, image.shape[1], image.shape[0], max_pixels)
+    if header is not None and header.format in ORIENTED_FORMATS:
+        image = apply_orientation(image, header.orientation)
     if image.ndim == 3 and image.shape[2] == 3:
         image = image[:, :, ::-1]
     elif image.ndim == 3 and image.shape[2] == 4:
@@ -51,32 +90,97 @@ def read_image(path) -> np.ndarray:
     return image
 
 
-def to_gray(image) -> np.ndarray:
-    """A path or array as a gray float32 image on a 0..255 scale.
+def _file_bytes(path: Path) -> bytes:
+    if not path.exists():
+        raise ImageError(f"image file not found: {path}")
+    if not path.is_file():
+        raise ImageError(f"not a file: {path}")
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as exc:
+        raise ImageError(f"cannot read {path}: {describe_os_error(exc)}") from None
+    if not data:
+        raise ImageError(f"cannot read {path} as an image: the file is empty")
+    return data
+
+
+def _check_size(path: Path, width: int, height: int, max_pixels: int) -> None:
+    if width * height > max_pixels:
+        raise ImageError(f"{path} is {width}x{height} pixels ({width * height:,}), over the limit of "
+                         f"{max_pixels:,} pixels; pass a larger max_pixels to read it")
+
+
+def _decode(path: Path, data: bytes) -> np.ndarray:
+    try:
+        image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:
+        raise ImageError(f"cannot read {path} as an image ({_cv2_reason(exc)})") from None
+    if image is None or image.size == 0:
+        raise ImageError(f"cannot read {path} as an image (unknown format or corrupt file)")
+    return image
+
+
+def _cv2_reason(exc: cv2.error) -> str:
+    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+    return lines[-1] if lines else "OpenCV error"
+
+
+def to_gray(image, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
+    """A path or array as a gray float32 image whose values span 0..255.
+
+    The gray channel (the first of gray + alpha, the BT.601 luma of RGB(A)) is
+    stretched from its own minimum to 0 and its maximum to 255, whatever the dtype
+    and its nominal range: the same picture at any gain and offset gives the same
+    gray image (to float rounding). A constant image (for floats: one whose spread
+    is within a few units in the last place of its values) gives zeros.
+
+    Parameters
+    ----------
+    image : str, path-like or array_like
+        A path (read by :func:`read_image`) or an array (see the module docstring).
+    max_pixels : int, default :data:`DEFAULT_MAX_PIXELS`
+        Largest width x height accepted.
+
+    Raises
+    ------
+    ImageError
+        For an unreadable file, an empty, wrongly shaped or too large array, an
+        unsupported dtype, or NaN or infinite values.
 
     Examples
     --------
     >>> import numpy as np
-    >>> to_gray(np.array([[0, 65535]], dtype=np.uint16)).tolist()
+    >>> to_gray(np.array([[40, 200]], dtype=np.uint16)).tolist()
     [[0.0, 255.0]]
     >>> to_gray(np.zeros((2, 2, 3), dtype=np.uint8)).shape
     (2, 2)
     """
+    max_pixels = check_max_pixels(max_pixels)
     if isinstance(image, (str, os.PathLike)):
-        image = read_image(image)
-    arr = _as_array(image)
-    if arr.dtype == np.uint8 and arr.ndim == 2:   # the common case: already on the 0..255 scale
-        return arr.astype(np.float32)
+        image = read_image(image, max_pixels=max_pixels)
+    arr = _as_array(image, max_pixels)
     if arr.dtype == bool:
-        return _luma(arr.astype(np.float32) * np.float32(255.0)).astype(np.float32)
-    if np.issubdtype(arr.dtype, np.integer):
-        info = np.iinfo(arr.dtype)
-        gray = _luma(arr.astype(np.float64) - float(info.min))
-        return (gray * (255.0 / (float(info.max) - float(info.min)))).astype(np.float32)
-    return _rescale_float(arr)
+        arr = arr.view(np.uint8)
+    lo, hi = _gray_range(arr)
+    out = np.zeros(arr.shape[:2], dtype=np.float32)
+    if hi - lo <= _rounding_spread(arr.dtype, lo, hi):
+        return out
+    # halves keep the span finite for values near the ends of the float64 range
+    half = not math.isfinite(hi - lo)
+    span = hi / 2 - lo / 2 if half else hi - lo
+    for rows in _row_chunks(arr.shape):
+        gray = _luma(arr[rows])
+        if half:
+            gray /= 2
+        gray -= lo / 2 if half else lo
+        gray /= span
+        gray *= 255.0
+        out[rows] = gray
+    return out
 
 
-def _as_array(image) -> np.ndarray:
+def _as_array(image, max_pixels: int) -> np.ndarray:
     if isinstance(image, (bytes, bytearray)):
         raise ImageError("got bytes; pass a path or an array (decode image bytes with cv2.imdecode)")
     try:
@@ -93,62 +197,55 @@ def _as_array(image) -> np.ndarray:
                          f"got shape {arr.shape}")
     if arr.size == 0:
         raise ImageError(f"the image is empty (shape {arr.shape})")
-    if max(arr.shape[:2]) > MAX_SIDE:
-        raise ImageError(f"image side {max(arr.shape[:2])} exceeds the supported maximum {MAX_SIDE}")
+    height, width = arr.shape[:2]
+    if height * width > max_pixels:
+        raise ImageError(f"the image is {width}x{height} pixels ({height * width:,}), over the limit of "
+                         f"{max_pixels:,} pixels; pass a larger max_pixels to use it")
     return arr
 
 
+def _row_chunks(shape: tuple) -> list[slice]:
+    """Slices of rows holding about :data:`_CHUNK_PIXELS` pixels each."""
+    step = max(1, _CHUNK_PIXELS // max(1, shape[1]))
+    return [slice(r, min(r + step, shape[0])) for r in range(0, shape[0], step)]
+
+
 def _luma(arr: np.ndarray) -> np.ndarray:
-    """The gray channel: the first of gray(+alpha), the weighted sum of RGB(A); alpha ignored."""
+    """The gray channel in float64: the first of gray(+alpha), the weighted sum of RGB(A);
+    alpha ignored."""
     if arr.ndim == 2:
-        return arr
+        return arr.astype(np.float64)
     if arr.shape[2] in (1, 2):
-        return arr[:, :, 0]
-    return arr[:, :, :3] @ RGB_WEIGHTS.astype(arr.dtype)
+        return arr[:, :, 0].astype(np.float64)
+    return arr[:, :, :3].astype(np.float64) @ RGB_WEIGHTS.astype(np.float64)
 
 
-def _rescale_float(arr: np.ndarray) -> np.ndarray:
-    if arr.ndim == 2:
-        low, high = float(arr.min()), float(arr.max())   # NaN and infinity show here too
-        if math.isfinite(low) and math.isfinite(high):
-            return _rescale_finite_gray(arr, low, high)
-    arr = arr.astype(np.float64, copy=False)
-    peak = float(np.max(np.abs(arr))) if np.isfinite(arr).all() else np.nan
-    if not np.isfinite(peak):
+def _gray_range(arr: np.ndarray) -> tuple[float, float]:
+    """The smallest and largest gray value; an :class:`ImageError` for NaN or infinity."""
+    if arr.ndim == 2 or arr.shape[2] in (1, 2):
+        plane = arr if arr.ndim == 2 else arr[:, :, 0]
+        lo, hi = float(plane.min()), float(plane.max())
+    else:
+        ranges = [(float(g.min()), float(g.max())) for g in map(_luma, (arr[rows] for rows in _row_chunks(arr.shape)))]
+        lo, hi = min(r[0] for r in ranges), max(r[1] for r in ranges)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
         _reject_non_finite(arr)
-    if peak == 0:
-        return np.zeros(arr.shape[:2], dtype=np.float32)
-    gray = _luma(arr / peak)
-    lo, hi = float(gray.min()), float(gray.max())
-    if peak <= 1 and lo >= 0:
-        lo, hi = 0.0, 1.0 / peak
-    span = hi - lo
-    if span <= 1e-12:
-        return np.zeros(gray.shape, dtype=np.float32)
-    return ((gray - lo) * (255.0 / span)).astype(np.float32)
+    return lo, hi
 
 
-def _rescale_finite_gray(arr: np.ndarray, low: float, high: float) -> np.ndarray:
-    """:func:`_rescale_float` of a finite 2-D array with minimum ``low`` and maximum ``high``,
-    in fewer passes: division by the peak is monotonic, so the extremes of ``arr / peak``
-    are ``low / peak`` and ``high / peak``."""
-    peak = max(abs(low), abs(high))
-    if peak == 0:
-        return np.zeros(arr.shape, dtype=np.float32)
-    gray = arr.astype(np.float64) / peak
-    lo, hi = low / peak, high / peak
-    if peak <= 1 and lo >= 0:
-        lo, hi = 0.0, 1.0 / peak
-    span = hi - lo
-    if span <= 1e-12:
-        return np.zeros(gray.shape, dtype=np.float32)
-    gray -= lo
-    gray *= 255.0 / span
-    return gray.astype(np.float32)
+def _rounding_spread(dtype: np.dtype, lo: float, hi: float) -> float:
+    """The spread of a float image's values below which it is taken as constant: four
+    units in the last place of its largest magnitude (0 for integer images)."""
+    if not np.issubdtype(dtype, np.floating):
+        return 0.0
+    return 4.0 * float(np.finfo(dtype).eps) * max(abs(lo), abs(hi))
 
 
 def _reject_non_finite(arr: np.ndarray):
     finite = np.isfinite(arr)
+    if finite.all():
+        raise ImageError("the gray values of this image overflow (channel values near the float64 limit, "
+                         "about 1.8e308); scale it down")
     if not finite.any():
         raise ImageError("the image has no finite values (all NaN or infinite)")
     raise ImageError(f"the image contains {int((~finite).sum())} NaN or infinite values; "
@@ -158,8 +255,21 @@ def _reject_non_finite(arr: np.ndarray):
 def to_rgb8(image) -> np.ndarray:
     """A displayable 8-bit RGB copy of a gray, RGB or RGBA image of any numeric dtype.
 
-    Integer images keep their scale (uint16 is divided by 257); float and other
-    images are stretched from their minimum to their maximum.
+    uint8 images are kept; uint16 is divided by 257; bool maps to 0/255; other integer
+    and float images are stretched from their smallest to their largest finite value
+    (over the whole float range: the span is computed in halves when it would overflow),
+    with +inf drawn as the brightest value and -inf and NaN as the darkest.
+
+    Raises
+    ------
+    DrawError
+        For a wrong shape or dtype, or an image with no finite pixel.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> to_rgb8(np.array([[-1e308, 1e308]]))[0, :, 0].tolist()
+    [0, 255]
     """
     img = np.asarray(image)
     if img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] not in (1, 3, 4)) or img.size == 0:
@@ -170,14 +280,8 @@ def to_rgb8(image) -> np.ndarray:
         out = (img // 257).astype(np.uint8)
     elif img.dtype == bool:
         out = img.astype(np.uint8) * 255
-    elif np.issubdtype(img.dtype, np.number):
-        f = img.astype(np.float64)
-        finite = np.isfinite(f)
-        if not finite.any():
-            raise DrawError("cannot draw on an image with no finite pixel")
-        lo, hi = float(f[finite].min()), float(f[finite].max())
-        out = np.zeros(f.shape, np.uint8) if hi == lo else \
-            np.round(255 * (np.where(finite, f, lo) - lo) / (hi - lo)).astype(np.uint8)
+    elif np.issubdtype(img.dtype, np.integer) or np.issubdtype(img.dtype, np.floating):
+        out = _stretched_to_uint8(img)
     else:
         raise DrawError(f"cannot draw on an image of dtype {img.dtype}")
     if out.ndim == 2 or out.shape[2] == 1:
@@ -187,16 +291,51 @@ def to_rgb8(image) -> np.ndarray:
     return out.copy()
 
 
+def _stretched_to_uint8(img: np.ndarray) -> np.ndarray:
+    """Values stretched from the finite minimum (0) to the finite maximum (255); +inf is
+    255, -inf and NaN are 0."""
+    f = img.astype(np.float64)
+    finite = np.isfinite(f)
+    if not finite.any():
+        raise DrawError("cannot draw on an image with no finite pixel")
+    lo, hi = float(f[finite].min()), float(f[finite].max())
+    if hi == lo:
+        scaled = np.zeros(f.shape)
+    else:
+        half = not math.isfinite(hi - lo)    # e.g. -1e308 .. 1e308: work in halves
+        shift, span = (lo / 2, hi / 2 - lo / 2) if half else (lo, hi - lo)
+        scaled = np.where(finite, ((f / 2 if half else f) - shift) / span * 255.0, 0.0)
+    scaled[f == np.inf] = 255.0
+    return np.round(scaled).astype(np.uint8)
+
+
 def save_image(path, image) -> None:
-    """Write an RGB (or gray) image as PNG or JPEG, by extension; a visionfit error when that fails."""
+    """Write an RGB (or gray) image in the format its extension names, whole or not at all.
+
+    PNG (``.png``), JPEG (``.jpg``, ``.jpeg``), TIFF (``.tif``, ``.tiff``) or BMP (``.bmp``);
+    the image is converted by :func:`to_rgb8`. The file is encoded in memory and written
+    through :func:`visionfit.io.files.write_bytes`, so any file name the operating system
+    accepts works and a failed write (a full disk, Ctrl-C) leaves no partial file.
+
+    Raises
+    ------
+    DrawError
+        For another extension, an image that cannot be drawn or encoded, or a write that
+        fails (the message says why: no such folder, permission denied, disk full, ...).
+    """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
-    if ext not in (".png", ".jpg", ".jpeg"):
-        raise DrawError(f"{path}: write .png, .jpg or .jpeg")
+    if ext not in WRITABLE_EXTENSIONS:
+        raise DrawError(f"{path}: cannot write {ext or 'a file without an extension'}; the image formats are "
+                        f"{', '.join(WRITABLE_EXTENSIONS)}")
     img = to_rgb8(image)
     try:
-        ok = cv2.imwrite(path, cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+        ok, encoded = cv2.imencode(ext, cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
     except cv2.error as exc:
-        raise DrawError(f"{path}: cannot write the image ({str(exc).strip().splitlines()[-1]})") from None
+        raise DrawError(f"{path}: cannot encode the image as {WRITABLE_EXTENSIONS[ext]} ({_cv2_reason(exc)})") from None
     if not ok:
-        raise DrawError(f"{path}: cannot write the image (does the folder exist?)")
+        raise DrawError(f"{path}: cannot encode the image as {WRITABLE_EXTENSIONS[ext]}")
+    try:
+        write_bytes(path, encoded.tobytes())
+    except OSError as exc:
+        raise DrawError(f"{path}: cannot write the image ({describe_os_error(exc)})") from None
