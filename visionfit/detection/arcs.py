@@ -296,16 +296,18 @@ def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
         return []
     sizes = np.array([len(c) for c in chains])
     begin = segment_starts(sizes)
-    pix = np.take(edges.pixels, np.concatenate(chains), axis=0)
-    # each edge pixel is in at most one chain: one map gives every polygon vertex's position
-    position = np.zeros(edges.shape, dtype=np.int32)
-    position[pix[:, 1], pix[:, 0]] = positions_in_segments(sizes)
+    ids = np.concatenate(chains)
+    pix = np.take(edges.pixels, ids, axis=0)
+    # each edge point is in at most one chain: one array over the edge points gives every
+    # polygon vertex's position in its chain (the vertices are edge pixels, found by edges.index)
+    position = np.zeros(len(edges), dtype=np.int32)
+    position[ids] = positions_in_segments(sizes)
     pix32 = pix.astype(np.int32).reshape(-1, 1, 2)
     polys = [cv2.approxPolyDP(pix32[a:a + n], POLY_EPSILON, False).reshape(-1, 2)
              for a, n in zip(begin.tolist(), sizes.tolist())]
     corners = np.concatenate(polys)
     owner = np.repeat(np.arange(len(chains)), [len(q) for q in polys])
-    keys = unique_sorted(owner * (int(sizes.max()) + 1) + position[corners[:, 1], corners[:, 0]])
+    keys = unique_sorted(owner * (int(sizes.max()) + 1) + position[edges.index[corners[:, 1], corners[:, 0]]])
     chain_of_key = keys // (int(sizes.max()) + 1)
     bounds = np.searchsorted(chain_of_key, np.arange(len(chains) + 1))
     vertex = keys - chain_of_key * (int(sizes.max()) + 1)

@@ -9,6 +9,15 @@ the magnitude, which is exact for a Gaussian-blurred step edge: its gradient
 profile along any line is a Gaussian. Everything is vectorised over the edge
 pixels. The edge map also holds, for every pixel near an edge, the exact nearest
 edge point (:attr:`EdgeMap.nearest`), which validation looks samples up in.
+
+The gradient magnitude is computed with numpy (``sqrt(gx*gx + gy*gy)`` in float32,
+each operation correctly rounded), not ``cv2.magnitude``, whose result changes in the
+last bit with the way OpenCV splits the image between its threads: detection is
+bit-reproducible. It is computed only where it is needed (a subsample for the
+automatic thresholds, the edge pixels and their neighbours for the refinement), and
+the full-size gradient images are freed before the maps are built: the peak memory
+of edge detection is about 20 bytes per image pixel (float32 image, its smoothed
+copy, two gradient images, Canny's input and output).
 """
 
 from __future__ import annotations
@@ -59,13 +68,15 @@ class EdgeMap:
         The integer (x, y) pixel each point was refined from.
     index : ndarray, shape (H, W), int32
         ``index[y, x]`` is the point refined from pixel (x, y), or -1.
-    nearest : ndarray, shape (H, W), int32
-        ``nearest[y, x]`` is the point refined from the edge pixel nearest to
-        pixel (x, y) when that is at most ``reach`` pixels away, else -1.
+    nearest_grid : ndarray, shape (H + 2 m, W + 2 m), int32
+        The nearest-edge map with a margin of ``m = margin`` pixels on every side
+        (read it through :attr:`nearest` or :meth:`nearest_ids`).
     thresholds : (float, float)
         The Canny thresholds used (low, high), in gray levels per pixel.
     reach : int
         How far ``nearest`` reaches from the edge pixels, pixels.
+    margin : int
+        The margin of ``nearest_grid``.
     """
 
     points: np.ndarray
@@ -73,9 +84,24 @@ class EdgeMap:
     magnitude: np.ndarray
     pixels: np.ndarray
     index: np.ndarray
-    nearest: np.ndarray
+    nearest_grid: np.ndarray
     thresholds: tuple[float, float]
     reach: int = DEFAULT_REACH
+    margin: int = 0
+
+    @property
+    def nearest(self) -> np.ndarray:
+        """(H, W) int32: ``nearest[y, x]`` is the point refined from the edge pixel nearest
+        to pixel (x, y) when that is at most ``reach`` pixels away, else -1 (a view)."""
+        m = self.margin
+        h, w = self.index.shape
+        return self.nearest_grid[m:m + h, m:m + w]
+
+    def nearest_ids(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """``nearest[rows, cols]`` for integer-valued arrays inside the image, by one flat lookup."""
+        m = self.margin
+        flat = (rows + m) * self.nearest_grid.shape[1] + (cols + m)
+        return self.nearest_grid.ravel().take(flat.astype(np.intp))
 
     @functools.cached_property
     def columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -88,6 +114,19 @@ class EdgeMap:
 
     def __len__(self) -> int:
         return len(self.points)
+
+
+def magnitude(gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """``sqrt(gx^2 + gy^2)`` in float32, the same to the bit however the arrays are split.
+
+    Examples
+    --------
+    >>> magnitude(np.float32([3.0]), np.float32([4.0])).tolist()
+    [5.0]
+    """
+    out = np.multiply(gx, gx, dtype=np.float32)
+    out += np.multiply(gy, gy, dtype=np.float32)
+    return np.sqrt(out, out=out)
 
 
 def gradient(gray: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray, np.ndarray]:
@@ -103,10 +142,14 @@ def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO)
 
     The high threshold is the largest of: the 85th percentile of the magnitude
     (most of a photograph is not edge), four times its median (the noise and
-    texture floor), and :data:`MIN_HIGH_THRESHOLD` (for noiseless images).
+    texture floor), and :data:`MIN_HIGH_THRESHOLD` (for noiseless images); all
+    taken over every other pixel of every other row.
     """
-    sample = magnitude[::2, ::2]
-    p50, p85 = percentiles(sample.ravel(), (50, 85))
+    return _thresholds_of_sample(magnitude[::2, ::2], low_ratio)
+
+
+def _thresholds_of_sample(sample: np.ndarray, low_ratio: float) -> tuple[float, float]:
+    p50, p85 = percentiles(np.ascontiguousarray(sample).ravel(), (50, 85))
     high = max(float(p85), 4.0 * float(p50), MIN_HIGH_THRESHOLD)
     return low_ratio * high, high
 
@@ -170,28 +213,45 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     if isinstance(reach, bool) or not isinstance(reach, (int, np.integer)) or reach < 0:
         raise ParameterError(f"reach must be a non-negative integer number of pixels, got {reach!r}")
     gx, gy = gradient(gray, sigma)
-    mag = cv2.magnitude(gx, gy)
-    low, high = auto_thresholds(mag, low_ratio) if thresholds is None else map(float, thresholds)
+    if thresholds is None:
+        low, high = _thresholds_of_sample(magnitude(gx[::2, ::2], gy[::2, ::2]), low_ratio)
+    else:
+        low, high = map(float, thresholds)
+    xs, ys = _canny_pixels(gx, gy, low, high)
+    refined = _refine(xs, ys, gx, gy)
+    shape = gx.shape
+    del gx, gy      # the maps below need only the refined points: free the gradient images first
+    return _edge_map(*refined, shape, (float(low), float(high)), int(reach))
+
+
+def _canny_pixels(gx: np.ndarray, gy: np.ndarray, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
+    """x and y of Canny's edge pixels (L2 gradient), in raster order."""
     # scaled, rounded and saturated to int16 in one pass each
     dx = cv2.multiply(gx, _CANNY_SCALE, dtype=cv2.CV_16S)
     dy = cv2.multiply(gy, _CANNY_SCALE, dtype=cv2.CV_16S)
     mask = cv2.Canny(dx, dy, low * _CANNY_SCALE, high * _CANNY_SCALE, L2gradient=True)
+    del dx, dy
     found = cv2.findNonZero(mask)   # raster order, as np.nonzero, and much faster
     found = np.zeros((0, 2), np.intp) if found is None else found.reshape(-1, 2).astype(np.intp)
-    return _refine(found[:, 0], found[:, 1], gx, gy, mag, (float(low), float(high)), int(reach))
+    return found[:, 0], found[:, 1]
 
 
-def _refine(xs, ys, gx, gy, mag, thresholds, reach) -> EdgeMap:
-    h, w = mag.shape
+def _refine(xs, ys, gx, gy) -> tuple:
+    """(xs, ys, points, normals, magnitudes) of the edge pixels refined to the maximum of
+    the gradient magnitude (see the module docstring); pixels on the border and those
+    whose maximum lies over a pixel away are dropped."""
+    h, w = gx.shape
     inside = (xs > 0) & (xs < w - 1) & (ys > 0) & (ys < h - 1)
     xs, ys = xs[inside], ys[inside]
     gxs, gys = gx[ys, xs].astype(np.float64), gy[ys, xs].astype(np.float64)
     horizontal = np.abs(gxs) >= np.abs(gys)
     sx, sy = horizontal.astype(np.intp), (~horizontal).astype(np.intp)
     floor = np.float32(1e-6)
-    m0 = np.log(np.maximum(mag[ys, xs], floor)).astype(np.float64)
-    mm = np.log(np.maximum(mag[ys - sy, xs - sx], floor)).astype(np.float64)
-    mp = np.log(np.maximum(mag[ys + sy, xs + sx], floor)).astype(np.float64)
+
+    def log_magnitude(rows, cols):
+        return np.log(np.maximum(magnitude(gx[rows, cols], gy[rows, cols]), floor)).astype(np.float64)
+
+    m0, mm, mp = log_magnitude(ys, xs), log_magnitude(ys - sy, xs - sx), log_magnitude(ys + sy, xs + sx)
     curvature = mm - 2 * m0 + mp
     with np.errstate(divide="ignore", invalid="ignore"):
         offset = np.where(curvature < 0, 0.5 * (mm - mp) / curvature, 0.0)
@@ -201,32 +261,39 @@ def _refine(xs, ys, gx, gy, mag, thresholds, reach) -> EdgeMap:
     points = np.column_stack([xs + np.where(horizontal, offset, 0.0), ys + np.where(horizontal, 0.0, offset)])
     norm = np.hypot(gxs, gys)
     normals = np.column_stack([gxs / norm, gys / norm])
-    index = np.full((h, w), -1, dtype=np.int32)
+    return xs, ys, points, normals, norm
+
+
+def _edge_map(xs, ys, points, normals, norm, shape, thresholds, reach) -> EdgeMap:
+    index = np.full(shape, -1, dtype=np.int32)
     index[ys, xs] = np.arange(len(xs), dtype=np.int32)
+    grid, margin = _nearest_point(xs, ys, shape, reach)
     return EdgeMap(points=points, normals=normals, magnitude=norm, pixels=np.column_stack([xs, ys]),
-                   index=index, nearest=_nearest_point(xs, ys, (h, w), reach), thresholds=thresholds,
-                   reach=reach)
+                   index=index, nearest_grid=grid, thresholds=thresholds, reach=reach, margin=margin)
 
 
-def _nearest_point(xs: np.ndarray, ys: np.ndarray, shape: tuple[int, int], reach: int) -> np.ndarray:
+def _nearest_point(xs: np.ndarray, ys: np.ndarray, shape: tuple[int, int], reach: int) -> tuple[np.ndarray, int]:
     """For every pixel at most ``reach`` from an edge pixel, the index of the point of the
-    nearest one (exact Euclidean distance; ties to the later offset); -1 elsewhere.
+    nearest one (exact Euclidean distance; ties to the later offset); -1 elsewhere. Returns
+    the map with a margin, and the margin.
 
     Point k was refined from pixel (xs[k], ys[k]). All edge pixels write their indices
-    at one offset at a time, the farthest offsets first, so the nearest write wins.
-    Beyond :data:`DISC_REACH` (a disc of hundreds of offsets) OpenCV's labelled distance
-    transform (3x3 chamfer distances) gives the map instead, cut off at ``reach``.
+    at one offset at a time, the farthest offsets first, so the nearest write wins; the
+    map has a margin of ``reach`` pixels for the writes beyond the image's border (kept:
+    cutting it off would copy the map). Beyond :data:`DISC_REACH` (a disc of hundreds of
+    offsets) OpenCV's labelled distance transform (3x3 chamfer distances) gives the map
+    instead, cut off at ``reach``, without a margin.
     """
     h, w = shape
     if reach > DISC_REACH:
-        return _nearest_by_transform(xs, ys, shape, reach)
+        return _nearest_by_transform(xs, ys, shape, reach), 0
     padded = np.full((h + 2 * reach, w + 2 * reach), -1, dtype=np.int32)
     flat = padded.ravel()
     base = (ys + reach) * padded.shape[1] + (xs + reach)
     ids = np.arange(xs.size, dtype=np.int32)
     for offset in _disc_offsets(padded.shape[1], reach).tolist():
         flat[base + offset] = ids
-    return np.ascontiguousarray(padded[reach:h + reach, reach:w + reach])
+    return padded, reach
 
 
 def _nearest_by_transform(xs, ys, shape, reach) -> np.ndarray:

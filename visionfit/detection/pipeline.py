@@ -22,34 +22,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._arrays import segment_starts
-from ..errors import ParameterError
 from ..fitting.many.dispatch import fit_many
-from ..fitting.registry import METHODS, FitResult
+from ..fitting.registry import FitResult
 from ..geometry.conics import Conic, Ellipse
 from ..io.images import to_gray
 from .arcs import find_arcs
 from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range, propose
-from .edges import DEFAULT_SIGMA, EdgeMap, detect_edges
+from .edges import EdgeMap, detect_edges
+from .parameters import DEFAULTS, check_parameters
 from .verification import reach, support_many
 
-#: Default parameters of :func:`detect` (see its docstring).
-DEFAULTS = {
-    "min_axis": 4.0,
-    "max_axis": None,
-    "min_score": 0.66,
-    "min_coverage": 0.5,
-    "min_contrast": 1.0,
-    "fitter": "auto",
-    "sigma": DEFAULT_SIGMA,
-    "thresholds": None,
-    "tolerance": 1.0,
-    "angle_tolerance": 20.0,
-    "max_rms": 0.5,
-    "duplicate_iou": 0.9,
-    "correct_blur": True,
-    "max_fit_points": 160,
-}
+__all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
 
 #: Variance (px^2) of the blur the gradient adds to the Gaussian's: the Sobel
 #: kernel and the pixel footprint. Curved edges found at the gradient maximum of
@@ -189,8 +173,9 @@ def detect(image, **params) -> list[Detection]:
     sigma : float, default 1.0
         Gaussian smoothing before the gradient, pixels.
     thresholds : (low, high), optional
-        Canny thresholds in gray levels per pixel (0..255 scale); automatic by default
-        (:func:`visionfit.detection.edges.auto_thresholds`).
+        Canny thresholds in gray levels per pixel, on the 0..255 scale that
+        :func:`~visionfit.io.images.to_gray` stretches the image's own range to;
+        automatic by default (:func:`visionfit.detection.edges.auto_thresholds`).
     tolerance : float, default 1.0
         Largest distance (pixels) of a supporting edge point from the ellipse.
     angle_tolerance : float, default 20
@@ -206,18 +191,25 @@ def detect(image, **params) -> list[Detection]:
         The final fit uses at most this many of the supporting points, evenly
         spread (the geometric fit's cost grows with them; its accuracy barely does
         beyond this many sub-pixel points).
+    max_pixels : int, default :data:`visionfit.io.images.DEFAULT_MAX_PIXELS`
+        Largest image (width x height) accepted; a larger array or file is refused
+        before any work (a file from its header, before it is decoded).
 
     Returns
     -------
     list of Detection
         Sorted by decreasing score. A constant or tiny image gives an empty list.
+        The same picture at any gain and offset, in any dtype, gives the same
+        detections (the gray image spans its own range), and two calls on the same
+        image give identical ones.
 
     Raises
     ------
     ImageError
-        For a missing or unreadable file, an empty array, a wrong shape or dtype, or NaN values.
+        For a missing or unreadable file, an empty array, a wrong shape or dtype, NaN
+        values, or an image over ``max_pixels``.
     ParameterError
-        For an unknown or out-of-range parameter.
+        For an unknown parameter, or one of the wrong type, length or range.
 
     Examples
     --------
@@ -227,13 +219,14 @@ def detect(image, **params) -> list[Detection]:
     >>> [d.ellipse.center for d in detect(img.astype(np.uint8))] != []
     True
     """
-    p = _parameters(params)
-    gray = to_gray(image)
+    p = check_parameters(params)
+    gray = to_gray(image, max_pixels=p["max_pixels"])
     if min(gray.shape) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
         return []
     if p["max_axis"] is None:
         p["max_axis"] = float(max(gray.shape))
     edges = detect_edges(gray, p["sigma"], p["thresholds"], reach=reach(LOOSE_TOLERANCE * p["tolerance"]))
+    del gray    # the later stages need only the edge map: free the image's 4 bytes per pixel
     if len(edges) < 5:
         return []
     found = _search(edges, find_arcs(edges), p)
@@ -241,51 +234,6 @@ def detect(image, **params) -> list[Detection]:
     detections = _finals(found, edges, p)
     detections.sort(key=lambda d: -d.score)
     return detections
-
-
-def _parameters(params: dict) -> dict:
-    unknown = set(params) - set(DEFAULTS)
-    if unknown:
-        raise ParameterError(f"unknown detect parameters {sorted(unknown)}; known: {sorted(DEFAULTS)}")
-    p = {**DEFAULTS, **params}
-    if isinstance(p["max_fit_points"], bool) or not isinstance(p["max_fit_points"], (int, np.integer)) \
-            or p["max_fit_points"] < 5:
-        raise ParameterError(f"max_fit_points must be an integer >= 5, got {p['max_fit_points']!r}")
-    for name in ("min_axis", "min_score", "min_coverage", "min_contrast", "sigma", "tolerance", "angle_tolerance",
-                 "max_rms", "duplicate_iou"):
-        p[name] = _number(name, p[name])
-    if p["max_axis"] is not None:
-        p["max_axis"] = _number("max_axis", p["max_axis"])
-        if p["max_axis"] < p["min_axis"]:
-            raise ParameterError(f"max_axis ({p['max_axis']}) is smaller than min_axis ({p['min_axis']})")
-    if p["min_axis"] <= 0 or p["tolerance"] <= 0 or p["max_rms"] <= 0:
-        raise ParameterError("min_axis, tolerance and max_rms must be positive")
-    for name in ("min_score", "min_coverage", "duplicate_iou"):
-        if not 0 <= p[name] <= 1:
-            raise ParameterError(f"{name} must be in [0, 1], got {p[name]}")
-    if not 0 < p["angle_tolerance"] < 90:
-        raise ParameterError(f"angle_tolerance must be in (0, 90) degrees, got {p['angle_tolerance']}")
-    if p["sigma"] < 0 or p["sigma"] > 20:
-        raise ParameterError(f"sigma must be in [0, 20], got {p['sigma']}")
-    if p["fitter"] not in METHODS and p["fitter"] != "auto":
-        raise ParameterError(f"unknown fitter {p['fitter']!r}; choose one of {', '.join(METHODS)}")
-    if p["thresholds"] is not None:
-        low, high = (_number("thresholds", v) for v in p["thresholds"])
-        if not 0 <= low <= high:
-            raise ParameterError(f"thresholds must be 0 <= low <= high, got {p['thresholds']}")
-        p["thresholds"] = (low, high)
-    p["angle_tolerance"] = math.radians(p["angle_tolerance"])
-    return p
-
-
-def _number(name, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ParameterError(f"{name} must be finite, got {value!r}")
-    return v
 
 
 def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:

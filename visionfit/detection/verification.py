@@ -229,7 +229,7 @@ def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: flo
         at_x, at_y = smp.x + offsets * smp.nx, smp.y + offsets * smp.ny
     col = np.minimum(np.maximum(np.rint(at_x), 0), w - 1)
     row = np.minimum(np.maximum(np.rint(at_y), 0), h - 1)
-    eid = edges.nearest.ravel().take((row * w + col).astype(np.intp))
+    eid = edges.nearest_ids(row, col)
     px, py, gx, gy = edges.columns
     dx, dy = px.take(eid) - smp.x, py.take(eid) - smp.y
     cosine = gx.take(eid) * smp.nx + gy.take(eid) * smp.ny

@@ -1,0 +1,134 @@
+"""The parameters of :func:`~visionfit.detection.pipeline.detect`: defaults and checks.
+
+Every parameter is checked for its type, its length (``thresholds``) and its range
+before any work; a bad one is a :class:`~visionfit.ParameterError` that names it.
+"""
+
+from __future__ import annotations
+
+import math
+from numbers import Integral, Real
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..fitting.registry import METHODS
+from ..io.images import DEFAULT_MAX_PIXELS, check_max_pixels
+from .edges import DEFAULT_SIGMA
+
+#: Default parameters of :func:`~visionfit.detection.pipeline.detect` (see its docstring).
+DEFAULTS = {
+    "min_axis": 4.0,
+    "max_axis": None,
+    "min_score": 0.66,
+    "min_coverage": 0.5,
+    "min_contrast": 1.0,
+    "fitter": "auto",
+    "sigma": DEFAULT_SIGMA,
+    "thresholds": None,
+    "tolerance": 1.0,
+    "angle_tolerance": 20.0,
+    "max_rms": 0.5,
+    "duplicate_iou": 0.9,
+    "correct_blur": True,
+    "max_fit_points": 160,
+    "max_pixels": DEFAULT_MAX_PIXELS,
+}
+
+#: Largest smoothing, pixels.
+MAX_SIGMA = 20.0
+
+#: (name, lowest, highest, whether the lowest is allowed) of the real-valued parameters.
+_RANGES = (
+    ("min_axis", 0.0, math.inf, False),
+    ("min_score", 0.0, 1.0, True),
+    ("min_coverage", 0.0, 1.0, True),
+    ("min_contrast", 0.0, math.inf, True),
+    ("sigma", 0.0, MAX_SIGMA, True),
+    ("tolerance", 0.0, math.inf, False),
+    ("max_rms", 0.0, math.inf, False),
+    ("duplicate_iou", 0.0, 1.0, True),
+)
+
+
+def check_parameters(params: dict) -> dict:
+    """All of :func:`detect`'s parameters, checked, with the defaults filled in; the angle
+    tolerance in radians.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown parameter, or one of the wrong type, length or range (NaN included),
+        naming it.
+
+    Examples
+    --------
+    >>> check_parameters({"thresholds": [2, 5]})["thresholds"]
+    (2.0, 5.0)
+    """
+    unknown = set(params) - set(DEFAULTS)
+    if unknown:
+        raise ParameterError(f"unknown detect parameters {sorted(unknown)}; known: {sorted(DEFAULTS)}")
+    p = {**DEFAULTS, **params}
+    for name, lowest, highest, closed in _RANGES:
+        p[name] = _in_range(name, p[name], lowest, highest, closed)
+    if p["max_axis"] is not None:
+        p["max_axis"] = _in_range("max_axis", p["max_axis"], 0.0, math.inf, False)
+        if p["max_axis"] < p["min_axis"]:
+            raise ParameterError(f"max_axis ({p['max_axis']}) is smaller than min_axis ({p['min_axis']})")
+    angle = _number("angle_tolerance", p["angle_tolerance"])
+    if not 0 < angle < 90:
+        raise ParameterError(f"angle_tolerance must be in (0, 90) degrees, got {p['angle_tolerance']!r}")
+    p["angle_tolerance"] = math.radians(angle)
+    p["fitter"] = _fitter(p["fitter"])
+    p["thresholds"] = _thresholds(p["thresholds"])
+    if not isinstance(p["correct_blur"], (bool, np.bool_)):
+        raise ParameterError(f"correct_blur must be True or False, got {p['correct_blur']!r}")
+    p["correct_blur"] = bool(p["correct_blur"])
+    p["max_fit_points"] = _integer_at_least("max_fit_points", p["max_fit_points"], 5)
+    p["max_pixels"] = check_max_pixels(p["max_pixels"])
+    return p
+
+
+def _number(name: str, value) -> float:
+    """``value`` as a finite float; a ParameterError naming ``name`` for anything else
+    (strings and booleans included)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, Real):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def _in_range(name: str, value, lowest: float, highest: float, closed: bool) -> float:
+    v = _number(name, value)
+    if v > highest or v < lowest or (v == lowest and not closed):
+        low = f"[{lowest:g}" if closed else f"({lowest:g}"
+        which = "positive" if (lowest, highest, closed) == (0.0, math.inf, False) else f"in {low}, {highest:g}]"
+        raise ParameterError(f"{name} must be {which}, got {value!r}")
+    return v
+
+
+def _integer_at_least(name: str, value, least: int) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, Integral) or value < least:
+        raise ParameterError(f"{name} must be an integer >= {least}, got {value!r}")
+    return int(value)
+
+
+def _fitter(value) -> str:
+    if not isinstance(value, str) or (value not in METHODS and value != "auto"):
+        raise ParameterError(f"unknown fitter {value!r}; choose auto or one of {', '.join(METHODS)}")
+    return value
+
+
+def _thresholds(value):
+    """None, or (low, high) as two finite floats with 0 <= low <= high."""
+    if value is None:
+        return None
+    if not isinstance(value, (tuple, list, np.ndarray)) or len(value) != 2:
+        raise ParameterError(f"thresholds must be None or a pair (low, high) of numbers, got {value!r}")
+    low, high = (_number("thresholds", v) for v in value)
+    if not 0 <= low <= high:
+        raise ParameterError(f"thresholds must be 0 <= low <= high, got {value!r}")
+    return low, high
