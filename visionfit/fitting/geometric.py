@@ -47,6 +47,7 @@ class GeometricSolution:
     status: str
     message: str
     cost: float
+    sigma: float | None = None     # the noise level a penalised fit used (jeffreys), caller units
 
     @property
     def converged(self) -> bool:

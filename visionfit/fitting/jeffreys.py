@@ -20,14 +20,13 @@ growing along a short arc) the penalty grows and pulls the estimate back.
 The result is biased (towards the better-determined ellipses) and may have an
 RMS error below the KCR bound, which holds for unbiased estimators only.
 
-Solved by a Newton-type iteration with the exact gradient of both terms (the
-penalty's by central differences): the data term's curvature is Gauss-Newton's
-``2 G^T G``, the penalty's is learnt from its gradients along the steps
-(symmetric rank-one updates; without it the iteration converges only
-linearly, 50 to 130 steps on the study's samples, against 9 to 34 with it),
-from the ML solution, with a backtracking line search; every evaluation is
-O(N). A start that fits the points to rounding is returned as it is: with no
-noise the penalty has no weight.
+Solved by Gauss-Newton on the data term with the exact gradient of both
+terms (the penalty's by central differences), from the ML solution, with a
+backtracking line search; every evaluation is O(N). Leaving out the penalty's
+curvature makes the convergence linear where the penalty is strong (up to 125
+steps on the study's small samples, 6 to 40 on 100-point arcs), hence the
+default of 200 steps. A start that fits the points to rounding is returned as
+it is: with no noise the penalty has no weight.
 """
 
 from __future__ import annotations
@@ -96,34 +95,18 @@ def _objective(terms, s2) -> float:
     return terms[0] - s2 * terms[1] if np.isfinite(terms[1]) else np.inf
 
 
-def _newton_step(G, curvature, grad) -> np.ndarray:
-    """The step minimising the quadratic model ``2 G^T G + curvature`` of the penalised cost;
-    Gauss-Newton's (the data term's curvature alone) where that model is not convex,
-    and a least-squares step where G is singular."""
-    H = 2 * G.T @ G
-    for model in (H + curvature, H):
-        try:
-            np.linalg.cholesky(model)
-        except np.linalg.LinAlgError:
-            continue
-        step = -np.linalg.solve(model, grad)
-        if np.all(np.isfinite(step)):
-            return step
-    return -np.linalg.lstsq(H, grad, rcond=None)[0]
-
-
-def _secant_update(curvature, step, change) -> np.ndarray:
-    """Symmetric rank-one update of the penalty's Hessian from its gradient ``change``
-    over ``step`` (skipped when the update is ill-defined)."""
-    r = change - curvature @ step
-    den = float(r @ step)
-    if abs(den) <= 1e-8 * np.linalg.norm(r) * np.linalg.norm(step):
-        return curvature
-    return curvature + np.outer(r, r) / den
+def _gauss_newton_step(G, grad) -> np.ndarray:
+    """The step minimising the Gauss-Newton model ``2 G^T G`` of the penalised cost; a
+    least-squares step where G is singular (a circle, whose angle moves no point)."""
+    R = tall_qr_r(G)
+    diag = np.abs(np.diag(R))
+    if diag.min() > 1e-12 * diag.max():
+        return -np.linalg.solve(R, np.linalg.solve(R.T, grad)) / 2
+    return -np.linalg.lstsq(2 * G.T @ G, grad, rcond=None)[0]
 
 
 def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | None = None,
-                         xtol: float = 1e-7, max_iter: int = 50) -> GeometricSolution:
+                         xtol: float = 1e-7, max_iter: int = 200) -> GeometricSolution:
     """Jeffreys-penalised orthogonal-distance fit from a starting ellipse (the ML fit).
 
     Parameters
@@ -133,8 +116,8 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
     sigma : noise level; default: estimated from the residuals of the start.
     xtol : stop when the step is below this, relative to the parameters
         (lengths in units of the data's RMS radius).
-    max_iter : most steps (default 50; each costs about a dozen O(N) evaluations).
-        The study's samples converge in 9 to 34; status "max_iterations" when
+    max_iter : most steps (default 200; each costs about a dozen O(N) evaluations).
+        The study's samples converge in 9 to 125; status "max_iterations" when
         the budget runs out first.
 
     Returns
@@ -156,8 +139,6 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
     if current[0] <= _EXACT_RSS * len(q) and sigma is None:
         max_iter, status, message = 0, "converged", "the start fits the points to rounding (no noise to penalise)"
     objective = _objective(current, s2)
-    curvature = np.zeros((5, 5))       # the penalty's part of the Hessian, learnt from its gradients
-    previous = None
     while iterations < max_iter:
         iterations += 1
         _, _, G, d, _, t = current
@@ -165,10 +146,8 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
         if pen is None:
             status, message = "stalled", "the penalty's gradient left the ellipses"
             break
-        if previous is not None:
-            curvature = _secant_update(curvature, previous[0], -s2 * (pen - previous[1]))
         grad = 2 * G.T @ d - s2 * pen
-        step = _newton_step(G, curvature, grad)
+        step = _gauss_newton_step(G, grad)
         accepted = False
         for _ in range(30):
             trial = _terms(q, p + step, t)
@@ -179,7 +158,6 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
         if not accepted:
             status, message = "stalled", "no step lowers the penalised cost"
             break
-        previous = (step, pen)
         p = _canonical(trial[4])
         current, objective = trial, _objective(trial, s2)
         if np.all(np.abs(step) <= xtol * (1 + np.abs(p))):
@@ -190,4 +168,4 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
         center=(float(e.center[0] * scale + centroid[0]), float(e.center[1] * scale + centroid[1])),
         semi_axes=(e.a * scale, e.b * scale), angle=e.angle, t=np.empty(0),
         iterations=iterations, status=status, message=message,
-        cost=current[0] * scale * scale)
+        cost=current[0] * scale * scale, sigma=float(np.sqrt(s2) * scale))

@@ -13,6 +13,7 @@ from ..geometry.conics import Conic, Ellipse
 from .algebraic import ALGEBRAIC_FITTERS, design_matrix, no_ellipse_through
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
+from .runaway import settled
 from .sampson import fit_sampson_ellipse
 from .statistical import STATISTICAL_FITTERS
 from .uncertainty import fit_covariance, standard_errors
@@ -308,14 +309,31 @@ def _fitzgibbon_start(method, pts, normalize, centroid, radius, before="") -> El
 def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="lm", **options):
     e0, details = _iterative_start(method, pts, centroid, radius, init, normalize, solver)
     if method == "geometric":
-        sol = fit_geometric_ellipse(pts, e0.center, e0.semi_axes, e0.angle, solver=solver, **options)
-    elif method == "sampson":
-        sol = fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle, **options)
-    else:
-        sol = fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle)
-        if sol.status not in ("unbounded", "degenerate"):
-            sol = fit_jeffreys_ellipse(pts, sol.center, sol.semi_axes, sol.angle, **options)
+        options = {**options, "solver": solver}
+    if method == "jeffreys":     # from sampson's ellipse; none when sampson finds no finite one
+        start = settled_fit("sampson", pts, fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle), {})
+        if start.status in ("unbounded", "degenerate"):
+            return iterative_result(method, pts, normalize, details, start)
+        e0 = Ellipse(start.center, start.semi_axes, start.angle)
+    sol = settled_fit(method, pts, _ITERATIVE_FITTERS[method](pts, e0.center, e0.semi_axes, e0.angle, **options),
+                      options)
     return iterative_result(method, pts, normalize, details, sol)
+
+
+def settled_fit(method, pts, sol, options):
+    """The iterative fit's answer ``sol`` under the one rule for a finite best ellipse
+    (:func:`visionfit.fitting.runaway.settled`): restarted with the same options."""
+    fitter = _ITERATIVE_FITTERS[method]
+
+    def refit(previous):
+        again = {**options, "sigma": previous.sigma} if method == "jeffreys" else options
+        return fitter(pts, previous.center, previous.semi_axes, previous.angle, **again)
+
+    return settled(sol, pts, refit)
+
+
+_ITERATIVE_FITTERS = {"geometric": fit_geometric_ellipse, "sampson": fit_sampson_ellipse,
+                      "jeffreys": fit_jeffreys_ellipse}
 
 
 def _iterative_start(method, pts, centroid, radius, init, normalize, solver="lm") -> tuple[Ellipse, dict]:
@@ -400,8 +418,8 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         ``"sampson"``: the same but ``solver``; ``init`` defaults to hyper,
         falling back to fitzgibbon. For ``"jeffreys"``: ``init``
         (for its sampson start), ``xtol`` (default 1e-7), ``max_iter`` (most
-        steps of the penalised iteration, default 50: the study's samples
-        converge in 9 to 34), ``sigma`` (noise level; default estimated from the
+        steps of the penalised iteration, default 200: the study's samples
+        converge in 9 to 125), ``sigma`` (noise level; default estimated from the
         start's residuals).
 
     Returns

@@ -40,6 +40,7 @@ from ..registry import (
     as_points,
     check_fittable,
     iterative_result,
+    settled_fit,
 )
 
 
@@ -146,6 +147,7 @@ def geometric_in_lockstep(sets, normalize: bool, options: list[dict]) -> list:
         with _numerical_failures_as_fit_errors("geometric"):
             solutions = fit_geometric_many([r[1] for r in ready], [r[2] for r in ready], **shared)
             for (i, pts, _, details), sol in zip(ready, solutions):
+                sol = settled_fit("geometric", pts, sol, shared)
                 results[i] = iterative_result("geometric", pts, normalize, details, sol)
     except FitError:
         return [None] * len(sets)
