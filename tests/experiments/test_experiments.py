@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from visionfit import experiments
-from visionfit.cli.parser import main
+from visionfit.cli import main
 from visionfit.errors import VisionfitError
 from visionfit.experiments import invariance, noise
 from visionfit.experiments._common import sample
@@ -224,8 +224,9 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     assert main(["experiments", "invariance", "-o", str(blocker / "sub")]) == 1
     err = capsys.readouterr().err
     assert err.startswith("visionfit: error:") and err.count("\n") == 1
-    assert main(["experiments", "noise", "--trials", "1", "-o", str(tmp_path / "n")]) == 1
-    assert "trials" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:      # a usage error, in the option's own name
+        main(["experiments", "noise", "--trials", "1", "-o", str(tmp_path / "n")])
+    assert exc.value.code == 2 and "--trials" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:
         main(["experiments", "nonsense"])
     assert exc.value.code == 2

@@ -20,9 +20,14 @@ _FIX = 1 << _SHIFT
 _DIRECTIONS = 16
 
 
+#: Coordinates are clipped to this many pixels from the origin, so that their fixed-point
+#: values fit OpenCV's 32-bit integers; only curves far beyond any image are affected.
+_REACH = 1e7
+
+
 def fixed(points) -> np.ndarray:
-    """Points as OpenCV's fixed-point integers (4 fractional bits)."""
-    return np.round(np.asarray(points, dtype=np.float64) * _FIX).astype(np.int32)
+    """Points as OpenCV's fixed-point integers (4 fractional bits), clipped to +-10^7 pixels."""
+    return np.round(np.clip(np.asarray(points, dtype=np.float64), -_REACH, _REACH) * _FIX).astype(np.int32)
 
 
 class Occupancy:
@@ -91,15 +96,19 @@ def _normal(ellipse, t: float) -> np.ndarray:
     return n / np.linalg.norm(n)
 
 
-def place_label(occupancy: Occupancy, size: tuple[int, int, int], candidates) -> tuple[int, int, tuple]:
-    """The text origin (x, baseline y) and box of the least covered candidate position.
+def place_label(occupancy: Occupancy, size: tuple[int, int, int], candidates):
+    """The text origin (x, baseline y) and box of the least covered candidate position, or
+    None when no candidate is on the image.
 
     Each candidate is (point, outward direction): the box is put on the outward side of
     the point, so that it does not cover the curve it names.
     """
     w, h, depth = size
+    height, width = occupancy.mask.shape
     best = None
     for point, direction in candidates:
+        if not (-w <= point[0] <= width + w and -h - depth <= point[1] <= height + h + depth):
+            continue
         x0 = point[0] if direction[0] > 0.3 else (point[0] - w if direction[0] < -0.3 else point[0] - w / 2)
         y0 = point[1] if direction[1] > 0.3 else (point[1] - h - depth if direction[1] < -0.3
                                                  else point[1] - (h + depth) / 2)
@@ -109,5 +118,7 @@ def place_label(occupancy: Occupancy, size: tuple[int, int, int], candidates) ->
             best = (cost, box)
         if cost == 0:
             break
+    if best is None:
+        return None
     box = best[1]
     return box[0] + 1, box[1] + h, box

@@ -320,7 +320,10 @@ def _draw_segment(img, a, b, color, width):
 
 
 def _put_label(img, text, candidates, color, scale, thickness, occupied):
-    x, y, box = place_label(occupied, text_box(text, scale, thickness), candidates)
+    placed = place_label(occupied, text_box(text, scale, thickness), candidates)
+    if placed is None:    # the curve is nowhere near the image
+        return
+    x, y, box = placed
     occupied.add_box(box)
     cv2.putText(img, text, (x, y), FONT, scale, OUTLINE, thickness + 2, cv2.LINE_AA)
     cv2.putText(img, text, (x, y), FONT, scale, color, thickness, cv2.LINE_AA)

@@ -1,0 +1,97 @@
+"""Ctrl-C sent to a real ``python -m visionfit``: at start-up, during the imports, during the work.
+
+Every time: "visionfit: interrupted" on stderr, exit status 130, no traceback, and no
+partial file left behind. (A SIGINT that arrives while the Python interpreter itself
+is still initialising, before the first line of visionfit runs, is Python's to handle.)
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import cv2
+import pytest
+
+from tests.conftest import ROOT, SAMPLES
+
+GLASS = SAMPLES / "images" / "glass_rim.png"
+
+
+def start(*args, importtime=False, cwd=None):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    flags = ["-X", "importtime"] if importtime else []
+    return subprocess.Popen([sys.executable, *flags, "-m", "visionfit", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=cwd)
+
+
+def finish(proc):
+    _, err = proc.communicate(timeout=120)
+    err = "\n".join(line for line in err.splitlines() if not line.startswith("import time:"))
+    return proc.returncode, err.strip()
+
+
+def mapped(pid: int, library: str) -> bool:
+    try:
+        with open(f"/proc/{pid}/maps") as fh:
+            return library in fh.read()
+    except OSError:
+        return False
+
+
+def wait_for(proc, condition, timeout=60.0):
+    end = time.monotonic() + timeout
+    while not condition() and proc.poll() is None and time.monotonic() < end:
+        time.sleep(0.001)
+    assert proc.poll() is None, "the command ended before the moment to interrupt it"
+
+
+def interrupt_when_line(proc, pattern):
+    """Send SIGINT as soon as stderr shows a line matching ``pattern``; return the rest of stderr."""
+    seen = []
+    for line in proc.stderr:
+        seen.append(line)
+        if re.search(pattern, line):
+            proc.send_signal(signal.SIGINT)
+            break
+
+
+@pytest.mark.parametrize("module", ["visionfit", "visionfit.cli"])
+def test_right_after_start(module):
+    # -X importtime reports each module as its import ends: the signal comes the moment the
+    # package (or its CLI) has been imported, before main's own handling was ever reached
+    for _ in range(3):
+        proc = start("detect", GLASS, importtime=True)
+        interrupt_when_line(proc, rf"\|\s+{re.escape(module)}$")
+        status, err = finish(proc)
+        assert (status, err) == (130, "visionfit: interrupted")
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/maps"), reason="needs /proc")
+@pytest.mark.parametrize("library", ["numpy", "cv2"])
+def test_during_the_imports(library):
+    proc = start("detect", GLASS)
+    wait_for(proc, lambda: mapped(proc.pid, library))
+    proc.send_signal(signal.SIGINT)
+    assert finish(proc) == (130, "visionfit: interrupted")
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/maps"), reason="needs /proc")
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_during_the_experiments_no_partial_file_is_left(tmp_path, jobs):
+    out = tmp_path / "results"
+    proc = start("experiments", "all", "-o", out, "--jobs", jobs)
+    wait_for(proc, lambda: any((out / "figures").glob("*.png")))
+    threading.Event().wait(0.3)                        # in the middle of writing figures
+    proc.send_signal(signal.SIGINT)
+    assert finish(proc) == (130, "visionfit: interrupted")
+    files = [p for p in out.rglob("*") if p.is_file()]
+    assert files and not [p for p in files if p.name.endswith(".part")]
+    for p in files:                                    # every file there is whole
+        if p.suffix == ".png":
+            assert cv2.imread(str(p)) is not None, p
+        else:
+            assert p.read_text(encoding="utf-8").endswith("\n"), p
