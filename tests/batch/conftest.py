@@ -1,0 +1,72 @@
+"""A folder of small generated images with some broken files, and one Dask LocalCluster per session."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from visionfit.bench.scenes import FAMILIES, make_scene
+from visionfit.io.images import save_image
+
+ROOT = Path(__file__).resolve().parents[2]
+GOOD = 46
+BROKEN = {"empty.png", "truncated.png", "notes.png"}
+
+
+def make_folder(folder: Path, n_good: int = GOOD) -> Path:
+    """``n_good`` 160x120 scenes in two sub-folders, a zero-byte, a truncated and a text '.png'."""
+    for i in range(n_good):
+        sub = folder / ("plate_a" if i % 2 else "plate_b")
+        sub.mkdir(parents=True, exist_ok=True)
+        save_image(sub / f"scene_{i:03d}.png", make_scene(FAMILIES[i % len(FAMILIES)], i, shape=(120, 160)).image)
+    (folder / "empty.png").write_bytes(b"")
+    good = (folder / "plate_b" / "scene_000.png").read_bytes()
+    (folder / "truncated.png").write_bytes(good[: len(good) // 3])
+    (folder / "notes.png").write_text("not an image\n")
+    (folder / "readme.md").write_text("not an input: wrong extension\n")
+    return folder
+
+
+@pytest.fixture(scope="session")
+def image_folder(tmp_path_factory) -> Path:
+    return make_folder(tmp_path_factory.mktemp("images"))
+
+
+@pytest.fixture(scope="session")
+def image_paths(image_folder) -> list:
+    from visionfit.batch.inputs import expand_inputs
+
+    return expand_inputs(str(image_folder))
+
+
+def read_lines(out) -> list:
+    """The records of ``OUT/results.jsonl``, in file order."""
+    return [json.loads(line) for line in (Path(out) / "results.jsonl").read_text().splitlines()]
+
+
+def comparable(records) -> dict:
+    """Records by image, without the time taken (the only field that may differ between runs)."""
+    return {r["image"]: {k: v for k, v in r.items() if k != "seconds"} for r in records}
+
+
+def run_batch_process(*args, timeout=120, **popen):
+    """``python -m visionfit.batch ARGS`` in a subprocess on this checkout."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.Popen([sys.executable, "-m", "visionfit.batch", *map(str, args)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
+
+
+@pytest.fixture(scope="session")
+def dask_client():
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, memory_limit="1GiB",
+                                       dashboard_address=None)
+    client = distributed.Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()

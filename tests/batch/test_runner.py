@@ -1,0 +1,168 @@
+"""Batch runs in one process: a line per image, errors that do not stop the run, resume, summary."""
+
+import csv
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from visionfit.batch import iter_results, run
+from visionfit.detection import detect
+from visionfit.io.images import read_image
+
+from .conftest import BROKEN, GOOD, comparable, read_lines
+
+
+def test_every_image_gets_one_line_and_broken_ones_an_error(image_folder, image_paths, tmp_path):
+    report = run(str(image_folder), tmp_path, jobs=1)
+    lines = read_lines(tmp_path)
+    assert sorted(r["image"] for r in lines) == sorted(image_paths)
+    assert len(image_paths) == GOOD + len(BROKEN)
+    failed = {Path(r["image"]).name: r["error"] for r in lines if r["status"] == "error"}
+    assert set(failed) == BROKEN
+    assert all("cannot read" in message for message in failed.values())
+    assert (report.total, report.processed, report.failed, report.exit_status) == (len(image_paths),
+                                                                                   len(image_paths), 3, 1)
+
+
+def test_a_line_is_the_detect_json_object_plus_status_hash_and_time(image_folder, tmp_path):
+    path = str(image_folder / "plate_a" / "scene_001.png")
+    run(path, tmp_path, jobs=1)
+    (line,) = read_lines(tmp_path)
+    image = read_image(path)
+    found = detect(image)
+    assert found, "the scene should hold ellipses"
+    expected = {"image": path, "width": 160, "height": 120,
+                "detections": [documented_detection(d, i) for i, d in enumerate(found)]}
+    assert {k: line[k] for k in expected} == json.loads(json.dumps(expected))
+    assert line["status"] == "ok" and line["error"] is None
+    assert len(line["params_hash"]) == 16 and line["seconds"] > 0
+    assert line["file"] == {"size": os.path.getsize(path), "mtime_ns": os.stat(path).st_mtime_ns}
+
+
+def documented_detection(d, index):
+    """The README's ``detect --json`` detection, from the Detection's attributes."""
+    e = d.ellipse
+    out = {"id": index, "center": list(e.center), "semi_axes": list(e.semi_axes), "angle": e.angle,
+           "score": d.score, "coverage": d.coverage, "polarity": d.polarity, "eccentricity": e.eccentricity,
+           "method": d.method, "rms_distance": d.fit.rms_orthogonal, "n_points": len(d.points),
+           "fit_status": d.fit.status}
+    if d.fit.std_errors is not None:
+        out["std_errors"] = dict(d.fit.std_errors)
+    return out
+
+
+def test_a_rerun_skips_what_is_done_and_redoes_changed_parameters(image_folder, image_paths, tmp_path):
+    run(str(image_folder), tmp_path, jobs=1)
+    first = read_lines(tmp_path)
+    again = run(str(image_folder), tmp_path, jobs=1)
+    assert (again.processed, again.skipped) == (0, len(image_paths))
+    assert read_lines(tmp_path) == first
+    changed = run(str(image_folder), tmp_path, jobs=1, min_score=0.8)
+    assert changed.processed == len(image_paths)
+    lines = read_lines(tmp_path)
+    assert len(lines) == len(image_paths), "the superseded lines are compacted away"
+    assert {r["params_hash"] for r in lines} != {r["params_hash"] for r in first}
+
+
+def test_the_default_given_explicitly_is_the_same_parameters(image_folder, tmp_path):
+    path = str(image_folder / "plate_a" / "scene_003.png")
+    run(path, tmp_path, jobs=1)
+    assert run(path, tmp_path, jobs=1, min_score=0.66, min_axis=4).skipped == 1
+
+
+def test_a_changed_file_is_redone_by_time_and_by_content_with_hash(image_folder, tmp_path):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    for name in ("scene_001.png", "scene_003.png"):
+        (folder / name).write_bytes((image_folder / "plate_a" / name).read_bytes())
+    out = tmp_path / "out"
+    run(str(folder), out, jobs=1)
+    touched = folder / "scene_001.png"
+    os.utime(touched, ns=(1, 1))
+    report = run(str(folder), out, jobs=1)
+    assert (report.processed, report.skipped) == (1, 1)
+    run(str(folder), out, jobs=1, content_hash=True)
+    os.utime(touched, ns=(2, 2))
+    assert run(str(folder), out, jobs=1, content_hash=True).processed == 0, "same content: skipped with --hash"
+    touched.write_bytes((image_folder / "plate_b" / "scene_000.png").read_bytes())
+    report = run(str(folder), out, jobs=1, content_hash=True)
+    assert report.processed == 1
+    line = {r["image"]: r for r in read_lines(out)}[str(touched)]
+    assert line["width"] == 160 and "sha256" in line["file"]
+
+
+def test_errors_are_skipped_unless_retried(image_folder, tmp_path):
+    run(str(image_folder / "notes.png"), tmp_path, jobs=1)
+    assert run(str(image_folder / "notes.png"), tmp_path, jobs=1).processed == 0
+    report = run(str(image_folder / "notes.png"), tmp_path, jobs=1, retry_errors=True)
+    assert (report.processed, report.failed, report.exit_status) == (1, 1, 1)
+    assert len(read_lines(tmp_path)) == 1
+
+
+def test_a_torn_last_line_is_cut_off_and_its_image_redone(image_folder, image_paths, tmp_path):
+    run(str(image_folder), tmp_path, jobs=1)
+    results = tmp_path / "results.jsonl"
+    data = results.read_bytes()
+    last = data[: -1].rsplit(b"\n", 1)[1]
+    results.write_bytes(data[: len(data) - len(last) // 2 - 1])
+    report = run(str(image_folder), tmp_path, jobs=1)
+    assert report.repaired > 0 and report.processed == 1
+    lines = read_lines(tmp_path)
+    assert sorted(r["image"] for r in lines) == sorted(image_paths)
+
+
+def test_summary_lists_every_input_in_order(image_folder, image_paths, tmp_path):
+    run(str(image_folder), tmp_path, jobs=1)
+    with open(tmp_path / "summary.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["image"] for r in rows] == image_paths
+    by_image = {r["image"]: r for r in read_lines(tmp_path)}
+    for row in rows:
+        line = by_image[row["image"]]
+        assert row["status"] == line["status"]
+        assert row["count"] == (str(len(line["detections"])) if line["status"] == "ok" else "")
+
+
+def test_render_draws_each_image_and_a_rerun_draws_the_missing(image_folder, tmp_path):
+    inputs = [str(image_folder / "plate_a" / "scene_001.png"), str(image_folder / "plate_b" / "scene_002.png")]
+    run(inputs, tmp_path, jobs=1)
+    report = run(inputs, tmp_path, jobs=1, render=True)
+    assert report.processed == 2, "images done without drawings are redone for --render"
+    drawn = sorted(p.relative_to(tmp_path / "render").as_posix() for p in (tmp_path / "render").rglob("*.png"))
+    assert drawn == ["plate_a/scene_001.png", "plate_b/scene_002.png"]
+    assert read_image(tmp_path / "render" / drawn[0]).shape == (120, 160, 3)
+    assert run(inputs, tmp_path, jobs=1, render=True).processed == 0
+
+
+def test_the_output_folder_inside_an_input_folder_is_not_an_input(image_folder, tmp_path):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    (folder / "a.png").write_bytes((image_folder / "plate_a" / "scene_001.png").read_bytes())
+    run(str(folder), folder / "out", jobs=1, render=True)
+    assert run(str(folder), folder / "out", jobs=1, render=True).total == 1
+
+
+def test_iter_results_yields_records_already_written(image_folder, tmp_path):
+    inputs = [str(image_folder / "plate_a" / "scene_001.png"), str(image_folder / "empty.png")]
+    seen = []
+    for record in iter_results(inputs, tmp_path, jobs=1):
+        assert record["image"] in {r["image"] for r in read_lines(tmp_path)}
+        seen.append(record["status"])
+    assert sorted(seen) == ["error", "ok"]
+
+
+def test_two_processes_give_the_serial_results(image_folder, tmp_path):
+    run(str(image_folder), tmp_path / "serial", jobs=1)
+    report = run(str(image_folder), tmp_path / "parallel", jobs=2)
+    assert report.processed == report.total
+    assert comparable(read_lines(tmp_path / "parallel")) == comparable(read_lines(tmp_path / "serial"))
+
+
+def test_points_go_in_the_line_when_asked(image_folder, tmp_path):
+    path = str(image_folder / "plate_a" / "scene_001.png")
+    run(path, tmp_path, jobs=1, with_points=True)
+    (line,) = read_lines(tmp_path)
+    points = np.asarray(line["detections"][0]["points"])
+    assert points.shape == (line["detections"][0]["n_points"], 2)

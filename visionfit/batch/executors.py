@@ -1,0 +1,215 @@
+"""Where the images are processed: this process, worker processes, or a Dask cluster.
+
+:func:`unordered` applies a function to every item and yields ``(item,
+outcome)`` as each finishes. Only a small window of items (about two per
+worker) is in flight at a time, so memory stays bounded however many items
+there are, and a stop request (the first Ctrl-C) stops new submissions while the
+items in flight finish. A worker process that dies takes only its items in
+flight with it: they are submitted again (Dask does this itself; a pool of
+processes is rebuilt), and an item that keeps killing workers gets the outcome
+of ``fail``. Dask is imported only when a client is given.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+import signal
+from dataclasses import dataclass
+
+#: How often an item may be in flight when its worker process dies before it is given up.
+MAX_ATTEMPTS = 3
+
+#: Seconds between looks at a stop request while waiting for results.
+POLL_SECONDS = 0.25
+
+
+@dataclass
+class StopRequest:
+    """Set ``requested`` (the first Ctrl-C does) to submit nothing more and let the work in flight finish."""
+
+    requested: bool = False
+
+
+class WorkerLost(Exception):
+    """The worker process running an item died; ``final`` when it must not be retried."""
+
+    def __init__(self, message: str, final: bool = False):
+        super().__init__(message)
+        self.final = final
+
+
+def default_jobs() -> int:
+    """The number of cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def unordered(fn, items, *, fail, jobs: int = 1, client=None, stop: StopRequest | None = None):
+    """Yield ``(item, fn(item))`` for every item, in the order they finish.
+
+    Parameters
+    ----------
+    fn : callable
+        A picklable function of one item (run in another process unless ``jobs == 1``).
+    items : iterable
+        Consumed lazily, a few at a time.
+    fail : callable
+        ``fail(item, message)`` gives the outcome of an item that could not be run
+        (its worker died too often, or the cluster raised).
+    jobs : int
+        Worker processes on this machine; 1 runs in this process.
+    client : distributed.Client, optional
+        Run on this Dask cluster instead (``jobs`` is then ignored).
+    stop : StopRequest, optional
+        Checked before each submission.
+
+    Examples
+    --------
+    >>> sorted(unordered(abs, [-2, 1], fail=None))
+    [(-2, 2), (1, 1)]
+    """
+    stop = stop or StopRequest()
+    if client is None and jobs == 1:
+        yield from _serial(fn, items, stop)
+        return
+    backend = _DaskBackend(client) if client is not None else _ProcessBackend(jobs)
+    yield from _windowed(fn, items, backend, fail, stop)
+
+
+def _serial(fn, items, stop):
+    for item in items:
+        if stop.requested:
+            return
+        yield item, fn(item)
+
+
+def _windowed(fn, items, backend, fail, stop):
+    pending, source, exhausted = {}, iter(items), False
+    try:
+        while True:
+            while not exhausted and not stop.requested and len(pending) < backend.window:
+                item = next(source, _END)
+                if item is _END:
+                    exhausted = True
+                else:
+                    pending[backend.submit(fn, item)] = (item, 1)
+            if not pending:
+                return
+            for future in backend.wait_some(list(pending)):
+                item, attempts = pending.pop(future)
+                outcome = _outcome(backend, future, item, attempts, fail)
+                if outcome is _RETRY:
+                    pending[backend.submit(fn, item)] = (item, attempts + 1)
+                else:
+                    yield item, outcome
+    finally:
+        backend.close(list(pending))
+
+
+_END = object()
+_RETRY = object()
+
+
+def _outcome(backend, future, item, attempts, fail):
+    try:
+        return backend.result(future)
+    except WorkerLost as lost:
+        if lost.final or attempts >= MAX_ATTEMPTS:
+            return fail(item, str(lost))
+        return _RETRY
+
+
+class _ProcessBackend:
+    """A pool of worker processes, rebuilt when one of them dies."""
+
+    def __init__(self, jobs: int):
+        self.jobs = jobs
+        self.window = 2 * jobs
+        self._pool = self._new_pool()
+
+    def _new_pool(self):
+        return cf.ProcessPoolExecutor(max_workers=self.jobs, mp_context=_worker_context(),
+                                      initializer=_worker_setup)
+
+    def submit(self, fn, item):
+        try:
+            return self._pool.submit(fn, item)
+        except cf.BrokenExecutor:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = self._new_pool()
+            return self._pool.submit(fn, item)
+
+    def wait_some(self, futures):
+        return cf.wait(futures, timeout=POLL_SECONDS, return_when=cf.FIRST_COMPLETED).done
+
+    def result(self, future):
+        try:
+            return future.result()
+        except cf.BrokenExecutor:
+            raise WorkerLost("the worker process died while this image was in flight "
+                             f"({MAX_ATTEMPTS} times; out of memory?)") from None
+
+    def close(self, unfinished) -> None:
+        abandon = bool(unfinished)
+        if abandon:
+            for process in list((getattr(self._pool, "_processes", None) or {}).values()):
+                process.terminate()
+        self._pool.shutdown(wait=not abandon, cancel_futures=True)
+
+
+def _worker_context():
+    """Workers forked from a fresh server that has imported visionfit but run nothing: forking this
+    process could copy OpenCV's thread pool in a locked state (the workers then hang); spawning would
+    import visionfit again in every worker."""
+    if "forkserver" not in mp.get_all_start_methods():
+        return mp.get_context("spawn")
+    context = mp.get_context("forkserver")
+    context.set_forkserver_preload(["visionfit.batch.work"])
+    return context
+
+
+def _worker_setup() -> None:
+    """In each worker: Ctrl-C is the parent's to handle, and OpenCV uses one thread."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
+class _DaskBackend:
+    """An existing Dask ``distributed`` client; the cluster reruns the tasks of a lost worker itself."""
+
+    def __init__(self, client):
+        self.client = client
+        threads = sum(client.nthreads().values()) or 1
+        self.window = 2 * threads + 2
+
+    def submit(self, fn, item):
+        return self.client.submit(fn, item, pure=False)
+
+    def wait_some(self, futures):
+        import distributed
+
+        try:
+            return distributed.wait(futures, timeout=POLL_SECONDS, return_when="FIRST_COMPLETED").done
+        except (TimeoutError, distributed.TimeoutError):
+            return set()
+
+    def result(self, future):
+        from distributed import KilledWorker
+
+        try:
+            return future.result()
+        except KilledWorker as exc:
+            raise WorkerLost(f"Dask workers kept dying while processing this image ({exc})", final=True) from None
+        except Exception as exc:  # noqa: BLE001 - the cluster's failure of one item, reported as its outcome
+            raise WorkerLost(f"the Dask cluster failed on this image ({type(exc).__name__}: {exc})",
+                             final=True) from None
+
+    def close(self, unfinished) -> None:
+        if unfinished:
+            self.client.cancel(unfinished)
