@@ -225,15 +225,17 @@ LARGE_NUMBER = 1e6
 
 
 def table_number(value) -> str:
-    """A table cell: truncated to four decimals, or ``%.6g`` beyond :data:`LARGE_NUMBER`.
+    """A table cell: truncated to four decimals, or ``%.10g`` beyond :data:`LARGE_NUMBER`.
 
     >>> table_number(2.71828), table_number(-1.5e40), table_number(None)
     ('2.7182', '-1.5e+40', '-')
+    >>> table_number(3000012.34567)
+    '3000012.346'
     """
     from .io.tables import truncate
 
     if value is not None and math.isfinite(value) and abs(value) >= LARGE_NUMBER:
-        return f"{value:.6g}"
+        return f"{value:.10g}"
     return truncate(value)
 
 

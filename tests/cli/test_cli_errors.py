@@ -10,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 
+import visionfit as vf
 import visionfit.cli
 from tests.conftest import ROOT, SAMPLES, run_cli
 
@@ -118,9 +119,17 @@ def test_far_from_the_origin_the_advice_names_the_option(tmp_path):
     assert "--normalize" in r.stdout and "normalize=True" not in r.stdout
     r = run_cli("fit", path, "--method", "paton")
     assert r.returncode == 1 and one_line(r) and "--normalize" in r.stderr and "normalize=True" not in r.stderr
-    # with it, centres of 3e6 print in %g style, not as 40-digit numbers
     r = run_cli("fit", path, "--normalize")
-    assert r.returncode == 0 and "(3e+06, 2e+06)" in r.stdout and not re.search(r"\d{12,}", r.stdout)
+    assert r.returncode == 0 and "(3000000, 2000000)" in r.stdout
+
+
+def test_huge_numbers_print_in_g_style(tmp_path):
+    path = tmp_path / "huge.txt"
+    np.savetxt(path, vf.Ellipse((0, 0), (1e12, 1e11), 0.3).sample(50))
+    r = run_cli("fit", path, "--method", "fitzgibbon")
+    assert r.returncode == 0, r.stderr
+    assert "(1e+12, 1e+11)" in r.stdout             # %.10g, not 1000000000000.0000
+    assert not re.search(r"\d{13,}", r.stdout)
 
 
 # --- usage errors: status 2, the option named ----------------------------------------------

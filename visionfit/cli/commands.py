@@ -34,7 +34,7 @@ class Refusal:
 
     def __init__(self, method: str, exc: FitError):
         self.method = method
-        self.message = error_line(exc).removeprefix("visionfit: error: ")
+        self.message = error_line(exc).removeprefix("visionfit: error: ").removeprefix(f"{method}: ")
 
     def to_dict(self) -> dict:
         return {"method": self.method, "kind": "none", "status": "error", "message": self.message}
