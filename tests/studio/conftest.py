@@ -81,15 +81,22 @@ def browser():
         chromium.close()
 
 
-@pytest.fixture
-def page(browser, studio):
-    """A fresh page of the session's studio (its own context: downloads allowed), ready to use."""
+@pytest.fixture(scope="session")
+def browser_context(browser):
+    """One context for every page of the session (downloads allowed)."""
     context = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
-    tab = context.new_page()
+    yield context
+    context.close()
+
+
+@pytest.fixture
+def page(browser_context, studio):
+    """A fresh page of the session's studio, ready to use; it fails the test if it raised."""
+    tab = browser_context.new_page()
     errors = []
     tab.on("pageerror", lambda exc: errors.append(str(exc)))
     tab.goto(studio.url)
     tab.wait_for_selector("body[data-ready=true]", timeout=15000)
     yield tab
-    context.close()
+    tab.close()
     assert not errors, f"the page raised: {errors}"

@@ -50,18 +50,20 @@ def run(args) -> int:
     warning = exposure_warning(args.host)
     if warning:
         print(f"visionfit studio: warning: {warning}", file=sys.stderr)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        url, handle = _start(serve, args)
-    for entry in handle.files:
-        if entry["kind"] == "error":
-            print(f"visionfit studio: warning: {entry['error']}", file=sys.stderr)
-    print(f"visionfit studio is running at {url}\n(press Ctrl-C to stop it)", flush=True)
+    handle = None
     try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            url, handle = _start(serve, args)
+        for entry in handle.files:
+            if entry["kind"] == "error":
+                print(f"visionfit studio: warning: {entry['error']}", file=sys.stderr)
+        print(f"visionfit studio is running at {url}\n(press Ctrl-C to stop it)", flush=True)
         while not handle.wait(0.5):
             pass
     except KeyboardInterrupt:
-        handle.stop()
+        if handle is not None:
+            handle.stop()
         print("visionfit studio: stopped", flush=True)
         return 0
     raise VisionfitError("the studio's server stopped unexpectedly")

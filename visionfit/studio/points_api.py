@@ -192,7 +192,9 @@ def plot(body: PlotRequest):
     view = body.view
     if view is not None and not (view[0] < view[1] and view[2] < view[3]):
         raise VisionfitError("the view must be (xmin, xmax, ymin, ymax) with xmin < xmax and ymin < ymax")
-    figure = plot_fits(pts if len(pts) else None, _curves(pts, body), labels=body.labels, view=view)
+    curves = _curves(pts, body)
+    figure = plot_fits(pts if len(pts) else None, curves, labels=body.labels, view=view,
+                       legend=bool(len(pts) or curves))
     buffer = io.BytesIO()
     figure.savefig(buffer, format=body.format, dpi=150, bbox_inches="tight", pad_inches=0.08)
     media = "image/svg+xml" if body.format == "svg" else "image/png"
