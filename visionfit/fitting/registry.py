@@ -11,12 +11,22 @@ import numpy as np
 from ..errors import ConicError, FitError
 from ..geometry.conics import Conic, Ellipse
 from .algebraic import ALGEBRAIC_FITTERS, design_matrix, no_ellipse_through
-from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
+from .geometric import SOLVERS, fit_geometric_ellipse, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
 from .runaway import settled
 from .sampson import fit_sampson_ellipse
 from .statistical import STATISTICAL_FITTERS
 from .uncertainty import fit_covariance, standard_errors
+from .validation import (  # noqa: F401  (re-exported: fit_many and crosscheck read them here)
+    COLLINEAR_TOL,
+    MAX_COORDINATE,
+    MAX_RAW_OFFSET_RATIO,
+    MIN_RAW_RADIUS,
+    _offset_guard,
+    as_points,
+    check_fittable,
+    is_complex,
+)
 
 #: The study's six methods.
 STUDY_METHODS = ("paton", "rosin", "gander", "bookstein", "fitzgibbon", "geometric")
@@ -37,21 +47,6 @@ RECOMMENDED_METHOD = "jeffreys"
 
 #: Every closed-form fitter by name. The statistical ones always work in normalised coordinates.
 CLOSED_FORM_FITTERS = {**ALGEBRAIC_FITTERS, **STATISTICAL_FITTERS}
-
-#: Points whose spread is below this fraction of their distance from the origin
-#: cannot be fitted in raw coordinates: the quartic columns of the design matrix
-#: would lose every significant digit of the shape.
-MAX_RAW_OFFSET_RATIO = 1e4
-
-#: Largest coordinate magnitude accepted (squares and products must stay finite).
-MAX_COORDINATE = 1e50
-
-#: Smallest RMS radius a raw-coordinate algebraic fit accepts (its quartic terms would underflow).
-MIN_RAW_RADIUS = 1e-60
-
-#: Points whose second singular value (centred) is below this fraction of the first are collinear.
-COLLINEAR_TOL = 1e-10
-
 
 @dataclass(slots=True)
 class FitResult:
@@ -154,76 +149,11 @@ def _json_float(v: float):
     return float(v) if math.isfinite(v) else None
 
 
-def is_complex(points) -> bool:
-    """Whether the points hold complex numbers (which a float conversion would truncate)."""
-    try:
-        return bool(np.iscomplexobj(points))
-    except (TypeError, ValueError):
-        return False
-
-
-def as_points(points) -> np.ndarray:
-    """Validate a point set and return it as a float (N, 2) array.
-
-    An (N, 1, 2) array, the shape of an OpenCV contour from ``cv2.findContours``,
-    is taken as its N points.
-    """
-    if is_complex(points):
-        raise FitError("points must be real numbers, got complex values")
-    try:
-        arr = np.asarray(points, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise FitError(f"points must be numbers in an (N, 2) array: {exc}") from None
-    if arr.ndim == 3 and arr.shape[1:] == (1, 2):     # an OpenCV contour (cv2.findContours)
-        arr = arr.reshape(-1, 2)
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise FitError(f"points must have shape (N, 2) (or (N, 1, 2), an OpenCV contour), got {arr.shape}")
-    if arr.shape[0] == 0:
-        raise FitError("no points given")
-    if not np.all(np.isfinite(arr)):
-        raise FitError("points contain NaN or infinity")
-    if np.max(np.abs(arr)) > MAX_COORDINATE:
-        raise FitError(f"coordinates beyond +-{MAX_COORDINATE:g} cannot be fitted; rescale the points")
-    return arr
-
-
-def _count_distinct(pts: np.ndarray) -> int:
-    return int(np.unique(pts[:, 0] + 1j * pts[:, 1]).size)
-
-
-def check_fittable(pts: np.ndarray) -> tuple[np.ndarray, float]:
-    """Reject point sets no conic fit can use; return (centroid, RMS radius)."""
-    distinct = _count_distinct(pts[:: max(1, len(pts) // 64)])
-    if distinct < 5:
-        distinct = _count_distinct(pts)
-    if distinct < 5:
-        raise FitError(f"an ellipse needs at least 5 distinct points, got {distinct}")
-    centroid = pts.mean(axis=0)
-    centred = pts - centroid
-    radius = rms_radius(centred)
-    sv = np.linalg.svd(centred / radius, compute_uv=False)
-    if sv[1] <= COLLINEAR_TOL * sv[0]:
-        raise FitError("the points are collinear: no ellipse passes through them")
-    return centroid, radius
-
-
-def _offset_guard(method: str, centroid, radius) -> None:
-    if radius < MIN_RAW_RADIUS:
-        raise FitError(f"{method}: the points spread only {radius:.3g}; a fit in raw coordinates "
-                       "would underflow; pass normalize=True")
-    offset = float(np.hypot(*centroid))
-    if offset > MAX_RAW_OFFSET_RATIO * radius:
-        raise FitError(
-            f"{method}: the points lie {offset:.3g} from the origin but spread only {radius:.3g}; "
-            "a fit in raw coordinates would lose all precision; pass normalize=True"
-        )
-
-
-def _algebraic_fit(pts, method, normalize, centroid, radius) -> Conic:
+def _algebraic_fit(pts, method, normalize, centroid, radius, called=None) -> Conic:
     fitter = CLOSED_FORM_FITTERS[method]
     normalised = normalize or method in STATISTICAL_FITTERS
     if not normalised:
-        _offset_guard(method, centroid, radius)
+        _offset_guard(method, centroid, radius, called)
     q = (pts - centroid) / radius
     if method == "fitzgibbon" and no_ellipse_through(q):     # decided in one frame for both
         raise FitError(_NO_ELLIPSE)
@@ -290,7 +220,7 @@ def _start_ellipse(method, pts, centroid, radius, init, normalize) -> tuple[Elli
                        f"got {init!r}")
     if init == "fitzgibbon":
         return _fitzgibbon_start(method, pts, normalize, centroid, radius), init
-    start = _algebraic_fit(pts, init, normalize, centroid, radius)
+    start = _algebraic_fit(pts, init, normalize, centroid, radius, called=method)
     if start.kind != "ellipse":
         raise FitError(f"{method}: the initial {init} fit is {_a(start.kind)}, not an ellipse; "
                        "start from fitzgibbon, which gives an ellipse whenever the points allow one")

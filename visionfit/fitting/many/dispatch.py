@@ -105,8 +105,11 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     one of its results is alive).
     The invariant methods (gander, bookstein, fitzgibbon) are solved in
     normalised coordinates whatever ``normalize`` says (their answer is the
-    same, up to rounding); ``normalized`` in the results reports what was
-    asked. Answers agree with :func:`fit` to about 1e-8 relative.
+    same, up to rounding), after the single fit's offset guard when it is off
+    (:data:`~visionfit.fitting.validation.MAX_RAW_OFFSET_RATIO`), so a set
+    :func:`fit` refuses is refused here too; ``normalized`` in the results
+    reports what was asked. Answers agree with :func:`fit` to about 1e-8
+    relative (raw fits to the 5e-8 the guard allows).
 
     The iterative methods are fitted one set at a time, except the geometric
     fit: its runs go in lockstep, sharing the per-point work of each iteration
@@ -279,7 +282,7 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results) -> None
         bad |= np.max(np.abs(centroid), axis=1) + np.sqrt(n) * radius > MAX_COORDINATE
         radius = np.where(bad, 1.0, radius)
         frame = _frame(method, normalize)
-        if frame == "raw":
+        if frame != "normalised":        # the single fit's guard, solved normalised or not
             offset = np.hypot(centroid[:, 0], centroid[:, 1])
             bad |= (radius < MIN_RAW_RADIUS) | (offset > MAX_RAW_OFFSET_RATIO * radius)
         Rp, ok = scatter_factor(scatter, radius)

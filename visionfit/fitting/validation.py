@@ -1,0 +1,99 @@
+"""Point sets checked before any fit: shape, numbers, size, position (the error contract's first half)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import FitError
+from .geometric import rms_radius
+
+#: Points farther from the origin than this many times their spread (RMS radius) are not
+#: fitted in raw coordinates, by fit and fit_many alike. Measured by
+#: scripts/raw_offset_error.py (noise-free and noisy points, full and quarter arcs, thin and
+#: moderate ellipses), the raw algebraic fits keep the centre and semi-axes to 5e-8 of the
+#: major semi-axis up to this ratio; the error grows about as the square of the ratio (at
+#: most 2e-12 at 10, 4e-10 at 100, 6e-7 at 3,000, 6e-6 at 10,000, 4e-4 at 100,000).
+MAX_RAW_OFFSET_RATIO = 1e3
+
+#: The worst relative error of the raw fits measured up to :data:`MAX_RAW_OFFSET_RATIO`.
+RAW_ERROR_AT_GUARD = 5e-8
+
+#: Largest coordinate magnitude accepted (squares and products must stay finite).
+MAX_COORDINATE = 1e50
+
+#: Smallest RMS radius a raw-coordinate algebraic fit accepts (its quartic terms would underflow).
+MIN_RAW_RADIUS = 1e-60
+
+#: Points whose second singular value (centred) is below this fraction of the first are collinear.
+COLLINEAR_TOL = 1e-10
+
+
+def is_complex(points) -> bool:
+    """Whether the points hold complex numbers (which a float conversion would truncate)."""
+    try:
+        return bool(np.iscomplexobj(points))
+    except (TypeError, ValueError):
+        return False
+
+
+def as_points(points) -> np.ndarray:
+    """Validate a point set and return it as a float (N, 2) array.
+
+    An (N, 1, 2) array, the shape of an OpenCV contour from ``cv2.findContours``,
+    is taken as its N points.
+    """
+    if is_complex(points):
+        raise FitError("points must be real numbers, got complex values")
+    try:
+        arr = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise FitError(f"points must be numbers in an (N, 2) array: {exc}") from None
+    if arr.ndim == 3 and arr.shape[1:] == (1, 2):     # an OpenCV contour (cv2.findContours)
+        arr = arr.reshape(-1, 2)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise FitError(f"points must have shape (N, 2) (or (N, 1, 2), an OpenCV contour), got {arr.shape}")
+    if arr.shape[0] == 0:
+        raise FitError("no points given")
+    if not np.all(np.isfinite(arr)):
+        raise FitError("points contain NaN or infinity")
+    if np.max(np.abs(arr)) > MAX_COORDINATE:
+        raise FitError(f"coordinates beyond +-{MAX_COORDINATE:g} cannot be fitted; rescale the points")
+    return arr
+
+
+def _count_distinct(pts: np.ndarray) -> int:
+    return int(np.unique(pts[:, 0] + 1j * pts[:, 1]).size)
+
+
+def check_fittable(pts: np.ndarray) -> tuple[np.ndarray, float]:
+    """Reject point sets no conic fit can use; return (centroid, RMS radius)."""
+    distinct = _count_distinct(pts[:: max(1, len(pts) // 64)])
+    if distinct < 5:
+        distinct = _count_distinct(pts)
+    if distinct < 5:
+        raise FitError(f"an ellipse needs at least 5 distinct points, got {distinct}")
+    centroid = pts.mean(axis=0)
+    centred = pts - centroid
+    radius = rms_radius(centred)
+    sv = np.linalg.svd(centred / radius, compute_uv=False)
+    if sv[1] <= COLLINEAR_TOL * sv[0]:
+        raise FitError("the points are collinear: no ellipse passes through them")
+    return centroid, radius
+
+
+def _offset_guard(method: str, centroid, radius, called: str | None = None) -> None:
+    """Refuse a raw-coordinate fit by ``method`` that rounding would spoil.
+
+    ``called`` is the method the user called when ``method`` only gives its start.
+    """
+    who = method if called in (None, method) else f"{called}: its {method} start"
+    if radius < MIN_RAW_RADIUS:
+        raise FitError(f"{who}: the points spread only {radius:.3g}; a fit in raw coordinates "
+                       "would underflow; pass normalize=True")
+    offset = float(np.hypot(*centroid))
+    if offset > MAX_RAW_OFFSET_RATIO * radius:
+        raise FitError(
+            f"{who}: the points lie {offset:.3g} from the origin, {offset / radius:.3g} times their "
+            f"spread ({radius:.3g}); in raw coordinates beyond {MAX_RAW_OFFSET_RATIO:g} times "
+            f"rounding would cost more than {RAW_ERROR_AT_GUARD:g} of the shape; pass normalize=True"
+        )
