@@ -70,3 +70,27 @@ def dask_client():
     finally:
         client.close()
         cluster.close()
+
+
+def _children() -> dict:
+    """Parent pid -> child pids, from /proc."""
+    tree = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            tree.setdefault(int(fields[1]), []).append(int(entry.name))
+    return tree
+
+
+def kill_one_grandchild() -> int:
+    """SIGKILL one process forked by a child of this one (a pool worker under the fork server)."""
+    import signal
+
+    tree = _children()
+    grandchildren = [g for c in tree.get(os.getpid(), []) for g in tree.get(c, [])]
+    assert grandchildren, "no worker process found"
+    os.kill(grandchildren[0], signal.SIGKILL)
+    return grandchildren[0]

@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from visionfit.batch import iter_results, run
 from visionfit.detection import detect
@@ -166,3 +167,35 @@ def test_points_go_in_the_line_when_asked(image_folder, tmp_path):
     (line,) = read_lines(tmp_path)
     points = np.asarray(line["detections"][0]["points"])
     assert points.shape == (line["detections"][0]["n_points"], 2)
+
+
+def test_an_image_over_the_pixel_limit_is_an_error_line_and_the_run_goes_on(image_folder, tmp_path):
+    inputs = [str(image_folder / "plate_a" / "scene_001.png"), str(image_folder / "plate_b" / "scene_000.png")]
+    report = run(inputs, tmp_path, jobs=1, max_pixels=160 * 120 - 1)
+    assert report.failed == 2
+    assert all("pixel" in r["error"] for r in read_lines(tmp_path))
+    assert run(inputs, tmp_path, jobs=1).processed == 2, "another pixel limit is another parameters hash"
+
+
+def test_a_full_disk_stops_the_run_with_an_error_and_whole_lines(image_folder, tmp_path, monkeypatch):
+    import errno
+
+    from visionfit.batch import journal
+    from visionfit.errors import VisionfitError
+
+    real_write, calls = os.write, []
+
+    def fills_up(fd, data):
+        calls.append(fd)
+        if len(calls) > 3 and data.startswith(b"{"):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_write(fd, data)
+
+    monkeypatch.setattr(journal.os, "write", fills_up)
+    with pytest.raises(VisionfitError, match="disk is full"):
+        run(str(image_folder), tmp_path, jobs=1)
+    monkeypatch.undo()
+    lines = read_lines(tmp_path)
+    assert len(lines) == 3
+    report = run(str(image_folder), tmp_path, jobs=1)
+    assert (report.skipped, report.processed) == (3, report.total - 3)

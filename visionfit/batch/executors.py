@@ -16,6 +16,8 @@ import concurrent.futures as cf
 import multiprocessing as mp
 import os
 import signal
+import threading
+import time
 from dataclasses import dataclass
 
 #: How often an item may be in flight when its worker process dies before it is given up.
@@ -133,7 +135,7 @@ class _ProcessBackend:
 
     def _new_pool(self):
         return cf.ProcessPoolExecutor(max_workers=self.jobs, mp_context=_worker_context(),
-                                      initializer=_worker_setup)
+                                      initializer=_worker_setup, initargs=(os.getpid(),))
 
     def submit(self, fn, item):
         try:
@@ -172,12 +174,39 @@ def _worker_context():
     return context
 
 
-def _worker_setup() -> None:
-    """In each worker: Ctrl-C is the parent's to handle, and OpenCV uses one thread."""
+def _worker_setup(main_pid: int) -> None:
+    """In each worker: Ctrl-C is the main process's to handle, OpenCV uses one thread, and the
+    worker ends when the main process is gone (killed: nothing else would end it, as it holds its
+    own queue's pipes open)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     import cv2
 
     cv2.setNumThreads(1)
+    threading.Thread(target=_end_with, args=(main_pid,), daemon=True).start()
+
+
+def _end_with(pid: int) -> None:
+    while _alive(pid):
+        time.sleep(POLL_SECONDS)
+    os._exit(1)
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process is running (a zombie, dead but not yet reaped, is not)."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except FileNotFoundError:
+        return False
+    except OSError:
+        pass
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    return True
 
 
 class _DaskBackend:
