@@ -106,3 +106,16 @@ def test_without_the_extra_the_command_says_how_to_install_it(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_fastapi)
     with pytest.raises(VisionfitError, match=r"pip install 'visionfit\[studio\]'"):
         command.run(parser().parse_args(["studio", "--no-browser"]))
+
+
+def test_connections_have_nagles_algorithm_off():
+    """asyncio sets TCP_NODELAY only on sockets whose protocol says TCP; without it every answer
+    on a kept-alive connection (the browser's) waited about 40 ms for a delayed ACK."""
+    url, handle = serve(port=0)
+    try:
+        assert handle._socket.proto == socket.IPPROTO_TCP
+        base, token = url.split("/?token=")
+        with httpx.Client(headers={"X-Studio-Token": token}) as client:
+            assert client.get(f"{base}/api/session").status_code == 200
+    finally:
+        handle.stop()

@@ -110,14 +110,17 @@ async function sendFit() {
   const request = { points: store.points.map((p) => [p[0], p[1]]), methods: fittedMethods(),
     crosscheck: $("crosscheck").checked };
   try {
+    const sent = performance.now();
     const response = await api.post("/api/fit", request);
+    const received = performance.now();
     showRows(response.fits);
     const failed = response.fits.filter((r) => r.error || r.status === "error");
     if (failed.length) setStatus(`${failed[0].method}: ${failed[0].message}`, true);
     else setStatus(`${response.n_points} points, ${response.fits.length} fit(s)`);
     state.refits += 1;
-    state.lastRefit = { ms: performance.now() - job.start, trigger: job.trigger, methods: request.methods,
-      n: request.points.length, seq: state.refits };
+    const done = performance.now();
+    state.lastRefit = { ms: done - job.start, request: received - sent, draw: done - received, trigger: job.trigger,
+      methods: request.methods, n: request.points.length, seq: state.refits };
   } catch (error) {
     setStatus(`fit failed: ${error.message}`, true);
   } finally {

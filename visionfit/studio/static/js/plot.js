@@ -88,7 +88,9 @@ export class Plot {
     return { width: Math.max(box.width, 100), height: Math.max(box.height, 100) };
   }
 
+  /** The plot area inside the axes, in the SVG's pixels (measured once per render: measuring forces a layout). */
   area() {
+    if (this.cachedArea) return this.cachedArea;
     const { width, height } = this.size();
     return { x: MARGIN.left, y: MARGIN.top, w: width - MARGIN.left - MARGIN.right, h: height - MARGIN.top - MARGIN.bottom };
   }
@@ -203,10 +205,16 @@ export class Plot {
   render() {
     const { width, height } = this.size();
     this.svg.setAttribute("viewBox", `0 0 ${width} ${height}`);
-    for (const layer of Object.values(this.layers)) layer.replaceChildren();
-    this.drawGrid();
-    this.drawCurves();
-    this.drawPoints();
+    this.cachedArea = null;
+    this.cachedArea = this.area();
+    try {
+      for (const layer of Object.values(this.layers)) layer.replaceChildren();
+      this.drawGrid();
+      this.drawCurves();
+      this.drawPoints();
+    } finally {
+      this.cachedArea = null;
+    }
   }
 
   drawGrid() {
