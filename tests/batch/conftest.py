@@ -94,3 +94,18 @@ def kill_one_grandchild() -> int:
     assert grandchildren, "no worker process found"
     os.kill(grandchildren[0], signal.SIGKILL)
     return grandchildren[0]
+
+
+@pytest.fixture(scope="session")
+def serial_run(image_folder, tmp_path_factory):
+    """A serial run over ``image_folder``: its output folder and its report."""
+    from visionfit.batch import run
+
+    out = tmp_path_factory.mktemp("serial")
+    return out, run(str(image_folder), out, jobs=1)
+
+
+@pytest.fixture(scope="session")
+def serial_records(serial_run) -> dict:
+    """The records of the serial run (without the times)."""
+    return comparable(read_lines(serial_run[0]))

@@ -53,28 +53,35 @@ def wait_for_lines(out: Path, n: int, process, timeout=60.0) -> None:
 
 
 def test_broken_images_give_exit_1_and_a_summary_saying_how_many(image_folder, tmp_path):
-    status, out, err = finish(run_batch_process(image_folder, "-o", tmp_path, "--jobs", "2"))
+    status, _, err = finish(run_batch_process(image_folder, "-o", tmp_path, "--jobs", "2"))
     assert status == 1, err
     assert f"{len(BROKEN)} failed" in err and "Traceback" not in err
     assert sum(line.startswith("error: ") for line in err.splitlines()) == len(BROKEN)
     assert (tmp_path / "summary.csv").exists()
 
 
-def test_all_good_is_exit_0(image_folder, tmp_path):
-    status, _, err = finish(run_batch_process(image_folder / "plate_a", "-o", tmp_path))
-    assert status == 0, err
-    assert "0 failed" in err
+def test_all_good_is_exit_0(image_folder, tmp_path, capsys):
+    assert parse_and_run([str(image_folder / "plate_a"), "-o", str(tmp_path), "-j", "1"]) == 0
+    assert "0 failed" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("argv, message", [(["no/such/folder"], "no such file"),
-                                           (["{folder}", "--min-score", "2"], "min_score"),
-                                           (["{folder}", "--jobs", "0"], "positive whole number")])
-def test_usage_errors_are_exit_2_in_one_line(image_folder, tmp_path, argv, message):
-    argv = [a.format(folder=image_folder) for a in argv]
-    status, _, err = finish(run_batch_process(*argv, "-o", tmp_path))
+def test_a_usage_error_is_exit_2_in_one_line(tmp_path):
+    status, _, err = finish(run_batch_process("no/such/folder", "-o", tmp_path))
     assert status == 2
-    assert message in err and "Traceback" not in err
-    assert len([line for line in err.splitlines() if "error" in line]) == 1
+    assert err == "visionfit batch: error: no/such/folder: no such file or folder\n"
+
+
+@pytest.mark.parametrize("argv, message", [(["{folder}", "--min-score", "2"], "min_score must be in [0, 1]"),
+                                           (["{folder}", "--jobs", "0"], "positive whole number"),
+                                           (["{folder}/*.nothing"], "matches no file")])
+def test_usage_errors_are_exit_2(image_folder, tmp_path, capsys, argv, message):
+    argv = [a.format(folder=image_folder) for a in argv]
+    try:
+        status = parse_and_run([*argv, "-o", str(tmp_path)])
+    except SystemExit as exit:
+        status = exit.code
+    assert status == 2
+    assert message in capsys.readouterr().err
 
 
 def test_quiet_prints_nothing_in_process(image_folder, tmp_path, capsys):

@@ -15,9 +15,9 @@ from visionfit.io.images import read_image
 from .conftest import BROKEN, GOOD, comparable, read_lines
 
 
-def test_every_image_gets_one_line_and_broken_ones_an_error(image_folder, image_paths, tmp_path):
-    report = run(str(image_folder), tmp_path, jobs=1)
-    lines = read_lines(tmp_path)
+def test_every_image_gets_one_line_and_broken_ones_an_error(image_paths, serial_run):
+    out, report = serial_run
+    lines = read_lines(out)
     assert sorted(r["image"] for r in lines) == sorted(image_paths)
     assert len(image_paths) == GOOD + len(BROKEN)
     failed = {Path(r["image"]).name: r["error"] for r in lines if r["status"] == "error"}
@@ -54,16 +54,17 @@ def documented_detection(d, index):
     return out
 
 
-def test_a_rerun_skips_what_is_done_and_redoes_changed_parameters(image_folder, image_paths, tmp_path):
-    run(str(image_folder), tmp_path, jobs=1)
-    first = read_lines(tmp_path)
-    again = run(str(image_folder), tmp_path, jobs=1)
-    assert (again.processed, again.skipped) == (0, len(image_paths))
-    assert read_lines(tmp_path) == first
-    changed = run(str(image_folder), tmp_path, jobs=1, min_score=0.8)
-    assert changed.processed == len(image_paths)
+def test_a_rerun_skips_what_is_done_and_redoes_changed_parameters(image_folder, tmp_path):
+    inputs = [str(image_folder / "plate_a"), str(image_folder / "notes.png")]
+    first = run(inputs, tmp_path, jobs=1)
     lines = read_lines(tmp_path)
-    assert len(lines) == len(image_paths), "the superseded lines are compacted away"
+    again = run(inputs, tmp_path, jobs=1)
+    assert (again.processed, again.skipped) == (0, first.total)
+    assert read_lines(tmp_path) == lines
+    changed = run(inputs, tmp_path, jobs=1, min_score=0.8)
+    assert changed.processed == first.total
+    first, lines = lines, read_lines(tmp_path)
+    assert len(lines) == len(first), "the superseded lines are compacted away"
     assert {r["params_hash"] for r in lines} != {r["params_hash"] for r in first}
 
 
@@ -102,24 +103,24 @@ def test_errors_are_skipped_unless_retried(image_folder, tmp_path):
     assert len(read_lines(tmp_path)) == 1
 
 
-def test_a_torn_last_line_is_cut_off_and_its_image_redone(image_folder, image_paths, tmp_path):
-    run(str(image_folder), tmp_path, jobs=1)
+def test_a_torn_last_line_is_cut_off_and_its_image_redone(image_folder, tmp_path):
+    first = run(str(image_folder / "plate_b"), tmp_path, jobs=1)
     results = tmp_path / "results.jsonl"
     data = results.read_bytes()
     last = data[: -1].rsplit(b"\n", 1)[1]
     results.write_bytes(data[: len(data) - len(last) // 2 - 1])
-    report = run(str(image_folder), tmp_path, jobs=1)
+    report = run(str(image_folder / "plate_b"), tmp_path, jobs=1)
     assert report.repaired > 0 and report.processed == 1
     lines = read_lines(tmp_path)
-    assert sorted(r["image"] for r in lines) == sorted(image_paths)
+    assert len(lines) == len({r["image"] for r in lines}) == first.total
 
 
-def test_summary_lists_every_input_in_order(image_folder, image_paths, tmp_path):
-    run(str(image_folder), tmp_path, jobs=1)
-    with open(tmp_path / "summary.csv", newline="") as fh:
+def test_summary_lists_every_input_in_order(image_paths, serial_run):
+    out, _ = serial_run
+    with open(out / "summary.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["image"] for r in rows] == image_paths
-    by_image = {r["image"]: r for r in read_lines(tmp_path)}
+    by_image = {r["image"]: r for r in read_lines(out)}
     for row in rows:
         line = by_image[row["image"]]
         assert row["status"] == line["status"]
@@ -154,11 +155,10 @@ def test_iter_results_yields_records_already_written(image_folder, tmp_path):
     assert sorted(seen) == ["error", "ok"]
 
 
-def test_two_processes_give_the_serial_results(image_folder, tmp_path):
-    run(str(image_folder), tmp_path / "serial", jobs=1)
-    report = run(str(image_folder), tmp_path / "parallel", jobs=2)
+def test_two_processes_give_the_serial_results(image_folder, serial_records, tmp_path):
+    report = run(str(image_folder), tmp_path, jobs=2)
     assert report.processed == report.total
-    assert comparable(read_lines(tmp_path / "parallel")) == comparable(read_lines(tmp_path / "serial"))
+    assert comparable(read_lines(tmp_path)) == serial_records
 
 
 def test_points_go_in_the_line_when_asked(image_folder, tmp_path):
@@ -193,9 +193,9 @@ def test_a_full_disk_stops_the_run_with_an_error_and_whole_lines(image_folder, t
 
     monkeypatch.setattr(journal.os, "write", fills_up)
     with pytest.raises(VisionfitError, match="disk is full"):
-        run(str(image_folder), tmp_path, jobs=1)
+        run(str(image_folder / "plate_b"), tmp_path, jobs=1)
     monkeypatch.undo()
     lines = read_lines(tmp_path)
     assert len(lines) == 3
-    report = run(str(image_folder), tmp_path, jobs=1)
+    report = run(str(image_folder / "plate_b"), tmp_path, jobs=1)
     assert (report.skipped, report.processed) == (3, report.total - 3)

@@ -18,7 +18,7 @@ import os
 from dataclasses import dataclass, field
 
 from ..errors import VisionfitError
-from ..io.files import describe_os_error, replacing
+from ..io.files import describe_os_error, write_text
 
 RESULTS_NAME = "results.jsonl"
 
@@ -90,7 +90,7 @@ class Journal:
     _fd: int | None = None
 
     @classmethod
-    def open(cls, folder: str) -> "Journal":
+    def open(cls, folder: str) -> Journal:
         """Open (or create) ``folder/results.jsonl``, cutting off a torn last line."""
         journal = cls(os.path.join(folder, RESULTS_NAME))
         try:
@@ -148,11 +148,7 @@ class Journal:
             return
         text = "".join(json.dumps(r, allow_nan=False) + "\n" for r in self.records.values())
         try:
-            with replacing(self.path) as tmp:
-                with open(tmp, "w", encoding="utf-8") as fh:
-                    fh.write(text)
-                    fh.flush()
-                    os.fsync(fh.fileno())
+            write_text(self.path, text)
             self._reopen()
         except OSError as exc:
             raise VisionfitError(f"{self.path}: cannot rewrite the results ({describe_os_error(exc)}); "

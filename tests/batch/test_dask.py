@@ -1,0 +1,51 @@
+"""The same batch on a Dask LocalCluster (two worker processes): same results, a lost worker loses nothing."""
+
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from visionfit.batch import detect_many, iter_results, run
+from visionfit.detection import detect
+from visionfit.errors import ImageError
+
+from .conftest import comparable, read_lines
+
+pytest.importorskip("distributed")
+
+
+def test_a_dask_run_gives_the_serial_results(image_folder, serial_records, dask_client, tmp_path):
+    report = run(str(image_folder), tmp_path, client=dask_client)
+    assert (report.processed, report.failed) == (len(serial_records), 3)
+    assert comparable(read_lines(tmp_path)) == serial_records
+
+
+def test_a_worker_killed_mid_run_loses_nothing(image_folder, serial_records, dask_client, tmp_path):
+    pids = dask_client.run(os.getpid)
+    seen = []
+    for record in iter_results(str(image_folder), tmp_path, client=dask_client):
+        seen.append(record["image"])
+        if len(seen) == 3:
+            os.kill(next(iter(pids.values())), signal.SIGKILL)
+    dask_client.wait_for_workers(2, timeout=60)
+    assert sorted(seen) == sorted(serial_records), "every image once, none lost, none twice"
+    assert comparable(read_lines(tmp_path)) == serial_records
+
+
+def test_detect_many_on_the_cluster_and_in_processes(image_folder, dask_client):
+    from visionfit.io.images import read_image
+
+    path = str(image_folder / "plate_a" / "scene_001.png")
+    image = read_image(path)
+    expected = [d.ellipse.center for d in detect(image)]
+    for options in ({"client": dask_client}, {"jobs": 2}, {"jobs": 1}):
+        results = dict(detect_many([image, path, str(image_folder / "empty.png")], **options))
+        assert [d.ellipse.center for d in results[0]] == expected
+        assert [d.ellipse.center for d in results[path]] == expected
+        assert isinstance(results[str(image_folder / "empty.png")], ImageError)
+
+
+def test_detect_many_takes_a_stream_of_arrays():
+    blank = (np.zeros((30, 40), dtype=np.uint8) for _ in range(5))
+    assert sorted(detect_many(blank, jobs=1)) == [(i, []) for i in range(5)]
