@@ -95,3 +95,37 @@ def test_during_the_experiments_no_partial_file_is_left(tmp_path, jobs):
             assert cv2.imread(str(p)) is not None, p
         else:
             assert p.read_text(encoding="utf-8").endswith("\n"), p
+
+
+SWALLOWED = """
+import os, signal, sys, time
+import visionfit.cli as cli
+import visionfit.cli.parser as parser
+
+def start_up(signum, frame):
+    raise SystemExit("the start-up handler should have been replaced")
+start_up.visionfit_start_up = True
+signal.signal(signal.SIGINT, start_up)          # as visionfit/__init__ leaves it for the command line
+
+class Finaliser:
+    def __del__(self):
+        os.kill(os.getpid(), signal.SIGINT)     # Ctrl-C while Python runs a finaliser: it swallows the error
+
+def work(argv):
+    Finaliser()
+    end = time.monotonic() + 20
+    while time.monotonic() < end:
+        pass
+    return 0
+
+parser.run = work
+sys.exit(cli.main([]))
+"""
+
+
+def test_a_ctrl_c_swallowed_by_a_finaliser_still_ends_the_run():
+    started = time.monotonic()
+    r = subprocess.run([sys.executable, "-c", SWALLOWED], capture_output=True, text=True, timeout=60,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)}, check=False)
+    assert (r.returncode, r.stderr.strip()) == (130, "visionfit: interrupted")
+    assert time.monotonic() - started < 15                 # raised again, not left until the work ends

@@ -45,7 +45,7 @@ def demo_command(args) -> int:
     files = {"detections": folder / "detections.png", "compare": folder / "compare.png",
              "report": folder / "report.json"}
     write_image(files["detections"], render(image, detections, centers=True, axes=True))
-    write_image(files["compare"], render_comparison(image, [rim], [check]))
+    write_image(files["compare"], render_comparison(image, [rim], [check], ids=[detections.index(rim)]))
     report = {"image": str(sample), "detections": [detection_summary(d, i) for i, d in enumerate(detections)],
               "rim": detection_summary(rim, detections.index(rim)), "crosscheck": check.to_dict(),
               "ground_truth_iou": matches}

@@ -98,8 +98,8 @@ def _add_compare(sub) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.add_argument("--details", action="store_true",
                    help="for an image: print every detection's full cross-check table, not the summary")
-    p.add_argument("-o", "--output", help="write an overlay of the fits (.png, .jpg, .tif or .bmp; also .svg, "
-                                          ".eps or .pdf for point files)")
+    p.add_argument("-o", "--output", help="write an overlay of the fits (for an image: .png, .jpg, .tif or .bmp; "
+                                          "for a point file: a figure, .png, .svg, .eps or .pdf)")
     _add_detect_options(p)
     p.set_defaults(func=image_commands.compare_command)
 

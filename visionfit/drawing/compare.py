@@ -16,7 +16,7 @@ from .render import Item, as_drawable_image, draw_items
 DETECTION_COLOR = PALETTE[0]
 
 
-def render_comparison(image, detections, checks, *, agree_iou: float = AGREE_IOU, centers: bool = True):
+def render_comparison(image, detections, checks, *, ids=None, agree_iou: float = AGREE_IOU, centers: bool = True):
     """Draw each detection (labelled with its id) and every cross-check fit that differs from it.
 
     Parameters
@@ -25,6 +25,8 @@ def render_comparison(image, detections, checks, *, agree_iou: float = AGREE_IOU
     detections : sequence of Detection
     checks : sequence of CrossCheck
         One per detection, of its supporting points.
+    ids : sequence of int, optional
+        The detections' ids (default 0, 1, ...), e.g. their places in a longer list.
     agree_iou : float
         Fits with at least this IoU with the detection's ellipse are not drawn.
 
@@ -35,7 +37,8 @@ def render_comparison(image, detections, checks, *, agree_iou: float = AGREE_IOU
     """
     img = as_drawable_image(image)
     items, differing, missing = [], {}, {}
-    for i, (det, check) in enumerate(zip(detections, checks)):
+    ids = range(len(detections)) if ids is None else ids
+    for i, det, check in zip(ids, detections, checks):
         items.append(Item(ellipse=det.ellipse, label=f"#{i}", group="detection (#id beside it)",
                           color=DETECTION_COLOR, named_by_legend=False))
         found = agreement(check, det.ellipse, agree_iou)
