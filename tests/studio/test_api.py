@@ -263,3 +263,16 @@ def test_responses_are_plain_json_with_no_traceback(studio):
     r = studio.post("/api/points/generate", json={"semi_axes": [0, 1]})
     assert r.status_code == 422
     assert set(json.loads(r.text)) == {"error"} and "Traceback" not in r.text
+
+
+def test_a_large_image_is_previewed_scaled_and_detected_in_full_resolution_pixels(studio):
+    yy, xx = np.mgrid[0:1000, 0:2400]
+    image = np.where(((xx - 1800.5) / 300) ** 2 + ((yy - 400) / 150) ** 2 <= 1, 210, 30).astype(np.uint8)
+    info = studio.post("/api/images", files={"file": ("wide.png", _png(image))}).json()
+    assert (info["width"], info["height"]) == (2400, 1000)
+    assert (info["preview_width"], info["preview_height"]) == (limits.PREVIEW_SIDE, round(1000 * limits.PREVIEW_SIDE / 2400))
+    preview = cv2.imdecode(np.frombuffer(studio.get(f"/api/images/{info['id']}/preview.png").content, np.uint8),
+                           cv2.IMREAD_UNCHANGED)
+    assert preview.shape[:2] == (info["preview_height"], info["preview_width"])
+    d = studio.post(f"/api/images/{info['id']}/detect", json={}).json()["detections"][0]
+    assert d["center"] == pytest.approx([1800.5, 400], abs=0.5) and d["semi_axes"] == pytest.approx([300, 150], abs=1)

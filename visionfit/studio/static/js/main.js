@@ -86,7 +86,9 @@ function showRows(rows) {
   state.rows = rows.map((row) => ({ ...row, color: state.session.colors[row.method] || "#444" }));
   renderTable($("fit-table").tBodies[0], state.rows);
   renderLegend($("legend"), state.rows);
-  plot.curves = state.rows.filter((r) => !r.error);
+  // the cross-check's curves first, so that visionfit's own fits are drawn over them
+  const drawn = state.rows.filter((r) => !r.error);
+  plot.curves = [...drawn.filter((r) => r.source === "crosscheck"), ...drawn.filter((r) => r.source !== "crosscheck")];
   plot.render();
 }
 
