@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ImageError, VisionfitError
+from ..io.image_header import read_header
 from ..io.images import read_image
 from ..io.point_files import load_points
 from .limits import (
@@ -65,27 +66,15 @@ def check_pixel_count(width: int, height: int, name: str) -> None:
                          f"of {MAX_IMAGE_PIXELS}")
 
 
-def _header_size(path: str, name: str):
-    """(width, height) from the file's header without decoding it, or None when Pillow cannot tell."""
-    from PIL import Image
-
-    try:
-        with Image.open(path) as im:
-            return im.size
-    except Image.DecompressionBombError:
-        raise ImageError(f"{name}: more pixels than the studio's limit of {MAX_IMAGE_PIXELS}") from None
-    except (OSError, ValueError, SyntaxError):  # not an image Pillow knows: OpenCV decides
-        return None
-
-
 def read_limited_image(path: str, name: str) -> np.ndarray:
-    """Read an image file, refusing one beyond the pixel limit before it is decoded when possible."""
-    size = _header_size(path, name)
-    if size is not None:
-        check_pixel_count(*size, name)
-    pixels = read_image(path)
-    check_pixel_count(pixels.shape[1], pixels.shape[0], name)
-    return pixels
+    """Read an image file, refusing one beyond the pixel limit from its header, before decoding."""
+    try:
+        header = read_header(Path(path).read_bytes())
+    except OSError:
+        header = None  # read_image says why the file cannot be read
+    if header is not None:
+        check_pixel_count(header.width, header.height, name)
+    return read_image(path, max_pixels=MAX_IMAGE_PIXELS)
 
 
 class Images:
