@@ -127,7 +127,9 @@ export function setupImages(session, setStatus, attempt) {
     const check = await api.get(`/api/images/${image.id}/detections/${index}/crosscheck`);
     const title = document.createElement("h4");
     title.textContent = `cross-check (reference ${check.reference}, ${check.n_points} points)`;
-    info.append(title, crosscheckTable(check));
+    const block = document.createElement("div");
+    block.append(title, crosscheckTable(check));
+    info.append(block);
   }
 
   async function saveAnnotated() {
