@@ -241,7 +241,9 @@ def test_open_an_image_detect_and_inspect_a_detection(page, tmp_path):
     assert found >= 1
     assert f"{found} ellipse(s)" in page.inner_text("#status")
     page.locator("ellipse.detection").last.click()
-    page.wait_for_selector("#detection-info table.crosscheck")
+    page.wait_for_function("document.querySelector('#detection-info table.crosscheck') "
+                           "|| document.getElementById('status').classList.contains('error')")
+    assert page.locator("#detection-info table.crosscheck").count() == 1, page.inner_text("#status")
     info = page.inner_text("#detection-info")
     assert "cv2.fitEllipseDirect" in info and "supporting points" in info
     assert page.locator("circle.support").count() > 50
