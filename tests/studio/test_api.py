@@ -229,6 +229,9 @@ def test_an_image_is_opened_detected_cross_checked_and_drawn(studio):
 def test_image_refusals(studio):
     r = studio.post("/api/images", files={"file": ("text.png", b"not an image")})
     assert r.status_code == 422 and "text.png" in r.json()["error"]
+    for data, words in ((b"", "empty"), (b"\x89P", "too short")):
+        r = studio.post("/api/images", files={"file": ("short.png", data)})
+        assert r.status_code == 422 and words in r.json()["error"] and "short.png" in r.json()["error"]
     r = studio.post("/api/images/unknown/detect", json={})
     assert r.status_code == 404 and "unknown" in r.json()["error"]
     r = studio.post("/api/images/unknown/detect", json={"sigma": -1})

@@ -102,3 +102,16 @@ def test_no_request_for_another_host_is_accepted(studio, host):
     for target in ("/api/session", "/", "/openapi.json", "/static/js/main.js"):
         r = studio.get(target, headers={"Host": host})
         assert r.status_code == 421, (host, target)
+
+
+@FUZZ
+@given(content=st.binary(max_size=3000), name=st.text(max_size=16))
+def test_random_uploads_never_make_a_server_error(studio, content, name):
+    for path in ("/api/points/parse", "/api/images"):
+        _check(studio.post(path, files={"file": (name, content)}))
+
+
+def test_upload_names_with_odd_characters_are_harmless(studio):
+    for name in ("a.\x00png", "../../x.png", ".png", "é.PNG", "x." + "p" * 300):
+        for path in ("/api/points/parse", "/api/images"):
+            _check(studio.post(path, files={"file": (name, b"\x89PNG\r\n\x1a\nbroken")}))

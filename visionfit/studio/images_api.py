@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Annotated
@@ -55,7 +56,8 @@ async def open_image(request: Request, file: Annotated[UploadFile, File()]):
     """Open an uploaded image (any format OpenCV reads), up to the pixel limit."""
     name = Path(file.filename or "image").name
     data = await file.read()
-    fd, tmp = tempfile.mkstemp(suffix=Path(name).suffix or ".img")
+    suffix = Path(name).suffix.lower()
+    fd, tmp = tempfile.mkstemp(suffix=suffix if re.fullmatch(r"\.[a-z0-9]{1,8}", suffix) else ".img")
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)

@@ -27,6 +27,9 @@ from .limits import (
 )
 
 #: Suffixes taken for images when a file is named on the command line (anything else: points).
+#: Files shorter than this are no image (and io's header reader cannot take them).
+MIN_IMAGE_BYTES = 4
+
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp", ".pgm", ".ppm", ".pbm", ".jp2"}
 
 
@@ -69,9 +72,13 @@ def check_pixel_count(width: int, height: int, name: str) -> None:
 def read_limited_image(path: str, name: str) -> np.ndarray:
     """Read an image file, refusing one beyond the pixel limit from its header, before decoding."""
     try:
-        header = read_header(Path(path).read_bytes())
+        data = Path(path).read_bytes()
     except OSError:
-        header = None  # read_image says why the file cannot be read
+        data = None  # read_image says why the file cannot be read
+    if data is not None and 0 < len(data) < MIN_IMAGE_BYTES:
+        # io's read_header (and so read_image) fails with struct.error on files this short
+        raise ImageError(f"{name}: {len(data)} bytes is too short to be an image")
+    header = read_header(data) if data else None
     if header is not None:
         check_pixel_count(header.width, header.height, name)
     return read_image(path, max_pixels=MAX_IMAGE_PIXELS)
