@@ -96,6 +96,12 @@ def test_m_cycles_the_current_method_and_M_goes_back(page):
     page.locator("body").press("M")
     page.locator("body").press("M")
     assert page.inner_text("#current-method") == methods[(methods.index(start) - 1) % len(methods)]
+    page.check("#method-boxes input[value=jeffreys]")     # the focus is on the check box now
+    page.keyboard.press("m")
+    assert page.inner_text("#current-method") == start
+    page.focus("#gen-n")                                  # typing in a field is typing, not a key of the page
+    page.keyboard.press("m")
+    assert page.inner_text("#current-method") == start
 
 
 def test_several_methods_each_in_its_colour_with_a_legend_and_hyperbolas_as_branches(page):

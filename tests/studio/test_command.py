@@ -119,3 +119,14 @@ def test_connections_have_nagles_algorithm_off():
             assert client.get(f"{base}/api/session").status_code == 200
     finally:
         handle.stop()
+
+
+def test_without_a_browser_ci_fails_and_elsewhere_the_tests_skip(monkeypatch):
+    from .conftest import _no_browser
+
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI must run the browser tests, but no Chromium"):
+        _no_browser("no Chromium found")
+    monkeypatch.delenv("CI")
+    with pytest.raises(pytest.skip.Exception, match="no Chromium found"):
+        _no_browser("no Chromium found")

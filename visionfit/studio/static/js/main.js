@@ -223,8 +223,11 @@ function wireControls() {
   document.addEventListener("keydown", keyDown);
 }
 
+/** Fields where keys are typed: the page's keys do not act there (check boxes and buttons are not such fields). */
+const TYPING = "input[type=number], input[type=text], input[type=file], input:not([type]), select, textarea";
+
 function keyDown(event) {
-  if (event.target.closest("input, select, textarea")) return;
+  if (event.target.closest(TYPING)) return;
   const key = event.key;
   if ((event.ctrlKey || event.metaKey) && (key === "z" || key === "Z")) {
     event.preventDefault();
