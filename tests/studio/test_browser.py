@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 from pathlib import Path
@@ -216,6 +217,10 @@ def test_zoom_pan_and_axes_with_ticks(page):
 
 def test_save_points_plot_and_table(page, tmp_path):
     click_five(page)
+    for x, y in ((430, 110), (650, 400), (280, 270)):       # more than five, so that the errors exist
+        page.click("#plot", position={"x": x, "y": y})
+    page.check("#method-boxes input[value=geometric]")
+    page.wait_for_function("document.querySelectorAll('#fit-table tbody tr').length === 2 && !window.studio.state.inFlight")
     saved = {}
     for button in ("save-points", "save-points-csv", "save-svg", "save-png", "save-table-csv", "save-table-json"):
         with page.expect_download() as info:
@@ -225,15 +230,19 @@ def test_save_points_plot_and_table(page, tmp_path):
         saved[button] = path
     pts = points_of(page)
     np.testing.assert_allclose(vf.load_points(saved["save-points"]), pts, atol=1e-6)
-    assert saved["save-points"].read_text().splitlines()[0] == "5"
+    assert saved["save-points"].read_text().splitlines()[0] == "8"
     np.testing.assert_array_equal(vf.load_points(saved["save-points-csv"]), pts)
     svg = saved["save-svg"].read_text()
     assert svg.lstrip().startswith("<?xml") and "<svg" in svg and "fitzgibbon (ellipse)" in svg
     assert saved["save-png"].read_bytes()[:4] == b"\x89PNG"
-    assert saved["save-table-csv"].read_text().splitlines()[1].startswith("fitzgibbon,fit,ellipse,")
+    lines = list(csv.DictReader(saved["save-table-csv"].open()))
+    assert [r["method"] for r in lines] == ["fitzgibbon", "geometric"] and lines[0]["kind"] == "ellipse"
+    geometric = vf.fit(points_of(page), "geometric")
+    assert float(lines[1]["a"]) == pytest.approx(geometric.ellipse.a, rel=1e-9)
+    assert float(lines[1]["std_error_a"]) == pytest.approx(geometric.std_errors["a"], rel=1e-9)
     table = json.loads(saved["save-table-json"].read_text())
     want = vf.fit(pts, "fitzgibbon").ellipse
-    assert table["n_points"] == 5
+    assert table["n_points"] == 8
     np.testing.assert_allclose(table["fits"][0]["center"], want.center, rtol=1e-9)
 
 

@@ -71,8 +71,10 @@ export function renderLegend(list, rows) {
   }
 }
 
+const PARAMETERS = ["cx", "cy", "a", "b", "angle"];
 const CSV_FIELDS = ["method", "source", "kind", "center_x", "center_y", "a", "b", "eccentricity", "angle",
-  "rms_orthogonal", "iterations", "status", "message"];
+  "rms_orthogonal", "iterations", "status", ...PARAMETERS.map((p) => `std_error_${p}`), "iou", "center_distance",
+  "message"];
 
 function csvCell(value) {
   if (value === null || value === undefined) return "";
@@ -85,8 +87,9 @@ export function tableCsv(rows) {
   const lines = [CSV_FIELDS.join(",")];
   for (const r of rows) {
     const c = r.center || [null, null], s = r.semi_axes || [null, null];
+    const std = PARAMETERS.map((p) => (r.std_errors ? r.std_errors[p] : null));
     lines.push([r.method, r.source, r.kind, c[0], c[1], s[0], s[1], r.eccentricity, r.angle, r.rms_orthogonal,
-      r.iterations, r.status, r.message].map(csvCell).join(","));
+      r.iterations, r.status, ...std, r.iou, r.center_distance, r.message].map(csvCell).join(","));
   }
   return lines.join("\n") + "\n";
 }
