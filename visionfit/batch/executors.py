@@ -103,10 +103,10 @@ def _windowed(fn, items, backend, fail, stop):
                 return
             for future in backend.wait_some(list(pending)):
                 item, attempts = pending.pop(future)
-                outcome = _outcome(backend, future, item, attempts, fail)
+                outcome = _outcome(backend, future, item, attempts, fail, stop)
                 if outcome is _RETRY:
                     pending[backend.submit(fn, item)] = (item, attempts + 1)
-                else:
+                elif outcome is not _ABANDONED:
                     yield item, outcome
     finally:
         backend.close(list(pending))
@@ -114,12 +114,15 @@ def _windowed(fn, items, backend, fail, stop):
 
 _END = object()
 _RETRY = object()
+_ABANDONED = object()
 
 
-def _outcome(backend, future, item, attempts, fail):
+def _outcome(backend, future, item, attempts, fail, stop):
     try:
         return backend.result(future)
     except WorkerLost as lost:
+        if stop.requested:
+            return _ABANDONED  # the workers may have died of the same Ctrl-C: not this item's fault
         if lost.final or attempts >= MAX_ATTEMPTS:
             return fail(item, str(lost))
         return _RETRY
