@@ -126,7 +126,9 @@ def test_unknown_addresses_and_methods_are_json_4xx(studio):
     r = studio.get("/api/nothing-here")
     assert r.status_code == 404 and "/api/nothing-here" in r.json()["error"]
     r = studio.client.delete(studio.base + "/api/fit")
-    assert r.status_code == 405 and "error" in r.json()
+    assert r.status_code == 405 and "DELETE is not a method /api/fit answers" in r.json()["error"]
+    r = studio.get("/static/nope.js")
+    assert r.status_code == 404 and "/static/nope.js" in r.json()["error"]
 
 
 def test_the_point_count_and_body_size_limits(studio):

@@ -156,9 +156,12 @@ def install_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(HTTPException)
     async def _http(request: Request, exc: HTTPException):
-        message = exc.detail if exc.status_code != 404 or exc.detail != "Not Found" else \
-            f"no such address: {request.url.path}"
-        return error(exc.status_code, str(message))
+        message = str(exc.detail)
+        if exc.status_code == 404 and message == "Not Found":
+            message = f"no such address: {request.url.path}"
+        elif exc.status_code == 405:
+            message = f"{request.method} is not a method {request.url.path} answers"
+        return error(exc.status_code, message)
 
     @app.exception_handler(BodyTooLarge)
     async def _too_large(request: Request, exc: BodyTooLarge):
