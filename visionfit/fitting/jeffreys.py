@@ -23,10 +23,11 @@ RMS error below the KCR bound, which holds for unbiased estimators only.
 Solved by Gauss-Newton on the data term with the exact gradient of both
 terms (the penalty's by central differences), from the ML solution, with a
 backtracking line search; every evaluation is O(N). Leaving out the penalty's
-curvature makes the convergence linear where the penalty is strong (up to 125
+curvature makes the convergence linear where the penalty is strong (up to 140
 steps on the study's small samples, 6 to 40 on 100-point arcs), hence the
-default of 200 steps. A start that fits the points to rounding is returned as
-it is: with no noise the penalty has no weight.
+default of 200 steps and a stopping rule on the estimated distance to the
+limit. A start that fits the points to rounding is returned as it is: with no
+noise the penalty has no weight.
 """
 
 from __future__ import annotations
@@ -95,6 +96,14 @@ def _objective(terms, s2) -> float:
     return terms[0] - s2 * terms[1] if np.isfinite(terms[1]) else np.inf
 
 
+#: A Newton step below this (relative) that lowers nothing has reached the rounding of the cost.
+_ROUNDING_STEP = 1e-7
+
+#: Largest convergence rate the stopping rule assumes (a step larger than the last one says
+#: nothing about the rate).
+_MAX_RATE = 0.99
+
+
 def _gauss_newton_step(G, grad) -> np.ndarray:
     """The step minimising the Gauss-Newton model ``2 G^T G`` of the penalised cost; a
     least-squares step where G is singular (a circle, whose angle moves no point)."""
@@ -106,7 +115,7 @@ def _gauss_newton_step(G, grad) -> np.ndarray:
 
 
 def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | None = None,
-                         xtol: float = 1e-7, max_iter: int = 200) -> GeometricSolution:
+                         xtol: float = 1e-9, max_iter: int = 200) -> GeometricSolution:
     """Jeffreys-penalised orthogonal-distance fit from a starting ellipse (the ML fit).
 
     Parameters
@@ -114,10 +123,13 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
     points : ndarray, shape (N, 2), N > 5
     center, semi_axes, angle : the starting ellipse, normally the geometric fit's.
     sigma : noise level; default: estimated from the residuals of the start.
-    xtol : stop when the step is below this, relative to the parameters
-        (lengths in units of the data's RMS radius).
+    xtol : stop when the estimated distance to the limit, ``step / (1 - rate)`` with
+        the rate at which the steps shrink, is below this, relative to the
+        parameters (lengths in units of the data's RMS radius): Gauss-Newton
+        converges only linearly here, often slowly, so the step alone would
+        stop it too early.
     max_iter : most steps (default 200; each costs about a dozen O(N) evaluations).
-        The study's samples converge in 9 to 125; status "max_iterations" when
+        The study's samples converge in up to 140; status "max_iterations" when
         the budget runs out first.
 
     Returns
@@ -139,6 +151,7 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
     if current[0] <= _EXACT_RSS * len(q) and sigma is None:
         max_iter, status, message = 0, "converged", "the start fits the points to rounding (no noise to penalise)"
     objective = _objective(current, s2)
+    previous = np.inf
     while iterations < max_iter:
         iterations += 1
         _, _, G, d, _, t = current
@@ -148,7 +161,7 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
             break
         grad = 2 * G.T @ d - s2 * pen
         step = _gauss_newton_step(G, grad)
-        accepted = False
+        accepted, tiny = False, bool(np.all(np.abs(step) <= _ROUNDING_STEP * (1 + np.abs(p))))
         for _ in range(30):
             trial = _terms(q, p + step, t)
             if trial is not None and _objective(trial, s2) <= objective:
@@ -156,12 +169,16 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
                 break
             step /= 2
         if not accepted:
-            status, message = "stalled", "no step lowers the penalised cost"
+            status, message = (("converged", "no step lowers the penalised cost: at a minimum, to rounding")
+                               if tiny else ("stalled", "no step lowers the penalised cost"))
             break
         p = _canonical(trial[4])
         current, objective = trial, _objective(trial, s2)
-        if np.all(np.abs(step) <= xtol * (1 + np.abs(p))):
-            status, message = "converged", f"step below xtol={xtol:g}"
+        size = float(np.linalg.norm(step))
+        rate = min(size / previous, _MAX_RATE)     # the iteration converges linearly at about this rate
+        previous = size
+        if np.all(np.abs(step) / (1 - rate) <= xtol * (1 + np.abs(p))):
+            status, message = "converged", f"estimated distance to the limit below xtol={xtol:g}"
             break
     e = current[4]
     return GeometricSolution(

@@ -347,9 +347,9 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         "gn"), ``xtol``, ``ftol``, ``max_iter``, ``max_axis_ratio``. For
         ``"sampson"``: the same but ``solver``; ``init`` defaults to hyper,
         falling back to fitzgibbon. For ``"jeffreys"``: ``init``
-        (for its sampson start), ``xtol`` (default 1e-7), ``max_iter`` (most
+        (for its sampson start), ``xtol`` (default 1e-9), ``max_iter`` (most
         steps of the penalised iteration, default 200: the study's samples
-        converge in 9 to 125), ``sigma`` (noise level; default estimated from the
+        converge in up to 140), ``sigma`` (noise level; default estimated from the
         start's residuals).
 
     Returns
