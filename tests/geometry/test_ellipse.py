@@ -147,3 +147,30 @@ def _same(e1, e2, tol=1e-12):
 def test_malformed_ellipse_arguments_are_conic_errors(args, says):
     with pytest.raises(vf.ConicError, match=says):
         vf.Ellipse(*args)
+
+
+@pytest.mark.parametrize("call, says", [
+    (lambda: vf.Ellipse.from_opencv(((1, 2), 3)), "RotatedRect"),
+    (lambda: vf.Ellipse.from_opencv(((1, 2), (3, "w"), 0)), "RotatedRect size"),
+    (lambda: vf.Ellipse.from_opencv(((1, 2), (3, 4), "x")), "RotatedRect angle"),
+    (lambda: vf.Ellipse.from_skimage((1, 2)), "axis_lengths"),
+    (lambda: vf.Ellipse.from_dict({"center": (0, 0)}), "'center', 'semi_axes' and 'angle'"),
+    (lambda: vf.Ellipse.from_dict(None), "'center', 'semi_axes' and 'angle'"),
+    (lambda: vf.Ellipse((0, 0), (2, 1), 0).distance("ab"), "points must be real numbers"),
+    (lambda: vf.Ellipse((0, 0), (2, 1), 0).contains([[1, 2, 3]]), r"shape \(1, 3\)"),
+    (lambda: vf.Ellipse((0, 0), (2, 1), 0).closest_points([[1j, 2]]), "points must be real numbers"),
+    (lambda: vf.Ellipse((0, 0), (2, 1), 0).point_at("t"), "parameter values"),
+    (lambda: vf.Ellipse((0, 0), (2, 1), 0).iou((0, 0)), "another Ellipse"),
+    (lambda: vf.Conic([1, 0, 1, 0, 0, -1]).evaluate([1, 2, 3]), r"shape \(3,\)"),
+    (lambda: vf.Conic([1, 0, 1, 0, 0, -1]).transformed(np.eye(2)), "3x3"),
+    (lambda: vf.Conic([1, 0, 1, 0, 0, -1]).transformed(np.zeros((3, 3))), "singular"),
+])
+def test_malformed_method_arguments_are_conic_errors(call, says):
+    with pytest.raises(vf.ConicError, match=says):
+        call()
+
+
+def test_contours_and_single_points_still_work():
+    e = vf.Ellipse((0, 0), (2, 1), 0)
+    assert e.distance(np.array([[[3.0, 0.0]], [[0.0, 3.0]]])) == pytest.approx([1.0, 2.0])
+    assert e.distance((3.0, 0.0)) == pytest.approx([1.0])

@@ -60,6 +60,24 @@ def _number_pair(values, what: str) -> tuple[float, float]:
         raise ConicError(f"{what} must be two real numbers, got {values!r}") from None
 
 
+def _real_array(values, what: str) -> np.ndarray:
+    """``values`` as a float array, or a ConicError naming ``what`` they should have been."""
+    if isinstance(values, (str, bytes)) or np.iscomplexobj(values):
+        raise ConicError(f"{what} must be real numbers, got {values!r}")
+    try:
+        return np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ConicError(f"{what} must be real numbers, got {values!r}") from None
+
+
+def _points_array(points) -> np.ndarray:
+    """(N, 2) float points, or a ConicError saying what is wrong with them."""
+    p = _real_array(points, "points")
+    if p.size % 2 or (p.ndim > 1 and p.shape[-1] != 2):
+        raise ConicError(f"points must be an (N, 2) array of (x, y), got shape {p.shape}")
+    return p.reshape(-1, 2)
+
+
 class Conic:
     """A conic section ``A x^2 + B xy + C y^2 + D x + E y + F = 0``.
 
@@ -152,15 +170,20 @@ class Conic:
     # --- evaluation and transformation --------------------------------------
     def evaluate(self, points) -> np.ndarray:
         """The algebraic value ``A x^2 + ... + F`` at each of the (N, 2) points."""
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        p = _points_array(points)
         x, y = p[:, 0], p[:, 1]
         A, B, C, D, E, F = self.coeffs
         return A * x * x + B * x * y + C * y * y + D * x + E * y + F
 
     def transformed(self, H) -> "Conic":
         """The same curve in new coordinates ``q = H p`` (H a 3x3 homogeneous map)."""
-        H = np.asarray(H, dtype=float)
-        Hinv = np.linalg.inv(H)
+        H = _real_array(H, "the map H")
+        if H.shape != (3, 3) or not np.all(np.isfinite(H)):
+            raise ConicError(f"the map H must be a finite 3x3 matrix, got shape {H.shape}")
+        try:
+            Hinv = np.linalg.inv(H)
+        except np.linalg.LinAlgError:
+            raise ConicError("the map H is singular: it has no inverse") from None
         M = Hinv.T @ self.matrix @ Hinv
         new_origin = (H @ np.array([*self.origin, 1.0]))[:2]
         linear_scale = math.sqrt(abs(np.linalg.det(H[:2, :2])))
@@ -347,8 +370,12 @@ class Ellipse:
     @classmethod
     def from_opencv(cls, rect) -> "Ellipse":
         """From an OpenCV RotatedRect (as returned by ``cv2.fitEllipse``)."""
-        (cx, cy), (w, h), deg = rect
-        return cls((cx, cy), (w / 2, h / 2), math.radians(deg))
+        try:
+            center, (w, h), deg = rect
+        except (TypeError, ValueError):
+            raise ConicError(f"an OpenCV RotatedRect is ((cx, cy), (width, height), degrees), got {rect!r}") from None
+        w, h = _number_pair((w, h), "RotatedRect size")
+        return cls(center, (w / 2, h / 2), math.radians(_real_number(deg, "RotatedRect angle")))
 
     def to_skimage(self):
         """scikit-image EllipseModel parameters ``(center, axis_lengths, theta)`` (semi-axes)."""
@@ -358,21 +385,28 @@ class Ellipse:
     def from_skimage(cls, model) -> "Ellipse":
         """From a ``skimage.measure.EllipseModel`` or its ``(center, axis_lengths, theta)``."""
         if hasattr(model, "axis_lengths"):
-            return cls(tuple(model.center), tuple(model.axis_lengths), float(model.theta))
-        center, axes, theta = model
-        return cls(tuple(center), tuple(axes), float(theta))
+            return cls(model.center, model.axis_lengths, model.theta)
+        try:
+            center, axes, theta = model
+        except (TypeError, ValueError):
+            raise ConicError("scikit-image ellipse parameters are (center, axis_lengths, theta), "
+                             f"got {model!r}") from None
+        return cls(center, axes, theta)
 
     def to_dict(self) -> dict:
         return {"center": list(self.center), "semi_axes": list(self.semi_axes), "angle": self.angle}
 
     @classmethod
     def from_dict(cls, d) -> "Ellipse":
-        return cls(tuple(d["center"]), tuple(d["semi_axes"]), d["angle"])
+        try:
+            return cls(d["center"], d["semi_axes"], d["angle"])
+        except (TypeError, KeyError, IndexError):
+            raise ConicError(f"an ellipse dict has 'center', 'semi_axes' and 'angle', got {d!r}") from None
 
     # --- points -------------------------------------------------------------------
     def point_at(self, t) -> np.ndarray:
         """Points at parameter values t (radians along the parametric form)."""
-        t = np.asarray(t, dtype=float)
+        t = _real_array(t, "parameter values t")
         local = np.stack([self.a * np.cos(t), self.b * np.sin(t)], axis=-1)
         return local @ self._rotation().T + np.asarray(self.center)
 
@@ -387,7 +421,7 @@ class Ellipse:
 
     def to_local(self, points) -> np.ndarray:
         """Points in the ellipse's own frame (centre at 0, major axis along x)."""
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        p = _points_array(points)
         return (p - np.asarray(self.center)) @ self._rotation()
 
     def contains(self, points) -> np.ndarray:
@@ -418,5 +452,7 @@ class Ellipse:
 
     def iou(self, other: "Ellipse") -> float:
         """Intersection over union of the two elliptical regions (closed form per arc)."""
+        if not isinstance(other, Ellipse):
+            raise ConicError(f"iou needs another Ellipse, got {type(other).__name__}")
         inter = intersection_area(self, other)
         return float(inter / (self.area + other.area - inter))
