@@ -27,7 +27,8 @@ ORDER = [
     {"cross_check"},
     {"drawing"},
     {"experiments", "bench"},
-    {"cli", "studio", "batch"},
+    {"studio", "batch"},
+    {"cli"},
 ]
 RANK = {room: step for step, rooms in enumerate(ORDER) for room in rooms}
 
@@ -110,7 +111,7 @@ ROOMS = sorted({room_of(m) for m in MODULES} - {None, "base"})
 
 def test_every_room_is_in_the_order_and_nothing_else_sits_at_the_root():
     assert set(ROOMS) <= set(RANK), f"rooms not in the architecture's order: {set(ROOMS) - set(RANK)}"
-    assert set(RANK) - set(ROOMS) <= {"studio", "batch"}, "a room of the order is missing"
+    assert set(RANK) == set(ROOMS), f"rooms of the order that are missing: {set(RANK) - set(ROOMS)}"
 
 
 @pytest.mark.parametrize("room", ROOMS)

@@ -60,3 +60,8 @@ def test_errors_are_one_line(tmp_path, content, message):
 def test_unknown_method_is_a_usage_error():
     r = run("fit", str(SAMPLES / "points" / "ptsinv1.txt"), "--method", "ransac")
     assert r.returncode == 2 and "invalid choice" in r.stderr
+
+
+def test_the_studio_is_a_sub_command():
+    r = run_cli("studio", "--help")
+    assert r.returncode == 0 and "--no-browser" in r.stdout and "POINTS_OR_IMAGE" in r.stdout

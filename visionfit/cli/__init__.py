@@ -11,7 +11,7 @@ argument parser and turns errors into one line on stderr and an exit status;
 :mod:`.commands` and :mod:`.image_commands` carry out the sub-commands;
 :mod:`.output` writes their files and standard output.
 
-Rooms it may import: geometry, io, fitting, detection, cross_check, drawing, experiments.
+Rooms it may import: geometry, io, fitting, detection, cross_check, drawing, experiments, studio, batch.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ from ..cross_check import PEERS
 from ..detection.pipeline import DEFAULTS
 from ..errors import VisionfitError
 from ..fitting.registry import METHODS
+from ..studio import command as studio_command
 from . import commands, demo, image_commands
 from .output import UsageError, discard, report_error
 from .quiet import silence_opencv_log
@@ -140,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_compare(sub)
     _add_demo(sub)
     _add_experiments(sub)
+    studio_command.add_parser(sub)
     return parser
 
 
