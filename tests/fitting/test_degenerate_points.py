@@ -57,3 +57,18 @@ def test_fitzgibbon_is_an_ellipse_or_a_fit_error_the_same_in_both_frames():
         points = np.vstack([line, origin + rng.normal(size=(rng.integers(1, 3), 2)) * rng.choice([1, 5])])
         raw, normalised = (_outcome(points, "fitzgibbon", nz)[0] for nz in (False, True))
         assert raw == normalised and raw in ("ellipse", "FitError")
+
+
+@pytest.mark.parametrize("method", ["geometric", "sampson", "jeffreys"])
+def test_an_iterative_result_never_carries_an_ellipse_its_conic_calls_something_else(method):
+    from visionfit.fitting.geometric import GeometricSolution
+    from visionfit.fitting.registry import iterative_result
+
+    pts = vf.Ellipse((0, 0), (10, 1e-7), 0.2).sample(20)
+    t = np.zeros(len(pts))
+    needle = GeometricSolution((0.0, 0.0), (10.0, 1e-7), 0.2, t, 5, "converged", "step below xtol", 0.0)
+    r = iterative_result(method, pts, True, {}, needle)
+    assert r.status == "degenerate" and r.kind == "none" and r.ellipse is None and not r.converged
+    thin = GeometricSolution((0.0, 0.0), (10.0, 1e-3), 0.2, t, 5, "converged", "step below xtol", 0.0)
+    r = iterative_result(method, pts, True, {}, thin)
+    assert r.kind == "ellipse" and r.ellipse.semi_axes == pytest.approx((10.0, 1e-3))

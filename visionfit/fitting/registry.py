@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -279,6 +279,7 @@ def _iterative_start(method, pts, centroid, radius, init, normalize, solver="lm"
 def iterative_result(method, pts, normalize, details, sol) -> FitResult:
     """The FitResult of an iterative fit's solution ``sol`` to the points ``pts``."""
     details["cost"] = sol.cost
+    sol = _too_thin_to_be_an_ellipse(sol)
     message = sol.message
     if sol.status == "unbounded" and details.get("init") == "given":
         message += "; or the given starting ellipse is too far from the points (try the default start)"
@@ -298,6 +299,21 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
     return _result(method, pts, ellipse.to_conic(), normalize, ellipse=ellipse,
                    rms_orthogonal=math.sqrt(rss / len(pts)), covariance=covariance, sigma=sigma,
                    **common)
+
+
+def _too_thin_to_be_an_ellipse(sol):
+    """``sol``, or status "degenerate" when its ellipse's conic does not classify as an
+    ellipse (so thin that it cannot be told from a line segment): a result never carries an
+    ellipse its own conic calls something else."""
+    if sol.status in ("unbounded", "degenerate") or not all(math.isfinite(v) and v > 0 for v in sol.semi_axes):
+        return sol
+    kind = Ellipse(sol.center, sol.semi_axes, sol.angle).to_conic().kind
+    if kind == "ellipse":
+        return sol
+    a, b = max(sol.semi_axes), min(sol.semi_axes)
+    return replace(sol, status="degenerate", message=(
+        f"the ellipse collapsed towards a line segment (semi-axes {a:.3g} and {b:.3g}: its conic is "
+        f"{_a(kind)})"))
 
 
 def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **options) -> FitResult:
