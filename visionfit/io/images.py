@@ -163,21 +163,38 @@ def to_gray(image, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
     if arr.dtype == bool:
         arr = arr.view(np.uint8)
     lo, hi = _gray_range(arr)
-    out = np.zeros(arr.shape[:2], dtype=np.float32)
     if hi - lo <= _rounding_spread(arr.dtype, lo, hi):
-        return out
-    # halves keep the span finite for values near the ends of the float64 range
-    half = not math.isfinite(hi - lo)
-    span = hi / 2 - lo / 2 if half else hi - lo
+        return np.zeros(arr.shape[:2], dtype=np.float32)
+    if arr.dtype.kind in "iu" and arr.dtype.itemsize == 1 and (arr.ndim == 2 or arr.shape[2] in (1, 2)):
+        return _stretched_levels(arr if arr.ndim == 2 else arr[:, :, 0], lo, hi)
+    out = np.empty(arr.shape[:2], dtype=np.float32)
     for rows in _row_chunks(arr.shape):
-        gray = _luma(arr[rows])
-        if half:
-            gray /= 2
-        gray -= lo / 2 if half else lo
-        gray /= span
-        gray *= 255.0
-        out[rows] = gray
+        out[rows] = _stretched(_luma(arr[rows]), lo, hi)
     return out
+
+
+def _stretched(gray: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """``(gray - lo) / (hi - lo) * 255`` in place (float64), in halves when ``hi - lo``
+    overflows (values near the ends of the float64 range)."""
+    if math.isfinite(hi - lo):
+        gray -= lo
+        gray /= hi - lo
+    else:
+        gray /= 2
+        gray -= lo / 2
+        gray /= hi / 2 - lo / 2
+    gray *= 255.0
+    return gray
+
+
+def _stretched_levels(plane: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """:func:`_stretched` of an 8-bit gray plane, as float32, through a table of its 256
+    possible levels: the same values in one pass."""
+    levels = np.arange(256, dtype=np.float64)
+    if plane.dtype == np.int8:       # read as uint8, whose level v is the int8 level v - 256 from 128 up
+        levels[128:] -= 256
+        plane = plane.view(np.uint8)
+    return cv2.LUT(np.ascontiguousarray(plane), _stretched(levels, lo, hi).astype(np.float32))
 
 
 def _as_array(image, max_pixels: int) -> np.ndarray:
