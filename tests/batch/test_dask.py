@@ -49,3 +49,27 @@ def test_detect_many_on_the_cluster_and_in_processes(image_folder, dask_client):
 def test_detect_many_takes_a_stream_of_arrays():
     blank = (np.zeros((30, 40), dtype=np.uint8) for _ in range(5))
     assert sorted(detect_many(blank, jobs=1)) == [(i, []) for i in range(5)]
+
+
+def test_the_command_runs_on_a_scheduler_address_and_on_a_local_cluster(image_folder, dask_client, tmp_path,
+                                                                         capsys):
+    from .test_command import parse_and_run
+
+    plate = str(image_folder / "plate_a")
+    address = dask_client.scheduler.address
+    assert parse_and_run([plate, "-o", str(tmp_path / "remote"), "--dask", address, "-q"]) == 0
+    assert parse_and_run([plate, "-o", str(tmp_path / "local"), "--dask", "local", "-j", "1", "-q"]) == 0
+    assert comparable(read_lines(tmp_path / "remote")) == comparable(read_lines(tmp_path / "local"))
+    assert len(read_lines(tmp_path / "local")) == 23
+
+
+def test_an_unreachable_scheduler_is_an_error_in_one_line(tmp_path, image_folder, capsys, monkeypatch):
+    from visionfit.batch import command
+
+    from .test_command import parse_and_run
+
+    monkeypatch.setattr(command, "DASK_CONNECT_SECONDS", 1)
+
+    status = parse_and_run([str(image_folder / "plate_a"), "-o", str(tmp_path), "--dask", "tcp://127.0.0.1:9"])
+    assert status == 1
+    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in capsys.readouterr().err

@@ -22,6 +22,9 @@ from .work import DEFAULT_MAX_PIXELS
 
 PROG = "visionfit batch"
 
+#: How long to try to reach a Dask scheduler, seconds.
+DASK_CONNECT_SECONDS = 10
+
 DESCRIPTION = (
     "Detect ellipses in every image of folders (searched recursively), globs or text files listing paths. "
     "Writes OUT/results.jsonl, one line per image as it finishes (the detect --json object with status, "
@@ -121,13 +124,14 @@ def dask_client(address: str | None, jobs: int | None):
     except ImportError:
         raise VisionfitError("--dask needs Dask: install visionfit[dask] (dask and distributed)") from None
     if address == "local":
+        # ":0": the scheduler's HTTP server on a free port (None would still take 8787, and clash)
         cluster = LocalCluster(n_workers=jobs or default_jobs(), threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address=":0")
         with cluster, Client(cluster) as client:
             yield client
         return
     try:
-        client = Client(address, timeout=10)
+        client = Client(address, timeout=DASK_CONNECT_SECONDS)
     except (OSError, TimeoutError) as exc:
         raise VisionfitError(f"cannot reach the Dask scheduler at {address} ({exc})") from None
     with client:
