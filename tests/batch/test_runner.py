@@ -199,3 +199,14 @@ def test_a_full_disk_stops_the_run_with_an_error_and_whole_lines(image_folder, t
     assert len(lines) == 3
     report = run(str(image_folder / "plate_b"), tmp_path, jobs=1)
     assert (report.skipped, report.processed) == (3, report.total - 3)
+
+
+def test_leaving_iter_results_early_abandons_the_rest_and_a_rerun_finishes(image_folder, serial_records, tmp_path):
+    plate = str(image_folder / "plate_a")
+    for count, _ in enumerate(iter_results(plate, tmp_path, jobs=2), 1):
+        if count == 2:
+            break
+    assert 2 <= len(read_lines(tmp_path)) < 23
+    report = run(plate, tmp_path, jobs=2)
+    assert report.skipped >= 2 and report.skipped + report.processed == 23
+    assert comparable(read_lines(tmp_path)) == {k: v for k, v in serial_records.items() if k.startswith(plate)}
