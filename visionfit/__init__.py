@@ -60,13 +60,15 @@ _SOURCES = {
                      "FitResult", "fit", "fit_many", "kcr_bound"), "fitting"),
     **dict.fromkeys(("Conic", "Ellipse", "change_axes", "ellipse_points", "perturb", "rotate", "translate"),
                     "geometry"),
-    **dict.fromkeys(("load_points", "read_image", "save_image", "save_points"), "io"),
+    **dict.fromkeys(("DEFAULT_MAX_PIXELS", "load_points", "read_image", "sample_path", "save_image", "save_points"),
+                    "io"),
 }
 
 #: The sub-packages, importable as attributes too (``visionfit.cross_check.crosscheck_table``).
 _ROOMS = ("geometry", "io", "fitting", "detection", "cross_check", "drawing", "experiments", "bench", "cli")
 
 __all__ = [
+    "DEFAULT_MAX_PIXELS",
     "INVARIANT_METHODS",
     "METHODS",
     "PARAMETERS",
@@ -97,6 +99,7 @@ __all__ = [
     "read_image",
     "render",
     "rotate",
+    "sample_path",
     "save_image",
     "save_points",
     "translate",
