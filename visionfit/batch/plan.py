@@ -11,10 +11,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-import numpy as np
-
-from ..detection.pipeline import DEFAULTS, detect
-from ..errors import ParameterError
+from ..detection.parameters import check_parameters
 from .journal import file_fingerprint, params_hash, same_file
 from .work import Settings, Task
 
@@ -24,26 +21,18 @@ RENDER_FOLDER = "render"
 def make_settings(params: dict, max_pixels: int, with_points: bool) -> Settings:
     """Check the detection parameters (a ParameterError before any work) and hash them.
 
+    The hash is taken over the checked parameters with the defaults filled in, so that
+    ``min_score=0.66`` (the default) and ``min_axis=4`` (for 4.0) hash as if left out.
+
     Examples
     --------
-    >>> make_settings({"min_score": 0.66}, 10**8, False).params_hash == make_settings({}, 10**8, False).params_hash
+    >>> given = make_settings({"min_score": 0.66, "min_axis": 4}, 10**8, False)
+    >>> given.params_hash == make_settings({}, 10**8, False).params_hash
     True
     """
-    detect(np.zeros((8, 8), dtype=np.uint8), **params)
-    if isinstance(max_pixels, bool) or not isinstance(max_pixels, (int, np.integer)) or max_pixels < 1:
-        raise ParameterError(f"max_pixels must be a positive integer, got {max_pixels!r}")
-    shaping = {"detect": {k: _hashable(v) for k, v in {**DEFAULTS, **params}.items()},
-               "max_pixels": int(max_pixels), "with_points": bool(with_points)}
-    return Settings(dict(params), int(max_pixels), bool(with_points), params_hash(shaping))
-
-
-def _hashable(value):
-    """Numbers as floats, so that ``min_axis=4`` and ``min_axis=4.0`` hash alike."""
-    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(value, (tuple, list)):
-        return [_hashable(v) for v in value]
-    return value
+    checked = check_parameters({**params, "max_pixels": max_pixels})
+    shaping = {"detect": checked, "with_points": bool(with_points)}
+    return Settings(dict(params), checked["max_pixels"], bool(with_points), params_hash(shaping))
 
 
 @dataclass
