@@ -170,13 +170,13 @@ def bad_file(folder, kind):
         save_image(path, np.random.default_rng(0).integers(0, 255, (64, 64, 3), dtype=np.uint8))
         path.write_bytes(path.read_bytes()[:400])
     else:
-        path.write_bytes({"empty": b"", "text": b"this is not an image"}[kind])
+        path.write_bytes({"empty": b"", "text": b"this is not an image", "tiny": b"BM"}[kind])
     return path
 
 
 @pytest.mark.parametrize("kind, message", [("folder", "not a file"), ("missing", "not found"),
                                            ("empty", "the file is empty"), ("truncated", "cannot read"),
-                                           ("text", "cannot read")])
+                                           ("text", "cannot read"), ("tiny", "cannot read")])
 def test_bad_files_are_image_errors(tmp_path, kind, message):
     with pytest.raises(ImageError, match=message):
         read_image(bad_file(tmp_path, kind))
@@ -220,3 +220,23 @@ def test_to_rgb8_refuses_what_it_cannot_draw():
     for bad in (np.ones((4, 4), complex), np.array([[None, 1]], dtype=object), np.full((4, 4), np.nan)):
         with pytest.raises(DrawError):
             to_rgb8(bad)
+
+
+def test_a_file_of_fewer_bytes_than_any_header_is_no_header():
+    for data in (b"B", b"BM", b"\x89P", b"II*"):
+        assert read_header(data) is None
+
+
+def test_writing_through_a_link_replaces_the_linked_file_and_keeps_the_link(tmp_path):
+    real = tmp_path / "real.png"
+    save_image(real, np.zeros((4, 4), np.uint8))
+    link = tmp_path / "link.png"
+    link.symlink_to(real)
+    save_image(link, np.full((6, 6), 255, np.uint8))
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    assert read_image(real).shape[:2] == (6, 6)
+
+
+def test_a_target_that_is_not_a_regular_file_is_written_in_place():
+    io_files.write_text("/dev/null", "nothing to keep")
+    assert os.path.exists("/dev/null") and not os.path.isfile("/dev/null")

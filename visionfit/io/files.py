@@ -42,7 +42,9 @@ def replacing(path, *, make_parents: bool = False):
     """Yield a temporary path beside ``path``; on success it replaces ``path``.
 
     On any exception (``KeyboardInterrupt`` included) the temporary file is
-    removed and ``path`` is left as it was. ``make_parents`` creates missing
+    removed and ``path`` is left as it was. A symbolic link's target file is
+    replaced (the link stays); a target that exists and is not a regular file
+    (``/dev/null``, a named pipe) is written in place. ``make_parents`` creates missing
     parent folders first. OS errors propagate as ``OSError``: callers turn them
     into their own :class:`~visionfit.VisionfitError` with :func:`describe_os_error`.
 
@@ -56,10 +58,13 @@ def replacing(path, *, make_parents: bool = False):
     >>> open(target).read()
     'complete'
     """
-    target = Path(os.fspath(path))
+    target = Path(os.path.realpath(os.fspath(path)))     # a link's file is replaced, not the link
     folder = target.parent
     if make_parents:
         folder.mkdir(parents=True, exist_ok=True)
+    if target.exists() and not target.is_file():      # a device or a pipe: written in place
+        yield str(target)
+        return
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=folder)
     os.close(fd)
     try:
@@ -82,7 +87,8 @@ def write_bytes(path, data: bytes, *, make_parents: bool = False) -> None:
     with replacing(path, make_parents=make_parents) as tmp, open(tmp, "wb") as fh:
         fh.write(data)
         fh.flush()
-        os.fsync(fh.fileno())
+        if os.path.isfile(tmp):           # devices and pipes have nothing to sync
+            os.fsync(fh.fileno())
 
 
 def write_text(path, text: str, *, make_parents: bool = False) -> None:

@@ -51,7 +51,7 @@ def read_header(data: bytes) -> Header | None:
     """
     from PIL import Image
 
-    prefix = data[:16]
+    prefix = data[:16].ljust(16, b"\0")      # plugins' checks read fixed offsets of the prefix
     for load_plugins in (Image.preinit, Image.init):
         load_plugins()
         for name in list(Image.ID):
@@ -66,7 +66,10 @@ def _open_with(plugin, data: bytes, prefix: bytes):
     """The plugin's lazily opened image (header read, pixels not decoded), or None."""
     factory, accept = plugin
     if accept is not None:
-        verdict = accept(prefix)          # Pillow >= 10 may give a warning text instead of False
+        try:
+            verdict = accept(prefix)      # Pillow >= 10 may give a warning text instead of False
+        except Exception:  # noqa: BLE001 - a check that cannot read the prefix does not accept it
+            return None
         if isinstance(verdict, str) or not verdict:
             return None
     try:
