@@ -108,3 +108,10 @@ def test_save_errors_are_visionfit_errors(tmp_path):
         plot_fits(None, ["not a curve"])
     with pytest.raises(VisionfitError, match="style"):
         Curve(None, "x", style="dotted")
+
+
+@pytest.mark.parametrize("points", [[[1e12, 1e12]] * 3, [[1e12, 0.0], [1e12, 5e-324]], [[0.0, 0.0]]])
+def test_points_at_one_place_far_from_the_origin_still_get_a_view(points):
+    xmin, xmax, ymin, ymax = auto_view(np.array(points), [])
+    assert xmin < xmax and ymin < ymax
+    plot_fits(points)

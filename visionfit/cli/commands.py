@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from ..cross_check import table_number
@@ -21,11 +20,6 @@ from .output import (
 )
 
 FIGURE_SUFFIXES = (".png", ".svg", ".eps", ".pdf")
-
-
-def json_number(v):
-    """A number for JSON (NaN and infinity are not JSON: None)."""
-    return v if v is None or (isinstance(v, float) and math.isfinite(v)) or isinstance(v, int) else None
 
 
 # --- fit -------------------------------------------------------------------------------

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from ..cross_check import crosscheck, crosscheck_table
+from ..detection.summary import detection_summary
 from ..drawing.compare import render_comparison
 from ..drawing.render import render
 from ..errors import VisionfitError
@@ -14,7 +15,7 @@ from ..geometry.conics import Ellipse
 from ..io.files import describe_os_error
 from ..io.samples import sample_path
 from ..io.tables import truncate
-from .image_commands import detection_summary, read_and_detect
+from .image_commands import read_and_detect
 from .output import emit, write_image, write_report
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cross_check import agreement, crosscheck, crosscheck_table, table_number
+from ..detection.summary import detection_summary
 from ..drawing.compare import render_comparison
 from ..drawing.render import render
 from ..errors import ImageError, ParameterError, VisionfitError
@@ -22,7 +23,7 @@ from ..fitting.registry import METHODS
 from ..io.files import describe_os_error
 from ..io.point_files import load_points
 from ..io.tables import format_table, truncate
-from .commands import json_number, plot_points
+from .commands import plot_points
 from .output import (
     UsageError,
     emit,
@@ -69,22 +70,6 @@ def read_and_detect(path: str, params: dict):
     except OSError as exc:
         raise ImageError(f"{path}: cannot read the image ({describe_os_error(exc)})") from None
     return image, detect(image, **params)
-
-
-def detection_summary(detection, index: int, with_points: bool = False) -> dict:
-    """The documented JSON of one detection."""
-    e = detection.ellipse
-    out = {"id": index, "center": list(e.center), "semi_axes": list(e.semi_axes), "angle": e.angle,
-           "score": detection.score, "coverage": detection.coverage, "polarity": detection.polarity,
-           "eccentricity": e.eccentricity, "method": detection.method,
-           "rms_distance": json_number(detection.fit.rms_orthogonal), "n_points": len(detection.points),
-           "fit_status": detection.fit.status}
-    std = detection.fit.std_errors
-    if std is not None:
-        out["std_errors"] = {k: json_number(float(v)) for k, v in dict(std).items()}
-    if with_points:
-        out["points"] = detection.points.tolist()
-    return out
 
 
 # --- detect ------------------------------------------------------------------------------

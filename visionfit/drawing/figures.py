@@ -116,7 +116,10 @@ def auto_view(points=None, curves=(), margin: float = 0.12) -> tuple[float, floa
         return (-1.0, 1.0, -1.0, 1.0)
     lo = np.min([b[0] for b in boxes], axis=0)
     hi = np.max([b[1] for b in boxes], axis=0)
-    pad = margin * max(float(np.max(hi - lo)), 1e-9)
+    # A single point (or points closer than rounding far from the origin) still gets a view
+    # wide enough for its ends to be distinct floats.
+    smallest = max(1e-9, 1e-6 * float(np.max(np.abs(np.concatenate([lo, hi])))))
+    pad = margin * max(float(np.max(hi - lo)), smallest)
     return _no_thinner_than((lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad), MAX_VIEW_ASPECT)
 
 

@@ -14,9 +14,11 @@ from fastapi.responses import Response
 
 from ..cross_check import crosscheck
 from ..detection.pipeline import detect
+from ..detection.summary import detection_summary
 from ..drawing.render import render
 from ..errors import DrawError, ImageError
 from ..io.images import to_rgb8
+from ..io.json_values import finite
 from .models import (
     CrossCheckResponse,
     DetectRequest,
@@ -24,7 +26,6 @@ from .models import (
     ImageInfo,
     RenderRequest,
 )
-from .points_api import finite
 from .state import read_limited_image
 
 router = APIRouter(prefix="/api/images")
@@ -81,15 +82,8 @@ def preview(request: Request, image_id: str):
 
 
 def detection_json(detection, index: int) -> dict:
-    """One detection in the command line's JSON format, built from :meth:`Detection.to_dict`."""
-    d = detection.to_dict()
-    out = {"id": index, **d["ellipse"], "score": d["score"], "coverage": d["coverage"], "polarity": d["polarity"],
-           "eccentricity": detection.ellipse.eccentricity, "method": d["method"],
-           "rms_distance": d["fit"]["rms_orthogonal"], "n_points": len(d["points"]),
-           "fit_status": d["fit"]["status"], "points": d["points"]}
-    if d["fit"].get("std_errors") is not None:
-        out["std_errors"] = d["fit"]["std_errors"]
-    return finite(out)
+    """One detection in the command line's JSON format, with its supporting points."""
+    return finite(detection_summary(detection, index, with_points=True))
 
 
 def _detections(image, parameters: dict) -> list:

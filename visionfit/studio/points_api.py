@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import math
 from typing import Annotated
 
 import numpy as np
@@ -17,6 +16,7 @@ from ..errors import FitError, PointFileError, VisionfitError
 from ..experiments import NAMES
 from ..fitting.registry import METHODS, RECOMMENDED_METHOD, STUDY_METHODS, fit
 from ..geometry.points import change_axes, ellipse_points, perturb, rotate, translate
+from ..io.json_values import finite
 from ..io.point_files import format_points, parse_points
 from . import limits
 from .models import (
@@ -35,17 +35,6 @@ from .models import (
 router = APIRouter(prefix="/api")
 
 _ROW_FIELDS = set(FitRow.model_fields)
-
-
-def finite(value):
-    """``value`` with every non-finite float (at any depth) replaced by None, for JSON."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [finite(v) for v in value]
-    return value
 
 
 def checked_points(points) -> list:
