@@ -53,6 +53,7 @@ from ._version import __version__ as __version__  # noqa: E402
 _SOURCES = {
     "CrossCheck": "cross_check", "crosscheck": "cross_check", "crosscheck_table": "cross_check",
     "Detection": "detection", "detect": "detection",
+    "detect_many": "batch",
     "render": "drawing",
     **dict.fromkeys(("ConicError", "DrawError", "FitError", "ImageError", "ParameterError", "PointFileError",
                      "VisionfitError"), "errors"),
@@ -65,7 +66,8 @@ _SOURCES = {
 }
 
 #: The sub-packages, importable as attributes too (``visionfit.cross_check.crosscheck_table``).
-_ROOMS = ("geometry", "io", "fitting", "detection", "cross_check", "drawing", "experiments", "bench", "cli")
+_ROOMS = ("geometry", "io", "fitting", "detection", "cross_check", "drawing", "experiments", "bench", "studio",
+          "batch", "cli")
 
 __all__ = [
     "DEFAULT_MAX_PIXELS",
@@ -90,6 +92,7 @@ __all__ = [
     "crosscheck",
     "crosscheck_table",
     "detect",
+    "detect_many",
     "ellipse_points",
     "fit",
     "fit_many",

@@ -65,3 +65,18 @@ def test_unknown_method_is_a_usage_error():
 def test_the_studio_is_a_sub_command():
     r = run_cli("studio", "--help")
     assert r.returncode == 0 and "--no-browser" in r.stdout and "POINTS_OR_IMAGE" in r.stdout
+
+
+def test_batch_is_a_sub_command(tmp_path):
+    import shutil
+
+    folder = tmp_path / "images"
+    folder.mkdir()
+    shutil.copy(SAMPLES / "images" / "glass_rim.png", folder / "rim.png")
+    (folder / "broken.png").write_bytes(b"not an image")
+    r = run_cli("batch", str(folder), "-o", str(tmp_path / "out"), "--jobs", "1", "--quiet")
+    assert r.returncode == 1, r.stderr          # one image failed, the other ran
+    lines = [json.loads(line) for line in (tmp_path / "out" / "results.jsonl").read_text().splitlines()]
+    assert sorted(line["status"] for line in lines) == ["error", "ok"]
+    ok = next(line for line in lines if line["status"] == "ok")
+    assert len(ok["detections"]) >= 2 and {"center", "semi_axes", "angle", "score"} <= set(ok["detections"][0])

@@ -9,12 +9,12 @@ records come back.
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from dataclasses import dataclass
 
 from ..detection.pipeline import detect
+from ..detection.summary import detection_summary
 from ..drawing.render import render
 from ..errors import VisionfitError
 from ..io.files import describe_os_error
@@ -101,7 +101,7 @@ def _detect_file(task: Task, settings: Settings) -> dict:
     image = read_image(task.image, max_pixels=settings.max_pixels)
     detections = detect(image, **settings.params)
     found = {"width": int(image.shape[1]), "height": int(image.shape[0]),
-             "detections": [detection_entry(d, i, settings.with_points) for i, d in enumerate(detections)]}
+             "detections": [detection_summary(d, i, settings.with_points) for i, d in enumerate(detections)]}
     if task.render_path:
         try:
             os.makedirs(os.path.dirname(task.render_path) or ".", exist_ok=True)
@@ -114,22 +114,3 @@ def _detect_file(task: Task, settings: Settings) -> dict:
 
 def _reason(exc: Exception) -> str:
     return describe_os_error(exc) if isinstance(exc, OSError) else str(exc)
-
-
-def detection_entry(detection, index: int, with_points: bool = False) -> dict:
-    """One detection as ``visionfit detect --json`` gives it, built from :meth:`Detection.to_dict`."""
-    d = detection.to_dict()
-    ellipse, fit = d["ellipse"], d["fit"]
-    entry = {"id": index, "center": ellipse["center"], "semi_axes": ellipse["semi_axes"],
-             "angle": ellipse["angle"], "score": d["score"], "coverage": d["coverage"],
-             "polarity": d["polarity"], "eccentricity": detection.ellipse.eccentricity, "method": d["method"],
-             "rms_distance": fit["rms_orthogonal"], "n_points": len(d["points"]), "fit_status": fit["status"]}
-    if fit.get("std_errors") is not None:
-        entry["std_errors"] = {k: _finite_or_none(float(v)) for k, v in dict(fit["std_errors"]).items()}
-    if with_points:
-        entry["points"] = d["points"]
-    return entry
-
-
-def _finite_or_none(value: float):
-    return value if math.isfinite(value) else None

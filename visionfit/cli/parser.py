@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from .._version import __version__
+from ..batch.command import add_parser as add_batch_parser
 from ..cross_check import PEERS
 from ..detection.pipeline import DEFAULTS
 from ..errors import VisionfitError
@@ -142,6 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_demo(sub)
     _add_experiments(sub)
     studio_command.add_parser(sub)
+    add_batch_parser(sub)
     return parser
 
 
