@@ -246,9 +246,20 @@ def test_save_points_plot_and_table(page, tmp_path):
     np.testing.assert_allclose(table["fits"][0]["center"], want.center, rtol=1e-9)
 
 
+def open_image(page, path) -> None:
+    """Upload an image and wait until the page shows this upload (it may still be opening the same
+    file from the command line, whose summary looks the same)."""
+    with page.expect_response(lambda r: r.url.split("?")[0].endswith("/api/images") and r.request.method == "POST") \
+            as uploaded:
+        page.set_input_files("#image-file", str(path))
+    image_id = uploaded.value.json()["id"]
+    page.wait_for_function("id => (document.querySelector('#image-view image')?.getAttribute('href') || '')"
+                           ".includes(`/api/images/${id}/`)", arg=image_id)
+
+
 def test_open_an_image_detect_and_inspect_a_detection(page, tmp_path):
-    page.set_input_files("#image-file", str(SAMPLES / "images" / "glass_rim.png"))
-    page.wait_for_function("document.getElementById('image-summary').textContent.includes('640x480')")
+    open_image(page, SAMPLES / "images" / "glass_rim.png")
+    assert "640x480" in page.inner_text("#image-summary")
     page.fill("#det-min-score", "0.66")
     page.click("#detect")
     page.wait_for_selector("ellipse.detection")
@@ -303,8 +314,7 @@ def test_screenshots_look_right(page, tmp_path, name):
         page.wait_for_selector("path.curve.hyperbola")
         shot = page.locator("#points-section").screenshot(path=str(tmp_path / "points.png"))
     else:
-        page.set_input_files("#image-file", str(SAMPLES / "images" / "glass_rim.png"))
-        page.wait_for_function("document.getElementById('image-summary').textContent.includes('640x480')")
+        open_image(page, SAMPLES / "images" / "glass_rim.png")
         page.click("#detect")
         page.wait_for_selector("ellipse.detection")
         shot = page.locator("#images-section").screenshot(path=str(tmp_path / "image.png"))
