@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import FitError
+from .errors import FitError, VisionfitError
 from .fitting.registry import (
     METHODS,
     RECOMMENDED_METHOD,
@@ -46,7 +46,11 @@ def _peer_fit(name: str, pts: np.ndarray) -> Ellipse:
         return Ellipse.from_opencv(rect)
     from skimage.measure import EllipseModel
 
-    model = EllipseModel.from_estimate(pts)
+    try:
+        model = EllipseModel.from_estimate(pts)
+    except (ArithmeticError, TypeError, ValueError, np.linalg.LinAlgError) as exc:
+        # scikit-image's own failures on near-degenerate points (e.g. a complex angle)
+        raise FitError(f"{name} failed: {type(exc).__name__}: {exc}") from None
     if not model:
         raise FitError(f"{name} failed: {model}")
     return Ellipse.from_skimage(model)
@@ -151,7 +155,7 @@ def _own_row(method: str, pts: np.ndarray) -> CrossCheckRow:
 def _peer_row(name: str, pts: np.ndarray) -> CrossCheckRow:
     try:
         return CrossCheckRow(name, "ellipse", _peer_fit(name, pts))
-    except FitError as exc:
+    except VisionfitError as exc:           # the peer failed, or gave no ellipse (zero axes)
         return CrossCheckRow(name, "none", None, error=str(exc))
 
 

@@ -80,3 +80,10 @@ def test_a_reference_without_an_ellipse_falls_back_and_says_so():
 def test_a_reference_with_an_ellipse_is_kept():
     cc = crosscheck(vf.Ellipse((50, 40), (30, 12), 0.5).sample(40, 0, 3))
     assert cc.reference == "geometric" and cc.requested_reference == "" and "requested_reference" not in cc.to_dict()
+
+
+def test_a_peer_that_fails_on_near_degenerate_points_gets_a_row_saying_so():
+    # scikit-image's EllipseModel raised TypeError (a complex angle) on these, out of crosscheck
+    pts = [[0, 0], [1e-10, 0], [2e-10, 0], [3e-10, 0], [1e-10, 5e-10]]
+    row = vf.crosscheck(pts).row("skimage.EllipseModel")
+    assert row.ellipse is None and row.error.startswith("skimage.EllipseModel failed")
