@@ -12,9 +12,8 @@ import argparse
 import sys
 from contextlib import contextmanager
 
-from ..detection.pipeline import DEFAULTS
+from ..detection.parameters import add_detect_options, given_parameters
 from ..errors import ParameterError, VisionfitError
-from ..fitting.registry import METHODS
 from .executors import default_jobs
 from .progress import choose_mode
 from .runner import run as run_batch
@@ -51,7 +50,7 @@ def add_parser(subparsers):
     p.add_argument("--max-pixels", type=positive_int, default=DEFAULT_MAX_PIXELS,
                    help=f"largest image accepted, width x height (default {DEFAULT_MAX_PIXELS:,})")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress and no summary line")
-    _add_detect_options(p)
+    add_detect_options(p)
     p.set_defaults(func=run)
     return p
 
@@ -67,24 +66,6 @@ def positive_int(text: str) -> int:
     return value
 
 
-def _add_detect_options(p) -> None:
-    p.add_argument("--fitter", choices=("auto", *METHODS), help=f"final fitter (default {DEFAULTS['fitter']})")
-    p.add_argument("--min-score", type=float,
-                   help=f"smallest supported fraction of the perimeter (default {DEFAULTS['min_score']:g})")
-    p.add_argument("--min-axis", type=float, help=f"smallest semi-minor axis in pixels (default {DEFAULTS['min_axis']:g})")
-    p.add_argument("--max-axis", type=float, help="largest semi-major axis in pixels (default: image size)")
-    p.add_argument("--sigma", type=float,
-                   help=f"Gaussian smoothing before the gradient, pixels (default {DEFAULTS['sigma']:g})")
-
-
-_DETECT_OPTIONS = ("fitter", "min_score", "min_axis", "max_axis", "sigma")
-
-
-def detect_parameters(args) -> dict:
-    """The detection parameters given on the command line (the others keep detect's defaults)."""
-    return {name: getattr(args, name) for name in _DETECT_OPTIONS if getattr(args, name, None) is not None}
-
-
 def run(args) -> int:
     """Carry out ``visionfit batch``; the exit status."""
     try:
@@ -92,7 +73,7 @@ def run(args) -> int:
             report = run_batch(args.inputs, args.output, client=client, jobs=args.jobs, render=args.render,
                                with_points=args.points, content_hash=args.hash, retry_errors=args.retry_errors,
                                max_pixels=args.max_pixels, progress=choose_mode(args.quiet),
-                               **detect_parameters(args))
+                               **given_parameters(args))
     except ParameterError as exc:
         return _fail(exc, 2)
     except VisionfitError as exc:

@@ -8,7 +8,7 @@ import sys
 from .._version import __version__
 from ..batch.command import add_parser as add_batch_parser
 from ..cross_check import PEERS
-from ..detection.pipeline import DEFAULTS
+from ..detection.parameters import add_detect_options
 from ..errors import VisionfitError
 from ..fitting.registry import METHODS
 from ..studio import command as studio_command
@@ -60,18 +60,6 @@ def _add_fit(sub) -> None:
     p.set_defaults(func=commands.fit_command)
 
 
-def _add_detect_options(p) -> None:
-    p.add_argument("--fitter", choices=("auto", *METHODS),
-                   help=f"final fitter (default {DEFAULTS['fitter']}: geometric for partly covered ellipses, "
-                        "fitzgibbon for complete ones)")
-    p.add_argument("--min-score", type=float,
-                   help=f"smallest supported fraction of the perimeter (default {DEFAULTS['min_score']:g})")
-    p.add_argument("--min-axis", type=float, help=f"smallest semi-minor axis in pixels (default {DEFAULTS['min_axis']:g})")
-    p.add_argument("--max-axis", type=float, help="largest semi-major axis in pixels (default: image size)")
-    p.add_argument("--sigma", type=float,
-                   help=f"Gaussian smoothing before the gradient, pixels (default {DEFAULTS['sigma']:g})")
-
-
 def _add_detect(sub) -> None:
     p = sub.add_parser("detect", help="detect ellipses in images",
                        description="Detect ellipses in one or more images; write annotated images, print "
@@ -83,7 +71,7 @@ def _add_detect(sub) -> None:
     fmt.add_argument("--json", action="store_true", help="print JSON (one object per image, a list for several)")
     fmt.add_argument("--csv", action="store_true", help="print CSV, one row per detection")
     p.add_argument("--points", action="store_true", help="include the supporting edge points in JSON and drawings")
-    _add_detect_options(p)
+    add_detect_options(p)
     p.set_defaults(func=image_commands.detect_command)
 
 
@@ -102,7 +90,7 @@ def _add_compare(sub) -> None:
                    help="for an image: print every detection's full cross-check table, not the summary")
     p.add_argument("-o", "--output", help="write an overlay of the fits (for an image: .png, .jpg, .tif or .bmp; "
                                           "for a point file: a figure, .png, .svg, .eps or .pdf)")
-    _add_detect_options(p)
+    add_detect_options(p)
     p.set_defaults(func=image_commands.compare_command)
 
 

@@ -132,3 +132,28 @@ def _thresholds(value):
     if not 0 <= low <= high:
         raise ParameterError(f"thresholds must be 0 <= low <= high, got {value!r}")
     return low, high
+
+
+#: The detect parameters the command lines (``detect``, ``compare``, ``batch``) set, by option.
+COMMAND_LINE_PARAMETERS = ("fitter", "min_score", "min_axis", "max_axis", "sigma")
+
+
+def add_detect_options(parser) -> None:
+    """Add ``--fitter``, ``--min-score``, ``--min-axis``, ``--max-axis`` and ``--sigma`` to an
+    argparse parser; :func:`given_parameters` reads them back."""
+    parser.add_argument("--fitter", choices=("auto", *METHODS),
+                        help=f"final fitter (default {DEFAULTS['fitter']}: geometric for partly covered "
+                             "ellipses, fitzgibbon for complete ones)")
+    parser.add_argument("--min-score", type=float,
+                        help=f"smallest supported fraction of the perimeter (default {DEFAULTS['min_score']:g})")
+    parser.add_argument("--min-axis", type=float,
+                        help=f"smallest semi-minor axis in pixels (default {DEFAULTS['min_axis']:g})")
+    parser.add_argument("--max-axis", type=float, help="largest semi-major axis in pixels (default: image size)")
+    parser.add_argument("--sigma", type=float,
+                        help=f"Gaussian smoothing before the gradient, pixels (default {DEFAULTS['sigma']:g})")
+
+
+def given_parameters(args) -> dict:
+    """The detect parameters set on a command line parsed with :func:`add_detect_options`
+    (the others keep detect's defaults)."""
+    return {name: getattr(args, name) for name in COMMAND_LINE_PARAMETERS if getattr(args, name, None) is not None}
