@@ -57,6 +57,7 @@ def test_broken_images_give_exit_1_and_a_summary_saying_how_many(image_folder, t
     assert status == 1, err
     assert f"{len(BROKEN)} failed" in err and "Traceback" not in err
     assert sum(line.startswith("error: ") for line in err.splitlines()) == len(BROKEN)
+    assert "libpng" not in err                      # the decoder's own lines stay off the terminal
     assert (tmp_path / "summary.csv").exists()
 
 

@@ -19,6 +19,7 @@ from ..drawing.render import render
 from ..errors import VisionfitError
 from ..io.files import describe_os_error
 from ..io.images import DEFAULT_MAX_PIXELS, read_image, save_image
+from ..io.quiet import c_stderr_silenced
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,8 @@ class _RenderFailed(VisionfitError):
 
 
 def _detect_file(task: Task, settings: Settings) -> dict:
-    image = read_image(task.image, max_pixels=settings.max_pixels)
+    with c_stderr_silenced():              # libpng's own lines: the error record says what is wrong
+        image = read_image(task.image, max_pixels=settings.max_pixels)
     detections = detect(image, **settings.params)
     found = {"width": int(image.shape[1]), "height": int(image.shape[0]),
              "detections": [detection_summary(d, i, settings.with_points) for i, d in enumerate(detections)]}

@@ -22,6 +22,7 @@ from ..errors import ImageError, ParameterError, VisionfitError
 from ..fitting.registry import METHODS
 from ..io.files import describe_os_error
 from ..io.point_files import load_points
+from ..io.quiet import c_stderr_silenced
 from ..io.tables import format_table, truncate
 from .commands import plot_points
 from .output import (
@@ -34,7 +35,6 @@ from .output import (
     report_error,
     write_image,
 )
-from .quiet import c_stderr_silenced
 
 #: Files that ``compare`` treats as images (the others are point files).
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp", ".pgm", ".ppm", ".pbm", ".jp2"}

@@ -11,10 +11,10 @@ from ..cross_check import PEERS
 from ..detection.parameters import add_detect_options
 from ..errors import VisionfitError
 from ..fitting.registry import METHODS
+from ..io.quiet import silence_opencv_log
 from ..studio import command as studio_command
 from . import commands, demo, image_commands
 from .output import UsageError, discard, report_error
-from .quiet import silence_opencv_log
 
 #: Exit status of a command line that cannot be carried out as written (argparse's).
 USAGE = 2

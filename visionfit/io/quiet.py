@@ -1,5 +1,8 @@
 """Keep OpenCV's and libpng's own messages off the terminal: visionfit says what went wrong itself.
 
+Used by the command line and by the folder runs' workers around a decode. The file
+descriptor is the process's, so this is for code that decodes in one thread at a time.
+
 OpenCV's log is silenced by its log level (``OPENCV_LOG_LEVEL``, set by
 :func:`visionfit.cli.main` before OpenCV is imported, and here once more in case it
 was imported earlier). libpng and some other decoders write straight to the C
