@@ -240,3 +240,15 @@ def test_writing_through_a_link_replaces_the_linked_file_and_keeps_the_link(tmp_
 def test_a_target_that_is_not_a_regular_file_is_written_in_place():
     io_files.write_text("/dev/null", "nothing to keep")
     assert os.path.exists("/dev/null") and not os.path.isfile("/dev/null")
+
+
+def test_decode_image_reads_bytes_as_read_image_reads_the_file(tmp_path):
+    from visionfit.io.images import decode_image
+
+    path = tmp_path / "rgb.png"
+    save_image(path, np.random.default_rng(1).integers(0, 255, (9, 7, 3), dtype=np.uint8))
+    np.testing.assert_array_equal(decode_image(path.read_bytes(), "upload.png"), read_image(path))
+    with pytest.raises(ImageError, match="upload.png.*too short"):
+        decode_image(b"\x89P", "upload.png")
+    with pytest.raises(ImageError, match="upload.png.*over the limit"):
+        decode_image(path.read_bytes(), "upload.png", max_pixels=62)

@@ -8,9 +8,9 @@ in the study's format or as plain text/CSV; every file is written whole or not a
 Rooms it may import: none (only the base modules ``errors`` and ``_arrays``).
 """
 
-from .images import DEFAULT_MAX_PIXELS, read_image, save_image, to_gray, to_rgb8
+from .images import DEFAULT_MAX_PIXELS, decode_image, read_image, save_image, to_gray, to_rgb8
 from .point_files import load_points, parse_points, save_points
 from .samples import sample_path, sample_points_path, samples_dir
 
-__all__ = ["DEFAULT_MAX_PIXELS", "load_points", "parse_points", "read_image", "sample_path", "sample_points_path",
+__all__ = ["DEFAULT_MAX_PIXELS", "decode_image", "load_points", "parse_points", "read_image", "sample_path", "sample_points_path",
            "samples_dir", "save_image", "save_points", "to_gray", "to_rgb8"]

@@ -38,6 +38,9 @@ RGB_WEIGHTS = np.array([0.299, 0.587, 0.114], dtype=np.float32)
 #: ``detect(image, max_pixels=...)`` set another limit.
 DEFAULT_MAX_PIXELS = 100_000_000
 
+#: Files shorter than this are no image in any format.
+MIN_IMAGE_BYTES = 4
+
 #: The extensions :func:`save_image` writes, and the format each names.
 WRITABLE_EXTENSIONS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".tif": "TIFF", ".tiff": "TIFF",
                        ".bmp": "BMP"}
@@ -75,12 +78,31 @@ def read_image(path, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
     """
     max_pixels = check_max_pixels(max_pixels)
     path = Path(os.fspath(path))
-    data = _file_bytes(path)
+    return decode_image(_file_bytes(path), str(path), max_pixels=max_pixels)
+
+
+def decode_image(data: bytes, source: str = "the image", *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
+    """Decode the bytes of an image file (an upload, say) as :func:`read_image` decodes a file.
+
+    ``source`` names the image in error messages. The pixel limit, the EXIF
+    orientation and the RGB order are :func:`read_image`'s.
+
+    Raises
+    ------
+    ImageError
+        When the bytes are empty, too short or not an image, or the image is larger than
+        ``max_pixels``.
+    """
+    max_pixels = check_max_pixels(max_pixels)
+    if not data:
+        raise ImageError(f"cannot read {source} as an image: the file is empty")
+    if len(data) < MIN_IMAGE_BYTES:
+        raise ImageError(f"cannot read {source} as an image: {len(data)} bytes is too short to be an image")
     header = read_header(data)
     if header is not None:
-        _check_size(path, header.width, header.height, max_pixels)
-    image = _decode(path, data)
-    _check_size(path, image.shape[1], image.shape[0], max_pixels)
+        _check_size(source, header.width, header.height, max_pixels)
+    image = _decode(source, data)
+    _check_size(source, image.shape[1], image.shape[0], max_pixels)
     if header is not None and header.format in ORIENTED_FORMATS:
         image = apply_orientation(image, header.orientation)
     if image.ndim == 3 and image.shape[2] == 3:
@@ -100,18 +122,16 @@ def _file_bytes(path: Path) -> bytes:
             data = fh.read()
     except OSError as exc:
         raise ImageError(f"cannot read {path}: {describe_os_error(exc)}") from None
-    if not data:
-        raise ImageError(f"cannot read {path} as an image: the file is empty")
     return data
 
 
-def _check_size(path: Path, width: int, height: int, max_pixels: int) -> None:
+def _check_size(path, width: int, height: int, max_pixels: int) -> None:
     if width * height > max_pixels:
         raise ImageError(f"{path} is {width}x{height} pixels ({width * height:,}), over the limit of "
                          f"{max_pixels:,} pixels; pass a larger max_pixels to read it")
 
 
-def _decode(path: Path, data: bytes) -> np.ndarray:
+def _decode(path, data: bytes) -> np.ndarray:
     try:
         image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
     except cv2.error as exc:

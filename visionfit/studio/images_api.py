@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import re
-import tempfile
 from pathlib import Path
 from typing import Annotated
 
@@ -16,7 +13,7 @@ from ..cross_check import crosscheck
 from ..detection.pipeline import detect
 from ..detection.summary import detection_summary
 from ..drawing.render import render
-from ..errors import DrawError, ImageError
+from ..errors import DrawError
 from ..io.images import to_rgb8
 from ..io.json_values import finite
 from .models import (
@@ -56,17 +53,7 @@ def _png(data: bytes, filename: str | None = None) -> Response:
 async def open_image(request: Request, file: Annotated[UploadFile, File()]):
     """Open an uploaded image (any format OpenCV reads), up to the pixel limit."""
     name = Path(file.filename or "image").name
-    data = await file.read()
-    suffix = Path(name).suffix.lower()
-    fd, tmp = tempfile.mkstemp(suffix=suffix if re.fullmatch(r"\.[a-z0-9]{1,8}", suffix) else ".img")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        pixels = read_limited_image(tmp, name)
-    except ImageError as exc:
-        raise ImageError(str(exc).replace(tmp, name)) from None
-    finally:
-        os.unlink(tmp)
+    pixels = read_limited_image(await file.read(), name)
     return request.app.state.studio.images.add(name, pixels).info()
 
 

@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ImageError, VisionfitError
+from ..io.files import describe_os_error
 from ..io.image_header import read_header
-from ..io.images import read_image
+from ..io.images import decode_image
 from ..io.point_files import load_points
 from .limits import (
     MAX_EXPERIMENT_RUNS,
@@ -27,9 +28,6 @@ from .limits import (
 )
 
 #: Suffixes taken for images when a file is named on the command line (anything else: points).
-#: Files shorter than this are no image (and io's header reader cannot take them).
-MIN_IMAGE_BYTES = 4
-
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp", ".pgm", ".ppm", ".pbm", ".jp2"}
 
 
@@ -69,19 +67,12 @@ def check_pixel_count(width: int, height: int, name: str) -> None:
                          f"of {MAX_IMAGE_PIXELS}")
 
 
-def read_limited_image(path: str, name: str) -> np.ndarray:
-    """Read an image file, refusing one beyond the pixel limit from its header, before decoding."""
-    try:
-        data = Path(path).read_bytes()
-    except OSError:
-        data = None  # read_image says why the file cannot be read
-    if data is not None and 0 < len(data) < MIN_IMAGE_BYTES:
-        # io's read_header (and so read_image) fails with struct.error on files this short
-        raise ImageError(f"{name}: {len(data)} bytes is too short to be an image")
-    header = read_header(data) if data else None
+def read_limited_image(data: bytes, name: str) -> np.ndarray:
+    """Decode an image file's bytes, refusing one beyond the pixel limit from its header, before decoding."""
+    header = read_header(data)
     if header is not None:
         check_pixel_count(header.width, header.height, name)
-    return read_image(path, max_pixels=MAX_IMAGE_PIXELS)
+    return decode_image(data, name, max_pixels=MAX_IMAGE_PIXELS)
 
 
 class Images:
@@ -146,8 +137,12 @@ def load_file(path, images: Images) -> dict:
     name = os.fspath(path)
     try:
         if Path(name).suffix.lower() in IMAGE_SUFFIXES:
-            return {"name": name, "kind": "image", "image": images.add(Path(name).name,
-                                                                       read_limited_image(name, name)).info()}
+            try:
+                data = Path(name).read_bytes()
+            except OSError as exc:
+                raise ImageError(f"cannot read {name}: {describe_os_error(exc)}") from None
+            return {"name": name, "kind": "image",
+                    "image": images.add(Path(name).name, read_limited_image(data, name)).info()}
         points = load_points(name)
         if len(points) > MAX_POINTS:
             raise VisionfitError(f"{name}: {len(points)} points, more than the studio's limit of {MAX_POINTS}")
