@@ -8,10 +8,10 @@ option), 130 after Ctrl-C, with a line saying how to resume.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from contextlib import contextmanager
 
+from .._options import whole_number
 from ..detection.parameters import add_detect_options, given_parameters
 from ..errors import ParameterError, VisionfitError
 from .executors import default_jobs
@@ -38,7 +38,7 @@ def add_parser(subparsers):
                               description=DESCRIPTION)
     p.add_argument("inputs", nargs="+", metavar="INPUT", help="folder, glob pattern, list file (.txt) or image")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="output folder (created if needed)")
-    p.add_argument("--jobs", "-j", type=positive_int, metavar="N",
+    p.add_argument("--jobs", "-j", type=whole_number(1), metavar="N",
                    help="worker processes, or Dask workers with --dask local (default: one per core)")
     p.add_argument("--dask", metavar="ADDRESS",
                    help="run on the Dask scheduler at ADDRESS (tcp://host:8786), or 'local' for a LocalCluster")
@@ -47,23 +47,12 @@ def add_parser(subparsers):
     p.add_argument("--hash", action="store_true",
                    help="tell changed files by their content (SHA-256), not their size and modification time")
     p.add_argument("--retry-errors", action="store_true", help="process again the images that failed before")
-    p.add_argument("--max-pixels", type=positive_int, default=DEFAULT_MAX_PIXELS,
+    p.add_argument("--max-pixels", type=whole_number(1), default=DEFAULT_MAX_PIXELS,
                    help=f"largest image accepted, width x height (default {DEFAULT_MAX_PIXELS:,})")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress and no summary line")
     add_detect_options(p)
     p.set_defaults(func=run)
     return p
-
-
-def positive_int(text: str) -> int:
-    """An argparse type: a whole number of at least 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive whole number, got {text!r}")
-    return value
 
 
 def run(args) -> int:

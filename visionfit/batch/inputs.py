@@ -16,10 +16,7 @@ import os
 from pathlib import Path
 
 from ..errors import ParameterError
-
-#: File extensions taken from a folder (lower case).
-IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp", ".pgm", ".ppm", ".pbm",
-                            ".jp2"})
+from ..io.images import IMAGE_SUFFIXES
 
 #: Extensions of a text file that lists image paths.
 LIST_SUFFIXES = frozenset({".txt", ".lst", ".list"})

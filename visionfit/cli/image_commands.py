@@ -21,6 +21,7 @@ from ..drawing.render import render
 from ..errors import ImageError, ParameterError, VisionfitError
 from ..fitting.registry import METHODS
 from ..io.files import describe_os_error
+from ..io.images import IMAGE_SUFFIXES
 from ..io.point_files import load_points
 from ..io.quiet import c_stderr_silenced
 from ..io.tables import format_table, truncate
@@ -37,7 +38,6 @@ from .output import (
 )
 
 #: Files that ``compare`` treats as images (the others are point files).
-IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp", ".pgm", ".ppm", ".pbm", ".jp2"}
 
 #: The detection options of the command line and the detect parameter each sets.
 DETECT_OPTIONS = {"fitter": "--fitter", "min_score": "--min-score", "min_axis": "--min-axis",

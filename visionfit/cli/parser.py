@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._options import whole_number
 from .._version import __version__
 from ..batch.command import add_parser as add_batch_parser
 from ..cross_check import PEERS
@@ -23,19 +24,6 @@ USAGE = 2
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(USAGE, f"{self.prog}: error: {message}\n")
-
-
-def whole_number(least: int):
-    """An argparse type: a whole number of at least ``least``."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-        if value < least:
-            raise argparse.ArgumentTypeError(f"must be at least {least}, got {value}")
-        return value
-    return parse
 
 
 def reference_name(text: str) -> str:

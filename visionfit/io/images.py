@@ -41,6 +41,10 @@ DEFAULT_MAX_PIXELS = 100_000_000
 #: Files shorter than this are no image in any format.
 MIN_IMAGE_BYTES = 4
 
+#: File extensions taken for images when files are named or folders are searched (lower case).
+IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp", ".pgm", ".ppm", ".pbm",
+                            ".jp2"})
+
 #: The extensions :func:`save_image` writes, and the format each names.
 WRITABLE_EXTENSIONS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".tif": "TIFF", ".tiff": "TIFF",
                        ".bmp": "BMP"}

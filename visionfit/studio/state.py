@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import ImageError, VisionfitError
 from ..io.files import describe_os_error
 from ..io.image_header import read_header
-from ..io.images import decode_image
+from ..io.images import IMAGE_SUFFIXES, decode_image
 from ..io.point_files import load_points
 from .limits import (
     MAX_EXPERIMENT_RUNS,
@@ -26,9 +26,6 @@ from .limits import (
     MAX_POINTS,
     PREVIEW_SIDE,
 )
-
-#: Suffixes taken for images when a file is named on the command line (anything else: points).
-IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp", ".pgm", ".ppm", ".pbm", ".jp2"}
 
 
 @dataclass
