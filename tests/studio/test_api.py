@@ -21,6 +21,9 @@ def test_the_session_lists_methods_limits_and_the_command_lines_files(studio):
     s = r.json()
     assert s["methods"] == list(vf.METHODS)
     assert s["limits"]["max_points"] == limits.MAX_POINTS
+    from visionfit.drawing.palette import PALETTE           # the page draws detections as render does
+
+    assert [tuple(int(c[i:i + 2], 16) for i in (1, 3, 5)) for c in s["detection_palette"]] == list(PALETTE)
     kinds = {f["name"].rsplit("/", 1)[-1]: f["kind"] for f in s["files"]}
     assert kinds == {"ptsinv1.txt": "points", "glass_rim.png": "image", "no-such-file.txt": "error"}
     points = next(f for f in s["files"] if f["kind"] == "points")["points"]

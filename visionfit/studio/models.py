@@ -242,6 +242,7 @@ class SessionResponse(BaseModel):
     recommended: str
     peers: list[str]
     colors: dict[str, str]
+    detection_palette: list[str]
     experiments: list[str]
     detect_defaults: dict[str, float | str | bool | list | None]
     limits: dict[str, float]

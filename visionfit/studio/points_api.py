@@ -11,7 +11,7 @@ from fastapi.responses import Response
 
 from .._version import __version__
 from ..cross_check import PEERS, crosscheck
-from ..drawing.palette import METHOD_COLORS, PEER_COLORS
+from ..drawing.palette import METHOD_COLORS, PALETTE, PEER_COLORS
 from ..errors import FitError, PointFileError, VisionfitError
 from ..experiments import NAMES
 from ..fitting.registry import METHODS, RECOMMENDED_METHOD, STUDY_METHODS, fit
@@ -52,6 +52,7 @@ def session(request: Request):
     return {"version": __version__, "methods": list(METHODS), "study_methods": list(STUDY_METHODS),
             "recommended": RECOMMENDED_METHOD, "peers": list(PEERS), "experiments": list(NAMES),
             "colors": {**METHOD_COLORS, **PEER_COLORS},
+            "detection_palette": ["#%02x%02x%02x" % rgb for rgb in PALETTE],
             "detect_defaults": DETECT_DEFAULTS, "limits": limits.as_dict(),
             "files": request.app.state.studio.files}
 

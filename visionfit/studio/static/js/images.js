@@ -5,7 +5,6 @@ import { num } from "./fits.js";
 import { svgElement } from "./plot.js";
 
 const $ = (id) => document.getElementById(id);
-const PALETTE = ["#ffc800", "#0078ff", "#3cdc3c", "#e63ce6", "#ff2828", "#00ffff", "#ff8c00", "#ff69b4"];
 
 function parameters() {
   const value = (id) => (Number.isNaN($(id).valueAsNumber) ? null : $(id).valueAsNumber);
@@ -13,8 +12,8 @@ function parameters() {
     fitter: $("det-fitter").value || null };
 }
 
-function colorOf(index) {
-  return $("det-palette").checked ? PALETTE[index % PALETTE.length] : $("det-color").value;
+function colorOf(index, palette) {
+  return $("det-palette").checked ? palette[index % palette.length] : $("det-color").value;
 }
 
 function infoTable(rows) {
@@ -91,7 +90,8 @@ export function setupImages(session, setStatus, attempt) {
       const d = state.result.detections[i];
       const [cx, cy] = d.center, [a, b] = d.semi_axes;
       const node = svgElement("ellipse", { class: `detection${i === state.selected ? " selected" : ""}`, cx, cy,
-        rx: a, ry: b, transform: `rotate(${(d.angle * 180) / Math.PI} ${cx} ${cy})`, stroke: colorOf(i),
+        rx: a, ry: b, transform: `rotate(${(d.angle * 180) / Math.PI} ${cx} ${cy})`,
+        stroke: colorOf(i, session.detection_palette),
         "data-index": i }, group);
       node.addEventListener("click", () => attempt(() => select(i)));
     }
