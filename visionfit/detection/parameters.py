@@ -134,7 +134,7 @@ def _thresholds(value):
     return low, high
 
 
-#: The detect parameters the command lines (``detect``, ``compare``, ``batch``) set, by option.
+#: The detect parameters the command lines (``detect``, ``compare``, ``batch``) and the studio set.
 COMMAND_LINE_PARAMETERS = ("fitter", "min_score", "min_axis", "max_axis", "sigma")
 
 

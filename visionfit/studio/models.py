@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from ..detection.pipeline import DEFAULTS
+from ..detection.parameters import COMMAND_LINE_PARAMETERS, DEFAULTS
 from ..experiments import NAMES
 from ..fitting.registry import METHODS
 from .limits import MAX_COORDINATE, MAX_GENERATED, MAX_POINTS
@@ -249,7 +249,7 @@ class SessionResponse(BaseModel):
     files: list[FileEntry]
 
 
-DETECT_DEFAULTS = {k: DEFAULTS[k] for k in ("min_score", "sigma", "min_axis", "max_axis", "fitter")}
+DETECT_DEFAULTS = {k: DEFAULTS[k] for k in COMMAND_LINE_PARAMETERS}
 
 
 class CrossCheckRowOut(BaseModel):
