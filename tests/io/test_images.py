@@ -252,3 +252,6 @@ def test_decode_image_reads_bytes_as_read_image_reads_the_file(tmp_path):
         decode_image(b"\x89P", "upload.png")
     with pytest.raises(ImageError, match="upload.png.*over the limit"):
         decode_image(path.read_bytes(), "upload.png", max_pixels=62)
+    for wrong in (None, "rgb.png", 5, np.zeros(4, np.uint8)):
+        with pytest.raises(ImageError, match="expected the file's bytes"):
+            decode_image(wrong, "upload.png")

@@ -98,6 +98,9 @@ def decode_image(data: bytes, source: str = "the image", *, max_pixels: int = DE
         ``max_pixels``.
     """
     max_pixels = check_max_pixels(max_pixels)
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise ImageError(f"cannot read {source} as an image: expected the file's bytes, got {type(data).__name__}")
+    data = bytes(data)
     if not data:
         raise ImageError(f"cannot read {source} as an image: the file is empty")
     if len(data) < MIN_IMAGE_BYTES:
