@@ -2,6 +2,7 @@
 
 import * as api from "./api.js";
 import { num } from "./fits.js";
+import { dataTable } from "./tables.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -10,20 +11,7 @@ function cell(value) {
 }
 
 function tableOf(table) {
-  const node = document.createElement("table");
-  node.className = "data-table experiment-table";
-  const head = node.createTHead().insertRow();
-  for (const column of table.columns) {
-    const th = document.createElement("th");
-    th.textContent = column;
-    head.appendChild(th);
-  }
-  const body = node.createTBody();
-  for (const row of table.rows) {
-    const tr = body.insertRow();
-    for (const value of row) tr.insertCell().textContent = cell(value);
-  }
-  return node;
+  return dataTable("experiment-table", table.columns, table.rows.map((row) => row.map(cell)));
 }
 
 function element(tag, text, className) {

@@ -3,6 +3,7 @@
 import * as api from "./api.js";
 import { num } from "./fits.js";
 import { svgElement } from "./plot.js";
+import { dataTable } from "./tables.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -28,23 +29,13 @@ function infoTable(rows) {
 }
 
 function crosscheckTable(check) {
-  const table = document.createElement("table");
-  table.className = "data-table crosscheck";
-  const head = table.createTHead().insertRow();
-  for (const title of ["name", "kind", "centre", "semi-axes", "IoU", "RMS", "note"]) {
-    const th = document.createElement("th");
-    th.textContent = title;
-    head.appendChild(th);
-  }
-  const body = table.createTBody();
-  for (const row of check.rows) {
-    const tr = body.insertRow();
+  const rows = check.rows.map((row) => {
     const e = row.ellipse;
-    for (const text of [row.name, row.kind, e ? `(${num(e.center[0])}, ${num(e.center[1])})` : "—",
+    return [row.name, row.kind, e ? `(${num(e.center[0])}, ${num(e.center[1])})` : "—",
       e ? `(${num(e.semi_axes[0])}, ${num(e.semi_axes[1])})` : "—", num(row.iou), num(row.rms_distance),
-      row.error || row.note || ""]) tr.insertCell().textContent = text;
-  }
-  return table;
+      row.error || row.note || ""];
+  });
+  return dataTable("crosscheck", ["name", "kind", "centre", "semi-axes", "IoU", "RMS", "note"], rows);
 }
 
 export function setupImages(session, setStatus, attempt) {
