@@ -77,6 +77,10 @@ class EdgeMap:
         How far ``nearest`` reaches from the edge pixels, pixels.
     margin : int
         The margin of ``nearest_grid``.
+    blur : ndarray, shape (N,), optional
+        The edge's width: the standard deviation (pixels, across the edge) of the Gaussian
+        that the gradient profile is, smoothing included (inf where the profile has no
+        maximum); see :func:`edge_blur`.
     """
 
     points: np.ndarray
@@ -88,6 +92,7 @@ class EdgeMap:
     thresholds: tuple[float, float]
     reach: int = DEFAULT_REACH
     margin: int = 0
+    blur: np.ndarray | None = None
 
     @property
     def nearest(self) -> np.ndarray:
@@ -237,9 +242,9 @@ def _canny_pixels(gx: np.ndarray, gy: np.ndarray, low: float, high: float) -> tu
 
 
 def _refine(xs, ys, gx, gy) -> tuple:
-    """(xs, ys, points, normals, magnitudes) of the edge pixels refined to the maximum of
-    the gradient magnitude (see the module docstring); pixels on the border and those
-    whose maximum lies over a pixel away are dropped."""
+    """(xs, ys, points, normals, magnitudes, blur) of the edge pixels refined to the maximum
+    of the gradient magnitude (see the module docstring; blur: :func:`edge_blur`); pixels on
+    the border and those whose maximum lies over a pixel away are dropped."""
     h, w = gx.shape
     inside = (xs > 0) & (xs < w - 1) & (ys > 0) & (ys < h - 1)
     xs, ys = xs[inside], ys[inside]
@@ -257,19 +262,40 @@ def _refine(xs, ys, gx, gy) -> tuple:
         offset = np.where(curvature < 0, 0.5 * (mm - mp) / curvature, 0.0)
     keep = np.abs(offset) <= 1.0
     xs, ys, offset, horizontal = xs[keep], ys[keep], offset[keep], horizontal[keep]
-    gxs, gys = gxs[keep], gys[keep]
+    gxs, gys, curvature = gxs[keep], gys[keep], curvature[keep]
     points = np.column_stack([xs + np.where(horizontal, offset, 0.0), ys + np.where(horizontal, 0.0, offset)])
     norm = np.hypot(gxs, gys)
     normals = np.column_stack([gxs / norm, gys / norm])
-    return xs, ys, points, normals, norm
+    blur = edge_blur(curvature, np.maximum(np.abs(gxs), np.abs(gys)) / norm)
+    return xs, ys, points, normals, norm, blur
 
 
-def _edge_map(xs, ys, points, normals, norm, shape, thresholds, reach) -> EdgeMap:
+def edge_blur(curvature: np.ndarray, cosine: np.ndarray) -> np.ndarray:
+    """Width of Gaussian edges from the second difference of the log gradient magnitude.
+
+    Across a Gaussian-blurred step the gradient magnitude is a Gaussian of standard
+    deviation ``s``, so its logarithm is a parabola whose second difference over one-pixel
+    steps along a row (or column) at angle ``theta`` to the normal is
+    ``-cos(theta)^2 / s^2``: ``s = cos(theta) / sqrt(-curvature)`` (inf where the profile
+    has no maximum). It is the width the smoothing, the gradient kernel and the picture's
+    own blur give the edge together, in the pixels of the image it was measured on.
+
+    Examples
+    --------
+    >>> s = 2.0
+    >>> edge_blur(np.array([-1 / s**2]), np.array([1.0])).tolist()
+    [2.0]
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(curvature < 0, cosine / np.sqrt(np.maximum(-curvature, 1e-300)), np.inf).astype(np.float32)
+
+
+def _edge_map(xs, ys, points, normals, norm, blur, shape, thresholds, reach) -> EdgeMap:
     index = np.full(shape, -1, dtype=np.int32)
     index[ys, xs] = np.arange(len(xs), dtype=np.int32)
     grid, margin = _nearest_point(xs, ys, shape, reach)
     return EdgeMap(points=points, normals=normals, magnitude=norm, pixels=np.column_stack([xs, ys]),
-                   index=index, nearest_grid=grid, thresholds=thresholds, reach=reach, margin=margin)
+                   index=index, nearest_grid=grid, thresholds=thresholds, reach=reach, margin=margin, blur=blur)
 
 
 def _nearest_point(xs: np.ndarray, ys: np.ndarray, shape: tuple[int, int], reach: int) -> tuple[np.ndarray, int]:

@@ -17,7 +17,7 @@ never over points.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -31,6 +31,7 @@ from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range, propose
 from .edges import EdgeMap, detect_edges
 from .parameters import DEFAULTS, check_parameters
+from .pyramid import detect_levels, scaled_ellipse, scaled_points
 from .verification import reach, support_many
 
 __all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
@@ -223,17 +224,39 @@ def detect(image, **params) -> list[Detection]:
     gray = to_gray(image, max_pixels=p["max_pixels"])
     if min(gray.shape) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
         return []
-    if p["max_axis"] is None:
-        p["max_axis"] = float(max(gray.shape))
-    edges = detect_edges(gray, p["sigma"], p["thresholds"], reach=reach(LOOSE_TOLERANCE * p["tolerance"]))
-    del gray    # the later stages need only the edge map: free the image's 4 bytes per pixel
-    if len(edges) < 5:
-        return []
-    found = _search(edges, find_arcs(edges), p)
-    found = _without_duplicates(found, p["duplicate_iou"], len(edges))
-    detections = _finals(found, edges, p)
+    detections = detect_levels(gray, p, _detect_level, _refined, _rescaled)
     detections.sort(key=lambda d: -d.score)
     return detections
+
+
+def _detect_level(gray: np.ndarray, p: dict) -> tuple[EdgeMap, list[Detection]]:
+    """The edge map and the detections of one image (one level of the pyramid)."""
+    edges = detect_edges(gray, p["sigma"], p["thresholds"], reach=reach(LOOSE_TOLERANCE * p["tolerance"]))
+    if len(edges) < 5:
+        return edges, []
+    found = _search(edges, find_arcs(edges), p)
+    found = _without_duplicates(found, p["duplicate_iou"], len(edges))
+    return edges, _finals(found, edges, p)
+
+
+def _refined(seeds: list[tuple], edges: EdgeMap, p: dict) -> list:
+    """Per seed (ellipse, polarity, source), its detection on ``edges`` (verified and refitted
+    from the seed as the candidate), or None."""
+    candidates = [Candidate(e, polarity, np.zeros(0, np.intp), source, (k,))
+                  for k, (e, polarity, source) in enumerate(seeds)]
+    found = [r for r in _verify_all(candidates, edges, p) if r is not None]
+    out = [None] * len(seeds)
+    for cand, detection in _finals(found, edges, p, keyed=True):
+        out[cand.arcs[0]] = detection
+    return out
+
+
+def _rescaled(d: Detection, factor: float) -> Detection:
+    """The detection in the pixels of an image ``factor`` times as large, its points refitted there."""
+    points = scaled_points(d.points, factor)
+    init = {"init": [scaled_ellipse(d.fit.ellipse, factor)], "xtol": FINAL_XTOL} if d.method == "geometric" else {}
+    fit = fit_many([points], d.method, normalize=True, **init)[0]
+    return replace(d, ellipse=scaled_ellipse(d.ellipse, factor), points=points, fit=fit)
 
 
 def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
@@ -346,9 +369,10 @@ def _near(first: Ellipse, second: Ellipse) -> bool:
             and 0.5 < first.a / second.a < 2.0)
 
 
-def _finals(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
+def _finals(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool = False) -> list:
     """The detections: each found ellipse refitted to its supporting points (see
-    :func:`_final_fits`), then checked for support and contrast (all supports at once)."""
+    :func:`_final_fits`), then checked for support and contrast (all supports at once);
+    ``keyed``: (candidate, detection) pairs."""
     fitted = _final_fits(found, edges, p)
     supports = support_many([f[0] for f in fitted], [f[4].polarity for f in fitted], edges,
                             p["tolerance"], p["angle_tolerance"])
@@ -358,9 +382,9 @@ def _finals(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
             continue
         contrast = _median(np.take(edges.magnitude, s.ids)) / edges.thresholds[1]
         if contrast >= p["min_contrast"]:
-            out.append(Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
-                                 contrast=contrast, points=points, fit=result, method=method,
-                                 source=cand.source))
+            d = Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
+                          contrast=contrast, points=points, fit=result, method=method, source=cand.source)
+            out.append((cand, d) if keyed else d)
     return out
 
 

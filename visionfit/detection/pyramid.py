@@ -1,0 +1,179 @@
+"""Scale-free detection: the same detector on every level of an image pyramid, each ellipse
+refined down to the finest level whose edges still support it.
+
+A detector tuned in pixels works for a band of sizes and edge widths: smoothing of one
+pixel, arcs cut on polygons with a tolerance of 0.75 px, support within a pixel. An
+ellipse four times as large with edges four times as blurred (the same picture at 4x)
+falls outside that band: its edges, wider than the smoothing, break into wiggling
+pieces and nothing proposes it. Halving the image brings every size and edge width
+back into the band at some level, so the detector runs unchanged, with the same
+parameters in the pixels of each level, on the image and on its halvings (2x2 means)
+down to :data:`MIN_LEVEL_SIDE`; level ``L`` sees the ellipses whose semi-minor axis is at
+least ``min_axis`` of its own pixels, ``2^L min_axis`` of the image's. The levels cost
+4/3 of the image's own level in all, so time stays linear in pixels.
+
+An ellipse found at level ``L`` is then verified and refitted on level ``L - 1`` with
+the ellipse carried over as the candidate, and so on down while the finer level
+supports it: on sharp edges it reaches the image itself and has the accuracy of a
+detection there; on blurred ones it stops at the finest level where its edges are
+still found. Where the finer level does not support it, its edges are either blurred
+there (wider than :data:`SHARP_BLUR` at its level: the finer level cannot see them) or
+the ellipse is an artefact of the averaging (letters merged into blobs, texture smoothed
+into a ring): only the first kind is kept. An ellipse smaller than :data:`BLUR_RATIO`
+times the width of its own edges is a blob of blur, not an ellipse, at any level (the
+tiny "ellipses" of an upscaled photograph's noise); the rule is the same at every level
+because both sizes are measured in the pixels of that level. Detections of one ellipse
+from several levels are merged, the one refined to the finest level kept.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..geometry.conics import Ellipse
+
+#: The pyramid halves the image while the halved image's smaller side is at least this.
+MIN_LEVEL_SIDE = 64
+
+#: An ellipse whose semi-minor axis is below this many times the width (Gaussian standard
+#: deviation) of its edges is rejected.
+BLUR_RATIO = 2.0
+
+#: Edges at most this wide (pixels of their level: a sharp step gives about 1.2 at the
+#: default smoothing) are found there; wider ones break into pieces.
+SHARP_BLUR = 1.5
+
+
+def halvings(gray: np.ndarray) -> list[np.ndarray]:
+    """The image and its successive halvings (means of 2x2 pixels; an odd last row or column
+    is dropped) while the smaller side stays at least :data:`MIN_LEVEL_SIDE`.
+
+    Examples
+    --------
+    >>> [g.shape for g in halvings(np.zeros((300, 401), np.float32))]
+    [(300, 401), (150, 200), (75, 100)]
+    """
+    levels = [gray]
+    while min(levels[-1].shape) // 2 >= MIN_LEVEL_SIDE:
+        g = levels[-1]
+        h, w = g.shape
+        levels.append(cv2.resize(g[:h - h % 2, :w - w % 2], (w // 2, h // 2), interpolation=cv2.INTER_AREA))
+    return levels
+
+
+def scaled_ellipse(ellipse: Ellipse, factor: float) -> Ellipse:
+    """The ellipse in the pixels of an image ``factor`` times as large (pixel centres at
+    integers: ``x' = (x + 0.5) factor - 0.5``).
+
+    Examples
+    --------
+    >>> scaled_ellipse(Ellipse((1.5, 0.5), (2, 1), 0.25), 2).center
+    (3.5, 1.5)
+    """
+    cx, cy = ellipse.center
+    return Ellipse(((cx + 0.5) * factor - 0.5, (cy + 0.5) * factor - 0.5),
+                   (ellipse.a * factor, ellipse.b * factor), ellipse.angle)
+
+
+def scaled_points(points: np.ndarray, factor: float) -> np.ndarray:
+    """Points in the pixels of an image ``factor`` times as large (as :func:`scaled_ellipse`)."""
+    return (np.asarray(points, dtype=float) + 0.5) * factor - 0.5
+
+
+def level_parameters(p: dict, level: int, shape: tuple[int, int]) -> dict:
+    """The detector's parameters at a level: the same numbers in the level's pixels, except
+    ``max_axis`` (a size in the image's pixels, default the image's larger side)."""
+    q = dict(p)
+    largest = float(max(shape)) if p["max_axis"] is None else p["max_axis"]
+    q["max_axis"] = max(largest / 2**level, q["min_axis"])
+    return q
+
+
+def sharp(blur: float) -> bool:
+    """Whether edges of this width are found on their level."""
+    return blur <= SHARP_BLUR
+
+
+def blob_of_blur(ellipse: Ellipse, blur: float) -> bool:
+    """Whether an ellipse is smaller than :data:`BLUR_RATIO` times the width of its edges."""
+    return not ellipse.b >= BLUR_RATIO * blur
+
+
+def median_blur(edges, points: np.ndarray) -> float:
+    """Median edge width at the edge pixels nearest to the points (inf where there is none)."""
+    if edges.blur is None or len(points) == 0:
+        return 0.0
+    h, w = edges.shape
+    cols = np.clip(np.rint(points[:, 0]), 0, w - 1)
+    rows = np.clip(np.rint(points[:, 1]), 0, h - 1)
+    ids = edges.nearest_ids(rows, cols)
+    widths = np.where(ids >= 0, edges.blur[np.maximum(ids, 0)], np.inf)
+    return float(np.median(widths))
+
+
+def merged(entries: list[tuple], max_iou: float) -> list[tuple]:
+    """Entries ``(rank, detection, ...)`` with one of each set of the same polarity that overlap by
+    more than ``max_iou``: the lowest rank first, then the highest score.
+
+    Centres are looked up in a k-d tree: only detections whose centres are closer than the
+    smaller semi-minor axis are compared (two ellipses overlapping by more than 0.5 are).
+    """
+    entries = sorted(entries, key=lambda e: (e[0], -e[1].score))
+    if len(entries) < 2:
+        return entries
+    centres = np.array([e[1].ellipse.center for e in entries])
+    tree = cKDTree(centres)
+    largest_b = max(e[1].ellipse.b for e in entries)
+    dropped = np.zeros(len(entries), dtype=bool)
+    for k, (_, d, *_) in enumerate(entries):
+        if dropped[k]:
+            continue
+        for j in tree.query_ball_point(centres[k], min(d.ellipse.b, largest_b)):
+            if j > k and not dropped[j] and _same(d, entries[j][1], max_iou):
+                dropped[j] = True
+    return [e for e, gone in zip(entries, dropped) if not gone]
+
+
+def _same(first, second, max_iou: float) -> bool:
+    if first.polarity != second.polarity:
+        return False
+    e, f = first.ellipse, second.ellipse
+    if math.dist(e.center, f.center) >= min(e.b, f.b):
+        return False
+    small, big = sorted((e.area, f.area))
+    return small > max_iou * big and e.iou(f) > max_iou
+
+
+def detect_levels(gray: np.ndarray, p: dict, detect_level, refine, rescale) -> list:
+    """The detections of every level (see the module docstring), in the image's pixels.
+
+    ``detect_level(gray, q)`` gives ``(edges, detections)`` of one level with parameters
+    ``q``; ``refine(seeds, edges, q)`` gives, per seed ``(ellipse, polarity, source)``, the
+    detection it becomes on that edge map or None; ``rescale(detection, factor)`` moves a
+    detection into the pixels of an image ``factor`` times as large.
+    """
+    levels = halvings(gray)
+    maps, at = [], []
+    for level, image in enumerate(levels):
+        q = level_parameters(p, level, gray.shape)
+        edges, found = detect_level(image, q)
+        maps.append((edges, q))
+        blurs = [median_blur(edges, d.points) for d in found]
+        at.append([(0, d, b) for d, b in zip(found, blurs) if not blob_of_blur(d.ellipse, b)])
+    del levels
+    final = []
+    for level in range(len(maps) - 1, 0, -1):
+        current = merged(at[level], p["duplicate_iou"])
+        edges, q = maps[level - 1]
+        seeds = [(scaled_ellipse(d.ellipse, 2), d.polarity, d.source) for _, d, _ in current]
+        for (_, d, blur), r in zip(current, refine(seeds, edges, q) if seeds else []):
+            if r is not None:
+                at[level - 1].append((0, r, median_blur(edges, r.points)))
+            elif not sharp(median_blur(edges, scaled_points(d.points, 2))):
+                final.append((level, d, blur))
+    final = merged(final + at[0], p["duplicate_iou"])
+    return [rescale(d, 2**level) if level else d for level, d, _ in final]
