@@ -229,12 +229,14 @@ def detect(image, **params) -> list[Detection]:
     return detections
 
 
-def _detect_level(gray: np.ndarray, p: dict) -> tuple[EdgeMap, list[Detection]]:
-    """The edge map and the detections of one image (one level of the pyramid)."""
+def _detect_level(gray: np.ndarray, p: dict, explained=None) -> tuple[EdgeMap, list[Detection]]:
+    """The edge map and the detections of one image (one level of the pyramid), with no arcs
+    from the edges at the pixels ``explained`` (a boolean image, or None)."""
     edges = detect_edges(gray, p["sigma"], p["thresholds"], reach=reach(LOOSE_TOLERANCE * p["tolerance"]))
     if len(edges) < 5:
         return edges, []
-    found = _search(edges, find_arcs(edges), p)
+    unexplained = edges if explained is None else replace(edges, index=np.where(explained, -1, edges.index))
+    found = _search(edges, find_arcs(unexplained), p)
     found = _without_duplicates(found, p["duplicate_iou"], len(edges))
     return edges, _finals(found, edges, p)
 

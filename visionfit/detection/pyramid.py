@@ -29,6 +29,7 @@ from several levels are merged, the one refined to the finest level kept.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -145,14 +146,44 @@ def _same(first, second, max_iou: float) -> bool:
     if math.dist(e.center, f.center) >= min(e.b, f.b):
         return False
     small, big = sorted((e.area, f.area))
-    return small > max_iou * big and e.iou(f) > max_iou
+    return small > max_iou * big and overlap(e, f) > max_iou
+
+
+#: Rays of :func:`overlap`.
+_RAYS = np.linspace(0.0, 2 * math.pi, 96, endpoint=False)
+
+
+def overlap(first: Ellipse, second: Ellipse) -> float:
+    """Intersection over union of two ellipses that both contain the first one's centre, from
+    their radii along 96 rays from it (both are star-shaped about it: the areas are
+    ``integral r^2 / 2 dt``); within about 1e-3 of the exact IoU for ellipses this alike.
+
+    Examples
+    --------
+    >>> e = Ellipse((10, 10), (5, 3), 0.2)
+    >>> round(overlap(e, Ellipse((10.2, 10), (5, 3), 0.2)), 2) == round(e.iou(Ellipse((10.2, 10), (5, 3), 0.2)), 2)
+    True
+    """
+    r1, r2 = (_radii(e, first.center) for e in (first, second))
+    return float(np.sum(np.minimum(r1, r2) ** 2) / np.sum(np.maximum(r1, r2) ** 2))
+
+
+def _radii(ellipse: Ellipse, origin) -> np.ndarray:
+    """Distance from ``origin`` (inside the ellipse) to its boundary along each of :data:`_RAYS`."""
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    ox, oy = origin[0] - ellipse.center[0], origin[1] - ellipse.center[1]
+    px, py = (c * ox + s * oy) / ellipse.a, (-s * ox + c * oy) / ellipse.b
+    dx, dy = np.cos(_RAYS - ellipse.angle) / ellipse.a, np.sin(_RAYS - ellipse.angle) / ellipse.b
+    qa, qb, qc = dx * dx + dy * dy, px * dx + py * dy, px * px + py * py - 1.0
+    return (-qb + np.sqrt(np.maximum(qb * qb - qa * qc, 0.0))) / qa
 
 
 def detect_levels(gray: np.ndarray, p: dict, detect_level, refine, rescale) -> list:
     """The detections of every level (see the module docstring), in the image's pixels.
 
-    ``detect_level(gray, q)`` gives ``(edges, detections)`` of one level with parameters
-    ``q``; ``refine(seeds, edges, q)`` gives, per seed ``(ellipse, polarity, source)``, the
+    ``detect_level(gray, q, explained)`` gives ``(edges, detections)`` of one level with
+    parameters ``q``, proposing no ellipse from the edges at the pixels ``explained`` (a
+    boolean image, or None); ``refine(seeds, edges, q)`` gives, per seed ``(ellipse, polarity, source)``, the
     detection it becomes on that edge map or None; ``rescale(detection, factor)`` moves a
     detection into the pixels of an image ``factor`` times as large.
     """
@@ -160,14 +191,15 @@ def detect_levels(gray: np.ndarray, p: dict, detect_level, refine, rescale) -> l
     maps, at = [], []
     for level, image in enumerate(levels):
         q = level_parameters(p, level, gray.shape)
-        edges, found = detect_level(image, q)
+        edges, found = detect_level(image, q, _explained(at, image.shape))
         maps.append((edges, q))
         blurs = [median_blur(edges, d.points) for d in found]
         at.append([(0, d, b) for d, b in zip(found, blurs) if not blob_of_blur(d.ellipse, b)])
     del levels
     final = []
     for level in range(len(maps) - 1, 0, -1):
-        current = merged(at[level], p["duplicate_iou"])
+        current = [e for e in merged(at[level], p["duplicate_iou"])
+                   if not _found_below(e[1], at[level - 1], p["duplicate_iou"])]
         edges, q = maps[level - 1]
         seeds = [(scaled_ellipse(d.ellipse, 2), d.polarity, d.source) for _, d, _ in current]
         for (_, d, blur), r in zip(current, refine(seeds, edges, q) if seeds else []):
@@ -177,3 +209,25 @@ def detect_levels(gray: np.ndarray, p: dict, detect_level, refine, rescale) -> l
                 final.append((level, d, blur))
     final = merged(final + at[0], p["duplicate_iou"])
     return [rescale(d, 2**level) if level else d for level, d, _ in final]
+
+
+def _found_below(detection, finer: list[tuple], max_iou: float) -> bool:
+    """Whether the level below found the detection (in this level's pixels) itself."""
+    seed = replace(detection, ellipse=scaled_ellipse(detection.ellipse, 2))
+    return any(_same(seed, d, max_iou) for _, d, _ in finer
+               if math.dist(d.ellipse.center, seed.ellipse.center) < seed.ellipse.b)
+
+
+def _explained(at: list[list], shape: tuple[int, int]):
+    """The pixels of the next level (of ``shape``) within a pixel of the supporting points of
+    the detections of the finer levels ``at`` (None when there are none): their edges are
+    explained already, and the next level proposes only ellipses the finer ones missed."""
+    sets = [scaled_points(d.points, 0.5 ** (len(at) - level)) for level, entries in enumerate(at) for _, d, _ in entries]
+    if not sets:
+        return None
+    pts = np.rint(np.concatenate(sets)).astype(np.intp)
+    h, w = shape
+    pts = pts[(pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)]
+    mask = np.zeros(shape, np.uint8)
+    mask[pts[:, 1], pts[:, 0]] = 1
+    return cv2.dilate(mask, np.ones((3, 3), np.uint8)).astype(bool)
