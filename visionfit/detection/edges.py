@@ -23,6 +23,7 @@ copy, two gradient images, Canny's input and output).
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -148,9 +149,28 @@ def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO)
     The high threshold is the largest of: the 85th percentile of the magnitude
     (most of a photograph is not edge), four times its median (the noise and
     texture floor), and :data:`MIN_HIGH_THRESHOLD` (for noiseless images); all
-    taken over every other pixel of every other row.
+    taken over every other pixel of every other row, or sparser on images over
+    four megapixels (:func:`sample_step`).
     """
-    return _thresholds_of_sample(magnitude[::2, ::2], low_ratio)
+    step = sample_step(magnitude.shape)
+    return _thresholds_of_sample(magnitude[::step, ::step], low_ratio)
+
+
+#: The automatic thresholds are percentiles of at most about this many gradient magnitudes.
+THRESHOLD_SAMPLE = 1 << 20
+
+
+def sample_step(shape: tuple[int, int]) -> int:
+    """Row and column step of the sample the automatic thresholds are taken from: 2, or more
+    on large images, so that it holds at most about :data:`THRESHOLD_SAMPLE` values (its
+    percentiles are then as good, and the selection's time stays linear in pixels).
+
+    Examples
+    --------
+    >>> sample_step((360, 480)), sample_step((5760, 7680))
+    (2, 7)
+    """
+    return max(2, math.ceil(math.sqrt(shape[0] * shape[1] / THRESHOLD_SAMPLE)))
 
 
 def _thresholds_of_sample(sample: np.ndarray, low_ratio: float) -> tuple[float, float]:
@@ -219,7 +239,8 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
         raise ParameterError(f"reach must be a non-negative integer number of pixels, got {reach!r}")
     gx, gy = gradient(gray, sigma)
     if thresholds is None:
-        low, high = _thresholds_of_sample(magnitude(gx[::2, ::2], gy[::2, ::2]), low_ratio)
+        step = sample_step(gx.shape)
+        low, high = _thresholds_of_sample(magnitude(gx[::step, ::step], gy[::step, ::step]), low_ratio)
     else:
         low, high = map(float, thresholds)
     xs, ys = _canny_pixels(gx, gy, low, high)

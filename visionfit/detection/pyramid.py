@@ -40,9 +40,13 @@ from ..geometry.conics import Ellipse
 #: The pyramid halves the image while the halved image's smaller side is at least this.
 MIN_LEVEL_SIDE = 64
 
+#: Images of at most this many pixels are also searched doubled in size, for the ellipses
+#: near the smallest size the detector finds (a small image costs little even doubled).
+UPSAMPLE_PIXELS = 1 << 16
+
 #: An ellipse whose semi-minor axis is below this many times the width (Gaussian standard
 #: deviation) of its edges is rejected.
-BLUR_RATIO = 2.0
+BLUR_RATIO = 2.5
 
 #: Edges at most this wide (pixels of their level: a sharp step gives about 1.2 at the
 #: default smoothing) are found there; wider ones break into pieces.
@@ -86,10 +90,13 @@ def scaled_points(points: np.ndarray, factor: float) -> np.ndarray:
 
 
 def level_parameters(p: dict, level: int, shape: tuple[int, int]) -> dict:
-    """The detector's parameters at a level: the same numbers in the level's pixels, except
-    ``max_axis`` (a size in the image's pixels, default the image's larger side)."""
+    """The detector's parameters at a level (negative: the image enlarged): the same numbers
+    in the level's pixels, except ``max_axis`` (a size in the image's pixels, default the
+    image's larger side) and, on an enlarged image, ``min_axis`` (no smaller ellipses than
+    on the image itself)."""
     q = dict(p)
     largest = float(max(shape)) if p["max_axis"] is None else p["max_axis"]
+    q["min_axis"] = p["min_axis"] * max(1.0, 2.0**-level)
     q["max_axis"] = max(largest / 2**level, q["min_axis"])
     return q
 
@@ -183,32 +190,54 @@ def detect_levels(gray: np.ndarray, p: dict, detect_level, refine, rescale) -> l
 
     ``detect_level(gray, q, explained)`` gives ``(edges, detections)`` of one level with
     parameters ``q``, proposing no ellipse from the edges at the pixels ``explained`` (a
-    boolean image, or None); ``refine(seeds, edges, q)`` gives, per seed ``(ellipse, polarity, source)``, the
-    detection it becomes on that edge map or None; ``rescale(detection, factor)`` moves a
-    detection into the pixels of an image ``factor`` times as large.
+    boolean image, or None); ``refine(seeds, edges, q)`` gives, per seed ``(ellipse,
+    polarity, source)``, the detection it becomes on that edge map or None;
+    ``rescale(detection, factor)`` moves a detection into the pixels of an image ``factor``
+    times as large.
     """
-    levels = halvings(gray)
     maps, at = [], []
-    for level, image in enumerate(levels):
+    for level, image in enumerate(halvings(gray)):
         q = level_parameters(p, level, gray.shape)
-        edges, found = detect_level(image, q, _explained(at, image.shape))
+        edges, found = detect_level(image, q, _explained(at, level, image.shape))
         maps.append((edges, q))
-        blurs = [median_blur(edges, d.points) for d in found]
-        at.append([(0, d, b) for d, b in zip(found, blurs) if not blob_of_blur(d.ellipse, b)])
-    del levels
+        at.append(_not_blobs(edges, found))
+    final = _refined_down(maps, at, refine, p["duplicate_iou"]) + [(0, d, b, 1) for _, d, b in at[0]]
+    if gray.size <= UPSAMPLE_PIXELS:
+        final += _doubled(gray, p, detect_level, at)
+    return [rescale(d, f) if f != 1 else d for _, d, _, f in merged(final, p["duplicate_iou"])]
+
+
+def _not_blobs(edges, found: list) -> list[tuple]:
+    """Entries (0, detection, edge width) of the detections that are not blobs of blur."""
+    blurs = [median_blur(edges, d.points) for d in found]
+    return [(0, d, b) for d, b in zip(found, blurs) if not blob_of_blur(d.ellipse, b)]
+
+
+def _refined_down(maps: list, at: list[list], refine, max_iou: float) -> list[tuple]:
+    """Every detection of a level above the image's carried down while the level below
+    supports it (``at`` grows as they arrive); returns the entries (level, detection, edge
+    width, factor to the image) of those that stop above the image because its edges are
+    blurred on the level below."""
     final = []
     for level in range(len(maps) - 1, 0, -1):
-        current = [e for e in merged(at[level], p["duplicate_iou"])
-                   if not _found_below(e[1], at[level - 1], p["duplicate_iou"])]
+        current = [e for e in merged(at[level], max_iou) if not _found_below(e[1], at[level - 1], max_iou)]
         edges, q = maps[level - 1]
         seeds = [(scaled_ellipse(d.ellipse, 2), d.polarity, d.source) for _, d, _ in current]
         for (_, d, blur), r in zip(current, refine(seeds, edges, q) if seeds else []):
             if r is not None:
                 at[level - 1].append((0, r, median_blur(edges, r.points)))
             elif not sharp(median_blur(edges, scaled_points(d.points, 2))):
-                final.append((level, d, blur))
-    final = merged(final + at[0], p["duplicate_iou"])
-    return [rescale(d, 2**level) if level else d for level, d, _ in final]
+                final.append((level, d, blur, 2**level))
+    return final
+
+
+def _doubled(gray: np.ndarray, p: dict, detect_level, at: list[list]) -> list[tuple]:
+    """Entries (rank 0.5, detection, edge width, factor 1/2) of the ellipses found on the image
+    doubled in size (bilinear) that the levels ``at`` missed, with ``min_axis`` doubled too."""
+    doubled = cv2.resize(gray, None, fx=2, fy=2, interpolation=cv2.INTER_LINEAR)
+    q = level_parameters(p, -1, gray.shape)
+    edges, found = detect_level(doubled, q, _explained(at, -1, doubled.shape))
+    return [(0.5, d, b, 0.5) for _, d, b in _not_blobs(edges, found)]
 
 
 def _found_below(detection, finer: list[tuple], max_iou: float) -> bool:
@@ -218,11 +247,11 @@ def _found_below(detection, finer: list[tuple], max_iou: float) -> bool:
                if math.dist(d.ellipse.center, seed.ellipse.center) < seed.ellipse.b)
 
 
-def _explained(at: list[list], shape: tuple[int, int]):
-    """The pixels of the next level (of ``shape``) within a pixel of the supporting points of
-    the detections of the finer levels ``at`` (None when there are none): their edges are
-    explained already, and the next level proposes only ellipses the finer ones missed."""
-    sets = [scaled_points(d.points, 0.5 ** (len(at) - level)) for level, entries in enumerate(at) for _, d, _ in entries]
+def _explained(at: list[list], level: int, shape: tuple[int, int]):
+    """The pixels of ``level`` (of ``shape``) within a pixel of the supporting points of the
+    detections of the levels ``at`` (None when there are none): their edges are explained
+    already, and ``level`` proposes only ellipses the others missed."""
+    sets = [scaled_points(d.points, 0.5 ** (level - j)) for j, entries in enumerate(at) for _, d, _ in entries]
     if not sets:
         return None
     pts = np.rint(np.concatenate(sets)).astype(np.intp)
