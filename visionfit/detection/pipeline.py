@@ -31,7 +31,7 @@ from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range, propose
 from .edges import EdgeMap, detect_edges
 from .parameters import DEFAULTS, check_parameters
-from .pyramid import detect_levels, scaled_ellipse, scaled_points
+from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
 from .verification import reach, support_many
 
 __all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
@@ -224,7 +224,7 @@ def detect(image, **params) -> list[Detection]:
     gray = to_gray(image, max_pixels=p["max_pixels"])
     if min(gray.shape) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
         return []
-    detections = detect_levels(gray, p, _detect_level, _refined, _rescaled)
+    detections = detect_levels(gray, p, Stages(_detect_level, _refined, _loose_scores, _rescaled))
     detections.sort(key=lambda d: -d.score)
     return detections
 
@@ -251,6 +251,13 @@ def _refined(seeds: list[tuple], edges: EdgeMap, p: dict) -> list:
     for cand, detection in _finals(found, edges, p, keyed=True):
         out[cand.arcs[0]] = detection
     return out
+
+
+def _loose_scores(seeds: list[tuple], edges: EdgeMap, p: dict) -> list[float]:
+    """Per seed (ellipse, polarity, source), its support score at the loose tolerances."""
+    supports = support_many([e for e, _, _ in seeds], [pol for _, pol, _ in seeds], edges,
+                            LOOSE_TOLERANCE * p["tolerance"], 1.5 * p["angle_tolerance"])
+    return [s.score for s in supports]
 
 
 def _rescaled(d: Detection, factor: float) -> Detection:

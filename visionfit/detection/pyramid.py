@@ -29,7 +29,9 @@ from several levels are merged, the one refined to the finest level kept.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -39,6 +41,10 @@ from ..geometry.conics import Ellipse
 
 #: The pyramid halves the image while the halved image's smaller side is at least this.
 MIN_LEVEL_SIDE = 64
+
+#: A detection the level below does not confirm is kept when its edges are seen there at
+#: twice the tolerance and it is at least this well supported on its own level.
+WELL_SUPPORTED = 0.8
 
 #: Images of at most this many pixels are also searched doubled in size, for the ellipses
 #: near the smallest size the detector finds (a small image costs little even doubled).
@@ -185,26 +191,36 @@ def _radii(ellipse: Ellipse, origin) -> np.ndarray:
     return (-qb + np.sqrt(np.maximum(qb * qb - qa * qc, 0.0))) / qa
 
 
-def detect_levels(gray: np.ndarray, p: dict, detect_level, refine, rescale) -> list:
-    """The detections of every level (see the module docstring), in the image's pixels.
+class Stages(NamedTuple):
+    """What the pyramid needs of the single-image detector.
 
-    ``detect_level(gray, q, explained)`` gives ``(edges, detections)`` of one level with
-    parameters ``q``, proposing no ellipse from the edges at the pixels ``explained`` (a
-    boolean image, or None); ``refine(seeds, edges, q)`` gives, per seed ``(ellipse,
-    polarity, source)``, the detection it becomes on that edge map or None;
+    ``detect(gray, q, explained)`` gives ``(edges, detections)`` of one level with parameters
+    ``q``, proposing no ellipse from the edges at the pixels ``explained`` (a boolean image,
+    or None); ``refine(seeds, edges, q)`` gives, per seed ``(ellipse, polarity, source)``,
+    the detection it becomes on that edge map, or None; ``loose_scores(seeds, edges, q)``
+    the share of each seed's perimeter with edge points within twice the tolerance;
     ``rescale(detection, factor)`` moves a detection into the pixels of an image ``factor``
     times as large.
     """
+
+    detect: Callable
+    refine: Callable
+    loose_scores: Callable
+    rescale: Callable
+
+
+def detect_levels(gray: np.ndarray, p: dict, stages: Stages) -> list:
+    """The detections of every level (see the module docstring), in the image's pixels."""
     maps, at = [], []
     for level, image in enumerate(halvings(gray)):
         q = level_parameters(p, level, gray.shape)
-        edges, found = detect_level(image, q, _explained(at, level, image.shape))
+        edges, found = stages.detect(image, q, _explained(at, level, image.shape))
         maps.append((edges, q))
         at.append(_not_blobs(edges, found))
-    final = _refined_down(maps, at, refine, p["duplicate_iou"]) + [(0, d, b, 1) for _, d, b in at[0]]
+    final = _refined_down(maps, at, stages, p) + [(0, d, b, 1) for _, d, b in at[0]]
     if gray.size <= UPSAMPLE_PIXELS:
-        final += _doubled(gray, p, detect_level, at)
-    return [rescale(d, f) if f != 1 else d for _, d, _, f in merged(final, p["duplicate_iou"])]
+        final += _doubled(gray, p, stages.detect, at)
+    return [stages.rescale(d, f) if f != 1 else d for _, d, _, f in merged(final, p["duplicate_iou"])]
 
 
 def _not_blobs(edges, found: list) -> list[tuple]:
@@ -213,22 +229,34 @@ def _not_blobs(edges, found: list) -> list[tuple]:
     return [(0, d, b) for d, b in zip(found, blurs) if not blob_of_blur(d.ellipse, b)]
 
 
-def _refined_down(maps: list, at: list[list], refine, max_iou: float) -> list[tuple]:
+def _refined_down(maps: list, at: list[list], stages: Stages, p: dict) -> list[tuple]:
     """Every detection of a level above the image's carried down while the level below
     supports it (``at`` grows as they arrive); returns the entries (level, detection, edge
-    width, factor to the image) of those that stop above the image because its edges are
-    blurred on the level below."""
+    width, factor to the image) of those that stop above the image while the level below
+    still sees their edges (within twice the tolerance), or sees them too blurred."""
     final = []
     for level in range(len(maps) - 1, 0, -1):
-        current = [e for e in merged(at[level], max_iou) if not _found_below(e[1], at[level - 1], max_iou)]
+        current = [e for e in merged(at[level], p["duplicate_iou"])
+                   if not _found_below(e[1], at[level - 1], p["duplicate_iou"])]
+        if not current:
+            continue
         edges, q = maps[level - 1]
         seeds = [(scaled_ellipse(d.ellipse, 2), d.polarity, d.source) for _, d, _ in current]
-        for (_, d, blur), r in zip(current, refine(seeds, edges, q) if seeds else []):
+        refined = stages.refine(seeds, edges, q)
+        failed = [k for k, r in enumerate(refined) if r is None]
+        loose = dict(zip(failed, stages.loose_scores([seeds[k] for k in failed], edges, q)))
+        for k, ((_, d, blur), r) in enumerate(zip(current, refined)):
             if r is not None:
                 at[level - 1].append((0, r, median_blur(edges, r.points)))
-            elif not sharp(median_blur(edges, scaled_points(d.points, 2))):
+            elif _still_seen(d, loose[k], p) or not sharp(median_blur(edges, scaled_points(d.points, 2))):
                 final.append((level, d, blur, 2**level))
     return final
+
+
+def _still_seen(detection, loose_score: float, p: dict) -> bool:
+    """Whether the level below sees a well supported detection's edges, if not within the
+    tolerance (an outline less regular than an ellipse at that level's finer pixels)."""
+    return loose_score >= p["min_score"] and detection.score >= WELL_SUPPORTED
 
 
 def _doubled(gray: np.ndarray, p: dict, detect_level, at: list[list]) -> list[tuple]:
