@@ -42,11 +42,11 @@ def blurred_disc(blur: float, shape=(400, 400), ellipse=Ellipse((200.3, 199.6), 
 
 
 def test_halvings_are_2x2_means_down_to_the_smallest_side():
-    img = np.random.default_rng(0).uniform(0, 255, (300, 257)).astype(np.float32)
+    img = np.random.default_rng(0).uniform(0, 255, (600, 513)).astype(np.float32)
     levels = halvings(img)
-    assert [g.shape for g in levels] == [(300, 257), (150, 128), (75, 64)]
+    assert [g.shape for g in levels] == [(600, 513), (300, 256), (150, 128)]
     assert min(levels[-1].shape) >= MIN_LEVEL_SIDE > min(levels[-1].shape) // 2
-    assert np.allclose(levels[1], img[:300, :256].reshape(150, 2, 128, 2).mean(axis=(1, 3)))
+    assert np.allclose(levels[1], img[:600, :512].reshape(300, 2, 256, 2).mean(axis=(1, 3)))
 
 
 def test_scaling_keeps_pixel_centres_consistent_with_2x2_means():

@@ -40,7 +40,7 @@ from scipy.spatial import cKDTree
 from ..geometry.conics import Ellipse
 
 #: The pyramid halves the image while the halved image's smaller side is at least this.
-MIN_LEVEL_SIDE = 64
+MIN_LEVEL_SIDE = 128
 
 #: A detection the level below does not confirm is kept when its edges are seen there at
 #: twice the tolerance and it is at least this well supported on its own level.
@@ -65,8 +65,8 @@ def halvings(gray: np.ndarray) -> list[np.ndarray]:
 
     Examples
     --------
-    >>> [g.shape for g in halvings(np.zeros((300, 401), np.float32))]
-    [(300, 401), (150, 200), (75, 100)]
+    >>> [g.shape for g in halvings(np.zeros((600, 801), np.float32))]
+    [(600, 801), (300, 400), (150, 200)]
     """
     levels = [gray]
     while min(levels[-1].shape) // 2 >= MIN_LEVEL_SIDE:
@@ -117,16 +117,25 @@ def blob_of_blur(ellipse: Ellipse, blur: float) -> bool:
     return not ellipse.b >= BLUR_RATIO * blur
 
 
-def median_blur(edges, points: np.ndarray) -> float:
-    """Median edge width at the edge pixels nearest to the points (inf where there is none)."""
-    if edges.blur is None or len(points) == 0:
-        return 0.0
+def median_blurs(edges, point_sets: list[np.ndarray]) -> list[float]:
+    """Per point set, the median edge width at the edge pixels nearest to its points (inf
+    where there is none within the edge map's reach), all sets at once."""
+    if not point_sets:
+        return []
+    if edges.blur is None or len(edges) == 0:
+        return [math.inf] * len(point_sets)
+    counts = np.array([len(pts) for pts in point_sets])
+    pts = np.concatenate(point_sets)
     h, w = edges.shape
-    cols = np.clip(np.rint(points[:, 0]), 0, w - 1)
-    rows = np.clip(np.rint(points[:, 1]), 0, h - 1)
-    ids = edges.nearest_ids(rows, cols)
+    ids = edges.nearest_ids(np.clip(np.rint(pts[:, 1]), 0, h - 1), np.clip(np.rint(pts[:, 0]), 0, w - 1))
     widths = np.where(ids >= 0, edges.blur[np.maximum(ids, 0)], np.inf)
-    return float(np.median(widths))
+    owner = np.repeat(np.arange(len(counts)), counts)
+    ordered = widths[np.lexsort((widths, owner))]
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    last = len(ordered) - 1
+    low = ordered[np.minimum(start + np.maximum(counts - 1, 0) // 2, last)]
+    high = ordered[np.minimum(start + counts // 2, last)]
+    return np.where(counts > 0, 0.5 * (low + high), np.inf).tolist()
 
 
 def merged(entries: list[tuple], max_iou: float) -> list[tuple]:
@@ -225,7 +234,7 @@ def detect_levels(gray: np.ndarray, p: dict, stages: Stages) -> list:
 
 def _not_blobs(edges, found: list) -> list[tuple]:
     """Entries (0, detection, edge width) of the detections that are not blobs of blur."""
-    blurs = [median_blur(edges, d.points) for d in found]
+    blurs = median_blurs(edges, [d.points for d in found])
     return [(0, d, b) for d, b in zip(found, blurs) if not blob_of_blur(d.ellipse, b)]
 
 
@@ -245,11 +254,11 @@ def _refined_down(maps: list, at: list[list], stages: Stages, p: dict) -> list[t
         refined = stages.refine(seeds, edges, q)
         failed = [k for k, r in enumerate(refined) if r is None]
         loose = dict(zip(failed, stages.loose_scores([seeds[k] for k in failed], edges, q)))
-        for k, ((_, d, blur), r) in enumerate(zip(current, refined)):
-            if r is not None:
-                at[level - 1].append((0, r, median_blur(edges, r.points)))
-            elif _still_seen(d, loose[k], p) or not sharp(median_blur(edges, scaled_points(d.points, 2))):
-                final.append((level, d, blur, 2**level))
+        fine = dict(zip(failed, median_blurs(edges, [scaled_points(current[k][1].points, 2) for k in failed])))
+        done = [k for k, r in enumerate(refined) if r is not None]
+        at[level - 1] += [(0, refined[k], b) for k, b in zip(done, median_blurs(edges, [refined[k].points for k in done]))]
+        final += [(level, current[k][1], current[k][2], 2**level) for k in failed
+                  if _still_seen(current[k][1], loose[k], p) or not sharp(fine[k])]
     return final
 
 
