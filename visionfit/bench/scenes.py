@@ -1,9 +1,8 @@
 """Synthetic scenes with exact ground-truth ellipses, for benchmarking detectors.
 
-Shapes are rendered with anti-aliasing by supersampling: each pixel's value is
-the mean over an ``ss x ss`` grid of sub-pixel samples of an exact inside test,
+Shapes are rendered with anti-aliasing by supersampling (:mod:`visionfit.bench.render`),
 so the expected edge position is the true ellipse (pixel centres at integers).
-Families (``FAMILIES``):
+The classic families (``FAMILIES``, 480x360 gray scenes):
 
 - ``"discs"``: filled ellipses on a textured, unevenly lit background;
 - ``"outlines"``: rings (the region between two ellipses, both ground truth:
@@ -12,9 +11,19 @@ Families (``FAMILIES``):
 - ``"grid"``: a board of circles seen under a perspective homography; the image
   of a circle ``C`` under ``H`` is the conic ``H^-T C H^-1``, an exact ellipse.
 
+The harder families (``HARD_FAMILIES``, :mod:`visionfit.bench.families`): ``"strokes"``
+(thin lines 1.5-3 px wide; the truth is each line's centre line, its width in
+``Scene.attributes``), ``"rings"`` (concentric calibration targets under perspective),
+``"texture"`` (discs on scikit-image's brick, grass and gravel photographs),
+``"large"`` (4000x3000 images, circles up to half the short side), ``"rescale"``
+(one scene bilinearly rescaled 0.25x-8x), ``"colour"`` (equal gray level, different
+hue; RGB images), ``"thin"`` (semi-minor axes of 3-5 px) and ``"negatives"`` (straight
+building edges and text: no ellipse at all). ``ALL_FAMILIES`` is both.
+
 Every scene may add blur, noise and clutter (line segments and polygons).
-``clean=True`` renders a scene of the family without blur, noise, texture or clutter
-("noiseless geometry", for the accuracy targets); clean images are float32.
+``clean=True`` renders a scene of the family without blur and noise (and, for the
+classic families, texture and clutter): "noiseless geometry", for the accuracy
+targets; clean images are float32.
 """
 
 from __future__ import annotations
@@ -26,103 +35,47 @@ import cv2
 import numpy as np
 
 from ..errors import ConicError
-from ..geometry.conics import Conic, Ellipse
+from ..geometry.conics import Ellipse
+from .render import (
+    SUPERSAMPLING,
+    clutter,
+    contrasting,
+    coverage,
+    finish,
+    grid_ellipses,
+    homography,
+    inside_image,
+    paint,
+    paint_ring,
+    paint_stroke,
+    place,
+    random_ellipse,
+    smooth_texture,
+    stroke_coverage,
+)
 
 FAMILIES = ("discs", "outlines", "overlapping", "grid")
-
-#: Sub-pixel samples per pixel side used for anti-aliasing.
-SUPERSAMPLING = 8
 
 
 @dataclass
 class Scene:
-    """An image and the ellipses in it."""
+    """An image and the ellipses in it.
+
+    ``attributes`` is empty or holds one dict per ellipse (same order), e.g. a
+    stroke's ``{"width": 2.0}``.
+    """
 
     image: np.ndarray
     ellipses: list[Ellipse]
     family: str
     seed: int
     conditions: dict = field(default_factory=dict)
+    attributes: list[dict] = field(default_factory=list)
 
 
-def coverage(ellipse: Ellipse, shape, ss: int = SUPERSAMPLING):
-    """Fraction of each pixel inside the ellipse, on its bounding box: (slices, values)."""
-    h, w = shape
-    a = ellipse.a
-    x0, x1 = max(0, int(ellipse.center[0] - a) - 1), min(w, int(ellipse.center[0] + a) + 3)
-    y0, y1 = max(0, int(ellipse.center[1] - a) - 1), min(h, int(ellipse.center[1] + a) + 3)
-    if x1 <= x0 or y1 <= y0:
-        return (slice(0, 0), slice(0, 0)), np.zeros((0, 0))
-    sub = (np.arange(ss) + 0.5) / ss - 0.5
-    xs = (np.arange(x0, x1)[:, None] + sub[None, :]).ravel()
-    ys = (np.arange(y0, y1)[:, None] + sub[None, :]).ravel()
-    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    dx, dy = xs - ellipse.center[0], ys - ellipse.center[1]
-    u = (dx[None, :] * c + dy[:, None] * s) / ellipse.a
-    v = (-dx[None, :] * s + dy[:, None] * c) / ellipse.b
-    inside = (u * u + v * v <= 1.0).astype(np.float32)
-    values = inside.reshape(y1 - y0, ss, x1 - x0, ss).mean(axis=(1, 3))
-    return (slice(y0, y1), slice(x0, x1)), values
-
-
-def paint(img: np.ndarray, ellipse: Ellipse, value: float, alpha: float = 1.0) -> None:
-    """Composite a filled ellipse of gray ``value`` over ``img`` in place."""
-    sl, cov = coverage(ellipse, img.shape)
-    weight = alpha * cov
-    img[sl] = img[sl] * (1 - weight) + value * weight
-
-
-def paint_ring(img, outer: Ellipse, inner: Ellipse, value: float) -> None:
-    """Composite the region between two nested ellipses."""
-    sl, cov_out = coverage(outer, img.shape)
-    cov_in = np.zeros_like(cov_out)
-    sl_in, c_in = coverage(inner, img.shape)
-    cov_in[sl_in[0].start - sl[0].start: sl_in[0].stop - sl[0].start,
-           sl_in[1].start - sl[1].start: sl_in[1].stop - sl[1].start] = c_in
-    weight = np.clip(cov_out - cov_in, 0, 1)
-    img[sl] = img[sl] * (1 - weight) + value * weight
-
-
-def _texture(rng, shape, amplitude):
-    noise = rng.normal(0, 1, shape).astype(np.float32)
-    smooth = cv2.GaussianBlur(noise, (0, 0), 3.0)
-    smooth *= amplitude / max(float(smooth.std()), 1e-9)
-    yy, xx = np.mgrid[0:shape[0], 0:shape[1]]
-    light = 30 * (xx / shape[1] - 0.5) + 20 * (yy / shape[0] - 0.5)
-    return smooth + light.astype(np.float32)
-
-
-def _random_ellipse(rng, shape, a_range=(10, 60), min_ratio=0.45, margin=4):
-    """Sizes are given for a 360-pixel-high image and scale with smaller ones (never below 6 px)."""
-    scale = min(1.0, min(shape) / 360)
-    a = max(6.0, rng.uniform(*a_range) * scale)
-    b = a * rng.uniform(min_ratio, 1.0)
-    h, w = shape
-    cx = rng.uniform(a + margin, w - a - margin)
-    cy = rng.uniform(a + margin, h - a - margin)
-    return Ellipse((cx, cy), (a, b), rng.uniform(0, math.pi))
-
-
-def _place(rng, shape, n, a_range, min_ratio=0.45, gap=4.0, tries=400, existing=()):
-    """Up to n random ellipses whose bounding circles do not overlap (nor ``existing``)."""
-    placed = list(existing)
-    out = []
-    for _ in range(tries):
-        if len(out) == n:
-            break
-        e = _random_ellipse(rng, shape, a_range, min_ratio)
-        if all(math.dist(e.center, o.center) > e.a + o.a + gap for o in placed):
-            placed.append(e)
-            out.append(e)
-    return out
-
-
-def _contrasting(rng, level, low=45.0, high=100.0, up=None):
-    """A gray level at least ``low`` away from ``level`` (above it if ``up``), within 0..255."""
-    step = rng.uniform(low, high)
-    if up is None or not (0 <= level + (step if up else -step) <= 255):
-        up = level + step <= 255 and (level - step < 0 or rng.random() < 0.5)
-    return float(level + step if up else level - step)
+# the names these helpers had when they lived here
+_texture, _place, _contrasting = smooth_texture, place, contrasting
+_random_ellipse, _homography = random_ellipse, homography
 
 
 def _discs(rng, img, clean):
@@ -192,37 +145,6 @@ def _overlapping(rng, img, clean):
     return truth
 
 
-def _homography(rng, shape, board_size):
-    """A perspective view of a board of side ``board_size`` centred in the image."""
-    h, w = shape
-    tilt, turn, spin = rng.uniform(0, 0.9), rng.uniform(0, 2 * math.pi), rng.uniform(0, 2 * math.pi)
-    f = 600.0 * max(1.0, min(h, w) / 360)       # the same field of view in larger images
-    R = cv2.Rodrigues(np.array([tilt * math.cos(turn), tilt * math.sin(turn), 0.0]))[0] @ \
-        cv2.Rodrigues(np.array([0.0, 0.0, spin]))[0]
-    depth = f * board_size / (0.75 * min(h, w))
-    K = np.array([[f, 0, w / 2 + rng.uniform(-20, 20)], [0, f, h / 2 + rng.uniform(-20, 20)], [0, 0, 1]])
-    Rt = np.column_stack([R[:, 0], R[:, 1], [0, 0, depth]])
-    return K @ Rt
-
-
-def grid_ellipses(H, centers, radius) -> list[Ellipse]:
-    """Exact images under the homography H of circles of a plane (the conic H^-T C H^-1)."""
-    out = []
-    for cx, cy in centers:
-        C = np.array([[1, 0, -cx], [0, 1, -cy], [-cx, -cy, cx * cx + cy * cy - radius * radius]])
-        image_centre, image_rim = H @ [cx, cy, 1.0], H @ [cx + radius, cy, 1.0]
-        origin = image_centre[:2] / image_centre[2]
-        # Work in image coordinates q = (p - origin) / scale, with scale about the ellipse's
-        # size, where the conic is well scaled.
-        scale = max(1.0, float(np.hypot(*(image_rim[:2] / image_rim[2] - origin))))
-        S = np.array([[scale, 0, origin[0]], [0, scale, origin[1]], [0, 0, 1.0]])
-        G = np.linalg.solve(H, S)
-        M = G.T @ C @ G
-        coeffs = [M[0, 0], 2 * M[0, 1], M[1, 1], 2 * M[0, 2], 2 * M[1, 2], M[2, 2]]
-        out.append(Conic.from_reference(coeffs, origin, scale).to_ellipse())
-    return out
-
-
 def _grid(rng, img, clean):
     h, w = img.shape
     cols, rows = int(rng.integers(4, 8)), int(rng.integers(3, 6))
@@ -232,13 +154,12 @@ def _grid(rng, img, clean):
     ys = (np.arange(rows) - (rows - 1) / 2) * pitch
     centers = [(x, y) for y in ys for x in xs]
     for _ in range(50):
-        H = _homography(rng, (h, w), pitch * max(cols, rows))
+        H = homography(rng, (h, w), pitch * max(cols, rows))
         try:
             truth = grid_ellipses(H, centers, radius)
         except ConicError:           # a circle's image is no ellipse under this homography
             continue
-        if all(e.b >= 5 and 3 < e.center[0] - e.a and e.center[0] + e.a < w - 3 and
-               3 < e.center[1] - e.a and e.center[1] + e.a < h - 3 for e in truth):
+        if inside_image(truth, (h, w)):
             break
     else:
         return []
@@ -258,50 +179,63 @@ def _board(img, H, cols, rows, pitch):
     img[mask > 0] = 235.0
 
 
-def _clutter(rng, img):
-    h, w = img.shape
-    for _ in range(int(rng.integers(3, 9))):
-        p0 = (int(rng.integers(0, w)), int(rng.integers(0, h)))
-        p1 = (int(rng.integers(0, w)), int(rng.integers(0, h)))
-        cv2.line(img, p0, p1, float(rng.uniform(0, 255)), int(rng.integers(1, 4)), cv2.LINE_AA)
-    for _ in range(int(rng.integers(1, 4))):
-        c = rng.uniform([0, 0], [w, h])
-        pts = (c + rng.normal(0, 25, (int(rng.integers(3, 6)), 2))).astype(np.int32)
-        cv2.fillPoly(img, [pts], float(rng.uniform(0, 255)), cv2.LINE_AA)
-
-
 _MAKERS = {"discs": _discs, "outlines": _outlines, "overlapping": _overlapping, "grid": _grid}
 
+from .families import DEFAULT_SHAPES, HARD_FAMILIES
+from .families import MAKERS as _HARD_MAKERS
 
-def make_scene(family: str, seed: int, shape=(360, 480), clean: bool = False) -> Scene:
+ALL_FAMILIES = FAMILIES + HARD_FAMILIES
+
+
+def make_scene(family: str, seed: int, shape=None, clean: bool = False) -> Scene:
     """One scene of a family; the same (family, seed, shape) always gives the same scene.
 
-    Clutter is drawn first (under the shapes), so the ground truth stays visible
-    except where the family itself occludes it.
+    ``shape`` (rows, columns) defaults to the family's own (360 x 480 for most;
+    ``DEFAULT_SHAPES`` lists the others). For the classic families, clutter is drawn
+    first (under the shapes), so the ground truth stays visible except where the
+    family itself occludes it.
 
     Examples
     --------
     >>> s = make_scene("grid", 3, shape=(120, 160), clean=True)
     >>> s.image.shape, s.image.dtype.name, len(s.ellipses) >= 12
     ((120, 160), 'float32', True)
+    >>> s = make_scene("strokes", 0, shape=(120, 160))
+    >>> all(1.5 <= k["width"] <= 3.0 for k in s.attributes)
+    True
     """
-    if family not in _MAKERS:
-        raise ValueError(f"unknown scene family {family!r}; choose one of {FAMILIES}")
-    rng = np.random.default_rng([FAMILIES.index(family), seed])
+    if family not in ALL_FAMILIES:
+        raise ValueError(f"unknown scene family {family!r}; choose one of {ALL_FAMILIES}")
+    rng = np.random.default_rng([ALL_FAMILIES.index(family), seed])
+    shape = tuple(DEFAULT_SHAPES.get(family, (360, 480)) if shape is None else shape)
+    if family in _HARD_MAKERS:
+        image, truth, attributes, conditions = _HARD_MAKERS[family](rng, shape, clean, seed)
+        return Scene(image=image, ellipses=truth, family=family, seed=seed,
+                     conditions={"clean": clean, **conditions}, attributes=attributes)
     blur = 0.0 if clean else float(rng.choice([0.0, 0.6, 1.0, 1.5]))
     noise = 0.0 if clean else float(rng.choice([0.0, 2.0, 4.0, 8.0]))
     base = float(rng.uniform(90, 170))
     img = np.full(shape, base, np.float32)
     if not clean:
         img += _texture(rng, shape, rng.uniform(3, 12))
-        _clutter(rng, img)
+        clutter(rng, img)
     truth = _MAKERS[family](rng, img, clean)
-    if blur > 0:
-        img = cv2.GaussianBlur(img, (0, 0), blur)
-    if noise > 0:
-        img = img + rng.normal(0, noise, shape).astype(np.float32)
-    # Clean scenes stay float: 8-bit rounding would add a +-0.5 gray-level noise.
-    image = np.clip(img, 0, 255) if clean else np.clip(np.rint(img), 0, 255).astype(np.uint8)
-    return Scene(image=image, ellipses=truth, family=family, seed=seed,
+    return Scene(image=finish(rng, img, blur, noise, clean), ellipses=truth, family=family, seed=seed,
                  conditions={"blur": blur, "noise": noise, "clean": clean})
 
+
+__all__ = [
+    "ALL_FAMILIES",
+    "DEFAULT_SHAPES",
+    "FAMILIES",
+    "HARD_FAMILIES",
+    "SUPERSAMPLING",
+    "Scene",
+    "coverage",
+    "grid_ellipses",
+    "make_scene",
+    "paint",
+    "paint_ring",
+    "paint_stroke",
+    "stroke_coverage",
+]
