@@ -7,7 +7,9 @@ runs) -> :mod:`.candidates` (ellipses proposed from single arcs and consistent a
 pairs) -> :mod:`.candidate_fits` (the batched direct fits of the candidates) ->
 :mod:`.verification` (support of each ellipse by edge points whose gradient agrees
 with its normal, angular coverage) -> :mod:`.pipeline` (:func:`~visionfit.detect`:
-the stages in order, claims, duplicates, final fits, :class:`~visionfit.Detection`).
+the stages in order, claims, duplicates, final fits, :class:`~visionfit.Detection`), on
+every level of the image pyramid of :mod:`.pyramid` (coarse detections refined down
+level by level, the levels merged).
 
 Rooms it may import: geometry, io, fitting.
 """

@@ -11,7 +11,9 @@ arcs by size, then arc pairs), each accepted ellipse claiming its edge points
 polarity are removed, and the survivors are refitted with the registry fitter on
 all their supporting edge points and sorted by score. Each step works on all
 its candidates at once (supports, fits); Python loops only over candidates,
-never over points.
+never over points. All of this runs on every level of an image pyramid
+(:mod:`~visionfit.detection.pyramid`: the detections of coarse levels refined down
+level by level, the levels merged), so that the defaults work at any scale.
 """
 
 from __future__ import annotations
