@@ -137,3 +137,11 @@ def test_a_circle_of_half_the_short_side_of_a_large_image():
     found = [d.ellipse for d in detect(60 + 140 * inside)]
     assert len(matches(found, [truth], 0.99)) == 1
     assert len(found) == 1
+
+
+def test_the_axis_range_holds_in_the_image_pixels_at_every_level():
+    skimage_data = pytest.importorskip("skimage.data")
+    img = cv2.resize(skimage_data.coins(), None, fx=4, fy=4, interpolation=cv2.INTER_LINEAR)
+    found = detect(img, min_axis=60, max_axis=90)
+    assert found
+    assert all(d.ellipse.b >= 60 and d.ellipse.a <= 90 for d in found)

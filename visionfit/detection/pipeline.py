@@ -227,6 +227,8 @@ def detect(image, **params) -> list[Detection]:
     if min(gray.shape) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
         return []
     detections = detect_levels(gray, p, Stages(_detect_level, _refined, _loose_scores, _rescaled))
+    largest = math.inf if p["max_axis"] is None else p["max_axis"]
+    detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
     detections.sort(key=lambda d: -d.score)
     return detections
 

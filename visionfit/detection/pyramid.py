@@ -42,6 +42,10 @@ from ..geometry.conics import Ellipse
 #: The pyramid halves the image while the halved image's smaller side is at least this.
 MIN_LEVEL_SIDE = 128
 
+#: The smallest semi-minor axis (pixels of a level) a coarse level looks for: the detector's
+#: default ``min_axis``; smaller ellipses are the finer levels' to find.
+SMALLEST_AXIS = 4.0
+
 #: A detection the level below does not confirm is kept when its edges are seen there at
 #: twice the tolerance and it is at least this well supported on its own level.
 WELL_SUPPORTED = 0.8
@@ -97,12 +101,12 @@ def scaled_points(points: np.ndarray, factor: float) -> np.ndarray:
 
 def level_parameters(p: dict, level: int, shape: tuple[int, int]) -> dict:
     """The detector's parameters at a level (negative: the image enlarged): the same numbers
-    in the level's pixels, except ``max_axis`` (a size in the image's pixels, default the
-    image's larger side) and, on an enlarged image, ``min_axis`` (no smaller ellipses than
-    on the image itself)."""
+    in the level's pixels, except the axis range, which is in the image's pixels: ``max_axis``
+    (default the image's larger side) and ``min_axis``, which on the coarse levels stays at
+    least :data:`SMALLEST_AXIS` pixels of the level (or the given ``min_axis``, if smaller)."""
     q = dict(p)
     largest = float(max(shape)) if p["max_axis"] is None else p["max_axis"]
-    q["min_axis"] = p["min_axis"] * max(1.0, 2.0**-level)
+    q["min_axis"] = max(p["min_axis"] / 2.0**level, min(p["min_axis"], SMALLEST_AXIS))
     q["max_axis"] = max(largest / 2**level, q["min_axis"])
     return q
 
@@ -223,6 +227,8 @@ def detect_levels(gray: np.ndarray, p: dict, stages: Stages) -> list:
     maps, at = [], []
     for level, image in enumerate(halvings(gray)):
         q = level_parameters(p, level, gray.shape)
+        if level and q["max_axis"] <= q["min_axis"]:
+            break       # no ellipse in the axis range is large enough for this level
         edges, found = stages.detect(image, q, _explained(at, level, image.shape))
         maps.append((edges, q))
         at.append(_not_blobs(edges, found))
