@@ -174,7 +174,9 @@ def detect(image, **params) -> list[Detection]:
         and fitzgibbon when it goes all round, where both agree to well under a
         hundredth of a pixel and fitzgibbon is several times faster.
     sigma : float, default 1.0
-        Gaussian smoothing before the gradient, pixels.
+        Gaussian smoothing before the gradient, in the pixels of each level of the image
+        pyramid (:mod:`~visionfit.detection.pyramid`): the image and its halvings, so that
+        wide (blurred) edges are found on a coarser level with the same smoothing.
     thresholds : (low, high), optional
         Canny thresholds in gray levels per pixel, on the 0..255 scale that
         :func:`~visionfit.io.images.to_gray` stretches the image's own range to;
