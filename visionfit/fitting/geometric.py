@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.ellipse_distance import foot_points_local
+from .kernels import combine, dot, gram
 
 
 def rms_radius(centred: np.ndarray) -> float:
@@ -85,10 +86,11 @@ def _cost(points, p, t, trig=None, local=None):
     """(cost, (residuals, local, cos t, sin t)): the residuals are reused by the next step."""
     evaluated = _residuals(points, p, t, trig, local)
     res = evaluated[0].reshape(-1)
-    return float(res @ res), evaluated
+    return dot(res, res), evaluated
 
 
-_QR_CHUNK = 1 << 14
+#: Rows per block of :func:`tall_qr_r` (small enough for single-threaded BLAS inside LAPACK).
+_QR_CHUNK = 1 << 10
 
 #: Largest diagonal ratio of the Cholesky factor for which it replaces QR in a step.
 _CHOLESKY_COND = 1e4
@@ -179,12 +181,12 @@ def step_solve(rows, evaluated, lam):
     A, T, jn = rows
     _, local, ct, st = evaluated
     n = len(ct)
-    GA, GT = A @ A.T, T @ T.T
+    GA, GT = gram(A), gram(T)
     w = lam / (1 + lam)
     G = GA
     if lam > 0:
         l0, l1 = local[:, 0], local[:, 1]
-        col = np.sqrt([n, n, float(ct @ ct), float(st @ st), float(l0 @ l0 + l1 @ l1)])
+        col = np.sqrt([n, n, dot(ct, ct), dot(st, st), dot(l0, l0) + dot(l1, l1)])
         G = GA + w * GT
         G.ravel()[0:29:7] += lam * col**2          # the 5x5 block's diagonal
 
@@ -195,10 +197,10 @@ def step_solve(rows, evaluated, lam):
         return out
 
     dp = solve_step(G, blocks)
-    tangential = dp @ T[:5] + T[5]
+    tangential = combine(dp, T[:5]) + T[5]
     dt = -tangential / (jn * (1 + lam))
-    normal = dp @ A[:5] + A[5]
-    predicted = float(normal @ normal) + float(tangential @ tangential) * w**2
+    normal = combine(dp, A[:5]) + A[5]
+    predicted = dot(normal, normal) + dot(tangential, tangential) * w**2
     grad = np.concatenate([GA[:5, 5] + GT[:5, 5], T[5] * jn])
     return dp, dt, predicted, grad
 

@@ -37,6 +37,7 @@ import numpy as np
 from ..errors import ConicError
 from ..geometry.conics import Ellipse
 from .geometric import GeometricSolution, _foot_parameters, rms_radius, tall_qr_r
+from .kernels import combine, dot, gram
 from .uncertainty import normal_jacobian
 
 _STEP = 1e-6
@@ -63,7 +64,7 @@ def _terms(q, p, t0=None):
     d = np.sum((local - foot) * normal, axis=1)
     R = tall_qr_r(G)
     logdet = 2 * float(np.sum(np.log(np.abs(np.diag(R)))))
-    return float(d @ d), logdet, G, d, e, t
+    return dot(d, d), logdet, G, d, e, t
 
 
 def _canonical(e: Ellipse) -> np.ndarray:
@@ -111,7 +112,7 @@ def _gauss_newton_step(G, grad) -> np.ndarray:
     diag = np.abs(np.diag(R))
     if diag.min() > 1e-12 * diag.max():
         return -np.linalg.solve(R, np.linalg.solve(R.T, grad)) / 2
-    return -np.linalg.lstsq(2 * G.T @ G, grad, rcond=None)[0]
+    return -np.linalg.lstsq(2 * gram(G.T), grad, rcond=None)[0]
 
 
 def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | None = None,
@@ -159,7 +160,7 @@ def fit_jeffreys_ellipse(points, center, semi_axes, angle, *, sigma: float | Non
         if pen is None:
             status, message = "stalled", "the penalty's gradient left the ellipses"
             break
-        grad = 2 * G.T @ d - s2 * pen
+        grad = 2 * combine(d, G) - s2 * pen
         step = _gauss_newton_step(G, grad)
         accepted, tiny = False, bool(np.all(np.abs(step) <= _ROUNDING_STEP * (1 + np.abs(p))))
         for _ in range(30):

@@ -2,6 +2,8 @@
 
 - :mod:`.dispatch` — ``fit_many`` itself: gathers the sets into stacks, solves
   them and returns lazy, read-only results;
+- :mod:`.results` — what it returns: :class:`FitResults`, the results as a sequence
+  and the ellipses of all sets as columns;
 - :mod:`.scatter` — the stacked linear algebra of the closed-form methods
   (scatter matrices in each set's frame, their Cholesky factors, the per-method
   solves);
@@ -11,6 +13,7 @@
 Rooms it may import: geometry (and the rest of fitting).
 """
 
-from .dispatch import StackedFitResult, fit_many
+from .dispatch import fit_many
+from .results import FitResults, StackedFitResult
 
-__all__ = ["StackedFitResult", "fit_many"]
+__all__ = ["FitResults", "StackedFitResult", "fit_many"]

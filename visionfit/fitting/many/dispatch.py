@@ -23,7 +23,6 @@ import numpy as np
 from ..._arrays import positions_in_segments, segment_starts
 from ...errors import FitError
 from ...geometry.conic_arrays import central_geometry_stack, classify_stack
-from ...geometry.conics import Conic, Ellipse
 from ...geometry.ellipse_distance import _closest_on_canonical
 from ...geometry.hyperbola import hyperbola_distance
 from ..geometric import _foot_newton
@@ -39,6 +38,7 @@ from ..registry import (
 )
 from ..statistical import STATISTICAL_FITTERS
 from .lockstep import geometric_in_lockstep
+from .results import IN_STACK, FitResults, SolvedStack
 from .scatter import (
     _LINEAR_FIRST,
     FRAME_FREE,
@@ -55,7 +55,7 @@ ERROR_STATUS = "error"
 
 
 def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None = None,
-             errors: str = "report", residuals: bool = True, **options) -> list[FitResult]:
+             errors: str = "report", residuals: bool = True, **options) -> FitResults:
     """Fit every point set with one method; the same answers as :func:`fit` one by one.
 
     Parameters
@@ -80,8 +80,11 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
 
     Returns
     -------
-    list of FitResult
-        One per input set, in order.
+    FitResults
+        A sequence of one :class:`FitResult` per input set, in order (indexed,
+        iterated and compared as a list), with the ellipses of all sets as
+        columns: ``centers``, ``semi_axes``, ``angles``, ``status`` and
+        ``to_opencv()`` (see :class:`~visionfit.fitting.many.results.FitResults`).
 
     Raises
     ------
@@ -134,21 +137,22 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     if options:
         raise FitError(f"{method}: unexpected options {sorted(options)}")
     if method not in STACKED_METHODS:
-        return [_fit_one(i, points, method, normalize, errors, {}) for i, points in enumerate(sets)]
+        return FitResults([_fit_one(i, points, method, normalize, errors, {}) for i, points in enumerate(sets)])
     results: list = [None] * len(sets)
+    stacks: list = []
     for members, Q, mask, n in _stacks(*_gather(sets)):
         try:
-            _fit_stack(method, normalize, residuals, Q, mask, n, members, results)
+            _fit_stack(method, normalize, residuals, Q, mask, n, members, results, stacks)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError, OverflowError):
             for i in members:          # left to the single fit, which says what went wrong
                 results[i] = None
     for i, r in enumerate(results):
         if r is None:
             results[i] = _fit_one(i, sets[i], method, normalize, errors, {})
-    return results
+    return FitResults(results, stacks)
 
 
-def _fit_iterative(sets, method, normalize, errors, options) -> list[FitResult]:
+def _fit_iterative(sets, method, normalize, errors, options) -> FitResults:
     """The iterative fits, ``init`` shared or one per set; the geometric ones in lockstep."""
     init = options.get("init")
     if isinstance(init, (list, tuple)):
@@ -160,8 +164,8 @@ def _fit_iterative(sets, method, normalize, errors, options) -> list[FitResult]:
     results = [None] * len(sets)
     if method == "geometric":
         results = geometric_in_lockstep(sets, True if normalize is None else bool(normalize), per_set)
-    return [r if r is not None else _fit_one(i, sets[i], method, normalize, errors, per_set[i])
-            for i, r in enumerate(results)]
+    return FitResults([r if r is not None else _fit_one(i, sets[i], method, normalize, errors, per_set[i])
+                       for i, r in enumerate(results)])
 
 
 def _fit_one(index, points, method, normalize, errors, options) -> FitResult:
@@ -268,12 +272,12 @@ def _stacks(flat, offsets, sizes, indices):
             yield members, Q, mask, nb
 
 
-def _fit_stack(method, normalize, residuals, Q, mask, n, index, results) -> None:
+def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks) -> None:
     """Fit one stack of padded sets, writing a FitResult for every set it can vouch for."""
     with np.errstate(all="ignore"):
         K, width = mask.shape
         padded = not np.all(n == width)
-        sums = Q.reshape(K, 2 * width) @ np.tile(np.eye(2), (width, 1))
+        sums = Q.sum(axis=1)
         bad = ~np.all(np.isfinite(sums), axis=1)
         centroid = np.where(bad[:, None], 0.0, sums / n[:, None])
         scatter = centred_scatter(Q, centroid, mask if padded else None)
@@ -332,7 +336,7 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results) -> None
             rms_orth = _deferred_residuals(Q if every else Q[sel], mask if every else mask[sel], n, kinds,
                                            center, axes, angle)
     _wrap_results(method, frame == "normalised" or bool(normalize), caller, ref, centroid, radius,
-                  n, kinds, center, axes, angle, rms_alg, rms_orth, index[sel].tolist(), results)
+                  n, kinds, center, axes, angle, rms_alg, rms_orth, index[sel].tolist(), results, stacks)
 
 
 def _frame(method, normalize) -> str:
@@ -344,117 +348,15 @@ def _frame(method, normalize) -> str:
 
 
 def _wrap_results(method, normalized, caller, ref, centroid, radius, n, kinds, center, axes, angle,
-                  rms_alg, rms_orth, targets, results) -> None:
+                  rms_alg, rms_orth, targets, results, stacks) -> None:
+    """Mark the sets ``targets`` as answered by one solved stack (their results are made
+    when first read, see :class:`~.results.FitResults`)."""
     caller.setflags(write=False)
-    stack = _SolvedStack(method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
-                         angle, rms_alg, rms_orth)
-    new = object.__new__
-    for k, target in enumerate(targets):
-        r = new(StackedFitResult)
-        r._stack, r._k = stack, k
-        results[target] = r
-
-
-class _SolvedStack:
-    """The arrays of one solved stack, shared by its results, and the conics and ellipses
-    built from them so far."""
-
-    __slots__ = ("method", "normalized", "caller", "ref", "origins", "radius", "n", "kinds", "center",
-                 "axes", "angle", "rms_alg", "_residuals", "_conics", "_ellipses")
-
-    def __init__(self, method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
-                 angle, rms_alg, residuals):
-        self.method, self.normalized, self.caller, self.ref = method, normalized, caller, ref
-        self.origins, self.radius, self.n, self.kinds = centroid, radius, n, kinds
-        self.center, self.axes, self.angle, self.rms_alg = center, axes, angle, rms_alg
-        self._residuals = residuals
-        self._conics = self._ellipses = None
-
-    def residual(self, k) -> float:
-        if callable(self._residuals):
-            self._residuals = self._residuals()
-        return float(self._residuals[k])
-
-    def conic(self, k) -> Conic:
-        if self._conics is None:
-            self._conics = [None] * len(self.n)
-        conic = self._conics[k]
-        if conic is None:
-            x, y = self.origins[k]
-            conic = Conic._trusted(self.caller[k], (float(x), float(y)), float(self.radius[k]), self.ref[k])
-            self._conics[k] = conic
-        return conic
-
-    def ellipse(self, k) -> Ellipse | None:
-        if self._ellipses is None:       # all at once: one conversion of the arrays to floats
-            rows = np.column_stack([self.center, self.axes, self.angle]).tolist()
-            trusted = Ellipse._trusted
-            self._ellipses = [trusted((x, y), (a, b), angle) if ell else None
-                              for (x, y, a, b, angle), ell in zip(rows, (self.kinds == "ellipse").tolist())]
-        return self._ellipses[k]
-
-
-class StackedFitResult(FitResult):
-    """A :class:`~visionfit.FitResult` of :func:`fit_many`'s vectorised path.
-
-    It reads its values from the arrays its stack was solved in. Its ``conic``
-    is built when first read; the ``ellipse`` and ``rms_orthogonal`` of the
-    whole stack are computed together when the first one is read. It is
-    read-only (copies and pickles are plain FitResults) and otherwise behaves
-    as the FitResult that :func:`visionfit.fit` returns for the same points.
-    """
-
-    __slots__ = ("_stack", "_k", "_details")
-
-    converged = True
-    status = "solved"
-    message = "closed-form solution"
-    iterations = 0
-    covariance = None
-    sigma = math.nan
-
-    def __reduce__(self):
-        return FitResult, tuple(getattr(self, f) for f in FitResult.__dataclass_fields__)
-
-    @property
-    def method(self) -> str:
-        return self._stack.method
-
-    @property
-    def normalized(self) -> bool:
-        return self._stack.normalized
-
-    @property
-    def kind(self) -> str:
-        return str(self._stack.kinds[self._k])
-
-    @property
-    def n_points(self) -> int:
-        return int(self._stack.n[self._k])
-
-    @property
-    def rms_algebraic(self) -> float:
-        return float(self._stack.rms_alg[self._k])
-
-    @property
-    def rms_orthogonal(self) -> float:
-        return self._stack.residual(self._k)
-
-    @property
-    def details(self) -> dict:
-        try:
-            return self._details
-        except AttributeError:
-            self._details = {}
-            return self._details
-
-    @property
-    def conic(self) -> Conic:
-        return self._stack.conic(self._k)
-
-    @property
-    def ellipse(self) -> Ellipse | None:
-        return self._stack.ellipse(self._k)
+    stack = SolvedStack(method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
+                        angle, rms_alg, rms_orth)
+    for target in targets:
+        results[target] = IN_STACK
+    stacks.append((stack, targets))
 
 
 # --- residuals of stacks -------------------------------------------------------------------

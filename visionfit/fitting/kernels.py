@@ -1,0 +1,74 @@
+"""Products over many points that never start multi-threaded BLAS.
+
+numpy hands ``@`` to OpenBLAS, which splits a product over threads once it is
+large enough (a dot product of more than 10,000 entries, a 6 x 6 Gram matrix
+over more than about 7,000 points). On a machine whose cores are busy those
+threads wait for each other and a fit gets several times slower than with one
+thread (measured by ``scripts/bench_fit.py``: a geometric fit on 100,000
+points). These kernels give the same numbers in one thread: dot products and
+vector-matrix products by ``einsum`` (numpy's own loops), Gram matrices by
+BLAS on column blocks small enough to stay single-threaded. Below those sizes
+they are numpy's own ``@`` (OpenBLAS runs it in one thread), so small fits give
+exactly the numbers they always gave.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Columns per block of :func:`gram`: 6 x 6 x 4096 stays under OpenBLAS's threading threshold.
+GRAM_BLOCK = 4096
+
+#: OpenBLAS threads a dot product above this many entries.
+DOT_THREADED = 10_000
+
+#: OpenBLAS threads a matrix-vector product from this many matrix entries on.
+GEMV_THREADED = 9_216
+
+
+def gram(A: np.ndarray) -> np.ndarray:
+    """``A @ A.T`` for a wide (m, N) array, summed over blocks of columns.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.arange(12.0).reshape(2, 6)
+    >>> bool(np.allclose(gram(A), A @ A.T))
+    True
+    """
+    n = A.shape[1]
+    if n <= GRAM_BLOCK:
+        return A @ A.T
+    G = np.zeros((A.shape[0], A.shape[0]))
+    for lo in range(0, n, GRAM_BLOCK):
+        block = A[:, lo:lo + GRAM_BLOCK]
+        G += block @ block.T
+    return G
+
+
+def dot(u: np.ndarray, v: np.ndarray) -> float:
+    """``u @ v`` of two 1-D arrays, as a float.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> dot(np.array([1.0, 2.0]), np.array([3.0, 4.0]))
+    11.0
+    """
+    if len(u) <= DOT_THREADED:
+        return float(u @ v)
+    return float(np.einsum("i,i->", u, v))
+
+
+def combine(d: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """``d @ M``: the rows of M (k, N) weighted by d (k,) and summed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> combine(np.array([1.0, 2.0]), np.array([[1.0, 0.0], [0.0, 1.0]])).tolist()
+    [1.0, 2.0]
+    """
+    if M.size < GEMV_THREADED:
+        return d @ M
+    return np.einsum("i,ij->j", d, M)
