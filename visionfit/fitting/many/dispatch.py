@@ -189,10 +189,13 @@ def _length(points) -> int:
 
 def _gather(sets):
     """(flat, offsets, sizes, fast): the points of every set that is a numeric (N >= 5, 2)
-    array, in one float (P, 2) array, where each set starts in it and its size; ``fast``
-    lists those sets. The others are left to the single fit."""
-    sets = [_as_contour_points(s) for s in sets]
+    array (or an OpenCV contour, (N, 1, 2)), in one float (P, 2) array, where each set
+    starts in it and its size; ``fast`` lists those sets. The others are left to the
+    single fit."""
     flat = _concatenated(sets)
+    if flat is None:
+        sets = [_as_contour_points(s) for s in sets]
+        flat = _concatenated(sets)
     if flat is not None:
         sizes = np.fromiter(map(len, sets), np.intp, len(sets))
         return flat, segment_starts(sizes), sizes, np.nonzero(sizes >= 5)[0]
@@ -215,13 +218,16 @@ def _as_contour_points(points):
 
 
 def _concatenated(sets):
-    """All sets as one float (P, 2) array when each is an (N, 2) array of numbers, else None."""
+    """All sets as one float (P, 2) array when each is an (N, 2) array of numbers (or
+    each an OpenCV contour), else None."""
     if not sets:
         return None
     try:
         flat = np.concatenate(sets)
     except (TypeError, ValueError):
         return None
+    if flat.ndim == 3 and flat.shape[1:] == (1, 2):
+        flat = flat.reshape(-1, 2)
     if flat.ndim != 2 or flat.shape[1] != 2 or flat.dtype.kind not in "biuf":
         return None
     return flat.astype(float, copy=False)

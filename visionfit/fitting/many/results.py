@@ -207,9 +207,18 @@ class FitResults(Sequence):
         return item
 
     def __iter__(self):
-        items = self._items
-        for i, item in enumerate(items):
-            yield self._made(i) if item is IN_STACK else item
+        if self._stacks:
+            self._make_all()
+        return iter(self._items)
+
+    def _make_all(self) -> None:
+        items, new = self._items, object.__new__
+        for stack, targets in self._stacks:
+            for k, target in enumerate(targets):
+                if items[target] is IN_STACK:
+                    r = new(StackedFitResult)
+                    r._stack, r._k = stack, k
+                    items[target] = r
 
     def _made(self, index):
         if self._where is None:
