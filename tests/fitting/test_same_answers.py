@@ -3,7 +3,12 @@
 ``data/fit_reference.json`` holds what ``visionfit.fit`` returned, before the lean path,
 for every method on varied point sets (``reference_cases.py``). Scales: a length is
 compared relative to the set's size (its largest semi-axis or centre coordinate), a
-coefficient vector relative to its norm, a covariance relative to its largest entry.
+coefficient vector relative to its norm and up to its sign (the same conic: the earlier
+fitzgibbon took the sign LAPACK's eigenvector happened to have, the lean path makes
+A > 0), a covariance relative to its largest entry. A residual (rms_algebraic,
+rms_orthogonal, sigma) is a difference of larger terms, so it is compared to 1e-10 of
+itself plus a thousand roundings of those terms (the monomials times the unit
+coefficients; the coordinates), the most its earlier value itself was worth.
 """
 
 import json
@@ -28,6 +33,19 @@ def _close(got, want, scale, what):
     assert np.all(np.abs(got[ok] - want[ok]) <= REL * scale), (what, got, want)
 
 
+EPS = np.finfo(float).eps
+
+
+def _algebraic_terms(points, coeffs) -> float:
+    """RMS over the points of sum_j |d_ij a_j|, a the unit coefficients: what cancels in D a."""
+    if coeffs is None:
+        return 0.0
+    x, y = points[:, 0], points[:, 1]
+    D = np.column_stack([x * x, x * y, y * y, x, y, np.ones_like(x)])
+    a = np.array(coeffs) / np.linalg.norm(coeffs)
+    return float(np.sqrt(np.mean(np.sum(np.abs(D * a), axis=1) ** 2)))
+
+
 def _none_as_nan(values):
     return [math.nan if v is None else v for v in values]
 
@@ -43,7 +61,8 @@ def test_same_answer_as_before(name, method, kwargs, want):
         assert got[key] == want[key], key
     assert (got["coeffs"] is None) == (want["coeffs"] is None)
     if want["coeffs"] is not None:
-        _close(got["coeffs"], want["coeffs"], np.linalg.norm(want["coeffs"]), "coeffs")
+        sign = 1.0 if np.dot(got["coeffs"], want["coeffs"]) >= 0 else -1.0
+        _close(sign * np.array(got["coeffs"]), want["coeffs"], np.linalg.norm(want["coeffs"]), "coeffs")
     assert (got["ellipse"] is None) == (want["ellipse"] is None)
     if want["ellipse"] is not None:
         cx, cy, a, b, angle = want["ellipse"]
@@ -51,9 +70,14 @@ def test_same_answer_as_before(name, method, kwargs, want):
         _close(got["ellipse"][:4], want["ellipse"][:4], size, "ellipse")
         turn = (got["ellipse"][4] - angle + math.pi / 2) % math.pi - math.pi / 2
         assert abs(turn) <= REL * max(1.0, a / max(a - b, 1e-300)), "angle"
-    for key in ("rms_algebraic", "rms_orthogonal", "sigma"):
-        w = _none_as_nan([want[key]])
-        _close(_none_as_nan([got[key]]), w, max(abs(w[0]), 1e-300) if not math.isnan(w[0]) else 1.0, key)
+    points = np.array(DATA["points"][name])
+    floors = {"rms_algebraic": _algebraic_terms(points, want["coeffs"]),
+              "rms_orthogonal": np.max(np.abs(points)), "sigma": np.max(np.abs(points))}
+    for key, floor in floors.items():
+        w, g = _none_as_nan([want[key]])[0], _none_as_nan([got[key]])[0]
+        assert math.isnan(w) == math.isnan(g), key
+        if not math.isnan(w):
+            assert abs(g - w) <= REL * abs(w) + 1e3 * EPS * floor, (key, g, w)
     assert (got["covariance"] is None) == (want["covariance"] is None)
     if want["covariance"] is not None:
         _close(got["covariance"], want["covariance"], np.max(np.abs(want["covariance"])), "covariance")
@@ -70,3 +94,21 @@ def test_the_reference_covers_every_method_and_outcome():
     assert methods == set(visionfit.METHODS)
     kinds = {w.get("kind", "error") for _, _, _, w in CASES}
     assert {"ellipse", "hyperbola", "none", "error"} <= kinds
+
+
+def test_the_lean_path_answers_most_direct_fits_of_the_reference():
+    """So the comparison above covers it: it declines only near a tolerance or an error."""
+    from visionfit.fitting import lean
+
+    taken = [lean.direct_fit(np.array(DATA["points"][name]), raw=not kwargs.get("normalize")) is not None
+             for name, method, kwargs, _ in CASES if method == "fitzgibbon"]
+    assert sum(taken) >= 0.6 * len(taken)
+
+
+def test_residuals_are_computed_when_first_read_and_from_the_points_as_given():
+    pts = visionfit.Ellipse((3, 2), (50, 20), 0.4).sample(20) + np.random.default_rng(1).normal(0, 0.5, (20, 2))
+    r = visionfit.fit(pts, "fitzgibbon")
+    read = visionfit.fit(pts, "fitzgibbon")
+    before = (read.rms_orthogonal, read.rms_algebraic)
+    pts += 100.0                       # the caller changes its array afterwards
+    assert (r.rms_orthogonal, r.rms_algebraic) == before and before[0] > 0

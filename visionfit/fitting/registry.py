@@ -9,7 +9,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import ConicError, FitError
+from ..geometry.conic_algebra import _central_geometry, classify
 from ..geometry.conics import Conic, Ellipse
+from . import lean
 from .algebraic import ALGEBRAIC_FITTERS, design_matrix, no_ellipse_through
 from .geometric import SOLVERS, fit_geometric_ellipse, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
@@ -145,6 +147,45 @@ class FitResult:
         return out
 
 
+class LazyFitResult(FitResult):
+    """A :class:`FitResult` of :func:`fit` whose ``rms_algebraic`` and ``rms_orthogonal``
+    are computed from its points when first read (None until then: not computed yet).
+    Copies and pickles are plain FitResults."""
+
+    __slots__ = ("_algebraic", "_orthogonal", "_points")
+
+    def __reduce__(self):
+        return FitResult, tuple(getattr(self, f) for f in FitResult.__dataclass_fields__)
+
+    @property
+    def rms_algebraic(self) -> float:
+        if self._algebraic is None:
+            with np.errstate(all="ignore"):
+                self._algebraic = _rms_algebraic(self._points, self.conic)
+        return self._algebraic
+
+    @rms_algebraic.setter
+    def rms_algebraic(self, value) -> None:
+        self._algebraic = value
+
+    @property
+    def rms_orthogonal(self) -> float:
+        if self._orthogonal is None:
+            with np.errstate(all="ignore"):
+                self._orthogonal = _rms_orthogonal(self._points, self.conic, self.ellipse)
+        return self._orthogonal
+
+    @rms_orthogonal.setter
+    def rms_orthogonal(self, value) -> None:
+        self._orthogonal = value
+
+
+def _kept(pts, points) -> np.ndarray:
+    """The validated points ``pts`` of the caller's ``points``, copied when they are the
+    caller's own array (a lazy residual must not see later changes to it)."""
+    return pts.copy() if pts is points else pts
+
+
 def _json_float(v: float):
     return float(v) if math.isfinite(v) else None
 
@@ -195,14 +236,14 @@ def _rms_orthogonal(pts, conic, ellipse=None) -> float:
 
 
 def _result(method, pts, conic, normalized, ellipse=None, rms_orthogonal=None, **extra) -> FitResult:
+    """The result, its residuals computed when first read (``rms_orthogonal`` when not given)."""
     kind = conic.kind
     if ellipse is None and kind == "ellipse":
         ellipse = conic.to_ellipse()
-    if rms_orthogonal is None:
-        rms_orthogonal = _rms_orthogonal(pts, conic, ellipse)
-    return FitResult(method=method, conic=conic, kind=kind, ellipse=ellipse,
-                     rms_algebraic=_rms_algebraic(pts, conic), rms_orthogonal=rms_orthogonal,
-                     n_points=len(pts), normalized=normalized, **extra)
+    r = LazyFitResult(method=method, conic=conic, kind=kind, ellipse=ellipse, rms_algebraic=None,
+                      rms_orthogonal=rms_orthogonal, n_points=len(pts), normalized=normalized, **extra)
+    r._points = pts
+    return r
 
 
 def _start_ellipse(method, pts, centroid, radius, init, normalize) -> tuple[Ellipse, str]:
@@ -391,10 +432,18 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     >>> g.status, g.iterations < 20
     ('converged', True)
     """
+    if method == "fitzgibbon" and not options:
+        try:
+            lean_result = _lean_direct(points, bool(normalize))
+        except (ZeroDivisionError, ValueError, OverflowError):
+            lean_result = None
+        if lean_result is not None:
+            return lean_result
     if method not in METHODS:
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     pts = as_points(points)
     centroid, radius = check_fittable(pts)
+    pts = _kept(pts, points)
     if method in _ITERATIVE_OPTIONS:
         normalize = True if normalize is None else bool(normalize)
         options = _checked(method, options)
@@ -406,6 +455,33 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     with _numerical_failures_as_fit_errors(method):
         conic = _algebraic_fit(pts, method, normalize, centroid, radius)
         return _result(method, pts, conic, normalize)
+
+
+def _lean_direct(points, normalize: bool) -> FitResult | None:
+    """fitzgibbon's result by :mod:`.lean`, or None when the general path must answer."""
+    solved = lean.direct_fit(points, raw=not normalize)
+    if solved is None:
+        return None
+    origin, radius, ref = solved
+    norm = math.sqrt(sum(v * v for v in ref))
+    unit = [v / norm for v in ref]
+    if classify(unit) != "ellipse":
+        return None
+    (qx, qy), (a, b), angle = _central_geometry(unit, "ellipse")
+    center, axes = (origin[0] + radius * qx, origin[1] + radius * qy), (a * radius, b * radius)
+    if not (all(map(math.isfinite, (*center, *axes))) and axes[1] > 0):
+        return None
+    coefficients = lean.caller_coefficients(ref, origin, radius, raw=not normalize)
+    if not all(map(math.isfinite, coefficients)):
+        return None
+    caller = np.array(coefficients)
+    caller.setflags(write=False)
+    conic = Conic._trusted(caller, origin, radius, np.array(unit))
+    conic._kind = "ellipse"
+    r = LazyFitResult(method="fitzgibbon", conic=conic, kind="ellipse", ellipse=Ellipse._trusted(center, axes, angle),
+                      rms_algebraic=None, rms_orthogonal=None, n_points=len(points), normalized=normalize)
+    r._points = points.copy()
+    return r
 
 
 @contextmanager

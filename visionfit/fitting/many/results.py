@@ -43,8 +43,23 @@ class SolvedStack:
     """The arrays of one solved stack, shared by its results, and the conics and ellipses
     built from them so far."""
 
-    __slots__ = ("method", "normalized", "caller", "ref", "origins", "radius", "n", "kinds", "center",
-                 "axes", "angle", "rms_alg", "_residuals", "_conics", "ellipses")
+    __slots__ = (
+        "_conics",
+        "_residuals",
+        "angle",
+        "axes",
+        "caller",
+        "center",
+        "ellipses",
+        "kinds",
+        "method",
+        "n",
+        "normalized",
+        "origins",
+        "radius",
+        "ref",
+        "rms_alg",
+    )
 
     def __init__(self, method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
                  angle, rms_alg, residuals):
@@ -86,7 +101,7 @@ class StackedFitResult(FitResult):
     as the FitResult that :func:`visionfit.fit` returns for the same points.
     """
 
-    __slots__ = ("_stack", "_k", "_details")
+    __slots__ = ("_details", "_k", "_stack")
 
     converged = True
     status = "solved"
@@ -186,7 +201,7 @@ class FitResults(Sequence):
     (6.0, 10.0, 101.459, None)
     """
 
-    __slots__ = ("_items", "_stacks", "_where", "_columns")
+    __slots__ = ("_columns", "_items", "_stacks", "_where")
     __hash__ = None
 
     def __init__(self, items: list, stacks=()):

@@ -1,0 +1,155 @@
+"""The lean per-call path of :func:`visionfit.fit`: a few fused numpy calls, then scalars.
+
+A fit of tens of points is dominated by fixed costs, so here the checks of
+:mod:`.validation` and the direct (fitzgibbon) fit are done with one 6 x 6
+scatter matrix and plain Python arithmetic on its 36 numbers. Every function
+answers only when it can vouch for the same result as the general path
+(:mod:`.validation`, :mod:`.algebraic`) to rounding, and returns None otherwise
+(an error to report, points near a tolerance, a poorly conditioned system): the
+caller then takes the general path, which gives the answer or the error.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .validation import MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, MIN_RAW_RADIUS
+
+#: Sums of squares (of the centred points) that neither overflow nor underflow.
+_SAFE_RANGE = (1e-200, 1e200)
+
+#: The collinearity test is decided here only when the two singular values of the
+#: centred points differ by less than this factor (far from its tolerance, 1e-10).
+_CLEARLY_SPREAD = 1e-6
+
+#: A Cholesky pivot of the scatter matrix must keep this fraction (a sine) of its
+#: column's length; forming the scatter squares the condition number, so the lean
+#: fit is taken only where that costs well under 1e-10 of the answer. Passing it
+#: also means the design matrix has full rank 6, so there are six distinct points.
+_PIVOT_SCREEN = 1e-3
+
+#: The reduced 3x3 factor's condition bound (Frobenius norms) under which no singular
+#: value can fall below the exact-points tolerance of :func:`.algebraic.no_ellipse_through`.
+_CLEAR_CONDITION = 1e7
+
+#: Raw fits are taken here only for points this close to the origin (relative to their
+#: spread): the raw and the normalised solutions then agree far below 1e-10.
+_RAW_OFFSET = 10.0
+
+
+def direct_fit(points, raw: bool):
+    """(centroid, radius, reference coefficients) of fitzgibbon's fit to a float (N, 2)
+    array, the six coefficients in ``q = (p - centroid) / radius``; None when the
+    general path must decide (see the module docstring).
+
+    The checks of :func:`.validation.as_points` and :func:`.validation.check_fittable`
+    are passed clearly when this answers: finite sums, a bound on every coordinate,
+    a scatter matrix of full rank (six distinct points), clearly not collinear.
+    ``raw``: the fit was asked in raw coordinates; it is taken here only close to the
+    origin, where its answer equals the normalised one to rounding, after the
+    general path's offset guard.
+    """
+    if type(points) is not np.ndarray or points.dtype != np.float64 or points.ndim != 2 \
+            or points.shape[1] != 2 or len(points) < 6:
+        return None
+    n = len(points)
+    sums = points.sum(axis=0)
+    centroid = (float(sums[0]) / n, float(sums[1]) / n)
+    if not (math.isfinite(centroid[0]) and math.isfinite(centroid[1])):
+        return None                      # a NaN or an infinity among the points
+    centred = points - sums / n
+    total = float(np.einsum("ij,ij->", centred, centred))
+    if not (_SAFE_RANGE[0] < total < _SAFE_RANGE[1]):
+        return None
+    if max(abs(centroid[0]), abs(centroid[1])) + math.sqrt(total) > MAX_COORDINATE:
+        return None
+    radius = math.sqrt(total / n)
+    if raw:
+        offset = math.hypot(*centroid)
+        if radius < MIN_RAW_RADIUS or offset > MAX_RAW_OFFSET_RATIO * radius or offset > _RAW_OFFSET * radius:
+            return None
+    q = centred / radius
+    x, y = q[:, 0], q[:, 1]
+    D = np.empty((n, 6))
+    D[:, 0], D[:, 1], D[:, 2] = x, y, 1.0
+    np.multiply(x, x, out=D[:, 3])
+    np.multiply(x, y, out=D[:, 4])
+    np.multiply(y, y, out=D[:, 5])
+    S = D.T @ D
+    sxx, sxy, syy = S[0, 0], S[0, 1], S[1, 1]
+    big = (sxx + syy + math.hypot(sxx - syy, 2 * sxy)) / 2
+    if not (sxx * syy - sxy * sxy) / big > (_CLEARLY_SPREAD**2) * big:
+        return None
+    try:
+        R = np.linalg.cholesky(S).T.tolist()
+    except np.linalg.LinAlgError:
+        return None
+    diagonal = S.diagonal().tolist()
+    if not all(R[j][j] * R[j][j] > _PIVOT_SCREEN**2 * diagonal[j] for j in range(6)):
+        return None
+    ref = _direct_solution(R)
+    return None if ref is None else (centroid, radius, ref)
+
+
+def _upper_inverse(a, b, c, d, e, f):
+    """The upper entries of the inverse of [[a, b, c], [0, d, e], [0, 0, f]]."""
+    return 1 / a, -b / (a * d), (b * e - c * d) / (a * d * f), 1 / d, -e / (d * f), 1 / f
+
+
+def _direct_solution(R):
+    """Halir and Flusser's solution from the factor R of the scatter matrix (columns
+    x, y, 1, x^2, xy, y^2): u the eigenvector of ``R33^-T C R33^-1`` with the positive
+    eigenvalue (u = R33^-1 y), then the linear part ``-R11^-1 R12 u``."""
+    r33 = (R[3][3], R[3][4], R[3][5], R[4][4], R[4][5], R[5][5])
+    i00, i01, i02, i11, i12, i22 = _upper_inverse(*r33)
+    size = math.sqrt(sum(v * v for v in r33))
+    inverse_size = math.sqrt(i00 * i00 + i01 * i01 + i02 * i02 + i11 * i11 + i12 * i12 + i22 * i22)
+    if not size * inverse_size < _CLEAR_CONDITION:
+        return None                       # near-exact points: no_ellipse_through decides
+    y0, y1, y2 = _top_eigenvector(0.0, 0.0, 2 * i00 * i22, -i11 * i11, 2 * i01 * i22 - i11 * i12,
+                                  4 * i02 * i22 - i12 * i12)
+    u = (i00 * y0 + i01 * y1 + i02 * y2, i11 * y1 + i12 * y2, i22 * y2)
+    cond = 4 * u[0] * u[2] - u[1] * u[1]
+    if not cond > 0:
+        return None
+    scale = math.copysign(1 / math.sqrt(cond), u[0])     # A > 0 (and C > 0)
+    u = (u[0] * scale, u[1] * scale, u[2] * scale)
+    v = [sum(R[i][3 + j] * u[j] for j in range(3)) for i in range(3)]
+    j00, j01, j02, j11, j12, j22 = _upper_inverse(R[0][0], R[0][1], R[0][2], R[1][1], R[1][2], R[2][2])
+    linear = (-(j00 * v[0] + j01 * v[1] + j02 * v[2]), -(j11 * v[1] + j12 * v[2]), -j22 * v[2])
+    return [*u, *linear]
+
+
+def _top_eigenvector(a, b, c, d, e, f):
+    """Unit eigenvector of the largest eigenvalue of [[a, b, c], [b, d, e], [c, e, f]]:
+    the eigenvalue from the trigonometric roots of the characteristic cubic, the
+    vector as the largest cross product of two rows of ``K - lambda I``."""
+    q = (a + d + f) / 3
+    a0, d0, f0 = a - q, d - q, f - q
+    p = math.sqrt((a0 * a0 + d0 * d0 + f0 * f0 + 2 * (b * b + c * c + e * e)) / 6) or 1.0
+    det = a0 * (d0 * f0 - e * e) - b * (b * f0 - e * c) + c * (b * e - d0 * c)
+    lam = q + 2 * p * math.cos(math.acos(min(1.0, max(-1.0, det / (2 * p**3)))) / 3)
+    rows = ((a - lam, b, c), (b, d - lam, e), (c, e, f - lam))
+    best, best_norm = None, -1.0
+    for u, w in ((rows[0], rows[1]), (rows[0], rows[2]), (rows[1], rows[2])):
+        v = (u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0])
+        norm = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+        if norm > best_norm:
+            best, best_norm = v, norm
+    length = math.sqrt(best_norm)
+    return best[0] / length, best[1] / length, best[2] / length
+
+
+def caller_coefficients(ref, centroid, scale, raw: bool) -> list:
+    """The coefficients in p of the conic with coefficients ``ref`` in ``q = (p - centroid) / scale``;
+    ``raw``: scaled so that 4AC - B^2 = 1 in p (the raw direct fit's constraint)."""
+    A, B, C, D, E, F = ref
+    cx, cy = centroid
+    s2 = scale * scale
+    if raw:                 # 4AC - B^2 = 1 in q: divide by 1 / s^4 in p
+        A, B, C, D, E, F = (v * s2 for v in ref)
+    return [A / s2, B / s2, C / s2, (-2 * A * cx - B * cy) / s2 + D / scale,
+            (-B * cx - 2 * C * cy) / s2 + E / scale,
+            (A * cx * cx + B * cx * cy + C * cy * cy) / s2 - (D * cx + E * cy) / scale + F]
