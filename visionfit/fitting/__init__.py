@@ -1,7 +1,9 @@
 """Fitting: every method that turns a point set into a conic, one at a time or many at once.
 
-- :mod:`.registry` — the one entry point :func:`~visionfit.fit`, the result
-  :class:`~visionfit.FitResult` and the registry :data:`~visionfit.METHODS`;
+- :mod:`.registry` — the one entry point :func:`~visionfit.fit` and the registry
+  :data:`~visionfit.METHODS`; :mod:`.result` — the :class:`~visionfit.FitResult` it
+  returns (residuals computed when first read); :mod:`.lean` — its lean per-call path;
+  :mod:`.kernels` — products over many points kept off multi-threaded BLAS;
 - :mod:`.algebraic` — the study's five algebraic fits (paton, rosin, gander,
   bookstein, fitzgibbon); :mod:`.statistical` — taubin and hyper;
 - :mod:`.geometric` — the orthogonal-distance fit (Gauss-Newton and

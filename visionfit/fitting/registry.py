@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -12,13 +12,14 @@ from ..errors import ConicError, FitError
 from ..geometry.conic_algebra import _central_geometry, classify
 from ..geometry.conics import Conic, Ellipse
 from . import lean
-from .algebraic import ALGEBRAIC_FITTERS, design_matrix, no_ellipse_through
+from .algebraic import ALGEBRAIC_FITTERS, no_ellipse_through
 from .geometric import SOLVERS, fit_geometric_ellipse, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
+from .result import FitResult, LazyFitResult, _kept  # noqa: F401  (FitResult: its home for many of its readers)
 from .runaway import settled
 from .sampson import fit_sampson_ellipse
 from .statistical import STATISTICAL_FITTERS
-from .uncertainty import fit_covariance, standard_errors
+from .uncertainty import fit_covariance
 from .validation import (  # noqa: F401  (re-exported: fit_many and crosscheck read them here)
     COLLINEAR_TOL,
     MAX_COORDINATE,
@@ -50,146 +51,6 @@ RECOMMENDED_METHOD = "jeffreys"
 #: Every closed-form fitter by name. The statistical ones always work in normalised coordinates.
 CLOSED_FORM_FITTERS = {**ALGEBRAIC_FITTERS, **STATISTICAL_FITTERS}
 
-@dataclass(slots=True)
-class FitResult:
-    """What a fit returns.
-
-    Attributes
-    ----------
-    method : str
-        The method's name, one of :data:`METHODS`.
-    conic : Conic or None
-        The fitted conic, in the caller's coordinates; None when the geometric
-        fit found no finite ellipse (status "unbounded" or "degenerate").
-    kind : str
-        ``conic.kind``: "ellipse", "hyperbola", "parabola" or "degenerate";
-        "none" when there is no conic.
-    ellipse : Ellipse or None
-        The fitted ellipse when ``kind == "ellipse"``.
-    rms_algebraic : float
-        ``sqrt(mean((D a)^2))`` with the coefficients scaled to ``||a|| = 1``.
-    rms_orthogonal : float
-        RMS Euclidean distance from the points to the fitted curve (ellipses and
-        hyperbolas; NaN for parabolas and degenerate conics).
-    n_points : int
-    normalized : bool
-        Whether the points were centred and scaled before an algebraic fit.
-    converged : bool
-        True for the closed-form methods and for an iterative fit that met its tolerance.
-    status : str
-        "solved" for the closed-form methods; for the iterative fits (geometric,
-        sampson, jeffreys) one of "converged", "max_iterations", "unbounded",
-        "degenerate", "stalled"; "error" for a set :func:`visionfit.fit_many`
-        could not fit (``message`` holds the FitError's text, ``conic`` is None).
-    message : str
-    iterations : int
-        0 for the closed-form methods.
-    details : dict
-        Method-specific extras (for the geometric fit: solver, initial method, cost).
-    covariance : ndarray (5, 5) or None
-        Estimated covariance of (cx, cy, a, b, angle) (order
-        :data:`visionfit.fitting.uncertainty.PARAMETERS`) for the geometric and sampson
-        fits: first-order (Gauss-Newton) covariance of the fit under isotropic
-        Gaussian noise on the points, with ``sigma`` estimated from the residuals
-        (see :mod:`visionfit.fitting.uncertainty`). None for the closed-form methods.
-    sigma : float
-        Estimated noise level ``sqrt(sum d_i^2 / (N - 5))``, d_i the orthogonal
-        distances; NaN when there is no covariance.
-    """
-
-    method: str
-    conic: Conic
-    kind: str
-    ellipse: Ellipse | None
-    rms_algebraic: float
-    rms_orthogonal: float
-    n_points: int
-    normalized: bool = False
-    converged: bool = True
-    status: str = "solved"
-    message: str = "closed-form solution"
-    iterations: int = 0
-    details: dict = field(default_factory=dict)
-    covariance: np.ndarray | None = None
-    sigma: float = math.nan
-
-    @property
-    def std_errors(self) -> dict | None:
-        """Standard errors ``{"cx", "cy", "a", "b", "angle": float}``, or None."""
-        return standard_errors(self.covariance)
-
-    def to_dict(self) -> dict:
-        """A JSON-ready summary (coordinates as plain floats)."""
-        out = {
-            "method": self.method,
-            "kind": self.kind,
-            "coefficients": None if self.conic is None else [float(v) for v in self.conic.coeffs],
-            "rms_algebraic": _json_float(self.rms_algebraic),
-            "rms_orthogonal": _json_float(self.rms_orthogonal),
-            "n_points": self.n_points,
-            "normalized": self.normalized,
-            "converged": self.converged,
-            "status": self.status,
-            "message": self.message,
-            "iterations": self.iterations,
-        }
-        if self.kind in ("ellipse", "hyperbola"):
-            center, axes, angle = self.conic.geometry
-            out.update(center=list(center), semi_axes=list(axes), angle=angle,
-                       eccentricity=self.conic.eccentricity)
-        if self.ellipse is not None:
-            out.update(self.ellipse.to_dict(), eccentricity=self.ellipse.eccentricity,
-                       area=self.ellipse.area, perimeter=self.ellipse.perimeter)
-        out.update({k: v for k, v in self.details.items() if isinstance(v, (str, int, float, bool))})
-        if self.covariance is not None:
-            out.update(sigma=_json_float(self.sigma), std_errors=self.std_errors,
-                       covariance=[[float(v) for v in row] for row in self.covariance])
-        return out
-
-
-class LazyFitResult(FitResult):
-    """A :class:`FitResult` of :func:`fit` whose ``rms_algebraic`` and ``rms_orthogonal``
-    are computed from its points when first read (None until then: not computed yet).
-    Copies and pickles are plain FitResults."""
-
-    __slots__ = ("_algebraic", "_orthogonal", "_points")
-
-    def __reduce__(self):
-        return FitResult, tuple(getattr(self, f) for f in FitResult.__dataclass_fields__)
-
-    @property
-    def rms_algebraic(self) -> float:
-        if self._algebraic is None:
-            with np.errstate(all="ignore"):
-                self._algebraic = _rms_algebraic(self._points, self.conic)
-        return self._algebraic
-
-    @rms_algebraic.setter
-    def rms_algebraic(self, value) -> None:
-        self._algebraic = value
-
-    @property
-    def rms_orthogonal(self) -> float:
-        if self._orthogonal is None:
-            with np.errstate(all="ignore"):
-                self._orthogonal = _rms_orthogonal(self._points, self.conic, self.ellipse)
-        return self._orthogonal
-
-    @rms_orthogonal.setter
-    def rms_orthogonal(self, value) -> None:
-        self._orthogonal = value
-
-
-def _kept(pts, points) -> np.ndarray:
-    """The validated points ``pts`` of the caller's ``points``, copied when they are the
-    caller's own array (a lazy residual must not see later changes to it)."""
-    return pts.copy() if pts is points else pts
-
-
-def _json_float(v: float):
-    return float(v) if math.isfinite(v) else None
-
-
 def _algebraic_fit(pts, method, normalize, centroid, radius, called=None) -> Conic:
     fitter = CLOSED_FORM_FITTERS[method]
     normalised = normalize or method in STATISTICAL_FITTERS
@@ -215,24 +76,6 @@ _NO_ELLIPSE = ("fitzgibbon: the points lie on a line pair or two parallel lines 
 def _a(kind: str) -> str:
     """The kind with its article: "an ellipse", "a degenerate conic"."""
     return {"ellipse": "an ellipse", "degenerate": "a degenerate conic"}.get(kind, f"a {kind}")
-
-
-def _rms_algebraic(pts, conic) -> float:
-    a = conic.coeffs / np.linalg.norm(conic.coeffs)
-    return float(np.sqrt(np.mean((design_matrix(pts) @ a) ** 2)))
-
-
-def _rms_orthogonal(pts, conic, ellipse=None) -> float:
-    kind = conic.kind
-    if kind == "ellipse":
-        ellipse = conic.to_ellipse() if ellipse is None else ellipse
-        return float(np.sqrt(np.mean(ellipse.distance(pts) ** 2)))
-    if kind == "hyperbola":
-        from ..geometry.hyperbola import hyperbola_distance
-
-        center, axes, angle = conic.geometry
-        return float(np.sqrt(np.mean(hyperbola_distance(pts, center, axes, angle) ** 2)))
-    return math.nan
 
 
 def _result(method, pts, conic, normalized, ellipse=None, rms_orthogonal=None, **extra) -> FitResult:
