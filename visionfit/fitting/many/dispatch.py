@@ -48,6 +48,7 @@ from .scatter import (
     scatter_factor,
     solve_stack,
     solve_statistical,
+    solve_taubin,
     to_caller_frame,
 )
 
@@ -301,10 +302,13 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
             return
         if len(live) < K:
             Q, mask, n, index = Q[live], mask[live], n[live], index[live]
-            centroid, radius, Rp = centroid[live], radius[live], Rp[live]
+            centroid, radius, Rp, scatter = centroid[live], radius[live], Rp[live], scatter[live]
         ok = np.ones(len(live), bool)
         L = raw_monomial_map(centroid, radius) if frame == "raw" else None
-        if method in STATISTICAL_FITTERS:
+        if method == "taubin":
+            coeffs, solved = solve_taubin(Rp, scatter, radius)
+            ok &= solved
+        elif method in STATISTICAL_FITTERS:
             coeffs = np.full((len(n), 6), np.nan)
             live = np.nonzero(ok)[0]
             if len(live):

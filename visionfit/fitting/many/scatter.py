@@ -259,6 +259,51 @@ def solve_stack(method, Rp, L=None):
     return coeffs, ok & np.all(np.isfinite(coeffs), axis=1) & np.any(coeffs != 0, axis=1)
 
 
+def upper_inverse_stack(R: np.ndarray) -> np.ndarray:
+    """Inverses of stacked upper-triangular (K, m, m) R by back substitution, unrolled
+    over the entries (each a (K,) array)."""
+    m = R.shape[1]
+    r = [[R[:, i, j] for j in range(m)] for i in range(m)]
+    x = [[None] * m for _ in range(m)]
+    for i in range(m - 1, -1, -1):
+        inv = 1.0 / r[i][i]
+        x[i][i] = inv
+        for j in range(i + 1, m):
+            x[i][j] = -sum(r[i][k] * x[k][j] for k in range(i + 1, j + 1)) * inv
+    X = np.zeros_like(R)
+    for i in range(m):
+        for j in range(i, m):
+            X[:, i, j] = x[i][j]
+    return X
+
+
+def solve_taubin(Rp: np.ndarray, scatter: np.ndarray, radius: np.ndarray):
+    """Taubin's coefficients (K, 6) in the normalised frame from the scatter matrices
+    alone, and ok flags.
+
+    Taubin's normalisation ``N = sum grad(d_i) grad(d_i)^T`` involves only moments of
+    degree up to two, which the scatter matrix holds: with d = (x, y, 1, x^2, xy, y^2)
+    (linear first, as ``Rp``), the gradients are (1, 0, 0, 2x, y, 0) and
+    (0, 1, 0, 0, x, 2y). The pencil ``N c = mu S c`` with ``S = Rp^T Rp`` becomes the
+    symmetric ``Rp^-T N Rp^-1 w = mu w``; Taubin's conic is ``c = Rp^-1 w`` for the
+    largest mu (N is semidefinite).
+    """
+    r2 = radius * radius
+    m20, m11, m02 = scatter[:, 0, 0] / r2, scatter[:, 0, 1] / r2, scatter[:, 1, 1] / r2
+    m10, m01, n = scatter[:, 0, 2] / radius, scatter[:, 1, 2] / radius, scatter[:, 2, 2]
+    N = np.zeros_like(Rp)
+    for (i, j), value in (((0, 0), n), ((1, 1), n), ((0, 3), 2 * m10), ((0, 4), m01), ((1, 4), m10),
+                          ((1, 5), 2 * m01), ((3, 3), 4 * m20), ((3, 4), 2 * m11), ((4, 4), m20 + m02),
+                          ((4, 5), 2 * m11), ((5, 5), 4 * m02)):
+        N[:, i, j] = N[:, j, i] = value
+    T = upper_inverse_stack(Rp)
+    _, w = np.linalg.eigh(np.swapaxes(T, 1, 2) @ N @ T)
+    c = np.einsum("kij,kj->ki", T, w[:, :, -1])
+    coeffs = c[:, STANDARD_ORDER]
+    coeffs /= np.linalg.norm(coeffs, axis=1, keepdims=True)
+    return coeffs, np.all(np.isfinite(coeffs), axis=1)
+
+
 def solve_statistical(method, q, mask):
     """Taubin or hyper coefficients (K, 6) in the normalised frame, and ok flags."""
     coeffs = fit_stack(q, mask, method)
