@@ -4,10 +4,9 @@
   them and returns lazy, read-only results;
 - :mod:`.results` — what it returns: :class:`FitResults`, the results as a sequence
   and the ellipses of all sets as columns;
-- :mod:`.scatter` — the stacked linear algebra of the closed-form methods (taubin from
-  the scatter matrices alone)
+- :mod:`.scatter` — the stacked linear algebra of the closed-form methods
   (scatter matrices in each set's frame, their Cholesky factors, the per-method
-  solves);
+  solves; taubin from the scatter matrices alone);
 - :mod:`.lockstep` — the geometric fits of many sets run in lockstep, each with
   the single fit's own steps and stopping rule.
 
