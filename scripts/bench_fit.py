@@ -4,10 +4,15 @@ Rerun with::
 
     python scripts/bench_fit.py            # full run (a few minutes)
     python scripts/bench_fit.py --quick    # smoke run (seconds)
+    python scripts/bench_fit.py --only speed --busy --out scripts/results/bench_fit_busy.md
+    python scripts/bench_fit.py --only speed --one-thread --out scripts/results/bench_fit_threads.md
 
 It writes a markdown report (default ``scripts/results/bench_fit.md``) and
 prints it. Every speed figure is a ratio against the named peer measured in
-the same run, on the same points.
+the same run, on the same points. It runs in the environment as it is (numpy's
+BLAS with its default threads, as users have it); ``--one-thread`` sets one
+BLAS and OpenCV thread instead, and ``--busy`` keeps a CPU-bound process running
+beside the measurements. The speed part ends with the targets, met or missed.
 
 Accuracy: 100 points evenly spaced in t along an arc of the ellipse with
 centre (0, 0), semi-axes (100, 50) and angle 0, isotropic Gaussian noise of
@@ -24,15 +29,16 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import subprocess
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
-if __name__ == "__main__" and "--threads" not in sys.argv:
-    # One BLAS thread, like OpenCV's single-threaded fits: on a shared machine
-    # multi-threaded BLAS on small arrays measures contention, not the code.
+if __name__ == "__main__" and "--one-thread" in sys.argv:
+    # set before numpy loads its BLAS
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+        os.environ[var] = "1"
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
@@ -166,28 +172,33 @@ def noisy_ellipse(n: int, sigma: float = 1.0, seed: int = 1) -> np.ndarray:
     return TRUTH.point_at(t) + np.random.default_rng(seed).normal(0.0, sigma, (n, 2))
 
 
-def latency(sizes, repeats: int, min_time: float) -> str:
+def latency(sizes, repeats: int, min_time: float) -> tuple[str, dict]:
     head = ("| method | " + " | ".join(f"{n} pts" for n in sizes) + " |\n|---|"
             + "---|" * len(sizes) + "\n")
     data = {n: noisy_ellipse(n) for n in sizes}
     f32 = {n: p.astype(np.float32) for n, p in data.items()}
     peers = {n: (best_time(lambda n=n: cv2.fitEllipse(f32[n]), repeats, min_time),
                  best_time(lambda n=n: cv2.fitEllipseDirect(f32[n]), repeats, min_time)) for n in sizes}
-    lines = []
+    lines, ratios = [], {}
     for label, i in (("cv2.fitEllipse", 0), ("cv2.fitEllipseDirect", 1)):
         lines.append(f"| {label} | " + " | ".join(f"{peers[n][i] * 1e6:.0f} us" for n in sizes) + " |")
     for m in visionfit.METHODS:
         cells = []
         for n in sizes:
-            t = best_time(lambda n=n: visionfit.fit(data[n], m), repeats, min_time)
+            t = best_time(lambda n=n, m=m: visionfit.fit(data[n], m), repeats, min_time)
+            ratios[m, n] = (t / peers[n][0], t / peers[n][1])
             cells.append(f"{t * 1e6:.0f} us ({t / peers[n][0]:.1f}x / {t / peers[n][1]:.1f}x)")
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     note = ("\nCells: time per call, then (ratio to cv2.fitEllipse / ratio to "
             "cv2.fitEllipseDirect); cv2 gets float32 points prepared in advance.\n")
-    return head + "\n".join(lines) + "\n" + note
+    return head + "\n".join(lines) + "\n" + note, ratios
 
 
-def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, float]:
+def _columns(results):
+    return results.centers, results.semi_axes, results.angles
+
+
+def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, dict]:
     rng = np.random.default_rng(2)
     sets = []
     for _ in range(n_sets):
@@ -197,11 +208,14 @@ def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, float]:
         sets.append(e.point_at(t) + rng.normal(0, 0.5, (n_points, 2)))
     f32 = [s.astype(np.float32) for s in sets]
     runs = [("`fit_many(sets, \"fitzgibbon\")`", "fitzgibbon", lambda rs: rs),
+            ("the same, then reading every centre, semi-axes and angle (`centers`, `semi_axes`, `angles`)",
+             "fitzgibbon", _columns),
             ("the same, then reading every result's `ellipse`", "fitzgibbon",
              lambda rs: [r.ellipse for r in rs]),
             ("the same, then reading every result's `rms_orthogonal`", "fitzgibbon",
              lambda rs: [r.rms_orthogonal for r in rs]),
-            ("`fit_many(sets, \"hyper\")`", "hyper", lambda rs: rs)]
+            ("`fit_many(sets, \"taubin\")`, then the columns", "taubin", _columns),
+            ("`fit_many(sets, \"hyper\")`, then the columns", "hyper", _columns)]
     funcs = [lambda: [cv2.fitEllipseDirect(s) for s in f32],
              lambda: [cv2.fitEllipseDirect(s.astype(np.float32)) for s in sets]]
     funcs += [lambda method=method, use=use: use(visionfit.fit_many(sets, method)) for _, method, use in runs]
@@ -211,11 +225,14 @@ def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, float]:
     lines = ["| what | time | speed-up over the cv2 loop |", "|---|---|---|",
              f"| Python loop of cv2.fitEllipseDirect (float32 prepared in advance) | {loop * 1e3:.1f} ms | 1.00x |",
              f"| the same loop converting each float64 set | {loop64 * 1e3:.1f} ms | {loop / loop64:.2f}x |"]
-    speedups = []
     for (label, _, _), t in zip(runs, times):
-        speedups.append(loop / t)
         lines.append(f"| {label} | {t * 1e3:.1f} ms | {loop / t:.2f}x |")
-    return "\n".join(lines) + "\n", speedups[0]
+    fitz = times[1]
+    lines.append(f"\ntaubin takes {times[4] / fitz:.2f}x and hyper {times[5] / fitz:.2f}x the time of fitzgibbon "
+                 "(each with the columns read).\n")
+    measured = {"columns": loop / times[1], "ellipses": loop / times[2], "taubin": times[4] / fitz,
+                "hyper": times[5] / fitz}
+    return "\n".join(lines) + "\n", measured
 
 
 def scaling(sizes, repeats: int) -> tuple[str, dict]:
@@ -224,11 +241,78 @@ def scaling(sizes, repeats: int) -> tuple[str, dict]:
     for n in sizes:
         pts = noisy_ellipse(n)
         f32 = pts.astype(np.float32)
-        g = best_time(lambda: visionfit.fit(pts, "geometric"), repeats, 0)
-        c = best_time(lambda: cv2.fitEllipse(f32), repeats)
+        g = best_time(lambda pts=pts: visionfit.fit(pts, "geometric"), repeats, 0)
+        c = best_time(lambda f32=f32: cv2.fitEllipse(f32), repeats)
         times[n] = (g, c)
         lines.append(f"| {n} | {g * 1e3:.2f} ms | {c * 1e3:.3f} ms | {g / c:.1f}x |")
     return "\n".join(lines) + "\n", times
+
+
+#: The speed targets: (what, measured key, the bound, "max" or "min").
+TARGETS = [
+    ("`fit(pts20, \"fitzgibbon\")` / cv2.fitEllipseDirect", "fitz20", 8.0, "max"),
+    ("`fit(pts20, \"geometric\")` / cv2.fitEllipseDirect", "geo20", 40.0, "max"),
+    ("slowest closed-form `fit` at 1,000 points / cv2.fitEllipse", "closed1000", 3.0, "max"),
+    ("cv2.fitEllipseDirect loop / `fit_many` with the columns read", "columns", 2.0, "min"),
+    ("cv2.fitEllipseDirect loop / `fit_many` with every `ellipse` read", "ellipses", 1.2, "min"),
+    ("batched taubin / batched fitzgibbon", "taubin", 2.0, "max"),
+    ("batched hyper / batched fitzgibbon", "hyper", 2.0, "max"),
+    ("geometric fit at 100,000 points / cv2.fitEllipse", "geo100k", 12.0, "max"),
+]
+
+CLOSED_FORM = ("paton", "rosin", "gander", "bookstein", "fitzgibbon", "taubin", "hyper")
+
+
+def targets_table(measured: dict) -> str:
+    lines = ["| target | bound | measured | |", "|---|---|---|---|"]
+    for label, key, bound, sense in TARGETS:
+        if key not in measured:
+            continue
+        value = measured[key]
+        met = value <= bound if sense == "max" else value >= bound
+        word = "at most" if sense == "max" else "at least"
+        lines.append(f"| {label} | {word} {bound:g}x | {value:.2f}x | {'met' if met else '**missed**'} |")
+    return "\n".join(lines) + "\n"
+
+
+@contextmanager
+def busy_core(on: bool):
+    """A CPU-bound process running beside the block (when ``on``)."""
+    if not on:
+        yield
+        return
+    spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.5)
+        yield
+    finally:
+        spinner.kill()
+        spinner.wait()
+
+
+def speed(quick: bool, repeats: int) -> str:
+    parts, measured = [], {}
+    sizes = [20, 100] if quick else [20, 100, 1000, 10000]
+    text, ratios = latency(sizes, repeats, 0.005 if quick else 0.05)
+    parts.append("## Latency per call\n\n" + text)
+    measured["fitz20"], measured["geo20"] = ratios["fitzgibbon", 20][1], ratios["geometric", 20][1]
+    if 1000 in sizes:
+        measured["closed1000"] = max(ratios[m, 1000][0] for m in CLOSED_FORM)
+    n_sets = 300 if quick else 10000
+    text, many = batch(n_sets, 50, 3 if quick else 11)
+    measured.update(many)
+    parts.append(f"## Many fits at once: {n_sets} sets of 50 points\n\n" + text)
+    gsizes = [1000, 10000] if quick else [1000, 10000, 100000]
+    text, times = scaling(gsizes, 1 if quick else 3)
+    grow = times[gsizes[-1]][0] / times[gsizes[-2]][0]
+    if gsizes[-1] == 100000:
+        measured["geo100k"] = times[100000][0] / times[100000][1]
+    parts.append("## Geometric fit against cv2.fitEllipse on the same points\n\n" + text
+                 + f"\n10x more points ({gsizes[-2]} -> {gsizes[-1]}) cost {grow:.1f}x more time; at "
+                 f"{gsizes[-1]} points the geometric fit takes {times[gsizes[-1]][0] * 1e3:.0f} ms, "
+                 f"{times[gsizes[-1]][0] / times[gsizes[-1]][1]:.1f}x cv2.fitEllipse.\n")
+    parts.append("## Targets\n\n" + targets_table(measured))
+    return "\n".join(parts)
 
 
 def main(argv=None) -> int:
@@ -237,18 +321,23 @@ def main(argv=None) -> int:
     parser.add_argument("--trials", type=int, default=None, help="Monte-Carlo trials per regime")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bench_fit.md")
     parser.add_argument("--only", choices=["accuracy", "speed"], default=None)
-    parser.add_argument("--threads", action="store_true",
-                        help="keep the BLAS thread settings of the environment (default: one thread)")
+    parser.add_argument("--one-thread", action="store_true",
+                        help="one BLAS and OpenCV thread (default: the environment as it is)")
+    parser.add_argument("--busy", action="store_true",
+                        help="run a CPU-bound process beside the speed measurements")
     args = parser.parse_args(argv)
     quick = args.quick
     trials = args.trials or (10 if quick else 300)
     repeats = 1 if quick else 5
-    if not args.threads:
+    if args.one_thread:
         cv2.setNumThreads(1)
-    parts = [f"# visionfit fitting benchmark\n\nCommand: `python scripts/bench_fit.py"
-             f"{' --quick' if quick else ''}`; numpy {np.__version__}, OpenCV {cv2.__version__}, "
-             f"{'threads as in the environment' if args.threads else 'one BLAS and OpenCV thread'}; "
-             f"{os.cpu_count()} CPUs.\n"]
+    flags = "".join(f" {f}" for f, on in (("--quick", quick), ("--one-thread", args.one_thread),
+                                            ("--busy", args.busy)) if on)
+    threads = "one BLAS and OpenCV thread" if args.one_thread else "threads as in the environment"
+    blas = os.environ.get("OPENBLAS_NUM_THREADS", "unset")
+    parts = [(f"# visionfit fitting benchmark\n\nCommand: `python scripts/bench_fit.py{flags}`; numpy "
+              f"{np.__version__}, OpenCV {cv2.__version__}, {threads} (OPENBLAS_NUM_THREADS {blas}); "
+              f"{os.cpu_count()} CPUs{'; a CPU-bound process running beside the speed part' if args.busy else ''}.\n")]
     if args.only in (None, "accuracy"):
         rows = accuracy(trials)
         hard = REGIMES[-1][0]
@@ -258,19 +347,8 @@ def main(argv=None) -> int:
                      + f"\nMean error / KCR standard deviation (bias) in the hard regime ({hard}):\n\n"
                      + bias_table(rows, hard))
     if args.only in (None, "speed"):
-        sizes = [20, 100] if quick else [20, 100, 1000, 10000]
-        parts.append("## Latency per call\n\n" + latency(sizes, repeats, 0.005 if quick else 0.05))
-        n_sets = 300 if quick else 10000
-        text, speedup = batch(n_sets, 50, 3 if quick else 11)
-        parts.append(f"## Many fits at once: {n_sets} sets of 50 points\n\n" + text)
-        gsizes = [1000, 10000] if quick else [1000, 10000, 100000]
-        text, times = scaling(gsizes, 1 if quick else 3)
-        grow = times[gsizes[-1]][0] / times[gsizes[-2]][0]
-        parts.append("## Geometric fit against cv2.fitEllipse on the same points\n\n" + text
-                     + f"\n10x more points ({gsizes[-2]} -> {gsizes[-1]}) cost {grow:.1f}x more time "
-                     f"(target: well under 25x); at {gsizes[-1]} points the geometric fit takes "
-                     f"{times[gsizes[-1]][0] * 1e3:.0f} ms, {times[gsizes[-1]][0] / times[gsizes[-1]][1]:.1f}x "
-                     "cv2.fitEllipse (target: within 20x).\n")
+        with busy_core(args.busy):
+            parts.append(speed(quick, repeats))
     report = "\n".join(parts)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(report)

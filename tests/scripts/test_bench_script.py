@@ -16,7 +16,7 @@ def test_quick_run_writes_every_section(tmp_path):
     assert done.returncode == 0, done.stderr
     text = out.read_text()
     for heading in ("## Accuracy", "## Latency per call", "## Many fits at once",
-                    "## Geometric fit against cv2.fitEllipse"):
+                    "## Geometric fit against cv2.fitEllipse", "## Targets"):
         assert heading in text
     for name in (*visionfit.METHODS, "cv2.fitEllipse", "cv2.fitEllipseAMS", "skimage EllipseModel"):
         assert f"| {name} |" in text
