@@ -7,21 +7,14 @@ import cv2
 import numpy as np
 import pytest
 
+from tests.fitting.test_fit_many import _sets as fit_many_sets
 from visionfit import Ellipse, FitResult, fit, fit_many
 
 
-def _sets(count=60, seed=7):
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(count):
-        e = Ellipse(rng.uniform(-60, 160, 2), rng.uniform(5, 100, 2), rng.uniform(0, math.pi))
-        n = int(rng.integers(6, 120))
-        out.append(e.sample(n) + rng.normal(0, 0.3, (n, 2)))
+def _sets():
+    """Noisy arcs and exact points (refitted one by one), a hyperbola for most methods, an error."""
     t = np.linspace(-1.5, 1.5, 15)
-    out.append(np.column_stack([np.cosh(t), np.sinh(t)]) * [3, 2])      # a hyperbola for most methods
-    out.append([[0, 0], [1, 1]])                                         # an error
-    out.append(Ellipse((3, 4), (9, 2), 1.0).sample(30))                 # exact: refitted one by one
-    return out
+    return [*fit_many_sets(60, seed=7), np.column_stack([np.cosh(t), np.sinh(t)]) * [3, 2], [[0, 0], [1, 1]]]
 
 
 def _row(r):
@@ -39,7 +32,7 @@ def test_columns_hold_every_results_ellipse_and_nan_elsewhere(method):
     np.testing.assert_array_equal(results.angles, rows[:, 4])
     assert results.status.tolist() == [r.status for r in results]
     assert results.centers.shape == (len(sets), 2) and results.angles.shape == (len(sets),)
-    assert results.status[-2] == "error" and np.all(np.isnan(results.centers[-2]))
+    assert results.status[-1] == "error" and np.all(np.isnan(results.centers[-1]))
 
 
 def test_columns_read_first_match_results_read_later():
@@ -50,7 +43,7 @@ def test_columns_read_first_match_results_read_later():
 
 
 def test_a_sequence_like_the_list_it_replaces():
-    sets = _sets(10)
+    sets = _sets()[-10:]
     results = fit_many(sets, "fitzgibbon")
     assert len(results) == len(sets)
     assert results[-1] is results[len(sets) - 1]
