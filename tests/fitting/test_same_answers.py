@@ -100,7 +100,11 @@ def test_the_lean_path_answers_most_direct_fits_of_the_reference():
     """So the comparison above covers it: it declines only near a tolerance or an error."""
     from visionfit.fitting import lean
 
-    taken = [lean.direct_fit(np.array(DATA["points"][name]), raw=not kwargs.get("normalize")) is not None
+    def taken_by_lean_path(points, raw):
+        framed = lean.clear_frame(points)
+        return framed is not None and lean.direct_fit(framed, raw) is not None
+
+    taken = [taken_by_lean_path(np.array(DATA["points"][name]), not kwargs.get("normalize"))
              for name, method, kwargs, _ in CASES if method == "fitzgibbon"]
     assert sum(taken) >= 0.6 * len(taken)
 

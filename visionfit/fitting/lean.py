@@ -39,17 +39,13 @@ _CLEAR_CONDITION = 1e7
 _RAW_OFFSET = 10.0
 
 
-def direct_fit(points, raw: bool):
-    """(centroid, radius, reference coefficients) of fitzgibbon's fit to a float (N, 2)
-    array, the six coefficients in ``q = (p - centroid) / radius``; None when the
-    general path must decide (see the module docstring).
+def clear_frame(points):
+    """(centroid, radius, R) of a float (N, 2) array that clearly passes the checks of
+    :func:`.validation.as_points` and :func:`.validation.check_fittable`, or None.
 
-    The checks of :func:`.validation.as_points` and :func:`.validation.check_fittable`
-    are passed clearly when this answers: finite sums, a bound on every coordinate,
-    a scatter matrix of full rank (six distinct points), clearly not collinear.
-    ``raw``: the fit was asked in raw coordinates; it is taken here only close to the
-    origin, where its answer equals the normalised one to rounding, after the
-    general path's offset guard.
+    Clearly: finite sums, a bound on every coordinate, clearly not collinear, and a
+    scatter matrix of the normalised points of full rank, which takes six distinct
+    points. ``R`` (rows of lists) is its Cholesky factor, columns x, y, 1, x^2, xy, y^2.
     """
     if type(points) is not np.ndarray or points.dtype != np.float64 or points.ndim != 2 \
             or points.shape[1] != 2 or len(points) < 6:
@@ -66,10 +62,6 @@ def direct_fit(points, raw: bool):
     if max(abs(centroid[0]), abs(centroid[1])) + math.sqrt(total) > MAX_COORDINATE:
         return None
     radius = math.sqrt(total / n)
-    if raw:
-        offset = math.hypot(*centroid)
-        if radius < MIN_RAW_RADIUS or offset > MAX_RAW_OFFSET_RATIO * radius or offset > _RAW_OFFSET * radius:
-            return None
     q = centred / radius
     x, y = q[:, 0], q[:, 1]
     D = np.empty((n, 6))
@@ -89,8 +81,24 @@ def direct_fit(points, raw: bool):
     diagonal = S.diagonal().tolist()
     if not all(R[j][j] * R[j][j] > _PIVOT_SCREEN**2 * diagonal[j] for j in range(6)):
         return None
-    ref = _direct_solution(R)
-    return None if ref is None else (centroid, radius, ref)
+    return centroid, radius, R
+
+
+def direct_fit(framed, raw: bool):
+    """Reference coefficients of fitzgibbon's fit, six floats in ``q = (p - centroid) / radius``,
+    from the :func:`clear_frame` of the points; None when the general path must decide
+    (see the module docstring).
+
+    ``raw``: the fit was asked in raw coordinates; it is taken here only close to the
+    origin, where its answer equals the normalised one to rounding, after the
+    general path's offset guard.
+    """
+    centroid, radius, R = framed
+    if raw:
+        offset = math.hypot(*centroid)
+        if radius < MIN_RAW_RADIUS or offset > MAX_RAW_OFFSET_RATIO * radius or offset > _RAW_OFFSET * radius:
+            return None
+    return _direct_solution(R)
 
 
 def _upper_inverse(a, b, c, d, e, f):

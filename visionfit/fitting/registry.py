@@ -13,7 +13,7 @@ from ..geometry.conic_algebra import _central_geometry, classify
 from ..geometry.conics import Conic, Ellipse
 from . import lean
 from .algebraic import ALGEBRAIC_FITTERS, no_ellipse_through
-from .geometric import SOLVERS, fit_geometric_ellipse, solution_parameters
+from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
 from .result import FitResult, LazyFitResult, _kept  # noqa: F401  (FitResult: its home for many of its readers)
 from .runaway import settled
@@ -275,18 +275,22 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     >>> g.status, g.iterations < 20
     ('converged', True)
     """
-    if method == "fitzgibbon" and not options:
-        try:
-            lean_result = _lean_direct(points, bool(normalize))
-        except (ZeroDivisionError, ValueError, OverflowError):
-            lean_result = None
-        if lean_result is not None:
-            return lean_result
     if method not in METHODS:
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    pts = as_points(points)
-    centroid, radius = check_fittable(pts)
-    pts = _kept(pts, points)
+    framed = lean.clear_frame(points)
+    if framed is None:
+        pts = _kept(as_points(points), points)
+        centroid, radius = check_fittable(pts)
+    else:
+        if method == "fitzgibbon" and not options:
+            try:
+                lean_result = _lean_direct(points, framed, bool(normalize))
+            except (ZeroDivisionError, ValueError, OverflowError):
+                lean_result = None
+            if lean_result is not None:
+                return lean_result
+        pts, centroid = points.copy(), np.array(framed[0])
+        radius = rms_radius(pts - centroid)        # bit for bit check_fittable's, as fit_many's
     if method in _ITERATIVE_OPTIONS:
         normalize = True if normalize is None else bool(normalize)
         options = _checked(method, options)
@@ -300,12 +304,13 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         return _result(method, pts, conic, normalize)
 
 
-def _lean_direct(points, normalize: bool) -> FitResult | None:
-    """fitzgibbon's result by :mod:`.lean`, or None when the general path must answer."""
-    solved = lean.direct_fit(points, raw=not normalize)
-    if solved is None:
+def _lean_direct(points, framed, normalize: bool) -> FitResult | None:
+    """fitzgibbon's result by :mod:`.lean` from the points' clear frame, or None when the
+    general path must answer."""
+    ref = lean.direct_fit(framed, raw=not normalize)
+    if ref is None:
         return None
-    origin, radius, ref = solved
+    origin, radius, _ = framed
     norm = math.sqrt(sum(v * v for v in ref))
     unit = [v / norm for v in ref]
     if classify(unit) != "ellipse":
