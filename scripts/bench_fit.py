@@ -43,7 +43,7 @@ if __name__ == "__main__" and "--one-thread" in sys.argv:
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from skimage.measure import EllipseModel  # noqa: E402
-from timing import interleaved_medians, median_time  # noqa: E402
+from timing import interleaved_medians  # noqa: E402
 
 import visionfit  # noqa: E402
 from visionfit import Ellipse, FitError
@@ -158,13 +158,21 @@ def accuracy_table(rows) -> str:
 # --- speed ---------------------------------------------------------------------------
 
 def best_time(fn, repeats: int, min_time: float = 0.05) -> float:
-    """Median time per call of fn (``timing.median_time``), each sample looping
-    over enough calls to last about min_time."""
+    """Fastest time per call of fn over ``10 * repeats`` samples, each looping over
+    enough calls to last about min_time: on a shared machine the minimum is the run
+    least disturbed by other work, for fn and its peer alike."""
     fn()
     start = time.perf_counter()
     fn()
     calls = max(1, int(min_time / max(time.perf_counter() - start, 1e-9)))
-    return median_time(lambda: [fn() for _ in range(calls)], repeats) / calls
+    return min(interleaved_medians([lambda: [fn() for _ in range(calls)]], 1)[0]
+               for _ in range(10 * repeats)) / calls
+
+
+def interleaved_minimums(funcs, repeat: int) -> list[float]:
+    """The fastest of ``repeat`` rounds in which each function is timed in turn."""
+    rounds = [interleaved_medians(funcs, 1) for _ in range(repeat)]
+    return [min(times) for times in zip(*rounds)]
 
 
 def noisy_ellipse(n: int, sigma: float = 1.0, seed: int = 1) -> np.ndarray:
@@ -221,7 +229,7 @@ def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, dict]:
     funcs += [lambda method=method, use=use: use(visionfit.fit_many(sets, method)) for _, method, use in runs]
     for func in funcs:
         func()
-    loop, loop64, *times = interleaved_medians(funcs, repeats)
+    loop, loop64, *times = interleaved_minimums(funcs, repeats)
     lines = ["| what | time | speed-up over the cv2 loop |", "|---|---|---|",
              f"| Python loop of cv2.fitEllipseDirect (float32 prepared in advance) | {loop * 1e3:.1f} ms | 1.00x |",
              f"| the same loop converting each float64 set | {loop64 * 1e3:.1f} ms | {loop / loop64:.2f}x |"]
@@ -293,7 +301,7 @@ def busy_core(on: bool):
 def speed(quick: bool, repeats: int) -> str:
     parts, measured = [], {}
     sizes = [20, 100] if quick else [20, 100, 1000, 10000]
-    text, ratios = latency(sizes, repeats, 0.005 if quick else 0.05)
+    text, ratios = latency(sizes, repeats, 0.002 if quick else 0.005)
     parts.append("## Latency per call\n\n" + text)
     measured["fitz20"], measured["geo20"] = ratios["fitzgibbon", 20][1], ratios["geometric", 20][1]
     if 1000 in sizes:
