@@ -8,8 +8,11 @@ into a fresh output folder:
 - ``visionfit.batch.run(folder, out, jobs=1)`` (the same work plus the batch machinery);
 - ``run(..., jobs=2)``: wall time including the start of the worker processes, and the
   steady rate (from the first result to the last);
-- ``run(..., client=...)`` on a ``distributed.LocalCluster`` of 2 single-threaded worker
-  processes started beforehand (the workers' first import of visionfit is included).
+- ``run(..., client=...)`` on the LocalCluster of ``visionfit.batch.local_client(2)`` (what
+  ``--dask local --jobs 2`` starts: 2 single-threaded worker processes), and on a LocalCluster
+  of 2 single-threaded workers with Dask's default settings; each cluster is started for its
+  run alone (so that no idle cluster takes CPU time from the other runs), and its workers have
+  imported visionfit before the clock starts.
 
 and the batch machinery alone: ``run(jobs=1)`` against a ``detect(read_image(path))``
 loop on ``--blank`` small blank images, where detection costs next to nothing.
@@ -22,14 +25,16 @@ Each is the median of ``--repeat`` rounds (interleaved). Usage::
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import statistics
 import tempfile
 import time
+from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 
-from visionfit.batch import iter_results, run
+from visionfit.batch import iter_results, local_client, run
 from visionfit.batch.inputs import expand_inputs
 from visionfit.batch.plan import make_settings
 from visionfit.batch.work import DEFAULT_MAX_PIXELS, Task, process_image
@@ -81,10 +86,28 @@ def steady_seconds(folder: str, out: str, **options) -> tuple:
     return wall, steady
 
 
-def measure(folder: Path, paths: list, repeat: int, client) -> dict:
+@contextmanager
+def plain_client(workers: int):
+    """A LocalCluster with Dask's own settings, as a user may start one (``local_client`` quietens its workers)."""
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def on_cluster(start, folder: str, out: str) -> tuple:
+    """``steady_seconds`` on a cluster started for this run alone, its workers' import of visionfit done first
+    (so that no idle cluster takes CPU time from the other runs)."""
+    with start() as client:
+        client.run(importlib.import_module, "visionfit.batch.work")
+        return steady_seconds(folder, out, client=client)
+
+
+def measure(folder: Path, paths: list, repeat: int) -> dict:
     arrays = [read_image(p) for p in paths]
     times = {k: [] for k in ("detect", "read_detect", "lines", "jobs1", "jobs2", "jobs2_steady", "dask",
-                             "dask_steady")}
+                             "dask_steady", "plain", "plain_steady")}
     work = partial(process_image, settings=make_settings({}, DEFAULT_MAX_PIXELS, False))
     scratch = Path(tempfile.mkdtemp(prefix="bench-batch-out-"))
     for round_ in range(repeat):
@@ -93,12 +116,13 @@ def measure(folder: Path, paths: list, repeat: int, client) -> dict:
         times["lines"].append(timed(lambda: [work(Task(p)) for p in paths]))
         serial_out = scratch / f"j1-{round_}"
         times["jobs1"].append(timed(lambda out=serial_out: run(str(folder), out, jobs=1)))
-        wall, steady = steady_seconds(str(folder), str(scratch / f"j2-{round_}"), jobs=2)
-        times["jobs2"].append(wall)
-        times["jobs2_steady"].append(steady)
-        wall, steady = steady_seconds(str(folder), str(scratch / f"dask-{round_}"), client=client)
-        times["dask"].append(wall)
-        times["dask_steady"].append(steady)
+        runs = {"jobs2": lambda out: steady_seconds(str(folder), out, jobs=2),
+                "dask": lambda out: on_cluster(lambda: local_client(2), str(folder), out),
+                "plain": lambda out: on_cluster(lambda: plain_client(2), str(folder), out)}
+        for name, go in runs.items():
+            wall, steady = go(str(scratch / f"{name}-{round_}"))
+            times[name].append(wall)
+            times[f"{name}_steady"].append(steady)
     return {k: statistics.median(v) for k, v in times.items()}
 
 
@@ -112,9 +136,11 @@ def table(t: dict, n: int) -> str:
         ("batch --jobs 2 (wall, with worker start)", t["jobs2"], rate["jobs2"], f"{t['jobs1'] / t['jobs2']:.2f}x"),
         ("batch --jobs 2 (steady rate)", t["jobs2_steady"], rate["jobs2_steady"],
          f"{t['jobs1'] / t['jobs2_steady']:.2f}x"),
-        ("batch on Dask LocalCluster, 2 workers (wall)", t["dask"], rate["dask"], f"{t['jobs1'] / t['dask']:.2f}x"),
-        ("batch on Dask LocalCluster, 2 workers (steady rate)", t["dask_steady"], rate["dask_steady"],
+        ("batch on Dask, local_client(2) (wall)", t["dask"], rate["dask"], f"{t['jobs1'] / t['dask']:.2f}x"),
+        ("batch on Dask, local_client(2) (steady rate)", t["dask_steady"], rate["dask_steady"],
          f"{t['jobs1'] / t['dask_steady']:.2f}x"),
+        ("batch on a LocalCluster with Dask's default settings, 2 workers (wall)", t["plain"], rate["plain"],
+         f"{t['jobs1'] / t['plain']:.2f}x"),
     ]
     lines = [f"{n} images of 480x360\n", "| run | time (s) | images/s | speed-up over --jobs 1 |",
              "|---|---:|---:|---:|"]
@@ -125,8 +151,10 @@ def table(t: dict, n: int) -> str:
     lines += ["",
               (f"- --jobs 2 over --jobs 1: {t['jobs1'] / t['jobs2']:.2f}x wall, "
                f"{t['jobs1'] / t['jobs2_steady']:.2f}x steady (target: at least 1.7x)"),
-              (f"- Dask over --jobs 2: {t['dask'] / t['jobs2']:.2f}x the time, wall; "
+              (f"- Dask (local_client) over --jobs 2: {t['dask'] / t['jobs2']:.2f}x the time, wall; "
                f"{t['dask_steady'] / t['jobs2_steady']:.2f}x steady (target: within 1.3x)"),
+              (f"- a LocalCluster with Dask's default settings over --jobs 2: {t['plain'] / t['jobs2']:.2f}x the "
+               f"time, wall; {t['plain_steady'] / t['jobs2_steady']:.2f}x steady"),
               (f"- batch --jobs 1 minus the detect(array) loop: {overhead:.2f} ms per image, of which building "
                f"the JSON line (process_image loop minus detect(read_image) loop) {line_ms:.2f} ms and the "
                f"journal and bookkeeping (batch --jobs 1 minus process_image loop) {journal_ms:.2f} ms")]
@@ -145,14 +173,10 @@ def main() -> None:
     parser.add_argument("--blank", type=int, default=500, help="blank images for the overhead measurement")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_batch.md"))
     args = parser.parse_args()
-    from distributed import Client, LocalCluster
-
     folder = Path(tempfile.mkdtemp(prefix="bench-batch-in-"))
     paths = make_folder(folder, args.images)
     load_before = os.getloadavg()[0]
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
-            Client(cluster) as client:
-        result = table(measure(folder, paths, args.repeat, client), len(paths))
+    result = table(measure(folder, paths, args.repeat), len(paths))
     result += "\n" + overhead_line(overhead_ms(args.blank, args.repeat), args.blank)
     result += f"\n- load average of the machine before and after (1 min): {load_before:.1f}, {os.getloadavg()[0]:.1f}"
     print(result)

@@ -61,15 +61,12 @@ def run_batch_process(*args, timeout=120, **popen):
 
 @pytest.fixture(scope="session")
 def dask_client():
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, memory_limit="1GiB",
-                                       dashboard_address=":0")
-    client = distributed.Client(cluster)
-    try:
+    """The LocalCluster ``--dask local`` starts, of two worker processes."""
+    pytest.importorskip("distributed")
+    from visionfit.batch import local_client
+
+    with local_client(2, memory_limit="1GiB") as client:
         yield client
-    finally:
-        client.close()
-        cluster.close()
 
 
 def _children() -> dict:

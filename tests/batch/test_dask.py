@@ -73,3 +73,15 @@ def test_an_unreachable_scheduler_is_an_error_in_one_line(tmp_path, image_folder
     status = parse_and_run([str(image_folder / "plate_a"), "-o", str(tmp_path), "--dask", "tcp://127.0.0.1:9"])
     assert status == 1
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in capsys.readouterr().err
+
+
+def test_images_travel_in_few_tasks_to_workers_that_do_not_profile(image_folder, serial_records, dask_client,
+                                                                  tmp_path):
+    from distributed import get_task_stream
+
+    with get_task_stream(client=dask_client) as stream:
+        run(str(image_folder), tmp_path, client=dask_client)
+    assert comparable(read_lines(tmp_path)) == serial_records
+    assert len(stream.data) < len(serial_records) / 2, "each task costs milliseconds: several images in one"
+    profiling = dask_client.run(lambda dask_worker: "profile" in dask_worker.periodic_callbacks)
+    assert not any(profiling.values()), "local_client's workers do not sample their stacks every 10 ms"

@@ -14,7 +14,7 @@ from contextlib import contextmanager
 from .._options import whole_number
 from ..detection.parameters import add_detect_options, given_parameters
 from ..errors import ParameterError, VisionfitError
-from .executors import default_jobs
+from .cluster import import_distributed, local_client
 from .progress import choose_mode
 from .runner import run as run_batch
 from .work import DEFAULT_MAX_PIXELS
@@ -89,19 +89,13 @@ def dask_client(address: str | None, jobs: int | None):
     if address is None:
         yield None
         return
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError:
-        raise VisionfitError("--dask needs Dask: install visionfit[dask] (dask and distributed)") from None
     if address == "local":
-        # ":0": the scheduler's HTTP server on a free port (None would still take 8787, and clash)
-        cluster = LocalCluster(n_workers=jobs or default_jobs(), threads_per_worker=1, processes=True,
-                               dashboard_address=":0")
-        with cluster, Client(cluster) as client:
+        with local_client(jobs) as client:
             yield client
         return
+    distributed = import_distributed()
     try:
-        client = Client(address, timeout=DASK_CONNECT_SECONDS)
+        client = distributed.Client(address, timeout=DASK_CONNECT_SECONDS)
     except (OSError, TimeoutError) as exc:
         raise VisionfitError(f"cannot reach the Dask scheduler at {address} ({exc})") from None
     with client:

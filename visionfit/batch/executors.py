@@ -8,6 +8,14 @@ items in flight finish. A worker process that dies takes only its items in
 flight with it: they are submitted again (Dask does this itself; a pool of
 processes is rebuilt), and an item that keeps killing workers gets the outcome
 of ``fail``. Dask is imported only when a client is given.
+
+On Dask, several items go in one task (:func:`run_chunk`), as many as take
+about :data:`TASK_SECONDS` by the time measured so far, fewer towards the end
+so that the last tasks spread over every worker: each task costs the
+scheduler, the client and the worker some milliseconds of their own, as much
+as a fifth of an image's detection. A chunk whose worker died, or that the
+cluster failed, is split and its items are submitted one by one, so only the
+item at fault gets the outcome of ``fail``.
 """
 
 from __future__ import annotations
@@ -18,13 +26,22 @@ import os
 import signal
 import threading
 import time
+from collections.abc import Sized
 from dataclasses import dataclass
+
+from .allocator import keep_freed_memory
 
 #: How often an item may be in flight when its worker process dies before it is given up.
 MAX_ATTEMPTS = 3
 
 #: Seconds between looks at a stop request while waiting for results.
 POLL_SECONDS = 0.25
+
+#: About how long one Dask task should run, seconds (its items' own time).
+TASK_SECONDS = 0.25
+
+#: The most items in one Dask task.
+MAX_CHUNK = 32
 
 
 @dataclass
@@ -50,7 +67,7 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def unordered(fn, items, *, fail, jobs: int = 1, client=None, stop: StopRequest | None = None):
+def unordered(fn, items, *, fail, jobs: int = 1, client=None, stop: StopRequest | None = None, light=None):
     """Yield ``(item, fn(item))`` for every item, in the order they finish.
 
     Parameters
@@ -68,6 +85,9 @@ def unordered(fn, items, *, fail, jobs: int = 1, client=None, stop: StopRequest 
         Run on this Dask cluster instead (``jobs`` is then ignored).
     stop : StopRequest, optional
         Checked before each submission.
+    light : callable, optional
+        ``light(item)`` is false for an item too big to travel with others (an
+        image array): it goes in a task of its own. By default every item may.
 
     Examples
     --------
@@ -79,7 +99,15 @@ def unordered(fn, items, *, fail, jobs: int = 1, client=None, stop: StopRequest 
         yield from _serial(fn, items, stop)
         return
     backend = _DaskBackend(client) if client is not None else _ProcessBackend(jobs)
-    yield from _windowed(fn, items, backend, fail, stop)
+    yield from _windowed(fn, items, backend, fail, stop, light)
+
+
+def run_chunk(fn, chunk: list) -> tuple:
+    """In a worker: ``[fn(item) for item in chunk]`` and the seconds it took."""
+    keep_freed_memory()
+    start = time.perf_counter()
+    outcomes = [fn(item) for item in chunk]
+    return outcomes, time.perf_counter() - start
 
 
 def _serial(fn, items, stop):
@@ -89,43 +117,62 @@ def _serial(fn, items, stop):
         yield item, fn(item)
 
 
-def _windowed(fn, items, backend, fail, stop):
-    pending, source, exhausted = {}, iter(items), False
+def _windowed(fn, items, backend, fail, stop, light=None):
+    pending, feed = {}, _Feed(items, light)
     try:
         while True:
-            while not exhausted and not stop.requested and len(pending) < backend.window:
-                item = next(source, _END)
-                if item is _END:
-                    exhausted = True
-                else:
-                    pending[backend.submit(fn, item)] = (item, 1)
+            while not stop.requested and len(pending) < backend.window:
+                chunk = feed.take(backend.chunk_size(feed.remaining))
+                if not chunk:
+                    break
+                pending[backend.submit(fn, chunk)] = (chunk, 1)
             if not pending:
                 return
             for future in backend.wait_some(list(pending)):
-                item, attempts = pending.pop(future)
-                outcome = _outcome(backend, future, item, attempts, fail, stop)
-                if outcome is _RETRY:
-                    pending[backend.submit(fn, item)] = (item, attempts + 1)
-                elif outcome is not _ABANDONED:
-                    yield item, outcome
+                chunk, attempts = pending.pop(future)
+                try:
+                    yield from zip(chunk, backend.result(future))
+                except WorkerLost as lost:
+                    if stop.requested:
+                        continue  # abandoned: the workers may have died of the same Ctrl-C, not of these items
+                    if len(chunk) > 1:  # split, so that only the item at fault gets its failure
+                        for item in chunk:
+                            pending[backend.submit(fn, [item])] = ([item], 1)
+                    elif lost.final or attempts >= MAX_ATTEMPTS:
+                        yield chunk[0], fail(chunk[0], str(lost))
+                    else:
+                        pending[backend.submit(fn, chunk)] = (chunk, attempts + 1)
     finally:
         backend.close(list(pending))
 
 
+class _Feed:
+    """The items, taken a chunk at a time; ``remaining`` is how many are left (None for an iterator)."""
+
+    def __init__(self, items, light=None):
+        self.remaining = len(items) if isinstance(items, Sized) else None
+        self._source, self._light, self._held = iter(items), light, []
+
+    def take(self, size: int) -> list:
+        """Up to ``size`` items; an item that is not light comes alone."""
+        chunk = []
+        while len(chunk) < size:
+            item = self._held.pop() if self._held else next(self._source, _END)
+            if item is _END:
+                break
+            if self._light is not None and not self._light(item):
+                if chunk:
+                    self._held.append(item)
+                else:
+                    chunk.append(item)
+                break
+            chunk.append(item)
+        if self.remaining is not None:
+            self.remaining -= len(chunk)
+        return chunk
+
+
 _END = object()
-_RETRY = object()
-_ABANDONED = object()
-
-
-def _outcome(backend, future, item, attempts, fail, stop):
-    try:
-        return backend.result(future)
-    except WorkerLost as lost:
-        if stop.requested:
-            return _ABANDONED  # the workers may have died of the same Ctrl-C: not this item's fault
-        if lost.final or attempts >= MAX_ATTEMPTS:
-            return fail(item, str(lost))
-        return _RETRY
 
 
 class _ProcessBackend:
@@ -136,24 +183,29 @@ class _ProcessBackend:
         self.window = 2 * jobs
         self._pool = self._new_pool()
 
+    @staticmethod
+    def chunk_size(remaining) -> int:
+        """One item per task: a pool's own cost per task is a fraction of a millisecond."""
+        return 1
+
     def _new_pool(self):
         return cf.ProcessPoolExecutor(max_workers=self.jobs, mp_context=_worker_context(),
                                       initializer=_worker_setup, initargs=(os.getpid(),))
 
-    def submit(self, fn, item):
+    def submit(self, fn, chunk):
         try:
-            return self._pool.submit(fn, item)
+            return self._pool.submit(run_chunk, fn, chunk)
         except cf.BrokenExecutor:
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = self._new_pool()
-            return self._pool.submit(fn, item)
+            return self._pool.submit(run_chunk, fn, chunk)
 
     def wait_some(self, futures):
         return cf.wait(futures, timeout=POLL_SECONDS, return_when=cf.FIRST_COMPLETED).done
 
     def result(self, future):
         try:
-            return future.result()
+            return future.result()[0]
         except cf.BrokenExecutor:
             raise WorkerLost("the worker process died while this image was in flight "
                              f"({MAX_ATTEMPTS} times; out of memory?)") from None
@@ -217,17 +269,29 @@ class _DaskBackend:
 
     def __init__(self, client):
         self.client = client
-        threads = sum(client.nthreads().values()) or 1
-        self.window = 2 * threads + 2
+        self.threads = sum(client.nthreads().values()) or 1
+        self.window = 2 * self.threads + 2
+        self._item_seconds = None
 
-    def submit(self, fn, item):
-        return self.client.submit(fn, item, pure=False)
+    def chunk_size(self, remaining) -> int:
+        """Items for the next task: about TASK_SECONDS of work, and no more than the remaining
+        items spread twice over every worker thread (one item while nothing is measured yet)."""
+        if self._item_seconds is None:
+            return 1
+        size = int(TASK_SECONDS / max(self._item_seconds, 1e-6))
+        if remaining is not None:
+            size = min(size, -(-remaining // (2 * self.threads)))
+        return max(1, min(MAX_CHUNK, size))
+
+    def submit(self, fn, chunk):
+        return self.client.submit(run_chunk, fn, chunk, pure=False)
 
     def wait_some(self, futures):
         import distributed
 
         try:
-            return distributed.wait(futures, timeout=POLL_SECONDS, return_when="FIRST_COMPLETED").done
+            with self.client.as_current():  # wait() uses the current client: not always this one
+                return distributed.wait(futures, timeout=POLL_SECONDS, return_when="FIRST_COMPLETED").done
         except (TimeoutError, distributed.TimeoutError):
             return set()
 
@@ -235,12 +299,15 @@ class _DaskBackend:
         from distributed import KilledWorker
 
         try:
-            return future.result()
+            outcomes, seconds = future.result()
         except KilledWorker as exc:
             raise WorkerLost(f"Dask workers kept dying while processing this image ({exc})", final=True) from None
         except Exception as exc:  # noqa: BLE001 - the cluster's failure of one item, reported as its outcome
             raise WorkerLost(f"the Dask cluster failed on this image ({type(exc).__name__}: {exc})",
                              final=True) from None
+        per_item = seconds / max(len(outcomes), 1)
+        self._item_seconds = per_item if self._item_seconds is None else 0.7 * self._item_seconds + 0.3 * per_item
+        return outcomes
 
     def close(self, unfinished) -> None:
         if unfinished:

@@ -47,8 +47,14 @@ def detect_many(images, *, jobs=None, client=None, max_pixels=DEFAULT_MAX_PIXELS
     make_settings(params, max_pixels, False)
     jobs = default_jobs() if jobs is None else jobs
     work = partial(_detect_one, params=params, max_pixels=max_pixels)
-    for (source, _), result in unordered(work, _sources(images), fail=_lost, jobs=jobs, client=client):
+    for (source, _), result in unordered(work, _sources(images), fail=_lost, jobs=jobs, client=client,
+                                         light=_is_path):
         yield source, result
+
+
+def _is_path(item) -> bool:
+    """Paths may share a Dask task; an array travels in a task of its own, so few are in flight."""
+    return isinstance(item[1], (str, os.PathLike))
 
 
 def _sources(images):
