@@ -144,3 +144,30 @@ def test_results_jsonl_lines_are_json_objects_one_per_line(image_folder, tmp_pat
     parse_and_run([str(image_folder / "plate_b"), "-o", str(tmp_path), "-q", "-j", "2"])
     for line in (tmp_path / "results.jsonl").read_text().splitlines():
         assert isinstance(json.loads(line), dict)
+
+
+def test_every_shared_detect_option_reaches_the_run(monkeypatch, tmp_path):
+    """batch takes its detect options from detection.parameters' shared list, so one added there
+    (``--regions``, say) is a batch option too, and its value reaches detect."""
+    from visionfit.batch import command
+    from visionfit.detection.parameters import (
+        COMMAND_LINE_PARAMETERS,
+        add_detect_options,
+    )
+
+    shared = argparse.ArgumentParser()
+    add_detect_options(shared)
+    batch = add_parser(argparse.ArgumentParser(prog="visionfit").add_subparsers(dest="command"))
+    batch_options = {o for a in batch._actions for o in a.option_strings}
+    shared_options = {o for a in shared._actions for o in a.option_strings} - {"-h", "--help"}
+    assert shared_options <= batch_options
+    assert {name.replace("_", "-") for name in COMMAND_LINE_PARAMETERS} <= {o.lstrip("-") for o in shared_options}
+
+    seen = {}
+    monkeypatch.setattr(command, "run_batch", lambda inputs, out, **kw: seen.update(kw) or _Report())
+    assert parse_and_run(["x.png", "-o", str(tmp_path), "--min-score", "0.7", "--sigma", "1.5", "-q"]) == 0
+    assert (seen["min_score"], seen["sigma"]) == (0.7, 1.5) and "fitter" not in seen, "unset options keep defaults"
+
+
+class _Report:
+    interrupted, exit_status = False, 0
