@@ -10,10 +10,11 @@ processes is rebuilt), and an item that keeps killing workers gets the outcome
 of ``fail``. Dask is imported only when a client is given.
 
 On Dask, several items go in one task (:func:`run_chunk`), as many as take
-about :data:`TASK_SECONDS` by the time measured so far, fewer towards the end
-so that the last tasks spread over every worker: each task costs the
-scheduler, the client and the worker some milliseconds of their own, as much
-as a fifth of an image's detection. A chunk whose worker died, or that the
+about :data:`TASK_SECONDS` of CPU time by the time measured so far, fewer
+towards the end so that the last tasks spread over every worker: each task
+costs the scheduler, the client and the worker some milliseconds of CPU time of
+their own, as much as a third of an image's detection. CPU time, not wall
+time: on a busy machine an item takes longer, but so does the overhead. A chunk whose worker died, or that the
 cluster failed, is split and its items are submitted one by one, so only the
 item at fault gets the outcome of ``fail``.
 """
@@ -37,8 +38,8 @@ MAX_ATTEMPTS = 3
 #: Seconds between looks at a stop request while waiting for results.
 POLL_SECONDS = 0.25
 
-#: About how long one Dask task should run, seconds (its items' own time).
-TASK_SECONDS = 0.25
+#: About how much CPU time one Dask task should take, seconds (its items' own).
+TASK_SECONDS = 0.5
 
 #: The most items in one Dask task.
 MAX_CHUNK = 32
@@ -103,11 +104,26 @@ def unordered(fn, items, *, fail, jobs: int = 1, client=None, stop: StopRequest 
 
 
 def run_chunk(fn, chunk: list) -> tuple:
-    """In a worker: ``[fn(item) for item in chunk]`` and the seconds it took."""
-    keep_freed_memory()
-    start = time.perf_counter()
+    """In a worker: ``[fn(item) for item in chunk]`` and the CPU seconds it took."""
+    _prepare_worker()
+    start = time.thread_time()
     outcomes = [fn(item) for item in chunk]
-    return outcomes, time.perf_counter() - start
+    return outcomes, time.thread_time() - start
+
+
+def _prepare_worker() -> None:
+    """Once in each worker process (a pool's or Dask's): OpenCV gets one thread, as the workers
+    are the parallelism, and the allocator keeps freed memory (:mod:`.allocator`)."""
+    if _PREPARED:
+        return
+    import cv2
+
+    cv2.setNumThreads(1)
+    keep_freed_memory()
+    _PREPARED.append(True)
+
+
+_PREPARED: list = []
 
 
 def _serial(fn, items, stop):
@@ -230,13 +246,9 @@ def _worker_context():
 
 
 def _worker_setup(main_pid: int) -> None:
-    """In each worker: Ctrl-C is the main process's to handle, OpenCV uses one thread, and the
-    worker ends when the main process is gone (killed: nothing else would end it, as it holds its
-    own queue's pipes open)."""
+    """In each worker: Ctrl-C is the main process's to handle, and the worker ends when the main
+    process is gone (killed: nothing else would end it, as it holds its own queue's pipes open)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import cv2
-
-    cv2.setNumThreads(1)
     threading.Thread(target=_end_with, args=(main_pid,), daemon=True).start()
 
 
@@ -274,7 +286,7 @@ class _DaskBackend:
         self._item_seconds = None
 
     def chunk_size(self, remaining) -> int:
-        """Items for the next task: about TASK_SECONDS of work, and no more than the remaining
+        """Items for the next task: about TASK_SECONDS of CPU time, and no more than the remaining
         items spread twice over every worker thread (one item while nothing is measured yet)."""
         if self._item_seconds is None:
             return 1
