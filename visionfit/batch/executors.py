@@ -1,7 +1,7 @@
 """Where the images are processed: this process, worker processes, or a Dask cluster.
 
 :func:`unordered` applies a function to every item and yields ``(item,
-outcome)`` as each finishes. Only a small window of items (about two per
+outcome)`` as each finishes. Only a small window (about two tasks per
 worker) is in flight at a time, so memory stays bounded however many items
 there are, and a stop request (the first Ctrl-C) stops new submissions while the
 items in flight finish. A worker process that dies takes only its items in
@@ -14,9 +14,9 @@ about :data:`TASK_SECONDS` of CPU time by the time measured so far, fewer
 towards the end so that the last tasks spread over every worker: each task
 costs the scheduler, the client and the worker some milliseconds of CPU time of
 their own, as much as a third of an image's detection. CPU time, not wall
-time: on a busy machine an item takes longer, but so does the overhead. A chunk whose worker died, or that the
-cluster failed, is split and its items are submitted one by one, so only the
-item at fault gets the outcome of ``fail``.
+time: on a busy machine an item takes longer, but so does that overhead. A
+chunk whose worker died, or that the cluster failed, is split and its items are
+submitted one by one, so only the item at fault gets the outcome of ``fail``.
 """
 
 from __future__ import annotations
