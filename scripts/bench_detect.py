@@ -1,15 +1,21 @@
-"""Benchmark ellipse detection on synthetic scenes with exact ground truth.
+"""Benchmark ellipse detection on synthetic scene families and real photographs with ground truth.
 
-Runs visionfit.detect and, in the same run, the peers available here:
-Canny + cv2.findContours + cv2.fitEllipse (always), cv2.ximgproc EdgeDrawing
-(detectEllipses) and cv2.ximgproc.findEllipses (when cv2 has the contrib modules,
-e.g. from opencv-contrib-python-headless), and skimage.transform.hough_ellipse
-(on small images only: it is far too slow for 480x360).
+Runs visionfit.detect and, in the same run and on the same images, the peers available
+here (scripts/bench_detect_peers.py): Canny + cv2.findContours + cv2.fitEllipse (always),
+cv2.ximgproc EdgeDrawing (detectEllipses) and cv2.ximgproc.findEllipses (when cv2 has the
+contrib modules), and skimage.transform.hough_ellipse (on small images only: it takes about
+half a minute per 160x120 image).
 
-A detection matches a ground-truth ellipse when their IoU is at least 0.8,
-one-to-one (maximum matching, then largest total IoU). Reported: precision,
-recall, F, median centre error and median semi-axis error of the matches, and
-the median time per image.
+Sections: every scene family of visionfit.bench.scenes (``--families``), the rescale family
+by factor, the stroke family's centre-line check, noiseless geometry, small scenes with
+hough_ellipse, scikit-image's coins() rescaled 0.25x-8x, and the annotated photographs of
+samples/photos/.
+
+A detection matches a ground-truth ellipse when their IoU is at least 0.8, one-to-one
+(maximum matching, then largest total IoU): a second detection of the same ellipse (both
+edges of a thin line, say) is a false one. Reported: precision, recall, F, false detections
+per image, median centre and semi-axis errors of the matches, the median time per image and
+its ratio to EdgeDrawing's median time on the same images.
 
 The contrib peers need ``cv2.ximgproc``. opencv-contrib-python-headless is a superset
 of the opencv-python-headless the project depends on, but the two wheels share the
@@ -22,147 +28,42 @@ benchmark environment replace one with the other (same version):
 (``pip check`` then reports visionfit's opencv-python-headless requirement as unmet;
 everything visionfit uses is present. A later ``pip install -e .`` puts
 opencv-python-headless back over the shared files, and the contrib modules are gone
-again: reinstall the contrib wheel with ``--no-deps --force-reinstall`` after it.) Small-matrix linear algebra is much faster
-with a single BLAS thread on this kind of machine, for every Python peer alike:
+again: reinstall the contrib wheel with ``--no-deps --force-reinstall`` after it.) Small-matrix
+linear algebra is much faster with a single BLAS thread on this kind of machine, for every
+Python peer alike:
 
-    OPENBLAS_NUM_THREADS=1 python scripts/bench_detect.py   # 12 scenes per family, writes scripts/results/bench_detect.md
-    python scripts/bench_detect.py --scenes 3 --small 2 --out /tmp/quick.md
+    OPENBLAS_NUM_THREADS=1 python scripts/bench_detect.py     # everything, writes scripts/results/bench_detect.md
+    python scripts/bench_detect.py --families strokes,thin --scenes 4 --only-families --out /tmp/quick.md
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import platform
 import statistics
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
+from bench_detect_peers import PEER, detectors
 from scipy.optimize import linear_sum_assignment
 
-import visionfit
 from visionfit import Ellipse
-from visionfit.bench.scenes import FAMILIES, make_scene
+from visionfit.bench.families import RESCALES, rescaled
+from visionfit.bench.scenes import ALL_FAMILIES, FAMILIES, make_scene
 
 MATCH_IOU = 0.8
-MIN_AXIS, MAX_AXIS = 4.0, 240.0
-
-
-def as_uint8(image):
-    return image if image.dtype == np.uint8 else np.clip(np.rint(image), 0, 255).astype(np.uint8)
-
-
-def run_visionfit(image):
-    return [d.ellipse for d in visionfit.detect(image)]
-
-
-def run_visionfit_direct(image):
-    return [d.ellipse for d in visionfit.detect(image, fitter="fitzgibbon")]
-
-
-def run_contours(image):
-    """Canny (median-based thresholds) + findContours + fitEllipse, with a residual filter."""
-    gray = as_uint8(image)
-    med = float(np.median(gray))
-    edges = cv2.Canny(cv2.GaussianBlur(gray, (5, 5), 1.0), max(10, 0.66 * med * 0.5), max(30, 1.33 * med * 0.5))
-    contours, _ = cv2.findContours(edges, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
-    found = []
-    for c in contours:
-        if len(c) < 20:
-            continue
-        pts = c.reshape(-1, 2).astype(float)
-        try:
-            e = Ellipse.from_opencv(cv2.fitEllipse(c))
-        except Exception:  # noqa: BLE001 - degenerate fits of the peer are simply not detections
-            continue
-        if not (e.b >= MIN_AXIS and e.a <= MAX_AXIS):
-            continue
-        if float(np.sqrt(np.mean(e.distance(pts) ** 2))) <= 1.0:
-            found.append(e)
-    return _dedupe(found)
-
-
-def _dedupe(ellipses, max_iou=0.9):
-    kept = []
-    for e in ellipses:
-        if all(e.iou(k) <= max_iou for k in kept if math.dist(e.center, k.center) < e.a + k.a):
-            kept.append(e)
-    return kept
-
-
-def make_edge_drawing():
-    ed = cv2.ximgproc.createEdgeDrawing()
-    ed.setParams(cv2.ximgproc_EdgeDrawing_Params())
-
-    def run(image):
-        ed.detectEdges(as_uint8(image))
-        found = ed.detectEllipses()
-        out = []
-        for cx, cy, r, a, b, deg in ([] if found is None else found.reshape(-1, 6)):
-            axes = (r, r) if r > 0 else (a, b)
-            if min(axes) > 0:
-                out.append(Ellipse((cx, cy), axes, math.radians(deg)))
-        return out
-
-    return run
-
-
-def run_find_ellipses(image):
-    found = cv2.ximgproc.findEllipses(cv2.cvtColor(as_uint8(image), cv2.COLOR_GRAY2BGR))
-    out = []
-    for x, y, a, b, _score, angle in ([] if found is None else found.reshape(-1, 6)):
-        if a > 0 and b > 0:
-            out.append(Ellipse((x, y), (a, b), angle))
-    return out
-
-
-def run_hough(image):
-    from skimage.feature import canny
-    from skimage.transform import hough_ellipse
-
-    gray = as_uint8(image)
-    edges = canny(gray, sigma=1.5)
-    # min_size and max_size bound the full major axis; accuracy is the minor-axis bin (px)
-    result = hough_ellipse(edges, accuracy=3, threshold=6, min_size=12, max_size=2 * 25)
-    if len(result) == 0:
-        return []
-    result = result[(result["b"] >= MIN_AXIS) & (result["a"] >= MIN_AXIS)]
-    if len(result) == 0:
-        return []
-    result.sort(order="accumulator")
-    result = result[::-1]
-    top = float(result["accumulator"][0])
-    out = []
-    for row in result[:400]:
-        if row["accumulator"] < 0.5 * top:
-            break
-        yc, xc, a, b, orientation = (float(row[k]) for k in ("yc", "xc", "a", "b", "orientation"))
-        if a > 0 and b > 0:
-            # skimage gives the orientation of axis a in (row, col) terms; as (x, y): pi/2 - theta.
-            out.append(Ellipse((xc, yc), (a, b), math.pi / 2 - orientation))
-    return _dedupe(out, 0.5)[:20]
-
-
-def detectors(with_hough: bool):
-    found = {"visionfit": run_visionfit, "visionfit (fitter=fitzgibbon)": run_visionfit_direct,
-             "Canny+findContours+fitEllipse": run_contours}
-    contrib = getattr(cv2, "ximgproc", None)
-    if hasattr(contrib, "createEdgeDrawing"):
-        found["EdgeDrawing.detectEllipses"] = make_edge_drawing()
-    if hasattr(contrib, "findEllipses"):
-        found["ximgproc.findEllipses"] = run_find_ellipses
-    if not (hasattr(contrib, "createEdgeDrawing") and hasattr(contrib, "findEllipses")):
-        print("note: this cv2 lacks the contrib ellipse detectors (see the docstring)", file=sys.stderr)
-    if with_hough:
-        found["skimage hough_ellipse"] = run_hough
-    return found
+ROOT = Path(__file__).resolve().parent.parent
+COIN_SCALES = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
 
 
 def match(found, truth):
-    """One-to-one matches at IoU >= 0.8: list of (detection, ground truth)."""
+    """One-to-one matches at IoU >= 0.8: list of (detection, ground truth index)."""
     if not found or not truth:
         return []
     iou = np.zeros((len(found), len(truth)))
@@ -172,124 +73,294 @@ def match(found, truth):
                 iou[i, j] = f.iou(t)
     ok = iou >= MATCH_IOU
     rows, cols = linear_sum_assignment(-(ok + 1e-3 * iou))
-    return [(found[r], truth[c]) for r, c in zip(rows, cols) if ok[r, c]]
+    return [(found[r], int(c)) for r, c in zip(rows, cols) if ok[r, c]]
 
 
-class Tally:
-    def __init__(self):
-        self.tp = self.n_found = self.n_truth = 0
-        self.centre, self.axis, self.times = [], [], []
+@dataclass
+class Result:
+    """One detector on one image."""
 
-    def add(self, found, truth, seconds):
-        pairs = match(found, truth)
-        self.tp += len(pairs)
-        self.n_found += len(found)
-        self.n_truth += len(truth)
-        self.times.append(seconds)
-        for f, t in pairs:
-            self.centre.append(math.dist(f.center, t.center))
-            self.axis += [abs(f.a - t.a), abs(f.b - t.b)]
+    group: str
+    tag: object
+    n_found: int
+    n_truth: int
+    seconds: float
+    pairs: list = field(default_factory=list)       # (detection, truth ellipse, truth attributes)
 
-    def merged(self, other):
-        out = Tally()
-        for name in ("tp", "n_found", "n_truth"):
-            setattr(out, name, getattr(self, name) + getattr(other, name))
-        for name in ("centre", "axis", "times"):
-            setattr(out, name, getattr(self, name) + getattr(other, name))
-        return out
-
-    def row(self):
-        p = self.tp / self.n_found if self.n_found else 0.0
-        r = self.tp / self.n_truth if self.n_truth else 0.0
-        f = 2 * p * r / (p + r) if p + r else 0.0
-        med = (lambda v: statistics.median(v) if v else float("nan"))
-        return p, r, f, med(self.centre), med(self.axis), 1e3 * med(self.times)
+    @property
+    def tp(self):
+        return len(self.pairs)
 
 
-def evaluate(dets, scenes):
-    tallies = {name: {fam: Tally() for fam in FAMILIES} for name in dets}
-    for scene in scenes:
+def summarise(results):
+    """(precision, recall, F, false per image, median centre error, median semi-axis error, median ms)."""
+    tp, found, truth = (sum(getattr(r, k) for r in results) for k in ("tp", "n_found", "n_truth"))
+    p = tp / found if found else (1.0 if truth == 0 else 0.0)
+    r = tp / truth if truth else float("nan")
+    f = 2 * p * r / (p + r) if truth and p + r else (float("nan") if not truth else 0.0)
+    centre = [math.dist(d.center, t.center) for res in results for d, t, _ in res.pairs]
+    axis = [abs(x - y) for res in results for d, t, _ in res.pairs for x, y in ((d.a, t.a), (d.b, t.b))]
+    return p, r, f, (found - tp) / max(1, len(results)), _median(centre), _median(axis), \
+        1e3 * _median([res.seconds for res in results])
+
+
+def _median(values):
+    return statistics.median(values) if values else float("nan")
+
+
+_START = time.perf_counter()
+
+
+def progress(message):
+    print(f"[{time.perf_counter() - _START:6.0f} s] {message}", file=sys.stderr, flush=True)
+
+
+def run_all(dets, images):
+    """images: (group, tag, image, truth ellipses, truth attributes). Returns {detector: [Result]}."""
+    out = {name: [] for name in dets}
+    last = None
+    for group, tag, image, truth, attributes in images:
+        if group != last:
+            progress(f"{group}: {sum(i[0] == group for i in images)} images")
+            last = group
         for name, run in dets.items():
+            if image.shape[0] * image.shape[1] > getattr(run, "max_pixels", math.inf):
+                continue
             t0 = time.perf_counter()
-            found = run(scene.image)
-            tallies[name][scene.family].add(found, scene.ellipses, time.perf_counter() - t0)
-    return tallies
+            found = run(image)
+            seconds = time.perf_counter() - t0
+            attrs = attributes or [{}] * len(truth)
+            pairs = [(d, truth[j], attrs[j]) for d, j in match(found, truth)]
+            out[name].append(Result(group, tag, len(found), len(truth), seconds, pairs))
+    return out
 
 
-def overall(tally_by_family):
-    total = Tally()
-    for t in tally_by_family.values():
-        total = total.merged(t)
-    return total
+def _fmt(v, digits=3):
+    return "–" if isinstance(v, float) and math.isnan(v) else f"{v:.{digits}f}"
 
 
-def table(title, tallies, families=True):
-    lines = [f"### {title}", "",
-             "| detector | precision | recall | F | median centre error (px) | median semi-axis error (px) "
-             "| median time / image (ms) |" + ("".join(f" F {f} |" for f in FAMILIES) if families else ""),
-             "|---|---|---|---|---|---|---|" + ("---|" * len(FAMILIES) if families else "")]
-    for name, by_family in tallies.items():
-        p, r, f, ce, ae, ms = overall(by_family).row()
-        cells = f"| {name} | {p:.3f} | {r:.3f} | {f:.3f} | {ce:.4f} | {ae:.4f} | {ms:.1f} |"
-        if families:
-            cells += "".join(f" {by_family[fam].row()[2]:.3f} |" for fam in FAMILIES)
-        lines.append(cells)
-    return "\n".join(lines) + "\n" + speed_note(tallies)
+def _time_ratio(results, peer_results):
+    if not peer_results:
+        return "–"
+    peer = _median([r.seconds for r in peer_results])
+    return f"{_median([r.seconds for r in results]) / peer:.2f}x" if peer > 0 else "–"
 
 
-PEER = "EdgeDrawing.detectEllipses"
+HEADER = ("| detector | precision | recall | F | false / image | median centre error (px) "
+          "| median semi-axis error (px) | median time / image (ms) | time / EdgeDrawing's |\n"
+          "|---|---|---|---|---|---|---|---|---|")
 
 
-def speed_note(tallies) -> str:
-    """Each visionfit row's time against EdgeDrawing's, image by image (the same images, timed
-    in turn): the ratio of the median times and the median of the per-image ratios, overall
-    and per family (ratio of the median times)."""
-    if PEER not in tallies:
-        return ""
-    notes = []
-    for name, by_family in tallies.items():
-        if name.startswith("visionfit"):
-            own, peer = overall(by_family).times, overall(tallies[PEER]).times
-            ratios = [a / b for a, b in zip(own, peer) if b > 0]
-            families = ", ".join(f"{fam} {_median_ratio(by_family[fam].times, tallies[PEER][fam].times):.2f}x"
-                                 for fam in by_family if by_family[fam].times)
-            notes.append(f"{name} {_median_ratio(own, peer):.2f}x (per image: {statistics.median(ratios):.2f}x; "
-                         f"by family: {families})")
-    return f"\nTime against {PEER}: " + "; ".join(notes) + ".\n"
+def detector_table(title, by_detector, keep=lambda r: True, note=""):
+    lines = [f"### {title}", "", *([note, ""] if note else []), HEADER]
+    peer = [r for r in by_detector.get(PEER, []) if keep(r)]
+    for name, results in by_detector.items():
+        mine = [r for r in results if keep(r)]
+        if not mine:
+            continue
+        p, rec, f, fpi, ce, ae, ms = summarise(mine)
+        lines.append(f"| {name} | {_fmt(p)} | {_fmt(rec)} | {_fmt(f)} | {fpi:.2f} | {_fmt(ce, 4)} | {_fmt(ae, 4)} "
+                     f"| {ms:.1f} | {_time_ratio(mine, peer)} |")
+    return "\n".join(lines) + "\n"
 
 
-def _median_ratio(own, peer) -> float:
-    return statistics.median(own) / statistics.median(peer)
+def f_matrix(title, by_detector, groups, note=""):
+    """F (or, for a group without ground truth, false detections per image) by group, and overall."""
+    head = "| detector | overall F | " + " | ".join(groups) + " |"
+    lines = [f"### {title}", "", *([note, ""] if note else []), head, "|---" * (len(groups) + 2) + "|"]
+    for name, results in by_detector.items():
+        cells = []
+        for g in groups:
+            mine = [r for r in results if r.group == g]
+            _, _, f, fpi, *_ = summarise(mine) if mine else (0, 0, float("nan"), 0.0)
+            cells.append(f"{fpi:.2f} false/img" if math.isnan(f) else _fmt(f))
+        lines.append(f"| {name} | {_fmt(summarise(results)[2])} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def rescale_table(by_detector):
+    head = "| detector | " + " | ".join(f"{s:g}x" for s in RESCALES) + " |"
+    lines = ["### Rescale family by factor (F; found / ground truth, false)", "", head,
+             "|---" * (len(RESCALES) + 1) + "|"]
+    for name, results in by_detector.items():
+        cells = []
+        for s in RESCALES:
+            mine = [r for r in results if r.group == "rescale" and r.tag == s]
+            if not mine:
+                cells.append("–")
+                continue
+            tp, n, found = sum(r.tp for r in mine), sum(r.n_truth for r in mine), sum(r.n_found for r in mine)
+            cells.append(f"{_fmt(summarise(mine)[2])} ({tp}/{n}, {found - tp})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def stroke_table(by_detector):
+    """How many matched stroke detections lie on the centre line rather than on one of its edges."""
+    lines = ["### Strokes: one detection per line, on its centre line", "",
+             ("A match is on the centre line when both semi-axes are within a quarter of the line's width "
+              "of the centre line's (an edge is half the width away). Duplicates (both edges reported) "
+              "are the false detections of the family's row above."), "",
+             "| detector | matched | on the centre line | median centre error (px) | median semi-axis error (px) |",
+             "|---|---|---|---|---|"]
+    for name, results in by_detector.items():
+        pairs = [p for r in results if r.group == "strokes" for p in r.pairs]
+        if not any(r.group == "strokes" for r in results):
+            continue
+        on = sum(max(abs(d.a - t.a), abs(d.b - t.b)) < extra["width"] / 4 for d, t, extra in pairs)
+        ce = _median([math.dist(d.center, t.center) for d, t, _ in pairs])
+        ae = _median([abs(x - y) for d, t, _ in pairs for x, y in ((d.a, t.a), (d.b, t.b))])
+        lines.append(f"| {name} | {len(pairs)} | {on} | {_fmt(ce, 4)} | {_fmt(ae, 4)} |")
+    return "\n".join(lines) + "\n"
+
+
+def scene_images(families, n, n_large, n_bases, clean=False, seed0=0):
+    out = []
+    for fam in families:
+        count = n_large if fam == "large" else (n_bases * len(RESCALES) if fam == "rescale" else n)
+        for s in range(count):
+            scene = make_scene(fam, seed0 + s, clean=clean)
+            out.append((fam, scene.conditions.get("scale"), scene.image, scene.ellipses, scene.attributes))
+    return out
+
+
+def coins_images():
+    from skimage import data
+
+    coins = data.coins()
+    truth = [Ellipse.from_dict(e) for e in json.loads((ROOT / "samples" / "coins_ground_truth.json").read_text())["ellipses"]]
+    out = []
+    for s in COIN_SCALES:
+        size = (round(coins.shape[1] * s), round(coins.shape[0] * s))
+        image = cv2.resize(coins, size, interpolation=cv2.INTER_LINEAR)
+        sx, sy = size[0] / coins.shape[1], size[1] / coins.shape[0]
+        out.append(("coins", s, image, [rescaled(e, sx, sy) for e in truth], []))
+    return out
+
+
+def coins_table(by_detector):
+    head = "| detector | " + " | ".join(f"{s:g}x" for s in COIN_SCALES) + " |"
+    lines = ["### scikit-image coins() rescaled (bilinear): coins found of 24, false detections", "",
+             "Ground truth: samples/coins_ground_truth.json, mapped as cv2.resize maps pixels.", "",
+             head, "|---" * (len(COIN_SCALES) + 1) + "|"]
+    for name, results in by_detector.items():
+        cells = [f"{r.tp}/24, {r.n_found - r.tp} false ({1e3 * r.seconds:.0f} ms)"
+                 for s in COIN_SCALES for r in results if r.tag == s]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def photo_images():
+    """The annotated photographs of samples/photos/ (each <name>.json beside its image)."""
+    folder = ROOT / "samples" / "photos"
+    out = []
+    for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
+        meta = json.loads(path.read_text())
+        image = cv2.imread(str(folder / meta["image"]), cv2.IMREAD_UNCHANGED)
+        if image is None:
+            raise SystemExit(f"bench_detect: cannot read {folder / meta['image']}")
+        if image.ndim == 3:
+            image = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+        out.append(("photos", path.stem, image, [Ellipse.from_dict(e) for e in meta["ellipses"]], []))
+    return out
+
+
+def photo_table(by_detector):
+    names = sorted({r.tag for rs in by_detector.values() for r in rs})
+    lines = ["### Photographs: found / annotated, false detections, time (ms) per photo", "",
+             "| detector | overall P | R | F | time / EdgeDrawing's | " + " | ".join(names) + " |",
+             "|---" * (len(names) + 5) + "|"]
+    peer = by_detector.get(PEER, [])
+    for name, results in by_detector.items():
+        p, r, f, *_ = summarise(results)
+        cells = [f"{x.tp}/{x.n_truth}, {x.n_found - x.tp} ({1e3 * x.seconds:.0f})" for n in names
+                 for x in results if x.tag == n]
+        lines.append(f"| {name} | {_fmt(p)} | {_fmt(r)} | {_fmt(f)} | {_time_ratio(results, peer)} | "
+                     + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def warm_up(dets):
+    image = make_scene("discs", 0).image
+    for run in dets.values():     # imports, OpenCV's first-call costs
+        run(image)
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--families", default=",".join(ALL_FAMILIES),
+                    help=f"comma-separated scene families (default all: {','.join(ALL_FAMILIES)})")
+    ap.add_argument("--scenes", type=int, default=16, help="scenes per family (default 16)")
+    ap.add_argument("--large", type=int, default=3, help="scenes of the 4000x3000 'large' family (default 3)")
+    ap.add_argument("--bases", type=int, default=3, help="base scenes of 'rescale', each at 6 factors (default 3)")
+    ap.add_argument("--clean", type=int, default=4, help="noiseless scenes per family (0: skip; default 4)")
+    ap.add_argument("--small", type=int, default=1,
+                    help="160x120 scenes per classic family for hough_ellipse (0: skip; default 1)")
+    ap.add_argument("--only-families", action="store_true", help="skip coins, photographs, clean and small scenes")
+    ap.add_argument("--detectors", default="", help="comma-separated (parts of) detector names to run")
+    ap.add_argument("--fitzgibbon", action="store_true", help="also run visionfit with fitter='fitzgibbon'")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_detect.md"))
+    args = ap.parse_args(argv)
+    args.families = [f for f in args.families.split(",") if f]
+    unknown = [f for f in args.families if f not in ALL_FAMILIES]
+    if unknown:
+        ap.error(f"unknown families {unknown}; choose from {', '.join(ALL_FAMILIES)}")
+    return args
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenes", type=int, default=12, help="scenes per family (480x360)")
-    ap.add_argument("--small", type=int, default=2, help="small 160x120 scenes per family for hough_ellipse (0: skip)")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_detect.md"))
-    args = ap.parse_args(argv)
-    dets = detectors(with_hough=False)
-    seeds = range(args.scenes)
-    full = [make_scene(f, s) for f in FAMILIES for s in seeds]
-    clean = [make_scene(f, 1000 + s, clean=True) for f in FAMILIES for s in seeds]
-    for run in dets.values():   # warm-up (imports, OpenCV's first-call costs)
-        run(full[0].image)
-    parts = [f"Scenes: {len(full)} at 480x360 ({args.scenes} per family; blur, noise, texture, clutter), "
-             f"{sum(len(s.ellipses) for s in full)} ground-truth ellipses. Match: IoU >= {MATCH_IOU}, one-to-one. "
-             f"Python {platform.python_version()}, OpenCV {cv2.__version__}, one process on a shared 2-core machine.\n",
-             table("All scenes (with blur, noise and clutter)", evaluate(dets, full)),
-             table("Noiseless geometry (no blur, noise, texture or clutter; float images)", evaluate(dets, clean))]
-    if args.small:
-        small_dets = detectors(with_hough=True)
-        small = [make_scene(f, 2000 + s, shape=(120, 160)) for f in FAMILIES for s in range(args.small)]
-        small = [s for s in small if s.ellipses]
-        parts.append(table(f"Small scenes (160x120, {len(small)} images) with skimage's hough_ellipse",
-                           evaluate(small_dets, small), families=False))
+    args = parse_args(argv)
+    only = [d for d in args.detectors.split(",") if d]
+    dets = detectors(with_fitzgibbon=args.fitzgibbon, only=only)
+    warm_up(dets)
+    started = time.perf_counter()
+    images = scene_images(args.families, args.scenes, args.large, args.bases)
+    scenes = run_all(dets, images)
+    parts = [(f"{len(images)} scenes ({sum(len(i[3]) for i in images)} ground-truth ellipses) of the families "
+              f"{', '.join(args.families)}: {args.scenes} per family, {args.large} of 'large', {args.bases} base "
+              f"scenes x {len(RESCALES)} factors of 'rescale'. Match: IoU >= {MATCH_IOU}, one-to-one. Python "
+              f"{platform.python_version()}, OpenCV {cv2.__version__}, one process on a shared 2-core machine.\n"),
+             f_matrix("F by family", scenes, args.families,
+                      "'negatives' has no ground truth: its cell is the false detections per image.")]
+    parts += [detector_table(f"Family '{fam}'", scenes, keep=lambda r, fam=fam: r.group == fam) for fam in args.families]
+    if "rescale" in args.families:
+        parts.append(rescale_table(scenes))
+    if "strokes" in args.families:
+        parts.append(stroke_table(scenes))
+    if not args.only_families:
+        parts += extra_sections(args, dets, only)
+    parts.append(f"Whole run: {time.perf_counter() - started:.0f} s.\n")
     text = "\n".join(parts)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text)
     print(text)
     return 0
+
+
+def extra_sections(args, dets, only):
+    parts = []
+    photos = photo_images()
+    if photos:
+        parts.append(photo_table(run_all(dets, photos)))
+    parts.append(coins_table(run_all(dets, coins_images())))
+    if args.clean:
+        clean = scene_images(args.families, args.clean, min(args.clean, args.large), 1, clean=True, seed0=1000)
+        clean_results = run_all(dets, clean)
+        parts.append(f_matrix("Noiseless geometry: F by family", clean_results, args.families,
+                              "No blur or noise (the classic families also without texture and clutter); float "
+                              "images."))
+        parts.append(detector_table("Noiseless geometry: all families together", clean_results))
+    if args.small:
+        small_dets = detectors(with_hough=True, with_fitzgibbon=args.fitzgibbon, only=only + ["hough"] if only else None)
+        small = []
+        for fam in FAMILIES:
+            for s in range(args.small):
+                scene = make_scene(fam, 2000 + s, shape=(120, 160))
+                if scene.ellipses:
+                    small.append((fam, None, scene.image, scene.ellipses, scene.attributes))
+        parts.append(detector_table(f"Small scenes (160x120, {len(small)} images) with skimage's hough_ellipse",
+                                    run_all(small_dets, small)))
+    return parts
 
 
 if __name__ == "__main__":
