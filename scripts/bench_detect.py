@@ -244,8 +244,9 @@ def coins_table(by_detector):
              "Ground truth: samples/coins_ground_truth.json, mapped as cv2.resize maps pixels.", "",
              head, "|---" * (len(COIN_SCALES) + 1) + "|"]
     for name, results in by_detector.items():
-        cells = [f"{r.tp}/24, {r.n_found - r.tp} false ({1e3 * r.seconds:.0f} ms)"
-                 for s in COIN_SCALES for r in results if r.tag == s]
+        done = {r.tag: r for r in results}
+        cells = [f"{done[s].tp}/24, {done[s].n_found - done[s].tp} false ({1e3 * done[s].seconds:.0f} ms)"
+                 if s in done else "not run" for s in COIN_SCALES]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -273,8 +274,9 @@ def photo_table(by_detector):
     peer = by_detector.get(PEER, [])
     for name, results in by_detector.items():
         p, r, f, *_ = summarise(results)
-        cells = [f"{x.tp}/{x.n_truth}, {x.n_found - x.tp} ({1e3 * x.seconds:.0f})" for n in names
-                 for x in results if x.tag == n]
+        done = {x.tag: x for x in results}
+        cells = [f"{done[n].tp}/{done[n].n_truth}, {done[n].n_found - done[n].tp} ({1e3 * done[n].seconds:.0f})"
+                 if n in done else "not run" for n in names]
         lines.append(f"| {name} | {_fmt(p)} | {_fmt(r)} | {_fmt(f)} | {_time_ratio(results, peer)} | "
                      + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
