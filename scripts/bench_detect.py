@@ -119,7 +119,7 @@ def run_all(dets, images):
     """images: (group, tag, image, truth ellipses, truth attributes). Returns {detector: [Result]}."""
     out = {name: [] for name in dets}
     last = None
-    for group, tag, image, truth, attributes in images:
+    for group, tag, image, truth, attributes, *ignore in images:
         if group != last:
             progress(f"{group}: {sum(i[0] == group for i in images)} images")
             last = group
@@ -129,6 +129,7 @@ def run_all(dets, images):
             t0 = time.perf_counter()
             found = run(image)
             seconds = time.perf_counter() - t0
+            found = without_ignored(found, ignore[0]) if ignore else found
             attrs = attributes or [{}] * len(truth)
             pairs = [(d, truth[j], attrs[j]) for d, j in match(found, truth)]
             out[name].append(Result(group, tag, len(found), len(truth), seconds, pairs))
@@ -252,23 +253,40 @@ def coins_table(by_detector):
 
 
 def photo_images():
-    """The annotated photographs of samples/photos/ (each <name>.json beside its image)."""
+    """The annotated photographs of samples/photos/ (each <name>.json beside its image, or naming
+    the scikit-image loader of a picture that is not copied): (group, name, image, truth, [], ignore)."""
     folder = ROOT / "samples" / "photos"
     out = []
     for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
         meta = json.loads(path.read_text())
-        image = cv2.imread(str(folder / meta["image"]), cv2.IMREAD_UNCHANGED)
-        if image is None:
-            raise SystemExit(f"bench_detect: cannot read {folder / meta['image']}")
-        if image.ndim == 3:
-            image = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
-        out.append(("photos", path.stem, image, [Ellipse.from_dict(e) for e in meta["ellipses"]], []))
+        out.append(("photos", path.stem, _photo(folder, meta), [Ellipse.from_dict(e) for e in meta["ellipses"]], [],
+                    [Ellipse.from_dict(e) for e in meta.get("ignore", [])]))
     return out
+
+
+def _photo(folder, meta):
+    if "loader" in meta:
+        from skimage import data
+
+        image = getattr(data, meta["loader"].split(":", 1)[1])()
+        return image[0] if isinstance(image, tuple) else image     # a stereo pair: its left image
+    image = cv2.imread(str(folder / meta["image"]), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise SystemExit(f"bench_detect: cannot read {folder / meta['image']}")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB) if image.ndim == 3 else image
+
+
+def without_ignored(found, ignore, min_iou=0.5):
+    """Detections of an ignored ellipse (real, but too faint or cut off to annotate) count neither way."""
+    return [f for f in found if not any(math.dist(f.center, g.center) < f.a + g.a and f.iou(g) >= min_iou
+                                        for g in ignore)]
 
 
 def photo_table(by_detector):
     names = sorted({r.tag for rs in by_detector.values() for r in rs})
     lines = ["### Photographs: found / annotated, false detections, time (ms) per photo", "",
+             ("samples/photos/ (scripts/annotate_photos.py). Detections of an ellipse marked 'ignore' there (real, "
+              "but cut off by the frame or too faint to annotate; IoU >= 0.5) count neither way."), "",
              "| detector | overall P | R | F | time / EdgeDrawing's | " + " | ".join(names) + " |",
              "|---" * (len(names) + 5) + "|"]
     peer = by_detector.get(PEER, [])
