@@ -72,7 +72,9 @@ def _strokes(rng, shape, clean, seed):
         group = [e]
         if rng.random() < 0.35:
             for s in np.sort(rng.uniform(0.35, 0.85, int(rng.integers(1, 4))))[::-1]:
-                if e.b * s >= 8 and group[-1].b - e.b * s >= 7:
+                # 7 px apart at least, and unlike enough (IoU < 0.6) that an edge of one line
+                # cannot pass for the next line's centre line at the benchmark's IoU of 0.8
+                if e.b * s >= 8 and group[-1].b - e.b * s >= 7 and s * s < 0.6 * (group[-1].b / e.b) ** 2:
                     group.append(Ellipse(e.center, (e.a * s, e.b * s), e.angle))
         value = contrasting(rng, base, 60, 120)
         for g in group:
