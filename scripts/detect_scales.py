@@ -27,12 +27,13 @@ import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_detect import make_edge_drawing, match  # noqa: E402
+from bench_detect import match
+from bench_detect_peers import make_edge_drawing
 
-import visionfit  # noqa: E402
-from visionfit import Ellipse  # noqa: E402
-from visionfit.bench.scenes import make_scene, paint  # noqa: E402
-from visionfit.detection.pyramid import scaled_ellipse  # noqa: E402
+import visionfit
+from visionfit import Ellipse
+from visionfit.bench.scenes import make_scene, paint
+from visionfit.detection.pyramid import scaled_ellipse
 
 ROOT = Path(__file__).resolve().parents[1]
 COIN_SCALES = (0.25, 0.5, 1, 1.5, 2, 3, 4, 6, 8)
@@ -124,8 +125,8 @@ def main(argv=None):
     dets = detectors()
     for run in dets.values():
         run(make_scene("discs", 0).image)
-    parts = ["Default parameters; a match is IoU >= 0.8, one-to-one; times are this process's CPU time "
-             "(OpenCV on one thread), on a shared 2-core machine.", "",
+    parts = [("Default parameters; a match is IoU >= 0.8, one-to-one; times are this process's CPU time "
+              "(OpenCV on one thread), on a shared 2-core machine."), "",
              *header("image", dets), *rows(coins_cases(), dets), "",
              *header("blurred edges", dets), *rows(blur_cases(), dets), "",
              *header("large circle", dets), *rows(circle_cases(), dets), "",

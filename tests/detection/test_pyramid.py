@@ -34,7 +34,10 @@ def coins_truth(scale: float) -> list[Ellipse]:
     return [scaled_ellipse(Ellipse(r["center"], r["semi_axes"], r["angle"]), scale) for r in rows]
 
 
-def blurred_disc(blur: float, shape=(400, 400), ellipse=Ellipse((200.3, 199.6), (120, 90), 0.4)):
+BLURRED_DISC = Ellipse((200.3, 199.6), (120, 90), 0.4)
+
+
+def blurred_disc(blur: float, shape=(400, 400), ellipse=BLURRED_DISC):
     img = np.full(shape, 60, np.float32)
     paint(img, ellipse, 200)
     img = cv2.GaussianBlur(img, (0, 0), blur)
