@@ -162,9 +162,8 @@ def best_time(fn, repeats: int, min_time: float = 0.05) -> float:
     enough calls to last about min_time: on a shared machine the minimum is the run
     least disturbed by other work, for fn and its peer alike."""
     fn()
-    start = time.perf_counter()
-    fn()
-    calls = max(1, int(min_time / max(time.perf_counter() - start, 1e-9)))
+    single = min(interleaved_medians([fn], 1)[0] for _ in range(5))
+    calls = max(1, int(min_time / max(single, 1e-9)))
     return min(interleaved_medians([lambda: [fn() for _ in range(calls)]], 1)[0]
                for _ in range(10 * repeats)) / calls
 
