@@ -255,6 +255,8 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     Returns
     -------
     FitResult
+        Its ``rms_algebraic`` and ``rms_orthogonal`` (closed-form methods) are computed
+        from a copy of the points the first time they are read.
 
     Raises
     ------
