@@ -6,7 +6,8 @@ map) -> :mod:`.arcs` (edge chains split at corners, inflections and straight
 runs) -> :mod:`.candidates` (ellipses proposed from single arcs and consistent arc
 pairs) -> :mod:`.candidate_fits` (the batched direct fits of the candidates) ->
 :mod:`.verification` (support of each ellipse by edge points whose gradient agrees
-with its normal, angular coverage) -> :mod:`.pipeline` (:func:`~visionfit.detect`:
+with its normal, angular coverage) -> :mod:`.duplicates` (of verified ellipses that
+are one, the best supported) -> :mod:`.pipeline` (:func:`~visionfit.detect`:
 the stages in order, claims, duplicates, final fits, :class:`~visionfit.Detection`).
 
 Rooms it may import: geometry, io, fitting.

@@ -8,7 +8,7 @@ thresholds, sub-pixel edge points) -> :mod:`~visionfit.detection.arcs` (chains, 
 -> here: all candidates are verified together, then accepted in order (single
 arcs by size, then arc pairs), each accepted ellipse claiming its edge points
 (candidates made mostly of them are skipped), duplicates of the same
-polarity are removed, and the survivors are refitted with the registry fitter on
+polarity are removed (:mod:`~visionfit.detection.duplicates`), and the survivors are refitted with the registry fitter on
 all their supporting edge points and sorted by score. Each step works on all
 its candidates at once (supports, fits); Python loops only over candidates,
 never over points.
@@ -29,6 +29,7 @@ from ..io.images import to_gray
 from .arcs import find_arcs
 from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range, propose
+from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
 from .parameters import DEFAULTS, check_parameters
 from .verification import reach, support_many
@@ -230,7 +231,7 @@ def detect(image, **params) -> list[Detection]:
     if len(edges) < 5:
         return []
     found = _search(edges, find_arcs(edges), p)
-    found = _without_duplicates(found, p["duplicate_iou"], len(edges))
+    found = without_duplicates(found, p["duplicate_iou"], len(edges))
     detections = _finals(found, edges, p)
     detections.sort(key=lambda d: -d.score)
     return detections
@@ -311,39 +312,6 @@ def _refitted(supported, edges: EdgeMap, p: dict) -> list:
                        [len(s.ids) for _, s in supported], min_axis=p["min_axis"], max_axis=p["max_axis"],
                        max_rms=None)
     return [(k, f[0]) for (k, _), f in zip(supported, fits) if f is not None]
-
-
-def _without_duplicates(found: list[tuple], max_iou: float, n_points: int) -> list[tuple]:
-    """Best first; drop one of the same polarity that overlaps a kept one by more than
-    ``max_iou`` or shares half of its supporting edge points with it (of ``n_points`` edge points)."""
-    found = sorted(found, key=lambda f: -f[1].score)
-    kept = []
-    marks = np.zeros((len(found), n_points), dtype=bool)   # row k: the k-th kept one's support
-    for ellipse, s, cand in found:
-        shared = np.count_nonzero(marks[:len(kept), s.ids], axis=1) if kept else ()
-        if not any(c.polarity == cand.polarity and _same(ellipse, s, e, t, n, max_iou)
-                   for (e, t, c), n in zip(kept, shared)):
-            marks[len(kept), s.ids] = True
-            kept.append((ellipse, s, cand))
-    return kept
-
-
-def _same(first, first_support, second, second_support, shared, max_iou) -> bool:
-    """Whether two detections are one: ``shared`` supporting points are half the smaller
-    support, or they are close and overlap by more than ``max_iou``."""
-    if shared >= 0.5 * min(first_support.ids.size, second_support.ids.size):
-        return True
-    if not _near(first, second):
-        return False
-    small, big = sorted((first.area, second.area))
-    # IoU <= (smaller area) / (larger area): the exact IoU only when that bound allows it
-    return small > max_iou * big and first.iou(second) > max_iou
-
-
-def _near(first: Ellipse, second: Ellipse) -> bool:
-    """Whether the two could overlap much: similar size and centres closer than the smaller's minor axis."""
-    return (math.dist(first.center, second.center) < min(first.b, second.b)
-            and 0.5 < first.a / second.a < 2.0)
 
 
 def _finals(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
