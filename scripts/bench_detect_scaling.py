@@ -9,11 +9,17 @@ image first, for lazy imports and caches):
   a 32 px grid, N = 1,000, 2,000, 4,000, 10,000. The pixels stay the same, so the
   growth is the cost of the edge points and ellipses alone.
 - **pixels**: one scene, ``visionfit.bench.scenes.make_scene("discs", 0)`` at 480x360,
-  scaled up (bilinear) to 7680x5760 by factors 1, 2, 4, 8, 16; its ellipses grow
-  with it, so the edge points grow like the side, the pixels like its square.
+  made larger by factors 1, 2, 4, 8, 16 each way (to 7680x5760), twice: resized
+  (bilinear; its ellipses grow with it, so the edge points grow like the side, the
+  pixels like its square) and tiled (the same content repeated, so edge points and
+  ellipses grow like the pixels).
 
-Prints Markdown tables: time, time per ellipse / per megapixel, the ratio to the
-first row, peak resident memory and the detector's peak on top of the image (bytes
+Each time is the least of ``--repeat`` runs in the child (the run the other processes
+disturbed least), except on images of 20 megapixels and more, run once.
+
+Prints Markdown tables: wall and CPU time (``time.process_time``: the machine is shared,
+and CPU time is what other processes disturb least), CPU time per ellipse / per
+megapixel, the ratios to the first row, peak resident memory and the detector's peak on top of the image (bytes
 per pixel), and the detections found. Usage::
 
     OPENBLAS_NUM_THREADS=1 python scripts/bench_detect_scaling.py
@@ -47,10 +53,14 @@ def peak_rss():
 visionfit.detect(np.load(sys.argv[2]))
 image = np.load(sys.argv[1])
 before = peak_rss()
-start = time.perf_counter()
-found = visionfit.detect(image)
-seconds = time.perf_counter() - start
-print(json.dumps({"before": before, "after": peak_rss(), "found": len(found), "seconds": seconds}))
+wall, cpu = [], []
+for _ in range(int(sys.argv[3])):
+    start, start_cpu = time.perf_counter(), time.process_time()
+    found = visionfit.detect(image)
+    wall.append(time.perf_counter() - start)
+    cpu.append(time.process_time() - start_cpu)
+print(json.dumps({"before": before, "after": peak_rss(), "found": len(found), "seconds": min(wall),
+                  "cpu": min(cpu)}))
 """
 
 PITCH = 32
@@ -75,25 +85,27 @@ def ellipse_grid(count: int, side: int, seed: int = 0) -> np.ndarray:
     return np.clip(image + noise, 0, 255).astype(np.uint8)
 
 
-def scaled_scene(factor: int) -> np.ndarray:
-    """The 480x360 discs scene 0, resized by ``factor`` (bilinear), as 8-bit gray."""
+def scene(factor: int, tiled: bool) -> np.ndarray:
+    """The 480x360 discs scene 0 as 8-bit gray, ``factor`` times larger each way: resized
+    (bilinear) or tiled ``factor`` x ``factor`` times."""
     from visionfit.bench.scenes import make_scene
 
     image = np.clip(np.rint(make_scene("discs", 0).image), 0, 255).astype(np.uint8)
-    if factor == 1:
-        return image
+    if tiled:
+        return np.tile(image, (factor, factor))
     return cv2.resize(image, None, fx=factor, fy=factor, interpolation=cv2.INTER_LINEAR)
 
 
-def measure(image: np.ndarray) -> dict:
-    """Time, detections and peak memory of one ``detect`` on ``image`` in a fresh process."""
+def measure(image: np.ndarray, repeat: int) -> dict:
+    """Time (the least of ``repeat`` runs), detections and peak memory of ``detect`` on ``image``
+    in a fresh process."""
     with tempfile.TemporaryDirectory() as folder:
         path, small = Path(folder) / "image.npy", Path(folder) / "small.npy"
         np.save(path, image)
         np.save(small, ellipse_grid(20, 192))
         env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin",
                "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")}
-        done = subprocess.run([sys.executable, "-c", CHILD, str(path), str(small)], capture_output=True,
+        done = subprocess.run([sys.executable, "-c", CHILD, str(path), str(small), str(repeat)], capture_output=True,
                               text=True, check=True, cwd=ROOT, env=env)
     row = json.loads(done.stdout)
     row["pixels"] = image.size
@@ -103,13 +115,14 @@ def measure(image: np.ndarray) -> dict:
 
 def _table(rows: list[dict], label: str, unit_name: str, units) -> str:
     first = rows[0]
-    lines = [(f"| {label} | pixels | time (s) | {unit_name} | time ratio | size ratio | peak RSS (MB) | "
-              "detect's peak (bytes / pixel) | detections |"),
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [(f"| {label} | pixels | time (s) | CPU time (s) | CPU {unit_name} | size ratio | time ratio | "
+              "CPU time ratio | peak RSS (MB) | detect's peak (bytes / pixel) | detections |"),
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r, u in zip(rows, units):
-        lines.append(f"| {r['label']} | {r['pixels']:,} | {r['seconds']:.2f} | {r['seconds'] / u * 1e3:.3f} | "
-                     f"{r['seconds'] / first['seconds']:.2f} | {u / units[0]:.1f} | {r['after'] / 1e6:.0f} | "
-                     f"{r['per_pixel']:.1f} | {r['found']} |")
+        lines.append(f"| {r['label']} | {r['pixels']:,} | {r['seconds']:.2f} | {r['cpu']:.2f} | "
+                     f"{r['cpu'] / u * 1e3:.3f} | {u / units[0]:.1f} | {r['seconds'] / first['seconds']:.2f} | "
+                     f"{r['cpu'] / first['cpu']:.2f} | {r['after'] / 1e6:.0f} | {r['per_pixel']:.1f} | "
+                     f"{r['found']} |")
     return "\n".join(lines)
 
 
@@ -118,23 +131,26 @@ def main() -> None:
     parser.add_argument("--counts", type=int, nargs="*", default=[1000, 2000, 4000, 10000])
     parser.add_argument("--side", type=int, default=3200, help="canvas side of the ellipses series, px")
     parser.add_argument("--factors", type=int, nargs="*", default=[1, 2, 4, 8, 16])
+    parser.add_argument("--repeat", type=int, default=3, help="runs per image under 20 megapixels")
     parser.add_argument("--out", type=Path, help="also write the tables to this Markdown file")
     args = parser.parse_args()
     parts = []
     if args.counts:
         rows = []
         for count in args.counts:
-            rows.append(measure(ellipse_grid(count, args.side)) | {"label": f"{count:,}"})
+            rows.append(measure(ellipse_grid(count, args.side), args.repeat) | {"label": f"{count:,}"})
             print(f"measured {count} ellipses", file=sys.stderr)
         parts.append(f"Ellipses on a {args.side}x{args.side} canvas:\n\n"
                      + _table(rows, "ellipses", "ms / ellipse", args.counts))
-    if args.factors:
+    for tiled in (False, True) if args.factors else ():
         rows = []
         for factor in args.factors:
-            image = scaled_scene(factor)
-            rows.append(measure(image) | {"label": f"{image.shape[1]}x{image.shape[0]}"})
-            print(f"measured x{factor}", file=sys.stderr)
-        parts.append("One scene at several sizes:\n\n"
+            image = scene(factor, tiled)
+            repeat = args.repeat if image.size < 20e6 else 1
+            rows.append(measure(image, repeat) | {"label": f"{image.shape[1]}x{image.shape[0]}"})
+            print(f"measured x{factor}{' tiled' if tiled else ''}", file=sys.stderr)
+        how = "tiled" if tiled else "resized (bilinear)"
+        parts.append(f"One scene at several sizes, {how}:\n\n"
                      + _table(rows, "image (W x H)", "ms / megapixel", [r["pixels"] / 1e6 for r in rows]))
     text = "\n\n".join(parts)
     print(text)

@@ -40,6 +40,19 @@ def test_support_many_matches_support_one_by_one(scene_edges):
             assert s.score == pytest.approx(one.score, abs=1e-12)
 
 
+
+def test_support_many_in_blocks_gives_the_answers_of_one_block(scene_edges, monkeypatch):
+    from visionfit.detection import verification
+    scene, edges = scene_edges
+    ellipses = [Ellipse(e.center, (e.a * f, e.b * f), e.angle) for e in scene.ellipses for f in (0.99, 1.0, 1.01)]
+    polarities = [(-1) ** k for k in range(len(ellipses))]
+    whole = support_many(ellipses, polarities, edges)
+    monkeypatch.setattr(verification, "BLOCK_SAMPLES", 300)   # a few ellipses a block
+    assert len(verification._blocks(ellipses)) > 3
+    for s, one in zip(support_many(ellipses, polarities, edges), whole, strict=True):
+        assert np.array_equal(s.ids, one.ids) and np.array_equal(s.supported, one.supported)
+        assert (s.score, s.coverage) == (one.score, one.coverage)
+
 def test_direct_fits_agree_with_the_registry_fit(scene_edges):
     _, edges = scene_edges
     sets = [arc.ids for arc in find_arcs(edges) if len(arc) >= 20][:12]

@@ -116,7 +116,7 @@ def _samples(ellipses) -> _Samples:
     points, outward unit normals and speeds |dx/dt|."""
     rows = [(e.center[0], e.center[1], e.semi_axes[0], e.semi_axes[1], math.cos(e.angle), math.sin(e.angle))
             for e in ellipses]
-    counts = [max(24, math.ceil(2 * math.pi * r[2])) for r in rows]
+    counts = [_sample_count(r[2]) for r in rows]
     count = np.array(counts)
     start = segment_starts(count)
     c, s, sector = _tables(counts)
@@ -191,10 +191,45 @@ def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
         raise ParameterError(f"validation at tolerance {tolerance:g} needs an edge map that reaches "
                              f"{reach(tolerance)} px; this one reaches {edges.reach} px "
                              f"(detect_edges(..., reach={reach(tolerance)}))")
+    ellipses, polarities = list(ellipses), list(polarities)
     if len(polarities) != len(ellipses):
         raise ParameterError(f"{len(ellipses)} ellipses but {len(polarities)} polarities")
     if len(ellipses) == 0:
         return []
+    out = []
+    for lo, hi in _blocks(ellipses):
+        out += _support_block(ellipses[lo:hi], polarities[lo:hi], edges, tolerance, angle_tolerance, min_run)
+    return out
+
+
+#: Samples validated together at most (in blocks of whole ellipses): every step is vectorised
+#: over a block, so its arrays take some hundred bytes per sample, a few tens of MB per block.
+BLOCK_SAMPLES = 100_000
+
+
+def _sample_count(a: float) -> int:
+    return max(24, math.ceil(2 * math.pi * a))
+
+
+def _blocks(ellipses) -> list[tuple[int, int]]:
+    """Consecutive (start, stop) ranges of the ellipses of at most :data:`BLOCK_SAMPLES` samples
+    each (or one ellipse, if it alone has more)."""
+    counts = np.fromiter((_sample_count(e.semi_axes[0]) for e in ellipses), dtype=np.int64, count=len(ellipses))
+    ends = np.cumsum(counts)
+    if ends[-1] <= BLOCK_SAMPLES:
+        return [(0, len(ellipses))]
+    bounds, lo = [], 0
+    while lo < len(ellipses):
+        base = ends[lo - 1] if lo else 0
+        hi = max(lo + 1, int(np.searchsorted(ends, base + BLOCK_SAMPLES, side="right")))
+        bounds.append((lo, hi))
+        lo = hi
+    return bounds
+
+
+def _support_block(ellipses, polarities, edges: EdgeMap, tolerance: float, angle_tolerance: float,
+                   min_run: float) -> list[Support]:
+    """:func:`support_many` of one block of ellipses."""
     smp = _samples(ellipses)
     eid, ok = _matches(smp, np.asarray(polarities), edges, tolerance, angle_tolerance)
     supported = ok.any(axis=0)
