@@ -69,6 +69,19 @@ def test_direct_fits_agree_with_the_registry_fit(scene_edges):
     assert compared >= 5
 
 
+
+def test_direct_fits_in_blocks_give_the_answers_of_one_block(scene_edges, monkeypatch):
+    from visionfit.detection import candidate_fits
+    _, edges = scene_edges
+    sets = [arc.ids for arc in find_arcs(edges)] + [np.arange(4), np.arange(300)]
+    points, counts = edges.points[np.concatenate(sets)], [len(s) for s in sets]
+    whole = direct_fits(points, counts, min_axis=2.0)
+    monkeypatch.setattr(candidate_fits, "BLOCK_POINTS", 50)   # blocks of a few sets, the largest alone
+    blocks = direct_fits(points, counts, min_axis=2.0)
+    assert sum(f is not None for f in whole) >= 10
+    assert [None if f is None else (f[0].to_dict(), f[1]) for f in blocks] == \
+        [None if f is None else (f[0].to_dict(), f[1]) for f in whole]
+
 def test_direct_fits_limits_and_small_sets():
     pts = np.vstack([Ellipse((5, 4), (3, 2), 0.5).sample(12), [[0, 0], [1, 1], [2, 2]],
                      Ellipse((40, 30), (20, 10), 1.0).sample(40)])
@@ -108,3 +121,19 @@ def test_support_refuses_an_edge_map_that_does_not_reach_far_enough(scene_edges)
         support_many([e, e], [1], edges)
     far = detect_edges(to_gray(scene.image), reach=4)
     assert support(e, 0, far, tolerance=3.0).score >= support(e, 0, edges, tolerance=2.0).score
+
+
+@pytest.mark.parametrize("family", ["outlines", "grid"])
+def test_final_fits_in_blocks_give_the_detections_of_one_block(family, monkeypatch):
+    """The same detections to rounding (the batched fits' last bits depend on the batch)."""
+    from visionfit.detection import pipeline
+    image = make_scene(family, 1).image
+    whole = visionfit.detect(image)
+    monkeypatch.setattr(pipeline, "FINAL_BLOCK_POINTS", 150)   # one to a few ellipses a block
+    blocks = visionfit.detect(image)
+    assert len(whole) >= 4 and len(blocks) == len(whole)
+    for d, e in zip(blocks, whole):
+        assert (d.method, d.source, d.polarity, d.points.tolist()) == (e.method, e.source, e.polarity, e.points.tolist())
+        assert d.ellipse.center == pytest.approx(e.ellipse.center, abs=1e-9)
+        assert d.ellipse.semi_axes == pytest.approx(e.ellipse.semi_axes, abs=1e-9)
+        assert (d.score, d.coverage, d.contrast) == pytest.approx((e.score, e.coverage, e.contrast), abs=1e-12)

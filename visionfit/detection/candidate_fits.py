@@ -33,6 +33,9 @@ from ..geometry.conics import Ellipse
 #: scatter nearly singular), get no fit.
 _MIN_POINTS = 6
 _SINGULAR = 1e-10
+#: Points fitted together at most (in blocks of whole sets): the moments take 14 doubles a
+#: point, so a block's arrays stay within some tens of MB however many sets there are.
+BLOCK_POINTS = 100_000
 #: Where the 3x3 blocks of the scatter matrix (linear x linear, quadratic x linear,
 #: quadratic x quadratic) find their moments among the 14 of :func:`_moments` and the count.
 _BLOCKS = np.array([2, 3, 0, 3, 4, 1, 0, 1, 14,
@@ -75,10 +78,13 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     k = len(counts)
     if k == 0:
         return []
+    limits = {"min_axis": min_axis, "max_axis": max_axis, "max_rms": max_rms}
+    ends = np.cumsum(counts)
+    if ends[-1] > BLOCK_POINTS and k > 1:
+        return _in_blocks(points, counts, ends, limits)
     usable = counts >= _MIN_POINTS
     if not usable.all():   # reduceat cannot sum empty sets
-        return _with_small_sets(points, counts, usable,
-                                {"min_axis": min_axis, "max_axis": max_axis, "max_rms": max_rms})
+        return _with_small_sets(points, counts, usable, limits)
     start = segment_starts(counts)
     centroid = np.add.reduceat(points, start, axis=0) / counts[:, None]
     centred = points - np.repeat(centroid, counts, axis=0)
@@ -101,6 +107,18 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     trusted = Ellipse._trusted     # finite, a >= b > 0 and angle in [0, pi): checked above
     return [(trusted((cx[j], cy[j]), (a[j], b[j]), angle[j]), rms[j]) if good else None
             for j, good in enumerate(ok.tolist())]
+
+
+def _in_blocks(points, counts, ends, limits) -> list:
+    """:func:`direct_fits` of consecutive blocks of whole sets of at most :data:`BLOCK_POINTS`
+    points each (or one set, if it alone has more)."""
+    out, lo = [], 0
+    while lo < len(counts):
+        base = int(ends[lo - 1]) if lo else 0
+        hi = max(lo + 1, int(np.searchsorted(ends, base + BLOCK_POINTS, side="right")))
+        out += direct_fits(points[base:int(ends[hi - 1])], counts[lo:hi], **limits)
+        lo = hi
+    return out
 
 
 def _with_small_sets(points, counts, usable, limits) -> list:

@@ -314,9 +314,28 @@ def _refitted(supported, edges: EdgeMap, p: dict) -> list:
     return [(k, f[0]) for (k, _), f in zip(supported, fits) if f is not None]
 
 
+#: Supporting points refitted together at most (blocks of whole ellipses), to bound memory.
+FINAL_BLOCK_POINTS = 100_000
+
+
 def _finals(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
     """The detections: each found ellipse refitted to its supporting points (see
-    :func:`_final_fits`), then checked for support and contrast (all supports at once)."""
+    :func:`_final_fits`), then checked for support and contrast, in blocks of at most
+    :data:`FINAL_BLOCK_POINTS` supporting points."""
+    out, block, size = [], [], 0
+    for f in found:
+        if block and size + len(f[1].ids) > FINAL_BLOCK_POINTS:
+            out += _finals_of_block(block, edges, p)
+            block, size = [], 0
+        block.append(f)
+        size += len(f[1].ids)
+    return out + _finals_of_block(block, edges, p)
+
+
+def _finals_of_block(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
+    """:func:`_finals` of some found ellipses, all at once."""
+    if not found:
+        return []
     fitted = _final_fits(found, edges, p)
     supports = support_many([f[0] for f in fitted], [f[4].polarity for f in fitted], edges,
                             p["tolerance"], p["angle_tolerance"])
