@@ -48,7 +48,7 @@ def test_support_many_in_blocks_gives_the_answers_of_one_block(scene_edges, monk
     polarities = [(-1) ** k for k in range(len(ellipses))]
     whole = support_many(ellipses, polarities, edges)
     monkeypatch.setattr(verification, "BLOCK_SAMPLES", 300)   # a few ellipses a block
-    assert len(verification._blocks(ellipses)) > 3
+    assert len(verification._blocks(verification._parameters(ellipses)[1])) > 3
     for s, one in zip(support_many(ellipses, polarities, edges), whole, strict=True):
         assert np.array_equal(s.ids, one.ids) and np.array_equal(s.supported, one.supported)
         assert (s.score, s.coverage) == (one.score, one.coverage)

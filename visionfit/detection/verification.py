@@ -111,16 +111,20 @@ def _make_tables(counts: list[int]) -> dict:
 _tables = _Tables(budget=500_000)
 
 
-def _samples(ellipses) -> _Samples:
-    """Samples of the ellipses: parameters t = 2 pi i / m with ``m = max(24, ceil(2 pi a))``,
-    points, outward unit normals and speeds |dx/dt|."""
+def _parameters(ellipses) -> tuple[np.ndarray, list[int]]:
+    """Rows (cx, cy, a, b, cos, sin) of the ellipses and their sample counts ``max(24, ceil(2 pi a))``."""
     rows = [(e.center[0], e.center[1], e.semi_axes[0], e.semi_axes[1], math.cos(e.angle), math.sin(e.angle))
             for e in ellipses]
-    counts = [_sample_count(r[2]) for r in rows]
+    return np.array(rows), [max(24, math.ceil(2 * math.pi * r[2])) for r in rows]
+
+
+def _samples(rows: np.ndarray, counts: list[int]) -> _Samples:
+    """Samples of the ellipses of :func:`_parameters`: parameters t = 2 pi i / m, m the
+    count, points, outward unit normals and speeds |dx/dt|."""
     count = np.array(counts)
     start = segment_starts(count)
     c, s, sector = _tables(counts)
-    cx, cy, a, b, ca, sa = np.repeat(np.array(rows).T, count, axis=1)
+    cx, cy, a, b, ca, sa = np.repeat(rows.T, count, axis=1)
     u, v = a * c, b * s
     nu, nv = b * c, a * s
     speed = np.sqrt(nu * nu + nv * nv)
@@ -196,9 +200,12 @@ def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
         raise ParameterError(f"{len(ellipses)} ellipses but {len(polarities)} polarities")
     if len(ellipses) == 0:
         return []
+    rows, counts = _parameters(ellipses)
+    polarities = np.asarray(polarities)
     out = []
-    for lo, hi in _blocks(ellipses):
-        out += _support_block(ellipses[lo:hi], polarities[lo:hi], edges, tolerance, angle_tolerance, min_run)
+    for lo, hi in _blocks(counts):
+        out += _support_block(rows[lo:hi], counts[lo:hi], polarities[lo:hi], edges, tolerance, angle_tolerance,
+                              min_run)
     return out
 
 
@@ -207,19 +214,14 @@ def support_many(ellipses, polarities, edges: EdgeMap, tolerance: float = 1.0,
 BLOCK_SAMPLES = 100_000
 
 
-def _sample_count(a: float) -> int:
-    return max(24, math.ceil(2 * math.pi * a))
-
-
-def _blocks(ellipses) -> list[tuple[int, int]]:
+def _blocks(counts: list[int]) -> list[tuple[int, int]]:
     """Consecutive (start, stop) ranges of the ellipses of at most :data:`BLOCK_SAMPLES` samples
     each (or one ellipse, if it alone has more)."""
-    counts = np.fromiter((_sample_count(e.semi_axes[0]) for e in ellipses), dtype=np.int64, count=len(ellipses))
     ends = np.cumsum(counts)
     if ends[-1] <= BLOCK_SAMPLES:
-        return [(0, len(ellipses))]
+        return [(0, len(counts))]
     bounds, lo = [], 0
-    while lo < len(ellipses):
+    while lo < len(counts):
         base = ends[lo - 1] if lo else 0
         hi = max(lo + 1, int(np.searchsorted(ends, base + BLOCK_SAMPLES, side="right")))
         bounds.append((lo, hi))
@@ -227,14 +229,14 @@ def _blocks(ellipses) -> list[tuple[int, int]]:
     return bounds
 
 
-def _support_block(ellipses, polarities, edges: EdgeMap, tolerance: float, angle_tolerance: float,
+def _support_block(rows, counts, polarities, edges: EdgeMap, tolerance: float, angle_tolerance: float,
                    min_run: float) -> list[Support]:
-    """:func:`support_many` of one block of ellipses."""
-    smp = _samples(ellipses)
-    eid, ok = _matches(smp, np.asarray(polarities), edges, tolerance, angle_tolerance)
+    """:func:`support_many` of one block of ellipses (:func:`_parameters`)."""
+    smp = _samples(rows, counts)
+    eid, ok = _matches(smp, polarities, edges, tolerance, angle_tolerance)
     supported = ok.any(axis=0)
     supported &= _in_long_runs(smp, supported, min_run)
-    k = len(ellipses)
+    k = len(counts)
     score = np.add.reduceat(smp.speed * supported, smp.start) / np.add.reduceat(smp.speed, smp.start)
     coverage = _coverage(smp, supported, k)
     n = max(len(edges), 1)
