@@ -252,7 +252,7 @@ def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
     results = _verify_all(singles + pairs, edges, p)
     claimed = np.zeros(len(edges), dtype=bool)
     found = _claiming(singles, results[:len(singles)], claimed)
-    free = [2 * np.count_nonzero(claimed[arc.ids]) <= len(arc.ids) for arc in arcs]
+    free = _mostly_free(arcs, claimed).tolist()
     open_pairs = [(c, r) for c, r in zip(pairs, results[len(singles):]) if all(free[k] for k in c.arcs)]
     found += _claiming([c for c, _ in open_pairs], [r for _, r in open_pairs], claimed)
     return found
@@ -263,13 +263,23 @@ def _claiming(candidates: list[Candidate], results: list, claimed: np.ndarray) -
     :func:`_search`)."""
     out = []
     for cand, result in zip(candidates, results):
-        if 2 * np.count_nonzero(claimed[cand.ids]) > len(cand.ids):
+        # a candidate that did not verify neither claims nor counts, whatever the claims
+        if result is None or 2 * np.count_nonzero(claimed[cand.ids]) > len(cand.ids):
             continue
-        if result is not None:
-            if result[1].score >= CLAIM_SCORE:
-                claimed[result[1].ids] = True
-            out.append(result)
+        if result[1].score >= CLAIM_SCORE:
+            claimed[result[1].ids] = True
+        out.append(result)
     return out
+
+
+def _mostly_free(arcs, claimed: np.ndarray) -> np.ndarray:
+    """Per arc, whether at most half of its edge points are claimed."""
+    if not arcs:
+        return np.zeros(0, dtype=bool)
+    sizes = np.array([len(arc.ids) for arc in arcs])
+    owner = np.repeat(np.arange(len(arcs)), sizes)
+    taken = np.bincount(owner, weights=claimed[np.concatenate([arc.ids for arc in arcs])], minlength=len(arcs))
+    return 2 * taken <= sizes
 
 
 def _verify_all(candidates: list[Candidate], edges: EdgeMap, p: dict) -> list:
