@@ -7,8 +7,8 @@ overlap by more than ``max_iou``. They are taken best first, each kept unless it
 is one with an ellipse kept already.
 
 Only pairs that can be one are ever compared, so the cost grows with the number of
-ellipses, not its square: pairs that share edge points come from one sparse
-product of the (ellipse x edge point) support incidence, and close pairs from a
+ellipses, not its square: pairs that share edge points come from the supports'
+(edge point, ellipse) incidences sorted by point, and close pairs from a
 k-d tree of the centres (each ellipse's semi-minor axis as its search radius,
 which contains every centre nearer than the smaller of the two).
 """
@@ -18,9 +18,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
 
+from .._arrays import positions_in_segments
 from ..geometry.conics import Ellipse
 
 __all__ = ["without_duplicates"]
@@ -71,25 +71,42 @@ def without_duplicates(found: list[tuple], max_iou: float, n_points: int) -> lis
 def _partners(found: list[tuple], n_points: int):
     """A function of j giving the (i, shared points) of every result that could be one with
     result j: those sharing supporting points with it, and those whose centre is near."""
-    sizes = [len(s.ids) for _, s, _ in found]
-    rows = np.repeat(np.arange(len(found)), sizes)
-    ids = np.concatenate([s.ids for _, s, _ in found]).astype(np.intp)
-    incidence = csr_matrix((np.ones(ids.size, dtype=np.int32), (rows, ids)), shape=(len(found), max(n_points, 1)))
-    shared = (incidence @ incidence.T).tocsr()
+    first, second, counts = _sharing(found)
+    order = np.argsort(first, kind="stable")
+    bounds = np.searchsorted(first[order], np.arange(len(found) + 1)).tolist()
+    others, shared = second[order].tolist(), counts[order].tolist()
     centres = np.array([e.center for e, _, _ in found], dtype=float)
     radii = np.array([e.b for e, _, _ in found], dtype=float)
     # a hair wider than the semi-minor axis, so that rounding in the tree loses no pair
     near = cKDTree(centres).query_ball_point(centres, radii * (1 + 1e-9) + 1e-9)
-    indptr, indices, counts = shared.indptr, shared.indices, shared.data
 
     def partners(j: int):
-        lo, hi = indptr[j], indptr[j + 1]
-        pairs = dict(zip(indices[lo:hi].tolist(), counts[lo:hi].tolist()))
+        lo, hi = bounds[j], bounds[j + 1]
+        pairs = dict(zip(others[lo:hi], shared[lo:hi]))
         for i in near[j]:
             pairs.setdefault(i, 0)
         return pairs.items()
 
     return partners
+
+
+def _sharing(found: list[tuple]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(i, j, shared) for every ordered pair of different results whose supports share
+    ``shared`` > 0 edge points: the supports' (point, result) incidences sorted by point, each
+    point's results paired among themselves, and the pairs counted."""
+    sizes = [len(s.ids) for _, s, _ in found]
+    owner = np.repeat(np.arange(len(found)), sizes)
+    ids = np.concatenate([s.ids for _, s, _ in found]).astype(np.int64)
+    order = np.argsort(ids, kind="stable")
+    ids, owner = ids[order], owner[order]
+    last = np.flatnonzero(np.append(ids[1:] != ids[:-1], True))     # each point's last incidence
+    later = np.repeat(last, np.diff(np.append(-1, last))) - np.arange(ids.size)    # incidences after it
+    one = np.repeat(np.arange(ids.size), later)
+    other = one + 1 + positions_in_segments(later)
+    a, b = owner[one], owner[other]
+    keys, counts = np.unique(np.minimum(a, b) * len(found) + np.maximum(a, b), return_counts=True)
+    lo, hi = keys // len(found), keys % len(found)
+    return np.concatenate([lo, hi]), np.concatenate([hi, lo]), np.concatenate([counts, counts])
 
 
 def _same(first: Ellipse, first_support, second: Ellipse, second_support, shared: int, max_iou: float) -> bool:
