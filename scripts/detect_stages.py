@@ -127,10 +127,11 @@ def main() -> None:
                                                    for k in per_scene[0]}}
     by_family = {family: {k: statistics.median(r[k] for r, s in zip(per_scene, scenes) if s.family == family)
                           for k in per_scene[0]} for family in FAMILIES}
-    shots = {f"{name} {img.shape[1]}x{img.shape[0]}": measure(img, args.repeat, peer) for name, img in photos().items()}
+    shots = {f"{name} {img.shape[1]}x{img.shape[0]}": measure(img, args.repeat, peer)
+             for name, img in photos().items()}
     text = "\n\n".join([
-        "CPU time per stage (ms, the least of each image's runs; medians over images). 'other' is detect's "
-        "time outside the named stages (gray conversion, claims, sorting).",
+        ("CPU time per stage (ms, the least of each image's runs; medians over images). 'other' is detect's "
+         "time outside the named stages (gray conversion, claims, sorting)."),
         table("Benchmark scenes, 480x360", medians | by_family),
         table("scikit-image's photographs", shots)])
     print(text)

@@ -15,7 +15,7 @@ def test_quick_run_writes_both_series(tmp_path):
     out = tmp_path / "scaling.md"
     done = subprocess.run([sys.executable, str(SCRIPTS / "bench_detect_scaling.py"), "--counts", "20", "40",
                            "--side", "320", "--factors", "1", "2", "--repeat", "1", "--out", str(out)],
-                          capture_output=True, text=True, timeout=300)
+                          check=False, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     text = out.read_text()
     assert "Ellipses on a 320x320 canvas" in text
