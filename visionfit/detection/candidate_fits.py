@@ -16,7 +16,8 @@ conics are whole-array operations (the same rules as
 "fitzgibbon", normalize=True)`` to about 1e-7 of their size on detector arcs,
 and to about 1e-4 on the flattest (minor axes of a tenth of a pixel), which
 is ample for verification (the detector's final fits are separate). Python
-loops only to wrap the results.
+loops only to wrap the results, and over blocks of at most :data:`BLOCK_POINTS`
+points (so that memory stays bounded however many sets there are).
 """
 
 from __future__ import annotations

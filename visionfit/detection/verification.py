@@ -13,7 +13,8 @@ make it an ellipse. Lookups go through the edge map's nearest-edge-point map
 (one probe per sample for tolerances up to a pixel, three along the normal
 beyond); the map must reach :func:`reach` pixels from the edges for every edge
 point that could support a sample to be found. :func:`support_many` validates
-many ellipses at once: the samples of all of them are one array, and every step
+many ellipses at once: the samples of all of them are one array (or a few, of at
+most :data:`BLOCK_SAMPLES` each, so that memory stays bounded), and every step
 is vectorised over it.
 """
 
