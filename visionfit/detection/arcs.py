@@ -20,7 +20,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .._arrays import first_occurrences, positions_in_segments, segment_starts, unique_sorted
+from .._arrays import (
+    first_occurrences,
+    positions_in_segments,
+    segment_starts,
+    unique_sorted,
+)
 from .edges import EdgeMap
 
 #: RDP tolerance of the polygon approximation, pixels.

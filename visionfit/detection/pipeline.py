@@ -8,7 +8,7 @@ thresholds, sub-pixel edge points) -> :mod:`~visionfit.detection.arcs` (chains, 
 -> here: all candidates are verified together, then accepted in order (single
 arcs by size, then arc pairs), each accepted ellipse claiming its edge points
 (candidates made mostly of them are skipped), duplicates of the same
-polarity are removed, and the survivors are refitted with the registry fitter on
+polarity are removed (:mod:`~visionfit.detection.duplicates`), and the survivors are refitted with the registry fitter on
 all their supporting edge points and sorted by score. Each step works on all
 its candidates at once (supports, fits); Python loops only over candidates,
 never over points. All of this runs on every level of an image pyramid
@@ -31,6 +31,7 @@ from ..io.images import to_gray
 from .arcs import find_arcs
 from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range, propose
+from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
 from .parameters import DEFAULTS, check_parameters
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
@@ -120,7 +121,7 @@ class Detection:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Detection":
+    def from_dict(cls, d: dict) -> Detection:
         return cls(ellipse=Ellipse.from_dict(d["ellipse"]), score=float(d["score"]),
                    coverage=float(d["coverage"]), polarity=int(d["polarity"]),
                    contrast=float(d["contrast"]),
@@ -243,7 +244,7 @@ def _detect_level(gray: np.ndarray, p: dict, explained=None) -> tuple[EdgeMap, l
         return edges, []
     unexplained = edges if explained is None else replace(edges, index=np.where(explained, -1, edges.index))
     found = _search(edges, find_arcs(unexplained), p)
-    found = _without_duplicates(found, p["duplicate_iou"], len(edges))
+    found = without_duplicates(found, p["duplicate_iou"], len(edges))
     return edges, _finals(found, edges, p)
 
 
@@ -289,7 +290,7 @@ def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
     results = _verify_all(singles + pairs, edges, p)
     claimed = np.zeros(len(edges), dtype=bool)
     found = _claiming(singles, results[:len(singles)], claimed)
-    free = [2 * np.count_nonzero(claimed[arc.ids]) <= len(arc.ids) for arc in arcs]
+    free = _mostly_free(arcs, claimed).tolist()
     open_pairs = [(c, r) for c, r in zip(pairs, results[len(singles):]) if all(free[k] for k in c.arcs)]
     found += _claiming([c for c, _ in open_pairs], [r for _, r in open_pairs], claimed)
     return found
@@ -300,13 +301,23 @@ def _claiming(candidates: list[Candidate], results: list, claimed: np.ndarray) -
     :func:`_search`)."""
     out = []
     for cand, result in zip(candidates, results):
-        if 2 * np.count_nonzero(claimed[cand.ids]) > len(cand.ids):
+        # a candidate that did not verify neither claims nor counts, whatever the claims
+        if result is None or 2 * np.count_nonzero(claimed[cand.ids]) > len(cand.ids):
             continue
-        if result is not None:
-            if result[1].score >= CLAIM_SCORE:
-                claimed[result[1].ids] = True
-            out.append(result)
+        if result[1].score >= CLAIM_SCORE:
+            claimed[result[1].ids] = True
+        out.append(result)
     return out
+
+
+def _mostly_free(arcs, claimed: np.ndarray) -> np.ndarray:
+    """Per arc, whether at most half of its edge points are claimed."""
+    if not arcs:
+        return np.zeros(0, dtype=bool)
+    sizes = np.array([len(arc.ids) for arc in arcs])
+    owner = np.repeat(np.arange(len(arcs)), sizes)
+    taken = np.bincount(owner, weights=claimed[np.concatenate([arc.ids for arc in arcs])], minlength=len(arcs))
+    return 2 * taken <= sizes
 
 
 def _verify_all(candidates: list[Candidate], edges: EdgeMap, p: dict) -> list:
@@ -351,43 +362,28 @@ def _refitted(supported, edges: EdgeMap, p: dict) -> list:
     return [(k, f[0]) for (k, _), f in zip(supported, fits) if f is not None]
 
 
-def _without_duplicates(found: list[tuple], max_iou: float, n_points: int) -> list[tuple]:
-    """Best first; drop one of the same polarity that overlaps a kept one by more than
-    ``max_iou`` or shares half of its supporting edge points with it (of ``n_points`` edge points)."""
-    found = sorted(found, key=lambda f: -f[1].score)
-    kept = []
-    marks = np.zeros((len(found), n_points), dtype=bool)   # row k: the k-th kept one's support
-    for ellipse, s, cand in found:
-        shared = np.count_nonzero(marks[:len(kept), s.ids], axis=1) if kept else ()
-        if not any(c.polarity == cand.polarity and _same(ellipse, s, e, t, n, max_iou)
-                   for (e, t, c), n in zip(kept, shared)):
-            marks[len(kept), s.ids] = True
-            kept.append((ellipse, s, cand))
-    return kept
-
-
-def _same(first, first_support, second, second_support, shared, max_iou) -> bool:
-    """Whether two detections are one: ``shared`` supporting points are half the smaller
-    support, or they are close and overlap by more than ``max_iou``."""
-    if shared >= 0.5 * min(first_support.ids.size, second_support.ids.size):
-        return True
-    if not _near(first, second):
-        return False
-    small, big = sorted((first.area, second.area))
-    # IoU <= (smaller area) / (larger area): the exact IoU only when that bound allows it
-    return small > max_iou * big and first.iou(second) > max_iou
-
-
-def _near(first: Ellipse, second: Ellipse) -> bool:
-    """Whether the two could overlap much: similar size and centres closer than the smaller's minor axis."""
-    return (math.dist(first.center, second.center) < min(first.b, second.b)
-            and 0.5 < first.a / second.a < 2.0)
+#: Supporting points refitted together at most (blocks of whole ellipses), to bound memory.
+FINAL_BLOCK_POINTS = 100_000
 
 
 def _finals(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool = False) -> list:
     """The detections: each found ellipse refitted to its supporting points (see
-    :func:`_final_fits`), then checked for support and contrast (all supports at once);
-    ``keyed``: (candidate, detection) pairs."""
+    :func:`_final_fits`), then checked for support and contrast, in blocks of at most
+    :data:`FINAL_BLOCK_POINTS` supporting points; ``keyed``: (candidate, detection) pairs."""
+    out, block, size = [], [], 0
+    for f in found:
+        if block and size + len(f[1].ids) > FINAL_BLOCK_POINTS:
+            out += _finals_of_block(block, edges, p, keyed)
+            block, size = [], 0
+        block.append(f)
+        size += len(f[1].ids)
+    return out + _finals_of_block(block, edges, p, keyed)
+
+
+def _finals_of_block(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool) -> list:
+    """:func:`_finals` of some found ellipses, all at once."""
+    if not found:
+        return []
     fitted = _final_fits(found, edges, p)
     supports = support_many([f[0] for f in fitted], [f[4].polarity for f in fitted], edges,
                             p["tolerance"], p["angle_tolerance"])
