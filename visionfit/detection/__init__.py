@@ -9,7 +9,8 @@ pairs) -> :mod:`.candidate_fits` (the batched direct fits of the candidates) ->
 with its normal, angular coverage) -> :mod:`.pipeline` (:func:`~visionfit.detect`:
 the stages in order, claims, duplicates, final fits, :class:`~visionfit.Detection`), on
 every level of the image pyramid of :mod:`.pyramid` (coarse detections refined down
-level by level, the levels merged).
+level by level, the levels merged), then :mod:`.plausibility` (faint ellipses kept only
+where they stand out of their local surroundings).
 
 Rooms it may import: geometry, io, fitting.
 """

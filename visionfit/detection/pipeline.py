@@ -13,7 +13,9 @@ all their supporting edge points and sorted by score. Each step works on all
 its candidates at once (supports, fits); Python loops only over candidates,
 never over points. All of this runs on every level of an image pyramid
 (:mod:`~visionfit.detection.pyramid`: the detections of coarse levels refined down
-level by level, the levels merged), so that the defaults work at any scale.
+level by level, the levels merged), so that the defaults work at any scale. Ellipses
+down to half of ``min_contrast`` are searched for and kept only where their local
+contrast is high (:mod:`~visionfit.detection.plausibility`).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range, propose
 from .edges import EdgeMap, detect_edges
 from .parameters import DEFAULTS, check_parameters
+from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
 from .verification import reach, support_many
 
@@ -165,7 +168,9 @@ def detect(image, **params) -> list[Detection]:
     min_contrast : float, default 1.0
         Smallest median gradient magnitude along the support, in units of the
         Canny high threshold (``Detection.contrast``): faint edges that only just
-        passed edge detection do not make an ellipse on their own.
+        passed edge detection do not make an ellipse on their own. Ellipses down to half
+        of it are kept when they stand out of their surroundings (local contrast, see
+        :mod:`~visionfit.detection.plausibility`).
     fitter : str, default "auto"
         Final fit of the supporting points: one of :data:`visionfit.METHODS`
         (algebraic fitters run in normalised coordinates), or "auto": the
@@ -228,7 +233,9 @@ def detect(image, **params) -> list[Detection]:
     gray = to_gray(image, max_pixels=p["max_pixels"])
     if min(gray.shape) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
         return []
-    detections = detect_levels(gray, p, Stages(_detect_level, _refined, _loose_scores, _rescaled))
+    faint = {**p, "min_contrast": FAINT_FRACTION * p["min_contrast"]}
+    detections = detect_levels(gray, faint, Stages(_detect_level, _refined, _loose_scores, _rescaled))
+    detections = locally_contrasted(detections, gray, p["min_contrast"], p["sigma"])
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
     detections.sort(key=lambda d: -d.score)

@@ -1,0 +1,93 @@
+"""Local contrast: faint ellipses that stand out of their own surroundings.
+
+``min_contrast`` measures an ellipse's edge in units of the image's Canny high threshold,
+a global number: on a textured picture the texture raises it, and real ellipses on the
+texture fall below it. An edge is visible when it is strong compared with the gradient
+*around it*, so the detector searches down to :data:`FAINT_FRACTION` of ``min_contrast``
+and keeps an ellipse from that faint range only when its *local contrast*, the median
+gradient magnitude on the ellipse over the median magnitude in a band
+:data:`BAND` pixels to either side of it, is at least :data:`LOCAL_CONTRAST`. Ellipses
+at or above ``min_contrast`` are kept as before.
+
+Measured on the benchmark scenes (``scripts/bench_detect.py``): true ellipses have a local
+contrast of 5.8 and more on the textured scenes, while the faint false ones (texture
+blobs, letter bowls of text) stay under 3.6.
+
+It imports only the detection room's own edges module.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from .edges import gradient, magnitude
+
+__all__ = ["BAND", "FAINT_FRACTION", "LOCAL_CONTRAST", "local_contrast", "locally_contrasted"]
+
+#: The faintest ellipses searched for, as a fraction of ``min_contrast``.
+FAINT_FRACTION = 0.5
+
+#: Smallest local contrast of an ellipse fainter than ``min_contrast``.
+LOCAL_CONTRAST = 5.0
+
+#: Distances (pixels) to either side of the ellipse of the background band: beyond the
+#: spread of a sharp edge's gradient at the default smoothing.
+BAND = (3.0, 4.0, 5.0)
+
+#: Points per ellipse at which the magnitudes are sampled.
+SAMPLES = 64
+
+
+def locally_contrasted(detections: list, gray: np.ndarray, min_contrast: float, sigma: float) -> list:
+    """The detections at or above ``min_contrast``, and the fainter ones whose
+    :func:`local_contrast` is at least :data:`LOCAL_CONTRAST`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import detect
+    >>> yy, xx = np.mgrid[0:100, 0:100]
+    >>> img = np.where(np.hypot(xx - 50.3, yy - 49.6) <= 20, 180.0, 60.0)
+    >>> [round(d.ellipse.b) for d in detect(img)]
+    [20]
+    """
+    faint = [d for d in detections if d.contrast < min_contrast]
+    if not faint:
+        return detections
+    mag = magnitude(*gradient(gray, sigma))
+    kept = {id(d) for d in faint if local_contrast(d.ellipse, mag) >= LOCAL_CONTRAST}
+    return [d for d in detections if d.contrast >= min_contrast or id(d) in kept]
+
+
+def local_contrast(ellipse, mag: np.ndarray) -> float:
+    """Median gradient magnitude on the ellipse over the median in the band :data:`BAND`
+    pixels inside and outside it (its semi-axes shrunk and grown by those distances).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import Ellipse
+    >>> from visionfit.detection.edges import gradient, magnitude
+    >>> yy, xx = np.mgrid[0:100, 0:100]
+    >>> disc = np.where(np.hypot(xx - 50, yy - 50) <= 20, 180.0, 60.0).astype(np.float32)
+    >>> local_contrast(Ellipse((50, 50), (20, 20), 0.0), magnitude(*gradient(disc, 1.0))) > 10
+    True
+    """
+    on = float(np.median(_sampled(mag, ellipse, 0.0)))
+    off = np.concatenate([_sampled(mag, ellipse, s * d) for d in BAND for s in (-1.0, 1.0)])
+    return on / max(float(np.median(off)), 1e-6)
+
+
+def _sampled(image: np.ndarray, ellipse, grow: float) -> np.ndarray:
+    """Bilinear values of ``image`` at :data:`SAMPLES` points of the ellipse with its
+    semi-axes grown by ``grow`` pixels (the border replicated)."""
+    t = np.linspace(0, 2 * math.pi, SAMPLES, endpoint=False)
+    a, b = ellipse.a + grow, max(ellipse.b + grow, 0.5)
+    ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    ux, uy = a * np.cos(t), b * np.sin(t)
+    x = (ellipse.center[0] + ca * ux - sa * uy).astype(np.float32)
+    y = (ellipse.center[1] + sa * ux + ca * uy).astype(np.float32)
+    return cv2.remap(image, x[None], y[None], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
