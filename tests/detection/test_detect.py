@@ -244,7 +244,10 @@ def test_occluded_ellipse_found_from_its_pieces():
     found = detect(img)
     outer = Ellipse(truth.center, (46.5, 31.5), 0.2)
     inner = Ellipse(truth.center, (43.5, 28.5), 0.2)
-    assert len(matches([d.ellipse for d in found], [outer, inner], 0.95)) == 2
+    # a 3 px wide ring is one stroke: its centre line, with both edges
+    assert [d.source for d in found] == ["stroke"]
+    assert len(matches([d.ellipse for d in found], [truth], 0.98)) == 1
+    assert len(matches(list(found[0].edges), [inner, outer], 0.95)) == 2
 
 
 def test_two_sides_of_a_thick_rim_are_two_ellipses():

@@ -31,6 +31,7 @@ from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range, propose
 from .edges import EdgeMap, detect_edges
 from .parameters import DEFAULTS, check_parameters
+from .strokes import merge_strokes
 from .verification import reach, support_many
 
 __all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
@@ -89,7 +90,12 @@ class Detection:
     method : str
         The fitter that made ``fit``.
     source : str
-        What proposed it: "arc" or "arc pair".
+        What proposed it: "arc" or "arc pair"; "stroke" for the centre line of a thin
+        line-drawn ellipse (see :mod:`~visionfit.detection.strokes`).
+    width : float or None
+        A stroke's line width, pixels; None for an edge.
+    edges : (Ellipse, Ellipse) or None
+        A stroke's inner and outer edge; None for an edge.
     """
 
     ellipse: Ellipse
@@ -101,6 +107,8 @@ class Detection:
     fit: FitResult = field(repr=False)
     method: str = "geometric"
     source: str = "arc"
+    width: float | None = None
+    edges: tuple[Ellipse, Ellipse] | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict:
         """JSON-ready, and :meth:`from_dict` restores it exactly."""
@@ -114,6 +122,8 @@ class Detection:
             "fit": self.fit.to_dict(),
             "method": self.method,
             "source": self.source,
+            "width": self.width,
+            "edges": None if self.edges is None else [e.to_dict() for e in self.edges],
         }
 
     @classmethod
@@ -122,7 +132,9 @@ class Detection:
                    coverage=float(d["coverage"]), polarity=int(d["polarity"]),
                    contrast=float(d["contrast"]),
                    points=np.asarray(d["points"], dtype=float).reshape(-1, 2),
-                   fit=fit_result_from_dict(d["fit"]), method=d["method"], source=d["source"])
+                   fit=fit_result_from_dict(d["fit"]), method=d["method"], source=d["source"],
+                   width=None if d.get("width") is None else float(d["width"]),
+                   edges=None if d.get("edges") is None else tuple(Ellipse.from_dict(e) for e in d["edges"]))
 
 
 _FIT_FIELDS = {"method", "kind", "coefficients", "rms_algebraic", "rms_orthogonal", "n_points",
@@ -231,7 +243,7 @@ def detect(image, **params) -> list[Detection]:
         return []
     found = _search(edges, find_arcs(edges), p)
     found = _without_duplicates(found, p["duplicate_iou"], len(edges))
-    detections = _finals(found, edges, p)
+    detections = merge_strokes(_finals(found, edges, p), p["sigma"], p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
     detections.sort(key=lambda d: -d.score)
     return detections
 

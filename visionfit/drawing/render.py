@@ -79,8 +79,9 @@ class Item:
     """
 
     def __init__(self, ellipse=None, conic=None, label="", points=None, group=None, color=None,
-                 named_by_legend=None):
+                 named_by_legend=None, edges=None):
         self.ellipse, self.conic, self.label, self.points = ellipse, conic, label, points
+        self.edges = edges
         self.group, self.color = group, color
         self.named_by_legend = group is not None if named_by_legend is None else named_by_legend
 
@@ -110,11 +111,20 @@ def _as_items(things) -> list[Item]:
         elif isinstance(t, CrossCheck):
             items.extend(crosscheck_items(t))
         elif _is_detection(t) and isinstance(t.ellipse, Ellipse):
-            items.append(Item(ellipse=t.ellipse, label=f"{i}: {float(t.score):.2f}", points=getattr(t, "points", None)))
+            items.append(_detection_item(t, i))
         else:
             raise DrawError(f"cannot draw a {type(t).__name__} (item {i}): give ellipses, fit results, detections "
                             "or a cross-check")
     return items
+
+
+def _detection_item(detection, i: int) -> Item:
+    """A detection labelled "id: score"; a stroke (with a ``width``) also "w" and its width,
+    and its two edges."""
+    width = getattr(detection, "width", None)
+    label = f"{i}: {float(detection.score):.2f}" + ("" if width is None else f" w{float(width):.1f}")
+    return Item(ellipse=detection.ellipse, label=label, points=getattr(detection, "points", None),
+                edges=getattr(detection, "edges", None))
 
 
 def crosscheck_items(check, agree_iou: float = 0.99) -> list[Item]:
@@ -280,6 +290,8 @@ def _draw_curves(img, item, color, thickness, occupied):
     gap = thickness + 3
     if item.ellipse is not None:
         line = ellipse_polyline(item.ellipse)
+        if item.edges is not None:
+            _draw_edges(img, item.ellipse, item.edges, color, thickness)
         _draw_polyline(img, line, color, thickness, True)
         occupied.add_polyline(line, True, thickness + 2)
         return ellipse_candidates(item.ellipse, gap)
@@ -291,6 +303,32 @@ def _draw_curves(img, item, color, thickness, occupied):
               for pl in lines]
     inside = [pl for pl in inside if len(pl)]
     return point_candidates(inside[0][len(inside[0]) // 2], gap) if inside else None
+
+
+#: A stroke's edges are drawn (dashed, thin) only when they lie this many line
+#: thicknesses or more from its centre line, where they do not merge with it.
+EDGE_GAP = 2.0
+
+#: Dash and gap lengths (px) of a stroke's edges.
+DASH = (4.0, 3.0)
+
+
+def _draw_edges(img, centre_line: Ellipse, edges, color, thickness):
+    """A stroke's two edges as thin dashes, when they are far enough from its centre line to show."""
+    if min(centre_line.b - edges[0].b, edges[1].b - centre_line.b) < EDGE_GAP * thickness:
+        return
+    for edge in edges:
+        line = ellipse_polyline(edge, max_segment=1.0)
+        steps = np.hypot(*np.diff(line, axis=0, append=line[:1]).T)
+        phase = np.cumsum(steps) % sum(DASH) < DASH[0]
+        starts = np.flatnonzero(phase & ~np.roll(phase, 1))
+        ends = np.flatnonzero(phase & ~np.roll(phase, -1))
+        if not len(starts):
+            continue
+        if ends[0] < starts[0]:
+            ends = np.roll(ends, -1)
+        dashes = [fixed(line[np.arange(a, b + 2) % len(line)]) for a, b in zip(starts, ends)]
+        cv2.polylines(img, dashes, False, color, max(1, thickness // 2), cv2.LINE_AA, _SHIFT)
 
 
 def _mark_radius(ellipse: Ellipse, thickness: int) -> float:

@@ -1,0 +1,181 @@
+"""Strokes: thin line-drawn ellipses are one detection of their centre line, with width and edges."""
+
+import json
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+import visionfit as vf
+from visionfit.detection.strokes import MAX_STROKE_SIGMAS, edge_separation, stroke_width
+from visionfit.detection.summary import detection_summary
+from visionfit.geometry.conics import Ellipse
+
+
+def stroke_image(shape, lines, background=210.0, ink=40.0, blur=0.0, ss=8):
+    """Anti-aliased ellipses drawn as lines: each (centre-line ellipse, width) paints the points
+    within width / 2 of the ellipse (exact distance, ss x ss samples per pixel)."""
+    h, w = shape
+    ink_cover = np.zeros(shape)
+    sub = (np.arange(ss) + 0.5) / ss - 0.5
+    for e, width in lines:
+        reach = e.a + width + 2
+        x0, x1 = max(0, int(e.center[0] - reach)), min(w, int(e.center[0] + reach) + 2)
+        y0, y1 = max(0, int(e.center[1] - reach)), min(h, int(e.center[1] + reach) + 2)
+        xs = (np.arange(x0, x1)[:, None] + sub).ravel()
+        ys = (np.arange(y0, y1)[:, None] + sub).ravel()
+        pts = np.column_stack([np.tile(xs, len(ys)), np.repeat(ys, len(xs))])
+        u = e.to_local(pts)
+        near = np.abs(np.hypot(u[:, 0] / e.a, u[:, 1] / e.b) - 1) < (width + 2) / e.b
+        on = np.zeros(len(pts), bool)
+        on[near] = e.distance(pts[near]) <= width / 2
+        cover = on.reshape(y1 - y0, ss, x1 - x0, ss).mean(axis=(1, 3))
+        ink_cover[y0:y1, x0:x1] = np.maximum(ink_cover[y0:y1, x0:x1], cover)
+    img = background + (ink - background) * ink_cover
+    return cv2.GaussianBlur(img, (0, 0), blur) if blur else img
+
+
+def _random_line(rng, width, a_range=(14, 100)):
+    a = rng.uniform(*a_range)
+    return Ellipse((150 + rng.random(), 120 + rng.random()), (a, a * rng.uniform(0.4, 1.0)), rng.uniform(0, math.pi)), width
+
+
+@pytest.mark.parametrize("width", [1.5, 2.0, 2.5, 3.0])
+def test_a_thin_stroke_is_one_detection_of_its_centre_line(width):
+    rng = np.random.default_rng(int(width * 10))
+    for _ in range(4):
+        truth, _ = line = _random_line(rng, width)
+        found = vf.detect(stroke_image((240, 300), [line]))
+        assert [d.source for d in found] == ["stroke"]
+        d = found[0]
+        # measured: centre errors under 0.01 px, semi-axes under 0.02 px
+        assert math.dist(d.ellipse.center, truth.center) <= 0.05
+        assert abs(d.ellipse.a - truth.a) <= 0.05 and abs(d.ellipse.b - truth.b) <= 0.05
+        # the width of thin lines comes from the blurred edges' distance: measured within 0.2 px
+        assert abs(d.width - width) <= 0.35
+        inner, outer = d.edges
+        assert inner.a < d.ellipse.a < outer.a and inner.b < d.ellipse.b < outer.b
+        assert abs((outer.b - inner.b) - d.width) <= 0.2
+        assert d.polarity == 1                                   # a dark line
+        assert len(d.points) > 1.6 * truth.perimeter              # both edges' points (about 1 per px)
+
+
+def test_a_bright_stroke_on_a_dark_background_has_polarity_minus_one():
+    line = (Ellipse((150.4, 120.3), (70, 45), 0.7), 2.0)
+    found = vf.detect(stroke_image((240, 300), [line], background=30.0, ink=230.0))
+    assert [(d.source, d.polarity) for d in found] == [("stroke", -1)]
+    assert math.dist(found[0].ellipse.center, line[0].center) <= 0.05
+
+
+def test_a_thin_line_blurred_into_a_single_ridge_is_one_stroke():
+    """A 1.5 px line blurred with sigma 1 is one ridge in the image; its two flanks are
+    still two gradient maxima, and they make one stroke."""
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        truth, _ = line = _random_line(rng, 1.5, (25, 100))
+        found = vf.detect(stroke_image((240, 300), [line], blur=1.0))
+        assert [d.source for d in found] == ["stroke"]
+        assert math.dist(found[0].ellipse.center, truth.center) <= 0.05
+        assert abs(found[0].ellipse.b - truth.b) <= 0.05
+
+
+def test_noisy_strokes_are_still_one_detection():
+    rng = np.random.default_rng(11)
+    for width in (1.5, 3.0):
+        truth, _ = line = _random_line(rng, width, (30, 100))
+        img = stroke_image((240, 300), [line]) + rng.normal(0, 4, (240, 300))
+        found = vf.detect(img)
+        assert [d.source for d in found] == ["stroke"]
+        assert math.dist(found[0].ellipse.center, truth.center) <= 0.05
+
+
+@pytest.mark.parametrize("width, gap", [(2.0, 4.0), (3.0, 2.0), (1.5, 3.0)])
+def test_concentric_rings_are_one_stroke_each_never_merged_across_the_gap(width, gap):
+    centre = (150.3, 149.6)
+    radii = [30 + k * (width + gap) for k in range(6)]
+    img = stroke_image((300, 300), [(Ellipse(centre, (r, r), 0.0), width) for r in radii])
+    found = sorted(vf.detect(img), key=lambda d: d.ellipse.a)
+    assert [d.source for d in found] == ["stroke"] * len(radii)
+    for k, (d, r) in enumerate(zip(found, radii)):
+        assert math.dist(d.ellipse.center, centre) <= 0.05
+        # the innermost and outermost rings have a neighbour on one side only, whose blur
+        # pushes that edge away: their centre lines lie up to 0.21 px off (measured) when the
+        # gap is narrower than about three blur scales; the others are symmetric
+        off = 0.25 if k in (0, len(radii) - 1) else 0.05
+        assert abs(d.ellipse.a - r) <= off and abs(d.ellipse.b - r) <= off
+
+
+def test_a_band_wider_than_the_stroke_limit_stays_two_edges():
+    """A 7 px band is two objects at sigma 1 (limit 3.5 blur scales = 4.2 px), one
+    stroke when smoothed with sigma 3 (limit 10.8 px)."""
+    truth = Ellipse((150.2, 120.6), (80, 60), 0.4)
+    img = stroke_image((240, 300), [(truth, 7.0)])
+    found = vf.detect(img)
+    assert sorted(d.source for d in found) == ["arc", "arc"]
+    assert sorted(d.polarity for d in found) == [-1, 1]
+    assert MAX_STROKE_SIGMAS * math.sqrt(1 + 0.47) < 7.0 < MAX_STROKE_SIGMAS * math.sqrt(9 + 0.47)
+    wide = vf.detect(img, sigma=3.0)
+    assert [d.source for d in wide] == ["stroke"]
+    assert abs(wide[0].width - 7.0) <= 0.3
+    assert math.dist(wide[0].ellipse.center, truth.center) <= 0.05
+
+
+def test_the_demo_glass_rim_keeps_its_two_edges():
+    found = vf.detect(vf.sample_path("images/glass_rim.png"))
+    with open(vf.sample_path("images/glass_rim.json")) as f:
+        truth = json.load(f)["ellipses"]
+    rims = [Ellipse.from_dict(truth[k]) for k in ("rim_outer", "rim_inner") if k in truth]
+    assert all(d.source != "stroke" for d in found)
+    for rim in rims:
+        assert max(d.ellipse.iou(rim) for d in found) > 0.97
+
+
+def test_a_filled_ellipse_and_its_halo_are_not_a_stroke():
+    """Two nested edges of the same polarity (a disc on a lighter ring) are a step, not a line."""
+    img = np.full((200, 200), 220.0)
+    for e, value in ((Ellipse((100.3, 99.6), (62, 45), 0.3), 140.0), (Ellipse((100.3, 99.6), (56, 39), 0.3), 40.0)):
+        img = _paint(img, e, value)
+    found = vf.detect(img)
+    assert len(found) == 2 and all(d.source != "stroke" for d in found)
+
+
+def _paint(img, e, value, ss=8):
+    sub = (np.arange(ss) + 0.5) / ss - 0.5
+    ys, xs = np.mgrid[0:img.shape[0], 0:img.shape[1]]
+    cover = np.zeros(img.shape)
+    for dy in sub:
+        for dx in sub:
+            pts = np.column_stack([(xs + dx).ravel(), (ys + dy).ravel()])
+            cover += e.contains(pts).reshape(img.shape)
+    cover /= ss * ss
+    return img * (1 - cover) + value * cover
+
+
+def test_strokes_round_trip_through_json_and_the_summary():
+    line = (Ellipse((150.4, 120.3), (70, 45), 0.7), 2.0)
+    d = vf.detect(stroke_image((240, 300), [line]))[0]
+    back = vf.Detection.from_dict(json.loads(json.dumps(d.to_dict())))
+    assert back.width == d.width and back.edges == d.edges and back.source == "stroke"
+    summary = json.loads(json.dumps(detection_summary(d, 0)))
+    assert summary["source"] == "stroke" and summary["width"] == pytest.approx(d.width)
+    assert [Ellipse.from_dict(e) for e in summary["edges"]] == list(d.edges)
+
+
+def test_edges_have_no_width_or_edges():
+    img = _paint(np.full((120, 120), 30.0), Ellipse((60.2, 59.7), (40, 25), 0.2), 220.0)
+    d = vf.detect(img)[0]
+    assert d.width is None and d.edges is None
+    assert "width" not in detection_summary(d, 0) and "edges" not in detection_summary(d, 0)
+    assert vf.Detection.from_dict(d.to_dict()).width is None
+
+
+def test_stroke_width_inverts_the_edge_separation():
+    widths = np.arange(0.8, 8.0, 0.4)
+    seps = [edge_separation(w) for w in widths]
+    assert np.all(np.diff(seps) >= 0)                        # wider lines, edges farther apart
+    assert edge_separation(8.0) == pytest.approx(8.0, abs=0.05)   # wide lines: edges at their boundaries
+    assert edge_separation(0.8) > 2.4                        # thin ones: about two blur scales apart
+    for w in (1.5, 2.0, 3.0, 5.0):
+        assert stroke_width(edge_separation(w)) == pytest.approx(w, abs=0.02)
+    assert stroke_width(20.0) == pytest.approx(20.0, abs=0.1)   # beyond the table: the separation

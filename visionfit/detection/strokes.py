@@ -1,0 +1,256 @@
+"""Strokes: the two edges of a thin line-drawn ellipse reported as one detection.
+
+A ring drawn as a line 1.5-3 px wide has two edges, and the detector finds both: two
+concentric ellipses of opposite polarity a few pixels apart. :func:`merge_strokes` makes
+them one :class:`~visionfit.Detection` of the line's centre line, with the line's
+``width`` and its two ``edges`` (inner, outer).
+
+Two detections are one stroke when they are *parallel* (the inner one inside the outer,
+their normal distance the same all round within :data:`PARALLEL_TOLERANCE`), of
+opposite polarity (a band darker or brighter than both its sides), and the band between
+them is a line rather than two objects: its mean width at most
+:data:`MAX_STROKE_SIGMAS` blur scales ``s = sqrt(sigma^2 + gradient blur variance)``
+(so narrow that the smoothing of one edge reaches the other) and at most
+:data:`MAX_STROKE_FRACTION` of the inner edge's semi-minor axis. At the default sigma
+of 1 that is a band of at most 4.2 px: the rim of a glass, with edges 5-8 px apart,
+stays two detections. Edges are paired from the outside in, each with the next
+detection nested inside it, so that concentric rings closer to each other than their
+width are not paired across the gap between them.
+
+The centre line is fitted to both edges' supporting points, each moved along its
+edge's normal by half the edges' distance (the two edges of a line are offset curves
+of its centre line); the fit is then corrected for the blur by the mean of the two
+edges' corrections. Smoothing pulls the two edges of a thin line apart (a 1.5 px line
+at sigma 1 has edges 2.8 px apart), so the reported ``width`` is that of the sharp
+straight line whose edges the same edge detector puts at the measured distance
+(:func:`edge_separation`, computed once per sigma).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+
+from ..fitting.many.dispatch import fit_many
+from ..geometry.conics import Ellipse
+from .edges import detect_edges
+
+__all__ = ["MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE", "edge_separation",
+           "merge_strokes", "stroke_width"]
+
+#: Largest band between two edges that is a stroke, in blur scales ``s`` (see the module docstring).
+MAX_STROKE_SIGMAS = 3.5
+
+#: Largest band between two edges that is a stroke, as a fraction of the inner edge's semi-minor axis.
+MAX_STROKE_FRACTION = 1.0
+
+#: (px, fraction of the band): the normal distance between a stroke's edges may vary round the
+#: ellipse by at most this (the edges of a line are offset curves; a glass rim's are not).
+PARALLEL_TOLERANCE = (0.5, 0.25)
+
+#: The gradient's own blur variance (px^2) when none is given (the pipeline's
+#: ``GRADIENT_BLUR_VARIANCE``, which it passes).
+_GRADIENT_VARIANCE = 0.47
+
+#: Points sampled on each ellipse to measure the distance between two edges.
+_SAMPLES = 64
+
+#: Widths of the calibration rings of :func:`edge_separation`, in blur scales ``s``.
+_WIDTHS = np.arange(0.2, 4.01, 0.1)
+
+#: Supersampling of the calibration rings (per axis).
+_SUPERSAMPLING = 4
+
+
+@functools.lru_cache(maxsize=16)
+def _separation_table(sigma: float, blur_variance: float) -> tuple[np.ndarray, np.ndarray]:
+    """(widths, edge separations) of sharp, anti-aliased rings of radius ``20 + 6 s`` (px)
+    detected at this sigma: the edges' mean distances from the centre, outer minus inner."""
+    s = math.sqrt(blur_variance)
+    radius = 20.0 + 6.0 * s
+    side = int(2 * (radius + 4.0 * s + 8.0 * s)) + 8
+    centre = np.array([side / 2 + 0.37, side / 2 + 0.61])
+    sub = (np.arange(side * _SUPERSAMPLING) + 0.5) / _SUPERSAMPLING - 0.5
+    r_sub = np.hypot(sub[None, :] - centre[0], sub[:, None] - centre[1])
+    widths, seps = s * _WIDTHS, []
+    for width in widths:
+        inside = (np.abs(r_sub - radius) <= width / 2).astype(np.float32)
+        cover = inside.reshape(side, _SUPERSAMPLING, side, _SUPERSAMPLING).mean(axis=(1, 3))
+        pts = detect_edges(255.0 * (1.0 - cover), sigma, thresholds=(0.05, 0.1), reach=0).points
+        r = np.hypot(*(pts - centre).T)
+        outer, inner = r[r > radius], r[r < radius]
+        seps.append(outer.mean() - inner.mean() if outer.size and inner.size else np.nan)
+    seps = np.asarray(seps)
+    good = np.isfinite(seps)
+    return widths[good], np.maximum.accumulate(seps[good])
+
+
+def edge_separation(width: float, sigma: float = 1.0, blur_variance: float | None = None) -> float:
+    """Distance between the two detected edges of a sharp line ``width`` px wide (measured
+    on a ring), at smoothing ``sigma``; ``blur_variance`` is ``sigma^2`` plus the
+    gradient's own (default :data:`~visionfit.detection.pipeline.GRADIENT_BLUR_VARIANCE`).
+
+    Examples
+    --------
+    >>> round(edge_separation(8.0), 1)     # wide lines: their width
+    8.0
+    >>> 2.5 < edge_separation(1.5) < 3.0   # thin ones: the blur pulls the edges apart
+    True
+    """
+    widths, seps = _separation_table(float(sigma), _variance(sigma, blur_variance))
+    if width > widths[-1]:
+        return float(width - widths[-1] + seps[-1])
+    return float(np.interp(width, widths, seps))
+
+
+def stroke_width(separation: float, sigma: float = 1.0, blur_variance: float | None = None) -> float:
+    """The width of the sharp line whose edges the detector puts ``separation`` px apart
+    (the inverse of :func:`edge_separation`; at least 0.2 blur scales: thinner lines all
+    have edges about two blur scales apart).
+
+    Examples
+    --------
+    >>> round(stroke_width(edge_separation(2.0)), 2)
+    2.0
+    """
+    widths, seps = _separation_table(float(sigma), _variance(sigma, blur_variance))
+    if separation > seps[-1]:
+        return float(separation - seps[-1] + widths[-1])
+    return float(np.interp(separation, seps, widths))
+
+
+def _variance(sigma: float, blur_variance: float | None) -> float:
+    return float(sigma) ** 2 + _GRADIENT_VARIANCE if blur_variance is None else float(blur_variance)
+
+
+def merge_strokes(detections: list, sigma: float, blur_variance: float) -> list:
+    """The detections with each stroke's two edges replaced by one detection of its centre line.
+
+    Parameters
+    ----------
+    detections : list of Detection
+        Final detections (after the blur correction, if any).
+    sigma : float
+        The smoothing they were detected with.
+    blur_variance : float
+        ``sigma^2`` plus the gradient's own blur variance (px^2): ``s^2`` of the module docstring.
+
+    Returns
+    -------
+    list of Detection
+        The others unchanged, and per stroke one detection with ``width`` and
+        ``edges`` (inner, outer), ``source`` "stroke", ``polarity`` +1 for a line
+        darker than its surroundings, -1 for a brighter one, the mean ``score``,
+        ``coverage`` and ``contrast`` of its edges, and both edges' ``points``.
+
+    Examples
+    --------
+    >>> import numpy as np, visionfit as vf
+    >>> yy, xx = np.mgrid[0:120, 0:120]
+    >>> r = np.hypot(xx - 60.3, yy - 59.8)
+    >>> img = np.where(np.abs(r - 40) <= 1.0, 30, 220).astype(np.uint8)   # a 2 px ring
+    >>> [(d.source, round(d.ellipse.a)) for d in vf.detect(img)]
+    [('stroke', 40)]
+    """
+    limit = MAX_STROKE_SIGMAS * math.sqrt(blur_variance)
+    pairs = _pairs(detections, limit)
+    if not pairs:
+        return list(detections)
+    merged = _merged(detections, pairs, sigma, blur_variance)
+    used = {k for pair, stroke in zip(pairs, merged) if stroke is not None for k in pair}
+    return [d for k, d in enumerate(detections) if k not in used] + [s for s in merged if s is not None]
+
+
+def _pairs(detections: list, limit: float) -> list[tuple[int, int]]:
+    """(inner, outer) indices of the strokes, paired from the outside in (module docstring)."""
+    order = sorted(range(len(detections)), key=lambda k: -detections[k].ellipse.area)
+    centres = np.array([detections[k].ellipse.center for k in order]).reshape(-1, 2)
+    paired, pairs = set(), []
+    for i, k in enumerate(order):
+        if k in paired:
+            continue
+        outer = detections[k].ellipse
+        near = np.flatnonzero(np.hypot(*(centres[i + 1:] - centres[i]).T) <= limit) + i + 1
+        inner = next((order[j] for j in near if order[j] not in paired
+                      and _band(detections[order[j]].ellipse, outer, limit) is not None), None)
+        if inner is not None and detections[inner].polarity != detections[k].polarity:
+            paired.update((k, inner))
+            pairs.append((inner, k))
+    return pairs
+
+
+def _band(inner: Ellipse, outer: Ellipse, limit: float):
+    """The mean normal distance between two parallel nested ellipses, when it is at most
+    ``limit`` and :data:`MAX_STROKE_FRACTION` of the inner's minor semi-axis; else None."""
+    if inner.area >= outer.area or outer.b - inner.b > limit or outer.a - inner.a > 2 * limit:
+        return None
+    on_inner, on_outer = inner.sample(_SAMPLES), outer.sample(_SAMPLES)
+    if not np.all(outer.contains(on_inner)) or np.any(inner.contains(on_outer)):
+        return None
+    dist = np.concatenate([outer.distance(on_inner), inner.distance(on_outer)])
+    band = float(dist.mean())
+    if band > min(limit, MAX_STROKE_FRACTION * inner.b):
+        return None
+    if np.ptp(dist) > PARALLEL_TOLERANCE[0] + PARALLEL_TOLERANCE[1] * band:
+        return None
+    return band
+
+
+def _merged(detections: list, pairs: list, sigma: float, blur_variance: float) -> list:
+    """One centre-line detection per (inner, outer) pair, or None where its fit fails."""
+    sets, starts = [], []
+    for i, o in pairs:
+        inner, outer = detections[i], detections[o]
+        half = 0.5 * _mean_distance(inner.fit.ellipse, outer.fit.ellipse)
+        sets.append(np.concatenate([_moved(inner.points, inner.fit.ellipse, half),
+                                    _moved(outer.points, outer.fit.ellipse, -half)]))
+        starts.append(_mean_ellipse(inner.fit.ellipse, outer.fit.ellipse))
+    fits = fit_many(sets, "geometric", normalize=True, init=starts)
+    return [_stroke(detections[i], detections[o], fit, sigma, blur_variance) for (i, o), fit in zip(pairs, fits)]
+
+
+def _stroke(inner, outer, fit, sigma: float, blur_variance: float):
+    """The Detection of one stroke from its edges and its centre-line fit (None without an ellipse)."""
+    if fit.ellipse is None:
+        return None
+    f = fit.ellipse
+    grow = [0.5 * sum(d.ellipse.semi_axes[j] - d.fit.ellipse.semi_axes[j] for d in (inner, outer))
+            for j in (0, 1)]
+    centre = Ellipse(f.center, (f.a + grow[0], f.b + grow[1]), f.angle)
+    separation = _mean_distance(inner.ellipse, outer.ellipse)
+    width = stroke_width(separation, sigma, blur_variance)
+    shift = 0.5 * max(separation - width, 0.0)
+    edges = (_grown(inner.ellipse, shift), _grown(outer.ellipse, -shift))
+    return dataclasses.replace(
+        outer, ellipse=centre, score=0.5 * (inner.score + outer.score),
+        coverage=0.5 * (inner.coverage + outer.coverage), contrast=0.5 * (inner.contrast + outer.contrast),
+        points=np.concatenate([inner.points, outer.points]), fit=fit, method="geometric",
+        source="stroke", width=width, edges=edges)
+
+
+def _mean_distance(first: Ellipse, second: Ellipse) -> float:
+    """Mean distance from points of each ellipse to the other."""
+    return float(np.concatenate([second.distance(first.sample(_SAMPLES)),
+                                 first.distance(second.sample(_SAMPLES))]).mean())
+
+
+def _mean_ellipse(first: Ellipse, second: Ellipse) -> Ellipse:
+    return Ellipse(tuple(0.5 * (np.asarray(first.center) + second.center)),
+                   (0.5 * (first.a + second.a), 0.5 * (first.b + second.b)), second.angle)
+
+
+def _moved(points: np.ndarray, ellipse: Ellipse, distance: float) -> np.ndarray:
+    """The points moved ``distance`` px along the ellipse's outward normal (at the points)."""
+    local = ellipse.to_local(points)
+    grad = local / np.array([ellipse.a ** 2, ellipse.b ** 2])
+    grad /= np.maximum(np.hypot(grad[:, 0], grad[:, 1]), 1e-300)[:, None]
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    normals = grad @ np.array([[c, s], [-s, c]])
+    return points + distance * normals
+
+
+def _grown(ellipse: Ellipse, by: float) -> Ellipse:
+    return Ellipse(ellipse.center, (ellipse.a + by, ellipse.b + by), ellipse.angle)
