@@ -107,8 +107,8 @@ def test_concentric_rings_are_one_stroke_each_never_merged_across_the_gap(width,
 
 
 def test_a_band_wider_than_the_stroke_limit_stays_two_edges():
-    """A 7 px band is two objects at sigma 1 (limit 3.5 blur scales = 4.2 px), one
-    stroke when smoothed with sigma 3 (limit 10.8 px)."""
+    """A 7 px band is two objects at sigma 1 (limit 3 blur scales = 3.6 px), one
+    stroke when smoothed with sigma 3 (limit 9.2 px)."""
     truth = Ellipse((150.2, 120.6), (80, 60), 0.4)
     img = stroke_image((240, 300), [(truth, 7.0)])
     found = vf.detect(img)
@@ -179,3 +179,44 @@ def test_stroke_width_inverts_the_edge_separation():
     for w in (1.5, 2.0, 3.0, 5.0):
         assert stroke_width(edge_separation(w)) == pytest.approx(w, abs=0.02)
     assert stroke_width(20.0) == pytest.approx(20.0, abs=0.1)   # beyond the table: the separation
+
+
+# --- thin ellipses -----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("a, b, degrees", [(200, 4, -15), (200, 5, 0), (200, 3, 20), (100, 3, 30), (50, 3, 10),
+                                            (150, 4, 60)])
+def test_thin_ellipses_are_found_with_their_length(a, b, degrees):
+    """Tips sharper than a pixel and nearly straight sides give no arc; whole outlines do.
+    Semi-minor axes under the default min_axis of 4 need a smaller one."""
+    truth = Ellipse((250.3, 150.6), (a, b), math.radians(degrees) % math.pi)
+    img = _paint(np.full((300, 500), 40.0), truth, 200.0)
+    found = vf.detect(img, min_axis=2)
+    assert len(found) == 1
+    e = found[0].ellipse
+    # measured: IoU >= 0.996, a within 0.6 px (it ran 2-7 px long before the thin refit)
+    assert e.iou(truth) > 0.99
+    assert math.dist(e.center, truth.center) <= 0.1
+    assert abs(e.a - a) <= 0.01 * a and abs(e.b - b) <= 0.05
+
+
+def test_a_noisy_thin_ellipse_is_found():
+    rng = np.random.default_rng(3)
+    truth = Ellipse((250.3, 150.6), (180, 4), math.radians(-15) % math.pi)
+    img = _paint(np.full((300, 500), 40.0), truth, 200.0) + rng.normal(0, 4, (300, 500))
+    found = vf.detect(img, min_axis=2)
+    assert len(found) == 1 and found[0].ellipse.iou(truth) > 0.97
+
+
+@pytest.mark.parametrize("shape", ["bar", "lines", "thin bar"])
+def test_straight_edges_make_no_thin_ellipses(shape):
+    img = np.full((200, 400), 40.0)
+    if shape == "bar":
+        img[96:104, 50:350] = 200.0                          # a 300 x 8 rectangle
+    elif shape == "thin bar":
+        img[97:103, 80:320] = 200.0                          # 240 x 6
+    else:
+        for y in (60, 66, 72, 130, 135):
+            img[y:y + 2, 30:370] = 200.0                     # parallel lines 2 px wide
+    img = cv2.GaussianBlur(img, (0, 0), 0.7)
+    assert vf.detect(img, min_axis=2) == []

@@ -32,6 +32,7 @@ from .candidates import Candidate, in_axis_range, propose
 from .edges import EdgeMap, detect_edges
 from .parameters import DEFAULTS, check_parameters
 from .strokes import merge_strokes
+from .thin import refit_thin, thin_candidates
 from .verification import reach, support_many
 
 __all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
@@ -243,7 +244,8 @@ def detect(image, **params) -> list[Detection]:
         return []
     found = _search(edges, find_arcs(edges), p)
     found = _without_duplicates(found, p["duplicate_iou"], len(edges))
-    detections = merge_strokes(_finals(found, edges, p), p["sigma"], p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
+    blur = p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE
+    detections = merge_strokes(refit_thin(_finals(found, edges, p), p["sigma"], blur), p["sigma"], blur)
     detections.sort(key=lambda d: -d.score)
     return detections
 
@@ -260,6 +262,7 @@ def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
     the claims then only decide which results count.
     """
     singles, pairs = propose(edges, arcs, p["min_axis"], p["max_axis"])
+    singles += thin_candidates(edges, p["min_axis"], p["max_axis"])
     results = _verify_all(singles + pairs, edges, p)
     claimed = np.zeros(len(edges), dtype=bool)
     found = _claiming(singles, results[:len(singles)], claimed)

@@ -10,10 +10,11 @@ their normal distance the same all round within :data:`PARALLEL_TOLERANCE`), of
 opposite polarity (a band darker or brighter than both its sides), and the band between
 them is a line rather than two objects: its mean width at most
 :data:`MAX_STROKE_SIGMAS` blur scales ``s = sqrt(sigma^2 + gradient blur variance)``
-(so narrow that the smoothing of one edge reaches the other) and at most
-:data:`MAX_STROKE_FRACTION` of the inner edge's semi-minor axis. At the default sigma
-of 1 that is a band of at most 4.2 px: the rim of a glass, with edges 5-8 px apart,
-stays two detections. Edges are paired from the outside in, each with the next
+(so narrow that the smoothing of one edge reaches the other: at three blur scales
+a Gaussian has fallen to 1 % of its peak) and at most :data:`MAX_STROKE_FRACTION` of
+the inner edge's semi-minor axis. At the default sigma of 1 that is edges at most
+3.6 px apart, lines up to about 3.5 px wide: the rim of a glass, with edges 5-8 px
+apart, stays two detections. Edges are paired from the outside in, each with the next
 detection nested inside it, so that concentric rings closer to each other than their
 width are not paired across the gap between them.
 
@@ -42,7 +43,7 @@ __all__ = ["MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE", "ed
            "merge_strokes", "stroke_width"]
 
 #: Largest band between two edges that is a stroke, in blur scales ``s`` (see the module docstring).
-MAX_STROKE_SIGMAS = 3.5
+MAX_STROKE_SIGMAS = 3.0
 
 #: Largest band between two edges that is a stroke, as a fraction of the inner edge's semi-minor axis.
 MAX_STROKE_FRACTION = 1.0
@@ -54,6 +55,12 @@ PARALLEL_TOLERANCE = (0.5, 0.25)
 #: The gradient's own blur variance (px^2) when none is given (the pipeline's
 #: ``GRADIENT_BLUR_VARIANCE``, which it passes).
 _GRADIENT_VARIANCE = 0.47
+
+#: The centre-line fit uses at most this many of both edges' points, evenly spread; it is
+#: fitzgibbon's when both edges were (their support went all round), else the geometric fit,
+#: stopped at this parameter step (relative; as the pipeline's final fits).
+FIT_POINTS = 320
+FIT_XTOL = 1e-4
 
 #: Points sampled on each ellipse to measure the distance between two edges.
 _SAMPLES = 64
@@ -88,10 +95,11 @@ def _separation_table(sigma: float, blur_variance: float) -> tuple[np.ndarray, n
     return widths[good], np.maximum.accumulate(seps[good])
 
 
-def edge_separation(width: float, sigma: float = 1.0, blur_variance: float | None = None) -> float:
+def edge_separation(width, sigma: float = 1.0, blur_variance: float | None = None):
     """Distance between the two detected edges of a sharp line ``width`` px wide (measured
     on a ring), at smoothing ``sigma``; ``blur_variance`` is ``sigma^2`` plus the
     gradient's own (default :data:`~visionfit.detection.pipeline.GRADIENT_BLUR_VARIANCE`).
+    A float for a number, an array for an array of widths.
 
     Examples
     --------
@@ -101,9 +109,9 @@ def edge_separation(width: float, sigma: float = 1.0, blur_variance: float | Non
     True
     """
     widths, seps = _separation_table(float(sigma), _variance(sigma, blur_variance))
-    if width > widths[-1]:
-        return float(width - widths[-1] + seps[-1])
-    return float(np.interp(width, widths, seps))
+    w = np.asarray(width, dtype=float)
+    out = np.where(w > widths[-1], w - widths[-1] + seps[-1], np.interp(w, widths, seps))
+    return float(out) if out.ndim == 0 else out
 
 
 def stroke_width(separation: float, sigma: float = 1.0, blur_variance: float | None = None) -> float:
@@ -208,8 +216,26 @@ def _merged(detections: list, pairs: list, sigma: float, blur_variance: float) -
         sets.append(np.concatenate([_moved(inner.points, inner.fit.ellipse, half),
                                     _moved(outer.points, outer.fit.ellipse, -half)]))
         starts.append(_mean_ellipse(inner.fit.ellipse, outer.fit.ellipse))
-    fits = fit_many(sets, "geometric", normalize=True, init=starts)
+    methods = ["fitzgibbon" if detections[i].method == detections[o].method == "fitzgibbon" else "geometric"
+               for i, o in pairs]
+    fits = [None] * len(pairs)
+    for method in dict.fromkeys(methods):
+        members = [k for k, m in enumerate(methods) if m == method]
+        chosen = [_spread(sets[k]) for k in members]
+        if method == "geometric":
+            done = fit_many(chosen, method, normalize=True, init=[starts[k] for k in members], xtol=FIT_XTOL)
+        else:
+            done = fit_many(chosen, method, normalize=True)
+        for k, fit in zip(members, done):
+            fits[k] = fit
     return [_stroke(detections[i], detections[o], fit, sigma, blur_variance) for (i, o), fit in zip(pairs, fits)]
+
+
+def _spread(points: np.ndarray) -> np.ndarray:
+    """At most :data:`FIT_POINTS` of the points, evenly spread over their order."""
+    if len(points) <= FIT_POINTS:
+        return points
+    return points[np.linspace(0, len(points) - 1, FIT_POINTS).round().astype(np.intp)]
 
 
 def _stroke(inner, outer, fit, sigma: float, blur_variance: float):
@@ -227,7 +253,7 @@ def _stroke(inner, outer, fit, sigma: float, blur_variance: float):
     return dataclasses.replace(
         outer, ellipse=centre, score=0.5 * (inner.score + outer.score),
         coverage=0.5 * (inner.coverage + outer.coverage), contrast=0.5 * (inner.contrast + outer.contrast),
-        points=np.concatenate([inner.points, outer.points]), fit=fit, method="geometric",
+        points=np.concatenate([inner.points, outer.points]), fit=fit, method=fit.method,
         source="stroke", width=width, edges=edges)
 
 

@@ -1,0 +1,169 @@
+"""Thin ellipses: candidates that the arc stage cannot propose.
+
+An ellipse with a semi-minor axis of a few pixels (200 x 4, say) has tips whose radius
+of curvature ``b^2 / a`` is a fraction of a pixel and sides that are nearly straight:
+the arc stage cuts its edge chains at the tips (corners) and drops the sides as
+straight runs, so no arc turns enough to propose it. Here whole sets of connected edge
+pixels, and pairs of neighbouring sets (the two sides, when the tips break the
+outline), are fitted directly, when they are slender themselves; only fits that are thin (``b <= THIN_RATIO * a``) are kept as candidates, so
+that the usual, better-conditioned arc candidates are not proposed twice. Verification
+then decides as for any candidate: a straight edge supports one side of an ellipse
+only, and two parallel straight edges (a bar) do not follow its tips.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import cv2
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .._arrays import segment_starts
+from ..fitting.many.dispatch import fit_many
+from .arcs import MIN_POINTS
+from .candidate_fits import direct_fits
+from .candidates import MAX_CANDIDATE_RMS, Candidate
+from .edges import EdgeMap
+from .strokes import edge_separation
+
+__all__ = ["THIN_RATIO", "refit_thin", "thin_candidates"]
+
+#: Largest b / a of a candidate proposed from whole chains.
+THIN_RATIO = 0.2
+
+#: :func:`refit_thin` leaves out the points where the ellipse is narrower than this many
+#: blur scales (the tips), where a straight line's model of the blur no longer holds.
+TIP_WIDTH_SIGMAS = 3.0
+
+#: The refits of :func:`refit_thin` use at most this many points, evenly spread, and stop at
+#: this parameter step (relative; as the pipeline's final fits).
+REFIT_POINTS = 240
+REFIT_XTOL = 1e-4
+
+#: Each set of connected edge pixels is paired with this many of its nearest ones (by centroid),
+#: those whose centroids are at most ``PAIR_REACH`` times the longer one's spread away (the two
+#: sides of a thin ellipse: about ``0.85 b``, and its sides' spread is about ``0.58 a``).
+CHAIN_NEIGHBOURS = 3
+PAIR_REACH = 0.5
+
+
+def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Candidate]:
+    """Candidates (source "chain") from slender sets of connected edge pixels and pairs of
+    neighbouring ones whose direct fits are thin ellipses within the axis range, largest first.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit.detection.edges import detect_edges
+    >>> from visionfit.geometry.conics import Ellipse
+    >>> yy, xx = np.mgrid[0:80, 0:240]
+    >>> inside = Ellipse((120.3, 40.2), (100, 4), 0.1).contains(np.column_stack([xx.ravel(), yy.ravel()]))
+    >>> img = np.where(inside.reshape(xx.shape), 220.0, 30.0).astype(np.float32)
+    >>> [round(c.ellipse.a / 10) for c in thin_candidates(detect_edges(img), 2.0, 240.0)][:1]
+    [10]
+    """
+    chains = _components(edges)
+    if not chains:
+        return []
+    centroids, length, slender = _shapes(edges, chains)
+    thin = np.flatnonzero(slender <= THIN_RATIO)
+    sets = [chains[k] for k in thin]
+    if len(thin) >= 2:
+        k = min(CHAIN_NEIGHBOURS + 1, len(thin))
+        dist, nbr = cKDTree(centroids[thin]).query(centroids[thin], k=k)
+        reach = PAIR_REACH * length[thin]
+        pairs = {(min(i, j), max(i, j)) for i, (row, far) in enumerate(zip(nbr, dist))
+                 for j, d in zip(row[1:].tolist(), far[1:].tolist())
+                 if j < len(thin) and d <= max(reach[i], reach[j])}
+        sets += [np.concatenate([sets[i], sets[j]]) for i, j in sorted(pairs)]
+    if not sets:
+        return []
+    fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets],
+                       min_axis=min_axis, max_axis=max_axis, max_rms=MAX_CANDIDATE_RMS)
+    out = [Candidate(f[0], _polarity(edges, ids, f[0].center), ids, "chain")
+           for ids, f in zip(sets, fits) if f is not None and f[0].b <= THIN_RATIO * f[0].a]
+    out.sort(key=lambda c: -len(c.ids))
+    return out
+
+
+def _components(edges: EdgeMap) -> list[np.ndarray]:
+    """The edge points of each 8-connected set of edge pixels of at least ``2 * MIN_POINTS``
+    (unordered: only the sets are fitted)."""
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
+    _, labels = cv2.connectedComponents(mask, connectivity=8)
+    pix = edges.pixels
+    label = labels[pix[:, 1], pix[:, 0]]
+    order = np.argsort(label, kind="stable")
+    counts = np.bincount(label)
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    return [order[bounds[k]:bounds[k + 1]] for k in np.flatnonzero(counts >= 2 * MIN_POINTS).tolist() if k > 0]
+
+
+def _shapes(edges: EdgeMap, chains: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per set of points, their centroid, their spread along (the square root of the larger
+    eigenvalue of their covariance) and the ratio of their spreads across and along: small
+    for thin shapes."""
+    ids = np.concatenate(chains)
+    counts = np.array([len(c) for c in chains])
+    start = segment_starts(counts)
+    pts = np.take(edges.points, ids, axis=0)
+    centroids = np.add.reduceat(pts, start, axis=0) / counts[:, None]
+    d = pts - np.repeat(centroids, counts, axis=0)
+    sxx, sxy, syy = (np.add.reduceat(v, start) / counts for v in (d[:, 0] ** 2, d[:, 0] * d[:, 1], d[:, 1] ** 2))
+    half_gap = np.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
+    big, small = 0.5 * (sxx + syy) + half_gap, np.maximum(0.5 * (sxx + syy) - half_gap, 0.0)
+    return centroids, np.sqrt(big), np.sqrt(small / np.maximum(big, 1e-300))
+
+
+def _polarity(edges: EdgeMap, ids: np.ndarray, centre) -> int:
+    """+1 when the points' gradients point away from ``centre`` on the whole (darker inside)."""
+    outward = np.einsum("ij,ij->i", edges.normals[ids], edges.points[ids] - np.asarray(centre))
+    return 1 if outward.sum() >= 0 else -1
+
+
+def refit_thin(detections: list, sigma: float, blur_variance: float) -> list:
+    """The detections, each thin one (``b <= THIN_RATIO * a``) refitted to its points
+    corrected for the push of its other side.
+
+    Across a thin ellipse, at parameter t, lies a line ``w = 2 b |sin t|`` wide; smoothing
+    puts that line's two edges :func:`~visionfit.detection.strokes.edge_separation` apart,
+    each ``(separation - w) / 2`` outside its true place (towards the tips the fit would
+    otherwise run several pixels long). Each point is moved back along the normal by that
+    much, the tips narrower than :data:`TIP_WIDTH_SIGMAS` blur scales are left out, and
+    the ellipse is refitted (geometric, from the detection's), twice.
+    """
+    thin = [k for k, d in enumerate(detections) if d.ellipse.b <= THIN_RATIO * d.ellipse.a]
+    current = {k: (detections[k].ellipse, None) for k in thin}
+    for _ in range(2):
+        sets = {k: _spread(_pushed_back(detections[k].points, e, sigma, blur_variance)) for k, (e, _) in current.items()}
+        sets = {k: pts for k, pts in sets.items() if len(pts) >= 6}
+        fits = fit_many(list(sets.values()), "geometric", normalize=True,
+                        init=[current[k][0] for k in sets], xtol=REFIT_XTOL) if sets else []
+        current = {k: (f.ellipse, f) for k, f in zip(sets, fits) if f.ellipse is not None}
+    out = list(detections)
+    for k, (ellipse, fit) in current.items():
+        out[k] = dataclasses.replace(detections[k], ellipse=ellipse, fit=fit, method="geometric")
+    return out
+
+
+def _spread(points: np.ndarray) -> np.ndarray:
+    """At most :data:`REFIT_POINTS` of the points, evenly spread over their order."""
+    if len(points) <= REFIT_POINTS:
+        return points
+    return points[np.linspace(0, len(points) - 1, REFIT_POINTS).round().astype(np.intp)]
+
+
+def _pushed_back(points: np.ndarray, ellipse, sigma: float, blur_variance: float) -> np.ndarray:
+    """The points moved inwards by the outward push of the ellipse's other side (see
+    :func:`refit_thin`), without those at the tips."""
+    local = ellipse.to_local(points)
+    a, b = ellipse.a, ellipse.b
+    width = 2 * b * np.abs(np.sin(np.arctan2(local[:, 1] / b, local[:, 0] / a)))
+    keep = width >= TIP_WIDTH_SIGMAS * math.sqrt(blur_variance)
+    push = 0.5 * (edge_separation(width[keep], sigma, blur_variance) - width[keep])
+    grad = local[keep] / np.array([a * a, b * b])
+    grad /= np.hypot(grad[:, 0], grad[:, 1])[:, None]
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    return points[keep] - push[:, None] * (grad @ np.array([[c, s], [-s, c]]))
