@@ -59,11 +59,11 @@ _GRADIENT_VARIANCE = 0.47
 #: The centre-line fit uses at most this many of both edges' points, evenly spread; it is
 #: fitzgibbon's when both edges were (their support went all round), else the geometric fit,
 #: stopped at this parameter step (relative; as the pipeline's final fits).
-FIT_POINTS = 320
+FIT_POINTS = 200
 FIT_XTOL = 1e-4
 
 #: Points sampled on each ellipse to measure the distance between two edges.
-_SAMPLES = 64
+_SAMPLES = 48
 
 #: Widths of the calibration rings of :func:`edge_separation`, in blur scales ``s``.
 _WIDTHS = np.arange(0.2, 4.01, 0.1)
@@ -168,12 +168,13 @@ def merge_strokes(detections: list, sigma: float, blur_variance: float) -> list:
     if not pairs:
         return list(detections)
     merged = _merged(detections, pairs, sigma, blur_variance)
-    used = {k for pair, stroke in zip(pairs, merged) if stroke is not None for k in pair}
+    used = {k for (i, o, _), stroke in zip(pairs, merged) if stroke is not None for k in (i, o)}
     return [d for k, d in enumerate(detections) if k not in used] + [s for s in merged if s is not None]
 
 
-def _pairs(detections: list, limit: float) -> list[tuple[int, int]]:
-    """(inner, outer) indices of the strokes, paired from the outside in (module docstring)."""
+def _pairs(detections: list, limit: float) -> list[tuple[int, int, float]]:
+    """(inner, outer) indices of the strokes, paired from the outside in (module docstring),
+    and the mean distance between their ellipses."""
     order = sorted(range(len(detections)), key=lambda k: -detections[k].ellipse.area)
     centres = np.array([detections[k].ellipse.center for k in order]).reshape(-1, 2)
     paired, pairs = set(), []
@@ -182,18 +183,20 @@ def _pairs(detections: list, limit: float) -> list[tuple[int, int]]:
             continue
         outer = detections[k].ellipse
         near = np.flatnonzero(np.hypot(*(centres[i + 1:] - centres[i]).T) <= limit) + i + 1
-        inner = next((order[j] for j in near if order[j] not in paired
-                      and _band(detections[order[j]].ellipse, outer, limit) is not None), None)
+        bands = ((order[j], _band(detections[order[j]].ellipse, outer, limit)) for j in near if order[j] not in paired)
+        inner, band = next(((j, b) for j, b in bands if b is not None), (None, None))
         if inner is not None and detections[inner].polarity != detections[k].polarity:
             paired.update((k, inner))
-            pairs.append((inner, k))
+            pairs.append((inner, k, band))
     return pairs
 
 
 def _band(inner: Ellipse, outer: Ellipse, limit: float):
     """The mean normal distance between two parallel nested ellipses, when it is at most
     ``limit`` and :data:`MAX_STROKE_FRACTION` of the inner's minor semi-axis; else None."""
-    if inner.area >= outer.area or outer.b - inner.b > limit or outer.a - inner.a > 2 * limit:
+    spread = PARALLEL_TOLERANCE[0] + PARALLEL_TOLERANCE[1] * limit
+    grow_a, grow_b = outer.a - inner.a, outer.b - inner.b
+    if inner.area >= outer.area or grow_b > limit or grow_a > 2 * limit or abs(grow_a - grow_b) > spread:
         return None
     on_inner, on_outer = inner.sample(_SAMPLES), outer.sample(_SAMPLES)
     if not np.all(outer.contains(on_inner)) or np.any(inner.contains(on_outer)):
@@ -210,14 +213,14 @@ def _band(inner: Ellipse, outer: Ellipse, limit: float):
 def _merged(detections: list, pairs: list, sigma: float, blur_variance: float) -> list:
     """One centre-line detection per (inner, outer) pair, or None where its fit fails."""
     sets, starts = [], []
-    for i, o in pairs:
+    for i, o, band in pairs:
         inner, outer = detections[i], detections[o]
-        half = 0.5 * _mean_distance(inner.fit.ellipse, outer.fit.ellipse)
+        half = 0.5 * (band - _correction(outer) + _correction(inner))     # between the uncorrected edges
         sets.append(np.concatenate([_moved(inner.points, inner.fit.ellipse, half),
                                     _moved(outer.points, outer.fit.ellipse, -half)]))
         starts.append(_mean_ellipse(inner.fit.ellipse, outer.fit.ellipse))
     methods = ["fitzgibbon" if detections[i].method == detections[o].method == "fitzgibbon" else "geometric"
-               for i, o in pairs]
+               for i, o, _ in pairs]
     fits = [None] * len(pairs)
     for method in dict.fromkeys(methods):
         members = [k for k, m in enumerate(methods) if m == method]
@@ -228,7 +231,8 @@ def _merged(detections: list, pairs: list, sigma: float, blur_variance: float) -
             done = fit_many(chosen, method, normalize=True)
         for k, fit in zip(members, done):
             fits[k] = fit
-    return [_stroke(detections[i], detections[o], fit, sigma, blur_variance) for (i, o), fit in zip(pairs, fits)]
+    return [_stroke(detections[i], detections[o], band, fit, sigma, blur_variance)
+            for (i, o, band), fit in zip(pairs, fits)]
 
 
 def _spread(points: np.ndarray) -> np.ndarray:
@@ -238,15 +242,15 @@ def _spread(points: np.ndarray) -> np.ndarray:
     return points[np.linspace(0, len(points) - 1, FIT_POINTS).round().astype(np.intp)]
 
 
-def _stroke(inner, outer, fit, sigma: float, blur_variance: float):
-    """The Detection of one stroke from its edges and its centre-line fit (None without an ellipse)."""
+def _stroke(inner, outer, separation: float, fit, sigma: float, blur_variance: float):
+    """The Detection of one stroke from its edges, their distance and its centre-line fit
+    (None without an ellipse)."""
     if fit.ellipse is None:
         return None
     f = fit.ellipse
     grow = [0.5 * sum(d.ellipse.semi_axes[j] - d.fit.ellipse.semi_axes[j] for d in (inner, outer))
             for j in (0, 1)]
     centre = Ellipse(f.center, (f.a + grow[0], f.b + grow[1]), f.angle)
-    separation = _mean_distance(inner.ellipse, outer.ellipse)
     width = stroke_width(separation, sigma, blur_variance)
     shift = 0.5 * max(separation - width, 0.0)
     edges = (_grown(inner.ellipse, shift), _grown(outer.ellipse, -shift))
@@ -257,10 +261,9 @@ def _stroke(inner, outer, fit, sigma: float, blur_variance: float):
         source="stroke", width=width, edges=edges)
 
 
-def _mean_distance(first: Ellipse, second: Ellipse) -> float:
-    """Mean distance from points of each ellipse to the other."""
-    return float(np.concatenate([second.distance(first.sample(_SAMPLES)),
-                                 first.distance(second.sample(_SAMPLES))]).mean())
+def _correction(detection) -> float:
+    """How much the blur correction grew the detection's semi-axes, on average."""
+    return 0.5 * sum(detection.ellipse.semi_axes[j] - detection.fit.ellipse.semi_axes[j] for j in (0, 1))
 
 
 def _mean_ellipse(first: Ellipse, second: Ellipse) -> Ellipse:

@@ -39,8 +39,12 @@ TIP_WIDTH_SIGMAS = 3.0
 
 #: The refits of :func:`refit_thin` use at most this many points, evenly spread, and stop at
 #: this parameter step (relative; as the pipeline's final fits).
-REFIT_POINTS = 240
+REFIT_POINTS = 160
 REFIT_XTOL = 1e-4
+
+#: Rounds of :func:`refit_thin` (each from the previous ellipse: the widths across it
+#: are taken from the ellipse being refitted).
+REFITS = 1
 
 #: Each set of connected edge pixels is paired with this many of its nearest ones (by centroid),
 #: those whose centroids are at most ``PAIR_REACH`` times the longer one's spread away (the two
@@ -136,7 +140,7 @@ def refit_thin(detections: list, sigma: float, blur_variance: float) -> list:
     """
     thin = [k for k, d in enumerate(detections) if d.ellipse.b <= THIN_RATIO * d.ellipse.a]
     current = {k: (detections[k].ellipse, None) for k in thin}
-    for _ in range(2):
+    for _ in range(REFITS):
         sets = {k: _spread(_pushed_back(detections[k].points, e, sigma, blur_variance)) for k, (e, _) in current.items()}
         sets = {k: pts for k, pts in sets.items() if len(pts) >= 6}
         fits = fit_many(list(sets.values()), "geometric", normalize=True,
