@@ -165,7 +165,9 @@ def detect(image, **params) -> list[Detection]:
         A path to an image file, or an array (H, W), (H, W, 1|2|3|4) of bool,
         integer or float values (RGB channel order for arrays).
     min_axis : float, default 4.0
-        Smallest semi-minor axis, pixels.
+        Smallest semi-minor axis, pixels. Thin ellipses (semi-minor axes of 3-4 px,
+        proposed from whole outlines by :mod:`~visionfit.detection.thin`) need a
+        smaller one, such as 2.
     max_axis : float, optional
         Largest semi-major axis, pixels; default the image's larger side.
     min_score : float, default 0.66
@@ -212,6 +214,15 @@ def detect(image, **params) -> list[Detection]:
     -------
     list of Detection
         Sorted by decreasing score. A constant or tiny image gives an empty list.
+        The two edges of an ellipse drawn as a thin line are one detection of its
+        centre line (``source`` "stroke", with ``width`` and ``edges``; polarity +1
+        for a line darker than its surroundings): two parallel nested detections of
+        opposite polarity whose band is at most
+        :data:`~visionfit.detection.strokes.MAX_STROKE_SIGMAS` (3) blur scales
+        ``sqrt(sigma^2 + 0.47)`` wide (3.6 px at sigma 1) and at most the inner
+        one's semi-minor axis, paired from the outside in; wider bands, such as
+        the two sides of a glass rim, stay two detections
+        (:mod:`~visionfit.detection.strokes`).
         The same picture at any gain and offset, in any dtype, gives the same
         detections (the gray image spans its own range), and two calls on the same
         image give identical ones.
