@@ -357,13 +357,19 @@ def _draw_segment(img, a, b, color, width):
     cv2.line(img, a, b, color, width, cv2.LINE_AA, _SHIFT)
 
 
+_OUTLINE_OFFSETS = [(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy]
+
+
 def _put_label(img, text, candidates, color, scale, thickness, occupied):
     placed = place_label(occupied, text_box(text, scale, thickness), candidates)
     if placed is None:    # the curve is nowhere near the image
         return
     x, y, box = placed
     occupied.add_box(box)
-    cv2.putText(img, text, (x, y), FONT, scale, OUTLINE, thickness + 2, cv2.LINE_AA)
+    # the outline is the text itself moved a pixel each way: a thicker stroke would also
+    # advance each glyph further, and a long label's outline would drift off its text
+    for dx, dy in _OUTLINE_OFFSETS:
+        cv2.putText(img, text, (x + dx, y + dy), FONT, scale, OUTLINE, thickness, cv2.LINE_AA)
     cv2.putText(img, text, (x, y), FONT, scale, color, thickness, cv2.LINE_AA)
 
 
