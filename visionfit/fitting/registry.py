@@ -4,19 +4,22 @@ from __future__ import annotations
 
 import math
 from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
 from ..errors import ConicError, FitError
+from ..geometry.conic_algebra import _central_geometry, classify
 from ..geometry.conics import Conic, Ellipse
-from .algebraic import ALGEBRAIC_FITTERS, design_matrix, no_ellipse_through
-from .geometric import SOLVERS, fit_geometric_ellipse, solution_parameters
+from . import lean
+from .algebraic import ALGEBRAIC_FITTERS, no_ellipse_through
+from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
+from .result import FitResult, LazyFitResult, _kept  # noqa: F401  (FitResult: its home for many of its readers)
 from .runaway import settled
 from .sampson import fit_sampson_ellipse
 from .statistical import STATISTICAL_FITTERS
-from .uncertainty import fit_covariance, standard_errors
+from .uncertainty import fit_covariance
 from .validation import (  # noqa: F401  (re-exported: fit_many and crosscheck read them here)
     COLLINEAR_TOL,
     MAX_COORDINATE,
@@ -48,107 +51,6 @@ RECOMMENDED_METHOD = "jeffreys"
 #: Every closed-form fitter by name. The statistical ones always work in normalised coordinates.
 CLOSED_FORM_FITTERS = {**ALGEBRAIC_FITTERS, **STATISTICAL_FITTERS}
 
-@dataclass(slots=True)
-class FitResult:
-    """What a fit returns.
-
-    Attributes
-    ----------
-    method : str
-        The method's name, one of :data:`METHODS`.
-    conic : Conic or None
-        The fitted conic, in the caller's coordinates; None when the geometric
-        fit found no finite ellipse (status "unbounded" or "degenerate").
-    kind : str
-        ``conic.kind``: "ellipse", "hyperbola", "parabola" or "degenerate";
-        "none" when there is no conic.
-    ellipse : Ellipse or None
-        The fitted ellipse when ``kind == "ellipse"``.
-    rms_algebraic : float
-        ``sqrt(mean((D a)^2))`` with the coefficients scaled to ``||a|| = 1``.
-    rms_orthogonal : float
-        RMS Euclidean distance from the points to the fitted curve (ellipses and
-        hyperbolas; NaN for parabolas and degenerate conics).
-    n_points : int
-    normalized : bool
-        Whether the points were centred and scaled before an algebraic fit.
-    converged : bool
-        True for the closed-form methods and for an iterative fit that met its tolerance.
-    status : str
-        "solved" for the closed-form methods; for the iterative fits (geometric,
-        sampson, jeffreys) one of "converged", "max_iterations", "unbounded",
-        "degenerate", "stalled"; "error" for a set :func:`visionfit.fit_many`
-        could not fit (``message`` holds the FitError's text, ``conic`` is None).
-    message : str
-    iterations : int
-        0 for the closed-form methods.
-    details : dict
-        Method-specific extras (for the geometric fit: solver, initial method, cost).
-    covariance : ndarray (5, 5) or None
-        Estimated covariance of (cx, cy, a, b, angle) (order
-        :data:`visionfit.fitting.uncertainty.PARAMETERS`) for the geometric and sampson
-        fits: first-order (Gauss-Newton) covariance of the fit under isotropic
-        Gaussian noise on the points, with ``sigma`` estimated from the residuals
-        (see :mod:`visionfit.fitting.uncertainty`). None for the closed-form methods.
-    sigma : float
-        Estimated noise level ``sqrt(sum d_i^2 / (N - 5))``, d_i the orthogonal
-        distances; NaN when there is no covariance.
-    """
-
-    method: str
-    conic: Conic
-    kind: str
-    ellipse: Ellipse | None
-    rms_algebraic: float
-    rms_orthogonal: float
-    n_points: int
-    normalized: bool = False
-    converged: bool = True
-    status: str = "solved"
-    message: str = "closed-form solution"
-    iterations: int = 0
-    details: dict = field(default_factory=dict)
-    covariance: np.ndarray | None = None
-    sigma: float = math.nan
-
-    @property
-    def std_errors(self) -> dict | None:
-        """Standard errors ``{"cx", "cy", "a", "b", "angle": float}``, or None."""
-        return standard_errors(self.covariance)
-
-    def to_dict(self) -> dict:
-        """A JSON-ready summary (coordinates as plain floats)."""
-        out = {
-            "method": self.method,
-            "kind": self.kind,
-            "coefficients": None if self.conic is None else [float(v) for v in self.conic.coeffs],
-            "rms_algebraic": _json_float(self.rms_algebraic),
-            "rms_orthogonal": _json_float(self.rms_orthogonal),
-            "n_points": self.n_points,
-            "normalized": self.normalized,
-            "converged": self.converged,
-            "status": self.status,
-            "message": self.message,
-            "iterations": self.iterations,
-        }
-        if self.kind in ("ellipse", "hyperbola"):
-            center, axes, angle = self.conic.geometry
-            out.update(center=list(center), semi_axes=list(axes), angle=angle,
-                       eccentricity=self.conic.eccentricity)
-        if self.ellipse is not None:
-            out.update(self.ellipse.to_dict(), eccentricity=self.ellipse.eccentricity,
-                       area=self.ellipse.area, perimeter=self.ellipse.perimeter)
-        out.update({k: v for k, v in self.details.items() if isinstance(v, (str, int, float, bool))})
-        if self.covariance is not None:
-            out.update(sigma=_json_float(self.sigma), std_errors=self.std_errors,
-                       covariance=[[float(v) for v in row] for row in self.covariance])
-        return out
-
-
-def _json_float(v: float):
-    return float(v) if math.isfinite(v) else None
-
-
 def _algebraic_fit(pts, method, normalize, centroid, radius, called=None) -> Conic:
     fitter = CLOSED_FORM_FITTERS[method]
     normalised = normalize or method in STATISTICAL_FITTERS
@@ -176,33 +78,15 @@ def _a(kind: str) -> str:
     return {"ellipse": "an ellipse", "degenerate": "a degenerate conic"}.get(kind, f"a {kind}")
 
 
-def _rms_algebraic(pts, conic) -> float:
-    a = conic.coeffs / np.linalg.norm(conic.coeffs)
-    return float(np.sqrt(np.mean((design_matrix(pts) @ a) ** 2)))
-
-
-def _rms_orthogonal(pts, conic, ellipse=None) -> float:
-    kind = conic.kind
-    if kind == "ellipse":
-        ellipse = conic.to_ellipse() if ellipse is None else ellipse
-        return float(np.sqrt(np.mean(ellipse.distance(pts) ** 2)))
-    if kind == "hyperbola":
-        from ..geometry.hyperbola import hyperbola_distance
-
-        center, axes, angle = conic.geometry
-        return float(np.sqrt(np.mean(hyperbola_distance(pts, center, axes, angle) ** 2)))
-    return math.nan
-
-
 def _result(method, pts, conic, normalized, ellipse=None, rms_orthogonal=None, **extra) -> FitResult:
+    """The result, its residuals computed when first read (``rms_orthogonal`` when not given)."""
     kind = conic.kind
     if ellipse is None and kind == "ellipse":
         ellipse = conic.to_ellipse()
-    if rms_orthogonal is None:
-        rms_orthogonal = _rms_orthogonal(pts, conic, ellipse)
-    return FitResult(method=method, conic=conic, kind=kind, ellipse=ellipse,
-                     rms_algebraic=_rms_algebraic(pts, conic), rms_orthogonal=rms_orthogonal,
-                     n_points=len(pts), normalized=normalized, **extra)
+    r = LazyFitResult(method=method, conic=conic, kind=kind, ellipse=ellipse, rms_algebraic=None,
+                      rms_orthogonal=rms_orthogonal, n_points=len(pts), normalized=normalized, **extra)
+    r._points = pts
+    return r
 
 
 def _start_ellipse(method, pts, centroid, radius, init, normalize) -> tuple[Ellipse, str]:
@@ -393,8 +277,20 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     """
     if method not in METHODS:
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    pts = as_points(points)
-    centroid, radius = check_fittable(pts)
+    framed = lean.clear_frame(points)
+    if framed is None:
+        pts = _kept(as_points(points), points)
+        centroid, radius = check_fittable(pts)
+    else:
+        if method == "fitzgibbon" and not options:
+            try:
+                lean_result = _lean_direct(points, framed, bool(normalize))
+            except (ZeroDivisionError, ValueError, OverflowError):
+                lean_result = None
+            if lean_result is not None:
+                return lean_result
+        pts, centroid = points.copy(), np.array(framed[0])
+        radius = rms_radius(pts - centroid)        # bit for bit check_fittable's, as fit_many's
     if method in _ITERATIVE_OPTIONS:
         normalize = True if normalize is None else bool(normalize)
         options = _checked(method, options)
@@ -406,6 +302,34 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     with _numerical_failures_as_fit_errors(method):
         conic = _algebraic_fit(pts, method, normalize, centroid, radius)
         return _result(method, pts, conic, normalize)
+
+
+def _lean_direct(points, framed, normalize: bool) -> FitResult | None:
+    """fitzgibbon's result by :mod:`.lean` from the points' clear frame, or None when the
+    general path must answer."""
+    ref = lean.direct_fit(framed, raw=not normalize)
+    if ref is None:
+        return None
+    origin, radius, _ = framed
+    norm = math.sqrt(sum(v * v for v in ref))
+    unit = [v / norm for v in ref]
+    if classify(unit) != "ellipse":
+        return None
+    (qx, qy), (a, b), angle = _central_geometry(unit, "ellipse")
+    center, axes = (origin[0] + radius * qx, origin[1] + radius * qy), (a * radius, b * radius)
+    if not (all(map(math.isfinite, (*center, *axes))) and axes[1] > 0):
+        return None
+    coefficients = lean.caller_coefficients(ref, origin, radius, raw=not normalize)
+    if not all(map(math.isfinite, coefficients)):
+        return None
+    caller = np.array(coefficients)
+    caller.setflags(write=False)
+    conic = Conic._trusted(caller, origin, radius, np.array(unit))
+    conic._kind = "ellipse"
+    r = LazyFitResult(method="fitzgibbon", conic=conic, kind="ellipse", ellipse=Ellipse._trusted(center, axes, angle),
+                      rms_algebraic=None, rms_orthogonal=None, n_points=len(points), normalized=normalize)
+    r._points = points.copy()
+    return r
 
 
 @contextmanager
