@@ -38,6 +38,8 @@ from .edges import EdgeMap, detect_edges
 from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
+from .strokes import merge_strokes
+from .thin import refit_thin, thin_candidates
 from .verification import reach, support_many
 
 __all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
@@ -96,7 +98,12 @@ class Detection:
     method : str
         The fitter that made ``fit``.
     source : str
-        What proposed it: "arc" or "arc pair".
+        What proposed it: "arc" or "arc pair"; "stroke" for the centre line of a thin
+        line-drawn ellipse (see :mod:`~visionfit.detection.strokes`).
+    width : float or None
+        A stroke's line width, pixels; None for an edge.
+    edges : (Ellipse, Ellipse) or None
+        A stroke's inner and outer edge; None for an edge.
     """
 
     ellipse: Ellipse
@@ -108,6 +115,8 @@ class Detection:
     fit: FitResult = field(repr=False)
     method: str = "geometric"
     source: str = "arc"
+    width: float | None = None
+    edges: tuple[Ellipse, Ellipse] | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict:
         """JSON-ready, and :meth:`from_dict` restores it exactly."""
@@ -121,6 +130,8 @@ class Detection:
             "fit": self.fit.to_dict(),
             "method": self.method,
             "source": self.source,
+            "width": self.width,
+            "edges": None if self.edges is None else [e.to_dict() for e in self.edges],
         }
 
     @classmethod
@@ -129,7 +140,9 @@ class Detection:
                    coverage=float(d["coverage"]), polarity=int(d["polarity"]),
                    contrast=float(d["contrast"]),
                    points=np.asarray(d["points"], dtype=float).reshape(-1, 2),
-                   fit=fit_result_from_dict(d["fit"]), method=d["method"], source=d["source"])
+                   fit=fit_result_from_dict(d["fit"]), method=d["method"], source=d["source"],
+                   width=None if d.get("width") is None else float(d["width"]),
+                   edges=None if d.get("edges") is None else tuple(Ellipse.from_dict(e) for e in d["edges"]))
 
 
 _FIT_FIELDS = {"method", "kind", "coefficients", "rms_algebraic", "rms_orthogonal", "n_points",
@@ -159,7 +172,9 @@ def detect(image, **params) -> list[Detection]:
         A path to an image file, or an array (H, W), (H, W, 1|2|3|4) of bool,
         integer or float values (RGB channel order for arrays).
     min_axis : float, default 4.0
-        Smallest semi-minor axis, pixels.
+        Smallest semi-minor axis, pixels. Thin ellipses (semi-minor axes of 3-4 px,
+        proposed from whole outlines by :mod:`~visionfit.detection.thin`) need a
+        smaller one, such as 2.
     max_axis : float, optional
         Largest semi-major axis, pixels; default the image's larger side.
     min_score : float, default 0.66
@@ -210,6 +225,15 @@ def detect(image, **params) -> list[Detection]:
     -------
     list of Detection
         Sorted by decreasing score. A constant or tiny image gives an empty list.
+        The two edges of an ellipse drawn as a thin line are one detection of its
+        centre line (``source`` "stroke", with ``width`` and ``edges``; polarity +1
+        for a line darker than its surroundings): two parallel nested detections of
+        opposite polarity whose band is at most
+        :data:`~visionfit.detection.strokes.MAX_STROKE_SIGMAS` (3) blur scales
+        ``sqrt(sigma^2 + 0.47)`` wide (3.6 px at sigma 1) and at most the inner
+        one's semi-minor axis, paired from the outside in; wider bands, such as
+        the two sides of a glass rim, stay two detections
+        (:mod:`~visionfit.detection.strokes`).
         The same picture at any gain and offset, in any dtype, gives the same
         detections (the gray image spans its own range), and two calls on the same
         image give identical ones.
@@ -237,6 +261,8 @@ def detect(image, **params) -> list[Detection]:
     faint = {**p, "min_contrast": FAINT_FRACTION * p["min_contrast"]}
     detections = detect_levels(gray, faint, Stages(_detect_level, _refined, _loose_scores, _rescaled))
     detections = locally_contrasted(detections, gray, p["min_contrast"], p["sigma"])
+    blur = p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE
+    detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur)
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
     detections.sort(key=lambda d: -d.score)
@@ -294,6 +320,7 @@ def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
     the claims then only decide which results count.
     """
     singles, pairs = propose(edges, arcs, p["min_axis"], p["max_axis"])
+    singles += thin_candidates(edges, p["min_axis"], p["max_axis"])
     results = _verify_all(singles + pairs, edges, p)
     claimed = np.zeros(len(edges), dtype=bool)
     found = _claiming(singles, results[:len(singles)], claimed)

@@ -19,8 +19,8 @@ detection there; on blurred ones it stops at the finest level where its edges ar
 still found. Where the finer level does not support it, its edges are either blurred
 there (wider than :data:`SHARP_BLUR` at its level: the finer level cannot see them) or
 the ellipse is an artefact of the averaging (letters merged into blobs, texture smoothed
-into a ring): only the first kind is kept. An ellipse smaller than :data:`BLUR_RATIO`
-times the width of its own edges is a blob of blur, not an ellipse, at any level (the
+into a ring): only the first kind is kept. An ellipse smaller every way than a few
+times the width of its own edges (:data:`BLUR_RATIO`) is a blob of blur, not an ellipse, at any level (the
 tiny "ellipses" of an upscaled photograph's noise); the rule is the same at every level
 because both sizes are measured in the pixels of that level. Detections of one ellipse
 from several levels are merged, the one refined to the finest level kept.
@@ -55,8 +55,13 @@ WELL_SUPPORTED = 0.8
 UPSAMPLE_PIXELS = 1 << 16
 
 #: An ellipse whose semi-minor axis is below this many times the width (Gaussian standard
-#: deviation) of its edges is rejected.
+#: deviation) of its edges, and whose semi-major axis is below :data:`BLOB_LENGTH_RATIO` times
+#: it, is rejected: a blob of blur is small every way, while a long thin ellipse (200 x 3 px)
+#: has edges as wide as its semi-minor axis allows and is no blob.
 BLUR_RATIO = 2.5
+
+#: See :data:`BLUR_RATIO`.
+BLOB_LENGTH_RATIO = 10.0
 
 #: Edges at most this wide (pixels of their level: a sharp step gives about 1.2 at the
 #: default smoothing) are found there; wider ones break into pieces.
@@ -117,8 +122,8 @@ def sharp(blur: float) -> bool:
 
 
 def blob_of_blur(ellipse: Ellipse, blur: float) -> bool:
-    """Whether an ellipse is smaller than :data:`BLUR_RATIO` times the width of its edges."""
-    return not ellipse.b >= BLUR_RATIO * blur
+    """Whether an ellipse is small every way for the width of its edges (:data:`BLUR_RATIO`)."""
+    return not (ellipse.b >= BLUR_RATIO * blur or ellipse.a >= BLOB_LENGTH_RATIO * blur)
 
 
 def median_blurs(edges, point_sets: list[np.ndarray]) -> list[float]:
