@@ -54,6 +54,9 @@ BAD_PARAMETERS = [
     ("correct_blur", [1, "yes", None, 0.0]),
     ("max_fit_points", [4, 2.5, "160", None, True, math.nan]),
     ("max_pixels", [0, -1, 1.5, "100", None, True]),
+    ("source", ["region", "", None, 3, ["edges"]]),
+    ("color", [1, "yes", None, 0.0]),
+    ("threshold", [math.nan, math.inf, -1, 255.5, "median", "", None, True, [100], (1, 2)]),
 ]
 
 

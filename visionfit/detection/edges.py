@@ -137,6 +137,74 @@ def gradient(gray: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray
     return gx, gy
 
 
+#: A multi-channel gradient is its first channel's where that carries at least this fraction
+#: of the structure tensor's largest eigenvalue.
+LEAD_FRACTION = 0.5
+
+#: A multi-channel gradient takes the sign of its first channel's projection on it where that
+#: is at least this fraction of its magnitude, else of the next channel's that is, and so on.
+SIGN_FRACTION = 0.25
+
+
+def color_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray, np.ndarray]:
+    """The multi-channel gradient (d/dx, d/dy) of an (H, W, C) float32 image (Di Zenzo).
+
+    Each channel's smoothed gradient (:func:`gradient`) enters the structure tensor
+    ``J = sum_c g_c g_c^T``. Where the first channel's gradient ``g_0`` carries at least
+    :data:`LEAD_FRACTION` of J's largest eigenvalue (``|g_0|^2 >= LEAD_FRACTION *
+    lambda_max``) the result is ``g_0`` itself; elsewhere it points along J's principal
+    eigenvector with length ``sqrt(lambda_max)``, the root sum of squares of the
+    channels' gradients projected on that direction, and its sign is that of the first
+    channel's projection on it where that is at least :data:`SIGN_FRACTION` of the
+    length, else of the next channel's that is. With the gray image first
+    (:func:`visionfit.detection.color.edge_image`), edges that are mostly gray are the
+    gray edges, where they are, with "darker inside" keeping its meaning, and an edge of
+    colour alone gets one sign all along.
+
+    Examples
+    --------
+    >>> img = np.zeros((20, 20, 2), np.float32); img[:, 10:, 1] = 200
+    >>> gx, gy = color_gradient(img)
+    >>> bool(gx[10, 10] > 0 and abs(gy[10, 10]) < 1e-3)
+    True
+    """
+    channels = [gradient(np.ascontiguousarray(image[:, :, c]), sigma) for c in range(image.shape[2])]
+    gxx, gyy, gxy = (sum(np.multiply(g[i], g[j], dtype=np.float32) for g in channels)
+                     for i, j in ((0, 0), (1, 1), (0, 1)))
+    half = 0.5 * (gxx - gyy)
+    root = np.sqrt(half * half + gxy * gxy)
+    vx = np.where(half >= 0, half + root, gxy)       # the better conditioned of the eigenvector's two forms
+    vy = np.where(half >= 0, gxy, root - half)
+    del gxy
+    norm = np.sqrt(vx * vx + vy * vy)
+    scale = np.sqrt(np.maximum(0.5 * (gxx + gyy) + root, 0)) / np.where(norm > 0, norm, 1)
+    del gxx, gyy, half, root
+    vx *= scale
+    vy *= scale
+    vx, vy = _signed(vx, vy, channels, scale * norm)
+    lead_x, lead_y = channels[0]
+    lead = np.multiply(lead_x, lead_x, dtype=np.float32)
+    lead += lead_y * lead_y
+    lead = lead >= LEAD_FRACTION * (vx * vx + vy * vy)
+    np.copyto(vx, lead_x, where=lead)
+    np.copyto(vy, lead_y, where=lead)
+    return vx, vy
+
+
+def _signed(vx, vy, channels, length):
+    """(vx, vy) with the sign :func:`color_gradient` describes, in place."""
+    sign = np.ones_like(vx)
+    undecided = np.ones(vx.shape, dtype=bool)
+    for gx, gy in channels:
+        p = gx * vx + gy * vy
+        decided = undecided & (np.abs(p) >= SIGN_FRACTION * length * length)
+        sign[decided] = np.sign(p[decided])
+        undecided &= ~decided
+    vx *= sign
+    vy *= sign
+    return vx, vy
+
+
 def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO) -> tuple[float, float]:
     """Canny thresholds from the distribution of the gradient magnitude.
 
@@ -191,8 +259,9 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
 
     Parameters
     ----------
-    gray : ndarray, shape (H, W), float32
-        On a 0..255 scale (see :func:`visionfit.io.images.to_gray`).
+    gray : ndarray, shape (H, W) or (H, W, C), float32
+        On a 0..255 scale (see :func:`visionfit.io.images.to_gray`); with channels, the
+        edges of the colour gradient (:func:`color_gradient`).
     sigma : float
         Gaussian smoothing before the gradient.
     thresholds : (low, high), optional
@@ -212,7 +281,7 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     """
     if isinstance(reach, bool) or not isinstance(reach, (int, np.integer)) or reach < 0:
         raise ParameterError(f"reach must be a non-negative integer number of pixels, got {reach!r}")
-    gx, gy = gradient(gray, sigma)
+    gx, gy = gradient(gray, sigma) if gray.ndim == 2 else color_gradient(gray, sigma)
     if thresholds is None:
         low, high = _thresholds_of_sample(magnitude(gx[::2, ::2], gy[::2, ::2]), low_ratio)
     else:

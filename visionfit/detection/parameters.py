@@ -33,7 +33,16 @@ DEFAULTS = {
     "correct_blur": True,
     "max_fit_points": 160,
     "max_pixels": DEFAULT_MAX_PIXELS,
+    "source": "edges",
+    "color": False,
+    "threshold": "otsu",
 }
+
+#: What ``source`` may name: edge points (Canny, arcs) or thresholded regions' outlines.
+SOURCES = ("edges", "regions")
+
+#: The named ``threshold`` rules of ``source="regions"`` (else a gray level in 0..255).
+THRESHOLD_RULES = ("otsu", "adaptive")
 
 #: Largest smoothing, pixels.
 MAX_SIGMA = 20.0
@@ -87,7 +96,23 @@ def check_parameters(params: dict) -> dict:
     p["correct_blur"] = bool(p["correct_blur"])
     p["max_fit_points"] = _integer_at_least("max_fit_points", p["max_fit_points"], 5)
     p["max_pixels"] = check_max_pixels(p["max_pixels"])
+    _check_region_parameters(p)
     return p
+
+
+def _check_region_parameters(p: dict) -> None:
+    """``source``, ``color`` and ``threshold`` checked in place (the threshold as a rule name or a float)."""
+    if not isinstance(p["source"], str) or p["source"] not in SOURCES:
+        raise ParameterError(f"unknown source {p['source']!r}; choose one of {', '.join(SOURCES)}")
+    if not isinstance(p["color"], (bool, np.bool_)):
+        raise ParameterError(f"color must be True or False, got {p['color']!r}")
+    p["color"] = bool(p["color"])
+    value = p["threshold"]
+    if isinstance(value, str):
+        if value not in THRESHOLD_RULES:
+            raise ParameterError(f"unknown threshold {value!r}; choose otsu, adaptive or a gray level in [0, 255]")
+        return
+    p["threshold"] = _in_range("threshold", value, 0.0, 255.0, True)
 
 
 def _number(name: str, value) -> float:

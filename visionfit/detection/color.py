@@ -1,0 +1,94 @@
+"""The image detection works on: gray, or, for colour pictures, gray and two colour channels.
+
+:func:`edge_image` gives the gray image of :func:`~visionfit.io.images.to_gray`
+unless colour edges are asked for and the picture has colour. Then it gives three
+channels: the gray image itself, and :data:`CHROMA_WEIGHT` times the colour
+differences R - Y and B - Y (Y the luma the gray image is made of), stretched by the
+gray image's gain (without an offset: they are differences), so that the same picture
+at any gain and offset still gives the same edges. The gradient of the three is
+:func:`~visionfit.detection.edges.color_gradient`: an edge of gray level alone gives
+the gray gradient, one of colour alone the colour channels' step. A picture whose
+channels are all equal (gray stored as RGB) is gray and takes the gray path, bit for bit.
+
+The colour channels count half (:data:`CHROMA_WEIGHT`): photographs' colour is often
+coarser than their gray level (JPEG stores it at half resolution), and at full weight
+it pulls edges where both change off the gray edge (``scripts/bench_color.py``).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..io.images import RGB_WEIGHTS, read_image, to_gray
+
+#: The weight of the colour differences R - Y and B - Y beside the gray level.
+CHROMA_WEIGHT = 0.5
+
+#: Rows of pixels converted at a time hold about this many pixels (bounds the float64 copies).
+_CHUNK_PIXELS = 1 << 19
+
+
+def edge_image(image, color: bool, max_pixels: int) -> np.ndarray:
+    """The gray image, or with ``color`` and a colour picture the (H, W, 3) float32 stack of
+    gray, R - Y and B - Y described in the module docstring.
+
+    Parameters
+    ----------
+    image : str, path-like or array_like
+        As for :func:`~visionfit.detect`.
+    color : bool
+        Whether a colour picture gives its colour channels too.
+    max_pixels : int
+        Largest width x height accepted.
+
+    Raises
+    ------
+    ImageError
+        As :func:`~visionfit.io.images.to_gray`.
+
+    Examples
+    --------
+    >>> img = np.zeros((4, 4, 3), np.uint8); img[:, 2:, 0] = 90
+    >>> edge_image(img, True, 100).shape, edge_image(img, False, 100).shape
+    ((4, 4, 3), (4, 4))
+    """
+    if isinstance(image, (str, os.PathLike)):
+        image = read_image(image, max_pixels=max_pixels)
+    gray = to_gray(image, max_pixels=max_pixels)     # checks the array: shape, dtype, size, NaN
+    arr = np.asarray(image)
+    if not color or arr.ndim != 3 or arr.shape[2] < 3:
+        return gray
+    rgb = arr[:, :, :3].view(np.uint8) if arr.dtype == bool else arr[:, :, :3]
+    if np.array_equal(rgb[:, :, 0], rgb[:, :, 1]) and np.array_equal(rgb[:, :, 0], rgb[:, :, 2]):
+        return gray
+    gain = _half_gain(rgb, bool(gray.any()))
+    if gain is None:
+        return gray
+    out = np.empty(gray.shape + (3,), dtype=np.float32)
+    out[:, :, 0] = gray
+    step = max(1, _CHUNK_PIXELS // rgb.shape[1])
+    for r in range(0, rgb.shape[0], step):
+        half = rgb[r:r + step].astype(np.float64) / 2       # halves: no overflow near the float64 limit
+        luma = half @ RGB_WEIGHTS.astype(np.float64)
+        out[r:r + step, :, 1] = (half[:, :, 0] - luma) * gain
+        out[r:r + step, :, 2] = (half[:, :, 2] - luma) * gain
+    return out
+
+
+def _half_gain(rgb: np.ndarray, gray_varies: bool):
+    """:data:`CHROMA_WEIGHT` times the gray image's stretch, per half gray level; None for a
+    picture that does not vary at all. A picture of one gray level (colour alone) is
+    stretched by its channels' range instead."""
+    if gray_varies:
+        lo, hi = np.inf, -np.inf
+        step = max(1, _CHUNK_PIXELS // rgb.shape[1])
+        for r in range(0, rgb.shape[0], step):
+            luma = rgb[r:r + step].astype(np.float64) / 2 @ RGB_WEIGHTS.astype(np.float64)
+            lo, hi = min(lo, float(luma.min())), max(hi, float(luma.max()))
+    else:
+        lo, hi = float(rgb.min()) / 2, float(rgb.max()) / 2
+    if not hi - lo > 4.0 * float(np.finfo(np.float32).eps) * max(abs(lo), abs(hi)):
+        return None
+    return CHROMA_WEIGHT * 255.0 / (hi - lo)

@@ -1,0 +1,48 @@
+"""Steps shared by the final fits of both sources (edges, regions): the points a fit uses,
+and the correction of the inward shift that smoothing gives curved outlines.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._arrays import segment_starts
+from ..geometry.conics import Ellipse
+
+
+def spread(points: np.ndarray, most: int) -> np.ndarray:
+    """At most ``most`` of the points, evenly spread over their order (edge-map order is by row)."""
+    if len(points) <= most:
+        return points
+    return points[np.linspace(0, len(points) - 1, most).round().astype(np.intp)]
+
+
+def blur_corrected(ellipses: list[Ellipse], point_sets: list[np.ndarray], variance: float) -> list[Ellipse]:
+    """Each ellipse with its semi-axes grown so that its normal displacement best matches
+    ``variance * k / 2`` at its points, all at once.
+
+    At parameter t the normal displacement of the semi-axes' changes (da, db) is
+    ``(b cos^2 t da + a sin^2 t db) / W`` and the curvature is ``a b / W^3``, with
+    ``W = sqrt(a^2 sin^2 t + b^2 cos^2 t)``; (da, db) is their least-squares match
+    over the points (2x2 normal equations per ellipse).
+    """
+    if not ellipses:
+        return []
+    counts = np.array([len(pts) for pts in point_sets])
+    start = segment_starts(counts)
+    par = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
+    cx, cy, a, b, ca, sa = (np.repeat(par[:, j], counts) for j in range(6))
+    pts = np.concatenate(point_sets)
+    dx, dy = pts[:, 0] - cx, pts[:, 1] - cy
+    t = np.arctan2((sa * -dx + ca * dy) / b, (ca * dx + sa * dy) / a)
+    c2, s2 = np.cos(t) ** 2, np.sin(t) ** 2
+    w = np.sqrt(a * a * s2 + b * b * c2)
+    d1, d2 = b * c2 / w, a * s2 / w
+    target = 0.5 * variance * a * b / w**3
+    g11, g12, g22, r1, r2 = np.add.reduceat(np.column_stack([d1 * d1, d1 * d2, d2 * d2, d1 * target, d2 * target]),
+                                            start, axis=0).T
+    det = g11 * g22 - g12 * g12
+    da, db = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
+    return [Ellipse(e.center, (e.a + da[k], e.b + db[k]), e.angle) for k, e in enumerate(ellipses)]

@@ -1,0 +1,161 @@
+"""Ellipses from thresholded regions: ``detect(image, source="regions")``.
+
+The "contour extraction" half of ellipse detection, as OpenCV's fitEllipse sample
+does it (threshold, contours, fit), with sub-pixel outlines and robust fits:
+
+1. The gray image (:func:`~visionfit.io.images.to_gray`, 0..255), smoothed by
+   ``sigma``, is thresholded: by default midway between the median gray levels
+   of the two classes Otsu's method splits the pixels into (where a blurred step
+   between two levels crosses at its true edge; Otsu's own split lies anywhere
+   between them on a two-level picture), or at a given gray level, or
+   ``"adaptive"``: each pixel against the mean of its neighbourhood (a Gaussian
+   window of :data:`ADAPTIVE_WINDOW` times the shorter side).
+2. ``cv2.findContours`` of the foreground (pixels above the level) with a two-level
+   hierarchy gives every boundary between foreground and background once: the
+   outer boundaries of bright regions and the boundaries of their holes, which
+   are the outlines of dark regions. Outlines are cut where they run along the
+   image's border (that is the frame, not the region), so partly visible regions
+   keep the part that is theirs.
+3. Each outline pixel is moved along the gradient to where the smoothed image
+   crosses the level (linear interpolation between samples a quarter pixel
+   apart): sub-pixel outline points.
+4. Robust fits, the score and the rule that rejects outlines that are not
+   ellipses: :mod:`.region_fits`.
+
+Rooms it may import: geometry, io, fitting (it is part of :mod:`visionfit.detection`).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from skimage.filters import threshold_otsu
+
+from ..io.images import to_gray
+from .region_fits import region_detections
+
+#: The adaptive threshold compares each pixel with a Gaussian-weighted local mean whose
+#: sigma is this fraction of the image's shorter side.
+ADAPTIVE_WINDOW = 1 / 16
+
+#: Outline points are looked for this far (pixels) on either side of their pixel, along the gradient.
+SEARCH = 2.0
+
+#: Step (pixels) of the samples along the gradient.
+STEP = 0.25
+
+_SMALLEST_SIDE = 8
+
+
+def detect_regions(image, p: dict) -> list[dict]:
+    """The detections of ``source="regions"`` (see the module docstring), sorted by score,
+    each as the fields of a :class:`~visionfit.Detection`.
+
+    ``p`` holds :func:`~visionfit.detection.parameters.check_parameters`' checked parameters.
+    """
+    gray = to_gray(image, max_pixels=p["max_pixels"])
+    if min(gray.shape) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
+        return []
+    if p["max_axis"] is None:
+        p["max_axis"] = float(max(gray.shape))
+    smooth = cv2.GaussianBlur(gray, (0, 0), p["sigma"], borderType=cv2.BORDER_REPLICATE) if p["sigma"] > 0 else gray
+    level = threshold_level(smooth, p["threshold"])
+    outlines = region_outlines(smooth > level, min_points=_fewest_points(p["min_axis"]))
+    point_sets = [outline_points(smooth, level, o) for o in outlines]
+    detections = region_detections(point_sets, smooth, p)
+    detections.sort(key=lambda d: -d["score"])
+    return detections
+
+
+def threshold_level(smooth: np.ndarray, rule) -> np.ndarray | float:
+    """The threshold: Otsu's level, the given gray level, or (``"adaptive"``) a map of local means.
+
+    Examples
+    --------
+    >>> img = np.zeros((20, 20), np.float32); img[5:15, 5:15] = 200
+    >>> 0 < threshold_level(img, "otsu") < 200, threshold_level(img, 100.0)
+    (True, 100.0)
+    """
+    if rule == "otsu":
+        split = threshold_otsu(smooth, nbins=256)
+        above = smooth > split
+        return 0.5 * (float(np.median(smooth[above])) + float(np.median(smooth[~above])))
+    if rule == "adaptive":
+        sigma = max(2.0, ADAPTIVE_WINDOW * min(smooth.shape))
+        return cv2.GaussianBlur(smooth, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+    return float(rule)
+
+
+def _fewest_points(min_axis: float) -> int:
+    """Outline pixels of the smallest region worth fitting: a disc of radius ``min_axis``
+    has about 4 sqrt(2) min_axis of 8-connected outline pixels."""
+    return max(8, int(4 * min_axis))
+
+
+def region_outlines(mask: np.ndarray, min_points: int = 8) -> list[np.ndarray]:
+    """Every boundary between the foreground (``mask``) and the background, as (N, 2)
+    integer (x, y) foreground pixels in order, cut where it runs along the image's border.
+
+    Examples
+    --------
+    >>> m = np.zeros((30, 30), bool); m[5:25, 5:25] = True; m[10:20, 10:20] = False
+    >>> sorted(len(o) for o in region_outlines(m))
+    [40, 76]
+    """
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    h, w = mask.shape
+    out = []
+    for contour in contours:
+        pts = contour.reshape(-1, 2)
+        if len(pts) < min_points:
+            continue
+        on_border = (pts[:, 0] == 0) | (pts[:, 1] == 0) | (pts[:, 0] == w - 1) | (pts[:, 1] == h - 1)
+        out += [piece for piece in _pieces(pts, on_border) if len(piece) >= min_points]
+    return out
+
+
+def _pieces(pts: np.ndarray, cut: np.ndarray) -> list[np.ndarray]:
+    """The runs of a closed outline between its cut points (the whole outline when none is cut)."""
+    if not cut.any():
+        return [pts]
+    first = int(np.argmax(cut))
+    pts, cut = np.roll(pts, -first, axis=0), np.roll(cut, -first)     # start on a cut point
+    edges = np.flatnonzero(np.diff(cut.astype(np.int8)))
+    starts, ends = edges[::2] + 1, np.append(edges[1::2] + 1, len(pts))[:len(edges[::2])]
+    return [pts[s:e] for s, e in zip(starts, ends)]
+
+
+def outline_points(smooth: np.ndarray, level, pixels: np.ndarray) -> np.ndarray:
+    """Sub-pixel points of an outline: from each pixel, along the smoothed image's gradient,
+    the nearest crossing of the threshold within :data:`SEARCH` pixels (pixels with none
+    are dropped). ``level`` is a number or a map of levels (read at each pixel).
+
+    Examples
+    --------
+    >>> img = np.zeros((20, 20), np.float32); img[:, 10:] = 200
+    >>> outline_points(img, 100.0, np.array([[10, 5], [10, 6]])).round(3).tolist()
+    [[9.5, 5.0], [9.5, 6.0]]
+    """
+    h, w = smooth.shape
+    x, y = pixels[:, 0], pixels[:, 1]
+    xm, xp = np.maximum(x - 1, 0), np.minimum(x + 1, w - 1)
+    ym, yp = np.maximum(y - 1, 0), np.minimum(y + 1, h - 1)
+    gx = (smooth[y, xp] - smooth[y, xm]).astype(np.float64)
+    gy = (smooth[yp, x] - smooth[ym, x]).astype(np.float64)
+    norm = np.hypot(gx, gy)
+    good = norm > 0
+    x, y, nx, ny = x[good], y[good], gx[good] / norm[good], gy[good] / norm[good]
+    t = np.arange(-SEARCH, SEARCH + STEP / 2, STEP)
+    sx = (x[:, None] + t * nx[:, None]).astype(np.float32)
+    sy = (y[:, None] + t * ny[:, None]).astype(np.float32)
+    profile = cv2.remap(smooth, sx, sy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
+    here = level if np.ndim(level) == 0 else level[y, x][:, None].astype(np.float64)
+    f = profile - here
+    crossing = (f[:, :-1] <= 0) & (f[:, 1:] > 0)
+    distance = np.where(crossing, np.abs(t[:-1] + STEP / 2), np.inf)
+    j = np.argmin(distance, axis=1)
+    found = np.isfinite(distance[np.arange(len(j)), j])
+    rows, j = np.flatnonzero(found), j[found]
+    f0, f1 = f[rows, j], f[rows, j + 1]
+    s = t[j] + STEP * (-f0 / (f1 - f0))
+    return np.column_stack([x[rows] + s * nx[rows], y[rows] + s * ny[rows]])
