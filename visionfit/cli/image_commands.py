@@ -41,7 +41,8 @@ from .output import (
 
 #: The detection options of the command line and the detect parameter each sets.
 DETECT_OPTIONS = {"fitter": "--fitter", "min_score": "--min-score", "min_axis": "--min-axis",
-                  "max_axis": "--max-axis", "sigma": "--sigma"}
+                  "max_axis": "--max-axis", "sigma": "--sigma", "source": "--regions", "threshold": "--threshold",
+                  "color": "--color"}
 
 
 def detect_parameters(args) -> dict:

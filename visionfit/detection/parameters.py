@@ -6,6 +6,7 @@ before any work; a bad one is a :class:`~visionfit.ParameterError` that names it
 
 from __future__ import annotations
 
+import argparse
 import math
 from numbers import Integral, Real
 
@@ -160,12 +161,13 @@ def _thresholds(value):
 
 
 #: The detect parameters the command lines (``detect``, ``compare``, ``batch``) and the studio set.
-COMMAND_LINE_PARAMETERS = ("fitter", "min_score", "min_axis", "max_axis", "sigma")
+COMMAND_LINE_PARAMETERS = ("fitter", "min_score", "min_axis", "max_axis", "sigma", "source", "threshold", "color")
 
 
 def add_detect_options(parser) -> None:
-    """Add ``--fitter``, ``--min-score``, ``--min-axis``, ``--max-axis`` and ``--sigma`` to an
-    argparse parser; :func:`given_parameters` reads them back."""
+    """Add ``--fitter``, ``--min-score``, ``--min-axis``, ``--max-axis``, ``--sigma``,
+    ``--regions``, ``--threshold`` and ``--color`` to an argparse parser;
+    :func:`given_parameters` reads them back."""
     parser.add_argument("--fitter", choices=("auto", *METHODS),
                         help=f"final fitter (default {DEFAULTS['fitter']}: geometric for partly covered "
                              "ellipses, fitzgibbon for complete ones)")
@@ -176,6 +178,29 @@ def add_detect_options(parser) -> None:
     parser.add_argument("--max-axis", type=float, help="largest semi-major axis in pixels (default: image size)")
     parser.add_argument("--sigma", type=float,
                         help=f"Gaussian smoothing before the gradient, pixels (default {DEFAULTS['sigma']:g})")
+    parser.add_argument("--regions", dest="source", action="store_const", const="regions",
+                        help="fit the outlines of thresholded regions instead of edges (blobs, ragged outlines)")
+    parser.add_argument("--threshold", type=threshold_option, metavar="otsu|adaptive|LEVEL",
+                        help="with --regions: otsu (default), adaptive, or a gray level 0..255 of the image "
+                             "stretched to its own range")
+    parser.add_argument("--color", action="store_const", const=True,
+                        help="colour edges (gray and colour differences) instead of gray ones, for colour images")
+
+
+def threshold_option(text: str):
+    """An argparse type: ``otsu``, ``adaptive`` or a number (its range is checked with the others).
+
+    Examples
+    --------
+    >>> threshold_option("otsu"), threshold_option("120")
+    ('otsu', 120.0)
+    """
+    if text in THRESHOLD_RULES:
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected otsu, adaptive or a gray level 0..255, got {text!r}") from None
 
 
 def given_parameters(args) -> dict:

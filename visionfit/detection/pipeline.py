@@ -128,7 +128,7 @@ class Detection:
 
 _FIT_FIELDS = {"method", "kind", "coefficients", "rms_algebraic", "rms_orthogonal", "n_points",
                "normalized", "converged", "status", "message", "iterations", "center",
-               "semi_axes", "angle", "eccentricity", "area", "perimeter"}
+               "semi_axes", "angle", "eccentricity", "area", "perimeter", "covariance", "sigma", "std_errors"}
 
 
 def fit_result_from_dict(d: dict) -> FitResult:
@@ -141,6 +141,8 @@ def fit_result_from_dict(d: dict) -> FitResult:
                      rms_orthogonal=nan if d["rms_orthogonal"] is None else d["rms_orthogonal"],
                      n_points=d["n_points"], normalized=d["normalized"], converged=d["converged"],
                      status=d["status"], message=d["message"], iterations=d["iterations"],
+                     covariance=None if d.get("covariance") is None else np.asarray(d["covariance"], dtype=float),
+                     sigma=nan if d.get("sigma") is None else d["sigma"],
                      details={k: v for k, v in d.items() if k not in _FIT_FIELDS})
 
 

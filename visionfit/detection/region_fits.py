@@ -50,6 +50,9 @@ INLIER_SIGMAS = 2.5
 #: The tolerance of region scores grows to this fraction of the semi-minor axis.
 RAGGED = 0.05
 
+#: Outline points averaged (at most) for an outline's shape (:func:`window`).
+SMOOTHING = 15
+
 #: How far (pixels) on either side of its outline a region's contrast is read.
 CONTRAST_STEP = 2.0
 
@@ -57,37 +60,53 @@ CONTRAST_STEP = 2.0
 def region_detections(point_sets: list[np.ndarray], smooth: np.ndarray, p: dict) -> list[dict]:
     """The ellipses among the outlines (see the module docstring), each as the fields of a
     :class:`~visionfit.Detection` of source ``"region"``; ``smooth`` is the smoothed gray
-    image the outlines came from."""
+    image the outlines came from.
+
+    Outlines whose first direct fit is far from an ellipse (under half ``min_score``)
+    are not refitted; the final fits run only on outlines whose robust fit passes the rule.
+    """
     sets = [s for s in point_sets if len(s) >= 6]
-    robust = _robust_fits(sets, p)
-    found = [(e, pts) for e, pts in robust if e is not None and in_axis_range(e, p["min_axis"], p["max_axis"])]
+    first = [f.ellipse for f in fit_many(sets, "fitzgibbon", normalize=True, residuals=False)]
+    hopeful = [(e, pts) for e, pts in zip(first, sets)
+               if _in_range(e, p) and shape_support(e, pts, p["tolerance"])[0] >= 0.5 * p["min_score"]]
+    robust = [(e, kept, pts) for e, kept, pts in _robust_fits(hopeful, p) if _in_range(e, p)
+              and _passes(e, shape_support(e, pts, p["tolerance"]), p)]
     out = []
-    for (start, pts), (final, result, method) in zip(found, _final_fits(found, p)):
-        if final is None or not in_axis_range(final, p["min_axis"], p["max_axis"]):
+    for (_, kept, pts), (final, result, method) in zip(robust, _final_fits(robust, p)):
+        if not _in_range(final, p):
             continue
-        tol = max(p["tolerance"], RAGGED * final.b)
-        score, coverage = perimeter_support(final, pts, tol)
-        if (score < p["min_score"] or coverage < p["min_coverage"]
-                or not result.rms_orthogonal <= max(p["max_rms"], RAGGED * final.b)):
+        support = shape_support(final, pts, p["tolerance"])
+        if not _passes(final, support, p):
             continue
-        polarity, contrast = _polarity_and_contrast(final, pts, smooth)
+        score, coverage, _ = support
+        polarity, contrast = _polarity_and_contrast(final, kept, smooth)
         out.append({"ellipse": final, "score": score, "coverage": coverage, "polarity": polarity,
-                    "contrast": contrast, "points": pts, "fit": result, "method": method, "source": "region"})
+                    "contrast": contrast, "points": kept, "fit": result, "method": method, "source": "region"})
     return out
 
 
-def _robust_fits(sets: list[np.ndarray], p: dict) -> list[tuple]:
-    """(ellipse or None, kept points) of each set after the robust refits."""
-    kept = list(sets)
-    ellipses = [None] * len(sets)
-    for _ in range(ROUNDS + 1):
-        fits = fit_many(kept, "fitzgibbon", normalize=True, residuals=False)
-        ellipses = [f.ellipse for f in fits]
+def _in_range(ellipse, p: dict) -> bool:
+    return ellipse is not None and in_axis_range(ellipse, p["min_axis"], p["max_axis"])
+
+
+def _passes(ellipse, support: tuple, p: dict) -> bool:
+    """The rule of the module docstring."""
+    score, coverage, rms = support
+    return score >= p["min_score"] and coverage >= p["min_coverage"] and rms <= max(p["max_rms"], RAGGED * ellipse.b)
+
+
+def _robust_fits(found: list[tuple], p: dict) -> list[tuple]:
+    """(ellipse, kept points, all points) of each (ellipse, points) after the robust refits."""
+    outlines = [pts for _, pts in found]
+    kept = list(outlines)
+    ellipses = [e for e, _ in found]
+    for _ in range(ROUNDS):
         trimmed = [_inliers(e, pts, p["tolerance"]) for e, pts in zip(ellipses, kept)]
         if all(len(t) == len(k) for t, k in zip(trimmed, kept)):
             break
         kept = [t if len(t) >= 6 else k for t, k in zip(trimmed, kept)]
-    return list(zip(ellipses, kept))
+        ellipses = [f.ellipse for f in fit_many(kept, "fitzgibbon", normalize=True, residuals=False)]
+    return list(zip(ellipses, kept, outlines))
 
 
 def _inliers(ellipse, pts: np.ndarray, tolerance: float) -> np.ndarray:
@@ -100,11 +119,11 @@ def _inliers(ellipse, pts: np.ndarray, tolerance: float) -> np.ndarray:
 def _final_fits(found: list[tuple], p: dict) -> list[tuple]:
     """(ellipse or None, fit, method) of the final fit of each robust one's kept points."""
     method = "geometric" if p["fitter"] == "auto" else p["fitter"]
-    sets = [spread(pts, p["max_fit_points"]) for _, pts in found]
+    sets = [spread(kept, p["max_fit_points"]) for _, kept, _ in found]
     if not sets:
         return []
     if method == "geometric":
-        fits = fit_many(sets, method, normalize=True, init=[e for e, _ in found], xtol=FINAL_XTOL)
+        fits = fit_many(sets, method, normalize=True, init=[e for e, _, _ in found], xtol=FINAL_XTOL)
     else:
         fits = fit_many(sets, method, normalize=True)
     finals = [f.ellipse for f in fits]
@@ -116,26 +135,61 @@ def _final_fits(found: list[tuple], p: dict) -> list[tuple]:
     return [(e, f, method) for e, f in zip(finals, fits)]
 
 
-def perimeter_support(ellipse, pts: np.ndarray, tolerance: float) -> tuple[float, float]:
-    """(score, coverage) of an ellipse by outline points: the share of its perimeter (samples
-    about a pixel apart, gaps of up to :data:`~visionfit.detection.verification.GAP` samples
-    bridged) whose nearest outline points lie within ``tolerance``, and the share of its
-    sectors at least a third supported.
+def shape_support(ellipse, pts: np.ndarray, tolerance: float) -> tuple[float, float, float]:
+    """(score, coverage, shape RMS) of an ellipse by an outline's points, in outline order.
+
+    The points' signed distances to the ellipse are averaged along the outline over
+    :func:`window` points (the outline's shape, without its raggedness); a point
+    supports the ellipse where that average is within ``max(tolerance, RAGGED * b)``.
+    The score is the supported share of the perimeter (samples about a pixel apart,
+    the nearest to each supporting point's foot marked, gaps of up to
+    :data:`~visionfit.detection.verification.GAP` samples bridged), the coverage the
+    share of its sectors at least a third supported, and the shape RMS that of the
+    averaged distances.
 
     Examples
     --------
     >>> from visionfit.geometry.conics import Ellipse
     >>> e = Ellipse((0, 0), (20, 10), 0.3)
-    >>> score, coverage = perimeter_support(e, e.sample(200, 0, math.pi), 1.0)   # half of it
-    >>> round(score, 2), coverage
-    (0.51, 0.5)
+    >>> score, coverage, rms = shape_support(e, e.sample(200, 0, math.pi), 1.0)   # half of it
+    >>> round(score, 2), coverage, rms < 1e-9
+    (0.51, 0.5, True)
     """
     a, b = ellipse.semi_axes
-    m = max(SECTORS, math.ceil(2 * math.pi * a))
     u = ellipse.to_local(pts)
     foot = foot_points_local(u, a, b)
-    near = np.hypot(*(u - foot).T) <= tolerance
+    outside = np.where((u[:, 0] / a) ** 2 + (u[:, 1] / b) ** 2 > 1, 1.0, -1.0)
+    shape = _circular_mean(outside * np.hypot(*(u - foot).T), window(len(pts)))
+    near = np.abs(shape) <= max(tolerance, RAGGED * b)
     t = np.arctan2(foot[near, 1] / b, foot[near, 0] / a)
+    score, coverage = _perimeter_share(t, a, b)
+    return score, coverage, float(np.sqrt(np.mean(shape * shape)))
+
+
+def window(n: int) -> int:
+    """Points averaged along an outline of ``n`` points: :data:`SMOOTHING` of them, odd, at
+    most a tenth of the outline.
+
+    Examples
+    --------
+    >>> window(300), window(40)
+    (15, 3)
+    """
+    return max(1, min(SMOOTHING, n // 10) // 2 * 2 + 1)
+
+
+def _circular_mean(values: np.ndarray, width: int) -> np.ndarray:
+    if width <= 1:
+        return values
+    half = width // 2
+    padded = np.concatenate([values[-half:], values, values[:half]])
+    c = np.concatenate([[0.0], np.cumsum(padded)])
+    return (c[width:] - c[:-width]) / width
+
+
+def _perimeter_share(t: np.ndarray, a: float, b: float) -> tuple[float, float]:
+    """(score, coverage) of the perimeter samples nearest to parameters ``t`` (see :func:`shape_support`)."""
+    m = max(SECTORS, math.ceil(2 * math.pi * a))
     supported = np.zeros(m, dtype=bool)
     supported[np.rint(t * (m / (2 * math.pi))).astype(np.intp) % m] = True
     before, after = supported.copy(), supported.copy()

@@ -11,7 +11,8 @@ def detection_summary(detection, index: int, with_points: bool = False) -> dict:
 
     Keys: ``id``, ``center``, ``semi_axes``, ``angle``, ``score``, ``coverage``,
     ``polarity``, ``eccentricity``, ``method``, ``rms_distance``, ``n_points``,
-    ``fit_status``, ``std_errors`` when the fit has them, and ``points`` (the
+    ``fit_status``, ``source`` (what proposed it: "arc", "arc pair", or "region" for
+    ``detect(source="regions")``), ``std_errors`` when the fit has them, and ``points`` (the
     supporting edge points) when ``with_points``. Non-finite numbers are null.
     """
     e = detection.ellipse
@@ -19,7 +20,7 @@ def detection_summary(detection, index: int, with_points: bool = False) -> dict:
            "score": detection.score, "coverage": detection.coverage, "polarity": detection.polarity,
            "eccentricity": e.eccentricity, "method": detection.method,
            "rms_distance": json_number(detection.fit.rms_orthogonal), "n_points": len(detection.points),
-           "fit_status": detection.fit.status}
+           "fit_status": detection.fit.status, "source": detection.source}
     std = detection.fit.std_errors
     if std is not None:
         out["std_errors"] = {k: json_number(float(v)) for k, v in dict(std).items()}

@@ -1,0 +1,144 @@
+"""detect(source="regions"): thresholded regions, their outlines, robust fits."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
+from visionfit import Detection, Ellipse, ParameterError, detect
+from visionfit.bench.blobs import ragged_blobs
+from visionfit.bench.scenes import paint, paint_ring
+from visionfit.detection.summary import detection_summary
+
+
+def matched(found, truth, threshold=0.8):
+    iou = np.array([[f.ellipse.iou(t) for t in truth] for f in found]) if found else np.zeros((0, len(truth)))
+    rows, cols = linear_sum_assignment(-iou)
+    return [(found[r], truth[c]) for r, c in zip(rows, cols) if iou[r, c] >= threshold]
+
+
+@pytest.mark.parametrize("bright", [True, False])
+def test_ragged_blobs_are_found_accurately_and_the_square_and_star_are_not(bright):
+    errors, axes = [], []
+    for seed in (1, 2):
+        img, truth, others = ragged_blobs(seed, ragged=1.0, bright=bright)
+        found = detect(img, source="regions")
+        pairs = matched(found, truth)
+        assert len(pairs) == len(truth) == 6 and len(found) == 6     # nothing for the square or the star
+        for d, t in pairs:
+            assert d.source == "region" and d.polarity == (-1 if bright else +1)
+            errors.append(math.dist(d.ellipse.center, t.center))
+            axes += [abs(d.ellipse.a - t.a), abs(d.ellipse.b - t.b)]
+            assert d.fit.status == "converged" and d.method == "geometric"
+    # outlines ragged by 1 px RMS, 80-450 points each: the fit averages the raggedness away
+    # to about 1 / sqrt(N); median errors measured 0.06 px (scripts/bench_regions.py)
+    assert np.median(errors) < 0.15 and np.median(axes) < 0.15
+    assert max(errors) < 0.5
+
+
+def test_a_ring_gives_its_two_outlines_with_their_polarities():
+    img = np.full((160, 200), 50.0)
+    outer, inner = Ellipse((100.3, 80.2), (60, 45), 0.3), Ellipse((100.3, 80.2), (35, 24), 0.3)
+    paint_ring(img, outer, inner, 200.0)
+    found = detect(img, source="regions")
+    assert len(found) == 2
+    by_size = sorted(found, key=lambda d: d.ellipse.a)
+    assert by_size[0].ellipse.iou(inner) > 0.995 and by_size[0].polarity == +1     # the hole: darker inside
+    assert by_size[1].ellipse.iou(outer) > 0.995 and by_size[1].polarity == -1
+    for d in found:
+        assert d.score > 0.99 and d.coverage == 1.0
+        assert 0.5 < d.contrast <= 1.0          # a step of 150 of the 0..150 range, a little blurred
+
+
+def test_noiseless_discs_are_sub_pixel_accurate():
+    img = np.full((200, 260), 30.0)
+    truth = [Ellipse((80.4, 90.7), (50, 30), 0.6), Ellipse((190.2, 110.3), (40, 40), 0.0)]
+    for e in truth:
+        paint(img, e, 220.0)
+    found = detect(img, source="regions")
+    for d, t in matched(found, truth, 0.99):
+        assert math.dist(d.ellipse.center, t.center) < 0.01
+        assert np.allclose(d.ellipse.semi_axes, t.semi_axes, atol=0.05)
+    assert len(found) == 2
+
+
+def test_a_region_cut_by_the_border_keeps_its_own_outline():
+    img = np.full((150, 200), 40.0)
+    e = Ellipse((20.0, 75.3), (50, 35), 0.0)       # its left part is outside the image
+    paint(img, e, 200.0)
+    assert detect(img, source="regions") == []       # under two thirds of it is visible: min_score
+    (d,) = detect(img, source="regions", min_score=0.5)
+    assert d.ellipse.iou(e) > 0.99 and d.coverage < 0.8
+    assert d.points[:, 0].min() > 0.4                # no point along the image's border
+
+
+def test_given_and_adaptive_thresholds():
+    img, truth, _ = ragged_blobs(3, ragged=0.5)
+    for threshold in (125.0, "adaptive"):
+        found = detect(img, source="regions", threshold=threshold)
+        assert len(matched(found, truth)) == 6, threshold
+    # a level outside both gray levels finds no region
+    assert detect(img, source="regions", threshold=250.0) == []
+
+
+def test_adaptive_threshold_finds_blobs_under_uneven_light():
+    img = np.zeros((200, 300))
+    truth = [Ellipse((60.2, 100.4), (30, 22), 0.4), Ellipse((240.7, 100.1), (28, 20), 1.1)]
+    for e in truth:
+        paint(img, e, 60.0)
+    img += np.linspace(20, 190, 300)[None, :]       # the right blob is brighter than the left background
+    found = detect(img, source="regions", threshold="adaptive")
+    assert len(matched(found, truth, 0.9)) == 2
+
+
+def test_region_detections_round_trip_through_json():
+    img, _, _ = ragged_blobs(4)
+    found = detect(img, source="regions")
+    assert found
+    back = [Detection.from_dict(json.loads(json.dumps(d.to_dict()))) for d in found]
+    assert [b.to_dict() for b in back] == [d.to_dict() for d in found]
+    summary = detection_summary(found[0], 0)
+    assert summary["source"] == "region" and summary["n_points"] == len(found[0].points)
+
+
+def test_regions_of_blank_tiny_or_noise_images_are_empty():
+    assert detect(np.zeros((50, 50)), source="regions") == []
+    assert detect(np.ones((5, 5)), source="regions") == []
+    noise = np.random.default_rng(0).normal(128, 30, (120, 160))
+    assert detect(noise, source="regions") == []
+
+
+@pytest.mark.parametrize("params, name", [({"source": "blobs"}, "source"), ({"threshold": math.nan}, "threshold"),
+                                          ({"threshold": 300}, "threshold"), ({"threshold": "mean"}, "threshold"),
+                                          ({"threshold": [1]}, "threshold")])
+def test_bad_region_parameters_are_parameter_errors(params, name):
+    with pytest.raises(ParameterError, match=name):
+        detect(np.zeros((20, 20)), **{"source": "regions", **params})
+
+
+def test_the_command_line_detects_regions(tmp_path):
+    from tests.conftest import run_cli
+    from visionfit import save_image
+
+    img, truth, _ = ragged_blobs(5, ragged=0.5)
+    path = tmp_path / "blobs.png"
+    save_image(path, img)
+    out = run_cli("detect", path, "--regions", "--json")
+    assert out.returncode == 0, out.stderr
+    found = json.loads(out.stdout)["detections"]
+    assert len(found) == 6 and {d["source"] for d in found} == {"region"}
+    for d in found:
+        e = Ellipse(d["center"], d["semi_axes"], d["angle"])
+        assert max(e.iou(t) for t in truth) > 0.97
+    assert len(json.loads(run_cli("detect", path, "--regions", "--threshold", "adaptive", "--json").stdout)
+               ["detections"]) == 6
+    edges = json.loads(run_cli("detect", path, "--json").stdout)["detections"]
+    assert {d["source"] for d in edges} <= {"arc", "arc pair"}
+    for bad in ("300", "-1", "nan", "median"):
+        out = run_cli("detect", path, "--regions", "--threshold", bad)
+        assert out.returncode == 2 and out.stdout == ""
+        assert len(out.stderr.strip().splitlines()) == 1 and "--threshold" in out.stderr
