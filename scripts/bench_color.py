@@ -17,9 +17,9 @@ import numpy as np
 from skimage import data
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from timing import interleaved_medians  # noqa: E402
+from timing import interleaved_medians
 
-import visionfit  # noqa: E402
+import visionfit
 
 RESULTS = Path(__file__).resolve().parent / "results"
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
@@ -55,17 +55,17 @@ def main(repeat: int = 5) -> str:
     scene, scene_truth = colour_only_scene()
     pictures = [(name, getattr(data, name)(), coffee_truth if name == "coffee" else None) for name in PHOTOS]
     pictures.append(("colour-only ellipses (4)", scene, scene_truth))
-    rows = ["| image | size | gray: found | colour: found | of them also gray's | gray: best IoU | "
-            "colour: best IoU | gray ms | colour ms | colour / gray |", "|---|---|---|---|---|---|---|---|---|---|"]
+    rows = [("| image | size | gray: found | colour: found | of them also gray's | gray: best IoU | "
+             "colour: best IoU | gray ms | colour ms | colour / gray |"), "|---|---|---|---|---|---|---|---|---|---|"]
     for name, image, truth in pictures:
         gray, colour = visionfit.detect(image, color=False), visionfit.detect(image, color=True)
-        t_gray, t_colour = interleaved_medians([lambda: visionfit.detect(image, color=False),
-                                                lambda: visionfit.detect(image, color=True)], repeat)
+        t_gray, t_colour = interleaved_medians([lambda img=image: visionfit.detect(img, color=False),
+                                                lambda img=image: visionfit.detect(img, color=True)], repeat)
         ious = ("-", "-") if truth is None else tuple(
             ", ".join(f"{v:.3f}" for v in best_ious(found, truth)) for found in (gray, colour))
         shared = sum(any(d.ellipse.iou(g.ellipse) >= 0.95 for g in gray) for d in colour)
-        rows.append(f"| {name} | {image.shape[1]}x{image.shape[0]} | {len(gray)} | {len(colour)} | {shared} | {ious[0]} | "
-                    f"{ious[1]} | {1000 * t_gray:.0f} | {1000 * t_colour:.0f} | {t_colour / t_gray:.2f} |")
+        rows.append(f"| {name} | {image.shape[1]}x{image.shape[0]} | {len(gray)} | {len(colour)} | {shared} | "
+                    f"{ious[0]} | {ious[1]} | {1000 * t_gray:.0f} | {1000 * t_colour:.0f} | {t_colour / t_gray:.2f} |")
     table = "\n".join(rows)
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "bench_color.md").write_text(f"`python scripts/bench_color.py` (median of {repeat})\n\n{table}\n")

@@ -97,8 +97,8 @@ class Tally:
                 f"{med(self.centre)} | {med(self.axis)} | {1e3 * statistics.median(self.times):.1f} |")
 
 
-HEAD = ["| detector | found | false | recall | median centre error (px) | median semi-axis error (px) | "
-        "median time (ms) |", "|---|---|---|---|---|---|---|"]
+HEAD = [("| detector | found | false | recall | median centre error (px) | median semi-axis error (px) | "
+         "median time (ms) |"), "|---|---|---|---|---|---|---|"]
 
 
 def run(pictures) -> dict:
@@ -132,8 +132,8 @@ def main(argv=None) -> str:
     lines = [f"`python scripts/bench_regions.py --scenes {args.scenes}`", ""]
     for ragged in (0.5, 1.0, 2.0):
         scenes = [ragged_blobs(seed, ragged=ragged, bright=seed % 2 == 0)[:2] for seed in range(args.scenes)]
-        lines += [f"### Blobs with outlines ragged by {ragged:g} px RMS ({args.scenes} scenes of 6 blobs, "
-                  "a square and a star)", "", *HEAD]
+        lines += [(f"### Blobs with outlines ragged by {ragged:g} px RMS ({args.scenes} scenes of 6 blobs, "
+                   "a square and a star)"), "", *HEAD]
         lines += [t.row(name) for name, t in run(scenes).items()] + [""]
     for title, image, truth in photographs():
         lines += [f"### {title}", "", *HEAD]

@@ -25,7 +25,7 @@ def matched(found, truth, threshold=0.8):
 def test_ragged_blobs_are_found_accurately_and_the_square_and_star_are_not(bright):
     errors, axes = [], []
     for seed in (1, 2):
-        img, truth, others = ragged_blobs(seed, ragged=1.0, bright=bright)
+        img, truth, _ = ragged_blobs(seed, ragged=1.0, bright=bright)
         found = detect(img, source="regions")
         pairs = matched(found, truth)
         assert len(pairs) == len(truth) == 6 and len(found) == 6     # nothing for the square or the star
@@ -142,3 +142,4 @@ def test_the_command_line_detects_regions(tmp_path):
         out = run_cli("detect", path, "--regions", "--threshold", bad)
         assert out.returncode == 2 and out.stdout == ""
         assert len(out.stderr.strip().splitlines()) == 1 and "--threshold" in out.stderr
+

@@ -284,3 +284,13 @@ def test_a_large_image_is_previewed_scaled_and_detected_in_full_resolution_pixel
     assert preview.shape[:2] == (info["preview_height"], info["preview_width"])
     d = studio.post(f"/api/images/{info['id']}/detect", json={}).json()["detections"][0]
     assert d["center"] == pytest.approx([1800.5, 400], abs=0.5) and d["semi_axes"] == pytest.approx([300, 150], abs=1)
+
+
+def test_the_studio_detects_regions(studio):
+    from visionfit.bench.blobs import ragged_blobs
+
+    img, _, _ = ragged_blobs(6, ragged=0.5)
+    info = studio.post("/api/images", files={"file": ("blobs.png", _png(img))}).json()
+    found = studio.post(f"/api/images/{info['id']}/detect", json={"source": "regions"}).json()["detections"]
+    assert len(found) == 6 and {d["source"] for d in found} == {"region"}
+    assert studio.post(f"/api/images/{info['id']}/detect", json={"source": "blobs"}).status_code == 422

@@ -8,6 +8,10 @@ pairs) -> :mod:`.candidate_fits` (the batched direct fits of the candidates) ->
 :mod:`.verification` (support of each ellipse by edge points whose gradient agrees
 with its normal, angular coverage) -> :mod:`.pipeline` (:func:`~visionfit.detect`:
 the stages in order, claims, duplicates, final fits, :class:`~visionfit.Detection`).
+:mod:`.color` makes the three-channel image of colour edges; ``detect(source="regions")``
+runs :mod:`.regions` (threshold, outlines, sub-pixel points) and :mod:`.region_fits`
+(robust fits, which outlines are ellipses) instead; :mod:`.final_corrections` holds
+the steps both sources' final fits share.
 
 Rooms it may import: geometry, io, fitting.
 """

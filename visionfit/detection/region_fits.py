@@ -9,19 +9,18 @@ kept points is the geometric (orthogonal-distance) fit started from the robust
 one, unless ``fitter`` names another registry method; the blur correction of
 :func:`~visionfit.detect` follows when ``correct_blur``.
 
-An outline is an ellipse when the fit explains it, judged at a tolerance that
-grows with the ellipse's size, ``t = max(tolerance, RAGGED * b)``, since outlines
-of larger regions are more ragged in pixels:
+An outline is an ellipse when the fit explains its shape. Its points' signed
+distances to the ellipse are averaged along it over :data:`SMOOTHING` points (the
+outline's shape without its raggedness), and judged at a tolerance that grows with
+the ellipse, ``t = max(tolerance, RAGGED * b)`` (:func:`shape_support`):
 
-- ``score``: the share of the ellipse's perimeter with an outline point within
-  ``t`` of it (gaps of up to two samples, about two pixels, bridged), at least
-  ``min_score``;
+- ``score``: the share of the ellipse's perimeter where the averaged distance is
+  within ``t`` (gaps of up to two samples, about two pixels, bridged), at least ``min_score``;
 - ``coverage``: the share of its 24 sectors a third supported, at least ``min_coverage``;
-- the RMS distance of the kept points to the final fit, at most ``max(max_rms, RAGGED * b)``.
+- the RMS of the averaged distances at most ``max(max_rms, RAGGED * b)``.
 
-A square's best ellipse meets its outline only near eight points (a score of about
-0.3 at the largest tolerance), a star's less: neither is reported; a regular
-octagon (whose outline is within 4% of its circle) is.
+A square's best ellipse meets its outline only near eight points, a star's less:
+neither is reported.
 """
 
 from __future__ import annotations

@@ -155,6 +155,7 @@ class DetectRequest(Strict):
     min_axis: Annotated[float, Field(ge=0.0, le=100000.0)] | None = None
     max_axis: Annotated[float, Field(gt=0.0, le=100000.0)] | None = None
     fitter: Literal[("auto",) + METHODS] | None = None  # type: ignore[valid-type]
+    source: Literal["edges", "regions"] | None = None
 
     def parameters(self) -> dict:
         """The parameters given, as :func:`visionfit.detect` keywords."""
@@ -183,6 +184,7 @@ class DetectionOut(BaseModel):
     rms_distance: Number = None
     n_points: int
     fit_status: str
+    source: str | None = None
     std_errors: dict[str, Number] | None = None
     points: list[tuple[float, float]] | None = None
 

@@ -10,7 +10,7 @@ const $ = (id) => document.getElementById(id);
 function parameters() {
   const value = (id) => (Number.isNaN($(id).valueAsNumber) ? null : $(id).valueAsNumber);
   return { min_score: value("det-min-score"), sigma: value("det-sigma"), min_axis: value("det-min-axis"),
-    fitter: $("det-fitter").value || null };
+    fitter: $("det-fitter").value || null, source: $("det-source").value || null };
 }
 
 function colorOf(index, palette) {
