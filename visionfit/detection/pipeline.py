@@ -90,7 +90,9 @@ class Detection:
     method : str
         The fitter that made ``fit``.
     source : str
-        What proposed it: "arc" or "arc pair".
+        What proposed it: "arc" or "arc pair", or "region" (``detect(source="regions")``: an
+        outline of a thresholded region; then ``points`` are the outline points it was fitted
+        to and ``contrast`` is the gray step across the outline as a fraction of the image's range).
     """
 
     ellipse: Ellipse
@@ -197,6 +199,17 @@ def detect(image, **params) -> list[Detection]:
     max_pixels : int, default :data:`visionfit.io.images.DEFAULT_MAX_PIXELS`
         Largest image (width x height) accepted; a larger array or file is refused
         before any work (a file from its header, before it is decoded).
+    color : bool, default False
+        Colour edges on colour images (:mod:`visionfit.detection.color`): ellipses that
+        differ from their background in colour but not in gray level are found. Gray
+        images give the same detections either way.
+    source : {"edges", "regions"}, default "edges"
+        "regions": fit the outlines of thresholded regions instead of edge arcs
+        (:mod:`visionfit.detection.regions`; ``min_contrast`` does not apply).
+    threshold : "otsu", "adaptive" or float, default "otsu"
+        With ``source="regions"``: midway between the two classes Otsu's method splits
+        the gray image into, each pixel against its local mean, or a gray level 0..255
+        of the image stretched to its own range.
 
     Returns
     -------
