@@ -48,7 +48,7 @@ def documented_detection(d, index):
     out = {"id": index, "center": list(e.center), "semi_axes": list(e.semi_axes), "angle": e.angle,
            "score": d.score, "coverage": d.coverage, "polarity": d.polarity, "eccentricity": e.eccentricity,
            "method": d.method, "rms_distance": d.fit.rms_orthogonal, "n_points": len(d.points),
-           "fit_status": d.fit.status}
+           "fit_status": d.fit.status, "source": d.source}
     if d.fit.std_errors is not None:
         out["std_errors"] = dict(d.fit.std_errors)
     return out

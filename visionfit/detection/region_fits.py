@@ -166,13 +166,13 @@ def shape_support(ellipse, pts: np.ndarray, tolerance: float) -> tuple[float, fl
 
 
 def window(n: int) -> int:
-    """Points averaged along an outline of ``n`` points: :data:`SMOOTHING` of them, odd, at
-    most a tenth of the outline.
+    """Points averaged along an outline of ``n`` points: :data:`SMOOTHING` of them, or for
+    short outlines the odd number just above a tenth of them.
 
     Examples
     --------
-    >>> window(300), window(40)
-    (15, 3)
+    >>> window(300), window(40), window(15)
+    (15, 5, 1)
     """
     return max(1, min(SMOOTHING, n // 10) // 2 * 2 + 1)
 

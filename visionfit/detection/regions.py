@@ -81,9 +81,19 @@ def threshold_level(smooth: np.ndarray, rule) -> np.ndarray | float:
         above = smooth > split
         return 0.5 * (float(np.median(smooth[above])) + float(np.median(smooth[~above])))
     if rule == "adaptive":
-        sigma = max(2.0, ADAPTIVE_WINDOW * min(smooth.shape))
-        return cv2.GaussianBlur(smooth, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+        return _local_mean(smooth, max(2.0, ADAPTIVE_WINDOW * min(smooth.shape)))
     return float(rule)
+
+
+def _local_mean(image: np.ndarray, sigma: float) -> np.ndarray:
+    """The Gaussian-weighted local mean of ``image``: blurred at a resolution of about
+    ``sigma / 4`` pixels, where the window is a few samples wide, and interpolated back
+    (a blur of ``sigma`` at full size would cost the window's width per pixel)."""
+    h, w = image.shape
+    step = max(1.0, sigma / 4)
+    small = cv2.resize(image, (max(1, round(w / step)), max(1, round(h / step))), interpolation=cv2.INTER_AREA)
+    small = cv2.GaussianBlur(small, (0, 0), sigma / step, borderType=cv2.BORDER_REPLICATE)
+    return cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
 
 
 def _fewest_points(min_axis: float) -> int:
