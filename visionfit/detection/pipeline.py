@@ -11,13 +11,15 @@ arcs by size, then arc pairs), each accepted ellipse claiming its edge points
 polarity are removed, and the survivors are refitted with the registry fitter on
 all their supporting edge points and sorted by score. Each step works on all
 its candidates at once (supports, fits); Python loops only over candidates,
-never over points.
+never over points. All of this runs on every level of an image pyramid
+(:mod:`~visionfit.detection.pyramid`: the detections of coarse levels refined down
+level by level, the levels merged), so that the defaults work at any scale.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -32,6 +34,7 @@ from .edges import EdgeMap, detect_edges
 from .final_corrections import blur_corrected as _blur_corrected
 from .final_corrections import spread as _spread
 from .parameters import DEFAULTS, check_parameters
+from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
 from .verification import reach, support_many
 
 __all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
@@ -176,7 +179,9 @@ def detect(image, **params) -> list[Detection]:
         and fitzgibbon when it goes all round, where both agree to well under a
         hundredth of a pixel and fitzgibbon is several times faster.
     sigma : float, default 1.0
-        Gaussian smoothing before the gradient, pixels.
+        Gaussian smoothing before the gradient, in the pixels of each level of the image
+        pyramid (:mod:`~visionfit.detection.pyramid`): the image and its halvings, so that
+        wide (blurred) edges are found on a coarser level with the same smoothing.
     thresholds : (low, high), optional
         Canny thresholds in gray levels per pixel, on the 0..255 scale that
         :func:`~visionfit.io.images.to_gray` stretches the image's own range to;
@@ -243,17 +248,50 @@ def detect(image, **params) -> list[Detection]:
     gray = edge_image(image, p["color"], p["max_pixels"])
     if min(gray.shape[:2]) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
         return []
-    if p["max_axis"] is None:
-        p["max_axis"] = float(max(gray.shape[:2]))
-    edges = detect_edges(gray, p["sigma"], p["thresholds"], reach=reach(LOOSE_TOLERANCE * p["tolerance"]))
-    del gray    # the later stages need only the edge map: free the image's 4 bytes per pixel
-    if len(edges) < 5:
-        return []
-    found = _search(edges, find_arcs(edges), p)
-    found = _without_duplicates(found, p["duplicate_iou"], len(edges))
-    detections = _finals(found, edges, p)
+    detections = detect_levels(gray, p, Stages(_detect_level, _refined, _loose_scores, _rescaled))
+    largest = math.inf if p["max_axis"] is None else p["max_axis"]
+    detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
     detections.sort(key=lambda d: -d.score)
     return detections
+
+
+def _detect_level(gray: np.ndarray, p: dict, explained=None) -> tuple[EdgeMap, list[Detection]]:
+    """The edge map and the detections of one image (one level of the pyramid), with no arcs
+    from the edges at the pixels ``explained`` (a boolean image, or None)."""
+    edges = detect_edges(gray, p["sigma"], p["thresholds"], reach=reach(LOOSE_TOLERANCE * p["tolerance"]))
+    if len(edges) < 5:
+        return edges, []
+    unexplained = edges if explained is None else replace(edges, index=np.where(explained, -1, edges.index))
+    found = _search(edges, find_arcs(unexplained), p)
+    found = _without_duplicates(found, p["duplicate_iou"], len(edges))
+    return edges, _finals(found, edges, p)
+
+
+def _refined(seeds: list[tuple], edges: EdgeMap, p: dict) -> list:
+    """Per seed (ellipse, polarity, source), its detection on ``edges`` (verified and refitted
+    from the seed as the candidate), or None."""
+    candidates = [Candidate(e, polarity, np.zeros(0, np.intp), source, (k,))
+                  for k, (e, polarity, source) in enumerate(seeds)]
+    found = [r for r in _verify_all(candidates, edges, p) if r is not None]
+    out = [None] * len(seeds)
+    for cand, detection in _finals(found, edges, p, keyed=True):
+        out[cand.arcs[0]] = detection
+    return out
+
+
+def _loose_scores(seeds: list[tuple], edges: EdgeMap, p: dict) -> list[float]:
+    """Per seed (ellipse, polarity, source), its support score at the loose tolerances."""
+    supports = support_many([e for e, _, _ in seeds], [pol for _, pol, _ in seeds], edges,
+                            LOOSE_TOLERANCE * p["tolerance"], 1.5 * p["angle_tolerance"])
+    return [s.score for s in supports]
+
+
+def _rescaled(d: Detection, factor: float) -> Detection:
+    """The detection in the pixels of an image ``factor`` times as large, its points refitted there."""
+    points = scaled_points(d.points, factor)
+    init = {"init": [scaled_ellipse(d.fit.ellipse, factor)], "xtol": FINAL_XTOL} if d.method == "geometric" else {}
+    fit = fit_many([points], d.method, normalize=True, **init)[0]
+    return replace(d, ellipse=scaled_ellipse(d.ellipse, factor), points=points, fit=fit)
 
 
 def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
@@ -366,9 +404,10 @@ def _near(first: Ellipse, second: Ellipse) -> bool:
             and 0.5 < first.a / second.a < 2.0)
 
 
-def _finals(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
+def _finals(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool = False) -> list:
     """The detections: each found ellipse refitted to its supporting points (see
-    :func:`_final_fits`), then checked for support and contrast (all supports at once)."""
+    :func:`_final_fits`), then checked for support and contrast (all supports at once);
+    ``keyed``: (candidate, detection) pairs."""
     fitted = _final_fits(found, edges, p)
     supports = support_many([f[0] for f in fitted], [f[4].polarity for f in fitted], edges,
                             p["tolerance"], p["angle_tolerance"])
@@ -378,9 +417,9 @@ def _finals(found: list[tuple], edges: EdgeMap, p: dict) -> list[Detection]:
             continue
         contrast = _median(np.take(edges.magnitude, s.ids)) / edges.thresholds[1]
         if contrast >= p["min_contrast"]:
-            out.append(Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
-                                 contrast=contrast, points=points, fit=result, method=method,
-                                 source=cand.source))
+            d = Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
+                          contrast=contrast, points=points, fit=result, method=method, source=cand.source)
+            out.append((cand, d) if keyed else d)
     return out
 
 

@@ -1,0 +1,118 @@
+"""The lean per-call path gives the answers the earlier implementation gave, to 1e-10.
+
+``data/fit_reference.json`` holds what ``visionfit.fit`` returned, before the lean path,
+for every method on varied point sets (``reference_cases.py``). Scales: a length is
+compared relative to the set's size (its largest semi-axis or centre coordinate), a
+coefficient vector relative to its norm and up to its sign (the same conic: the earlier
+fitzgibbon took the sign LAPACK's eigenvector happened to have, the lean path makes
+A > 0), a covariance relative to its largest entry. A residual (rms_algebraic,
+rms_orthogonal, sigma) is a difference of larger terms, so it is compared to 1e-10 of
+itself plus a thousand roundings of those terms (the monomials times the unit
+coefficients; the coordinates), the most its earlier value itself was worth.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import visionfit
+from tests.fitting.reference_cases import REFERENCE, record
+
+REL = 1e-10
+DATA = json.loads(REFERENCE.read_text())
+CASES = [(f["set"], f["method"], f["kwargs"], f["result"]) for f in DATA["fits"]]
+
+
+def _close(got, want, scale, what):
+    got, want = np.array(got, dtype=float), np.array(want, dtype=float)
+    assert got.shape == want.shape, what
+    assert np.array_equal(np.isnan(got), np.isnan(want)), what
+    ok = ~np.isnan(want)
+    assert np.all(np.abs(got[ok] - want[ok]) <= REL * scale), (what, got, want)
+
+
+EPS = np.finfo(float).eps
+
+
+def _algebraic_terms(points, coeffs) -> float:
+    """RMS over the points of sum_j |d_ij a_j|, a the unit coefficients: what cancels in D a."""
+    if coeffs is None:
+        return 0.0
+    x, y = points[:, 0], points[:, 1]
+    D = np.column_stack([x * x, x * y, y * y, x, y, np.ones_like(x)])
+    a = np.array(coeffs) / np.linalg.norm(coeffs)
+    return float(np.sqrt(np.mean(np.sum(np.abs(D * a), axis=1) ** 2)))
+
+
+def _none_as_nan(values):
+    return [math.nan if v is None else v for v in values]
+
+
+@pytest.mark.parametrize(("name", "method", "kwargs", "want"), CASES,
+                         ids=[f"{s}-{m}-{k}" for s, m, k, _ in CASES])
+def test_same_answer_as_before(name, method, kwargs, want):
+    got = record(np.array(DATA["points"][name]), method, kwargs)
+    if "error" in want:
+        assert got == want
+        return
+    for key in ("kind", "status", "iterations", "converged", "normalized", "n_points", "message"):
+        assert got[key] == want[key], key
+    assert (got["coeffs"] is None) == (want["coeffs"] is None)
+    if want["coeffs"] is not None:
+        sign = 1.0 if np.dot(got["coeffs"], want["coeffs"]) >= 0 else -1.0
+        _close(sign * np.array(got["coeffs"]), want["coeffs"], np.linalg.norm(want["coeffs"]), "coeffs")
+    assert (got["ellipse"] is None) == (want["ellipse"] is None)
+    if want["ellipse"] is not None:
+        cx, cy, a, b, angle = want["ellipse"]
+        size = max(abs(cx), abs(cy), a)
+        _close(got["ellipse"][:4], want["ellipse"][:4], size, "ellipse")
+        turn = (got["ellipse"][4] - angle + math.pi / 2) % math.pi - math.pi / 2
+        assert abs(turn) <= REL * max(1.0, a / max(a - b, 1e-300)), "angle"
+    points = np.array(DATA["points"][name])
+    floors = {"rms_algebraic": _algebraic_terms(points, want["coeffs"]),
+              "rms_orthogonal": np.max(np.abs(points)), "sigma": np.max(np.abs(points))}
+    for key, floor in floors.items():
+        w, g = _none_as_nan([want[key]])[0], _none_as_nan([got[key]])[0]
+        assert math.isnan(w) == math.isnan(g), key
+        if not math.isnan(w):
+            assert abs(g - w) <= REL * abs(w) + 1e3 * EPS * floor, (key, g, w)
+    assert (got["covariance"] is None) == (want["covariance"] is None)
+    if want["covariance"] is not None:
+        _close(got["covariance"], want["covariance"], np.max(np.abs(want["covariance"])), "covariance")
+    assert got["details"].keys() == want["details"].keys()
+    for key, value in want["details"].items():
+        if isinstance(value, float):
+            _close([got["details"][key]], [value], max(abs(value), 1e-300), key)
+        else:
+            assert got["details"][key] == value, key
+
+
+def test_the_reference_covers_every_method_and_outcome():
+    methods = {m for _, m, _, _ in CASES}
+    assert methods == set(visionfit.METHODS)
+    kinds = {w.get("kind", "error") for _, _, _, w in CASES}
+    assert {"ellipse", "hyperbola", "none", "error"} <= kinds
+
+
+def test_the_lean_path_answers_most_direct_fits_of_the_reference():
+    """So the comparison above covers it: it declines only near a tolerance or an error."""
+    from visionfit.fitting import lean
+
+    def taken_by_lean_path(points, raw):
+        framed = lean.clear_frame(points)
+        return framed is not None and lean.direct_fit(framed, raw) is not None
+
+    taken = [taken_by_lean_path(np.array(DATA["points"][name]), not kwargs.get("normalize"))
+             for name, method, kwargs, _ in CASES if method == "fitzgibbon"]
+    assert sum(taken) >= 0.6 * len(taken)
+
+
+def test_residuals_are_computed_when_first_read_and_from_the_points_as_given():
+    pts = visionfit.Ellipse((3, 2), (50, 20), 0.4).sample(20) + np.random.default_rng(1).normal(0, 0.5, (20, 2))
+    r = visionfit.fit(pts, "fitzgibbon")
+    read = visionfit.fit(pts, "fitzgibbon")
+    before = (read.rms_orthogonal, read.rms_algebraic)
+    pts += 100.0                       # the caller changes its array afterwards
+    assert (r.rms_orthogonal, r.rms_algebraic) == before and before[0] > 0
