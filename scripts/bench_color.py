@@ -54,6 +54,10 @@ def main(repeat: int = 5) -> str:
                     for e in json.loads((SAMPLES / "coffee_ground_truth.json").read_text())["ellipses"]]
     scene, scene_truth = colour_only_scene()
     pictures = [(name, getattr(data, name)(), coffee_truth if name == "coffee" else None) for name in PHOTOS]
+    for name, file in (("smarties", "smarties.png"), ("stuff", "stuff.jpg")):     # OpenCV's sample data
+        truth = [visionfit.Ellipse.from_dict(e)
+                 for e in json.loads((SAMPLES / "photos" / f"{name}.json").read_text())["ellipses"]]
+        pictures.append((name, visionfit.read_image(SAMPLES / "photos" / file), truth))
     pictures.append(("colour-only ellipses (4)", scene, scene_truth))
     rows = [("| image | size | gray: found | colour: found | of them also gray's | gray: best IoU | "
              "colour: best IoU | gray ms | colour ms | colour / gray |"), "|---|---|---|---|---|---|---|---|---|---|"]

@@ -101,13 +101,16 @@ HEAD = [("| detector | found | false | recall | median centre error (px) | media
          "median time (ms) |"), "|---|---|---|---|---|---|---|"]
 
 
-def run(pictures) -> dict:
+def run(pictures, ignore=()) -> dict:
+    """Tallies per detector; detections of an ``ignore`` ellipse (IoU >= 0.8) count neither way."""
     tallies = {name: Tally() for name in DETECTORS}
     for image, truth in pictures:
         for name, detector in DETECTORS.items():
             start = time.perf_counter()
             found = detector(image)
-            tallies[name].add(found, truth, time.perf_counter() - start)
+            seconds = time.perf_counter() - start
+            found = [f for f in found if not any(f.iou(i) >= MATCH_IOU for i in ignore)]
+            tallies[name].add(found, truth, seconds)
     return tallies
 
 
@@ -116,10 +119,19 @@ def photographs():
         return [Ellipse.from_dict(e) for e in json.loads(path.read_text())["ellipses"]]
 
     glass = json.loads((ROOT / "samples/images/glass_rim.json").read_text())["ellipses"]
-    return [("coins (24 coins)", data.coins(), truth(ROOT / "samples/coins_ground_truth.json")),
+    photos = [(f"{name} (OpenCV sample data)", visionfit.read_image(ROOT / f"samples/photos/{file}"),
+               truth(ROOT / f"samples/photos/{name}.json")) for name, file in (("smarties", "smarties.png"),
+                                                                               ("stuff", "stuff.jpg"))]
+    return photos + [("coins (24 coins)", data.coins(), truth(ROOT / "samples/coins_ground_truth.json")),
             ("coffee (rim, outer edge)", data.coffee(), truth(ROOT / "samples/coffee_ground_truth.json")),
             ("glass rim (demo: rim, both edges, and base)",
              visionfit.read_image(ROOT / "samples/images/glass_rim.png"), [Ellipse.from_dict(e) for e in glass.values()])]
+
+
+def _ignored(name: str) -> list[Ellipse]:
+    """The ``ignore`` ellipses of ``samples/photos/<name>.json`` (real ones cut off or too faint)."""
+    path = ROOT / "samples/photos" / f"{name}.json"
+    return [Ellipse.from_dict(e) for e in json.loads(path.read_text()).get("ignore", [])] if path.exists() else []
 
 
 def main(argv=None) -> str:
@@ -136,8 +148,9 @@ def main(argv=None) -> str:
                    "a square and a star)"), "", *HEAD]
         lines += [t.row(name) for name, t in run(scenes).items()] + [""]
     for title, image, truth in photographs():
+        ignore = _ignored(title.split()[0])
         lines += [f"### {title}", "", *HEAD]
-        lines += [t.row(name) for name, t in run([(image, truth)]).items()] + [""]
+        lines += [t.row(name) for name, t in run([(image, truth)], ignore).items()] + [""]
     text = "\n".join(lines)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text)
