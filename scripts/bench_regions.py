@@ -102,14 +102,16 @@ HEAD = [("| detector | found | false | recall | median centre error (px) | media
 
 
 def run(pictures, ignore=()) -> dict:
-    """Tallies per detector; detections of an ``ignore`` ellipse (IoU >= 0.8) count neither way."""
+    """Tallies per detector; detections of an ``ignore`` ellipse (IoU >= 0.8) and of no true one
+    count neither way."""
     tallies = {name: Tally() for name in DETECTORS}
     for image, truth in pictures:
         for name, detector in DETECTORS.items():
             start = time.perf_counter()
             found = detector(image)
             seconds = time.perf_counter() - start
-            found = [f for f in found if not any(f.iou(i) >= MATCH_IOU for i in ignore)]
+            found = [f for f in found if any(f.iou(t) >= MATCH_IOU for t in truth)
+                     or not any(f.iou(i) >= MATCH_IOU for i in ignore)]
             tallies[name].add(found, truth, seconds)
     return tallies
 
