@@ -41,7 +41,7 @@ from .output import (
 
 #: The detection options of the command line and the detect parameter each sets.
 DETECT_OPTIONS = {"fitter": "--fitter", "min_score": "--min-score", "min_axis": "--min-axis",
-                  "max_axis": "--max-axis", "sigma": "--sigma", "source": "--regions", "threshold": "--threshold",
+                  "max_axis": "--max-axis", "sigma": "--sigma", "source": "--source", "threshold": "--threshold",
                   "color": "--color"}
 
 

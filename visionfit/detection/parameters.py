@@ -166,7 +166,7 @@ COMMAND_LINE_PARAMETERS = ("fitter", "min_score", "min_axis", "max_axis", "sigma
 
 def add_detect_options(parser) -> None:
     """Add ``--fitter``, ``--min-score``, ``--min-axis``, ``--max-axis``, ``--sigma``,
-    ``--regions``, ``--threshold`` and ``--color`` to an argparse parser;
+    ``--source`` (and ``--regions``), ``--threshold`` and ``--color`` to an argparse parser;
     :func:`given_parameters` reads them back."""
     parser.add_argument("--fitter", choices=("auto", *METHODS),
                         help=f"final fitter (default {DEFAULTS['fitter']}: geometric for partly covered "
@@ -178,8 +178,11 @@ def add_detect_options(parser) -> None:
     parser.add_argument("--max-axis", type=float, help="largest semi-major axis in pixels (default: image size)")
     parser.add_argument("--sigma", type=float,
                         help=f"Gaussian smoothing before the gradient, pixels (default {DEFAULTS['sigma']:g})")
+    parser.add_argument("--source", choices=SOURCES,
+                        help="what the ellipses are fitted to: edges (default) or the outlines of thresholded "
+                             "regions (blobs, ragged outlines)")
     parser.add_argument("--regions", dest="source", action="store_const", const="regions",
-                        help="fit the outlines of thresholded regions instead of edges (blobs, ragged outlines)")
+                        help="the same as --source regions")
     parser.add_argument("--threshold", type=threshold_option, metavar="otsu|adaptive|LEVEL",
                         help="with --regions: otsu (default), adaptive, or a gray level 0..255 of the image "
                              "stretched to its own range")
