@@ -11,7 +11,12 @@ are one, the best supported) -> :mod:`.pipeline` (:func:`~visionfit.detect`:
 the stages in order, claims, duplicates, final fits, :class:`~visionfit.Detection`), on
 every level of the image pyramid of :mod:`.pyramid` (coarse detections refined down
 level by level, the levels merged), then :mod:`.plausibility` (faint ellipses kept only
-where they stand out of their local surroundings).
+where they stand out of their local surroundings), :mod:`.thin` (thin ellipses proposed
+from whole slender outlines and refitted) and :mod:`.strokes` (the two edges of a thin
+line-drawn ellipse made one detection of its centre line). :mod:`.color` makes the
+three-channel image of colour edges; ``detect(source="regions")`` runs :mod:`.regions` (threshold, outlines, sub-pixel points) and :mod:`.region_fits`
+(robust fits, which outlines are ellipses) instead; :mod:`.final_corrections` holds
+the steps both sources' final fits share.
 
 Rooms it may import: geometry, io, fitting.
 """

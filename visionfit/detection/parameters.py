@@ -6,6 +6,7 @@ before any work; a bad one is a :class:`~visionfit.ParameterError` that names it
 
 from __future__ import annotations
 
+import argparse
 import math
 from numbers import Integral, Real
 
@@ -33,7 +34,16 @@ DEFAULTS = {
     "correct_blur": True,
     "max_fit_points": 160,
     "max_pixels": DEFAULT_MAX_PIXELS,
+    "source": "edges",
+    "color": False,
+    "threshold": "otsu",
 }
+
+#: What ``source`` may name: edge points (Canny, arcs) or thresholded regions' outlines.
+SOURCES = ("edges", "regions")
+
+#: The named ``threshold`` rules of ``source="regions"`` (else a gray level in 0..255).
+THRESHOLD_RULES = ("otsu", "adaptive")
 
 #: Largest smoothing, pixels.
 MAX_SIGMA = 20.0
@@ -87,7 +97,23 @@ def check_parameters(params: dict) -> dict:
     p["correct_blur"] = bool(p["correct_blur"])
     p["max_fit_points"] = _integer_at_least("max_fit_points", p["max_fit_points"], 5)
     p["max_pixels"] = check_max_pixels(p["max_pixels"])
+    _check_region_parameters(p)
     return p
+
+
+def _check_region_parameters(p: dict) -> None:
+    """``source``, ``color`` and ``threshold`` checked in place (the threshold as a rule name or a float)."""
+    if not isinstance(p["source"], str) or p["source"] not in SOURCES:
+        raise ParameterError(f"unknown source {p['source']!r}; choose one of {', '.join(SOURCES)}")
+    if not isinstance(p["color"], (bool, np.bool_)):
+        raise ParameterError(f"color must be True or False, got {p['color']!r}")
+    p["color"] = bool(p["color"])
+    value = p["threshold"]
+    if isinstance(value, str):
+        if value not in THRESHOLD_RULES:
+            raise ParameterError(f"unknown threshold {value!r}; choose otsu, adaptive or a gray level in [0, 255]")
+        return
+    p["threshold"] = _in_range("threshold", value, 0.0, 255.0, True)
 
 
 def _number(name: str, value) -> float:
@@ -135,12 +161,13 @@ def _thresholds(value):
 
 
 #: The detect parameters the command lines (``detect``, ``compare``, ``batch``) and the studio set.
-COMMAND_LINE_PARAMETERS = ("fitter", "min_score", "min_axis", "max_axis", "sigma")
+COMMAND_LINE_PARAMETERS = ("fitter", "min_score", "min_axis", "max_axis", "sigma", "source", "threshold", "color")
 
 
 def add_detect_options(parser) -> None:
-    """Add ``--fitter``, ``--min-score``, ``--min-axis``, ``--max-axis`` and ``--sigma`` to an
-    argparse parser; :func:`given_parameters` reads them back."""
+    """Add ``--fitter``, ``--min-score``, ``--min-axis``, ``--max-axis``, ``--sigma``,
+    ``--source`` (and ``--regions``), ``--threshold`` and ``--color`` to an argparse parser;
+    :func:`given_parameters` reads them back."""
     parser.add_argument("--fitter", choices=("auto", *METHODS),
                         help=f"final fitter (default {DEFAULTS['fitter']}: geometric for partly covered "
                              "ellipses, fitzgibbon for complete ones)")
@@ -151,6 +178,32 @@ def add_detect_options(parser) -> None:
     parser.add_argument("--max-axis", type=float, help="largest semi-major axis in pixels (default: image size)")
     parser.add_argument("--sigma", type=float,
                         help=f"Gaussian smoothing before the gradient, pixels (default {DEFAULTS['sigma']:g})")
+    parser.add_argument("--source", choices=SOURCES,
+                        help="what the ellipses are fitted to: edges (default) or the outlines of thresholded "
+                             "regions (blobs, ragged outlines)")
+    parser.add_argument("--regions", dest="source", action="store_const", const="regions",
+                        help="the same as --source regions")
+    parser.add_argument("--threshold", type=threshold_option, metavar="otsu|adaptive|LEVEL",
+                        help="with --regions: otsu (default), adaptive, or a gray level 0..255 of the image "
+                             "stretched to its own range")
+    parser.add_argument("--color", action="store_const", const=True,
+                        help="colour edges (gray and colour differences) instead of gray ones, for colour images")
+
+
+def threshold_option(text: str):
+    """An argparse type: ``otsu``, ``adaptive`` or a number (its range is checked with the others).
+
+    Examples
+    --------
+    >>> threshold_option("otsu"), threshold_option("120")
+    ('otsu', 120.0)
+    """
+    if text in THRESHOLD_RULES:
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected otsu, adaptive or a gray level 0..255, got {text!r}") from None
 
 
 def given_parameters(args) -> dict:

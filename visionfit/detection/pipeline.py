@@ -25,16 +25,17 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .._arrays import segment_starts
 from ..fitting.many.dispatch import fit_many
 from ..fitting.registry import FitResult
 from ..geometry.conics import Conic, Ellipse
-from ..io.images import to_gray
 from .arcs import find_arcs
 from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range, propose
 from .duplicates import without_duplicates
+from .color import edge_image
 from .edges import EdgeMap, detect_edges
+from .final_corrections import blur_corrected as _blur_corrected
+from .final_corrections import spread as _spread
 from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
@@ -98,8 +99,11 @@ class Detection:
     method : str
         The fitter that made ``fit``.
     source : str
-        What proposed it: "arc" or "arc pair"; "stroke" for the centre line of a thin
-        line-drawn ellipse (see :mod:`~visionfit.detection.strokes`).
+        What proposed it: "arc" or "arc pair"; "region" (``detect(source="regions")``: an
+        outline of a thresholded region; then ``points`` are the outline points it was fitted
+        to and ``contrast`` is the gray step across the outline as a fraction of the image's
+        range); "stroke" for the centre line of a thin line-drawn ellipse (see
+        :mod:`~visionfit.detection.strokes`).
     width : float or None
         A stroke's line width, pixels; None for an edge.
     edges : (Ellipse, Ellipse) or None
@@ -147,7 +151,7 @@ class Detection:
 
 _FIT_FIELDS = {"method", "kind", "coefficients", "rms_algebraic", "rms_orthogonal", "n_points",
                "normalized", "converged", "status", "message", "iterations", "center",
-               "semi_axes", "angle", "eccentricity", "area", "perimeter"}
+               "semi_axes", "angle", "eccentricity", "area", "perimeter", "covariance", "sigma", "std_errors"}
 
 
 def fit_result_from_dict(d: dict) -> FitResult:
@@ -160,6 +164,8 @@ def fit_result_from_dict(d: dict) -> FitResult:
                      rms_orthogonal=nan if d["rms_orthogonal"] is None else d["rms_orthogonal"],
                      n_points=d["n_points"], normalized=d["normalized"], converged=d["converged"],
                      status=d["status"], message=d["message"], iterations=d["iterations"],
+                     covariance=None if d.get("covariance") is None else np.asarray(d["covariance"], dtype=float),
+                     sigma=nan if d.get("sigma") is None else d["sigma"],
                      details={k: v for k, v in d.items() if k not in _FIT_FIELDS})
 
 
@@ -220,6 +226,17 @@ def detect(image, **params) -> list[Detection]:
     max_pixels : int, default :data:`visionfit.io.images.DEFAULT_MAX_PIXELS`
         Largest image (width x height) accepted; a larger array or file is refused
         before any work (a file from its header, before it is decoded).
+    color : bool, default False
+        Colour edges on colour images (:mod:`visionfit.detection.color`): ellipses that
+        differ from their background in colour but not in gray level are found. Gray
+        images give the same detections either way.
+    source : {"edges", "regions"}, default "edges"
+        "regions": fit the outlines of thresholded regions instead of edge arcs
+        (:mod:`visionfit.detection.regions`; ``min_contrast`` does not apply).
+    threshold : "otsu", "adaptive" or float, default "otsu"
+        With ``source="regions"``: midway between the two classes Otsu's method splits
+        the gray image into, each pixel against its local mean, or a gray level 0..255
+        of the image stretched to its own range.
 
     Returns
     -------
@@ -255,8 +272,12 @@ def detect(image, **params) -> list[Detection]:
     True
     """
     p = check_parameters(params)
-    gray = to_gray(image, max_pixels=p["max_pixels"])
-    if min(gray.shape) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
+    if p["source"] == "regions":
+        from .regions import detect_regions
+
+        return [Detection(**fields) for fields in detect_regions(image, p)]
+    gray = edge_image(image, p["color"], p["max_pixels"])
+    if min(gray.shape[:2]) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
         return []
     faint = {**p, "min_contrast": FAINT_FRACTION * p["min_contrast"]}
     detections = detect_levels(gray, faint, Stages(_detect_level, _refined, _loose_scores, _rescaled))
@@ -469,39 +490,3 @@ def _median(values: np.ndarray) -> float:
     if n == 0:
         return math.nan
     return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2)
-
-
-def _spread(points: np.ndarray, most: int) -> np.ndarray:
-    """At most ``most`` of the points, evenly spread over their order (edge-map order is by row)."""
-    if len(points) <= most:
-        return points
-    return points[np.linspace(0, len(points) - 1, most).round().astype(np.intp)]
-
-
-def _blur_corrected(ellipses: list[Ellipse], point_sets: list[np.ndarray], variance: float) -> list[Ellipse]:
-    """Each ellipse with its semi-axes grown so that its normal displacement best matches
-    ``variance * k / 2`` at its points, all at once.
-
-    At parameter t the normal displacement of the semi-axes' changes (da, db) is
-    ``(b cos^2 t da + a sin^2 t db) / W`` and the curvature is ``a b / W^3``, with
-    ``W = sqrt(a^2 sin^2 t + b^2 cos^2 t)``; (da, db) is their least-squares match
-    over the points (2x2 normal equations per ellipse).
-    """
-    if not ellipses:
-        return []
-    counts = np.array([len(pts) for pts in point_sets])
-    start = segment_starts(counts)
-    par = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
-    cx, cy, a, b, ca, sa = (np.repeat(par[:, j], counts) for j in range(6))
-    pts = np.concatenate(point_sets)
-    dx, dy = pts[:, 0] - cx, pts[:, 1] - cy
-    t = np.arctan2((sa * -dx + ca * dy) / b, (ca * dx + sa * dy) / a)
-    c2, s2 = np.cos(t) ** 2, np.sin(t) ** 2
-    w = np.sqrt(a * a * s2 + b * b * c2)
-    d1, d2 = b * c2 / w, a * s2 / w
-    target = 0.5 * variance * a * b / w**3
-    g11, g12, g22, r1, r2 = np.add.reduceat(np.column_stack([d1 * d1, d1 * d2, d2 * d2, d1 * target, d2 * target]),
-                                            start, axis=0).T
-    det = g11 * g22 - g12 * g12
-    da, db = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
-    return [Ellipse(e.center, (e.a + da[k], e.b + db[k]), e.angle) for k, e in enumerate(ellipses)]

@@ -23,7 +23,7 @@ import math
 import cv2
 import numpy as np
 
-from .edges import gradient, magnitude
+from .edges import color_gradient, gradient, magnitude
 
 __all__ = ["BAND", "FAINT_FRACTION", "LOCAL_CONTRAST", "local_contrast", "locally_contrasted"]
 
@@ -57,7 +57,7 @@ def locally_contrasted(detections: list, gray: np.ndarray, min_contrast: float, 
     faint = [d for d in detections if d.contrast < min_contrast]
     if not faint:
         return detections
-    mag = magnitude(*gradient(gray, sigma))
+    mag = magnitude(*(gradient(gray, sigma) if gray.ndim == 2 else color_gradient(gray, sigma)))
     kept = {id(d) for d in faint if local_contrast(d.ellipse, mag) >= LOCAL_CONTRAST}
     return [d for d in detections if d.contrast >= min_contrast or id(d) in kept]
 

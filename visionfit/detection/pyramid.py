@@ -78,9 +78,9 @@ def halvings(gray: np.ndarray) -> list[np.ndarray]:
     [(600, 801), (300, 400), (150, 200)]
     """
     levels = [gray]
-    while min(levels[-1].shape) // 2 >= MIN_LEVEL_SIDE:
+    while min(levels[-1].shape[:2]) // 2 >= MIN_LEVEL_SIDE:
         g = levels[-1]
-        h, w = g.shape
+        h, w = g.shape[:2]
         levels.append(cv2.resize(g[:h - h % 2, :w - w % 2], (w // 2, h // 2), interpolation=cv2.INTER_AREA))
     return levels
 
@@ -231,14 +231,14 @@ def detect_levels(gray: np.ndarray, p: dict, stages: Stages) -> list:
     """The detections of every level (see the module docstring), in the image's pixels."""
     maps, at = [], []
     for level, image in enumerate(halvings(gray)):
-        q = level_parameters(p, level, gray.shape)
+        q = level_parameters(p, level, gray.shape[:2])
         if level and q["max_axis"] <= q["min_axis"]:
             break       # no ellipse in the axis range is large enough for this level
-        edges, found = stages.detect(image, q, _explained(at, level, image.shape))
+        edges, found = stages.detect(image, q, _explained(at, level, image.shape[:2]))
         maps.append((edges, q))
         at.append(_not_blobs(edges, found))
     final = _refined_down(maps, at, stages, p) + [(0, d, b, 1) for _, d, b in at[0]]
-    if gray.size <= UPSAMPLE_PIXELS:
+    if gray.shape[0] * gray.shape[1] <= UPSAMPLE_PIXELS:
         final += _doubled(gray, p, stages.detect, at)
     return [stages.rescale(d, f) if f != 1 else d for _, d, _, f in merged(final, p["duplicate_iou"])]
 
@@ -283,8 +283,8 @@ def _doubled(gray: np.ndarray, p: dict, detect_level, at: list[list]) -> list[tu
     """Entries (rank 0.5, detection, edge width, factor 1/2) of the ellipses found on the image
     doubled in size (bilinear) that the levels ``at`` missed, with ``min_axis`` doubled too."""
     doubled = cv2.resize(gray, None, fx=2, fy=2, interpolation=cv2.INTER_LINEAR)
-    q = level_parameters(p, -1, gray.shape)
-    edges, found = detect_level(doubled, q, _explained(at, -1, doubled.shape))
+    q = level_parameters(p, -1, gray.shape[:2])
+    edges, found = detect_level(doubled, q, _explained(at, -1, doubled.shape[:2]))
     return [(0.5, d, b, 0.5) for _, d, b in _not_blobs(edges, found)]
 
 

@@ -11,10 +11,11 @@ def detection_summary(detection, index: int, with_points: bool = False) -> dict:
 
     Keys: ``id``, ``center``, ``semi_axes``, ``angle``, ``score``, ``coverage``,
     ``polarity``, ``eccentricity``, ``method``, ``rms_distance``, ``n_points``,
-    ``fit_status``, ``source``, ``std_errors`` when the fit has them, ``width`` and
-    ``edges`` (the inner and outer edge, each ``center``, ``semi_axes``, ``angle``) for a
-    stroke (``source`` "stroke"), and ``points`` (the supporting edge points) when
-    ``with_points``. Non-finite numbers are null.
+    ``fit_status``, ``source`` (what proposed it: "arc", "arc pair", "region" for
+    ``detect(source="regions")``, or "stroke"), ``std_errors`` when the fit has them, ``width``
+    and ``edges`` (the inner and outer edge, each ``center``, ``semi_axes``, ``angle``) for a
+    stroke, and ``points`` (the supporting edge points) when ``with_points``. Non-finite
+    numbers are null.
     """
     e = detection.ellipse
     out = {"id": index, "center": list(e.center), "semi_axes": list(e.semi_axes), "angle": e.angle,
