@@ -147,9 +147,11 @@ def median_blurs(edges, point_sets: list[np.ndarray]) -> list[float]:
     return np.where(counts > 0, 0.5 * (low + high), np.inf).tolist()
 
 
-def merged(entries: list[tuple], max_iou: float) -> list[tuple]:
-    """Entries ``(rank, detection, ...)`` with one of each set of the same polarity that overlap by
-    more than ``max_iou``: the lowest rank first, then the highest score.
+def merged(entries: list[tuple], max_iou: float, tolerance: float = 0.0) -> list[tuple]:
+    """Entries ``(rank, detection, ...)`` (all in the same pixels) with one of each set of the
+    same polarity that overlap by more than ``max_iou`` or whose outlines are everywhere within
+    ``tolerance`` of each other (the same edge points support both: two fits of one thin
+    ellipse can overlap by less than ``max_iou``): the lowest rank first, then the highest score.
 
     Centres are looked up in a k-d tree: only detections whose centres are closer than the
     smaller semi-minor axis are compared (two ellipses overlapping by more than 0.5 are).
@@ -165,17 +167,19 @@ def merged(entries: list[tuple], max_iou: float) -> list[tuple]:
         if dropped[k]:
             continue
         for j in tree.query_ball_point(centres[k], min(d.ellipse.b, largest_b)):
-            if j > k and not dropped[j] and _same(d, entries[j][1], max_iou):
+            if j > k and not dropped[j] and _same(d, entries[j][1], max_iou, tolerance):
                 dropped[j] = True
     return [e for e, gone in zip(entries, dropped) if not gone]
 
 
-def _same(first, second, max_iou: float) -> bool:
+def _same(first, second, max_iou: float, tolerance: float = 0.0) -> bool:
     if first.polarity != second.polarity:
         return False
     e, f = first.ellipse, second.ellipse
     if math.dist(e.center, f.center) >= min(e.b, f.b):
         return False
+    if tolerance > 0 and radial_gap(e, f) <= tolerance:
+        return True
     small, big = sorted((e.area, f.area))
     return small > max_iou * big and overlap(e, f) > max_iou
 
@@ -197,6 +201,18 @@ def overlap(first: Ellipse, second: Ellipse) -> float:
     """
     r1, r2 = (_radii(e, first.center) for e in (first, second))
     return float(np.sum(np.minimum(r1, r2) ** 2) / np.sum(np.maximum(r1, r2) ** 2))
+
+
+def radial_gap(first: Ellipse, second: Ellipse) -> float:
+    """Largest difference of the two ellipses' radii along the rays of :func:`overlap` from the
+    first one's centre (at least their largest normal distance apart).
+
+    Examples
+    --------
+    >>> round(radial_gap(Ellipse((10, 10), (50, 3), 0.2), Ellipse((10, 10), (50.5, 3), 0.2)), 1)
+    0.5
+    """
+    return float(np.max(np.abs(_radii(first, first.center) - _radii(second, first.center))))
 
 
 def _radii(ellipse: Ellipse, origin) -> np.ndarray:
@@ -240,7 +256,8 @@ def detect_levels(gray: np.ndarray, p: dict, stages: Stages) -> list:
     final = _refined_down(maps, at, stages, p) + [(0, d, b, 1) for _, d, b in at[0]]
     if gray.shape[0] * gray.shape[1] <= UPSAMPLE_PIXELS:
         final += _doubled(gray, p, stages.detect, at)
-    return [stages.rescale(d, f) if f != 1 else d for _, d, _, f in merged(final, p["duplicate_iou"])]
+    final = [(rank, stages.rescale(d, f) if f != 1 else d, b, f) for rank, d, b, f in final]
+    return [d for _, d, _, _ in merged(final, p["duplicate_iou"], p["tolerance"])]
 
 
 def _not_blobs(edges, found: list) -> list[tuple]:
