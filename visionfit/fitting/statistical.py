@@ -178,3 +178,128 @@ def fit_hyper(q: np.ndarray) -> np.ndarray:
 
 #: The fits here, by name; each takes points already centred and scaled to unit RMS radius.
 STATISTICAL_FITTERS = {"taubin": fit_taubin, "hyper": fit_hyper}
+
+
+def v0_sum(mom: np.ndarray) -> np.ndarray:
+    """``sum_a w_a V0[xi_a]`` (K, 6, 6) from the weighted moments
+    ``mom = sum_a w_a (x^2, xy, y^2, x, y, 1)`` (K, 6)."""
+    r = math.sqrt(2)
+    sxx, sxy, syy, sx, sy, s1 = mom.T
+    N = np.zeros(mom.shape[:1] + (6, 6))
+    for (i, j), value in (((0, 0), 4 * sxx), ((0, 1), 2 * r * sxy), ((0, 3), 2 * r * sx),
+                          ((1, 1), 2 * (sxx + syy)), ((1, 2), 2 * r * sxy), ((1, 3), 2 * sy),
+                          ((1, 4), 2 * sx), ((2, 2), 4 * syy), ((2, 4), 2 * r * sy),
+                          ((3, 3), 2 * s1), ((4, 4), 2 * s1)):
+        N[:, i, j] = N[:, j, i] = value
+    return N
+
+
+#: xi's entries divided by these are the monomials (x^2, xy, y^2, x, y, 1).
+_XI_SCALE = np.array([1.0, math.sqrt(2), 1.0, math.sqrt(2), math.sqrt(2), 1.0])
+
+
+#: Squarings of a 6x6 matrix in :func:`dominant_eigenvector` (it becomes A^128 over its norm).
+_SQUARINGS = 6
+
+#: A dominant eigenvector is accepted when ``||A v - mu v|| <= _EIG_TOL |mu|``.
+_EIG_TOL = 1e-13
+
+
+def dominant_eigenvector(A: np.ndarray):
+    """Unit eigenvectors (K, 6) for the largest |eigenvalue| of symmetric (K, 6, 6) A,
+    those eigenvalues, and flags where they converged.
+
+    Repeated squaring (each a stacked 6x6 product, far cheaper than a stacked
+    ``eigh``) then two power steps; a set whose two largest |eigenvalues| are too
+    close to separate this way is flagged.
+    """
+    P = A @ A
+    for _ in range(_SQUARINGS):
+        P = P / np.einsum("kii->k", P)[:, None, None]
+        P = P @ P
+    col = np.argmax(np.diagonal(P, axis1=1, axis2=2), axis=1)
+    v = np.take_along_axis(P, col[:, None, None], axis=2)[..., 0]
+    for _ in range(2):
+        v = v / np.linalg.norm(v, axis=1, keepdims=True)
+        v = (A @ v[..., None])[..., 0]
+    v = v / np.linalg.norm(v, axis=1, keepdims=True)
+    Av = (A @ v[..., None])[..., 0]
+    mu = np.sum(Av * v, axis=1)
+    ok = np.linalg.norm(Av - mu[:, None] * v, axis=1) <= _EIG_TOL * np.abs(mu)
+    return v, mu, ok
+
+
+def _xi_planes(q, mask):
+    """xi of each padded point as planes (K, 6, n), zero on padding."""
+    r = math.sqrt(2)
+    xi = np.empty((q.shape[0], 6, q.shape[1]))
+    x, y = xi[:, 3], xi[:, 4]
+    x[...] = q[..., 0]
+    y[...] = q[..., 1]
+    np.multiply(x, x, out=xi[:, 0])
+    np.multiply(x, y, out=xi[:, 1])
+    xi[:, 1] *= r
+    np.multiply(y, y, out=xi[:, 2])
+    x *= r
+    y *= r
+    xi[:, 5] = mask
+    return xi
+
+
+#: Points per block of the per-point work of :func:`hyper_from_moments` (kept in cache).
+_POINT_CHUNK = 1 << 12
+
+
+def _leverage_sums(q, mask, M5):
+    """``sum_a lev_a xi_a`` (K, 6) and ``sum_a V0[xi_a] M5^- xi_a xi_a^T`` (K, 6, 6) of
+    padded sets, with ``lev_a = (xi_a, M5^- xi_a)``.
+
+    ``V0[xi] M5^- xi = dx (dx . m) + dy (dy . m)`` with ``m = M5^- xi``; the
+    derivatives are sparse, so that vector is formed entry by entry.
+    """
+    r = math.sqrt(2)
+    xi = _xi_planes(q, mask)
+    m = M5 @ xi
+    lev = np.einsum("kin,kin->kn", m, xi)
+    x, y = q[..., 0], q[..., 1]
+    gx = 2 * x * m[:, 0] + r * (y * m[:, 1] + m[:, 3])
+    gy = 2 * y * m[:, 2] + r * (x * m[:, 1] + m[:, 4])
+    u = m                                          # m is not needed any more
+    np.multiply(y * gx + x * gy, r, out=u[:, 1])
+    np.multiply(2 * x, gx, out=u[:, 0])
+    np.multiply(2 * y, gy, out=u[:, 2])
+    np.multiply(gx, r, out=u[:, 3])
+    np.multiply(gy, r, out=u[:, 4])
+    u[:, 5] = 0.0
+    return (xi @ lev[:, :, None])[..., 0], u @ np.swapaxes(xi, 1, 2)
+
+
+def hyper_from_moments(q: np.ndarray, mask: np.ndarray, M: np.ndarray, Minv: np.ndarray,
+                       W: np.ndarray) -> np.ndarray:
+    """HyperLS coefficients (K, 6) of padded, normalised sets from their moment matrices,
+    and flags where the fast eigen-solves converged.
+
+    ``M = (1/n) sum xi xi^T``, ``Minv`` its inverse and ``W`` a whitening (``W^T M W = I``),
+    all from the caller's scatter matrices. The batched form of :func:`fit_stack`'s
+    "hyper": ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest eigenpair found as
+    the dominant one of ``M^-1``; the unweighted terms of N come from M's moments; the
+    per-point work is one product with each set's ``M5^-``, the leverages and the
+    gradient products, on (K, n) planes; the pencil is the dominant eigenvector of
+    ``W^T N W``. The answers are the single fit's up to the rounding of forming M.
+    """
+    counts = mask.sum(axis=1).astype(float)
+    v6, inv_e6, ok = dominant_eigenvector(Minv)
+    M5 = Minv - inv_e6[:, None, None] * (v6[:, :, None] * v6[:, None, :])
+    weighted, cross = np.empty((len(q), 6)), np.empty((len(q), 6, 6))
+    per = max(1, _POINT_CHUNK // q.shape[1])
+    for lo in range(0, len(q), per):
+        part = slice(lo, lo + per)
+        weighted[part], cross[part] = _leverage_sums(q[part], mask[part], M5[part])
+    mean_xi = M[:, 5, :]                              # (1/n) sum xi, as xi's last entry is 1
+    first = v0_sum(mean_xi / _XI_SCALE) + 2 * _sym(mean_xi[:, :, None] * _E[None, None, :])
+    second = v0_sum(weighted / _XI_SCALE) + 2 * _sym(cross)
+    N = first - second / counts[:, None, None] ** 2
+    w, _, solved = dominant_eigenvector(_sym(np.swapaxes(W, 1, 2) @ N @ W))
+    theta = (W @ w[..., None])[..., 0]
+    theta /= np.linalg.norm(theta, axis=1, keepdims=True)
+    return theta * XI_TO_COEFFS, ok & solved

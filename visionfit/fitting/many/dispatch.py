@@ -313,7 +313,7 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
             live = np.nonzero(ok)[0]
             if len(live):
                 q = (Q[live] - centroid[live, None, :]) * (mask[live, :, None] / radius[live, None, None])
-                coeffs[live], solved = solve_statistical(method, q, mask[live])
+                coeffs[live], solved = solve_statistical(method, q, mask[live], Rp[live])
                 ok[live] &= solved
         else:
             coeffs, solved = solve_stack(method, Rp, L)

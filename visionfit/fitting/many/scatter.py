@@ -21,7 +21,7 @@ import numpy as np
 
 from ..._arrays import null_vectors_3x3
 from ..algebraic import _BOOKSTEIN_WEIGHTS, RANK_TOL
-from ..statistical import fit_stack
+from ..statistical import XI_TO_COEFFS, fit_stack, hyper_from_moments
 
 #: Columns of D in the order (x, y, 1, x^2, xy, y^2): linear part first.
 _LINEAR_FIRST = [3, 4, 5, 0, 1, 2]
@@ -304,7 +304,23 @@ def solve_taubin(Rp: np.ndarray, scatter: np.ndarray, radius: np.ndarray):
     return coeffs, np.all(np.isfinite(coeffs), axis=1)
 
 
-def solve_statistical(method, q, mask):
-    """Taubin or hyper coefficients (K, 6) in the normalised frame, and ok flags."""
-    coeffs = fit_stack(q, mask, method)
+def solve_statistical(method, q, mask, Rp=None):
+    """Taubin or hyper coefficients (K, 6) in the normalised frame, and ok flags.
+
+    With ``Rp`` (the normalised factors), hyper takes its moment matrices from them rather
+    than from a QR of the stacked points (see
+    :func:`visionfit.fitting.statistical.hyper_from_moments`); sets whose fast eigen-solves
+    do not converge get the QR-based stacked fit.
+    """
+    if method != "hyper" or Rp is None:
+        coeffs = fit_stack(q, mask, method)
+        return coeffs, np.all(np.isfinite(coeffs), axis=1)
+    n = mask.sum(axis=1)[:, None, None]
+    scale = XI_TO_COEFFS[:, None] / np.sqrt(n)          # xi = scale * d, by rows of R
+    R = Rp[:, :, STANDARD_ORDER] * scale.swapaxes(1, 2)  # M = R^T R
+    Tp = upper_inverse_stack(Rp)[:, STANDARD_ORDER, :] / scale
+    coeffs, ok = hyper_from_moments(q, mask, np.swapaxes(R, 1, 2) @ R, Tp @ np.swapaxes(Tp, 1, 2), Tp)
+    redo = np.nonzero(~ok)[0]
+    if len(redo):
+        coeffs[redo] = fit_stack(q[redo], mask[redo], method)
     return coeffs, np.all(np.isfinite(coeffs), axis=1)
