@@ -53,7 +53,7 @@ def test_dominant_eigenvector_matches_eigh_and_flags_ties():
     e, V = np.linalg.eigh(A)
     pick = np.argmax(np.abs(e), axis=1)
     gap = np.sort(np.abs(e), axis=1)
-    clear = gap[:, -2] < 0.5 * gap[:, -1]       # (1/2)^256 after the squarings
+    clear = gap[:, -2] < 0.5 * gap[:, -1]       # (1/2)^128 after the squarings
     assert np.all(ok[clear])
     ref = V[np.arange(200), :, pick]
     np.testing.assert_allclose(np.abs(np.sum(v * ref, axis=1))[ok], 1.0, atol=1e-12)

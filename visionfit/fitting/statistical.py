@@ -198,8 +198,8 @@ def v0_sum(mom: np.ndarray) -> np.ndarray:
 _XI_SCALE = np.array([1.0, math.sqrt(2), 1.0, math.sqrt(2), math.sqrt(2), 1.0])
 
 
-#: Squarings of a 6x6 matrix in :func:`dominant_eigenvector` (it becomes A^128 over its norm).
-_SQUARINGS = 6
+#: Squarings of a 6x6 matrix in :func:`dominant_eigenvector` (A^2 becomes A^64 over its trace).
+_SQUARINGS = 5
 
 #: A dominant eigenvector is accepted when ``||A v - mu v|| <= _EIG_TOL |mu|``.
 _EIG_TOL = 1e-13
@@ -213,19 +213,21 @@ def dominant_eigenvector(A: np.ndarray):
     ``eigh``) then two power steps; a set whose two largest |eigenvalues| are too
     close to separate this way is flagged.
     """
-    P = A @ A
+    P, spare = A @ A, np.empty_like(A)
     for _ in range(_SQUARINGS):
-        P = P / np.einsum("kii->k", P)[:, None, None]
-        P = P @ P
-    col = np.argmax(np.diagonal(P, axis1=1, axis2=2), axis=1)
+        P /= np.einsum("kii->k", P)[:, None, None]
+        np.matmul(P, P, out=spare)
+        P, spare = spare, P
+    col = np.argmax(np.einsum("kii->ki", P), axis=1)
     v = np.take_along_axis(P, col[:, None, None], axis=2)[..., 0]
     for _ in range(2):
-        v = v / np.linalg.norm(v, axis=1, keepdims=True)
-        v = (A @ v[..., None])[..., 0]
-    v = v / np.linalg.norm(v, axis=1, keepdims=True)
-    Av = (A @ v[..., None])[..., 0]
-    mu = np.sum(Av * v, axis=1)
-    ok = np.linalg.norm(Av - mu[:, None] * v, axis=1) <= _EIG_TOL * np.abs(mu)
+        v /= np.sqrt(np.einsum("ki,ki->k", v, v))[:, None]
+        v = np.einsum("kij,kj->ki", A, v)
+    v /= np.sqrt(np.einsum("ki,ki->k", v, v))[:, None]
+    Av = np.einsum("kij,kj->ki", A, v)
+    mu = np.einsum("ki,ki->k", Av, v)
+    Av -= mu[:, None] * v
+    ok = np.sqrt(np.einsum("ki,ki->k", Av, Av)) <= _EIG_TOL * np.abs(mu)
     return v, mu, ok
 
 
