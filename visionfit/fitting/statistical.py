@@ -212,6 +212,13 @@ def dominant_eigenvector(A: np.ndarray):
     Repeated squaring (each a stacked 6x6 product, far cheaper than a stacked
     ``eigh``) then two power steps; a set whose two largest |eigenvalues| are too
     close to separate this way is flagged.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> v, mu, ok = dominant_eigenvector(np.diag([1.0, -3.0, 2.0, 0.5, 0.1, 0.0])[None])
+    >>> np.abs(v).round(12) + 0.0, mu, ok
+    (array([[0., 1., 0., 0., 0., 0.]]), array([-3.]), array([ True]))
     """
     P, spare = A @ A, np.empty_like(A)
     for _ in range(_SQUARINGS):
@@ -288,6 +295,21 @@ def hyper_from_moments(q: np.ndarray, mask: np.ndarray, M: np.ndarray, Minv: np.
     per-point work is one product with each set's ``M5^-``, the leverages and the
     gradient products, on (K, n) planes; the pencil is the dominant eigenvector of
     ``W^T N W``. The answers are the single fit's up to the rounding of forming M.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 5, 30)
+    >>> q = np.column_stack([1.3 * np.cos(t), 0.6 * np.sin(t)]) + 0.01 * np.cos(7 * t)[:, None]
+    >>> q = (q - q.mean(axis=0))[None]
+    >>> mask = np.ones((1, 30), bool)
+    >>> xi = _xi_planes(q, mask)[0]
+    >>> M = xi @ xi.T / 30
+    >>> Minv = np.linalg.inv(M)
+    >>> coeffs, ok = hyper_from_moments(q, mask, M[None], Minv[None], np.linalg.cholesky(Minv)[None])
+    >>> single = fit_hyper(q[0])
+    >>> bool(ok[0]), bool(np.allclose(coeffs[0] * np.sign(coeffs[0, 0]), single * np.sign(single[0])))
+    (True, True)
     """
     counts = mask.sum(axis=1).astype(float)
     v6, inv_e6, ok = dominant_eigenvector(Minv)
