@@ -279,8 +279,11 @@ def _leverage_sums(q, mask, M5):
     np.multiply(2 * y, gy, out=u[:, 2])
     np.multiply(gx, r, out=u[:, 3])
     np.multiply(gy, r, out=u[:, 4])
-    u[:, 5] = 0.0
-    return (xi @ lev[:, :, None])[..., 0], u @ np.swapaxes(xi, 1, 2)
+    u[:, 5] = lev                                  # u's last entry is 0: its row gives sum lev xi
+    sums = u @ np.swapaxes(xi, 1, 2)
+    weighted = sums[:, 5].copy()
+    sums[:, 5] = 0.0
+    return weighted, sums
 
 
 def hyper_from_moments(q: np.ndarray, mask: np.ndarray, M: np.ndarray, Minv: np.ndarray,
