@@ -32,7 +32,7 @@ again: reinstall the contrib wheel with ``--no-deps --force-reinstall`` after it
 linear algebra is much faster with a single BLAS thread on this kind of machine, for every
 Python peer alike:
 
-    OPENBLAS_NUM_THREADS=1 python scripts/bench_detect.py     # everything, writes scripts/results/bench_detect.md
+    python scripts/bench_detect.py --color    # everything, writes scripts/results/bench_detect.md
     python scripts/bench_detect.py --families strokes,thin --scenes 4 --only-families --out /tmp/quick.md
 """
 
