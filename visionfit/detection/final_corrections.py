@@ -1,5 +1,6 @@
-"""Steps shared by the final fits of both sources (edges, regions): the points a fit uses,
-and the correction of the inward shift that smoothing gives curved outlines.
+"""Steps shared by the final fits (edges, regions, strokes, thin ellipses): the points a fit
+uses, the ellipse's outward normals at points, and the correction of the inward shift that
+smoothing gives curved outlines.
 """
 
 from __future__ import annotations
@@ -17,6 +18,21 @@ def spread(points: np.ndarray, most: int) -> np.ndarray:
     if len(points) <= most:
         return points
     return points[np.linspace(0, len(points) - 1, most).round().astype(np.intp)]
+
+
+def outward_normals(ellipse: Ellipse, points: np.ndarray) -> np.ndarray:
+    """Unit normals (N, 2) of the ellipse's level curve through each point, pointing outwards
+    (the gradient of ``(x/a)^2 + (y/b)^2`` in the ellipse's frame, turned back to the image's).
+
+    Examples
+    --------
+    >>> outward_normals(Ellipse((0, 0), (2, 1), 0.0), np.array([[2.0, 0.0], [0.0, -1.0]])).tolist()
+    [[1.0, 0.0], [0.0, -1.0]]
+    """
+    grad = ellipse.to_local(points) / np.array([ellipse.a ** 2, ellipse.b ** 2])
+    grad /= np.maximum(np.hypot(grad[:, 0], grad[:, 1]), 1e-300)[:, None]
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    return grad @ np.array([[c, s], [-s, c]])
 
 
 def blur_corrected(ellipses: list[Ellipse], point_sets: list[np.ndarray], variance: float) -> list[Ellipse]:

@@ -38,6 +38,7 @@ import numpy as np
 from ..fitting.many.dispatch import fit_many
 from ..geometry.conics import Ellipse
 from .edges import detect_edges
+from .final_corrections import outward_normals, spread
 
 __all__ = ["MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE", "edge_separation",
            "merge_strokes", "stroke_width"]
@@ -224,7 +225,7 @@ def _merged(detections: list, pairs: list, sigma: float, blur_variance: float) -
     fits = [None] * len(pairs)
     for method in dict.fromkeys(methods):
         members = [k for k, m in enumerate(methods) if m == method]
-        chosen = [_spread(sets[k]) for k in members]
+        chosen = [spread(sets[k], FIT_POINTS) for k in members]
         if method == "geometric":
             done = fit_many(chosen, method, normalize=True, init=[starts[k] for k in members], xtol=FIT_XTOL)
         else:
@@ -233,13 +234,6 @@ def _merged(detections: list, pairs: list, sigma: float, blur_variance: float) -
             fits[k] = fit
     return [_stroke(detections[i], detections[o], band, fit, sigma, blur_variance)
             for (i, o, band), fit in zip(pairs, fits)]
-
-
-def _spread(points: np.ndarray) -> np.ndarray:
-    """At most :data:`FIT_POINTS` of the points, evenly spread over their order."""
-    if len(points) <= FIT_POINTS:
-        return points
-    return points[np.linspace(0, len(points) - 1, FIT_POINTS).round().astype(np.intp)]
 
 
 def _stroke(inner, outer, separation: float, fit, sigma: float, blur_variance: float):
@@ -273,12 +267,7 @@ def _mean_ellipse(first: Ellipse, second: Ellipse) -> Ellipse:
 
 def _moved(points: np.ndarray, ellipse: Ellipse, distance: float) -> np.ndarray:
     """The points moved ``distance`` px along the ellipse's outward normal (at the points)."""
-    local = ellipse.to_local(points)
-    grad = local / np.array([ellipse.a ** 2, ellipse.b ** 2])
-    grad /= np.maximum(np.hypot(grad[:, 0], grad[:, 1]), 1e-300)[:, None]
-    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    normals = grad @ np.array([[c, s], [-s, c]])
-    return points + distance * normals
+    return points + distance * outward_normals(ellipse, points)
 
 
 def _grown(ellipse: Ellipse, by: float) -> Ellipse:

@@ -26,6 +26,7 @@ from .arcs import MIN_POINTS
 from .candidate_fits import direct_fits
 from .candidates import MAX_CANDIDATE_RMS, Candidate
 from .edges import EdgeMap
+from .final_corrections import outward_normals, spread
 from .strokes import edge_separation
 
 __all__ = ["THIN_RATIO", "refit_thin", "thin_candidates"]
@@ -141,7 +142,7 @@ def refit_thin(detections: list, sigma: float, blur_variance: float) -> list:
     thin = [k for k, d in enumerate(detections) if d.ellipse.b <= THIN_RATIO * d.ellipse.a]
     current = {k: (detections[k].ellipse, None) for k in thin}
     for _ in range(REFITS):
-        sets = {k: _spread(_pushed_back(detections[k].points, e, sigma, blur_variance)) for k, (e, _) in current.items()}
+        sets = {k: spread(_pushed_back(detections[k].points, e, sigma, blur_variance), REFIT_POINTS) for k, (e, _) in current.items()}
         sets = {k: pts for k, pts in sets.items() if len(pts) >= 6}
         fits = fit_many(list(sets.values()), "geometric", normalize=True,
                         init=[current[k][0] for k in sets], xtol=REFIT_XTOL) if sets else []
@@ -152,13 +153,6 @@ def refit_thin(detections: list, sigma: float, blur_variance: float) -> list:
     return out
 
 
-def _spread(points: np.ndarray) -> np.ndarray:
-    """At most :data:`REFIT_POINTS` of the points, evenly spread over their order."""
-    if len(points) <= REFIT_POINTS:
-        return points
-    return points[np.linspace(0, len(points) - 1, REFIT_POINTS).round().astype(np.intp)]
-
-
 def _pushed_back(points: np.ndarray, ellipse, sigma: float, blur_variance: float) -> np.ndarray:
     """The points moved inwards by the outward push of the ellipse's other side (see
     :func:`refit_thin`), without those at the tips."""
@@ -167,7 +161,4 @@ def _pushed_back(points: np.ndarray, ellipse, sigma: float, blur_variance: float
     width = 2 * b * np.abs(np.sin(np.arctan2(local[:, 1] / b, local[:, 0] / a)))
     keep = width >= TIP_WIDTH_SIGMAS * math.sqrt(blur_variance)
     push = 0.5 * (edge_separation(width[keep], sigma, blur_variance) - width[keep])
-    grad = local[keep] / np.array([a * a, b * b])
-    grad /= np.hypot(grad[:, 0], grad[:, 1])[:, None]
-    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    return points[keep] - push[:, None] * (grad @ np.array([[c, s], [-s, c]]))
+    return points[keep] - push[:, None] * outward_normals(ellipse, points[keep])
