@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cross_check import agreement, crosscheck, crosscheck_table, table_number
+from ..detection.parameters import COMMAND_LINE_PARAMETERS, given_parameters
 from ..detection.summary import detection_summary
 from ..drawing.compare import render_comparison
 from ..drawing.render import render
@@ -39,15 +40,13 @@ from .output import (
 
 #: Files that ``compare`` treats as images (the others are point files).
 
-#: The detection options of the command line and the detect parameter each sets.
-DETECT_OPTIONS = {"fitter": "--fitter", "min_score": "--min-score", "min_axis": "--min-axis",
-                  "max_axis": "--max-axis", "sigma": "--sigma", "source": "--source", "threshold": "--threshold",
-                  "color": "--color"}
+#: The detect parameter each detection option of the command line sets, and the option.
+DETECT_OPTIONS = {name: "--" + name.replace("_", "-") for name in COMMAND_LINE_PARAMETERS}
 
 
 def detect_parameters(args) -> dict:
     """The detect parameters the command line sets; a UsageError naming the option for a bad one."""
-    params = {key: getattr(args, key) for key in DETECT_OPTIONS if getattr(args, key, None) is not None}
+    params = given_parameters(args)
     from ..detection.pipeline import detect
 
     try:
