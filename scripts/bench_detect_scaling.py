@@ -22,7 +22,7 @@ and CPU time is what other processes disturb least), CPU time per ellipse / per
 megapixel, the ratios to the first row, peak resident memory and the detector's peak on top of the image (bytes
 per pixel), and the detections found. Usage::
 
-    OPENBLAS_NUM_THREADS=1 python scripts/bench_detect_scaling.py
+    python scripts/bench_detect_scaling.py
     python scripts/bench_detect_scaling.py --counts 1000 10000 --factors 1 4 --out /tmp/s.md
 """
 
@@ -103,8 +103,7 @@ def measure(image: np.ndarray, repeat: int) -> dict:
         path, small = Path(folder) / "image.npy", Path(folder) / "small.npy"
         np.save(path, image)
         np.save(small, ellipse_grid(20, 192))
-        env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin",
-               "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")}
+        env = {**os.environ, "PYTHONPATH": str(ROOT)}     # the user's environment, threads as they are
         done = subprocess.run([sys.executable, "-c", CHILD, str(path), str(small), str(repeat)], capture_output=True,
                               text=True, check=True, cwd=ROOT, env=env)
     row = json.loads(done.stdout)

@@ -9,7 +9,7 @@ least time is kept. When ``cv2.ximgproc`` is present (the OpenCV contrib build, 
 ``scripts/bench_detect.py``) EdgeDrawing's detectEdges + detectEllipses is timed alike on
 the same images. Prints Markdown tables (milliseconds). Usage::
 
-    OPENBLAS_NUM_THREADS=1 python scripts/detect_stages.py [--scenes 12] [--repeat 3] [--out FILE]
+    python scripts/detect_stages.py [--scenes 12] [--repeat 3] [--out FILE]
 """
 
 from __future__ import annotations
