@@ -7,7 +7,7 @@ one scene from 480x360 to 7680x5760.
 - a 400x400 disc blurred by a Gaussian of 2-10 px (noise 2 gray levels);
 - circles of radius up to half the short side of a 4000x3000 image;
 - one noiseless benchmark scene (six or more ellipses) upscaled 1x-16x, with the time per
-  megapixel (CPU time of this process; OpenCV limited to one thread for the table).
+  megapixel (wall time, in the environment as it is: numpy's and OpenCV's default threads).
 
 EdgeDrawing (``cv2.ximgproc``, when this OpenCV has it) runs on the same images in the same
 run. Usage::
@@ -47,9 +47,9 @@ def detectors():
 
 
 def timed(run, image):
-    start = time.process_time()
+    start = time.perf_counter()
     found = run(image)
-    return found, time.process_time() - start
+    return found, time.perf_counter() - start
 
 
 def rows(cases, dets):
@@ -121,12 +121,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "detect_scales.md"))
     args = ap.parse_args(argv)
-    cv2.setNumThreads(1)
     dets = detectors()
     for run in dets.values():
         run(make_scene("discs", 0).image)
-    parts = [("Default parameters; a match is IoU >= 0.8, one-to-one; times are this process's CPU time "
-              "(OpenCV on one thread), on a shared 2-core machine."), "",
+    parts = [("Default parameters; a match is IoU >= 0.8, one-to-one; times are wall times "
+              "with the default threads, on a 2-core machine."), "",
              *header("image", dets), *rows(coins_cases(), dets), "",
              *header("blurred edges", dets), *rows(blur_cases(), dets), "",
              *header("large circle", dets), *rows(circle_cases(), dets), "",
