@@ -31,9 +31,17 @@ import cv2
 import numpy as np
 
 from ..fitting.many.dispatch import fit_many
-from ..geometry.ellipse_distance import foot_points_local
-from .candidates import in_axis_range
-from .final_corrections import blur_corrected, spread
+from ..fitting.result import LazyFitResult
+from ..fitting.uncertainty import fit_covariance
+from ..geometry.conics import Ellipse
+from .final_corrections import blur_corrected
+from .region_stack import (
+    Stack,
+    direct_fits,
+    group_medians,
+    orthogonal_fits,
+    signed_distances,
+)
 from .verification import GAP, SECTORS
 
 #: Parameter-step tolerance of the final geometric fits (relative), as the edges' final fits
@@ -61,77 +69,115 @@ def region_detections(point_sets: list[np.ndarray], smooth: np.ndarray, p: dict)
     :class:`~visionfit.Detection` of source ``"region"``; ``smooth`` is the smoothed gray
     image the outlines came from.
 
-    Outlines whose first direct fit is far from an ellipse (under half ``min_score``)
-    are not refitted; the final fits run only on outlines whose robust fit passes the rule.
+    All outlines are fitted and judged together (:mod:`.region_stack`). Outlines whose
+    first direct fit is far from an ellipse (under half ``min_score``) are not refitted;
+    the final fits run only on outlines whose robust fit passes the rule.
     """
-    sets = [s for s in point_sets if len(s) >= 6]
-    first = [f.ellipse for f in fit_many(sets, "fitzgibbon", normalize=True, residuals=False)]
-    hopeful = [(e, pts) for e, pts in zip(first, sets)
-               if _in_range(e, p) and shape_support(e, pts, p["tolerance"])[0] >= 0.5 * p["min_score"]]
-    robust = [(e, kept, pts) for e, kept, pts in _robust_fits(hopeful, p) if _in_range(e, p)
-              and _passes(e, shape_support(e, pts, p["tolerance"]), p)]
-    out = []
-    for (_, kept, pts), (final, result, method) in zip(robust, _final_fits(robust, p)):
-        if not _in_range(final, p):
-            continue
-        support = shape_support(final, pts, p["tolerance"])
-        if not _passes(final, support, p):
-            continue
-        score, coverage, _ = support
-        polarity, contrast = _polarity_and_contrast(final, kept, smooth)
-        out.append({"ellipse": final, "score": score, "coverage": coverage, "polarity": polarity,
-                    "contrast": contrast, "points": kept, "fit": result, "method": method, "source": "region"})
-    return out
+    tol = p["tolerance"]
+    outlines = Stack([s for s in point_sets if len(s) >= 6])
+    first, ok = direct_fits(outlines, np.ones(len(outlines.points), bool))
+    first[~ok] = 1.0
+    ok &= _in_range(first, p)
+    ok[ok] = shape_support_many(first[ok], outlines.subset(ok), tol)[0] >= 0.5 * p["min_score"]
+    outlines, first = outlines.subset(ok), first[ok]
+    robust, keep, ok = _robust_fits(first, outlines, tol)
+    ok &= _in_range(robust, p)
+    ok[ok] = _passes(robust[ok], shape_support_many(robust[ok], outlines.subset(ok), tol), p)
+    keep = keep[ok[outlines.group]]
+    outlines, robust = outlines.subset(ok), robust[ok]
+    kept = outlines.masked(keep)
+    final, fits, method = _final_fits(robust, kept, p)
+    ok = _in_range(final, p)
+    score, coverage, rms = shape_support_many(final[ok], outlines.subset(ok), tol)
+    passed = np.flatnonzero(ok)[_passes(final[ok], (score, coverage, rms), p)]
+    polarity, contrast = _polarities_and_contrasts(final, kept, smooth)
+    kept_sets = kept.sets()
+    at = {k: j for j, k in enumerate(np.flatnonzero(ok))}
+    return [{"ellipse": Ellipse(final[k, :2], final[k, 2:4], final[k, 4]), "score": float(score[at[k]]),
+             "coverage": float(coverage[at[k]]), "polarity": int(polarity[k]), "contrast": float(contrast[k]),
+             "points": kept_sets[k], "fit": fits[k], "method": method, "source": "region"} for k in passed]
 
 
-def _in_range(ellipse, p: dict) -> bool:
-    return ellipse is not None and in_axis_range(ellipse, p["min_axis"], p["max_axis"])
+def _in_range(ellipses: np.ndarray, p: dict) -> np.ndarray:
+    """Whether each ellipse's semi-axes are within ``min_axis`` and ``max_axis``
+    (:func:`~visionfit.detection.candidates.in_axis_range`); False for junk rows."""
+    with np.errstate(invalid="ignore"):
+        return (ellipses[:, 3] >= p["min_axis"]) & (ellipses[:, 2] <= p["max_axis"])
 
 
-def _passes(ellipse, support: tuple, p: dict) -> bool:
-    """The rule of the module docstring."""
+def _passes(ellipses: np.ndarray, support: tuple, p: dict) -> np.ndarray:
+    """The rule of the module docstring, for each ellipse."""
     score, coverage, rms = support
-    return score >= p["min_score"] and coverage >= p["min_coverage"] and rms <= max(p["max_rms"], RAGGED * ellipse.b)
+    return (score >= p["min_score"]) & (coverage >= p["min_coverage"]) & \
+        (rms <= np.maximum(p["max_rms"], RAGGED * ellipses[:, 3]))
 
 
-def _robust_fits(found: list[tuple], p: dict) -> list[tuple]:
-    """(ellipse, kept points, all points) of each (ellipse, points) after the robust refits."""
-    outlines = [pts for _, pts in found]
-    kept = list(outlines)
-    ellipses = [e for e, _ in found]
+def _robust_fits(ellipses: np.ndarray, outlines: Stack, tolerance: float) -> tuple:
+    """(ellipses, kept (M,) per point, ok (K,)) after the robust refits of the module
+    docstring: each round drops the kept points farther than INLIER_SIGMAS robust standard
+    deviations (at least ``tolerance``) and refits the rest, unless under six would be left."""
+    keep = np.ones(len(outlines.points), bool)
+    ok = np.ones(outlines.k, bool)
     for _ in range(ROUNDS):
-        trimmed = [_inliers(e, pts, p["tolerance"]) for e, pts in zip(ellipses, kept)]
-        if all(len(t) == len(k) for t, k in zip(trimmed, kept)):
+        distance = np.abs(signed_distances(ellipses, outlines)[0])
+        limit = np.maximum(tolerance, INLIER_SIGMAS * 1.4826 * group_medians(outlines, distance, keep))
+        trimmed = keep & (distance <= limit[outlines.group])
+        enough = np.bincount(outlines.group[trimmed], minlength=outlines.k) >= 6
+        trimmed |= keep & ~enough[outlines.group]
+        if np.array_equal(trimmed, keep):
             break
-        kept = [t if len(t) >= 6 else k for t, k in zip(trimmed, kept)]
-        ellipses = [f.ellipse for f in fit_many(kept, "fitzgibbon", normalize=True, residuals=False)]
-    return list(zip(ellipses, kept, outlines))
+        keep = trimmed
+        ellipses, fitted = direct_fits(outlines, keep)
+        ok &= fitted
+        ellipses[~ok] = 1.0           # a harmless circle in place of no ellipse; ok says so
+    return ellipses, keep, ok
 
 
-def _inliers(ellipse, pts: np.ndarray, tolerance: float) -> np.ndarray:
-    if ellipse is None:
-        return pts
-    d = ellipse.distance(pts)
-    return pts[d <= max(tolerance, INLIER_SIGMAS * 1.4826 * float(np.median(d)))]
-
-
-def _final_fits(found: list[tuple], p: dict) -> list[tuple]:
-    """(ellipse or None, fit, method) of the final fit of each robust one's kept points."""
+def _final_fits(robust: np.ndarray, kept: Stack, p: dict) -> tuple[np.ndarray, list, str]:
+    """(ellipses (K, 5), fits, method) of the final fits of the kept points (at most
+    ``max_fit_points`` of each, evenly spread), after the blur correction when ``correct_blur``;
+    rows of failed fits are NaN."""
     method = "geometric" if p["fitter"] == "auto" else p["fitter"]
-    sets = [spread(kept, p["max_fit_points"]) for _, kept, _ in found]
-    if not sets:
-        return []
+    if kept.k == 0:
+        return np.zeros((0, 5)), [], method
+    points = kept.spread(p["max_fit_points"])
     if method == "geometric":
-        fits = fit_many(sets, method, normalize=True, init=[e for e, _, _ in found], xtol=FINAL_XTOL)
+        final, steps, converged = orthogonal_fits(robust, points, FINAL_XTOL)
+        fits = _geometric_results(final, steps, converged, points)
     else:
-        fits = fit_many(sets, method, normalize=True)
-    finals = [f.ellipse for f in fits]
+        fits = list(fit_many(points.sets(), method, normalize=True))
+        final = np.array([[*f.ellipse.center, *f.ellipse.semi_axes, f.ellipse.angle] if f.ellipse is not None
+                          else [np.nan] * 5 for f in fits])
     if p["correct_blur"]:
-        good = [k for k, e in enumerate(finals) if e is not None]
-        corrected = blur_corrected([finals[k] for k in good], [found[k][1] for k in good], p["sigma"] ** 2)
+        good = np.flatnonzero(np.all(np.isfinite(final), axis=1))
+        sets = kept.sets()
+        corrected = blur_corrected([Ellipse(final[k, :2], final[k, 2:4], final[k, 4]) for k in good],
+                                   [sets[k] for k in good], p["sigma"] ** 2)
         for k, e in zip(good, corrected):
-            finals[k] = e
-    return [(e, f, method) for e, f in zip(finals, fits)]
+            final[k] = [*e.center, *e.semi_axes, e.angle]
+    return final, fits, method
+
+
+def _geometric_results(ellipses: np.ndarray, steps: np.ndarray, converged: np.ndarray, points: Stack) -> list:
+    """The :class:`~visionfit.FitResult` of each orthogonal-distance fit: its residual,
+    status, steps, and the first-order covariance at the fit."""
+    distance, foot = signed_distances(ellipses, points)
+    t = np.arctan2(foot[:, 1] / ellipses[points.group, 3], foot[:, 0] / ellipses[points.group, 2])
+    rss = points.sums(distance * distance)
+    out = []
+    for k, (pts, tk) in enumerate(zip(points.sets(), np.split(t, points.starts[1:]))):
+        e = Ellipse(ellipses[k, :2], ellipses[k, 2:4], ellipses[k, 4])
+        covariance, sigma, _ = fit_covariance(e, pts, (tk, float(rss[k])))
+        status, message = (("converged", f"step below xtol={FINAL_XTOL:g}") if converged[k] else
+                           ("stalled", "no step lowers the cost further"))
+        r = LazyFitResult(method="geometric", conic=e.to_conic(), kind="ellipse", ellipse=e, rms_algebraic=None,
+                          rms_orthogonal=math.sqrt(rss[k] / len(pts)), n_points=len(pts), normalized=True,
+                          converged=bool(converged[k]), status=status, message=message, iterations=int(steps[k]),
+                          covariance=covariance, sigma=sigma,
+                          details={"init": "fitzgibbon", "solver": "gn", "cost": float(rss[k])})
+        r._points = pts
+        out.append(r)
+    return out
 
 
 def shape_support(ellipse, pts: np.ndarray, tolerance: float) -> tuple[float, float, float]:
@@ -144,25 +190,33 @@ def shape_support(ellipse, pts: np.ndarray, tolerance: float) -> tuple[float, fl
     the nearest to each supporting point's foot marked, gaps of up to
     :data:`~visionfit.detection.verification.GAP` samples bridged), the coverage the
     share of its sectors at least a third supported, and the shape RMS that of the
-    averaged distances.
+    averaged distances. :func:`shape_support_many` does this for many outlines at once.
 
     Examples
     --------
-    >>> from visionfit.geometry.conics import Ellipse
     >>> e = Ellipse((0, 0), (20, 10), 0.3)
     >>> score, coverage, rms = shape_support(e, e.sample(200, 0, math.pi), 1.0)   # half of it
     >>> round(score, 2), coverage, rms < 1e-9
     (0.51, 0.5, True)
     """
-    a, b = ellipse.semi_axes
-    u = ellipse.to_local(pts)
-    foot = foot_points_local(u, a, b)
-    outside = np.where((u[:, 0] / a) ** 2 + (u[:, 1] / b) ** 2 > 1, 1.0, -1.0)
-    shape = _circular_mean(outside * np.hypot(*(u - foot).T), window(len(pts)))
-    near = np.abs(shape) <= max(tolerance, RAGGED * b)
-    t = np.arctan2(foot[near, 1] / b, foot[near, 0] / a)
-    score, coverage = _perimeter_share(t, a, b)
-    return score, coverage, float(np.sqrt(np.mean(shape * shape)))
+    row = np.array([[*ellipse.center, *ellipse.semi_axes, ellipse.angle]])
+    score, coverage, rms = shape_support_many(row, Stack([np.asarray(pts, dtype=float)]), tolerance)
+    return float(score[0]), float(coverage[0]), float(rms[0])
+
+
+def shape_support_many(ellipses: np.ndarray, outlines: Stack, tolerance: float) -> tuple:
+    """(score, coverage, shape RMS), arrays (K,), of each ellipse (K, 5) by its outline
+    (:func:`shape_support`)."""
+    if outlines.k == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    distance, foot = signed_distances(ellipses, outlines)
+    shape = _circular_means(distance, outlines)
+    a, b = ellipses[:, 2], ellipses[:, 3]
+    near = np.abs(shape) <= np.maximum(tolerance, RAGGED * b)[outlines.group]
+    g = outlines.group[near]
+    t = np.arctan2(foot[near, 1] / b[g], foot[near, 0] / a[g])
+    score, coverage = _perimeter_shares(t, g, a, b)
+    return score, coverage, np.sqrt(outlines.sums(shape * shape) / outlines.sizes)
 
 
 def window(n: int) -> int:
@@ -177,48 +231,71 @@ def window(n: int) -> int:
     return max(1, min(SMOOTHING, n // 10) // 2 * 2 + 1)
 
 
-def _circular_mean(values: np.ndarray, width: int) -> np.ndarray:
-    if width <= 1:
-        return values
-    half = width // 2
-    padded = np.concatenate([values[-half:], values, values[:half]])
-    c = np.concatenate([[0.0], np.cumsum(padded)])
-    return (c[width:] - c[:-width]) / width
+def _circular_means(values: np.ndarray, outlines: Stack) -> np.ndarray:
+    """Each value averaged with its neighbours along its closed outline, :func:`window` of them."""
+    n = outlines.sizes[outlines.group]
+    half = (np.maximum(1, np.minimum(SMOOTHING, n // 10) // 2 * 2 + 1) // 2)
+    c = np.concatenate([[0.0], np.cumsum(values)])
+    start = outlines.starts[outlines.group]
+    total = c[start + n] - c[start]
+
+    def prefix(x):        # sum of the outline's first x values, for -n < x < 2n
+        wrapped = np.where(x < 0, x + n, np.where(x > n, x - n, x))
+        return c[start + wrapped] - c[start] + np.where(x < 0, -total, np.where(x > n, total, 0.0))
+
+    i = outlines.local_index()
+    return (prefix(i + half + 1) - prefix(i - half)) / (2 * half + 1)
 
 
-def _perimeter_share(t: np.ndarray, a: float, b: float) -> tuple[float, float]:
-    """(score, coverage) of the perimeter samples nearest to parameters ``t`` (see :func:`shape_support`)."""
-    m = max(SECTORS, math.ceil(2 * math.pi * a))
-    supported = np.zeros(m, dtype=bool)
-    supported[np.rint(t * (m / (2 * math.pi))).astype(np.intp) % m] = True
+def _perimeter_shares(t: np.ndarray, g: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(score, coverage) of each ellipse from the parameters ``t`` of its supporting feet
+    (``g`` their ellipse), on perimeter samples about a pixel apart (see :func:`shape_support`)."""
+    k = len(a)
+    m = np.maximum(SECTORS, np.ceil(2 * math.pi * a)).astype(np.intp)
+    base = np.concatenate([[0], np.cumsum(m)[:-1]])
+    sample = np.repeat(np.arange(k), m)
+    local = np.arange(int(m.sum())) - base[sample]
+    supported = np.zeros(len(sample), dtype=bool)
+    supported[base[g] + np.rint(t * (m[g] / (2 * math.pi))).astype(np.intp) % m[g]] = True
     before, after = supported.copy(), supported.copy()
     for shift in range(1, GAP + 1):
-        before |= np.roll(supported, shift)
-        after |= np.roll(supported, -shift)
+        before |= supported[base[sample] + (local - shift) % m[sample]]
+        after |= supported[base[sample] + (local + shift) % m[sample]]
     supported |= before & after
-    ts = np.arange(m) * (2 * math.pi / m)
-    speed = np.hypot(a * np.sin(ts), b * np.cos(ts))
-    score = float(np.sum(speed * supported) / np.sum(speed))
-    sector = np.arange(m) * SECTORS // m
-    hits = np.bincount(sector, weights=supported, minlength=SECTORS)
-    sizes = np.bincount(sector, minlength=SECTORS)
-    return score, float(np.count_nonzero(hits >= np.maximum(1, sizes // 3)) / SECTORS)
+    ts = local * (2 * math.pi / m[sample])
+    speed = np.hypot(a[sample] * np.sin(ts), b[sample] * np.cos(ts))
+    score = np.bincount(sample, speed * supported, minlength=k) / np.bincount(sample, speed, minlength=k)
+    sector = sample * SECTORS + local * SECTORS // m[sample]
+    hits = np.bincount(sector, supported, minlength=k * SECTORS)
+    sizes = np.bincount(sector, minlength=k * SECTORS)
+    covered = (hits >= np.maximum(1, sizes // 3)).reshape(k, SECTORS)
+    return score, np.count_nonzero(covered, axis=1) / SECTORS
 
 
-def _polarity_and_contrast(ellipse, pts: np.ndarray, smooth: np.ndarray) -> tuple[int, float]:
-    """+1 when the region is darker than its outside, else -1; and the median step of the
-    smoothed gray level across the outline (:data:`CONTRAST_STEP` pixels out minus as many
-    in, 0..255 scale) as a fraction of the image's range."""
-    a, b = ellipse.semi_axes
-    foot = foot_points_local(ellipse.to_local(pts), a, b)
-    normal = foot / np.array([a * a, b * b])
-    normal /= np.hypot(normal[:, 0], normal[:, 1])[:, None]
-    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    nx, ny = normal[:, 0] * c - normal[:, 1] * s, normal[:, 0] * s + normal[:, 1] * c
-    steps = []
-    for sign in (1.0, -1.0):
-        sx = (pts[:, 0] + sign * CONTRAST_STEP * nx).astype(np.float32)[None]
-        sy = (pts[:, 1] + sign * CONTRAST_STEP * ny).astype(np.float32)[None]
-        steps.append(cv2.remap(smooth, sx, sy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0])
-    step = float(np.median(steps[0].astype(np.float64) - steps[1]))
-    return (1 if step >= 0 else -1), abs(step) / 255.0
+def _polarities_and_contrasts(ellipses: np.ndarray, kept: Stack, smooth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per ellipse: +1 when the region is darker than its outside, else -1; and the median
+    step of the smoothed gray level across the outline (:data:`CONTRAST_STEP` pixels out
+    minus as many in, 0..255 scale) as a fraction of the image's range."""
+    if kept.k == 0:
+        return np.zeros(0, int), np.zeros(0)
+    e = np.where(np.isfinite(ellipses), ellipses, 1.0)
+    _, foot = signed_distances(e, kept)
+    a, b, angle = e[kept.group, 2], e[kept.group, 3], e[kept.group, 4]
+    nx, ny = foot[:, 0] / (a * a), foot[:, 1] / (b * b)
+    norm = np.maximum(np.hypot(nx, ny), 1e-300)
+    c, s = np.cos(angle), np.sin(angle)
+    nx, ny = (nx * c - ny * s) / norm, (nx * s + ny * c) / norm
+    x, y = kept.points[:, 0], kept.points[:, 1]
+    step = _sample(smooth, x + CONTRAST_STEP * nx, y + CONTRAST_STEP * ny) - \
+        _sample(smooth, x - CONTRAST_STEP * nx, y - CONTRAST_STEP * ny)
+    median = group_medians(kept, step, np.ones(len(step), bool))
+    return np.where(median >= 0, 1, -1), np.abs(median) / 255.0
+
+
+def _sample(image: np.ndarray, x: np.ndarray, y: np.ndarray, row: int = 1024) -> np.ndarray:
+    """The image, bilinearly interpolated at (x, y) (edge pixels repeated beyond the border)."""
+    n = len(x)
+    pad = -n % row
+    xs = np.concatenate([x, np.zeros(pad)]).astype(np.float32).reshape(-1, row)
+    ys = np.concatenate([y, np.zeros(pad)]).astype(np.float32).reshape(-1, row)
+    return cv2.remap(image, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()[:n].astype(np.float64)

@@ -61,8 +61,7 @@ def detect_regions(image, p: dict) -> list[dict]:
     smooth = cv2.GaussianBlur(gray, (0, 0), p["sigma"], borderType=cv2.BORDER_REPLICATE) if p["sigma"] > 0 else gray
     level = threshold_level(smooth, p["threshold"])
     outlines = region_outlines(smooth > level, min_points=_fewest_points(p["min_axis"]))
-    point_sets = [outline_points(smooth, level, o) for o in outlines]
-    detections = region_detections(point_sets, smooth, p)
+    detections = region_detections(outlines_points(smooth, level, outlines), smooth, p)
     detections.sort(key=lambda d: -d["score"])
     return detections
 
@@ -77,12 +76,44 @@ def threshold_level(smooth: np.ndarray, rule) -> np.ndarray | float:
     (True, 100.0)
     """
     if rule == "otsu":
-        split = threshold_otsu(smooth, nbins=256)
-        above = smooth > split
-        return 0.5 * (float(np.median(smooth[above])) + float(np.median(smooth[~above])))
+        return _between_class_medians(smooth)
     if rule == "adaptive":
         return _local_mean(smooth, max(2.0, ADAPTIVE_WINDOW * min(smooth.shape)))
     return float(rule)
+
+
+#: Bins of the gray-level histogram that Otsu's split and the class medians are read from:
+#: skimage's 256 bins of Otsu's method, each cut in 16 for the medians.
+_OTSU_BINS, _FINE = 256, 16
+
+
+def _between_class_medians(smooth: np.ndarray) -> float:
+    """Midway between the medians of the two classes of Otsu's split, both read from one
+    histogram (the medians interpolated within bins of 1/4096 of the gray range).
+
+    Examples
+    --------
+    >>> img = np.zeros((20, 20), np.float32); img[5:15, 5:15] = 200
+    >>> round(_between_class_medians(img), 1)
+    100.0
+    """
+    lo, hi = float(smooth.min()), float(smooth.max())
+    bins = _OTSU_BINS * _FINE
+    counts = cv2.calcHist([np.ascontiguousarray(smooth, dtype=np.float32)], [0], None, [bins],
+                          [lo, hi + (hi - lo) * 1e-6]).ravel()   # the top open: float32 keeps 1e-6
+    split = _FINE * (threshold_otsu(hist=(counts.reshape(_OTSU_BINS, _FINE).sum(axis=1), np.arange(_OTSU_BINS)))
+                     + 1) - _FINE // 2
+    width = (hi - lo) / bins
+    return float(0.5 * (_median(counts[split:], lo + split * width, width) + _median(counts[:split], lo, width)))
+
+
+def _median(counts: np.ndarray, start: float, width: float) -> float:
+    """The median of values binned in ``counts`` (bins of ``width`` from ``start``), spread evenly in each bin."""
+    cum = np.cumsum(counts)
+    half = 0.5 * cum[-1]
+    j = int(np.searchsorted(cum, half))
+    before = cum[j - 1] if j else 0.0
+    return start + width * (j + (half - before) / counts[j])
 
 
 def _local_mean(image: np.ndarray, sigma: float) -> np.ndarray:
@@ -135,6 +166,16 @@ def _pieces(pts: np.ndarray, cut: np.ndarray) -> list[np.ndarray]:
     return [pts[s:e] for s, e in zip(starts, ends)]
 
 
+def outlines_points(smooth: np.ndarray, level, outlines: list[np.ndarray]) -> list[np.ndarray]:
+    """:func:`outline_points` of each outline, all sampled in one pass."""
+    if not outlines:
+        return []
+    found, points = _crossings(smooth, level, np.concatenate(outlines))
+    ends = np.cumsum([len(o) for o in outlines])
+    counts = np.diff(np.concatenate([[0], np.cumsum(found)[ends - 1]]))
+    return np.split(points, np.cumsum(counts)[:-1])
+
+
 def outline_points(smooth: np.ndarray, level, pixels: np.ndarray) -> np.ndarray:
     """Sub-pixel points of an outline: from each pixel, along the smoothed image's gradient,
     the nearest crossing of the threshold within :data:`SEARCH` pixels (pixels with none
@@ -146,6 +187,11 @@ def outline_points(smooth: np.ndarray, level, pixels: np.ndarray) -> np.ndarray:
     >>> outline_points(img, 100.0, np.array([[10, 5], [10, 6]])).round(3).tolist()
     [[9.5, 5.0], [9.5, 6.0]]
     """
+    return _crossings(smooth, level, pixels)[1]
+
+
+def _crossings(smooth: np.ndarray, level, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(found (N,) per pixel, the sub-pixel points of the pixels found) of :func:`outline_points`."""
     h, w = smooth.shape
     x, y = pixels[:, 0], pixels[:, 1]
     xm, xp = np.maximum(x - 1, 0), np.minimum(x + 1, w - 1)
@@ -154,6 +200,9 @@ def outline_points(smooth: np.ndarray, level, pixels: np.ndarray) -> np.ndarray:
     gy = (smooth[yp, x] - smooth[ym, x]).astype(np.float64)
     norm = np.hypot(gx, gy)
     good = norm > 0
+    found = np.zeros(len(pixels), dtype=bool)
+    if not good.any():
+        return found, np.zeros((0, 2))
     x, y, nx, ny = x[good], y[good], gx[good] / norm[good], gy[good] / norm[good]
     t = np.arange(-SEARCH, SEARCH + STEP / 2, STEP)
     sx = (x[:, None] + t * nx[:, None]).astype(np.float32)
@@ -164,8 +213,9 @@ def outline_points(smooth: np.ndarray, level, pixels: np.ndarray) -> np.ndarray:
     crossing = (f[:, :-1] <= 0) & (f[:, 1:] > 0)
     distance = np.where(crossing, np.abs(t[:-1] + STEP / 2), np.inf)
     j = np.argmin(distance, axis=1)
-    found = np.isfinite(distance[np.arange(len(j)), j])
-    rows, j = np.flatnonzero(found), j[found]
+    hit = np.isfinite(distance[np.arange(len(j)), j])
+    found[np.flatnonzero(good)[hit]] = True
+    rows, j = np.flatnonzero(hit), j[hit]
     f0, f1 = f[rows, j], f[rows, j + 1]
     s = t[j] + STEP * (-f0 / (f1 - f0))
-    return np.column_stack([x[rows] + s * nx[rows], y[rows] + s * ny[rows]])
+    return found, np.column_stack([x[rows] + s * nx[rows], y[rows] + s * ny[rows]])

@@ -18,7 +18,11 @@ _ROUNDING = 8e-15
 
 
 def foot_points_local(local, p, q):
-    """Nearest points of x^2/p^2 + y^2/q^2 = 1 to points given in that frame (any p, q > 0)."""
+    """Nearest points of x^2/p^2 + y^2/q^2 = 1 to points given in that frame (any p, q > 0;
+    or arrays of p >= q, one value per point)."""
+    if np.ndim(p) or np.ndim(q):
+        foot = _closest_on_canonical(np.abs(local[:, 0]), np.abs(local[:, 1]), p, q)
+        return foot * np.where(local < 0, -1.0, 1.0)
     swap = q > p
     u = local[:, ::-1] if swap else local
     big, small = (q, p) if swap else (p, q)
