@@ -35,13 +35,7 @@ from ..fitting.result import LazyFitResult
 from ..fitting.uncertainty import fit_covariance
 from ..geometry.conics import Ellipse
 from .final_corrections import blur_corrected
-from .region_stack import (
-    Stack,
-    direct_fits,
-    group_medians,
-    orthogonal_fits,
-    signed_distances,
-)
+from .region_stack import Stack, direct_fits, group_medians, local_points, orthogonal_fits, signed_distances
 from .verification import GAP, SECTORS
 
 #: Parameter-step tolerance of the final geometric fits (relative), as the edges' final fits
@@ -142,8 +136,8 @@ def _final_fits(robust: np.ndarray, kept: Stack, p: dict) -> tuple[np.ndarray, l
         return np.zeros((0, 5)), [], method
     points = kept.spread(p["max_fit_points"])
     if method == "geometric":
-        final, steps, converged = orthogonal_fits(robust, points, FINAL_XTOL)
-        fits = _geometric_results(final, steps, converged, points)
+        final, steps, converged, (distance, foot) = orthogonal_fits(robust, points, FINAL_XTOL)
+        fits = _geometric_results(final, steps, converged, points, distance, foot)
     else:
         fits = list(fit_many(points.sets(), method, normalize=True))
         final = np.array([[*f.ellipse.center, *f.ellipse.semi_axes, f.ellipse.angle] if f.ellipse is not None
@@ -158,10 +152,11 @@ def _final_fits(robust: np.ndarray, kept: Stack, p: dict) -> tuple[np.ndarray, l
     return final, fits, method
 
 
-def _geometric_results(ellipses: np.ndarray, steps: np.ndarray, converged: np.ndarray, points: Stack) -> list:
-    """The :class:`~visionfit.FitResult` of each orthogonal-distance fit: its residual,
-    status, steps, and the first-order covariance at the fit."""
-    distance, foot = signed_distances(ellipses, points)
+def _geometric_results(ellipses: np.ndarray, steps: np.ndarray, converged: np.ndarray, points: Stack,
+                       distance: np.ndarray, foot: np.ndarray) -> list:
+    """The :class:`~visionfit.FitResult` of each orthogonal-distance fit (its points'
+    ``distance`` and ``foot`` points at the fit): its residual, status, steps, and the
+    first-order covariance at the fit."""
     t = np.arctan2(foot[:, 1] / ellipses[points.group, 3], foot[:, 0] / ellipses[points.group, 2])
     rss = points.sums(distance * distance)
     out = []
@@ -279,11 +274,10 @@ def _polarities_and_contrasts(ellipses: np.ndarray, kept: Stack, smooth: np.ndar
     if kept.k == 0:
         return np.zeros(0, int), np.zeros(0)
     e = np.where(np.isfinite(ellipses), ellipses, 1.0)
-    _, foot = signed_distances(e, kept)
-    a, b, angle = e[kept.group, 2], e[kept.group, 3], e[kept.group, 4]
-    nx, ny = foot[:, 0] / (a * a), foot[:, 1] / (b * b)
+    u, c, s = local_points(e, kept)
+    a, b = e[kept.group, 2], e[kept.group, 3]
+    nx, ny = u[:, 0] / (a * a), u[:, 1] / (b * b)       # the normal of the level curve through the point
     norm = np.maximum(np.hypot(nx, ny), 1e-300)
-    c, s = np.cos(angle), np.sin(angle)
     nx, ny = (nx * c - ny * s) / norm, (nx * s + ny * c) / norm
     x, y = kept.points[:, 0], kept.points[:, 1]
     step = _sample(smooth, x + CONTRAST_STEP * nx, y + CONTRAST_STEP * ny) - \

@@ -123,7 +123,7 @@ def direct_fits(stack: Stack, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 _NO_ELLIPSE = (np.nan,) * 5
 
 
-def _local(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def local_points(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(points in their ellipse's frame, cos, sin of its angle), per point."""
     e = ellipses[stack.group]
     c, s = np.cos(e[:, 4]), np.sin(e[:, 4])
@@ -134,7 +134,7 @@ def _local(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndarray, np.ndarray, 
 def signed_distances(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndarray, np.ndarray]:
     """(signed orthogonal distances (M,), foot points (M, 2) in the ellipse's frame) of every
     point to its set's ellipse: positive outside."""
-    u, _, _ = _local(ellipses, stack)
+    u, _, _ = local_points(ellipses, stack)
     a, b = ellipses[stack.group, 2], ellipses[stack.group, 3]
     foot = foot_points_local(u, a, b)
     outside = np.where((u[:, 0] / a) ** 2 + (u[:, 1] / b) ** 2 > 1, 1.0, -1.0)
@@ -147,7 +147,7 @@ def _distances_and_jacobian(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndar
     At its foot point a distance's derivative in the foot's parameter is zero, so the
     derivatives are those of n . (u - foot) with the foot's parameter held, n the unit
     outward normal there."""
-    u, c, s = _local(ellipses, stack)
+    u, c, s = local_points(ellipses, stack)
     a, b = ellipses[stack.group, 2], ellipses[stack.group, 3]
     foot = foot_points_local(u, a, b)
     nx, ny = foot[:, 0] / (a * a), foot[:, 1] / (b * b)
@@ -159,9 +159,9 @@ def _distances_and_jacobian(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndar
     return d, jac, foot
 
 
-def orthogonal_fits(ellipses: np.ndarray, stack: Stack, xtol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(ellipses, steps taken, converged) of the orthogonal-distance fits of all sets, started
-    from ``ellipses``.
+def orthogonal_fits(ellipses: np.ndarray, stack: Stack, xtol: float) -> tuple:
+    """(ellipses, steps taken, converged, (signed distances, foot points) of the points at
+    the ellipses) of the orthogonal-distance fits of all sets, started from ``ellipses``.
 
     A set has converged when its last step moves its points by under ``xtol`` of its RMS
     radius (the centre's and semi-axes' changes, and the angle's times a - b). A step that
@@ -174,14 +174,15 @@ def orthogonal_fits(ellipses: np.ndarray, stack: Stack, xtol: float) -> tuple[np
     steps = np.zeros(stack.k, np.intp)
     last = np.full(stack.k, np.inf)
     idx, sub = np.arange(stack.k), stack
-    d, jac, _ = _distances_and_jacobian(e, stack)
+    d, jac, foot = _distances_and_jacobian(e, stack)
+    at_fit = (d.copy(), foot.copy())
     cost = stack.sums(d * d)
     for _ in range(MAX_STEPS):
         normal = sub.sums(jac[:, :, None] * jac[:, None, :])
         normal += np.eye(5) * (1e-12 * np.trace(normal, axis1=1, axis2=2) + 1e-300)[:, None, None]
         step = -np.linalg.solve(normal, sub.sums(jac * d[:, None])[:, :, None])[:, :, 0]
         trial = _ordered(e[idx] + step)
-        d_new, jac_new, _ = _distances_and_jacobian(trial, sub)
+        d_new, jac_new, foot_new = _distances_and_jacobian(trial, sub)
         cost_new = sub.sums(d_new * d_new)
         moves = np.maximum(np.max(np.abs(step[:, :4]), axis=1), np.abs(step[:, 4]) * (e[idx, 2] - e[idx, 3]))
         size = moves / np.maximum(radius[idx], 1e-300)
@@ -189,6 +190,9 @@ def orthogonal_fits(ellipses: np.ndarray, stack: Stack, xtol: float) -> tuple[np
         e[idx[better]] = trial[better]
         cost[idx[better]] = cost_new[better]
         steps[idx[better]] += 1
+        taken = np.flatnonzero(better[sub.group])
+        rows = stack.starts[idx[sub.group[taken]]] + sub.local_index()[taken]
+        at_fit[0][rows], at_fit[1][rows] = d_new[taken], foot_new[taken]
         done = size < xtol
         converged[idx] |= done | (~better & (last[idx] < 10 * xtol))
         last[idx[better]] = size[better]
@@ -199,7 +203,7 @@ def orthogonal_fits(ellipses: np.ndarray, stack: Stack, xtol: float) -> tuple[np
         d = np.where(moved, d_new, d)[keep]
         jac = np.where(moved[:, None], jac_new, jac)[keep]
         idx, sub = idx[going], sub.subset(going)
-    return e, steps, converged
+    return e, steps, converged, at_fit
 
 
 def _rms_radius(stack: Stack) -> np.ndarray:
