@@ -294,3 +294,18 @@ def test_the_studio_detects_regions(studio):
     found = studio.post(f"/api/images/{info['id']}/detect", json={"source": "regions"}).json()["detections"]
     assert len(found) == 6 and {d["source"] for d in found} == {"region"}
     assert studio.post(f"/api/images/{info['id']}/detect", json={"source": "blobs"}).status_code == 422
+
+
+def test_the_studio_passes_the_regions_threshold(studio):
+    from visionfit.bench.blobs import ragged_blobs
+
+    img, _, _ = ragged_blobs(6, ragged=0.5)
+    info = studio.post("/api/images", files={"file": ("blobs.png", _png(img))}).json()
+    url = f"/api/images/{info['id']}/detect"
+    for threshold in ("adaptive", 125.0):
+        found = studio.post(url, json={"source": "regions", "threshold": threshold}).json()["detections"]
+        assert len(found) == 6, threshold
+    # a level above both gray levels of the picture separates no region
+    assert studio.post(url, json={"source": "regions", "threshold": 250}).json()["detections"] == []
+    for bad in (300, -1, "mean"):
+        assert studio.post(url, json={"source": "regions", "threshold": bad}).status_code == 422

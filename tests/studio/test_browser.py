@@ -283,6 +283,39 @@ def test_open_an_image_detect_and_inspect_a_detection(page, tmp_path):
     assert Path(download.value.path()).read_bytes()[:4] == b"\x89PNG"
 
 
+def detect_and_read_the_note(page) -> str:
+    page.click("#detect")
+    page.wait_for_function("document.getElementById('detect-note').textContent.length > 0 "
+                           "|| document.getElementById('status').classList.contains('error')")
+    return page.inner_text("#detect-note")
+
+
+def test_a_detect_that_finds_nothing_says_so_on_the_page(page, tmp_path):
+    open_image(page, SAMPLES / "images" / "glass_rim.png")
+    page.select_option("#det-source", "regions")
+    note = detect_and_read_the_note(page)
+    # Otsu's two classes put the bright rim with the bright background: no ring region
+    assert note.startswith("No ellipses found in glass_rim.png (source regions, threshold otsu)"), note
+    assert "threshold adaptive or a gray level" in note
+    assert page.locator("#detect-note.empty").count() == 1 and page.locator("ellipse.detection").count() == 0
+    assert "No ellipses found" in page.inner_text("#status")
+    # a gray level between the glass (about 160) and its rim (about 230) makes the rim a ring
+    # region, whose outer outline and hole's outline are the rim's two edges
+    page.select_option("#det-threshold", "level")
+    page.fill("#det-level", "200")
+    note = detect_and_read_the_note(page)
+    assert note.startswith("2 ellipses found in glass_rim.png"), note
+    assert page.locator("ellipse.detection").count() == 2 and page.locator("#detect-note.empty").count() == 0
+    blank = tmp_path / "blank.png"
+    vf.save_image(blank, np.full((120, 160), 128, np.uint8))
+    open_image(page, blank)
+    assert page.inner_text("#detect-note") == ""
+    page.select_option("#det-source", "")
+    note = detect_and_read_the_note(page)
+    assert note.startswith("No ellipses found in blank.png (source edges)"), note
+    assert page.locator("#detect-note.empty").count() == 1
+
+
 def test_run_an_experiment_and_see_its_tables_and_figures(page):
     page.select_option("#exp-name", "invariance")
     page.click("#run-experiment")

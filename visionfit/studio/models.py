@@ -156,6 +156,7 @@ class DetectRequest(Strict):
     max_axis: Annotated[float, Field(gt=0.0, le=100000.0)] | None = None
     fitter: Literal[("auto",) + METHODS] | None = None  # type: ignore[valid-type]
     source: Literal["edges", "regions"] | None = None
+    threshold: Literal["otsu", "adaptive"] | Annotated[float, Field(ge=0.0, le=255.0)] | None = None
 
     def parameters(self) -> dict:
         """The parameters given, as :func:`visionfit.detect` keywords."""

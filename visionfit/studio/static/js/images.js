@@ -9,8 +9,27 @@ const $ = (id) => document.getElementById(id);
 
 function parameters() {
   const value = (id) => (Number.isNaN($(id).valueAsNumber) ? null : $(id).valueAsNumber);
+  const source = $("det-source").value || null;
+  const rule = $("det-threshold").value;
+  if (source === "regions" && rule === "level" && value("det-level") === null) {
+    throw new api.ApiError("threshold gray level: enter a level 0..255");
+  }
+  const threshold = source !== "regions" ? null : rule === "level" ? value("det-level") : rule || null;
   return { min_score: value("det-min-score"), sigma: value("det-sigma"), min_axis: value("det-min-axis"),
-    fitter: $("det-fitter").value || null, source: $("det-source").value || null };
+    fitter: $("det-fitter").value || null, source, threshold };
+}
+
+// What a detect found, said on the page above the image; when nothing, why that can happen.
+function foundNote(name, request, count) {
+  if (count > 0) return `${count} ellipse${count === 1 ? "" : "s"} found in ${name}; click one for its numbers`;
+  if (request.source === "regions") {
+    const rule = request.threshold === null ? "otsu" : request.threshold;
+    return `No ellipses found in ${name} (source regions, threshold ${rule}): no outline of a thresholded ` +
+      "region is an ellipse. A thin rim or a drawn outline is a region only at a level between it and both " +
+      "of its sides: try threshold adaptive or a gray level, or the edges source.";
+  }
+  return `No ellipses found in ${name} (source edges): no edge arcs fit an ellipse well enough. ` +
+    "Try a lower min score, another sigma, or the regions source for filled blobs.";
 }
 
 function colorOf(index, palette) {
@@ -63,6 +82,8 @@ export function setupImages(session, setStatus, attempt) {
     svgElement("g", { id: "detections" }, view);
     svgElement("g", { id: "support" }, view);
     $("detection-info").replaceChildren();
+    $("detect-note").textContent = "";
+    $("detect-note").classList.remove("empty");
     const scaled = info.preview_width < info.width ? ` (shown scaled to ${info.preview_width}x${info.preview_height})` : "";
     $("image-summary").textContent = `${info.name}: ${info.width}x${info.height} pixels${scaled}`;
     setStatus(`opened ${info.name}; press Detect`);
@@ -90,13 +111,19 @@ export function setupImages(session, setStatus, attempt) {
 
   async function detect() {
     const image = requireImage();
+    const request = parameters();
     setStatus(`detecting ellipses in ${image.name}…`);
-    state.result = await api.post(`/api/images/${image.id}/detect`, parameters());
+    $("detect-note").textContent = "";
+    state.result = await api.post(`/api/images/${image.id}/detect`, request);
     state.selected = -1;
     draw();
     view.querySelector("#support").replaceChildren();
     $("detection-info").replaceChildren();
-    setStatus(`${image.name}: ${state.result.detections.length} ellipse(s) found; click one for its numbers`);
+    const count = state.result.detections.length;
+    const note = foundNote(image.name, request, count);
+    $("detect-note").textContent = note;
+    $("detect-note").classList.toggle("empty", count === 0);
+    setStatus(count ? `${image.name}: ${count} ellipse(s) found; click one for its numbers` : note);
   }
 
   async function select(index) {
