@@ -13,10 +13,10 @@ the others: semi-minor at least 4 px). Pictures:
 
 A detection matches a true ellipse at IoU >= 0.8, one to one. Reported: true and
 false detections, recall, the median centre and semi-axis errors of the matches, and
-the median time per image (same run; compare ratios).
+the median time per image (same run; compare ratios; each the shortest of ``--repeat`` runs).
 
     python scripts/bench_regions.py            # 12 scenes per raggedness, writes scripts/results/bench_regions.md
-    python scripts/bench_regions.py --scenes 2 --out /tmp/quick.md
+    python scripts/bench_regions.py --scenes 2 --repeat 1 --out /tmp/quick.md
 """
 
 from __future__ import annotations
@@ -101,15 +101,18 @@ HEAD = [("| detector | found | false | recall | median centre error (px) | media
          "median time (ms) |"), "|---|---|---|---|---|---|---|"]
 
 
-def run(pictures, ignore=()) -> dict:
+def run(pictures, ignore=(), repeat=1) -> dict:
     """Tallies per detector; detections of an ``ignore`` ellipse (IoU >= 0.8) and of no true one
-    count neither way."""
+    count neither way. Each detector's time on a picture is the shortest of ``repeat`` runs
+    (other work on the machine only ever adds to a run's time)."""
     tallies = {name: Tally() for name in DETECTORS}
     for image, truth in pictures:
         for name, detector in DETECTORS.items():
-            start = time.perf_counter()
-            found = detector(image)
-            seconds = time.perf_counter() - start
+            seconds = math.inf
+            for _ in range(repeat):
+                start = time.perf_counter()
+                found = detector(image)
+                seconds = min(seconds, time.perf_counter() - start)
             found = [f for f in found if any(f.iou(t) >= MATCH_IOU for t in truth)
                      or not any(f.iou(i) >= MATCH_IOU for i in ignore)]
             tallies[name].add(found, truth, seconds)
@@ -139,20 +142,22 @@ def _ignored(name: str) -> list[Ellipse]:
 def main(argv=None) -> str:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=12, help="scenes per raggedness (half bright, half dark blobs)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each detector per picture; the shortest is kept")
     ap.add_argument("--out", default=str(ROOT / "scripts/results/bench_regions.md"))
     args = ap.parse_args(argv)
     for detector in DETECTORS.values():       # warm up (imports, caches)
         detector(ragged_blobs(0)[0])
-    lines = [f"`python scripts/bench_regions.py --scenes {args.scenes}`", ""]
+    lines = [f"`python scripts/bench_regions.py --scenes {args.scenes} --repeat {args.repeat}` (times: the shortest "
+             f"of {args.repeat} runs per picture, their median over the pictures)", ""]
     for ragged in (0.5, 1.0, 2.0):
         scenes = [ragged_blobs(seed, ragged=ragged, bright=seed % 2 == 0)[:2] for seed in range(args.scenes)]
         lines += [(f"### Blobs with outlines ragged by {ragged:g} px RMS ({args.scenes} scenes of 6 blobs, "
                    "a square and a star)"), "", *HEAD]
-        lines += [t.row(name) for name, t in run(scenes).items()] + [""]
+        lines += [t.row(name) for name, t in run(scenes, repeat=args.repeat).items()] + [""]
     for title, image, truth in photographs():
         ignore = _ignored(title.split()[0])
         lines += [f"### {title}", "", *HEAD]
-        lines += [t.row(name) for name, t in run([(image, truth)], ignore).items()] + [""]
+        lines += [t.row(name) for name, t in run([(image, truth)], ignore, args.repeat).items()] + [""]
     text = "\n".join(lines)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text)
