@@ -143,3 +143,17 @@ def test_the_command_line_detects_regions(tmp_path):
         assert out.returncode == 2 and out.stdout == ""
         assert len(out.stderr.strip().splitlines()) == 1 and "--threshold" in out.stderr
 
+
+
+def test_the_glass_rim_is_a_ring_region_only_at_a_level_between_the_glass_and_the_rim():
+    from visionfit import read_image, sample_path
+
+    image = read_image(sample_path("images/glass_rim.png"))
+    truth = {k: Ellipse.from_dict(v) for k, v in
+             json.loads(sample_path("images/glass_rim.json").read_text())["ellipses"].items()}
+    # Otsu's two classes put the bright rim with the bright glass and background: no ring
+    assert detect(image, source="regions") == []
+    # at 200 (glass about 160, rim about 230) the rim is a ring: its outline and its hole's
+    outer, inner = sorted(detect(image, source="regions", threshold=200.0), key=lambda d: -d.ellipse.a)
+    assert outer.ellipse.iou(truth["rim_outer"]) > 0.98 and outer.polarity == -1     # brighter inside
+    assert inner.ellipse.iou(truth["rim_inner"]) > 0.96 and inner.polarity == +1     # the dark interior
