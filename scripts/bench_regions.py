@@ -147,8 +147,8 @@ def main(argv=None) -> str:
     args = ap.parse_args(argv)
     for detector in DETECTORS.values():       # warm up (imports, caches)
         detector(ragged_blobs(0)[0])
-    lines = [f"`python scripts/bench_regions.py --scenes {args.scenes} --repeat {args.repeat}` (times: the shortest "
-             f"of {args.repeat} runs per picture, their median over the pictures)", ""]
+    lines = [(f"`python scripts/bench_regions.py --scenes {args.scenes} --repeat {args.repeat}` (times: the shortest "
+              f"of {args.repeat} runs per picture, their median over the pictures)"), ""]
     for ragged in (0.5, 1.0, 2.0):
         scenes = [ragged_blobs(seed, ragged=ragged, bright=seed % 2 == 0)[:2] for seed in range(args.scenes)]
         lines += [(f"### Blobs with outlines ragged by {ragged:g} px RMS ({args.scenes} scenes of 6 blobs, "

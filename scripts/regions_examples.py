@@ -19,8 +19,8 @@ import visionfit
 from visionfit import Ellipse
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_detect import photo_images, without_ignored  # noqa: E402
-from bench_regions import match  # noqa: E402
+from bench_detect import photo_images, without_ignored
+from bench_regions import match
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "scripts" / "results"

@@ -11,7 +11,13 @@ import pytest
 import visionfit as vf
 from visionfit import Ellipse
 from visionfit.detection.region_fits import shape_support, shape_support_many
-from visionfit.detection.region_stack import Stack, direct_fits, group_medians, orthogonal_fits, signed_distances
+from visionfit.detection.region_stack import (
+    Stack,
+    direct_fits,
+    group_medians,
+    orthogonal_fits,
+    signed_distances,
+)
 from visionfit.detection.regions import outline_points, outlines_points
 
 
@@ -45,7 +51,7 @@ def test_direct_fits_are_fitzgibbons_of_the_kept_points():
 def test_collinear_or_too_few_points_give_no_ellipse():
     line = np.column_stack([np.arange(20.0), 2 * np.arange(20.0) + 1])
     _, sets = ragged_outlines()
-    found, ok = direct_fits(Stack([line, sets[0], sets[0][:5]]), np.ones(20 + len(sets[0]) + 5, bool))
+    _, ok = direct_fits(Stack([line, sets[0], sets[0][:5]]), np.ones(20 + len(sets[0]) + 5, bool))
     assert ok.tolist() == [False, True, False]
 
 
@@ -61,10 +67,10 @@ def test_signed_distances_are_the_exact_distances_positive_outside():
 
 
 def test_orthogonal_fits_reach_the_geometric_fits_minimum():
-    truth, sets = ragged_outlines(2)
+    _, sets = ragged_outlines(2)
     stack = Stack(sets)
     start, _ = direct_fits(stack, np.ones(len(stack.points), bool))
-    found, steps, converged, (d, _) = orthogonal_fits(start, stack, 1e-8)
+    found, steps, converged, (d, _, _) = orthogonal_fits(start, stack, 1e-8)
     assert converged.all() and (steps >= 1).all()
     for row, pts, dk in zip(found, sets, np.split(d, stack.starts[1:])):
         ref = vf.fit(pts, "geometric", normalize=True, xtol=1e-12)
@@ -106,3 +112,26 @@ def test_outline_points_of_many_outlines_in_one_pass_are_each_ones():
         assert np.array_equal(p, outline_points(img, 100.0, o))
     flat = np.full((20, 20), 50.0, np.float32)
     assert outline_points(flat, 100.0, np.array([[5, 5], [6, 6]])).shape == (0, 2)
+
+
+def test_stacked_covariances_are_the_kcr_bound_at_each_fit():
+    from visionfit.detection.region_stack import covariances
+    from visionfit.fitting.uncertainty import fit_covariance
+
+    _, sets = ragged_outlines(5)
+    stack = Stack(sets)
+    start, _ = direct_fits(stack, np.ones(len(stack.points), bool))
+    found, _, _, (d, _, jac) = orthogonal_fits(start, stack, 1e-10)
+    rss = stack.sums(d * d)
+    cov, decided = covariances(jac, rss, stack)
+    assert decided.all()
+    for k, pts in enumerate(sets):
+        e = Ellipse(found[k, :2], found[k, 2:4], found[k, 4])
+        ref, _, _ = fit_covariance(e, pts)
+        assert np.allclose(cov[k], ref, rtol=1e-6, atol=1e-14)
+    # an exact circle has no angle: left to the one-fit rule (which gives no covariance)
+    circle = Ellipse((10, 10), (20, 20), 0.0).sample(80)
+    one = Stack([circle])
+    row = np.array([[10.0, 10.0, 20.0, 20.0, 0.0]])
+    _, _, _, (d, _, jac) = orthogonal_fits(row, one, 1e-10)
+    assert not covariances(jac, np.array([1.0]), one)[1][0]

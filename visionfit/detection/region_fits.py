@@ -35,7 +35,15 @@ from ..fitting.result import LazyFitResult
 from ..fitting.uncertainty import fit_covariance
 from ..geometry.conics import Ellipse
 from .final_corrections import blur_corrected
-from .region_stack import Stack, direct_fits, group_medians, local_points, orthogonal_fits, signed_distances
+from .region_stack import (
+    Stack,
+    covariances,
+    direct_fits,
+    group_medians,
+    local_points,
+    orthogonal_fits,
+    signed_distances,
+)
 from .verification import GAP, SECTORS
 
 #: Parameter-step tolerance of the final geometric fits (relative), as the edges' final fits
@@ -136,8 +144,8 @@ def _final_fits(robust: np.ndarray, kept: Stack, p: dict) -> tuple[np.ndarray, l
         return np.zeros((0, 5)), [], method
     points = kept.spread(p["max_fit_points"])
     if method == "geometric":
-        final, steps, converged, (distance, foot) = orthogonal_fits(robust, points, FINAL_XTOL)
-        fits = _geometric_results(final, steps, converged, points, distance, foot)
+        final, steps, converged, at_fit = orthogonal_fits(robust, points, FINAL_XTOL)
+        fits = _geometric_results(final, steps, converged, points, *at_fit)
     else:
         fits = list(fit_many(points.sets(), method, normalize=True))
         final = np.array([[*f.ellipse.center, *f.ellipse.semi_axes, f.ellipse.angle] if f.ellipse is not None
@@ -153,16 +161,20 @@ def _final_fits(robust: np.ndarray, kept: Stack, p: dict) -> tuple[np.ndarray, l
 
 
 def _geometric_results(ellipses: np.ndarray, steps: np.ndarray, converged: np.ndarray, points: Stack,
-                       distance: np.ndarray, foot: np.ndarray) -> list:
+                       distance: np.ndarray, foot: np.ndarray, jac: np.ndarray) -> list:
     """The :class:`~visionfit.FitResult` of each orthogonal-distance fit (its points'
-    ``distance`` and ``foot`` points at the fit): its residual, status, steps, and the
-    first-order covariance at the fit."""
-    t = np.arctan2(foot[:, 1] / ellipses[points.group, 3], foot[:, 0] / ellipses[points.group, 2])
+    ``distance``, ``foot`` points and the distances' derivatives ``jac`` at the fit): its
+    residual, status, steps, and the first-order covariance at the fit."""
     rss = points.sums(distance * distance)
+    cov, decided = covariances(jac, rss, points)
+    t = np.arctan2(foot[:, 1] / ellipses[points.group, 3], foot[:, 0] / ellipses[points.group, 2])
     out = []
     for k, (pts, tk) in enumerate(zip(points.sets(), np.split(t, points.starts[1:]))):
         e = Ellipse(ellipses[k, :2], ellipses[k, 2:4], ellipses[k, 4])
-        covariance, sigma, _ = fit_covariance(e, pts, (tk, float(rss[k])))
+        if decided[k]:
+            covariance, sigma = cov[k], math.sqrt(rss[k] / (len(pts) - 5))
+        else:
+            covariance, sigma, _ = fit_covariance(e, pts, (tk, float(rss[k])))
         status, message = (("converged", f"step below xtol={FINAL_XTOL:g}") if converged[k] else
                            ("stalled", "no step lowers the cost further"))
         r = LazyFitResult(method="geometric", conic=e.to_conic(), kind="ellipse", ellipse=e, rms_algebraic=None,

@@ -160,8 +160,9 @@ def _distances_and_jacobian(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndar
 
 
 def orthogonal_fits(ellipses: np.ndarray, stack: Stack, xtol: float) -> tuple:
-    """(ellipses, steps taken, converged, (signed distances, foot points) of the points at
-    the ellipses) of the orthogonal-distance fits of all sets, started from ``ellipses``.
+    """(ellipses, steps taken, converged, (signed distances, foot points, the distances'
+    derivatives) of the points at the ellipses) of the orthogonal-distance fits of all sets,
+    started from ``ellipses``.
 
     A set has converged when its last step moves its points by under ``xtol`` of its RMS
     radius (the centre's and semi-axes' changes, and the angle's times a - b). A step that
@@ -175,7 +176,7 @@ def orthogonal_fits(ellipses: np.ndarray, stack: Stack, xtol: float) -> tuple:
     last = np.full(stack.k, np.inf)
     idx, sub = np.arange(stack.k), stack
     d, jac, foot = _distances_and_jacobian(e, stack)
-    at_fit = (d.copy(), foot.copy())
+    at_fit = (d.copy(), foot.copy(), jac.copy())
     cost = stack.sums(d * d)
     for _ in range(MAX_STEPS):
         normal = sub.sums(jac[:, :, None] * jac[:, None, :])
@@ -192,7 +193,7 @@ def orthogonal_fits(ellipses: np.ndarray, stack: Stack, xtol: float) -> tuple:
         steps[idx[better]] += 1
         taken = np.flatnonzero(better[sub.group])
         rows = stack.starts[idx[sub.group[taken]]] + sub.local_index()[taken]
-        at_fit[0][rows], at_fit[1][rows] = d_new[taken], foot_new[taken]
+        at_fit[0][rows], at_fit[1][rows], at_fit[2][rows] = d_new[taken], foot_new[taken], jac_new[taken]
         done = size < xtol
         converged[idx] |= done | (~better & (last[idx] < 10 * xtol))
         last[idx[better]] = size[better]
@@ -220,3 +221,26 @@ def _ordered(ellipses: np.ndarray) -> np.ndarray:
     e[:, 2], e[:, 3] = np.maximum(a, b), np.minimum(a, b)
     e[:, 4] = np.mod(ellipses[:, 4] + np.where(b > a, 0.5 * np.pi, 0.0), np.pi)
     return e
+
+
+#: Fits whose distances' derivatives are this close to rank deficient (smallest over largest
+#: singular value; a near-circle's angle) get their covariance from the QR-based
+#: :func:`visionfit.fitting.uncertainty.fit_covariance`, which decides its rank test exactly.
+NEAR_SINGULAR = 1e-6
+
+
+def covariances(jac: np.ndarray, rss: np.ndarray, stack: Stack) -> tuple[np.ndarray, np.ndarray]:
+    """(covariances (K, 5, 5), decided (K,)): the first-order covariance ``sigma^2 (J^T J)^-1``
+    of each orthogonal-distance fit, ``sigma^2 = RSS / (N - 5)``, J the distances'
+    derivatives at the fit (:func:`orthogonal_fits`): the KCR bound at the fit, as
+    :func:`~visionfit.fitting.uncertainty.fit_covariance` computes it one fit at a time.
+    ``decided`` is False where J is near rank deficient (:data:`NEAR_SINGULAR`) or N <= 5."""
+    normal = stack.sums(jac[:, :, None] * jac[:, None, :])
+    scale = np.sqrt(np.maximum(np.einsum("kii->ki", normal), 1e-300))
+    unit = normal / (scale[:, :, None] * scale[:, None, :])
+    eig = np.linalg.eigvalsh(normal)            # unscaled, as the QR rule's test of J's columns
+    decided = (eig[:, 0] > NEAR_SINGULAR ** 2 * eig[:, -1]) & (stack.sizes > 5) & (rss > 0)
+    unit[~decided] = np.eye(5)
+    inverse = np.linalg.inv(unit) / (scale[:, :, None] * scale[:, None, :])
+    sigma2 = rss / np.maximum(stack.sizes - 5, 1)
+    return sigma2[:, None, None] * inverse, decided
