@@ -13,7 +13,9 @@ the others: semi-minor at least 4 px). Pictures:
 
 A detection matches a true ellipse at IoU >= 0.8, one to one. Reported: true and
 false detections, recall, the median centre and semi-axis errors of the matches, and
-the median time per image (same run; compare ratios; each the shortest of ``--repeat`` runs).
+the median time per image, wall and CPU (this process's, all its threads; same run, compare
+ratios; each the shortest of ``--repeat`` runs). On a busy machine the wall time of the longer
+runs grows most (they are preempted more often); the CPU time is what the work costs.
 
     python scripts/bench_regions.py            # 12 scenes per raggedness, writes scripts/results/bench_regions.md
     python scripts/bench_regions.py --scenes 2 --repeat 1 --out /tmp/quick.md
@@ -79,14 +81,15 @@ def match(found, truth):
 class Tally:
     def __init__(self):
         self.tp = self.false = self.n_truth = 0
-        self.centre, self.axis, self.times = [], [], []
+        self.centre, self.axis, self.times, self.cpu = [], [], [], []
 
-    def add(self, found, truth, seconds):
+    def add(self, found, truth, seconds, cpu):
         pairs = match(found, truth)
         self.tp += len(pairs)
         self.false += len(found) - len(pairs)
         self.n_truth += len(truth)
         self.times.append(seconds)
+        self.cpu.append(cpu)
         for f, t in pairs:
             self.centre.append(math.dist(f.center, t.center))
             self.axis += [abs(f.a - t.a), abs(f.b - t.b)]
@@ -94,11 +97,12 @@ class Tally:
     def row(self, name) -> str:
         med = (lambda v: f"{statistics.median(v):.3f}" if v else "-")
         return (f"| {name} | {self.tp} of {self.n_truth} | {self.false} | {self.tp / max(self.n_truth, 1):.3f} | "
-                f"{med(self.centre)} | {med(self.axis)} | {1e3 * statistics.median(self.times):.1f} |")
+                f"{med(self.centre)} | {med(self.axis)} | {1e3 * statistics.median(self.times):.1f} | "
+                f"{1e3 * statistics.median(self.cpu):.1f} |")
 
 
 HEAD = [("| detector | found | false | recall | median centre error (px) | median semi-axis error (px) | "
-         "median time (ms) |"), "|---|---|---|---|---|---|---|"]
+         "median time (ms) | median CPU time (ms) |"), "|---|---|---|---|---|---|---|---|"]
 
 
 def run(pictures, ignore=(), repeat=1) -> dict:
@@ -108,14 +112,15 @@ def run(pictures, ignore=(), repeat=1) -> dict:
     tallies = {name: Tally() for name in DETECTORS}
     for image, truth in pictures:
         for name, detector in DETECTORS.items():
-            seconds = math.inf
+            seconds = cpu = math.inf
             for _ in range(repeat):
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 found = detector(image)
                 seconds = min(seconds, time.perf_counter() - start)
+                cpu = min(cpu, time.process_time() - start_cpu)
             found = [f for f in found if any(f.iou(t) >= MATCH_IOU for t in truth)
                      or not any(f.iou(i) >= MATCH_IOU for i in ignore)]
-            tallies[name].add(found, truth, seconds)
+            tallies[name].add(found, truth, seconds, cpu)
     return tallies
 
 
