@@ -100,7 +100,8 @@ def group_medians(stack: Stack, values: np.ndarray, weights: np.ndarray) -> np.n
     [2.5, 8.0]
     """
     g = np.where(weights, stack.group, stack.k)
-    order = np.lexsort((values, g))
+    by_value = np.argsort(values)
+    order = by_value[np.argsort(g[by_value], kind="stable")]      # by set, then value (a lexsort, faster)
     counts = np.bincount(g, minlength=stack.k + 1)[:stack.k]
     first = np.concatenate([[0], np.cumsum(counts)[:-1]])
     lo = np.minimum(first + (counts - 1) // 2, len(values) - 1)
