@@ -147,9 +147,8 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
         except (np.linalg.LinAlgError, ValueError, FloatingPointError, OverflowError):
             for i in members:          # left to the single fit, which says what went wrong
                 results[i] = None
-    for i, r in enumerate(results):
-        if r is None:
-            results[i] = _fit_one(i, sets[i], method, normalize, errors, {})
+    for i in [i for i, r in enumerate(results) if r is None]:
+        results[i] = _fit_one(i, sets[i], method, normalize, errors, {})
     return FitResults(results, stacks)
 
 
@@ -284,7 +283,7 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
     with np.errstate(all="ignore"):
         K, width = mask.shape
         padded = not np.all(n == width)
-        sums = Q.sum(axis=1)
+        sums = np.add.reduceat(Q.reshape(-1, 2), np.arange(0, K * width, width), axis=0)
         bad = ~np.all(np.isfinite(sums), axis=1)
         centroid = np.where(bad[:, None], 0.0, sums / n[:, None])
         scatter = centred_scatter(Q, centroid, mask if padded else None)
@@ -324,19 +323,24 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
             ref = coeffs
             caller = to_caller_frame(ref, centroid, radius)
         ok &= np.all(np.isfinite(caller), axis=1) & np.all(np.isfinite(ref), axis=1)
+        # D_raw a = D_norm L^T a, and L^T caller = ref: the residual of the unit-norm caller
+        # coefficients is R ref / ||caller||
+        residual = np.einsum("kij,kj->ki", Rp, ref[:, _LINEAR_FIRST])
+        ref_norm = np.sqrt(np.einsum("ki,ki->k", ref, ref))
+        unit = ref / ref_norm[:, None]
+        kinds = classify_stack(unit)
         if method == "fitzgibbon":          # its non-ellipses get the single fit's FitError
-            with np.errstate(all="ignore"):
-                ok &= classify_stack(ref / np.linalg.norm(ref, axis=1, keepdims=True)) == "ellipse"
+            ok &= kinds == "ellipse"
         sel = np.nonzero(ok)[0]
         if not len(sel):
             return
-        caller, ref, n, centroid, radius = caller[sel], ref[sel], n[sel], centroid[sel], radius[sel]
-        # D_raw a = D_norm L^T a, and L^T caller = ref: the residual of the unit-norm caller
-        # coefficients is R ref / ||caller||
-        residual = np.einsum("kij,kj->ki", Rp[sel], ref[:, _LINEAR_FIRST])
-        rms_alg = np.linalg.norm(residual, axis=1) / (np.linalg.norm(caller, axis=1) * np.sqrt(n))
-        ref = ref / np.linalg.norm(ref, axis=1, keepdims=True)
-        kinds = classify_stack(ref)
+        if len(sel) < len(ok):
+            caller, ref, n, centroid, radius = caller[sel], unit[sel], n[sel], centroid[sel], radius[sel]
+            residual, kinds = residual[sel], kinds[sel]
+        else:
+            ref = unit
+        rms_alg = np.sqrt(np.einsum("ki,ki->k", residual, residual)
+                          / (np.einsum("ki,ki->k", caller, caller) * n))
         center, axes, angle = central_geometry_stack(ref, kinds)
         center = centroid + radius[:, None] * center
         axes = axes * radius[:, None]
