@@ -198,8 +198,10 @@ def v0_sum(mom: np.ndarray) -> np.ndarray:
 _XI_SCALE = np.array([1.0, math.sqrt(2), 1.0, math.sqrt(2), math.sqrt(2), 1.0])
 
 
-#: Squarings of a 6x6 matrix in :func:`dominant_eigenvector` (A^2 becomes A^64 over its trace).
-_SQUARINGS = 5
+#: Squarings of a 6x6 matrix in :func:`dominant_eigenvector`: a first try with few
+#: (A^2 becomes A^8 over its trace), then, for the sets that did not converge, with many
+#: (A^64).
+_SQUARINGS = (2, 5)
 
 #: A dominant eigenvector is accepted when ``||A v - mu v|| <= _EIG_TOL |mu|``.
 _EIG_TOL = 1e-13
@@ -210,8 +212,9 @@ def dominant_eigenvector(A: np.ndarray):
     those eigenvalues, and flags where they converged.
 
     Repeated squaring (each a stacked 6x6 product, far cheaper than a stacked
-    ``eigh``) then two power steps; a set whose two largest |eigenvalues| are too
-    close to separate this way is flagged.
+    ``eigh``) then two power steps, tried with few squarings first and with more
+    for the sets that did not converge; a set whose two largest |eigenvalues|
+    are too close to separate this way is flagged.
 
     Examples
     --------
@@ -220,9 +223,21 @@ def dominant_eigenvector(A: np.ndarray):
     >>> np.abs(v).round(12) + 0.0, mu, ok
     (array([[0., 1., 0., 0., 0., 0.]]), array([-3.]), array([ True]))
     """
-    P, spare = A @ A, np.empty_like(A)
-    for _ in range(_SQUARINGS):
-        P /= np.einsum("kii->k", P)[:, None, None]
+    few, many = _SQUARINGS
+    v, mu, ok = _squared_power(A, few)
+    redo = np.nonzero(~ok)[0]
+    if len(redo):
+        v[redo], mu[redo], ok[redo] = _squared_power(A[redo], many)
+    return v, mu, ok
+
+
+def _squared_power(A, squarings):
+    """:func:`dominant_eigenvector` with a given number of squarings of ``A^2 / tr(A^2)``
+    (its eigenvalues are at most 1, so the powers cannot overflow)."""
+    P = A @ A
+    P /= np.einsum("kii->k", P)[:, None, None]
+    spare = np.empty_like(P)
+    for _ in range(squarings):
         np.matmul(P, P, out=spare)
         P, spare = spare, P
     col = np.argmax(np.einsum("kii->ki", P), axis=1)
@@ -238,94 +253,133 @@ def dominant_eigenvector(A: np.ndarray):
     return v, mu, ok
 
 
-def _xi_planes(q, mask):
-    """xi of each padded point as planes (K, 6, n), zero on padding."""
-    r = math.sqrt(2)
-    xi = np.empty((q.shape[0], 6, q.shape[1]))
-    x, y = xi[:, 3], xi[:, 4]
-    x[...] = q[..., 0]
-    y[...] = q[..., 1]
-    np.multiply(x, x, out=xi[:, 0])
-    np.multiply(x, y, out=xi[:, 1])
-    xi[:, 1] *= r
-    np.multiply(y, y, out=xi[:, 2])
-    x *= r
-    y *= r
-    xi[:, 5] = mask
-    return xi
+# --- HyperLS from the moments of each set --------------------------------------------------
 
+def monomial_index(p: int, q: int) -> int:
+    """Where ``x^p y^q`` is in the monomials ordered by degree, then by the power of y:
+    1, x, y, x^2, xy, y^2, x^3, ... (the order of :func:`cubic_gram`'s rows).
 
-#: Points per block of the per-point work of :func:`hyper_from_moments` (kept in cache).
-_POINT_CHUNK = 1 << 12
-
-
-def _leverage_sums(q, mask, M5):
-    """``sum_a lev_a xi_a`` (K, 6) and ``sum_a V0[xi_a] M5^- xi_a xi_a^T`` (K, 6, 6) of
-    padded sets, with ``lev_a = (xi_a, M5^- xi_a)``.
-
-    ``V0[xi] M5^- xi = dx (dx . m) + dy (dy . m)`` with ``m = M5^- xi``; the
-    derivatives are sparse, so that vector is formed entry by entry.
+    Examples
+    --------
+    >>> monomial_index(0, 0), monomial_index(0, 1), monomial_index(1, 2)
+    (0, 2, 8)
     """
-    r = math.sqrt(2)
-    xi = _xi_planes(q, mask)
-    m = M5 @ xi
-    lev = np.einsum("kin,kin->kn", m, xi)
-    x, y = q[..., 0], q[..., 1]
-    gx = 2 * x * m[:, 0] + r * (y * m[:, 1] + m[:, 3])
-    gy = 2 * y * m[:, 2] + r * (x * m[:, 1] + m[:, 4])
-    u = m                                          # m is not needed any more
-    np.multiply(y * gx + x * gy, r, out=u[:, 1])
-    np.multiply(2 * x, gx, out=u[:, 0])
-    np.multiply(2 * y, gy, out=u[:, 2])
-    np.multiply(gx, r, out=u[:, 3])
-    np.multiply(gy, r, out=u[:, 4])
-    u[:, 5] = lev                                  # u's last entry is 0: its row gives sum lev xi
-    sums = u @ np.swapaxes(xi, 1, 2)
+    d = p + q
+    return d * (d + 1) // 2 + q
+
+
+#: xi's entries as monomials x^p y^q: (p, q) of x^2, xy, y^2, x, y, 1.
+_XI_POWERS = ((2, 0), (1, 1), (0, 2), (1, 0), (0, 1), (0, 0))
+
+
+def _split(p, q):
+    """(i, j), two monomials of degree <= 3 whose product is ``x^p y^q`` (degree <= 6)."""
+    p1 = min(p, 3)
+    q1 = min(q, 3 - p1)
+    return monomial_index(p1, q1), monomial_index(p - p1, q - q1)
+
+
+def _tables():
+    """The constant index tables of :func:`hyper_from_gram`."""
+    times = {s: [monomial_index(p + dp, q + dq) for p, q in ((d - b, b) for d in range(4) for b in range(d + 1))]
+             for s, (dp, dq) in (("x", (1, 0)), ("y", (0, 1)))}
+    xi = {s: [monomial_index(p + dp, q + dq) for p, q in _XI_POWERS]
+          for s, (dp, dq) in (("1", (0, 0)), ("x", (1, 0)), ("y", (0, 1)))}
+    quartic = [(d - b, b) for d in range(5) for b in range(d + 1)]
+    # entry (alpha, s) of H: the moment of monomial alpha times xi_s's monomial, in G
+    H = np.array([[_split(p + ps, q + qs) for ps, qs in _XI_POWERS] for p, q in quartic])
+    lev = np.zeros((36, 15))
+    for r, (pr, qr) in enumerate(_XI_POWERS):
+        for s, (ps, qs) in enumerate(_XI_POWERS):
+            lev[6 * r + s, monomial_index(pr + ps, qr + qs)] = 1.0
+    M = np.array([[_split(pr + ps, qr + qs) for ps, qs in _XI_POWERS] for pr, qr in _XI_POWERS])
+    return times, xi, 10 * H[..., 0] + H[..., 1], lev, 10 * M[..., 0] + M[..., 1]
+
+
+_TIMES, _XI_TIMES, _H_INDEX, _LEV_MAP, _M_INDEX = _tables()
+
+
+def moment_matrix(G: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """``M = (1/n) sum xi xi^T`` (K, 6, 6) from the cubic Grams of :func:`cubic_gram`."""
+    Gf = G.reshape(len(G), 100)
+    scale = np.outer(XI_TO_COEFFS, XI_TO_COEFFS)
+    return Gf[:, _M_INDEX] * (scale / counts[:, None, None])
+
+
+def _leverage_terms(G: np.ndarray, M5: np.ndarray):
+    """``sum_a lev_a xi_a`` (K, 6) and ``sum_a V0[xi_a] M5^- xi_a xi_a^T`` (K, 6, 6) from the
+    sets' sums of monomials (their cubic Grams G) and ``M5^-``.
+
+    Every per-point quantity is a polynomial in (x, y) whose coefficients are linear in
+    ``M5^-``: with ``m = M5^- xi``, ``gx = dx . m`` and ``gy = dy . m`` (degree 3), the
+    rows ``u = dx gx + dy gy`` (degree 4) and the leverage ``lev = xi . m`` (degree 4).
+    Their sums against xi are those coefficients times moments of degree up to 6 (H).
+    """
+    K, r = len(G), math.sqrt(2)
+    Mc = M5 * XI_TO_COEFFS                       # m_r = sum_s Mc[r, s] x^p_s y^q_s
+    x1, xx, xy = _XI_TIMES["1"], _XI_TIMES["x"], _XI_TIMES["y"]
+    gx, gy = np.zeros((K, 10)), np.zeros((K, 10))
+    gx[:, xx] = 2 * Mc[:, 0]
+    gx[:, xy] += r * Mc[:, 1]
+    gx[:, x1] += r * Mc[:, 3]
+    gy[:, xx] = r * Mc[:, 1]
+    gy[:, xy] += 2 * Mc[:, 2]
+    gy[:, x1] += r * Mc[:, 4]
+    u = np.zeros((K, 6, 15))
+    tx, ty = _TIMES["x"], _TIMES["y"]
+    u[:, 0, tx] = 2 * gx
+    u[:, 1, ty] = r * gx
+    u[:, 1, tx] += r * gy
+    u[:, 2, ty] = 2 * gy
+    u[:, 3, :10] = r * gx
+    u[:, 4, :10] = r * gy
+    # lev's row gives sum lev xi (einsum: no threaded BLAS product for a (K, 36) matrix)
+    u[:, 5] = np.einsum("ki,ij->kj", (Mc * XI_TO_COEFFS[:, None]).reshape(K, 36), _LEV_MAP)
+    H = G.reshape(K, 100)[:, _H_INDEX] * XI_TO_COEFFS
+    sums = u @ H
     weighted = sums[:, 5].copy()
     sums[:, 5] = 0.0
     return weighted, sums
 
 
-def hyper_from_moments(q: np.ndarray, mask: np.ndarray, M: np.ndarray, Minv: np.ndarray,
-                       W: np.ndarray) -> np.ndarray:
-    """HyperLS coefficients (K, 6) of padded, normalised sets from their moment matrices,
+def hyper_from_gram(G: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W: np.ndarray):
+    """HyperLS coefficients (K, 6) of normalised sets from the sums of their monomials,
     and flags where the fast eigen-solves converged.
 
-    ``M = (1/n) sum xi xi^T``, ``Minv`` its inverse and ``W`` a whitening (``W^T M W = I``),
-    all from the caller's scatter matrices. The batched form of :func:`fit_stack`'s
-    "hyper": ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest eigenpair found as
-    the dominant one of ``M^-1``; the unweighted terms of N come from M's moments; the
-    per-point work is one product with each set's ``M5^-``, the leverages and the
-    gradient products, on (K, n) planes; the pencil is the dominant eigenvector of
-    ``W^T N W``. The answers are the single fit's up to the rounding of forming M.
+    ``G`` (K, 10, 10) is each set's Gram of the cubic monomials of its normalised points
+    (:func:`visionfit.fitting.many.scatter.cubic_gram`): it holds every sum of a monomial
+    of degree up to 6. ``Minv`` is the inverse of ``M = (1/n) sum xi xi^T`` and ``W`` a
+    whitening (``W^T M W = I``), from the caller's factors. The batched form of
+    :func:`fit_stack`'s "hyper": ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest
+    eigenpair found as the dominant one of ``M^-1``; N's terms, leverages included, are
+    polynomial sums read from G (:func:`_leverage_terms`); the pencil is the dominant
+    eigenvector of ``W^T N W``. The answers are the single fit's up to the rounding of
+    forming the moments.
 
     Examples
     --------
     >>> import numpy as np
     >>> t = np.linspace(0, 5, 30)
     >>> q = np.column_stack([1.3 * np.cos(t), 0.6 * np.sin(t)]) + 0.01 * np.cos(7 * t)[:, None]
-    >>> q = (q - q.mean(axis=0))[None]
-    >>> mask = np.ones((1, 30), bool)
-    >>> xi = _xi_planes(q, mask)[0]
-    >>> M = xi @ xi.T / 30
-    >>> Minv = np.linalg.inv(M)
-    >>> coeffs, ok = hyper_from_moments(q, mask, M[None], Minv[None], np.linalg.cholesky(Minv)[None])
-    >>> single = fit_hyper(q[0])
+    >>> q = q - q.mean(axis=0)
+    >>> x, y = q.T
+    >>> mono = np.array([x**(d - b) * y**b for d in range(4) for b in range(d + 1)])
+    >>> counts = np.array([30.0])
+    >>> G = (mono @ mono.T)[None]
+    >>> Minv = np.linalg.inv(moment_matrix(G, counts))
+    >>> coeffs, ok = hyper_from_gram(G, counts, Minv, np.linalg.cholesky(Minv))
+    >>> single = fit_hyper(q)
     >>> bool(ok[0]), bool(np.allclose(coeffs[0] * np.sign(coeffs[0, 0]), single * np.sign(single[0])))
     (True, True)
     """
-    counts = mask.sum(axis=1).astype(float)
     v6, inv_e6, ok = dominant_eigenvector(Minv)
     M5 = Minv - inv_e6[:, None, None] * (v6[:, :, None] * v6[:, None, :])
-    weighted, cross = np.empty((len(q), 6)), np.empty((len(q), 6, 6))
-    per = max(1, _POINT_CHUNK // q.shape[1])
-    for lo in range(0, len(q), per):
-        part = slice(lo, lo + per)
-        weighted[part], cross[part] = _leverage_sums(q[part], mask[part], M5[part])
-    mean_xi = M[:, 5, :]                              # (1/n) sum xi, as xi's last entry is 1
-    first = v0_sum(mean_xi / _XI_SCALE) + 2 * _sym(mean_xi[:, :, None] * _E[None, None, :])
-    second = v0_sum(weighted / _XI_SCALE) + 2 * _sym(cross)
-    N = first - second / counts[:, None, None] ** 2
+    weighted, cross = _leverage_terms(G, M5)
+    n2 = counts[:, None] ** 2
+    xi_sum = G[:, 0, _XI_TIMES["1"]] * XI_TO_COEFFS          # sum xi, by xi's monomials
+    N = (v0_sum((xi_sum * counts[:, None] - weighted) / (_XI_SCALE * n2))
+         + (2 / counts[:, None, None]) * _sym(xi_sum[:, :, None] * _E[None, None, :])
+         - (2 / n2[:, :, None]) * _sym(cross))
     w, _, solved = dominant_eigenvector(_sym(np.swapaxes(W, 1, 2) @ N @ W))
     theta = (W @ w[..., None])[..., 0]
     theta /= np.linalg.norm(theta, axis=1, keepdims=True)

@@ -308,12 +308,8 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
             coeffs, solved = solve_taubin(Rp, scatter, radius)
             ok &= solved
         elif method in STATISTICAL_FITTERS:
-            coeffs = np.full((len(n), 6), np.nan)
-            live = np.nonzero(ok)[0]
-            if len(live):
-                q = (Q[live] - centroid[live, None, :]) * (mask[live, :, None] / radius[live, None, None])
-                coeffs[live], solved = solve_statistical(method, q, mask[live], Rp[live])
-                ok[live] &= solved
+            coeffs, solved = solve_statistical(method, Q, mask, centroid, radius, Rp)
+            ok &= solved
         else:
             coeffs, solved = solve_stack(method, Rp, L)
             ok &= solved

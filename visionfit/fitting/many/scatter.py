@@ -21,7 +21,7 @@ import numpy as np
 
 from ..._arrays import null_vectors_3x3
 from ..algebraic import _BOOKSTEIN_WEIGHTS, RANK_TOL
-from ..statistical import XI_TO_COEFFS, fit_stack, hyper_from_moments
+from ..statistical import XI_TO_COEFFS, dominant_eigenvector, fit_stack, hyper_from_gram
 
 #: Columns of D in the order (x, y, 1, x^2, xy, y^2): linear part first.
 _LINEAR_FIRST = [3, 4, 5, 0, 1, 2]
@@ -44,9 +44,10 @@ def centred_scatter(Q: np.ndarray, centroid: np.ndarray, mask: np.ndarray | None
     """
     per = max(1, _SCATTER_CHUNK // Q.shape[1])
     blocks = []
+    block = np.empty((6, min(per, len(Q)), Q.shape[1]))      # reused: no page faults per block
     for lo in range(0, len(Q), per):
         q, c = Q[lo:lo + per], centroid[lo:lo + per]
-        planes = np.empty((6,) + q.shape[:2])
+        planes = block[:, :len(q)]
         x, y = planes[0], planes[1]
         np.subtract(q[..., 0], c[:, :1], out=x)
         np.subtract(q[..., 1], c[:, 1:], out=y)
@@ -286,7 +287,8 @@ def solve_taubin(Rp: np.ndarray, scatter: np.ndarray, radius: np.ndarray):
     (linear first, as ``Rp``), the gradients are (1, 0, 0, 2x, y, 0) and
     (0, 1, 0, 0, x, 2y). The pencil ``N c = mu S c`` with ``S = Rp^T Rp`` becomes the
     symmetric ``Rp^-T N Rp^-1 w = mu w``; Taubin's conic is ``c = Rp^-1 w`` for the
-    largest mu (N is semidefinite).
+    largest mu (N is semidefinite, so it is the dominant eigenvector, found by repeated
+    squaring; a set where that does not converge gets a stacked ``eigh``).
     """
     r2 = radius * radius
     m20, m11, m02 = scatter[:, 0, 0] / r2, scatter[:, 0, 1] / r2, scatter[:, 1, 1] / r2
@@ -297,30 +299,70 @@ def solve_taubin(Rp: np.ndarray, scatter: np.ndarray, radius: np.ndarray):
                           ((4, 5), 2 * m11), ((5, 5), 4 * m02)):
         N[:, i, j] = N[:, j, i] = value
     T = upper_inverse_stack(Rp)
-    _, w = np.linalg.eigh(np.swapaxes(T, 1, 2) @ N @ T)
-    c = np.einsum("kij,kj->ki", T, w[:, :, -1])
+    A = np.swapaxes(T, 1, 2) @ N @ T
+    w, _, converged = dominant_eigenvector(A)      # A is semidefinite: its largest mu
+    redo = np.nonzero(~converged)[0]
+    if len(redo):
+        w[redo] = np.linalg.eigh(A[redo])[1][:, :, -1]
+    c = np.einsum("kij,kj->ki", T, w)
     coeffs = c[:, STANDARD_ORDER]
     coeffs /= np.linalg.norm(coeffs, axis=1, keepdims=True)
     return coeffs, np.all(np.isfinite(coeffs), axis=1)
 
 
-def solve_statistical(method, q, mask, Rp=None):
-    """Taubin or hyper coefficients (K, 6) in the normalised frame, and ok flags.
+def cubic_gram(Q: np.ndarray, mask: np.ndarray, centroid: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """(K, 10, 10): each set's Gram of the cubic monomials 1, x, y, x^2, xy, y^2, x^3,
+    x^2 y, x y^2, y^3 of its normalised points ``(p - centroid) / radius`` (padding
+    excluded), so entry (i, j) is the sum of monomial i times monomial j: every sum of
+    a monomial of degree up to 6 (see
+    :func:`visionfit.fitting.statistical.monomial_index`). Built block by block, one
+    plane per monomial, as :func:`centred_scatter` is."""
+    per = max(1, _GRAM_CHUNK // Q.shape[1])
+    out = np.empty((len(Q), 10, 10))
+    block = np.empty((10, min(per, len(Q)), Q.shape[1]))     # reused: no page faults per block
+    for lo in range(0, len(Q), per):
+        q, c = Q[lo:lo + per], centroid[lo:lo + per]
+        planes = block[:, :len(q)]
+        x, y = planes[1], planes[2]
+        np.subtract(q[..., 0], c[:, :1], out=x)
+        np.subtract(q[..., 1], c[:, 1:], out=y)
+        planes[0] = mask[lo:lo + per]
+        scale = planes[0] / radius[lo:lo + per, None]
+        x *= scale
+        y *= scale
+        np.multiply(x, planes[1:3], out=planes[3:5])       # x^2, xy
+        np.multiply(y, y, out=planes[5])
+        np.multiply(planes[3], planes[1:3], out=planes[6:8])   # x^3, x^2 y
+        np.multiply(planes[5], planes[1:3], out=planes[8:10])  # x y^2, y^3
+        rows = planes.transpose(1, 0, 2)
+        np.matmul(rows, rows.transpose(0, 2, 1), out=out[lo:lo + per])
+    return out
 
-    With ``Rp`` (the normalised factors), hyper takes its moment matrices from them rather
-    than from a QR of the stacked points (see
-    :func:`visionfit.fitting.statistical.hyper_from_moments`); sets whose fast eigen-solves
-    do not converge get the QR-based stacked fit.
+
+#: Points per block of :func:`cubic_gram`.
+_GRAM_CHUNK = 1 << 13
+
+
+def solve_statistical(method, Q, mask, centroid, radius, Rp):
+    """Hyper coefficients (K, 6) in the normalised frame, and ok flags.
+
+    ``Q`` (K, n, 2) and ``mask`` hold the padded sets, ``centroid`` and ``radius`` their
+    normalisation and ``Rp`` their normalised factors. Hyper takes its moments from each
+    set's cubic Gram (:func:`cubic_gram`) and ``M^-1`` and a whitening from the factors
+    (see :func:`visionfit.fitting.statistical.hyper_from_gram`); sets whose fast
+    eigen-solves do not converge get the QR-based stacked fit.
     """
-    if method != "hyper" or Rp is None:
+    n = mask.sum(axis=1)
+    if method != "hyper":
+        q = (Q - centroid[:, None, :]) * (mask[:, :, None] / radius[:, None, None])
         coeffs = fit_stack(q, mask, method)
         return coeffs, np.all(np.isfinite(coeffs), axis=1)
-    n = mask.sum(axis=1)[:, None, None]
-    scale = XI_TO_COEFFS[:, None] / np.sqrt(n)          # xi = scale * d, by rows of R
-    R = Rp[:, :, STANDARD_ORDER] * scale.swapaxes(1, 2)  # M = R^T R
+    scale = XI_TO_COEFFS[:, None] / np.sqrt(n[:, None, None])     # xi = scale * d, by rows of R
     Tp = upper_inverse_stack(Rp)[:, STANDARD_ORDER, :] / scale
-    coeffs, ok = hyper_from_moments(q, mask, np.swapaxes(R, 1, 2) @ R, Tp @ np.swapaxes(Tp, 1, 2), Tp)
+    coeffs, ok = hyper_from_gram(cubic_gram(Q, mask, centroid, radius), n.astype(float),
+                                 Tp @ np.swapaxes(Tp, 1, 2), Tp)
     redo = np.nonzero(~ok)[0]
     if len(redo):
-        coeffs[redo] = fit_stack(q[redo], mask[redo], method)
+        q = (Q[redo] - centroid[redo, None, :]) * (mask[redo, :, None] / radius[redo, None, None])
+        coeffs[redo] = fit_stack(q, mask[redo], method)
     return coeffs, np.all(np.isfinite(coeffs), axis=1)
