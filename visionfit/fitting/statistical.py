@@ -280,23 +280,28 @@ def _split(p, q):
 
 
 def _tables():
-    """The constant index tables of :func:`hyper_from_gram`."""
-    times = {s: [monomial_index(p + dp, q + dq) for p, q in ((d - b, b) for d in range(4) for b in range(d + 1))]
-             for s, (dp, dq) in (("x", (1, 0)), ("y", (0, 1)))}
+    """The constant index tables of :func:`_leverage_terms`."""
+    cubic = [(d - b, b) for d in range(4) for b in range(d + 1)]
+    times = {s: [monomial_index(p + dp, q + dq) for p, q in cubic] for s, (dp, dq) in (("x", (1, 0)), ("y", (0, 1)))}
     xi = {s: [monomial_index(p + dp, q + dq) for p, q in _XI_POWERS]
           for s, (dp, dq) in (("1", (0, 0)), ("x", (1, 0)), ("y", (0, 1)))}
     quartic = [(d - b, b) for d in range(5) for b in range(d + 1)]
     # entry (alpha, s) of H: the moment of monomial alpha times xi_s's monomial, in G
     H = np.array([[_split(p + ps, q + qs) for ps, qs in _XI_POWERS] for p, q in quartic])
-    lev = np.zeros((36, 15))
+    # the leverage's coefficient of each quartic monomial: the sum of up to three entries
+    # (r <= s) of the symmetric (6, 6) M5^- (scaled), doubled off the diagonal; 36 is a zero
+    lev_index, lev_weight = np.full((3, 15), 36), np.zeros((3, 15))
+    filled = [0] * 15
     for r, (pr, qr) in enumerate(_XI_POWERS):
-        for s, (ps, qs) in enumerate(_XI_POWERS):
-            lev[6 * r + s, monomial_index(pr + ps, qr + qs)] = 1.0
+        for s, (ps, qs) in enumerate(_XI_POWERS[r:], start=r):
+            t = monomial_index(pr + ps, qr + qs)
+            lev_index[filled[t], t], lev_weight[filled[t], t] = 6 * r + s, 1.0 if r == s else 2.0
+            filled[t] += 1
     M = np.array([[_split(pr + ps, qr + qs) for ps, qs in _XI_POWERS] for pr, qr in _XI_POWERS])
-    return times, xi, 10 * H[..., 0] + H[..., 1], lev, 10 * M[..., 0] + M[..., 1]
+    return times, xi, 10 * H[..., 0] + H[..., 1], (lev_index, lev_weight), 10 * M[..., 0] + M[..., 1]
 
 
-_TIMES, _XI_TIMES, _H_INDEX, _LEV_MAP, _M_INDEX = _tables()
+_TIMES, _XI_TIMES, _H_INDEX, _LEV_TERMS, _M_INDEX = _tables()
 
 
 def moment_matrix(G: np.ndarray, counts: np.ndarray) -> np.ndarray:
@@ -317,26 +322,18 @@ def _leverage_terms(G: np.ndarray, M5: np.ndarray):
     """
     K, r = len(G), math.sqrt(2)
     Mc = M5 * XI_TO_COEFFS                       # m_r = sum_s Mc[r, s] x^p_s y^q_s
-    x1, xx, xy = _XI_TIMES["1"], _XI_TIMES["x"], _XI_TIMES["y"]
-    gx, gy = np.zeros((K, 10)), np.zeros((K, 10))
-    gx[:, xx] = 2 * Mc[:, 0]
-    gx[:, xy] += r * Mc[:, 1]
-    gx[:, x1] += r * Mc[:, 3]
-    gy[:, xx] = r * Mc[:, 1]
-    gy[:, xy] += 2 * Mc[:, 2]
-    gy[:, x1] += r * Mc[:, 4]
+    g = np.zeros((K, 2, 10))                     # gx, gy
+    g[:, :, _XI_TIMES["x"]] = Mc[:, :2] * np.array([[2.0], [r]])
+    g[:, :, _XI_TIMES["y"]] += Mc[:, 1:3] * np.array([[r], [2.0]])
+    g[:, :, _XI_TIMES["1"]] += Mc[:, 3:5] * r
     u = np.zeros((K, 6, 15))
-    tx, ty = _TIMES["x"], _TIMES["y"]
-    u[:, 0, tx] = 2 * gx
-    u[:, 1, ty] = r * gx
-    u[:, 1, tx] += r * gy
-    u[:, 2, ty] = 2 * gy
-    u[:, 3, :10] = r * gx
-    u[:, 4, :10] = r * gy
-    # lev's row gives sum lev xi (einsum: no threaded BLAS product for a (K, 36) matrix)
-    u[:, 5] = np.einsum("ki,ij->kj", (Mc * XI_TO_COEFFS[:, None]).reshape(K, 36), _LEV_MAP)
-    H = G.reshape(K, 100)[:, _H_INDEX] * XI_TO_COEFFS
-    sums = u @ H
+    u[:, 0:2, _TIMES["x"]] = g * np.array([[2.0], [r]])     # 2x gx; the x gy of u1
+    u[:, 1:3, _TIMES["y"]] += g * np.array([[r], [2.0]])    # the y gx of u1; 2y gy
+    u[:, 3:5, :10] = r * g
+    index, weight = _LEV_TERMS                   # lev's row gives sum lev xi
+    mcc = np.concatenate([(Mc * XI_TO_COEFFS[:, None]).reshape(K, 36), np.zeros((K, 1))], axis=1)
+    u[:, 5] = mcc[:, index[0]] * weight[0] + mcc[:, index[1]] * weight[1] + mcc[:, index[2]] * weight[2]
+    sums = (u @ G.reshape(K, 100)[:, _H_INDEX]) * XI_TO_COEFFS
     weighted = sums[:, 5].copy()
     sums[:, 5] = 0.0
     return weighted, sums

@@ -41,9 +41,11 @@ from .lockstep import geometric_in_lockstep
 from .results import IN_STACK, FitResults, SolvedStack
 from .scatter import (
     _LINEAR_FIRST,
+    CUBIC_SCATTER,
     FRAME_FREE,
     STACKED_METHODS,
     centred_scatter,
+    cubic_gram,
     raw_monomial_map,
     scatter_factor,
     solve_stack,
@@ -286,7 +288,12 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
         sums = np.add.reduceat(Q.reshape(-1, 2), np.arange(0, K * width, width), axis=0)
         bad = ~np.all(np.isfinite(sums), axis=1)
         centroid = np.where(bad[:, None], 0.0, sums / n[:, None])
-        scatter = centred_scatter(Q, centroid, mask if padded else None)
+        gram = None
+        if method == "hyper":          # its monomial sums to degree 6 hold the scatter matrix
+            gram = cubic_gram(Q, centroid, mask if padded else None)
+            scatter = gram[:, CUBIC_SCATTER][:, :, CUBIC_SCATTER]
+        else:
+            scatter = centred_scatter(Q, centroid, mask if padded else None)
         radius = np.sqrt((scatter[:, 0, 0] + scatter[:, 1, 1]) / n)
         bad |= ~(radius > 0) | ~np.isfinite(radius)
         bad |= np.max(np.abs(centroid), axis=1) + np.sqrt(n) * radius > MAX_COORDINATE
@@ -302,13 +309,14 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
         if len(live) < K:
             Q, mask, n, index = Q[live], mask[live], n[live], index[live]
             centroid, radius, Rp, scatter = centroid[live], radius[live], Rp[live], scatter[live]
+            gram = None if gram is None else gram[live]
         ok = np.ones(len(live), bool)
         L = raw_monomial_map(centroid, radius) if frame == "raw" else None
         if method == "taubin":
             coeffs, solved = solve_taubin(Rp, scatter, radius)
             ok &= solved
         elif method in STATISTICAL_FITTERS:
-            coeffs, solved = solve_statistical(method, Q, mask, centroid, radius, Rp)
+            coeffs, solved = solve_statistical(method, Q, mask, centroid, radius, Rp, gram)
             ok &= solved
         else:
             coeffs, solved = solve_stack(method, Rp, L)

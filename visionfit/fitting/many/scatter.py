@@ -310,13 +310,13 @@ def solve_taubin(Rp: np.ndarray, scatter: np.ndarray, radius: np.ndarray):
     return coeffs, np.all(np.isfinite(coeffs), axis=1)
 
 
-def cubic_gram(Q: np.ndarray, mask: np.ndarray, centroid: np.ndarray, radius: np.ndarray) -> np.ndarray:
+def cubic_gram(Q: np.ndarray, centroid: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
     """(K, 10, 10): each set's Gram of the cubic monomials 1, x, y, x^2, xy, y^2, x^3,
-    x^2 y, x y^2, y^3 of its normalised points ``(p - centroid) / radius`` (padding
-    excluded), so entry (i, j) is the sum of monomial i times monomial j: every sum of
-    a monomial of degree up to 6 (see
-    :func:`visionfit.fitting.statistical.monomial_index`). Built block by block, one
-    plane per monomial, as :func:`centred_scatter` is."""
+    x^2 y, x y^2, y^3 of its centred points, so entry (i, j) is the sum of monomial i
+    times monomial j: every sum of a monomial of degree up to 6 (see
+    :func:`visionfit.fitting.statistical.monomial_index`); its rows and columns
+    :data:`CUBIC_SCATTER` are :func:`centred_scatter`'s matrix. ``mask`` as there.
+    Built block by block, one plane per monomial."""
     per = max(1, _GRAM_CHUNK // Q.shape[1])
     out = np.empty((len(Q), 10, 10))
     block = np.empty((10, min(per, len(Q)), Q.shape[1]))     # reused: no page faults per block
@@ -326,10 +326,12 @@ def cubic_gram(Q: np.ndarray, mask: np.ndarray, centroid: np.ndarray, radius: np
         x, y = planes[1], planes[2]
         np.subtract(q[..., 0], c[:, :1], out=x)
         np.subtract(q[..., 1], c[:, 1:], out=y)
-        planes[0] = mask[lo:lo + per]
-        scale = planes[0] / radius[lo:lo + per, None]
-        x *= scale
-        y *= scale
+        if mask is None:
+            planes[0] = 1.0
+        else:
+            planes[0] = mask[lo:lo + per]
+            x *= planes[0]
+            y *= planes[0]
         np.multiply(x, planes[1:3], out=planes[3:5])       # x^2, xy
         np.multiply(y, y, out=planes[5])
         np.multiply(planes[3], planes[1:3], out=planes[6:8])   # x^3, x^2 y
@@ -339,27 +341,37 @@ def cubic_gram(Q: np.ndarray, mask: np.ndarray, centroid: np.ndarray, radius: np
     return out
 
 
+#: The rows of :func:`cubic_gram` that make :func:`centred_scatter`'s (x, y, 1, x^2, xy, y^2).
+CUBIC_SCATTER = np.array([1, 2, 0, 3, 4, 5])
+
+#: The degree of each monomial of :func:`cubic_gram`.
+_CUBIC_DEGREES = np.array([0, 1, 1, 2, 2, 2, 3, 3, 3, 3])
+
+
 #: Points per block of :func:`cubic_gram`.
 _GRAM_CHUNK = 1 << 13
 
 
-def solve_statistical(method, Q, mask, centroid, radius, Rp):
-    """Hyper coefficients (K, 6) in the normalised frame, and ok flags.
+def solve_statistical(method, Q, mask, centroid, radius, Rp, gram=None):
+    """Hyper (or taubin) coefficients (K, 6) in the normalised frame, and ok flags.
 
     ``Q`` (K, n, 2) and ``mask`` hold the padded sets, ``centroid`` and ``radius`` their
     normalisation and ``Rp`` their normalised factors. Hyper takes its moments from each
-    set's cubic Gram (:func:`cubic_gram`) and ``M^-1`` and a whitening from the factors
-    (see :func:`visionfit.fitting.statistical.hyper_from_gram`); sets whose fast
-    eigen-solves do not converge get the QR-based stacked fit.
+    set's cubic Gram (``gram``, :func:`cubic_gram`) and ``M^-1`` and a whitening from the
+    factors (see :func:`visionfit.fitting.statistical.hyper_from_gram`); sets whose fast
+    eigen-solves do not converge, and any other method, get the QR-based stacked fit.
     """
     n = mask.sum(axis=1)
     if method != "hyper":
         q = (Q - centroid[:, None, :]) * (mask[:, :, None] / radius[:, None, None])
         coeffs = fit_stack(q, mask, method)
         return coeffs, np.all(np.isfinite(coeffs), axis=1)
+    if gram is None:
+        gram = cubic_gram(Q, centroid, mask)
+    w = (1.0 / radius[:, None]) ** _CUBIC_DEGREES
     scale = XI_TO_COEFFS[:, None] / np.sqrt(n[:, None, None])     # xi = scale * d, by rows of R
     Tp = upper_inverse_stack(Rp)[:, STANDARD_ORDER, :] / scale
-    coeffs, ok = hyper_from_gram(cubic_gram(Q, mask, centroid, radius), n.astype(float),
+    coeffs, ok = hyper_from_gram(gram * (w[:, :, None] * w[:, None, :]), n.astype(float),
                                  Tp @ np.swapaxes(Tp, 1, 2), Tp)
     redo = np.nonzero(~ok)[0]
     if len(redo):
