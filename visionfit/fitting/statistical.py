@@ -372,12 +372,15 @@ def hyper_from_gram(G: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W: np.n
     v6, inv_e6, ok = dominant_eigenvector(Minv)
     M5 = Minv - inv_e6[:, None, None] * (v6[:, :, None] * v6[:, None, :])
     weighted, cross = _leverage_terms(G, M5)
-    n2 = counts[:, None] ** 2
-    xi_sum = G[:, 0, _XI_TIMES["1"]] * XI_TO_COEFFS          # sum xi, by xi's monomials
-    N = (v0_sum((xi_sum * counts[:, None] - weighted) / (_XI_SCALE * n2))
-         + (2 / counts[:, None, None]) * _sym(xi_sum[:, :, None] * _E[None, None, :])
-         - (2 / n2[:, :, None]) * _sym(cross))
-    w, _, solved = dominant_eigenvector(_sym(np.swapaxes(W, 1, 2) @ N @ W))
+    n = counts[:, None]
+    mean_xi = G[:, 0, _XI_TIMES["1"]] * (XI_TO_COEFFS / n)   # (1/n) sum xi
+    # N = (1/n) sum V0 - (1/n^2) sum lev V0 + B + B^T, B = mean_xi e^T - cross / n^2
+    B = cross * (-1.0 / (n * n))[:, :, None]
+    B[:, :, _E == 1] += mean_xi[:, :, None]
+    N = v0_sum((mean_xi - weighted / (n * n)) / _XI_SCALE) + B
+    N += np.swapaxes(B, 1, 2)
+    A = np.swapaxes(W, 1, 2) @ N @ W
+    w, _, solved = dominant_eigenvector((A + np.swapaxes(A, 1, 2)) * 0.5)
     theta = (W @ w[..., None])[..., 0]
     theta /= np.linalg.norm(theta, axis=1, keepdims=True)
     return theta * XI_TO_COEFFS, ok & solved

@@ -352,6 +352,20 @@ _CUBIC_DEGREES = np.array([0, 1, 1, 2, 2, 2, 3, 3, 3, 3])
 _GRAM_CHUNK = 1 << 13
 
 
+#: Sets per block of the hyper solve (its (K, 6, 6) temporaries then stay in cache).
+_SOLVE_BLOCK = 1024
+
+
+def _hyper_block(gram, n, radius, Rp):
+    """:func:`~visionfit.fitting.statistical.hyper_from_gram` for a block of sets, from their
+    centred cubic Grams, sizes, radii and normalised factors."""
+    w = (1.0 / radius[:, None]) ** _CUBIC_DEGREES
+    scale = XI_TO_COEFFS[:, None] / np.sqrt(n[:, None, None])     # xi = scale * d, by rows of R
+    Tp = upper_inverse_stack(Rp)[:, STANDARD_ORDER, :] / scale
+    return hyper_from_gram(gram * (w[:, :, None] * w[:, None, :]), n.astype(float),
+                           Tp @ np.swapaxes(Tp, 1, 2), Tp)
+
+
 def solve_statistical(method, Q, mask, centroid, radius, Rp, gram=None):
     """Hyper (or taubin) coefficients (K, 6) in the normalised frame, and ok flags.
 
@@ -361,18 +375,17 @@ def solve_statistical(method, Q, mask, centroid, radius, Rp, gram=None):
     factors (see :func:`visionfit.fitting.statistical.hyper_from_gram`); sets whose fast
     eigen-solves do not converge, and any other method, get the QR-based stacked fit.
     """
-    n = mask.sum(axis=1)
     if method != "hyper":
         q = (Q - centroid[:, None, :]) * (mask[:, :, None] / radius[:, None, None])
         coeffs = fit_stack(q, mask, method)
         return coeffs, np.all(np.isfinite(coeffs), axis=1)
     if gram is None:
         gram = cubic_gram(Q, centroid, mask)
-    w = (1.0 / radius[:, None]) ** _CUBIC_DEGREES
-    scale = XI_TO_COEFFS[:, None] / np.sqrt(n[:, None, None])     # xi = scale * d, by rows of R
-    Tp = upper_inverse_stack(Rp)[:, STANDARD_ORDER, :] / scale
-    coeffs, ok = hyper_from_gram(gram * (w[:, :, None] * w[:, None, :]), n.astype(float),
-                                 Tp @ np.swapaxes(Tp, 1, 2), Tp)
+    n = mask.sum(axis=1)
+    coeffs, ok = np.empty((len(n), 6)), np.empty(len(n), bool)
+    for lo in range(0, len(n), _SOLVE_BLOCK):
+        part = slice(lo, lo + _SOLVE_BLOCK)
+        coeffs[part], ok[part] = _hyper_block(gram[part], n[part], radius[part], Rp[part])
     redo = np.nonzero(~ok)[0]
     if len(redo):
         q = (Q[redo] - centroid[redo, None, :]) * (mask[redo, :, None] / radius[redo, None, None])
