@@ -1,0 +1,129 @@
+"""The moment algebra behind batched taubin and hyper: cubic Grams, polynomial leverage
+terms, the blocked solve and its fallbacks give the per-point definitions and the single fit."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.fitting.test_fit_many_hyper import _unit, _varied_sets
+from visionfit import fit, fit_many
+from visionfit.fitting import statistical
+from visionfit.fitting.many import StackedFitResult, scatter
+from visionfit.fitting.statistical import XI_TO_COEFFS, monomial_index
+
+
+def _padded_stack(rng, sizes, width):
+    Q = np.zeros((len(sizes), width, 2))
+    mask = np.zeros((len(sizes), width), bool)
+    for k, n in enumerate(sizes):
+        Q[k, :n] = rng.normal(0, 3, (n, 2)) + rng.uniform(-20, 20, 2)
+        mask[k, :n] = True
+    return Q, mask
+
+
+def test_monomial_index_orders_by_degree_then_power_of_y():
+    order = [(d - b, b) for d in range(7) for b in range(d + 1)]
+    assert [monomial_index(p, q) for p, q in order] == list(range(len(order)))
+
+
+@pytest.mark.parametrize("padded", [False, True])
+def test_cubic_gram_holds_every_monomial_sum_to_degree_six(padded):
+    rng = np.random.default_rng(4)
+    sizes = [7, 12, 30, 30] if padded else [30] * 4
+    Q, mask = _padded_stack(rng, sizes, 30)
+    centroid = np.array([Q[k, :n].mean(axis=0) for k, n in enumerate(sizes)])
+    G = scatter.cubic_gram(Q, centroid, mask if padded else None)
+    powers = [(d - b, b) for d in range(4) for b in range(d + 1)]
+    for k, n in enumerate(sizes):
+        x, y = (Q[k, :n] - centroid[k]).T
+        direct = np.array([[np.sum(x ** (p + r) * y ** (q + s)) for r, s in powers] for p, q in powers])
+        np.testing.assert_allclose(G[k], direct, rtol=1e-12, atol=1e-12 * np.abs(direct).max())
+    # its degree <= 4 block is the scatter matrix the other methods use
+    S = scatter.centred_scatter(Q, centroid, mask if padded else None)
+    sub = G[:, scatter.CUBIC_SCATTER][:, :, scatter.CUBIC_SCATTER]
+    np.testing.assert_allclose(sub, S, rtol=1e-12, atol=1e-12 * np.abs(S).max())
+
+
+def test_leverage_terms_are_the_per_point_sums():
+    """sum lev xi and sum V0[xi] M5 xi xi^T, read from moments, against the sums over
+    points of their definitions, for any symmetric M5."""
+    rng = np.random.default_rng(5)
+    r = math.sqrt(2)
+    pts = [rng.normal(0, 1, (n, 2)) for n in (6, 25, 40)]
+    G = np.empty((len(pts), 10, 10))
+    M5 = rng.normal(size=(len(pts), 6, 6))
+    M5 = M5 + np.swapaxes(M5, 1, 2)
+    for k, p in enumerate(pts):
+        x, y = p.T
+        mono = np.array([x ** (d - b) * y**b for d in range(4) for b in range(d + 1)])
+        G[k] = mono @ mono.T
+    weighted, cross = statistical._leverage_terms(G, M5)
+    for k, p in enumerate(pts):
+        want_w, want_c = np.zeros(6), np.zeros((6, 6))
+        for x, y in p:
+            xi = np.array([x * x, r * x * y, y * y, r * x, r * y, 1.0])
+            dx = np.array([2 * x, r * y, 0, r, 0, 0])
+            dy = np.array([0, r * x, 2 * y, 0, r, 0])
+            m = M5[k] @ xi
+            want_w += (xi @ m) * xi
+            want_c += np.outer(np.outer(dx, dx) @ m + np.outer(dy, dy) @ m, xi)
+        scale = np.abs(want_c).max()
+        np.testing.assert_allclose(weighted[k], want_w, rtol=0, atol=1e-11 * np.abs(want_w).max())
+        np.testing.assert_allclose(cross[k], want_c, rtol=0, atol=1e-11 * scale)
+
+
+def test_moment_matrix_is_the_mean_of_xi_xi_t():
+    rng = np.random.default_rng(6)
+    x, y = rng.normal(0, 1, (2, 33))
+    mono = np.array([x ** (d - b) * y**b for d in range(4) for b in range(d + 1)])
+    xi = np.array([x * x, x * y, y * y, x, y, np.ones_like(x)]) * XI_TO_COEFFS[:, None]
+    M = statistical.moment_matrix((mono @ mono.T)[None], np.array([33.0]))[0]
+    np.testing.assert_allclose(M, xi @ xi.T / 33, rtol=1e-13, atol=1e-15)
+
+
+def _assert_single(sets, results, method, stacked=None):
+    """Each result is the single fit's; with ``stacked``, exactly those sets were answered by
+    the batch (a fallback that failed would hand its sets to the single fit instead)."""
+    if stacked is not None:
+        assert [isinstance(r, StackedFitResult) for r in results] == stacked
+    for points, batched in zip(sets, results):
+        single = fit(points, method)
+        assert batched.kind == single.kind
+        np.testing.assert_allclose(_unit(batched.conic.coeffs), _unit(single.conic.coeffs), rtol=0, atol=1e-9)
+
+
+def test_hyper_blocks_of_any_size_give_the_single_fit(monkeypatch):
+    sets = _varied_sets(7)[:60]
+    stacked = [isinstance(r, StackedFitResult) for r in fit_many(sets, "hyper")]
+    monkeypatch.setattr(scatter, "_SOLVE_BLOCK", 7)        # many blocks, a ragged last one
+    _assert_single(sets, fit_many(sets, "hyper"), "hyper", stacked)
+
+
+def test_hyper_sets_whose_fast_solve_fails_get_the_stacked_qr_fit(monkeypatch):
+    fast = scatter.hyper_from_gram
+
+    def failing(*args):
+        coeffs, ok = fast(*args)
+        ok[::2] = False
+        return coeffs, ok
+
+    sets = _varied_sets(8)[:40]
+    stacked = [isinstance(r, StackedFitResult) for r in fit_many(sets, "hyper")]
+    monkeypatch.setattr(scatter, "hyper_from_gram", failing)
+    _assert_single(sets, fit_many(sets, "hyper"), "hyper", stacked)
+
+
+def test_taubin_falls_back_to_eigh_where_the_dominant_vector_does_not_converge(monkeypatch):
+    fast = scatter.dominant_eigenvector
+
+    def failing(A):
+        v, mu, ok = fast(A)
+        v[1::2] = np.nan                 # must not be used
+        ok[1::2] = False
+        return v, mu, ok
+
+    sets = _varied_sets(9)[:40]
+    stacked = [isinstance(r, StackedFitResult) for r in fit_many(sets, "taubin")]
+    monkeypatch.setattr(scatter, "dominant_eigenvector", failing)
+    _assert_single(sets, fit_many(sets, "taubin"), "taubin", stacked)
