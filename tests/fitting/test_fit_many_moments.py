@@ -127,3 +127,22 @@ def test_taubin_falls_back_to_eigh_where_the_dominant_vector_does_not_converge(m
     stacked = [isinstance(r, StackedFitResult) for r in fit_many(sets, "taubin")]
     monkeypatch.setattr(scatter, "dominant_eigenvector", failing)
     _assert_single(sets, fit_many(sets, "taubin"), "taubin", stacked)
+
+
+def test_hyper_of_tiny_sets_is_fitted_from_the_points(monkeypatch):
+    """The centred sixth powers of a set 1e-50 across reach the underflow range: such sets
+    are not solved from their cubic Grams but by the stacked QR fit of their points."""
+    redone = []
+    stacked_qr = scatter.fit_stack
+
+    def recording(q, mask, method):
+        redone.append(len(q))
+        return stacked_qr(q, mask, method)
+
+    monkeypatch.setattr(scatter, "fit_stack", recording)
+    base = _varied_sets(10)[:6]
+    stacked = [isinstance(r, StackedFitResult) for r in fit_many(base, "hyper")]
+    redone.clear()
+    sets = [p * 1e-50 for p in base]
+    _assert_single(sets, fit_many(sets, "hyper"), "hyper", stacked)
+    assert sum(redone) == sum(stacked)

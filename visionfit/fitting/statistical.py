@@ -305,7 +305,18 @@ _TIMES, _XI_TIMES, _H_INDEX, _LEV_TERMS, _M_INDEX = _tables()
 
 
 def moment_matrix(G: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """``M = (1/n) sum xi xi^T`` (K, 6, 6) from the cubic Grams of :func:`cubic_gram`."""
+    """``M = (1/n) sum xi xi^T`` (K, 6, 6) from the sets' cubic Grams
+    (:func:`visionfit.fitting.many.scatter.cubic_gram`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x, y = np.array([[1.0, -1.0, 0.0, 0.0], [0.0, 0.0, 2.0, -2.0]])
+    >>> mono = np.array([x ** (d - b) * y**b for d in range(4) for b in range(d + 1)])
+    >>> M = moment_matrix((mono @ mono.T)[None], np.array([4.0]))[0]
+    >>> float(M[5, 5]), float(M[0, 0]), float(M[2, 2])      # mean of 1, of x^4, of y^4
+    (1.0, 0.5, 8.0)
+    """
     Gf = G.reshape(len(G), 100)
     scale = np.outer(XI_TO_COEFFS, XI_TO_COEFFS)
     return Gf[:, _M_INDEX] * (scale / counts[:, None, None])

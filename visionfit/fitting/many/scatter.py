@@ -316,7 +316,16 @@ def cubic_gram(Q: np.ndarray, centroid: np.ndarray, mask: np.ndarray | None) -> 
     times monomial j: every sum of a monomial of degree up to 6 (see
     :func:`visionfit.fitting.statistical.monomial_index`); its rows and columns
     :data:`CUBIC_SCATTER` are :func:`centred_scatter`'s matrix. ``mask`` as there.
-    Built block by block, one plane per monomial."""
+    Built block by block, one plane per monomial.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Q = np.array([[[1.0, 0.0], [-1.0, 0.0], [0.0, 2.0], [0.0, -2.0]]])
+    >>> G = cubic_gram(Q, np.zeros((1, 2)), None)[0]
+    >>> float(G[0, 0]), float(G[3, 3]), float(G[5, 9])      # sums of 1, x^4, y^5
+    (4.0, 2.0, 0.0)
+    """
     per = max(1, _GRAM_CHUNK // Q.shape[1])
     out = np.empty((len(Q), 10, 10))
     block = np.empty((10, min(per, len(Q)), Q.shape[1]))     # reused: no page faults per block
@@ -347,6 +356,10 @@ CUBIC_SCATTER = np.array([1, 2, 0, 3, 4, 5])
 #: The degree of each monomial of :func:`cubic_gram`.
 _CUBIC_DEGREES = np.array([0, 1, 1, 2, 2, 2, 3, 3, 3, 3])
 
+
+#: Below this RMS radius a set's sixth powers in :func:`cubic_gram` (centred, not
+#: normalised) come near floating-point underflow; hyper then fits it from its points.
+GRAM_MIN_RADIUS = 1e-40
 
 #: Points per block of :func:`cubic_gram`.
 _GRAM_CHUNK = 1 << 13
@@ -386,6 +399,7 @@ def solve_statistical(method, Q, mask, centroid, radius, Rp, gram=None):
     for lo in range(0, len(n), _SOLVE_BLOCK):
         part = slice(lo, lo + _SOLVE_BLOCK)
         coeffs[part], ok[part] = _hyper_block(gram[part], n[part], radius[part], Rp[part])
+    ok &= radius >= GRAM_MIN_RADIUS
     redo = np.nonzero(~ok)[0]
     if len(redo):
         q = (Q[redo] - centroid[redo, None, :]) * (mask[redo, :, None] / radius[redo, None, None])
