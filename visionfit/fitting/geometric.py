@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.ellipse_distance import foot_angles_newton as _foot_newton
 from ..geometry.ellipse_distance import foot_points_local
 from .kernels import combine, dot, gram
 
@@ -63,6 +64,13 @@ def _in_frame(points, p):
 
 def in_rotated_frame(points, zx, zy, c, s):
     """``Q^T (x - z)`` with Q the rotation by (c, s) = (cos, sin): scalars or one per point."""
+    if np.ndim(c) == 0:          # the same products, two coordinates per call
+        d = points - (zx, zy)
+        u, v = d * (c, s), d * (s, c)          # (c dx, s dy), (s dx, c dy)
+        local = np.empty_like(points)
+        np.add(u[:, 0], u[:, 1], out=local[:, 0])
+        np.subtract(v[:, 1], v[:, 0], out=local[:, 1])
+        return local
     dx, dy = points[:, 0] - zx, points[:, 1] - zy
     local = np.empty_like(points)
     local[:, 0] = c * dx + s * dy
@@ -76,10 +84,10 @@ def _residuals(points, p, t, trig=None, local=None):
     a, b = p[2], p[3]
     local = _in_frame(points, p) if local is None else local
     ct, st = (np.cos(t), np.sin(t)) if trig is None else trig
-    res = np.empty_like(points)
-    np.subtract(local[:, 0], a * ct, out=res[:, 0])
-    np.subtract(local[:, 1], b * st, out=res[:, 1])
-    return res, local, ct, st
+    model = np.empty_like(points)
+    np.multiply(ct, a, out=model[:, 0])
+    np.multiply(st, b, out=model[:, 1])
+    return local - model, local, ct, st
 
 
 def _cost(points, p, t, trig=None, local=None):
@@ -141,7 +149,7 @@ def _step(points, p, t, lam, evaluated):
     ``Q^T (x - z)``, and ``j = (a sin t, -b cos t)``), with the Marquardt
     damping rows of p, form the reduced least-squares problem for dp, solved
     by :func:`solve_step`. Returns (dp, dt, predicted cost of the linear
-    model, gradient).
+    model, gradient: a function that computes it, read only when no step lowers the cost).
     """
     _, _, a, b, alpha = p
     rows = step_rows(a, b, math.cos(alpha), math.sin(alpha), evaluated)
@@ -186,14 +194,14 @@ def step_solve(rows, evaluated, lam):
     G = GA
     if lam > 0:
         l0, l1 = local[:, 0], local[:, 1]
-        col = np.sqrt([n, n, dot(ct, ct), dot(st, st), dot(l0, l0) + dot(l1, l1)])
+        col = [math.sqrt(v) for v in (n, n, dot(ct, ct), dot(st, st), dot(l0, l0) + dot(l1, l1))]
         G = GA + w * GT
-        G.ravel()[0:29:7] += lam * col**2          # the 5x5 block's diagonal
+        G.ravel()[0:29:7] += [lam * (v * v) for v in col]          # the 5x5 block's diagonal
 
     def blocks():
         out = [A.T]
         if lam > 0:
-            out += [T.T * math.sqrt(w), np.column_stack([np.diag(math.sqrt(lam) * col), np.zeros(5)])]
+            out += [T.T * math.sqrt(w), np.column_stack([np.diag(math.sqrt(lam) * np.array(col)), np.zeros(5)])]
         return out
 
     dp = solve_step(G, blocks)
@@ -201,16 +209,20 @@ def step_solve(rows, evaluated, lam):
     dt = -tangential / (jn * (1 + lam))
     normal = combine(dp, A[:5]) + A[5]
     predicted = dot(normal, normal) + dot(tangential, tangential) * w**2
-    grad = np.concatenate([GA[:5, 5] + GT[:5, 5], T[5] * jn])
-    return dp, dt, predicted, grad
+    return dp, dt, predicted, lambda: np.concatenate([GA[:5, 5] + GT[:5, 5], T[5] * jn])
 
 
 def _start(points, center, semi_axes, angle):
     """Initial parameters, and t_i = arg(x'_i / a + i y'_i / b) as in the study."""
+    return _start_frame(points, center, semi_axes, angle)[:2]
+
+
+def _start_frame(points, center, semi_axes, angle):
+    """:func:`_start`'s (p, t), and the points in the frame of p."""
     p = np.array([center[0], center[1], semi_axes[0], semi_axes[1], angle], dtype=float)
     local = _in_frame(points, p)
     t = np.arctan2(local[:, 1] / p[3], local[:, 0] / p[2])
-    return p, t
+    return p, t, local
 
 
 def _foot_parameters(points, p, t0=None):
@@ -218,7 +230,7 @@ def _foot_parameters(points, p, t0=None):
     return _feet(points, p, t0)[0]
 
 
-def _feet(points, p, t0=None):
+def _feet(points, p, t0=None, local=None):
     """(t, (cos t, sin t), the points in the ellipse's frame) of the exact nearest points of
     the ellipse p.
 
@@ -228,16 +240,17 @@ def _feet(points, p, t0=None):
     quadrant of the ellipse frame, where f has exactly one root; a Newton
     result that converged there is that foot. The others (and all of them
     without t0) go to the closed-form-bracketed solver of :mod:`visionfit.geometry.ellipse_distance`.
+    ``local``: the points in the frame of p, when known.
     """
     a, b = p[2], p[3]
-    local = _in_frame(points, p)
-    t = np.empty(len(local))
-    ct, st = np.empty(len(local)), np.empty(len(local))
-    todo = np.ones(len(local), bool)
-    if t0 is not None:
-        t, done, ct, st = _foot_newton(local, a, b, np.array(t0, dtype=float))
-        todo = ~done
-    closed_form_feet(local, a, b, todo, t, ct, st)
+    local = _in_frame(points, p) if local is None else local
+    if t0 is None:
+        t, ct, st = np.empty(len(local)), np.empty(len(local)), np.empty(len(local))
+        closed_form_feet(local, a, b, np.ones(len(local), bool), t, ct, st)
+    else:
+        t, done, ct, st = _foot_newton(local, a, b, t0)
+        if not done.all():
+            closed_form_feet(local, a, b, ~done, t, ct, st)
     return t, (ct, st), local
 
 
@@ -248,58 +261,6 @@ def closed_form_feet(local, a, b, todo, t, ct, st) -> None:
         foot = foot_points_local(local[todo], abs(a), abs(b))
         t[todo] = np.arctan2(foot[:, 1] / b, foot[:, 0] / a)
         ct[todo], st[todo] = np.cos(t[todo]), np.sin(t[todo])
-
-
-_FOOT_NEWTON_STEPS = 8
-
-#: Below this many points, compacting the unconverged ones costs more than it saves.
-_FOOT_COMPACT = 2048
-
-
-def _foot_newton(local, a, b, t):
-    """Halley's method on f(t) from t: (t, converged in the point's own quadrant, cos t, sin t).
-
-    ``a`` and ``b`` are scalars or one value per point. Converged points stay
-    put; once most have converged the rest continue alone. cos t and sin t
-    are those of the returned t where it converged. A Halley step that does
-    not point downhill falls back to Newton's.
-    """
-    u1, u2 = local[:, 0] * a, local[:, 1] * b
-    gap = a * a - b * b
-    per_point = np.ndim(gap) > 0
-    tol = 1e-13 * (np.abs(u1) + np.abs(u2) + np.abs(gap))
-    t = np.array(t, dtype=float)
-    good = np.zeros(len(t), bool)
-    cos_t, sin_t = np.empty(len(t)), np.empty(len(t))
-    active = np.arange(len(t))
-    tt = t
-    for _ in range(_FOOT_NEWTON_STEPS):
-        c, s = np.cos(tt), np.sin(tt)
-        sc = s * c
-        f = u1 * s - u2 * c - gap * sc
-        df = u1 * c + u2 * s - gap * (c * c - s * s)
-        converged = (np.abs(f) <= tol) & (df > 0)
-        if converged.all():
-            break
-        ddf = u2 * c - u1 * s + 4 * gap * sc
-        den = 2 * df * df - f * ddf
-        step = np.where((df > 0) & (den > 0), 2 * f * df / den, f / np.where(df > 0, df, np.inf))
-        step[converged] = 0.0
-        left = ~converged
-        if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(left) < len(tt):
-            _record(active[converged], tt[converged], c[converged], s[converged], (u1 * c > 0)[converged]
-                    & (u2 * s > 0)[converged], t, cos_t, sin_t, good)
-            active, u1, u2, tol = active[left], u1[left], u2[left], tol[left]
-            gap = gap[left] if per_point else gap
-            tt, c, s, converged = tt[left] - step[left], c[left], s[left], converged[left]
-        else:
-            tt = tt - step
-    _record(active, tt, c, s, converged & (u1 * c > 0) & (u2 * s > 0), t, cos_t, sin_t, good)
-    return t, good, cos_t, sin_t
-
-
-def _record(index, t_done, c, s, good_done, t, cos_t, sin_t, good):
-    t[index], cos_t[index], sin_t[index], good[index] = t_done, c, s, good_done
 
 
 def solution_parameters(sol: "GeometricSolution", ellipse) -> np.ndarray:
@@ -314,8 +275,8 @@ def solution_parameters(sol: "GeometricSolution", ellipse) -> np.ndarray:
 
 
 def _no_descent(grad, gtol=1e-6):
-    """No damped step lowers the cost: a minimum if the gradient is (numerically) zero."""
-    gnorm = float(np.max(np.abs(grad)))
+    """No damped step lowers the cost: a minimum if the gradient (``grad()``) is (numerically) zero."""
+    gnorm = float(np.max(np.abs(grad())))
     if gnorm <= gtol:
         return "converged", "no step lowers the cost further (at a minimum)"
     return "stalled", f"no step lowers the cost (gradient {gnorm:.3g})"
@@ -376,7 +337,7 @@ def fit_geometric_ellipse(
     """
     run = Run(points, center, semi_axes, angle, solver=solver, xtol=xtol, ftol=ftol, max_iter=max_iter,
               max_axis_ratio=max_axis_ratio)
-    run.start(*_feet(run.q, run.p, run.t))
+    run.start(*_feet(run.q, run.p, run.t, run.local))
     while not run.done:
         dp, dt, predicted, grad = _step(run.q, run.p, run.t, run.lam, run.evaluated)
         new_p = run.p + dp
@@ -401,13 +362,14 @@ class Run:
 
     def __init__(self, points, center, semi_axes, angle, *, solver, xtol, ftol, max_iter, max_axis_ratio):
         pts = np.asarray(points, dtype=float)
-        self.centroid = pts.mean(axis=0)
-        self.scale = rms_radius(pts - self.centroid)
-        self.q = (pts - self.centroid) / self.scale
-        self.extent = float(np.max(np.hypot(self.q[:, 0], self.q[:, 1])))
-        self.p, self.t = _start(self.q, (np.asarray(center) - self.centroid) / self.scale,
-                                np.asarray(semi_axes) / self.scale, angle)
-        self.initial_cost, _ = _cost(self.q, self.p, self.t)
+        self.centroid = pts.sum(axis=0) / len(pts)           # pts.mean(axis=0), bit for bit
+        centred = pts - self.centroid
+        self.scale = rms_radius(centred)
+        self.q = centred / self.scale
+        self.extent = float(np.hypot(self.q[:, 0], self.q[:, 1]).max())
+        self.p, self.t, self.local = _start_frame(self.q, (np.asarray(center) - self.centroid) / self.scale,
+                                                  np.asarray(semi_axes) / self.scale, angle)
+        self.initial_cost, _ = _cost(self.q, self.p, self.t, None, self.local)
         self.solver, self.xtol, self.ftol = solver, xtol, ftol
         self.max_iter, self.max_axis_ratio = max_iter, max_axis_ratio
         self.lam, self.nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
@@ -425,8 +387,9 @@ class Run:
         """Accept or reject the step (dp, dt) to new_p, whose feet new_t, cost and evaluation
         are given."""
         self.iterations += 1
-        p, cost = self.p, self.cost
-        small = np.all(np.abs(dp) <= self.xtol * (1 + np.abs(p))) and np.max(np.abs(dt)) <= self.xtol
+        p, cost, xtol = self.p, self.cost, self.xtol
+        small = all(abs(d) <= xtol * (1 + abs(v)) for d, v in zip(dp.tolist(), p.tolist())) \
+            and np.abs(dt).max() <= xtol
         lm = self.solver == "lm"
         if lm and not new_cost <= cost:
             self.lam, self.nu = self.lam * self.nu, self.nu * 2
@@ -440,7 +403,7 @@ class Run:
             self.lam, self.nu = max(self.lam * max(1 / 3, 1 - (2 * gain - 1) ** 3), 1e-15), 2.0
         relative_drop = (cost - new_cost) / max(cost, 1e-300)
         self.p, self.t, self.cost, self.evaluated = new_p, new_t, new_cost, new_evaluated
-        axis = max(abs(new_p[2]), abs(new_p[3]))
+        axis = max(abs(float(new_p[2])), abs(float(new_p[3])))
         self.axis_history.append(axis)
         status, message = _check_iterate(new_p, axis, self.extent, self.max_axis_ratio)
         if status != "running":

@@ -12,7 +12,7 @@ from ..errors import ConicError, FitError
 from ..geometry.conic_algebra import _central_geometry, classify
 from ..geometry.conics import Conic, Ellipse
 from . import lean
-from .algebraic import ALGEBRAIC_FITTERS, no_ellipse_through
+from .algebraic import ALGEBRAIC_FITTERS, fit_fitzgibbon, no_ellipse_through
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
 from .result import FitResult, LazyFitResult, _kept  # noqa: F401  (FitResult: its home for many of its readers)
@@ -89,11 +89,16 @@ def _result(method, pts, conic, normalized, ellipse=None, rms_orthogonal=None, *
     return r
 
 
-def _start_ellipse(method, pts, centroid, radius, init, normalize) -> tuple[Ellipse, str]:
+def _start_ellipse(method, pts, centroid, radius, init, normalize, framed=None) -> tuple[Ellipse, str]:
     """The starting ellipse and the method that gave it (init None: hyper, else fitzgibbon;
-    an Ellipse: that ellipse, "given")."""
+    an Ellipse: that ellipse, "given"). ``framed``: the points' :func:`.lean.clear_frame`
+    when they have one."""
     if isinstance(init, Ellipse):
         return init, "given"
+    if init == "fitzgibbon" and normalize and framed is not None:
+        start = _clear_fitzgibbon_start(pts, centroid, radius, framed)
+        if start is not None:
+            return start, init
     if init is None:
         hyper = _algebraic_fit(pts, "hyper", True, centroid, radius)
         if hyper.kind == "ellipse":
@@ -111,6 +116,25 @@ def _start_ellipse(method, pts, centroid, radius, init, normalize) -> tuple[Elli
     return start.to_ellipse(), init
 
 
+def _clear_fitzgibbon_start(pts, centroid, radius, framed) -> Ellipse | None:
+    """The normalised fitzgibbon start, bit for bit the general path's, for points whose
+    clear frame vouches that there is an ellipse through them (:func:`.lean.direct_fit`
+    answers, so :func:`.algebraic.no_ellipse_through` is False): its ellipse from the
+    reference coefficients, without the conic in the caller's coordinates. None: ask
+    the general path."""
+    if lean.direct_fit(framed, raw=False) is None:
+        return None
+    ref = fit_fitzgibbon((pts - centroid) / radius)
+    if not np.all(np.isfinite(ref)) or not np.any(ref):
+        return None
+    unit = ref / np.linalg.norm(ref)
+    if classify(unit) != "ellipse":
+        return None
+    (qx, qy), axes, angle = _central_geometry(unit, "ellipse")
+    ox, oy, k = float(centroid[0]), float(centroid[1]), float(radius)
+    return Ellipse((ox + k * qx, oy + k * qy), (axes[0] * k, axes[1] * k), angle)
+
+
 def _fitzgibbon_start(method, pts, normalize, centroid, radius, before="") -> Ellipse:
     """Fitzgibbon's ellipse as a start, or a FitError that says why there is none."""
     try:
@@ -120,8 +144,8 @@ def _fitzgibbon_start(method, pts, normalize, centroid, radius, before="") -> El
         raise FitError(f"{method}: no starting ellipse: {also}{exc}") from None
 
 
-def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="lm", **options):
-    e0, details = _iterative_start(method, pts, centroid, radius, init, normalize, solver)
+def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="lm", framed=None, **options):
+    e0, details = _iterative_start(method, pts, centroid, radius, init, normalize, solver, framed)
     if method == "geometric":
         options = {**options, "solver": solver}
     if method == "jeffreys":     # from sampson's ellipse; none when sampson finds no finite one
@@ -150,9 +174,9 @@ _ITERATIVE_FITTERS = {"geometric": fit_geometric_ellipse, "sampson": fit_sampson
                       "jeffreys": fit_jeffreys_ellipse}
 
 
-def _iterative_start(method, pts, centroid, radius, init, normalize, solver="lm") -> tuple[Ellipse, dict]:
+def _iterative_start(method, pts, centroid, radius, init, normalize, solver="lm", framed=None) -> tuple[Ellipse, dict]:
     """The starting ellipse of an iterative fit and the result's first details (init, solver)."""
-    e0, init = _start_ellipse(method, pts, centroid, radius, init, normalize)
+    e0, init = _start_ellipse(method, pts, centroid, radius, init, normalize, framed)
     if method != "geometric":
         return e0, {"init": init}
     if solver not in SOLVERS:
@@ -163,7 +187,11 @@ def _iterative_start(method, pts, centroid, radius, init, normalize, solver="lm"
 def iterative_result(method, pts, normalize, details, sol) -> FitResult:
     """The FitResult of an iterative fit's solution ``sol`` to the points ``pts``."""
     details["cost"] = sol.cost
-    sol = _too_thin_to_be_an_ellipse(sol)
+    ellipse = conic = None
+    if _has_finite_axes(sol):
+        ellipse = Ellipse(sol.center, sol.semi_axes, sol.angle)
+        conic = ellipse.to_conic()
+    sol = _too_thin_to_be_an_ellipse(sol, conic)
     message = sol.message
     if sol.status == "unbounded" and details.get("init") == "given":
         message += "; or the given starting ellipse is too far from the points (try the default start)"
@@ -175,23 +203,30 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
         return FitResult(method=method, conic=None, kind="none", ellipse=None,
                          rms_algebraic=math.nan, rms_orthogonal=math.nan,
                          n_points=len(pts), normalized=normalize, **common)
-    ellipse = Ellipse(sol.center, sol.semi_axes, sol.angle)
+    if ellipse is None:          # raises the ConicError of the non-finite parameters
+        ellipse = Ellipse(sol.center, sol.semi_axes, sol.angle)
     feet = None
     if method == "geometric":   # the solver's own feet: no second foot-point solve
         feet = (solution_parameters(sol, ellipse), sol.cost)
     covariance, sigma, rss = fit_covariance(ellipse, pts, feet)
-    return _result(method, pts, ellipse.to_conic(), normalize, ellipse=ellipse,
+    return _result(method, pts, conic, normalize, ellipse=ellipse,
                    rms_orthogonal=math.sqrt(rss / len(pts)), covariance=covariance, sigma=sigma,
                    **common)
 
 
-def _too_thin_to_be_an_ellipse(sol):
-    """``sol``, or status "degenerate" when its ellipse's conic does not classify as an
-    ellipse (so thin that it cannot be told from a line segment): a result never carries an
-    ellipse its own conic calls something else."""
-    if sol.status in ("unbounded", "degenerate") or not all(math.isfinite(v) and v > 0 for v in sol.semi_axes):
+def _has_finite_axes(sol) -> bool:
+    """An answer with an ellipse: not unbounded or degenerate, positive finite semi-axes."""
+    return sol.status not in ("unbounded", "degenerate") and all(math.isfinite(v) and v > 0 for v in sol.semi_axes)
+
+
+def _too_thin_to_be_an_ellipse(sol, conic):
+    """``sol``, or status "degenerate" when its ellipse's conic (``conic``, None when
+    :func:`_has_finite_axes` is not) does not classify as an ellipse (so thin that it
+    cannot be told from a line segment): a result never carries an ellipse its own conic
+    calls something else."""
+    if conic is None:
         return sol
-    kind = Ellipse(sol.center, sol.semi_axes, sol.angle).to_conic().kind
+    kind = conic.kind
     if kind == "ellipse":
         return sol
     a, b = max(sol.semi_axes), min(sol.semi_axes)
@@ -297,7 +332,7 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         normalize = True if normalize is None else bool(normalize)
         options = _checked(method, options)
         with _numerical_failures_as_fit_errors(method):
-            return _iterative(method, pts, centroid, radius, normalize=normalize, **options)
+            return _iterative(method, pts, centroid, radius, normalize=normalize, framed=framed, **options)
     if options:
         raise FitError(f"{method}: unexpected options {sorted(options)}")
     normalize = bool(normalize) or method in STATISTICAL_FITTERS

@@ -3,7 +3,8 @@
 The foot point of each point on ``x^2/a^2 + y^2/b^2 = 1`` comes from Eberly's
 secular equation ("Distance from a point to an ellipse"), solved by a
 safeguarded Newton iteration in a form that keeps full precision near the
-centre of thin ellipses.
+centre of thin ellipses. From a warm start (an iterative fit's previous feet),
+:func:`foot_angles_newton` refines the feet's parameters t by Halley's method.
 """
 
 from __future__ import annotations
@@ -96,3 +97,105 @@ def _secular_root(n0, z1, gap, g):
         w[idx] = wa + step
         active[idx[np.abs(step) <= _ROUNDING * (wa + step)]] = False
     return np.where(g == 0, 1.0, w)
+
+
+#: Most Halley steps of :func:`foot_angles_newton`.
+_FOOT_NEWTON_STEPS = 8
+
+#: Below this many points, compacting the unconverged ones costs more than it saves.
+_FOOT_COMPACT = 2048
+
+
+def foot_angles_newton(local, a, b, t):
+    """Halley's method from t on ``f(t) = u1 sin t - u2 cos t - (a^2 - b^2) sin t cos t``,
+    u = (x' a, y' b), whose roots are the parameters of the feet of the points ``local``
+    (in the ellipse's frame) on ``(a cos t, b sin t)``.
+
+    Returns (t, converged in the point's own quadrant, cos t, sin t). ``a`` and
+    ``b`` are scalars or one value per point. Converged points stay put; once
+    most have converged the rest continue alone. cos t and sin t are those of
+    the returned t where it converged. A Halley step that does not point
+    downhill falls back to Newton's.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> local = np.array([[3.0, 0.1]])
+    >>> t, ok, c, s = foot_angles_newton(local, 2.0, 1.0, np.array([0.2]))
+    >>> foot = foot_points_local(local, 2.0, 1.0)
+    >>> bool(ok[0]), bool(np.allclose([2 * c[0], s[0]], foot[0], rtol=1e-12))
+    (True, True)
+    """
+    per_point = np.ndim(a) > 0
+    u = local.T * (np.stack([a, b]) if per_point else np.array([[a], [b]]))
+    gap = a * a - b * b
+    tol = np.abs(u)
+    tol = 1e-13 * (tol[0] + tol[1] + np.abs(gap))
+    tt = np.array(t, dtype=float)
+    n = len(tt)
+    active = None                          # all points, until the unconverged ones are compacted
+    t_out, cos_t, sin_t, good = tt, None, None, None
+    trig = np.empty((2, n))
+    for _ in range(_FOOT_NEWTON_STEPS):
+        np.cos(tt, out=trig[0])
+        np.sin(tt, out=trig[1])
+        c, s = trig
+        f, df, converged, sc, diff, along = _foot_condition(u, trig, gap, tol)
+        if converged.all():
+            break
+        step = _halley_step(f, df, sc, diff, gap)
+        step[converged] = 0.0
+        if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(converged) > len(tt):
+            if active is None:
+                active, t_out = np.arange(n), np.empty(n)
+                cos_t, sin_t, good = np.empty(n), np.empty(n), np.zeros(n, bool)
+            _record(active[converged], tt[converged], c[converged], s[converged],
+                    _in_quadrant(along)[converged], t_out, cos_t, sin_t, good)
+            left = ~converged
+            active, u, tol = active[left], u[:, left], tol[left]
+            gap = gap[left] if per_point else gap
+            tt, c, s, converged, along = tt[left] - step[left], c[left], s[left], converged[left], along[:, left]
+            trig = np.empty((2, len(tt)))
+        else:
+            tt = tt - step
+    inside = converged & _in_quadrant(along)
+    if active is None:
+        return tt, inside, c, s
+    _record(active, tt, c, s, inside, t_out, cos_t, sin_t, good)
+    return t_out, good, cos_t, sin_t
+
+
+def _foot_condition(u, trig, gap, tol):
+    """f(t), f'(t), which points converged (|f| within tol, f' > 0), and the pieces the
+    Halley step and the quadrant test reuse: sin t cos t, ``u1 sin t - u2 cos t`` and
+    ``(u1 cos t, u2 sin t)``."""
+    c, s = trig
+    sc = s * c
+    cross = u * trig[::-1]                                 # (u1 s, u2 c)
+    along = u * trig                                       # (u1 c, u2 s)
+    square = trig * trig
+    diff = cross[0] - cross[1]
+    f = diff - gap * sc
+    df = along[0] + along[1] - gap * (square[0] - square[1])
+    converged = (np.abs(f) <= tol) & (df > 0)
+    return f, df, converged, sc, diff, along
+
+
+def _in_quadrant(along):
+    """The foot lies in the point's own quadrant: u1 cos t > 0 and u2 sin t > 0."""
+    return np.minimum(along[0], along[1]) > 0
+
+
+def _halley_step(f, df, sc, diff, gap):
+    """Halley's step for f (Newton's where it would not point downhill)."""
+    ddf = 4 * gap * sc - diff                             # u2 c - u1 s + 4 gap s c
+    den = 2 * df * df - f * ddf
+    rising = df > 0
+    halley = rising & (den > 0)
+    if halley.all():
+        return 2 * f * df / den
+    return np.where(halley, 2 * f * df / den, f / np.where(rising, df, np.inf))
+
+
+def _record(index, t_done, c, s, good_done, t, cos_t, sin_t, good):
+    t[index], cos_t[index], sin_t[index], good[index] = t_done, c, s, good_done
