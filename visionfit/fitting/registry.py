@@ -15,11 +15,11 @@ from . import lean
 from .algebraic import ALGEBRAIC_FITTERS, fit_fitzgibbon, no_ellipse_through
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
-from .result import FitResult, LazyFitResult, _kept  # noqa: F401  (FitResult: its home for many of its readers)
+from .result import FitResult, LazyFitResult, _kept, ellipse_conic  # noqa: F401  (FitResult: its home for many of its readers)
 from .runaway import settled
 from .sampson import fit_sampson_ellipse
 from .statistical import STATISTICAL_FITTERS
-from .uncertainty import fit_covariance
+from .uncertainty import bound_at_fit, fit_covariance, residual_sigma
 from .validation import (  # noqa: F401  (re-exported: fit_many and crosscheck read them here)
     COLLINEAR_TOL,
     MAX_COORDINATE,
@@ -190,7 +190,7 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
     ellipse = conic = None
     if _has_finite_axes(sol):
         ellipse = Ellipse(sol.center, sol.semi_axes, sol.angle)
-        conic = ellipse.to_conic()
+        conic = ellipse_conic(ellipse)
     sol = _too_thin_to_be_an_ellipse(sol, conic)
     message = sol.message
     if sol.status == "unbounded" and details.get("init") == "given":
@@ -205,13 +205,17 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
                          n_points=len(pts), normalized=normalize, **common)
     if ellipse is None:          # raises the ConicError of the non-finite parameters
         ellipse = Ellipse(sol.center, sol.semi_axes, sol.angle)
-    feet = None
-    if method == "geometric":   # the solver's own feet: no second foot-point solve
-        feet = (solution_parameters(sol, ellipse), sol.cost)
-    covariance, sigma, rss = fit_covariance(ellipse, pts, feet)
-    return _result(method, pts, conic, normalize, ellipse=ellipse,
-                   rms_orthogonal=math.sqrt(rss / len(pts)), covariance=covariance, sigma=sigma,
-                   **common)
+    pending = None
+    if method == "geometric":   # the solver's own feet: no second foot-point solve; the covariance when read
+        covariance, rss = None, sol.cost
+        sigma = residual_sigma(rss, len(pts))
+        pending = lambda: bound_at_fit(ellipse, solution_parameters(sol, ellipse), sigma)  # noqa: E731
+    else:
+        covariance, sigma, rss = fit_covariance(ellipse, pts)
+    r = _result(method, pts, conic, normalize, ellipse=ellipse, rms_orthogonal=math.sqrt(rss / len(pts)),
+                covariance=covariance, sigma=sigma, **common)
+    r._covariance_from = pending
+    return r
 
 
 def _has_finite_axes(sol) -> bool:

@@ -8,8 +8,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..geometry.conic_algebra import classify
 from ..geometry.conics import Conic, Ellipse
 from .algebraic import design_matrix
+from .lean import caller_coefficients
 from .uncertainty import standard_errors
 
 
@@ -112,10 +114,21 @@ class FitResult:
 
 class LazyFitResult(FitResult):
     """A :class:`FitResult` of :func:`fit` whose ``rms_algebraic`` and ``rms_orthogonal``
-    are computed from its points when first read (None until then: not computed yet).
-    Copies and pickles are plain FitResults."""
+    are computed from its points when first read (None until then: not computed yet), and
+    whose ``covariance`` is computed when first read where ``_covariance_from`` (a function
+    that returns it) is given. Copies and pickles are plain FitResults."""
 
-    __slots__ = ("_algebraic", "_orthogonal", "_points")
+    __slots__ = ("_algebraic", "_covariance", "_covariance_from", "_orthogonal", "_points")
+
+    @property
+    def covariance(self) -> np.ndarray | None:
+        if self._covariance_from is not None:
+            self._covariance, self._covariance_from = self._covariance_from(), None
+        return self._covariance
+
+    @covariance.setter
+    def covariance(self, value) -> None:
+        self._covariance, self._covariance_from = value, None
 
     def __reduce__(self):
         return FitResult, tuple(getattr(self, f) for f in FitResult.__dataclass_fields__)
@@ -141,6 +154,28 @@ class LazyFitResult(FitResult):
     @rms_orthogonal.setter
     def rms_orthogonal(self, value) -> None:
         self._orthogonal = value
+
+
+def ellipse_conic(ellipse: Ellipse) -> Conic:
+    """``ellipse.to_conic()`` (the same conic, to rounding), from plain floats.
+
+    Examples
+    --------
+    >>> e = Ellipse((3, 2), (5, 2), 0.4)
+    >>> bool(np.allclose(ellipse_conic(e).coeffs, e.to_conic().coeffs, rtol=1e-12))
+    True
+    """
+    local = ellipse.frame_coefficients()
+    coefficients = caller_coefficients(local, ellipse.center, ellipse.a, raw=False)
+    if not all(map(math.isfinite, coefficients)):
+        return ellipse.to_conic()                 # which says what is wrong
+    norm = math.sqrt(sum(v * v for v in local))
+    unit = [v / norm for v in local]
+    caller = np.array(coefficients)
+    caller.setflags(write=False)
+    conic = Conic._trusted(caller, ellipse.center, ellipse.a, np.array(unit))
+    conic._kind = classify(unit)
+    return conic
 
 
 def _kept(pts, points) -> np.ndarray:

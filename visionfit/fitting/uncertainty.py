@@ -134,14 +134,40 @@ def fit_covariance(ellipse: Ellipse, points, feet=None) -> tuple[np.ndarray | No
         rss = float(np.sum(dist * dist))
     else:
         t, rss = feet
-    dof = len(t) - 5
-    if dof <= 0:
-        return None, math.nan, rss
-    sigma = math.sqrt(rss / dof)
+    sigma = residual_sigma(rss, len(t))
+    return bound_at_fit(ellipse, t, sigma), sigma, rss
+
+
+def residual_sigma(rss: float, n: int) -> float:
+    """``sqrt(rss / (n - 5))``, the noise level of a fit of n points; NaN for n <= 5.
+
+    Examples
+    --------
+    >>> residual_sigma(2.0, 7), residual_sigma(2.0, 5)
+    (1.0, nan)
+    """
+    dof = n - 5
+    return math.sqrt(rss / dof) if dof > 0 else math.nan
+
+
+def bound_at_fit(ellipse: Ellipse, t, sigma: float) -> np.ndarray | None:
+    """:func:`kcr_bound` at a fitted ellipse and its feet t with the fit's sigma, or None
+    where it is undefined (no degrees of freedom, zero residuals, a circle).
+
+    Examples
+    --------
+    >>> import numpy as np, visionfit
+    >>> e = visionfit.Ellipse((0, 0), (10, 5), 0.3)
+    >>> t = np.linspace(0, 6, 20)
+    >>> bound_at_fit(e, t, 0.1).shape, bound_at_fit(e, t, 0.0)
+    ((5, 5), None)
+    """
+    if not sigma > 0:
+        return None
     try:
-        return kcr_bound(ellipse, t, sigma), sigma, rss
+        return kcr_bound(ellipse, t, sigma)
     except FitError:
-        return None, sigma, rss
+        return None
 
 
 def standard_errors(covariance) -> dict | None:

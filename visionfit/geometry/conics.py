@@ -358,10 +358,19 @@ class Ellipse:
         The conic keeps the ellipse's own frame (centre, major semi-axis) as its
         reference, so converting back to an ellipse loses no precision.
         """
+        return Conic.from_reference(self.frame_coefficients(), self.center, self.a)
+
+    def frame_coefficients(self) -> list:
+        """The coefficients of :meth:`to_conic` in its reference frame ``(p - center) / a``.
+
+        Examples
+        --------
+        >>> [abs(v) for v in Ellipse((4, 5), (2, 1), 0.0).frame_coefficients()]   # x^2 + 4 y^2 - 1
+        [1.0, 0.0, 4.0, 0.0, 0.0, 1.0]
+        """
         r = self.b / self.a
         c, s = math.cos(self.angle), math.sin(self.angle)
-        local = [c * c + s * s / (r * r), 2 * c * s * (1 - 1 / (r * r)), s * s + c * c / (r * r), 0.0, 0.0, -1.0]
-        return Conic.from_reference(local, self.center, self.a)
+        return [c * c + s * s / (r * r), 2 * c * s * (1 - 1 / (r * r)), s * s + c * c / (r * r), 0.0, 0.0, -1.0]
 
     def to_opencv(self):
         """OpenCV RotatedRect ``((cx, cy), (width, height), angle_degrees)``, full axes, width along the angle."""
