@@ -27,6 +27,11 @@ from ..geometry.ellipse_distance import foot_angles_newton as _foot_newton
 from ..geometry.ellipse_distance import foot_points_local
 from .kernels import combine, dot, gram
 
+try:
+    from numpy.linalg import _umath_linalg
+except ImportError:      # a numpy without it: the public functions, same numbers
+    _umath_linalg = None
+
 
 def rms_radius(centred: np.ndarray) -> float:
     """sqrt(mean(|p|^2)) without underflow or overflow for tiny or huge coordinates."""
@@ -113,6 +118,26 @@ def tall_qr_r(A: np.ndarray) -> np.ndarray:
     return np.linalg.qr(np.vstack(parts), mode="r")
 
 
+def _cholesky(H: np.ndarray) -> np.ndarray:
+    """``np.linalg.cholesky(H)`` for a small matrix, NaN instead of LinAlgError when H is not
+    positive definite: LAPACK's gufunc called directly, without numpy.linalg's checks
+    (several times the cost of the factorisation of a 5 x 5 matrix)."""
+    if _umath_linalg is None:
+        try:
+            return np.linalg.cholesky(H)
+        except np.linalg.LinAlgError:
+            return np.full(H.shape, np.nan)
+    with np.errstate(invalid="ignore"):
+        return _umath_linalg.cholesky_lo(H, signature="d->d")
+
+
+def _solve(H: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(H, b)`` for a small positive definite H and a vector b (the same gufunc)."""
+    if _umath_linalg is None:
+        return np.linalg.solve(H, b)
+    return _umath_linalg.solve1(H, b, signature="dd->d")
+
+
 def solve_step(G: np.ndarray, blocks) -> np.ndarray:
     """dp minimising ``||A [dp; 1]||`` for the reduced step problem ``A = [J | r]``, A the
     row blocks stacked (``blocks()`` builds them) and ``G = A^T A``.
@@ -125,12 +150,9 @@ def solve_step(G: np.ndarray, blocks) -> np.ndarray:
     running off to infinity) keep QR's accuracy.
     """
     H, g = G[:5, :5], G[:5, 5]
-    try:
-        d = np.abs(np.diagonal(np.linalg.cholesky(H)))
-    except np.linalg.LinAlgError:
-        d = None
-    if d is not None and d.min() > d.max() / _CHOLESKY_COND:
-        return np.linalg.solve(H, -g)
+    d = [abs(v) for v in _cholesky(H).diagonal().tolist()]      # NaN where H is not positive definite
+    if min(d) > max(d) / _CHOLESKY_COND:
+        return _solve(H, -g)
     R = tall_qr_r(np.vstack(blocks()))
     return np.linalg.lstsq(R[:5, :5], -R[:5, 5], rcond=None)[0]
 

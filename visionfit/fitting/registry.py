@@ -209,7 +209,9 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
     if method == "geometric":   # the solver's own feet: no second foot-point solve; the covariance when read
         covariance, rss = None, sol.cost
         sigma = residual_sigma(rss, len(pts))
-        pending = lambda: bound_at_fit(ellipse, solution_parameters(sol, ellipse), sigma)  # noqa: E731
+
+        def pending():
+            return bound_at_fit(ellipse, solution_parameters(sol, ellipse), sigma)
     else:
         covariance, sigma, rss = fit_covariance(ellipse, pts)
     r = _result(method, pts, conic, normalize, ellipse=ellipse, rms_orthogonal=math.sqrt(rss / len(pts)),

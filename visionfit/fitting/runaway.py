@@ -34,8 +34,8 @@ ROUNDS = 5
 
 def data_extent(points: np.ndarray) -> float:
     """The largest distance of a point from the centroid."""
-    centred = points - points.mean(axis=0)
-    return float(np.max(np.hypot(centred[:, 0], centred[:, 1])))
+    centred = points - points.sum(axis=0) / len(points)        # points.mean(axis=0), bit for bit
+    return float(np.hypot(centred[:, 0], centred[:, 1]).max())
 
 
 def settled(sol: GeometricSolution, points: np.ndarray, refit) -> GeometricSolution:

@@ -140,10 +140,10 @@ def foot_angles_newton(local, a, b, t):
         np.cos(tt, out=trig[0])
         np.sin(tt, out=trig[1])
         c, s = trig
-        f, df, converged, sc, diff, along = _foot_condition(u, trig, gap, tol)
+        f, df, rising, converged, gap_sc, diff, along = _foot_condition(u, trig, gap, tol)
         if converged.all():
             break
-        step = _halley_step(f, df, sc, diff, gap)
+        step = _halley_step(f, df, rising, gap_sc, diff)
         step[converged] = 0.0
         if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(converged) > len(tt):
             if active is None:
@@ -166,19 +166,25 @@ def foot_angles_newton(local, a, b, t):
 
 
 def _foot_condition(u, trig, gap, tol):
-    """f(t), f'(t), which points converged (|f| within tol, f' > 0), and the pieces the
-    Halley step and the quadrant test reuse: sin t cos t, ``u1 sin t - u2 cos t`` and
-    ``(u1 cos t, u2 sin t)``."""
+    """f(t), f'(t), f' > 0, which points converged (|f| within tol, f' > 0), and the pieces
+    the Halley step and the quadrant test reuse: (a^2 - b^2) sin t cos t,
+    ``u1 sin t - u2 cos t`` and ``(u1 cos t, u2 sin t)``."""
     c, s = trig
-    sc = s * c
+    count = len(c)
+    shape = np.empty((2, count))                           # (sin t cos t, cos^2 t - sin^2 t)
+    np.multiply(s, c, out=shape[0])
+    square = trig * trig
+    np.subtract(square[0], square[1], out=shape[1])
+    shape *= gap
     cross = u * trig[::-1]                                 # (u1 s, u2 c)
     along = u * trig                                       # (u1 c, u2 s)
-    square = trig * trig
-    diff = cross[0] - cross[1]
-    f = diff - gap * sc
-    df = along[0] + along[1] - gap * (square[0] - square[1])
-    converged = (np.abs(f) <= tol) & (df > 0)
-    return f, df, converged, sc, diff, along
+    parts = np.empty((2, count))                           # (u1 s - u2 c, u1 c + u2 s)
+    np.subtract(cross[0], cross[1], out=parts[0])
+    np.add(along[0], along[1], out=parts[1])
+    f, df = parts - shape
+    rising = df > 0
+    converged = (np.abs(f) <= tol) & rising
+    return f, df, rising, converged, shape[0], parts[0], along
 
 
 def _in_quadrant(along):
@@ -186,11 +192,10 @@ def _in_quadrant(along):
     return np.minimum(along[0], along[1]) > 0
 
 
-def _halley_step(f, df, sc, diff, gap):
-    """Halley's step for f (Newton's where it would not point downhill)."""
-    ddf = 4 * gap * sc - diff                             # u2 c - u1 s + 4 gap s c
+def _halley_step(f, df, rising, gap_sc, diff):
+    """Halley's step for f (Newton's where it would not point downhill, ``rising``: f' > 0)."""
+    ddf = 4 * gap_sc - diff                               # u2 c - u1 s + 4 gap s c
     den = 2 * df * df - f * ddf
-    rising = df > 0
     halley = rising & (den > 0)
     if halley.all():
         return 2 * f * df / den
