@@ -69,13 +69,6 @@ def _in_frame(points, p):
 
 def in_rotated_frame(points, zx, zy, c, s):
     """``Q^T (x - z)`` with Q the rotation by (c, s) = (cos, sin): scalars or one per point."""
-    if np.ndim(c) == 0:          # the same products, two coordinates per call
-        d = points - (zx, zy)
-        u, v = d * (c, s), d * (s, c)          # (c dx, s dy), (s dx, c dy)
-        local = np.empty_like(points)
-        np.add(u[:, 0], u[:, 1], out=local[:, 0])
-        np.subtract(v[:, 1], v[:, 0], out=local[:, 1])
-        return local
     dx, dy = points[:, 0] - zx, points[:, 1] - zy
     local = np.empty_like(points)
     local[:, 0] = c * dx + s * dy
@@ -89,10 +82,10 @@ def _residuals(points, p, t, trig=None, local=None):
     a, b = p[2], p[3]
     local = _in_frame(points, p) if local is None else local
     ct, st = (np.cos(t), np.sin(t)) if trig is None else trig
-    model = np.empty_like(points)
-    np.multiply(ct, a, out=model[:, 0])
-    np.multiply(st, b, out=model[:, 1])
-    return local - model, local, ct, st
+    res = np.empty_like(points)
+    np.subtract(local[:, 0], a * ct, out=res[:, 0])
+    np.subtract(local[:, 1], b * st, out=res[:, 1])
+    return res, local, ct, st
 
 
 def _cost(points, p, t, trig=None, local=None):
@@ -182,37 +175,27 @@ def step_rows(a, b, c, s, evaluated):
     """The rows (A, T, |j|) of :func:`_step` for the evaluated points; a, b, c = cos alpha and
     s = sin alpha are scalars or one value per point (many fits at once)."""
     res, local, ct, st = evaluated
-    count = len(ct)
-    J = np.empty((2, count))                         # j = (a sin t, -b cos t)
-    np.multiply(a, st, out=J[0])
-    np.multiply(-b, ct, out=J[1])
-    square = J * J
-    jn = np.sqrt(square[0] + square[1])
-    N = J[::-1] / jn                                 # unit normal (n1, n2) = (-j2, j1) / |j|, frame coordinates
-    np.negative(N[0], out=N[0])
+    j1, j2 = a * st, -b * ct
+    jn = np.sqrt(j1 * j1 + j2 * j2)
+    n1, n2 = -j2 / jn, j1 / jn                       # unit normal, frame coordinates
+    l0, l1 = local[:, 0], local[:, 1]
+    r0, r1 = res[:, 0], res[:, 1]
     # normal rows n1 J0 + n2 J1 and tangent rows (j1 J0 + j2 J1) / |j| = n2 J0 - n1 J1, with
-    # J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0); last column: the residual.
-    # Each pair of products is one call on the stacked (n1, n2).
-    A, T = np.empty((6, count)), np.empty((6, count))
-    ns, nc = N * s, N * c
-    np.subtract(ns[1], nc[0], out=A[0])              # n2 s - n1 c
-    np.add(ns[0], nc[1], out=A[1])
-    np.negative(A[1], out=A[1])                      # -n1 s - n2 c
-    minus_trig = np.empty((2, count))
-    np.negative(ct, out=minus_trig[0])
-    np.negative(st, out=minus_trig[1])
-    np.multiply(N, minus_trig, out=A[2:4])           # n1 (-cos t), n2 (-sin t)
-    np.multiply(N[::-1], minus_trig, out=T[2:4])     # n2 (-cos t), n1 (-sin t)
-    np.negative(T[3], out=T[3])                      # n1 sin t
-    frame, residual = local.T, res.T
-    crossed, straight = N * frame[::-1], N * frame   # (n1 l1, n2 l0), (n1 l0, n2 l1)
-    np.subtract(crossed[0], crossed[1], out=A[4])
-    np.add(straight[1], straight[0], out=T[4])
-    straight, crossed = N * residual, N[::-1] * residual   # (n1 r0, n2 r1), (n2 r0, n1 r1)
-    np.add(straight[0], straight[1], out=A[5])
-    np.subtract(crossed[0], crossed[1], out=T[5])
+    # J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0); last column: the residual
+    A = np.empty((6, len(ct)))
+    A[0] = n2 * s - n1 * c
+    A[1] = -n1 * s - n2 * c
+    np.multiply(n1, -ct, out=A[2])
+    np.multiply(n2, -st, out=A[3])
+    A[4] = n1 * l1 - n2 * l0
+    A[5] = n1 * r0 + n2 * r1
+    T = np.empty((6, len(ct)))
     T[0] = A[1]
     np.negative(A[0], out=T[1])
+    np.multiply(n2, -ct, out=T[2])
+    np.multiply(n1, st, out=T[3])
+    T[4] = n2 * l1 + n1 * l0
+    T[5] = n2 * r0 - n1 * r1
     return A, T, jn
 
 

@@ -126,80 +126,42 @@ def foot_angles_newton(local, a, b, t):
     >>> bool(ok[0]), bool(np.allclose([2 * c[0], s[0]], foot[0], rtol=1e-12))
     (True, True)
     """
-    per_point = np.ndim(a) > 0
-    u = local.T * (np.stack([a, b]) if per_point else np.array([[a], [b]]))
+    u1, u2 = local[:, 0] * a, local[:, 1] * b
     gap = a * a - b * b
-    tol = np.abs(u)
-    tol = 1e-13 * (tol[0] + tol[1] + np.abs(gap))
+    per_point = np.ndim(gap) > 0
+    tol = 1e-13 * (np.abs(u1) + np.abs(u2) + np.abs(gap))
     tt = np.array(t, dtype=float)
     n = len(tt)
-    active = None                          # all points, until the unconverged ones are compacted
-    t_out, cos_t, sin_t, good = tt, None, None, None
-    trig = np.empty((2, n))
+    active = None                     # every point, until the unconverged ones are compacted
     for _ in range(_FOOT_NEWTON_STEPS):
-        np.cos(tt, out=trig[0])
-        np.sin(tt, out=trig[1])
-        c, s = trig
-        f, df, rising, converged, gap_sc, diff, along = _foot_condition(u, trig, gap, tol)
+        c, s = np.cos(tt), np.sin(tt)
+        sc = s * c
+        f = u1 * s - u2 * c - gap * sc
+        df = u1 * c + u2 * s - gap * (c * c - s * s)
+        converged = (np.abs(f) <= tol) & (df > 0)
         if converged.all():
             break
-        step = _halley_step(f, df, rising, gap_sc, diff)
+        ddf = u2 * c - u1 * s + 4 * gap * sc
+        den = 2 * df * df - f * ddf
+        step = np.where((df > 0) & (den > 0), 2 * f * df / den, f / np.where(df > 0, df, np.inf))
         step[converged] = 0.0
-        if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(converged) > len(tt):
+        left = ~converged
+        if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(left) < len(tt):
             if active is None:
                 active, t_out = np.arange(n), np.empty(n)
                 cos_t, sin_t, good = np.empty(n), np.empty(n), np.zeros(n, bool)
-            _record(active[converged], tt[converged], c[converged], s[converged],
-                    _in_quadrant(along)[converged], t_out, cos_t, sin_t, good)
-            left = ~converged
-            active, u, tol = active[left], u[:, left], tol[left]
+            _record(active[converged], tt[converged], c[converged], s[converged], (u1 * c > 0)[converged]
+                    & (u2 * s > 0)[converged], t_out, cos_t, sin_t, good)
+            active, u1, u2, tol = active[left], u1[left], u2[left], tol[left]
             gap = gap[left] if per_point else gap
-            tt, c, s, converged, along = tt[left] - step[left], c[left], s[left], converged[left], along[:, left]
-            trig = np.empty((2, len(tt)))
+            tt, c, s, converged = tt[left] - step[left], c[left], s[left], converged[left]
         else:
             tt = tt - step
-    inside = converged & _in_quadrant(along)
+    inside = converged & (u1 * c > 0) & (u2 * s > 0)
     if active is None:
         return tt, inside, c, s
     _record(active, tt, c, s, inside, t_out, cos_t, sin_t, good)
     return t_out, good, cos_t, sin_t
-
-
-def _foot_condition(u, trig, gap, tol):
-    """f(t), f'(t), f' > 0, which points converged (|f| within tol, f' > 0), and the pieces
-    the Halley step and the quadrant test reuse: (a^2 - b^2) sin t cos t,
-    ``u1 sin t - u2 cos t`` and ``(u1 cos t, u2 sin t)``."""
-    c, s = trig
-    count = len(c)
-    shape = np.empty((2, count))                           # (sin t cos t, cos^2 t - sin^2 t)
-    np.multiply(s, c, out=shape[0])
-    square = trig * trig
-    np.subtract(square[0], square[1], out=shape[1])
-    shape *= gap
-    cross = u * trig[::-1]                                 # (u1 s, u2 c)
-    along = u * trig                                       # (u1 c, u2 s)
-    parts = np.empty((2, count))                           # (u1 s - u2 c, u1 c + u2 s)
-    np.subtract(cross[0], cross[1], out=parts[0])
-    np.add(along[0], along[1], out=parts[1])
-    f, df = parts - shape
-    rising = df > 0
-    converged = (np.abs(f) <= tol) & rising
-    return f, df, rising, converged, shape[0], parts[0], along
-
-
-def _in_quadrant(along):
-    """The foot lies in the point's own quadrant: u1 cos t > 0 and u2 sin t > 0."""
-    return np.minimum(along[0], along[1]) > 0
-
-
-def _halley_step(f, df, rising, gap_sc, diff):
-    """Halley's step for f (Newton's where it would not point downhill, ``rising``: f' > 0)."""
-    ddf = 4 * gap_sc - diff                               # u2 c - u1 s + 4 gap s c
-    den = 2 * df * df - f * ddf
-    halley = rising & (den > 0)
-    if halley.all():
-        return 2 * f * df / den
-    return np.where(halley, 2 * f * df / den, f / np.where(rising, df, np.inf))
 
 
 def _record(index, t_done, c, s, good_done, t, cos_t, sin_t, good):
