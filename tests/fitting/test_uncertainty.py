@@ -74,3 +74,19 @@ def test_covariance_travels_in_to_dict():
     assert set(d["std_errors"]) == set(visionfit.PARAMETERS)
     assert len(d["covariance"]) == 5 and d["sigma"] == pytest.approx(0.1, rel=0.3)
     assert "covariance" not in visionfit.fit(pts, "fitzgibbon").to_dict()
+
+
+def test_geometric_covariance_read_later_is_the_fit_covariance():
+    """Computed when first read: the bound at the fit, also after a copy or a pickle."""
+    import copy
+    import pickle
+
+    from visionfit.fitting.uncertainty import fit_covariance
+
+    pts = visionfit.perturb(Ellipse((3, -2), (12, 5), 0.7).sample(40), 0.05, seed=4)
+    r = visionfit.fit(pts, "geometric")
+    again, _, _ = fit_covariance(r.ellipse, pts)          # feet from the closed-form solver
+    for later in (copy.copy(r), pickle.loads(pickle.dumps(r)), r):
+        assert later.covariance is not None
+        assert np.allclose(later.covariance, again, rtol=1e-6, atol=1e-6 * np.abs(again).max())
+    assert r.covariance is r.covariance                   # computed once

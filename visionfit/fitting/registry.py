@@ -211,7 +211,8 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
         sigma = residual_sigma(rss, len(pts))
 
         def pending():
-            return bound_at_fit(ellipse, solution_parameters(sol, ellipse), sigma)
+            with np.errstate(all="ignore"):
+                return bound_at_fit(ellipse, solution_parameters(sol, ellipse), sigma)
     else:
         covariance, sigma, rss = fit_covariance(ellipse, pts)
     r = _result(method, pts, conic, normalize, ellipse=ellipse, rms_orthogonal=math.sqrt(rss / len(pts)),
@@ -297,7 +298,8 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     -------
     FitResult
         Its ``rms_algebraic`` and ``rms_orthogonal`` (closed-form methods) are computed
-        from a copy of the points the first time they are read.
+        from a copy of the points the first time they are read, and so is the geometric
+        fit's ``covariance``.
 
     Raises
     ------
