@@ -3,7 +3,8 @@
 The foot point of each point on ``x^2/a^2 + y^2/b^2 = 1`` comes from Eberly's
 secular equation ("Distance from a point to an ellipse"), solved by a
 safeguarded Newton iteration in a form that keeps full precision near the
-centre of thin ellipses.
+centre of thin ellipses. From a warm start (an iterative fit's previous feet),
+:func:`foot_angles_newton` refines the feet's parameters t by Halley's method.
 """
 
 from __future__ import annotations
@@ -100,3 +101,72 @@ def _secular_root(n0, z1, gap, g):
         w[idx] = wa + step
         active[idx[np.abs(step) <= _ROUNDING * (wa + step)]] = False
     return np.where(g == 0, 1.0, w)
+
+
+#: Most Halley steps of :func:`foot_angles_newton`.
+_FOOT_NEWTON_STEPS = 8
+
+#: Below this many points, compacting the unconverged ones costs more than it saves.
+_FOOT_COMPACT = 2048
+
+
+def foot_angles_newton(local, a, b, t):
+    """Halley's method from t on ``f(t) = u1 sin t - u2 cos t - (a^2 - b^2) sin t cos t``,
+    u = (x' a, y' b), whose roots are the parameters of the feet of the points ``local``
+    (in the ellipse's frame) on ``(a cos t, b sin t)``.
+
+    Returns (t, converged in the point's own quadrant, cos t, sin t). ``a`` and
+    ``b`` are scalars or one value per point. Converged points stay put; once
+    most have converged the rest continue alone. cos t and sin t are those of
+    the returned t where it converged. A Halley step that does not point
+    downhill falls back to Newton's.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> local = np.array([[3.0, 0.1]])
+    >>> t, ok, c, s = foot_angles_newton(local, 2.0, 1.0, np.array([0.2]))
+    >>> foot = foot_points_local(local, 2.0, 1.0)
+    >>> bool(ok[0]), bool(np.allclose([2 * c[0], s[0]], foot[0], rtol=1e-12))
+    (True, True)
+    """
+    u1, u2 = local[:, 0] * a, local[:, 1] * b
+    gap = a * a - b * b
+    per_point = np.ndim(gap) > 0
+    tol = 1e-13 * (np.abs(u1) + np.abs(u2) + np.abs(gap))
+    tt = np.array(t, dtype=float)
+    n = len(tt)
+    active = None                     # every point, until the unconverged ones are compacted
+    for _ in range(_FOOT_NEWTON_STEPS):
+        c, s = np.cos(tt), np.sin(tt)
+        sc = s * c
+        f = u1 * s - u2 * c - gap * sc
+        df = u1 * c + u2 * s - gap * (c * c - s * s)
+        converged = (np.abs(f) <= tol) & (df > 0)
+        if converged.all():
+            break
+        ddf = u2 * c - u1 * s + 4 * gap * sc
+        den = 2 * df * df - f * ddf
+        step = np.where((df > 0) & (den > 0), 2 * f * df / den, f / np.where(df > 0, df, np.inf))
+        step[converged] = 0.0
+        left = ~converged
+        if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(left) < len(tt):
+            if active is None:
+                active, t_out = np.arange(n), np.empty(n)
+                cos_t, sin_t, good = np.empty(n), np.empty(n), np.zeros(n, bool)
+            _record(active[converged], tt[converged], c[converged], s[converged], (u1 * c > 0)[converged]
+                    & (u2 * s > 0)[converged], t_out, cos_t, sin_t, good)
+            active, u1, u2, tol = active[left], u1[left], u2[left], tol[left]
+            gap = gap[left] if per_point else gap
+            tt, c, s, converged = tt[left] - step[left], c[left], s[left], converged[left]
+        else:
+            tt = tt - step
+    inside = converged & (u1 * c > 0) & (u2 * s > 0)
+    if active is None:
+        return tt, inside, c, s
+    _record(active, tt, c, s, inside, t_out, cos_t, sin_t, good)
+    return t_out, good, cos_t, sin_t
+
+
+def _record(index, t_done, c, s, good_done, t, cos_t, sin_t, good):
+    t[index], cos_t[index], sin_t[index], good[index] = t_done, c, s, good_done
