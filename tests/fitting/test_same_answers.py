@@ -96,16 +96,19 @@ def test_the_reference_covers_every_method_and_outcome():
     assert {"ellipse", "hyperbola", "none", "error"} <= kinds
 
 
-def test_the_lean_path_answers_most_direct_fits_of_the_reference():
+@pytest.mark.parametrize("method", ["paton", "rosin", "gander", "bookstein", "fitzgibbon", "taubin", "hyper"])
+def test_the_lean_path_answers_most_closed_form_fits_of_the_reference(method):
     """So the comparison above covers it: it declines only near a tolerance or an error."""
     from visionfit.fitting import lean
+    from visionfit.fitting.lean_methods import LEAN_METHODS, lean_fit
 
-    def taken_by_lean_path(points, raw):
+    def taken_by_lean_path(points, normalize):
         framed = lean.clear_frame(points)
-        return framed is not None and lean.direct_fit(framed, raw) is not None
+        return framed is not None and lean_fit(points, framed, method, normalize) is not None
 
-    taken = [taken_by_lean_path(np.array(DATA["points"][name]), not kwargs.get("normalize"))
-             for name, method, kwargs, _ in CASES if method == "fitzgibbon"]
+    taken = [taken_by_lean_path(np.array(DATA["points"][name]), bool(kwargs.get("normalize")))
+             for name, m, kwargs, _ in CASES if m == method]
+    assert method in LEAN_METHODS
     assert sum(taken) >= 0.6 * len(taken)
 
 

@@ -1,8 +1,10 @@
 """The lean per-call path of :func:`visionfit.fit`: a few fused numpy calls, then scalars.
 
 A fit of tens of points is dominated by fixed costs, so here the checks of
-:mod:`.validation` and the direct (fitzgibbon) fit are done with one 6 x 6
-scatter matrix and plain Python arithmetic on its 36 numbers. Every function
+:mod:`.validation` are done on one 6 x 6 triangular factor of the normalised
+design matrix (:func:`clear_frame`), and the direct (fitzgibbon) fit with plain
+Python arithmetic on its 21 numbers; :mod:`.lean_methods` solves the other
+closed-form fits from the same factor. Every function
 answers only when it can vouch for the same result as the general path
 (:mod:`.validation`, :mod:`.algebraic`) to rounding, and returns None otherwise
 (an error to report, points near a tolerance, a poorly conditioned system): the
@@ -12,22 +14,29 @@ caller then takes the general path, which gives the answer or the error.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
+from scipy.linalg.lapack import dgeqrf
 
 from .validation import MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, MIN_RAW_RADIUS
 
 #: Sums of squares (of the centred points) that neither overflow nor underflow.
 _SAFE_RANGE = (1e-200, 1e200)
 
+#: Points per block of :func:`triangular_factor` (6 x 4096 stays off threaded BLAS).
+QR_BLOCK = 4096
+
+_UPPER = np.triu(np.ones((6, 6)))
+
 #: The collinearity test is decided here only when the two singular values of the
 #: centred points differ by less than this factor (far from its tolerance, 1e-10).
 _CLEARLY_SPREAD = 1e-6
 
-#: A Cholesky pivot of the scatter matrix must keep this fraction (a sine) of its
-#: column's length; forming the scatter squares the condition number, so the lean
-#: fit is taken only where that costs well under 1e-10 of the answer. Passing it
-#: also means the design matrix has full rank 6, so there are six distinct points.
+#: A pivot of the design matrix's QR factor must keep this fraction (a sine) of its
+#: column's length: the lean fits are taken only on sets this far from rank deficiency,
+#: where their answers match the general path's well under 1e-10. Passing it also
+#: means the design matrix has full rank 6, so there are six distinct points.
 _PIVOT_SCREEN = 1e-3
 
 #: The reduced 3x3 factor's condition bound (Frobenius norms) under which no singular
@@ -39,13 +48,24 @@ _CLEAR_CONDITION = 1e7
 _RAW_OFFSET = 10.0
 
 
+class Frame(NamedTuple):
+    """The normalised points of :func:`clear_frame`: ``q = (p - centroid) / radius``."""
+
+    centroid: tuple
+    radius: float
+    #: The triangular factor (6 x 6, upper) of the design matrix of q, columns x, y, 1, x^2, xy, y^2.
+    R: np.ndarray
+    #: That design matrix's transpose (6, N): rows x, y, 1, x^2, xy, y^2 of q.
+    rows: np.ndarray
+
+
 def clear_frame(points):
-    """(centroid, radius, R) of a float (N, 2) array that clearly passes the checks of
+    """The :class:`Frame` of a float (N, 2) array that clearly passes the checks of
     :func:`.validation.as_points` and :func:`.validation.check_fittable`, or None.
 
     Clearly: finite sums, a bound on every coordinate, clearly not collinear, and a
-    scatter matrix of the normalised points of full rank, which takes six distinct
-    points. ``R`` (rows of lists) is its Cholesky factor, columns x, y, 1, x^2, xy, y^2.
+    design matrix of the normalised points of full rank 6 (each pivot of its QR
+    factor keeps a fair part of its column), which takes six distinct points.
     """
     if type(points) is not np.ndarray or points.dtype != np.float64 or points.ndim != 2 \
             or points.shape[1] != 2 or len(points) < 6:
@@ -55,33 +75,51 @@ def clear_frame(points):
     centroid = (float(sums[0]) / n, float(sums[1]) / n)
     if not (math.isfinite(centroid[0]) and math.isfinite(centroid[1])):
         return None                      # a NaN or an infinity among the points
-    centred = points - sums / n
-    total = float(np.einsum("ij,ij->", centred, centred))
+    rows = np.empty((6, n))
+    xy = rows[:2]
+    np.subtract(points, sums / n, out=xy.T)
+    total = float(np.einsum("ij,ij->", xy, xy))
     if not (_SAFE_RANGE[0] < total < _SAFE_RANGE[1]):
         return None
     if max(abs(centroid[0]), abs(centroid[1])) + math.sqrt(total) > MAX_COORDINATE:
         return None
     radius = math.sqrt(total / n)
-    q = centred / radius
-    x, y = q[:, 0], q[:, 1]
-    D = np.empty((n, 6))
-    D[:, 0], D[:, 1], D[:, 2] = x, y, 1.0
-    np.multiply(x, x, out=D[:, 3])
-    np.multiply(x, y, out=D[:, 4])
-    np.multiply(y, y, out=D[:, 5])
-    S = D.T @ D
-    sxx, sxy, syy = S[0, 0], S[0, 1], S[1, 1]
+    xy *= 1 / radius
+    rows[2] = 1.0
+    np.multiply(rows[0], xy, out=rows[3:5])
+    np.multiply(rows[1], rows[1], out=rows[5])
+    R = triangular_factor(rows)
+    (r00, r01), r11 = R[0, :2].tolist(), float(R[1, 1])
+    sxx, sxy, syy = r00 * r00, r00 * r01, r01 * r01 + r11 * r11
     big = (sxx + syy + math.hypot(sxx - syy, 2 * sxy)) / 2
-    if not (sxx * syy - sxy * sxy) / big > (_CLEARLY_SPREAD**2) * big:
+    if not (r00 * r11) ** 2 / big > (_CLEARLY_SPREAD**2) * big:
         return None
-    try:
-        R = np.linalg.cholesky(S).T.tolist()
-    except np.linalg.LinAlgError:
+    pivots = np.einsum("ii->i", R)
+    if not np.all(pivots * pivots > _PIVOT_SCREEN**2 * np.einsum("ij,ij->j", R, R)):
         return None
-    diagonal = S.diagonal().tolist()
-    if not all(R[j][j] * R[j][j] > _PIVOT_SCREEN**2 * diagonal[j] for j in range(6)):
-        return None
-    return centroid, radius, R
+    return Frame(centroid, radius, R, rows)
+
+
+def triangular_factor(rows: np.ndarray) -> np.ndarray:
+    """The upper triangular R (6 x 6) of a QR factorisation of ``rows.T`` (N x 6).
+
+    Householder QR of the (normalised) design matrix, not a Cholesky factor of its
+    scatter matrix: it is as accurate as an SVD of the design matrix (squaring the
+    condition number would cost digits on thin or short-arc sets) and, through
+    LAPACK directly, cheaper than ``np.linalg.qr``'s checks at tens of points. Over
+    more than :data:`QR_BLOCK` points it factors blocks of rows and then their
+    stacked factors (TSQR, as accurate), which keeps OpenBLAS's matrix-vector
+    products single-threaded (see :mod:`.kernels`).
+    """
+    n = rows.shape[1]
+    if n <= QR_BLOCK:
+        return dgeqrf(rows.T)[0][:6] * _UPPER
+    stacked = np.concatenate([dgeqrf(rows[:, lo:lo + QR_BLOCK].T)[0][:6] * _UPPER
+                              for lo in range(0, n, QR_BLOCK) if n - lo >= 6])
+    tail = n % QR_BLOCK
+    if 0 < tail < 6:
+        stacked = np.concatenate([stacked, rows[:, n - tail:].T])
+    return dgeqrf(stacked)[0][:6] * _UPPER
 
 
 def direct_fit(framed, raw: bool):
@@ -93,12 +131,16 @@ def direct_fit(framed, raw: bool):
     origin, where its answer equals the normalised one to rounding, after the
     general path's offset guard.
     """
-    centroid, radius, R = framed
-    if raw:
-        offset = math.hypot(*centroid)
-        if radius < MIN_RAW_RADIUS or offset > MAX_RAW_OFFSET_RATIO * radius or offset > _RAW_OFFSET * radius:
-            return None
-    return _direct_solution(R)
+    if raw and not raw_is_clear(framed):
+        return None
+    return _direct_solution(framed.R.tolist())
+
+
+def raw_is_clear(framed) -> bool:
+    """Whether a fit in raw coordinates is taken here: past the general path's offset guard
+    and close to the origin, where raw answers are as well determined as normalised ones."""
+    offset, radius = math.hypot(*framed.centroid), framed.radius
+    return not (radius < MIN_RAW_RADIUS or offset > MAX_RAW_OFFSET_RATIO * radius or offset > _RAW_OFFSET * radius)
 
 
 def _upper_inverse(a, b, c, d, e, f):
@@ -107,7 +149,7 @@ def _upper_inverse(a, b, c, d, e, f):
 
 
 def _direct_solution(R):
-    """Halir and Flusser's solution from the factor R of the scatter matrix (columns
+    """Halir and Flusser's solution from the triangular factor R of the design matrix (columns
     x, y, 1, x^2, xy, y^2): u the eigenvector of ``R33^-T C R33^-1`` with the positive
     eigenvalue (u = R33^-1 y), then the linear part ``-R11^-1 R12 u``."""
     r33 = (R[3][3], R[3][4], R[3][5], R[4][4], R[4][5], R[5][5])
@@ -148,6 +190,15 @@ def _top_eigenvector(a, b, c, d, e, f):
             best, best_norm = v, norm
     length = math.sqrt(best_norm)
     return best[0] / length, best[1] / length, best[2] / length
+
+
+def reference_coefficients(a, centroid, scale) -> list:
+    """The coefficients in ``q = (p - centroid) / scale`` of the conic with coefficients ``a`` in p."""
+    A, B, C, D, E, F = a
+    cx, cy = centroid
+    s2 = scale * scale
+    return [A * s2, B * s2, C * s2, scale * (2 * A * cx + B * cy + D), scale * (B * cx + 2 * C * cy + E),
+            A * cx * cx + B * cx * cy + C * cy * cy + D * cx + E * cy + F]
 
 
 def caller_coefficients(ref, centroid, scale, raw: bool) -> list:

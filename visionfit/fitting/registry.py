@@ -9,12 +9,12 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import ConicError, FitError
-from ..geometry.conic_algebra import _central_geometry, classify
 from ..geometry.conics import Conic, Ellipse
 from . import lean
 from .algebraic import ALGEBRAIC_FITTERS, no_ellipse_through
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
 from .jeffreys import fit_jeffreys_ellipse
+from .lean_methods import LEAN_METHODS, lean_fit
 from .result import FitResult, LazyFitResult, _kept  # noqa: F401  (FitResult: its home for many of its readers)
 from .runaway import settled
 from .sampson import fit_sampson_ellipse
@@ -284,9 +284,9 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         pts = _kept(as_points(points), points)
         centroid, radius = check_fittable(pts)
     else:
-        if method == "fitzgibbon" and not options:
+        if method in LEAN_METHODS and not options:
             try:
-                lean_result = _lean_direct(points, framed, bool(normalize))
+                lean_result = lean_fit(points, framed, method, bool(normalize))
             except (ZeroDivisionError, ValueError, OverflowError):
                 lean_result = None
             if lean_result is not None:
@@ -304,34 +304,6 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     with _numerical_failures_as_fit_errors(method):
         conic = _algebraic_fit(pts, method, normalize, centroid, radius)
         return _result(method, pts, conic, normalize)
-
-
-def _lean_direct(points, framed, normalize: bool) -> FitResult | None:
-    """fitzgibbon's result by :mod:`.lean` from the points' clear frame, or None when the
-    general path must answer."""
-    ref = lean.direct_fit(framed, raw=not normalize)
-    if ref is None:
-        return None
-    origin, radius, _ = framed
-    norm = math.sqrt(sum(v * v for v in ref))
-    unit = [v / norm for v in ref]
-    if classify(unit) != "ellipse":
-        return None
-    (qx, qy), (a, b), angle = _central_geometry(unit, "ellipse")
-    center, axes = (origin[0] + radius * qx, origin[1] + radius * qy), (a * radius, b * radius)
-    if not (all(map(math.isfinite, (*center, *axes))) and axes[1] > 0):
-        return None
-    coefficients = lean.caller_coefficients(ref, origin, radius, raw=not normalize)
-    if not all(map(math.isfinite, coefficients)):
-        return None
-    caller = np.array(coefficients)
-    caller.setflags(write=False)
-    conic = Conic._trusted(caller, origin, radius, np.array(unit))
-    conic._kind = "ellipse"
-    r = LazyFitResult(method="fitzgibbon", conic=conic, kind="ellipse", ellipse=Ellipse._trusted(center, axes, angle),
-                      rms_algebraic=None, rms_orthogonal=None, n_points=len(points), normalized=normalize)
-    r._points = points.copy()
-    return r
 
 
 @contextmanager

@@ -1,0 +1,253 @@
+"""The lean per-call path of every closed-form method: the fits solved on one 6 x 6 factor.
+
+:func:`.lean.clear_frame` gives the triangular factor R of the normalised design
+matrix (one Householder QR of the N x 6 matrix, see :func:`.lean.triangular_factor`).
+Every closed-form fit needs the design matrix D only through ``D^T D = R^T R``
+(least squares, SVD and eigenproblems are unchanged when D is replaced by any
+matrix with the same Gram matrix), so each is solved here on 6 x 6 matrices
+derived from R, without forming ``D^T D``:
+
+- normalised fits on R itself; a fit in raw coordinates on ``R T``, T the map
+  from the monomials of q to those of p (``D_p = D_q T``), as accurate as a
+  factor of the raw design matrix;
+- paton by an SVD of that 6 x 6 matrix (the SVD of D itself costs a pass over
+  the N x 6 matrix for U); rosin and gander by a QR of the columns of their
+  least-squares problem (equilibrated, rank-tested as :mod:`.algebraic` does);
+  bookstein on the reduced factor (R's trailing 3 x 3 block); taubin and hyper by
+  an SVD of R in xi's basis and the 6 x 6 pencil of :mod:`.statistical`, hyper's
+  per-point terms in one pass over the rows of q.
+
+Measured with ``scripts/bench_fit.py --only speed``, this is the fastest of the
+accurate options: LAPACK's QR of the N x 6 matrix costs about as much as one
+product with it, and the rest is N-independent. Each solver returns None where
+its answer might differ from the general path's beyond rounding (a rank test, a
+classification or a singular-value gap near its tolerance); the general path
+then answers, or raises its error.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg.lapack import dgeqrf, dgesvd, dtrtrs
+
+from ..geometry.conic_algebra import (
+    DEGENERATE_TOL,
+    PARABOLA_TOL,
+    _central_geometry,
+    central_value_ratio,
+    classify,
+)
+from ..geometry.conics import Conic, Ellipse
+from . import lean
+from .algebraic import _BOOKSTEIN_WEIGHTS, RANK_TOL
+from .result import LazyFitResult
+from .statistical import _E, _SV_FLOOR, XI_TO_COEFFS, _sym, solve_pencil, v0_sum
+
+#: Columns (x^2, xy, y^2, x, y, 1) of the frame's (x, y, 1, x^2, xy, y^2); its own inverse.
+_TO_DESIGN = [3, 4, 5, 0, 1, 2]
+
+#: A lean answer needs its tolerance test passed by this factor (a clear margin).
+_MARGIN = 1e3
+
+#: The smallest singular value must sit this far (relative to the largest) below the next:
+#: its singular vector then moves by at most about eps / _GAP, far below 1e-10.
+_GAP = 1e-6
+
+#: Gander's least-squares columns (xy, y^2 - x^2, x, y, 1) and right-hand side -x^2, from
+#: the design columns (x^2, xy, y^2, x, y, 1).
+_GANDER = np.array([[0, -1, 0, 0, 0, -1], [1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0],
+                    [0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0]], dtype=float)
+
+#: Rosin's: the columns x^2 .. y, right-hand side -1.
+_ROSIN = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, -1.0])
+
+_ROOT_WEIGHTS = np.sqrt(_BOOKSTEIN_WEIGHTS)
+
+#: xi's scale in the frame's column order, and the pair products of it.
+_XI_FRAME = XI_TO_COEFFS[_TO_DESIGN]
+_XI_PAIRS = np.outer(XI_TO_COEFFS, XI_TO_COEFFS)
+
+#: The derivatives of the frame's monomials (x, y, 1, x^2, xy, y^2) as maps of them:
+#: d/dx gives (1, 0, 0, 2x, y, 0), d/dy gives (0, 1, 0, 0, x, 2y).
+_D_DX = np.zeros((6, 6))
+_D_DY = np.zeros((6, 6))
+_D_DX[0, 2], _D_DX[3, 0], _D_DX[4, 1] = 1.0, 2.0, 1.0
+_D_DY[1, 2], _D_DY[4, 0], _D_DY[5, 1] = 1.0, 1.0, 2.0
+
+
+def raw_columns(framed) -> np.ndarray:
+    """``R T``: a 6 x 6 matrix with the Gram matrix of the raw design matrix (columns
+    x, y, 1, x^2, xy, y^2 of p = centroid + radius q)."""
+    (cx, cy), r = framed.centroid, framed.radius
+    T = np.array([[r, 0, 0, 2 * cx * r, cy * r, 0], [0, r, 0, 0, cx * r, 2 * cy * r],
+                  [cx, cy, 1, cx * cx, cx * cy, cy * cy], [0, 0, 0, r * r, 0, 0],
+                  [0, 0, 0, 0, r * r, 0], [0, 0, 0, 0, 0, r * r]])
+    return framed.R @ T
+
+
+def paton(G):
+    """The last right singular vector of the design columns of G."""
+    _, s, vt, info = dgesvd(G[:, _TO_DESIGN])
+    if info or not s[4] - s[5] > _GAP * s[0]:
+        return None
+    return vt[5].tolist()
+
+
+def _least_squares(A):
+    """x minimising ``||A[:, :5] x - A[:, 5]||`` by QR of the equilibrated columns, as
+    :func:`.algebraic._least_squares_qr`; None near its rank test."""
+    norms = np.sqrt(np.einsum("ij,ij->j", A[:, :5], A[:, :5]))
+    if not np.all(norms > 0):
+        return None
+    scaled = A.copy()
+    scaled[:, :5] /= norms
+    R = dgeqrf(scaled)[0]
+    diag = np.abs(R.diagonal()[:5])
+    if not diag.min() > _MARGIN * RANK_TOL * diag.max():
+        return None
+    x, info = dtrtrs(R[:5, :5], R[:5, 5])
+    return None if info else (x / norms).tolist()
+
+
+def rosin(G):
+    """F = 1: least squares on the columns x^2 .. y with right-hand side -1."""
+    x = _least_squares(G[:, _TO_DESIGN] @ _ROSIN)
+    return None if x is None else [*x, 1.0]
+
+
+def gander(G):
+    """A + C = 1: least squares in B .. F with A = 1 - C."""
+    x = _least_squares(G[:, _TO_DESIGN] @ _GANDER)
+    if x is None:
+        return None
+    B, C, D, E, F = x
+    return [1.0 - C, B, C, D, E, F]
+
+
+def bookstein(G, triangular: bool):
+    """A^2 + B^2/2 + C^2 = 1 on the reduced factor of G (its trailing 3 x 3 block)."""
+    R = G if triangular else dgeqrf(G)[0][:6] * lean._UPPER
+    _, s, vt, info = dgesvd(R[3:, 3:] / _ROOT_WEIGHTS)
+    if info or not s[1] - s[2] > _GAP * s[0]:
+        return None
+    u = vt[2] / _ROOT_WEIGHTS
+    linear, info = dtrtrs(R[:3, :3], R[:3, 3:] @ u)
+    return None if info else [*u.tolist(), *(-linear).tolist()]
+
+
+def statistical(framed, method: str):
+    """Unit coefficients (in q) of taubin's or hyper's fit, as :func:`.statistical.fit_stack`."""
+    n = framed.rows.shape[1]
+    _, s, vt, info = dgesvd(framed.R[:, _TO_DESIGN] * (XI_TO_COEFFS / math.sqrt(n)))
+    if info:
+        return None
+    V, s = vt.T, np.maximum(s, _SV_FLOOR * s[0])
+    mean = framed.rows.sum(axis=1)[_TO_DESIGN] / n            # mean (x^2, xy, y^2, x, y, 1)
+    N = v0_sum(mean[None])[0]
+    if method == "hyper":
+        N += 2 * _sym(np.outer(mean * XI_TO_COEFFS, _E)) - _hyper_second(framed.rows, V, s) / (n * n)
+    theta = solve_pencil(V[None], s[None], N[None])[0]
+    return (theta * XI_TO_COEFFS).tolist()
+
+
+def _hyper_second(rows, V, s) -> np.ndarray:
+    """HyperLS's second-order term ``sum lev V0[xi] + 2 S[sum V0[xi] M5^- xi xi^T]`` (see
+    :func:`.statistical.hyper_matrix`) in one pass over the frame's rows.
+
+    With K the truncated pseudo-inverse M5^- in the frame's monomials r, the leverage
+    is ``r^T K r`` and the gradient products ``(dr/dx)^T K r``, ``(dr/dy)^T K r``; the
+    cross sum is ``sum U r^T`` with U = gx dr/dx + gy dr/dy, whose third entry is
+    always zero and carries the leverages instead (giving ``sum lev r``)."""
+    V5 = V[:, :5]
+    K = ((V5 / (s[:5] * s[:5])) @ V5.T * _XI_PAIRS)[np.ix_(_TO_DESIGN, _TO_DESIGN)]
+    Z = np.concatenate([_D_DX.T @ K, _D_DY.T @ K, K]) @ rows
+    U = np.empty_like(rows)
+    np.einsum("kin,in->kn", Z.reshape(3, 6, -1), rows, out=U[:3])     # gx, gy, lev
+    gx, gy, x, y = U[0], U[1], rows[0], rows[1]
+    np.multiply(x, gx, out=U[3])
+    np.multiply(y, gx, out=U[4])
+    U[4] += x * gy
+    np.multiply(y, gy, out=U[5])
+    C = U @ rows.T
+    C[3] *= 2
+    C[5] *= 2
+    weighted = C[2, _TO_DESIGN].copy()                       # sum lev (x^2, xy, y^2, x, y, 1)
+    C[2] = 0.0
+    cross = C[np.ix_(_TO_DESIGN, _TO_DESIGN)] * _XI_PAIRS
+    return v0_sum(weighted[None])[0] + 2 * _sym(cross)
+
+
+def _coefficients(framed, method: str, raw: bool):
+    """(coefficients in p, unit coefficients in q) of the method's fit, or None."""
+    if method in ("taubin", "hyper"):
+        ref = statistical(framed, method)
+        raw = False
+    elif method == "fitzgibbon":
+        ref = lean.direct_fit(framed, raw)
+    elif raw:
+        if not lean.raw_is_clear(framed):
+            return None
+        G = raw_columns(framed)
+        a = bookstein(G, False) if method == "bookstein" else _SOLVERS[method](G)
+        if a is None or not all(map(math.isfinite, a)):
+            return None
+        ref = lean.reference_coefficients(a, framed.centroid, framed.radius)
+        norm = math.sqrt(sum(v * v for v in ref))
+        return a, [v / norm for v in ref]
+    else:
+        ref = bookstein(framed.R, True) if method == "bookstein" else _SOLVERS[method](framed.R)
+    if ref is None:
+        return None
+    caller = lean.caller_coefficients(ref, framed.centroid, framed.radius, raw=raw)
+    norm = math.sqrt(sum(v * v for v in ref))
+    return caller, [v / norm for v in ref]
+
+
+_SOLVERS = {"paton": paton, "rosin": rosin, "gander": gander}
+
+#: The methods :func:`lean_fit` solves.
+LEAN_METHODS = ("paton", "rosin", "gander", "bookstein", "fitzgibbon", "taubin", "hyper")
+
+
+def clear_kind(unit) -> str | None:
+    """:func:`classify`'s verdict on unit coefficients, or None when a tolerance is near."""
+    A, B, C = unit[:3]
+    quad = A * A + B * B / 2 + C * C
+    if not abs(B * B - 4 * A * C) > _MARGIN * PARABOLA_TOL * quad:
+        return None
+    if not central_value_ratio(unit) > _MARGIN * DEGENERATE_TOL:
+        return None
+    return classify(unit)
+
+
+def lean_fit(points, framed, method: str, normalize: bool):
+    """The result of ``fit(points, method, normalize=normalize)`` from the points' clear
+    frame, or None when the general path must answer."""
+    normalized = normalize or method in ("taubin", "hyper")
+    found = _coefficients(framed, method, raw=not normalized)
+    if found is None:
+        return None
+    caller, unit = found
+    kind = clear_kind(unit)
+    if kind is None or (method == "fitzgibbon" and kind != "ellipse"):
+        return None
+    ellipse = None
+    if kind == "ellipse":
+        (origin_x, origin_y), radius = framed.centroid, framed.radius
+        (qx, qy), (a, b), angle = _central_geometry(unit, "ellipse")
+        center, axes = (origin_x + radius * qx, origin_y + radius * qy), (a * radius, b * radius)
+        if not (all(map(math.isfinite, (*center, *axes))) and axes[1] > 0):
+            return None
+        ellipse = Ellipse._trusted(center, axes, angle)
+    if not all(map(math.isfinite, caller)):
+        return None
+    coeffs = np.array(caller)
+    coeffs.setflags(write=False)
+    conic = Conic._trusted(coeffs, framed.centroid, framed.radius, np.array(unit))
+    conic._kind = kind
+    r = LazyFitResult(method=method, conic=conic, kind=kind, ellipse=ellipse, rms_algebraic=None,
+                      rms_orthogonal=None, n_points=len(points), normalized=normalized)
+    r._points = points.copy()
+    return r
