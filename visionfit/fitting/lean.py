@@ -19,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg.lapack import dgeqrf
 
+from .kernels import dot
 from .validation import MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, MIN_RAW_RADIUS
 
 #: Sums of squares (of the centred points) that neither overflow nor underflow.
@@ -27,7 +28,7 @@ _SAFE_RANGE = (1e-200, 1e200)
 #: Points per block of :func:`triangular_factor` (6 x 4096 stays off threaded BLAS).
 QR_BLOCK = 4096
 
-_UPPER = np.triu(np.ones((6, 6)))
+_LOWER = np.tril(np.ones((6, 6), bool), -1)
 
 #: The collinearity test is decided here only when the two singular values of the
 #: centred points differ by less than this factor (far from its tolerance, 1e-10).
@@ -57,6 +58,8 @@ class Frame(NamedTuple):
     R: np.ndarray
     #: That design matrix's transpose (6, N): rows x, y, 1, x^2, xy, y^2 of q.
     rows: np.ndarray
+    #: R as rows of lists, for scalar arithmetic.
+    entries: list
 
 
 def clear_frame(points):
@@ -78,7 +81,8 @@ def clear_frame(points):
     rows = np.empty((6, n))
     xy = rows[:2]
     np.subtract(points, sums / n, out=xy.T)
-    total = float(np.einsum("ij,ij->", xy, xy))
+    flat = xy.reshape(-1)
+    total = dot(flat, flat)
     if not (_SAFE_RANGE[0] < total < _SAFE_RANGE[1]):
         return None
     if max(abs(centroid[0]), abs(centroid[1])) + math.sqrt(total) > MAX_COORDINATE:
@@ -89,15 +93,28 @@ def clear_frame(points):
     np.multiply(rows[0], xy, out=rows[3:5])
     np.multiply(rows[1], rows[1], out=rows[5])
     R = triangular_factor(rows)
-    (r00, r01), r11 = R[0, :2].tolist(), float(R[1, 1])
+    entries = R.tolist()
+    if not _clearly_full_rank(entries):
+        return None
+    return Frame(centroid, radius, R, rows, entries)
+
+
+def _clearly_full_rank(R) -> bool:
+    """Whether the factor R (rows of lists) is clearly of points not collinear (its
+    leading 2 x 2 block) and of full rank (every pivot against its column's length)."""
+    (r00, r01), r11 = R[0][:2], R[1][1]
     sxx, sxy, syy = r00 * r00, r00 * r01, r01 * r01 + r11 * r11
     big = (sxx + syy + math.hypot(sxx - syy, 2 * sxy)) / 2
     if not (r00 * r11) ** 2 / big > (_CLEARLY_SPREAD**2) * big:
-        return None
-    pivots = np.einsum("ii->i", R)
-    if not np.all(pivots * pivots > _PIVOT_SCREEN**2 * np.einsum("ij,ij->j", R, R)):
-        return None
-    return Frame(centroid, radius, R, rows)
+        return False
+    screen = _PIVOT_SCREEN**2
+    for j in range(6):
+        length = 0.0
+        for i in range(j + 1):
+            length += R[i][j] * R[i][j]
+        if not R[j][j] * R[j][j] > screen * length:
+            return False
+    return True
 
 
 def triangular_factor(rows: np.ndarray) -> np.ndarray:
@@ -113,13 +130,20 @@ def triangular_factor(rows: np.ndarray) -> np.ndarray:
     """
     n = rows.shape[1]
     if n <= QR_BLOCK:
-        return dgeqrf(rows.T)[0][:6] * _UPPER
-    stacked = np.concatenate([dgeqrf(rows[:, lo:lo + QR_BLOCK].T)[0][:6] * _UPPER
+        return upper_factor(rows.T)
+    stacked = np.concatenate([upper_factor(rows[:, lo:lo + QR_BLOCK].T)
                               for lo in range(0, n, QR_BLOCK) if n - lo >= 6])
     tail = n % QR_BLOCK
     if 0 < tail < 6:
         stacked = np.concatenate([stacked, rows[:, n - tail:].T])
-    return dgeqrf(stacked)[0][:6] * _UPPER
+    return upper_factor(stacked)
+
+
+def upper_factor(A: np.ndarray) -> np.ndarray:
+    """R (6 x 6) of a Householder QR of A (at least 6 rows, 6 columns), by LAPACK's dgeqrf."""
+    R = dgeqrf(A)[0][:6]
+    R[_LOWER] = 0.0
+    return R
 
 
 def direct_fit(framed, raw: bool):
@@ -133,7 +157,7 @@ def direct_fit(framed, raw: bool):
     """
     if raw and not raw_is_clear(framed):
         return None
-    return _direct_solution(framed.R.tolist())
+    return _direct_solution(framed.entries)
 
 
 def raw_is_clear(framed) -> bool:

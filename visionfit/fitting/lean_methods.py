@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg.lapack import dgeqrf, dgesvd, dtrtrs
+from scipy.linalg.lapack import dgeqrf, dgesvd, dsyevd, dtrtrs
 
 from ..geometry.conic_algebra import (
     DEGENERATE_TOL,
@@ -43,10 +43,10 @@ from ..geometry.conics import Conic, Ellipse
 from . import lean
 from .algebraic import _BOOKSTEIN_WEIGHTS, RANK_TOL
 from .result import LazyFitResult
-from .statistical import _E, _SV_FLOOR, XI_TO_COEFFS, _sym, solve_pencil, v0_sum
+from .statistical import _E, _SV_FLOOR, XI_TO_COEFFS
 
 #: Columns (x^2, xy, y^2, x, y, 1) of the frame's (x, y, 1, x^2, xy, y^2); its own inverse.
-_TO_DESIGN = [3, 4, 5, 0, 1, 2]
+_TO_DESIGN = np.array([3, 4, 5, 0, 1, 2])
 
 #: A lean answer needs its tolerance test passed by this factor (a clear margin).
 _MARGIN = 1e3
@@ -60,14 +60,15 @@ _GAP = 1e-6
 _GANDER = np.array([[0, -1, 0, 0, 0, -1], [1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0],
                     [0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0]], dtype=float)
 
-#: Rosin's: the columns x^2 .. y, right-hand side -1.
-_ROSIN = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, -1.0])
-
 _ROOT_WEIGHTS = np.sqrt(_BOOKSTEIN_WEIGHTS)
+_ROOT2 = math.sqrt(2)
 
 #: xi's scale in the frame's column order, and the pair products of it.
 _XI_FRAME = XI_TO_COEFFS[_TO_DESIGN]
 _XI_PAIRS = np.outer(XI_TO_COEFFS, XI_TO_COEFFS)
+
+#: Indexes a 6 x 6 matrix of the frame's columns in the design order (and back).
+_SWAP = np.ix_(_TO_DESIGN, _TO_DESIGN)
 
 #: The derivatives of the frame's monomials (x, y, 1, x^2, xy, y^2) as maps of them:
 #: d/dx gives (1, 0, 0, 2x, y, 0), d/dy gives (0, 1, 0, 0, x, 2y).
@@ -89,7 +90,7 @@ def raw_columns(framed) -> np.ndarray:
 
 def paton(G):
     """The last right singular vector of the design columns of G."""
-    _, s, vt, info = dgesvd(G[:, _TO_DESIGN])
+    _, s, vt, info = dgesvd(G.take(_TO_DESIGN, axis=1))
     if info or not s[4] - s[5] > _GAP * s[0]:
         return None
     return vt[5].tolist()
@@ -98,28 +99,25 @@ def paton(G):
 def _least_squares(A):
     """x minimising ``||A[:, :5] x - A[:, 5]||`` by QR of the equilibrated columns, as
     :func:`.algebraic._least_squares_qr`; None near its rank test."""
-    norms = np.sqrt(np.einsum("ij,ij->j", A[:, :5], A[:, :5]))
-    if not np.all(norms > 0):
-        return None
-    scaled = A.copy()
-    scaled[:, :5] /= norms
-    R = dgeqrf(scaled)[0]
-    diag = np.abs(R.diagonal()[:5])
-    if not diag.min() > _MARGIN * RANK_TOL * diag.max():
+    norms = np.sqrt(np.einsum("ij,ij->j", A, A))
+    norms[5] = 1.0
+    R = dgeqrf(A / norms)[0]
+    diag = [abs(v) for v in R.diagonal()[:5].tolist()]
+    if not min(diag) > _MARGIN * RANK_TOL * max(diag):
         return None
     x, info = dtrtrs(R[:5, :5], R[:5, 5])
-    return None if info else (x / norms).tolist()
+    return None if info else (x / norms[:5]).tolist()
 
 
 def rosin(G):
     """F = 1: least squares on the columns x^2 .. y with right-hand side -1."""
-    x = _least_squares(G[:, _TO_DESIGN] @ _ROSIN)
-    return None if x is None else [*x, 1.0]
+    x = _least_squares(G.take(_TO_DESIGN, axis=1))
+    return None if x is None else [-v for v in x] + [1.0]
 
 
 def gander(G):
     """A + C = 1: least squares in B .. F with A = 1 - C."""
-    x = _least_squares(G[:, _TO_DESIGN] @ _GANDER)
+    x = _least_squares(G.take(_TO_DESIGN, axis=1) @ _GANDER)
     if x is None:
         return None
     B, C, D, E, F = x
@@ -128,7 +126,7 @@ def gander(G):
 
 def bookstein(G, triangular: bool):
     """A^2 + B^2/2 + C^2 = 1 on the reduced factor of G (its trailing 3 x 3 block)."""
-    R = G if triangular else dgeqrf(G)[0][:6] * lean._UPPER
+    R = G if triangular else lean.upper_factor(G)
     _, s, vt, info = dgesvd(R[3:, 3:] / _ROOT_WEIGHTS)
     if info or not s[1] - s[2] > _GAP * s[0]:
         return None
@@ -140,16 +138,41 @@ def bookstein(G, triangular: bool):
 def statistical(framed, method: str):
     """Unit coefficients (in q) of taubin's or hyper's fit, as :func:`.statistical.fit_stack`."""
     n = framed.rows.shape[1]
-    _, s, vt, info = dgesvd(framed.R[:, _TO_DESIGN] * (XI_TO_COEFFS / math.sqrt(n)))
+    _, s, vt, info = dgesvd(framed.R.take(_TO_DESIGN, axis=1) * (XI_TO_COEFFS / math.sqrt(n)))
     if info:
         return None
     V, s = vt.T, np.maximum(s, _SV_FLOOR * s[0])
-    mean = framed.rows.sum(axis=1)[_TO_DESIGN] / n            # mean (x^2, xy, y^2, x, y, 1)
-    N = v0_sum(mean[None])[0]
+    mean = framed.rows.sum(axis=1).take(_TO_DESIGN) / n            # mean (x^2, xy, y^2, x, y, 1)
+    N = _v0(mean.tolist())
     if method == "hyper":
-        N += 2 * _sym(np.outer(mean * XI_TO_COEFFS, _E)) - _hyper_second(framed.rows, V, s) / (n * n)
-    theta = solve_pencil(V[None], s[None], N[None])[0]
-    return (theta * XI_TO_COEFFS).tolist()
+        first = np.outer(mean * XI_TO_COEFFS, _E)
+        N += first + first.T - _hyper_second(framed.rows, V, s) / (n * n)
+    return _pencil(V, s, N)
+
+
+def _v0(m) -> np.ndarray:
+    """``sum_a w_a V0[xi_a]`` (6 x 6) from the weighted moments ``m`` = sum_a w_a (x^2, xy, y^2,
+    x, y, 1), written out (:func:`.statistical.v0_sum` for one set)."""
+    sxx, sxy, syy, sx, sy, s1 = m
+    r = _ROOT2
+    return np.array([[4 * sxx, 2 * r * sxy, 0.0, 2 * r * sx, 0.0, 0.0],
+                     [2 * r * sxy, 2 * (sxx + syy), 2 * r * sxy, 2 * sy, 2 * sx, 0.0],
+                     [0.0, 2 * r * sxy, 4 * syy, 0.0, 2 * r * sy, 0.0],
+                     [2 * r * sx, 2 * sy, 0.0, 2 * s1, 0.0, 0.0],
+                     [0.0, 2 * sx, 2 * r * sy, 0.0, 2 * s1, 0.0],
+                     [0.0] * 6])
+
+
+def _pencil(V, s, N):
+    """Unit coefficients of ``M theta = lambda N theta`` for the smallest |lambda|, as
+    :func:`.statistical.solve_pencil` for one set (LAPACK's dsyevd, as ``np.linalg.eigh``)."""
+    T = V / s
+    K = T.T @ N @ T
+    mu, w, info = dsyevd(K + K.T)
+    if info:
+        return None
+    theta = T @ w[:, 5 if abs(mu[5]) >= abs(mu[0]) else 0]
+    return (theta * (XI_TO_COEFFS / math.sqrt(theta @ theta))).tolist()
 
 
 def _hyper_second(rows, V, s) -> np.ndarray:
@@ -161,7 +184,7 @@ def _hyper_second(rows, V, s) -> np.ndarray:
     cross sum is ``sum U r^T`` with U = gx dr/dx + gy dr/dy, whose third entry is
     always zero and carries the leverages instead (giving ``sum lev r``)."""
     V5 = V[:, :5]
-    K = ((V5 / (s[:5] * s[:5])) @ V5.T * _XI_PAIRS)[np.ix_(_TO_DESIGN, _TO_DESIGN)]
+    K = ((V5 / (s[:5] * s[:5])) @ V5.T * _XI_PAIRS)[_SWAP]
     Z = np.concatenate([_D_DX.T @ K, _D_DY.T @ K, K]) @ rows
     U = np.empty_like(rows)
     np.einsum("kin,in->kn", Z.reshape(3, 6, -1), rows, out=U[:3])     # gx, gy, lev
@@ -173,10 +196,10 @@ def _hyper_second(rows, V, s) -> np.ndarray:
     C = U @ rows.T
     C[3] *= 2
     C[5] *= 2
-    weighted = C[2, _TO_DESIGN].copy()                       # sum lev (x^2, xy, y^2, x, y, 1)
+    weighted = C[2].take(_TO_DESIGN)                       # sum lev (x^2, xy, y^2, x, y, 1)
     C[2] = 0.0
-    cross = C[np.ix_(_TO_DESIGN, _TO_DESIGN)] * _XI_PAIRS
-    return v0_sum(weighted[None])[0] + 2 * _sym(cross)
+    cross = C[_SWAP] * _XI_PAIRS
+    return _v0(weighted.tolist()) + cross + cross.T
 
 
 def _coefficients(framed, method: str, raw: bool):
