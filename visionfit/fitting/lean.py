@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg.lapack import dgeqrf
 
-from .kernels import dot
+from .kernels import DOT_THREADED
 from .validation import MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, MIN_RAW_RADIUS
 
 #: Sums of squares (of the centred points) that neither overflow nor underflow.
@@ -62,27 +62,30 @@ class Frame(NamedTuple):
     entries: list
 
 
-def clear_frame(points):
+def clear_frame(points, keep_rows: bool = True):
     """The :class:`Frame` of a float (N, 2) array that clearly passes the checks of
     :func:`.validation.as_points` and :func:`.validation.check_fittable`, or None.
 
     Clearly: finite sums, a bound on every coordinate, clearly not collinear, and a
     design matrix of the normalised points of full rank 6 (each pivot of its QR
     factor keeps a fair part of its column), which takes six distinct points.
+    ``keep_rows``: keep the frame's ``rows`` (else they are overwritten by the QR).
     """
     if type(points) is not np.ndarray or points.dtype != np.float64 or points.ndim != 2 \
             or points.shape[1] != 2 or len(points) < 6:
         return None
     n = len(points)
-    sums = points.sum(axis=0)
+    rows = np.empty((6, n))
+    xy = rows[:2]
+    np.copyto(xy, points.T)              # contiguous x and y: sums along them are fast
+    sums = xy.sum(axis=1)
     centroid = (float(sums[0]) / n, float(sums[1]) / n)
     if not (math.isfinite(centroid[0]) and math.isfinite(centroid[1])):
         return None                      # a NaN or an infinity among the points
-    rows = np.empty((6, n))
-    xy = rows[:2]
-    np.subtract(points, sums / n, out=xy.T)
+    xy -= (sums / n)[:, None]
     flat = xy.reshape(-1)
-    total = dot(flat, flat)
+    # vdot and einsum (past OpenBLAS's threading size) overflow to inf without a warning
+    total = float(np.vdot(flat, flat) if len(flat) <= DOT_THREADED else np.einsum("i,i->", flat, flat))
     if not (_SAFE_RANGE[0] < total < _SAFE_RANGE[1]):
         return None
     if max(abs(centroid[0]), abs(centroid[1])) + math.sqrt(total) > MAX_COORDINATE:
@@ -92,7 +95,7 @@ def clear_frame(points):
     rows[2] = 1.0
     np.multiply(rows[0], xy, out=rows[3:5])
     np.multiply(rows[1], rows[1], out=rows[5])
-    R = triangular_factor(rows)
+    R = triangular_factor(rows, keep_rows)
     entries = R.tolist()
     if not _clearly_full_rank(entries):
         return None
@@ -107,17 +110,16 @@ def _clearly_full_rank(R) -> bool:
     big = (sxx + syy + math.hypot(sxx - syy, 2 * sxy)) / 2
     if not (r00 * r11) ** 2 / big > (_CLEARLY_SPREAD**2) * big:
         return False
-    screen = _PIVOT_SCREEN**2
-    for j in range(6):
-        length = 0.0
-        for i in range(j + 1):
-            length += R[i][j] * R[i][j]
-        if not R[j][j] * R[j][j] > screen * length:
-            return False
-    return True
+    r0, r1, r2, r3, r4, r5 = R
+    c1, c2, c3, c4, c5 = r0[1] ** 2, r0[2] ** 2 + r1[2] ** 2, r0[3] ** 2 + r1[3] ** 2 + r2[3] ** 2, \
+        r0[4] ** 2 + r1[4] ** 2 + r2[4] ** 2 + r3[4] ** 2, \
+        r0[5] ** 2 + r1[5] ** 2 + r2[5] ** 2 + r3[5] ** 2 + r4[5] ** 2
+    t = 1 / _PIVOT_SCREEN**2 - 1                     # pivot^2 > screen^2 (pivot^2 + the rest)
+    return r0[0] != 0 and t * r1[1] ** 2 > c1 and t * r2[2] ** 2 > c2 and t * r3[3] ** 2 > c3 \
+        and t * r4[4] ** 2 > c4 and t * r5[5] ** 2 > c5
 
 
-def triangular_factor(rows: np.ndarray) -> np.ndarray:
+def triangular_factor(rows: np.ndarray, keep: bool = True) -> np.ndarray:
     """The upper triangular R (6 x 6) of a QR factorisation of ``rows.T`` (N x 6).
 
     Householder QR of the (normalised) design matrix, not a Cholesky factor of its
@@ -130,7 +132,7 @@ def triangular_factor(rows: np.ndarray) -> np.ndarray:
     """
     n = rows.shape[1]
     if n <= QR_BLOCK:
-        return upper_factor(rows.T)
+        return upper_factor(rows.T, not keep)
     stacked = np.concatenate([upper_factor(rows[:, lo:lo + QR_BLOCK].T)
                               for lo in range(0, n, QR_BLOCK) if n - lo >= 6])
     tail = n % QR_BLOCK
@@ -139,9 +141,10 @@ def triangular_factor(rows: np.ndarray) -> np.ndarray:
     return upper_factor(stacked)
 
 
-def upper_factor(A: np.ndarray) -> np.ndarray:
-    """R (6 x 6) of a Householder QR of A (at least 6 rows, 6 columns), by LAPACK's dgeqrf."""
-    R = dgeqrf(A)[0][:6]
+def upper_factor(A: np.ndarray, overwrite: bool = False) -> np.ndarray:
+    """R (6 x 6) of a Householder QR of A (at least 6 rows, 6 columns), by LAPACK's dgeqrf
+    (in A's place when ``overwrite`` and A is Fortran-ordered)."""
+    R = dgeqrf(A, overwrite_a=overwrite)[0][:6]
     R[_LOWER] = 0.0
     return R
 
@@ -178,7 +181,8 @@ def _direct_solution(R):
     eigenvalue (u = R33^-1 y), then the linear part ``-R11^-1 R12 u``."""
     r33 = (R[3][3], R[3][4], R[3][5], R[4][4], R[4][5], R[5][5])
     i00, i01, i02, i11, i12, i22 = _upper_inverse(*r33)
-    size = math.sqrt(sum(v * v for v in r33))
+    a, b, c, d, e, f = r33
+    size = math.sqrt(a * a + b * b + c * c + d * d + e * e + f * f)
     inverse_size = math.sqrt(i00 * i00 + i01 * i01 + i02 * i02 + i11 * i11 + i12 * i12 + i22 * i22)
     if not size * inverse_size < _CLEAR_CONDITION:
         return None                       # near-exact points: no_ellipse_through decides
@@ -190,10 +194,12 @@ def _direct_solution(R):
         return None
     scale = math.copysign(1 / math.sqrt(cond), u[0])     # A > 0 (and C > 0)
     u = (u[0] * scale, u[1] * scale, u[2] * scale)
-    v = [sum(R[i][3 + j] * u[j] for j in range(3)) for i in range(3)]
-    j00, j01, j02, j11, j12, j22 = _upper_inverse(R[0][0], R[0][1], R[0][2], R[1][1], R[1][2], R[2][2])
-    linear = (-(j00 * v[0] + j01 * v[1] + j02 * v[2]), -(j11 * v[1] + j12 * v[2]), -j22 * v[2])
-    return [*u, *linear]
+    r0, r1, r2 = R[0], R[1], R[2]
+    v0 = r0[3] * u[0] + r0[4] * u[1] + r0[5] * u[2]
+    v1 = r1[3] * u[0] + r1[4] * u[1] + r1[5] * u[2]
+    v2 = r2[3] * u[0] + r2[4] * u[1] + r2[5] * u[2]
+    j00, j01, j02, j11, j12, j22 = _upper_inverse(r0[0], r0[1], r0[2], r1[1], r1[2], r2[2])
+    return [*u, -(j00 * v0 + j01 * v1 + j02 * v2), -(j11 * v1 + j12 * v2), -j22 * v2]
 
 
 def _top_eigenvector(a, b, c, d, e, f):

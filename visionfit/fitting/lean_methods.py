@@ -35,9 +35,9 @@ from scipy.linalg.lapack import dgeqrf, dgesvd, dsyevd, dtrtrs
 from ..geometry.conic_algebra import (
     DEGENERATE_TOL,
     PARABOLA_TOL,
+    _central_constant,
     _central_geometry,
     central_value_ratio,
-    classify,
 )
 from ..geometry.conics import Conic, Ellipse
 from . import lean
@@ -59,6 +59,11 @@ _GAP = 1e-6
 #: the design columns (x^2, xy, y^2, x, y, 1).
 _GANDER = np.array([[0, -1, 0, 0, 0, -1], [1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0],
                     [0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0]], dtype=float)
+
+#: Hyper's truncated pseudo-inverse weighs points by 1 / s_5^2 (xi's fifth singular value):
+#: beyond this ratio of the first to it, rounding in either path moves the answer by more
+#: than 1e-11 (measured on random sets of 6 to 20 points), so the general path answers.
+_HYPER_SPREAD = 1e3
 
 _ROOT_WEIGHTS = np.sqrt(_BOOKSTEIN_WEIGHTS)
 _ROOT2 = math.sqrt(2)
@@ -142,9 +147,12 @@ def statistical(framed, method: str):
     if info:
         return None
     V, s = vt.T, np.maximum(s, _SV_FLOOR * s[0])
-    mean = framed.rows.sum(axis=1).take(_TO_DESIGN) / n            # mean (x^2, xy, y^2, x, y, 1)
+    R = framed.R
+    mean = (R[:3, 2] @ R[:3]).take(_TO_DESIGN) / n     # mean (x^2, xy, y^2, x, y, 1): column 1 . D
     N = _v0(mean.tolist())
     if method == "hyper":
+        if not s[4] * _HYPER_SPREAD > s[0]:
+            return None
         first = np.outer(mean * XI_TO_COEFFS, _E)
         N += first + first.T - _hyper_second(framed.rows, V, s) / (n * n)
     return _pencil(V, s, N)
@@ -235,14 +243,18 @@ LEAN_METHODS = ("paton", "rosin", "gander", "bookstein", "fitzgibbon", "taubin",
 
 
 def clear_kind(unit) -> str | None:
-    """:func:`classify`'s verdict on unit coefficients, or None when a tolerance is near."""
+    """:func:`~visionfit.geometry.conic_algebra.classify`'s verdict on unit coefficients, or None when one of its tolerances
+    is near (its tests in its order, each with a margin)."""
     A, B, C = unit[:3]
     quad = A * A + B * B / 2 + C * C
-    if not abs(B * B - 4 * A * C) > _MARGIN * PARABOLA_TOL * quad:
+    disc = B * B - 4 * A * C
+    if not abs(disc) > _MARGIN * PARABOLA_TOL * quad:
         return None
     if not central_value_ratio(unit) > _MARGIN * DEGENERATE_TOL:
         return None
-    return classify(unit)
+    if disc > 0:
+        return "hyperbola"
+    return "ellipse" if _central_constant(unit) * (A + C) < 0 else "degenerate"
 
 
 def lean_fit(points, framed, method: str, normalize: bool):

@@ -279,7 +279,7 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     """
     if method not in METHODS:
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    framed = lean.clear_frame(points)
+    framed = lean.clear_frame(points, keep_rows=method == "hyper")
     if framed is None:
         pts = _kept(as_points(points), points)
         centroid, radius = check_fittable(pts)
@@ -291,8 +291,9 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
                 lean_result = None
             if lean_result is not None:
                 return lean_result
-        pts, centroid = points.copy(), np.array(framed[0])
-        radius = rms_radius(pts - centroid)        # bit for bit check_fittable's, as fit_many's
+        pts = points.copy()
+        centroid = pts.mean(axis=0)                # bit for bit check_fittable's, as fit_many's
+        radius = rms_radius(pts - centroid)
     if method in _ITERATIVE_OPTIONS:
         normalize = True if normalize is None else bool(normalize)
         options = _checked(method, options)
