@@ -14,7 +14,6 @@ caller then takes the general path, which gives the answer or the error.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg.lapack import dgeqrf
@@ -49,17 +48,26 @@ _CLEAR_CONDITION = 1e7
 _RAW_OFFSET = 10.0
 
 
-class Frame(NamedTuple):
-    """The normalised points of :func:`clear_frame`: ``q = (p - centroid) / radius``."""
+class Frame:
+    """The normalised points of :func:`clear_frame`: ``q = (p - centroid) / radius``.
 
-    centroid: tuple
-    radius: float
-    #: The triangular factor (6 x 6, upper) of the design matrix of q, columns x, y, 1, x^2, xy, y^2.
-    R: np.ndarray
-    #: That design matrix's transpose (6, N): rows x, y, 1, x^2, xy, y^2 of q.
-    rows: np.ndarray
-    #: R as rows of lists, for scalar arithmetic.
-    entries: list
+    ``rows`` (6, N): the design matrix's transpose, rows x, y, 1, x^2, xy, y^2 of q
+    (overwritten unless kept); ``R``: its triangular factor (6 x 6, upper); ``entries``:
+    R's upper triangle as rows of lists, for scalar arithmetic.
+    """
+
+    __slots__ = ("_factor", "_zeroed", "centroid", "entries", "radius", "rows")
+
+    def __init__(self, centroid: tuple, radius: float, rows: np.ndarray, factor: np.ndarray, entries: list):
+        self.centroid, self.radius, self.rows, self.entries = centroid, radius, rows, entries
+        self._factor, self._zeroed = factor, False
+
+    @property
+    def R(self) -> np.ndarray:
+        if not self._zeroed:                 # LAPACK leaves its reflectors below the diagonal
+            self._factor[_LOWER] = 0.0
+            self._zeroed = True
+        return self._factor
 
 
 def clear_frame(points, keep_rows: bool = True):
@@ -83,9 +91,8 @@ def clear_frame(points, keep_rows: bool = True):
     if not (math.isfinite(centroid[0]) and math.isfinite(centroid[1])):
         return None                      # a NaN or an infinity among the points
     xy -= (sums / n)[:, None]
-    flat = xy.reshape(-1)
     # vdot and einsum (past OpenBLAS's threading size) overflow to inf without a warning
-    total = float(np.vdot(flat, flat) if len(flat) <= DOT_THREADED else np.einsum("i,i->", flat, flat))
+    total = float(np.vdot(xy, xy) if 2 * n <= DOT_THREADED else np.einsum("ij,ij->", xy, xy))
     if not (_SAFE_RANGE[0] < total < _SAFE_RANGE[1]):
         return None
     if max(abs(centroid[0]), abs(centroid[1])) + math.sqrt(total) > MAX_COORDINATE:
@@ -99,7 +106,7 @@ def clear_frame(points, keep_rows: bool = True):
     entries = R.tolist()
     if not _clearly_full_rank(entries):
         return None
-    return Frame(centroid, radius, R, rows, entries)
+    return Frame(centroid, radius, rows, R, entries)
 
 
 def _clearly_full_rank(R) -> bool:
@@ -120,7 +127,8 @@ def _clearly_full_rank(R) -> bool:
 
 
 def triangular_factor(rows: np.ndarray, keep: bool = True) -> np.ndarray:
-    """The upper triangular R (6 x 6) of a QR factorisation of ``rows.T`` (N x 6).
+    """The upper triangle of R (6 x 6) of a QR factorisation of ``rows.T`` (N x 6) (what
+    lies below it is not R's; :attr:`Frame.R` clears it).
 
     Householder QR of the (normalised) design matrix, not a Cholesky factor of its
     scatter matrix: it is as accurate as an SVD of the design matrix (squaring the
@@ -131,8 +139,8 @@ def triangular_factor(rows: np.ndarray, keep: bool = True) -> np.ndarray:
     products single-threaded (see :mod:`.kernels`).
     """
     n = rows.shape[1]
-    if n <= QR_BLOCK:
-        return upper_factor(rows.T, not keep)
+    if n <= QR_BLOCK:           # the upper triangle; LAPACK's reflectors below it
+        return dgeqrf(rows.T, overwrite_a=not keep)[0][:6]
     stacked = np.concatenate([upper_factor(rows[:, lo:lo + QR_BLOCK].T)
                               for lo in range(0, n, QR_BLOCK) if n - lo >= 6])
     tail = n % QR_BLOCK

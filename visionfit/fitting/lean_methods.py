@@ -35,9 +35,8 @@ from scipy.linalg.lapack import dgeqrf, dgesvd, dsyevd, dtrtrs
 from ..geometry.conic_algebra import (
     DEGENERATE_TOL,
     PARABOLA_TOL,
-    _central_constant,
-    _central_geometry,
-    central_value_ratio,
+    _principal_coefficients,
+    wrap_angle,
 )
 from ..geometry.conics import Conic, Ellipse
 from . import lean
@@ -242,47 +241,75 @@ _SOLVERS = {"paton": paton, "rosin": rosin, "gander": gander}
 LEAN_METHODS = ("paton", "rosin", "gander", "bookstein", "fitzgibbon", "taubin", "hyper")
 
 
-def clear_kind(unit) -> str | None:
-    """:func:`~visionfit.geometry.conic_algebra.classify`'s verdict on unit coefficients, or None when one of its tolerances
-    is near (its tests in its order, each with a margin)."""
-    A, B, C = unit[:3]
+def clear_kind(unit):
+    """(kind, centre, F') of unit coefficients, the kind as
+    :func:`~visionfit.geometry.conic_algebra.classify` decides it (its tests in its order,
+    each with a margin), centre and F' (the value there) as it computes them; None when
+    one of its tolerances is near."""
+    A, B, C, D, E, F = unit
     quad = A * A + B * B / 2 + C * C
     disc = B * B - 4 * A * C
     if not abs(disc) > _MARGIN * PARABOLA_TOL * quad:
         return None
-    if not central_value_ratio(unit) > _MARGIN * DEGENERATE_TOL:
+    den = 4 * A * C - B * B
+    cx, cy = (B * E - 2 * C * D) / den, (B * D - 2 * A * E) / den
+    f0 = F + (D * cx + E * cy) / 2
+    if not abs(f0) / (math.sqrt(quad) * (1 + cx * cx + cy * cy)) > _MARGIN * DEGENERATE_TOL:
         return None
     if disc > 0:
-        return "hyperbola"
-    return "ellipse" if _central_constant(unit) * (A + C) < 0 else "degenerate"
+        return "hyperbola", (cx, cy), f0
+    return ("ellipse" if f0 * (A + C) < 0 else "degenerate"), (cx, cy), f0
+
+
+def _ellipse(unit, center, f0, origin, radius):
+    """The fitted ellipse in the caller's frame, as ``Conic.to_ellipse`` gives it
+    (:func:`~visionfit.geometry.conic_algebra._central_geometry`), or None if not finite."""
+    alpha, a1, c1 = _principal_coefficients(unit)
+    ax1, ax2 = math.sqrt(-f0 / a1), math.sqrt(-f0 / c1)
+    (a, b), angle = ((ax1, ax2), wrap_angle(alpha)) if ax1 >= ax2 else ((ax2, ax1), wrap_angle(alpha + math.pi / 2))
+    cx, cy, a, b = origin[0] + radius * center[0], origin[1] + radius * center[1], a * radius, b * radius
+    if not (math.isfinite(cx) and math.isfinite(cy) and math.isfinite(a) and b > 0):
+        return None
+    return Ellipse._trusted((cx, cy), (a, b), angle)
 
 
 def lean_fit(points, framed, method: str, normalize: bool):
     """The result of ``fit(points, method, normalize=normalize)`` from the points' clear
-    frame, or None when the general path must answer."""
+    frame, or None when the general path must answer.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit.fitting import lean
+    >>> t = np.linspace(0, 6, 20)
+    >>> pts = np.column_stack([30 + 5 * np.cos(t), 20 + 2 * np.sin(t)]) + 0.01 * np.cos(5 * t)[:, None]
+    >>> r = lean_fit(pts, lean.clear_frame(pts), "bookstein", False)
+    >>> r.kind, [round(v, 2) for v in r.ellipse.center]
+    ('ellipse', [30.0, 20.0])
+    """
     normalized = normalize or method in ("taubin", "hyper")
     found = _coefficients(framed, method, raw=not normalized)
     if found is None:
         return None
     caller, unit = found
-    kind = clear_kind(unit)
-    if kind is None or (method == "fitzgibbon" and kind != "ellipse"):
+    classified = clear_kind(unit)
+    if classified is None:
         return None
-    ellipse = None
+    kind, center, f0 = classified
     if kind == "ellipse":
-        (origin_x, origin_y), radius = framed.centroid, framed.radius
-        (qx, qy), (a, b), angle = _central_geometry(unit, "ellipse")
-        center, axes = (origin_x + radius * qx, origin_y + radius * qy), (a * radius, b * radius)
-        if not (all(map(math.isfinite, (*center, *axes))) and axes[1] > 0):
+        ellipse = _ellipse(unit, center, f0, framed.centroid, framed.radius)
+        if ellipse is None:
             return None
-        ellipse = Ellipse._trusted(center, axes, angle)
+    elif method == "fitzgibbon":
+        return None
+    else:
+        ellipse = None
     if not all(map(math.isfinite, caller)):
         return None
     coeffs = np.array(caller)
     coeffs.setflags(write=False)
     conic = Conic._trusted(coeffs, framed.centroid, framed.radius, np.array(unit))
     conic._kind = kind
-    r = LazyFitResult(method=method, conic=conic, kind=kind, ellipse=ellipse, rms_algebraic=None,
-                      rms_orthogonal=None, n_points=len(points), normalized=normalized)
+    r = LazyFitResult(method, conic, kind, ellipse, None, None, len(points), normalized)
     r._points = points.copy()
     return r
