@@ -310,6 +310,4 @@ def lean_fit(points, framed, method: str, normalize: bool):
     coeffs.setflags(write=False)
     conic = Conic._trusted(coeffs, framed.centroid, framed.radius, np.array(unit))
     conic._kind = kind
-    r = LazyFitResult(method, conic, kind, ellipse, None, None, len(points), normalized)
-    r._points = points.copy()
-    return r
+    return LazyFitResult._closed_form(method, conic, kind, ellipse, points, normalized)

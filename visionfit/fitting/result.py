@@ -120,6 +120,19 @@ class LazyFitResult(FitResult):
     def __reduce__(self):
         return FitResult, tuple(getattr(self, f) for f in FitResult.__dataclass_fields__)
 
+    @classmethod
+    def _closed_form(cls, method, conic, kind, ellipse, points, normalized: bool) -> LazyFitResult:
+        """A closed-form method's result on its own copy of ``points`` (N, 2), every other
+        field at its default; the dataclass constructor's work without its per-field calls."""
+        r = object.__new__(cls)
+        r.method, r.conic, r.kind, r.ellipse, r.n_points, r.normalized = \
+            method, conic, kind, ellipse, len(points), normalized
+        r.converged, r.status, r.message, r.iterations, r.details = True, "solved", "closed-form solution", 0, {}
+        r.covariance, r.sigma = None, math.nan
+        r._algebraic = r._orthogonal = None
+        r._points = points.copy()
+        return r
+
     @property
     def rms_algebraic(self) -> float:
         if self._algebraic is None:
