@@ -25,7 +25,7 @@ from .validation import MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, MIN_RAW_RADIUS
 _SAFE_RANGE = (1e-200, 1e200)
 
 #: Points per block of :func:`triangular_factor` (6 x 4096 stays off threaded BLAS).
-QR_BLOCK = 4096
+QR_BLOCK = 1024
 
 _LOWER = np.tril(np.ones((6, 6), bool), -1)
 

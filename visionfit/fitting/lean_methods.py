@@ -81,6 +81,13 @@ _D_DY = np.zeros((6, 6))
 _D_DX[0, 2], _D_DX[3, 0], _D_DX[4, 1] = 1.0, 2.0, 1.0
 _D_DY[1, 2], _D_DY[4, 0], _D_DY[5, 1] = 1.0, 1.0, 2.0
 
+#: K (6 x 6) to the three maps whose products with r, dotted with r, give gx, gy and lev.
+_DERIVATIVES = np.concatenate([_D_DX.T, _D_DY.T, np.eye(6)])
+
+#: Weights of the cross sums in xi's basis (design order): xi's scales; 2 for the rows of
+#: x^2 and y^2 (their U entries lack it); 0 for the row of 1 (it carries the leverages).
+_CROSS_WEIGHTS = np.outer(XI_TO_COEFFS * [2.0, 1.0, 2.0, 1.0, 1.0, 0.0], XI_TO_COEFFS)
+
 
 def raw_columns(framed) -> np.ndarray:
     """``R T``: a 6 x 6 matrix with the Gram matrix of the raw design matrix (columns
@@ -189,24 +196,28 @@ def _hyper_second(rows, V, s) -> np.ndarray:
     With K the truncated pseudo-inverse M5^- in the frame's monomials r, the leverage
     is ``r^T K r`` and the gradient products ``(dr/dx)^T K r``, ``(dr/dy)^T K r``; the
     cross sum is ``sum U r^T`` with U = gx dr/dx + gy dr/dy, whose third entry is
-    always zero and carries the leverages instead (giving ``sum lev r``)."""
+    always zero and carries the leverages instead (giving ``sum lev r``). Blocks of
+    :data:`.lean.QR_BLOCK` points keep the products off threaded BLAS."""
     V5 = V[:, :5]
-    K = ((V5 / (s[:5] * s[:5])) @ V5.T * _XI_PAIRS)[_SWAP]
-    Z = np.concatenate([_D_DX.T @ K, _D_DY.T @ K, K]) @ rows
+    Z = _DERIVATIVES @ ((V5 / (s[:5] * s[:5])) @ V5.T * _XI_PAIRS)[_SWAP]
+    n = rows.shape[1]
+    C = sum(_cross_sums(rows[:, lo:lo + lean.QR_BLOCK], Z) for lo in range(0, n, lean.QR_BLOCK))
+    weighted = C[2].take(_TO_DESIGN)                       # sum lev (x^2, xy, y^2, x, y, 1)
+    cross = C[_SWAP] * _CROSS_WEIGHTS
+    return _v0(weighted.tolist()) + cross + cross.T
+
+
+def _cross_sums(rows, Z) -> np.ndarray:
+    """``sum U r^T`` over the points of ``rows`` (see :func:`_hyper_second`), U's entries
+    for 2x gx and 2y gy without their factor 2."""
     U = np.empty_like(rows)
-    np.einsum("kin,in->kn", Z.reshape(3, 6, -1), rows, out=U[:3])     # gx, gy, lev
+    np.einsum("kin,in->kn", (Z @ rows).reshape(3, 6, -1), rows, out=U[:3])     # gx, gy, lev
     gx, gy, x, y = U[0], U[1], rows[0], rows[1]
     np.multiply(x, gx, out=U[3])
     np.multiply(y, gx, out=U[4])
     U[4] += x * gy
     np.multiply(y, gy, out=U[5])
-    C = U @ rows.T
-    C[3] *= 2
-    C[5] *= 2
-    weighted = C[2].take(_TO_DESIGN)                       # sum lev (x^2, xy, y^2, x, y, 1)
-    C[2] = 0.0
-    cross = C[_SWAP] * _XI_PAIRS
-    return _v0(weighted.tolist()) + cross + cross.T
+    return U @ rows.T
 
 
 def _coefficients(framed, method: str, raw: bool):
