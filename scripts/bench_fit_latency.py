@@ -8,8 +8,8 @@ Rerun with::
 ``bench_fit.py --only speed`` times each function in its own stretch of the run; on a shared
 machine whose load changes from second to second, a method and its peer can then meet
 different loads. Here every round times a batch of calls of each peer and of each method in
-turn, and each gets the fastest of its rounds: the ratios compare times taken under the same
-load. ``--cpu`` reads the process's CPU time instead of the wall clock (other processes'
+turn (batches of about a millisecond), and each gets the fastest of its rounds: the ratios
+compare times taken under the same load. ``--cpu`` reads the process's CPU time instead of the wall clock (other processes'
 turns on the core are then not counted; threads of this process are).
 """
 
@@ -33,15 +33,16 @@ def _batch(func, calls: int, clock) -> float:
     return (clock() - start) / calls
 
 
-def fastest_interleaved(funcs: dict, calls: int, rounds: int, clock) -> dict:
+def fastest_interleaved(funcs: dict, rounds: int, clock, batch_time: float = 1e-3) -> dict:
     """The fastest time per call of each function over ``rounds`` rounds, each of which runs
-    a batch of ``calls`` calls of every function in turn."""
-    for func in funcs.values():
-        func()
+    a batch of calls of every function in turn (each batch about ``batch_time`` long: short
+    enough that some batches run between other processes' turns on the core)."""
+    calls = {name: max(1, int(batch_time / max(_batch(func, 3, time.perf_counter), 1e-9)))
+             for name, func in funcs.items()}
     best = dict.fromkeys(funcs, float("inf"))
     for _ in range(rounds):
         for name, func in funcs.items():
-            best[name] = min(best[name], _batch(func, calls, clock))
+            best[name] = min(best[name], _batch(func, calls[name], clock))
     return best
 
 
@@ -53,7 +54,7 @@ def latency_table(sizes, methods, rounds: int, clock) -> str:
         f32 = pts.astype(np.float32)
         funcs = {"ellipse": lambda f32=f32: cv2.fitEllipse(f32), "direct": lambda f32=f32: cv2.fitEllipseDirect(f32)}
         funcs.update({m: (lambda m=m, pts=pts: visionfit.fit(pts, m)) for m in methods})
-        best = fastest_interleaved(funcs, max(4, 8000 // n), rounds, clock)
+        best = fastest_interleaved(funcs, rounds, clock)
         e, d = best["ellipse"], best["direct"]
         cells = [f"{best[m] * 1e6:.0f} us ({best[m] / e:.1f}x / {best[m] / d:.1f}x)" for m in methods]
         lines.append(f"| {n} | {e * 1e6:.1f} us | {d * 1e6:.1f} us | " + " | ".join(cells) + " |")
@@ -65,7 +66,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="20,1000", help="point counts, comma-separated")
     parser.add_argument("--methods", default=",".join(CLOSED_FORM), help="methods, comma-separated")
-    parser.add_argument("--rounds", type=int, default=25)
+    parser.add_argument("--rounds", type=int, default=100)
     parser.add_argument("--cpu", action="store_true", help="process CPU time instead of wall time")
     args = parser.parse_args(argv)
     sizes = [int(v) for v in args.sizes.split(",")]

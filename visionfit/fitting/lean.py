@@ -185,8 +185,13 @@ def _upper_inverse(a, b, c, d, e, f):
 
 def _direct_solution(R):
     """Halir and Flusser's solution from the triangular factor R of the design matrix (columns
-    x, y, 1, x^2, xy, y^2): u the eigenvector of ``R33^-T C R33^-1`` with the positive
-    eigenvalue (u = R33^-1 y), then the linear part ``-R11^-1 R12 u``."""
+    x, y, 1, x^2, xy, y^2): u = R33^-1 y with y the eigenvector of ``R33^-T C R33^-1`` for
+    its one positive eigenvalue, then the linear part ``-R11^-1 R12 u``.
+
+    y is found as the top eigenvector of the inverse, ``R33 C^-1 R33^T``, and u as
+    ``C^-1 R33^T y`` (the same direction): no inverse of R33 enters the eigenproblem,
+    whose wanted eigenvalue is then not small against the others (with R33^-1 it can
+    be 1e-5 of them on short arcs, and the eigenvector lost digits)."""
     r33 = (R[3][3], R[3][4], R[3][5], R[4][4], R[4][5], R[5][5])
     i00, i01, i02, i11, i12, i22 = _upper_inverse(*r33)
     a, b, c, d, e, f = r33
@@ -194,9 +199,8 @@ def _direct_solution(R):
     inverse_size = math.sqrt(i00 * i00 + i01 * i01 + i02 * i02 + i11 * i11 + i12 * i12 + i22 * i22)
     if not size * inverse_size < _CLEAR_CONDITION:
         return None                       # near-exact points: no_ellipse_through decides
-    y0, y1, y2 = _top_eigenvector(0.0, 0.0, 2 * i00 * i22, -i11 * i11, 2 * i01 * i22 - i11 * i12,
-                                  4 * i02 * i22 - i12 * i12)
-    u = (i00 * y0 + i01 * y1 + i02 * y2, i11 * y1 + i12 * y2, i22 * y2)
+    y0, y1, y2 = _top_eigenvector(a * c - b * b, a * e / 2 - b * d, a * f / 2, -d * d, 0.0, 0.0)
+    u = ((c * y0 + e * y1 + f * y2) / 2, -(b * y0 + d * y1), a * y0 / 2)
     cond = 4 * u[0] * u[2] - u[1] * u[1]
     if not cond > 0:
         return None
@@ -246,7 +250,7 @@ def caller_coefficients(ref, centroid, scale, raw: bool) -> list:
     cx, cy = centroid
     s2 = scale * scale
     if raw:                 # 4AC - B^2 = 1 in q: divide by 1 / s^4 in p
-        A, B, C, D, E, F = (v * s2 for v in ref)
+        A, B, C, D, E, F = A * s2, B * s2, C * s2, D * s2, E * s2, F * s2
     return [A / s2, B / s2, C / s2, (-2 * A * cx - B * cy) / s2 + D / scale,
             (-B * cx - 2 * C * cy) / s2 + E / scale,
             (A * cx * cx + B * cx * cy + C * cy * cy) / s2 - (D * cx + E * cy) / scale + F]

@@ -35,7 +35,6 @@ from scipy.linalg.lapack import dgeqrf, dgesvd, dsyevd, dtrtrs
 from ..geometry.conic_algebra import (
     DEGENERATE_TOL,
     PARABOLA_TOL,
-    _principal_coefficients,
     wrap_angle,
 )
 from ..geometry.conics import Conic, Ellipse
@@ -235,14 +234,14 @@ def _coefficients(framed, method: str, raw: bool):
         if a is None or not all(map(math.isfinite, a)):
             return None
         ref = lean.reference_coefficients(a, framed.centroid, framed.radius)
-        norm = math.sqrt(sum(v * v for v in ref))
+        norm = math.hypot(*ref)
         return a, [v / norm for v in ref]
     else:
         ref = bookstein(framed.R, True) if method == "bookstein" else _SOLVERS[method](framed.R)
     if ref is None:
         return None
     caller = lean.caller_coefficients(ref, framed.centroid, framed.radius, raw=raw)
-    norm = math.sqrt(sum(v * v for v in ref))
+    norm = math.hypot(*ref)
     return caller, [v / norm for v in ref]
 
 
@@ -275,7 +274,15 @@ def clear_kind(unit):
 def _ellipse(unit, center, f0, origin, radius):
     """The fitted ellipse in the caller's frame, as ``Conic.to_ellipse`` gives it
     (:func:`~visionfit.geometry.conic_algebra._central_geometry`), or None if not finite."""
-    alpha, a1, c1 = _principal_coefficients(unit)
+    A, B, C = unit[:3]                  # _principal_coefficients, for an ellipse (a1 c1 > 0)
+    alpha = 0.5 * math.atan2(B, A - C)
+    r, det2 = math.hypot(A - C, B), A * C - B * B / 4
+    if A + C >= 0:
+        a1 = (A + C + r) / 2
+        c1 = det2 / a1
+    else:
+        c1 = (A + C - r) / 2
+        a1 = det2 / c1
     ax1, ax2 = math.sqrt(-f0 / a1), math.sqrt(-f0 / c1)
     (a, b), angle = ((ax1, ax2), wrap_angle(alpha)) if ax1 >= ax2 else ((ax2, ax1), wrap_angle(alpha + math.pi / 2))
     cx, cy, a, b = origin[0] + radius * center[0], origin[1] + radius * center[1], a * radius, b * radius

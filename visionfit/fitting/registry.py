@@ -279,7 +279,7 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     """
     if method not in METHODS:
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    framed = lean.clear_frame(points, keep_rows=method == "hyper")
+    framed = lean.clear_frame(points, method == "hyper")
     if framed is None:
         pts = _kept(as_points(points), points)
         centroid, radius = check_fittable(pts)
