@@ -29,6 +29,9 @@ QR_BLOCK = 1024
 
 _LOWER = np.tril(np.ones((6, 6), bool), -1)
 
+#: The dtype of the arrays the lean path takes (native float64; others go the general way).
+_FLOAT = np.dtype(np.float64)
+
 #: The collinearity test is decided here only when the two singular values of the
 #: centred points differ by less than this factor (far from its tolerance, 1e-10).
 _CLEARLY_SPREAD = 1e-6
@@ -79,23 +82,24 @@ def clear_frame(points, keep_rows: bool = True):
     factor keeps a fair part of its column), which takes six distinct points.
     ``keep_rows``: keep the frame's ``rows`` (else they are overwritten by the QR).
     """
-    if type(points) is not np.ndarray or points.dtype != np.float64 or points.ndim != 2 \
+    if type(points) is not np.ndarray or points.dtype is not _FLOAT or points.ndim != 2 \
             or points.shape[1] != 2 or len(points) < 6:
         return None
     n = len(points)
     rows = np.empty((6, n))
     xy = rows[:2]
     np.copyto(xy, points.T)              # contiguous x and y: sums along them are fast
-    sums = xy.sum(axis=1)
-    centroid = (float(sums[0]) / n, float(sums[1]) / n)
-    if not (math.isfinite(centroid[0]) and math.isfinite(centroid[1])):
+    sx, sy = xy.sum(axis=1).tolist()
+    centroid = cx, cy = sx / n, sy / n
+    if not (math.isfinite(cx) and math.isfinite(cy)):
         return None                      # a NaN or an infinity among the points
-    xy -= (sums / n)[:, None]
+    xy[0] -= cx
+    xy[1] -= cy
     # vdot and einsum (past OpenBLAS's threading size) overflow to inf without a warning
     total = float(np.vdot(xy, xy) if 2 * n <= DOT_THREADED else np.einsum("ij,ij->", xy, xy))
     if not (_SAFE_RANGE[0] < total < _SAFE_RANGE[1]):
         return None
-    if max(abs(centroid[0]), abs(centroid[1])) + math.sqrt(total) > MAX_COORDINATE:
+    if max(abs(cx), abs(cy)) + math.sqrt(total) > MAX_COORDINATE:
         return None
     radius = math.sqrt(total / n)
     xy *= 1 / radius
