@@ -2,7 +2,8 @@
 
 - :mod:`.registry` — the one entry point :func:`~visionfit.fit` and the registry
   :data:`~visionfit.METHODS`; :mod:`.result` — the :class:`~visionfit.FitResult` it
-  returns (residuals computed when first read); :mod:`.lean` — its lean per-call path;
+  returns (residuals computed when first read); :mod:`.lean` and :mod:`.lean_methods` — its
+  lean per-call paths for the closed-form methods;
   :mod:`.kernels` — products over many points kept off multi-threaded BLAS;
 - :mod:`.algebraic` — the study's five algebraic fits (paton, rosin, gander,
   bookstein, fitzgibbon); :mod:`.statistical` — taubin and hyper;
