@@ -1,8 +1,10 @@
 """The lean per-call path of :func:`visionfit.fit`: a few fused numpy calls, then scalars.
 
 A fit of tens of points is dominated by fixed costs, so here the checks of
-:mod:`.validation` and the direct (fitzgibbon) fit are done with one 6 x 6
-scatter matrix and plain Python arithmetic on its 36 numbers. Every function
+:mod:`.validation` are done on one 6 x 6 triangular factor of the normalised
+design matrix (:func:`clear_frame`), and the direct (fitzgibbon) fit with plain
+Python arithmetic on its 21 numbers; :mod:`.lean_methods` solves the other
+closed-form fits from the same factor. Every function
 answers only when it can vouch for the same result as the general path
 (:mod:`.validation`, :mod:`.algebraic`) to rounding, and returns None otherwise
 (an error to report, points near a tolerance, a poorly conditioned system): the
@@ -14,20 +16,30 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.linalg.lapack import dgeqrf
 
+from .kernels import DOT_THREADED
 from .validation import MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, MIN_RAW_RADIUS
 
 #: Sums of squares (of the centred points) that neither overflow nor underflow.
 _SAFE_RANGE = (1e-200, 1e200)
 
+#: Points per block of :func:`triangular_factor` (6 x 4096 stays off threaded BLAS).
+QR_BLOCK = 1024
+
+_LOWER = np.tril(np.ones((6, 6), bool), -1)
+
+#: The dtype of the arrays the lean path takes (native float64; others go the general way).
+_FLOAT = np.dtype(np.float64)
+
 #: The collinearity test is decided here only when the two singular values of the
 #: centred points differ by less than this factor (far from its tolerance, 1e-10).
 _CLEARLY_SPREAD = 1e-6
 
-#: A Cholesky pivot of the scatter matrix must keep this fraction (a sine) of its
-#: column's length; forming the scatter squares the condition number, so the lean
-#: fit is taken only where that costs well under 1e-10 of the answer. Passing it
-#: also means the design matrix has full rank 6, so there are six distinct points.
+#: A pivot of the design matrix's QR factor must keep this fraction (a sine) of its
+#: column's length: the lean fits are taken only on sets this far from rank deficiency,
+#: where their answers match the general path's well under 1e-10. Passing it also
+#: means the design matrix has full rank 6, so there are six distinct points.
 _PIVOT_SCREEN = 1e-3
 
 #: The reduced 3x3 factor's condition bound (Frobenius norms) under which no singular
@@ -39,49 +51,114 @@ _CLEAR_CONDITION = 1e7
 _RAW_OFFSET = 10.0
 
 
-def clear_frame(points):
-    """(centroid, radius, R) of a float (N, 2) array that clearly passes the checks of
+class Frame:
+    """The normalised points of :func:`clear_frame`: ``q = (p - centroid) / radius``.
+
+    ``rows`` (6, N): the design matrix's transpose, rows x, y, 1, x^2, xy, y^2 of q
+    (overwritten unless kept); ``R``: its triangular factor (6 x 6, upper); ``entries``:
+    R's upper triangle as rows of lists, for scalar arithmetic.
+    """
+
+    __slots__ = ("_factor", "_zeroed", "centroid", "entries", "radius", "rows")
+
+    def __init__(self, centroid: tuple, radius: float, rows: np.ndarray, factor: np.ndarray, entries: list):
+        self.centroid, self.radius, self.rows, self.entries = centroid, radius, rows, entries
+        self._factor, self._zeroed = factor, False
+
+    @property
+    def R(self) -> np.ndarray:
+        if not self._zeroed:                 # LAPACK leaves its reflectors below the diagonal
+            self._factor[_LOWER] = 0.0
+            self._zeroed = True
+        return self._factor
+
+
+def clear_frame(points, keep_rows: bool = True):
+    """The :class:`Frame` of a float (N, 2) array that clearly passes the checks of
     :func:`.validation.as_points` and :func:`.validation.check_fittable`, or None.
 
     Clearly: finite sums, a bound on every coordinate, clearly not collinear, and a
-    scatter matrix of the normalised points of full rank, which takes six distinct
-    points. ``R`` (rows of lists) is its Cholesky factor, columns x, y, 1, x^2, xy, y^2.
+    design matrix of the normalised points of full rank 6 (each pivot of its QR
+    factor keeps a fair part of its column), which takes six distinct points.
+    ``keep_rows``: keep the frame's ``rows`` (else they are overwritten by the QR).
     """
-    if type(points) is not np.ndarray or points.dtype != np.float64 or points.ndim != 2 \
+    if type(points) is not np.ndarray or points.dtype is not _FLOAT or points.ndim != 2 \
             or points.shape[1] != 2 or len(points) < 6:
         return None
     n = len(points)
-    sums = points.sum(axis=0)
-    centroid = (float(sums[0]) / n, float(sums[1]) / n)
-    if not (math.isfinite(centroid[0]) and math.isfinite(centroid[1])):
+    rows = np.empty((6, n))
+    xy = rows[:2]
+    np.copyto(xy, points.T)              # contiguous x and y: sums along them are fast
+    sx, sy = xy.sum(axis=1).tolist()
+    centroid = cx, cy = sx / n, sy / n
+    if not (math.isfinite(cx) and math.isfinite(cy)):
         return None                      # a NaN or an infinity among the points
-    centred = points - sums / n
-    total = float(np.einsum("ij,ij->", centred, centred))
+    xy[0] -= cx
+    xy[1] -= cy
+    # vdot and einsum (past OpenBLAS's threading size) overflow to inf without a warning
+    total = float(np.vdot(xy, xy) if 2 * n <= DOT_THREADED else np.einsum("ij,ij->", xy, xy))
     if not (_SAFE_RANGE[0] < total < _SAFE_RANGE[1]):
         return None
-    if max(abs(centroid[0]), abs(centroid[1])) + math.sqrt(total) > MAX_COORDINATE:
+    if max(abs(cx), abs(cy)) + math.sqrt(total) > MAX_COORDINATE:
         return None
     radius = math.sqrt(total / n)
-    q = centred / radius
-    x, y = q[:, 0], q[:, 1]
-    D = np.empty((n, 6))
-    D[:, 0], D[:, 1], D[:, 2] = x, y, 1.0
-    np.multiply(x, x, out=D[:, 3])
-    np.multiply(x, y, out=D[:, 4])
-    np.multiply(y, y, out=D[:, 5])
-    S = D.T @ D
-    sxx, sxy, syy = S[0, 0], S[0, 1], S[1, 1]
+    xy *= 1 / radius
+    rows[2] = 1.0
+    np.multiply(rows[0], xy, out=rows[3:5])
+    np.multiply(rows[1], rows[1], out=rows[5])
+    R = triangular_factor(rows, keep_rows)
+    entries = R.tolist()
+    if not _clearly_full_rank(entries):
+        return None
+    return Frame(centroid, radius, rows, R, entries)
+
+
+def _clearly_full_rank(R) -> bool:
+    """Whether the factor R (rows of lists) is clearly of points not collinear (its
+    leading 2 x 2 block) and of full rank (every pivot against its column's length)."""
+    (r00, r01), r11 = R[0][:2], R[1][1]
+    sxx, sxy, syy = r00 * r00, r00 * r01, r01 * r01 + r11 * r11
     big = (sxx + syy + math.hypot(sxx - syy, 2 * sxy)) / 2
-    if not (sxx * syy - sxy * sxy) / big > (_CLEARLY_SPREAD**2) * big:
-        return None
-    try:
-        R = np.linalg.cholesky(S).T.tolist()
-    except np.linalg.LinAlgError:
-        return None
-    diagonal = S.diagonal().tolist()
-    if not all(R[j][j] * R[j][j] > _PIVOT_SCREEN**2 * diagonal[j] for j in range(6)):
-        return None
-    return centroid, radius, R
+    if not (r00 * r11) ** 2 / big > (_CLEARLY_SPREAD**2) * big:
+        return False
+    r0, r1, r2, r3, r4, r5 = R
+    c1, c2, c3, c4, c5 = r0[1] ** 2, r0[2] ** 2 + r1[2] ** 2, r0[3] ** 2 + r1[3] ** 2 + r2[3] ** 2, \
+        r0[4] ** 2 + r1[4] ** 2 + r2[4] ** 2 + r3[4] ** 2, \
+        r0[5] ** 2 + r1[5] ** 2 + r2[5] ** 2 + r3[5] ** 2 + r4[5] ** 2
+    t = 1 / _PIVOT_SCREEN**2 - 1                     # pivot^2 > screen^2 (pivot^2 + the rest)
+    return r0[0] != 0 and t * r1[1] ** 2 > c1 and t * r2[2] ** 2 > c2 and t * r3[3] ** 2 > c3 \
+        and t * r4[4] ** 2 > c4 and t * r5[5] ** 2 > c5
+
+
+def triangular_factor(rows: np.ndarray, keep: bool = True) -> np.ndarray:
+    """The upper triangle of R (6 x 6) of a QR factorisation of ``rows.T`` (N x 6) (what
+    lies below it is not R's; :attr:`Frame.R` clears it).
+
+    Householder QR of the (normalised) design matrix, not a Cholesky factor of its
+    scatter matrix: it is as accurate as an SVD of the design matrix (squaring the
+    condition number would cost digits on thin or short-arc sets) and, through
+    LAPACK directly, cheaper than ``np.linalg.qr``'s checks at tens of points. Over
+    more than :data:`QR_BLOCK` points it factors blocks of rows and then their
+    stacked factors (TSQR, as accurate), which keeps OpenBLAS's matrix-vector
+    products single-threaded (see :mod:`.kernels`).
+    """
+    n = rows.shape[1]
+    if n <= QR_BLOCK:           # the upper triangle; LAPACK's reflectors below it
+        return dgeqrf(rows.T, overwrite_a=not keep)[0][:6]
+    stacked = np.concatenate([upper_factor(rows[:, lo:lo + QR_BLOCK].T)
+                              for lo in range(0, n, QR_BLOCK) if n - lo >= 6])
+    tail = n % QR_BLOCK
+    if 0 < tail < 6:
+        stacked = np.concatenate([stacked, rows[:, n - tail:].T])
+    return upper_factor(stacked)
+
+
+def upper_factor(A: np.ndarray, overwrite: bool = False) -> np.ndarray:
+    """R (6 x 6) of a Householder QR of A (at least 6 rows, 6 columns), by LAPACK's dgeqrf
+    (in A's place when ``overwrite`` and A is Fortran-ordered)."""
+    R = dgeqrf(A, overwrite_a=overwrite)[0][:6]
+    R[_LOWER] = 0.0
+    return R
 
 
 def direct_fit(framed, raw: bool):
@@ -93,12 +170,16 @@ def direct_fit(framed, raw: bool):
     origin, where its answer equals the normalised one to rounding, after the
     general path's offset guard.
     """
-    centroid, radius, R = framed
-    if raw:
-        offset = math.hypot(*centroid)
-        if radius < MIN_RAW_RADIUS or offset > MAX_RAW_OFFSET_RATIO * radius or offset > _RAW_OFFSET * radius:
-            return None
-    return _direct_solution(R)
+    if raw and not raw_is_clear(framed):
+        return None
+    return _direct_solution(framed.entries)
+
+
+def raw_is_clear(framed) -> bool:
+    """Whether a fit in raw coordinates is taken here: past the general path's offset guard
+    and close to the origin, where raw answers are as well determined as normalised ones."""
+    offset, radius = math.hypot(*framed.centroid), framed.radius
+    return not (radius < MIN_RAW_RADIUS or offset > MAX_RAW_OFFSET_RATIO * radius or offset > _RAW_OFFSET * radius)
 
 
 def _upper_inverse(a, b, c, d, e, f):
@@ -107,27 +188,34 @@ def _upper_inverse(a, b, c, d, e, f):
 
 
 def _direct_solution(R):
-    """Halir and Flusser's solution from the factor R of the scatter matrix (columns
-    x, y, 1, x^2, xy, y^2): u the eigenvector of ``R33^-T C R33^-1`` with the positive
-    eigenvalue (u = R33^-1 y), then the linear part ``-R11^-1 R12 u``."""
+    """Halir and Flusser's solution from the triangular factor R of the design matrix (columns
+    x, y, 1, x^2, xy, y^2): u = R33^-1 y with y the eigenvector of ``R33^-T C R33^-1`` for
+    its one positive eigenvalue, then the linear part ``-R11^-1 R12 u``.
+
+    y is found as the top eigenvector of the inverse, ``R33 C^-1 R33^T``, and u as
+    ``C^-1 R33^T y`` (the same direction): no inverse of R33 enters the eigenproblem,
+    whose wanted eigenvalue is then not small against the others (with R33^-1 it can
+    be 1e-5 of them on short arcs, and the eigenvector lost digits)."""
     r33 = (R[3][3], R[3][4], R[3][5], R[4][4], R[4][5], R[5][5])
     i00, i01, i02, i11, i12, i22 = _upper_inverse(*r33)
-    size = math.sqrt(sum(v * v for v in r33))
+    a, b, c, d, e, f = r33
+    size = math.sqrt(a * a + b * b + c * c + d * d + e * e + f * f)
     inverse_size = math.sqrt(i00 * i00 + i01 * i01 + i02 * i02 + i11 * i11 + i12 * i12 + i22 * i22)
     if not size * inverse_size < _CLEAR_CONDITION:
         return None                       # near-exact points: no_ellipse_through decides
-    y0, y1, y2 = _top_eigenvector(0.0, 0.0, 2 * i00 * i22, -i11 * i11, 2 * i01 * i22 - i11 * i12,
-                                  4 * i02 * i22 - i12 * i12)
-    u = (i00 * y0 + i01 * y1 + i02 * y2, i11 * y1 + i12 * y2, i22 * y2)
+    y0, y1, y2 = _top_eigenvector(a * c - b * b, a * e / 2 - b * d, a * f / 2, -d * d, 0.0, 0.0)
+    u = ((c * y0 + e * y1 + f * y2) / 2, -(b * y0 + d * y1), a * y0 / 2)
     cond = 4 * u[0] * u[2] - u[1] * u[1]
     if not cond > 0:
         return None
     scale = math.copysign(1 / math.sqrt(cond), u[0])     # A > 0 (and C > 0)
     u = (u[0] * scale, u[1] * scale, u[2] * scale)
-    v = [sum(R[i][3 + j] * u[j] for j in range(3)) for i in range(3)]
-    j00, j01, j02, j11, j12, j22 = _upper_inverse(R[0][0], R[0][1], R[0][2], R[1][1], R[1][2], R[2][2])
-    linear = (-(j00 * v[0] + j01 * v[1] + j02 * v[2]), -(j11 * v[1] + j12 * v[2]), -j22 * v[2])
-    return [*u, *linear]
+    r0, r1, r2 = R[0], R[1], R[2]
+    v0 = r0[3] * u[0] + r0[4] * u[1] + r0[5] * u[2]
+    v1 = r1[3] * u[0] + r1[4] * u[1] + r1[5] * u[2]
+    v2 = r2[3] * u[0] + r2[4] * u[1] + r2[5] * u[2]
+    j00, j01, j02, j11, j12, j22 = _upper_inverse(r0[0], r0[1], r0[2], r1[1], r1[2], r2[2])
+    return [*u, -(j00 * v0 + j01 * v1 + j02 * v2), -(j11 * v1 + j12 * v2), -j22 * v2]
 
 
 def _top_eigenvector(a, b, c, d, e, f):
@@ -150,6 +238,15 @@ def _top_eigenvector(a, b, c, d, e, f):
     return best[0] / length, best[1] / length, best[2] / length
 
 
+def reference_coefficients(a, centroid, scale) -> list:
+    """The coefficients in ``q = (p - centroid) / scale`` of the conic with coefficients ``a`` in p."""
+    A, B, C, D, E, F = a
+    cx, cy = centroid
+    s2 = scale * scale
+    return [A * s2, B * s2, C * s2, scale * (2 * A * cx + B * cy + D), scale * (B * cx + 2 * C * cy + E),
+            A * cx * cx + B * cx * cy + C * cy * cy + D * cx + E * cy + F]
+
+
 def caller_coefficients(ref, centroid, scale, raw: bool) -> list:
     """The coefficients in p of the conic with coefficients ``ref`` in ``q = (p - centroid) / scale``;
     ``raw``: scaled so that 4AC - B^2 = 1 in p (the raw direct fit's constraint)."""
@@ -157,7 +254,7 @@ def caller_coefficients(ref, centroid, scale, raw: bool) -> list:
     cx, cy = centroid
     s2 = scale * scale
     if raw:                 # 4AC - B^2 = 1 in q: divide by 1 / s^4 in p
-        A, B, C, D, E, F = (v * s2 for v in ref)
+        A, B, C, D, E, F = A * s2, B * s2, C * s2, D * s2, E * s2, F * s2
     return [A / s2, B / s2, C / s2, (-2 * A * cx - B * cy) / s2 + D / scale,
             (-B * cx - 2 * C * cy) / s2 + E / scale,
             (A * cx * cx + B * cx * cy + C * cy * cy) / s2 - (D * cx + E * cy) / scale + F]
