@@ -31,9 +31,10 @@ from ..geometry.conics import Conic, Ellipse
 from .arcs import find_arcs
 from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range, propose
-from .duplicates import without_duplicates
 from .color import edge_image
+from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
+from .embedded import without_glyph_crowds
 from .final_corrections import blur_corrected as _blur_corrected
 from .final_corrections import spread as _spread
 from .parameters import DEFAULTS, check_parameters
@@ -286,6 +287,7 @@ def detect(image, **params) -> list[Detection]:
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur)
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
+    detections = without_glyph_crowds(detections, gray, p["sigma"])
     detections.sort(key=lambda d: -d.score)
     return detections
 

@@ -1,0 +1,233 @@
+"""Repeated embedded shapes: the letter bowls of text are not ellipses.
+
+A letter's bowl or counter ('e', 'a', 'o', 'd', 'g', ...) is ellipse-shaped enough at
+small sizes to pass every test of a single detection: its outline is supported all round,
+fits within a fraction of a pixel and has a sharp edge. A person still does not call it
+an ellipse, for two reasons taken together:
+
+* **Embedded**: the outline is not a shape of its own. Its edge continues into the rest
+  of the glyph: the stem of 'a' or 'd', the tail of 'g', the notch and bar of 'e' are edge
+  points connected to the ellipse's support (one chain of edge pixels) that leave the
+  ellipse, :data:`JOINED` of its perimeter or more (:func:`embedding`). A dot of a
+  calibration grid, a coin among coins or a hole in a plate is *isolated*: its edge
+  closes on itself, and what touches it is other detected ellipses (edges within
+  :data:`EXPLAINED` of another detection are explained and do not count).
+* **Repeated**: text is many copies of a few glyphs, so the bowls come in crowds of
+  near-identical ellipses (:data:`SIMILAR` in both semi-axes), at least :data:`CROWD`
+  of them.
+
+A crowd of at least :data:`CROWD` similar detections in which fewer than
+:data:`ISOLATED_SHARE` are isolated is a pattern of glyphs, and all its members are
+removed. A single embedded ellipse (a pupil against its eyelids, a wheel against its
+fork) is kept, and so is every crowd whose members mostly stand alone (dot grids, coins).
+
+The test is scale-free: each crowd member is looked at in a window of :data:`WINDOW`
+semi-major axes around it, reduced (area averaging) so that its semi-minor axis is at most
+:data:`REFERENCE_AXIS` pixels, on the Canny edges of that window at a quarter and a half
+of the member's own edge strength, with ``detect``'s sigma; the joined length is in units
+of the perimeter. At that reduced size a glyph's stem is as wide as its bowl, while the
+fine relief of a large object (the face of a coin, joined to its rim at full size) is
+averaged away. Only crowd members are looked at, so images without crowds cost nothing.
+On the benchmark's text pages the stage removes about nine detections in ten (the rest
+are closed blobs of blurred small letters); it removes none of the detections of the
+other families or of ``data.coins()`` at 0.25x-8x.
+
+It imports the detection room's edges module and the geometry room's Ellipse.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from ..geometry.conics import Ellipse
+from .edges import detect_edges, gradient, magnitude
+
+__all__ = ["CROWD", "ISOLATED_SHARE", "SIMILAR", "embedding", "without_glyph_crowds"]
+
+#: Smallest number of similar detections that make a crowd.
+CROWD = 5
+
+#: Detections are similar when both semi-axes agree within this fraction.
+SIMILAR = 0.1
+
+#: A crowd with a smaller share of isolated members is removed.
+ISOLATED_SHARE = 0.5
+
+#: The test looks at an ellipse in a window reduced so that its semi-minor axis is at most
+#: this many pixels: the size of the small letters of text, where a glyph's stem or tail
+#: is as wide as its bowl, while the fine relief of a larger object (the face of a coin)
+#: is averaged away, as it is for a person looking at the ellipse as a whole.
+REFERENCE_AXIS = 8.0
+
+#: Edge points this far (pixels) from the ellipse are off it.
+OFF = 1.5
+
+#: Edge points this close (pixels) to another detection are explained by it.
+EXPLAINED = 1.5
+
+#: The window reaches this many semi-major axes from the centre.
+WINDOW = 2.0
+
+#: Unexplained off-ellipse edge connected to the support, in perimeters, that makes an
+#: outline embedded.
+JOINED = 0.1
+
+
+def without_glyph_crowds(detections: list, gray: np.ndarray, sigma: float) -> list:
+    """The detections less the members of crowds of similar, mostly embedded ones.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import detect
+    >>> img = np.full((120, 200), 200.0)
+    >>> yy, xx = np.mgrid[0:120, 0:200]
+    >>> for cx in range(20, 200, 30):
+    ...     for cy in range(20, 120, 30):
+    ...         img[np.hypot(xx - cx, yy - cy) <= 7] = 40.0
+    >>> len(detect(img))      # a grid of isolated dots stays
+    24
+    """
+    if len(detections) < CROWD:
+        return detections
+    crowds = _crowds(detections)
+    doubtful = [k for k, size in enumerate(crowds) if size >= CROWD]
+    if not doubtful:
+        return detections
+    isolated = {k: not embedding(detections[k], detections, gray, sigma)["embedded"] for k in doubtful}
+    removed = set()
+    for k in doubtful:
+        members = [j for j in doubtful if _similar(detections[j].ellipse, detections[k].ellipse)]
+        if sum(isolated[j] for j in members) < ISOLATED_SHARE * len(members):
+            removed.add(k)
+    return [d for k, d in enumerate(detections) if k not in removed]
+
+
+def _similar(e, f) -> bool:
+    return abs(e.a / f.a - 1) <= SIMILAR and abs(e.b / f.b - 1) <= SIMILAR
+
+
+def _crowds(detections: list) -> list[int]:
+    """Per detection, how many detections (itself included) are similar to it."""
+    a = np.array([d.ellipse.a for d in detections])
+    b = np.array([d.ellipse.b for d in detections])
+    order = np.argsort(a)
+    sa = a[order]
+    out = [0] * len(detections)
+    for k in range(len(detections)):
+        lo, hi = np.searchsorted(sa, [a[k] / (1 + SIMILAR), a[k] / (1 - SIMILAR)])
+        near = order[lo:hi]
+        out[k] = int(np.count_nonzero((np.abs(a[near] / a[k] - 1) <= SIMILAR) & (np.abs(b[near] / b[k] - 1) <= SIMILAR)))
+    return out
+
+
+def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> dict:
+    """How far a detection's outline is embedded in other contour (see the module text).
+
+    Returns the unexplained off-ellipse edge connected to its support (``joined``, in
+    perimeters, in the reduced window) and whether the outline counts as embedded.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import detect
+    >>> yy, xx = np.mgrid[0:80, 0:80]
+    >>> img = np.where(np.hypot(xx - 40, yy - 40) <= 10, 40.0, 200.0)
+    >>> dets = detect(img)
+    >>> embedding(dets[0], dets, img.astype(np.float32), 1.0)["embedded"]
+    False
+    """
+    x0, y0, crop = _window(gray, detection.ellipse)
+    none = {"joined": 0.0, "embedded": False}
+    if crop is None:
+        return none
+    f = max(1.0, detection.ellipse.b / REFERENCE_AXIS)
+    if f > 1.0:
+        crop = cv2.resize(crop, (max(8, round(crop.shape[1] / f)), max(8, round(crop.shape[0] / f))),
+                          interpolation=cv2.INTER_AREA)
+    e = _local(detection.ellipse, x0, y0, f)
+    own = _strength(crop, e, sigma)
+    if not own > 0:
+        return none
+    edges = detect_edges(crop, sigma, thresholds=(0.25 * own, 0.5 * own))
+    if len(edges) == 0:
+        return none
+    px, py = edges.points[:, 0], edges.points[:, 1]
+    dist = _signed_distance(e, px, py)
+    explained = np.zeros(len(px), dtype=bool)
+    for other in _near(detections, detection, x0, y0, f * crop.shape[1], f * crop.shape[0]):
+        explained |= np.abs(_signed_distance(_local(other.ellipse, x0, y0, f), px, py)) <= EXPLAINED
+    off = (np.abs(dist) > OFF) & ~explained
+    support = np.abs(dist) <= 1.0
+    joined = np.count_nonzero(off & _connected(edges, support)) / e.perimeter
+    return {"joined": joined, "embedded": bool(joined >= JOINED)}
+
+
+def _local(e, x0: int, y0: int, f: float) -> Ellipse:
+    """The ellipse in the pixels of the window at ``x0, y0`` reduced ``f`` times."""
+    return Ellipse(((e.center[0] - x0 + 0.5) / f - 0.5, (e.center[1] - y0 + 0.5) / f - 0.5), (e.a / f, e.b / f), e.angle)
+
+
+def _window(gray: np.ndarray, e):
+    """(x0, y0, crop) of the gray image within :data:`WINDOW` semi-major axes of the
+    centre (plus the smoothing's margin), or crop None when it is too small."""
+    h, w = gray.shape[:2]
+    reach = WINDOW * e.a + 4
+    x0, x1 = max(0, int(e.center[0] - reach)), min(w, math.ceil(e.center[0] + reach) + 1)
+    y0, y1 = max(0, int(e.center[1] - reach)), min(h, math.ceil(e.center[1] + reach) + 1)
+    if x1 - x0 < 8 or y1 - y0 < 8:
+        return x0, y0, None
+    crop = gray[y0:y1, x0:x1]
+    return x0, y0, np.ascontiguousarray(crop if crop.ndim == 2 else crop.mean(axis=2), dtype=np.float32)
+
+
+def _strength(crop: np.ndarray, e, sigma: float) -> float:
+    """Median gradient magnitude on the ellipse, the largest within a pixel across it."""
+    mag = magnitude(*gradient(crop, sigma))
+    t = np.linspace(0, 2 * math.pi, 64, endpoint=False)
+    ca, sa = math.cos(e.angle), math.sin(e.angle)
+    values = []
+    for grow in (-1.0, -0.5, 0.0, 0.5, 1.0):
+        a, b = e.a + grow, max(e.b + grow, 0.5)
+        x = e.center[0] + ca * a * np.cos(t) - sa * b * np.sin(t)
+        y = e.center[1] + sa * a * np.cos(t) + ca * b * np.sin(t)
+        values.append(cv2.remap(mag, x.astype(np.float32)[None], y.astype(np.float32)[None], cv2.INTER_LINEAR,
+                                borderMode=cv2.BORDER_REPLICATE).ravel())
+    return float(np.median(np.max(values, axis=0)))
+
+
+def _near(detections: list, detection, x0: int, y0: int, w: float, h: float) -> list:
+    """The other detections whose bounding boxes meet the window (image pixels)."""
+    out = []
+    for d in detections:
+        if d is detection:
+            continue
+        e = d.ellipse
+        if e.center[0] + e.a >= x0 and e.center[0] - e.a <= x0 + w and e.center[1] + e.a >= y0 and e.center[1] - e.a <= y0 + h:
+            out.append(d)
+    return out
+
+
+def _signed_distance(e, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Approximate signed distance (pixels, negative inside) of points to an ellipse: the
+    radial excess scaled by the ellipse's radius in that direction."""
+    ca, sa = math.cos(e.angle), math.sin(e.angle)
+    dx, dy = x - e.center[0], y - e.center[1]
+    u, v = ca * dx + sa * dy, -sa * dx + ca * dy
+    t = np.arctan2(v / e.b, u / e.a)
+    radius = e.a * e.b / np.hypot(e.b * np.cos(t), e.a * np.sin(t))
+    return (np.hypot(u / e.a, v / e.b) - 1) * radius
+
+
+def _connected(edges, seeds: np.ndarray) -> np.ndarray:
+    """Per edge point, whether its pixel is 8-connected through edge pixels to a seed's."""
+    if not seeds.any():
+        return np.zeros(len(edges), dtype=bool)
+    mask = np.zeros(edges.shape, np.uint8)
+    mask[edges.pixels[:, 1], edges.pixels[:, 0]] = 1
+    _, labels = cv2.connectedComponents(mask, connectivity=8)
+    own = labels[edges.pixels[:, 1], edges.pixels[:, 0]]
+    return np.isin(own, np.unique(own[seeds]))
