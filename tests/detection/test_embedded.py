@@ -19,12 +19,13 @@ def _text():
 
 
 def _lollipops(n):
-    """``n`` dark discs of radius 12, each joined to a stem (a 'd' without its counter)."""
+    """``n`` dark discs of radius 12, each joined to a stem (a 'd' without its counter), in
+    two rows of up to seven."""
     img = np.full(XX.shape, 220.0)
     for k in range(n):
-        cx = 30 + 60 * k
-        img[np.hypot(XX - cx, YY - 90) <= 12] = 30
-        img[40:102, cx + 9:cx + 15] = 30
+        cx, cy = 30 + 60 * (k % 7), 50 + 80 * (k // 7)
+        img[np.hypot(XX - cx, YY - cy) <= 12] = 30
+        img[cy - 45:cy + 12, cx + 9:cx + 15] = 30
     return img
 
 
@@ -36,7 +37,7 @@ def test_bold_text_gives_no_ellipses_while_its_bowls_alone_pass_every_other_test
 
 
 def test_a_crowd_of_discs_joined_to_stems_is_removed_but_one_alone_is_kept():
-    assert detect(_lollipops(7)) == []
+    assert detect(_lollipops(14)) == []
     one = detect(_lollipops(1))
     assert len(one) == 1 and abs(one[0].ellipse.a - 12) < 0.5
     assert embedding(one[0], one, _lollipops(1).astype(np.float32), 1.0)["embedded"]
@@ -62,3 +63,29 @@ def test_coins_with_their_relief_stay_at_twice_their_size():
     coins = data.coins()
     big = cv2.resize(coins, (coins.shape[1] * 2, coins.shape[0] * 2), interpolation=cv2.INTER_LINEAR)
     assert len([d for d in detect(big) if d.ellipse.a > 25]) >= 24
+
+
+@pytest.mark.parametrize(("radius", "width"), [(5.0, 1.5), (9.0, 3.0)])
+def test_a_crowd_of_small_rings_stays(radius, width, monkeypatch):
+    img = np.full(XX.shape, 210.0)
+    for cx in range(30, 420, 40):
+        for cy in range(30, 160, 40):
+            img[np.abs(np.hypot(XX - cx - 0.2, YY - cy + 0.3) - radius) <= width / 2] = 40.0
+    img = cv2.GaussianBlur(img, (0, 0), 0.7)
+    found = len(detect(img))
+    assert found >= 40
+    monkeypatch.setattr(pipeline, "without_glyph_crowds", lambda d, gray, sigma: d)
+    assert len(detect(img)) == found
+
+
+def test_a_crowd_of_buttons_with_detected_holes_stays():
+    yy, xx = np.mgrid[0:200, 0:520]
+    img = np.full(xx.shape, 200.0)
+    for cx in range(35, 520, 50):
+        for cy in range(35, 200, 50):
+            img[np.hypot(xx - cx, yy - cy) <= 21] = 60.0
+            for dx, dy in ((-1, -1), (1, -1), (-1, 1), (1, 1)):
+                img[np.hypot(xx - cx - 8 * dx, yy - cy - 8 * dy) <= 5] = 200.0
+    img = cv2.GaussianBlur(img, (0, 0), 0.7)
+    buttons = [d for d in detect(img) if abs(d.ellipse.a - 21) < 1]
+    assert len(buttons) == 40

@@ -6,20 +6,24 @@ fits within a fraction of a pixel and has a sharp edge. A person still does not 
 an ellipse, for two reasons taken together:
 
 * **Embedded**: the outline is not a shape of its own. Its edge continues into the rest
-  of the glyph: the stem of 'a' or 'd', the tail of 'g', the notch and bar of 'e' are edge
-  points connected to the ellipse's support (one chain of edge pixels) that leave the
-  ellipse, :data:`JOINED` of its perimeter or more (:func:`embedding`). A dot of a
+  of the glyph (the stem of 'a' or 'd', the tail of 'g', the notch and bar of 'e': edge
+  points connected to the ellipse's support, one chain of edge pixels, that leave the
+  ellipse), or it encloses an edge nothing explains (the counter of 'a', 'e' or 'o');
+  either :data:`JOINED` of its perimeter or more (:func:`embedding`). A dot of a
   calibration grid, a coin among coins or a hole in a plate is *isolated*: its edge
-  closes on itself, and what touches it is other detected ellipses (edges within
-  :data:`EXPLAINED` of another detection are explained and do not count).
+  closes on itself, and what touches or fills it is other detected ellipses (edges within
+  :data:`EXPLAINED` of another detection are explained and do not count) or the inner
+  side of a ring (an inner edge parallel to the outline all round, see :func:`_parallel`).
 * **Repeated**: text is many copies of a few glyphs, so the bowls come in crowds of
   near-identical ellipses (:data:`SIMILAR` in both semi-axes), at least :data:`CROWD`
-  of them.
+  of them in one image; a few similar objects joined to their surroundings are a scene
+  (the capacitors of a circuit board, a cluster of overlapping discs).
 
 A crowd of at least :data:`CROWD` similar detections in which fewer than
 :data:`ISOLATED_SHARE` are isolated is a pattern of glyphs, and all its members are
-removed. A single embedded ellipse (a pupil against its eyelids, a wheel against its
-fork) is kept, and so is every crowd whose members mostly stand alone (dot grids, coins).
+removed (the share is measured on at most :data:`SAMPLE` members). An embedded ellipse
+that is not one of a crowd (a pupil against its eyelids, a wheel against its fork) is
+kept, and so is every crowd whose members mostly stand alone (dot grids, coins, rings).
 
 The test is scale-free: each crowd member is looked at in a window of :data:`WINDOW`
 semi-major axes around it, reduced (area averaging) so that its semi-minor axis is at most
@@ -28,9 +32,11 @@ of the member's own edge strength, with ``detect``'s sigma; the joined length is
 of the perimeter. At that reduced size a glyph's stem is as wide as its bowl, while the
 fine relief of a large object (the face of a coin, joined to its rim at full size) is
 averaged away. Only crowd members are looked at, so images without crowds cost nothing.
-On the benchmark's text pages the stage removes about nine detections in ten (the rest
-are closed blobs of blurred small letters); it removes none of the detections of the
-other families or of ``data.coins()`` at 0.25x-8x.
+On the benchmark's text pages the stage removes 666 of 683 detections (the rest are
+closed blobs of blurred small letters); it removes none of the detections of the other
+families or of ``data.coins()`` at 0.25x-8x. A crowd of ten or more similar ellipses that
+each enclose undetected structure or join other contour (buttons whose holes are too
+small to be detected, say) is taken for text: that is the rule's price.
 
 It imports the detection room's edges module and the geometry room's Ellipse.
 """
@@ -48,13 +54,25 @@ from .edges import detect_edges, gradient, magnitude
 __all__ = ["CROWD", "ISOLATED_SHARE", "SIMILAR", "embedding", "without_glyph_crowds"]
 
 #: Smallest number of similar detections that make a crowd.
-CROWD = 5
+CROWD = 10
 
 #: Detections are similar when both semi-axes agree within this fraction.
 SIMILAR = 0.1
 
 #: A crowd with a smaller share of isolated members is removed.
 ISOLATED_SHARE = 0.5
+
+#: Edges inside an ellipse in this share of the sectors around it, at depths varying by
+#: at most this share of their mean, are the inner side of a ring, not a letter's counter.
+RING_COVERAGE = 0.75
+RING_SPREAD = 0.25
+
+#: Groups of similar detections are looked at through at most this many of their members.
+MAX_GROUP = 256
+
+#: The isolated share of a crowd is measured on at most this many of its members, evenly
+#: spread in the order of their sizes.
+SAMPLE = 32
 
 #: The test looks at an ellipse in a window reduced so that its semi-minor axis is at most
 #: this many pixels: the size of the small letters of text, where a glyph's stem or tail
@@ -93,42 +111,53 @@ def without_glyph_crowds(detections: list, gray: np.ndarray, sigma: float) -> li
     """
     if len(detections) < CROWD:
         return detections
-    crowds = _crowds(detections)
-    doubtful = [k for k, size in enumerate(crowds) if size >= CROWD]
+    axes = np.array([d.ellipse.semi_axes for d in detections])
+    groups = _groups(axes)
+    doubtful = [k for k, group in enumerate(groups) if len(group) >= CROWD]
     if not doubtful:
         return detections
-    isolated = {k: not embedding(detections[k], detections, gray, sigma)["embedded"] for k in doubtful}
+    cache: dict = {}
+
+    def isolated(j: int) -> bool:
+        if j not in cache:
+            cache[j] = not embedding(detections[j], detections, gray, sigma)["embedded"]
+        return cache[j]
+
     removed = set()
     for k in doubtful:
-        members = [j for j in doubtful if _similar(detections[j].ellipse, detections[k].ellipse)]
-        if sum(isolated[j] for j in members) < ISOLATED_SHARE * len(members):
+        sample = [int(j) for j in _sample(groups[k])]
+        if sum(isolated(j) for j in sample) < ISOLATED_SHARE * len(sample):
             removed.add(k)
     return [d for k, d in enumerate(detections) if k not in removed]
 
 
-def _similar(e, f) -> bool:
-    return abs(e.a / f.a - 1) <= SIMILAR and abs(e.b / f.b - 1) <= SIMILAR
+def _sample(group: np.ndarray) -> np.ndarray:
+    """At most :data:`SAMPLE` members of a group, evenly spread."""
+    return group[np.linspace(0, len(group) - 1, min(len(group), SAMPLE)).astype(int)]
 
 
-def _crowds(detections: list) -> list[int]:
-    """Per detection, how many detections (itself included) are similar to it."""
-    a = np.array([d.ellipse.a for d in detections])
-    b = np.array([d.ellipse.b for d in detections])
-    order = np.argsort(a)
-    sa = a[order]
-    out = [0] * len(detections)
-    for k in range(len(detections)):
-        lo, hi = np.searchsorted(sa, [a[k] / (1 + SIMILAR), a[k] / (1 - SIMILAR)])
+def _groups(axes: np.ndarray) -> list[np.ndarray]:
+    """Per detection, the indices of the detections (itself included) similar to it, at
+    most :data:`MAX_GROUP` of them evenly spread in the order of their sizes."""
+    a, b = axes[:, 0], axes[:, 1]
+    order = np.argsort(a, kind="stable")
+    lows = np.searchsorted(a[order], a / (1 + SIMILAR))
+    highs = np.searchsorted(a[order], a / (1 - SIMILAR), side="right")
+    out = []
+    for k, (lo, hi) in enumerate(zip(lows, highs)):
         near = order[lo:hi]
-        out[k] = int(np.count_nonzero((np.abs(a[near] / a[k] - 1) <= SIMILAR) & (np.abs(b[near] / b[k] - 1) <= SIMILAR)))
+        if len(near) > MAX_GROUP:
+            near = near[np.linspace(0, len(near) - 1, MAX_GROUP).astype(int)]
+        out.append(np.sort(near[(np.abs(a[near] / a[k] - 1) <= SIMILAR) & (np.abs(b[near] / b[k] - 1) <= SIMILAR)]))
     return out
 
 
 def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> dict:
     """How far a detection's outline is embedded in other contour (see the module text).
 
-    Returns the unexplained off-ellipse edge connected to its support (``joined``, in
-    perimeters, in the reduced window) and whether the outline counts as embedded.
+    Returns the unexplained off-ellipse edge connected to its support (``joined``) and
+    inside it (``inner``), in perimeters, in the reduced window, and whether the outline
+    counts as embedded (either at least :data:`JOINED`).
 
     Examples
     --------
@@ -141,7 +170,7 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
     False
     """
     x0, y0, crop = _window(gray, detection.ellipse)
-    none = {"joined": 0.0, "embedded": False}
+    none = {"joined": 0.0, "inner": 0.0, "embedded": False}
     if crop is None:
         return none
     f = max(1.0, detection.ellipse.b / REFERENCE_AXIS)
@@ -160,10 +189,27 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
     explained = np.zeros(len(px), dtype=bool)
     for other in _near(detections, detection, x0, y0, f * crop.shape[1], f * crop.shape[0]):
         explained |= np.abs(_signed_distance(_local(other.ellipse, x0, y0, f), px, py)) <= EXPLAINED
-    off = (np.abs(dist) > OFF) & ~explained
-    support = np.abs(dist) <= 1.0
+    half_width = 0.5 * (detection.width or 0.0) / f      # a stroke's own two edges
+    off = (np.abs(dist) > OFF + half_width) & ~explained
+    support = np.abs(dist) <= 1.0 + half_width
     joined = np.count_nonzero(off & _connected(edges, support)) / e.perimeter
-    return {"joined": joined, "embedded": bool(joined >= JOINED)}
+    inside = off & (dist < 0)
+    inner = 0.0 if _parallel(e, px[inside], py[inside], dist[inside]) else np.count_nonzero(inside) / e.perimeter
+    return {"joined": joined, "inner": inner, "embedded": bool(joined >= JOINED or inner >= JOINED)}
+
+
+def _parallel(e, x: np.ndarray, y: np.ndarray, dist: np.ndarray) -> bool:
+    """Whether edge points inside an ellipse are the inner side of a ring: in at least
+    :data:`RING_COVERAGE` of 16 sectors around it, at depths that vary by at most
+    :data:`RING_SPREAD` of their mean or a pixel."""
+    if len(dist) == 0:
+        return False
+    ca, sa = math.cos(e.angle), math.sin(e.angle)
+    dx, dy = x - e.center[0], y - e.center[1]
+    t = np.arctan2((-sa * dx + ca * dy) / e.b, (ca * dx + sa * dy) / e.a)
+    sector = ((t + math.pi) / (2 * math.pi) * 16).astype(int) % 16
+    depths = [np.median(dist[sector == k]) for k in np.unique(sector)]
+    return len(depths) >= RING_COVERAGE * 16 and np.ptp(depths) <= max(1.0, -RING_SPREAD * np.mean(depths))
 
 
 def _local(e, x0: int, y0: int, f: float) -> Ellipse:
