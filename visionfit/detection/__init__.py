@@ -13,7 +13,8 @@ every level of the image pyramid of :mod:`.pyramid` (coarse detections refined d
 level by level, the levels merged), then :mod:`.plausibility` (faint ellipses kept only
 where they stand out of their local surroundings), :mod:`.thin` (thin ellipses proposed
 from whole slender outlines and refitted) and :mod:`.strokes` (the two edges of a thin
-line-drawn ellipse made one detection of its centre line). :mod:`.color` makes the
+line-drawn ellipse made one detection of its centre line) and :mod:`.embedded` (crowds of
+similar ellipses joined to other contour, the letter bowls of text, removed). :mod:`.color` makes the
 three-channel image of colour edges; ``detect(source="regions")`` runs :mod:`.regions` (threshold, outlines, sub-pixel points) and :mod:`.region_fits`
 (robust fits, which outlines are ellipses) instead; :mod:`.final_corrections` holds
 the steps both sources' final fits share.

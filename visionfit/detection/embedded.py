@@ -38,7 +38,7 @@ families or of ``data.coins()`` at 0.25x-8x. A crowd of ten or more similar elli
 each enclose undetected structure or join other contour (buttons whose holes are too
 small to be detected, say) is taken for text: that is the rule's price.
 
-It imports the detection room's edges module and the geometry room's Ellipse.
+It imports the detection room's edges and plausibility modules and the geometry room's Ellipse.
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ import numpy as np
 
 from ..geometry.conics import Ellipse
 from .edges import detect_edges, gradient, magnitude
+from .plausibility import _sampled
 
 __all__ = ["CROWD", "ISOLATED_SHARE", "SIMILAR", "embedding", "without_glyph_crowds"]
 
@@ -233,15 +234,7 @@ def _window(gray: np.ndarray, e):
 def _strength(crop: np.ndarray, e, sigma: float) -> float:
     """Median gradient magnitude on the ellipse, the largest within a pixel across it."""
     mag = magnitude(*gradient(crop, sigma))
-    t = np.linspace(0, 2 * math.pi, 64, endpoint=False)
-    ca, sa = math.cos(e.angle), math.sin(e.angle)
-    values = []
-    for grow in (-1.0, -0.5, 0.0, 0.5, 1.0):
-        a, b = e.a + grow, max(e.b + grow, 0.5)
-        x = e.center[0] + ca * a * np.cos(t) - sa * b * np.sin(t)
-        y = e.center[1] + sa * a * np.cos(t) + ca * b * np.sin(t)
-        values.append(cv2.remap(mag, x.astype(np.float32)[None], y.astype(np.float32)[None], cv2.INTER_LINEAR,
-                                borderMode=cv2.BORDER_REPLICATE).ravel())
+    values = [_sampled(mag, e, grow) for grow in (-1.0, -0.5, 0.0, 0.5, 1.0)]
     return float(np.median(np.max(values, axis=0)))
 
 
