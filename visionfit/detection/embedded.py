@@ -15,7 +15,7 @@ an ellipse, for two reasons taken together:
   :data:`EXPLAINED` of another detection are explained and do not count) or the inner
   side of a ring (an inner edge parallel to the outline all round, see :func:`_parallel`).
 * **Repeated**: text is many copies of a few glyphs, so the bowls come in crowds of
-  near-identical ellipses (:data:`SIMILAR` in both semi-axes), at least :data:`CROWD`
+  near-identical ellipses (both semi-axes within a factor ``1 +`` :data:`SIMILAR`), at least :data:`CROWD`
   of them in one image; a few similar objects joined to their surroundings are a scene
   (the capacitors of a circuit board, a cluster of overlapping discs).
 
@@ -47,6 +47,7 @@ import math
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..geometry.conics import Ellipse
 from .edges import detect_edges, gradient, magnitude
@@ -57,7 +58,7 @@ __all__ = ["CROWD", "ISOLATED_SHARE", "SIMILAR", "embedding", "without_glyph_cro
 #: Smallest number of similar detections that make a crowd.
 CROWD = 10
 
-#: Detections are similar when both semi-axes agree within this fraction.
+#: Detections are similar when both semi-axes agree within a factor of one plus this.
 SIMILAR = 0.1
 
 #: A crowd with a smaller share of isolated members is removed.
@@ -68,11 +69,8 @@ ISOLATED_SHARE = 0.5
 RING_COVERAGE = 0.75
 RING_SPREAD = 0.25
 
-#: Groups of similar detections are looked at through at most this many of their members.
-MAX_GROUP = 256
-
-#: The isolated share of a crowd is measured on at most this many of its members, evenly
-#: spread in the order of their sizes.
+#: The isolated share of a crowd is measured on about this many of its members at most
+#: (see :func:`_crowd_samples`).
 SAMPLE = 32
 
 #: The test looks at an ellipse in a window reduced so that its semi-minor axis is at most
@@ -112,45 +110,57 @@ def without_glyph_crowds(detections: list, gray: np.ndarray, sigma: float) -> li
     """
     if len(detections) < CROWD:
         return detections
-    axes = np.array([d.ellipse.semi_axes for d in detections])
-    groups = _groups(axes)
-    doubtful = [k for k, group in enumerate(groups) if len(group) >= CROWD]
-    if not doubtful:
+    samples = _crowd_samples(np.array([d.ellipse.semi_axes for d in detections]))
+    if all(sample is None for sample in samples):
         return detections
+    boxes = _boxes(detections)
     cache: dict = {}
 
     def isolated(j: int) -> bool:
         if j not in cache:
-            cache[j] = not embedding(detections[j], detections, gray, sigma)["embedded"]
+            others = [detections[i] for i in _meeting(boxes, detections[j].ellipse) if i != j]
+            cache[j] = not embedding(detections[j], others, gray, sigma)["embedded"]
         return cache[j]
 
-    removed = set()
-    for k in doubtful:
-        sample = [int(j) for j in _sample(groups[k])]
-        if sum(isolated(j) for j in sample) < ISOLATED_SHARE * len(sample):
-            removed.add(k)
+    removed = {k for k, sample in enumerate(samples) if sample is not None
+               and sum(isolated(int(j)) for j in sample) < ISOLATED_SHARE * len(sample)}
     return [d for k, d in enumerate(detections) if k not in removed]
 
 
-def _sample(group: np.ndarray) -> np.ndarray:
-    """At most :data:`SAMPLE` members of a group, evenly spread."""
-    return group[np.linspace(0, len(group) - 1, min(len(group), SAMPLE)).astype(int)]
-
-
-def _groups(axes: np.ndarray) -> list[np.ndarray]:
-    """Per detection, the indices of the detections (itself included) similar to it, at
-    most :data:`MAX_GROUP` of them evenly spread in the order of their sizes."""
-    a, b = axes[:, 0], axes[:, 1]
-    order = np.argsort(a, kind="stable")
-    lows = np.searchsorted(a[order], a / (1 + SIMILAR))
-    highs = np.searchsorted(a[order], a / (1 - SIMILAR), side="right")
-    out = []
-    for k, (lo, hi) in enumerate(zip(lows, highs)):
-        near = order[lo:hi]
-        if len(near) > MAX_GROUP:
-            near = near[np.linspace(0, len(near) - 1, MAX_GROUP).astype(int)]
-        out.append(np.sort(near[(np.abs(a[near] / a[k] - 1) <= SIMILAR) & (np.abs(b[near] / b[k] - 1) <= SIMILAR)]))
+def _crowd_samples(axes: np.ndarray) -> list:
+    """Per detection, None when fewer than :data:`CROWD` detections (itself included) are
+    similar to it (both semi-axes within a factor ``1 + SIMILAR``), else some of those: at
+    most about :data:`SAMPLE`, the ones whose rank in the order of sizes is a multiple of
+    a power of two, so that the crowds of similar detections share their samples."""
+    logs = np.log(axes)
+    radius = math.log1p(SIMILAR)
+    counts = cKDTree(logs).query_ball_point(logs, radius, p=np.inf, return_length=True)
+    rank = np.empty(len(axes), dtype=np.intp)
+    rank[np.argsort(axes[:, 0], kind="stable")] = np.arange(len(axes))
+    steps = np.left_shift(1, np.maximum(0, np.ceil(np.log2(np.maximum(counts, 1) / SAMPLE))).astype(int))
+    out: list = [None] * len(axes)
+    for step in np.unique(steps[counts >= CROWD]):
+        members = np.flatnonzero(rank % step == 0)
+        ask = np.flatnonzero((counts >= CROWD) & (steps == step))
+        found = cKDTree(logs[members]).query_ball_point(logs[ask], radius, p=np.inf)
+        for k, hits in zip(ask, found):
+            out[k] = members[np.sort(hits)] if hits else np.array([k])
     return out
+
+
+def _boxes(detections: list) -> np.ndarray:
+    """(K, 4) bounding squares of the detections: x and y of the centre less and plus ``a``."""
+    c = np.array([d.ellipse.center for d in detections], dtype=float).reshape(-1, 2)
+    a = np.array([d.ellipse.a for d in detections], dtype=float)
+    return np.column_stack([c[:, 0] - a, c[:, 1] - a, c[:, 0] + a, c[:, 1] + a])
+
+
+def _meeting(boxes: np.ndarray, e) -> np.ndarray:
+    """Indices of the boxes that meet the window of ellipse ``e`` (see :func:`_window`)."""
+    reach = WINDOW * e.a + 4
+    x, y = e.center
+    return np.flatnonzero((boxes[:, 2] >= x - reach) & (boxes[:, 0] <= x + reach)
+                          & (boxes[:, 3] >= y - reach) & (boxes[:, 1] <= y + reach))
 
 
 def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> dict:
@@ -188,8 +198,9 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
     px, py = edges.points[:, 0], edges.points[:, 1]
     dist = _signed_distance(e, px, py)
     explained = np.zeros(len(px), dtype=bool)
-    for other in _near(detections, detection, x0, y0, f * crop.shape[1], f * crop.shape[0]):
-        explained |= np.abs(_signed_distance(_local(other.ellipse, x0, y0, f), px, py)) <= EXPLAINED
+    others = [d for d in detections if d is not detection]
+    for k in _meeting(_boxes(others), detection.ellipse) if others else ():
+        explained |= np.abs(_signed_distance(_local(others[k].ellipse, x0, y0, f), px, py)) <= EXPLAINED
     half_width = 0.5 * (detection.width or 0.0) / f      # a stroke's own two edges
     off = (np.abs(dist) > OFF + half_width) & ~explained
     support = np.abs(dist) <= 1.0 + half_width
@@ -236,18 +247,6 @@ def _strength(crop: np.ndarray, e, sigma: float) -> float:
     mag = magnitude(*gradient(crop, sigma))
     values = [_sampled(mag, e, grow) for grow in (-1.0, -0.5, 0.0, 0.5, 1.0)]
     return float(np.median(np.max(values, axis=0)))
-
-
-def _near(detections: list, detection, x0: int, y0: int, w: float, h: float) -> list:
-    """The other detections whose bounding boxes meet the window (image pixels)."""
-    out = []
-    for d in detections:
-        if d is detection:
-            continue
-        e = d.ellipse
-        if e.center[0] + e.a >= x0 and e.center[0] - e.a <= x0 + w and e.center[1] + e.a >= y0 and e.center[1] - e.a <= y0 + h:
-            out.append(d)
-    return out
 
 
 def _signed_distance(e, x: np.ndarray, y: np.ndarray) -> np.ndarray:
