@@ -122,9 +122,22 @@ def without_glyph_crowds(detections: list, gray: np.ndarray, sigma: float) -> li
             cache[j] = not embedding(detections[j], others, gray, sigma)["embedded"]
         return cache[j]
 
-    removed = {k for k, sample in enumerate(samples) if sample is not None
-               and sum(isolated(int(j)) for j in sample) < ISOLATED_SHARE * len(sample)}
+    removed = {k for k, sample in enumerate(samples) if sample is not None and _glyphs(sample, isolated)}
     return [d for k, d in enumerate(detections) if k not in removed]
+
+
+def _glyphs(sample: np.ndarray, isolated) -> bool:
+    """Whether fewer than :data:`ISOLATED_SHARE` of a crowd's sample are isolated, looking at
+    its members only until that is decided."""
+    needed = ISOLATED_SHARE * len(sample)
+    alone = 0
+    for seen, j in enumerate(sample):
+        alone += isolated(int(j))
+        if alone >= needed:
+            return False
+        if alone + len(sample) - seen - 1 < needed:
+            return True
+    return True
 
 
 def _crowd_samples(axes: np.ndarray) -> list:
@@ -250,14 +263,13 @@ def _strength(crop: np.ndarray, e, sigma: float) -> float:
 
 
 def _signed_distance(e, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Approximate signed distance (pixels, negative inside) of points to an ellipse: the
-    radial excess scaled by the ellipse's radius in that direction."""
+    """Signed distance (pixels, negative inside) of points to an ellipse, to first order:
+    ``F / |grad F|`` of ``F = (u/a)^2 + (v/b)^2 - 1`` in the ellipse's frame (exact on the
+    ellipse, and within a few percent at the distances of a pixel or two that it decides)."""
     ca, sa = math.cos(e.angle), math.sin(e.angle)
     dx, dy = x - e.center[0], y - e.center[1]
-    u, v = ca * dx + sa * dy, -sa * dx + ca * dy
-    t = np.arctan2(v / e.b, u / e.a)
-    radius = e.a * e.b / np.hypot(e.b * np.cos(t), e.a * np.sin(t))
-    return (np.hypot(u / e.a, v / e.b) - 1) * radius
+    u, v = (ca * dx + sa * dy) / e.a, (-sa * dx + ca * dy) / e.b
+    return (u * u + v * v - 1) / (2 * np.sqrt((u / e.a) ** 2 + (v / e.b) ** 2) + 1e-12)
 
 
 def _connected(edges, seeds: np.ndarray) -> np.ndarray:
