@@ -1,0 +1,283 @@
+"""Repeated embedded shapes: the letter bowls of text are not ellipses.
+
+A letter's bowl or counter ('e', 'a', 'o', 'd', 'g', ...) is ellipse-shaped enough at
+small sizes to pass every test of a single detection: its outline is supported all round,
+fits within a fraction of a pixel and has a sharp edge. A person still does not call it
+an ellipse, for two reasons taken together:
+
+* **Embedded**: the outline is not a shape of its own. Its edge continues into the rest
+  of the glyph (the stem of 'a' or 'd', the tail of 'g', the notch and bar of 'e': edge
+  points connected to the ellipse's support, one chain of edge pixels, that leave the
+  ellipse), or it encloses an edge nothing explains (the counter of 'a', 'e' or 'o');
+  either :data:`JOINED` of its perimeter or more (:func:`embedding`). A dot of a
+  calibration grid, a coin among coins or a hole in a plate is *isolated*: its edge
+  closes on itself, and what touches or fills it is other detected ellipses (edges within
+  :data:`EXPLAINED` of another detection are explained and do not count) or the inner
+  side of a ring (an inner edge parallel to the outline all round, see :func:`_parallel`).
+* **Repeated**: text is many copies of a few glyphs, so the bowls come in crowds of
+  near-identical ellipses (both semi-axes within a factor ``1 +`` :data:`SIMILAR`), at least :data:`CROWD`
+  of them in one image; a few similar objects joined to their surroundings are a scene
+  (the capacitors of a circuit board, a cluster of overlapping discs).
+
+A crowd of at least :data:`CROWD` similar detections in which fewer than
+:data:`ISOLATED_SHARE` are isolated is a pattern of glyphs, and all its members are
+removed (the share is measured on at most :data:`SAMPLE` members). An embedded ellipse
+that is not one of a crowd (a pupil against its eyelids, a wheel against its fork) is
+kept, and so is every crowd whose members mostly stand alone (dot grids, coins, rings).
+
+The test is scale-free: each crowd member is looked at in a window of :data:`WINDOW`
+semi-major axes around it, reduced (area averaging) so that its semi-minor axis is at most
+:data:`REFERENCE_AXIS` pixels, on the Canny edges of that window at a quarter and a half
+of the member's own edge strength, with ``detect``'s sigma; the joined length is in units
+of the perimeter. At that reduced size a glyph's stem is as wide as its bowl, while the
+fine relief of a large object (the face of a coin, joined to its rim at full size) is
+averaged away. Only crowd members are looked at, so images without crowds cost nothing.
+On the benchmark's text pages the stage removes 666 of 683 detections (the rest are
+closed blobs of blurred small letters); it removes none of the detections of the other
+families or of ``data.coins()`` at 0.25x-8x. A crowd of ten or more similar ellipses that
+each enclose undetected structure or join other contour (buttons whose holes are too
+small to be detected, say) is taken for text: that is the rule's price.
+
+It imports the detection room's edges and plausibility modules and the geometry room's Ellipse.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..geometry.conics import Ellipse
+from .edges import detect_edges, gradient, magnitude
+from .plausibility import _sampled
+
+__all__ = ["CROWD", "ISOLATED_SHARE", "SIMILAR", "embedding", "without_glyph_crowds"]
+
+#: Smallest number of similar detections that make a crowd.
+CROWD = 10
+
+#: Detections are similar when both semi-axes agree within a factor of one plus this.
+SIMILAR = 0.1
+
+#: A crowd with a smaller share of isolated members is removed.
+ISOLATED_SHARE = 0.5
+
+#: Edges inside an ellipse in this share of the sectors around it, at depths varying by
+#: at most this share of their mean, are the inner side of a ring, not a letter's counter.
+RING_COVERAGE = 0.75
+RING_SPREAD = 0.25
+
+#: The isolated share of a crowd is measured on about this many of its members at most
+#: (see :func:`_crowd_samples`).
+SAMPLE = 32
+
+#: The test looks at an ellipse in a window reduced so that its semi-minor axis is at most
+#: this many pixels: the size of the small letters of text, where a glyph's stem or tail
+#: is as wide as its bowl, while the fine relief of a larger object (the face of a coin)
+#: is averaged away, as it is for a person looking at the ellipse as a whole.
+REFERENCE_AXIS = 8.0
+
+#: Edge points this far (pixels) from the ellipse are off it.
+OFF = 1.5
+
+#: Edge points this close (pixels) to another detection are explained by it.
+EXPLAINED = 1.5
+
+#: The window reaches this many semi-major axes from the centre.
+WINDOW = 2.0
+
+#: Unexplained off-ellipse edge connected to the support, in perimeters, that makes an
+#: outline embedded.
+JOINED = 0.1
+
+
+def without_glyph_crowds(detections: list, gray: np.ndarray, sigma: float) -> list:
+    """The detections less the members of crowds of similar, mostly embedded ones.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import detect
+    >>> img = np.full((120, 200), 200.0)
+    >>> yy, xx = np.mgrid[0:120, 0:200]
+    >>> for cx in range(20, 200, 30):
+    ...     for cy in range(20, 120, 30):
+    ...         img[np.hypot(xx - cx, yy - cy) <= 7] = 40.0
+    >>> len(detect(img))      # a grid of isolated dots stays
+    24
+    """
+    if len(detections) < CROWD:
+        return detections
+    samples = _crowd_samples(np.array([d.ellipse.semi_axes for d in detections]))
+    if all(sample is None for sample in samples):
+        return detections
+    boxes = _boxes(detections)
+    cache: dict = {}
+
+    def isolated(j: int) -> bool:
+        if j not in cache:
+            others = [detections[i] for i in _meeting(boxes, detections[j].ellipse) if i != j]
+            cache[j] = not embedding(detections[j], others, gray, sigma)["embedded"]
+        return cache[j]
+
+    removed = {k for k, sample in enumerate(samples) if sample is not None and _glyphs(sample, isolated)}
+    return [d for k, d in enumerate(detections) if k not in removed]
+
+
+def _glyphs(sample: np.ndarray, isolated) -> bool:
+    """Whether fewer than :data:`ISOLATED_SHARE` of a crowd's sample are isolated, looking at
+    its members only until that is decided."""
+    needed = ISOLATED_SHARE * len(sample)
+    alone = 0
+    for seen, j in enumerate(sample):
+        alone += isolated(int(j))
+        if alone >= needed:
+            return False
+        if alone + len(sample) - seen - 1 < needed:
+            return True
+    return True
+
+
+def _crowd_samples(axes: np.ndarray) -> list:
+    """Per detection, None when fewer than :data:`CROWD` detections (itself included) are
+    similar to it (both semi-axes within a factor ``1 + SIMILAR``), else some of those: at
+    most about :data:`SAMPLE`, the ones whose rank in the order of sizes is a multiple of
+    a power of two, so that the crowds of similar detections share their samples."""
+    logs = np.log(axes)
+    radius = math.log1p(SIMILAR)
+    counts = cKDTree(logs).query_ball_point(logs, radius, p=np.inf, return_length=True)
+    rank = np.empty(len(axes), dtype=np.intp)
+    rank[np.argsort(axes[:, 0], kind="stable")] = np.arange(len(axes))
+    steps = np.left_shift(1, np.maximum(0, np.ceil(np.log2(np.maximum(counts, 1) / SAMPLE))).astype(int))
+    out: list = [None] * len(axes)
+    for step in np.unique(steps[counts >= CROWD]):
+        members = np.flatnonzero(rank % step == 0)
+        ask = np.flatnonzero((counts >= CROWD) & (steps == step))
+        found = cKDTree(logs[members]).query_ball_point(logs[ask], radius, p=np.inf)
+        for k, hits in zip(ask, found):
+            out[k] = members[np.sort(hits)] if hits else np.array([k])
+    return out
+
+
+def _boxes(detections: list) -> np.ndarray:
+    """(K, 4) bounding squares of the detections: x and y of the centre less and plus ``a``."""
+    c = np.array([d.ellipse.center for d in detections], dtype=float).reshape(-1, 2)
+    a = np.array([d.ellipse.a for d in detections], dtype=float)
+    return np.column_stack([c[:, 0] - a, c[:, 1] - a, c[:, 0] + a, c[:, 1] + a])
+
+
+def _meeting(boxes: np.ndarray, e) -> np.ndarray:
+    """Indices of the boxes that meet the window of ellipse ``e`` (see :func:`_window`)."""
+    reach = WINDOW * e.a + 4
+    x, y = e.center
+    return np.flatnonzero((boxes[:, 2] >= x - reach) & (boxes[:, 0] <= x + reach)
+                          & (boxes[:, 3] >= y - reach) & (boxes[:, 1] <= y + reach))
+
+
+def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> dict:
+    """How far a detection's outline is embedded in other contour (see the module text).
+
+    Returns the unexplained off-ellipse edge connected to its support (``joined``) and
+    inside it (``inner``), in perimeters, in the reduced window, and whether the outline
+    counts as embedded (either at least :data:`JOINED`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import detect
+    >>> yy, xx = np.mgrid[0:80, 0:80]
+    >>> img = np.where(np.hypot(xx - 40, yy - 40) <= 10, 40.0, 200.0)
+    >>> dets = detect(img)
+    >>> embedding(dets[0], dets, img.astype(np.float32), 1.0)["embedded"]
+    False
+    """
+    x0, y0, crop = _window(gray, detection.ellipse)
+    none = {"joined": 0.0, "inner": 0.0, "embedded": False}
+    if crop is None:
+        return none
+    f = max(1.0, detection.ellipse.b / REFERENCE_AXIS)
+    if f > 1.0:
+        crop = cv2.resize(crop, (max(8, round(crop.shape[1] / f)), max(8, round(crop.shape[0] / f))),
+                          interpolation=cv2.INTER_AREA)
+    e = _local(detection.ellipse, x0, y0, f)
+    own = _strength(crop, e, sigma)
+    if not own > 0:
+        return none
+    edges = detect_edges(crop, sigma, thresholds=(0.25 * own, 0.5 * own))
+    if len(edges) == 0:
+        return none
+    px, py = edges.points[:, 0], edges.points[:, 1]
+    dist = _signed_distance(e, px, py)
+    explained = np.zeros(len(px), dtype=bool)
+    others = [d for d in detections if d is not detection]
+    for k in _meeting(_boxes(others), detection.ellipse) if others else ():
+        explained |= np.abs(_signed_distance(_local(others[k].ellipse, x0, y0, f), px, py)) <= EXPLAINED
+    half_width = 0.5 * (detection.width or 0.0) / f      # a stroke's own two edges
+    off = (np.abs(dist) > OFF + half_width) & ~explained
+    support = np.abs(dist) <= 1.0 + half_width
+    joined = np.count_nonzero(off & _connected(edges, support)) / e.perimeter
+    inside = off & (dist < 0)
+    inner = 0.0 if _parallel(e, px[inside], py[inside], dist[inside]) else np.count_nonzero(inside) / e.perimeter
+    return {"joined": joined, "inner": inner, "embedded": bool(joined >= JOINED or inner >= JOINED)}
+
+
+def _parallel(e, x: np.ndarray, y: np.ndarray, dist: np.ndarray) -> bool:
+    """Whether edge points inside an ellipse are the inner side of a ring: in at least
+    :data:`RING_COVERAGE` of 16 sectors around it, at depths that vary by at most
+    :data:`RING_SPREAD` of their mean or a pixel."""
+    if len(dist) == 0:
+        return False
+    ca, sa = math.cos(e.angle), math.sin(e.angle)
+    dx, dy = x - e.center[0], y - e.center[1]
+    t = np.arctan2((-sa * dx + ca * dy) / e.b, (ca * dx + sa * dy) / e.a)
+    sector = ((t + math.pi) / (2 * math.pi) * 16).astype(int) % 16
+    depths = [np.median(dist[sector == k]) for k in np.unique(sector)]
+    return len(depths) >= RING_COVERAGE * 16 and np.ptp(depths) <= max(1.0, -RING_SPREAD * np.mean(depths))
+
+
+def _local(e, x0: int, y0: int, f: float) -> Ellipse:
+    """The ellipse in the pixels of the window at ``x0, y0`` reduced ``f`` times."""
+    return Ellipse(((e.center[0] - x0 + 0.5) / f - 0.5, (e.center[1] - y0 + 0.5) / f - 0.5), (e.a / f, e.b / f), e.angle)
+
+
+def _window(gray: np.ndarray, e):
+    """(x0, y0, crop) of the gray image within :data:`WINDOW` semi-major axes of the
+    centre (plus the smoothing's margin), or crop None when it is too small."""
+    h, w = gray.shape[:2]
+    reach = WINDOW * e.a + 4
+    x0, x1 = max(0, int(e.center[0] - reach)), min(w, math.ceil(e.center[0] + reach) + 1)
+    y0, y1 = max(0, int(e.center[1] - reach)), min(h, math.ceil(e.center[1] + reach) + 1)
+    if x1 - x0 < 8 or y1 - y0 < 8:
+        return x0, y0, None
+    crop = gray[y0:y1, x0:x1]
+    return x0, y0, np.ascontiguousarray(crop if crop.ndim == 2 else crop.mean(axis=2), dtype=np.float32)
+
+
+def _strength(crop: np.ndarray, e, sigma: float) -> float:
+    """Median gradient magnitude on the ellipse, the largest within a pixel across it."""
+    mag = magnitude(*gradient(crop, sigma))
+    values = [_sampled(mag, e, grow) for grow in (-1.0, -0.5, 0.0, 0.5, 1.0)]
+    return float(np.median(np.max(values, axis=0)))
+
+
+def _signed_distance(e, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Signed distance (pixels, negative inside) of points to an ellipse, to first order:
+    ``F / |grad F|`` of ``F = (u/a)^2 + (v/b)^2 - 1`` in the ellipse's frame (exact on the
+    ellipse, and within a few percent at the distances of a pixel or two that it decides)."""
+    ca, sa = math.cos(e.angle), math.sin(e.angle)
+    dx, dy = x - e.center[0], y - e.center[1]
+    u, v = (ca * dx + sa * dy) / e.a, (-sa * dx + ca * dy) / e.b
+    return (u * u + v * v - 1) / (2 * np.sqrt((u / e.a) ** 2 + (v / e.b) ** 2) + 1e-12)
+
+
+def _connected(edges, seeds: np.ndarray) -> np.ndarray:
+    """Per edge point, whether its pixel is 8-connected through edge pixels to a seed's."""
+    if not seeds.any():
+        return np.zeros(len(edges), dtype=bool)
+    mask = np.zeros(edges.shape, np.uint8)
+    mask[edges.pixels[:, 1], edges.pixels[:, 0]] = 1
+    _, labels = cv2.connectedComponents(mask, connectivity=8)
+    own = labels[edges.pixels[:, 1], edges.pixels[:, 0]]
+    return np.isin(own, np.unique(own[seeds]))
