@@ -31,8 +31,8 @@ from ..geometry.conics import Conic, Ellipse
 from .arcs import find_arcs
 from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range, propose
-from .duplicates import without_duplicates
 from .color import edge_image
+from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
 from .final_corrections import blur_corrected as _blur_corrected
 from .final_corrections import spread as _spread
@@ -297,7 +297,7 @@ def _detect_level(gray: np.ndarray, p: dict, explained=None) -> tuple[EdgeMap, l
     if len(edges) < 5:
         return edges, []
     unexplained = edges if explained is None else replace(edges, index=np.where(explained, -1, edges.index))
-    found = _search(edges, find_arcs(unexplained), p)
+    found = _search(edges, find_arcs(unexplained), p, unexplained)
     found = without_duplicates(found, p["duplicate_iou"], len(edges))
     return edges, _finals(found, edges, p)
 
@@ -329,8 +329,12 @@ def _rescaled(d: Detection, factor: float) -> Detection:
     return replace(d, ellipse=scaled_ellipse(d.ellipse, factor), points=points, fit=fit)
 
 
-def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
+def _search(edges: EdgeMap, arcs, p: dict, unexplained: EdgeMap | None = None) -> list[tuple]:
     """Verify single-arc candidates, then pairs of the arcs no verified ellipse explains.
+
+    The arcs, and the thin candidates of whole sets of connected edge pixels, come from
+    the ``unexplained`` edges (the edge map less the pixels another pyramid level's
+    detections explain; default all of ``edges``); verification sees all of ``edges``.
 
     Each verified ellipse with a score of at least :data:`CLAIM_SCORE` claims its
     supporting edge points; a candidate whose own points are mostly claimed
@@ -341,7 +345,7 @@ def _search(edges: EdgeMap, arcs, p: dict) -> list[tuple]:
     the claims then only decide which results count.
     """
     singles, pairs = propose(edges, arcs, p["min_axis"], p["max_axis"])
-    singles += thin_candidates(edges, p["min_axis"], p["max_axis"])
+    singles += thin_candidates(edges if unexplained is None else unexplained, p["min_axis"], p["max_axis"])
     results = _verify_all(singles + pairs, edges, p)
     claimed = np.zeros(len(edges), dtype=bool)
     found = _claiming(singles, results[:len(singles)], claimed)

@@ -99,11 +99,14 @@ def _components(edges: EdgeMap) -> list[np.ndarray]:
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
     _, labels = cv2.connectedComponents(mask, connectivity=8)
     pix = edges.pixels
-    label = labels[pix[:, 1], pix[:, 0]]
-    order = np.argsort(label, kind="stable")
+    label = labels.ravel().take(pix[:, 1] * labels.shape[1] + pix[:, 0])
     counts = np.bincount(label)
-    bounds = np.concatenate([[0], np.cumsum(counts)])
-    return [order[bounds[k]:bounds[k + 1]] for k in np.flatnonzero(counts >= 2 * MIN_POINTS).tolist() if k > 0]
+    big = counts >= 2 * MIN_POINTS
+    big[0] = False          # the background: points whose pixels are not in the mask
+    members = np.flatnonzero(big[label])
+    order = members[np.argsort(label[members], kind="stable")]
+    bounds = np.concatenate([[0], np.cumsum(counts[big])])
+    return [order[bounds[j]:bounds[j + 1]] for j in range(len(bounds) - 1)]
 
 
 def _shapes(edges: EdgeMap, chains: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -189,11 +189,13 @@ def to_gray(image, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
     arr = _as_array(image, max_pixels)
     if arr.dtype == bool:
         arr = arr.view(np.uint8)
-    lo, hi = _gray_range(arr)
+    lo, hi, luma = _gray_range(arr)
     if hi - lo <= _rounding_spread(arr.dtype, lo, hi):
         return np.zeros(arr.shape[:2], dtype=np.float32)
     if arr.dtype.kind in "iu" and arr.dtype.itemsize == 1 and (arr.ndim == 2 or arr.shape[2] in (1, 2)):
         return _stretched_levels(arr if arr.ndim == 2 else arr[:, :, 0], lo, hi)
+    if luma is not None:
+        return _stretched(luma, lo, hi).astype(np.float32)
     out = np.empty(arr.shape[:2], dtype=np.float32)
     for rows in _row_chunks(arr.shape):
         out[rows] = _stretched(_luma(arr[rows]), lo, hi)
@@ -264,17 +266,25 @@ def _luma(arr: np.ndarray) -> np.ndarray:
     return arr[:, :, :3].astype(np.float64) @ RGB_WEIGHTS.astype(np.float64)
 
 
-def _gray_range(arr: np.ndarray) -> tuple[float, float]:
-    """The smallest and largest gray value; an :class:`ImageError` for NaN or infinity."""
+def _gray_range(arr: np.ndarray) -> tuple[float, float, np.ndarray | None]:
+    """The smallest and largest gray value, and the float64 luma of an RGB(A) image that
+    fits in one row chunk (else None: it is not kept, to bound memory); an
+    :class:`ImageError` for NaN or infinity."""
+    luma = None
     if arr.ndim == 2 or arr.shape[2] in (1, 2):
         plane = arr if arr.ndim == 2 else arr[:, :, 0]
         lo, hi = float(plane.min()), float(plane.max())
     else:
-        ranges = [(float(g.min()), float(g.max())) for g in map(_luma, (arr[rows] for rows in _row_chunks(arr.shape)))]
+        chunks = _row_chunks(arr.shape)
+        lumas = map(_luma, (arr[rows] for rows in chunks))
+        if len(chunks) == 1:
+            luma = next(lumas)
+            lumas = [luma]
+        ranges = [(float(g.min()), float(g.max())) for g in lumas]
         lo, hi = min(r[0] for r in ranges), max(r[1] for r in ranges)
     if not (math.isfinite(lo) and math.isfinite(hi)):
         _reject_non_finite(arr)
-    return lo, hi
+    return lo, hi, luma
 
 
 def _rounding_spread(dtype: np.dtype, lo: float, hi: float) -> float:
