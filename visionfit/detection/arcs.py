@@ -77,7 +77,7 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
     >>> len(chains), sum(map(len, chains)) > 70
     (1, True)
     """
-    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
+    mask = edges.mask
     contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
     borders = [c.reshape(-1, 2) for c in contours if len(c) >= min_points]
     if not borders:
@@ -85,7 +85,7 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
     pix = np.concatenate(borders)
     sizes = np.array([len(b) for b in borders])
     begin = segment_starts(sizes)
-    starts, ends = _first_visit_runs(pix, begin, sizes, mask.shape[1])
+    starts, ends = _first_visit_runs(pix, begin, sizes, mask.shape)
     border = np.searchsorted(begin, starts, side="right") - 1
     partner = _partners(pix, begin, starts, border)
     index = edges.index.ravel().take(pix[:, 1] * mask.shape[1] + pix[:, 0])
@@ -100,12 +100,14 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
     return chains
 
 
-def _first_visit_runs(pix, begin, sizes, width):
+def _first_visit_runs(pix, begin, sizes, shape):
     """(start, end) of the runs of border positions that visit a pixel for the first time
     (over all borders in order), never across the end of a border."""
-    lin = pix[:, 1] * width + pix[:, 0]
-    keep = np.zeros(len(pix), dtype=bool)
-    keep[first_occurrences(lin)] = True
+    lin = pix[:, 1] * shape[1] + pix[:, 0]
+    # each pixel's first position: written from the last position back, the earliest write wins
+    first = np.empty(shape[0] * shape[1], dtype=np.int32)
+    first[lin[::-1]] = np.arange(len(pix) - 1, -1, -1, dtype=np.int32)
+    keep = first[lin] == np.arange(len(pix), dtype=np.int32)
     opens = np.zeros(len(pix), dtype=bool)
     opens[begin] = True
     closes = np.zeros(len(pix), dtype=bool)
@@ -138,7 +140,7 @@ def _partners(pix, begin, starts, border) -> np.ndarray:
 def split_arcs(edges: EdgeMap, chain: np.ndarray, min_points: int = MIN_POINTS) -> list[Arc]:
     """Cut one chain into convex arcs (see the module docstring)."""
     vertex = _vertex_positions(np.take(edges.pixels, chain, axis=0), _polygon(edges, chain))
-    return _split(edges, [chain], [vertex], min_points)
+    return _split(edges, np.asarray(chain), np.array([len(chain)]), vertex, np.array([len(vertex)]), min_points)
 
 
 def _polygon(edges: EdgeMap, chain: np.ndarray) -> np.ndarray:
@@ -158,17 +160,18 @@ def _vertex_positions(pix, poly) -> np.ndarray:
 class _Polygons:
     """The polygons of many chains in flat arrays: chain c has vertices ``vstart[c]:`` (nv[c]
     of them), sides ``sstart[c]:`` (nv - 1) and vertex turns ``tstart[c]:`` (nv - 2); per
-    side, ``chain`` and its position ``local`` in the chain; turn k sits between sides k and k + 1."""
+    side, ``chain`` and its position ``local`` in the chain; turn k sits between sides k and k + 1.
+    Chain c's points are ``flat[offsets[c]:]``, its vertices the positions ``vertex[vstart[c]:]``
+    among them."""
 
-    def __init__(self, edges: EdgeMap, chains, vertices):
-        nv = np.array([len(v) for v in vertices])
+    def __init__(self, edges: EdgeMap, flat, offsets, vertex, nv):
         self.vstart = segment_starts(nv)
         self.sstart = self.vstart - np.arange(len(nv))
         self.tstart = self.sstart - np.arange(len(nv))
         self.n_sides = nv - 1
-        offsets = segment_starts([len(c) for c in chains])
-        self.vertex = np.concatenate(vertices)
-        ids = np.concatenate(chains)[np.repeat(offsets, nv) + self.vertex]
+        self.offsets = offsets
+        self.vertex = vertex
+        ids = flat[np.repeat(offsets, nv) + vertex]
         pts = np.take(edges.points, ids, axis=0)
         inner = np.ones(len(pts) - 1, dtype=bool)    # a side joins vertices of one chain
         inner[(self.vstart + nv - 1)[:-1]] = False
@@ -186,13 +189,15 @@ class _Polygons:
         return np.where(valid, values[np.clip(self.tstart[self.chain] + j, 0, max(len(values) - 1, 0))], 0)
 
 
-def _split(edges: EdgeMap, chains, vertices, min_points: int) -> list[Arc]:
-    """The arcs of all chains, given the positions of each chain's polygon vertices."""
-    vertices = [_closed(edges, chain, v) for chain, v in zip(chains, vertices)]
-    kept = [k for k, v in enumerate(vertices) if len(v) >= 3]
-    if not kept:
+def _split(edges: EdgeMap, flat, sizes, vertex, nv, min_points: int) -> list[Arc]:
+    """The arcs of all chains, given one after another in ``flat`` (``sizes`` points each)
+    with the positions in them of their polygon vertices, ``vertex`` (``nv`` per chain)."""
+    offsets = segment_starts(sizes)
+    vertex, nv = _closed(edges, flat, offsets, sizes, vertex, nv)
+    kept = nv >= 3
+    if not kept.any():
         return []
-    chains, poly = [chains[k] for k in kept], _Polygons(edges, [chains[k] for k in kept], [vertices[k] for k in kept])
+    poly = _Polygons(edges, flat, offsets[kept], vertex[np.repeat(kept, nv)], nv[kept])
     first, last = _pieces(poly)
     c = poly.chain[first]
     lo = poly.vertex[poly.vstart[c] + poly.local[first]]
@@ -206,24 +211,26 @@ def _split(edges: EdgeMap, chains, vertices, min_points: int) -> list[Arc]:
     signed = np.add.reduceat(padded, bounds)[::2] if len(bounds) else np.zeros(0)
     total = np.add.reduceat(np.abs(padded), bounds)[::2] if len(bounds) else np.zeros(0)
     turn = total + total / (last - first)
-    pieces = [(chains[j][a:b], 1 if s > 0 else -1, float(t))
-              for j, a, b, s, t in zip(c.tolist(), lo.tolist(), hi.tolist(), signed.tolist(), turn.tolist())]
-    return _arcs(edges, pieces)
+    start = poly.offsets[c] + lo
+    polarity = _polarities(edges, flat, start, hi - lo)
+    return [Arc(ids=flat[a:b], convexity=1 if s > 0 else -1, polarity=pol, turn=float(t))
+            for a, b, s, t, pol in zip(start.tolist(), (start + hi - lo).tolist(), signed.tolist(), turn.tolist(),
+                                       polarity)]
 
 
-def _closed(edges, chain, vertex):
-    """A closed chain (ends adjacent) keeps its last point as a polygon vertex."""
-    if len(chain) > 2 and vertex[-1] != len(chain) - 1:
-        p, q = edges.pixels[chain[0]], edges.pixels[chain[-1]]
-        if max(abs(int(p[0] - q[0])), abs(int(p[1] - q[1]))) <= 1:
-            return np.append(vertex, len(chain) - 1)
-    return vertex
-
-
-def _arcs(edges: EdgeMap, pieces: list[tuple]) -> list[Arc]:
-    polarity = _polarities(edges, [ids for ids, _, _ in pieces])
-    return [Arc(ids=ids, convexity=sign, polarity=pol, turn=turn)
-            for (ids, sign, turn), pol in zip(pieces, polarity)]
+def _closed(edges, flat, offsets, sizes, vertex, nv):
+    """``(vertex, nv)`` with the last point of each closed chain (ends adjacent) added as a
+    polygon vertex where it is not one."""
+    ends = np.take(edges.pixels, np.column_stack([flat[offsets], flat[offsets + sizes - 1]]), axis=0)
+    last = vertex[segment_starts(nv) + nv - 1]
+    adjacent = np.max(np.abs(ends[:, 0] - ends[:, 1]), axis=1) <= 1
+    closing = np.flatnonzero((sizes > 2) & (last != sizes - 1) & adjacent)
+    if closing.size == 0:
+        return vertex, nv
+    vertex = np.insert(vertex, (segment_starts(nv) + nv)[closing], sizes[closing] - 1)
+    nv = nv.copy()
+    nv[closing] += 1
+    return vertex, nv
 
 
 def _turning_angles(sides) -> np.ndarray:
@@ -277,17 +284,16 @@ def _straight_sides(poly: _Polygons) -> np.ndarray:
     return lengths > STRAIGHT_RATIO * expected
 
 
-def _polarities(edges: EdgeMap, id_sets: list[np.ndarray]) -> list[int]:
-    """Per arc, whether the gradient points away from (+1) or towards (-1) its concave side,
-    judged on its middle third."""
-    if not id_sets:
+def _polarities(edges: EdgeMap, flat: np.ndarray, start: np.ndarray, n: np.ndarray) -> list[int]:
+    """Per arc (the edge points ``flat[start[k]:start[k] + n[k]]``), whether the gradient points
+    away from (+1) or towards (-1) its concave side, judged on its middle third."""
+    if len(n) == 0:
         return []
-    n = np.array([len(ids) for ids in id_sets])
     lo = n // 3
     hi = np.maximum(lo + 1, 2 * n // 3)
-    middle = np.concatenate([ids[a:b] for ids, a, b in zip(id_sets, lo.tolist(), hi.tolist())])
+    middle = flat[np.repeat(start + lo, hi - lo) + positions_in_segments(hi - lo)]
     begin = segment_starts(hi - lo)
-    ends = edges.points[np.array([[ids[0], ids[-1]] for ids in id_sets])]
+    ends = edges.points[np.column_stack([flat[start], flat[start + n - 1]])]
     centre = np.add.reduceat(np.take(edges.points, middle, axis=0), begin, axis=0) / (hi - lo)[:, None]
     inward = 0.5 * (ends[:, 0] + ends[:, 1]) - centre
     dots = np.einsum("ij,ij->i", np.take(edges.normals, middle, axis=0), np.repeat(inward, hi - lo, axis=0))
@@ -316,4 +322,4 @@ def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
     chain_of_key = keys // (int(sizes.max()) + 1)
     bounds = np.searchsorted(chain_of_key, np.arange(len(chains) + 1))
     vertex = keys - chain_of_key * (int(sizes.max()) + 1)
-    return _split(edges, chains, [vertex[bounds[c]:bounds[c + 1]] for c in range(len(chains))], min_points)
+    return _split(edges, ids, sizes, vertex, np.diff(bounds), min_points)
