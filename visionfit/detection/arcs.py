@@ -77,11 +77,17 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
     >>> len(chains), sum(map(len, chains)) > 70
     (1, True)
     """
+    flat, sizes = _chains(edges, min_points)
+    return np.split(flat, np.cumsum(sizes)[:-1]) if len(sizes) else []
+
+
+def _chains(edges: EdgeMap, min_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`edge_chains` one after another in one array, and their sizes."""
     mask = edges.mask
     contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
     borders = [c.reshape(-1, 2) for c in contours if len(c) >= min_points]
     if not borders:
-        return []
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
     pix = np.concatenate(borders)
     sizes = np.array([len(b) for b in borders])
     begin = segment_starts(sizes)
@@ -92,12 +98,17 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
     length = ends - starts
     length[partner >= 0] += length[partner[partner >= 0]]
     length[partner[partner >= 0]] = 0
-    chains = []
-    for r in np.flatnonzero(length >= min_points).tolist():
-        k = partner[r]
-        run = index[starts[r]:ends[r]]
-        chains.append(run if k < 0 else np.concatenate([run[::-1], index[starts[k]:ends[k]]]))
-    return chains
+    # a chain is its run, or its run reversed followed by its partner's run
+    r = np.flatnonzero(length >= min_points)
+    k = partner[r]
+    joined = k >= 0
+    k = np.where(joined, k, 0)
+    parts = np.column_stack([ends[r] - starts[r], np.where(joined, ends[k] - starts[k], 0)]).ravel()
+    base = np.column_stack([np.where(joined, ends[r] - 1, starts[r]), starts[k]]).ravel()
+    step = np.column_stack([np.where(joined, -1, 1), np.ones_like(k)]).ravel()
+    part = np.repeat(np.arange(len(parts)), parts)
+    flat = index[base[part] + step[part] * positions_in_segments(parts)]
+    return flat, length[r]
 
 
 def _first_visit_runs(pix, begin, sizes, shape):
@@ -302,12 +313,10 @@ def _polarities(edges: EdgeMap, flat: np.ndarray, start: np.ndarray, n: np.ndarr
 
 def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
     """All arcs of an edge map: chains, then :func:`split_arcs` on each."""
-    chains = edge_chains(edges, min_points)
-    if not chains:
+    ids, sizes = _chains(edges, min_points)
+    if len(sizes) == 0:
         return []
-    sizes = np.array([len(c) for c in chains])
     begin = segment_starts(sizes)
-    ids = np.concatenate(chains)
     pix = np.take(edges.pixels, ids, axis=0)
     # each edge point is in at most one chain: one array over the edge points gives every
     # polygon vertex's position in its chain (the vertices are edge pixels, found by edges.index)
@@ -317,9 +326,9 @@ def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
     polys = [cv2.approxPolyDP(pix32[a:a + n], POLY_EPSILON, False).reshape(-1, 2)
              for a, n in zip(begin.tolist(), sizes.tolist())]
     corners = np.concatenate(polys)
-    owner = np.repeat(np.arange(len(chains)), [len(q) for q in polys])
+    owner = np.repeat(np.arange(len(sizes)), [len(q) for q in polys])
     keys = unique_sorted(owner * (int(sizes.max()) + 1) + position[edges.index[corners[:, 1], corners[:, 0]]])
     chain_of_key = keys // (int(sizes.max()) + 1)
-    bounds = np.searchsorted(chain_of_key, np.arange(len(chains) + 1))
+    bounds = np.searchsorted(chain_of_key, np.arange(len(sizes) + 1))
     vertex = keys - chain_of_key * (int(sizes.max()) + 1)
     return _split(edges, ids, sizes, vertex, np.diff(bounds), min_points)
