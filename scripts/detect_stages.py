@@ -1,8 +1,9 @@
 """Where ``detect``'s time goes, stage by stage, beside EdgeDrawing's whole run.
 
 Times (CPU, ``time.process_time``: the machine is shared) the stages that
-``visionfit.detection.pipeline.detect`` calls — edges, arcs, candidate proposal,
-verification, duplicate removal, final fits — by wrapping them where ``detect`` looks them
+``visionfit.detection.pipeline.detect`` calls — edges, arcs, candidate proposal, thin
+candidates (whole sets of connected edge pixels), verification, duplicate removal, final
+fits — by wrapping them where ``detect`` looks them
 up, on the 480x360 benchmark scenes (``visionfit.bench.scenes``, 12 per family) and on
 scikit-image's bundled photographs. Each image runs ``--repeat`` times, and each stage's
 least time is kept. When ``cv2.ximgproc`` is present (the OpenCV contrib build, see
@@ -28,8 +29,8 @@ from visionfit.bench.scenes import FAMILIES, make_scene
 from visionfit.detection import pipeline
 
 #: The stages, as the names ``detect`` calls them by in its module.
-STAGES = {"edges": "detect_edges", "arcs": "find_arcs", "proposal": "propose", "verification": "_verify_all",
-          "duplicates": "without_duplicates", "final fits": "_finals"}
+STAGES = {"edges": "detect_edges", "arcs": "find_arcs", "proposal": "propose", "thin": "thin_candidates",
+          "verification": "_verify_all", "duplicates": "without_duplicates", "final fits": "_finals"}
 
 PHOTOS = ("coins", "coffee", "astronaut", "camera", "rocket", "chelsea", "page", "hubble_deep_field",
           "immunohistochemistry", "moon")
@@ -130,8 +131,9 @@ def main() -> None:
     shots = {f"{name} {img.shape[1]}x{img.shape[0]}": measure(img, args.repeat, peer)
              for name, img in photos().items()}
     text = "\n\n".join([
-        ("CPU time per stage (ms, the least of each image's runs; medians over images). 'other' is detect's "
-         "time outside the named stages (gray conversion, claims, sorting)."),
+        ("CPU time per stage (ms, the least of each image's runs; medians over images), each stage summed over "
+         "the pyramid's levels. 'other' is detect's time outside the named stages (gray conversion, halvings, "
+         "claims, local contrast, thin refits, strokes, sorting)."),
         table("Benchmark scenes, 480x360", medians | by_family),
         table("scikit-image's photographs", shots)])
     print(text)

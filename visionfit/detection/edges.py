@@ -344,15 +344,20 @@ def _refine(xs, ys, gx, gy) -> tuple:
     h, w = gx.shape
     inside = (xs > 0) & (xs < w - 1) & (ys > 0) & (ys < h - 1)
     xs, ys = xs[inside], ys[inside]
-    gxs, gys = gx[ys, xs].astype(np.float64), gy[ys, xs].astype(np.float64)
+    flat_x, flat_y = gx.ravel(), gy.ravel()
+    at = ys * w + xs
+    gx32, gy32 = flat_x.take(at), flat_y.take(at)
+    gxs, gys = gx32.astype(np.float64), gy32.astype(np.float64)
     horizontal = np.abs(gxs) >= np.abs(gys)
-    sx, sy = horizontal.astype(np.intp), (~horizontal).astype(np.intp)
+    step = np.where(horizontal, 1, w)      # to the neighbours along the row, or the column
     floor = np.float32(1e-6)
 
-    def log_magnitude(rows, cols):
-        return np.log(np.maximum(magnitude(gx[rows, cols], gy[rows, cols]), floor)).astype(np.float64)
+    def log_magnitude(x, y):
+        return np.log(np.maximum(magnitude(x, y), floor)).astype(np.float64)
 
-    m0, mm, mp = log_magnitude(ys, xs), log_magnitude(ys - sy, xs - sx), log_magnitude(ys + sy, xs + sx)
+    m0 = log_magnitude(gx32, gy32)
+    mm = log_magnitude(flat_x.take(at - step), flat_y.take(at - step))
+    mp = log_magnitude(flat_x.take(at + step), flat_y.take(at + step))
     curvature = mm - 2 * m0 + mp
     with np.errstate(divide="ignore", invalid="ignore"):
         offset = np.where(curvature < 0, 0.5 * (mm - mp) / curvature, 0.0)
@@ -388,7 +393,7 @@ def edge_blur(curvature: np.ndarray, cosine: np.ndarray) -> np.ndarray:
 
 def _edge_map(xs, ys, points, normals, norm, blur, shape, thresholds, reach) -> EdgeMap:
     index = np.full(shape, -1, dtype=np.int32)
-    index[ys, xs] = np.arange(len(xs), dtype=np.int32)
+    index.ravel()[ys * shape[1] + xs] = np.arange(len(xs), dtype=np.int32)
     grid, margin = _nearest_point(xs, ys, shape, reach)
     return EdgeMap(points=points, normals=normals, magnitude=norm, pixels=np.column_stack([xs, ys]),
                    index=index, nearest_grid=grid, thresholds=thresholds, reach=reach, margin=margin, blur=blur)
