@@ -70,14 +70,6 @@ class _Samples:
     ny: np.ndarray
     speed: np.ndarray
 
-    def neighbours(self) -> tuple[np.ndarray, np.ndarray]:
-        """For each sample, the index of the previous and of the next sample on its ellipse (cyclic)."""
-        j = np.arange(self.x.size)
-        previous, following = j - 1, j + 1
-        previous[self.start] += self.count
-        following[self.start + self.count - 1] -= self.count
-        return previous, following
-
 
 class _Tables:
     """Rows cos t, sin t and the sector of t = 2 pi i / m (i < m) per sample count m, cached
@@ -242,8 +234,8 @@ def _support_block(rows, counts, polarities, edges: EdgeMap, tolerance: float, a
     score = np.add.reduceat(smp.speed * supported, smp.start) / np.add.reduceat(smp.speed, smp.start)
     coverage = _coverage(smp, supported, k)
     n = max(len(edges), 1)
-    probe, sample = np.nonzero(ok & supported)
-    keys = unique_sorted(smp.owner[sample] * n + eid[probe, sample])
+    hit = np.flatnonzero(ok & supported)     # (probe, sample) flattened, probe-major
+    keys = unique_sorted(smp.owner[hit % supported.size if len(ok) > 1 else hit] * n + eid.ravel()[hit])
     owner_of_key = keys // n
     bounds = np.searchsorted(owner_of_key, np.arange(k + 1))
     ids = keys - owner_of_key * n
@@ -286,21 +278,34 @@ def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
     return np.add.reduce(hits >= np.maximum(1, sizes // 3), axis=1, dtype=np.intp) / SECTORS
 
 
+def _cyclic_shift(values: np.ndarray, smp: _Samples, k: int) -> np.ndarray:
+    """Per sample, ``values`` at the sample ``k`` places before it on its own ellipse (after it
+    for negative ``k``), cyclically; ``|k|`` at most the fewest samples of an ellipse (24)."""
+    out = np.empty_like(values)
+    if k > 0:
+        out[k:] = values[:-k]
+        for i in range(k):      # the first k samples of each ellipse take its last k
+            out[smp.start + i] = values[smp.start + smp.count - k + i]
+    else:
+        k = -k
+        out[:-k] = values[k:]
+        for i in range(k):
+            out[smp.start + smp.count - k + i] = values[smp.start + i]
+    return out
+
+
 def _in_long_runs(smp: _Samples, supported: np.ndarray, min_run: float) -> np.ndarray:
     """Samples in cyclic runs of support (gaps up to GAP bridged) at least min_run long.
 
     Runs are labelled by their first sample; the run that wraps round the end of an
     ellipse's samples also takes the samples at its beginning.
     """
-    previous, following = smp.neighbours()
-    back, ahead = previous, following
-    before, after = supported[back], supported[ahead]
-    for _ in range(GAP - 1):
-        back, ahead = previous[back], following[ahead]
-        before |= supported[back]
-        after |= supported[ahead]
+    before, after = _cyclic_shift(supported, smp, 1), _cyclic_shift(supported, smp, -1)
+    for gap in range(2, GAP + 1):
+        before |= _cyclic_shift(supported, smp, gap)
+        after |= _cyclic_shift(supported, smp, -gap)
     bridged = supported | (before & after)
-    first = bridged & ~bridged[previous]
+    first = bridged & ~_cyclic_shift(bridged, smp, 1)
     # an ellipse with no unbridged sample has no run start: all its support counts
     all_round = np.repeat(~np.logical_or.reduceat(~bridged, smp.start), smp.count)
     label = np.cumsum(first)
