@@ -83,7 +83,7 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
 
 def _chains(edges: EdgeMap, min_points: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`edge_chains` one after another in one array, and their sizes."""
-    mask = edges.mask
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
     contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
     borders = [c.reshape(-1, 2) for c in contours if len(c) >= min_points]
     if not borders:
@@ -91,10 +91,10 @@ def _chains(edges: EdgeMap, min_points: int) -> tuple[np.ndarray, np.ndarray]:
     pix = np.concatenate(borders)
     sizes = np.array([len(b) for b in borders])
     begin = segment_starts(sizes)
-    starts, ends = _first_visit_runs(pix, begin, sizes, mask.shape)
+    index = edges.index.ravel().take(pix[:, 1] * mask.shape[1] + pix[:, 0])   # border pixels are edge pixels
+    starts, ends = _first_visit_runs(index, begin, sizes, len(edges))
     border = np.searchsorted(begin, starts, side="right") - 1
     partner = _partners(pix, begin, starts, border)
-    index = edges.index.ravel().take(pix[:, 1] * mask.shape[1] + pix[:, 0])
     length = ends - starts
     length[partner >= 0] += length[partner[partner >= 0]]
     length[partner[partner >= 0]] = 0
@@ -111,17 +111,18 @@ def _chains(edges: EdgeMap, min_points: int) -> tuple[np.ndarray, np.ndarray]:
     return flat, length[r]
 
 
-def _first_visit_runs(pix, begin, sizes, shape):
+def _first_visit_runs(index, begin, sizes, n_points):
     """(start, end) of the runs of border positions that visit a pixel for the first time
-    (over all borders in order), never across the end of a border."""
-    lin = pix[:, 1] * shape[1] + pix[:, 0]
+    (over all borders in order), never across the end of a border; ``index`` is the edge
+    point of each border position's pixel (one per pixel), of ``n_points``."""
+    n = len(index)
     # each pixel's first position: written from the last position back, the earliest write wins
-    first = np.empty(shape[0] * shape[1], dtype=np.int32)
-    first[lin[::-1]] = np.arange(len(pix) - 1, -1, -1, dtype=np.int32)
-    keep = first[lin] == np.arange(len(pix), dtype=np.int32)
-    opens = np.zeros(len(pix), dtype=bool)
+    first = np.empty(n_points, dtype=np.int32)
+    first[index[::-1]] = np.arange(n - 1, -1, -1, dtype=np.int32)
+    keep = first[index] == np.arange(n, dtype=np.int32)
+    opens = np.zeros(n, dtype=bool)
     opens[begin] = True
-    closes = np.zeros(len(pix), dtype=bool)
+    closes = np.zeros(n, dtype=bool)
     closes[begin + sizes - 1] = True
     starts = np.flatnonzero(keep & (opens | ~np.concatenate([[False], keep[:-1]])))
     ends = np.flatnonzero(keep & (closes | ~np.concatenate([keep[1:], [False]]))) + 1

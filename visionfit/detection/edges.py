@@ -114,12 +114,6 @@ class EdgeMap:
         """x, y, normal x and normal y of the points, each a contiguous array (for lookups)."""
         return tuple(np.ascontiguousarray(a[:, j]) for a in (self.points, self.normals) for j in (0, 1))
 
-    @functools.cached_property
-    def mask(self) -> np.ndarray:
-        """(H, W) uint8: 255 at the pixels that have a point (``index >= 0``), else 0 (as
-        Canny's map; arcs and thin candidates both start from it)."""
-        return cv2.compare(self.index, -1, cv2.CMP_GT)
-
     @property
     def shape(self) -> tuple[int, int]:
         return self.index.shape

@@ -96,7 +96,7 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
 def _components(edges: EdgeMap) -> list[np.ndarray]:
     """The edge points of each 8-connected set of edge pixels of at least ``2 * MIN_POINTS``
     (unordered: only the sets are fitted)."""
-    mask = edges.mask
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
     _, labels = cv2.connectedComponents(mask, connectivity=8)
     pix = edges.pixels
     label = labels.ravel().take(pix[:, 1] * labels.shape[1] + pix[:, 0])
