@@ -188,10 +188,10 @@ def test_stroke_width_inverts_the_edge_separation():
                                             (150, 4, 60)])
 def test_thin_ellipses_are_found_with_their_length(a, b, degrees):
     """Tips sharper than a pixel and nearly straight sides give no arc; whole outlines do.
-    Semi-minor axes under the default min_axis of 4 need a smaller one."""
+    With the default parameters: slender ellipses are in range down to half of min_axis."""
     truth = Ellipse((250.3, 150.6), (a, b), math.radians(degrees) % math.pi)
     img = _paint(np.full((300, 500), 40.0), truth, 200.0)
-    found = vf.detect(img, min_axis=2)
+    found = vf.detect(img)
     assert len(found) == 1
     e = found[0].ellipse
     # measured: IoU >= 0.993, a within 1.5 px, the centre within 0.15 px along the major
@@ -205,8 +205,33 @@ def test_a_noisy_thin_ellipse_is_found():
     rng = np.random.default_rng(3)
     truth = Ellipse((250.3, 150.6), (180, 4), math.radians(-15) % math.pi)
     img = _paint(np.full((300, 500), 40.0), truth, 200.0) + rng.normal(0, 4, (300, 500))
-    found = vf.detect(img, min_axis=2)
+    found = vf.detect(img)
     assert len(found) == 1 and found[0].ellipse.iou(truth) > 0.97
+
+
+@pytest.mark.parametrize("crossing_degrees", [90])
+def test_a_thin_ellipse_crossed_by_a_line_is_found(crossing_degrees):
+    """A line across a thin ellipse joins its edge pixels to the ellipse's outline: the
+    outline is also taken apart from the line where their gradients disagree. (Lines
+    crossing at 35-60 degrees still hide it: their edges bend into the outline's.)"""
+    truth = Ellipse((250.3, 150.6), (180, 3.5), math.radians(-15) % math.pi)
+    img = _paint(np.full((300, 500), 120.0), truth, 230.0)
+    t = math.radians(-15 + crossing_degrees)
+    p0, p1 = (200 - 150 * math.cos(t), 164 - 150 * math.sin(t)), (200 + 150 * math.cos(t), 164 + 150 * math.sin(t))
+    img = img.astype(np.float32)
+    cv2.line(img, (round(p0[0]), round(p0[1])), (round(p1[0]), round(p1[1])), 20.0, 2, cv2.LINE_AA)
+    img = cv2.GaussianBlur(img, (0, 0), 0.8)
+    found = [d.ellipse for d in vf.detect(img)]
+    assert [e for e in found if e.iou(truth) > 0.9]
+
+
+def test_small_slender_shapes_stay_below_min_axis():
+    """The slender allowance is for long ellipses: 15 x 2.5 px is a speck of texture at the
+    default min_axis, and is found when min_axis allows it."""
+    truth = Ellipse((60.3, 50.6), (15, 2.5), 0.3)
+    img = _paint(np.full((100, 120), 40.0), truth, 200.0)
+    assert vf.detect(img) == []
+    assert [d for d in vf.detect(img, min_axis=2) if d.ellipse.iou(truth) > 0.9]
 
 
 @pytest.mark.parametrize("shape", ["bar", "lines", "thin bar"])
@@ -220,4 +245,15 @@ def test_straight_edges_make_no_thin_ellipses(shape):
         for y in (60, 66, 72, 130, 135):
             img[y:y + 2, 30:370] = 200.0                     # parallel lines 2 px wide
     img = cv2.GaussianBlur(img, (0, 0), 0.7)
+    assert vf.detect(img) == []
     assert vf.detect(img, min_axis=2) == []
+
+
+def test_a_piece_of_a_long_bar_is_no_thin_ellipse():
+    """Both sides of a bar run on past the tips of any ellipse fitted to part of it (the
+    joint between bricks, a wire) and support nearly all of its perimeter."""
+    img = np.full((200, 500), 120.0)
+    img[97:103, :] = 200.0                                   # a bar across the whole image
+    img[60:140, 200:204] = 60.0                              # a post crossing it
+    img = cv2.GaussianBlur(img, (0, 0), 0.7)
+    assert [d for d in vf.detect(img) if d.ellipse.b <= 0.2 * d.ellipse.a] == []

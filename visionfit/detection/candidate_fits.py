@@ -39,6 +39,11 @@ _SINGULAR = 1e-10
 BLOCK_POINTS = 100_000
 #: Where the 3x3 blocks of the scatter matrix (linear x linear, quadratic x linear,
 #: quadratic x quadratic) find their moments among the 14 of :func:`_moments` and the count.
+#: Slender ellipses (``b <= SLENDER_RATIO * a``) are in the axis range down to ``SLENDER_FLOOR``
+#: times ``min_axis`` (see :func:`axes_in_range`).
+SLENDER_RATIO = 0.2
+SLENDER_FLOOR = 0.5
+SLENDER_LENGTH = 5.0
 _BLOCKS = np.array([2, 3, 0, 3, 4, 1, 0, 1, 14,
                     5, 6, 2, 6, 7, 3, 7, 8, 4,
                     9, 10, 11, 10, 11, 12, 11, 12, 13])
@@ -98,7 +103,7 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     a, b = axes[:, 0] * scale, axes[:, 1] * scale
     with np.errstate(invalid="ignore"):
         ok &= is_ellipse & np.isfinite(cx) & np.isfinite(cy) & np.isfinite(a) & (b > 0)
-        ok &= (b >= min_axis) & (a <= max_axis)
+        ok &= axes_in_range(a, b, min_axis, max_axis)
     if max_rms is None:
         rms = np.full(k, np.nan)
     else:
@@ -108,6 +113,26 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     trusted = Ellipse._trusted     # finite, a >= b > 0 and angle in [0, pi): checked above
     return [(trusted((cx[j], cy[j]), (a[j], b[j]), angle[j]), rms[j]) if good else None
             for j, good in enumerate(ok.tolist())]
+
+
+def axes_in_range(a, b, min_axis: float, max_axis: float):
+    """Whether semi-axes ``a >= b`` (floats or arrays) are in the detector's axis range: ``a``
+    at most ``max_axis`` and ``b`` at least ``min_axis``, or, for a slender ellipse (``b`` at
+    most :data:`SLENDER_RATIO` times ``a``, and ``a`` at least :data:`SLENDER_LENGTH` times
+    ``min_axis``), at least :data:`SLENDER_FLOOR` times ``min_axis``.
+
+    The smallest semi-minor axis keeps out the small things of an image that are closed
+    curves every way (noise, dots, letters, texture); a long slender ellipse is no small
+    thing whatever its width: its perimeter (``> 4 a``) is at least that of a circle of
+    radius ``3 min_axis``.
+
+    Examples
+    --------
+    >>> [bool(axes_in_range(a, b, 4.0, 500.0)) for a, b in ((10, 3), (200, 3), (200, 1.5), (15, 2.5))]
+    [False, True, False, False]
+    """
+    slender = (b >= SLENDER_FLOOR * min_axis) & (b <= SLENDER_RATIO * a) & (a >= SLENDER_LENGTH * min_axis)
+    return ((b >= min_axis) | slender) & (a <= max_axis)
 
 
 def _in_blocks(points, counts, ends, limits) -> list:

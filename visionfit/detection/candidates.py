@@ -24,7 +24,7 @@ from scipy.spatial import cKDTree
 from .._arrays import first_occurrences
 from ..geometry.conics import Ellipse
 from .arcs import Arc
-from .candidate_fits import direct_fits
+from .candidate_fits import axes_in_range, direct_fits
 from .edges import EdgeMap
 
 #: Smallest turn (radians) of a single arc that may propose an ellipse on its own.
@@ -72,8 +72,9 @@ def _fits_of(edges: EdgeMap, id_sets: list[np.ndarray], min_axis: float, max_axi
 
 
 def in_axis_range(ellipse: Ellipse, min_axis: float, max_axis: float) -> bool:
-    """Whether the semi-minor axis is at least ``min_axis`` and the semi-major at most ``max_axis``."""
-    return ellipse.b >= min_axis and ellipse.a <= max_axis
+    """Whether the ellipse's semi-axes are in the range (:func:`~visionfit.detection.candidate_fits.axes_in_range`):
+    the semi-major at most ``max_axis``, the semi-minor at least ``min_axis`` (half of it for a slender ellipse)."""
+    return bool(axes_in_range(ellipse.a, ellipse.b, min_axis, max_axis))
 
 
 def propose(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -> tuple[list, list]:

@@ -40,7 +40,7 @@ from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
 from .strokes import merge_strokes
-from .thin import refit_thin, thin_candidates
+from .thin import continues_past_tips, refit_thin, thin_candidates
 from .verification import reach, support_many
 
 __all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
@@ -178,9 +178,11 @@ def detect(image, **params) -> list[Detection]:
         A path to an image file, or an array (H, W), (H, W, 1|2|3|4) of bool,
         integer or float values (RGB channel order for arrays).
     min_axis : float, default 4.0
-        Smallest semi-minor axis, pixels. Thin ellipses (semi-minor axes of 3-4 px,
-        proposed from whole outlines by :mod:`~visionfit.detection.thin`) need a
-        smaller one, such as 2.
+        Smallest semi-minor axis, pixels. Long slender ellipses (``b <= a / 5`` and
+        ``a >= 5 min_axis``: 200 x 3 px, proposed from whole outlines by
+        :mod:`~visionfit.detection.thin`) are kept down to half of it when they are
+        well supported (score at least :data:`CLAIM_SCORE`) and their outline ends at
+        their tips (:func:`~visionfit.detection.thin.continues_past_tips`).
     max_axis : float, optional
         Largest semi-major axis, pixels; default the image's larger side.
     min_score : float, default 0.66
@@ -444,7 +446,7 @@ def _finals_of_block(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool) -
                             p["tolerance"], p["angle_tolerance"])
     out = []
     for (final, result, method, points, cand), s in zip(fitted, supports):
-        if s.score < p["min_score"]:
+        if s.score < p["min_score"] or (final.b < p["min_axis"] and not _slender_kept(final, cand.polarity, s, edges)):
             continue
         contrast = _median(np.take(edges.magnitude, s.ids)) / edges.thresholds[1]
         if contrast >= p["min_contrast"]:
@@ -452,6 +454,14 @@ def _finals_of_block(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool) -
                           contrast=contrast, points=points, fit=result, method=method, source=cand.source)
             out.append((cand, d) if keyed else d)
     return out
+
+
+def _slender_kept(ellipse: Ellipse, polarity: int, s, edges: EdgeMap) -> bool:
+    """Whether a slender ellipse narrower than ``min_axis`` (in range by
+    :func:`~visionfit.detection.candidate_fits.axes_in_range`) is kept: it needs the support
+    of an ellipse that claims its points (:data:`CLAIM_SCORE`), and its outline must end at its
+    tips (:func:`~visionfit.detection.thin.continues_past_tips`: not a piece of a longer bar)."""
+    return s.score >= CLAIM_SCORE and not continues_past_tips(ellipse, polarity, edges)
 
 
 def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:

@@ -18,18 +18,20 @@ import math
 
 import cv2
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .._arrays import segment_starts
 from ..fitting.many.dispatch import fit_many
 from .arcs import MIN_POINTS
-from .candidate_fits import direct_fits
+from .candidate_fits import axes_in_range, direct_fits
 from .candidates import MAX_CANDIDATE_RMS, Candidate
 from .edges import EdgeMap
 from .final_corrections import outward_normals, spread
 from .strokes import edge_separation
 
-__all__ = ["THIN_RATIO", "refit_thin", "thin_candidates"]
+__all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "thin_candidates"]
 
 #: Largest b / a of a candidate proposed from whole chains.
 THIN_RATIO = 0.2
@@ -53,6 +55,14 @@ REFITS = 1
 CHAIN_NEIGHBOURS = 3
 PAIR_REACH = 0.5
 
+#: Neighbouring edge pixels whose gradient directions differ by more than this (radians) are
+#: not joined in :func:`_coherent_components`: where a line or another outline crosses a thin
+#: ellipse, its edges meet the ellipse's at the crossing angle.
+COHERENCE_ANGLE = math.radians(20.0)
+
+#: Distances (pixels) beyond which :func:`_trimmed_fits` drops the points of a set, in turn.
+TRIM_DISTANCES = (4.0, 2.0)
+
 
 def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Candidate]:
     """Candidates (source "chain") from slender sets of connected edge pixels and pairs of
@@ -69,7 +79,7 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
     >>> [round(c.ellipse.a / 10) for c in thin_candidates(detect_edges(img), 2.0, 240.0)][:1]
     [10]
     """
-    chains = _components(edges)
+    chains = _unique(_components(edges) + _coherent_components(edges))
     if not chains:
         return []
     centroids, length, slender = _shapes(edges, chains)
@@ -85,11 +95,38 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
         sets += [np.concatenate([sets[i], sets[j]]) for i, j in sorted(pairs)]
     if not sets:
         return []
-    fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets],
-                       min_axis=min_axis, max_axis=max_axis, max_rms=MAX_CANDIDATE_RMS)
+    sets, fits = _trimmed_fits(edges, sets, min_axis, max_axis)
     out = [Candidate(f[0], _polarity(edges, ids, f[0].center), ids, "chain")
            for ids, f in zip(sets, fits) if f is not None and f[0].b <= THIN_RATIO * f[0].a]
     out.sort(key=lambda c: -len(c.ids))
+    return out
+
+
+def _trimmed_fits(edges: EdgeMap, sets: list[np.ndarray], min_axis: float, max_axis: float) -> tuple[list, list]:
+    """The sets and their direct fits (or None), within :data:`MAX_CANDIDATE_RMS` of their
+    points; a set whose fit is thin but not that close (a crossing line's or a shape's edge
+    pixels joined to it) is fitted again without its points farther than each of
+    :data:`TRIM_DISTANCES` from the previous fit."""
+    fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets],
+                       max_axis=max_axis, max_rms=math.inf)
+    for limit in TRIM_DISTANCES:
+        redo = [k for k, f in enumerate(fits) if f is not None and f[1] > MAX_CANDIDATE_RMS
+                and f[0].b <= THIN_RATIO * f[0].a]
+        trimmed = [sets[k][fits[k][0].distance(edges.points[sets[k]]) <= limit] for k in redo]
+        for k, ids, f in zip(redo, trimmed, _fits_of(edges, trimmed, max_axis)):
+            sets[k], fits[k] = ids, f
+    return sets, [f if f is not None and f[1] <= MAX_CANDIDATE_RMS and axes_in_range(f[0].a, f[0].b, min_axis, max_axis)
+                  else None for f in fits]
+
+
+def _fits_of(edges: EdgeMap, sets: list[np.ndarray], max_axis: float) -> list:
+    usable = [k for k, ids in enumerate(sets) if len(ids) >= 2 * MIN_POINTS]
+    out = [None] * len(sets)
+    if usable:
+        fits = direct_fits(np.take(edges.points, np.concatenate([sets[k] for k in usable]), axis=0),
+                           [len(sets[k]) for k in usable], max_axis=max_axis, max_rms=math.inf)
+        for k, f in zip(usable, fits):
+            out[k] = f
     return out
 
 
@@ -104,6 +141,41 @@ def _components(edges: EdgeMap) -> list[np.ndarray]:
     counts = np.bincount(label)
     bounds = np.concatenate([[0], np.cumsum(counts)])
     return [order[bounds[k]:bounds[k + 1]] for k in np.flatnonzero(counts >= 2 * MIN_POINTS).tolist() if k > 0]
+
+
+def _coherent_components(edges: EdgeMap) -> list[np.ndarray]:
+    """As :func:`_components`, with neighbouring edge pixels joined only where their gradient
+    directions agree within :data:`COHERENCE_ANGLE`: the outline of a thin ellipse that
+    something crosses (a line, a shape of the clutter) is one set apart from what crosses it."""
+    index = edges.index
+    h, w = index.shape
+    rows, cols = [], []
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        x0, x1 = max(0, -dx), w - max(0, dx)
+        here, there = index[:h - dy, x0:x1], index[dy:, x0 + dx:x1 + dx]
+        both = (here >= 0) & (there >= 0)
+        i, j = here[both], there[both]
+        agree = np.einsum("ij,ij->i", edges.normals[i], edges.normals[j]) >= math.cos(COHERENCE_ANGLE)
+        rows.append(i[agree])
+        cols.append(j[agree])
+    n = len(edges)
+    i, j = np.concatenate(rows), np.concatenate(cols)
+    _, label = connected_components(coo_matrix((np.ones(len(i), bool), (i, j)), shape=(n, n)), directed=False)
+    order = np.argsort(label, kind="stable")
+    counts = np.bincount(label)
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    return [order[bounds[k]:bounds[k + 1]] for k in np.flatnonzero(counts >= 2 * MIN_POINTS).tolist()]
+
+
+def _unique(sets: list[np.ndarray]) -> list[np.ndarray]:
+    """The sets of points without repeats (the same points, in any order)."""
+    seen, out = set(), []
+    for ids in sets:
+        key = (len(ids), int(ids.min()), int(ids.max()), int(ids.sum()))
+        if key not in seen:
+            seen.add(key)
+            out.append(ids)
+    return out
 
 
 def _shapes(edges: EdgeMap, chains: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -126,6 +198,72 @@ def _polarity(edges: EdgeMap, ids: np.ndarray, centre) -> int:
     """+1 when the points' gradients point away from ``centre`` on the whole (darker inside)."""
     outward = np.einsum("ij,ij->i", edges.normals[ids], edges.points[ids] - np.asarray(centre))
     return 1 if outward.sum() >= 0 else -1
+
+
+#: :func:`continues_past_tips` looks this many semi-minor axes (and at least
+#: ``CONTINUATION_MIN`` pixels) beyond each tip, and calls the outline continued where edge
+#: pixels along the axis fill at least ``CONTINUED_FRACTION`` of that length on either side.
+CONTINUATION_LENGTH = 3.0
+CONTINUATION_MIN = 6.0
+CONTINUED_FRACTION = 0.5
+
+#: See :func:`continues_past_tips`.
+TIP_MARGIN = 2.0
+
+#: Edge pixels whose gradient is within this angle (radians) of the ellipse's minor axis run
+#: along its major axis.
+ALONG_ANGLE = math.radians(30.0)
+
+
+def continues_past_tips(ellipse, polarity: int, edges: EdgeMap) -> bool:
+    """Whether both sides of a slender ellipse run on along its major axis past a tip: then
+    it is a piece of a longer bar or line (a mortar joint, a wire), whose two parallel sides
+    support the ellipse's sides and nearly all of its perimeter, not an ellipse that ends
+    there.
+
+    Beyond each tip (from ``b`` past it, where a fit a little short or blurred tips leave
+    the ellipse's own edges), over ``max(CONTINUATION_LENGTH * b, CONTINUATION_MIN)`` pixels
+    and within ``b + 1.5`` pixels of the axis, it counts on each side of the axis the edge
+    pixels whose gradient is across the axis (within :data:`ALONG_ANGLE`) with the
+    ellipse's ``polarity`` (+1: pointing away from the axis, darker inside); the outline
+    is continued when on both sides they fill :data:`CONTINUED_FRACTION` of that length,
+    and also when the image does not show :data:`TIP_MARGIN` pixels past each tip (a line
+    cut by the image's border may go on beyond it).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit.detection.edges import detect_edges
+    >>> from visionfit.geometry.conics import Ellipse
+    >>> img = np.full((60, 200), 40.0, np.float32); img[27:33, 40:160] = 220.0   # a bright bar
+    >>> continues_past_tips(Ellipse((100, 29.5), (30, 3), 0.0), -1, detect_edges(img))
+    True
+    >>> continues_past_tips(Ellipse((100, 29.5), (60, 3), 0.0), -1, detect_edges(img))
+    False
+    """
+    length = max(CONTINUATION_LENGTH * ellipse.b, CONTINUATION_MIN)
+    start = ellipse.a + ellipse.b
+    reach = start + length
+    cx, cy = ellipse.center
+    h, w = edges.index.shape
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    past = ellipse.a + TIP_MARGIN
+    if not all(0 <= cx + t * past * c <= w - 1 and 0 <= cy + t * past * s <= h - 1 for t in (1, -1)):
+        return True
+    x0, x1 = max(0, int(cx - reach) - 1), min(w, int(cx + reach) + 2)
+    y0, y1 = max(0, int(cy - reach) - 1), min(h, int(cy + reach) + 2)
+    ids = edges.index[y0:y1, x0:x1]
+    ids = ids[ids >= 0]
+    if ids.size == 0:
+        return False
+    local = ellipse.to_local(edges.points[ids])
+    side = np.sign(local[:, 1])
+    outward = polarity * side * (edges.normals[ids] @ np.array([-s, c]))
+    near = ((outward >= math.cos(ALONG_ANGLE)) & (np.abs(local[:, 0]) > start)
+            & (np.abs(local[:, 0]) <= reach) & (np.abs(local[:, 1]) <= ellipse.b + 1.5))
+    tip = np.sign(local[:, 0])
+    return any(all(np.count_nonzero(near & (tip == t) & (side == y)) >= CONTINUED_FRACTION * length
+                   for y in (1, -1)) for t in (1, -1))
 
 
 def refit_thin(detections: list, sigma: float, blur_variance: float) -> list:
