@@ -40,7 +40,7 @@ from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
 from .strokes import merge_strokes
-from .thin import continues_past_tips, refit_thin, thin_candidates
+from .thin import refit_thin, slender_kept, thin_candidates
 from .verification import reach, support_many
 
 __all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
@@ -438,7 +438,10 @@ def _finals(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool = False) ->
 
 
 def _finals_of_block(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool) -> list:
-    """:func:`_finals` of some found ellipses, all at once."""
+    """:func:`_finals` of some found ellipses, all at once; slender ones are checked
+    (:func:`~visionfit.detection.thin.slender_kept`) before their final fits, which are slow
+    for them, and after."""
+    found = [f for f in found if slender_kept(f[0], f[2].polarity, f[1].score, edges, p["min_axis"], CLAIM_SCORE)]
     if not found:
         return []
     fitted = _final_fits(found, edges, p)
@@ -446,7 +449,7 @@ def _finals_of_block(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool) -
                             p["tolerance"], p["angle_tolerance"])
     out = []
     for (final, result, method, points, cand), s in zip(fitted, supports):
-        if s.score < p["min_score"] or (final.b < p["min_axis"] and not _slender_kept(final, cand.polarity, s, edges)):
+        if s.score < p["min_score"] or not slender_kept(final, cand.polarity, s.score, edges, p["min_axis"], CLAIM_SCORE):
             continue
         contrast = _median(np.take(edges.magnitude, s.ids)) / edges.thresholds[1]
         if contrast >= p["min_contrast"]:
@@ -454,14 +457,6 @@ def _finals_of_block(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool) -
                           contrast=contrast, points=points, fit=result, method=method, source=cand.source)
             out.append((cand, d) if keyed else d)
     return out
-
-
-def _slender_kept(ellipse: Ellipse, polarity: int, s, edges: EdgeMap) -> bool:
-    """Whether a slender ellipse narrower than ``min_axis`` (in range by
-    :func:`~visionfit.detection.candidate_fits.axes_in_range`) is kept: it needs the support
-    of an ellipse that claims its points (:data:`CLAIM_SCORE`), and its outline must end at its
-    tips (:func:`~visionfit.detection.thin.continues_past_tips`: not a piece of a longer bar)."""
-    return s.score >= CLAIM_SCORE and not continues_past_tips(ellipse, polarity, edges)
 
 
 def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:

@@ -18,8 +18,6 @@ import math
 
 import cv2
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .._arrays import segment_starts
@@ -31,7 +29,7 @@ from .edges import EdgeMap
 from .final_corrections import outward_normals, spread
 from .strokes import edge_separation
 
-__all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "thin_candidates"]
+__all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "slender_kept", "thin_candidates"]
 
 #: Largest b / a of a candidate proposed from whole chains.
 THIN_RATIO = 0.2
@@ -61,7 +59,7 @@ PAIR_REACH = 0.5
 COHERENCE_ANGLE = math.radians(20.0)
 
 #: Distances (pixels) beyond which :func:`_trimmed_fits` drops the points of a set, in turn.
-TRIM_DISTANCES = (4.0, 2.0)
+TRIM_DISTANCES = (3.0,)
 
 
 def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Candidate]:
@@ -79,11 +77,11 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
     >>> [round(c.ellipse.a / 10) for c in thin_candidates(detect_edges(img), 2.0, 240.0)][:1]
     [10]
     """
-    chains = _unique(_components(edges) + _coherent_components(edges))
+    chains = _components(edges) + _coherent_components(edges)
     if not chains:
         return []
     centroids, length, slender = _shapes(edges, chains)
-    thin = np.flatnonzero(slender <= THIN_RATIO)
+    thin = _unique(chains, np.flatnonzero(slender <= THIN_RATIO))
     sets = [chains[k] for k in thin]
     if len(thin) >= 2:
         k = min(CHAIN_NEIGHBOURS + 1, len(thin))
@@ -112,11 +110,20 @@ def _trimmed_fits(edges: EdgeMap, sets: list[np.ndarray], min_axis: float, max_a
     for limit in TRIM_DISTANCES:
         redo = [k for k, f in enumerate(fits) if f is not None and f[1] > MAX_CANDIDATE_RMS
                 and f[0].b <= THIN_RATIO * f[0].a]
-        trimmed = [sets[k][fits[k][0].distance(edges.points[sets[k]]) <= limit] for k in redo]
+        trimmed = [sets[k][_sampson_distance(fits[k][0], edges.points[sets[k]]) <= limit] for k in redo]
         for k, ids, f in zip(redo, trimmed, _fits_of(edges, trimmed, max_axis)):
             sets[k], fits[k] = ids, f
     return sets, [f if f is not None and f[1] <= MAX_CANDIDATE_RMS and axes_in_range(f[0].a, f[0].b, min_axis, max_axis)
                   else None for f in fits]
+
+
+def _sampson_distance(ellipse, points: np.ndarray) -> np.ndarray:
+    """First-order distances of points to an ellipse, ``|f| / |grad f|`` of its implicit
+    equation in its own frame (exact on the ellipse, close near it: enough to trim)."""
+    u, v = ellipse.to_local(points).T
+    a2, b2 = ellipse.a ** 2, ellipse.b ** 2
+    f = u * u / a2 + v * v / b2 - 1.0
+    return np.abs(f) / np.maximum(2.0 * np.hypot(u / a2, v / b2), 1e-300)
 
 
 def _fits_of(edges: EdgeMap, sets: list[np.ndarray], max_axis: float) -> list:
@@ -130,10 +137,10 @@ def _fits_of(edges: EdgeMap, sets: list[np.ndarray], max_axis: float) -> list:
     return out
 
 
-def _components(edges: EdgeMap) -> list[np.ndarray]:
-    """The edge points of each 8-connected set of edge pixels of at least ``2 * MIN_POINTS``
-    (unordered: only the sets are fitted)."""
-    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
+def _components(edges: EdgeMap, mask: np.ndarray | None = None) -> list[np.ndarray]:
+    """The edge points of each 8-connected set of edge pixels (of those where the uint8 ``mask``
+    is set, default all) of at least ``2 * MIN_POINTS`` (unordered: only the sets are fitted)."""
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT) if mask is None else mask
     _, labels = cv2.connectedComponents(mask, connectivity=8)
     pix = edges.pixels
     label = labels[pix[:, 1], pix[:, 0]]
@@ -144,38 +151,37 @@ def _components(edges: EdgeMap) -> list[np.ndarray]:
 
 
 def _coherent_components(edges: EdgeMap) -> list[np.ndarray]:
-    """As :func:`_components`, with neighbouring edge pixels joined only where their gradient
-    directions agree within :data:`COHERENCE_ANGLE`: the outline of a thin ellipse that
-    something crosses (a line, a shape of the clutter) is one set apart from what crosses it."""
-    index = edges.index
-    h, w = index.shape
-    rows, cols = [], []
+    """As :func:`_components`, without the edge pixels whose gradient direction differs from
+    a neighbouring edge pixel's by more than :data:`COHERENCE_ANGLE`: where a line or another
+    outline crosses a thin ellipse, the ellipse's outline is one set apart from what crosses
+    it (and its tips, where the direction turns fast, cut it into its two sides)."""
+    padded = np.pad(edges.index, 1, constant_values=-1)
+    x, y = edges.pixels[:, 0] + 1, edges.pixels[:, 1] + 1
+    broken = np.zeros(len(edges), dtype=bool)
     for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        x0, x1 = max(0, -dx), w - max(0, dx)
-        here, there = index[:h - dy, x0:x1], index[dy:, x0 + dx:x1 + dx]
-        both = (here >= 0) & (there >= 0)
-        i, j = here[both], there[both]
-        agree = np.einsum("ij,ij->i", edges.normals[i], edges.normals[j]) >= math.cos(COHERENCE_ANGLE)
-        rows.append(i[agree])
-        cols.append(j[agree])
-    n = len(edges)
-    i, j = np.concatenate(rows), np.concatenate(cols)
-    _, label = connected_components(coo_matrix((np.ones(len(i), bool), (i, j)), shape=(n, n)), directed=False)
-    order = np.argsort(label, kind="stable")
-    counts = np.bincount(label)
-    bounds = np.concatenate([[0], np.cumsum(counts)])
-    return [order[bounds[k]:bounds[k + 1]] for k in np.flatnonzero(counts >= 2 * MIN_POINTS).tolist()]
+        other = padded[y + dy, x + dx]
+        here = np.flatnonzero(other >= 0)
+        there = other[here]
+        apart = np.einsum("ij,ij->i", edges.normals[here], edges.normals[there]) < math.cos(COHERENCE_ANGLE)
+        broken[here[apart]] = True
+        broken[there[apart]] = True
+    if not broken.any():
+        return []
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
+    mask[edges.pixels[broken, 1], edges.pixels[broken, 0]] = 0
+    return _components(edges, mask)
 
 
-def _unique(sets: list[np.ndarray]) -> list[np.ndarray]:
-    """The sets of points without repeats (the same points, in any order)."""
+def _unique(sets: list[np.ndarray], which: np.ndarray) -> np.ndarray:
+    """The indices ``which`` of sets without those that repeat an earlier one (the same points)."""
     seen, out = set(), []
-    for ids in sets:
-        key = (len(ids), int(ids.min()), int(ids.max()), int(ids.sum()))
+    for k in which.tolist():
+        ids = sets[k]
+        key = (len(ids), int(ids[0]), int(ids[-1]))
         if key not in seen:
             seen.add(key)
-            out.append(ids)
-    return out
+            out.append(k)
+    return np.array(out, dtype=np.intp)
 
 
 def _shapes(edges: EdgeMap, chains: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -213,6 +219,32 @@ TIP_MARGIN = 2.0
 #: Edge pixels whose gradient is within this angle (radians) of the ellipse's minor axis run
 #: along its major axis.
 ALONG_ANGLE = math.radians(30.0)
+
+
+def slender_kept(ellipse, polarity: int, score: float, edges: EdgeMap, min_axis: float,
+                 well_supported: float) -> bool:
+    """Whether a detection is kept as far as slenderness goes: any ellipse that is not slender
+    (``b > THIN_RATIO * a``) is; a slender one only if its outline ends at its tips
+    (:func:`continues_past_tips`: not a piece of a longer bar or strap), and one narrower than
+    ``min_axis`` (in range by :func:`~visionfit.detection.candidate_fits.axes_in_range`) only
+    with a support ``score`` of at least ``well_supported``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit.detection.edges import detect_edges
+    >>> from visionfit.geometry.conics import Ellipse
+    >>> edges = detect_edges(np.zeros((20, 20), np.float32))
+    >>> slender_kept(Ellipse((10, 10), (8, 6), 0.0), 1, 0.7, edges, 4.0, 0.8)
+    True
+    >>> slender_kept(Ellipse((10, 10), (8, 1.5), 0.0), 1, 0.7, edges, 2.0, 0.8)
+    False
+    """
+    if ellipse.b > THIN_RATIO * ellipse.a:
+        return True
+    if ellipse.b < min_axis and score < well_supported:
+        return False
+    return not continues_past_tips(ellipse, polarity, edges)
 
 
 def continues_past_tips(ellipse, polarity: int, edges: EdgeMap) -> bool:
