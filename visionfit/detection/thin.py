@@ -58,6 +58,10 @@ PAIR_REACH = 0.5
 #: ellipse, its edges meet the ellipse's at the crossing angle.
 COHERENCE_ANGLE = math.radians(20.0)
 
+#: Fewest points of a set of :func:`_coherent_components`: the side of a thin ellipse with
+#: ``a >= 24`` px (smaller sets cost more time than they found ellipses on the benchmark).
+COHERENT_POINTS = 48
+
 #: Distances (pixels) beyond which :func:`_trimmed_fits` drops the points of a set, in turn.
 TRIM_DISTANCES = (3.0,)
 
@@ -103,27 +107,43 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
 def _trimmed_fits(edges: EdgeMap, sets: list[np.ndarray], min_axis: float, max_axis: float) -> tuple[list, list]:
     """The sets and their direct fits (or None), within :data:`MAX_CANDIDATE_RMS` of their
     points; a set whose fit is thin but not that close (a crossing line's or a shape's edge
-    pixels joined to it) is fitted again without its points farther than each of
-    :data:`TRIM_DISTANCES` from the previous fit."""
+    pixels joined to it, its RMS distance at most the trim distance) is fitted again without
+    its points farther than each of :data:`TRIM_DISTANCES` from the previous fit."""
     fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets],
                        max_axis=max_axis, max_rms=math.inf)
     for limit in TRIM_DISTANCES:
-        redo = [k for k, f in enumerate(fits) if f is not None and f[1] > MAX_CANDIDATE_RMS
+        redo = [k for k, f in enumerate(fits) if f is not None and MAX_CANDIDATE_RMS < f[1] <= limit
                 and f[0].b <= THIN_RATIO * f[0].a]
-        trimmed = [sets[k][_sampson_distance(fits[k][0], edges.points[sets[k]]) <= limit] for k in redo]
+        if not redo:
+            break
+        trimmed = _within(edges, [sets[k] for k in redo], [fits[k][0] for k in redo], limit)
         for k, ids, f in zip(redo, trimmed, _fits_of(edges, trimmed, max_axis)):
             sets[k], fits[k] = ids, f
     return sets, [f if f is not None and f[1] <= MAX_CANDIDATE_RMS and axes_in_range(f[0].a, f[0].b, min_axis, max_axis)
                   else None for f in fits]
 
 
-def _sampson_distance(ellipse, points: np.ndarray) -> np.ndarray:
-    """First-order distances of points to an ellipse, ``|f| / |grad f|`` of its implicit
-    equation in its own frame (exact on the ellipse, close near it: enough to trim)."""
-    u, v = ellipse.to_local(points).T
-    a2, b2 = ellipse.a ** 2, ellipse.b ** 2
-    f = u * u / a2 + v * v / b2 - 1.0
-    return np.abs(f) / np.maximum(2.0 * np.hypot(u / a2, v / b2), 1e-300)
+def _within(edges: EdgeMap, sets: list[np.ndarray], ellipses: list, limit: float) -> list[np.ndarray]:
+    """Per set, its points within ``limit`` of its ellipse, by first-order distance
+    (``|f| / |grad f|`` of the implicit equation in the ellipse's frame: exact on the
+    ellipse, close near it, enough to trim), all sets at once."""
+    counts = np.array([len(ids) for ids in sets])
+    ids = np.concatenate(sets)
+    cx, cy, a, b, angle = _repeated(ellipses, counts)
+    d = np.take(edges.points, ids, axis=0) - np.column_stack([cx, cy])
+    c, s = np.cos(angle), np.sin(angle)
+    u, v = d[:, 0] * c + d[:, 1] * s, d[:, 1] * c - d[:, 0] * s
+    a2, b2 = a * a, b * b
+    dist = np.abs(u * u / a2 + v * v / b2 - 1.0) / np.maximum(2.0 * np.hypot(u / a2, v / b2), 1e-300)
+    keep = dist <= limit
+    owner = np.repeat(np.arange(len(sets)), counts)
+    return np.split(ids[keep], np.cumsum(np.bincount(owner[keep], minlength=len(sets)))[:-1])
+
+
+def _repeated(ellipses: list, counts: np.ndarray) -> tuple:
+    """Centre x, y, semi-axes a, b and angle of each ellipse, repeated ``counts`` times."""
+    table = np.array([(e.center[0], e.center[1], e.a, e.b, e.angle) for e in ellipses])
+    return tuple(np.repeat(table[:, j], counts) for j in range(5))
 
 
 def _fits_of(edges: EdgeMap, sets: list[np.ndarray], max_axis: float) -> list:
@@ -137,9 +157,9 @@ def _fits_of(edges: EdgeMap, sets: list[np.ndarray], max_axis: float) -> list:
     return out
 
 
-def _components(edges: EdgeMap, mask: np.ndarray | None = None) -> list[np.ndarray]:
+def _components(edges: EdgeMap, mask: np.ndarray | None = None, fewest: int = 2 * MIN_POINTS) -> list[np.ndarray]:
     """The edge points of each 8-connected set of edge pixels (of those where the uint8 ``mask``
-    is set, default all) of at least ``2 * MIN_POINTS`` (unordered: only the sets are fitted)."""
+    is set, default all) of at least ``fewest`` (unordered: only the sets are fitted)."""
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT) if mask is None else mask
     _, labels = cv2.connectedComponents(mask, connectivity=8)
     pix = edges.pixels
@@ -147,7 +167,7 @@ def _components(edges: EdgeMap, mask: np.ndarray | None = None) -> list[np.ndarr
     order = np.argsort(label, kind="stable")
     counts = np.bincount(label)
     bounds = np.concatenate([[0], np.cumsum(counts)])
-    return [order[bounds[k]:bounds[k + 1]] for k in np.flatnonzero(counts >= 2 * MIN_POINTS).tolist() if k > 0]
+    return [order[bounds[k]:bounds[k + 1]] for k in np.flatnonzero(counts >= fewest).tolist() if k > 0]
 
 
 def _coherent_components(edges: EdgeMap) -> list[np.ndarray]:
@@ -169,7 +189,7 @@ def _coherent_components(edges: EdgeMap) -> list[np.ndarray]:
         return []
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
     mask[edges.pixels[broken, 1], edges.pixels[broken, 0]] = 0
-    return _components(edges, mask)
+    return _components(edges, mask, COHERENT_POINTS)
 
 
 def _unique(sets: list[np.ndarray], which: np.ndarray) -> np.ndarray:
