@@ -29,7 +29,7 @@ from .edges import EdgeMap
 from .final_corrections import outward_normals, spread
 from .strokes import edge_separation
 
-__all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "slender_kept", "thin_candidates"]
+__all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "slender_kept", "thin_candidates", "tips_in_image"]
 
 #: Largest b / a of a candidate proposed from whole chains.
 THIN_RATIO = 0.2
@@ -247,7 +247,8 @@ def slender_kept(ellipse, polarity: int, score: float, edges: EdgeMap, min_axis:
     (``b > THIN_RATIO * a``) is; a slender one only if its outline ends at its tips
     (:func:`continues_past_tips`: not a piece of a longer bar or strap), and one narrower than
     ``min_axis`` (in range by :func:`~visionfit.detection.candidate_fits.axes_in_range`) only
-    with a support ``score`` of at least ``well_supported``.
+    with a support ``score`` of at least ``well_supported`` and both tips in the image
+    (:func:`tips_in_image`).
 
     Examples
     --------
@@ -262,9 +263,26 @@ def slender_kept(ellipse, polarity: int, score: float, edges: EdgeMap, min_axis:
     """
     if ellipse.b > THIN_RATIO * ellipse.a:
         return True
-    if ellipse.b < min_axis and score < well_supported:
+    if ellipse.b < min_axis and (score < well_supported or not tips_in_image(ellipse, edges.index.shape)):
         return False
     return not continues_past_tips(ellipse, polarity, edges)
+
+
+def tips_in_image(ellipse, shape) -> bool:
+    """Whether the image (``shape``: rows, columns) shows :data:`TIP_MARGIN` pixels past both
+    tips: a line the border cuts may go on beyond it.
+
+    Examples
+    --------
+    >>> from visionfit.geometry.conics import Ellipse
+    >>> tips_in_image(Ellipse((50, 20), (40, 3), 0.0), (40, 100)), tips_in_image(Ellipse((50, 20), (49, 3), 0.0), (40, 100))
+    (True, False)
+    """
+    h, w = shape
+    cx, cy = ellipse.center
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    past = ellipse.a + TIP_MARGIN
+    return all(0 <= cx + t * past * c <= w - 1 and 0 <= cy + t * past * s <= h - 1 for t in (1, -1))
 
 
 def continues_past_tips(ellipse, polarity: int, edges: EdgeMap) -> bool:
@@ -278,9 +296,7 @@ def continues_past_tips(ellipse, polarity: int, edges: EdgeMap) -> bool:
     and within ``b + 1.5`` pixels of the axis, it counts on each side of the axis the edge
     pixels whose gradient is across the axis (within :data:`ALONG_ANGLE`) with the
     ellipse's ``polarity`` (+1: pointing away from the axis, darker inside); the outline
-    is continued when on both sides they fill :data:`CONTINUED_FRACTION` of that length,
-    and also when the image does not show :data:`TIP_MARGIN` pixels past each tip (a line
-    cut by the image's border may go on beyond it).
+    is continued when on both sides they fill :data:`CONTINUED_FRACTION` of that length.
 
     Examples
     --------
@@ -299,9 +315,6 @@ def continues_past_tips(ellipse, polarity: int, edges: EdgeMap) -> bool:
     cx, cy = ellipse.center
     h, w = edges.index.shape
     c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    past = ellipse.a + TIP_MARGIN
-    if not all(0 <= cx + t * past * c <= w - 1 and 0 <= cy + t * past * s <= h - 1 for t in (1, -1)):
-        return True
     x0, x1 = max(0, int(cx - reach) - 1), min(w, int(cx + reach) + 2)
     y0, y1 = max(0, int(cy - reach) - 1), min(h, int(cy + reach) + 2)
     ids = edges.index[y0:y1, x0:x1]
