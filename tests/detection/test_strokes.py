@@ -225,6 +225,15 @@ def test_a_thin_ellipse_crossed_by_a_line_is_found(crossing_degrees):
     assert [e for e in found if e.iou(truth) > 0.9]
 
 
+def test_a_thin_ellipse_cut_by_the_frame_needs_an_explicit_min_axis():
+    """Under the default min_axis a slender ellipse must show both tips (a line the border
+    cuts may go on beyond it); with min_axis=2 it is in range as any other."""
+    truth = Ellipse((90.3, 150.6), (150, 3), 0.0)
+    img = _paint(np.full((300, 500), 40.0), truth, 200.0)
+    assert vf.detect(img) == []
+    assert [d for d in vf.detect(img, min_axis=2) if d.ellipse.iou(truth) > 0.95]
+
+
 def test_small_slender_shapes_stay_below_min_axis():
     """The slender allowance is for long ellipses: 15 x 2.5 px is a speck of texture at the
     default min_axis, and is found when min_axis allows it."""

@@ -182,7 +182,7 @@ def detect(image, **params) -> list[Detection]:
         ``a >= 5 min_axis``: 200 x 3 px, proposed from whole outlines by
         :mod:`~visionfit.detection.thin`) are kept down to half of it when they are
         well supported (score at least :data:`CLAIM_SCORE`) and their outline ends at
-        their tips (:func:`~visionfit.detection.thin.continues_past_tips`).
+        their tips, inside the image (:func:`~visionfit.detection.thin.slender_kept`).
     max_axis : float, optional
         Largest semi-major axis, pixels; default the image's larger side.
     min_score : float, default 0.66
