@@ -12,10 +12,10 @@ polarity are removed (:mod:`~visionfit.detection.duplicates`), and the survivors
 all their supporting edge points and sorted by score. Each step works on all
 its candidates at once (supports, fits); Python loops only over candidates,
 never over points. All of this runs on every level of an image pyramid
-(:mod:`~visionfit.detection.pyramid`: the detections of coarse levels refined down
-level by level, the levels merged), so that the defaults work at any scale. Ellipses
-down to half of ``min_contrast`` are searched for and kept only where their local
-contrast is high (:mod:`~visionfit.detection.plausibility`).
+(:mod:`~visionfit.detection.pyramid`: coarse detections refined down level by level, the
+levels merged), so that the defaults work at any scale. Ellipses down to half of ``min_contrast``
+are kept only where their local contrast is high (:mod:`~visionfit.detection.plausibility`), and
+crowds of letter bowls are removed (:mod:`~visionfit.detection.embedded`).
 """
 
 from __future__ import annotations
@@ -35,21 +35,19 @@ from .color import edge_image
 from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
 from .embedded import without_glyph_crowds
-from .final_corrections import blur_corrected as _blur_corrected
-from .final_corrections import spread as _spread
+from .final_corrections import blur_corrected as _blur_corrected, spread as _spread
 from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
 from .strokes import merge_strokes
-from .thin import refit_thin, thin_candidates
+from .thin import refit_thin, slender_kept, thin_candidates
 from .verification import reach, support_many
 
 __all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
 
-#: Variance (px^2) of the blur the gradient adds to the Gaussian's: the Sobel
-#: kernel and the pixel footprint. Curved edges found at the gradient maximum of
-#: an image blurred by variance s^2 lie s^2 k / 2 inside the true edge (k the
-#: curvature); measured on anti-aliased discs.
+#: Variance (px^2) of the blur the gradient adds to the Gaussian's: the Sobel kernel and the
+#: pixel footprint. Curved edges found at the gradient maximum of an image blurred by variance
+#: s^2 lie s^2 k / 2 inside the true edge (k the curvature); measured on anti-aliased discs.
 GRADIENT_BLUR_VARIANCE = 0.47
 
 _SMALLEST_SIDE = 8
@@ -179,9 +177,11 @@ def detect(image, **params) -> list[Detection]:
         A path to an image file, or an array (H, W), (H, W, 1|2|3|4) of bool,
         integer or float values (RGB channel order for arrays).
     min_axis : float, default 4.0
-        Smallest semi-minor axis, pixels. Thin ellipses (semi-minor axes of 3-4 px,
-        proposed from whole outlines by :mod:`~visionfit.detection.thin`) need a
-        smaller one, such as 2.
+        Smallest semi-minor axis, pixels. Long slender ellipses (``b <= a / 5`` and
+        ``a >= 5 min_axis``: 200 x 3 px, proposed from whole outlines by
+        :mod:`~visionfit.detection.thin`) are kept down to half of it when they are
+        well supported (score at least :data:`CLAIM_SCORE`) and their outline ends at
+        their tips, inside the image (:func:`~visionfit.detection.thin.slender_kept`).
     max_axis : float, optional
         Largest semi-major axis, pixels; default the image's larger side.
     min_score : float, default 0.66
@@ -275,7 +275,6 @@ def detect(image, **params) -> list[Detection]:
     p = check_parameters(params)
     if p["source"] == "regions":
         from .regions import detect_regions
-
         return [Detection(**fields) for fields in detect_regions(image, p)]
     gray = edge_image(image, p["color"], p["max_pixels"])
     if min(gray.shape[:2]) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
@@ -287,9 +286,7 @@ def detect(image, **params) -> list[Detection]:
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur)
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
-    detections = without_glyph_crowds(detections, gray, p["sigma"])
-    detections.sort(key=lambda d: -d.score)
-    return detections
+    return sorted(without_glyph_crowds(detections, gray, p["sigma"]), key=lambda d: -d.score)
 
 
 def _detect_level(gray: np.ndarray, p: dict, explained=None) -> tuple[EdgeMap, list[Detection]]:
@@ -442,7 +439,10 @@ def _finals(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool = False) ->
 
 
 def _finals_of_block(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool) -> list:
-    """:func:`_finals` of some found ellipses, all at once."""
+    """:func:`_finals` of some found ellipses, all at once; slender ones are checked
+    (:func:`~visionfit.detection.thin.slender_kept`) before their final fits, which are slow
+    for them, and after."""
+    found = [f for f in found if slender_kept(f[0], f[2].polarity, f[1].score, edges, p["min_axis"], CLAIM_SCORE)]
     if not found:
         return []
     fitted = _final_fits(found, edges, p)
@@ -450,7 +450,7 @@ def _finals_of_block(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool) -
                             p["tolerance"], p["angle_tolerance"])
     out = []
     for (final, result, method, points, cand), s in zip(fitted, supports):
-        if s.score < p["min_score"]:
+        if s.score < p["min_score"] or not slender_kept(final, cand.polarity, s.score, edges, p["min_axis"], CLAIM_SCORE):
             continue
         contrast = _median(np.take(edges.magnitude, s.ids)) / edges.thresholds[1]
         if contrast >= p["min_contrast"]:

@@ -23,13 +23,13 @@ from scipy.spatial import cKDTree
 from .._arrays import segment_starts
 from ..fitting.many.dispatch import fit_many
 from .arcs import MIN_POINTS
-from .candidate_fits import direct_fits
+from .candidate_fits import axes_in_range, direct_fits
 from .candidates import MAX_CANDIDATE_RMS, Candidate
 from .edges import EdgeMap
 from .final_corrections import outward_normals, spread
 from .strokes import edge_separation
 
-__all__ = ["THIN_RATIO", "refit_thin", "thin_candidates"]
+__all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "slender_kept", "thin_candidates", "tips_in_image"]
 
 #: Largest b / a of a candidate proposed from whole chains.
 THIN_RATIO = 0.2
@@ -53,6 +53,18 @@ REFITS = 1
 CHAIN_NEIGHBOURS = 3
 PAIR_REACH = 0.5
 
+#: Neighbouring edge pixels whose gradient directions differ by more than this (radians) are
+#: not joined in :func:`_coherent_components`: where a line or another outline crosses a thin
+#: ellipse, its edges meet the ellipse's at the crossing angle.
+COHERENCE_ANGLE = math.radians(20.0)
+
+#: Fewest points of a set of :func:`_coherent_components`: the side of a thin ellipse with
+#: ``a >= 24`` px (smaller sets cost more time than they found ellipses on the benchmark).
+COHERENT_POINTS = 48
+
+#: Distances (pixels) beyond which :func:`_trimmed_fits` drops the points of a set, in turn.
+TRIM_DISTANCES = (3.0,)
+
 
 def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Candidate]:
     """Candidates (source "chain") from slender sets of connected edge pixels and pairs of
@@ -69,11 +81,11 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
     >>> [round(c.ellipse.a / 10) for c in thin_candidates(detect_edges(img), 2.0, 240.0)][:1]
     [10]
     """
-    chains = _components(edges)
+    chains = _components(edges) + _coherent_components(edges)
     if not chains:
         return []
     centroids, length, slender = _shapes(edges, chains)
-    thin = np.flatnonzero(slender <= THIN_RATIO)
+    thin = _unique(chains, np.flatnonzero(slender <= THIN_RATIO))
     sets = [chains[k] for k in thin]
     if len(thin) >= 2:
         k = min(CHAIN_NEIGHBOURS + 1, len(thin))
@@ -85,28 +97,114 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
         sets += [np.concatenate([sets[i], sets[j]]) for i, j in sorted(pairs)]
     if not sets:
         return []
-    fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets],
-                       min_axis=min_axis, max_axis=max_axis, max_rms=MAX_CANDIDATE_RMS)
+    sets, fits = _trimmed_fits(edges, sets, min_axis, max_axis)
     out = [Candidate(f[0], _polarity(edges, ids, f[0].center), ids, "chain")
            for ids, f in zip(sets, fits) if f is not None and f[0].b <= THIN_RATIO * f[0].a]
     out.sort(key=lambda c: -len(c.ids))
     return out
 
 
-def _components(edges: EdgeMap) -> list[np.ndarray]:
-    """The edge points of each 8-connected set of edge pixels of at least ``2 * MIN_POINTS``
-    (unordered: only the sets are fitted)."""
-    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
+def _trimmed_fits(edges: EdgeMap, sets: list[np.ndarray], min_axis: float, max_axis: float) -> tuple[list, list]:
+    """The sets and their direct fits (or None), within :data:`MAX_CANDIDATE_RMS` of their
+    points; a set whose fit is thin but not that close (a crossing line's or a shape's edge
+    pixels joined to it, its RMS distance at most the trim distance) is fitted again without
+    its points farther than each of :data:`TRIM_DISTANCES` from the previous fit."""
+    fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets],
+                       max_axis=max_axis, max_rms=math.inf)
+    for limit in TRIM_DISTANCES:
+        redo = [k for k, f in enumerate(fits) if f is not None and MAX_CANDIDATE_RMS < f[1] <= limit
+                and f[0].b <= THIN_RATIO * f[0].a]
+        if not redo:
+            break
+        trimmed = _within(edges, [sets[k] for k in redo], [fits[k][0] for k in redo], limit)
+        for k, ids, f in zip(redo, trimmed, _fits_of(edges, trimmed, max_axis)):
+            sets[k], fits[k] = ids, f
+    return sets, [f if f is not None and f[1] <= MAX_CANDIDATE_RMS and axes_in_range(f[0].a, f[0].b, min_axis, max_axis)
+                  else None for f in fits]
+
+
+def _within(edges: EdgeMap, sets: list[np.ndarray], ellipses: list, limit: float) -> list[np.ndarray]:
+    """Per set, its points within ``limit`` of its ellipse, by first-order distance
+    (``|f| / |grad f|`` of the implicit equation in the ellipse's frame: exact on the
+    ellipse, close near it, enough to trim), all sets at once."""
+    counts = np.array([len(ids) for ids in sets])
+    ids = np.concatenate(sets)
+    cx, cy, a, b, angle = _repeated(ellipses, counts)
+    d = np.take(edges.points, ids, axis=0) - np.column_stack([cx, cy])
+    c, s = np.cos(angle), np.sin(angle)
+    u, v = d[:, 0] * c + d[:, 1] * s, d[:, 1] * c - d[:, 0] * s
+    a2, b2 = a * a, b * b
+    dist = np.abs(u * u / a2 + v * v / b2 - 1.0) / np.maximum(2.0 * np.hypot(u / a2, v / b2), 1e-300)
+    keep = dist <= limit
+    owner = np.repeat(np.arange(len(sets)), counts)
+    return np.split(ids[keep], np.cumsum(np.bincount(owner[keep], minlength=len(sets)))[:-1])
+
+
+def _repeated(ellipses: list, counts: np.ndarray) -> tuple:
+    """Centre x, y, semi-axes a, b and angle of each ellipse, repeated ``counts`` times."""
+    table = np.array([(e.center[0], e.center[1], e.a, e.b, e.angle) for e in ellipses])
+    return tuple(np.repeat(table[:, j], counts) for j in range(5))
+
+
+def _fits_of(edges: EdgeMap, sets: list[np.ndarray], max_axis: float) -> list:
+    usable = [k for k, ids in enumerate(sets) if len(ids) >= 2 * MIN_POINTS]
+    out = [None] * len(sets)
+    if usable:
+        fits = direct_fits(np.take(edges.points, np.concatenate([sets[k] for k in usable]), axis=0),
+                           [len(sets[k]) for k in usable], max_axis=max_axis, max_rms=math.inf)
+        for k, f in zip(usable, fits):
+            out[k] = f
+    return out
+
+
+def _components(edges: EdgeMap, mask: np.ndarray | None = None, fewest: int = 2 * MIN_POINTS) -> list[np.ndarray]:
+    """The edge points of each 8-connected set of edge pixels (of those where the uint8 ``mask``
+    is set, default all) of at least ``fewest`` (unordered: only the sets are fitted)."""
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT) if mask is None else mask
     _, labels = cv2.connectedComponents(mask, connectivity=8)
     pix = edges.pixels
     label = labels.ravel().take(pix[:, 1] * labels.shape[1] + pix[:, 0])
     counts = np.bincount(label)
-    big = counts >= 2 * MIN_POINTS
+    big = counts >= fewest
     big[0] = False          # the background: points whose pixels are not in the mask
     members = np.flatnonzero(big[label])
     order = members[np.argsort(label[members], kind="stable")]
     bounds = np.concatenate([[0], np.cumsum(counts[big])])
     return [order[bounds[j]:bounds[j + 1]] for j in range(len(bounds) - 1)]
+
+
+def _coherent_components(edges: EdgeMap) -> list[np.ndarray]:
+    """As :func:`_components`, without the edge pixels whose gradient direction differs from
+    a neighbouring edge pixel's by more than :data:`COHERENCE_ANGLE`: where a line or another
+    outline crosses a thin ellipse, the ellipse's outline is one set apart from what crosses
+    it (and its tips, where the direction turns fast, cut it into its two sides)."""
+    padded = np.pad(edges.index, 1, constant_values=-1)
+    x, y = edges.pixels[:, 0] + 1, edges.pixels[:, 1] + 1
+    broken = np.zeros(len(edges), dtype=bool)
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        other = padded[y + dy, x + dx]
+        here = np.flatnonzero(other >= 0)
+        there = other[here]
+        apart = np.einsum("ij,ij->i", edges.normals[here], edges.normals[there]) < math.cos(COHERENCE_ANGLE)
+        broken[here[apart]] = True
+        broken[there[apart]] = True
+    if not broken.any():
+        return []
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
+    mask[edges.pixels[broken, 1], edges.pixels[broken, 0]] = 0
+    return _components(edges, mask, COHERENT_POINTS)
+
+
+def _unique(sets: list[np.ndarray], which: np.ndarray) -> np.ndarray:
+    """The indices ``which`` of sets without those that repeat an earlier one (the same points)."""
+    seen, out = set(), []
+    for k in which.tolist():
+        ids = sets[k]
+        key = (len(ids), int(ids[0]), int(ids[-1]))
+        if key not in seen:
+            seen.add(key)
+            out.append(k)
+    return np.array(out, dtype=np.intp)
 
 
 def _shapes(edges: EdgeMap, chains: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -129,6 +227,111 @@ def _polarity(edges: EdgeMap, ids: np.ndarray, centre) -> int:
     """+1 when the points' gradients point away from ``centre`` on the whole (darker inside)."""
     outward = np.einsum("ij,ij->i", edges.normals[ids], edges.points[ids] - np.asarray(centre))
     return 1 if outward.sum() >= 0 else -1
+
+
+#: :func:`continues_past_tips` looks this many semi-minor axes (and at least
+#: ``CONTINUATION_MIN`` pixels) beyond each tip, and calls the outline continued where edge
+#: pixels along the axis fill at least ``CONTINUED_FRACTION`` of that length on either side.
+CONTINUATION_LENGTH = 3.0
+CONTINUATION_MIN = 6.0
+CONTINUED_FRACTION = 0.5
+
+#: See :func:`continues_past_tips`.
+TIP_MARGIN = 2.0
+
+#: Edge pixels whose gradient is within this angle (radians) of the ellipse's minor axis run
+#: along its major axis.
+ALONG_ANGLE = math.radians(30.0)
+
+
+def slender_kept(ellipse, polarity: int, score: float, edges: EdgeMap, min_axis: float,
+                 well_supported: float) -> bool:
+    """Whether a detection is kept as far as slenderness goes: any ellipse that is not slender
+    (``b > THIN_RATIO * a``) is; a slender one only if its outline ends at its tips
+    (:func:`continues_past_tips`: not a piece of a longer bar or strap), and one narrower than
+    ``min_axis`` (in range by :func:`~visionfit.detection.candidate_fits.axes_in_range`) only
+    with a support ``score`` of at least ``well_supported`` and both tips in the image
+    (:func:`tips_in_image`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit.detection.edges import detect_edges
+    >>> from visionfit.geometry.conics import Ellipse
+    >>> edges = detect_edges(np.zeros((20, 20), np.float32))
+    >>> slender_kept(Ellipse((10, 10), (8, 6), 0.0), 1, 0.7, edges, 4.0, 0.8)
+    True
+    >>> slender_kept(Ellipse((10, 10), (8, 1.5), 0.0), 1, 0.7, edges, 2.0, 0.8)
+    False
+    """
+    if ellipse.b > THIN_RATIO * ellipse.a:
+        return True
+    if ellipse.b < min_axis and (score < well_supported or not tips_in_image(ellipse, edges.index.shape)):
+        return False
+    return not continues_past_tips(ellipse, polarity, edges)
+
+
+def tips_in_image(ellipse, shape) -> bool:
+    """Whether the image (``shape``: rows, columns) shows :data:`TIP_MARGIN` pixels past both
+    tips: a line the border cuts may go on beyond it.
+
+    Examples
+    --------
+    >>> from visionfit.geometry.conics import Ellipse
+    >>> tips_in_image(Ellipse((50, 20), (40, 3), 0.0), (40, 100)), tips_in_image(Ellipse((50, 20), (49, 3), 0.0), (40, 100))
+    (True, False)
+    """
+    h, w = shape
+    cx, cy = ellipse.center
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    past = ellipse.a + TIP_MARGIN
+    return all(0 <= cx + t * past * c <= w - 1 and 0 <= cy + t * past * s <= h - 1 for t in (1, -1))
+
+
+def continues_past_tips(ellipse, polarity: int, edges: EdgeMap) -> bool:
+    """Whether both sides of a slender ellipse run on along its major axis past a tip: then
+    it is a piece of a longer bar or line (a mortar joint, a wire), whose two parallel sides
+    support the ellipse's sides and nearly all of its perimeter, not an ellipse that ends
+    there.
+
+    Beyond each tip (from ``b`` past it, where a fit a little short or blurred tips leave
+    the ellipse's own edges), over ``max(CONTINUATION_LENGTH * b, CONTINUATION_MIN)`` pixels
+    and within ``b + 1.5`` pixels of the axis, it counts on each side of the axis the edge
+    pixels whose gradient is across the axis (within :data:`ALONG_ANGLE`) with the
+    ellipse's ``polarity`` (+1: pointing away from the axis, darker inside); the outline
+    is continued when on both sides they fill :data:`CONTINUED_FRACTION` of that length.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit.detection.edges import detect_edges
+    >>> from visionfit.geometry.conics import Ellipse
+    >>> img = np.full((60, 200), 40.0, np.float32); img[27:33, 40:160] = 220.0   # a bright bar
+    >>> continues_past_tips(Ellipse((100, 29.5), (30, 3), 0.0), -1, detect_edges(img))
+    True
+    >>> continues_past_tips(Ellipse((100, 29.5), (60, 3), 0.0), -1, detect_edges(img))
+    False
+    """
+    length = max(CONTINUATION_LENGTH * ellipse.b, CONTINUATION_MIN)
+    start = ellipse.a + ellipse.b
+    reach = start + length
+    cx, cy = ellipse.center
+    h, w = edges.index.shape
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    x0, x1 = max(0, int(cx - reach) - 1), min(w, int(cx + reach) + 2)
+    y0, y1 = max(0, int(cy - reach) - 1), min(h, int(cy + reach) + 2)
+    ids = edges.index[y0:y1, x0:x1]
+    ids = ids[ids >= 0]
+    if ids.size == 0:
+        return False
+    local = ellipse.to_local(edges.points[ids])
+    side = np.sign(local[:, 1])
+    outward = polarity * side * (edges.normals[ids] @ np.array([-s, c]))
+    near = ((outward >= math.cos(ALONG_ANGLE)) & (np.abs(local[:, 0]) > start)
+            & (np.abs(local[:, 0]) <= reach) & (np.abs(local[:, 1]) <= ellipse.b + 1.5))
+    tip = np.sign(local[:, 0])
+    return any(all(np.count_nonzero(near & (tip == t) & (side == y)) >= CONTINUED_FRACTION * length
+                   for y in (1, -1)) for t in (1, -1))
 
 
 def refit_thin(detections: list, sigma: float, blur_variance: float) -> list:
