@@ -37,7 +37,6 @@ from ..geometry.conic_algebra import (
     PARABOLA_TOL,
     wrap_angle,
 )
-from ..geometry.conics import Conic, Ellipse
 from . import lean
 from .algebraic import _BOOKSTEIN_WEIGHTS, RANK_TOL
 from .result import LazyFitResult
@@ -272,8 +271,9 @@ def clear_kind(unit):
 
 
 def _ellipse(unit, center, f0, origin, radius):
-    """The fitted ellipse in the caller's frame, as ``Conic.to_ellipse`` gives it
-    (:func:`~visionfit.geometry.conic_algebra._central_geometry`), or None if not finite."""
+    """The fitted ellipse's (center, semi_axes, angle) in the caller's frame, as
+    ``Conic.to_ellipse`` gives them (:func:`~visionfit.geometry.conic_algebra._central_geometry`),
+    or None if not finite."""
     A, B, C = unit[:3]                  # _principal_coefficients, for an ellipse (a1 c1 > 0)
     alpha = 0.5 * math.atan2(B, A - C)
     r, det2 = math.hypot(A - C, B), A * C - B * B / 4
@@ -288,7 +288,7 @@ def _ellipse(unit, center, f0, origin, radius):
     cx, cy, a, b = origin[0] + radius * center[0], origin[1] + radius * center[1], a * radius, b * radius
     if not (math.isfinite(cx) and math.isfinite(cy) and math.isfinite(a) and b > 0):
         return None
-    return Ellipse._trusted((cx, cy), (a, b), angle)
+    return (cx, cy), (a, b), angle
 
 
 def lean_fit(points, framed, method: str, normalize: bool):
@@ -324,8 +324,5 @@ def lean_fit(points, framed, method: str, normalize: bool):
         ellipse = None
     if not all(map(math.isfinite, caller)):
         return None
-    coeffs = np.array(caller)
-    coeffs.setflags(write=False)
-    conic = Conic._trusted(coeffs, framed.centroid, framed.radius, np.array(unit))
-    conic._kind = kind
-    return LazyFitResult._closed_form(method, conic, kind, ellipse, points, normalized)
+    return LazyFitResult._closed_form(method, (caller, framed.centroid, framed.radius, unit), kind, ellipse,
+                                      points, normalized)

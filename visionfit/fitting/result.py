@@ -116,9 +116,12 @@ class LazyFitResult(FitResult):
     """A :class:`FitResult` of :func:`fit` whose ``rms_algebraic`` and ``rms_orthogonal``
     are computed from its points when first read (None until then: not computed yet), and
     whose ``covariance`` is computed when first read where ``_covariance_from`` (a function
-    that returns it) is given. Copies and pickles are plain FitResults."""
+    that returns it) is given. A closed-form result's ``conic`` and ``ellipse`` objects are
+    built from their validated numbers when first read. Copies and pickles are plain
+    FitResults."""
 
-    __slots__ = ("_algebraic", "_covariance", "_covariance_from", "_orthogonal", "_points")
+    __slots__ = ("_algebraic", "_conic", "_conic_parts", "_covariance", "_covariance_from", "_ellipse",
+                 "_ellipse_parts", "_orthogonal", "_points")
 
     @property
     def covariance(self) -> np.ndarray | None:
@@ -130,18 +133,43 @@ class LazyFitResult(FitResult):
     def covariance(self, value) -> None:
         self._covariance, self._covariance_from = value, None
 
+    @property
+    def conic(self) -> Conic | None:
+        if self._conic_parts is not None:
+            self._conic, self._conic_parts = _trusted_conic(*self._conic_parts), None
+        return self._conic
+
+    @conic.setter
+    def conic(self, value) -> None:
+        self._conic, self._conic_parts = value, None
+
+    @property
+    def ellipse(self) -> Ellipse | None:
+        if self._ellipse_parts is not None:
+            self._ellipse, self._ellipse_parts = Ellipse._trusted(*self._ellipse_parts), None
+        return self._ellipse
+
+    @ellipse.setter
+    def ellipse(self, value) -> None:
+        self._ellipse, self._ellipse_parts = value, None
+
     def __reduce__(self):
         return FitResult, tuple(getattr(self, f) for f in FitResult.__dataclass_fields__)
 
     @classmethod
-    def _closed_form(cls, method, conic, kind, ellipse, points, normalized: bool) -> LazyFitResult:
+    def _closed_form(cls, method, conic_parts, kind, ellipse_parts, points, normalized: bool) -> LazyFitResult:
         """A closed-form method's result on its own copy of ``points`` (N, 2), every other
-        field at its default; the dataclass constructor's work without its per-field calls."""
+        field at its default; the dataclass constructor's work without its per-field calls.
+
+        ``conic_parts``: (coefficients in p, origin, scale, unit coefficients in q), lists of
+        finite floats (the conic's kind is ``kind``); ``ellipse_parts``: None or the
+        ellipse's canonical (center, semi_axes, angle)."""
         r = object.__new__(cls)
-        r.method, r.conic, r.kind, r.ellipse, r.n_points, r.normalized = \
-            method, conic, kind, ellipse, len(points), normalized
+        r._conic_parts, r._conic, r.kind, r.n_points, r.normalized = \
+            (*conic_parts, kind), None, kind, len(points), normalized
+        r._ellipse_parts, r._ellipse = ellipse_parts, None
         r.converged, r.status, r.message, r.iterations, r.details = True, "solved", "closed-form solution", 0, {}
-        r.covariance, r.sigma = None, math.nan
+        r.method, r._covariance, r._covariance_from, r.sigma = method, None, None, math.nan
         r._algebraic = r._orthogonal = None
         r._points = points.copy()
         return r
@@ -188,6 +216,15 @@ def ellipse_conic(ellipse: Ellipse) -> Conic:
     caller.setflags(write=False)
     conic = Conic._trusted(caller, ellipse.center, ellipse.a, np.array(unit))
     conic._kind = classify(unit)
+    return conic
+
+
+def _trusted_conic(caller, origin, scale, unit, kind) -> Conic:
+    """The conic of validated finite coefficient lists (see :meth:`LazyFitResult._closed_form`)."""
+    coeffs = np.array(caller)
+    coeffs.setflags(write=False)
+    conic = Conic._trusted(coeffs, origin, scale, np.array(unit))
+    conic._kind = kind
     return conic
 
 
