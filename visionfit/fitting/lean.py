@@ -196,14 +196,15 @@ def _direct_solution(R):
     ``C^-1 R33^T y`` (the same direction): no inverse of R33 enters the eigenproblem,
     whose wanted eigenvalue is then not small against the others (with R33^-1 it can
     be 1e-5 of them on short arcs, and the eigenvector lost digits)."""
-    r33 = (R[3][3], R[3][4], R[3][5], R[4][4], R[4][5], R[5][5])
-    i00, i01, i02, i11, i12, i22 = _upper_inverse(*r33)
-    a, b, c, d, e, f = r33
+    _, _, _, a, b, c = R[3]
+    d, e, f = R[4][4], R[4][5], R[5][5]
+    ad = a * d                            # the entries of R33's inverse, as _upper_inverse's
+    i00, i01, i02, i11, i12, i22 = 1 / a, -b / ad, (b * e - c * d) / (ad * f), 1 / d, -e / (d * f), 1 / f
     size = math.sqrt(a * a + b * b + c * c + d * d + e * e + f * f)
     inverse_size = math.sqrt(i00 * i00 + i01 * i01 + i02 * i02 + i11 * i11 + i12 * i12 + i22 * i22)
     if not size * inverse_size < _CLEAR_CONDITION:
         return None                       # near-exact points: no_ellipse_through decides
-    y0, y1, y2 = _top_eigenvector(a * c - b * b, a * e / 2 - b * d, a * f / 2, -d * d, 0.0, 0.0)
+    y0, y1, y2 = _top_eigenvector(a * c - b * b, a * e / 2 - b * d, a * f / 2, -d * d)
     u = ((c * y0 + e * y1 + f * y2) / 2, -(b * y0 + d * y1), a * y0 / 2)
     cond = 4 * u[0] * u[2] - u[1] * u[1]
     if not cond > 0:
@@ -218,22 +219,25 @@ def _direct_solution(R):
     return [*u, -(j00 * v0 + j01 * v1 + j02 * v2), -(j11 * v1 + j12 * v2), -j22 * v2]
 
 
-def _top_eigenvector(a, b, c, d, e, f):
-    """Unit eigenvector of the largest eigenvalue of [[a, b, c], [b, d, e], [c, e, f]]:
+def _top_eigenvector(a, b, c, d):
+    """Unit eigenvector of the largest eigenvalue of [[a, b, c], [b, d, 0], [c, 0, 0]]:
     the eigenvalue from the trigonometric roots of the characteristic cubic, the
     vector as the largest cross product of two rows of ``K - lambda I``."""
-    q = (a + d + f) / 3
-    a0, d0, f0 = a - q, d - q, f - q
-    p = math.sqrt((a0 * a0 + d0 * d0 + f0 * f0 + 2 * (b * b + c * c + e * e)) / 6) or 1.0
-    det = a0 * (d0 * f0 - e * e) - b * (b * f0 - e * c) + c * (b * e - d0 * c)
+    q = (a + d) / 3
+    a0, d0 = a - q, d - q
+    p = math.sqrt((a0 * a0 + d0 * d0 + q * q + 2 * (b * b + c * c)) / 6) or 1.0
+    det = -(a0 * (d0 * q)) + b * (b * q) - c * (d0 * c)
     lam = q + 2 * p * math.cos(math.acos(min(1.0, max(-1.0, det / (2 * p**3)))) / 3)
-    rows = ((a - lam, b, c), (b, d - lam, e), (c, e, f - lam))
-    best, best_norm = None, -1.0
-    for u, w in ((rows[0], rows[1]), (rows[0], rows[2]), (rows[1], rows[2])):
-        v = (u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0])
-        norm = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
-        if norm > best_norm:
-            best, best_norm = v, norm
+    al, dl = a - lam, d - lam             # the rows (al, b, c), (b, dl, 0), (c, 0, -lam)
+    v01 = (-(c * dl), c * b, al * dl - b * b)
+    v02 = (-(b * lam), c * c + al * lam, -(b * c))
+    v12 = (-(dl * lam), b * lam, -(dl * c))
+    n01 = v01[0] * v01[0] + v01[1] * v01[1] + v01[2] * v01[2]
+    n02 = v02[0] * v02[0] + v02[1] * v02[1] + v02[2] * v02[2]
+    n12 = v12[0] * v12[0] + v12[1] * v12[1] + v12[2] * v12[2]
+    best, best_norm = (v01, n01) if n01 >= n02 else (v02, n02)
+    if n12 > best_norm:
+        best, best_norm = v12, n12
     length = math.sqrt(best_norm)
     return best[0] / length, best[1] / length, best[2] / length
 
