@@ -106,7 +106,7 @@ def clear_frame(points, keep_rows: bool = True):
     rows[2] = 1.0
     np.multiply(rows[0], xy, out=rows[3:5])
     np.multiply(rows[1], rows[1], out=rows[5])
-    R = triangular_factor(rows, keep_rows)
+    R = dgeqrf(rows.T, overwrite_a=not keep_rows)[0][:6] if n <= QR_BLOCK else triangular_factor(rows, keep_rows)
     entries = R.tolist()
     if not _clearly_full_rank(entries):
         return None
@@ -205,18 +205,18 @@ def _direct_solution(R):
     if not size * inverse_size < _CLEAR_CONDITION:
         return None                       # near-exact points: no_ellipse_through decides
     y0, y1, y2 = _top_eigenvector(a * c - b * b, a * e / 2 - b * d, a * f / 2, -d * d)
-    u = ((c * y0 + e * y1 + f * y2) / 2, -(b * y0 + d * y1), a * y0 / 2)
-    cond = 4 * u[0] * u[2] - u[1] * u[1]
+    u0, u1, u2 = (c * y0 + e * y1 + f * y2) / 2, -(b * y0 + d * y1), a * y0 / 2
+    cond = 4 * u0 * u2 - u1 * u1
     if not cond > 0:
         return None
-    scale = math.copysign(1 / math.sqrt(cond), u[0])     # A > 0 (and C > 0)
-    u = (u[0] * scale, u[1] * scale, u[2] * scale)
+    scale = math.copysign(1 / math.sqrt(cond), u0)     # A > 0 (and C > 0)
+    u0, u1, u2 = u0 * scale, u1 * scale, u2 * scale
     r0, r1, r2 = R[0], R[1], R[2]
-    v0 = r0[3] * u[0] + r0[4] * u[1] + r0[5] * u[2]
-    v1 = r1[3] * u[0] + r1[4] * u[1] + r1[5] * u[2]
-    v2 = r2[3] * u[0] + r2[4] * u[1] + r2[5] * u[2]
+    v0 = r0[3] * u0 + r0[4] * u1 + r0[5] * u2
+    v1 = r1[3] * u0 + r1[4] * u1 + r1[5] * u2
+    v2 = r2[3] * u0 + r2[4] * u1 + r2[5] * u2
     j00, j01, j02, j11, j12, j22 = _upper_inverse(r0[0], r0[1], r0[2], r1[1], r1[2], r2[2])
-    return [*u, -(j00 * v0 + j01 * v1 + j02 * v2), -(j11 * v1 + j12 * v2), -j22 * v2]
+    return [u0, u1, u2, -(j00 * v0 + j01 * v1 + j02 * v2), -(j11 * v1 + j12 * v2), -j22 * v2]
 
 
 def _top_eigenvector(a, b, c, d):

@@ -220,11 +220,11 @@ def _cross_sums(rows, Z) -> np.ndarray:
 
 def _coefficients(framed, method: str, raw: bool):
     """(coefficients in p, unit coefficients in q) of the method's fit, or None."""
-    if method in ("taubin", "hyper"):
+    if method == "fitzgibbon":
+        ref = lean.direct_fit(framed, raw)
+    elif method in ("taubin", "hyper"):
         ref = statistical(framed, method)
         raw = False
-    elif method == "fitzgibbon":
-        ref = lean.direct_fit(framed, raw)
     elif raw:
         if not lean.raw_is_clear(framed):
             return None
