@@ -8,6 +8,12 @@ from visionfit import detect
 from visionfit.detection import pipeline
 from visionfit.detection.embedded import CROWD, embedding
 
+
+def _without_glyph_rules(monkeypatch):
+    monkeypatch.setattr(pipeline, "without_glyph_crowds", lambda d, gray, sigma: d)
+    monkeypatch.setattr(pipeline, "without_text_rows", lambda d, gray, sigma: d)
+
+
 YY, XX = np.mgrid[0:160, 0:420]
 
 
@@ -32,7 +38,7 @@ def _lollipops(n):
 def test_bold_text_gives_no_ellipses_while_its_bowls_alone_pass_every_other_test(monkeypatch):
     img = _text()
     assert detect(img) == []
-    monkeypatch.setattr(pipeline, "without_glyph_crowds", lambda d, gray, sigma: d)
+    _without_glyph_rules(monkeypatch)
     assert len(detect(img)) >= 2 * CROWD      # the bowls the stage removes
 
 
@@ -53,7 +59,7 @@ def test_a_grid_of_small_dots_on_a_card_next_to_its_border_stays(radius, monkeyp
     img = cv2.GaussianBlur(img, (0, 0), 0.8)
     found = [d for d in detect(img) if abs(d.ellipse.a - radius) < 1]
     assert len(found) >= 0.9 * len(centres)
-    monkeypatch.setattr(pipeline, "without_glyph_crowds", lambda d, gray, sigma: d)
+    _without_glyph_rules(monkeypatch)
     assert len(detect(img)) == len(found)    # the stage removed none of them
 
 
@@ -74,7 +80,7 @@ def test_a_crowd_of_small_rings_stays(radius, width, monkeypatch):
     img = cv2.GaussianBlur(img, (0, 0), 0.7)
     found = len(detect(img))
     assert found >= 40
-    monkeypatch.setattr(pipeline, "without_glyph_crowds", lambda d, gray, sigma: d)
+    _without_glyph_rules(monkeypatch)
     assert len(detect(img)) == found
 
 

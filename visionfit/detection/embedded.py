@@ -53,7 +53,7 @@ from ..geometry.conics import Ellipse
 from .edges import detect_edges, gradient, magnitude
 from .plausibility import _sampled
 
-__all__ = ["CROWD", "ISOLATED_SHARE", "SIMILAR", "embedding", "without_glyph_crowds"]
+__all__ = ["CROWD", "ISOLATED_SHARE", "SIMILAR", "embedding", "glyphs", "isolation", "without_glyph_crowds"]
 
 #: Smallest number of similar detections that make a crowd.
 CROWD = 10
@@ -113,6 +113,14 @@ def without_glyph_crowds(detections: list, gray: np.ndarray, sigma: float) -> li
     samples = _crowd_samples(np.array([d.ellipse.semi_axes for d in detections]))
     if all(sample is None for sample in samples):
         return detections
+    isolated = isolation(detections, gray, sigma)
+    removed = {k for k, sample in enumerate(samples) if sample is not None and glyphs(sample, isolated)}
+    return [d for k, d in enumerate(detections) if k not in removed]
+
+
+def isolation(detections: list, gray: np.ndarray, sigma: float):
+    """A function of a detection's index: whether it is isolated (not embedded among the
+    others, see :func:`embedding`), computed once per detection when first asked."""
     boxes = _boxes(detections)
     cache: dict = {}
 
@@ -122,11 +130,10 @@ def without_glyph_crowds(detections: list, gray: np.ndarray, sigma: float) -> li
             cache[j] = not embedding(detections[j], others, gray, sigma)["embedded"]
         return cache[j]
 
-    removed = {k for k, sample in enumerate(samples) if sample is not None and _glyphs(sample, isolated)}
-    return [d for k, d in enumerate(detections) if k not in removed]
+    return isolated
 
 
-def _glyphs(sample: np.ndarray, isolated) -> bool:
+def glyphs(sample: np.ndarray, isolated) -> bool:
     """Whether fewer than :data:`ISOLATED_SHARE` of a crowd's sample are isolated, looking at
     its members only until that is decided."""
     needed = ISOLATED_SHARE * len(sample)

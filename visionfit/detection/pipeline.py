@@ -15,7 +15,7 @@ never over points. All of this runs on every level of an image pyramid
 (:mod:`~visionfit.detection.pyramid`: coarse detections refined down level by level, the
 levels merged), so that the defaults work at any scale. Ellipses down to half of ``min_contrast``
 are kept only where their local contrast is high (:mod:`~visionfit.detection.plausibility`), and
-crowds of letter bowls are removed (:mod:`~visionfit.detection.embedded`).
+crowds and rows of letter bowls are removed (:mod:`~visionfit.detection.embedded`, ``text_lines``).
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
 from .strokes import merge_strokes
+from .text_lines import without_text_rows
 from .thin import refit_thin, slender_kept, thin_candidates
 from .verification import reach, support_many
 
@@ -286,7 +287,8 @@ def detect(image, **params) -> list[Detection]:
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur)
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
-    return sorted(without_glyph_crowds(detections, gray, p["sigma"]), key=lambda d: -d.score)
+    detections = without_text_rows(without_glyph_crowds(detections, gray, p["sigma"]), gray, p["sigma"])
+    return sorted(detections, key=lambda d: -d.score)
 
 
 def _detect_level(gray: np.ndarray, p: dict, explained=None) -> tuple[EdgeMap, list[Detection]]:

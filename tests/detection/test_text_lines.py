@@ -1,0 +1,59 @@
+"""Rows of letter bowls on one line of text removed; rows of isolated shapes kept."""
+
+import cv2
+import numpy as np
+from skimage import data
+
+from visionfit import detect
+from visionfit.detection import pipeline
+from visionfit.detection.text_lines import ROW_CROWD, text_rows
+
+
+def _line_of_text():
+    img = np.full((80, 620), 230, np.uint8)
+    cv2.putText(img, "Region-based segmentation", (10, 55), cv2.FONT_HERSHEY_SIMPLEX, 1.0, 20, 1, cv2.LINE_AA)
+    return cv2.GaussianBlur(img, (0, 0), 0.8)
+
+
+def test_one_line_of_text_gives_no_ellipses_though_the_crowd_rule_alone_keeps_its_bowls(monkeypatch):
+    img = _line_of_text()
+    assert detect(img) == []
+    monkeypatch.setattr(pipeline, "without_text_rows", lambda d, gray, sigma: d)
+    bowls = detect(img)
+    assert len(bowls) >= ROW_CROWD
+    assert sum(len(r) for r in text_rows(bowls)) >= 0.8 * len(bowls)
+
+
+def test_the_page_keeps_no_bowl_of_its_title_line():
+    found = detect(data.page())
+    assert not [d for d in found if d.ellipse.center[1] < 35]    # the title line "Region-based segmentation"
+    assert len(found) <= 3
+
+
+def test_a_row_of_isolated_washers_and_discs_stays(monkeypatch):
+    yy, xx = np.mgrid[0:90, 0:520]
+    img = np.full(xx.shape, 210.0)
+    for k, cx in enumerate(range(40, 520, 60)):
+        img[np.hypot(xx - cx - 0.3, yy - 45 - (k % 2)) <= 14] = 40.0
+        if k % 2:
+            img[np.hypot(xx - cx - 0.3, yy - 45 - (k % 2)) <= 5] = 210.0
+    img = cv2.GaussianBlur(img, (0, 0), 0.8)
+    found = detect(img)
+    assert len([d for d in found if abs(d.ellipse.a - 14) < 1]) == 8
+    monkeypatch.setattr(pipeline, "without_text_rows", lambda d, gray, sigma: d)
+    assert len(detect(img)) == len(found)
+
+
+def test_rows_need_similar_sizes_and_a_common_level():
+    from types import SimpleNamespace
+
+    from visionfit import Ellipse
+
+    def dets(centres, sizes):
+        return [SimpleNamespace(ellipse=Ellipse(c, (s * 1.2, s), 0.0)) for c, s in zip(centres, sizes)]
+
+    level = [(30.0 * k, 40.0) for k in range(5)]
+    assert len(text_rows(dets(level, [5] * 5))) == 1
+    assert text_rows(dets(level, [5, 9, 5, 9, 5])) == []                          # sizes alternate by 1.8x
+    assert text_rows(dets([(30.0 * k, 40.0 + 6 * (k % 2)) for k in range(5)], [5] * 5)) == []   # a zigzag
+    assert text_rows(dets([(80.0 * k, 40.0) for k in range(5)], [5] * 5)) == []   # far apart

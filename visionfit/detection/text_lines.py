@@ -1,0 +1,102 @@
+"""Letter bowls on one line of text: a row of similar, embedded ellipses is not ellipses.
+
+A line of text has too few bowls ('o', 'e', 'a', 'g', 'd' ...) for the crowd rule of
+:mod:`~visionfit.detection.embedded` (it needs :data:`~visionfit.detection.embedded.CROWD`
+similar ones in the whole image), but the bowls it has share what makes a line of text:
+the same letter height and a common baseline, one after the other along the line. A
+**row** is a chain of detections, each within :data:`ROW_GAP` semi-minor axes of the next
+along the image's rows, whose centres differ in height by at most :data:`ROW_OFFSET` of
+their semi-minor axes and whose semi-minor axes agree within a factor :data:`ROW_SIZE`
+(a 'g' and an 'a' of one font). A row of at least :data:`ROW_CROWD` detections of which
+fewer than :data:`~visionfit.detection.embedded.ISOLATED_SHARE` are isolated (the test
+of :func:`~visionfit.detection.embedded.embedding`: the outline closes on itself, nothing
+unexplained inside it) is a line of glyphs, and all its members are removed. A row of dots,
+coins or washers stands alone and stays, and so does a row of fewer than
+:data:`ROW_CROWD`. Lines of text are taken along the image's rows (text turned by more
+than a few degrees is not looked for).
+
+It imports the detection room's embedded module.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from .embedded import SAMPLE, glyphs, isolation
+
+__all__ = ["ROW_CROWD", "ROW_GAP", "ROW_OFFSET", "ROW_SIZE", "text_rows", "without_text_rows"]
+
+#: Smallest number of detections that make a row.
+ROW_CROWD = 4
+
+#: Neighbours on a row are at most this many semi-minor axes apart (the larger of the two).
+ROW_GAP = 12.0
+
+#: Their centres differ in height by at most this share of their mean semi-minor axis.
+ROW_OFFSET = 0.75
+
+#: Their semi-minor axes agree within this factor.
+ROW_SIZE = 1.5
+
+
+def without_text_rows(detections: list, gray: np.ndarray, sigma: float) -> list:
+    """The detections less the members of rows of similar, mostly embedded ones.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import detect
+    >>> img = np.full((60, 240), 200.0)
+    >>> yy, xx = np.mgrid[0:60, 0:240]
+    >>> for cx in range(30, 240, 40):
+    ...     img[np.hypot(xx - cx, yy - 30) <= 8] = 40.0
+    >>> len(detect(img))      # a row of isolated dots stays
+    6
+    """
+    rows = text_rows(detections)
+    if not rows:
+        return detections
+    isolated = isolation(detections, gray, sigma)
+    removed: set = set()
+    for row in rows:
+        sample = row[np.linspace(0, len(row) - 1, min(len(row), SAMPLE)).round().astype(np.intp)]
+        if glyphs(np.unique(sample), isolated):
+            removed.update(int(k) for k in row)
+    return [d for k, d in enumerate(detections) if k not in removed]
+
+
+def text_rows(detections: list) -> list:
+    """Index arrays of the rows (see the module text) of at least :data:`ROW_CROWD` detections.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from visionfit import Ellipse
+    >>> dets = [SimpleNamespace(ellipse=Ellipse((20.0 * k, 50.0 + k % 2), (6, 5), 0)) for k in range(5)]
+    >>> [r.tolist() for r in text_rows(dets)]
+    [[0, 1, 2, 3, 4]]
+    """
+    if len(detections) < ROW_CROWD:
+        return []
+    centres = np.array([d.ellipse.center for d in detections], dtype=float).reshape(-1, 2)
+    b = np.array([d.ellipse.b for d in detections], dtype=float)
+    found = cKDTree(centres).query_ball_point(centres, ROW_GAP * b)
+    i = np.repeat(np.arange(len(found)), [len(f) for f in found])
+    j = np.concatenate([np.asarray(f, dtype=np.intp) for f in found])
+    keep = (i != j) & _neighbours(centres, b, i, j)
+    n = len(detections)
+    graph = coo_matrix((np.ones(np.count_nonzero(keep)), (i[keep], j[keep])), shape=(n, n))
+    count, labels = connected_components(graph, directed=False)
+    sizes = np.bincount(labels, minlength=count)
+    return [np.flatnonzero(labels == lab) for lab in np.flatnonzero(sizes >= ROW_CROWD)]
+
+
+def _neighbours(centres: np.ndarray, b: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Whether the detections i and j (index arrays) are next to each other on a line of text."""
+    size = np.maximum(b[i], b[j]) <= ROW_SIZE * np.minimum(b[i], b[j])
+    level = np.abs(centres[i, 1] - centres[j, 1]) <= ROW_OFFSET * 0.5 * (b[i] + b[j])
+    near = np.abs(centres[i, 0] - centres[j, 0]) <= ROW_GAP * np.maximum(b[i], b[j])
+    return size & level & near
