@@ -5,10 +5,12 @@ A line of text has too few bowls ('o', 'e', 'a', 'g', 'd' ...) for the crowd rul
 similar ones in the whole image), but the bowls it has share what makes a line of text:
 the same letter height and a common baseline, one after the other along the line. A
 **row** is a chain of detections, each within :data:`ROW_GAP` semi-minor axes of the next
-along the image's rows, whose centres differ in height by at most :data:`ROW_OFFSET` of
-their semi-minor axes and whose semi-minor axes agree within a factor :data:`ROW_SIZE`
-(a 'g' and an 'a' of one font). A row of at least :data:`ROW_CROWD` detections of which
-fewer than :data:`~visionfit.detection.embedded.ISOLATED_SHARE` are isolated (the test
+along the image's rows and side by side (at least the sum of their semi-minor axes apart
+along them: letters do not overlap), whose centres differ in height by at most
+:data:`ROW_OFFSET` of their semi-minor axes and whose semi-minor axes agree within a factor
+:data:`ROW_SIZE` (a 'g' and an 'a' of one font). A row of at least :data:`ROW_CROWD`
+detections at as many distinct places (the two edges of one drawn outline are one place) of
+which fewer than :data:`~visionfit.detection.embedded.ISOLATED_SHARE` are isolated (the test
 of :func:`~visionfit.detection.embedded.embedding`: the outline closes on itself, nothing
 unexplained inside it) is a line of glyphs, and all its members are removed. A row of dots,
 coins or washers stands alone and stays, and so does a row of fewer than
@@ -91,12 +93,20 @@ def text_rows(detections: list) -> list:
     graph = coo_matrix((np.ones(np.count_nonzero(keep)), (i[keep], j[keep])), shape=(n, n))
     count, labels = connected_components(graph, directed=False)
     sizes = np.bincount(labels, minlength=count)
-    return [np.flatnonzero(labels == lab) for lab in np.flatnonzero(sizes >= ROW_CROWD)]
+    rows = [np.flatnonzero(labels == lab) for lab in np.flatnonzero(sizes >= ROW_CROWD)]
+    return [r for r in rows if _places(centres[r, 0], b[r]) >= ROW_CROWD]
+
+
+def _places(x: np.ndarray, b: np.ndarray) -> int:
+    """How many distinct places along the row the centres take: steps of at least the
+    smallest semi-minor axis between neighbours in order."""
+    return 1 + int(np.count_nonzero(np.diff(np.sort(x)) >= b.min()))
 
 
 def _neighbours(centres: np.ndarray, b: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     """Whether the detections i and j (index arrays) are next to each other on a line of text."""
     size = np.maximum(b[i], b[j]) <= ROW_SIZE * np.minimum(b[i], b[j])
     level = np.abs(centres[i, 1] - centres[j, 1]) <= ROW_OFFSET * 0.5 * (b[i] + b[j])
-    near = np.abs(centres[i, 0] - centres[j, 0]) <= ROW_GAP * np.maximum(b[i], b[j])
-    return size & level & near
+    dx = np.abs(centres[i, 0] - centres[j, 0])
+    apart = (dx <= ROW_GAP * np.maximum(b[i], b[j])) & (dx >= b[i] + b[j])
+    return size & level & apart
