@@ -5,7 +5,12 @@ import numpy as np
 
 from visionfit import Ellipse, detect
 from visionfit.detection.edges import gradient, magnitude
-from visionfit.detection.plausibility import LOCAL_CONTRAST, local_contrast
+from visionfit.detection.plausibility import (
+    INSIDE_CONTRAST,
+    LOCAL_CONTRAST,
+    inside_contrast,
+    local_contrast,
+)
 from visionfit.io.images import to_gray
 
 DISC = Ellipse((300.3, 120.6), (30.0, 22.0), 0.4)
@@ -47,3 +52,32 @@ def test_local_contrast_separates_an_edge_from_texture():
     on_texture = [Ellipse((100.0 + 7 * k, 120.0), (20.0 + k, 15.0), 0.3 * k) for k in range(5)]
     assert max(local_contrast(e, mag) for e in on_texture) < LOCAL_CONTRAST
 
+
+
+def _disc_on_texture(seed=0):
+    """A flat bright disc on strong fine texture: texture outside its edge only."""
+    rng = np.random.default_rng(seed)
+    img = 120 + cv2.GaussianBlur(rng.normal(0, 50, (240, 400)).astype(np.float32), (0, 0), 1.0)
+    yy, xx = np.mgrid[0:240, 0:400]
+    dx, dy = xx - DISC.center[0], yy - DISC.center[1]
+    c, s = np.cos(DISC.angle), np.sin(DISC.angle)
+    img[((c * dx + s * dy) / DISC.a) ** 2 + ((-s * dx + c * dy) / DISC.b) ** 2 <= 1] = 200.0
+    return img
+
+
+def test_a_quiet_inside_keeps_a_disc_whose_outside_is_textured():
+    mag = magnitude(*gradient(to_gray(_disc_on_texture()), 1.0))
+    # pooled over both sides the texture outside pulls the band's median up ...
+    assert inside_contrast(DISC, mag) > 2 * local_contrast(DISC, mag)
+    assert inside_contrast(DISC, mag) >= INSIDE_CONTRAST
+    # ... while ellipses drawn on the texture alone have texture inside too
+    on_texture = [Ellipse((100.0 + 7 * k, 120.0), (20.0 + k, 15.0), 0.3 * k) for k in range(5)]
+    assert max(inside_contrast(e, mag) for e in on_texture) < INSIDE_CONTRAST / 2
+
+
+def test_discs_on_gravel_with_a_low_local_contrast_are_found():
+    from visionfit.bench.scenes import make_scene
+    scene = make_scene("texture", 14)    # gravel; two discs measure local contrasts 4.0 and 4.7
+    found = detect(scene.image)
+    matched = [t for t in scene.ellipses if any(d.ellipse.iou(t) >= 0.8 for d in found)]
+    assert len(matched) >= 5 and len(found) <= len(matched)

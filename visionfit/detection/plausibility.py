@@ -13,6 +13,14 @@ Measured on the benchmark scenes (``scripts/bench_detect.py``): true ellipses ha
 contrast of 5.8 and more on the textured scenes, while the faint false ones (texture
 blobs, letter bowls of text) stay under 3.6.
 
+A filled disc on strong texture (gravel) has texture on one side of its edge only: its
+inside is quiet. Pooled over both sides, the band's median then lies near the texture's,
+and some such discs measured a local contrast of 4.0-4.7. So a faint ellipse large enough
+to have an inside band (semi-minor axis at least :data:`MIN_INSIDE_AXIS`) is also kept
+when it stands out of that band alone, :func:`inside_contrast` at least
+:data:`INSIDE_CONTRAST`: on the texture family the true discs measure 10.8 and more, the
+faint false ones (blobs of texture, both sides textured) at most 6.7.
+
 It imports only the detection room's own edges module.
 """
 
@@ -25,13 +33,21 @@ import numpy as np
 
 from .edges import color_gradient, gradient, magnitude
 
-__all__ = ["BAND", "FAINT_FRACTION", "LOCAL_CONTRAST", "local_contrast", "locally_contrasted"]
+__all__ = ["BAND", "FAINT_FRACTION", "INSIDE_CONTRAST", "LOCAL_CONTRAST", "MIN_INSIDE_AXIS", "inside_contrast",
+           "local_contrast", "locally_contrasted"]
 
 #: The faintest ellipses searched for, as a fraction of ``min_contrast``.
 FAINT_FRACTION = 0.5
 
 #: Smallest local contrast of an ellipse fainter than ``min_contrast``.
 LOCAL_CONTRAST = 5.0
+
+#: Smallest :func:`inside_contrast` of a faint ellipse whose local contrast is too low.
+INSIDE_CONTRAST = 9.0
+
+#: Smallest semi-minor axis (pixels) of an ellipse kept by its :func:`inside_contrast`: its
+#: inside band (:data:`BAND` shrunk) stays a ring at least 3 px from the centre.
+MIN_INSIDE_AXIS = 8.0
 
 #: Distances (pixels) to either side of the ellipse of the background band: beyond the
 #: spread of a sharp edge's gradient at the default smoothing.
@@ -43,7 +59,8 @@ SAMPLES = 64
 
 def locally_contrasted(detections: list, gray: np.ndarray, min_contrast: float, sigma: float) -> list:
     """The detections at or above ``min_contrast``, and the fainter ones whose
-    :func:`local_contrast` is at least :data:`LOCAL_CONTRAST`.
+    :func:`local_contrast` is at least :data:`LOCAL_CONTRAST`, or whose inside is quiet
+    (:func:`_quiet_inside`).
 
     Examples
     --------
@@ -58,7 +75,7 @@ def locally_contrasted(detections: list, gray: np.ndarray, min_contrast: float, 
     if not faint:
         return detections
     mag = magnitude(*(gradient(gray, sigma) if gray.ndim == 2 else color_gradient(gray, sigma)))
-    kept = {id(d) for d in faint if local_contrast(d.ellipse, mag) >= LOCAL_CONTRAST}
+    kept = {id(d) for d in faint if local_contrast(d.ellipse, mag) >= LOCAL_CONTRAST or _quiet_inside(d.ellipse, mag)}
     return [d for d in detections if d.contrast >= min_contrast or id(d) in kept]
 
 
@@ -79,6 +96,35 @@ def local_contrast(ellipse, mag: np.ndarray) -> float:
     on = float(np.median(_sampled(mag, ellipse, 0.0)))
     off = np.concatenate([_sampled(mag, ellipse, s * d) for d in BAND for s in (-1.0, 1.0)])
     return on / max(float(np.median(off)), 1e-6)
+
+
+def _quiet_inside(ellipse, mag: np.ndarray) -> bool:
+    """Whether the ellipse is large enough to have an inside band (:data:`MIN_INSIDE_AXIS`)
+    and stands out of it (:data:`INSIDE_CONTRAST`)."""
+    return ellipse.b >= MIN_INSIDE_AXIS and inside_contrast(ellipse, mag) >= INSIDE_CONTRAST
+
+
+def inside_contrast(ellipse, mag: np.ndarray) -> float:
+    """Median gradient magnitude on the ellipse over the median in the band :data:`BAND`
+    pixels inside it only.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import Ellipse
+    >>> from visionfit.detection.edges import gradient, magnitude
+    >>> rng = np.random.default_rng(0)
+    >>> yy, xx = np.mgrid[0:100, 0:100]
+    >>> img = rng.normal(120, 40, (100, 100)).astype(np.float32)
+    >>> img[np.hypot(xx - 50, yy - 50) <= 20] = 250.0
+    >>> mag = magnitude(*gradient(img, 1.0))
+    >>> e = Ellipse((50, 50), (20, 20), 0.0)
+    >>> bool(inside_contrast(e, mag) > 2 * local_contrast(e, mag))
+    True
+    """
+    on = float(np.median(_sampled(mag, ellipse, 0.0)))
+    inside = np.concatenate([_sampled(mag, ellipse, -d) for d in BAND])
+    return on / max(float(np.median(inside)), 1e-6)
 
 
 def _sampled(image: np.ndarray, ellipse, grow: float) -> np.ndarray:
