@@ -37,13 +37,14 @@ _SINGULAR = 1e-10
 #: Points fitted together at most (in blocks of whole sets): the moments take 14 doubles a
 #: point, so a block's arrays stay within some tens of MB however many sets there are.
 BLOCK_POINTS = 100_000
-#: Where the 3x3 blocks of the scatter matrix (linear x linear, quadratic x linear,
-#: quadratic x quadratic) find their moments among the 14 of :func:`_moments` and the count.
-#: Slender ellipses (``b <= SLENDER_RATIO * a``) are in the axis range down to ``SLENDER_FLOOR``
-#: times ``min_axis`` (see :func:`axes_in_range`).
+#: Slender ellipses (``b <= SLENDER_RATIO * a``, with ``a`` at least ``SLENDER_LENGTH`` times
+#: ``min_axis``) are in the axis range down to ``SLENDER_FLOOR`` times ``min_axis`` (see
+#: :func:`axes_in_range`).
 SLENDER_RATIO = 0.2
 SLENDER_FLOOR = 0.5
 SLENDER_LENGTH = 5.0
+#: Where the 3x3 blocks of the scatter matrix (linear x linear, quadratic x linear,
+#: quadratic x quadratic) find their moments among the 14 of :func:`_moments` and the count.
 _BLOCKS = np.array([2, 3, 0, 3, 4, 1, 0, 1, 14,
                     5, 6, 2, 6, 7, 3, 7, 8, 4,
                     9, 10, 11, 10, 11, 12, 11, 12, 13])
@@ -60,8 +61,8 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     counts : sequence of int
         The size of each set (summing to N).
     min_axis, max_axis : float
-        Fits whose semi-minor axis is below ``min_axis`` or whose semi-major axis is
-        above ``max_axis`` give None.
+        Fits whose semi-axes are out of this range (:func:`axes_in_range`: a slender
+        ellipse's semi-minor axis may be down to ``SLENDER_FLOOR * min_axis``) give None.
     max_rms : float or None
         Fits farther than this (RMS Sampson distance, pixels) from their points give
         None; None skips the distances (the RMS is then NaN).

@@ -283,8 +283,7 @@ def _connected(edges, seeds: np.ndarray) -> np.ndarray:
     """Per edge point, whether its pixel is 8-connected through edge pixels to a seed's."""
     if not seeds.any():
         return np.zeros(len(edges), dtype=bool)
-    mask = np.zeros(edges.shape, np.uint8)
-    mask[edges.pixels[:, 1], edges.pixels[:, 0]] = 1
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
     _, labels = cv2.connectedComponents(mask, connectivity=8)
     own = labels[edges.pixels[:, 1], edges.pixels[:, 0]]
     return np.isin(own, np.unique(own[seeds]))

@@ -28,6 +28,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .embedded import SAMPLE, glyphs, isolation
+from .final_corrections import spread
 
 __all__ = ["ROW_CROWD", "ROW_GAP", "ROW_OFFSET", "ROW_SIZE", "text_rows", "without_text_rows"]
 
@@ -64,8 +65,7 @@ def without_text_rows(detections: list, gray: np.ndarray, sigma: float) -> list:
     isolated = isolation(detections, gray, sigma)
     removed: set = set()
     for row in rows:
-        sample = row[np.linspace(0, len(row) - 1, min(len(row), SAMPLE)).round().astype(np.intp)]
-        if glyphs(np.unique(sample), isolated):
+        if glyphs(spread(row, SAMPLE), isolated):
             removed.update(int(k) for k in row)
     return [d for k, d in enumerate(detections) if k not in removed]
 

@@ -23,16 +23,17 @@ from scipy.spatial import cKDTree
 from .._arrays import segment_starts
 from ..fitting.many.dispatch import fit_many
 from .arcs import MIN_POINTS
-from .candidate_fits import axes_in_range, direct_fits
-from .candidates import MAX_CANDIDATE_RMS, Candidate
+from .candidate_fits import SLENDER_RATIO, direct_fits
+from .candidates import MAX_CANDIDATE_RMS, Candidate, in_axis_range
 from .edges import EdgeMap
 from .final_corrections import outward_normals, spread
 from .strokes import edge_separation
 
 __all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "slender_kept", "thin_candidates", "tips_in_image"]
 
-#: Largest b / a of a candidate proposed from whole chains.
-THIN_RATIO = 0.2
+#: Largest b / a of a candidate proposed from whole chains: the slender ellipses that
+#: :func:`~visionfit.detection.candidate_fits.axes_in_range` admits below ``min_axis``.
+THIN_RATIO = SLENDER_RATIO
 
 #: :func:`refit_thin` leaves out the points where the ellipse is narrower than this many
 #: blur scales (the tips), where a straight line's model of the blur no longer holds.
@@ -119,7 +120,7 @@ def _trimmed_fits(edges: EdgeMap, sets: list[np.ndarray], min_axis: float, max_a
         trimmed = _within(edges, [sets[k] for k in redo], [fits[k][0] for k in redo], limit)
         for k, ids, f in zip(redo, trimmed, _fits_of(edges, trimmed, max_axis)):
             sets[k], fits[k] = ids, f
-    return sets, [f if f is not None and f[1] <= MAX_CANDIDATE_RMS and axes_in_range(f[0].a, f[0].b, min_axis, max_axis)
+    return sets, [f if f is not None and f[1] <= MAX_CANDIDATE_RMS and in_axis_range(f[0], min_axis, max_axis)
                   else None for f in fits]
 
 
@@ -343,7 +344,7 @@ def refit_thin(detections: list, sigma: float, blur_variance: float) -> list:
     each ``(separation - w) / 2`` outside its true place (towards the tips the fit would
     otherwise run several pixels long). Each point is moved back along the normal by that
     much, the tips narrower than :data:`TIP_WIDTH_SIGMAS` blur scales are left out, and
-    the ellipse is refitted (geometric, from the detection's), twice.
+    the ellipse is refitted (geometric, from the detection's), :data:`REFITS` times.
     """
     thin = [k for k, d in enumerate(detections) if d.ellipse.b <= THIN_RATIO * d.ellipse.a]
     current = {k: (detections[k].ellipse, None) for k in thin}
