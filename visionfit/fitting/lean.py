@@ -106,7 +106,7 @@ def clear_frame(points, keep_rows: bool = True):
     rows[2] = 1.0
     np.multiply(rows[0], xy, out=rows[3:5])
     np.multiply(rows[1], rows[1], out=rows[5])
-    R = dgeqrf(rows.T, overwrite_a=not keep_rows)[0][:6] if n <= QR_BLOCK else triangular_factor(rows, keep_rows)
+    R = triangular_factor(rows, keep_rows)
     entries = R.tolist()
     if not _clearly_full_rank(entries):
         return None
@@ -198,8 +198,7 @@ def _direct_solution(R):
     be 1e-5 of them on short arcs, and the eigenvector lost digits)."""
     _, _, _, a, b, c = R[3]
     d, e, f = R[4][4], R[4][5], R[5][5]
-    ad = a * d                            # the entries of R33's inverse, as _upper_inverse's
-    i00, i01, i02, i11, i12, i22 = 1 / a, -b / ad, (b * e - c * d) / (ad * f), 1 / d, -e / (d * f), 1 / f
+    i00, i01, i02, i11, i12, i22 = _upper_inverse(a, b, c, d, e, f)
     size = math.sqrt(a * a + b * b + c * c + d * d + e * e + f * f)
     inverse_size = math.sqrt(i00 * i00 + i01 * i01 + i02 * i02 + i11 * i11 + i12 * i12 + i22 * i22)
     if not size * inverse_size < _CLEAR_CONDITION:

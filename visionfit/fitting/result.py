@@ -212,11 +212,7 @@ def ellipse_conic(ellipse: Ellipse) -> Conic:
         return ellipse.to_conic()                 # which says what is wrong
     norm = math.sqrt(sum(v * v for v in local))
     unit = [v / norm for v in local]
-    caller = np.array(coefficients)
-    caller.setflags(write=False)
-    conic = Conic._trusted(caller, ellipse.center, ellipse.a, np.array(unit))
-    conic._kind = classify(unit)
-    return conic
+    return _trusted_conic(coefficients, ellipse.center, ellipse.a, unit, classify(unit))
 
 
 def _trusted_conic(caller, origin, scale, unit, kind) -> Conic:

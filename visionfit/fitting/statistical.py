@@ -195,9 +195,6 @@ def v0_sum(mom: np.ndarray) -> np.ndarray:
 
 
 #: xi's entries divided by these are the monomials (x^2, xy, y^2, x, y, 1).
-_XI_SCALE = np.array([1.0, math.sqrt(2), 1.0, math.sqrt(2), math.sqrt(2), 1.0])
-
-
 #: Squarings of a 6x6 matrix in :func:`dominant_eigenvector`: a first try with few
 #: (A^2 becomes A^8 over its trace), then, for the sets that did not converge, with many
 #: (A^64).
@@ -388,7 +385,7 @@ def hyper_from_gram(G: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W: np.n
     # N = (1/n) sum V0 - (1/n^2) sum lev V0 + B + B^T, B = mean_xi e^T - cross / n^2
     B = cross * (-1.0 / (n * n))[:, :, None]
     B[:, :, _E == 1] += mean_xi[:, :, None]
-    N = v0_sum((mean_xi - weighted / (n * n)) / _XI_SCALE) + B
+    N = v0_sum((mean_xi - weighted / (n * n)) / XI_TO_COEFFS) + B
     N += np.swapaxes(B, 1, 2)
     A = np.swapaxes(W, 1, 2) @ N @ W
     w, _, solved = dominant_eigenvector((A + np.swapaxes(A, 1, 2)) * 0.5)

@@ -162,8 +162,6 @@ def bound_at_fit(ellipse: Ellipse, t, sigma: float) -> np.ndarray | None:
     >>> bound_at_fit(e, t, 0.1).shape, bound_at_fit(e, t, 0.0)
     ((5, 5), None)
     """
-    if not sigma > 0:
-        return None
     try:
         return kcr_bound(ellipse, t, sigma)
     except FitError:

@@ -49,7 +49,7 @@ from .scatter import (
     raw_monomial_map,
     scatter_factor,
     solve_stack,
-    solve_statistical,
+    solve_hyper,
     solve_taubin,
     to_caller_frame,
 )
@@ -315,8 +315,8 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
         if method == "taubin":
             coeffs, solved = solve_taubin(Rp, scatter, radius)
             ok &= solved
-        elif method in STATISTICAL_FITTERS:
-            coeffs, solved = solve_statistical(method, Q, mask, centroid, radius, Rp, gram)
+        elif method == "hyper":
+            coeffs, solved = solve_hyper(Q, mask, centroid, radius, Rp, gram)
             ok &= solved
         else:
             coeffs, solved = solve_stack(method, Rp, L)

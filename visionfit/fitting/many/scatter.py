@@ -231,7 +231,7 @@ _SOLVERS = {"paton": _paton, "rosin": _rosin, "gander": _gander, "bookstein": _b
             "fitzgibbon": _fitzgibbon}
 
 #: The closed-form methods with a stacked solver (the study's five here, taubin and hyper
-#: through :func:`solve_statistical`); ``fit_many`` fits any other method set by set.
+#: through :func:`solve_taubin` and :func:`solve_hyper`); ``fit_many`` fits any other method set by set.
 STACKED_METHODS = (*_SOLVERS, "taubin", "hyper")
 
 
@@ -379,21 +379,15 @@ def _hyper_block(gram, n, radius, Rp):
                            Tp @ np.swapaxes(Tp, 1, 2), Tp)
 
 
-def solve_statistical(method, Q, mask, centroid, radius, Rp, gram=None):
-    """Hyper (or taubin) coefficients (K, 6) in the normalised frame, and ok flags.
+def solve_hyper(Q, mask, centroid, radius, Rp, gram):
+    """Hyper coefficients (K, 6) in the normalised frame, and ok flags.
 
     ``Q`` (K, n, 2) and ``mask`` hold the padded sets, ``centroid`` and ``radius`` their
     normalisation and ``Rp`` their normalised factors. Hyper takes its moments from each
     set's cubic Gram (``gram``, :func:`cubic_gram`) and ``M^-1`` and a whitening from the
     factors (see :func:`visionfit.fitting.statistical.hyper_from_gram`); sets whose fast
-    eigen-solves do not converge, and any other method, get the QR-based stacked fit.
+    eigen-solves do not converge get the QR-based stacked fit.
     """
-    if method != "hyper":
-        q = (Q - centroid[:, None, :]) * (mask[:, :, None] / radius[:, None, None])
-        coeffs = fit_stack(q, mask, method)
-        return coeffs, np.all(np.isfinite(coeffs), axis=1)
-    if gram is None:
-        gram = cubic_gram(Q, centroid, mask)
     n = mask.sum(axis=1)
     coeffs, ok = np.empty((len(n), 6)), np.empty(len(n), bool)
     for lo in range(0, len(n), _SOLVE_BLOCK):
@@ -403,5 +397,5 @@ def solve_statistical(method, Q, mask, centroid, radius, Rp, gram=None):
     redo = np.nonzero(~ok)[0]
     if len(redo):
         q = (Q[redo] - centroid[redo, None, :]) * (mask[redo, :, None] / radius[redo, None, None])
-        coeffs[redo] = fit_stack(q, mask[redo], method)
+        coeffs[redo] = fit_stack(q, mask[redo], "hyper")
     return coeffs, np.all(np.isfinite(coeffs), axis=1)
