@@ -30,6 +30,7 @@ import math
 import cv2
 import numpy as np
 
+from .._arrays import positions_in_segments, segment_starts
 from ..fitting.many.dispatch import fit_many
 from ..fitting.result import LazyFitResult
 from ..fitting.uncertainty import fit_covariance
@@ -101,8 +102,9 @@ def region_detections(point_sets: list[np.ndarray], smooth: np.ndarray, p: dict)
 
 
 def _in_range(ellipses: np.ndarray, p: dict) -> np.ndarray:
-    """Whether each ellipse's semi-axes are within ``min_axis`` and ``max_axis``
-    (:func:`~visionfit.detection.candidates.in_axis_range`); False for junk rows."""
+    """Whether each ellipse's semi-axes are within ``min_axis`` and ``max_axis`` (the plain
+    range: no slender exception as in :func:`~visionfit.detection.candidates.in_axis_range`);
+    False for junk rows."""
     with np.errstate(invalid="ignore"):
         return (ellipses[:, 3] >= p["min_axis"]) & (ellipses[:, 2] <= p["max_axis"])
 
@@ -259,9 +261,9 @@ def _perimeter_shares(t: np.ndarray, g: np.ndarray, a: np.ndarray, b: np.ndarray
     (``g`` their ellipse), on perimeter samples about a pixel apart (see :func:`shape_support`)."""
     k = len(a)
     m = np.maximum(SECTORS, np.ceil(2 * math.pi * a)).astype(np.intp)
-    base = np.concatenate([[0], np.cumsum(m)[:-1]])
+    base = segment_starts(m)
     sample = np.repeat(np.arange(k), m)
-    local = np.arange(int(m.sum())) - base[sample]
+    local = positions_in_segments(m)
     supported = np.zeros(len(sample), dtype=bool)
     supported[base[g] + np.rint(t * (m[g] / (2 * math.pi))).astype(np.intp) % m[g]] = True
     before, after = supported.copy(), supported.copy()

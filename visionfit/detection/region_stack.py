@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._arrays import segment_starts
+from .._arrays import positions_in_segments, segment_starts
 from ..geometry.ellipse_distance import foot_points_local
 from .candidate_fits import direct_fits as candidate_direct_fits
 
@@ -59,7 +59,7 @@ class Stack:
 
     def local_index(self) -> np.ndarray:
         """Each point's index within its set."""
-        return np.arange(len(self.points)) - self.starts[self.group]
+        return positions_in_segments(self.sizes)
 
     def subset(self, keep: np.ndarray) -> Stack:
         """The sets with ``keep`` (K,) True."""
@@ -74,7 +74,7 @@ class Stack:
         (:func:`~visionfit.detection.final_corrections.spread` of each)."""
         m = np.minimum(self.sizes, most)
         sample = np.repeat(np.arange(self.k), m)
-        j = np.arange(int(m.sum())) - segment_starts(m)[sample]
+        j = positions_in_segments(m)
         n = self.sizes[sample]
         local = np.where(n <= most, j, np.rint(j * ((n - 1) / max(most - 1, 1))).astype(np.intp))
         return _stack(self.points[self.starts[sample] + local], m)
@@ -103,7 +103,7 @@ def group_medians(stack: Stack, values: np.ndarray, weights: np.ndarray) -> np.n
     by_value = np.argsort(values)
     order = by_value[np.argsort(g[by_value], kind="stable")]      # by set, then value (a lexsort, faster)
     counts = np.bincount(g, minlength=stack.k + 1)[:stack.k]
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    first = segment_starts(counts)
     lo = np.minimum(first + (counts - 1) // 2, len(values) - 1)
     hi = np.minimum(first + counts // 2, len(values) - 1)
     med = 0.5 * (values[order[lo]] + values[order[hi]]) if len(values) else np.zeros(stack.k)
