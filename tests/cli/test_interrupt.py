@@ -129,3 +129,41 @@ def test_a_ctrl_c_swallowed_by_a_finaliser_still_ends_the_run():
                        env={**os.environ, "PYTHONPATH": str(ROOT)}, check=False)
     assert (r.returncode, r.stderr.strip()) == (130, "visionfit: interrupted")
     assert time.monotonic() - started < 15                 # raised again, not left until the work ends
+
+
+TURNED = """
+import os, signal, sys
+import visionfit.cli as cli
+import visionfit.cli.parser as parser
+
+def start_up(signum, frame):
+    raise SystemExit("the start-up handler should have been replaced")
+start_up.visionfit_start_up = True
+signal.signal(signal.SIGINT, start_up)
+
+def work(argv):
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        signal.pause()
+    except KeyboardInterrupt:      # as pybind11's argument conversion does with it
+        raise TypeError("incompatible function arguments") from None
+    return 0
+
+parser.run = work
+sys.exit(cli.main([]))
+"""
+
+
+def test_a_ctrl_c_an_extension_turned_into_another_error_is_still_an_interrupt():
+    r = subprocess.run([sys.executable, "-c", TURNED], capture_output=True, text=True, timeout=60,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)}, check=False)
+    assert (r.returncode, r.stderr.strip()) == (130, "visionfit: interrupted")
+
+
+def test_an_error_without_a_ctrl_c_is_not_taken_for_one():
+    code = TURNED.replace("os.kill(os.getpid(), signal.SIGINT)\n        signal.pause()",
+                          "raise KeyboardInterrupt")
+    code = code.replace("signal.signal(signal.SIGINT, start_up)", "")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)}, check=False)
+    assert r.returncode == 1 and "TypeError" in r.stderr

@@ -4,7 +4,9 @@
 imported (the parser, and through it numpy, OpenCV and SciPy, are imported inside
 its guard; before that, ``visionfit/__init__`` has set a start-up handler), so an
 interrupt at any moment, start-up included, gives one line ("visionfit:
-interrupted") and exit status 130. A KeyboardInterrupt that Python swallows
+interrupted") and exit status 130; an error of any kind that escapes after Ctrl-C
+was seen is reported as the interrupt (an extension may have turned the
+KeyboardInterrupt into, say, a TypeError). A KeyboardInterrupt that Python swallows
 (raised inside a finaliser, such as matplotlib's weak-reference callbacks) is
 raised again a second later, and not reported as "Exception ignored". :mod:`.parser` builds the
 argument parser and turns errors into one line on stderr and an exit status;
@@ -43,6 +45,13 @@ def main(argv=None) -> int:
         return interrupted() if _seen["interrupt"] else status
     except KeyboardInterrupt:
         return interrupted()
+    except Exception:
+        # a compiled extension can turn the KeyboardInterrupt raised inside it into another
+        # error (pybind11's argument conversion makes it a TypeError): after Ctrl-C, any
+        # error is the interrupt's
+        if _seen["interrupt"]:
+            return interrupted()
+        raise
 
 
 def _on_interrupt(signum, frame):
