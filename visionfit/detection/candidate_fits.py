@@ -81,17 +81,38 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     >>> [[round(v, 6) for v in e.semi_axes] for e, _ in direct_fits(pts, [12, 30])]
     [[3.0, 2.0], [9.0, 1.0]]
     """
+    rows, rms = direct_fit_rows(points, counts, min_axis=min_axis, max_axis=max_axis, max_rms=max_rms)
+    ok = np.isfinite(rows[:, 0]).tolist()
+    trusted = Ellipse._trusted     # finite, a >= b > 0 and angle in [0, pi): checked by direct_fit_rows
+    return [(trusted((cx, cy), (a, b), angle), r) if good else None
+            for (cx, cy, a, b, angle), r, good in zip(rows.tolist(), rms.tolist(), ok)]
+
+
+def direct_fit_rows(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: float = math.inf,
+                    max_rms: float | None = math.inf) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`direct_fits` as arrays: (rows (K, 5) of (cx, cy, a, b, angle), NaN where a set
+    gets no fit; RMS Sampson distances (K,), NaN where not computed or no fit).
+
+    Examples
+    --------
+    >>> rows, rms = direct_fit_rows(Ellipse((5, 4), (3, 2), 0.5).sample(12), [12])
+    >>> rows.round(6).tolist()
+    [[5.0, 4.0, 3.0, 2.0, 0.5]]
+    """
     counts = np.asarray(counts, dtype=np.intp)
     k = len(counts)
+    rows, rms = np.full((k, 5), np.nan), np.full(k, np.nan)
     if k == 0:
-        return []
+        return rows, rms
     limits = {"min_axis": min_axis, "max_axis": max_axis, "max_rms": max_rms}
     ends = np.cumsum(counts)
     if ends[-1] > BLOCK_POINTS and k > 1:
         return _in_blocks(points, counts, ends, limits)
     usable = counts >= _MIN_POINTS
     if not usable.all():   # reduceat cannot sum empty sets
-        return _with_small_sets(points, counts, usable, limits)
+        if usable.any():
+            rows[usable], rms[usable] = direct_fit_rows(points[np.repeat(usable, counts)], counts[usable], **limits)
+        return rows, rms
     start = segment_starts(counts)
     centroid = np.add.reduceat(points, start, axis=0) / counts[:, None]
     centred = points - np.repeat(centroid, counts, axis=0)
@@ -105,15 +126,11 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     with np.errstate(invalid="ignore"):
         ok &= is_ellipse & np.isfinite(cx) & np.isfinite(cy) & np.isfinite(a) & (b > 0)
         ok &= axes_in_range(a, b, min_axis, max_axis)
-    if max_rms is None:
-        rms = np.full(k, np.nan)
-    else:
+    if max_rms is not None:
         rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(np.repeat(coeffs, counts, axis=0), q), start) / counts)
         ok &= np.isfinite(rms) & (rms <= max_rms)
-    cx, cy, a, b, angle, rms = (v.tolist() for v in (cx, cy, a, b, angle, rms))
-    trusted = Ellipse._trusted     # finite, a >= b > 0 and angle in [0, pi): checked above
-    return [(trusted((cx[j], cy[j]), (a[j], b[j]), angle[j]), rms[j]) if good else None
-            for j, good in enumerate(ok.tolist())]
+    rows[ok] = np.column_stack([cx, cy, a, b, angle])[ok]
+    return rows, np.where(ok, rms, np.nan)
 
 
 def axes_in_range(a, b, min_axis: float, max_axis: float):
@@ -136,26 +153,18 @@ def axes_in_range(a, b, min_axis: float, max_axis: float):
     return ((b >= min_axis) | slender) & (a <= max_axis)
 
 
-def _in_blocks(points, counts, ends, limits) -> list:
-    """:func:`direct_fits` of consecutive blocks of whole sets of at most :data:`BLOCK_POINTS`
+def _in_blocks(points, counts, ends, limits) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`direct_fit_rows` of consecutive blocks of whole sets of at most :data:`BLOCK_POINTS`
     points each (or one set, if it alone has more)."""
-    out, lo = [], 0
+    rows, rms, lo = [], [], 0
     while lo < len(counts):
         base = int(ends[lo - 1]) if lo else 0
         hi = max(lo + 1, int(np.searchsorted(ends, base + BLOCK_POINTS, side="right")))
-        out += direct_fits(points[base:int(ends[hi - 1])], counts[lo:hi], **limits)
+        block = direct_fit_rows(points[base:int(ends[hi - 1])], counts[lo:hi], **limits)
+        rows.append(block[0])
+        rms.append(block[1])
         lo = hi
-    return out
-
-
-def _with_small_sets(points, counts, usable, limits) -> list:
-    out = [None] * len(counts)
-    big = np.flatnonzero(usable)
-    if big.size:
-        fits = direct_fits(points[np.repeat(usable, counts)], counts[big], **limits)
-        for j, r in zip(big.tolist(), fits):
-            out[j] = r
-    return out
+    return np.concatenate(rows), np.concatenate(rms)
 
 
 def _moments(q: np.ndarray, start: np.ndarray) -> np.ndarray:

@@ -81,24 +81,43 @@ def region_detections(point_sets: list[np.ndarray], smooth: np.ndarray, p: dict)
     first, ok = direct_fits(outlines, np.ones(len(outlines.points), bool))
     first[~ok] = 1.0
     ok &= _in_range(first, p)
-    ok[ok] = shape_support_many(first[ok], outlines.subset(ok), tol)[0] >= 0.5 * p["min_score"]
     outlines, first = outlines.subset(ok), first[ok]
-    robust, keep, ok = _robust_fits(first, outlines, tol)
+    at_first = signed_distances(first, outlines)
+    ok = _support(first, outlines, tol, *at_first)[0] >= 0.5 * p["min_score"]
+    outlines, first, at_first = outlines.subset(ok), first[ok], _of_sets(at_first, outlines, ok)
+    robust, keep, ok, at_robust = _robust_fits(first, outlines, tol, at_first)
     ok &= _in_range(robust, p)
-    ok[ok] = _passes(robust[ok], shape_support_many(robust[ok], outlines.subset(ok), tol), p)
+    support = _support(robust[ok], outlines.subset(ok), tol, *_of_sets(at_robust, outlines, ok)) \
+        if at_robust is not None else shape_support_many(robust[ok], outlines.subset(ok), tol)
+    ok[ok] = _passes(robust[ok], support, p)
     keep = keep[ok[outlines.group]]
     outlines, robust = outlines.subset(ok), robust[ok]
     kept = outlines.masked(keep)
-    final, fits, method = _final_fits(robust, kept, p)
+    final, make_fits, method = _final_fits(robust, kept, p)
     ok = _in_range(final, p)
     score, coverage, rms = shape_support_many(final[ok], outlines.subset(ok), tol)
     passed = np.flatnonzero(ok)[_passes(final[ok], (score, coverage, rms), p)]
-    polarity, contrast = _polarities_and_contrasts(final, kept, smooth)
+    polarity, contrast = _polarities_and_contrasts(final[passed], kept.subset(_chosen(passed, kept.k)), smooth)
+    fits = make_fits(passed)
     kept_sets = kept.sets()
     at = {k: j for j, k in enumerate(np.flatnonzero(ok))}
     return [{"ellipse": Ellipse(final[k, :2], final[k, 2:4], final[k, 4]), "score": float(score[at[k]]),
-             "coverage": float(coverage[at[k]]), "polarity": int(polarity[k]), "contrast": float(contrast[k]),
-             "points": kept_sets[k], "fit": fits[k], "method": method, "source": "region"} for k in passed]
+             "coverage": float(coverage[at[k]]), "polarity": int(polarity[i]), "contrast": float(contrast[i]),
+             "points": kept_sets[k], "fit": fits[i], "method": method, "source": "region"}
+            for i, k in enumerate(passed.tolist())]
+
+
+def _chosen(indices: np.ndarray, k: int) -> np.ndarray:
+    """A (k,) mask, True at ``indices``."""
+    mask = np.zeros(k, bool)
+    mask[indices] = True
+    return mask
+
+
+def _of_sets(per_point: tuple, stack: Stack, keep: np.ndarray) -> tuple:
+    """Per-point arrays of ``stack``'s points, for its sets with ``keep`` True only."""
+    rows = keep[stack.group]
+    return tuple(v[rows] for v in per_point)
 
 
 def _in_range(ellipses: np.ndarray, p: dict) -> np.ndarray:
@@ -116,42 +135,50 @@ def _passes(ellipses: np.ndarray, support: tuple, p: dict) -> np.ndarray:
         (rms <= np.maximum(p["max_rms"], RAGGED * ellipses[:, 3]))
 
 
-def _robust_fits(ellipses: np.ndarray, outlines: Stack, tolerance: float) -> tuple:
-    """(ellipses, kept (M,) per point, ok (K,)) after the robust refits of the module
+def _robust_fits(ellipses: np.ndarray, outlines: Stack, tolerance: float, at_fit: tuple) -> tuple:
+    """(ellipses, kept (M,) per point, ok (K,), at_fit) after the robust refits of the module
     docstring: each round drops the kept points farther than INLIER_SIGMAS robust standard
-    deviations (at least ``tolerance``) and refits the rest, unless under six would be left."""
+    deviations (at least ``tolerance``) and refits the rest, unless under six would be left.
+    ``at_fit`` is the (signed distances, foot points) of every point at ``ellipses``; the
+    same is returned for the returned ellipses where the last round found nothing to drop
+    (None after a refit)."""
     keep = np.ones(len(outlines.points), bool)
     ok = np.ones(outlines.k, bool)
-    for _ in range(ROUNDS):
-        distance = np.abs(signed_distances(ellipses, outlines)[0])
+    for round_ in range(ROUNDS):
+        if round_:
+            at_fit = signed_distances(ellipses, outlines)
+        distance = np.abs(at_fit[0])
         limit = np.maximum(tolerance, INLIER_SIGMAS * 1.4826 * group_medians(outlines, distance, keep))
         trimmed = keep & (distance <= limit[outlines.group])
         enough = np.bincount(outlines.group[trimmed], minlength=outlines.k) >= 6
         trimmed |= keep & ~enough[outlines.group]
         if np.array_equal(trimmed, keep):
-            break
+            return ellipses, keep, ok, at_fit
         keep = trimmed
         ellipses, fitted = direct_fits(outlines, keep)
         ok &= fitted
         ellipses[~ok] = 1.0           # a harmless circle in place of no ellipse; ok says so
-    return ellipses, keep, ok
+    return ellipses, keep, ok, None
 
 
-def _final_fits(robust: np.ndarray, kept: Stack, p: dict) -> tuple[np.ndarray, list, str]:
-    """(ellipses (K, 5), fits, method) of the final fits of the kept points (at most
+def _final_fits(robust: np.ndarray, kept: Stack, p: dict) -> tuple:
+    """(ellipses (K, 5), results, method) of the final fits of the kept points (at most
     ``max_fit_points`` of each, evenly spread), after the blur correction when ``correct_blur``;
-    rows of failed fits are NaN."""
+    rows of failed fits are NaN. ``results(indices)`` gives the
+    :class:`~visionfit.FitResult` of the fits at ``indices``."""
     method = "geometric" if p["fitter"] == "auto" else p["fitter"]
     if kept.k == 0:
-        return np.zeros((0, 5)), [], method
+        return np.zeros((0, 5)), (lambda indices: []), method
     points = kept.spread(p["max_fit_points"])
     if method == "geometric":
         final, steps, converged, at_fit = orthogonal_fits(robust, points, FINAL_XTOL)
         fits = _geometric_results(final, steps, converged, points, *at_fit)
     else:
-        fits = list(fit_many(points.sets(), method, normalize=True))
-        final = np.array([[*f.ellipse.center, *f.ellipse.semi_axes, f.ellipse.angle] if f.ellipse is not None
-                          else [np.nan] * 5 for f in fits])
+        results = fit_many(points.sets(), method, normalize=True)
+        final = np.column_stack([results.centers, results.semi_axes, results.angles])
+
+        def fits(indices):
+            return [results[k] for k in indices.tolist()]
     if p["correct_blur"]:
         good = np.flatnonzero(np.all(np.isfinite(final), axis=1))
         sets = kept.sets()
@@ -163,30 +190,43 @@ def _final_fits(robust: np.ndarray, kept: Stack, p: dict) -> tuple[np.ndarray, l
 
 
 def _geometric_results(ellipses: np.ndarray, steps: np.ndarray, converged: np.ndarray, points: Stack,
-                       distance: np.ndarray, foot: np.ndarray, jac: np.ndarray) -> list:
-    """The :class:`~visionfit.FitResult` of each orthogonal-distance fit (its points'
-    ``distance``, ``foot`` points and the distances' derivatives ``jac`` at the fit): its
-    residual, status, steps, and the first-order covariance at the fit."""
-    rss = points.sums(distance * distance)
-    cov, decided = covariances(jac, rss, points)
-    t = np.arctan2(foot[:, 1] / ellipses[points.group, 3], foot[:, 0] / ellipses[points.group, 2])
-    out = []
-    for k, (pts, tk) in enumerate(zip(points.sets(), np.split(t, points.starts[1:]))):
-        e = Ellipse(ellipses[k, :2], ellipses[k, 2:4], ellipses[k, 4])
-        if decided[k]:
-            covariance, sigma = cov[k], math.sqrt(rss[k] / (len(pts) - 5))
-        else:
-            covariance, sigma, _ = fit_covariance(e, pts, (tk, float(rss[k])))
-        status, message = (("converged", f"step below xtol={FINAL_XTOL:g}") if converged[k] else
-                           ("stalled", "no step lowers the cost further"))
-        r = LazyFitResult(method="geometric", conic=e.to_conic(), kind="ellipse", ellipse=e, rms_algebraic=None,
-                          rms_orthogonal=math.sqrt(rss[k] / len(pts)), n_points=len(pts), normalized=True,
-                          converged=bool(converged[k]), status=status, message=message, iterations=int(steps[k]),
-                          covariance=covariance, sigma=sigma,
-                          details={"init": "fitzgibbon", "solver": "gn", "cost": float(rss[k])})
-        r._points = pts
-        out.append(r)
-    return out
+                       distance: np.ndarray, foot: np.ndarray, jac: np.ndarray):
+    """``results(indices)``: the :class:`~visionfit.FitResult` of each orthogonal-distance fit
+    at ``indices`` (its points' ``distance``, ``foot`` points and the distances' derivatives
+    ``jac`` at the fit): its residual, status, steps, and the first-order covariance at the fit.
+    ``ellipses`` are the fits before any blur correction."""
+    ellipses = ellipses.copy()
+
+    def results(indices: np.ndarray) -> list:
+        chosen = _chosen(indices, points.k)
+        sub, rows = points.subset(chosen), chosen[points.group]
+        d, f, e = distance[rows], foot[rows], ellipses[indices]
+        rss = sub.sums(d * d)
+        cov, decided = covariances(jac[rows], rss, sub)
+        t = np.arctan2(f[:, 1] / e[sub.group, 3], f[:, 0] / e[sub.group, 2])
+        return [_geometric_result(e[j], pts, tk, float(rss[j]), cov[j] if decided[j] else None,
+                                  int(steps[k]), bool(converged[k]))
+                for j, (k, pts, tk) in enumerate(zip(indices.tolist(), sub.sets(), np.split(t, sub.starts[1:])))]
+    return results
+
+
+def _geometric_result(row: np.ndarray, pts: np.ndarray, t: np.ndarray, rss: float, covariance, steps: int,
+                      converged: bool) -> LazyFitResult:
+    """The result of one orthogonal-distance fit (``covariance`` None: from the QR-based rule)."""
+    e = Ellipse(row[:2], row[2:4], row[4])
+    if covariance is not None:
+        sigma = math.sqrt(rss / (len(pts) - 5))
+    else:
+        covariance, sigma, _ = fit_covariance(e, pts, (t, rss))
+    status, message = (("converged", f"step below xtol={FINAL_XTOL:g}") if converged else
+                       ("stalled", "no step lowers the cost further"))
+    r = LazyFitResult(method="geometric", conic=e.to_conic(), kind="ellipse", ellipse=e, rms_algebraic=None,
+                      rms_orthogonal=math.sqrt(rss / len(pts)), n_points=len(pts), normalized=True,
+                      converged=converged, status=status, message=message, iterations=steps,
+                      covariance=covariance, sigma=sigma,
+                      details={"init": "fitzgibbon", "solver": "gn", "cost": rss})
+    r._points = pts
+    return r
 
 
 def shape_support(ellipse, pts: np.ndarray, tolerance: float) -> tuple[float, float, float]:
@@ -218,7 +258,15 @@ def shape_support_many(ellipses: np.ndarray, outlines: Stack, tolerance: float) 
     (:func:`shape_support`)."""
     if outlines.k == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    distance, foot = signed_distances(ellipses, outlines)
+    return _support(ellipses, outlines, tolerance, *signed_distances(ellipses, outlines))
+
+
+def _support(ellipses: np.ndarray, outlines: Stack, tolerance: float, distance: np.ndarray,
+             foot: np.ndarray) -> tuple:
+    """:func:`shape_support_many` from the points' signed ``distance`` and ``foot`` points
+    (:func:`~.region_stack.signed_distances`)."""
+    if outlines.k == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
     shape = _circular_means(distance, outlines)
     a, b = ellipses[:, 2], ellipses[:, 3]
     near = np.abs(shape) <= np.maximum(tolerance, RAGGED * b)[outlines.group]

@@ -6,7 +6,7 @@ that costs numpy's per-call overhead per outline and per step; here the outlines
 stacked (:class:`Stack`) and each step is a few array operations over all of them:
 
 - :func:`direct_fits`: Fitzgibbon's direct fit of each outline's kept points, all at once
-  (:func:`.candidate_fits.direct_fits`, the edge detector's);
+  (:func:`.candidate_fits.direct_fit_rows`, the edge detector's);
 - :func:`signed_distances`: exact signed orthogonal distances of every point to its
   outline's ellipse (foot points of :mod:`visionfit.geometry.ellipse_distance`);
 - :func:`orthogonal_fits`: the geometric (orthogonal-distance) fit, Gauss-Newton on the
@@ -24,7 +24,7 @@ import numpy as np
 
 from .._arrays import positions_in_segments, segment_starts
 from ..geometry.ellipse_distance import foot_points_local
-from .candidate_fits import direct_fits as candidate_direct_fits
+from .candidate_fits import direct_fit_rows
 
 #: Gauss-Newton steps of :func:`orthogonal_fits` at most.
 MAX_STEPS = 30
@@ -111,17 +111,12 @@ def group_medians(stack: Stack, values: np.ndarray, weights: np.ndarray) -> np.n
 
 
 def direct_fits(stack: Stack, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(ellipses (K, 5), ok (K,)): the direct fit (:func:`.candidate_fits.direct_fits`) of
+    """(ellipses (K, 5), ok (K,)): the direct fit (:func:`.candidate_fits.direct_fit_rows`) of
     each set's points with ``keep`` True; ok is False (the row NaN) where they admit no
     ellipse (under six points, collinear, a parabola's)."""
     kept = stack.masked(keep)
-    fits = candidate_direct_fits(kept.points, kept.sizes, max_rms=None)
-    rows = [(*f[0].center, *f[0].semi_axes, f[0].angle) if f is not None else _NO_ELLIPSE for f in fits]
-    ellipses = np.array(rows, dtype=np.float64).reshape(-1, 5)
-    return ellipses, np.all(np.isfinite(ellipses), axis=1)
-
-
-_NO_ELLIPSE = (np.nan,) * 5
+    ellipses = direct_fit_rows(kept.points, kept.sizes, max_rms=None)[0]
+    return ellipses, np.isfinite(ellipses[:, 0])
 
 
 def local_points(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
