@@ -135,3 +135,18 @@ def test_stacked_covariances_are_the_kcr_bound_at_each_fit():
     row = np.array([[10.0, 10.0, 20.0, 20.0, 0.0]])
     _, _, _, (d, _, jac) = orthogonal_fits(row, one, 1e-10)
     assert not covariances(jac, np.array([1.0]), one)[1][0]
+
+
+def test_outline_points_find_crossings_up_to_two_pixels_away():
+    img = np.tile(np.clip(100 + 20 * (np.arange(40) - 19.5), 0, 255), (20, 1)).astype(np.float32)  # a ramp
+    pixels = np.array([[20, 5], [18, 5], [21, 6], [17, 5], [22, 5]])   # 0.5, 1.5, 1.5, 2.5 and 2.5 from 19.5
+    assert outline_points(img, 100.0, pixels).round(6).tolist() == [[19.5, 5.0], [19.5, 5.0], [19.5, 6.0]]
+
+
+def test_outline_points_of_more_pixels_than_opencv_maps_take_at_once():
+    img = np.zeros((300, 300), np.float32)
+    img[:, 150:] = 200
+    ys = np.repeat(np.arange(1, 299), 120)
+    pixels = np.column_stack([np.full(len(ys), 150), ys])        # 35,760 pixels: over remap's 32,767 rows
+    pts = outline_points(img, 100.0, pixels)
+    assert len(pts) == len(pixels) and np.allclose(pts[:, 0], 149.5)

@@ -157,3 +157,15 @@ def test_the_glass_rim_is_a_ring_region_only_at_a_level_between_the_glass_and_th
     outer, inner = sorted(detect(image, source="regions", threshold=200.0), key=lambda d: -d.ellipse.a)
     assert outer.ellipse.iou(truth["rim_outer"]) > 0.98 and outer.polarity == -1     # brighter inside
     assert inner.ellipse.iou(truth["rim_inner"]) > 0.96 and inner.polarity == +1     # the dark interior
+
+
+@pytest.mark.parametrize("fitter", ["geometric", "hyper"])
+def test_each_region_detection_carries_the_fit_of_its_own_points(fitter):
+    img, truth, _ = ragged_blobs(3, ragged=0.5)
+    found = detect(img, source="regions", fitter=fitter, correct_blur=False)
+    assert len(found) == len(truth)
+    for d in found:
+        assert d.fit.method == fitter and d.fit.n_points == min(len(d.points), 160)
+        assert np.allclose([*d.fit.ellipse.center, *d.fit.ellipse.semi_axes], [*d.ellipse.center, *d.ellipse.semi_axes],
+                           atol=1e-9)
+        assert d.fit.rms_orthogonal < 1.0

@@ -46,11 +46,16 @@ def blur_corrected(ellipses: list[Ellipse], point_sets: list[np.ndarray], varian
     """
     if not ellipses:
         return []
-    counts = np.array([len(pts) for pts in point_sets])
-    start = segment_starts(counts)
     par = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
+    da, db = blur_steps(par, np.concatenate(point_sets), np.array([len(pts) for pts in point_sets]), variance)
+    return [Ellipse(e.center, (e.a + da[k], e.b + db[k]), e.angle) for k, e in enumerate(ellipses)]
+
+
+def blur_steps(par: np.ndarray, pts: np.ndarray, counts: np.ndarray, variance: float) -> tuple[np.ndarray, np.ndarray]:
+    """The semi-axes' changes (da, db) of :func:`blur_corrected`, per ellipse given as a row
+    (cx, cy, a, b, cos angle, sin angle) of ``par``, its points ``counts`` consecutive rows of ``pts``."""
+    start = segment_starts(counts)
     cx, cy, a, b, ca, sa = (np.repeat(par[:, j], counts) for j in range(6))
-    pts = np.concatenate(point_sets)
     dx, dy = pts[:, 0] - cx, pts[:, 1] - cy
     t = np.arctan2((sa * -dx + ca * dy) / b, (ca * dx + sa * dy) / a)
     c2, s2 = np.cos(t) ** 2, np.sin(t) ** 2
@@ -60,5 +65,4 @@ def blur_corrected(ellipses: list[Ellipse], point_sets: list[np.ndarray], varian
     g11, g12, g22, r1, r2 = np.add.reduceat(np.column_stack([d1 * d1, d1 * d2, d2 * d2, d1 * target, d2 * target]),
                                             start, axis=0).T
     det = g11 * g22 - g12 * g12
-    da, db = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
-    return [Ellipse(e.center, (e.a + da[k], e.b + db[k]), e.angle) for k, e in enumerate(ellipses)]
+    return (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det

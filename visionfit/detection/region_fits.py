@@ -35,7 +35,7 @@ from ..fitting.many.dispatch import fit_many
 from ..fitting.result import LazyFitResult
 from ..fitting.uncertainty import fit_covariance
 from ..geometry.conics import Ellipse
-from .final_corrections import blur_corrected
+from .final_corrections import blur_steps
 from .region_stack import (
     Stack,
     covariances,
@@ -180,13 +180,29 @@ def _final_fits(robust: np.ndarray, kept: Stack, p: dict) -> tuple:
         def fits(indices):
             return [results[k] for k in indices.tolist()]
     if p["correct_blur"]:
-        good = np.flatnonzero(np.all(np.isfinite(final), axis=1))
-        sets = kept.sets()
-        corrected = blur_corrected([Ellipse(final[k, :2], final[k, 2:4], final[k, 4]) for k in good],
-                                   [sets[k] for k in good], p["sigma"] ** 2)
-        for k, e in zip(good, corrected):
-            final[k] = [*e.center, *e.semi_axes, e.angle]
+        _correct_blur(final, kept, p["sigma"] ** 2)
     return final, fits, method
+
+
+def _correct_blur(rows: np.ndarray, kept: Stack, variance: float) -> None:
+    """:func:`~.final_corrections.blur_corrected` of the finite rows (a >= b, angle in
+    [0, pi)) and their kept points, in place."""
+    good = np.all(np.isfinite(rows), axis=1)
+    if not good.any():
+        return
+    e = rows[good]
+    angles = e[:, 4].tolist()
+    par = np.column_stack([e[:, :4], [math.cos(v) for v in angles], [math.sin(v) for v in angles]])
+    points = kept.subset(good)
+    da, db = blur_steps(par, points.points, points.sizes, variance)
+    a, b = e[:, 2] + da, e[:, 3] + db
+    with np.errstate(invalid="ignore"):
+        plain = (b > 0) & (a >= b)         # otherwise Ellipse's rules: the axes swapped, or its error
+    e[plain, 2], e[plain, 3] = a[plain], b[plain]
+    for j in np.flatnonzero(~plain).tolist():
+        c = Ellipse(e[j, :2], (a[j], b[j]), e[j, 4])
+        e[j] = [*c.center, *c.semi_axes, c.angle]
+    rows[good] = e
 
 
 def _geometric_results(ellipses: np.ndarray, steps: np.ndarray, converged: np.ndarray, points: Stack,
@@ -336,22 +352,36 @@ def _polarities_and_contrasts(ellipses: np.ndarray, kept: Stack, smooth: np.ndar
     if kept.k == 0:
         return np.zeros(0, int), np.zeros(0)
     e = np.where(np.isfinite(ellipses), ellipses, 1.0)
-    u, c, s = local_points(e, kept)
-    a, b = e[kept.group, 2], e[kept.group, 3]
+    u, c, s, a, b = local_points(e, kept)
     nx, ny = u[:, 0] / (a * a), u[:, 1] / (b * b)       # the normal of the level curve through the point
     norm = np.maximum(np.hypot(nx, ny), 1e-300)
     nx, ny = (nx * c - ny * s) / norm, (nx * s + ny * c) / norm
     x, y = kept.points[:, 0], kept.points[:, 1]
-    step = _sample(smooth, x + CONTRAST_STEP * nx, y + CONTRAST_STEP * ny) - \
-        _sample(smooth, x - CONTRAST_STEP * nx, y - CONTRAST_STEP * ny)
+    step = sample_image(smooth, x + CONTRAST_STEP * nx, y + CONTRAST_STEP * ny) - \
+        sample_image(smooth, x - CONTRAST_STEP * nx, y - CONTRAST_STEP * ny)
     median = group_medians(kept, step, np.ones(len(step), bool))
     return np.where(median >= 0, 1, -1), np.abs(median) / 255.0
 
 
-def _sample(image: np.ndarray, x: np.ndarray, y: np.ndarray, row: int = 1024) -> np.ndarray:
-    """The image, bilinearly interpolated at (x, y) (edge pixels repeated beyond the border)."""
-    n = len(x)
-    pad = -n % row
-    xs = np.concatenate([x, np.zeros(pad)]).astype(np.float32).reshape(-1, row)
-    ys = np.concatenate([y, np.zeros(pad)]).astype(np.float32).reshape(-1, row)
-    return cv2.remap(image, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()[:n].astype(np.float64)
+#: Samples per row of the maps of :func:`sample_image` (OpenCV's remap takes maps of under 32767 rows and columns).
+_ROW = 1024
+_ROWS = 32000
+
+
+def sample_image(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The image, bilinearly interpolated at (x, y) (any shape; edge pixels repeated beyond
+    the border), as float64 of the shape of ``x``.
+
+    Examples
+    --------
+    >>> img = np.array([[0, 10], [20, 30]], np.float32)
+    >>> sample_image(img, np.array([0.5, 1.0]), np.array([0.5, 0.0])).tolist()
+    [15.0, 10.0]
+    """
+    shape, n = np.shape(x), np.size(x)
+    pad = -n % _ROW
+    xs = np.concatenate([np.ravel(x), np.zeros(pad)]).astype(np.float32).reshape(-1, _ROW)
+    ys = np.concatenate([np.ravel(y), np.zeros(pad)]).astype(np.float32).reshape(-1, _ROW)
+    out = np.concatenate([cv2.remap(image, xs[i:i + _ROWS], ys[i:i + _ROWS], cv2.INTER_LINEAR,
+                                    borderMode=cv2.BORDER_REPLICATE) for i in range(0, len(xs), _ROWS)] or [xs])
+    return out.ravel()[:n].astype(np.float64).reshape(shape)

@@ -119,19 +119,18 @@ def direct_fits(stack: Stack, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return ellipses, np.isfinite(ellipses[:, 0])
 
 
-def local_points(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(points in their ellipse's frame, cos, sin of its angle), per point."""
-    e = ellipses[stack.group]
-    c, s = np.cos(e[:, 4]), np.sin(e[:, 4])
-    dx, dy = stack.points[:, 0] - e[:, 0], stack.points[:, 1] - e[:, 1]
-    return np.column_stack([c * dx + s * dy, c * dy - s * dx]), c, s
+def local_points(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndarray, ...]:
+    """(points in their ellipse's frame, cos and sin of its angle, its a and b), per point."""
+    g = stack.group
+    c, s = np.cos(ellipses[:, 4])[g], np.sin(ellipses[:, 4])[g]
+    dx, dy = stack.points[:, 0] - ellipses[g, 0], stack.points[:, 1] - ellipses[g, 1]
+    return np.column_stack([c * dx + s * dy, c * dy - s * dx]), c, s, ellipses[g, 2], ellipses[g, 3]
 
 
 def signed_distances(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndarray, np.ndarray]:
     """(signed orthogonal distances (M,), foot points (M, 2) in the ellipse's frame) of every
     point to its set's ellipse: positive outside."""
-    u, _, _ = local_points(ellipses, stack)
-    a, b = ellipses[stack.group, 2], ellipses[stack.group, 3]
+    u, _, _, a, b = local_points(ellipses, stack)
     foot = foot_points_local(u, a, b)
     outside = np.where((u[:, 0] / a) ** 2 + (u[:, 1] / b) ** 2 > 1, 1.0, -1.0)
     return outside * np.hypot(u[:, 0] - foot[:, 0], u[:, 1] - foot[:, 1]), foot
@@ -143,8 +142,7 @@ def _distances_and_jacobian(ellipses: np.ndarray, stack: Stack) -> tuple[np.ndar
     At its foot point a distance's derivative in the foot's parameter is zero, so the
     derivatives are those of n . (u - foot) with the foot's parameter held, n the unit
     outward normal there."""
-    u, c, s = local_points(ellipses, stack)
-    a, b = ellipses[stack.group, 2], ellipses[stack.group, 3]
+    u, c, s, a, b = local_points(ellipses, stack)
     foot = foot_points_local(u, a, b)
     nx, ny = foot[:, 0] / (a * a), foot[:, 1] / (b * b)
     norm = np.maximum(np.hypot(nx, ny), 1e-300)

@@ -32,7 +32,7 @@ import numpy as np
 from skimage.filters import threshold_otsu
 
 from ..io.images import to_gray
-from .region_fits import region_detections
+from .region_fits import region_detections, sample_image
 
 #: The adaptive threshold compares each pixel with a Gaussian-weighted local mean whose
 #: sigma is this fraction of the image's shorter side.
@@ -204,18 +204,30 @@ def _crossings(smooth: np.ndarray, level, pixels: np.ndarray) -> tuple[np.ndarra
     if not good.any():
         return found, np.zeros((0, 2))
     x, y, nx, ny = x[good], y[good], gx[good] / norm[good], gy[good] / norm[good]
-    t = np.arange(-SEARCH, SEARCH + STEP / 2, STEP)
-    sx = (x[:, None] + t * nx[:, None]).astype(np.float32)
-    sy = (y[:, None] + t * ny[:, None]).astype(np.float32)
-    profile = cv2.remap(smooth, sx, sy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
     here = level if np.ndim(level) == 0 else level[y, x][:, None].astype(np.float64)
-    f = profile - here
+    t = np.arange(-SEARCH, SEARCH + STEP / 2, STEP)
+    near = np.abs(t) <= 1.0            # a pixel of the outline mostly has its crossing within one pixel
+    s, hit = _nearest_crossings(smooth, here, x, y, nx, ny, t[near])
+    if not hit.all():                  # the rest: the whole search (intervals nearer first, as above)
+        rest = np.flatnonzero(~hit)
+        s[rest], hit[rest] = _nearest_crossings(smooth, here if np.ndim(here) == 0 else here[rest],
+                                                x[rest], y[rest], nx[rest], ny[rest], t)
+    found[np.flatnonzero(good)[hit]] = True
+    s, x, y, nx, ny = s[hit], x[hit], y[hit], nx[hit], ny[hit]
+    return found, np.column_stack([x + s * nx, y + s * ny])
+
+
+def _nearest_crossings(smooth, here, x, y, nx, ny, t) -> tuple[np.ndarray, np.ndarray]:
+    """(offset along the normal, found) of each pixel's crossing of the level nearest to it
+    among the sample intervals of ``t`` (consecutive offsets :data:`STEP` apart)."""
+    sx = x[:, None] + t * nx[:, None]
+    sy = y[:, None] + t * ny[:, None]
+    f = sample_image(smooth, sx, sy) - here
     crossing = (f[:, :-1] <= 0) & (f[:, 1:] > 0)
     distance = np.where(crossing, np.abs(t[:-1] + STEP / 2), np.inf)
     j = np.argmin(distance, axis=1)
-    hit = np.isfinite(distance[np.arange(len(j)), j])
-    found[np.flatnonzero(good)[hit]] = True
-    rows, j = np.flatnonzero(hit), j[hit]
+    rows = np.arange(len(j))
+    hit = np.isfinite(distance[rows, j])
     f0, f1 = f[rows, j], f[rows, j + 1]
-    s = t[j] + STEP * (-f0 / (f1 - f0))
-    return found, np.column_stack([x[rows] + s * nx[rows], y[rows] + s * ny[rows]])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(hit, t[j] + STEP * (-f0 / (f1 - f0)), np.nan), hit

@@ -37,33 +37,40 @@ def _closest_on_canonical(u, v, a, b):
 
     a and b are scalars or arrays with one value per point.
     """
+    on_axis = v <= 0
+    if not on_axis.any():            # the usual case: nothing to set apart
+        return np.column_stack(_off_axis_feet(u, v, a, b))
     n = u.shape[0]
     foot = np.zeros((n, 2))
-    on_axis = v <= 0
     inner = on_axis & (u < (a * a - b * b) / a)
     x0 = np.where(inner, a * a * u / np.where(a > b, a * a - b * b, 1.0), a)
     foot[on_axis, 0] = x0[on_axis]
     foot[on_axis, 1] = np.where(inner, b * np.sqrt(np.clip(1 - (x0 / a) ** 2, 0, None)), 0.0)[on_axis]
 
     general = ~on_axis
-    uu, vv = u[general], v[general]
     if np.ndim(a):
         a, b = a[general], b[general]
+    foot[general, 0], foot[general, 1] = _off_axis_feet(u[general], v[general], a, b)
+    return foot
+
+
+def _off_axis_feet(uu, vv, a, b):
+    """(x, y) of the foot points of points (uu, vv) with vv > 0 (the secular equation)."""
     z0, z1 = uu / a, vv / b
     r0 = (a / b) ** 2
     gap = (a - b) * (a + b) / (b * b)
     g = z0 * z0 + z1 * z1 - 1
     w = _secular_root(r0 * z0, z1, gap, g)
-    foot[general, 0] = r0 * uu / (w + gap)
-    foot[general, 1] = vv / w
-    return foot
+    return r0 * uu / (w + gap), vv / w
 
 
 def _newton_step(w, n0, z1, gap, lower):
     """The Newton step for F(w) = (n0 / (w + gap))^2 + (z1 / w)^2 - 1, kept at or above ``lower``."""
-    p0, p1 = n0 / (w + gap), z1 / w
-    f = p0 * p0 + p1 * p1 - 1.0
-    df = -2.0 * (p0 * p0 / (w + gap) + p1 * p1 / w)
+    shifted = w + gap
+    p0, p1 = n0 / shifted, z1 / w
+    p0, p1 = p0 * p0, p1 * p1          # squared
+    f = p0 + p1 - 1.0
+    df = -2.0 * (p0 / shifted + p1 / w)
     return np.maximum(w - f / df, lower) - w
 
 
