@@ -87,9 +87,7 @@ def region_detections(point_sets: list[np.ndarray], smooth: np.ndarray, p: dict)
     outlines, first, at_first = outlines.subset(ok), first[ok], _of_sets(at_first, outlines, ok)
     robust, keep, ok, at_robust = _robust_fits(first, outlines, tol, at_first)
     ok &= _in_range(robust, p)
-    support = _support(robust[ok], outlines.subset(ok), tol, *_of_sets(at_robust, outlines, ok)) \
-        if at_robust is not None else shape_support_many(robust[ok], outlines.subset(ok), tol)
-    ok[ok] = _passes(robust[ok], support, p)
+    ok[ok] = _passes(robust[ok], _support(robust[ok], outlines.subset(ok), tol, *_of_sets(at_robust, outlines, ok)), p)
     keep = keep[ok[outlines.group]]
     outlines, robust = outlines.subset(ok), robust[ok]
     kept = outlines.masked(keep)
@@ -139,26 +137,46 @@ def _robust_fits(ellipses: np.ndarray, outlines: Stack, tolerance: float, at_fit
     """(ellipses, kept (M,) per point, ok (K,), at_fit) after the robust refits of the module
     docstring: each round drops the kept points farther than INLIER_SIGMAS robust standard
     deviations (at least ``tolerance``) and refits the rest, unless under six would be left.
-    ``at_fit`` is the (signed distances, foot points) of every point at ``ellipses``; the
-    same is returned for the returned ellipses where the last round found nothing to drop
-    (None after a refit)."""
+    ``at_fit`` is the (signed distances, foot points) of every point at ``ellipses``, and is
+    returned for the returned ellipses.
+
+    An outline whose round drops nothing is done: its fit and distances would not change
+    again, so later rounds work on the others only."""
+    distance, foot = (v.copy() for v in at_fit)
     keep = np.ones(len(outlines.points), bool)
     ok = np.ones(outlines.k, bool)
-    for round_ in range(ROUNDS):
-        if round_:
-            at_fit = signed_distances(ellipses, outlines)
-        distance = np.abs(at_fit[0])
-        limit = np.maximum(tolerance, INLIER_SIGMAS * 1.4826 * group_medians(outlines, distance, keep))
-        trimmed = keep & (distance <= limit[outlines.group])
-        enough = np.bincount(outlines.group[trimmed], minlength=outlines.k) >= 6
-        trimmed |= keep & ~enough[outlines.group]
-        if np.array_equal(trimmed, keep):
-            return ellipses, keep, ok, at_fit
-        keep = trimmed
-        ellipses, fitted = direct_fits(outlines, keep)
-        ok &= fitted
+    ellipses = ellipses.copy()
+    active, stale = np.ones(outlines.k, bool), np.zeros(outlines.k, bool)
+    for _ in range(ROUNDS):
+        if stale.any():
+            _update_distances(distance, foot, ellipses, outlines, stale)
+        rows = active[outlines.group]
+        sub, kept = outlines.subset(active), keep[rows]
+        d = np.abs(distance[rows])
+        limit = np.maximum(tolerance, INLIER_SIGMAS * 1.4826 * group_medians(sub, d, kept))
+        trimmed = kept & (d <= limit[sub.group])
+        enough = np.bincount(sub.group[trimmed], minlength=sub.k) >= 6
+        trimmed |= kept & ~enough[sub.group]
+        changed = np.zeros(outlines.k, bool)
+        changed[np.flatnonzero(active)[np.bincount(sub.group[trimmed != kept], minlength=sub.k) > 0]] = True
+        if not changed.any():
+            break
+        keep[rows] = trimmed
+        refit, fitted = direct_fits(outlines.subset(changed), keep[changed[outlines.group]])
+        ellipses[changed] = refit
+        ok[changed] &= fitted
         ellipses[~ok] = 1.0           # a harmless circle in place of no ellipse; ok says so
-    return ellipses, keep, ok, None
+        active = stale = changed
+    if stale.any():
+        _update_distances(distance, foot, ellipses, outlines, stale)
+    return ellipses, keep, ok, (distance, foot)
+
+
+def _update_distances(distance: np.ndarray, foot: np.ndarray, ellipses: np.ndarray, outlines: Stack,
+                      sets: np.ndarray) -> None:
+    """The signed distances and foot points of the points of ``sets`` (K,) to their ellipses, in place."""
+    rows = sets[outlines.group]
+    distance[rows], foot[rows] = signed_distances(ellipses[sets], outlines.subset(sets))
 
 
 def _final_fits(robust: np.ndarray, kept: Stack, p: dict) -> tuple:
