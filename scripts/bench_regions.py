@@ -14,7 +14,8 @@ the others: semi-minor at least 4 px). Pictures:
 A detection matches a true ellipse at IoU >= 0.8, one to one. Reported: true and
 false detections, recall, the median centre and semi-axis errors of the matches, and
 the median time per image, wall and CPU (this process's, all its threads; same run, compare
-ratios; each the shortest of ``--repeat`` runs). On a busy machine the wall time of the longer
+ratios; each the shortest of ``--repeat`` runs), and the median over the pictures of each
+picture's CPU time over the OpenCV sample's on it. On a busy machine the wall time of the longer
 runs grows most (they are preempted more often); the CPU time is what the work costs.
 
     python scripts/bench_regions.py            # 12 scenes per raggedness, writes scripts/results/bench_regions.md
@@ -94,15 +95,23 @@ class Tally:
             self.centre.append(math.dist(f.center, t.center))
             self.axis += [abs(f.a - t.a), abs(f.b - t.b)]
 
-    def row(self, name) -> str:
+    def row(self, name, peer: Tally) -> str:
         med = (lambda v: f"{statistics.median(v):.3f}" if v else "-")
+        ratio = statistics.median(c / max(p, 1e-9) for c, p in zip(self.cpu, peer.cpu))
         return (f"| {name} | {self.tp} of {self.n_truth} | {self.false} | {self.tp / max(self.n_truth, 1):.3f} | "
                 f"{med(self.centre)} | {med(self.axis)} | {1e3 * statistics.median(self.times):.1f} | "
-                f"{1e3 * statistics.median(self.cpu):.1f} |")
+                f"{1e3 * statistics.median(self.cpu):.1f} | {ratio:.1f} |")
 
+
+#: The detector whose CPU time the others' are divided by, picture by picture.
+PEER = "OpenCV fitEllipse sample"
 
 HEAD = [("| detector | found | false | recall | median centre error (px) | median semi-axis error (px) | "
-         "median time (ms) | median CPU time (ms) |"), "|---|---|---|---|---|---|---|---|"]
+         "median time (ms) | median CPU time (ms) | CPU time / the sample's |"), "|---|---|---|---|---|---|---|---|---|"]
+
+
+def rows(tallies: dict) -> list[str]:
+    return [t.row(name, tallies[PEER]) for name, t in tallies.items()]
 
 
 def run(pictures, ignore=(), repeat=1) -> dict:
@@ -158,11 +167,11 @@ def main(argv=None) -> str:
         scenes = [ragged_blobs(seed, ragged=ragged, bright=seed % 2 == 0)[:2] for seed in range(args.scenes)]
         lines += [(f"### Blobs with outlines ragged by {ragged:g} px RMS ({args.scenes} scenes of 6 blobs, "
                    "a square and a star)"), "", *HEAD]
-        lines += [t.row(name) for name, t in run(scenes, repeat=args.repeat).items()] + [""]
+        lines += rows(run(scenes, repeat=args.repeat)) + [""]
     for title, image, truth in photographs():
         ignore = _ignored(title.split()[0])
         lines += [f"### {title}", "", *HEAD]
-        lines += [t.row(name) for name, t in run([(image, truth)], ignore, args.repeat).items()] + [""]
+        lines += rows(run([(image, truth)], ignore, args.repeat)) + [""]
     text = "\n".join(lines)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text)
