@@ -74,7 +74,9 @@ def region_detections(point_sets: list[np.ndarray], smooth: np.ndarray, p: dict)
 
     All outlines are fitted and judged together (:mod:`.region_stack`). Outlines whose
     first direct fit is far from an ellipse (under half ``min_score``) are not refitted;
-    the final fits run only on outlines whose robust fit passes the rule.
+    the final fits run only on outlines whose robust fit passes the rule. The points' exact
+    distances to a fit are computed once: those to the first fits serve its shape test and
+    the first robust round, those of the last robust round the robust fits' shape test.
     """
     tol = p["tolerance"]
     outlines = Stack([s for s in point_sets if len(s) >= 6])
