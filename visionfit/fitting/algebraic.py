@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import FitError
+from .kernels import tall_qr_r
 
 #: |R_ii| below this fraction of the largest makes a least-squares system rank-deficient.
 RANK_TOL = 1e-13
@@ -74,10 +75,11 @@ def _reduced_quadratic_system(points: np.ndarray):
     ``S11 - S12 S22^-1 S12^T`` of Halir and Flusser, obtained here without
     forming ``D^T D``: one QR of the design matrix with its columns ordered
     (x, y, 1, x^2, xy, y^2) gives both, as its trailing 3x3 block (R) and from
-    its leading rows (T).
+    its leading rows (T). Many points: by row blocks (:func:`.kernels.tall_qr_r`), the
+    same factor up to row signs, which neither T nor ``R^T R`` sees.
     """
     x, y = points[:, 0], points[:, 1]
-    R = np.linalg.qr(np.column_stack([x, y, np.ones_like(x), x * x, x * y, y * y]), mode="r")
+    R = tall_qr_r(np.column_stack([x, y, np.ones_like(x), x * x, x * y, y * y]))
     T = -np.linalg.solve(R[:3, :3], R[:3, 3:])
     return R[3:, 3:], T
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..geometry.ellipse_distance import foot_angles_newton as _foot_newton
 from ..geometry.ellipse_distance import foot_points_local
-from .kernels import combine, dot, gram
+from .kernels import combine, difference, dot, gram, negated_sum, tall_qr_r, total
 
 try:
     from numpy.linalg import _umath_linalg
@@ -95,20 +95,8 @@ def _cost(points, p, t, trig=None, local=None):
     return dot(res, res), evaluated
 
 
-#: Rows per block of :func:`tall_qr_r` (small enough for single-threaded BLAS inside LAPACK).
-_QR_CHUNK = 1 << 10
-
 #: Largest diagonal ratio of the Cholesky factor for which it replaces QR in a step.
 _CHOLESKY_COND = 1e4
-
-
-def tall_qr_r(A: np.ndarray) -> np.ndarray:
-    """R of ``A = QR`` for a tall, narrow A: Householder QR of row blocks, then
-    of their stacked R factors (same R up to row signs; cache-sized blocks)."""
-    if len(A) <= 2 * _QR_CHUNK:
-        return np.linalg.qr(A, mode="r")
-    parts = [np.linalg.qr(A[i:i + _QR_CHUNK], mode="r") for i in range(0, len(A), _QR_CHUNK)]
-    return np.linalg.qr(np.vstack(parts), mode="r")
 
 
 def _cholesky(H: np.ndarray) -> np.ndarray:
@@ -171,32 +159,49 @@ def _step(points, p, t, lam, evaluated):
     return step_solve(rows, evaluated, lam)
 
 
+#: Points per block of :func:`step_rows`: a block's work arrays stay in a core's cache.
+_ROWS_BLOCK = 16384
+
+
 def step_rows(a, b, c, s, evaluated):
     """The rows (A, T, |j|) of :func:`_step` for the evaluated points; a, b, c = cos alpha and
     s = sin alpha are scalars or one value per point (many fits at once)."""
     res, local, ct, st = evaluated
-    j1, j2 = a * st, -b * ct
-    jn = np.sqrt(j1 * j1 + j2 * j2)
-    n1, n2 = -j2 / jn, j1 / jn                       # unit normal, frame coordinates
-    l0, l1 = local[:, 0], local[:, 1]
-    r0, r1 = res[:, 0], res[:, 1]
+    n = len(ct)
+    A, T, jn = np.empty((6, n)), np.empty((6, n)), np.empty(n)
+    for lo in range(0, n, _ROWS_BLOCK):
+        part = slice(lo, lo + _ROWS_BLOCK)
+        a_, b_, c_, s_ = (v[part] if np.ndim(v) else v for v in (a, b, c, s))
+        _rows_block(a_, b_, c_, s_, res[part], local[part], ct[part], st[part], A[:, part], T[:, part], jn[part])
+    return A, T, jn
+
+
+def _rows_block(a, b, c, s, res, local, ct, st, A, T, jn):
+    """:func:`step_rows` of one block, written into A, T and jn."""
     # normal rows n1 J0 + n2 J1 and tangent rows (j1 J0 + j2 J1) / |j| = n2 J0 - n1 J1, with
     # J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0); last column: the residual
-    A = np.empty((6, len(ct)))
-    A[0] = n2 * s - n1 * c
-    A[1] = -n1 * s - n2 * c
+    j1, j2 = np.multiply(a, st), np.multiply(-b, ct)
+    np.multiply(j1, j1, out=jn)
+    w = np.multiply(j2, j2)
+    jn += w
+    np.sqrt(jn, out=jn)
+    n1 = np.negative(j2, out=j2)
+    n1 /= jn
+    n2 = np.divide(j1, jn, out=j1)                    # unit normal, frame coordinates
+    l0, l1 = local[:, 0], local[:, 1]
+    r0, r1 = res[:, 0], res[:, 1]
+    difference(n2, s, n1, c, A[0], w)               # n2 s - n1 c
+    negated_sum(n1, s, n2, c, A[1], w)              # -n1 s - n2 c
     np.multiply(n1, -ct, out=A[2])
     np.multiply(n2, -st, out=A[3])
-    A[4] = n1 * l1 - n2 * l0
-    A[5] = n1 * r0 + n2 * r1
-    T = np.empty((6, len(ct)))
+    difference(n1, l1, n2, l0, A[4], w)             # n1 l1 - n2 l0
+    total(n1, r0, n2, r1, A[5], w)                   # n1 r0 + n2 r1
     T[0] = A[1]
     np.negative(A[0], out=T[1])
     np.multiply(n2, -ct, out=T[2])
     np.multiply(n1, st, out=T[3])
-    T[4] = n2 * l1 + n1 * l0
-    T[5] = n2 * r0 - n1 * r1
-    return A, T, jn
+    total(n2, l1, n1, l0, T[4], w)                   # n2 l1 + n1 l0
+    difference(n2, r0, n1, r1, T[5], w)             # n2 r0 - n1 r1
 
 
 def step_solve(rows, evaluated, lam):

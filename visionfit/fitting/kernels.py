@@ -72,3 +72,52 @@ def combine(d: np.ndarray, M: np.ndarray) -> np.ndarray:
     if M.size < GEMV_THREADED:
         return d @ M
     return np.einsum("i,ij->j", d, M)
+
+
+#: Rows per block of :func:`tall_qr_r` (small enough for single-threaded BLAS inside LAPACK).
+QR_CHUNK = 1 << 10
+
+
+def tall_qr_r(A: np.ndarray) -> np.ndarray:
+    """R of ``A = QR`` for a tall, narrow A: Householder QR of row blocks, then
+    of their stacked R factors (same R up to row signs; cache-sized blocks, all
+    full blocks in one call of LAPACK's stacked QR).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.random.default_rng(0).normal(size=(5000, 3))
+    >>> R = tall_qr_r(A)
+    >>> bool(np.allclose(R.T @ R, A.T @ A))
+    True
+    """
+    n = len(A)
+    if n <= 2 * QR_CHUNK:
+        return np.linalg.qr(A, mode="r")
+    whole = n - n % QR_CHUNK
+    parts = np.linalg.qr(A[:whole].reshape(-1, QR_CHUNK, A.shape[1]), mode="r").reshape(-1, A.shape[1])
+    if whole < n:
+        parts = np.vstack([parts, np.linalg.qr(A[whole:], mode="r")])
+    return np.linalg.qr(parts, mode="r")
+
+
+def total(x, u, y, v, out, w):
+    """``x * u + y * v`` into out, rounded the same (w: work of out's shape)."""
+    np.multiply(x, u, out=out)
+    np.multiply(y, v, out=w)
+    out += w
+
+
+def difference(x, u, y, v, out, w):
+    """``x * u - y * v`` into out, rounded the same (w: work of out's shape)."""
+    np.multiply(x, u, out=out)
+    np.multiply(y, v, out=w)
+    out -= w
+
+
+def negated_sum(x, u, y, v, out, w):
+    """``-x * u - y * v`` into out, rounded the same (w: work of out's shape)."""
+    np.multiply(x, u, out=out)
+    np.negative(out, out=out)
+    np.multiply(y, v, out=w)
+    out -= w

@@ -109,6 +109,10 @@ _FOOT_NEWTON_STEPS = 8
 #: Below this many points, compacting the unconverged ones costs more than it saves.
 _FOOT_COMPACT = 2048
 
+#: Points per block of :func:`foot_angles_newton`: a block's dozen work arrays stay in a
+#: core's cache (each point's iteration is its own, so blocks give the same numbers).
+_FOOT_BLOCK = 16384
+
 
 def foot_angles_newton(local, a, b, t):
     """Halley's method from t on ``f(t) = u1 sin t - u2 cos t - (a^2 - b^2) sin t cos t``,
@@ -130,24 +134,45 @@ def foot_angles_newton(local, a, b, t):
     >>> bool(ok[0]), bool(np.allclose([2 * c[0], s[0]], foot[0], rtol=1e-12))
     (True, True)
     """
+    n = len(t)
+    if n <= _FOOT_BLOCK:
+        return _halley(local, a, b, t)
+    out = np.empty(n), np.empty(n, bool), np.empty(n), np.empty(n)
+    for lo in range(0, n, _FOOT_BLOCK):
+        part = slice(lo, lo + _FOOT_BLOCK)
+        done = _halley(local[part], a[part] if np.ndim(a) else a, b[part] if np.ndim(b) else b, t[part])
+        for whole, block in zip(out, done):
+            whole[part] = block
+    return out
+
+
+def _halley(local, a, b, t):
+    """:func:`foot_angles_newton` on one block, in place in a few work arrays."""
     u1, u2 = local[:, 0] * a, local[:, 1] * b
     gap = a * a - b * b
     per_point = np.ndim(gap) > 0
-    tol = 1e-13 * (np.abs(u1) + np.abs(u2) + np.abs(gap))
+    tol = np.abs(u1)
+    tol += np.abs(u2)
+    tol += np.abs(gap)
+    tol *= 1e-13
+    gap4 = 4 * gap
     tt = np.array(t, dtype=float)
     n = len(tt)
+    c, s, sc, f, df, w, v = (np.empty(n) for _ in range(7))
     active = None                     # every point, until the unconverged ones are compacted
     for _ in range(_FOOT_NEWTON_STEPS):
-        c, s = np.cos(tt), np.sin(tt)
-        sc = s * c
-        f = u1 * s - u2 * c - gap * sc
-        df = u1 * c + u2 * s - gap * (c * c - s * s)
-        converged = (np.abs(f) <= tol) & (df > 0)
+        np.cos(tt, out=c)
+        np.sin(tt, out=s)
+        np.multiply(s, c, out=sc)
+        _residual(u1, u2, c, s, sc, gap, f, w)
+        _slope(u1, u2, c, s, gap, df, w, v)
+        np.abs(f, out=w)
+        converged = w <= tol
+        downhill = df > 0
+        converged &= downhill
         if converged.all():
             break
-        ddf = u2 * c - u1 * s + 4 * gap * sc
-        den = 2 * df * df - f * ddf
-        step = np.where((df > 0) & (den > 0), 2 * f * df / den, f / np.where(df > 0, df, np.inf))
+        step = _halley_step(u1, u2, c, s, sc, gap4, f, df, downhill, w, v)
         step[converged] = 0.0
         left = ~converged
         if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(left) < len(tt):
@@ -157,15 +182,61 @@ def foot_angles_newton(local, a, b, t):
             _record(active[converged], tt[converged], c[converged], s[converged], (u1 * c > 0)[converged]
                     & (u2 * s > 0)[converged], t_out, cos_t, sin_t, good)
             active, u1, u2, tol = active[left], u1[left], u2[left], tol[left]
-            gap = gap[left] if per_point else gap
+            if per_point:
+                gap, gap4 = gap[left], gap4[left]
             tt, c, s, converged = tt[left] - step[left], c[left], s[left], converged[left]
+            sc, f, df, w, v = (np.empty(len(tt)) for _ in range(5))
         else:
-            tt = tt - step
+            tt -= step
     inside = converged & (u1 * c > 0) & (u2 * s > 0)
     if active is None:
         return tt, inside, c, s
     _record(active, tt, c, s, inside, t_out, cos_t, sin_t, good)
     return t_out, good, cos_t, sin_t
+
+
+def _residual(u1, u2, c, s, sc, gap, f, w):
+    """f = u1 s - u2 c - gap sc, into f (w: work)."""
+    np.multiply(u1, s, out=f)
+    np.multiply(u2, c, out=w)
+    f -= w
+    np.multiply(gap, sc, out=w)
+    f -= w
+
+
+def _slope(u1, u2, c, s, gap, df, w, v):
+    """df = u1 c + u2 s - gap (c^2 - s^2), into df (w, v: work)."""
+    np.multiply(u1, c, out=df)
+    np.multiply(u2, s, out=w)
+    df += w
+    np.multiply(c, c, out=w)
+    np.multiply(s, s, out=v)
+    w -= v
+    np.multiply(gap, w, out=w)
+    df -= w
+
+
+def _halley_step(u1, u2, c, s, sc, gap4, f, df, downhill, w, v):
+    """Halley's step ``2 f df / (2 df^2 - f ddf)`` (ddf = u2 c - u1 s + 4 gap sc), Newton's
+    ``f / df`` where it does not point downhill (0 where df <= 0); in w (v: work)."""
+    np.multiply(u2, c, out=v)
+    np.multiply(u1, s, out=w)
+    v -= w
+    np.multiply(gap4, sc, out=w)
+    v += w                                   # ddf
+    v *= f
+    np.multiply(2, df, out=w)
+    w *= df
+    np.subtract(w, v, out=v)                 # the denominator
+    halley = v > 0
+    halley &= downhill
+    np.multiply(2, f, out=w)
+    w *= df
+    np.divide(w, v, out=w, where=halley)
+    if not halley.all():
+        other = ~halley
+        w[other] = f[other] / np.where(downhill[other], df[other], np.inf)
+    return w
 
 
 def _record(index, t_done, c, s, good_done, t, cos_t, sin_t, good):
