@@ -67,12 +67,24 @@ def _in_frame(points, p):
     return in_rotated_frame(points, zx, zy, math.cos(alpha), math.sin(alpha))
 
 
+#: Points per block of the passes over all points: a block's work arrays stay in a core's cache.
+_BLOCK = 16384
+
+
+def _blocks(n):
+    """The slices of :data:`_BLOCK` points that cover n points."""
+    return [slice(lo, lo + _BLOCK) for lo in range(0, n, _BLOCK)]
+
+
 def in_rotated_frame(points, zx, zy, c, s):
     """``Q^T (x - z)`` with Q the rotation by (c, s) = (cos, sin): scalars or one per point."""
-    dx, dy = points[:, 0] - zx, points[:, 1] - zy
     local = np.empty_like(points)
-    local[:, 0] = c * dx + s * dy
-    local[:, 1] = c * dy - s * dx
+    for part in _blocks(len(points)):
+        zx_, zy_, c_, s_ = (v[part] if np.ndim(v) else v for v in (zx, zy, c, s))
+        dx, dy = np.subtract(points[part, 0], zx_), np.subtract(points[part, 1], zy_)
+        w = np.empty(len(dx))
+        total(c_, dx, s_, dy, local[part, 0], w)          # c dx + s dy
+        difference(c_, dy, s_, dx, local[part, 1], w)     # c dy - s dx
     return local
 
 
@@ -83,8 +95,9 @@ def _residuals(points, p, t, trig=None, local=None):
     local = _in_frame(points, p) if local is None else local
     ct, st = (np.cos(t), np.sin(t)) if trig is None else trig
     res = np.empty_like(points)
-    np.subtract(local[:, 0], a * ct, out=res[:, 0])
-    np.subtract(local[:, 1], b * st, out=res[:, 1])
+    for part in _blocks(len(points)):
+        np.subtract(local[part, 0], np.multiply(a, ct[part]), out=res[part, 0])
+        np.subtract(local[part, 1], np.multiply(b, st[part]), out=res[part, 1])
     return res, local, ct, st
 
 
@@ -159,18 +172,13 @@ def _step(points, p, t, lam, evaluated):
     return step_solve(rows, evaluated, lam)
 
 
-#: Points per block of :func:`step_rows`: a block's work arrays stay in a core's cache.
-_ROWS_BLOCK = 16384
-
-
 def step_rows(a, b, c, s, evaluated):
     """The rows (A, T, |j|) of :func:`_step` for the evaluated points; a, b, c = cos alpha and
     s = sin alpha are scalars or one value per point (many fits at once)."""
     res, local, ct, st = evaluated
     n = len(ct)
     A, T, jn = np.empty((6, n)), np.empty((6, n)), np.empty(n)
-    for lo in range(0, n, _ROWS_BLOCK):
-        part = slice(lo, lo + _ROWS_BLOCK)
+    for part in _blocks(n):
         a_, b_, c_, s_ = (v[part] if np.ndim(v) else v for v in (a, b, c, s))
         _rows_block(a_, b_, c_, s_, res[part], local[part], ct[part], st[part], A[:, part], T[:, part], jn[part])
     return A, T, jn
@@ -250,7 +258,7 @@ def _foot_parameters(points, p, t0=None):
     return _feet(points, p, t0)[0]
 
 
-def _feet(points, p, t0=None, local=None):
+def _feet(points, p, t0=None, local=None, near=None):
     """(t, (cos t, sin t), the points in the ellipse's frame) of the exact nearest points of
     the ellipse p.
 
@@ -260,7 +268,8 @@ def _feet(points, p, t0=None, local=None):
     quadrant of the ellipse frame, where f has exactly one root; a Newton
     result that converged there is that foot. The others (and all of them
     without t0) go to the closed-form-bracketed solver of :mod:`visionfit.geometry.ellipse_distance`.
-    ``local``: the points in the frame of p, when known.
+    ``local``: the points in the frame of p, when known; ``near``: see
+    :func:`~visionfit.geometry.ellipse_distance.foot_angles_newton`.
     """
     a, b = p[2], p[3]
     local = _in_frame(points, p) if local is None else local
@@ -268,7 +277,7 @@ def _feet(points, p, t0=None, local=None):
         t, ct, st = np.empty(len(local)), np.empty(len(local)), np.empty(len(local))
         closed_form_feet(local, a, b, np.ones(len(local), bool), t, ct, st)
     else:
-        t, done, ct, st = _foot_newton(local, a, b, t0)
+        t, done, ct, st = _foot_newton(local, a, b, t0, near)
         if not done.all():
             closed_form_feet(local, a, b, ~done, t, ct, st)
     return t, (ct, st), local
@@ -361,14 +370,15 @@ def fit_geometric_ellipse(
     while not run.done:
         dp, dt, predicted, grad = _step(run.q, run.p, run.t, run.lam, run.evaluated)
         new_p = run.p + dp
-        run.attempt(new_p, dp, dt, predicted, grad, *evaluate(run.q, new_p, run.t + dt))
+        run.attempt(new_p, dp, dt, predicted, grad, *evaluate(run.q, new_p, run.t + dt, run.near(dt)))
     return run.solution()
 
 
-def evaluate(q, p, t):
-    """(t, cost, evaluated) at the feet of q on the ellipse p, from the warm start t."""
+def evaluate(q, p, t, near=None):
+    """(t, cost, evaluated) at the feet of q on the ellipse p, from the warm start t (``near``:
+    see :func:`_feet`)."""
     if min(abs(p[2]), abs(p[3])) > 0:
-        t, trig, local = _feet(q, p, t)
+        t, trig, local = _feet(q, p, t, near=near)
     else:
         trig, local = None, None
     cost, evaluated = _cost(q, p, t, trig, local)
@@ -402,6 +412,10 @@ class Run:
         """Begin from the feet (t, (cos t, sin t), local) of the points on the start."""
         self.t = t
         self.cost, self.evaluated = _cost(self.q, self.p, t, trig, local)
+
+    def near(self, dt):
+        """``near`` of :func:`evaluate` for the warm start ``self.t + dt``."""
+        return self.evaluated[2], self.evaluated[3], dt
 
     def attempt(self, new_p, dp, dt, predicted, grad, new_t, new_cost, new_evaluated) -> None:
         """Accept or reject the step (dp, dt) to new_p, whose feet new_t, cost and evaluation

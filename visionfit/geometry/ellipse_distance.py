@@ -109,12 +109,15 @@ _FOOT_NEWTON_STEPS = 8
 #: Below this many points, compacting the unconverged ones costs more than it saves.
 _FOOT_COMPACT = 2048
 
+#: Halley steps up to this size turn (cos t, sin t) by a rotation instead of new cos and sin.
+_TURN = 1e-3
+
 #: Points per block of :func:`foot_angles_newton`: a block's dozen work arrays stay in a
 #: core's cache (each point's iteration is its own, so blocks give the same numbers).
 _FOOT_BLOCK = 16384
 
 
-def foot_angles_newton(local, a, b, t):
+def foot_angles_newton(local, a, b, t, near=None):
     """Halley's method from t on ``f(t) = u1 sin t - u2 cos t - (a^2 - b^2) sin t cos t``,
     u = (x' a, y' b), whose roots are the parameters of the feet of the points ``local``
     (in the ellipse's frame) on ``(a cos t, b sin t)``.
@@ -123,7 +126,10 @@ def foot_angles_newton(local, a, b, t):
     ``b`` are scalars or one value per point. Converged points stay put; once
     most have converged the rest continue alone. cos t and sin t are those of
     the returned t where it converged. A Halley step that does not point
-    downhill falls back to Newton's.
+    downhill falls back to Newton's. On many points, after small steps cos t and
+    sin t are turned by the step (to rounding those of t, at a fraction of the cost);
+    ``near`` = (cos t0, sin t0, t - t0), when given, lets the first ones be turned
+    from those of a nearby t0 in the same way.
 
     Examples
     --------
@@ -136,17 +142,18 @@ def foot_angles_newton(local, a, b, t):
     """
     n = len(t)
     if n <= _FOOT_BLOCK:
-        return _halley(local, a, b, t)
+        return _halley(local, a, b, t, near)
     out = np.empty(n), np.empty(n, bool), np.empty(n), np.empty(n)
     for lo in range(0, n, _FOOT_BLOCK):
         part = slice(lo, lo + _FOOT_BLOCK)
-        done = _halley(local[part], a[part] if np.ndim(a) else a, b[part] if np.ndim(b) else b, t[part])
+        done = _halley(local[part], a[part] if np.ndim(a) else a, b[part] if np.ndim(b) else b, t[part],
+                       None if near is None else tuple(v[part] for v in near))
         for whole, block in zip(out, done):
             whole[part] = block
     return out
 
 
-def _halley(local, a, b, t):
+def _halley(local, a, b, t, near):
     """:func:`foot_angles_newton` on one block, in place in a few work arrays."""
     u1, u2 = local[:, 0] * a, local[:, 1] * b
     gap = a * a - b * b
@@ -160,9 +167,16 @@ def _halley(local, a, b, t):
     n = len(tt)
     c, s, sc, f, df, w, v = (np.empty(n) for _ in range(7))
     active = None                     # every point, until the unconverged ones are compacted
+    turn = None                       # the last steps, when small enough to rotate (cos t, sin t) by
+    if near is not None and _turnable(-near[2]):
+        c[:], s[:] = near[0], near[1]
+        turn = -near[2]
     for _ in range(_FOOT_NEWTON_STEPS):
-        np.cos(tt, out=c)
-        np.sin(tt, out=s)
+        if turn is None:
+            np.cos(tt, out=c)
+            np.sin(tt, out=s)
+        else:
+            _rotate(c, s, turn, sc, f, df, v)
         np.multiply(s, c, out=sc)
         _residual(u1, u2, c, s, sc, gap, f, w)
         _slope(u1, u2, c, s, gap, df, w, v)
@@ -184,15 +198,45 @@ def _halley(local, a, b, t):
             active, u1, u2, tol = active[left], u1[left], u2[left], tol[left]
             if per_point:
                 gap, gap4 = gap[left], gap4[left]
-            tt, c, s, converged = tt[left] - step[left], c[left], s[left], converged[left]
+            step = step[left]
+            tt, c, s, converged = tt[left] - step, c[left], s[left], converged[left]
             sc, f, df, w, v = (np.empty(len(tt)) for _ in range(5))
         else:
             tt -= step
+        turn = step if _turnable(step) else None
     inside = converged & (u1 * c > 0) & (u2 * s > 0)
     if active is None:
         return tt, inside, c, s
     _record(active, tt, c, s, inside, t_out, cos_t, sin_t, good)
     return t_out, good, cos_t, sin_t
+
+
+def _turnable(step) -> bool:
+    """Whether (cos t, sin t) are to be turned by the steps rather than computed again: many
+    points (few points keep the cos and sin of their t to the last bit), all steps small."""
+    return len(step) > _FOOT_COMPACT and step.max() <= _TURN and -step.min() <= _TURN
+
+
+def _rotate(c, s, d, sd, d2, cm, w):
+    """(c, s) = (cos t, sin t) to (cos(t - d), sin(t - d)) in place, for |d| <= _TURN: sin d and
+    cos d - 1 by their Taylor series (error below 1e-20), the rest work arrays."""
+    np.multiply(d, d, out=d2)
+    np.multiply(d2, 1 / 120, out=sd)
+    sd -= 1 / 6
+    sd *= d2
+    sd += 1
+    sd *= d                                  # sin d
+    np.multiply(d2, 1 / 24, out=cm)
+    cm -= 0.5
+    cm *= d2                                 # cos d - 1
+    np.multiply(c, cm, out=w)
+    np.multiply(s, sd, out=d2)
+    w += d2                                  # cos(t - d) - cos t = c (cos d - 1) + s sin d
+    np.multiply(s, cm, out=d2)
+    np.multiply(c, sd, out=cm)
+    d2 -= cm                                 # sin(t - d) - sin t = s (cos d - 1) - c sin d
+    c += w
+    s += d2
 
 
 def _residual(u1, u2, c, s, sc, gap, f, w):
