@@ -55,6 +55,7 @@ class GeometricSolution:
     message: str
     cost: float
     sigma: float | None = None     # the noise level a penalised fit used (jeffreys), caller units
+    extent: float | None = None    # the points' largest distance from their centroid, when known
 
     @property
     def converged(self) -> bool:
@@ -366,7 +367,7 @@ def fit_geometric_ellipse(
     """
     run = Run(points, center, semi_axes, angle, solver=solver, xtol=xtol, ftol=ftol, max_iter=max_iter,
               max_axis_ratio=max_axis_ratio)
-    run.start(*_feet(run.q, run.p, run.t, run.local))
+    run.start(*_feet(run.q, run.p, run.t, run.local, run.near(None)))
     while not run.done:
         dp, dt, predicted, grad = _step(run.q, run.p, run.t, run.lam, run.evaluated)
         new_p = run.p + dp
@@ -396,10 +397,10 @@ class Run:
         centred = pts - self.centroid
         self.scale = rms_radius(centred)
         self.q = centred / self.scale
-        self.extent = float(np.hypot(self.q[:, 0], self.q[:, 1]).max())
+        self.extent = math.sqrt(float(np.einsum("ij,ij->i", self.q, self.q).max()))
         self.p, self.t, self.local = _start_frame(self.q, (np.asarray(center) - self.centroid) / self.scale,
                                                   np.asarray(semi_axes) / self.scale, angle)
-        self.initial_cost, _ = _cost(self.q, self.p, self.t, None, self.local)
+        self.initial_cost, self.evaluated = _cost(self.q, self.p, self.t, None, self.local)
         self.solver, self.xtol, self.ftol = solver, xtol, ftol
         self.max_iter, self.max_axis_ratio = max_iter, max_axis_ratio
         self.lam, self.nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
@@ -414,7 +415,7 @@ class Run:
         self.cost, self.evaluated = _cost(self.q, self.p, t, trig, local)
 
     def near(self, dt):
-        """``near`` of :func:`evaluate` for the warm start ``self.t + dt``."""
+        """``near`` of :func:`evaluate` for the warm start ``self.t + dt`` (dt None: ``self.t``)."""
         return self.evaluated[2], self.evaluated[3], dt
 
     def attempt(self, new_p, dp, dt, predicted, grad, new_t, new_cost, new_evaluated) -> None:
@@ -478,4 +479,5 @@ class Run:
             status=status,
             message=message,
             cost=self.cost * scale * scale,
+            extent=self.extent * scale,
         )

@@ -117,15 +117,25 @@ def _start_ellipse(method, pts, centroid, radius, init, normalize, framed=None) 
     return start.to_ellipse(), init
 
 
+#: Above this many points the fitzgibbon start is the frame's own fit (the general path's to
+#: rounding; a second QR of the points would cost a tenth of a geometric fit on them).
+_FRAMED_START = 4096
+
+
 def _clear_fitzgibbon_start(pts, centroid, radius, framed) -> Ellipse | None:
-    """The normalised fitzgibbon start, bit for bit the general path's, for points whose
-    clear frame vouches that there is an ellipse through them (:func:`.lean.direct_fit`
-    answers, so :func:`.algebraic.no_ellipse_through` is False): its ellipse from the
-    reference coefficients, without the conic in the caller's coordinates. None: ask
-    the general path."""
-    if lean.direct_fit(framed, raw=False) is None:
+    """The normalised fitzgibbon start, bit for bit the general path's up to
+    :data:`_FRAMED_START` points, for points whose clear frame vouches that there is
+    an ellipse through them (:func:`.lean.direct_fit` answers, so
+    :func:`.algebraic.no_ellipse_through` is False): its ellipse from the reference
+    coefficients, without the conic in the caller's coordinates. None: ask the
+    general path."""
+    ref = lean.direct_fit(framed, raw=False)
+    if ref is None:
         return None
-    ref = fit_fitzgibbon((pts - centroid) / radius)
+    if len(pts) > _FRAMED_START:
+        ref, centroid, radius = np.array(ref), framed.centroid, framed.radius
+    else:
+        ref = fit_fitzgibbon((pts - centroid) / radius)
     if not np.all(np.isfinite(ref)) or not np.any(ref):
         return None
     unit = ref / np.linalg.norm(ref)
@@ -189,10 +199,10 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
     """The FitResult of an iterative fit's solution ``sol`` to the points ``pts``."""
     details["cost"] = sol.cost
     ellipse = conic = None
-    if _has_finite_axes(sol):
+    if sol.status not in ("unbounded", "degenerate"):    # raises the ConicError of non-finite parameters
         ellipse = Ellipse(sol.center, sol.semi_axes, sol.angle)
         conic = ellipse_conic(ellipse)
-    sol = _too_thin_to_be_an_ellipse(sol, conic)
+        sol = _too_thin_to_be_an_ellipse(sol, conic)
     message = sol.message
     if sol.status == "unbounded" and details.get("init") == "given":
         message += "; or the given starting ellipse is too far from the points (try the default start)"
@@ -204,8 +214,6 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
         return FitResult(method=method, conic=None, kind="none", ellipse=None,
                          rms_algebraic=math.nan, rms_orthogonal=math.nan,
                          n_points=len(pts), normalized=normalize, **common)
-    if ellipse is None:          # raises the ConicError of the non-finite parameters
-        ellipse = Ellipse(sol.center, sol.semi_axes, sol.angle)
     pending = None
     if method == "geometric":   # the solver's own feet: no second foot-point solve; the covariance when read
         covariance, rss = None, sol.cost
@@ -222,18 +230,10 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
     return r
 
 
-def _has_finite_axes(sol) -> bool:
-    """An answer with an ellipse: not unbounded or degenerate, positive finite semi-axes."""
-    return sol.status not in ("unbounded", "degenerate") and all(math.isfinite(v) and v > 0 for v in sol.semi_axes)
-
-
 def _too_thin_to_be_an_ellipse(sol, conic):
-    """``sol``, or status "degenerate" when its ellipse's conic (``conic``, None when
-    :func:`_has_finite_axes` is not) does not classify as an ellipse (so thin that it
-    cannot be told from a line segment): a result never carries an ellipse its own conic
-    calls something else."""
-    if conic is None:
-        return sol
+    """``sol``, or status "degenerate" when its ellipse's conic ``conic`` does not classify
+    as an ellipse (so thin that it cannot be told from a line segment): a result never
+    carries an ellipse its own conic calls something else."""
     kind = conic.kind
     if kind == "ellipse":
         return sol

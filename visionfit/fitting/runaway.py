@@ -53,7 +53,7 @@ def settled(sol: GeometricSolution, points: np.ndarray, refit) -> GeometricSolut
     """
     if sol.status in ("unbounded", "degenerate"):
         return sol
-    extent = data_extent(points)
+    extent = data_extent(points) if sol.extent is None else sol.extent
     current, iterations, grew = sol, sol.iterations, False
     for _ in range(ROUNDS):
         axis = max(current.semi_axes)

@@ -129,7 +129,7 @@ def foot_angles_newton(local, a, b, t, near=None):
     downhill falls back to Newton's. On many points, after small steps cos t and
     sin t are turned by the step (to rounding those of t, at a fraction of the cost);
     ``near`` = (cos t0, sin t0, t - t0), when given, lets the first ones be turned
-    from those of a nearby t0 in the same way.
+    from those of a nearby t0 in the same way (t - t0 None: t0 is t).
 
     Examples
     --------
@@ -147,7 +147,7 @@ def foot_angles_newton(local, a, b, t, near=None):
     for lo in range(0, n, _FOOT_BLOCK):
         part = slice(lo, lo + _FOOT_BLOCK)
         done = _halley(local[part], a[part] if np.ndim(a) else a, b[part] if np.ndim(b) else b, t[part],
-                       None if near is None else tuple(v[part] for v in near))
+                       None if near is None else tuple(None if v is None else v[part] for v in near))
         for whole, block in zip(out, done):
             whole[part] = block
     return out
@@ -168,11 +168,14 @@ def _halley(local, a, b, t, near):
     c, s, sc, f, df, w, v = (np.empty(n) for _ in range(7))
     active = None                     # every point, until the unconverged ones are compacted
     turn = None                       # the last steps, when small enough to rotate (cos t, sin t) by
-    if near is not None and _turnable(-near[2]):
+    known = False                     # (c, s) are already those of tt
+    if near is not None and (near[2] is None or _turnable(near[2])):
         c[:], s[:] = near[0], near[1]
-        turn = -near[2]
+        turn, known = (None, True) if near[2] is None else (-near[2], False)
     for _ in range(_FOOT_NEWTON_STEPS):
-        if turn is None:
+        if known:
+            known = False
+        elif turn is None:
             np.cos(tt, out=c)
             np.sin(tt, out=s)
         else:
