@@ -25,7 +25,7 @@ import numpy as np
 
 from ..geometry.ellipse_distance import foot_angles_newton as _foot_newton
 from ..geometry.ellipse_distance import foot_points_local
-from .kernels import combine, difference, dot, gram, negated_sum, tall_qr_r, total
+from .kernels import combine, difference, dot, gram, tall_qr_r, total
 
 try:
     from numpy.linalg import _umath_linalg
@@ -35,11 +35,12 @@ except ImportError:      # a numpy without it: the public functions, same number
 
 def rms_radius(centred: np.ndarray) -> float:
     """sqrt(mean(|p|^2)) without underflow or overflow for tiny or huge coordinates."""
-    peak = float(np.max(np.abs(centred)))
+    peak = max(float(centred.max()), -float(centred.min()))
     if peak == 0:
         return 0.0
     scaled = centred / peak
-    return peak * math.sqrt(float(np.mean(np.sum(scaled * scaled, axis=1))))
+    scaled *= scaled
+    return peak * math.sqrt(float(np.mean(scaled[:, 0] + scaled[:, 1])))
 
 SOLVERS = ("lm", "gn")
 
@@ -189,25 +190,26 @@ def _rows_block(a, b, c, s, res, local, ct, st, A, T, jn):
     """:func:`step_rows` of one block, written into A, T and jn."""
     # normal rows n1 J0 + n2 J1 and tangent rows (j1 J0 + j2 J1) / |j| = n2 J0 - n1 J1, with
     # J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0); last column: the residual
-    j1, j2 = np.multiply(a, st), np.multiply(-b, ct)
+    # (j1, j2) = (a sin t, -b cos t); n1 = -j2 / |j| and |j|^2 as -j2 = b cos t gives them
+    j1, n1 = np.multiply(a, st), np.multiply(b, ct)
     np.multiply(j1, j1, out=jn)
-    w = np.multiply(j2, j2)
+    w = np.multiply(n1, n1)
     jn += w
     np.sqrt(jn, out=jn)
-    n1 = np.negative(j2, out=j2)
     n1 /= jn
     n2 = np.divide(j1, jn, out=j1)                    # unit normal, frame coordinates
     l0, l1 = local[:, 0], local[:, 1]
     r0, r1 = res[:, 0], res[:, 1]
+    minus_ct = np.negative(ct)
     difference(n2, s, n1, c, A[0], w)               # n2 s - n1 c
-    negated_sum(n1, s, n2, c, A[1], w)              # -n1 s - n2 c
-    np.multiply(n1, -ct, out=A[2])
+    difference(n1, -s, n2, c, A[1], w)              # -n1 s - n2 c
+    np.multiply(n1, minus_ct, out=A[2])
     np.multiply(n2, -st, out=A[3])
     difference(n1, l1, n2, l0, A[4], w)             # n1 l1 - n2 l0
     total(n1, r0, n2, r1, A[5], w)                   # n1 r0 + n2 r1
     T[0] = A[1]
     np.negative(A[0], out=T[1])
-    np.multiply(n2, -ct, out=T[2])
+    np.multiply(n2, minus_ct, out=T[2])
     np.multiply(n1, st, out=T[3])
     total(n2, l1, n1, l0, T[4], w)                   # n2 l1 + n1 l0
     difference(n2, r0, n1, r1, T[5], w)             # n2 r0 - n1 r1
@@ -343,6 +345,7 @@ def fit_geometric_ellipse(
     ftol: float = 1e-14,
     max_iter: int = 200,
     max_axis_ratio: float = 1e3,
+    frame=None,
 ) -> GeometricSolution:
     """Least-squares orthogonal-distance fit from an initial ellipse.
 
@@ -357,6 +360,9 @@ def fit_geometric_ellipse(
     max_iter : most iterations.
     max_axis_ratio : a semi-axis (or the centre's distance) beyond this many data
         extents means the best ellipse runs off to infinity: status "unbounded".
+    frame : (centroid, RMS radius) of the points when the caller has them
+        (``points.mean(axis=0)`` and :func:`rms_radius` of the centred points);
+        computed here otherwise.
 
     Returns
     -------
@@ -366,7 +372,7 @@ def fit_geometric_ellipse(
         (LM found no step that lowers the cost, away from a stationary point).
     """
     run = Run(points, center, semi_axes, angle, solver=solver, xtol=xtol, ftol=ftol, max_iter=max_iter,
-              max_axis_ratio=max_axis_ratio)
+              max_axis_ratio=max_axis_ratio, frame=frame)
     run.start(*_feet(run.q, run.p, run.t, run.local, run.near(None)))
     while not run.done:
         dp, dt, predicted, grad = _step(run.q, run.p, run.t, run.lam, run.evaluated)
@@ -391,11 +397,16 @@ class Run:
     decision on each attempted step. The caller computes the steps and their costs
     (one run at a time, or many runs in lockstep)."""
 
-    def __init__(self, points, center, semi_axes, angle, *, solver, xtol, ftol, max_iter, max_axis_ratio):
+    def __init__(self, points, center, semi_axes, angle, *, solver, xtol, ftol, max_iter, max_axis_ratio,
+                 frame=None):
         pts = np.asarray(points, dtype=float)
-        self.centroid = pts.sum(axis=0) / len(pts)           # pts.mean(axis=0), bit for bit
-        centred = pts - self.centroid
-        self.scale = rms_radius(centred)
+        if frame is None:
+            self.centroid = pts.sum(axis=0) / len(pts)       # pts.mean(axis=0), bit for bit
+            centred = pts - self.centroid
+            self.scale = rms_radius(centred)
+        else:
+            self.centroid, self.scale = frame
+            centred = pts - self.centroid
         self.q = centred / self.scale
         self.extent = math.sqrt(float(np.einsum("ij,ij->i", self.q, self.q).max()))
         self.p, self.t, self.local = _start_frame(self.q, (np.asarray(center) - self.centroid) / self.scale,

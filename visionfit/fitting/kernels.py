@@ -7,9 +7,11 @@ threads wait for each other and a fit gets several times slower than with one
 thread (measured by ``scripts/bench_fit.py``: a geometric fit on 100,000
 points). These kernels give the same numbers in one thread: dot products and
 vector-matrix products by ``einsum`` (numpy's own loops), Gram matrices by
-BLAS on column blocks small enough to stay single-threaded. Below those sizes
-they are numpy's own ``@`` (OpenBLAS runs it in one thread), so small fits give
-exactly the numbers they always gave.
+BLAS on column blocks small enough to stay single-threaded, the R factor of a
+tall matrix by LAPACK on row blocks (:func:`tall_qr_r`). Below those sizes
+they are numpy's own ``@`` and QR (OpenBLAS runs them in one thread), so small
+fits give exactly the numbers they always gave. :func:`total` and
+:func:`difference` are two fused products written into a given array.
 """
 
 from __future__ import annotations
@@ -111,13 +113,5 @@ def total(x, u, y, v, out, w):
 def difference(x, u, y, v, out, w):
     """``x * u - y * v`` into out, rounded the same (w: work of out's shape)."""
     np.multiply(x, u, out=out)
-    np.multiply(y, v, out=w)
-    out -= w
-
-
-def negated_sum(x, u, y, v, out, w):
-    """``-x * u - y * v`` into out, rounded the same (w: work of out's shape)."""
-    np.multiply(x, u, out=out)
-    np.negative(out, out=out)
     np.multiply(y, v, out=w)
     out -= w

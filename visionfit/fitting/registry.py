@@ -158,7 +158,7 @@ def _fitzgibbon_start(method, pts, normalize, centroid, radius, before="") -> El
 def _iterative(method, pts, centroid, radius, *, init, normalize=True, solver="lm", framed=None, **options):
     e0, details = _iterative_start(method, pts, centroid, radius, init, normalize, solver, framed)
     if method == "geometric":
-        options = {**options, "solver": solver}
+        options = {**options, "solver": solver, "frame": (centroid, radius)}
     if method == "jeffreys":     # from sampson's ellipse; none when sampson finds no finite one
         start = settled_fit("sampson", pts, fit_sampson_ellipse(pts, e0.center, e0.semi_axes, e0.angle), {})
         if start.status in ("unbounded", "degenerate"):

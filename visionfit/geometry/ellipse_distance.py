@@ -165,7 +165,7 @@ def _halley(local, a, b, t, near):
     gap4 = 4 * gap
     tt = np.array(t, dtype=float)
     n = len(tt)
-    c, s, sc, f, df, w, v = (np.empty(n) for _ in range(7))
+    c, s, sc, f, df, w, v, us, uc = (np.empty(n) for _ in range(9))
     active = None                     # every point, until the unconverged ones are compacted
     turn = None                       # the last steps, when small enough to rotate (cos t, sin t) by
     known = False                     # (c, s) are already those of tt
@@ -181,7 +181,11 @@ def _halley(local, a, b, t, near):
         else:
             _rotate(c, s, turn, sc, f, df, v)
         np.multiply(s, c, out=sc)
-        _residual(u1, u2, c, s, sc, gap, f, w)
+        np.multiply(u1, s, out=us)
+        np.multiply(u2, c, out=uc)
+        np.subtract(us, uc, out=f)
+        np.multiply(gap, sc, out=w)
+        f -= w                                   # u1 s - u2 c - gap sc
         _slope(u1, u2, c, s, gap, df, w, v)
         np.abs(f, out=w)
         converged = w <= tol
@@ -189,7 +193,7 @@ def _halley(local, a, b, t, near):
         converged &= downhill
         if converged.all():
             break
-        step = _halley_step(u1, u2, c, s, sc, gap4, f, df, downhill, w, v)
+        step = _halley_step(us, uc, sc, gap4, f, df, downhill, w, v)
         step[converged] = 0.0
         left = ~converged
         if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(left) < len(tt):
@@ -203,7 +207,7 @@ def _halley(local, a, b, t, near):
                 gap, gap4 = gap[left], gap4[left]
             step = step[left]
             tt, c, s, converged = tt[left] - step, c[left], s[left], converged[left]
-            sc, f, df, w, v = (np.empty(len(tt)) for _ in range(5))
+            sc, f, df, w, v, us, uc = (np.empty(len(tt)) for _ in range(7))
         else:
             tt -= step
         turn = step if _turnable(step) else None
@@ -242,15 +246,6 @@ def _rotate(c, s, d, sd, d2, cm, w):
     s += d2
 
 
-def _residual(u1, u2, c, s, sc, gap, f, w):
-    """f = u1 s - u2 c - gap sc, into f (w: work)."""
-    np.multiply(u1, s, out=f)
-    np.multiply(u2, c, out=w)
-    f -= w
-    np.multiply(gap, sc, out=w)
-    f -= w
-
-
 def _slope(u1, u2, c, s, gap, df, w, v):
     """df = u1 c + u2 s - gap (c^2 - s^2), into df (w, v: work)."""
     np.multiply(u1, c, out=df)
@@ -263,22 +258,20 @@ def _slope(u1, u2, c, s, gap, df, w, v):
     df -= w
 
 
-def _halley_step(u1, u2, c, s, sc, gap4, f, df, downhill, w, v):
-    """Halley's step ``2 f df / (2 df^2 - f ddf)`` (ddf = u2 c - u1 s + 4 gap sc), Newton's
-    ``f / df`` where it does not point downhill (0 where df <= 0); in w (v: work)."""
-    np.multiply(u2, c, out=v)
-    np.multiply(u1, s, out=w)
-    v -= w
+def _halley_step(us, uc, sc, gap4, f, df, downhill, w, v):
+    """Halley's step ``2 f df / (2 df^2 - f ddf)`` (ddf = u2 c - u1 s + 4 gap sc, from us = u1 s
+    and uc = u2 c), Newton's ``f / df`` where it does not point downhill (0 where df <= 0); in
+    w (v, us: work)."""
+    np.subtract(uc, us, out=v)
     np.multiply(gap4, sc, out=w)
     v += w                                   # ddf
     v *= f
     np.multiply(2, df, out=w)
-    w *= df
-    np.subtract(w, v, out=v)                 # the denominator
+    np.multiply(w, df, out=us)
+    np.subtract(us, v, out=v)                # the denominator
     halley = v > 0
     halley &= downhill
-    np.multiply(2, f, out=w)
-    w *= df
+    w *= f                                   # 2 df f, as 2 f df rounds
     np.divide(w, v, out=w, where=halley)
     if not halley.all():
         other = ~halley
