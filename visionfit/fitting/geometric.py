@@ -153,7 +153,7 @@ def solve_step(G: np.ndarray, blocks) -> np.ndarray:
     return np.linalg.lstsq(R[:5, :5], -R[:5, 5], rcond=None)[0]
 
 
-def _step(points, p, t, lam, evaluated):
+def _step(points, p, t, lam, evaluated, out=None):
     """One damped Gauss-Newton step (lam = 0: plain Gauss-Newton).
 
     Per point, the rows ``[J_p | j_t]`` of its two residuals (and, when damped,
@@ -168,18 +168,21 @@ def _step(points, p, t, lam, evaluated):
     damping rows of p, form the reduced least-squares problem for dp, solved
     by :func:`solve_step`. Returns (dp, dt, predicted cost of the linear
     model, gradient: a function that computes it, read only when no step lowers the cost).
+    ``out``: arrays for the rows (see :func:`step_rows`), valid until the next step.
     """
     _, _, a, b, alpha = p
-    rows = step_rows(a, b, math.cos(alpha), math.sin(alpha), evaluated)
+    rows = step_rows(a, b, math.cos(alpha), math.sin(alpha), evaluated, out)
     return step_solve(rows, evaluated, lam)
 
 
-def step_rows(a, b, c, s, evaluated):
+def step_rows(a, b, c, s, evaluated, out=None):
     """The rows (A, T, |j|) of :func:`_step` for the evaluated points; a, b, c = cos alpha and
-    s = sin alpha are scalars or one value per point (many fits at once)."""
+    s = sin alpha are scalars or one value per point (many fits at once). ``out``: arrays
+    of shapes (6, N), (6, N) and (N,) to write them into (a fit's steps reuse them: fresh
+    arrays of many points cost a page fault per 4 kB each time)."""
     res, local, ct, st = evaluated
     n = len(ct)
-    A, T, jn = np.empty((6, n)), np.empty((6, n)), np.empty(n)
+    A, T, jn = (np.empty((6, n)), np.empty((6, n)), np.empty(n)) if out is None else out
     for part in _blocks(n):
         a_, b_, c_, s_ = (v[part] if np.ndim(v) else v for v in (a, b, c, s))
         _rows_block(a_, b_, c_, s_, res[part], local[part], ct[part], st[part], A[:, part], T[:, part], jn[part])
@@ -374,8 +377,9 @@ def fit_geometric_ellipse(
     run = Run(points, center, semi_axes, angle, solver=solver, xtol=xtol, ftol=ftol, max_iter=max_iter,
               max_axis_ratio=max_axis_ratio, frame=frame)
     run.start(*_feet(run.q, run.p, run.t, run.local, run.near(None)))
+    rows = np.empty((6, len(run.q))), np.empty((6, len(run.q))), np.empty(len(run.q))
     while not run.done:
-        dp, dt, predicted, grad = _step(run.q, run.p, run.t, run.lam, run.evaluated)
+        dp, dt, predicted, grad = _step(run.q, run.p, run.t, run.lam, run.evaluated, rows)
         new_p = run.p + dp
         run.attempt(new_p, dp, dt, predicted, grad, *evaluate(run.q, new_p, run.t + dt, run.near(dt)))
     return run.solution()

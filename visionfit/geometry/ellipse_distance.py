@@ -146,15 +146,15 @@ def foot_angles_newton(local, a, b, t, near=None):
     out = np.empty(n), np.empty(n, bool), np.empty(n), np.empty(n)
     for lo in range(0, n, _FOOT_BLOCK):
         part = slice(lo, lo + _FOOT_BLOCK)
-        done = _halley(local[part], a[part] if np.ndim(a) else a, b[part] if np.ndim(b) else b, t[part],
-                       None if near is None else tuple(None if v is None else v[part] for v in near))
-        for whole, block in zip(out, done):
-            whole[part] = block
+        _halley(local[part], a[part] if np.ndim(a) else a, b[part] if np.ndim(b) else b, t[part],
+                None if near is None else tuple(None if v is None else v[part] for v in near),
+                tuple(v[part] for v in out))
     return out
 
 
-def _halley(local, a, b, t, near):
-    """:func:`foot_angles_newton` on one block, in place in a few work arrays."""
+def _halley(local, a, b, t, near, out=None):
+    """:func:`foot_angles_newton` on one block, in place in a few work arrays; its (t,
+    converged, cos t, sin t) written into ``out`` when given."""
     u1, u2 = local[:, 0] * a, local[:, 1] * b
     gap = a * a - b * b
     per_point = np.ndim(gap) > 0
@@ -163,9 +163,11 @@ def _halley(local, a, b, t, near):
     tol += np.abs(gap)
     tol *= 1e-13
     gap4 = 4 * gap
-    tt = np.array(t, dtype=float)
-    n = len(tt)
-    c, s, sc, f, df, w, v, us, uc = (np.empty(n) for _ in range(9))
+    n = len(t)
+    t_out, good, cos_t, sin_t = (np.empty(n), np.empty(n, bool), np.empty(n), np.empty(n)) if out is None else out
+    tt, c, s = t_out, cos_t, sin_t    # until the unconverged points are compacted
+    tt[:] = t
+    sc, f, df, w, v, us, uc = (np.empty(n) for _ in range(7))
     active = None                     # every point, until the unconverged ones are compacted
     turn = None                       # the last steps, when small enough to rotate (cos t, sin t) by
     known = False                     # (c, s) are already those of tt
@@ -198,8 +200,8 @@ def _halley(local, a, b, t, near):
         left = ~converged
         if len(tt) > _FOOT_COMPACT and 2 * np.count_nonzero(left) < len(tt):
             if active is None:
-                active, t_out = np.arange(n), np.empty(n)
-                cos_t, sin_t, good = np.empty(n), np.empty(n), np.zeros(n, bool)
+                active = np.arange(n)
+                good[:] = False
             _record(active[converged], tt[converged], c[converged], s[converged], (u1 * c > 0)[converged]
                     & (u2 * s > 0)[converged], t_out, cos_t, sin_t, good)
             active, u1, u2, tol = active[left], u1[left], u2[left], tol[left]
@@ -213,8 +215,9 @@ def _halley(local, a, b, t, near):
         turn = step if _turnable(step) else None
     inside = converged & (u1 * c > 0) & (u2 * s > 0)
     if active is None:
-        return tt, inside, c, s
-    _record(active, tt, c, s, inside, t_out, cos_t, sin_t, good)
+        good[:] = inside
+    else:
+        _record(active, tt, c, s, inside, t_out, cos_t, sin_t, good)
     return t_out, good, cos_t, sin_t
 
 
