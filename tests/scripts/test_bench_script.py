@@ -9,12 +9,17 @@ import visionfit
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "bench_fit.py"
 
 
-def test_quick_run_writes_every_section(tmp_path):
+def _report(tmp_path, *args) -> str:
+    """The report of a run of the script with ``args``, which must succeed."""
     out = tmp_path / "bench.md"
-    done = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--trials", "2", "--out", str(out)],
+    done = subprocess.run([sys.executable, str(SCRIPT), *args, "--out", str(out)],
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    text = out.read_text()
+    return out.read_text()
+
+
+def test_quick_run_writes_every_section(tmp_path):
+    text = _report(tmp_path, "--quick", "--trials", "2")
     for heading in ("## Accuracy", "## Latency per call", "## Many fits at once",
                     "## Geometric fit against cv2.fitEllipse", "## Targets"):
         assert heading in text
@@ -22,12 +27,8 @@ def test_quick_run_writes_every_section(tmp_path):
         assert f"| {name} |" in text
 
 
-def test_geometric_only_run_reports_the_geometric_target(tmp_path):
-    out = tmp_path / "geometric.md"
-    done = subprocess.run([sys.executable, str(SCRIPT), "--only", "geometric", "--quick", "--out", str(out)],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    text = out.read_text()
+def test_geometric_only_run_times_only_the_geometric_fit(tmp_path):
+    text = _report(tmp_path, "--only", "geometric", "--quick")
     assert "`python scripts/bench_fit.py --only geometric --quick`" in text
     assert "## Geometric fit against cv2.fitEllipse" in text and "## Latency per call" not in text
     assert "| 10000 |" in text
