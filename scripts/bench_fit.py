@@ -7,6 +7,7 @@ Rerun with::
     python scripts/bench_fit.py --only speed --busy --out scripts/results/bench_fit_busy.md
     python scripts/bench_fit.py --only speed --one-thread --out scripts/results/bench_fit_threads.md
     python scripts/bench_fit.py --only geometric --out scripts/results/bench_fit_geometric.md
+    python scripts/bench_fit.py --only geometric --cpu-time --out scripts/results/bench_fit_geometric_cpu.md
 
 It writes a markdown report (default ``scripts/results/bench_fit.md``) and
 prints it. Every speed figure is a ratio against the named peer measured in
@@ -44,6 +45,7 @@ if __name__ == "__main__" and "--one-thread" in sys.argv:
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from skimage.measure import EllipseModel  # noqa: E402
+import timing  # noqa: E402
 from timing import interleaved_medians  # noqa: E402
 
 import visionfit  # noqa: E402
@@ -335,15 +337,22 @@ def main(argv=None) -> int:
                         help="one BLAS and OpenCV thread (default: the environment as it is)")
     parser.add_argument("--busy", action="store_true",
                         help="run a CPU-bound process beside the speed measurements")
+    parser.add_argument("--cpu-time", action="store_true",
+                        help="time by the process's CPU time, not wall time (a loaded machine's time "
+                             "slices then count for neither side)")
     args = parser.parse_args(argv)
+    if args.cpu_time:
+        timing.clock = time.process_time
     quick = args.quick
     trials = args.trials or (10 if quick else 300)
     repeats = 1 if quick else 5
     if args.one_thread:
         cv2.setNumThreads(1)
     flags = "".join(f" {f}" for f, on in ((f"--only {args.only}", args.only), ("--quick", quick),
-                                            ("--one-thread", args.one_thread), ("--busy", args.busy)) if on)
+                                            ("--one-thread", args.one_thread), ("--busy", args.busy),
+                                            ("--cpu-time", args.cpu_time)) if on)
     threads = "one BLAS and OpenCV thread" if args.one_thread else "threads as in the environment"
+    threads += "; CPU time of the process" if args.cpu_time else "; wall time"
     blas = os.environ.get("OPENBLAS_NUM_THREADS", "unset")
     parts = [(f"# visionfit fitting benchmark\n\nCommand: `python scripts/bench_fit.py{flags}`; numpy "
               f"{np.__version__}, OpenCV {cv2.__version__}, {threads} (OPENBLAS_NUM_THREADS {blas}); "

@@ -95,3 +95,16 @@ def test_a_result_with_non_finite_semi_axes_is_a_conic_error():
     assert none.ellipse is None and none.kind == "none"
     r = registry.iterative_result("geometric", pts, True, {}, _solution("converged", (3.0, 2.0)))
     assert r.ellipse.semi_axes == (3.0, 2.0) and r.conic.kind == "ellipse"
+
+
+def test_fit_many_gives_the_single_fits_of_small_and_large_sets():
+    """Lockstep runs turn no cos or sin, so together they are bit for bit the single fits; a
+    set of many points is fitted alone, as its single fit."""
+    rng = np.random.default_rng(5)
+    sets = [_arc(int(n), 0.5, arc=float(rng.uniform(2, 6)), seed=int(k)) for k, n in
+            enumerate(rng.integers(30, 200, 40))]
+    sets.insert(7, _arc(6000, 1.0, seed=99))
+    assert sum(map(len, sets)) > 4 * ellipse_distance.TURNED_FROM
+    many = vf.fit_many(sets, "geometric")
+    for r, pts in zip(many, sets):
+        assert r.to_dict() == vf.fit(pts, "geometric").to_dict()

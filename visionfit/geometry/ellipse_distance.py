@@ -112,6 +112,9 @@ _FOOT_COMPACT = 2048
 #: Halley steps up to this size turn (cos t, sin t) by a rotation instead of new cos and sin.
 _TURN = 1e-3
 
+#: Blocks of more points than this turn (cos t, sin t) when the caller passes ``near``.
+TURNED_FROM = 2048
+
 #: Points per block of :func:`foot_angles_newton`: a block's dozen work arrays stay in a
 #: core's cache (each point's iteration is its own, so blocks give the same numbers).
 _FOOT_BLOCK = 16384
@@ -126,10 +129,12 @@ def foot_angles_newton(local, a, b, t, near=None):
     ``b`` are scalars or one value per point. Converged points stay put; once
     most have converged the rest continue alone. cos t and sin t are those of
     the returned t where it converged. A Halley step that does not point
-    downhill falls back to Newton's. On many points, after small steps cos t and
-    sin t are turned by the step (to rounding those of t, at a fraction of the cost);
-    ``near`` = (cos t0, sin t0, t - t0), when given, lets the first ones be turned
-    from those of a nearby t0 in the same way (t - t0 None: t0 is t).
+    downhill falls back to Newton's. Given ``near`` = (cos t0, sin t0, t - t0) (t - t0
+    None: t0 is t), the first cos t and sin t are turned from those of the nearby t0,
+    and on blocks of more than :data:`TURNED_FROM` points those after small steps are
+    turned by the steps (to rounding those of t, at a fraction of the cost); without
+    it every cos and sin is computed, so the numbers of a point do not depend on the
+    others'.
 
     Examples
     --------
@@ -212,7 +217,7 @@ def _halley(local, a, b, t, near, out=None):
             sc, f, df, w, v, us, uc = (np.empty(len(tt)) for _ in range(7))
         else:
             tt -= step
-        turn = step if _turnable(step) else None
+        turn = step if near is not None and _turnable(step) else None
     inside = converged & (u1 * c > 0) & (u2 * s > 0)
     if active is None:
         good[:] = inside
@@ -222,9 +227,10 @@ def _halley(local, a, b, t, near, out=None):
 
 
 def _turnable(step) -> bool:
-    """Whether (cos t, sin t) are to be turned by the steps rather than computed again: many
-    points (few points keep the cos and sin of their t to the last bit), all steps small."""
-    return len(step) > _FOOT_COMPACT and step.max() <= _TURN and -step.min() <= _TURN
+    """Whether (cos t, sin t) are to be turned by the steps rather than computed again: more
+    than :data:`TURNED_FROM` points (fewer keep the cos and sin of their t to the last bit),
+    all steps small."""
+    return len(step) > TURNED_FROM and step.max() <= _TURN and -step.min() <= _TURN
 
 
 def _rotate(c, s, d, sd, d2, cm, w):

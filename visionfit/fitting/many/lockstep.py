@@ -21,6 +21,7 @@ import numpy as np
 from ..._arrays import segment_starts
 from ...errors import FitError
 from ...geometry.conics import Ellipse
+from ...geometry.ellipse_distance import TURNED_FROM
 from ..geometric import (
     GeometricSolution,
     Run,
@@ -128,12 +129,16 @@ def geometric_in_lockstep(sets, normalize: bool, options: list[dict]) -> list:
     """The geometric fits of the point sets (options[k] for set k: they may differ only in
     ``init``), their LM runs in lockstep (:func:`fit_geometric_many`). Per set a
     FitResult equal to ``fit(set, "geometric", ...)``, or None where that set must be
-    fitted alone (it is invalid, or its start failed: the single fit gives its error)."""
+    fitted alone (it is invalid, or its start failed: the single fit gives its error; or it
+    has more than :data:`~visionfit.geometry.ellipse_distance.TURNED_FROM` points, whose
+    single fit differs from the lockstep's by rounding, and gains nothing from company)."""
     results, ready = [None] * len(sets), []
     for i, (points, opts) in enumerate(zip(sets, options)):
         try:
             with _numerical_failures_as_fit_errors("geometric"):
                 pts = as_points(points)
+                if len(pts) > TURNED_FROM:
+                    continue              # alone: the single fit's start and feet are many points' own
                 centroid, radius = check_fittable(pts)
                 opts = _checked("geometric", opts)
                 ready.append((i, pts, *_iterative_start("geometric", pts, centroid, radius, opts["init"], normalize,
