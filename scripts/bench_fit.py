@@ -352,10 +352,10 @@ def main(argv=None) -> int:
                                             ("--one-thread", args.one_thread), ("--busy", args.busy),
                                             ("--cpu-time", args.cpu_time)) if on)
     threads = "one BLAS and OpenCV thread" if args.one_thread else "threads as in the environment"
-    threads += "; CPU time of the process" if args.cpu_time else "; wall time"
+    clock = "times are CPU time of the process" if args.cpu_time else "times are wall time"
     blas = os.environ.get("OPENBLAS_NUM_THREADS", "unset")
     parts = [(f"# visionfit fitting benchmark\n\nCommand: `python scripts/bench_fit.py{flags}`; numpy "
-              f"{np.__version__}, OpenCV {cv2.__version__}, {threads} (OPENBLAS_NUM_THREADS {blas}); "
+              f"{np.__version__}, OpenCV {cv2.__version__}, {threads} (OPENBLAS_NUM_THREADS {blas}); {clock}; "
               f"{os.cpu_count()} CPUs{'; a CPU-bound process running beside the speed part' if args.busy else ''}.\n")]
     if args.only in (None, "accuracy"):
         rows = accuracy(trials)

@@ -30,6 +30,6 @@ def test_quick_run_writes_every_section(tmp_path):
 def test_geometric_only_run_times_only_the_geometric_fit(tmp_path):
     text = _report(tmp_path, "--only", "geometric", "--quick", "--cpu-time")
     assert "`python scripts/bench_fit.py --only geometric --quick --cpu-time`" in text
-    assert "CPU time of the process" in text
+    assert "times are CPU time of the process" in text
     assert "## Geometric fit against cv2.fitEllipse" in text and "## Latency per call" not in text
     assert "| 10000 |" in text
