@@ -25,7 +25,7 @@ import numpy as np
 
 from ..geometry.ellipse_distance import foot_angles_newton as _foot_newton
 from ..geometry.ellipse_distance import foot_points_local
-from .kernels import combine, dot, gram
+from .kernels import combine, difference, dot, gram, tall_qr_r, total
 
 try:
     from numpy.linalg import _umath_linalg
@@ -35,11 +35,12 @@ except ImportError:      # a numpy without it: the public functions, same number
 
 def rms_radius(centred: np.ndarray) -> float:
     """sqrt(mean(|p|^2)) without underflow or overflow for tiny or huge coordinates."""
-    peak = float(np.max(np.abs(centred)))
+    peak = max(float(centred.max()), -float(centred.min()))
     if peak == 0:
         return 0.0
     scaled = centred / peak
-    return peak * math.sqrt(float(np.mean(np.sum(scaled * scaled, axis=1))))
+    scaled *= scaled
+    return peak * math.sqrt(float(np.mean(scaled[:, 0] + scaled[:, 1])))
 
 SOLVERS = ("lm", "gn")
 
@@ -55,6 +56,7 @@ class GeometricSolution:
     message: str
     cost: float
     sigma: float | None = None     # the noise level a penalised fit used (jeffreys), caller units
+    extent: float | None = None    # the points' largest distance from their centroid, when known
 
     @property
     def converged(self) -> bool:
@@ -67,12 +69,24 @@ def _in_frame(points, p):
     return in_rotated_frame(points, zx, zy, math.cos(alpha), math.sin(alpha))
 
 
+#: Points per block of the passes over all points: a block's work arrays stay in a core's cache.
+_BLOCK = 16384
+
+
+def _blocks(n):
+    """The slices of :data:`_BLOCK` points that cover n points."""
+    return [slice(lo, lo + _BLOCK) for lo in range(0, n, _BLOCK)]
+
+
 def in_rotated_frame(points, zx, zy, c, s):
     """``Q^T (x - z)`` with Q the rotation by (c, s) = (cos, sin): scalars or one per point."""
-    dx, dy = points[:, 0] - zx, points[:, 1] - zy
     local = np.empty_like(points)
-    local[:, 0] = c * dx + s * dy
-    local[:, 1] = c * dy - s * dx
+    for part in _blocks(len(points)):
+        zx_, zy_, c_, s_ = (v[part] if np.ndim(v) else v for v in (zx, zy, c, s))
+        dx, dy = np.subtract(points[part, 0], zx_), np.subtract(points[part, 1], zy_)
+        w = np.empty(len(dx))
+        total(c_, dx, s_, dy, local[part, 0], w)          # c dx + s dy
+        difference(c_, dy, s_, dx, local[part, 1], w)     # c dy - s dx
     return local
 
 
@@ -83,8 +97,9 @@ def _residuals(points, p, t, trig=None, local=None):
     local = _in_frame(points, p) if local is None else local
     ct, st = (np.cos(t), np.sin(t)) if trig is None else trig
     res = np.empty_like(points)
-    np.subtract(local[:, 0], a * ct, out=res[:, 0])
-    np.subtract(local[:, 1], b * st, out=res[:, 1])
+    for part in _blocks(len(points)):
+        np.subtract(local[part, 0], np.multiply(a, ct[part]), out=res[part, 0])
+        np.subtract(local[part, 1], np.multiply(b, st[part]), out=res[part, 1])
     return res, local, ct, st
 
 
@@ -95,20 +110,8 @@ def _cost(points, p, t, trig=None, local=None):
     return dot(res, res), evaluated
 
 
-#: Rows per block of :func:`tall_qr_r` (small enough for single-threaded BLAS inside LAPACK).
-_QR_CHUNK = 1 << 10
-
 #: Largest diagonal ratio of the Cholesky factor for which it replaces QR in a step.
 _CHOLESKY_COND = 1e4
-
-
-def tall_qr_r(A: np.ndarray) -> np.ndarray:
-    """R of ``A = QR`` for a tall, narrow A: Householder QR of row blocks, then
-    of their stacked R factors (same R up to row signs; cache-sized blocks)."""
-    if len(A) <= 2 * _QR_CHUNK:
-        return np.linalg.qr(A, mode="r")
-    parts = [np.linalg.qr(A[i:i + _QR_CHUNK], mode="r") for i in range(0, len(A), _QR_CHUNK)]
-    return np.linalg.qr(np.vstack(parts), mode="r")
 
 
 def _cholesky(H: np.ndarray) -> np.ndarray:
@@ -150,7 +153,7 @@ def solve_step(G: np.ndarray, blocks) -> np.ndarray:
     return np.linalg.lstsq(R[:5, :5], -R[:5, 5], rcond=None)[0]
 
 
-def _step(points, p, t, lam, evaluated):
+def _step(points, p, t, lam, evaluated, out=None):
     """One damped Gauss-Newton step (lam = 0: plain Gauss-Newton).
 
     Per point, the rows ``[J_p | j_t]`` of its two residuals (and, when damped,
@@ -165,38 +168,54 @@ def _step(points, p, t, lam, evaluated):
     damping rows of p, form the reduced least-squares problem for dp, solved
     by :func:`solve_step`. Returns (dp, dt, predicted cost of the linear
     model, gradient: a function that computes it, read only when no step lowers the cost).
+    ``out``: arrays for the rows (see :func:`step_rows`), valid until the next step.
     """
     _, _, a, b, alpha = p
-    rows = step_rows(a, b, math.cos(alpha), math.sin(alpha), evaluated)
+    rows = step_rows(a, b, math.cos(alpha), math.sin(alpha), evaluated, out)
     return step_solve(rows, evaluated, lam)
 
 
-def step_rows(a, b, c, s, evaluated):
+def step_rows(a, b, c, s, evaluated, out=None):
     """The rows (A, T, |j|) of :func:`_step` for the evaluated points; a, b, c = cos alpha and
-    s = sin alpha are scalars or one value per point (many fits at once)."""
+    s = sin alpha are scalars or one value per point (many fits at once). ``out``: arrays
+    of shapes (6, N), (6, N) and (N,) to write them into (a fit's steps reuse them: fresh
+    arrays of many points cost a page fault per 4 kB each time)."""
     res, local, ct, st = evaluated
-    j1, j2 = a * st, -b * ct
-    jn = np.sqrt(j1 * j1 + j2 * j2)
-    n1, n2 = -j2 / jn, j1 / jn                       # unit normal, frame coordinates
-    l0, l1 = local[:, 0], local[:, 1]
-    r0, r1 = res[:, 0], res[:, 1]
+    n = len(ct)
+    A, T, jn = (np.empty((6, n)), np.empty((6, n)), np.empty(n)) if out is None else out
+    for part in _blocks(n):
+        a_, b_, c_, s_ = (v[part] if np.ndim(v) else v for v in (a, b, c, s))
+        _rows_block(a_, b_, c_, s_, res[part], local[part], ct[part], st[part], A[:, part], T[:, part], jn[part])
+    return A, T, jn
+
+
+def _rows_block(a, b, c, s, res, local, ct, st, A, T, jn):
+    """:func:`step_rows` of one block, written into A, T and jn."""
     # normal rows n1 J0 + n2 J1 and tangent rows (j1 J0 + j2 J1) / |j| = n2 J0 - n1 J1, with
     # J0 = (-c, -s, -cos t, 0, l1), J1 = (s, -c, 0, -sin t, -l0); last column: the residual
-    A = np.empty((6, len(ct)))
-    A[0] = n2 * s - n1 * c
-    A[1] = -n1 * s - n2 * c
-    np.multiply(n1, -ct, out=A[2])
+    # (j1, j2) = (a sin t, -b cos t); n1 = -j2 / |j| and |j|^2 as -j2 = b cos t gives them
+    j1, n1 = np.multiply(a, st), np.multiply(b, ct)
+    np.multiply(j1, j1, out=jn)
+    w = np.multiply(n1, n1)
+    jn += w
+    np.sqrt(jn, out=jn)
+    n1 /= jn
+    n2 = np.divide(j1, jn, out=j1)                    # unit normal, frame coordinates
+    l0, l1 = local[:, 0], local[:, 1]
+    r0, r1 = res[:, 0], res[:, 1]
+    minus_ct = np.negative(ct)
+    difference(n2, s, n1, c, A[0], w)               # n2 s - n1 c
+    difference(n1, -s, n2, c, A[1], w)              # -n1 s - n2 c
+    np.multiply(n1, minus_ct, out=A[2])
     np.multiply(n2, -st, out=A[3])
-    A[4] = n1 * l1 - n2 * l0
-    A[5] = n1 * r0 + n2 * r1
-    T = np.empty((6, len(ct)))
+    difference(n1, l1, n2, l0, A[4], w)             # n1 l1 - n2 l0
+    total(n1, r0, n2, r1, A[5], w)                   # n1 r0 + n2 r1
     T[0] = A[1]
     np.negative(A[0], out=T[1])
-    np.multiply(n2, -ct, out=T[2])
+    np.multiply(n2, minus_ct, out=T[2])
     np.multiply(n1, st, out=T[3])
-    T[4] = n2 * l1 + n1 * l0
-    T[5] = n2 * r0 - n1 * r1
-    return A, T, jn
+    total(n2, l1, n1, l0, T[4], w)                   # n2 l1 + n1 l0
+    difference(n2, r0, n1, r1, T[5], w)             # n2 r0 - n1 r1
 
 
 def step_solve(rows, evaluated, lam):
@@ -245,7 +264,7 @@ def _foot_parameters(points, p, t0=None):
     return _feet(points, p, t0)[0]
 
 
-def _feet(points, p, t0=None, local=None):
+def _feet(points, p, t0=None, local=None, near=None):
     """(t, (cos t, sin t), the points in the ellipse's frame) of the exact nearest points of
     the ellipse p.
 
@@ -255,7 +274,8 @@ def _feet(points, p, t0=None, local=None):
     quadrant of the ellipse frame, where f has exactly one root; a Newton
     result that converged there is that foot. The others (and all of them
     without t0) go to the closed-form-bracketed solver of :mod:`visionfit.geometry.ellipse_distance`.
-    ``local``: the points in the frame of p, when known.
+    ``local``: the points in the frame of p, when known; ``near``: see
+    :func:`~visionfit.geometry.ellipse_distance.foot_angles_newton`.
     """
     a, b = p[2], p[3]
     local = _in_frame(points, p) if local is None else local
@@ -263,7 +283,7 @@ def _feet(points, p, t0=None, local=None):
         t, ct, st = np.empty(len(local)), np.empty(len(local)), np.empty(len(local))
         closed_form_feet(local, a, b, np.ones(len(local), bool), t, ct, st)
     else:
-        t, done, ct, st = _foot_newton(local, a, b, t0)
+        t, done, ct, st = _foot_newton(local, a, b, t0, near)
         if not done.all():
             closed_form_feet(local, a, b, ~done, t, ct, st)
     return t, (ct, st), local
@@ -328,6 +348,7 @@ def fit_geometric_ellipse(
     ftol: float = 1e-14,
     max_iter: int = 200,
     max_axis_ratio: float = 1e3,
+    frame=None,
 ) -> GeometricSolution:
     """Least-squares orthogonal-distance fit from an initial ellipse.
 
@@ -342,6 +363,9 @@ def fit_geometric_ellipse(
     max_iter : most iterations.
     max_axis_ratio : a semi-axis (or the centre's distance) beyond this many data
         extents means the best ellipse runs off to infinity: status "unbounded".
+    frame : (centroid, RMS radius) of the points when the caller has them
+        (``points.mean(axis=0)`` and :func:`rms_radius` of the centred points);
+        computed here otherwise.
 
     Returns
     -------
@@ -351,19 +375,21 @@ def fit_geometric_ellipse(
         (LM found no step that lowers the cost, away from a stationary point).
     """
     run = Run(points, center, semi_axes, angle, solver=solver, xtol=xtol, ftol=ftol, max_iter=max_iter,
-              max_axis_ratio=max_axis_ratio)
-    run.start(*_feet(run.q, run.p, run.t, run.local))
+              max_axis_ratio=max_axis_ratio, frame=frame)
+    run.start(*_feet(run.q, run.p, run.t, run.local, run.near(None)))
+    rows = np.empty((6, len(run.q))), np.empty((6, len(run.q))), np.empty(len(run.q))
     while not run.done:
-        dp, dt, predicted, grad = _step(run.q, run.p, run.t, run.lam, run.evaluated)
+        dp, dt, predicted, grad = _step(run.q, run.p, run.t, run.lam, run.evaluated, rows)
         new_p = run.p + dp
-        run.attempt(new_p, dp, dt, predicted, grad, *evaluate(run.q, new_p, run.t + dt))
+        run.attempt(new_p, dp, dt, predicted, grad, *evaluate(run.q, new_p, run.t + dt, run.near(dt)))
     return run.solution()
 
 
-def evaluate(q, p, t):
-    """(t, cost, evaluated) at the feet of q on the ellipse p, from the warm start t."""
+def evaluate(q, p, t, near=None):
+    """(t, cost, evaluated) at the feet of q on the ellipse p, from the warm start t (``near``:
+    see :func:`_feet`)."""
     if min(abs(p[2]), abs(p[3])) > 0:
-        t, trig, local = _feet(q, p, t)
+        t, trig, local = _feet(q, p, t, near=near)
     else:
         trig, local = None, None
     cost, evaluated = _cost(q, p, t, trig, local)
@@ -375,16 +401,21 @@ class Run:
     decision on each attempted step. The caller computes the steps and their costs
     (one run at a time, or many runs in lockstep)."""
 
-    def __init__(self, points, center, semi_axes, angle, *, solver, xtol, ftol, max_iter, max_axis_ratio):
+    def __init__(self, points, center, semi_axes, angle, *, solver, xtol, ftol, max_iter, max_axis_ratio,
+                 frame=None):
         pts = np.asarray(points, dtype=float)
-        self.centroid = pts.sum(axis=0) / len(pts)           # pts.mean(axis=0), bit for bit
-        centred = pts - self.centroid
-        self.scale = rms_radius(centred)
+        if frame is None:
+            self.centroid = pts.sum(axis=0) / len(pts)       # pts.mean(axis=0), bit for bit
+            centred = pts - self.centroid
+            self.scale = rms_radius(centred)
+        else:
+            self.centroid, self.scale = frame
+            centred = pts - self.centroid
         self.q = centred / self.scale
-        self.extent = float(np.hypot(self.q[:, 0], self.q[:, 1]).max())
+        self.extent = math.sqrt(float(np.einsum("ij,ij->i", self.q, self.q).max()))
         self.p, self.t, self.local = _start_frame(self.q, (np.asarray(center) - self.centroid) / self.scale,
                                                   np.asarray(semi_axes) / self.scale, angle)
-        self.initial_cost, _ = _cost(self.q, self.p, self.t, None, self.local)
+        self.initial_cost, self.evaluated = _cost(self.q, self.p, self.t, None, self.local)
         self.solver, self.xtol, self.ftol = solver, xtol, ftol
         self.max_iter, self.max_axis_ratio = max_iter, max_axis_ratio
         self.lam, self.nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
@@ -397,6 +428,10 @@ class Run:
         """Begin from the feet (t, (cos t, sin t), local) of the points on the start."""
         self.t = t
         self.cost, self.evaluated = _cost(self.q, self.p, t, trig, local)
+
+    def near(self, dt):
+        """``near`` of :func:`evaluate` for the warm start ``self.t + dt`` (dt None: ``self.t``)."""
+        return self.evaluated[2], self.evaluated[3], dt
 
     def attempt(self, new_p, dp, dt, predicted, grad, new_t, new_cost, new_evaluated) -> None:
         """Accept or reject the step (dp, dt) to new_p, whose feet new_t, cost and evaluation
@@ -459,4 +494,5 @@ class Run:
             status=status,
             message=message,
             cost=self.cost * scale * scale,
+            extent=self.extent * scale,
         )
