@@ -9,7 +9,7 @@ import pytest
 from tests.fitting.test_fit_many_hyper import _unit, _varied_sets
 from visionfit import fit, fit_many
 from visionfit.fitting import statistical
-from visionfit.fitting.many import StackedFitResult, scatter
+from visionfit.fitting.many import StackedFitResult, moments, scatter
 from visionfit.fitting.statistical import XI_TO_COEFFS, monomial_index
 
 
@@ -28,21 +28,27 @@ def test_monomial_index_orders_by_degree_then_power_of_y():
 
 
 @pytest.mark.parametrize("padded", [False, True])
-def test_cubic_gram_holds_every_monomial_sum_to_degree_six(padded):
+def test_the_sums_hold_every_monomial_sum_to_degree_six(padded):
     rng = np.random.default_rng(4)
     sizes = [7, 12, 30, 30] if padded else [30] * 4
     Q, mask = _padded_stack(rng, sizes, 30)
     centroid = np.array([Q[k, :n].mean(axis=0) for k, n in enumerate(sizes)])
-    G = scatter.cubic_gram(Q, centroid, mask if padded else None)
+    G = scatter.gram_from_sums(moments.centred_moments(Q, mask if padded else None, 6)[1])
     powers = [(d - b, b) for d in range(4) for b in range(d + 1)]
     for k, n in enumerate(sizes):
         x, y = (Q[k, :n] - centroid[k]).T
         direct = np.array([[np.sum(x ** (p + r) * y ** (q + s)) for r, s in powers] for p, q in powers])
         np.testing.assert_allclose(G[k], direct, rtol=1e-12, atol=1e-12 * np.abs(direct).max())
-    # its degree <= 4 block is the scatter matrix the other methods use
-    S = scatter.centred_scatter(Q, centroid, mask if padded else None)
-    sub = G[:, scatter.CUBIC_SCATTER][:, :, scatter.CUBIC_SCATTER]
-    np.testing.assert_allclose(sub, S, rtol=1e-12, atol=1e-12 * np.abs(S).max())
+    # the centroids they are centred on, and the scatter matrix the other methods factor
+    found, sums = moments.centred_moments(Q, mask if padded else None, 4)
+    np.testing.assert_allclose(found, centroid, rtol=1e-14, atol=1e-14)
+    entries = moments.scatter_entries(sums)
+    for k, n in enumerate(sizes):
+        x, y = (Q[k, :n] - centroid[k]).T
+        d = np.array([x, y, np.ones_like(x), x * x, x * y, y * y])
+        S = d @ d.T
+        np.testing.assert_allclose([[e[k] for e in row] for row in entries], S, rtol=1e-12,
+                                   atol=1e-12 * np.abs(S).max())
 
 
 def test_leverage_terms_are_the_per_point_sums():
@@ -146,3 +152,22 @@ def test_hyper_of_tiny_sets_is_fitted_from_the_points(monkeypatch):
     sets = [p * 1e-50 for p in base]
     _assert_single(sets, fit_many(sets, "hyper"), "hyper", stacked)
     assert sum(redone) == sum(stacked)
+
+
+def test_cholesky_from_the_sums_is_the_factor_of_the_scatter_matrix():
+    """The factor of the normalised scatter matrix, made from rows of numbers, against
+    numpy's Cholesky; a set of five points (rank 5) is flagged, not factored."""
+    rng = np.random.default_rng(11)
+    sizes = [30, 30, 5]
+    Q, mask = _padded_stack(rng, sizes, 30)
+    centroid, sums = moments.centred_moments(Q, mask, 4)
+    radius = np.sqrt((sums[3] + sums[5]) / sums[0])
+    norm = moments.normalised(sums, radius)
+    r, ok = moments.cholesky_entries(moments.scatter_entries(norm))
+    assert ok.tolist() == [True, True, False]
+    R = moments.upper_matrix(r)
+    for k in (0, 1):
+        n = sizes[k]
+        x, y = ((Q[k, :n] - centroid[k]) / radius[k]).T
+        d = np.array([x, y, np.ones_like(x), x * x, x * y, y * y])
+        np.testing.assert_allclose(R[k], np.linalg.cholesky(d @ d.T).T, rtol=0, atol=1e-11)

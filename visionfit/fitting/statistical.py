@@ -254,7 +254,7 @@ def _squared_power(A, squarings):
 
 def monomial_index(p: int, q: int) -> int:
     """Where ``x^p y^q`` is in the monomials ordered by degree, then by the power of y:
-    1, x, y, x^2, xy, y^2, x^3, ... (the order of :func:`cubic_gram`'s rows).
+    1, x, y, x^2, xy, y^2, x^3, ... (the order of :func:`~visionfit.fitting.many.moments.centred_moments`' rows).
 
     Examples
     --------
@@ -303,7 +303,7 @@ _TIMES, _XI_TIMES, _H_INDEX, _LEV_TERMS, _M_INDEX = _tables()
 
 def moment_matrix(G: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """``M = (1/n) sum xi xi^T`` (K, 6, 6) from the sets' cubic Grams
-    (:func:`visionfit.fitting.many.scatter.cubic_gram`).
+    (:func:`visionfit.fitting.many.scatter.gram_from_sums`).
 
     Examples
     --------
@@ -352,7 +352,7 @@ def hyper_from_gram(G: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W: np.n
     and flags where the fast eigen-solves converged.
 
     ``G`` (K, 10, 10) is each set's Gram of the cubic monomials of its normalised points
-    (:func:`visionfit.fitting.many.scatter.cubic_gram`): it holds every sum of a monomial
+    (:func:`visionfit.fitting.many.scatter.gram_from_sums`): it holds every sum of a monomial
     of degree up to 6. ``Minv`` is the inverse of ``M = (1/n) sum xi xi^T`` and ``W`` a
     whitening (``W^T M W = I``), from the caller's factors. The batched form of
     :func:`fit_stack`'s "hyper": ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest

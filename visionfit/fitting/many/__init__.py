@@ -4,9 +4,10 @@
   them and returns lazy, read-only results;
 - :mod:`.results` — what it returns: :class:`FitResults`, the results as a sequence
   and the ellipses of all sets as columns;
-- :mod:`.scatter` — the stacked linear algebra of the closed-form methods
-  (scatter matrices in each set's frame, their Cholesky factors, the per-method
-  solves; taubin from the scatter matrices alone);
+- :mod:`.moments` — the one pass over the points: each set's centroid, its sums of
+  monomials and, from them, the Cholesky factor of its normalised design matrix;
+- :mod:`.scatter` — the stacked linear algebra of the closed-form methods (the
+  per-method solves from those factors; taubin and hyper from the sums as well);
 - :mod:`.lockstep` — the geometric fits of many sets run in lockstep, each with
   the single fit's own steps and stopping rule.
 

@@ -2,7 +2,7 @@
 
 The closed-form methods run vectorised over all point sets (see
 :mod:`visionfit.fitting.many.scatter`): the inputs are concatenated once, and validation,
-centring, the scatter matrices and their factors, the solves,
+centring, the sums of monomials and the factors made from them, the solves,
 classification and geometry are whole-array operations on stacks of sets of
 similar size. The results are :class:`StackedFitResult` objects that read
 their values from those arrays and build their conic and ellipse only when
@@ -38,18 +38,24 @@ from ..registry import (
 )
 from ..statistical import STATISTICAL_FITTERS
 from .lockstep import geometric_in_lockstep
+from .moments import (
+    centred_moments,
+    cholesky_entries,
+    normalised,
+    scatter_entries,
+    take_entries,
+    triangular_times,
+    upper_matrix,
+)
 from .results import IN_STACK, FitResults, SolvedStack
 from .scatter import (
     _LINEAR_FIRST,
-    CUBIC_SCATTER,
     FRAME_FREE,
     STACKED_METHODS,
-    centred_scatter,
-    cubic_gram,
+    fitzgibbon_entries,
     raw_monomial_map,
-    scatter_factor,
-    solve_stack,
     solve_hyper,
+    solve_stack,
     solve_taubin,
     to_caller_frame,
 )
@@ -99,7 +105,7 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     -----
     The closed-form methods are vectorised: each set's normalised design
     matrix is reduced to a 6x6 triangular factor from its scatter matrix (Cholesky of
-    ``D^T D``, see :func:`visionfit.fitting.many.scatter.scatter_factor`), and every method
+    ``D^T D``, from the sums of :func:`visionfit.fitting.many.moments.centred_moments`), and every method
     is solved from those factors for all sets at once. Forming ``D^T D``
     squares the condition number, so sets whose factor is poorly conditioned
     (exact or nearly exact points, near-degenerate sets), and any set a
@@ -285,43 +291,27 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
     with np.errstate(all="ignore"):
         K, width = mask.shape
         padded = not np.all(n == width)
-        sums = np.add.reduceat(Q.reshape(-1, 2), np.arange(0, K * width, width), axis=0)
-        bad = ~np.all(np.isfinite(sums), axis=1)
-        centroid = np.where(bad[:, None], 0.0, sums / n[:, None])
-        gram = None
-        if method == "hyper":          # its monomial sums to degree 6 hold the scatter matrix
-            gram = cubic_gram(Q, centroid, mask if padded else None)
-            scatter = gram[:, CUBIC_SCATTER][:, :, CUBIC_SCATTER]
-        else:
-            scatter = centred_scatter(Q, centroid, mask if padded else None)
-        radius = np.sqrt((scatter[:, 0, 0] + scatter[:, 1, 1]) / n)
-        bad |= ~(radius > 0) | ~np.isfinite(radius)
+        # hyper's leverage terms take sums of monomials to degree 6, the others to 4
+        centroid, sums = centred_moments(Q, mask if padded else None, 6 if method == "hyper" else 4)
+        radius = np.sqrt((sums[3] + sums[5]) / n)          # the sums of x^2 and y^2
+        bad = ~np.all(np.isfinite(centroid), axis=1) | ~(radius > 0) | ~np.isfinite(radius)
         bad |= np.max(np.abs(centroid), axis=1) + np.sqrt(n) * radius > MAX_COORDINATE
         radius = np.where(bad, 1.0, radius)
         frame = _frame(method, normalize)
         if frame != "normalised":        # the single fit's guard, solved normalised or not
             offset = np.hypot(centroid[:, 0], centroid[:, 1])
             bad |= (radius < MIN_RAW_RADIUS) | (offset > MAX_RAW_OFFSET_RATIO * radius)
-        Rp, ok = scatter_factor(scatter, radius)
+        sums = normalised(sums, radius)
+        r, ok = cholesky_entries(scatter_entries(sums))
         live = np.nonzero(ok & ~bad)[0]         # the others never reach the stacked solvers
         if not len(live):
             return
         if len(live) < K:
             Q, mask, n, index = Q[live], mask[live], n[live], index[live]
-            centroid, radius, Rp, scatter = centroid[live], radius[live], Rp[live], scatter[live]
-            gram = None if gram is None else gram[live]
-        ok = np.ones(len(live), bool)
-        L = raw_monomial_map(centroid, radius) if frame == "raw" else None
-        if method == "taubin":
-            coeffs, solved = solve_taubin(Rp, scatter, radius)
-            ok &= solved
-        elif method == "hyper":
-            coeffs, solved = solve_hyper(Q, mask, centroid, radius, Rp, gram)
-            ok &= solved
-        else:
-            coeffs, solved = solve_stack(method, Rp, L)
-            ok &= solved
+            centroid, radius, sums, r = centroid[live], radius[live], sums[:, live], take_entries(r, live)
+        coeffs, ok = _solved(method, frame, Q, mask, centroid, radius, sums, r)
         if frame == "raw":
+            L = raw_monomial_map(centroid, radius)
             caller, ref = coeffs, np.einsum("kji,kj->ki", L, coeffs)
         else:
             ref = coeffs
@@ -329,7 +319,8 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
         ok &= np.all(np.isfinite(caller), axis=1) & np.all(np.isfinite(ref), axis=1)
         # D_raw a = D_norm L^T a, and L^T caller = ref: the residual of the unit-norm caller
         # coefficients is R ref / ||caller||
-        residual = np.einsum("kij,kj->ki", Rp, ref[:, _LINEAR_FIRST])
+        linear_first = ref.T[_LINEAR_FIRST]
+        residual2 = sum(row * row for row in triangular_times(r, linear_first))
         ref_norm = np.sqrt(np.einsum("ki,ki->k", ref, ref))
         unit = ref / ref_norm[:, None]
         kinds = classify_stack(unit)
@@ -340,11 +331,10 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
             return
         if len(sel) < len(ok):
             caller, ref, n, centroid, radius = caller[sel], unit[sel], n[sel], centroid[sel], radius[sel]
-            residual, kinds = residual[sel], kinds[sel]
+            residual2, kinds = residual2[sel], kinds[sel]
         else:
             ref = unit
-        rms_alg = np.sqrt(np.einsum("ki,ki->k", residual, residual)
-                          / (np.einsum("ki,ki->k", caller, caller) * n))
+        rms_alg = np.sqrt(residual2 / (np.einsum("ki,ki->k", caller, caller) * n))
         center, axes, angle = central_geometry_stack(ref, kinds)
         center = centroid + radius[:, None] * center
         axes = axes * radius[:, None]
@@ -355,6 +345,20 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
                                            center, axes, angle)
     _wrap_results(method, frame == "normalised" or bool(normalize), caller, ref, centroid, radius,
                   n, kinds, center, axes, angle, rms_alg, rms_orth, index[sel].tolist(), results, stacks)
+
+
+def _solved(method, frame, Q, mask, centroid, radius, sums, r):
+    """(coeffs, ok) of one method for the live sets of a stack: in the raw frame when
+    ``frame`` is "raw", else in the normalised one."""
+    if method == "fitzgibbon":
+        coeffs, solved = fitzgibbon_entries(r)
+        return coeffs, solved & np.all(np.isfinite(coeffs), axis=1)
+    Rp = upper_matrix(r)
+    if method == "taubin":
+        return solve_taubin(Rp, sums)
+    if method == "hyper":
+        return solve_hyper(Q, mask, centroid, radius, Rp, sums)
+    return solve_stack(method, Rp, raw_monomial_map(centroid, radius) if frame == "raw" else None)
 
 
 def _frame(method, normalize) -> str:

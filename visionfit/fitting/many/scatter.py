@@ -4,8 +4,8 @@ Point sets of different sizes are padded with zero rows to a common length
 (zero rows change neither the triangular QR factor nor the singular values
 and right singular vectors of a design matrix), so numpy's stacked ``qr``,
 ``svd``, ``eig`` and ``solve`` run them all at once. Each set's design matrix
-D is reduced to its 6x6 triangular factor R (Householder QR, on points centred
-and scaled to unit RMS radius); every algebraic method only needs a matrix
+D is reduced to its 6x6 triangular factor R (the Cholesky factor of ``D^T D``, from the
+sums of :mod:`.moments`, on points centred and scaled to unit RMS radius); every algebraic method only needs a matrix
 ``M`` with ``M^T M = D^T D``, which for raw coordinates is ``R L^T`` with L the
 linear map from the normalised monomials to the raw ones. The per-method
 solvers below then mirror :mod:`visionfit.fitting.algebraic` step for step on M.
@@ -21,93 +21,16 @@ import numpy as np
 
 from ..._arrays import null_vectors_3x3
 from ..algebraic import _BOOKSTEIN_WEIGHTS, RANK_TOL
-from ..statistical import XI_TO_COEFFS, dominant_eigenvector, fit_stack, hyper_from_gram
+from ..statistical import (
+    XI_TO_COEFFS,
+    dominant_eigenvector,
+    fit_stack,
+    hyper_from_gram,
+    monomial_index,
+)
 
 #: Columns of D in the order (x, y, 1, x^2, xy, y^2): linear part first.
 _LINEAR_FIRST = [3, 4, 5, 0, 1, 2]
-
-
-#: Points per block of the scatter products (their monomial rows then stay in cache).
-_SCATTER_CHUNK = 1 << 15
-
-#: The degree of each column, linear first (x, y, 1, x^2, xy, y^2).
-_DEGREES = np.array([1, 1, 0, 2, 2, 2])
-
-
-def centred_scatter(Q: np.ndarray, centroid: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-    """(K, 6, 6): ``D^T D`` of each set's centred points, columns linear first.
-
-    ``Q`` (K, n, 2) holds the sets, ``centroid`` (K, 2) their centroids and
-    ``mask`` (K, n) their real points (None when there is no padding). The
-    monomial rows x, y, 1, x^2, xy, y^2 are built block by block, one
-    contiguous plane per monomial, and multiplied set by set as strided views.
-    """
-    per = max(1, _SCATTER_CHUNK // Q.shape[1])
-    blocks = []
-    block = np.empty((6, min(per, len(Q)), Q.shape[1]))      # reused: no page faults per block
-    for lo in range(0, len(Q), per):
-        q, c = Q[lo:lo + per], centroid[lo:lo + per]
-        planes = block[:, :len(q)]
-        x, y = planes[0], planes[1]
-        np.subtract(q[..., 0], c[:, :1], out=x)
-        np.subtract(q[..., 1], c[:, 1:], out=y)
-        if mask is None:
-            planes[2] = 1.0
-        else:
-            planes[2] = mask[lo:lo + per]
-            x *= planes[2]
-            y *= planes[2]
-        np.multiply(x, x, out=planes[3])
-        np.multiply(x, y, out=planes[4])
-        np.multiply(y, y, out=planes[5])
-        rows = planes.transpose(1, 0, 2)
-        blocks.append(rows @ np.swapaxes(rows, 1, 2))
-    return np.concatenate(blocks)
-
-
-def scatter_factor(scatter: np.ndarray, radius: np.ndarray):
-    """Triangular factor of each set's normalised design matrix, from its scatter matrix.
-
-    ``scatter`` (K, 6, 6) is ``D^T D`` of the centred points
-    (:func:`centred_scatter`) and ``radius`` (K,) the scale: entry (i, j)
-    divided by ``radius^(deg i + deg j)`` gives ``D^T D`` of the normalised
-    points. It is factored ``S = R^T R`` by a Cholesky factorisation
-    vectorised over the sets. Forming S squares the condition number of D, so
-    a set is flagged (ok False) unless every pivot keeps more than
-    ``_PIVOT_SCREEN`` of its column's length (the sine of the angle to the
-    previous columns); flagged sets are refitted by the QR-based single fit.
-    """
-    w = (1.0 / radius[:, None]) ** _DEGREES
-    return cholesky_stack(scatter * (w[:, :, None] * w[:, None, :]))
-
-
-#: A Cholesky pivot must keep this fraction (a sine) of its column's length.
-_PIVOT_SCREEN = 1e-4
-
-
-def cholesky_stack(S: np.ndarray):
-    """Upper R with ``R^T R = S`` for each (6, 6) S; ok False where a pivot is too small.
-
-    Unrolled over the 21 entries, each a (K,) array, which keeps numpy's
-    per-call overhead independent of the stack's shape.
-    """
-    K, m, _ = S.shape
-    entry = [[S[:, i, j] for j in range(m)] for i in range(m)]
-    r = [[None] * m for _ in range(m)]
-    ok = np.ones(K, bool)
-    for j in range(m):
-        d = entry[j][j] - sum(r[i][j] * r[i][j] for i in range(j)) if j else entry[j][j]
-        ok &= d > _PIVOT_SCREEN**2 * entry[j][j]
-        r[j][j] = np.sqrt(np.where(ok, d, 1.0))
-        inv = 1.0 / r[j][j]
-        for c in range(j + 1, m):
-            dot = sum(r[i][j] * r[i][c] for i in range(j)) if j else 0.0
-            r[j][c] = (entry[j][c] - dot) * inv
-    R = np.zeros_like(S)
-    for i in range(m):
-        for j in range(i, m):
-            R[:, i, j] = r[i][j]
-    return R, ok
 
 
 def to_caller_frame(ref: np.ndarray, centroid: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -168,43 +91,55 @@ def _bookstein(M, Rp):
     scale = np.sqrt(_BOOKSTEIN_WEIGHTS)
     _, _, vt = np.linalg.svd(Rp[:, 3:, 3:] / scale[None, None, :])
     u = vt[:, -1] / scale
-    return np.concatenate([u, _linear_part(Rp, u)], axis=1), np.ones(len(Rp), bool)
+    return np.column_stack([u, *_linear_part(entries_of(Rp), u.T)]), np.ones(len(Rp), bool)
 
 
-def _upper_entries(R):
-    """The six upper entries (a, b, c, d, e, f) of stacked 3x3 upper-triangular R, and
-    those of its inverse (back substitution)."""
-    a, b, c, d, e, f = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2], R[:, 1, 1], R[:, 1, 2], R[:, 2, 2]
-    return (a, b, c, d, e, f), (1 / a, -b / (a * d), (b * e - c * d) / (a * d * f), 1 / d,
-                                -e / (d * f), 1 / f)
+def _upper_inverse(a, b, c, d, e, f):
+    """The upper entries of the inverse of [[a, b, c], [0, d, e], [0, 0, f]] (any shape)."""
+    return 1 / a, -b / (a * d), (b * e - c * d) / (a * d * f), 1 / d, -e / (d * f), 1 / f
 
 
 def _fitzgibbon(M, Rp):
+    return fitzgibbon_entries(entries_of(Rp))
+
+
+def entries_of(R: np.ndarray) -> list:
+    """Stacked upper-triangular (K, m, m) R as rows of (K,) arrays (``r[i][j]``, j >= i)."""
+    m = R.shape[1]
+    return [[R[:, i, j] if j >= i else None for j in range(m)] for i in range(m)]
+
+
+def fitzgibbon_entries(r: list):
     """The positive eigenvector of ``C^-1 W``, W = R^T R, through the symmetric
-    ``R^-T C R^-1 y = mu y`` (its one positive eigenvalue, u = R^-1 y), in closed form.
+    ``R^-T C R^-1 y = mu y`` (its one positive eigenvalue, u = R^-1 y), in closed form,
+    for the factor R of each normalised design matrix given as rows of (K,) arrays
+    (:func:`~visionfit.fitting.many.moments.cholesky_entries`, linear columns first).
 
     With C = [[0, 0, 2], [0, -1, 0], [2, 0, 0]] and ``R^-1`` upper triangular,
     ``R^-T C R^-1`` has the entries written out below.
     """
-    _, (i00, i01, i02, i11, i12, i22) = _upper_entries(Rp[:, 3:, 3:])
-    zero = np.zeros(len(Rp))
+    i00, i01, i02, i11, i12, i22 = _upper_inverse(r[3][3], r[3][4], r[3][5], r[4][4], r[4][5], r[5][5])
+    zero = np.zeros(len(i00))
     y0, y1, y2 = _top_eigenvector(zero, zero, 2 * i00 * i22, -i11 * i11, 2 * i01 * i22 - i11 * i12,
                                   4 * i02 * i22 - i12 * i12)
-    u = np.column_stack([i00 * y0 + i01 * y1 + i02 * y2, i11 * y1 + i12 * y2, i22 * y2])
-    cond = 4 * u[:, 0] * u[:, 2] - u[:, 1] ** 2
+    u0, u1, u2 = i00 * y0 + i01 * y1 + i02 * y2, i11 * y1 + i12 * y2, i22 * y2
+    cond = 4 * u0 * u2 - u1 * u1
     ok = cond > 0
-    u = u / np.sqrt(np.where(ok, cond, 1.0))[:, None]
-    return np.concatenate([u, _linear_part(Rp, u)], axis=1), ok
+    scale = 1 / np.sqrt(np.where(ok, cond, 1.0))
+    u = (u0 * scale, u1 * scale, u2 * scale)
+    coeffs = np.empty((len(i00), 6))
+    coeffs[:, 0], coeffs[:, 1], coeffs[:, 2] = u
+    coeffs[:, 3], coeffs[:, 4], coeffs[:, 5] = _linear_part(r, u)
+    return coeffs, ok
 
 
-def _linear_part(Rp, u):
+def _linear_part(r, u):
     """The linear coefficients ``T u`` of :func:`visionfit.fitting.algebraic._reduced_quadratic_system`
-    from the factor of D with its linear columns first, ``Rp = [[R2, R2 T'], [0, R]]``:
-    ``T u = -R2^-1 (R2 T') u``, without forming T."""
-    v = np.einsum("kij,kj->ki", Rp[:, :3, 3:], u)
-    _, (i00, i01, i02, i11, i12, i22) = _upper_entries(Rp[:, :3, :3])
-    v0, v1, v2 = v.T
-    return -np.column_stack([i00 * v0 + i01 * v1 + i02 * v2, i11 * v1 + i12 * v2, i22 * v2])
+    from the factor of D with its linear columns first, ``Rp = [[R2, R2 T'], [0, R]]`` (as
+    rows of (K,) arrays): ``T u = -R2^-1 (R2 T') u``, without forming T."""
+    v0, v1, v2 = (r[i][3] * u[0] + r[i][4] * u[1] + r[i][5] * u[2] for i in range(3))
+    i00, i01, i02, i11, i12, i22 = _upper_inverse(r[0][0], r[0][1], r[0][2], r[1][1], r[1][2], r[2][2])
+    return -(i00 * v0 + i01 * v1 + i02 * v2), -(i11 * v1 + i12 * v2), -(i22 * v2)
 
 
 def _top_eigenvector(a, b, c, d, e, f):
@@ -278,21 +213,20 @@ def upper_inverse_stack(R: np.ndarray) -> np.ndarray:
     return X
 
 
-def solve_taubin(Rp: np.ndarray, scatter: np.ndarray, radius: np.ndarray):
-    """Taubin's coefficients (K, 6) in the normalised frame from the scatter matrices
+def solve_taubin(Rp: np.ndarray, sums: np.ndarray):
+    """Taubin's coefficients (K, 6) in the normalised frame from the sums of monomials
     alone, and ok flags.
 
     Taubin's normalisation ``N = sum grad(d_i) grad(d_i)^T`` involves only moments of
-    degree up to two, which the scatter matrix holds: with d = (x, y, 1, x^2, xy, y^2)
+    degree up to two, which ``sums`` (the normalised sums of
+    :func:`~visionfit.fitting.many.moments.centred_moments`, one row per monomial) holds: with d = (x, y, 1, x^2, xy, y^2)
     (linear first, as ``Rp``), the gradients are (1, 0, 0, 2x, y, 0) and
     (0, 1, 0, 0, x, 2y). The pencil ``N c = mu S c`` with ``S = Rp^T Rp`` becomes the
     symmetric ``Rp^-T N Rp^-1 w = mu w``; Taubin's conic is ``c = Rp^-1 w`` for the
     largest mu (N is semidefinite, so it is the dominant eigenvector, found by repeated
     squaring; a set where that does not converge gets a stacked ``eigh``).
     """
-    r2 = radius * radius
-    m20, m11, m02 = scatter[:, 0, 0] / r2, scatter[:, 0, 1] / r2, scatter[:, 1, 1] / r2
-    m10, m01, n = scatter[:, 0, 2] / radius, scatter[:, 1, 2] / radius, scatter[:, 2, 2]
+    n, m10, m01, m20, m11, m02 = sums[:6]
     N = np.zeros_like(Rp)
     for (i, j), value in (((0, 0), n), ((1, 1), n), ((0, 3), 2 * m10), ((0, 4), m01), ((1, 4), m10),
                           ((1, 5), 2 * m01), ((3, 3), 4 * m20), ((3, 4), 2 * m11), ((4, 4), m20 + m02),
@@ -310,89 +244,65 @@ def solve_taubin(Rp: np.ndarray, scatter: np.ndarray, radius: np.ndarray):
     return coeffs, np.all(np.isfinite(coeffs), axis=1)
 
 
-def cubic_gram(Q: np.ndarray, centroid: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+def gram_from_sums(sums: np.ndarray) -> np.ndarray:
     """(K, 10, 10): each set's Gram of the cubic monomials 1, x, y, x^2, xy, y^2, x^3,
-    x^2 y, x y^2, y^3 of its centred points, so entry (i, j) is the sum of monomial i
-    times monomial j: every sum of a monomial of degree up to 6 (see
-    :func:`visionfit.fitting.statistical.monomial_index`); its rows and columns
-    :data:`CUBIC_SCATTER` are :func:`centred_scatter`'s matrix. ``mask`` as there.
-    Built block by block, one plane per monomial.
+    x^2 y, x y^2, y^3, entry (i, j) the sum of monomial i times monomial j, from the sums
+    (M, K) of :func:`~visionfit.fitting.many.moments.centred_moments` up to degree 6.
 
     Examples
     --------
     >>> import numpy as np
+    >>> from visionfit.fitting.many.moments import centred_moments
     >>> Q = np.array([[[1.0, 0.0], [-1.0, 0.0], [0.0, 2.0], [0.0, -2.0]]])
-    >>> G = cubic_gram(Q, np.zeros((1, 2)), None)[0]
+    >>> G = gram_from_sums(centred_moments(Q, None, 6)[1])[0]
     >>> float(G[0, 0]), float(G[3, 3]), float(G[5, 9])      # sums of 1, x^4, y^5
     (4.0, 2.0, 0.0)
     """
-    per = max(1, _GRAM_CHUNK // Q.shape[1])
-    out = np.empty((len(Q), 10, 10))
-    block = np.empty((10, min(per, len(Q)), Q.shape[1]))     # reused: no page faults per block
-    for lo in range(0, len(Q), per):
-        q, c = Q[lo:lo + per], centroid[lo:lo + per]
-        planes = block[:, :len(q)]
-        x, y = planes[1], planes[2]
-        np.subtract(q[..., 0], c[:, :1], out=x)
-        np.subtract(q[..., 1], c[:, 1:], out=y)
-        if mask is None:
-            planes[0] = 1.0
-        else:
-            planes[0] = mask[lo:lo + per]
-            x *= planes[0]
-            y *= planes[0]
-        np.multiply(x, planes[1:3], out=planes[3:5])       # x^2, xy
-        np.multiply(y, y, out=planes[5])
-        np.multiply(planes[3], planes[1:3], out=planes[6:8])   # x^3, x^2 y
-        np.multiply(planes[5], planes[1:3], out=planes[8:10])  # x y^2, y^3
-        rows = planes.transpose(1, 0, 2)
-        np.matmul(rows, rows.transpose(0, 2, 1), out=out[lo:lo + per])
-    return out
+    return np.moveaxis(sums[_GRAM_INDEX], 2, 0)
 
 
-#: The rows of :func:`cubic_gram` that make :func:`centred_scatter`'s (x, y, 1, x^2, xy, y^2).
-CUBIC_SCATTER = np.array([1, 2, 0, 3, 4, 5])
-
-#: The degree of each monomial of :func:`cubic_gram`.
-_CUBIC_DEGREES = np.array([0, 1, 1, 2, 2, 2, 3, 3, 3, 3])
+def _gram_index() -> np.ndarray:
+    cubic = [(d - b, b) for d in range(4) for b in range(d + 1)]
+    return np.array([[monomial_index(p + r, q + s) for r, s in cubic] for p, q in cubic])
 
 
-#: Below this RMS radius a set's sixth powers in :func:`cubic_gram` (centred, not
-#: normalised) come near floating-point underflow; hyper then fits it from its points.
+#: Row of the sums (:func:`~visionfit.fitting.many.moments.centred_moments`) of each
+#: entry of :func:`gram_from_sums`.
+_GRAM_INDEX = _gram_index()
+
+
+#: Below this RMS radius a set's sums of sixth powers (centred, not normalised) come near
+#: floating-point underflow; hyper then fits it from its points.
 GRAM_MIN_RADIUS = 1e-40
-
-#: Points per block of :func:`cubic_gram`.
-_GRAM_CHUNK = 1 << 13
 
 
 #: Sets per block of the hyper solve (its (K, 6, 6) temporaries then stay in cache).
 _SOLVE_BLOCK = 1024
 
 
-def _hyper_block(gram, n, radius, Rp):
+def _hyper_block(sums, n, Rp):
     """:func:`~visionfit.fitting.statistical.hyper_from_gram` for a block of sets, from their
-    centred cubic Grams, sizes, radii and normalised factors."""
-    w = (1.0 / radius[:, None]) ** _CUBIC_DEGREES
+    normalised sums of monomials, sizes and normalised factors."""
     scale = XI_TO_COEFFS[:, None] / np.sqrt(n[:, None, None])     # xi = scale * d, by rows of R
     Tp = upper_inverse_stack(Rp)[:, STANDARD_ORDER, :] / scale
-    return hyper_from_gram(gram * (w[:, :, None] * w[:, None, :]), n.astype(float),
-                           Tp @ np.swapaxes(Tp, 1, 2), Tp)
+    return hyper_from_gram(gram_from_sums(sums), n.astype(float), Tp @ np.swapaxes(Tp, 1, 2), Tp)
 
 
-def solve_hyper(Q, mask, centroid, radius, Rp, gram):
+def solve_hyper(Q, mask, centroid, radius, Rp, sums):
     """Hyper coefficients (K, 6) in the normalised frame, and ok flags.
 
     ``Q`` (K, n, 2) and ``mask`` hold the padded sets, ``centroid`` and ``radius`` their
     normalisation and ``Rp`` their normalised factors. Hyper takes its moments from each
-    set's cubic Gram (``gram``, :func:`cubic_gram`) and ``M^-1`` and a whitening from the
-    factors (see :func:`visionfit.fitting.statistical.hyper_from_gram`); sets whose fast
-    eigen-solves do not converge get the QR-based stacked fit.
+    set's normalised sums of monomials up to degree 6 (``sums``, one row per monomial,
+    see :func:`~visionfit.fitting.many.moments.centred_moments`) and ``M^-1`` and a
+    whitening from the factors (see :func:`visionfit.fitting.statistical.hyper_from_gram`);
+    sets whose fast eigen-solves do not converge get the QR-based stacked fit.
     """
     n = mask.sum(axis=1)
     coeffs, ok = np.empty((len(n), 6)), np.empty(len(n), bool)
     for lo in range(0, len(n), _SOLVE_BLOCK):
         part = slice(lo, lo + _SOLVE_BLOCK)
-        coeffs[part], ok[part] = _hyper_block(gram[part], n[part], radius[part], Rp[part])
+        coeffs[part], ok[part] = _hyper_block(sums[:, part], n[part], Rp[part])
     ok &= radius >= GRAM_MIN_RADIUS
     redo = np.nonzero(~ok)[0]
     if len(redo):

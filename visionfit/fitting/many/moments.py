@@ -1,0 +1,141 @@
+"""The one pass over the points of :func:`~visionfit.fit_many`'s closed-form fits: each set's
+centroid and the sums of the monomials of its centred points, and the triangular factor of
+its normalised design matrix from those sums.
+
+The sums come out as rows, one per monomial, each a (K,) array over the sets of a stack,
+so everything computed from them (the normalisation, the Cholesky factor, the methods'
+closed forms) works on contiguous rows of numbers with no per-set Python and no strided
+reads of stacked matrices.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kernels import GEMV_THREADED
+from ..statistical import monomial_index
+
+#: The columns of the design matrix as powers (p, q) of x^p y^q, linear first:
+#: x, y, 1, x^2, xy, y^2.
+LINEAR_FIRST_POWERS = ((1, 0), (0, 1), (0, 0), (2, 0), (1, 1), (0, 2))
+
+
+def monomial_count(degree: int) -> int:
+    """How many monomials have degree at most ``degree``."""
+    return (degree + 1) * (degree + 2) // 2
+
+
+def monomial_degrees(degree: int) -> np.ndarray:
+    """The degree of each monomial up to ``degree``, in :func:`~visionfit.fitting.statistical.monomial_index` order."""
+    return np.array([d for d in range(degree + 1) for _ in range(d + 1)])
+
+
+def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
+    """(centroid (K, 2), sums (M, K)): each padded set's centroid and the sums over its
+    centred points of every monomial ``x^p y^q`` with ``p + q <= degree``, row
+    ``monomial_index(p, q)`` (row 0 counts the points).
+
+    ``Q`` (K, n, 2) holds the sets, ``mask`` (K, n) their real points (None when there
+    is no padding). A set with a non-finite value gets a non-finite centroid. Block by
+    block, the monomials are built one contiguous plane each and summed along the points
+    by one matrix-vector product per block, small enough to stay in one thread (see
+    :mod:`visionfit.fitting.kernels`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Q = np.array([[[1.0, 5.0], [-1.0, 5.0], [0.0, 7.0], [0.0, 3.0]]])
+    >>> centroid, sums = centred_moments(Q, None, 4)
+    >>> centroid.tolist(), sums[:, 0].tolist()[:6]       # 1, x, y, x^2, xy, y^2
+    ([[0.0, 5.0]], [4.0, 0.0, 0.0, 2.0, 0.0, 8.0])
+    """
+    K, width = Q.shape[:2]
+    m = monomial_count(degree)
+    counts = np.full(K, float(width)) if mask is None else mask.sum(axis=1).astype(float)
+    centroid = np.add.reduceat(Q.reshape(-1, 2), np.arange(0, K * width, width), axis=0) / counts[:, None]
+    per = max(1, (GEMV_THREADED - 1) // width)
+    sums = np.empty((m, K))
+    block = np.empty((m, min(per, K), width))      # reused: no page faults per block
+    ones = np.ones(width)
+    for lo in range(0, K, per):
+        hi = min(lo + per, K)
+        planes, q, c = block[:, :hi - lo], Q[lo:hi], centroid[lo:hi]
+        x, y = planes[1], planes[2]
+        np.subtract(q[..., 0], c[:, :1], out=x)
+        np.subtract(q[..., 1], c[:, 1:], out=y)
+        if mask is None:
+            planes[0] = 1.0
+        else:
+            planes[0] = mask[lo:hi]
+            planes[1:3] *= planes[0]
+        for d in range(2, degree + 1):
+            first, previous = monomial_index(d, 0), monomial_index(d - 1, 0)
+            np.multiply(x, planes[previous:first], out=planes[first:first + d])
+            np.multiply(y, planes[first - 1], out=planes[first + d])
+        sums[:, lo:hi] = planes @ ones
+    return centroid, sums
+
+
+def normalised(sums: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """The sums of :func:`centred_moments` for the points scaled by ``1 / radius`` (K,)."""
+    degrees = monomial_degrees(round((np.sqrt(8 * len(sums) + 1) - 3) / 2))
+    inverse = 1.0 / radius
+    powers = np.empty((int(degrees.max()) + 1, len(radius)))
+    powers[0] = 1.0
+    for d in range(1, len(powers)):
+        np.multiply(powers[d - 1], inverse, out=powers[d])
+    return sums * powers[degrees]
+
+
+def scatter_entries(sums: np.ndarray) -> list:
+    """``D^T D`` (columns x, y, 1, x^2, xy, y^2) as rows of (K,) arrays, entry [i][j]
+    the sum of the product of columns i and j, from sums up to degree 4."""
+    return [[sums[monomial_index(p + r, q + s)] for r, s in LINEAR_FIRST_POWERS] for p, q in LINEAR_FIRST_POWERS]
+
+
+#: A Cholesky pivot must keep this fraction (a sine) of its column's length.
+PIVOT_SCREEN = 1e-4
+
+
+def cholesky_entries(entry: list):
+    """(r, ok): the upper factor ``R^T R = S`` of symmetric S given as rows of (K,)
+    arrays (``entry[i][j]``), as rows of (K,) arrays (``r[i][j]`` for j >= i, None
+    below), and flags where every pivot keeps more than :data:`PIVOT_SCREEN` of its
+    column's length (the sine of the angle to the previous columns).
+
+    Forming S squares the condition number of the design matrix, so flagged sets are
+    left to the QR-based single fit.
+    """
+    m = len(entry)
+    r = [[None] * m for _ in range(m)]
+    ok = np.ones(len(entry[0][0]), bool)
+    for j in range(m):
+        d = entry[j][j] - sum(r[i][j] * r[i][j] for i in range(j)) if j else entry[j][j]
+        ok &= d > PIVOT_SCREEN**2 * entry[j][j]
+        r[j][j] = np.sqrt(np.where(ok, d, 1.0))
+        inv = 1.0 / r[j][j]
+        for c in range(j + 1, m):
+            dot = sum(r[i][j] * r[i][c] for i in range(j)) if j else 0.0
+            r[j][c] = (entry[j][c] - dot) * inv
+    return r, ok
+
+
+def upper_matrix(r: list) -> np.ndarray:
+    """The stacked (K, m, m) upper-triangular matrices of :func:`cholesky_entries`' rows."""
+    m = len(r)
+    R = np.zeros((len(r[0][0]), m, m))
+    for i in range(m):
+        for j in range(i, m):
+            R[:, i, j] = r[i][j]
+    return R
+
+
+def take_entries(r: list, index) -> list:
+    """The rows of :func:`cholesky_entries` for the sets ``index`` only."""
+    return [[None if e is None else e[index] for e in row] for row in r]
+
+
+def triangular_times(r: list, v) -> list:
+    """``R v`` as rows, for R given by :func:`cholesky_entries`' rows and v a sequence of (K,) rows."""
+    m = len(r)
+    return [sum(r[i][j] * v[j] for j in range(i, m)) for i in range(m)]
