@@ -317,11 +317,12 @@ class Ellipse:
 
     @classmethod
     def _trusted(cls, center: tuple, semi_axes: tuple, angle: float) -> "Ellipse":
-        """An ellipse from canonical float parameters (a >= b > 0, angle in [0, pi)); no checks."""
+        """An ellipse from canonical float parameters (a >= b > 0, angle in [0, pi)); no checks:
+        one object and three slot writes."""
         e = object.__new__(cls)
-        object.__setattr__(e, "center", center)
-        object.__setattr__(e, "semi_axes", semi_axes)
-        object.__setattr__(e, "angle", angle)
+        _SET_CENTER(e, center)
+        _SET_SEMI_AXES(e, semi_axes)
+        _SET_ANGLE(e, angle)
         return e
 
     # --- scalar properties --------------------------------------------------------
@@ -465,3 +466,7 @@ class Ellipse:
             raise ConicError(f"iou needs another Ellipse, got {type(other).__name__}")
         inter = intersection_area(self, other)
         return float(inter / (self.area + other.area - inter))
+
+
+#: The slot writers of :meth:`Ellipse._trusted` (a frozen dataclass's slots, written once).
+_SET_CENTER, _SET_SEMI_AXES, _SET_ANGLE = (Ellipse.__dict__[name].__set__ for name in ("center", "semi_axes", "angle"))

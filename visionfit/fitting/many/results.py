@@ -18,26 +18,6 @@ import numpy as np
 from ...geometry.conics import Conic, Ellipse
 from ..registry import FitResult
 
-_CENTER, _SEMI_AXES, _ANGLE = (Ellipse.__dict__[name].__set__ for name in ("center", "semi_axes", "angle"))
-
-
-def trusted_ellipses(rows, is_ellipse) -> list:
-    """Ellipse objects (None where ``is_ellipse`` is False) from canonical rows
-    ``(cx, cy, a, b, angle)`` (a >= b > 0, angle in [0, pi)), with no checks: each
-    costs one object and three slot writes."""
-    new, out = object.__new__, []
-    append = out.append
-    for (x, y, a, b, angle), ell in zip(rows, is_ellipse):
-        if ell:
-            e = new(Ellipse)
-            _CENTER(e, (x, y))
-            _SEMI_AXES(e, (a, b))
-            _ANGLE(e, angle)
-            append(e)
-        else:
-            append(None)
-    return out
-
 
 class SolvedStack:
     """The arrays of one solved stack, shared by its results, and the conics and ellipses
@@ -87,7 +67,9 @@ class SolvedStack:
     def ellipse(self, k) -> Ellipse | None:
         if self.ellipses is None:       # all at once: one conversion of the arrays to floats
             rows = np.column_stack([self.center, self.axes, self.angle]).tolist()
-            self.ellipses = trusted_ellipses(rows, (self.kinds == "ellipse").tolist())
+            trusted = Ellipse._trusted
+            self.ellipses = [trusted((x, y), (a, b), angle) if ell else None
+                             for (x, y, a, b, angle), ell in zip(rows, (self.kinds == "ellipse").tolist())]
         return self.ellipses[k]
 
 
