@@ -1,4 +1,4 @@
-"""The moment algebra behind batched taubin and hyper: cubic Grams, polynomial leverage
+"""The moment algebra behind batched taubin and hyper: sums of monomials, polynomial leverage
 terms, the blocked solve and its fallbacks give the per-point definitions and the single fit."""
 
 import math
@@ -33,12 +33,13 @@ def test_the_sums_hold_every_monomial_sum_to_degree_six(padded):
     sizes = [7, 12, 30, 30] if padded else [30] * 4
     Q, mask = _padded_stack(rng, sizes, 30)
     centroid = np.array([Q[k, :n].mean(axis=0) for k, n in enumerate(sizes)])
-    G = scatter.gram_from_sums(moments.centred_moments(Q, mask if padded else None, 6)[1])
-    powers = [(d - b, b) for d in range(4) for b in range(d + 1)]
+    sums = moments.centred_moments(Q, mask if padded else None, 6)[1]
+    powers = [(d - b, b) for d in range(7) for b in range(d + 1)]
     for k, n in enumerate(sizes):
         x, y = (Q[k, :n] - centroid[k]).T
-        direct = np.array([[np.sum(x ** (p + r) * y ** (q + s)) for r, s in powers] for p, q in powers])
-        np.testing.assert_allclose(G[k], direct, rtol=1e-12, atol=1e-12 * np.abs(direct).max())
+        direct = np.array([np.sum(x**p * y**q) for p, q in powers])
+        assert [monomial_index(p, q) for p, q in powers] == list(range(len(powers)))
+        np.testing.assert_allclose(sums[:, k], direct, rtol=1e-12, atol=1e-12 * np.abs(direct).max())
     # the centroids they are centred on, and the scatter matrix the other methods factor
     found, sums = moments.centred_moments(Q, mask if padded else None, 4)
     np.testing.assert_allclose(found, centroid, rtol=1e-14, atol=1e-14)
@@ -57,14 +58,10 @@ def test_leverage_terms_are_the_per_point_sums():
     rng = np.random.default_rng(5)
     r = math.sqrt(2)
     pts = [rng.normal(0, 1, (n, 2)) for n in (6, 25, 40)]
-    G = np.empty((len(pts), 10, 10))
     M5 = rng.normal(size=(len(pts), 6, 6))
     M5 = M5 + np.swapaxes(M5, 1, 2)
-    for k, p in enumerate(pts):
-        x, y = p.T
-        mono = np.array([x ** (d - b) * y**b for d in range(4) for b in range(d + 1)])
-        G[k] = mono @ mono.T
-    weighted, cross = statistical._leverage_terms(G, M5)
+    mom = np.array([[np.sum(x ** (d - b) * y**b) for d in range(7) for b in range(d + 1)] for x, y in (p.T for p in pts)])
+    weighted, cross = statistical._leverage_terms(mom, M5)
     for k, p in enumerate(pts):
         want_w, want_c = np.zeros(6), np.zeros((6, 6))
         for x, y in p:
@@ -82,9 +79,9 @@ def test_leverage_terms_are_the_per_point_sums():
 def test_moment_matrix_is_the_mean_of_xi_xi_t():
     rng = np.random.default_rng(6)
     x, y = rng.normal(0, 1, (2, 33))
-    mono = np.array([x ** (d - b) * y**b for d in range(4) for b in range(d + 1)])
+    mom = np.array([np.sum(x ** (d - b) * y**b) for d in range(5) for b in range(d + 1)])
     xi = np.array([x * x, x * y, y * y, x, y, np.ones_like(x)]) * XI_TO_COEFFS[:, None]
-    M = statistical.moment_matrix((mono @ mono.T)[None], np.array([33.0]))[0]
+    M = statistical.moment_matrix(mom[None], np.array([33.0]))[0]
     np.testing.assert_allclose(M, xi @ xi.T / 33, rtol=1e-13, atol=1e-15)
 
 
@@ -107,7 +104,7 @@ def test_hyper_blocks_of_any_size_give_the_single_fit(monkeypatch):
 
 
 def test_hyper_sets_whose_fast_solve_fails_get_the_stacked_qr_fit(monkeypatch):
-    fast = scatter.hyper_from_gram
+    fast = scatter.hyper_from_moments
 
     def failing(*args):
         coeffs, ok = fast(*args)
@@ -116,7 +113,7 @@ def test_hyper_sets_whose_fast_solve_fails_get_the_stacked_qr_fit(monkeypatch):
 
     sets = _varied_sets(8)[:40]
     stacked = [isinstance(r, StackedFitResult) for r in fit_many(sets, "hyper")]
-    monkeypatch.setattr(scatter, "hyper_from_gram", failing)
+    monkeypatch.setattr(scatter, "hyper_from_moments", failing)
     _assert_single(sets, fit_many(sets, "hyper"), "hyper", stacked)
 
 
@@ -137,7 +134,7 @@ def test_taubin_falls_back_to_eigh_where_the_dominant_vector_does_not_converge(m
 
 def test_hyper_of_tiny_sets_is_fitted_from_the_points(monkeypatch):
     """The centred sixth powers of a set 1e-50 across reach the underflow range: such sets
-    are not solved from their cubic Grams but by the stacked QR fit of their points."""
+    are not solved from their sums of monomials but by the stacked QR fit of their points."""
     redone = []
     stacked_qr = scatter.fit_stack
 

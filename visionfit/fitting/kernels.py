@@ -72,3 +72,27 @@ def combine(d: np.ndarray, M: np.ndarray) -> np.ndarray:
     if M.size < GEMV_THREADED:
         return d @ M
     return np.einsum("i,ij->j", d, M)
+
+
+#: OpenBLAS threads a matrix product of m x k by k x n above this many m * n * k.
+GEMM_THREADED = 4 * 65_536
+
+
+def rows_times(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A @ B`` for a tall (m, k) A and a small (k, n) B, by blocks of A's rows small
+    enough for OpenBLAS to keep each product in one thread.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A, B = np.arange(6.0).reshape(3, 2), np.array([[1.0, 0.0, 2.0], [0.0, 1.0, 0.0]])
+    >>> rows_times(A, B).tolist()
+    [[0.0, 1.0, 0.0], [2.0, 3.0, 4.0], [4.0, 5.0, 8.0]]
+    """
+    rows = max(1, GEMM_THREADED // (A.shape[1] * B.shape[1]))
+    if len(A) <= rows:
+        return A @ B
+    out = np.empty((len(A), B.shape[1]))
+    for lo in range(0, len(A), rows):
+        np.matmul(A[lo:lo + rows], B, out=out[lo:lo + rows])
+    return out

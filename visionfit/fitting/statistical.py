@@ -49,6 +49,8 @@ import math
 
 import numpy as np
 
+from .kernels import rows_times
+
 #: theta (the xi basis above) to the coefficients (A, B, C, D, E, F).
 XI_TO_COEFFS = np.array([1.0, math.sqrt(2), 1.0, math.sqrt(2), math.sqrt(2), 1.0])
 
@@ -196,9 +198,9 @@ def v0_sum(mom: np.ndarray) -> np.ndarray:
 
 #: xi's entries divided by these are the monomials (x^2, xy, y^2, x, y, 1).
 #: Squarings of a 6x6 matrix in :func:`dominant_eigenvector`: a first try with few
-#: (A^2 becomes A^8 over its trace), then, for the sets that did not converge, with many
+#: (A^2 becomes A^16 over its trace), then, for the sets that did not converge, with many
 #: (A^64).
-_SQUARINGS = (2, 5)
+_SQUARINGS = (3, 5)
 
 #: A dominant eigenvector is accepted when ``||A v - mu v|| <= _EIG_TOL |mu|``.
 _EIG_TOL = 1e-13
@@ -209,9 +211,9 @@ def dominant_eigenvector(A: np.ndarray):
     those eigenvalues, and flags where they converged.
 
     Repeated squaring (each a stacked 6x6 product, far cheaper than a stacked
-    ``eigh``) then two power steps, tried with few squarings first and with more
-    for the sets that did not converge; a set whose two largest |eigenvalues|
-    are too close to separate this way is flagged.
+    ``eigh``), a residual check and a power step, tried with few squarings first
+    and with more for the sets that did not converge; a set whose two largest
+    |eigenvalues| are too close to separate this way is flagged.
 
     Examples
     --------
@@ -230,7 +232,8 @@ def dominant_eigenvector(A: np.ndarray):
 
 def _squared_power(A, squarings):
     """:func:`dominant_eigenvector` with a given number of squarings of ``A^2 / tr(A^2)``
-    (its eigenvalues are at most 1, so the powers cannot overflow)."""
+    (its eigenvalues are at most 1, so the powers cannot overflow): the power's largest
+    column, checked against A, then one power step of it."""
     P = A @ A
     P /= np.einsum("kii->k", P)[:, None, None]
     spare = np.empty_like(P)
@@ -238,16 +241,15 @@ def _squared_power(A, squarings):
         np.matmul(P, P, out=spare)
         P, spare = spare, P
     col = np.argmax(np.einsum("kii->ki", P), axis=1)
-    v = np.take_along_axis(P, col[:, None, None], axis=2)[..., 0]
-    for _ in range(2):
-        v /= np.sqrt(np.einsum("ki,ki->k", v, v))[:, None]
-        v = np.einsum("kij,kj->ki", A, v)
+    v = P[np.arange(len(P)), :, col]
     v /= np.sqrt(np.einsum("ki,ki->k", v, v))[:, None]
     Av = np.einsum("kij,kj->ki", A, v)
     mu = np.einsum("ki,ki->k", Av, v)
+    step = Av / mu[:, None]                      # A v / mu: the power step, v's orientation kept
     Av -= mu[:, None] * v
     ok = np.sqrt(np.einsum("ki,ki->k", Av, Av)) <= _EIG_TOL * np.abs(mu)
-    return v, mu, ok
+    step /= np.sqrt(np.einsum("ki,ki->k", step, step))[:, None]
+    return step, mu, ok
 
 
 # --- HyperLS from the moments of each set --------------------------------------------------
@@ -269,22 +271,16 @@ def monomial_index(p: int, q: int) -> int:
 _XI_POWERS = ((2, 0), (1, 1), (0, 2), (1, 0), (0, 1), (0, 0))
 
 
-def _split(p, q):
-    """(i, j), two monomials of degree <= 3 whose product is ``x^p y^q`` (degree <= 6)."""
-    p1 = min(p, 3)
-    q1 = min(q, 3 - p1)
-    return monomial_index(p1, q1), monomial_index(p - p1, q - q1)
-
-
 def _tables():
-    """The constant index tables of :func:`_leverage_terms`."""
+    """The constant index tables of :func:`_leverage_polynomials`, :func:`_leverage_terms`
+    and :func:`moment_matrix`."""
     cubic = [(d - b, b) for d in range(4) for b in range(d + 1)]
     times = {s: [monomial_index(p + dp, q + dq) for p, q in cubic] for s, (dp, dq) in (("x", (1, 0)), ("y", (0, 1)))}
     xi = {s: [monomial_index(p + dp, q + dq) for p, q in _XI_POWERS]
           for s, (dp, dq) in (("1", (0, 0)), ("x", (1, 0)), ("y", (0, 1)))}
     quartic = [(d - b, b) for d in range(5) for b in range(d + 1)]
-    # entry (alpha, s) of H: the moment of monomial alpha times xi_s's monomial, in G
-    H = np.array([[_split(p + ps, q + qs) for ps, qs in _XI_POWERS] for p, q in quartic])
+    # entry (alpha, s) of H: the moment of monomial alpha times xi_s's monomial
+    H = np.array([[monomial_index(p + ps, q + qs) for ps, qs in _XI_POWERS] for p, q in quartic])
     # the leverage's coefficient of each quartic monomial: the sum of up to three entries
     # (r <= s) of the symmetric (6, 6) M5^- (scaled), doubled off the diagonal; 36 is a zero
     lev_index, lev_weight = np.full((3, 15), 36), np.zeros((3, 15))
@@ -294,41 +290,35 @@ def _tables():
             t = monomial_index(pr + ps, qr + qs)
             lev_index[filled[t], t], lev_weight[filled[t], t] = 6 * r + s, 1.0 if r == s else 2.0
             filled[t] += 1
-    M = np.array([[_split(pr + ps, qr + qs) for ps, qs in _XI_POWERS] for pr, qr in _XI_POWERS])
-    return times, xi, 10 * H[..., 0] + H[..., 1], (lev_index, lev_weight), 10 * M[..., 0] + M[..., 1]
+    M = np.array([[monomial_index(pr + ps, qr + qs) for ps, qs in _XI_POWERS] for pr, qr in _XI_POWERS])
+    return times, xi, H, (lev_index, lev_weight), M
 
 
 _TIMES, _XI_TIMES, _H_INDEX, _LEV_TERMS, _M_INDEX = _tables()
 
 
-def moment_matrix(G: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """``M = (1/n) sum xi xi^T`` (K, 6, 6) from the sets' cubic Grams
-    (:func:`visionfit.fitting.many.scatter.gram_from_sums`).
+def moment_matrix(mom: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """``M = (1/n) sum xi xi^T`` (K, 6, 6) from the sets' sums of monomials up to degree 4
+    ``mom`` (K, 15 or more; column :func:`monomial_index`).
 
     Examples
     --------
     >>> import numpy as np
     >>> x, y = np.array([[1.0, -1.0, 0.0, 0.0], [0.0, 0.0, 2.0, -2.0]])
-    >>> mono = np.array([x ** (d - b) * y**b for d in range(4) for b in range(d + 1)])
-    >>> M = moment_matrix((mono @ mono.T)[None], np.array([4.0]))[0]
+    >>> mom = np.array([np.sum(x ** (d - b) * y**b) for d in range(5) for b in range(d + 1)])
+    >>> M = moment_matrix(mom[None], np.array([4.0]))[0]
     >>> float(M[5, 5]), float(M[0, 0]), float(M[2, 2])      # mean of 1, of x^4, of y^4
     (1.0, 0.5, 8.0)
     """
-    Gf = G.reshape(len(G), 100)
     scale = np.outer(XI_TO_COEFFS, XI_TO_COEFFS)
-    return Gf[:, _M_INDEX] * (scale / counts[:, None, None])
+    return mom[:, _M_INDEX] * (scale / counts[:, None, None])
 
 
-def _leverage_terms(G: np.ndarray, M5: np.ndarray):
-    """``sum_a lev_a xi_a`` (K, 6) and ``sum_a V0[xi_a] M5^- xi_a xi_a^T`` (K, 6, 6) from the
-    sets' sums of monomials (their cubic Grams G) and ``M5^-``.
-
-    Every per-point quantity is a polynomial in (x, y) whose coefficients are linear in
-    ``M5^-``: with ``m = M5^- xi``, ``gx = dx . m`` and ``gy = dy . m`` (degree 3), the
-    rows ``u = dx gx + dy gy`` (degree 4) and the leverage ``lev = xi . m`` (degree 4).
-    Their sums against xi are those coefficients times moments of degree up to 6 (H).
-    """
-    K, r = len(G), math.sqrt(2)
+def _leverage_polynomials(M5: np.ndarray) -> np.ndarray:
+    """(K, 6, 15): the coefficients, over the quartic monomials, of the per-point rows
+    ``u = dx gx + dy gy`` (rows 0-4) and of the leverage ``lev = xi . m`` (row 5), with
+    ``m = M5^- xi``, ``gx = dx . m`` and ``gy = dy . m`` (see :func:`_leverage_terms`)."""
+    K, r = len(M5), math.sqrt(2)
     Mc = M5 * XI_TO_COEFFS                       # m_r = sum_s Mc[r, s] x^p_s y^q_s
     g = np.zeros((K, 2, 10))                     # gx, gy
     g[:, :, _XI_TIMES["x"]] = Mc[:, :2] * np.array([[2.0], [r]])
@@ -338,28 +328,48 @@ def _leverage_terms(G: np.ndarray, M5: np.ndarray):
     u[:, 0:2, _TIMES["x"]] = g * np.array([[2.0], [r]])     # 2x gx; the x gy of u1
     u[:, 1:3, _TIMES["y"]] += g * np.array([[r], [2.0]])    # the y gx of u1; 2y gy
     u[:, 3:5, :10] = r * g
-    index, weight = _LEV_TERMS                   # lev's row gives sum lev xi
+    index, weight = _LEV_TERMS
     mcc = np.concatenate([(Mc * XI_TO_COEFFS[:, None]).reshape(K, 36), np.zeros((K, 1))], axis=1)
     u[:, 5] = mcc[:, index[0]] * weight[0] + mcc[:, index[1]] * weight[1] + mcc[:, index[2]] * weight[2]
-    sums = (u @ G.reshape(K, 100)[:, _H_INDEX]) * XI_TO_COEFFS
+    return u
+
+
+#: :func:`_leverage_polynomials` as the linear map it is, from M5^-'s 36 entries to the
+#: 90 coefficients: a (36, 90) matrix.
+_LEVERAGE_MAP = _leverage_polynomials(np.eye(36).reshape(36, 6, 6)).reshape(36, 90)
+
+
+def _leverage_terms(mom: np.ndarray, M5: np.ndarray):
+    """``sum_a lev_a xi_a`` (K, 6) and ``sum_a V0[xi_a] M5^- xi_a xi_a^T`` (K, 6, 6) from the
+    sets' sums of monomials up to degree 6 ``mom`` (K, 28) and ``M5^-``.
+
+    Every per-point quantity is a polynomial in (x, y) whose coefficients are linear in
+    ``M5^-`` (:func:`_leverage_polynomials`, applied as :data:`_LEVERAGE_MAP`): with
+    ``m = M5^- xi``, ``gx = dx . m`` and ``gy = dy . m`` (degree 3), the rows
+    ``u = dx gx + dy gy`` (degree 4) and the leverage ``lev = xi . m`` (degree 4).
+    Their sums against xi are those coefficients times moments of degree up to 6 (H).
+    """
+    K = len(mom)
+    u = rows_times(M5.reshape(K, 36), _LEVERAGE_MAP).reshape(K, 6, 15)
+    sums = (u @ mom[:, _H_INDEX]) * XI_TO_COEFFS
     weighted = sums[:, 5].copy()
     sums[:, 5] = 0.0
     return weighted, sums
 
 
-def hyper_from_gram(G: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W: np.ndarray):
+def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W: np.ndarray):
     """HyperLS coefficients (K, 6) of normalised sets from the sums of their monomials,
     and flags where the fast eigen-solves converged.
 
-    ``G`` (K, 10, 10) is each set's Gram of the cubic monomials of its normalised points
-    (:func:`visionfit.fitting.many.scatter.gram_from_sums`): it holds every sum of a monomial
-    of degree up to 6. ``Minv`` is the inverse of ``M = (1/n) sum xi xi^T`` and ``W`` a
-    whitening (``W^T M W = I``), from the caller's factors. The batched form of
-    :func:`fit_stack`'s "hyper": ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest
-    eigenpair found as the dominant one of ``M^-1``; N's terms, leverages included, are
-    polynomial sums read from G (:func:`_leverage_terms`); the pencil is the dominant
-    eigenvector of ``W^T N W``. The answers are the single fit's up to the rounding of
-    forming the moments.
+    ``mom`` (K, 28) holds each set's sums of the monomials of its normalised points up
+    to degree 6 (column :func:`monomial_index`). ``Minv`` is the inverse of
+    ``M = (1/n) sum xi xi^T`` and ``W`` a whitening (``W^T M W = I``), from the
+    caller's factors. The batched form of :func:`fit_stack`'s "hyper":
+    ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest eigenpair found as the
+    dominant one of ``M^-1``; N's terms, leverages included, are polynomial sums read
+    from the moments (:func:`_leverage_terms`); the pencil is the dominant eigenvector
+    of ``W^T N W``. The answers are the single fit's up to the rounding of forming the
+    moments.
 
     Examples
     --------
@@ -368,20 +378,19 @@ def hyper_from_gram(G: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W: np.n
     >>> q = np.column_stack([1.3 * np.cos(t), 0.6 * np.sin(t)]) + 0.01 * np.cos(7 * t)[:, None]
     >>> q = q - q.mean(axis=0)
     >>> x, y = q.T
-    >>> mono = np.array([x**(d - b) * y**b for d in range(4) for b in range(d + 1)])
+    >>> mom = np.array([[np.sum(x**(d - b) * y**b) for d in range(7) for b in range(d + 1)]])
     >>> counts = np.array([30.0])
-    >>> G = (mono @ mono.T)[None]
-    >>> Minv = np.linalg.inv(moment_matrix(G, counts))
-    >>> coeffs, ok = hyper_from_gram(G, counts, Minv, np.linalg.cholesky(Minv))
+    >>> Minv = np.linalg.inv(moment_matrix(mom, counts))
+    >>> coeffs, ok = hyper_from_moments(mom, counts, Minv, np.linalg.cholesky(Minv))
     >>> single = fit_hyper(q)
     >>> bool(ok[0]), bool(np.allclose(coeffs[0] * np.sign(coeffs[0, 0]), single * np.sign(single[0])))
     (True, True)
     """
     v6, inv_e6, ok = dominant_eigenvector(Minv)
     M5 = Minv - inv_e6[:, None, None] * (v6[:, :, None] * v6[:, None, :])
-    weighted, cross = _leverage_terms(G, M5)
+    weighted, cross = _leverage_terms(mom, M5)
     n = counts[:, None]
-    mean_xi = G[:, 0, _XI_TIMES["1"]] * (XI_TO_COEFFS / n)   # (1/n) sum xi
+    mean_xi = mom[:, _XI_TIMES["1"]] * (XI_TO_COEFFS / n)   # (1/n) sum xi
     # N = (1/n) sum V0 - (1/n^2) sum lev V0 + B + B^T, B = mean_xi e^T - cross / n^2
     B = cross * (-1.0 / (n * n))[:, :, None]
     B[:, :, _E == 1] += mean_xi[:, :, None]

@@ -353,11 +353,11 @@ def _solved(method, frame, Q, mask, centroid, radius, sums, r):
     if method == "fitzgibbon":
         coeffs, solved = fitzgibbon_entries(r)
         return coeffs, solved & np.all(np.isfinite(coeffs), axis=1)
+    if method == "hyper":
+        return solve_hyper(Q, mask, centroid, radius, r, sums)
     Rp = upper_matrix(r)
     if method == "taubin":
         return solve_taubin(Rp, sums)
-    if method == "hyper":
-        return solve_hyper(Q, mask, centroid, radius, Rp, sums)
     return solve_stack(method, Rp, raw_monomial_map(centroid, radius) if frame == "raw" else None)
 
 

@@ -139,3 +139,16 @@ def triangular_times(r: list, v) -> list:
     """``R v`` as rows, for R given by :func:`cholesky_entries`' rows and v a sequence of (K,) rows."""
     m = len(r)
     return [sum(r[i][j] * v[j] for j in range(i, m)) for i in range(m)]
+
+
+def upper_inverse_entries(r: list) -> list:
+    """The inverse of upper-triangular R given as rows of (K,) arrays (``r[i][j]``, j >= i),
+    as rows the same way, by back substitution."""
+    m = len(r)
+    x = [[None] * m for _ in range(m)]
+    for i in range(m - 1, -1, -1):
+        inv = 1.0 / r[i][i]
+        x[i][i] = inv
+        for j in range(i + 1, m):
+            x[i][j] = -sum(r[i][k] * x[k][j] for k in range(i + 1, j + 1)) * inv
+    return x

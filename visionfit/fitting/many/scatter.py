@@ -25,9 +25,9 @@ from ..statistical import (
     XI_TO_COEFFS,
     dominant_eigenvector,
     fit_stack,
-    hyper_from_gram,
-    monomial_index,
+    hyper_from_moments,
 )
+from .moments import upper_inverse_entries, upper_matrix
 
 #: Columns of D in the order (x, y, 1, x^2, xy, y^2): linear part first.
 _LINEAR_FIRST = [3, 4, 5, 0, 1, 2]
@@ -198,19 +198,7 @@ def solve_stack(method, Rp, L=None):
 def upper_inverse_stack(R: np.ndarray) -> np.ndarray:
     """Inverses of stacked upper-triangular (K, m, m) R by back substitution, unrolled
     over the entries (each a (K,) array)."""
-    m = R.shape[1]
-    r = [[R[:, i, j] for j in range(m)] for i in range(m)]
-    x = [[None] * m for _ in range(m)]
-    for i in range(m - 1, -1, -1):
-        inv = 1.0 / r[i][i]
-        x[i][i] = inv
-        for j in range(i + 1, m):
-            x[i][j] = -sum(r[i][k] * x[k][j] for k in range(i + 1, j + 1)) * inv
-    X = np.zeros_like(R)
-    for i in range(m):
-        for j in range(i, m):
-            X[:, i, j] = x[i][j]
-    return X
+    return upper_matrix(upper_inverse_entries(entries_of(R)))
 
 
 def solve_taubin(Rp: np.ndarray, sums: np.ndarray):
@@ -244,33 +232,6 @@ def solve_taubin(Rp: np.ndarray, sums: np.ndarray):
     return coeffs, np.all(np.isfinite(coeffs), axis=1)
 
 
-def gram_from_sums(sums: np.ndarray) -> np.ndarray:
-    """(K, 10, 10): each set's Gram of the cubic monomials 1, x, y, x^2, xy, y^2, x^3,
-    x^2 y, x y^2, y^3, entry (i, j) the sum of monomial i times monomial j, from the sums
-    (M, K) of :func:`~visionfit.fitting.many.moments.centred_moments` up to degree 6.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from visionfit.fitting.many.moments import centred_moments
-    >>> Q = np.array([[[1.0, 0.0], [-1.0, 0.0], [0.0, 2.0], [0.0, -2.0]]])
-    >>> G = gram_from_sums(centred_moments(Q, None, 6)[1])[0]
-    >>> float(G[0, 0]), float(G[3, 3]), float(G[5, 9])      # sums of 1, x^4, y^5
-    (4.0, 2.0, 0.0)
-    """
-    return np.moveaxis(sums[_GRAM_INDEX], 2, 0)
-
-
-def _gram_index() -> np.ndarray:
-    cubic = [(d - b, b) for d in range(4) for b in range(d + 1)]
-    return np.array([[monomial_index(p + r, q + s) for r, s in cubic] for p, q in cubic])
-
-
-#: Row of the sums (:func:`~visionfit.fitting.many.moments.centred_moments`) of each
-#: entry of :func:`gram_from_sums`.
-_GRAM_INDEX = _gram_index()
-
-
 #: Below this RMS radius a set's sums of sixth powers (centred, not normalised) come near
 #: floating-point underflow; hyper then fits it from its points.
 GRAM_MIN_RADIUS = 1e-40
@@ -280,29 +241,41 @@ GRAM_MIN_RADIUS = 1e-40
 _SOLVE_BLOCK = 1024
 
 
-def _hyper_block(sums, n, Rp):
-    """:func:`~visionfit.fitting.statistical.hyper_from_gram` for a block of sets, from their
-    normalised sums of monomials, sizes and normalised factors."""
-    scale = XI_TO_COEFFS[:, None] / np.sqrt(n[:, None, None])     # xi = scale * d, by rows of R
-    Tp = upper_inverse_stack(Rp)[:, STANDARD_ORDER, :] / scale
-    return hyper_from_gram(gram_from_sums(sums), n.astype(float), Tp @ np.swapaxes(Tp, 1, 2), Tp)
+def _whitening(r, n):
+    """(K, 6, 6): ``W = R^-1`` in xi's scale, rows in the standard order, for factors given
+    as rows (:func:`~visionfit.fitting.many.moments.cholesky_entries`): ``W^T M W = I`` for
+    ``M = (1/n) sum xi xi^T``, and ``M^-1 = W W^T``."""
+    inverse = upper_inverse_entries(r)
+    root_n = np.sqrt(n)
+    W = np.zeros((len(n), 6, 6))
+    for i, row in enumerate(STANDARD_ORDER):
+        scale = root_n / XI_TO_COEFFS[i]
+        for j in range(row, 6):
+            W[:, i, j] = inverse[row][j] * scale
+    return W
 
 
-def solve_hyper(Q, mask, centroid, radius, Rp, sums):
+def solve_hyper(Q, mask, centroid, radius, r, sums):
     """Hyper coefficients (K, 6) in the normalised frame, and ok flags.
 
     ``Q`` (K, n, 2) and ``mask`` hold the padded sets, ``centroid`` and ``radius`` their
-    normalisation and ``Rp`` their normalised factors. Hyper takes its moments from each
-    set's normalised sums of monomials up to degree 6 (``sums``, one row per monomial,
-    see :func:`~visionfit.fitting.many.moments.centred_moments`) and ``M^-1`` and a
-    whitening from the factors (see :func:`visionfit.fitting.statistical.hyper_from_gram`);
-    sets whose fast eigen-solves do not converge get the QR-based stacked fit.
+    normalisation and ``r`` their normalised factors (as rows, see
+    :func:`~visionfit.fitting.many.moments.cholesky_entries`). Hyper takes its moments
+    from each set's normalised sums of monomials up to degree 6 (``sums``, one row per
+    monomial, see :func:`~visionfit.fitting.many.moments.centred_moments`) and ``M^-1``
+    and a whitening from the factors (see
+    :func:`visionfit.fitting.statistical.hyper_from_moments`), in blocks of
+    :data:`_SOLVE_BLOCK` sets; sets whose fast eigen-solves do not converge get the
+    QR-based stacked fit.
     """
-    n = mask.sum(axis=1)
+    n = mask.sum(axis=1).astype(float)
+    W = _whitening(r, n)
+    mom = np.ascontiguousarray(sums.T)
     coeffs, ok = np.empty((len(n), 6)), np.empty(len(n), bool)
     for lo in range(0, len(n), _SOLVE_BLOCK):
         part = slice(lo, lo + _SOLVE_BLOCK)
-        coeffs[part], ok[part] = _hyper_block(sums[:, part], n[part], Rp[part])
+        Wp = W[part]
+        coeffs[part], ok[part] = hyper_from_moments(mom[part], n[part], Wp @ np.swapaxes(Wp, 1, 2), Wp)
     ok &= radius >= GRAM_MIN_RADIUS
     redo = np.nonzero(~ok)[0]
     if len(redo):
