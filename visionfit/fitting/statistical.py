@@ -393,11 +393,15 @@ def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W:
     mean_xi = mom[:, _XI_TIMES["1"]] * (XI_TO_COEFFS / n)   # (1/n) sum xi
     # N = (1/n) sum V0 - (1/n^2) sum lev V0 + B + B^T, B = mean_xi e^T - cross / n^2
     B = cross * (-1.0 / (n * n))[:, :, None]
-    B[:, :, _E == 1] += mean_xi[:, :, None]
-    N = v0_sum((mean_xi - weighted / (n * n)) / XI_TO_COEFFS) + B
+    for column in np.nonzero(_E)[0]:
+        B[:, :, column] += mean_xi
+    N = v0_sum((mean_xi - weighted / (n * n)) / XI_TO_COEFFS)
+    N += B
     N += np.swapaxes(B, 1, 2)
     A = np.swapaxes(W, 1, 2) @ N @ W
-    w, _, solved = dominant_eigenvector((A + np.swapaxes(A, 1, 2)) * 0.5)
-    theta = (W @ w[..., None])[..., 0]
+    A += np.swapaxes(A, 1, 2)
+    A *= 0.5
+    w, _, solved = dominant_eigenvector(A)
+    theta = np.einsum("kij,kj->ki", W, w)
     theta /= np.linalg.norm(theta, axis=1, keepdims=True)
     return theta * XI_TO_COEFFS, ok & solved

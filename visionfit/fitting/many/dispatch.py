@@ -147,15 +147,15 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
         raise FitError(f"{method}: unexpected options {sorted(options)}")
     if method not in STACKED_METHODS:
         return FitResults([_fit_one(i, points, method, normalize, errors, {}) for i, points in enumerate(sets)])
-    results: list = [None] * len(sets)
+    answered = np.zeros(len(sets), bool)
     stacks: list = []
     for members, Q, mask, n in _stacks(*_gather(sets)):
         try:
-            _fit_stack(method, normalize, residuals, Q, mask, n, members, results, stacks)
+            _fit_stack(method, normalize, residuals, Q, mask, n, members, answered, stacks)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError, OverflowError):
-            for i in members:          # left to the single fit, which says what went wrong
-                results[i] = None
-    for i in [i for i, r in enumerate(results) if r is None]:
+            pass                       # left to the single fit, which says what went wrong
+    results: list = [IN_STACK] * len(sets)
+    for i in np.nonzero(~answered)[0].tolist():
         results[i] = _fit_one(i, sets[i], method, normalize, errors, {})
     return FitResults(results, stacks)
 
@@ -286,8 +286,9 @@ def _stacks(flat, offsets, sizes, indices):
             yield members, Q, mask, nb
 
 
-def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks) -> None:
-    """Fit one stack of padded sets, writing a FitResult for every set it can vouch for."""
+def _fit_stack(method, normalize, residuals, Q, mask, n, index, answered, stacks) -> None:
+    """Fit one stack of padded sets, marking as ``answered`` every set it can vouch for
+    (its solved stack goes to ``stacks``)."""
     with np.errstate(all="ignore"):
         K, width = mask.shape
         padded = not np.all(n == width)
@@ -344,7 +345,7 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, results, stacks)
             rms_orth = _deferred_residuals(Q if every else Q[sel], mask if every else mask[sel], n, kinds,
                                            center, axes, angle)
     _wrap_results(method, frame == "normalised" or bool(normalize), caller, ref, centroid, radius,
-                  n, kinds, center, axes, angle, rms_alg, rms_orth, index[sel].tolist(), results, stacks)
+                  n, kinds, center, axes, angle, rms_alg, rms_orth, index[sel], answered, stacks)
 
 
 def _solved(method, frame, Q, mask, centroid, radius, sums, r):
@@ -370,15 +371,14 @@ def _frame(method, normalize) -> str:
 
 
 def _wrap_results(method, normalized, caller, ref, centroid, radius, n, kinds, center, axes, angle,
-                  rms_alg, rms_orth, targets, results, stacks) -> None:
-    """Mark the sets ``targets`` as answered by one solved stack (their results are made
-    when first read, see :class:`~.results.FitResults`)."""
+                  rms_alg, rms_orth, targets, answered, stacks) -> None:
+    """Mark the sets ``targets`` (an index array) as answered by one solved stack (their
+    results are made when first read, see :class:`~.results.FitResults`)."""
     caller.setflags(write=False)
     stack = SolvedStack(method, normalized, caller, ref, centroid, radius, n, kinds, center, axes,
                         angle, rms_alg, rms_orth)
-    for target in targets:
-        results[target] = IN_STACK
-    stacks.append((stack, targets))
+    answered[targets] = True
+    stacks.append((stack, targets.tolist()))
 
 
 # --- residuals of stacks -------------------------------------------------------------------

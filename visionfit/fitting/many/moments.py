@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import GEMV_THREADED
+from ..kernels import GEMV_THREADED, rows_times
 from ..statistical import monomial_index
 
 #: The columns of the design matrix as powers (p, q) of x^p y^q, linear first:
@@ -52,10 +52,15 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
     K, width = Q.shape[:2]
     m = monomial_count(degree)
     counts = np.full(K, float(width)) if mask is None else mask.sum(axis=1).astype(float)
-    centroid = np.add.reduceat(Q.reshape(-1, 2), np.arange(0, K * width, width), axis=0) / counts[:, None]
+    coordinate = np.zeros((2 * width, 2))                 # picks the x and the y of each point
+    coordinate[0::2, 0] = coordinate[1::2, 1] = 1.0
+    centroid = rows_times(Q.reshape(K, 2 * width), coordinate) / counts[:, None]
     per = max(1, (GEMV_THREADED - 1) // width)
     sums = np.empty((m, K))
     block = np.empty((m, min(per, K), width))      # reused: no page faults per block
+    first_plane = 0 if mask is not None else 1     # without padding, row 0 is the count
+    block[0] = 1.0
+    sums[0] = counts
     ones = np.ones(width)
     for lo in range(0, K, per):
         hi = min(lo + per, K)
@@ -63,16 +68,14 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
         x, y = planes[1], planes[2]
         np.subtract(q[..., 0], c[:, :1], out=x)
         np.subtract(q[..., 1], c[:, 1:], out=y)
-        if mask is None:
-            planes[0] = 1.0
-        else:
+        if mask is not None:
             planes[0] = mask[lo:hi]
             planes[1:3] *= planes[0]
         for d in range(2, degree + 1):
             first, previous = monomial_index(d, 0), monomial_index(d - 1, 0)
             np.multiply(x, planes[previous:first], out=planes[first:first + d])
             np.multiply(y, planes[first - 1], out=planes[first + d])
-        sums[:, lo:hi] = planes @ ones
+        sums[first_plane:, lo:hi] = planes[first_plane:] @ ones
     return centroid, sums
 
 
