@@ -356,10 +356,9 @@ def _solved(method, frame, Q, mask, centroid, radius, sums, r):
         return coeffs, solved & np.all(np.isfinite(coeffs), axis=1)
     if method == "hyper":
         return solve_hyper(Q, mask, centroid, radius, r, sums)
-    Rp = upper_matrix(r)
     if method == "taubin":
-        return solve_taubin(Rp, sums)
-    return solve_stack(method, Rp, raw_monomial_map(centroid, radius) if frame == "raw" else None)
+        return solve_taubin(r, sums)
+    return solve_stack(method, upper_matrix(r), raw_monomial_map(centroid, radius) if frame == "raw" else None)
 
 
 def _frame(method, normalize) -> str:

@@ -195,32 +195,27 @@ def solve_stack(method, Rp, L=None):
     return coeffs, ok & np.all(np.isfinite(coeffs), axis=1) & np.any(coeffs != 0, axis=1)
 
 
-def upper_inverse_stack(R: np.ndarray) -> np.ndarray:
-    """Inverses of stacked upper-triangular (K, m, m) R by back substitution, unrolled
-    over the entries (each a (K,) array)."""
-    return upper_matrix(upper_inverse_entries(entries_of(R)))
-
-
-def solve_taubin(Rp: np.ndarray, sums: np.ndarray):
+def solve_taubin(r: list, sums: np.ndarray):
     """Taubin's coefficients (K, 6) in the normalised frame from the sums of monomials
     alone, and ok flags.
 
     Taubin's normalisation ``N = sum grad(d_i) grad(d_i)^T`` involves only moments of
-    degree up to two, which ``sums`` (the normalised sums of
-    :func:`~visionfit.fitting.many.moments.centred_moments`, one row per monomial) holds: with d = (x, y, 1, x^2, xy, y^2)
-    (linear first, as ``Rp``), the gradients are (1, 0, 0, 2x, y, 0) and
-    (0, 1, 0, 0, x, 2y). The pencil ``N c = mu S c`` with ``S = Rp^T Rp`` becomes the
-    symmetric ``Rp^-T N Rp^-1 w = mu w``; Taubin's conic is ``c = Rp^-1 w`` for the
+    degree up to two, which ``sums`` holds (the normalised sums of
+    :func:`~visionfit.fitting.many.moments.centred_moments`, one row per monomial): with
+    d = (x, y, 1, x^2, xy, y^2) (linear first, as the factor ``Rp``, given as rows ``r``,
+    see :func:`~visionfit.fitting.many.moments.cholesky_entries`), the gradients are
+    (1, 0, 0, 2x, y, 0) and (0, 1, 0, 0, x, 2y). The pencil ``N c = mu S c`` with
+    ``S = Rp^T Rp`` becomes the symmetric ``Rp^-T N Rp^-1 w = mu w``; Taubin's conic is ``c = Rp^-1 w`` for the
     largest mu (N is semidefinite, so it is the dominant eigenvector, found by repeated
     squaring; a set where that does not converge gets a stacked ``eigh``).
     """
     n, m10, m01, m20, m11, m02 = sums[:6]
-    N = np.zeros_like(Rp)
+    N = np.zeros((len(n), 6, 6))
     for (i, j), value in (((0, 0), n), ((1, 1), n), ((0, 3), 2 * m10), ((0, 4), m01), ((1, 4), m10),
                           ((1, 5), 2 * m01), ((3, 3), 4 * m20), ((3, 4), 2 * m11), ((4, 4), m20 + m02),
                           ((4, 5), 2 * m11), ((5, 5), 4 * m02)):
         N[:, i, j] = N[:, j, i] = value
-    T = upper_inverse_stack(Rp)
+    T = upper_matrix(upper_inverse_entries(r))
     A = np.swapaxes(T, 1, 2) @ N @ T
     w, _, converged = dominant_eigenvector(A)      # A is semidefinite: its largest mu
     redo = np.nonzero(~converged)[0]
