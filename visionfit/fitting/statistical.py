@@ -398,10 +398,7 @@ def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W:
     N = v0_sum((mean_xi - weighted / (n * n)) / XI_TO_COEFFS)
     N += B
     N += np.swapaxes(B, 1, 2)
-    A = np.swapaxes(W, 1, 2) @ N @ W
-    A += np.swapaxes(A, 1, 2)
-    A *= 0.5
-    w, _, solved = dominant_eigenvector(A)
+    w, _, solved = dominant_eigenvector(np.swapaxes(W, 1, 2) @ N @ W)     # symmetric up to rounding
     theta = np.einsum("kij,kj->ki", W, w)
     theta /= np.linalg.norm(theta, axis=1, keepdims=True)
     return theta * XI_TO_COEFFS, ok & solved

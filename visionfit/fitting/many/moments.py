@@ -123,14 +123,18 @@ def cholesky_entries(entry: list):
     return r, ok
 
 
-def upper_matrix(r: list) -> np.ndarray:
-    """The stacked (K, m, m) upper-triangular matrices of :func:`cholesky_entries`' rows."""
+def upper_matrix(r: list, rows=None, scales=None) -> np.ndarray:
+    """The stacked (K, m, m) upper-triangular matrices of :func:`cholesky_entries`' rows;
+    ``rows`` (default all, in order) picks and orders their rows, each times its entry of
+    ``scales`` (a (K,) array or a number, default 1) when given. Written entry by entry into
+    a (m, m, K) array, then transposed in one copy."""
     m = len(r)
-    R = np.zeros((len(r[0][0]), m, m))
-    for i in range(m):
-        for j in range(i, m):
-            R[:, i, j] = r[i][j]
-    return R
+    rows = range(m) if rows is None else rows
+    out = np.zeros((len(rows), m, len(r[0][0])))
+    for i, row in enumerate(rows):
+        for j in range(row, m):
+            out[i, j] = r[row][j] if scales is None else r[row][j] * scales[i]
+    return np.ascontiguousarray(np.moveaxis(out, 2, 0))
 
 
 def take_entries(r: list, index) -> list:

@@ -240,14 +240,8 @@ def _whitening(r, n):
     """(K, 6, 6): ``W = R^-1`` in xi's scale, rows in the standard order, for factors given
     as rows (:func:`~visionfit.fitting.many.moments.cholesky_entries`): ``W^T M W = I`` for
     ``M = (1/n) sum xi xi^T``, and ``M^-1 = W W^T``."""
-    inverse = upper_inverse_entries(r)
     root_n = np.sqrt(n)
-    W = np.zeros((len(n), 6, 6))
-    for i, row in enumerate(STANDARD_ORDER):
-        scale = root_n / XI_TO_COEFFS[i]
-        for j in range(row, 6):
-            W[:, i, j] = inverse[row][j] * scale
-    return W
+    return upper_matrix(upper_inverse_entries(r), STANDARD_ORDER, [root_n / x for x in XI_TO_COEFFS])
 
 
 def solve_hyper(Q, mask, centroid, radius, r, sums):
@@ -267,8 +261,10 @@ def solve_hyper(Q, mask, centroid, radius, r, sums):
     W = _whitening(r, n)
     mom = np.ascontiguousarray(sums.T)
     coeffs, ok = np.empty((len(n), 6)), np.empty(len(n), bool)
-    for lo in range(0, len(n), _SOLVE_BLOCK):
-        part = slice(lo, lo + _SOLVE_BLOCK)
+    blocks = max(1, -(-len(n) // _SOLVE_BLOCK))
+    size = max(1, -(-len(n) // blocks))          # equal blocks of at most _SOLVE_BLOCK sets
+    for lo in range(0, len(n), size):
+        part = slice(lo, lo + size)
         Wp = W[part]
         coeffs[part], ok[part] = hyper_from_moments(mom[part], n[part], Wp @ np.swapaxes(Wp, 1, 2), Wp)
     ok &= radius >= GRAM_MIN_RADIUS
