@@ -295,8 +295,9 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, answered, stacks
         # hyper's leverage terms take sums of monomials to degree 6, the others to 4
         centroid, sums = centred_moments(Q, mask if padded else None, 6 if method == "hyper" else 4)
         radius = np.sqrt((sums[3] + sums[5]) / n)          # the sums of x^2 and y^2
-        bad = ~np.all(np.isfinite(centroid), axis=1) | ~(radius > 0) | ~np.isfinite(radius)
-        bad |= np.max(np.abs(centroid), axis=1) + np.sqrt(n) * radius > MAX_COORDINATE
+        cx, cy = centroid.T
+        bad = ~np.isfinite(cx + cy) | ~(radius > 0) | ~np.isfinite(radius)
+        bad |= np.maximum(np.abs(cx), np.abs(cy)) + np.sqrt(n) * radius > MAX_COORDINATE
         radius = np.where(bad, 1.0, radius)
         frame = _frame(method, normalize)
         if frame != "normalised":        # the single fit's guard, solved normalised or not
@@ -317,7 +318,7 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, answered, stacks
         else:
             ref = coeffs
             caller = to_caller_frame(ref, centroid, radius)
-        ok &= np.all(np.isfinite(caller), axis=1) & np.all(np.isfinite(ref), axis=1)
+        ok &= np.isfinite(_row_sums(caller) + _row_sums(ref))      # no NaN or infinity in either
         # D_raw a = D_norm L^T a, and L^T caller = ref: the residual of the unit-norm caller
         # coefficients is R ref / ||caller||
         linear_first = ref.T[_LINEAR_FIRST]
@@ -351,14 +352,18 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, answered, stacks
 def _solved(method, frame, Q, mask, centroid, radius, sums, r):
     """(coeffs, ok) of one method for the live sets of a stack: in the raw frame when
     ``frame`` is "raw", else in the normalised one."""
-    if method == "fitzgibbon":
-        coeffs, solved = fitzgibbon_entries(r)
-        return coeffs, solved & np.all(np.isfinite(coeffs), axis=1)
+    if method == "fitzgibbon":          # the caller checks that the coefficients are finite
+        return fitzgibbon_entries(r)
     if method == "hyper":
         return solve_hyper(Q, mask, centroid, radius, r, sums)
     if method == "taubin":
         return solve_taubin(r, sums)
     return solve_stack(method, upper_matrix(r), raw_monomial_map(centroid, radius) if frame == "raw" else None)
+
+
+def _row_sums(a: np.ndarray) -> np.ndarray:
+    """The sum of each row of a (K, 6) array (numpy's own loop: no threaded BLAS)."""
+    return np.einsum("ki->k", a)
 
 
 def _frame(method, normalize) -> str:

@@ -25,11 +25,6 @@ def monomial_count(degree: int) -> int:
     return (degree + 1) * (degree + 2) // 2
 
 
-def monomial_degrees(degree: int) -> np.ndarray:
-    """The degree of each monomial up to ``degree``, in :func:`~visionfit.fitting.statistical.monomial_index` order."""
-    return np.array([d for d in range(degree + 1) for _ in range(d + 1)])
-
-
 def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
     """(centroid (K, 2), sums (M, K)): each padded set's centroid and the sums over its
     centred points of every monomial ``x^p y^q`` with ``p + q <= degree``, row
@@ -80,14 +75,17 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
 
 
 def normalised(sums: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """The sums of :func:`centred_moments` for the points scaled by ``1 / radius`` (K,)."""
-    degrees = monomial_degrees(round((np.sqrt(8 * len(sums) + 1) - 3) / 2))
+    """The sums of :func:`centred_moments` for the points scaled by ``1 / radius`` (K,)
+    (in place: the rows of degree d are multiplied by ``radius^-d``)."""
     inverse = 1.0 / radius
-    powers = np.empty((int(degrees.max()) + 1, len(radius)))
-    powers[0] = 1.0
-    for d in range(1, len(powers)):
-        np.multiply(powers[d - 1], inverse, out=powers[d])
-    return sums * powers[degrees]
+    power = inverse.copy()
+    degree = 1
+    while monomial_index(degree, 0) < len(sums):
+        first = monomial_index(degree, 0)
+        sums[first:first + degree + 1] *= power
+        power *= inverse
+        degree += 1
+    return sums
 
 
 def scatter_entries(sums: np.ndarray) -> list:
