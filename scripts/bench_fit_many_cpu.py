@@ -4,6 +4,7 @@ Rerun with::
 
     python scripts/bench_fit_many_cpu.py                       # 10,000 sets of 50 points, 11 rounds
     python scripts/bench_fit_many_cpu.py --rounds 21 --out scripts/results/bench_fit_many_cpu.md
+    python scripts/bench_fit_many_cpu.py --rounds 21 --busy --out scripts/results/bench_fit_many_cpu_busy.md
 
 The same sets and the same measurements as the "Many fits at once" part of
 ``scripts/bench_fit.py`` (the loop, ``fit_many`` with the columns read, with every
@@ -13,7 +14,8 @@ clock. On a machine shared with other work the wall clock also counts the time t
 process waits for a core, which hits a 50 ms loop and a 20 ms batch unevenly; CPU time
 counts only the process's own work (other processes still slow it through shared
 caches). Run it with ``PYTHONPATH`` at another checkout to compare two versions of the
-code in turns on the same machine.
+code in turns on the same machine; ``--busy`` keeps a CPU-bound process running beside
+the measurements (as ``bench_fit.py --busy``).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -63,6 +66,7 @@ def main(argv=None) -> int:
     parser.add_argument("--points", type=int, default=50)
     parser.add_argument("--rounds", type=int, default=11)
     parser.add_argument("--out", type=Path, default=None, help="also write the report here")
+    parser.add_argument("--busy", action="store_true", help="run a CPU-bound process beside the measurements")
     args = parser.parse_args(argv)
     sets = point_sets(args.sets, args.points)
     f32 = [s.astype(np.float32) for s in sets]
@@ -75,11 +79,17 @@ def main(argv=None) -> int:
              "fitzgibbon": lambda: columns("fitzgibbon"),
              "ellipses": lambda: [r.ellipse for r in visionfit.fit_many(sets, "fitzgibbon")],
              "taubin": lambda: columns("taubin"), "hyper": lambda: columns("hyper")}
-    t = cpu_minimums(funcs, args.rounds)
+    spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.busy else None
+    try:
+        t = cpu_minimums(funcs, args.rounds)
+    finally:
+        if spinner is not None:
+            spinner.kill()
+            spinner.wait()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     head = (f"# fit_many in process CPU time\n\nCommand: `python scripts/bench_fit_many_cpu.py --sets {args.sets} "
-            f"--points {args.points} --rounds {args.rounds}`; load average {load:.1f} at the end, "
-            f"{os.cpu_count()} CPUs; visionfit from {Path(visionfit.__file__).parent.parent}.\n")
+            f"--points {args.points} --rounds {args.rounds}{' --busy' if args.busy else ''}`; load average {load:.1f} at the end, "
+            f"{os.cpu_count()} CPUs{'; a CPU-bound process beside the measurements' if args.busy else ''}; visionfit from {Path(visionfit.__file__).parent.parent}.\n")
     rows = [("loop of cv2.fitEllipseDirect", "loop", "1.00x the loop's speed"),
             ("`fit_many` fitzgibbon, columns read", "fitzgibbon", f"{t['loop'] / t['fitzgibbon']:.2f}x the loop's speed"),
             ("the same, every `ellipse` read", "ellipses", f"{t['loop'] / t['ellipses']:.2f}x the loop's speed"),
