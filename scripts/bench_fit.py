@@ -205,7 +205,8 @@ def _columns(results):
     return results.centers, results.semi_axes, results.angles
 
 
-def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, dict]:
+def batch_sets(n_sets: int, n_points: int) -> list[np.ndarray]:
+    """The point sets of :func:`batch`: noisy arcs (half to full) of random ellipses, seed 2."""
     rng = np.random.default_rng(2)
     sets = []
     for _ in range(n_sets):
@@ -213,6 +214,11 @@ def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, dict]:
         t0 = rng.uniform(0, 2 * math.pi)
         t = np.linspace(t0, t0 + rng.uniform(math.pi, 2 * math.pi), n_points)
         sets.append(e.point_at(t) + rng.normal(0, 0.5, (n_points, 2)))
+    return sets
+
+
+def batch(n_sets: int, n_points: int, repeats: int) -> tuple[str, dict]:
+    sets = batch_sets(n_sets, n_points)
     f32 = [s.astype(np.float32) for s in sets]
     runs = [("`fit_many(sets, \"fitzgibbon\")`", "fitzgibbon", lambda rs: rs),
             ("the same, then reading every centre, semi-axes and angle (`centers`, `semi_axes`, `angles`)",

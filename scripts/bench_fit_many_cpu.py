@@ -23,28 +23,15 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import cv2
 import numpy as np
+from bench_fit import batch_sets, busy_core
 
 import visionfit
-from visionfit import Ellipse
-
-
-def point_sets(n_sets: int, n_points: int) -> list[np.ndarray]:
-    """The sets of ``bench_fit.batch``: noisy arcs of random ellipses (seed 2)."""
-    rng = np.random.default_rng(2)
-    sets = []
-    for _ in range(n_sets):
-        e = Ellipse(rng.uniform(-50, 50, 2), rng.uniform(10, 100, 2), rng.uniform(0, math.pi))
-        t0 = rng.uniform(0, 2 * math.pi)
-        t = np.linspace(t0, t0 + rng.uniform(math.pi, 2 * math.pi), n_points)
-        sets.append(e.point_at(t) + rng.normal(0, 0.5, (n_points, 2)))
-    return sets
 
 
 def cpu_minimums(funcs: dict, rounds: int) -> dict:
@@ -68,7 +55,7 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=None, help="also write the report here")
     parser.add_argument("--busy", action="store_true", help="run a CPU-bound process beside the measurements")
     args = parser.parse_args(argv)
-    sets = point_sets(args.sets, args.points)
+    sets = batch_sets(args.sets, args.points)
     f32 = [s.astype(np.float32) for s in sets]
 
     def columns(method):
@@ -79,13 +66,8 @@ def main(argv=None) -> int:
              "fitzgibbon": lambda: columns("fitzgibbon"),
              "ellipses": lambda: [r.ellipse for r in visionfit.fit_many(sets, "fitzgibbon")],
              "taubin": lambda: columns("taubin"), "hyper": lambda: columns("hyper")}
-    spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.busy else None
-    try:
+    with busy_core(args.busy):
         t = cpu_minimums(funcs, args.rounds)
-    finally:
-        if spinner is not None:
-            spinner.kill()
-            spinner.wait()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     head = (f"# fit_many in process CPU time\n\nCommand: `python scripts/bench_fit_many_cpu.py --sets {args.sets} "
             f"--points {args.points} --rounds {args.rounds}{' --busy' if args.busy else ''}`; load average {load:.1f} at the end, "
