@@ -168,3 +168,15 @@ def test_cholesky_from_the_sums_is_the_factor_of_the_scatter_matrix():
         x, y = ((Q[k, :n] - centroid[k]) / radius[k]).T
         d = np.array([x, y, np.ones_like(x), x * x, x * y, y * y])
         np.testing.assert_allclose(R[k], np.linalg.cholesky(d @ d.T).T, rtol=0, atol=1e-11)
+
+
+def test_sets_too_long_for_one_thread_blas_give_the_same_sums(monkeypatch):
+    """Sets longer than OpenBLAS's threading size are summed by numpy's own loop, one set
+    per block: the same sums (forced here by lowering the threshold)."""
+    rng = np.random.default_rng(12)
+    Q, mask = _padded_stack(rng, [30, 17, 25], 30)
+    want = moments.centred_moments(Q, mask, 6)
+    monkeypatch.setattr(moments, "GEMV_THREADED", 8)
+    got = moments.centred_moments(Q, mask, 6)
+    for a, b in zip(got, want):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13 * np.abs(b).max())

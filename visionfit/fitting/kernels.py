@@ -80,7 +80,8 @@ GEMM_THREADED = 4 * 65_536
 
 def rows_times(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``A @ B`` for a tall (m, k) A and a small (k, n) B, by blocks of A's rows small
-    enough for OpenBLAS to keep each product in one thread.
+    enough for OpenBLAS to keep each product in one thread (by ``einsum`` when even one
+    row is too many).
 
     Examples
     --------
@@ -89,7 +90,10 @@ def rows_times(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     >>> rows_times(A, B).tolist()
     [[0.0, 1.0, 0.0], [2.0, 3.0, 4.0], [4.0, 5.0, 8.0]]
     """
-    rows = max(1, GEMM_THREADED // (A.shape[1] * B.shape[1]))
+    per_row = A.shape[1] * B.shape[1]
+    if per_row > GEMM_THREADED:                 # even one row would be threaded: numpy's own loop
+        return np.einsum("ik,kj->ij", A, B)
+    rows = GEMM_THREADED // per_row
     if len(A) <= rows:
         return A @ B
     out = np.empty((len(A), B.shape[1]))

@@ -30,8 +30,8 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
     centred points of every monomial ``x^p y^q`` with ``p + q <= degree``, row
     ``monomial_index(p, q)`` (row 0 counts the points).
 
-    ``Q`` (K, n, 2) holds the sets, ``mask`` (K, n) their real points (None when there
-    is no padding). A set with a non-finite value gets a non-finite centroid. Block by
+    ``Q`` (K, n, 2) holds the sets, padded with zeros, ``mask`` (K, n) their real points
+    (None when there is no padding). A set with a non-finite value gets a non-finite centroid. Block by
     block, the monomials are built one contiguous plane each and summed along the points
     by one matrix-vector product per block, small enough to stay in one thread (see
     :mod:`visionfit.fitting.kernels`).
@@ -70,7 +70,10 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
             first, previous = monomial_index(d, 0), monomial_index(d - 1, 0)
             np.multiply(x, planes[previous:first], out=planes[first:first + d])
             np.multiply(y, planes[first - 1], out=planes[first + d])
-        sums[first_plane:, lo:hi] = planes[first_plane:] @ ones
+        if width < GEMV_THREADED:
+            sums[first_plane:, lo:hi] = planes[first_plane:] @ ones
+        else:                          # sets too long for one-thread BLAS: numpy's own loop
+            sums[first_plane:, lo:hi] = np.einsum("mkn,n->mk", planes[first_plane:], ones)
     return centroid, sums
 
 
