@@ -30,6 +30,7 @@ import cv2
 import numpy as np
 
 from ..errors import ParameterError
+from .local_thresholds import canny_gain, seeded
 
 #: Gaussian smoothing applied before the gradient, in pixels.
 DEFAULT_SIGMA = 1.0
@@ -242,9 +243,32 @@ def sample_step(shape: tuple[int, int]) -> int:
 
 
 def _thresholds_of_sample(sample: np.ndarray, low_ratio: float) -> tuple[float, float]:
+    low, high, _ = _thresholds_and_median(sample, low_ratio)
+    return low, high
+
+
+def thresholds_and_gain(gx: np.ndarray, gy: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO):
+    """The automatic Canny thresholds (low, high) of a gradient and the per-pixel gain on it
+    next to quiet regions (:func:`visionfit.detection.local_thresholds.canny_gain`; None where
+    it is 1 everywhere), as :func:`detect_edges` uses them.
+
+    Examples
+    --------
+    >>> img = np.full((64, 64), 100, np.float32); img[:, 32:] = 200
+    >>> (low, high), gain = thresholds_and_gain(*gradient(img))
+    >>> high, gain is None
+    (2.0, True)
+    """
+    step = sample_step(gx.shape)
+    sample = magnitude(gx[::step, ::step], gy[::step, ::step])
+    low, high, median = _thresholds_and_median(sample, low_ratio)
+    return (low, high), canny_gain(sample, step, gx.shape, median, high, MIN_HIGH_THRESHOLD)
+
+
+def _thresholds_and_median(sample: np.ndarray, low_ratio: float) -> tuple[float, float, float]:
     p50, p85 = percentiles(np.ascontiguousarray(sample).ravel(), (50, 85))
     high = max(float(p85), 4.0 * float(p50), MIN_HIGH_THRESHOLD)
-    return low_ratio * high, high
+    return low_ratio * high, high, float(p50)
 
 
 def percentiles(values: np.ndarray, q) -> np.ndarray:
@@ -307,24 +331,31 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     if isinstance(reach, bool) or not isinstance(reach, (int, np.integer)) or reach < 0:
         raise ParameterError(f"reach must be a non-negative integer number of pixels, got {reach!r}")
     gx, gy = gradient(gray, sigma) if gray.ndim == 2 else color_gradient(gray, sigma)
+    gain = None
     if thresholds is None:
-        step = sample_step(gx.shape)
-        low, high = _thresholds_of_sample(magnitude(gx[::step, ::step], gy[::step, ::step]), low_ratio)
+        (low, high), gain = thresholds_and_gain(gx, gy, low_ratio)
     else:
         low, high = map(float, thresholds)
-    xs, ys = _canny_pixels(gx, gy, low, high)
+    xs, ys = _canny_pixels(gx, gy, low, high, gain)
+    del gain
     refined = _refine(xs, ys, gx, gy)
     shape = gx.shape
     del gx, gy      # the maps below need only the refined points: free the gradient images first
     return _edge_map(*refined, shape, (float(low), float(high)), int(reach))
 
 
-def _canny_pixels(gx: np.ndarray, gy: np.ndarray, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
-    """x and y of Canny's edge pixels (L2 gradient), in raster order."""
+def _canny_pixels(gx: np.ndarray, gy: np.ndarray, low: float, high: float,
+                  gain: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """x and y of Canny's edge pixels (L2 gradient), in raster order; with a per-pixel
+    ``gain``, a chain of pixels above ``low`` is kept where ``gain`` times the magnitude
+    exceeds ``high`` anywhere on it (:func:`~visionfit.detection.local_thresholds.seeded`)."""
     # scaled, rounded and saturated to int16 in one pass each
     dx = cv2.multiply(gx, _CANNY_SCALE, dtype=cv2.CV_16S)
     dy = cv2.multiply(gy, _CANNY_SCALE, dtype=cv2.CV_16S)
-    mask = cv2.Canny(dx, dy, low * _CANNY_SCALE, high * _CANNY_SCALE, L2gradient=True)
+    seed = high if gain is None else low
+    mask = cv2.Canny(dx, dy, low * _CANNY_SCALE, seed * _CANNY_SCALE, L2gradient=True)
+    if gain is not None:
+        return seeded(mask, dx, dy, gain, high * _CANNY_SCALE)
     del dx, dy
     found = cv2.findNonZero(mask)   # raster order, as np.nonzero, and much faster
     found = np.zeros((0, 2), np.intp) if found is None else found.reshape(-1, 2).astype(np.intp)

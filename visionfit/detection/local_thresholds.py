@@ -1,0 +1,106 @@
+"""Canny's hysteresis seeded next to quiet regions: a closed contrast boundary stands out
+of its quiet side even where texture on the other side sets the image's thresholds.
+
+The automatic high threshold is at least four times the image's median gradient
+magnitude, taken to be its noise. On a textured picture the median is the texture's, and
+a flat disc lying on it, plainly visible, can have an edge under that threshold all
+round, if above the low one: Canny's hysteresis then keeps none of it, for want of a
+seed. What makes the disc visible is that its inside is quiet. So where some block near
+a pixel (the 3 x 3 blocks of :data:`BLOCK` x :data:`BLOCK` magnitude samples around it)
+has a median magnitude below :data:`QUIET` times the image's median, the high threshold
+there is lowered in proportion, to at most :data:`LOWEST` of the global one: the faint
+range the detector searches anyway
+(:data:`visionfit.detection.plausibility.FAINT_FRACTION`), whose local-contrast test
+every ellipse under the global threshold must pass. Noise alone gives block medians near
+the image's median, so a flat noisy image keeps its thresholds; no threshold goes under
+:data:`~visionfit.detection.edges.MIN_HIGH_THRESHOLD`.
+
+Only the seeds change (:func:`seeded`): an edge pixel still has to be a maximum of the
+gradient above the global low threshold, so every chain the global thresholds keep is
+kept unchanged, and the lowered thresholds add whole chains that reach them somewhere.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+__all__ = ["BLOCK", "LOWEST", "QUIET", "canny_gain", "seeded"]
+
+#: Lowest local threshold, as a fraction of the image's (the detector's faint range).
+LOWEST = 0.5
+
+#: A block is quiet below this fraction of the image's median magnitude; the gain reaches
+#: ``1 / LOWEST`` at ``LOWEST`` times this.
+QUIET = 0.25
+
+#: Magnitude samples per block side (a block is ``BLOCK * step`` image pixels wide).
+BLOCK = 4
+
+
+def canny_gain(sample: np.ndarray, step: int, shape: tuple[int, int], median: float, high: float,
+               floor: float) -> np.ndarray | None:
+    """The gain (H, W) float32 on the gradient magnitude for Canny's seeds (the global high
+    threshold over the local one), or None where it is 1 everywhere.
+
+    ``sample`` is the magnitude at every ``step``-th pixel of every ``step``-th row of an
+    image of ``shape``, ``median`` its median, ``high`` the image's high threshold and
+    ``floor`` the least high threshold (no local threshold goes under it).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> texture = rng.uniform(5, 15, (64, 64)).astype(np.float32)
+    >>> canny_gain(texture, 2, (128, 128), 10.0, 40.0, 2.0) is None
+    True
+    >>> texture[24:40, 24:40] = 0.5                  # a quiet patch
+    >>> gain = canny_gain(texture, 2, (128, 128), 10.0, 40.0, 2.0)
+    >>> float(gain.max()), float(gain[0, 0])
+    (2.0, 1.0)
+    """
+    h, w = sample.shape
+    hb, wb = h // BLOCK, w // BLOCK
+    if hb < 1 or wb < 1 or median <= 0:
+        return None
+    blocks = sample[:hb * BLOCK, :wb * BLOCK].reshape(hb, BLOCK, wb, BLOCK).swapaxes(1, 2)
+    medians = np.median(blocks.reshape(hb, wb, BLOCK * BLOCK), axis=2).astype(np.float32)
+    quiet = cv2.erode(medians, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
+    local = high * np.clip(quiet / (QUIET * median), LOWEST, 1.0)
+    local = np.maximum(local, min(floor, high))
+    if float(local.min()) >= high:
+        return None
+    gain = high / local
+    size = BLOCK * step
+    full = cv2.resize(gain, (wb * size, hb * size), interpolation=cv2.INTER_LINEAR)
+    pad_h, pad_w = max(0, shape[0] - full.shape[0]), max(0, shape[1] - full.shape[1])
+    full = cv2.copyMakeBorder(full, 0, pad_h, 0, pad_w, cv2.BORDER_REPLICATE)
+    return np.ascontiguousarray(full[:shape[0], :shape[1]])
+
+
+def seeded(mask: np.ndarray, dx: np.ndarray, dy: np.ndarray, gain: np.ndarray, high: float):
+    """x and y (raster order) of the pixels of the chains of ``mask`` (Canny's edge pixels
+    above its low threshold, 8-connected) on which ``gain`` times the magnitude of (dx, dy)
+    exceeds ``high`` somewhere: Canny's hysteresis with its high threshold divided by the
+    gain. Every chain the global thresholds keep is kept, unchanged.
+
+    Examples
+    --------
+    >>> mask = np.zeros((5, 8), np.uint8); mask[1, 1:4] = 255; mask[3, 5:8] = 255
+    >>> d = np.full((5, 8), 6, np.int16); zero = np.zeros_like(d)
+    >>> gain = np.ones((5, 8), np.float32); gain[3, 7] = 2.0
+    >>> xs, ys = seeded(mask, d, zero, gain, 10.0)
+    >>> xs.tolist(), ys.tolist()
+    ([5, 6, 7], [3, 3, 3])
+    """
+    ys, xs = np.nonzero(mask)
+    if len(xs) == 0:
+        return xs.astype(np.intp), ys.astype(np.intp)
+    _, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
+    own = labels[ys, xs]
+    del labels
+    mx, my = dx[ys, xs].astype(np.float32), dy[ys, xs].astype(np.float32)
+    strong = np.sqrt(mx * mx + my * my) * gain[ys, xs] > high
+    keep = np.zeros(int(own.max()) + 1, dtype=bool)
+    keep[own[strong]] = True
+    chosen = keep[own]
+    return xs[chosen].astype(np.intp), ys[chosen].astype(np.intp)
