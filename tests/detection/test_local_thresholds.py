@@ -16,11 +16,14 @@ from visionfit.detection.local_thresholds import LOWEST, canny_gain
 from visionfit.detection.plausibility import FAINT_FRACTION
 
 DISC = Ellipse((256.0, 256.0), (90.0, 60.0), 0.4)
+OTHERS = ((Ellipse((130.0, 380.0), (40.0, 40.0), 0.0), 220.0), (Ellipse((380.0, 120.0), (30.0, 18.0), 1.0), 30.0))
 
 
-def _gravel_with_disc():
-    img = data.gravel().astype(np.float32)
-    paint(img, DISC, 40.0)
+def _gravel_with_disc(name="gravel"):
+    """Three flat discs on a texture photograph; the others raise the global thresholds."""
+    img = getattr(data, name)().astype(np.float32)
+    for e, value in ((DISC, 40.0), *OTHERS):
+        paint(img, e, value)
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
@@ -44,6 +47,12 @@ def test_a_disc_on_gravel_whose_edge_is_under_the_texture_threshold_is_found():
     assert np.median(gain[on[:, 1], on[:, 0]]) > 1.5
     found = [d for d in detect(img) if d.ellipse.iou(DISC) > 0.95]
     assert len(found) == 1 and found[0].contrast < 1.0   # faint, kept by its local contrast
+
+
+def test_discs_on_grass_are_all_found():
+    found = detect(_gravel_with_disc("grass"))
+    assert all(any(d.ellipse.iou(e) > 0.95 for d in found) for e in (DISC, *(e for e, _ in OTHERS)))
+    assert len(found) == 3
 
 
 def test_noise_alone_keeps_the_global_thresholds_and_texture_alone_gives_no_ellipse():
