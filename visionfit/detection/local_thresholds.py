@@ -7,9 +7,9 @@ a flat disc lying on it, plainly visible, can have an edge under that threshold 
 round, if above the low one: Canny's hysteresis then keeps none of it, for want of a
 seed. What makes the disc visible is that its inside is quiet. So where some block near
 a pixel (the 3 x 3 blocks of :data:`BLOCK` x :data:`BLOCK` magnitude samples around it)
-has a median magnitude below :data:`QUIET` times the image's median, the high threshold
-there is lowered in proportion, to at most :data:`LOWEST` of the global one: the faint
-range the detector searches anyway
+has a median magnitude (the lower median of its samples) below :data:`QUIET` times the
+image's median, the high threshold there is lowered in proportion, to at most
+:data:`LOWEST` of the global one: the faint range the detector searches anyway
 (:data:`visionfit.detection.plausibility.FAINT_FRACTION`), whose local-contrast test
 every ellipse under the global threshold must pass. Noise alone gives block medians near
 the image's median, so a flat noisy image keeps its thresholds; no threshold goes under
@@ -63,7 +63,9 @@ def canny_gain(sample: np.ndarray, step: int, shape: tuple[int, int], median: fl
     if hb < 1 or wb < 1 or median <= 0:
         return None
     blocks = sample[:hb * BLOCK, :wb * BLOCK].reshape(hb, BLOCK, wb, BLOCK).swapaxes(1, 2)
-    medians = np.median(blocks.reshape(hb, wb, BLOCK * BLOCK), axis=2).astype(np.float32)
+    half = BLOCK * BLOCK // 2    # the lower median: one partition
+    medians = np.partition(blocks.reshape(hb, wb, BLOCK * BLOCK), half - 1, axis=2)[:, :, half - 1]
+    medians = np.ascontiguousarray(medians, dtype=np.float32)
     quiet = cv2.erode(medians, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
     local = high * np.clip(quiet / (QUIET * median), LOWEST, 1.0)
     local = np.maximum(local, min(floor, high))
@@ -92,9 +94,11 @@ def seeded(mask: np.ndarray, dx: np.ndarray, dy: np.ndarray, gain: np.ndarray, h
     >>> xs.tolist(), ys.tolist()
     ([5, 6, 7], [3, 3, 3])
     """
-    ys, xs = np.nonzero(mask)
-    if len(xs) == 0:
-        return xs.astype(np.intp), ys.astype(np.intp)
+    found = cv2.findNonZero(mask)   # raster order, as np.nonzero, and much faster
+    if found is None:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    found = found.reshape(-1, 2)
+    xs, ys = found[:, 0], found[:, 1]
     _, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
     own = labels[ys, xs]
     del labels
