@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 
 from visionfit import detect
-from visionfit.detection import pipeline
+from visionfit.detection import text_lines
 from visionfit.detection.embedded import CROWD, embedding
 
 
 def _without_glyph_rules(monkeypatch):
-    monkeypatch.setattr(pipeline, "without_glyph_crowds", lambda d, gray, sigma: d)
-    monkeypatch.setattr(pipeline, "without_text_rows", lambda d, gray, sigma: d)
+    monkeypatch.setattr(text_lines, "without_glyph_crowds", lambda d, gray, sigma, isolated=None: d)
+    monkeypatch.setattr(text_lines, "without_text_rows", lambda d, gray, sigma, isolated=None: d)
 
 
 YY, XX = np.mgrid[0:160, 0:420]

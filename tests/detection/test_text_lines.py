@@ -5,7 +5,7 @@ import numpy as np
 from skimage import data
 
 from visionfit import detect
-from visionfit.detection import pipeline
+from visionfit.detection import text_lines
 from visionfit.detection.text_lines import ROW_CROWD, text_rows
 
 
@@ -18,7 +18,7 @@ def _line_of_text():
 def test_one_line_of_text_gives_no_ellipses_though_the_crowd_rule_alone_keeps_its_bowls(monkeypatch):
     img = _line_of_text()
     assert detect(img) == []
-    monkeypatch.setattr(pipeline, "without_text_rows", lambda d, gray, sigma: d)
+    monkeypatch.setattr(text_lines, "without_text_rows", lambda d, gray, sigma, isolated=None: d)
     bowls = detect(img)
     assert len(bowls) >= ROW_CROWD
     assert sum(len(r) for r in text_rows(bowls)) >= 0.8 * len(bowls)
@@ -40,7 +40,7 @@ def test_a_row_of_isolated_washers_and_discs_stays(monkeypatch):
     img = cv2.GaussianBlur(img, (0, 0), 0.8)
     found = detect(img)
     assert len([d for d in found if abs(d.ellipse.a - 14) < 1]) == 8
-    monkeypatch.setattr(pipeline, "without_text_rows", lambda d, gray, sigma: d)
+    monkeypatch.setattr(text_lines, "without_text_rows", lambda d, gray, sigma, isolated=None: d)
     assert len(detect(img)) == len(found)
 
 

@@ -319,6 +319,22 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     return _edge_map(*refined, shape, (float(low), float(high)), int(reach))
 
 
+def thresholded_edges(gx: np.ndarray, gy: np.ndarray, low: float, high: float, reach: int = 0) -> EdgeMap:
+    """The edges of a gradient already computed (:func:`gradient`), at the Canny thresholds
+    ``low`` and ``high``: as :func:`detect_edges` would find them, for a caller that needs the
+    gradient itself too (its nearest-edge map reaches ``reach`` pixels, default none).
+
+    Examples
+    --------
+    >>> img = np.zeros((40, 40), np.float32); img[:, 20:] = 255
+    >>> em = thresholded_edges(*gradient(img), 10.0, 20.0)
+    >>> bool(np.allclose(em.points[:, 0], 19.5, atol=0.01))
+    True
+    """
+    refined = _refine(*_canny_pixels(gx, gy, low, high), gx, gy)
+    return _edge_map(*refined, gx.shape, (float(low), float(high)), int(reach))
+
+
 def _canny_pixels(gx: np.ndarray, gy: np.ndarray, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
     """x and y of Canny's edge pixels (L2 gradient), in raster order."""
     # scaled, rounded and saturated to int16 in one pass each

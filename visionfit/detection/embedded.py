@@ -50,8 +50,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..geometry.conics import Ellipse
-from .edges import detect_edges, gradient, magnitude
-from .plausibility import _sampled
+from .edges import gradient, magnitude, thresholded_edges
+from .plausibility import sampled
 
 __all__ = ["CROWD", "ISOLATED_SHARE", "SIMILAR", "embedding", "glyphs", "isolation", "without_glyph_crowds"]
 
@@ -93,8 +93,9 @@ WINDOW = 2.0
 JOINED = 0.1
 
 
-def without_glyph_crowds(detections: list, gray: np.ndarray, sigma: float) -> list:
-    """The detections less the members of crowds of similar, mostly embedded ones.
+def without_glyph_crowds(detections: list, gray: np.ndarray, sigma: float, isolated=None) -> list:
+    """The detections less the members of crowds of similar, mostly embedded ones
+    (``isolated``: their :func:`isolation`, made here when not given).
 
     Examples
     --------
@@ -113,7 +114,7 @@ def without_glyph_crowds(detections: list, gray: np.ndarray, sigma: float) -> li
     samples = _crowd_samples(np.array([d.ellipse.semi_axes for d in detections]))
     if all(sample is None for sample in samples):
         return detections
-    isolated = isolation(detections, gray, sigma)
+    isolated = isolation(detections, gray, sigma) if isolated is None else isolated
     removed = {k for k, sample in enumerate(samples) if sample is not None and glyphs(sample, isolated)}
     return [d for k, d in enumerate(detections) if k not in removed]
 
@@ -209,36 +210,46 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
         crop = cv2.resize(crop, (max(8, round(crop.shape[1] / f)), max(8, round(crop.shape[0] / f))),
                           interpolation=cv2.INTER_AREA)
     e = _local(detection.ellipse, x0, y0, f)
-    own = _strength(crop, e, sigma)
+    gx, gy = gradient(crop, sigma)
+    own = _strength(magnitude(gx, gy), e)
     if not own > 0:
         return none
-    edges = detect_edges(crop, sigma, thresholds=(0.25 * own, 0.5 * own))
+    edges = thresholded_edges(gx, gy, 0.25 * own, 0.5 * own)
     if len(edges) == 0:
         return none
     px, py = edges.points[:, 0], edges.points[:, 1]
-    dist = _signed_distance(e, px, py)
-    explained = np.zeros(len(px), dtype=bool)
+    dist, u, v = _signed_distance(e, px, py)
     others = [d for d in detections if d is not detection]
-    for k in _meeting(_boxes(others), detection.ellipse) if others else ():
-        explained |= np.abs(_signed_distance(_local(others[k].ellipse, x0, y0, f), px, py)) <= EXPLAINED
+    near = [_local(others[k].ellipse, x0, y0, f) for k in _meeting(_boxes(others), detection.ellipse)] if others else []
+    explained = _explained(near, px, py)
     half_width = 0.5 * (detection.width or 0.0) / f      # a stroke's own two edges
     off = (np.abs(dist) > OFF + half_width) & ~explained
     support = np.abs(dist) <= 1.0 + half_width
     joined = np.count_nonzero(off & _connected(edges, support)) / e.perimeter
     inside = off & (dist < 0)
-    inner = 0.0 if _parallel(e, px[inside], py[inside], dist[inside]) else np.count_nonzero(inside) / e.perimeter
+    ring = _parallel(u[inside], v[inside], dist[inside])
+    inner = 0.0 if ring else np.count_nonzero(inside) / e.perimeter
     return {"joined": joined, "inner": inner, "embedded": bool(joined >= JOINED or inner >= JOINED)}
 
 
-def _parallel(e, x: np.ndarray, y: np.ndarray, dist: np.ndarray) -> bool:
-    """Whether edge points inside an ellipse are the inner side of a ring: in at least
-    :data:`RING_COVERAGE` of 16 sectors around it, at depths that vary by at most
+def _explained(ellipses: list, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Per point, whether it lies within :data:`EXPLAINED` of one of the ellipses."""
+    if not ellipses:
+        return np.zeros(len(x), dtype=bool)
+    table = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle))
+                      for e in ellipses])
+    cx, cy, a, b, ca, sa = (table[:, j:j + 1] for j in range(6))
+    return (np.abs(_first_order_distance(cx, cy, a, b, ca, sa, x, y)[0]) <= EXPLAINED).any(axis=0)
+
+
+def _parallel(u: np.ndarray, v: np.ndarray, dist: np.ndarray) -> bool:
+    """Whether edge points inside an ellipse (``u``, ``v``: their coordinates in its frame, in
+    units of its semi-axes; ``dist``: their signed distances) are the inner side of a ring: in
+    at least :data:`RING_COVERAGE` of 16 sectors around it, at depths that vary by at most
     :data:`RING_SPREAD` of their mean or a pixel."""
     if len(dist) == 0:
         return False
-    ca, sa = math.cos(e.angle), math.sin(e.angle)
-    dx, dy = x - e.center[0], y - e.center[1]
-    t = np.arctan2((-sa * dx + ca * dy) / e.b, (ca * dx + sa * dy) / e.a)
+    t = np.arctan2(v, u)
     sector = ((t + math.pi) / (2 * math.pi) * 16).astype(int) % 16
     depths = [np.median(dist[sector == k]) for k in np.unique(sector)]
     return len(depths) >= RING_COVERAGE * 16 and np.ptp(depths) <= max(1.0, -RING_SPREAD * np.mean(depths))
@@ -246,7 +257,8 @@ def _parallel(e, x: np.ndarray, y: np.ndarray, dist: np.ndarray) -> bool:
 
 def _local(e, x0: int, y0: int, f: float) -> Ellipse:
     """The ellipse in the pixels of the window at ``x0, y0`` reduced ``f`` times."""
-    return Ellipse(((e.center[0] - x0 + 0.5) / f - 0.5, (e.center[1] - y0 + 0.5) / f - 0.5), (e.a / f, e.b / f), e.angle)
+    return Ellipse._trusted(((e.center[0] - x0 + 0.5) / f - 0.5, (e.center[1] - y0 + 0.5) / f - 0.5),
+                            (e.a / f, e.b / f), e.angle)
 
 
 def _window(gray: np.ndarray, e):
@@ -262,21 +274,26 @@ def _window(gray: np.ndarray, e):
     return x0, y0, np.ascontiguousarray(crop if crop.ndim == 2 else crop.mean(axis=2), dtype=np.float32)
 
 
-def _strength(crop: np.ndarray, e, sigma: float) -> float:
+def _strength(mag: np.ndarray, e) -> float:
     """Median gradient magnitude on the ellipse, the largest within a pixel across it."""
-    mag = magnitude(*gradient(crop, sigma))
-    values = [_sampled(mag, e, grow) for grow in (-1.0, -0.5, 0.0, 0.5, 1.0)]
-    return float(np.median(np.max(values, axis=0)))
+    return float(np.median(np.max(sampled(mag, e, (-1.0, -0.5, 0.0, 0.5, 1.0)), axis=0)))
 
 
-def _signed_distance(e, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Signed distance (pixels, negative inside) of points to an ellipse, to first order:
-    ``F / |grad F|`` of ``F = (u/a)^2 + (v/b)^2 - 1`` in the ellipse's frame (exact on the
-    ellipse, and within a few percent at the distances of a pixel or two that it decides)."""
-    ca, sa = math.cos(e.angle), math.sin(e.angle)
-    dx, dy = x - e.center[0], y - e.center[1]
-    u, v = (ca * dx + sa * dy) / e.a, (-sa * dx + ca * dy) / e.b
-    return (u * u + v * v - 1) / (2 * np.sqrt((u / e.a) ** 2 + (v / e.b) ** 2) + 1e-12)
+def _signed_distance(e, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Signed distance (pixels, negative inside) of points to an ellipse, to first order (see
+    :func:`_first_order_distance`), and the points' coordinates in its frame in units of its
+    semi-axes."""
+    return _first_order_distance(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle), x, y)
+
+
+def _first_order_distance(cx, cy, a, b, ca, sa, x, y) -> tuple:
+    """``F / |grad F|`` of ``F = u^2 + v^2 - 1``, ``(u, v)`` the points ``(x, y)`` in the frame of
+    the ellipse (centre ``cx, cy``, semi-axes ``a, b``, cosine and sine ``ca, sa`` of its angle)
+    in units of its semi-axes, and ``u``, ``v``: exact on the ellipse, and within a few
+    percent at the distances of a pixel or two that it decides. Parameters broadcast."""
+    dx, dy = x - cx, y - cy
+    u, v = (ca * dx + sa * dy) / a, (-sa * dx + ca * dy) / b
+    return (u * u + v * v - 1) / (2 * np.sqrt((u / a) ** 2 + (v / b) ** 2) + 1e-12), u, v
 
 
 def _connected(edges, seeds: np.ndarray) -> np.ndarray:
@@ -284,6 +301,8 @@ def _connected(edges, seeds: np.ndarray) -> np.ndarray:
     if not seeds.any():
         return np.zeros(len(edges), dtype=bool)
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
-    _, labels = cv2.connectedComponents(mask, connectivity=8)
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
     own = labels[edges.pixels[:, 1], edges.pixels[:, 0]]
-    return np.isin(own, np.unique(own[seeds]))
+    reached = np.zeros(count, dtype=bool)
+    reached[own[seeds]] = True
+    return reached[own]

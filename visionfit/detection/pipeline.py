@@ -34,13 +34,12 @@ from .candidates import Candidate, in_axis_range, propose
 from .color import edge_image
 from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
-from .embedded import without_glyph_crowds
 from .final_corrections import blur_corrected as _blur_corrected, spread as _spread
 from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
 from .strokes import merge_strokes
-from .text_lines import without_text_rows
+from .text_lines import without_letters
 from .thin import refit_thin, slender_kept, thin_candidates
 from .verification import reach, support_many
 
@@ -287,7 +286,7 @@ def detect(image, **params) -> list[Detection]:
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur)
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
-    detections = without_text_rows(without_glyph_crowds(detections, gray, p["sigma"]), gray, p["sigma"])
+    detections = without_letters(detections, gray, p["sigma"])
     return sorted(detections, key=lambda d: -d.score)
 
 

@@ -34,7 +34,7 @@ import numpy as np
 from .edges import color_gradient, gradient, magnitude
 
 __all__ = ["BAND", "FAINT_FRACTION", "INSIDE_CONTRAST", "LOCAL_CONTRAST", "MIN_INSIDE_AXIS", "inside_contrast",
-           "local_contrast", "locally_contrasted"]
+           "local_contrast", "locally_contrasted", "sampled"]
 
 #: The faintest ellipses searched for, as a fraction of ``min_contrast``.
 FAINT_FRACTION = 0.5
@@ -93,9 +93,8 @@ def local_contrast(ellipse, mag: np.ndarray) -> float:
     >>> local_contrast(Ellipse((50, 50), (20, 20), 0.0), magnitude(*gradient(disc, 1.0))) > 10
     True
     """
-    on = float(np.median(_sampled(mag, ellipse, 0.0)))
-    off = np.concatenate([_sampled(mag, ellipse, s * d) for d in BAND for s in (-1.0, 1.0)])
-    return on / max(float(np.median(off)), 1e-6)
+    values = sampled(mag, ellipse, (0.0, *(s * d for d in BAND for s in (-1.0, 1.0))))
+    return float(np.median(values[0])) / max(float(np.median(values[1:])), 1e-6)
 
 
 def _quiet_inside(ellipse, mag: np.ndarray) -> bool:
@@ -122,18 +121,30 @@ def inside_contrast(ellipse, mag: np.ndarray) -> float:
     >>> bool(inside_contrast(e, mag) > 2 * local_contrast(e, mag))
     True
     """
-    on = float(np.median(_sampled(mag, ellipse, 0.0)))
-    inside = np.concatenate([_sampled(mag, ellipse, -d) for d in BAND])
-    return on / max(float(np.median(inside)), 1e-6)
+    values = sampled(mag, ellipse, (0.0, *(-d for d in BAND)))
+    return float(np.median(values[0])) / max(float(np.median(values[1:])), 1e-6)
 
 
-def _sampled(image: np.ndarray, ellipse, grow: float) -> np.ndarray:
-    """Bilinear values of ``image`` at :data:`SAMPLES` points of the ellipse with its
-    semi-axes grown by ``grow`` pixels (the border replicated)."""
-    t = np.linspace(0, 2 * math.pi, SAMPLES, endpoint=False)
-    a, b = ellipse.a + grow, max(ellipse.b + grow, 0.5)
+#: The :data:`SAMPLES` parameters t = 2 pi i / SAMPLES of the samples, and their cosines and sines.
+_T = np.linspace(0, 2 * math.pi, SAMPLES, endpoint=False)
+_UNIT = np.cos(_T), np.sin(_T)
+
+
+def sampled(image: np.ndarray, ellipse, grows) -> np.ndarray:
+    """Bilinear values (rows, :data:`SAMPLES`) of ``image`` at :data:`SAMPLES` points of the
+    ellipse with its semi-axes grown by each of ``grows`` pixels in turn (the border replicated).
+
+    Examples
+    --------
+    >>> from visionfit import Ellipse
+    >>> sampled(np.ones((20, 20), np.float32), Ellipse((10, 10), (5, 3), 0.0), (0.0, 1.0)).shape
+    (2, 64)
+    """
+    cos_t, sin_t = _UNIT
     ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    ux, uy = a * np.cos(t), b * np.sin(t)
+    rows = [(ellipse.a + grow, max(ellipse.b + grow, 0.5)) for grow in grows]
+    ux = np.stack([a * cos_t for a, _ in rows])
+    uy = np.stack([b * sin_t for _, b in rows])
     x = (ellipse.center[0] + ca * ux - sa * uy).astype(np.float32)
     y = (ellipse.center[1] + sa * ux + ca * uy).astype(np.float32)
-    return cv2.remap(image, x[None], y[None], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
+    return cv2.remap(image, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)

@@ -27,10 +27,10 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from .embedded import SAMPLE, glyphs, isolation
+from .embedded import SAMPLE, glyphs, isolation, without_glyph_crowds
 from .final_corrections import spread
 
-__all__ = ["ROW_CROWD", "ROW_GAP", "ROW_OFFSET", "ROW_SIZE", "text_rows", "without_text_rows"]
+__all__ = ["ROW_CROWD", "ROW_GAP", "ROW_OFFSET", "ROW_SIZE", "text_rows", "without_letters", "without_text_rows"]
 
 #: Smallest number of detections that make a row.
 ROW_CROWD = 4
@@ -45,8 +45,28 @@ ROW_OFFSET = 0.75
 ROW_SIZE = 1.5
 
 
-def without_text_rows(detections: list, gray: np.ndarray, sigma: float) -> list:
-    """The detections less the members of rows of similar, mostly embedded ones.
+def without_letters(detections: list, gray: np.ndarray, sigma: float) -> list:
+    """The detections less glyph crowds (:func:`~visionfit.detection.embedded.without_glyph_crowds`)
+    and then text rows (:func:`without_text_rows`), each detection's isolation tested once
+    for both while the first removes nothing.
+
+    Examples
+    --------
+    >>> import cv2
+    >>> from visionfit import detect
+    >>> line = np.full((80, 620), 230, np.uint8)
+    >>> _ = cv2.putText(line, "Region-based segmentation", (10, 55), cv2.FONT_HERSHEY_SIMPLEX, 1.0, 20, 1, cv2.LINE_AA)
+    >>> detect(cv2.GaussianBlur(line, (0, 0), 0.8))      # no letter bowls
+    []
+    """
+    isolated = isolation(detections, gray, sigma)
+    kept = without_glyph_crowds(detections, gray, sigma, isolated)
+    return without_text_rows(kept, gray, sigma, isolated if len(kept) == len(detections) else None)
+
+
+def without_text_rows(detections: list, gray: np.ndarray, sigma: float, isolated=None) -> list:
+    """The detections less the members of rows of similar, mostly embedded ones (``isolated``:
+    their :func:`~visionfit.detection.embedded.isolation`, made here when not given).
 
     Examples
     --------
@@ -62,7 +82,7 @@ def without_text_rows(detections: list, gray: np.ndarray, sigma: float) -> list:
     rows = text_rows(detections)
     if not rows:
         return detections
-    isolated = isolation(detections, gray, sigma)
+    isolated = isolation(detections, gray, sigma) if isolated is None else isolated
     removed: set = set()
     for row in rows:
         if glyphs(spread(row, SAMPLE), isolated):
