@@ -322,7 +322,8 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
 def thresholded_edges(gx: np.ndarray, gy: np.ndarray, low: float, high: float, reach: int = 0) -> EdgeMap:
     """The edges of a gradient already computed (:func:`gradient`), at the Canny thresholds
     ``low`` and ``high``: as :func:`detect_edges` would find them, for a caller that needs the
-    gradient itself too (its nearest-edge map reaches ``reach`` pixels, default none).
+    gradient itself too (its nearest-edge map reaches ``reach`` pixels, default none; no
+    edge widths, ``blur`` is None).
 
     Examples
     --------
@@ -331,7 +332,7 @@ def thresholded_edges(gx: np.ndarray, gy: np.ndarray, low: float, high: float, r
     >>> bool(np.allclose(em.points[:, 0], 19.5, atol=0.01))
     True
     """
-    refined = _refine(*_canny_pixels(gx, gy, low, high), gx, gy)
+    refined = _refine(*_canny_pixels(gx, gy, low, high), gx, gy, with_blur=False)
     return _edge_map(*refined, gx.shape, (float(low), float(high)), int(reach))
 
 
@@ -347,10 +348,11 @@ def _canny_pixels(gx: np.ndarray, gy: np.ndarray, low: float, high: float) -> tu
     return found[:, 0], found[:, 1]
 
 
-def _refine(xs, ys, gx, gy) -> tuple:
+def _refine(xs, ys, gx, gy, with_blur: bool = True) -> tuple:
     """(xs, ys, points, normals, magnitudes, blur) of the edge pixels refined to the maximum
-    of the gradient magnitude (see the module docstring; blur: :func:`edge_blur`); pixels on
-    the border and those whose maximum lies over a pixel away are dropped."""
+    of the gradient magnitude (see the module docstring; blur: :func:`edge_blur`, None
+    without ``with_blur``); pixels on the border and those whose maximum lies over a pixel
+    away are dropped."""
     h, w = gx.shape
     inside = (xs > 0) & (xs < w - 1) & (ys > 0) & (ys < h - 1)
     xs, ys = xs[inside], ys[inside]
@@ -377,7 +379,7 @@ def _refine(xs, ys, gx, gy) -> tuple:
     points = np.column_stack([xs + np.where(horizontal, offset, 0.0), ys + np.where(horizontal, 0.0, offset)])
     norm = np.hypot(gxs, gys)
     normals = np.column_stack([gxs / norm, gys / norm])
-    blur = edge_blur(curvature, np.maximum(np.abs(gxs), np.abs(gys)) / norm)
+    blur = edge_blur(curvature, np.maximum(np.abs(gxs), np.abs(gys)) / norm) if with_blur else None
     return xs, ys, points, normals, norm, blur
 
 

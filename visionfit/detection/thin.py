@@ -82,7 +82,8 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
     >>> [round(c.ellipse.a / 10) for c in thin_candidates(detect_edges(img), 2.0, 240.0)][:1]
     [10]
     """
-    chains = _components(edges) + _coherent_components(edges)
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
+    chains = _components(edges, mask) + _coherent_components(edges, mask.copy())
     if not chains:
         return []
     centroids, length, slender = _shapes(edges, chains)
@@ -174,16 +175,23 @@ def _components(edges: EdgeMap, mask: np.ndarray | None = None, fewest: int = 2 
     return [order[bounds[j]:bounds[j + 1]] for j in range(len(bounds) - 1)]
 
 
-def _coherent_components(edges: EdgeMap) -> list[np.ndarray]:
+def _coherent_components(edges: EdgeMap, mask: np.ndarray | None = None) -> list[np.ndarray]:
     """As :func:`_components`, without the edge pixels whose gradient direction differs from
     a neighbouring edge pixel's by more than :data:`COHERENCE_ANGLE`: where a line or another
     outline crosses a thin ellipse, the ellipse's outline is one set apart from what crosses
-    it (and its tips, where the direction turns fast, cut it into its two sides)."""
-    padded = np.pad(edges.index, 1, constant_values=-1)
-    x, y = edges.pixels[:, 0] + 1, edges.pixels[:, 1] + 1
+    it (and its tips, where the direction turns fast, cut it into its two sides). ``mask``:
+    the uint8 mask of the edge pixels, if the caller has one to spare (it is changed)."""
+    h, w = edges.index.shape
+    x, y = edges.pixels[:, 0], edges.pixels[:, 1]
+    # edge pixels lie off the border (see edges._refine), so their neighbours are in the image
+    inner = len(edges) == 0 or (x.min() > 0 and x.max() < w - 1 and y.max() < h - 1)
+    index = edges.index if inner else np.pad(edges.index, 1, constant_values=-1)
+    width = index.shape[1]
+    at = y * width + x if inner else (y + 1) * width + x + 1
+    flat = index.ravel()
     broken = np.zeros(len(edges), dtype=bool)
     for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        other = padded[y + dy, x + dx]
+        other = flat.take(at + (dy * width + dx))
         here = np.flatnonzero(other >= 0)
         there = other[here]
         apart = np.einsum("ij,ij->i", edges.normals[here], edges.normals[there]) < math.cos(COHERENCE_ANGLE)
@@ -191,8 +199,8 @@ def _coherent_components(edges: EdgeMap) -> list[np.ndarray]:
         broken[there[apart]] = True
     if not broken.any():
         return []
-    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
-    mask[edges.pixels[broken, 1], edges.pixels[broken, 0]] = 0
+    mask = cv2.compare(edges.index, -1, cv2.CMP_GT) if mask is None else mask
+    mask[y[broken], x[broken]] = 0
     return _components(edges, mask, COHERENT_POINTS)
 
 
