@@ -45,7 +45,7 @@ from .region_stack import (
     orthogonal_fits,
     signed_distances,
 )
-from .verification import GAP, SECTORS
+from .verification import GAP, SECTORS, sector_coverage
 
 #: Parameter-step tolerance of the final geometric fits (relative), as the edges' final fits
 #: (:data:`visionfit.detection.pipeline.FINAL_XTOL`).
@@ -237,13 +237,18 @@ def window(n: int) -> int:
     >>> window(300), window(40), window(15)
     (15, 5, 1)
     """
-    return max(1, min(SMOOTHING, n // 10) // 2 * 2 + 1)
+    return int(_windows(np.asarray(n)))
+
+
+def _windows(n: np.ndarray) -> np.ndarray:
+    """:func:`window` of each outline size."""
+    return np.maximum(1, np.minimum(SMOOTHING, n // 10) // 2 * 2 + 1)
 
 
 def _circular_means(values: np.ndarray, outlines: Stack) -> np.ndarray:
     """Each value averaged with its neighbours along its closed outline, :func:`window` of them."""
     n = outlines.sizes[outlines.group]
-    half = (np.maximum(1, np.minimum(SMOOTHING, n // 10) // 2 * 2 + 1) // 2)
+    half = _windows(n) // 2
     c = np.concatenate([[0.0], np.cumsum(values)])
     start = outlines.starts[outlines.group]
     total = c[start + n] - c[start]
@@ -274,11 +279,7 @@ def _perimeter_shares(t: np.ndarray, g: np.ndarray, a: np.ndarray, b: np.ndarray
     ts = local * (2 * math.pi / m[sample])
     speed = np.hypot(a[sample] * np.sin(ts), b[sample] * np.cos(ts))
     score = np.bincount(sample, speed * supported, minlength=k) / np.bincount(sample, speed, minlength=k)
-    sector = sample * SECTORS + local * SECTORS // m[sample]
-    hits = np.bincount(sector, supported, minlength=k * SECTORS)
-    sizes = np.bincount(sector, minlength=k * SECTORS)
-    covered = (hits >= np.maximum(1, sizes // 3)).reshape(k, SECTORS)
-    return score, np.count_nonzero(covered, axis=1) / SECTORS
+    return score, sector_coverage(sample * SECTORS + local * SECTORS // m[sample], supported, k)
 
 
 def _polarities_and_contrasts(ellipses: np.ndarray, kept: Stack, smooth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

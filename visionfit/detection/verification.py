@@ -271,8 +271,19 @@ def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: flo
 
 
 def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
-    """Fraction of each ellipse's sectors in which at least a third of the samples are supported."""
-    key = smp.owner * SECTORS + smp.sector
+    return sector_coverage(smp.owner * SECTORS + smp.sector, supported, k)
+
+
+def sector_coverage(key: np.ndarray, supported: np.ndarray, k: int) -> np.ndarray:
+    """Fraction of each of ``k`` ellipses' :data:`SECTORS` sectors in which at least a third
+    of the samples are supported; ``key`` is each sample's ellipse times SECTORS plus its sector.
+
+    Examples
+    --------
+    >>> key = np.repeat(np.arange(SECTORS), 3)          # one ellipse, three samples a sector
+    >>> float(sector_coverage(key, key < 12, 1)[0])     # the first half supported
+    0.5
+    """
     hits = np.bincount(key, weights=supported, minlength=k * SECTORS).reshape(k, SECTORS)
     sizes = np.bincount(key, minlength=k * SECTORS).reshape(k, SECTORS)
     return np.add.reduce(hits >= np.maximum(1, sizes // 3), axis=1, dtype=np.intp) / SECTORS
