@@ -9,6 +9,8 @@ points, samples or vertices are kept one after another in flat arrays;
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -27,6 +29,21 @@ def unique_sorted(values: np.ndarray) -> np.ndarray:
     keep[0] = True
     np.not_equal(s[1:], s[:-1], out=keep[1:])
     return s[keep]
+
+
+def median(values: np.ndarray) -> float:
+    """``np.median`` of a short 1-D array (the same value), without its overhead; NaN when empty.
+
+    Examples
+    --------
+    >>> median(np.array([4.0, 1.0, 3.0])), median(np.array([4.0, 1.0, 3.0, 2.0]))
+    (3.0, 2.5)
+    """
+    s = np.sort(values)
+    n = len(s)
+    if n == 0:
+        return math.nan
+    return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2)
 
 
 def first_occurrences(values: np.ndarray) -> np.ndarray:

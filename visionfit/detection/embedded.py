@@ -49,6 +49,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._arrays import median
 from ..geometry.conics import Ellipse
 from .edges import gradient, magnitude, thresholded_edges
 from .plausibility import sampled
@@ -251,7 +252,7 @@ def _parallel(u: np.ndarray, v: np.ndarray, dist: np.ndarray) -> bool:
         return False
     t = np.arctan2(v, u)
     sector = ((t + math.pi) / (2 * math.pi) * 16).astype(int) % 16
-    depths = [np.median(dist[sector == k]) for k in np.unique(sector)]
+    depths = [median(dist[sector == k]) for k in np.unique(sector)]
     return len(depths) >= RING_COVERAGE * 16 and np.ptp(depths) <= max(1.0, -RING_SPREAD * np.mean(depths))
 
 
@@ -276,7 +277,7 @@ def _window(gray: np.ndarray, e):
 
 def _strength(mag: np.ndarray, e) -> float:
     """Median gradient magnitude on the ellipse, the largest within a pixel across it."""
-    return float(np.median(np.max(sampled(mag, e, (-1.0, -0.5, 0.0, 0.5, 1.0)), axis=0)))
+    return median(np.max(sampled(mag, e, (-1.0, -0.5, 0.0, 0.5, 1.0)), axis=0))
 
 
 def _signed_distance(e, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

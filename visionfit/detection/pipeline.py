@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .._arrays import median
 from ..fitting.many.dispatch import fit_many
 from ..fitting.registry import FitResult
 from ..geometry.conics import Conic, Ellipse
@@ -453,7 +454,7 @@ def _finals_of_block(found: list[tuple], edges: EdgeMap, p: dict, keyed: bool) -
     for (final, result, method, points, cand), s in zip(fitted, supports):
         if s.score < p["min_score"] or not slender_kept(final, cand.polarity, s.score, edges, p["min_axis"], CLAIM_SCORE):
             continue
-        contrast = _median(np.take(edges.magnitude, s.ids)) / edges.thresholds[1]
+        contrast = median(np.take(edges.magnitude, s.ids)) / edges.thresholds[1]
         if contrast >= p["min_contrast"]:
             d = Detection(ellipse=final, score=s.score, coverage=s.coverage, polarity=cand.polarity,
                           contrast=contrast, points=points, fit=result, method=method, source=cand.source)
@@ -488,12 +489,3 @@ def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
         finals = _blur_corrected(finals, [points[k] for k in good], p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
     return [(final, results[k], methods[k], points[k], found[k][2]) for k, final in zip(good, finals)
             if in_axis_range(final, p["min_axis"], p["max_axis"])]
-
-
-def _median(values: np.ndarray) -> float:
-    """``np.median`` of a short 1-D array, without its overhead."""
-    s = np.sort(values)
-    n = len(s)
-    if n == 0:
-        return math.nan
-    return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2)
