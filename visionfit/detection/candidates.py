@@ -88,7 +88,7 @@ def propose(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -
     batch.
     """
     turning = [(k, arc) for k, arc in enumerate(arcs) if arc.turn >= MIN_SINGLE_TURN]
-    pieces = [np.array_split(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
+    pieces = [_split_evenly(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
               if arc.turn >= 2 * MIN_SINGLE_TURN else [] for _, arc in turning]
     i, j = _compatible_pairs(edges, arcs, max_axis) if len(arcs) >= 2 else (np.zeros(0, int),) * 2
     pair_sets = [np.concatenate([arcs[a].ids, arcs[b].ids]) for a, b in zip(i.tolist(), j.tolist())]
@@ -107,6 +107,20 @@ def propose(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -
     singles.sort(key=lambda c: -len(c.ids))
     pairs.sort(key=lambda c: -len(c.ids))
     return singles, pairs
+
+
+def _split_evenly(ids: np.ndarray, n: int) -> list[np.ndarray]:
+    """``np.array_split(ids, n)`` of a 1-D array (the first ``len % n`` parts one longer),
+    without its overhead.
+
+    Examples
+    --------
+    >>> [p.tolist() for p in _split_evenly(np.arange(7), 3)]
+    [[0, 1, 2], [3, 4], [5, 6]]
+    """
+    size, extra = divmod(len(ids), n)
+    ends = [(k + 1) * size + min(k + 1, extra) for k in range(n)]
+    return [ids[end - size - (k < extra):end] for k, end in enumerate(ends)]
 
 
 def _arc_frames(edges, arcs):
