@@ -31,14 +31,16 @@ semi-major axes around it, reduced (area averaging) so that its semi-minor axis 
 of the member's own edge strength, with ``detect``'s sigma; the joined length is in units
 of the perimeter. At that reduced size a glyph's stem is as wide as its bowl, while the
 fine relief of a large object (the face of a coin, joined to its rim at full size) is
-averaged away. Only crowd members are looked at, so images without crowds cost nothing.
+averaged away. Only crowd members are looked at, so images without crowds cost nothing,
+and each is looked at once for this rule and the text rows' (:mod:`~visionfit.detection.text_lines`).
 On the benchmark's text pages the stage removes 666 of 683 detections (the rest are
 closed blobs of blurred small letters); it removes none of the detections of the other
 families or of ``data.coins()`` at 0.25x-8x. A crowd of ten or more similar ellipses that
 each enclose undetected structure or join other contour (buttons whose holes are too
 small to be detected, say) is taken for text: that is the rule's price.
 
-It imports the detection room's edges and plausibility modules and the geometry room's Ellipse.
+It imports the detection room's edges and plausibility modules, the geometry room's Ellipse and the
+package's array helpers.
 """
 
 from __future__ import annotations

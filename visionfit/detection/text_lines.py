@@ -17,7 +17,7 @@ coins or washers stands alone and stays, and so does a row of fewer than
 :data:`ROW_CROWD`. Lines of text are taken along the image's rows (text turned by more
 than a few degrees is not looked for).
 
-It imports the detection room's embedded module.
+It imports the detection room's embedded and final_corrections modules.
 """
 
 from __future__ import annotations
