@@ -170,7 +170,8 @@ def _components(edges: EdgeMap, mask: np.ndarray | None = None, fewest: int = 2 
     big = counts >= fewest
     big[0] = False          # the background: points whose pixels are not in the mask
     members = np.flatnonzero(big[label])
-    order = members[np.argsort(label[members], kind="stable")]
+    # grouped by label, in point order within one: one sort of unique keys (faster than a stable argsort)
+    order = np.sort(label[members].astype(np.int64) * len(label) + members) % len(label)
     bounds = np.concatenate([[0], np.cumsum(counts[big])])
     return [order[bounds[j]:bounds[j + 1]] for j in range(len(bounds) - 1)]
 
@@ -190,11 +191,12 @@ def _coherent_components(edges: EdgeMap, mask: np.ndarray | None = None) -> list
     at = y * width + x if inner else (y + 1) * width + x + 1
     flat = index.ravel()
     broken = np.zeros(len(edges), dtype=bool)
+    _, _, nx, ny = edges.columns
     for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
         other = flat.take(at + (dy * width + dx))
         here = np.flatnonzero(other >= 0)
         there = other[here]
-        apart = np.einsum("ij,ij->i", edges.normals[here], edges.normals[there]) < math.cos(COHERENCE_ANGLE)
+        apart = nx.take(here) * nx.take(there) + ny.take(here) * ny.take(there) < math.cos(COHERENCE_ANGLE)
         broken[here[apart]] = True
         broken[there[apart]] = True
     if not broken.any():
