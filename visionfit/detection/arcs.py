@@ -308,7 +308,8 @@ def _polarities(edges: EdgeMap, flat: np.ndarray, start: np.ndarray, n: np.ndarr
     ends = edges.points[np.column_stack([flat[start], flat[start + n - 1]])]
     centre = np.add.reduceat(np.take(edges.points, middle, axis=0), begin, axis=0) / (hi - lo)[:, None]
     inward = 0.5 * (ends[:, 0] + ends[:, 1]) - centre
-    dots = np.einsum("ij,ij->i", np.take(edges.normals, middle, axis=0), np.repeat(inward, hi - lo, axis=0))
+    _, _, nx, ny = edges.columns
+    dots = nx.take(middle) * np.repeat(inward[:, 0], hi - lo) + ny.take(middle) * np.repeat(inward[:, 1], hi - lo)
     return np.where(np.add.reduceat(dots, begin) < 0, 1, -1).tolist()
 
 
