@@ -9,6 +9,15 @@ A > 0), a covariance relative to its largest entry. A residual (rms_algebraic,
 rms_orthogonal, sigma) is a difference of larger terms, so it is compared to 1e-10 of
 itself plus a thousand roundings of those terms (the monomials times the unit
 coefficients; the coordinates), the most its earlier value itself was worth.
+
+The geometric fits that :mod:`visionfit.fitting.geometric_small` takes (no options, small
+sets) are compared as the earlier path's own rounding allows: moving its start by one
+rounding moves its answers on these sets by up to 5.4e-11 of their size and its
+covariances by up to 7.3e-9 (the circle), and changes its iteration count on 6 of these
+13 sets (by up to 7) and which converged message it gives on some. So for them: 1e-9
+(covariance 1e-8; rms_algebraic, not stationary at the minimum, 1e-9 of its terms), the
+status exactly, any converged message, and iterations within 10 (``test_geometric_small``
+checks them against the general path on random sets).
 """
 
 import json
@@ -50,15 +59,46 @@ def _none_as_nan(values):
     return [math.nan if v is None else v for v in values]
 
 
+#: The messages of a converged geometric fit.
+_CONVERGED = ("step below xtol=1e-10", "relative cost decrease below ftol=1e-14",
+              "no step lowers the cost further (at a minimum)")
+
+
+def _small_geometric(points, method, kwargs) -> bool:
+    """Whether the lean small-set geometric path answers this fit."""
+    from visionfit.fitting import geometric_small, lean
+
+    if method != "geometric" or kwargs or len(points) > geometric_small.SMALL_N:
+        return False
+    framed = lean.clear_frame(points, True)
+    return framed is not None and geometric_small.fit_small(framed) is not None
+
+
 @pytest.mark.parametrize(("name", "method", "kwargs", "want"), CASES,
                          ids=[f"{s}-{m}-{k}" for s, m, k, _ in CASES])
 def test_same_answer_as_before(name, method, kwargs, want):
+    global REL
     got = record(np.array(DATA["points"][name]), method, kwargs)
     if "error" in want:
         assert got == want
         return
-    for key in ("kind", "status", "iterations", "converged", "normalized", "n_points", "message"):
+    small = _small_geometric(np.array(DATA["points"][name]), method, kwargs)
+    exact_keys = ("kind", "status", "converged", "normalized", "n_points")
+    if small:
+        assert got["status"] == "converged" and got["message"] in _CONVERGED
+        assert abs(got["iterations"] - want["iterations"]) <= 10
+    else:
+        exact_keys += ("iterations", "message")
+    for key in exact_keys:
         assert got[key] == want[key], key
+    REL = 1e-9 if small else 1e-10
+    try:
+        _compare(name, got, want, small)
+    finally:
+        REL = 1e-10
+
+
+def _compare(name, got, want, small):
     assert (got["coeffs"] is None) == (want["coeffs"] is None)
     if want["coeffs"] is not None:
         sign = 1.0 if np.dot(got["coeffs"], want["coeffs"]) >= 0 else -1.0
@@ -77,10 +117,13 @@ def test_same_answer_as_before(name, method, kwargs, want):
         w, g = _none_as_nan([want[key]])[0], _none_as_nan([got[key]])[0]
         assert math.isnan(w) == math.isnan(g), key
         if not math.isnan(w):
-            assert abs(g - w) <= REL * abs(w) + 1e3 * EPS * floor, (key, g, w)
+            # the small path's coefficients may move by REL of their norm: D a by REL of its terms
+            roundings = REL if small and key == "rms_algebraic" else 1e3 * EPS
+            assert abs(g - w) <= REL * abs(w) + roundings * floor, (key, g, w)
     assert (got["covariance"] is None) == (want["covariance"] is None)
     if want["covariance"] is not None:
-        _close(got["covariance"], want["covariance"], np.max(np.abs(want["covariance"])), "covariance")
+        scale = np.max(np.abs(want["covariance"])) * (10 if small else 1)
+        _close(got["covariance"], want["covariance"], scale, "covariance")
     assert got["details"].keys() == want["details"].keys()
     for key, value in want["details"].items():
         if isinstance(value, float):

@@ -14,6 +14,7 @@ from ..geometry.conics import Conic, Ellipse
 from . import lean
 from .algebraic import ALGEBRAIC_FITTERS, fit_fitzgibbon, no_ellipse_through
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
+from .geometric_small import SMALL_N, fit_small
 from .jeffreys import fit_jeffreys_ellipse
 from .lean_methods import LEAN_METHODS, lean_fit
 from .result import FitResult, LazyFitResult, _kept, ellipse_conic  # noqa: F401  (FitResult: its home for many of its readers)
@@ -323,7 +324,7 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     """
     if method not in METHODS:
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    framed = lean.clear_frame(points, method == "hyper")
+    framed = lean.clear_frame(points, method in ("hyper", "geometric"))
     if framed is None:
         pts = _kept(as_points(points), points)
         centroid, radius = check_fittable(pts)
@@ -335,6 +336,10 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
                 lean_result = None
             if lean_result is not None:
                 return lean_result
+        if method == "geometric" and not options and len(points) <= SMALL_N:
+            small = _small_geometric(points, framed)
+            if small is not None:
+                return small
         pts = points.copy()
         centroid = pts.mean(axis=0)                # bit for bit check_fittable's, as fit_many's
         radius = rms_radius(pts - centroid)
@@ -349,6 +354,19 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     with _numerical_failures_as_fit_errors(method):
         conic = _algebraic_fit(pts, method, normalize, centroid, radius)
         return _result(method, pts, conic, normalize)
+
+
+def _small_geometric(points, framed) -> FitResult | None:
+    """The geometric fit by the lean small-set path (:mod:`.geometric_small`), or None."""
+    try:
+        with np.errstate(all="ignore"):
+            sol = fit_small(framed)
+    except (ZeroDivisionError, ValueError, OverflowError, ConicError):
+        return None
+    if sol is None:
+        return None
+    with _numerical_failures_as_fit_errors("geometric"):
+        return iterative_result("geometric", points.copy(), True, {"init": "fitzgibbon", "solver": "lm"}, sol)
 
 
 @contextmanager
