@@ -31,6 +31,7 @@ caller takes the general path.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -52,12 +53,13 @@ _COND = 1e3
 #: Newton passes on the feet from the start's arg(x'/a + i y'/b).
 _START_PASSES = 12
 
-#: A Newton step on the feet below this (radians) leaves them exact to rounding after
-#: the next (quadratic convergence): no further pass in that evaluation.
-_FOOT_SETTLED = 1e-6
+#: A Newton pass on the start's feet that moves them by less than this (radians, in the
+#: 2-norm) leaves them within about its square (quadratic convergence): the start's cost
+#: is then exact to far below the first step's decrease, and the steps' passes refine them.
+_FOOT_SETTLED = 1e-4
 
-#: The joint step moves the feet by less than this (radians): one Newton pass after it
-#: leaves them exact to about the square of the step's own error; else two.
+#: The joint step moves the feet by less than this (radians, in the 2-norm): one Newton
+#: pass after it leaves them exact to about the square of the step's own error; else two.
 _ONE_PASS = 1e-3
 
 #: The general solver's convergence test of a foot, relative to |u1| + |u2| + |a^2 - b^2|.
@@ -67,20 +69,17 @@ _FOOT_TOL = 1e-13
 _QUARTER = np.array([[0.0], [math.pi / 2]])
 
 #: The rows of the step from ``B`` (21, N): its products ``P[7 k + i] = n_k v_i`` (rows
-#: 0-13; n = (n1, n2) the unit normal) and v = (1, cos t, sin t, x', y', r0, r1) (rows 14-20).
-#: In pairs, so that the (18, N) product viewed as (9, 2N) has the rows [A_i | T_i]
-#: (normal and tangent rows of unknown i, residual last) and [cos t | 0], [sin t | 0],
-#: [x' | y']: :data:`_NORMAL` gives the A halves, :data:`_TANGENT` the T halves.
-_NORMAL = np.zeros((18, 21))
-_TANGENT = np.zeros((18, 21))
+#: 0-13; n = (n1, n2) the unit normal) and v = (1, cos t, sin t, x', y', r0, r1) (rows 14-20):
+#: the normal rows A_i of the unknowns i = 0..4 and the residual (i = 5), the tangent rows
+#: T_i likewise, then cos t, sin t, x', y' (their sums of squares damp the step).
+_ROWS = np.zeros((16, 21))
 for _i, (_a, _t) in enumerate([({0: -1}, {7: -1}), ({7: -1}, {0: 1}), ({1: -1}, {8: -1}), ({9: -1}, {2: 1}),
                                ({4: 1, 10: -1}, {11: 1, 3: 1}), ({5: 1, 13: 1}, {12: 1, 6: -1})]):
     for _col, _v in _a.items():
-        _NORMAL[2 * _i, _col] = _v
+        _ROWS[_i, _col] = _v
     for _col, _v in _t.items():
-        _TANGENT[2 * _i + 1, _col] = _v
-_NORMAL[12, 15] = _NORMAL[14, 16] = _NORMAL[16, 17] = _NORMAL[17, 18] = 1.0
-_ROWS = _NORMAL + _TANGENT
+        _ROWS[6 + _i, _col] = _v
+_ROWS[12, 15] = _ROWS[13, 16] = _ROWS[14, 17] = _ROWS[15, 18] = 1.0
 
 
 def small_start(framed):
@@ -104,41 +103,26 @@ class _State:
 
     ``V = B[14:]`` holds v = (1, cos t, sin t, x', y', r0, r1) (rows 0-13 of ``B`` are
     the step's products); ``angles`` (2, N) the rows t and t - pi/2 (their cosines are
-    cos t and sin t); ``rows`` (18, N) the step's rows; ``cost`` the sum of r0^2 + r1^2.
+    cos t and sin t); ``cost`` the sum of r0^2 + r1^2; ``rows`` (16, N) the step's rows
+    (:data:`_ROWS`) and ``gram`` their Gram matrix (rows of floats), once a step is taken
+    from here; ``jn`` the lengths of the curve's tangents at the feet.
     """
 
-    __slots__ = (
-        "B",
-        "V",
-        "angles",
-        "cost",
-        "cs",
-        "flat",
-        "left",
-        "lines",
-        "local",
-        "paired",
-        "products",
-        "residual",
-        "right",
-        "rows",
-        "tangent",
-        "values",
-    )
+    __slots__ = ("B", "V", "angles", "cost", "cs", "flat", "gram", "jn", "left", "lines", "local",
+                 "products", "residual", "right", "rows", "values")
 
     def __init__(self, n):
         self.B = np.empty((21, n))
         V = self.V = self.B[14:]
         V[0] = 1.0
         self.angles = np.empty((2, n))
-        self.cost = math.nan
+        self.cost, self.gram = math.nan, None
         self.cs, self.lines, self.local, self.residual = V[1:3], V[1:5], V[3:5], V[5:7]
         self.flat = self.residual.reshape(-1)
         self.left, self.right = V[1:5, None, :], V[None, 1:3, :]         # the feet's products
         self.values, self.products = V[None, :7, :], self.B[:14].reshape(2, 7, n)
-        self.rows = np.empty((18, n))
-        self.paired = self.rows.reshape(9, 2 * n)
-        self.tangent = self.paired[:, n:]
+        self.rows = np.empty((16, n))
+        self.jn = np.empty(n)
 
     @property
     def t(self) -> np.ndarray:
@@ -149,10 +133,8 @@ class SmallRun:
     """One lean LM run on the frame's points (``X`` (3, N): rows x, y, 1, normalised), with
     the small constant-shaped arrays it refills (a numpy array from a list costs more)."""
 
-    def __init__(self, X):
-        n = X.shape[1]
-        self.X, self.n = X, n
-        self.extent = float(np.hypot(X[0], X[1]).max())
+    def __init__(self, n):
+        self.n, self.X, self.extent = n, None, math.nan
         self.F = np.empty((8, n))
         self.F4 = self.F.reshape(4, 2, n)
         self.E = np.empty((2, n))
@@ -161,8 +143,13 @@ class SmallRun:
         self.foot_map = np.zeros((2, 8))
         self.residual_map = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
         self.axes = np.empty((2, 1))
-        self.dp = np.zeros(9)
-        self.dp[5] = 1.0
+        self.combination = np.zeros((2, 16))
+        self.combination[0, 5] = self.combination[1, 11] = 1.0
+
+    def reset(self, X):
+        """Start on the points X (3, N)."""
+        self.X = X
+        self.extent = float(np.hypot(X[0], X[1]).max())
 
     def frame(self, p, state):
         """The points in the frame of p into ``state.local``."""
@@ -205,6 +192,7 @@ class SmallRun:
         K[0, 0], K[1, 1] = -p[2], -p[3]
         np.matmul(K, state.lines, out=state.residual)
         state.cost = float(state.flat @ state.flat)
+        state.gram = None
 
     def evaluate(self, p, state, passes) -> bool:
         """The feet of the points on p after ``passes`` Newton passes from ``state.angles``,
@@ -218,31 +206,36 @@ class SmallRun:
         self.residuals(p, state)
         return True
 
-    def step(self, p, state, lam):
-        """(dp in the frame's unknowns, dt, predicted cost, the rows) of the damped step at p,
-        or None when its normal equations are not clearly well conditioned."""
-        n, E, ab = self.n, self.E, self.axes
+    def gram(self, p, state):
+        """The step's rows at ``state`` and their Gram matrix (once per state)."""
+        E, ab = self.E, self.axes
         ab[0, 0], ab[1, 0] = p[3], p[2]
         np.multiply(state.cs, ab, out=E)
-        jn = np.hypot(self.E0, self.E1)
-        np.divide(E, jn, out=E)
+        np.hypot(self.E0, self.E1, out=state.jn)
+        np.divide(E, state.jn, out=E)
         np.multiply(self.normals, state.values, out=state.products)
+        rows = state.rows
+        np.matmul(_ROWS, state.B, out=rows)
+        state.gram = (rows @ rows.T).tolist()
+
+    def step(self, p, state, lam):
+        """(dp in the frame's unknowns, dt, predicted cost) of the damped step at p, or None
+        when its normal equations are not clearly well conditioned."""
+        if state.gram is None:
+            self.gram(p, state)
+        G, n = state.gram, self.n
         w = lam / (1 + lam)
-        root = math.sqrt(w)
-        rows = state.paired
-        np.matmul(_ROWS, state.B, out=state.rows)
-        state.tangent *= root
-        G = (rows @ rows.T).tolist()          # G[i][j] = A_i A_j + w T_i T_j; damping sums
-        dp = _cholesky_solve(G, [lam * n, lam * n, lam * G[6][6], lam * G[7][7], lam * G[8][8]])
+        H = [[a + w * t for a, t in zip(G[i][:6], G[i + 6][6:12])] for i in range(5)]
+        dp = _cholesky_solve(H, [lam * n, lam * n, lam * G[12][12], lam * G[13][13],
+                                 lam * (G[14][14] + G[15][15])])
         if dp is None:
             return None
-        v = self.dp
-        v[:5] = dp
-        u = v @ rows
-        normal, tangential = u[:n], u[n:]      # tangential: sqrt(w) times the T rows' value
-        predicted = float(normal @ normal) + float(tangential @ tangential) * w
-        dt = np.divide(tangential, jn * (-(1 + lam) * root), out=tangential)
-        return dp, dt, predicted, (rows, root, jn)
+        v = self.combination
+        v[0, :5] = v[1, 6:11] = dp
+        normal, tangential = v @ state.rows
+        predicted = float(normal @ normal) + float(tangential @ tangential) * (w * w)
+        dt = np.divide(tangential, state.jn * (-(1 + lam)), out=tangential)
+        return dp, dt, predicted
 
 
 def _cholesky_solve(G, damping):
@@ -307,8 +300,8 @@ def fit_small(framed) -> GeometricSolution | None:
     p = small_start(framed)
     if p is None:
         return None
-    run = SmallRun(framed.rows[:3])
-    cur, trial = _State(run.n), _State(run.n)
+    run, cur, trial = _workspace(framed.rows.shape[1])
+    run.reset(framed.rows[:3])
     V = cur.V
     run.frame(p, cur)
     np.arctan2(V[4] * p[2], V[3] * p[3], out=cur.angles[0])    # arg(x'/a + i y'/b), as the general start
@@ -336,6 +329,25 @@ def fit_small(framed) -> GeometricSolution | None:
                              cost=state.cost * k * k)
 
 
+#: Each thread's workspaces by number of points (a run and its two states), the most recent few.
+_WORKSPACES = threading.local()
+
+
+def _workspace(n):
+    """A run and two states for n points, reused from this thread's last fits (their
+    arrays and views cost more to make than a step)."""
+    cache = getattr(_WORKSPACES, "by_size", None)
+    if cache is None:
+        cache = _WORKSPACES.by_size = {}
+    work = cache.pop(n, None)
+    if work is None:
+        work = (SmallRun(n), _State(n), _State(n))
+    elif len(cache) >= 8:
+        cache.pop(next(iter(cache)))
+    cache[n] = work                    # the most recently used last
+    return work
+
+
 def _start_feet(run, p, state) -> bool:
     """Newton passes on the feet of the start until a pass moves none by more than
     :data:`_FOOT_SETTLED` (the next would leave them exact to rounding); False when that
@@ -344,7 +356,7 @@ def _start_feet(run, p, state) -> bool:
         step = run.newton(p, state, checked=True)
         if step is None:
             return False
-        if float(np.abs(step).max()) <= _FOOT_SETTLED:
+        if float(step @ step) <= _FOOT_SETTLED * _FOOT_SETTLED:
             return True
     return False
 
@@ -374,20 +386,21 @@ def _iterate(run, p, cur, trial):
         step = run.step(p, cur, lam)
         if step is None:
             return None
-        dq, dt, predicted, parts = step
+        dq, dt, predicted = step
         c, s = math.cos(p[4]), math.sin(p[4])
         dp = [c * dq[0] - s * dq[1], s * dq[0] + c * dq[1], dq[2], dq[3], dq[4]]
         new_p = [v + d for v, d in zip(p, dp)]
-        moved = float(np.abs(dt).max())
+        moved = float(dt @ dt)                        # at least max |dt| squared
         np.add(cur.angles, dt, out=trial.angles)
-        if not run.evaluate(new_p, trial, 1 if moved < _ONE_PASS else 2):
+        if not run.evaluate(new_p, trial, 1 if moved < _ONE_PASS * _ONE_PASS else 2):
             return None
-        small = moved <= xtol and all(abs(d) <= xtol * (1 + abs(v)) for d, v in zip(dp, p))
+        small = moved <= run.n * xtol * xtol and all(abs(d) <= xtol * (1 + abs(v)) for d, v in zip(dp, p)) \
+            and float(np.abs(dt).max()) <= xtol
         cost, new_cost = cur.cost, trial.cost
         if not new_cost <= cost:
             lam, nu = lam * nu, nu * 2
             if lam > 1e12 or small:
-                if _gradient_norm(parts, c, s) <= 1e-6:
+                if _gradient_norm(cur, c, s) <= 1e-6:
                     return p, cur, iterations, "no step lowers the cost further (at a minimum)"
                 return None                            # stalled
             continue
@@ -411,12 +424,10 @@ def _bounded(p, run) -> bool:
         and min(abs(p[2]), abs(p[3])) >= 1e-9 * run.extent
 
 
-def _gradient_norm(parts, c, s) -> float:
+def _gradient_norm(state, c, s) -> float:
     """The largest entry of the cost's gradient (in the general path's unknowns) at the
-    current ellipse, from the step's Gram matrix and rows."""
-    rows, root, jn = parts
-    n = len(jn)
-    A, T = rows[:6, :n], rows[:6, n:] / root
-    g = (A[:5] @ A[5] + T[:5] @ T[5]).tolist()
+    ellipse of ``state``, from its step's Gram matrix and rows."""
+    G = state.gram
+    g = [G[i][5] + G[i + 6][11] for i in range(5)]
     g[0], g[1] = c * g[0] - s * g[1], s * g[0] + c * g[1]
-    return max(max(abs(v) for v in g), float(np.abs(T[5] * jn).max()))
+    return max(max(abs(v) for v in g), float(np.abs(state.rows[11] * state.jn).max()))
