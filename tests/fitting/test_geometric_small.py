@@ -6,12 +6,13 @@ reach it. The two paths round differently, and where an LM run stops after conve
 decided by cost differences of a unit in the last place (moving the general path's own
 start by one rounding changes its iteration count on about a third of random sets, by up to
 7 iterations on the reference sets), so the iterations and which of the converged messages is
-given may differ; the minimum may not. Tolerances: parameters to 1e-9 of the ellipse's size
-where the minimum is well determined; on flat minima (short arcs) the stopping rule
-(relative cost decrease below 1e-14) leaves the parameters determined only to about
-sqrt(1e-14) times their spread, so there the costs must agree to 1e-12 and the parameters to 1e-7.
+given may differ; the minimum may not. Tolerances: the costs to 1e-12 (and the rounding of
+the distances); parameters to 1e-9 of the ellipse's size where the minimum is well
+determined; on flat minima (short arcs) the stopping rule (relative cost decrease below
+1e-14) leaves them determined only to about sqrt(1e-14 (N - 5)) standard errors, so there
+they must agree to 1e-5 of the fit's standard errors.
 The covariance (the KCR bound at the fitted ellipse) moves with the ellipse times its
-condition, up to 1e-6 of its largest entry on these sets.
+condition: to 1e-5 of its largest entry (up to 1e-6 on 3,000 random sets).
 """
 
 import math
@@ -41,7 +42,7 @@ def _params(e):
     return np.array([*e.center, *e.semi_axes])
 
 
-def assert_same_fit(got, want):
+def assert_same_fit(got, want, points):
     assert (got.kind, got.status, got.converged, got.n_points) == (want.kind, want.status, want.converged,
                                                                    want.n_points)
     assert got.message in CONVERGED and want.message in CONVERGED
@@ -49,18 +50,22 @@ def assert_same_fit(got, want):
     assert (got.details["init"], got.details["solver"]) == (want.details["init"], want.details["solver"])
     e, w = got.ellipse, want.ellipse
     size = max(abs(w.center[0]), abs(w.center[1]), w.a)
-    diff = max(np.max(np.abs(_params(e) - _params(w))) / size,
-               abs((e.angle - w.angle + math.pi / 2) % math.pi - math.pi / 2) * (w.a - w.b) / w.a)
+    turn = (e.angle - w.angle + math.pi / 2) % math.pi - math.pi / 2
+    diff = max(np.max(np.abs(_params(e) - _params(w))) / size, abs(turn) * (w.a - w.b) / w.a)
+    # a distance is rounded to about 1e3 eps of the coordinates: the cost to 2 sqrt(cost n) of that
+    floor = 2 * math.sqrt(want.details["cost"] * len(points)) * 1e3 * np.finfo(float).eps * np.max(np.abs(points))
     cost, cost0 = got.details["cost"], want.details["cost"]
-    if diff > 1e-9:                                            # a flat minimum
-        assert diff <= 1e-7 and abs(cost - cost0) <= 1e-12 * cost0, (diff, cost, cost0)
-    assert abs(cost - cost0) <= 1e-12 * cost0 + 1e-300
-    assert got.rms_orthogonal == pytest.approx(want.rms_orthogonal, rel=1e-9)
-    assert got.sigma == pytest.approx(want.sigma, rel=1e-9)
+    assert abs(cost - cost0) <= 1e-12 * cost0 + floor, (cost, cost0)
+    if diff > 1e-9:      # a flat minimum: the same to a small fraction of the standard errors
+        se = np.array(list(want.std_errors.values()))
+        steps = np.abs(np.array([*_params(e), turn + w.angle]) - np.array([*_params(w), w.angle])) / se
+        assert np.max(steps) <= 1e-5, (diff, steps)
+    assert got.rms_orthogonal == pytest.approx(want.rms_orthogonal, rel=1e-9, abs=floor / len(points))
+    assert got.sigma == pytest.approx(want.sigma, rel=1e-9, abs=floor / len(points))
     cov, cov0 = got.covariance, want.covariance
     assert (cov is None) == (cov0 is None)
     if cov0 is not None:        # the KCR bound at the fit: it moves with the ellipse, by its condition
-        assert np.max(np.abs(cov - cov0)) <= 1e-6 * np.max(np.abs(cov0))
+        assert np.max(np.abs(cov - cov0)) <= 1e-5 * np.max(np.abs(cov0))
 
 
 def random_sets(count, seed):
@@ -86,7 +91,7 @@ def test_same_answers_as_the_general_path_on_random_sets():
         lean_count += 1
         want = general(pts)
         assert want.status == "converged"           # the lean path answers only converged fits
-        assert_same_fit(visionfit.fit(pts, "geometric"), want)
+        assert_same_fit(visionfit.fit(pts, "geometric"), want, pts)
     assert lean_count >= 400                        # most such sets are taken
 
 
@@ -98,7 +103,7 @@ def test_the_study_samples_get_the_general_paths_answer(name):
         assert not taken(pts)
         assert (got.status, got.message, got.iterations) == (want.status, want.message, want.iterations)
         return
-    assert_same_fit(got, want)
+    assert_same_fit(got, want, pts)
 
 
 def test_the_benchmark_set_is_taken_and_iterates_like_the_general_path():
@@ -106,7 +111,7 @@ def test_the_benchmark_set_is_taken_and_iterates_like_the_general_path():
     pts = visionfit.Ellipse((0, 0), (100, 50), 0.0).point_at(t) + np.random.default_rng(1).normal(0, 1, (20, 2))
     assert taken(pts)
     got, want = visionfit.fit(pts, "geometric"), general(pts)
-    assert_same_fit(got, want)
+    assert_same_fit(got, want, pts)
     assert abs(got.iterations - want.iterations) <= 3
 
 

@@ -8,7 +8,8 @@
 - :mod:`.algebraic` — the study's five algebraic fits (paton, rosin, gander,
   bookstein, fitzgibbon); :mod:`.statistical` — taubin and hyper;
 - :mod:`.geometric` — the orthogonal-distance fit (Gauss-Newton and
-  Levenberg-Marquardt on the parametric model); :mod:`.sampson` and
+  Levenberg-Marquardt on the parametric model), :mod:`.geometric_small` its lean
+  path for small sets; :mod:`.sampson` and
   :mod:`.jeffreys` — the Sampson-distance and bias-corrected fits;
 - :mod:`.uncertainty` — standard errors of a fit and the KCR accuracy bound;
 - :mod:`.many` — :func:`~visionfit.fit_many`: thousands of fits at once (stacked

@@ -40,8 +40,10 @@ from . import lean
 from .geometric import GeometricSolution
 from .runaway import SUSPECT_EXTENTS
 
-#: Most points of a set this path takes (beyond, the general O(N) path is as fast).
-SMALL_N = 256
+#: Most points of a set this path takes: its 16 x N Gram product stays well under OpenBLAS's
+#: threading size (the general path's blocked kernels take larger sets). Measured: it takes
+#: 1/3 of the general path's time at 100 points, 1/2.5 at 512, 1/2 at 1,000 to 2,000.
+SMALL_N = 512
 
 #: The general path's defaults, which this path implements (no options).
 _XTOL, _FTOL, _MAX_ITER, _MAX_AXIS_RATIO = 1e-10, 1e-14, 200, 1e3
@@ -53,14 +55,14 @@ _COND = 1e3
 #: Newton passes on the feet from the start's arg(x'/a + i y'/b).
 _START_PASSES = 12
 
-#: A Newton pass on the start's feet that moves them by less than this (radians, in the
-#: 2-norm) leaves them within about its square (quadratic convergence): the start's cost
-#: is then exact to far below the first step's decrease, and the steps' passes refine them.
-_FOOT_SETTLED = 1e-4
+#: A Newton pass on the feet that moves them by less than this (radians, in the 2-norm)
+#: leaves them within about its square (quadratic convergence): the cost is then exact to
+#: rounding (it is stationary in the feet), and the decisions on it are the general path's.
+_FOOT_SETTLED = 1e-6
 
-#: The joint step moves the feet by less than this (radians, in the 2-norm): one Newton
-#: pass after it leaves them exact to about the square of the step's own error; else two.
-_ONE_PASS = 1e-3
+#: Most Newton passes on the feet after a step (the general path's Halley iteration takes up
+#: to eight, then a bracketed solver: a set that needs more goes there).
+_FOOT_PASSES = 6
 
 #: The general solver's convergence test of a foot, relative to |u1| + |u2| + |a^2 - b^2|.
 _FOOT_TOL = 1e-13
@@ -175,11 +177,11 @@ class SmallRun:
         K[0, 6], K[1, 7] = -b, b
         return K @ self.F
 
-    def newton(self, p, state, checked=False):
+    def newton(self, p, state):
         """One Newton pass on the feet (cos and sin of the new ones into ``state``); the step,
-        or (``checked``) None where some point has f' <= 0 (its Newton step leads away)."""
+        or None where some point has f' <= 0 (its Newton step would lead away from its foot)."""
         f, df = self.foot_values(p, state)
-        if checked and not df.min() > 0:
+        if not df.min() > 0:
             return None
         np.divide(f, df, out=f)
         np.subtract(state.angles, f, out=state.angles)
@@ -194,17 +196,29 @@ class SmallRun:
         state.cost = float(state.flat @ state.flat)
         state.gram = None
 
-    def evaluate(self, p, state, passes) -> bool:
-        """The feet of the points on p after ``passes`` Newton passes from ``state.angles``,
-        and the cost."""
+    def evaluate(self, p, state) -> bool:
+        """The feet of the points on p by Newton passes from ``state.angles`` (see
+        :meth:`feet`), and the cost."""
         if not (p[2] > 0 and p[3] > 0):
             return False
         self.frame(p, state)
         np.cos(state.angles, out=state.cs)
-        for _ in range(passes):
-            self.newton(p, state)
+        if not self.feet(p, state, _FOOT_PASSES):
+            return False
         self.residuals(p, state)
         return True
+
+    def feet(self, p, state, passes) -> bool:
+        """Newton passes on the feet until one moves them by less than :data:`_FOOT_SETTLED`
+        (in the 2-norm; they are then exact to about its square); False when that takes more
+        than ``passes`` or meets a point with f' <= 0."""
+        for _ in range(passes):
+            step = self.newton(p, state)
+            if step is None:
+                return False
+            if float(step @ step) <= _FOOT_SETTLED * _FOOT_SETTLED:
+                return True
+        return False
 
     def gram(self, p, state):
         """The step's rows at ``state`` and their Gram matrix (once per state)."""
@@ -225,9 +239,8 @@ class SmallRun:
             self.gram(p, state)
         G, n = state.gram, self.n
         w = lam / (1 + lam)
-        H = [[a + w * t for a, t in zip(G[i][:6], G[i + 6][6:12])] for i in range(5)]
-        dp = _cholesky_solve(H, [lam * n, lam * n, lam * G[12][12], lam * G[13][13],
-                                 lam * (G[14][14] + G[15][15])])
+        dp = _cholesky_solve(G, w, (lam * n, lam * n, lam * G[12][12], lam * G[13][13],
+                                    lam * (G[14][14] + G[15][15])))
         if dp is None:
             return None
         v = self.combination
@@ -238,13 +251,21 @@ class SmallRun:
         return dp, dt, predicted
 
 
-def _cholesky_solve(G, damping):
-    """x with ``(H + diag(damping)) x = -g``, H = G[:5][:5] and g = G[:5][5] (rows of
-    floats), by the Cholesky factor, or None unless its diagonal ratio is below :data:`_COND`."""
-    (h00, _, _, _, _, g0, *_), (h10, h11, _, _, _, g1, *_), (h20, h21, h22, _, _, g2, *_), \
-        (h30, h31, h32, h33, _, g3, *_), (h40, h41, h42, h43, h44, g4, *_) = G[:5]
+def _cholesky_solve(G, w, damping):
+    """x with ``(H + diag(damping)) x = -g`` by the Cholesky factor, or None unless its diagonal
+    ratio is below :data:`_COND`; ``H = GA + w GT`` and ``g = gA + w gT`` from the rows of floats
+    G (:meth:`SmallRun.gram`: ``G[i][j]`` for i, j < 6 the normal rows' sums, ``G[6 + i][6 + j]``
+    the tangent rows')."""
+    r0, r1, r2, r3, r4 = G[:5]
+    t0, t1, t2, t3, t4 = G[6:11]
     d0, d1, d2, d3, d4 = damping
-    h00, h11, h22, h33, h44 = h00 + d0, h11 + d1, h22 + d2, h33 + d3, h44 + d4
+    h00, g0 = r0[0] + w * t0[6] + d0, r0[5] + w * t0[11]
+    h10, h11, g1 = r1[0] + w * t1[6], r1[1] + w * t1[7] + d1, r1[5] + w * t1[11]
+    h20, h21, h22, g2 = r2[0] + w * t2[6], r2[1] + w * t2[7], r2[2] + w * t2[8] + d2, r2[5] + w * t2[11]
+    h30, h31, h32 = r3[0] + w * t3[6], r3[1] + w * t3[7], r3[2] + w * t3[8]
+    h33, g3 = r3[3] + w * t3[9] + d3, r3[5] + w * t3[11]
+    h40, h41, h42, h43 = r4[0] + w * t4[6], r4[1] + w * t4[7], r4[2] + w * t4[8], r4[3] + w * t4[9]
+    h44, g4 = r4[4] + w * t4[10] + d4, r4[5] + w * t4[11]
     if not h00 > 0:
         return None
     l00 = math.sqrt(h00)
@@ -306,9 +327,10 @@ def fit_small(framed) -> GeometricSolution | None:
     run.frame(p, cur)
     np.arctan2(V[4] * p[2], V[3] * p[3], out=cur.angles[0])    # arg(x'/a + i y'/b), as the general start
     np.subtract(cur.angles[0], math.pi / 2, out=cur.angles[1])
-    run.evaluate(p, cur, 0)
+    np.cos(cur.angles, out=cur.cs)
+    run.residuals(p, cur)
     initial_cost = cur.cost
-    if not _start_feet(run, p, cur):
+    if not run.feet(p, cur, _START_PASSES):
         return None
     run.residuals(p, cur)
     outcome = _iterate(run, p, cur, trial)
@@ -348,19 +370,6 @@ def _workspace(n):
     return work
 
 
-def _start_feet(run, p, state) -> bool:
-    """Newton passes on the feet of the start until a pass moves none by more than
-    :data:`_FOOT_SETTLED` (the next would leave them exact to rounding); False when that
-    takes more than :data:`_START_PASSES` or meets a point with f' <= 0."""
-    for _ in range(_START_PASSES):
-        step = run.newton(p, state, checked=True)
-        if step is None:
-            return False
-        if float(step @ step) <= _FOOT_SETTLED * _FOOT_SETTLED:
-            return True
-    return False
-
-
 def _settled_feet(run, p, state) -> bool:
     """Whether the feet pass the general solver's test (|f| within its tolerance, f' > 0,
     each foot in its point's quadrant), after at most two more Newton passes."""
@@ -390,12 +399,10 @@ def _iterate(run, p, cur, trial):
         c, s = math.cos(p[4]), math.sin(p[4])
         dp = [c * dq[0] - s * dq[1], s * dq[0] + c * dq[1], dq[2], dq[3], dq[4]]
         new_p = [v + d for v, d in zip(p, dp)]
-        moved = float(dt @ dt)                        # at least max |dt| squared
         np.add(cur.angles, dt, out=trial.angles)
-        if not run.evaluate(new_p, trial, 1 if moved < _ONE_PASS * _ONE_PASS else 2):
+        if not run.evaluate(new_p, trial):
             return None
-        small = moved <= run.n * xtol * xtol and all(abs(d) <= xtol * (1 + abs(v)) for d, v in zip(dp, p)) \
-            and float(np.abs(dt).max()) <= xtol
+        small = all(abs(d) <= xtol * (1 + abs(v)) for d, v in zip(dp, p)) and float(np.abs(dt).max()) <= xtol
         cost, new_cost = cur.cost, trial.cost
         if not new_cost <= cost:
             lam, nu = lam * nu, nu * 2

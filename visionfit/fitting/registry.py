@@ -9,13 +9,14 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import ConicError, FitError
-from ..geometry.conic_algebra import _central_geometry, classify
+from ..geometry.conic_algebra import _central_geometry, classify, wrap_angle
 from ..geometry.conics import Conic, Ellipse
 from . import lean
 from .algebraic import ALGEBRAIC_FITTERS, fit_fitzgibbon, no_ellipse_through
 from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
 from .geometric_small import SMALL_N, fit_small
 from .jeffreys import fit_jeffreys_ellipse
+from .lean import caller_coefficients
 from .lean_methods import LEAN_METHODS, lean_fit
 from .result import FitResult, LazyFitResult, _kept, ellipse_conic  # noqa: F401  (FitResult: its home for many of its readers)
 from .runaway import settled
@@ -211,15 +212,49 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
     if method == "geometric":   # the solver's own feet: no second foot-point solve; the covariance when read
         covariance, rss = None, sol.cost
         sigma = residual_sigma(rss, len(pts))
-
-        def pending():
-            with np.errstate(all="ignore"):
-                return bound_at_fit(ellipse, solution_parameters(sol, ellipse), sigma)
+        pending = _covariance_when_read(sol, ellipse, sigma)
     else:
         covariance, sigma, rss = fit_covariance(ellipse, pts)
     r = _result(method, pts, conic, normalize, ellipse=ellipse, rms_orthogonal=math.sqrt(rss / len(pts)),
                 covariance=covariance, sigma=sigma, **common)
     r._covariance_from = pending
+    return r
+
+
+def _covariance_when_read(sol, ellipse, sigma):
+    """The function that gives the geometric fit's covariance, the KCR bound at ``ellipse`` from
+    the solver's own feet (no second foot-point solve)."""
+    def covariance():
+        with np.errstate(all="ignore"):
+            return bound_at_fit(ellipse, solution_parameters(sol, ellipse), sigma)
+    return covariance
+
+
+def _small_result(points, sol) -> FitResult | None:
+    """:func:`iterative_result` of a converged small geometric fit ``sol`` (the same fields),
+    built as the lean closed-form results are; None where that function must build it (an
+    ellipse its own conic does not call one)."""
+    (cx, cy), (a, b), angle = sol.center, sol.semi_axes, sol.angle
+    if not (all(map(math.isfinite, (cx, cy, a, b, angle))) and a > 0 and b > 0):
+        return None
+    if b > a:                                   # Ellipse's canonical form
+        a, b, angle = b, a, angle + math.pi / 2
+    ellipse = Ellipse._trusted((cx, cy), (a, b), wrap_angle(angle))
+    local = ellipse.frame_coefficients()
+    caller = caller_coefficients(local, ellipse.center, a, raw=False)
+    if not all(map(math.isfinite, caller)):
+        return None
+    norm = math.sqrt(sum(v * v for v in local))
+    unit = [v / norm for v in local]
+    if classify(unit) != "ellipse":
+        return None
+    n = len(points)
+    r = LazyFitResult._closed_form("geometric", (caller, ellipse.center, a, unit), "ellipse", None, points, True)
+    r.ellipse = ellipse
+    r.status, r.message, r.iterations = sol.status, sol.message, sol.iterations
+    r.details = {"init": "fitzgibbon", "solver": "lm", "cost": sol.cost}
+    r.sigma, r.rms_orthogonal = residual_sigma(sol.cost, n), math.sqrt(sol.cost / n)
+    r._covariance_from = _covariance_when_read(sol, ellipse, r.sigma)
     return r
 
 
@@ -336,7 +371,7 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
                 lean_result = None
             if lean_result is not None:
                 return lean_result
-        if method == "geometric" and not options and len(points) <= SMALL_N:
+        if method == "geometric" and not options and normalize is not False and len(points) <= SMALL_N:
             small = _small_geometric(points, framed)
             if small is not None:
                 return small
@@ -366,7 +401,10 @@ def _small_geometric(points, framed) -> FitResult | None:
     if sol is None:
         return None
     with _numerical_failures_as_fit_errors("geometric"):
-        return iterative_result("geometric", points.copy(), True, {"init": "fitzgibbon", "solver": "lm"}, sol)
+        result = _small_result(points, sol)
+        if result is None:
+            result = iterative_result("geometric", points.copy(), True, {"init": "fitzgibbon", "solver": "lm"}, sol)
+        return result
 
 
 @contextmanager

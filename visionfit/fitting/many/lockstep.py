@@ -127,8 +127,10 @@ def _feet_many(runs, ps, ts) -> list[tuple]:
 def geometric_in_lockstep(sets, normalize: bool, options: list[dict]) -> list:
     """The geometric fits of the point sets (options[k] for set k: they may differ only in
     ``init``), their LM runs in lockstep (:func:`fit_geometric_many`). Per set a
-    FitResult equal to ``fit(set, "geometric", ...)``, or None where that set must be
-    fitted alone (it is invalid, or its start failed: the single fit gives its error)."""
+    FitResult equal to ``fit(set, "geometric", ...)`` with options (the general path; without
+    any, a small set takes :mod:`visionfit.fitting.geometric_small`: the same minimum to 1e-9),
+    or None where that set must be fitted alone (it is invalid, or its start failed: the
+    single fit gives its error)."""
     results, ready = [None] * len(sets), []
     for i, (points, opts) in enumerate(zip(sets, options)):
         try:
