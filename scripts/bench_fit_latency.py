@@ -4,12 +4,14 @@ Rerun with::
 
     python scripts/bench_fit_latency.py                 # 20 and 1,000 points
     python scripts/bench_fit_latency.py --sizes 20,100,1000,10000 --rounds 40
+    python scripts/bench_fit_latency.py --methods geometric --sizes 20,100,1000 --general
 
 ``bench_fit.py --only speed`` times each function in its own stretch of the run; on a shared
 machine whose load changes from second to second, a method and its peer can then meet
 different loads. Here every round times a batch of calls of each peer and of each method in
 turn (batches of about a millisecond), and each gets the fastest of its rounds: the ratios
-compare times taken under the same load. ``--cpu`` reads the process's CPU time instead of the wall clock (other processes'
+compare times taken under the same load. ``--general`` also times the geometric fit's general
+path (``solver="lm"``, the default: any option selects it), beside its small-set lean path. ``--cpu`` reads the process's CPU time instead of the wall clock (other processes'
 turns on the core are then not counted; threads of this process are).
 """
 
@@ -46,17 +48,24 @@ def fastest_interleaved(funcs: dict, rounds: int, clock, batch_time: float = 1e-
     return best
 
 
-def latency_table(sizes, methods, rounds: int, clock) -> str:
-    lines = ["| points | cv2.fitEllipse | cv2.fitEllipseDirect | " + " | ".join(methods) + " |",
-             "|---|---|---|" + "---|" * len(methods)]
+#: The general path of a method, by the option (its default value) that selects it.
+GENERAL = {"geometric": {"solver": "lm"}}
+
+
+def latency_table(sizes, methods, rounds: int, clock, general: bool = False) -> str:
+    columns = methods + [f"{m}, general path" for m in methods if general and m in GENERAL]
+    lines = ["| points | cv2.fitEllipse | cv2.fitEllipseDirect | " + " | ".join(columns) + " |",
+             "|---|---|---|" + "---|" * len(columns)]
     for n in sizes:
         pts = noisy_ellipse(n)
         f32 = pts.astype(np.float32)
         funcs = {"ellipse": lambda f32=f32: cv2.fitEllipse(f32), "direct": lambda f32=f32: cv2.fitEllipseDirect(f32)}
         funcs.update({m: (lambda m=m, pts=pts: visionfit.fit(pts, m)) for m in methods})
+        funcs.update({f"{m}, general path": (lambda m=m, pts=pts: visionfit.fit(pts, m, **GENERAL[m]))
+                      for m in methods if general and m in GENERAL})
         best = fastest_interleaved(funcs, rounds, clock)
         e, d = best["ellipse"], best["direct"]
-        cells = [f"{best[m] * 1e6:.0f} us ({best[m] / e:.1f}x / {best[m] / d:.1f}x)" for m in methods]
+        cells = [f"{best[m] * 1e6:.0f} us ({best[m] / e:.1f}x / {best[m] / d:.1f}x)" for m in columns]
         lines.append(f"| {n} | {e * 1e6:.1f} us | {d * 1e6:.1f} us | " + " | ".join(cells) + " |")
     return "\n".join(lines) + ("\n\nCells: time per call, then (ratio to cv2.fitEllipse / ratio to "
                                "cv2.fitEllipseDirect); cv2 gets float32 points prepared in advance.\n")
@@ -68,6 +77,7 @@ def main(argv=None) -> int:
     parser.add_argument("--methods", default=",".join(CLOSED_FORM), help="methods, comma-separated")
     parser.add_argument("--rounds", type=int, default=100)
     parser.add_argument("--cpu", action="store_true", help="process CPU time instead of wall time")
+    parser.add_argument("--general", action="store_true", help="also time the geometric fit's general path")
     args = parser.parse_args(argv)
     sizes = [int(v) for v in args.sizes.split(",")]
     methods = args.methods.split(",")
@@ -78,7 +88,7 @@ def main(argv=None) -> int:
     clock = time.process_time if args.cpu else time.perf_counter
     print(f"Command: `python scripts/bench_fit_latency.py {' '.join(argv or sys.argv[1:])}`; "
           f"{'CPU' if args.cpu else 'wall'} time, fastest of {args.rounds} interleaved rounds.\n")
-    print(latency_table(sizes, methods, args.rounds, clock))
+    print(latency_table(sizes, methods, args.rounds, clock, args.general))
     return 0
 
 
