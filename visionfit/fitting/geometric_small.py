@@ -15,10 +15,13 @@ costs more than its arithmetic:
   product, and the 5 x 5 normal equations are solved by a Cholesky factor written
   out on Python floats;
 - the feet are refined from the step's warm start by Newton's method on the
-  orthogonality condition, f and f' of all points from one product; the step
-  of the joint problem already moves them to second order, so one pass is
-  usually enough, and the feet of the answer are checked to the general
-  solver's tolerance at the end.
+  orthogonality condition, f and f' of all points from one product, until a
+  pass moves them by less than 1e-6 (the step of the joint problem already
+  moves them to second order, so one pass is usually enough); the feet of the
+  answer are checked to the general solver's tolerance at the end;
+- the Gram matrix of a step is kept for the next when the step is rejected
+  (only the damping changes), and each thread keeps the arrays of its last few
+  set sizes.
 
 The rounding differs from the general path's, so where the iteration stops
 (decided by cost differences of a unit in the last place) can differ by a few
@@ -316,7 +319,7 @@ def fit_small(framed) -> GeometricSolution | None:
     >>> pts = visionfit.perturb(visionfit.Ellipse((3, 2), (5, 2), 0.4).sample(20), 0.05, seed=1)
     >>> sol = fit_small(lean.clear_frame(pts))
     >>> sol.status, [round(v, 2) for v in sol.semi_axes]
-    ('converged', [5.01, 1.99])
+    ('converged', [5.0, 2.02])
     """
     p = small_start(framed)
     if p is None:
