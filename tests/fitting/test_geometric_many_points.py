@@ -98,8 +98,9 @@ def test_a_result_with_non_finite_semi_axes_is_a_conic_error():
 
 
 def test_fit_many_gives_the_single_fits_of_small_and_large_sets():
-    """Lockstep runs turn no cos or sin, so together they are bit for bit the single fits; a
-    set of many points is fitted alone, as its single fit."""
+    """Lockstep runs turn no cos or sin, so together they are bit for bit the single fits of
+    the general path (an option takes ``fit`` there; without one a small set takes the lean
+    path, the same minimum to 1e-9); a set of many points is fitted alone, as its single fit."""
     rng = np.random.default_rng(5)
     sets = [_arc(int(n), 0.5, arc=float(rng.uniform(2, 6)), seed=int(k)) for k, n in
             enumerate(rng.integers(30, 200, 40))]
@@ -107,4 +108,4 @@ def test_fit_many_gives_the_single_fits_of_small_and_large_sets():
     assert sum(map(len, sets)) > 4 * ellipse_distance.TURNED_FROM
     many = vf.fit_many(sets, "geometric")
     for r, pts in zip(many, sets):
-        assert r.to_dict() == vf.fit(pts, "geometric").to_dict()
+        assert r.to_dict() == vf.fit(pts, "geometric", solver="lm").to_dict()
