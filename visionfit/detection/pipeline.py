@@ -247,9 +247,9 @@ def detect(image, **params) -> list[Detection]:
         The two edges of an ellipse drawn as a thin line are one detection of its
         centre line (``source`` "stroke", with ``width`` and ``edges``; polarity +1
         for a line darker than its surroundings): two parallel nested detections of
-        opposite polarity whose band is at most
-        :data:`~visionfit.detection.strokes.MAX_STROKE_SIGMAS` (3) blur scales
-        ``sqrt(sigma^2 + 0.47)`` wide (3.6 px at sigma 1) and at most the inner
+        opposite polarity whose band, measured on the image, is at most
+        :data:`~visionfit.detection.strokes.MAX_STROKE_SIGMAS` (2.65) blur scales
+        ``sqrt(sigma^2 + 0.47)`` wide (3.2 px at sigma 1) and at most the inner
         one's semi-minor axis, paired from the outside in; wider bands, such as
         the two sides of a glass rim, stay two detections
         (:mod:`~visionfit.detection.strokes`).
@@ -284,7 +284,7 @@ def detect(image, **params) -> list[Detection]:
     detections = detect_levels(gray, faint, Stages(_detect_level, _refined, _loose_scores, _rescaled))
     detections = locally_contrasted(detections, gray, p["min_contrast"], p["sigma"])
     blur = p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE
-    detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur)
+    detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur, gray)
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
     detections = without_text_rows(without_glyph_crowds(detections, gray, p["sigma"]), gray, p["sigma"])

@@ -8,13 +8,19 @@ them one :class:`~visionfit.Detection` of the line's centre line, with the line'
 Two detections are one stroke when they are *parallel* (the inner one inside the outer,
 their normal distance the same all round within :data:`PARALLEL_TOLERANCE`), of
 opposite polarity (a band darker or brighter than both its sides), and the band between
-them is a line rather than two objects: its mean width at most
-:data:`MAX_STROKE_SIGMAS` blur scales ``s = sqrt(sigma^2 + gradient blur variance)``
-(so narrow that the smoothing of one edge reaches the other: at three blur scales
-a Gaussian has fallen to 1 % of its peak) and at most :data:`MAX_STROKE_FRACTION` of
-the inner edge's semi-minor axis. At the default sigma of 1 that is edges at most
-3.6 px apart, lines up to about 3.5 px wide: the rim of a glass, with edges 5-8 px
-apart, stays two detections. Edges are paired from the outside in, each with the next
+them is a line rather than two objects: its own width, measured on the image's gray
+levels across it (:func:`~visionfit.detection.band_profile.band_width`, which models the
+picture's blur), at most :data:`MAX_STROKE_SIGMAS` blur scales
+``s = sqrt(sigma^2 + gradient blur variance)``, and the edges' mean distance at most
+:data:`MAX_STROKE_FRACTION` of the inner edge's semi-minor axis. At the default sigma of 1
+that is lines up to 3.2 px wide: the thin strokes of 1.5-3 px, with room for the
+measurement's spread (lines 3 px wide measure 2.8-3.1 px, blurred and noisy). The
+edges' distance alone cannot tell: the smoothing pulls the edges of a thin line apart, and
+the picture's own blur farther still (a 3 px line blurred by 1 px has edges 3.8 px apart,
+as far as those of a sharp 4 px band). The rim of a glass, with edges 5-8 px apart, stays two
+detections. Only edges at most :data:`MAX_SEPARATION_SIGMAS` blur scales apart are
+measured (where the image cannot be measured, the width is that of the sharp line whose
+edges lie that far apart, :func:`stroke_width`). Edges are paired from the outside in, each with the next
 detection nested inside it, so that concentric rings closer to each other than their
 width are not paired across the gap between them.
 
@@ -22,8 +28,9 @@ The centre line is fitted to both edges' supporting points, each moved along its
 edge's normal by half the edges' distance (the two edges of a line are offset curves
 of its centre line); the fit is then corrected for the blur by the mean of the two
 edges' corrections. Smoothing pulls the two edges of a thin line apart (a 1.5 px line
-at sigma 1 has edges 2.8 px apart), so the reported ``width`` is that of the sharp
-straight line whose edges the same edge detector puts at the measured distance
+at sigma 1 has edges 2.8 px apart), so the reported ``width`` is the band's measured width
+(:func:`~visionfit.detection.band_profile.band_width`), or where the image cannot be measured
+or the line is too narrow for its blur to be resolved (:data:`RESOLVED_BLURS`) that of the sharp line whose edges the same edge detector puts at the measured distance
 (:func:`edge_separation`, computed once per sigma).
 """
 
@@ -37,14 +44,23 @@ import numpy as np
 
 from ..fitting.many.dispatch import fit_many
 from ..geometry.conics import Ellipse
+from .band_profile import band_width
 from .edges import detect_edges
 from .final_corrections import outward_normals, spread
 
-__all__ = ["MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE", "edge_separation",
+__all__ = ["MAX_SEPARATION_SIGMAS", "MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE", "edge_separation",
            "merge_strokes", "stroke_width"]
 
-#: Largest band between two edges that is a stroke, in blur scales ``s`` (see the module docstring).
-MAX_STROKE_SIGMAS = 3.0
+#: Widest line that is a stroke, in blur scales ``s`` (see the module docstring).
+MAX_STROKE_SIGMAS = 2.65
+
+#: A line narrower than this many times its blur (as :func:`~visionfit.detection.band_profile.band_width`
+#: measures both) is not resolved: its reported width comes from its edges' distance.
+RESOLVED_BLURS = 1.5
+
+#: Edges farther apart than this, in blur scales ``s``, are no stroke, whatever the image shows
+#: (a line of :data:`MAX_STROKE_SIGMAS` blurred by 1.5 px has edges about 3.7 ``s`` apart).
+MAX_SEPARATION_SIGMAS = 4.5
 
 #: Largest band between two edges that is a stroke, as a fraction of the inner edge's semi-minor axis.
 MAX_STROKE_FRACTION = 1.0
@@ -135,7 +151,7 @@ def _variance(sigma: float, blur_variance: float | None) -> float:
     return float(sigma) ** 2 + _GRADIENT_VARIANCE if blur_variance is None else float(blur_variance)
 
 
-def merge_strokes(detections: list, sigma: float, blur_variance: float) -> list:
+def merge_strokes(detections: list, sigma: float, blur_variance: float, image: np.ndarray | None = None) -> list:
     """The detections with each stroke's two edges replaced by one detection of its centre line.
 
     Parameters
@@ -146,6 +162,10 @@ def merge_strokes(detections: list, sigma: float, blur_variance: float) -> list:
         The smoothing they were detected with.
     blur_variance : float
         ``sigma^2`` plus the gradient's own blur variance (px^2): ``s^2`` of the module docstring.
+    image : ndarray (H, W) or (H, W, C), optional
+        The gray image they were found on (or a stack whose first channel is it, as
+        :func:`~visionfit.detection.color.edge_image` makes), to measure the bands' widths on; without it
+        the widths come from the edges' distances (:func:`stroke_width`).
 
     Returns
     -------
@@ -164,18 +184,21 @@ def merge_strokes(detections: list, sigma: float, blur_variance: float) -> list:
     >>> [(d.source, round(d.ellipse.a)) for d in vf.detect(img)]
     [('stroke', 40)]
     """
-    limit = MAX_STROKE_SIGMAS * math.sqrt(blur_variance)
-    pairs = _pairs(detections, limit)
+    scale = math.sqrt(blur_variance)
+    widths = functools.partial(_line_width, image=image, sigma=sigma, blur_variance=blur_variance)
+    pairs = _pairs(detections, MAX_SEPARATION_SIGMAS * scale, MAX_STROKE_SIGMAS * scale, widths)
     if not pairs:
         return list(detections)
-    merged = _merged(detections, pairs, sigma, blur_variance)
-    used = {k for (i, o, _), stroke in zip(pairs, merged) if stroke is not None for k in (i, o)}
+    merged = _merged(detections, pairs)
+    used = {k for (i, o, _, _), stroke in zip(pairs, merged) if stroke is not None for k in (i, o)}
     return [d for k, d in enumerate(detections) if k not in used] + [s for s in merged if s is not None]
 
 
-def _pairs(detections: list, limit: float) -> list[tuple[int, int, float]]:
+def _pairs(detections: list, limit: float, widest: float, widths) -> list[tuple[int, int, float, float]]:
     """(inner, outer) indices of the strokes, paired from the outside in (module docstring),
-    and the mean distance between their ellipses."""
+    the mean distance between their ellipses (at most ``limit``) and the line's width to
+    report (``widths(inner, outer, distance)`` gives it after the one to decide by, which is
+    at most ``widest``)."""
     order = sorted(range(len(detections)), key=lambda k: -detections[k].ellipse.area)
     centres = np.array([detections[k].ellipse.center for k in order]).reshape(-1, 2)
     paired, pairs = set(), []
@@ -186,10 +209,27 @@ def _pairs(detections: list, limit: float) -> list[tuple[int, int, float]]:
         near = np.flatnonzero(np.hypot(*(centres[i + 1:] - centres[i]).T) <= limit) + i + 1
         bands = ((order[j], _band(detections[order[j]].ellipse, outer, limit)) for j in near if order[j] not in paired)
         inner, band = next(((j, b) for j, b in bands if b is not None), (None, None))
-        if inner is not None and detections[inner].polarity != detections[k].polarity:
+        if inner is None or detections[inner].polarity == detections[k].polarity:
+            continue
+        width, reported = widths(detections[inner].ellipse, outer, band)
+        if width <= widest:
             paired.update((k, inner))
-            pairs.append((inner, k, band))
+            pairs.append((inner, k, band, reported))
     return pairs
+
+
+def _line_width(inner: Ellipse, outer: Ellipse, separation: float, image, sigma: float,
+                blur_variance: float) -> tuple[float, float]:
+    """The width of the line between two edges, to decide by and to report: measured on the
+    image (:func:`~visionfit.detection.band_profile.band_width`); from their distance
+    (:func:`stroke_width`) where it cannot be, and to report where the line is narrower than
+    :data:`RESOLVED_BLURS` times its measured blur."""
+    measured = None if image is None else band_width(image if image.ndim == 2 else image[:, :, 0], inner, outer)
+    if measured is None:
+        width = stroke_width(separation, sigma, blur_variance)
+        return width, width
+    width, blur = measured
+    return width, width if width >= RESOLVED_BLURS * blur else stroke_width(separation, sigma, blur_variance)
 
 
 def _band(inner: Ellipse, outer: Ellipse, limit: float):
@@ -211,17 +251,17 @@ def _band(inner: Ellipse, outer: Ellipse, limit: float):
     return band
 
 
-def _merged(detections: list, pairs: list, sigma: float, blur_variance: float) -> list:
+def _merged(detections: list, pairs: list) -> list:
     """One centre-line detection per (inner, outer) pair, or None where its fit fails."""
     sets, starts = [], []
-    for i, o, band in pairs:
+    for i, o, band, _ in pairs:
         inner, outer = detections[i], detections[o]
         half = 0.5 * (band - _correction(outer) + _correction(inner))     # between the uncorrected edges
         sets.append(np.concatenate([_moved(inner.points, inner.fit.ellipse, half),
                                     _moved(outer.points, outer.fit.ellipse, -half)]))
         starts.append(_mean_ellipse(inner.fit.ellipse, outer.fit.ellipse))
     methods = ["fitzgibbon" if detections[i].method == detections[o].method == "fitzgibbon" else "geometric"
-               for i, o, _ in pairs]
+               for i, o, _, _ in pairs]
     fits = [None] * len(pairs)
     for method in dict.fromkeys(methods):
         members = [k for k, m in enumerate(methods) if m == method]
@@ -232,20 +272,18 @@ def _merged(detections: list, pairs: list, sigma: float, blur_variance: float) -
             done = fit_many(chosen, method, normalize=True)
         for k, fit in zip(members, done):
             fits[k] = fit
-    return [_stroke(detections[i], detections[o], band, fit, sigma, blur_variance)
-            for (i, o, band), fit in zip(pairs, fits)]
+    return [_stroke(detections[i], detections[o], band, width, fit) for (i, o, band, width), fit in zip(pairs, fits)]
 
 
-def _stroke(inner, outer, separation: float, fit, sigma: float, blur_variance: float):
-    """The Detection of one stroke from its edges, their distance and its centre-line fit
-    (None without an ellipse)."""
+def _stroke(inner, outer, separation: float, width: float, fit):
+    """The Detection of one stroke from its edges, their distance, the line's width and its
+    centre-line fit (None without an ellipse)."""
     if fit.ellipse is None:
         return None
     f = fit.ellipse
     grow = [0.5 * sum(d.ellipse.semi_axes[j] - d.fit.ellipse.semi_axes[j] for d in (inner, outer))
             for j in (0, 1)]
     centre = Ellipse(f.center, (f.a + grow[0], f.b + grow[1]), f.angle)
-    width = stroke_width(separation, sigma, blur_variance)
     shift = 0.5 * max(separation - width, 0.0)
     edges = (_grown(inner.ellipse, shift), _grown(outer.ellipse, -shift))
     return dataclasses.replace(

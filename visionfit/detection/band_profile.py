@@ -1,0 +1,92 @@
+"""The width of the band between two nested edges, measured on the image itself.
+
+The edge detector places the two edges of a thin line farther apart than the line is wide
+(its smoothing pulls them apart), and a picture's own blur pulls them farther still: from
+the edges alone a blurred 3 px line and a sharp 3.6 px band look the same. The image's
+gray levels across the band tell them apart. :func:`band_width` samples the image along
+the normals of the band's middle ellipse, takes the median profile over all normals
+(robust to clutter and to parts of the band that something covers), and fits it with the
+profile of a sharp band blurred by a Gaussian::
+
+    g(x) = L + (B - L) Phi((x + w/2) / s) + (R - B) Phi((x - w/2) / s)
+
+(``x`` the signed distance from the middle ellipse, outwards; ``L``, ``B``, ``R`` the
+levels inside, on and outside the band; ``w`` its width; ``s`` the blur of the picture
+together with its pixels and the bilinear sampling; ``Phi`` the normal distribution
+function). ``w`` is the band's own width, whatever the blur: within about 0.15 px for
+lines 2.5-3 px wide, blurred by up to 0.8 px, with noise (median error 0.02 px, 90 % within
+0.1 px). A band narrower than about 1.5 ``s`` is not resolved: ``w`` and the band's contrast
+then trade off (only their product shows) and ``w`` may come out anywhere below about 1.5 ``s``
+(a 1.5 px line blurred by 0.8 px measures 0.1-2.2 px), but such a band reads narrow either way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import map_coordinates
+from scipy.optimize import least_squares
+from scipy.special import ndtr
+
+from ..geometry.conics import Ellipse
+from .final_corrections import outward_normals
+
+__all__ = ["band_width"]
+
+#: Normals sampled round the band, and the step along each (px).
+NORMALS = 48
+STEP = 0.25
+
+#: The profile reaches this far (px) beyond each edge.
+REACH = 4.0
+
+#: Fewer normals than this fraction inside the image: no measurement.
+MIN_INSIDE = 0.25
+
+
+def band_width(image: np.ndarray, inner: Ellipse, outer: Ellipse) -> tuple[float, float] | None:
+    """(``w``, ``s``): the width (px) of the band between the ellipses ``inner`` and ``outer``
+    (its two edges, ``inner`` nested in ``outer``) and its blur, fitted to the image's median
+    profile across it (module docstring), or None when too little of it lies in the image
+    or the fit fails.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> yy, xx = np.mgrid[0:120, 0:120]
+    >>> r = np.hypot(xx - 60.3, yy - 59.8)
+    >>> img = np.clip(40 + 180 * (np.abs(r - 40) - 0.5), 40, 220)   # a 2 px dark ring
+    >>> edges = Ellipse((60.3, 59.8), (38.6, 38.6), 0.0), Ellipse((60.3, 59.8), (41.4, 41.4), 0.0)
+    >>> width, blur = band_width(img, *edges)
+    >>> round(width, 1)
+    2.0
+    """
+    mid = Ellipse(tuple(0.5 * (np.asarray(inner.center) + outer.center)),
+                  (0.5 * (inner.a + outer.a), 0.5 * (inner.b + outer.b)), outer.angle)
+    separation = 0.5 * ((outer.a - inner.a) + (outer.b - inner.b))
+    on = mid.sample(NORMALS)
+    normals = outward_normals(mid, on)
+    half = 0.5 * separation + REACH
+    xs = np.arange(-half, half + 1e-9, STEP)
+    grid = on[:, None, :] + xs[None, :, None] * normals[:, None, :]
+    h, w = image.shape[:2]
+    inside = np.all((grid[..., 0] >= 0) & (grid[..., 0] <= w - 1) & (grid[..., 1] >= 0) & (grid[..., 1] <= h - 1),
+                    axis=1)
+    if np.count_nonzero(inside) < MIN_INSIDE * NORMALS:
+        return None
+    grid = grid[inside]
+    values = map_coordinates(np.asarray(image, dtype=np.float64), [grid[..., 1].ravel(), grid[..., 0].ravel()],
+                             order=1).reshape(grid.shape[:2])
+    profile = np.median(values, axis=0)
+    return _fitted_width(xs, profile, separation)
+
+
+def _fitted_width(xs: np.ndarray, profile: np.ndarray, separation: float) -> tuple[float, float] | None:
+    """(``w``, ``s``) of the blurred-band model (module docstring) fitted to one profile."""
+    def residuals(q):
+        low, band, high, width, blur = q
+        return low + (band - low) * ndtr((xs + width / 2) / blur) + (high - band) * ndtr((xs - width / 2) / blur) - profile
+
+    start = [profile[0], profile[len(xs) // 2], profile[-1], separation, 1.0]
+    bounds = ([-np.inf, -np.inf, -np.inf, 0.0, 0.2], [np.inf, np.inf, np.inf, 3.0 * separation + 1.0, 2.0 * REACH])
+    fit = least_squares(residuals, start, bounds=bounds)
+    return (float(fit.x[3]), float(fit.x[4])) if fit.success else None
