@@ -1,21 +1,20 @@
 """``detect``: the ellipses in an image.
 
-Pipeline (each step its own module): :mod:`~visionfit.io.images` (path or array to
-gray) -> :mod:`~visionfit.detection.edges` (smoothing, gradient, Canny with automatic
-thresholds, sub-pixel edge points) -> :mod:`~visionfit.detection.arcs` (chains, arcs) ->
-:mod:`~visionfit.detection.candidates` (ellipses from single arcs and arc pairs) ->
-:mod:`~visionfit.detection.verification` (perimeter support with gradient agreement, coverage)
--> here: all candidates are verified together, then accepted in order (single
-arcs by size, then arc pairs), each accepted ellipse claiming its edge points
-(candidates made mostly of them are skipped), duplicates of the same
-polarity are removed (:mod:`~visionfit.detection.duplicates`), and the survivors are refitted with the registry fitter on
-all their supporting edge points and sorted by score. Each step works on all
-its candidates at once (supports, fits); Python loops only over candidates,
-never over points. All of this runs on every level of an image pyramid
-(:mod:`~visionfit.detection.pyramid`: coarse detections refined down level by level, the
-levels merged), so that the defaults work at any scale. Ellipses down to half of ``min_contrast``
-are kept only where their local contrast is high (:mod:`~visionfit.detection.plausibility`), and
-crowds and rows of letter bowls are removed (:mod:`~visionfit.detection.embedded`, ``text_lines``).
+Pipeline (each step its own module): :mod:`~visionfit.io.images` (path or array to gray) ->
+:mod:`~visionfit.detection.edges` (smoothing, gradient, Canny with automatic thresholds, sub-pixel
+edge points) -> :mod:`~visionfit.detection.arcs` (chains, arcs) -> :mod:`~visionfit.detection.candidates`
+(ellipses from single arcs and arc pairs) -> :mod:`~visionfit.detection.verification` (perimeter
+support with gradient agreement, coverage) -> here: all candidates are verified together, then
+accepted in order (single arcs by size, then arc pairs), each accepted ellipse claiming its edge
+points (candidates made mostly of them are skipped), duplicates of the same polarity are removed
+(:mod:`~visionfit.detection.duplicates`), and the survivors are refitted with the registry fitter on
+all their supporting edge points and sorted by score. Each step works on all its candidates at once
+(supports, fits); Python loops only over candidates, never over points. All of this runs on every
+level of an image pyramid (:mod:`~visionfit.detection.pyramid`: coarse detections refined down level
+by level, the levels merged), so that the defaults work at any scale. Ellipses down to half of
+``min_contrast`` are kept only where their local contrast is high (:mod:`~visionfit.detection.plausibility`),
+down to 0.75 ``min_score`` only where other detections hide the rest (:mod:`~visionfit.detection.hidden`),
+and crowds and rows of letter bowls are removed (:mod:`~visionfit.detection.embedded`, ``text_lines``).
 """
 
 from __future__ import annotations
@@ -36,6 +35,7 @@ from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
 from .embedded import without_glyph_crowds
 from .final_corrections import blur_corrected as _blur_corrected, spread as _spread
+from .hidden import LOW, HiddenSearch, with_hidden
 from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
@@ -186,7 +186,7 @@ def detect(image, **params) -> list[Detection]:
     max_axis : float, optional
         Largest semi-major axis, pixels; default the image's larger side.
     min_score : float, default 0.66
-        Smallest supported fraction of the perimeter.
+        Smallest supported fraction of the perimeter (0.75 of it where others hide the rest).
     min_coverage : float, default 0.5
         Smallest fraction of the 24 sectors of the ellipse with support.
     min_contrast : float, default 1.0
@@ -280,9 +280,9 @@ def detect(image, **params) -> list[Detection]:
     gray = edge_image(image, p["color"], p["max_pixels"])
     if min(gray.shape[:2]) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
         return []
-    faint = {**p, "min_contrast": FAINT_FRACTION * p["min_contrast"]}
-    detections = detect_levels(gray, faint, Stages(_detect_level, _refined, _loose_scores, _rescaled))
-    detections = locally_contrasted(detections, gray, p["min_contrast"], p["sigma"])
+    faint, search = {**p, "min_contrast": FAINT_FRACTION * p["min_contrast"]}, HiddenSearch(_detect_level, gray)
+    detections = detect_levels(gray, faint, Stages(search, _refined, _loose_scores, _rescaled)) + search.candidates
+    detections = with_hidden(locally_contrasted(detections, gray, p["min_contrast"], p["sigma"]), search.candidates, p)
     blur = p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur, gray)
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
@@ -394,7 +394,7 @@ def _verify_all(candidates: list[Candidate], edges: EdgeMap, p: dict) -> list:
         supports = _supports(live, candidates, edges, scale[0] * tol, scale[1] * ang)
         kept = []
         for (k, ellipse), s in zip(live, supports):
-            if s.score < 0.5 * p["min_score"] or len(s.ids) < 6:
+            if s.score < 0.5 * p.get("cut_score", p["min_score"]) or len(s.ids) < 6:
                 continue
             if not loose and s.score >= COMPLETE_SCORE:
                 results[k] = (ellipse, s, candidates[k])
@@ -403,7 +403,8 @@ def _verify_all(candidates: list[Candidate], edges: EdgeMap, p: dict) -> list:
         live = _refitted(kept, edges, p)
     for (k, ellipse), s in zip(live, _supports(live, candidates, edges, tol, ang)):
         if s.score >= p["min_score"] and s.coverage >= p["min_coverage"] and len(s.ids) >= 6:
-            results[k] = (ellipse, s, candidates[k])
+            low = s.score < p.get("cut_score", 0)           # only verified with a lowered min_score
+            results[k] = (ellipse, s, replace(candidates[k], source=candidates[k].source + LOW) if low else candidates[k])
     return results
 
 
@@ -417,8 +418,7 @@ def _refitted(supported, edges: EdgeMap, p: dict) -> list:
     if not supported:
         return []
     fits = direct_fits(np.take(edges.points, np.concatenate([s.ids for _, s in supported]), axis=0),
-                       [len(s.ids) for _, s in supported], min_axis=p["min_axis"], max_axis=p["max_axis"],
-                       max_rms=None)
+                       [len(s.ids) for _, s in supported], min_axis=p["min_axis"], max_axis=p["max_axis"], max_rms=None)
     return [(k, f[0]) for (k, _), f in zip(supported, fits) if f is not None]
 
 
