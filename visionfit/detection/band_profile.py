@@ -81,12 +81,22 @@ def band_width(image: np.ndarray, inner: Ellipse, outer: Ellipse) -> tuple[float
 
 
 def _fitted_width(xs: np.ndarray, profile: np.ndarray, separation: float) -> tuple[float, float] | None:
-    """(``w``, ``s``) of the blurred-band model (module docstring) fitted to one profile."""
-    def residuals(q):
-        low, band, high, width, blur = q
-        return low + (band - low) * ndtr((xs + width / 2) / blur) + (high - band) * ndtr((xs - width / 2) / blur) - profile
+    """(``w``, ``s``) of the blurred-band model (module docstring) fitted to one profile.
 
-    start = [profile[0], profile[len(xs) // 2], profile[-1], separation, 1.0]
-    bounds = ([-np.inf, -np.inf, -np.inf, 0.0, 0.2], [np.inf, np.inf, np.inf, 3.0 * separation + 1.0, 2.0 * REACH])
-    fit = least_squares(residuals, start, bounds=bounds)
-    return (float(fit.x[3]), float(fit.x[4])) if fit.success else None
+    ``L``, ``B`` and ``R`` enter linearly: for each (``w``, ``s``) they are the linear least
+    squares solution, and Levenberg-Marquardt searches the two others (``|w|``, ``|s|``).
+    """
+    def residuals(q):
+        design = _design(xs, abs(q[0]), abs(q[1]))
+        gram = design.T @ design + 1e-9 * np.eye(3)      # a band too thin to show makes B free
+        return design @ np.linalg.solve(gram, design.T @ profile) - profile
+
+    fit = least_squares(residuals, [separation, 1.0], method="lm", x_scale=[1.0, 1.0])
+    width, blur = abs(float(fit.x[0])), abs(float(fit.x[1]))
+    return (width, blur) if fit.success and blur > 0.05 else None
+
+
+def _design(xs: np.ndarray, width: float, blur: float) -> np.ndarray:
+    """Columns of ``L``, ``B``, ``R`` in the model: ``1 - Phi_in``, ``Phi_in - Phi_out``, ``Phi_out``."""
+    inner, outer = ndtr((xs + width / 2) / blur), ndtr((xs - width / 2) / blur)
+    return np.column_stack([1.0 - inner, inner - outer, outer])

@@ -124,6 +124,31 @@ class HiddenSearch:
         return edges, strong
 
 
+def verified(ellipse: Ellipse, support, candidate, p: dict):
+    """The pipeline's verification result ``(ellipse, support, candidate)`` of a candidate
+    that passed its tests at ``p``, with the candidate's ``source`` marked :data:`LOW` when
+    its score is under ``cut_score`` (the given ``min_score``; :class:`HiddenSearch`), or
+    None for such a one too small to be a partly hidden ellipse (:data:`HIDDEN_AXIS`) or
+    the occluder of one (a small low one is no object in front of a large one).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from visionfit.detection.candidates import Candidate
+    >>> c = Candidate(Ellipse((0, 0), (30, 20), 0.0), 1, np.zeros(0, int), "arc")
+    >>> p = {"min_score": 0.4, "cut_score": 0.66, "min_axis": 4.0}
+    >>> verified(c.ellipse, SimpleNamespace(score=0.55), c, p)[2].source
+    'arc (below min_score)'
+    >>> verified(c.ellipse, SimpleNamespace(score=0.7), c, p)[2].source
+    'arc'
+    """
+    if support.score >= p.get("cut_score", 0.0):
+        return ellipse, support, candidate
+    if ellipse.b < HIDDEN_AXIS * p["min_axis"]:
+        return None
+    return ellipse, support, replace(candidate, source=candidate.source + LOW)
+
+
 def with_hidden(detections: list, candidates: list, p: dict) -> list:
     """The ``detections`` that are not ``candidates``, and the candidates among them that are
     partly hidden ellipses (module docstring: some of the outline hidden, and the rest
@@ -150,7 +175,7 @@ def with_hidden(detections: list, candidates: list, p: dict) -> list:
     for k in low:
         d = detections[k]
         near = [detections[j] for j in tree.query_ball_point(centres[k], d.ellipse.a + largest) if j != k]
-        if any(id(o) not in marked and o.ellipse.iou(d.ellipse) > 0.8 for o in near):
+        if any(id(o) not in marked and _same(o.ellipse, d.ellipse) for o in near):
             continue
         covered = covered_fraction(d.ellipse, d.points, [o.ellipse for o in near])
         if covered > 0 and d.score + covered >= p["min_score"]:
@@ -184,7 +209,7 @@ def covered_fraction(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]
     reach = max(1, math.ceil(MEETING_DISTANCE / step))
     covered = np.zeros(SAMPLES, dtype=bool)
     for other in others:
-        if other.iou(ellipse) > 0.8:
+        if _same(other, ellipse):
             continue                                  # the same ellipse, not another object
         inside = other.contains(outline)
         hidden = inside & ~supported
@@ -199,6 +224,16 @@ def covered_fraction(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]
         if any(supported[(c + window) % SAMPLES].any() for c in crossings):
             covered |= hidden
     return float(covered.mean())
+
+
+def _same(first: Ellipse, second: Ellipse) -> bool:
+    """Whether two ellipses overlap by more than 0.8 (IoU; computed only for those close
+    enough to: centres nearer than the smaller semi-minor axis, semi-major axes within a factor of 1.5)."""
+    if math.dist(first.center, second.center) >= min(first.b, second.b):
+        return False
+    if not 1 / 1.5 <= first.a / second.a <= 1.5:
+        return False
+    return first.iou(second) > 0.8
 
 
 def by_arc_length(ellipse: Ellipse, n: int) -> np.ndarray:

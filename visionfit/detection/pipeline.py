@@ -35,7 +35,7 @@ from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
 from .embedded import without_glyph_crowds
 from .final_corrections import blur_corrected as _blur_corrected, spread as _spread
-from .hidden import LOW, HiddenSearch, with_hidden
+from .hidden import HiddenSearch, verified, with_hidden
 from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
@@ -403,8 +403,7 @@ def _verify_all(candidates: list[Candidate], edges: EdgeMap, p: dict) -> list:
         live = _refitted(kept, edges, p)
     for (k, ellipse), s in zip(live, _supports(live, candidates, edges, tol, ang)):
         if s.score >= p["min_score"] and s.coverage >= p["min_coverage"] and len(s.ids) >= 6:
-            low = s.score < p.get("cut_score", 0)           # only verified with a lowered min_score
-            results[k] = (ellipse, s, replace(candidates[k], source=candidates[k].source + LOW) if low else candidates[k])
+            results[k] = verified(ellipse, s, candidates[k], p)
     return results
 
 

@@ -8,19 +8,22 @@ them one :class:`~visionfit.Detection` of the line's centre line, with the line'
 Two detections are one stroke when they are *parallel* (the inner one inside the outer,
 their normal distance the same all round within :data:`PARALLEL_TOLERANCE`), of
 opposite polarity (a band darker or brighter than both its sides), and the band between
-them is a line rather than two objects: its own width, measured on the image's gray
-levels across it (:func:`~visionfit.detection.band_profile.band_width`, which models the
-picture's blur), at most :data:`MAX_STROKE_SIGMAS` blur scales
-``s = sqrt(sigma^2 + gradient blur variance)``, and the edges' mean distance at most
-:data:`MAX_STROKE_FRACTION` of the inner edge's semi-minor axis. At the default sigma of 1
-that is lines up to 3.2 px wide: the thin strokes of 1.5-3 px, with room for the
-measurement's spread (lines 3 px wide measure 2.8-3.1 px, blurred and noisy). The
+them is a line rather than two objects: its own width, measured on the image's gray levels
+across it (:func:`~visionfit.detection.band_profile.band_width`, which models the picture's
+blur), at most :data:`MAX_STROKE_SIGMAS` blur scales ``s = sqrt(sigma^2 + gradient blur
+variance)``, and the edges' mean distance at most :data:`MAX_STROKE_FRACTION` of the inner
+edge's semi-minor axis. At the default sigma of 1 that is lines up to 3.2 px wide: the thin
+strokes of 1.5-3 px, with room for the measurement's spread (lines 3 px wide measure 2.8-3.1
+px, blurred and noisy). Where the measurement cannot be trusted (a line too thin for its blur,
+narrower than :data:`RESOLVED_BLURS` times it, or a width more than :data:`PLAUSIBLE_EXCESS`
+over the edges' distance: the next ring of a target in the profile), the edges decide alone:
+a line when at most :data:`EDGE_SIGMAS` blur scales apart (3.6 px at sigma 1: so close that
+the smoothing of one reaches the other). The
 edges' distance alone cannot tell: the smoothing pulls the edges of a thin line apart, and
 the picture's own blur farther still (a 3 px line blurred by 1 px has edges 3.8 px apart,
 as far as those of a sharp 4 px band). The rim of a glass, with edges 5-8 px apart, stays two
 detections. Only edges at most :data:`MAX_SEPARATION_SIGMAS` blur scales apart are
-measured (where the image cannot be measured, the width is that of the sharp line whose
-edges lie that far apart, :func:`stroke_width`). Edges are paired from the outside in, each with the next
+measured. Edges are paired from the outside in, each with the next
 detection nested inside it, so that concentric rings closer to each other than their
 width are not paired across the gap between them.
 
@@ -48,11 +51,18 @@ from .band_profile import band_width
 from .edges import detect_edges
 from .final_corrections import outward_normals, spread
 
-__all__ = ["MAX_SEPARATION_SIGMAS", "MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE", "edge_separation",
+__all__ = ["EDGE_SIGMAS", "MAX_SEPARATION_SIGMAS", "MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE", "edge_separation",
            "merge_strokes", "stroke_width"]
 
 #: Widest line that is a stroke, in blur scales ``s`` (see the module docstring).
 MAX_STROKE_SIGMAS = 2.65
+
+#: Edges at most this many blur scales ``s`` apart are one line, whatever its measured width:
+#: the smoothing of one reaches the other (at three blur scales a Gaussian has fallen to 1 %).
+EDGE_SIGMAS = 3.0
+
+#: A measured width more than this (px) over the edges' distance is not trusted.
+PLAUSIBLE_EXCESS = 0.5
 
 #: A line narrower than this many times its blur (as :func:`~visionfit.detection.band_profile.band_width`
 #: measures both) is not resolved: its reported width comes from its edges' distance.
@@ -185,8 +195,8 @@ def merge_strokes(detections: list, sigma: float, blur_variance: float, image: n
     [('stroke', 40)]
     """
     scale = math.sqrt(blur_variance)
-    widths = functools.partial(_line_width, image=image, sigma=sigma, blur_variance=blur_variance)
-    pairs = _pairs(detections, MAX_SEPARATION_SIGMAS * scale, MAX_STROKE_SIGMAS * scale, widths)
+    widths = functools.partial(_line_width, image=image, sigma=sigma, blur_variance=blur_variance, scale=scale)
+    pairs = _pairs(detections, MAX_SEPARATION_SIGMAS * scale, widths)
     if not pairs:
         return list(detections)
     merged = _merged(detections, pairs)
@@ -194,11 +204,10 @@ def merge_strokes(detections: list, sigma: float, blur_variance: float, image: n
     return [d for k, d in enumerate(detections) if k not in used] + [s for s in merged if s is not None]
 
 
-def _pairs(detections: list, limit: float, widest: float, widths) -> list[tuple[int, int, float, float]]:
+def _pairs(detections: list, limit: float, widths) -> list[tuple[int, int, float, float]]:
     """(inner, outer) indices of the strokes, paired from the outside in (module docstring),
-    the mean distance between their ellipses (at most ``limit``) and the line's width to
-    report (``widths(inner, outer, distance)`` gives it after the one to decide by, which is
-    at most ``widest``)."""
+    the mean distance between their ellipses (at most ``limit``) and the line's width
+    (``widths(inner, outer, distance)`` gives whether they are a line, and its width)."""
     order = sorted(range(len(detections)), key=lambda k: -detections[k].ellipse.area)
     centres = np.array([detections[k].ellipse.center for k in order]).reshape(-1, 2)
     paired, pairs = set(), []
@@ -211,25 +220,26 @@ def _pairs(detections: list, limit: float, widest: float, widths) -> list[tuple[
         inner, band = next(((j, b) for j, b in bands if b is not None), (None, None))
         if inner is None or detections[inner].polarity == detections[k].polarity:
             continue
-        width, reported = widths(detections[inner].ellipse, outer, band)
-        if width <= widest:
+        line, width = widths(detections[inner].ellipse, outer, band)
+        if line:
             paired.update((k, inner))
-            pairs.append((inner, k, band, reported))
+            pairs.append((inner, k, band, width))
     return pairs
 
 
 def _line_width(inner: Ellipse, outer: Ellipse, separation: float, image, sigma: float,
-                blur_variance: float) -> tuple[float, float]:
-    """The width of the line between two edges, to decide by and to report: measured on the
-    image (:func:`~visionfit.detection.band_profile.band_width`); from their distance
-    (:func:`stroke_width`) where it cannot be, and to report where the line is narrower than
-    :data:`RESOLVED_BLURS` times its measured blur."""
+                blur_variance: float, scale: float) -> tuple[bool, float]:
+    """Whether two edges ``separation`` px apart are one line (module docstring), and its
+    width: measured on the image (:func:`~visionfit.detection.band_profile.band_width`)
+    where that is trustworthy (at most :data:`PLAUSIBLE_EXCESS` over their distance, and
+    resolved: :data:`RESOLVED_BLURS`), else from their distance (:data:`EDGE_SIGMAS`,
+    :func:`stroke_width`)."""
     measured = None if image is None else band_width(image if image.ndim == 2 else image[:, :, 0], inner, outer)
-    if measured is None:
-        width = stroke_width(separation, sigma, blur_variance)
-        return width, width
-    width, blur = measured
-    return width, width if width >= RESOLVED_BLURS * blur else stroke_width(separation, sigma, blur_variance)
+    # a band is no wider than its edges are apart (plus the spread of both): more means that
+    # something else (the next ring of a target, clutter) is in the profile
+    if measured is None or measured[0] > separation + PLAUSIBLE_EXCESS or measured[0] < RESOLVED_BLURS * measured[1]:
+        return separation <= EDGE_SIGMAS * scale, stroke_width(separation, sigma, blur_variance)
+    return measured[0] <= MAX_STROKE_SIGMAS * scale, measured[0]
 
 
 def _band(inner: Ellipse, outer: Ellipse, limit: float):
