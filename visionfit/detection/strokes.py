@@ -32,8 +32,8 @@ edge's normal by half the edges' distance (the two edges of a line are offset cu
 of its centre line); the fit is then corrected for the blur by the mean of the two
 edges' corrections. Smoothing pulls the two edges of a thin line apart (a 1.5 px line
 at sigma 1 has edges 2.8 px apart), so the reported ``width`` is the band's measured width
-(:func:`~visionfit.detection.band_profile.band_width`), or where the image cannot be measured
-or the line is too narrow for its blur to be resolved (:data:`RESOLVED_BLURS`) that of the sharp line whose edges the same edge detector puts at the measured distance
+(:func:`~visionfit.detection.band_profile.band_width`), or where that cannot be trusted the
+width of the sharp line whose edges the same edge detector puts at the measured distance
 (:func:`edge_separation`, computed once per sigma).
 """
 
@@ -51,8 +51,8 @@ from .band_profile import band_width
 from .edges import detect_edges
 from .final_corrections import outward_normals, spread
 
-__all__ = ["EDGE_SIGMAS", "MAX_SEPARATION_SIGMAS", "MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE", "edge_separation",
-           "merge_strokes", "stroke_width"]
+__all__ = ["EDGE_SIGMAS", "MAX_SEPARATION_SIGMAS", "MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE",
+           "PLAUSIBLE_EXCESS", "RESOLVED_BLURS", "edge_separation", "merge_strokes", "stroke_width"]
 
 #: Widest line that is a stroke, in blur scales ``s`` (see the module docstring).
 MAX_STROKE_SIGMAS = 2.65
@@ -65,7 +65,7 @@ EDGE_SIGMAS = 3.0
 PLAUSIBLE_EXCESS = 0.5
 
 #: A line narrower than this many times its blur (as :func:`~visionfit.detection.band_profile.band_width`
-#: measures both) is not resolved: its reported width comes from its edges' distance.
+#: measures both) is not resolved: its width and darkness trade off, and its edges decide.
 RESOLVED_BLURS = 1.5
 
 #: Edges farther apart than this, in blur scales ``s``, are no stroke, whatever the image shows
