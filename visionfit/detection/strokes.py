@@ -8,13 +8,22 @@ them one :class:`~visionfit.Detection` of the line's centre line, with the line'
 Two detections are one stroke when they are *parallel* (the inner one inside the outer,
 their normal distance the same all round within :data:`PARALLEL_TOLERANCE`), of
 opposite polarity (a band darker or brighter than both its sides), and the band between
-them is a line rather than two objects: its mean width at most
-:data:`MAX_STROKE_SIGMAS` blur scales ``s = sqrt(sigma^2 + gradient blur variance)``
-(so narrow that the smoothing of one edge reaches the other: at three blur scales
-a Gaussian has fallen to 1 % of its peak) and at most :data:`MAX_STROKE_FRACTION` of
-the inner edge's semi-minor axis. At the default sigma of 1 that is edges at most
-3.6 px apart, lines up to about 3.5 px wide: the rim of a glass, with edges 5-8 px
-apart, stays two detections. Edges are paired from the outside in, each with the next
+them is a line rather than two objects: its own width, measured on the image's gray levels
+across it (:func:`~visionfit.detection.band_profile.band_width`, which models the picture's
+blur), at most :data:`MAX_STROKE_SIGMAS` blur scales ``s = sqrt(sigma^2 + gradient blur
+variance)``, and the edges' mean distance at most :data:`MAX_STROKE_FRACTION` of the inner
+edge's semi-minor axis. At the default sigma of 1 that is lines up to 3.2 px wide: the thin
+strokes of 1.5-3 px, with room for the measurement's spread (lines 3 px wide measure 2.8-3.1
+px, blurred and noisy). Where the measurement cannot be trusted (a line too thin for its blur,
+narrower than :data:`RESOLVED_BLURS` times it, or a width more than :data:`PLAUSIBLE_EXCESS`
+over the edges' distance: the next ring of a target in the profile), the edges decide alone:
+a line when at most :data:`EDGE_SIGMAS` blur scales apart (3.6 px at sigma 1: so close that
+the smoothing of one reaches the other). The
+edges' distance alone cannot tell: the smoothing pulls the edges of a thin line apart, and
+the picture's own blur farther still (a 3 px line blurred by 1 px has edges 3.8 px apart,
+as far as those of a sharp 4 px band). The rim of a glass, with edges 5-8 px apart, stays two
+detections. Only edges at most :data:`MAX_SEPARATION_SIGMAS` blur scales apart are
+measured. Edges are paired from the outside in, each with the next
 detection nested inside it, so that concentric rings closer to each other than their
 width are not paired across the gap between them.
 
@@ -22,8 +31,9 @@ The centre line is fitted to both edges' supporting points, each moved along its
 edge's normal by half the edges' distance (the two edges of a line are offset curves
 of its centre line); the fit is then corrected for the blur by the mean of the two
 edges' corrections. Smoothing pulls the two edges of a thin line apart (a 1.5 px line
-at sigma 1 has edges 2.8 px apart), so the reported ``width`` is that of the sharp
-straight line whose edges the same edge detector puts at the measured distance
+at sigma 1 has edges 2.8 px apart), so the reported ``width`` is the band's measured width
+(:func:`~visionfit.detection.band_profile.band_width`), or where that cannot be trusted the
+width of the sharp line whose edges the same edge detector puts at the measured distance
 (:func:`edge_separation`, computed once per sigma).
 """
 
@@ -37,14 +47,30 @@ import numpy as np
 
 from ..fitting.many.dispatch import fit_many
 from ..geometry.conics import Ellipse
+from .band_profile import band_width
 from .edges import detect_edges
 from .final_corrections import outward_normals, spread
 
-__all__ = ["MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE", "edge_separation",
-           "merge_strokes", "stroke_width"]
+__all__ = ["EDGE_SIGMAS", "MAX_SEPARATION_SIGMAS", "MAX_STROKE_FRACTION", "MAX_STROKE_SIGMAS", "PARALLEL_TOLERANCE",
+           "PLAUSIBLE_EXCESS", "RESOLVED_BLURS", "edge_separation", "merge_strokes", "stroke_width"]
 
-#: Largest band between two edges that is a stroke, in blur scales ``s`` (see the module docstring).
-MAX_STROKE_SIGMAS = 3.0
+#: Widest line that is a stroke, in blur scales ``s`` (see the module docstring).
+MAX_STROKE_SIGMAS = 2.65
+
+#: Edges at most this many blur scales ``s`` apart are one line, whatever its measured width:
+#: the smoothing of one reaches the other (at three blur scales a Gaussian has fallen to 1 %).
+EDGE_SIGMAS = 3.0
+
+#: A measured width more than this (px) over the edges' distance is not trusted.
+PLAUSIBLE_EXCESS = 0.5
+
+#: A line narrower than this many times its blur (as :func:`~visionfit.detection.band_profile.band_width`
+#: measures both) is not resolved: its width and darkness trade off, and its edges decide.
+RESOLVED_BLURS = 1.5
+
+#: Edges farther apart than this, in blur scales ``s``, are no stroke, whatever the image shows
+#: (a line of :data:`MAX_STROKE_SIGMAS` blurred by 1.5 px has edges about 3.7 ``s`` apart).
+MAX_SEPARATION_SIGMAS = 4.5
 
 #: Largest band between two edges that is a stroke, as a fraction of the inner edge's semi-minor axis.
 MAX_STROKE_FRACTION = 1.0
@@ -135,7 +161,7 @@ def _variance(sigma: float, blur_variance: float | None) -> float:
     return float(sigma) ** 2 + _GRADIENT_VARIANCE if blur_variance is None else float(blur_variance)
 
 
-def merge_strokes(detections: list, sigma: float, blur_variance: float) -> list:
+def merge_strokes(detections: list, sigma: float, blur_variance: float, image: np.ndarray | None = None) -> list:
     """The detections with each stroke's two edges replaced by one detection of its centre line.
 
     Parameters
@@ -146,6 +172,10 @@ def merge_strokes(detections: list, sigma: float, blur_variance: float) -> list:
         The smoothing they were detected with.
     blur_variance : float
         ``sigma^2`` plus the gradient's own blur variance (px^2): ``s^2`` of the module docstring.
+    image : ndarray (H, W) or (H, W, C), optional
+        The gray image they were found on (or a stack whose first channel is it, as
+        :func:`~visionfit.detection.color.edge_image` makes), to measure the bands' widths on; without it
+        the widths come from the edges' distances (:func:`stroke_width`).
 
     Returns
     -------
@@ -164,18 +194,20 @@ def merge_strokes(detections: list, sigma: float, blur_variance: float) -> list:
     >>> [(d.source, round(d.ellipse.a)) for d in vf.detect(img)]
     [('stroke', 40)]
     """
-    limit = MAX_STROKE_SIGMAS * math.sqrt(blur_variance)
-    pairs = _pairs(detections, limit)
+    scale = math.sqrt(blur_variance)
+    widths = functools.partial(_line_width, image=image, sigma=sigma, blur_variance=blur_variance, scale=scale)
+    pairs = _pairs(detections, MAX_SEPARATION_SIGMAS * scale, widths)
     if not pairs:
         return list(detections)
-    merged = _merged(detections, pairs, sigma, blur_variance)
-    used = {k for (i, o, _), stroke in zip(pairs, merged) if stroke is not None for k in (i, o)}
+    merged = _merged(detections, pairs)
+    used = {k for (i, o, _, _), stroke in zip(pairs, merged) if stroke is not None for k in (i, o)}
     return [d for k, d in enumerate(detections) if k not in used] + [s for s in merged if s is not None]
 
 
-def _pairs(detections: list, limit: float) -> list[tuple[int, int, float]]:
+def _pairs(detections: list, limit: float, widths) -> list[tuple[int, int, float, float]]:
     """(inner, outer) indices of the strokes, paired from the outside in (module docstring),
-    and the mean distance between their ellipses."""
+    the mean distance between their ellipses (at most ``limit``) and the line's width
+    (``widths(inner, outer, distance)`` gives whether they are a line, and its width)."""
     order = sorted(range(len(detections)), key=lambda k: -detections[k].ellipse.area)
     centres = np.array([detections[k].ellipse.center for k in order]).reshape(-1, 2)
     paired, pairs = set(), []
@@ -186,10 +218,28 @@ def _pairs(detections: list, limit: float) -> list[tuple[int, int, float]]:
         near = np.flatnonzero(np.hypot(*(centres[i + 1:] - centres[i]).T) <= limit) + i + 1
         bands = ((order[j], _band(detections[order[j]].ellipse, outer, limit)) for j in near if order[j] not in paired)
         inner, band = next(((j, b) for j, b in bands if b is not None), (None, None))
-        if inner is not None and detections[inner].polarity != detections[k].polarity:
+        if inner is None or detections[inner].polarity == detections[k].polarity:
+            continue
+        line, width = widths(detections[inner].ellipse, outer, band)
+        if line:
             paired.update((k, inner))
-            pairs.append((inner, k, band))
+            pairs.append((inner, k, band, width))
     return pairs
+
+
+def _line_width(inner: Ellipse, outer: Ellipse, separation: float, image, sigma: float,
+                blur_variance: float, scale: float) -> tuple[bool, float]:
+    """Whether two edges ``separation`` px apart are one line (module docstring), and its
+    width: measured on the image (:func:`~visionfit.detection.band_profile.band_width`)
+    where that is trustworthy (at most :data:`PLAUSIBLE_EXCESS` over their distance, and
+    resolved: :data:`RESOLVED_BLURS`), else from their distance (:data:`EDGE_SIGMAS`,
+    :func:`stroke_width`)."""
+    measured = None if image is None else band_width(image if image.ndim == 2 else image[:, :, 0], inner, outer)
+    # a band is no wider than its edges are apart (plus the spread of both): more means that
+    # something else (the next ring of a target, clutter) is in the profile
+    if measured is None or measured[0] > separation + PLAUSIBLE_EXCESS or measured[0] < RESOLVED_BLURS * measured[1]:
+        return separation <= EDGE_SIGMAS * scale, stroke_width(separation, sigma, blur_variance)
+    return measured[0] <= MAX_STROKE_SIGMAS * scale, measured[0]
 
 
 def _band(inner: Ellipse, outer: Ellipse, limit: float):
@@ -211,17 +261,17 @@ def _band(inner: Ellipse, outer: Ellipse, limit: float):
     return band
 
 
-def _merged(detections: list, pairs: list, sigma: float, blur_variance: float) -> list:
+def _merged(detections: list, pairs: list) -> list:
     """One centre-line detection per (inner, outer) pair, or None where its fit fails."""
     sets, starts = [], []
-    for i, o, band in pairs:
+    for i, o, band, _ in pairs:
         inner, outer = detections[i], detections[o]
         half = 0.5 * (band - _correction(outer) + _correction(inner))     # between the uncorrected edges
         sets.append(np.concatenate([_moved(inner.points, inner.fit.ellipse, half),
                                     _moved(outer.points, outer.fit.ellipse, -half)]))
         starts.append(_mean_ellipse(inner.fit.ellipse, outer.fit.ellipse))
     methods = ["fitzgibbon" if detections[i].method == detections[o].method == "fitzgibbon" else "geometric"
-               for i, o, _ in pairs]
+               for i, o, _, _ in pairs]
     fits = [None] * len(pairs)
     for method in dict.fromkeys(methods):
         members = [k for k, m in enumerate(methods) if m == method]
@@ -232,20 +282,18 @@ def _merged(detections: list, pairs: list, sigma: float, blur_variance: float) -
             done = fit_many(chosen, method, normalize=True)
         for k, fit in zip(members, done):
             fits[k] = fit
-    return [_stroke(detections[i], detections[o], band, fit, sigma, blur_variance)
-            for (i, o, band), fit in zip(pairs, fits)]
+    return [_stroke(detections[i], detections[o], band, width, fit) for (i, o, band, width), fit in zip(pairs, fits)]
 
 
-def _stroke(inner, outer, separation: float, fit, sigma: float, blur_variance: float):
-    """The Detection of one stroke from its edges, their distance and its centre-line fit
-    (None without an ellipse)."""
+def _stroke(inner, outer, separation: float, width: float, fit):
+    """The Detection of one stroke from its edges, their distance, the line's width and its
+    centre-line fit (None without an ellipse)."""
     if fit.ellipse is None:
         return None
     f = fit.ellipse
     grow = [0.5 * sum(d.ellipse.semi_axes[j] - d.fit.ellipse.semi_axes[j] for d in (inner, outer))
             for j in (0, 1)]
     centre = Ellipse(f.center, (f.a + grow[0], f.b + grow[1]), f.angle)
-    width = stroke_width(separation, sigma, blur_variance)
     shift = 0.5 * max(separation - width, 0.0)
     edges = (_grown(inner.ellipse, shift), _grown(outer.ellipse, -shift))
     return dataclasses.replace(
