@@ -8,7 +8,11 @@ import numpy as np
 import pytest
 
 import visionfit as vf
-from visionfit.fitting.validation import MAX_RAW_OFFSET_RATIO, RAW_ERROR_AT_GUARD
+from visionfit.fitting.validation import (
+    MAX_RAW_OFFSET_RATIO,
+    PATON_RAW_RADIUS,
+    RAW_ERROR_AT_GUARD,
+)
 
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "raw_offset_error.py"
 RAW = ("paton", "rosin", "gander", "bookstein", "fitzgibbon")
@@ -75,3 +79,32 @@ def test_the_refusal_names_the_method_called_and_the_argument():
     assert message.startswith("geometric: its paton start:") and "pass normalize=True" in message
     with pytest.raises(vf.FitError, match=r"^fitzgibbon: the points lie .* pass normalize=True$"):
         vf.fit(points, "fitzgibbon")
+
+
+PATON_SCRIPT = SCRIPT.with_name("paton_scale_error.py")
+
+
+@pytest.mark.parametrize("scale", [1e-4, 1e-9, 1e-12, 1e14, 1e20])
+def test_paton_refuses_raw_scales_where_its_answer_is_rounding(scale):
+    # exact points on an ellipse: raw paton returned a hyperbola ("solved") from 1e-9 down and
+    # from 5e13 up, and centres off by 3e-6 of the axis at 1e-4
+    points = vf.Ellipse((0.3, -0.2), (2.0, 1.0), 0.4).sample(8) * scale
+    single = _outcome(_single(points, "paton"))
+    assert single[0] == "error" and "pass normalize=True" in single[1]
+    for batch in (vf.fit_many([points], "paton")[0], vf.fit_many([points, points / scale], "paton")[0]):
+        assert _outcome(batch) == single
+    e = vf.fit(points, "paton", normalize=True).ellipse
+    np.testing.assert_allclose(np.divide(e.semi_axes, scale), (2.0, 1.0), rtol=1e-9)
+    assert vf.fit(points / scale, "paton").kind == "ellipse"     # the same shape at unit scale is fitted
+
+
+def test_paton_is_kept_where_the_measured_scale_error_stays_below_the_guards_bound():
+    spec = importlib.util.spec_from_file_location("paton_scale_error", PATON_SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    cases = list(module.shapes(count=12))
+    low, high = PATON_RAW_RADIUS
+    for radius, ratio, inside in ((low, 0.0, 1.01), (low, 100.0, 1.01), (high / 11, 10.0, 0.99), (high, 0.0, 0.99)):
+        assert max(module.error(u, d, radius, ratio) for u, d in cases) <= RAW_ERROR_AT_GUARD
+        points = (cases[0][0] + ratio * np.array([0.6, 0.8])) * radius * inside
+        assert vf.fit(points, "paton").kind == "ellipse"

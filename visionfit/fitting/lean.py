@@ -19,7 +19,12 @@ import numpy as np
 from scipy.linalg.lapack import dgeqrf
 
 from .kernels import DOT_THREADED
-from .validation import MAX_COORDINATE, MAX_RAW_OFFSET_RATIO, MIN_RAW_RADIUS
+from .validation import (
+    MAX_COORDINATE,
+    MAX_RAW_OFFSET_RATIO,
+    MIN_RAW_RADIUS,
+    paton_raw_unclear,
+)
 
 #: Sums of squares (of the centred points) that neither overflow nor underflow.
 _SAFE_RANGE = (1e-200, 1e200)
@@ -175,10 +180,13 @@ def direct_fit(framed, raw: bool):
     return _direct_solution(framed.entries)
 
 
-def raw_is_clear(framed) -> bool:
-    """Whether a fit in raw coordinates is taken here: past the general path's offset guard
-    and close to the origin, where raw answers are as well determined as normalised ones."""
+def raw_is_clear(framed, method: str | None = None) -> bool:
+    """Whether a fit in raw coordinates by ``method`` is taken here: past the general path's
+    offset guard (and paton's scale guard) and close to the origin, where raw answers are as
+    well determined as normalised ones."""
     offset, radius = math.hypot(*framed.centroid), framed.radius
+    if method == "paton" and paton_raw_unclear(offset, radius):
+        return False
     return not (radius < MIN_RAW_RADIUS or offset > MAX_RAW_OFFSET_RATIO * radius or offset > _RAW_OFFSET * radius)
 
 

@@ -226,7 +226,7 @@ def _coefficients(framed, method: str, raw: bool):
         ref = statistical(framed, method)
         raw = False
     elif raw:
-        if not lean.raw_is_clear(framed):
+        if not lean.raw_is_clear(framed, method):
             return None
         G = raw_columns(framed)
         a = bookstein(G, False) if method == "bookstein" else _SOLVERS[method](G)

@@ -24,6 +24,15 @@ MAX_COORDINATE = 1e50
 #: Smallest RMS radius a raw-coordinate algebraic fit accepts (its quartic terms would underflow).
 MIN_RAW_RADIUS = 1e-60
 
+#: paton's constraint ||a|| = 1 weighs the coefficients of x^2, x and 1 alike, so its raw
+#: answer depends on the points' scale, not only on their offset. Measured by
+#: scripts/paton_scale_error.py (noise-free arcs, offsets up to the guard's), the error of its
+#: centre and semi-axes grows as 1 / radius^2 below an RMS radius of 1 (2e-8 at 1e-3 near the
+#: origin, 3e-6 at 1e-4, 5e-2 at 1e-6) and it turns to hyperbolas once coordinates reach
+#: about 5e13 (fine to 1e12 and below). Outside (RMS radius, largest |coordinate|) below,
+#: paton refuses raw coordinates.
+PATON_RAW_RADIUS = (1e-3, 1e12)
+
 #: Points whose second singular value (centred) is below this fraction of the first are collinear.
 COLLINEAR_TOL = 1e-10
 
@@ -81,6 +90,11 @@ def check_fittable(pts: np.ndarray) -> tuple[np.ndarray, float]:
     return centroid, radius
 
 
+def paton_raw_unclear(offset, radius):
+    """Whether paton in raw coordinates is outside :data:`PATON_RAW_RADIUS` (floats or arrays)."""
+    return (radius < PATON_RAW_RADIUS[0]) | (offset + radius > PATON_RAW_RADIUS[1])
+
+
 def _offset_guard(method: str, centroid, radius, called: str | None = None) -> None:
     """Refuse a raw-coordinate fit by ``method`` that rounding would spoil.
 
@@ -91,6 +105,11 @@ def _offset_guard(method: str, centroid, radius, called: str | None = None) -> N
         raise FitError(f"{who}: the points spread only {radius:.3g}; a fit in raw coordinates "
                        "would underflow; pass normalize=True")
     offset = float(np.hypot(*centroid))
+    if method == "paton" and paton_raw_unclear(offset, radius):
+        low, high = PATON_RAW_RADIUS
+        raise FitError(f"{who}: the points spread {radius:.3g} at {offset:.3g} from the origin; in raw "
+                       f"coordinates paton's answer depends on their scale unless they spread at least "
+                       f"{low:g} and stay within {high:g} of the origin; pass normalize=True")
     if offset > MAX_RAW_OFFSET_RATIO * radius:
         raise FitError(
             f"{who}: the points lie {offset:.3g} from the origin, {offset / radius:.3g} times their "

@@ -37,6 +37,7 @@ from ..registry import (
     is_complex,
 )
 from ..statistical import STATISTICAL_FITTERS
+from ..validation import paton_raw_unclear
 from .lockstep import geometric_in_lockstep
 from .moments import (
     centred_moments,
@@ -303,6 +304,8 @@ def _fit_stack(method, normalize, residuals, Q, mask, n, index, answered, stacks
         if frame != "normalised":        # the single fit's guard, solved normalised or not
             offset = np.hypot(centroid[:, 0], centroid[:, 1])
             bad |= (radius < MIN_RAW_RADIUS) | (offset > MAX_RAW_OFFSET_RATIO * radius)
+            if method == "paton":
+                bad |= paton_raw_unclear(offset, radius)
         sums = normalised(sums, radius)
         r, ok = cholesky_entries(scatter_entries(sums))
         live = np.nonzero(ok & ~bad)[0]         # the others never reach the stacked solvers
