@@ -4,6 +4,7 @@ reproducible results, and nothing but VisionfitErrors from any array."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import cv2
 import numpy as np
@@ -201,3 +202,16 @@ def test_any_array_gives_detections_or_a_visionfit_error(image):
     except VisionfitError:
         return
     assert isinstance(result, list) and all(isinstance(d, Detection) for d in result)
+
+
+@pytest.mark.parametrize("channels", [3, 4])
+@pytest.mark.parametrize("kw", [{}, {"color": True}, {"source": "regions"}])
+def test_opposite_infinities_in_a_colour_pixel_are_an_image_error_without_warnings(channels, kw):
+    # +inf in red and -inf in blue made the gray conversion warn "invalid value encountered
+    # in matmul" before the clear ImageError (a second line on the command line's stderr)
+    image = np.zeros((20, 20, channels))
+    image[3, 3, 0], image[3, 3, 2] = np.inf, -np.inf
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ImageError, match="NaN or infinite"):
+            detect(image, **kw)

@@ -263,7 +263,8 @@ def _luma(arr: np.ndarray) -> np.ndarray:
         return arr.astype(np.float64)
     if arr.shape[2] in (1, 2):
         return arr[:, :, 0].astype(np.float64)
-    return arr[:, :, :3].astype(np.float64) @ RGB_WEIGHTS.astype(np.float64)
+    with np.errstate(invalid="ignore", over="ignore"):     # +inf and -inf make NaN: rejected after
+        return arr[:, :, :3].astype(np.float64) @ RGB_WEIGHTS.astype(np.float64)
 
 
 def _gray_range(arr: np.ndarray) -> tuple[float, float, np.ndarray | None]:
