@@ -225,3 +225,11 @@ def test_a_set_that_cannot_be_fitted_gets_its_own_error(method, scale):
         assert np.allclose(r.ellipse.semi_axes, single.ellipse.semi_axes, rtol=1e-8)
     with pytest.raises(vf.FitError, match="point set 0"):
         vf.fit_many([good * scale, good], method, errors="raise")
+
+
+@pytest.mark.parametrize("method", ["paton", "taubin", "geometric", "sampson"])
+@pytest.mark.parametrize("not_sets", [5, 2.5, np.float64(3), np.array(5), None, "sets.txt", b"sets"])
+def test_a_number_or_a_string_instead_of_sets_is_a_fit_error(method, not_sets):
+    # a number was a bare TypeError from list(); a string was fitted character by character
+    with pytest.raises(FitError, match="point_sets must be an iterable of point sets"):
+        fit_many(not_sets, method)

@@ -141,7 +141,7 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if errors not in ("report", "raise"):
         raise FitError(f"errors must be 'report' or 'raise', got {errors!r}")
-    sets = list(point_sets)
+    sets = _listed(point_sets)
     if method in _ITERATIVE_OPTIONS:
         return _fit_iterative(sets, method, normalize, errors, options)
     if options:
@@ -159,6 +159,16 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
     for i in np.nonzero(~answered)[0].tolist():
         results[i] = _fit_one(i, sets[i], method, normalize, errors, {})
     return FitResults(results, stacks)
+
+
+def _listed(point_sets) -> list:
+    """The point sets as a list; a FitError for a number or a string instead of sets."""
+    if isinstance(point_sets, (str, bytes)):
+        raise FitError(f"point_sets must be an iterable of point sets, got a {type(point_sets).__name__}")
+    try:
+        return list(point_sets)
+    except TypeError:
+        raise FitError(f"point_sets must be an iterable of point sets, got {type(point_sets).__name__}") from None
 
 
 def _fit_iterative(sets, method, normalize, errors, options) -> FitResults:
