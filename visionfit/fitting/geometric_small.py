@@ -35,12 +35,13 @@ from __future__ import annotations
 
 import math
 import threading
+from functools import partial
 
 import numpy as np
 
 from ..geometry.conic_algebra import _central_geometry, classify
 from . import lean
-from .geometric import GeometricSolution
+from .geometric import GeometricSolution, _check_iterate, _no_descent
 from .runaway import SUSPECT_EXTENTS
 
 #: Most points of a set this path takes: its 16 x N Gram product stays well under OpenBLAS's
@@ -410,9 +411,8 @@ def _iterate(run, p, cur, trial):
         if not new_cost <= cost:
             lam, nu = lam * nu, nu * 2
             if lam > 1e12 or small:
-                if _gradient_norm(cur, c, s) <= 1e-6:
-                    return p, cur, iterations, "no step lowers the cost further (at a minimum)"
-                return None                            # stalled
+                status, message = _no_descent(partial(_gradient_norm, cur, c, s))
+                return (p, cur, iterations, message) if status == "converged" else None
             continue
         gain = min(1.0, (cost - new_cost) / max(cost - predicted, 1e-300))
         lam, nu = max(lam * max(1 / 3, 1 - (2 * gain - 1) ** 3), 1e-15), 2.0
@@ -429,9 +429,8 @@ def _iterate(run, p, cur, trial):
 
 def _bounded(p, run) -> bool:
     """Not "unbounded" or "degenerate" by the general path's per-iterate check."""
-    bound = _MAX_AXIS_RATIO * run.extent
-    return max(abs(p[2]), abs(p[3])) <= bound and math.hypot(p[0], p[1]) <= bound \
-        and min(abs(p[2]), abs(p[3])) >= 1e-9 * run.extent
+    axis = max(abs(p[2]), abs(p[3]))
+    return _check_iterate(p, axis, run.extent, _MAX_AXIS_RATIO)[0] == "running"
 
 
 def _gradient_norm(state, c, s) -> float:
