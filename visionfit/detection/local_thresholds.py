@@ -98,13 +98,14 @@ def seeded(mask: np.ndarray, dx: np.ndarray, dy: np.ndarray, gain: np.ndarray, h
     if found is None:
         return np.zeros(0, np.intp), np.zeros(0, np.intp)
     found = found.reshape(-1, 2)
-    xs, ys = found[:, 0], found[:, 1]
+    xs, ys = found[:, 0].astype(np.intp), found[:, 1].astype(np.intp)
+    flat = ys * mask.shape[1] + xs      # one flat index for every lookup (2-D fancy indexing is slow)
     _, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
-    own = labels[ys, xs]
+    own = labels.ravel().take(flat)
     del labels
-    mx, my = dx[ys, xs].astype(np.float32), dy[ys, xs].astype(np.float32)
-    strong = np.sqrt(mx * mx + my * my) * gain[ys, xs] > high
+    mx, my = dx.ravel().take(flat).astype(np.float32), dy.ravel().take(flat).astype(np.float32)
+    strong = np.sqrt(mx * mx + my * my) * gain.ravel().take(flat) > high
     keep = np.zeros(int(own.max()) + 1, dtype=bool)
     keep[own[strong]] = True
-    chosen = keep[own]
-    return xs[chosen].astype(np.intp), ys[chosen].astype(np.intp)
+    chosen = keep.take(own)
+    return xs[chosen], ys[chosen]
