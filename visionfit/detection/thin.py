@@ -100,8 +100,8 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
     if not sets:
         return []
     sets, fits = _trimmed_fits(edges, sets, min_axis, max_axis)
-    out = [Candidate(f[0], _polarity(edges, ids, f[0].center), ids, "chain")
-           for ids, f in zip(sets, fits) if f is not None and f[0].b <= THIN_RATIO * f[0].a]
+    kept = [(ids, f[0]) for ids, f in zip(sets, fits) if f is not None and f[0].b <= THIN_RATIO * f[0].a]
+    out = [Candidate(e, pol, ids, "chain") for (ids, e), pol in zip(kept, _polarities(edges, kept))]
     out.sort(key=lambda c: -len(c.ids))
     return out
 
@@ -234,10 +234,18 @@ def _shapes(edges: EdgeMap, chains: list) -> tuple[np.ndarray, np.ndarray, np.nd
     return centroids, np.sqrt(big), np.sqrt(small / np.maximum(big, 1e-300))
 
 
-def _polarity(edges: EdgeMap, ids: np.ndarray, centre) -> int:
-    """+1 when the points' gradients point away from ``centre`` on the whole (darker inside)."""
-    outward = np.einsum("ij,ij->i", edges.normals[ids], edges.points[ids] - np.asarray(centre))
-    return 1 if outward.sum() >= 0 else -1
+def _polarities(edges: EdgeMap, sets: list[tuple]) -> list[int]:
+    """Per (ids, ellipse), +1 when the points' gradients point away from the ellipse's centre
+    on the whole (darker inside), else -1; the products for all sets at once, each set's sum
+    of its own."""
+    if not sets:
+        return []
+    counts = [len(ids) for ids, _ in sets]
+    ids = np.concatenate([ids for ids, _ in sets])
+    centres = np.repeat(np.array([e.center for _, e in sets]), counts, axis=0)
+    outward = np.einsum("ij,ij->i", edges.normals[ids], edges.points[ids] - centres)
+    ends = np.cumsum(counts).tolist()
+    return [1 if outward[b - n:b].sum() >= 0 else -1 for b, n in zip(ends, counts)]
 
 
 #: :func:`continues_past_tips` looks this many semi-minor axes (and at least
