@@ -127,7 +127,7 @@ def direct_fit_rows(points: np.ndarray, counts, *, min_axis: float = 0.0, max_ax
         ok &= is_ellipse & np.isfinite(cx) & np.isfinite(cy) & np.isfinite(a) & (b > 0)
         ok &= axes_in_range(a, b, min_axis, max_axis)
     if max_rms is not None:
-        rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(np.repeat(coeffs, counts, axis=0), q), start) / counts)
+        rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(coeffs, counts, q), start) / counts)
         ok &= np.isfinite(rms) & (rms <= max_rms)
     rows[ok] = np.column_stack([cx, cy, a, b, angle])[ok]
     return rows, np.where(ok, rms, np.nan)
@@ -169,10 +169,9 @@ def _in_blocks(points, counts, ends, limits) -> tuple[np.ndarray, np.ndarray]:
 
 def _moments(q: np.ndarray, start: np.ndarray) -> np.ndarray:
     """Per set, the sums of x^i y^j for 1 <= i + j <= 4 (14 columns, x-major)."""
-    x, y = q[:, 0], q[:, 1]
     rows = np.empty((14, len(q)))
-    xx, xy, yy = rows[2], rows[3], rows[4]
-    rows[0], rows[1] = x, y
+    rows[0], rows[1] = q[:, 0], q[:, 1]
+    x, y, xx, xy, yy = rows[:5]     # contiguous rows: the products run several times faster than on q's columns
     np.multiply(x, x, out=xx)
     np.multiply(x, y, out=xy)
     np.multiply(y, y, out=yy)
@@ -236,10 +235,11 @@ def _largest_root(a2, a1, a0):
     return x - step
 
 
-def _sampson_squares(c: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Squared first-order distance of each point q to its row of conic coefficients c."""
-    A, B, C, D, E, F = c.T
-    x, y = q[:, 0], q[:, 1]
+def _sampson_squares(c: np.ndarray, counts: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Squared first-order distance of each point q to its set's row of conic coefficients c
+    (the sets ``counts`` points each); every operand a contiguous array."""
+    A, B, C, D, E, F = (np.repeat(c[:, j], counts) for j in range(6))
+    x, y = np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1])
     value = A * x * x + B * x * y + C * y * y + D * x + E * y + F
     gx, gy = 2 * A * x + B * y + D, B * x + 2 * C * y + E
     return value * value / np.maximum(gx * gx + gy * gy, 1e-300)
