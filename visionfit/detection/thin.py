@@ -132,9 +132,10 @@ def _within(edges: EdgeMap, sets: list[np.ndarray], ellipses: list, limit: float
     counts = np.array([len(ids) for ids in sets])
     ids = np.concatenate(sets)
     cx, cy, a, b, angle = _repeated(ellipses, counts)
-    d = np.take(edges.points, ids, axis=0) - np.column_stack([cx, cy])
+    x, y, _, _ = edges.columns
+    dx, dy = x.take(ids) - cx, y.take(ids) - cy
     c, s = np.cos(angle), np.sin(angle)
-    u, v = d[:, 0] * c + d[:, 1] * s, d[:, 1] * c - d[:, 0] * s
+    u, v = dx * c + dy * s, dy * c - dx * s
     a2, b2 = a * a, b * b
     dist = np.abs(u * u / a2 + v * v / b2 - 1.0) / np.maximum(2.0 * np.hypot(u / a2, v / b2), 1e-300)
     keep = dist <= limit
@@ -227,8 +228,8 @@ def _shapes(edges: EdgeMap, chains: list) -> tuple[np.ndarray, np.ndarray, np.nd
     start = segment_starts(counts)
     pts = np.take(edges.points, ids, axis=0)
     centroids = np.add.reduceat(pts, start, axis=0) / counts[:, None]
-    d = pts - np.repeat(centroids, counts, axis=0)
-    sxx, sxy, syy = (np.add.reduceat(v, start) / counts for v in (d[:, 0] ** 2, d[:, 0] * d[:, 1], d[:, 1] ** 2))
+    dx, dy = (np.ascontiguousarray(pts[:, j]) - np.repeat(centroids[:, j], counts) for j in (0, 1))
+    sxx, sxy, syy = (np.add.reduceat(v, start) / counts for v in (dx ** 2, dx * dy, dy ** 2))
     half_gap = np.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
     big, small = 0.5 * (sxx + syy) + half_gap, np.maximum(0.5 * (sxx + syy) - half_gap, 0.0)
     return centroids, np.sqrt(big), np.sqrt(small / np.maximum(big, 1e-300))
