@@ -1,9 +1,9 @@
 """Where ``detect``'s time goes, stage by stage, beside EdgeDrawing's whole run.
 
 Times (CPU, ``time.process_time``: the machine is shared) the stages that
-``visionfit.detection.pipeline.detect`` calls — edges, arcs, candidate proposal, thin
-candidates (whole sets of connected edge pixels), verification, duplicate removal, final
-fits — by wrapping them where ``detect`` looks them
+``visionfit.detection.pipeline.detect`` calls — edges, arcs, candidates (those of arcs and arc
+pairs and the thin ones of whole sets of connected edge pixels, fitted in one batch),
+verification, duplicate removal, final fits — by wrapping them where ``detect`` looks them
 up, on the 480x360 benchmark scenes (``visionfit.bench.scenes``, 12 per family) and on
 scikit-image's bundled photographs. Each image runs ``--repeat`` times, and each stage's
 least time is kept. When ``cv2.ximgproc`` is present (the OpenCV contrib build, see
@@ -29,7 +29,7 @@ from visionfit.bench.scenes import FAMILIES, make_scene
 from visionfit.detection import pipeline
 
 #: The stages, as the names ``detect`` calls them by in its module.
-STAGES = {"edges": "detect_edges", "arcs": "find_arcs", "proposal": "propose", "thin": "thin_candidates",
+STAGES = {"edges": "detect_edges", "arcs": "find_arcs", "candidates": "all_candidates",
           "verification": "_verify_all", "duplicates": "without_duplicates", "final fits": "_finals"}
 
 PHOTOS = ("coins", "coffee", "astronaut", "camera", "rocket", "chelsea", "page", "hubble_deep_field",

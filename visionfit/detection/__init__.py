@@ -4,7 +4,8 @@ The modules read as the pipeline: :mod:`.edges` (gray image, smoothing, Canny
 with automatic thresholds, sub-pixel edge points with gradients, the nearest-edge
 map) -> :mod:`.arcs` (edge chains split at corners, inflections and straight
 runs) -> :mod:`.candidates` (ellipses proposed from single arcs and consistent arc
-pairs) -> :mod:`.candidate_fits` (the batched direct fits of the candidates) ->
+pairs) -> :mod:`.candidate_fits` (the batched direct fits of the candidates;
+:mod:`.proposals` fits the arc candidates and the thin ones of :mod:`.thin` in one batch) ->
 :mod:`.verification` (support of each ellipse by edge points whose gradient agrees
 with its normal, angular coverage) -> :mod:`.duplicates` (of verified ellipses that
 are one, the best supported) -> :mod:`.pipeline` (:func:`~visionfit.detect`:

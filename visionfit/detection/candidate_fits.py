@@ -82,10 +82,30 @@ def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: 
     [[3.0, 2.0], [9.0, 1.0]]
     """
     rows, rms = direct_fit_rows(points, counts, min_axis=min_axis, max_axis=max_axis, max_rms=max_rms)
-    ok = np.isfinite(rows[:, 0]).tolist()
+    return _wrapped(rows, rms, np.isfinite(rows[:, 0]))
+
+
+def fits_within(rows: np.ndarray, rms: np.ndarray, *, min_axis: float = 0.0, max_axis: float = math.inf,
+                max_rms: float = math.inf) -> list:
+    """:func:`direct_fits` with these limits, from the rows and RMS distances that
+    :func:`direct_fit_rows` gave without limits (so that sets fitted in one batch can be judged
+    by different limits): the same ellipses, to the bit, and the same Nones.
+
+    Examples
+    --------
+    >>> rows, rms = direct_fit_rows(np.vstack([Ellipse((5, 4), (3, 2), 0.5).sample(12)] * 2), [12, 12])
+    >>> [f is None for f in fits_within(rows, rms, min_axis=2.5)]
+    [True, True]
+    """
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(rows[:, 0]) & axes_in_range(rows[:, 2], rows[:, 3], min_axis, max_axis) & (rms <= max_rms)
+    return _wrapped(rows, rms, ok)
+
+
+def _wrapped(rows: np.ndarray, rms: np.ndarray, ok: np.ndarray) -> list:
     trusted = Ellipse._trusted     # finite, a >= b > 0 and angle in [0, pi): checked by direct_fit_rows
     return [(trusted((cx, cy), (a, b), angle), r) if good else None
-            for (cx, cy, a, b, angle), r, good in zip(rows.tolist(), rms.tolist(), ok)]
+            for (cx, cy, a, b, angle), r, good in zip(rows.tolist(), rms.tolist(), ok.tolist())]
 
 
 def direct_fit_rows(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: float = math.inf,

@@ -17,6 +17,7 @@ scaled to unit RMS radius, all the candidates of a kind in one batch
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -68,6 +69,11 @@ def _fits_of(edges: EdgeMap, id_sets: list[np.ndarray], min_axis: float, max_axi
         return []
     fits = direct_fits(np.take(edges.points, np.concatenate(id_sets), axis=0), [len(ids) for ids in id_sets],
                        min_axis=min_axis, max_axis=max_axis, max_rms=MAX_CANDIDATE_RMS)
+    return ellipses_of(fits)
+
+
+def ellipses_of(fits: list) -> list:
+    """The ellipses of direct fits ``(ellipse, rms)``, None where there is no fit."""
     return [None if f is None else f[0] for f in fits]
 
 
@@ -85,25 +91,51 @@ def propose(edges: EdgeMap, arcs: list[Arc], min_axis: float, max_axis: float) -
     that each turn about :data:`MIN_SINGLE_TURN` (the pieces of every arc that turns
     enough are fitted with the rest, and used only where the whole arc failed).
     Pairs are the compatible ones of the module docstring. All the fits are one
-    batch.
+    batch (:func:`proposal_sets`, then :func:`proposed`).
     """
+    proposal = proposal_sets(edges, arcs, max_axis)
+    return proposed(arcs, proposal, _fits_of(edges, proposal.sets, min_axis, max_axis))
+
+
+class Proposal(NamedTuple):
+    """The point sets :func:`propose` fits (``sets``: the turning arcs', their pieces', the
+    pairs'), and what they came from."""
+
+    turning: list
+    pieces: list
+    pairs: tuple
+    pair_sets: list
+
+    @property
+    def sets(self) -> list:
+        return [arc.ids for _, arc in self.turning] + [ids for split in self.pieces for ids in split] + self.pair_sets
+
+
+def proposal_sets(edges: EdgeMap, arcs: list[Arc], max_axis: float) -> Proposal:
+    """The point sets of :func:`propose`, to be fitted."""
     turning = [(k, arc) for k, arc in enumerate(arcs) if arc.turn >= MIN_SINGLE_TURN]
     pieces = [_split_evenly(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
               if arc.turn >= 2 * MIN_SINGLE_TURN else [] for _, arc in turning]
     i, j = _compatible_pairs(edges, arcs, max_axis) if len(arcs) >= 2 else (np.zeros(0, int),) * 2
     pair_sets = [np.concatenate([arcs[a].ids, arcs[b].ids]) for a, b in zip(i.tolist(), j.tolist())]
-    fitted = iter(_fits_of(edges, [arc.ids for _, arc in turning] + [ids for split in pieces for ids in split]
-                           + pair_sets, min_axis, max_axis))
-    whole = [next(fitted) for _ in turning]
+    return Proposal(turning, pieces, (i.tolist(), j.tolist()), pair_sets)
+
+
+def proposed(arcs: list[Arc], proposal: Proposal, ellipses: list) -> tuple[list, list]:
+    """:func:`propose`'s candidates, given the ellipse (or None) of each of ``proposal.sets``
+    (:func:`_fits_of`)."""
+    fitted = iter(ellipses)
+    whole = [next(fitted) for _ in proposal.turning]
     singles = []
-    for (k, arc), ellipse, split in zip(turning, whole, pieces):
+    for (k, arc), ellipse, split in zip(proposal.turning, whole, proposal.pieces):
         piece_fits = [next(fitted) for _ in split]
         if ellipse is not None:
             singles.append(Candidate(ellipse, arc.polarity, arc.ids, "arc", (k,)))
             continue
         singles += [Candidate(e, arc.polarity, ids, "arc", (k,)) for ids, e in zip(split, piece_fits) if e is not None]
+    i, j = proposal.pairs
     pairs = [Candidate(ellipse, arcs[a].polarity, ids, "arc pair", (a, b))
-             for a, b, ids, ellipse in zip(i.tolist(), j.tolist(), pair_sets, fitted) if ellipse is not None]
+             for a, b, ids, ellipse in zip(i, j, proposal.pair_sets, fitted) if ellipse is not None]
     singles.sort(key=lambda c: -len(c.ids))
     pairs.sort(key=lambda c: -len(c.ids))
     return singles, pairs

@@ -30,18 +30,20 @@ from ..fitting.registry import FitResult
 from ..geometry.conics import Conic, Ellipse
 from .arcs import find_arcs
 from .candidate_fits import direct_fits
-from .candidates import Candidate, in_axis_range, propose
+from .candidates import Candidate, in_axis_range
 from .color import edge_image
 from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
-from .final_corrections import blur_corrected as _blur_corrected, spread as _spread
+from .final_corrections import blur_corrected as _blur_corrected
+from .final_corrections import spread as _spread
 from .hidden import HiddenSearch, verified, with_hidden
 from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
+from .proposals import all_candidates
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
 from .strokes import merge_strokes
 from .text_lines import without_letters
-from .thin import refit_thin, slender_kept, thin_candidates
+from .thin import refit_thin, slender_kept
 from .verification import reach, support_many
 
 __all__ = ["DEFAULTS", "Detection", "detect", "fit_result_from_dict"]
@@ -345,8 +347,9 @@ def _search(edges: EdgeMap, arcs, p: dict, unexplained: EdgeMap | None = None) -
     candidates, single and pairs, are verified together first (:func:`_verify_all`);
     the claims then only decide which results count.
     """
-    singles, pairs = propose(edges, arcs, p["min_axis"], p["max_axis"])
-    singles += thin_candidates(edges if unexplained is None else unexplained, p["min_axis"], p["max_axis"])
+    singles, pairs, thin = all_candidates(edges, arcs, edges if unexplained is None else unexplained,
+                                          p["min_axis"], p["max_axis"])
+    singles += thin
     results = _verify_all(singles + pairs, edges, p)
     claimed = np.zeros(len(edges), dtype=bool)
     found = _claiming(singles, results[:len(singles)], claimed)

@@ -82,6 +82,15 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
     >>> [round(c.ellipse.a / 10) for c in thin_candidates(detect_edges(img), 2.0, 240.0)][:1]
     [10]
     """
+    sets = thin_sets(edges)
+    fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets],
+                       max_axis=max_axis, max_rms=math.inf) if sets else []
+    return thin_from_fits(edges, sets, fits, min_axis, max_axis)
+
+
+def thin_sets(edges: EdgeMap) -> list[np.ndarray]:
+    """The point sets :func:`thin_candidates` fits: the slender sets of connected edge pixels
+    (all of them, and those of coherent gradient direction), then pairs of neighbouring ones."""
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
     chains = _components(edges, mask) + _coherent_components(edges, mask.copy())
     if not chains:
@@ -97,22 +106,28 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
                  for j, d in zip(row[1:].tolist(), far[1:].tolist())
                  if j < len(thin) and d <= max(reach[i], reach[j])}
         sets += [np.concatenate([sets[i], sets[j]]) for i, j in sorted(pairs)]
+    return sets
+
+
+def thin_from_fits(edges: EdgeMap, sets: list[np.ndarray], fits: list, min_axis: float, max_axis: float) -> list[Candidate]:
+    """:func:`thin_candidates` given :func:`thin_sets` and their direct fits ``(ellipse, rms)``
+    or None (``max_axis`` the only limit, no RMS limit)."""
     if not sets:
         return []
-    sets, fits = _trimmed_fits(edges, sets, min_axis, max_axis)
+    sets, fits = _trimmed_fits(edges, sets, fits, min_axis, max_axis)
     kept = [(ids, f[0]) for ids, f in zip(sets, fits) if f is not None and f[0].b <= THIN_RATIO * f[0].a]
     out = [Candidate(e, pol, ids, "chain") for (ids, e), pol in zip(kept, _polarities(edges, kept))]
     out.sort(key=lambda c: -len(c.ids))
     return out
 
 
-def _trimmed_fits(edges: EdgeMap, sets: list[np.ndarray], min_axis: float, max_axis: float) -> tuple[list, list]:
-    """The sets and their direct fits (or None), within :data:`MAX_CANDIDATE_RMS` of their
-    points; a set whose fit is thin but not that close (a crossing line's or a shape's edge
-    pixels joined to it, its RMS distance at most the trim distance) is fitted again without
-    its points farther than each of :data:`TRIM_DISTANCES` from the previous fit."""
-    fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets],
-                       max_axis=max_axis, max_rms=math.inf)
+def _trimmed_fits(edges: EdgeMap, sets: list[np.ndarray], fits: list, min_axis: float, max_axis: float) -> tuple[list, list]:
+    """The sets and their direct fits (or None; ``fits``, the first ones), within
+    :data:`MAX_CANDIDATE_RMS` of their points; a set whose fit is thin but not that close (a
+    crossing line's or a shape's edge pixels joined to it, its RMS distance at most the trim
+    distance) is fitted again without its points farther than each of :data:`TRIM_DISTANCES`
+    from the previous fit."""
+    sets, fits = list(sets), list(fits)
     for limit in TRIM_DISTANCES:
         redo = [k for k, f in enumerate(fits) if f is not None and MAX_CANDIDATE_RMS < f[1] <= limit
                 and f[0].b <= THIN_RATIO * f[0].a]
