@@ -137,8 +137,8 @@ def direct_fit_rows(points: np.ndarray, counts, *, min_axis: float = 0.0, max_ax
     centroid = np.add.reduceat(points, start, axis=0) / counts[:, None]
     centred = points - np.repeat(centroid, counts, axis=0)
     scale = np.sqrt(np.add.reduceat(np.einsum("ij,ij->i", centred, centred), start) / counts)
-    q = centred / np.repeat(np.where(scale > 0, scale, 1.0), counts)[:, None]
-    coeffs, ok = _solve(_moments(q, start), counts)
+    powers = _normalised(centred, np.repeat(np.where(scale > 0, scale, 1.0), counts))
+    coeffs, ok = _solve(_moments(powers, start), counts)
     ok &= scale > 0
     center, axes, angle, is_ellipse = ellipse_geometry_stack(coeffs)
     cx, cy = centroid[:, 0] + scale * center[:, 0], centroid[:, 1] + scale * center[:, 1]
@@ -147,7 +147,7 @@ def direct_fit_rows(points: np.ndarray, counts, *, min_axis: float = 0.0, max_ax
         ok &= is_ellipse & np.isfinite(cx) & np.isfinite(cy) & np.isfinite(a) & (b > 0)
         ok &= axes_in_range(a, b, min_axis, max_axis)
     if max_rms is not None:
-        rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(coeffs, counts, q), start) / counts)
+        rms = scale * np.sqrt(np.add.reduceat(_sampson_squares(coeffs, counts, powers[0], powers[1]), start) / counts)
         ok &= np.isfinite(rms) & (rms <= max_rms)
     rows[ok] = np.column_stack([cx, cy, a, b, angle])[ok]
     return rows, np.where(ok, rms, np.nan)
@@ -187,18 +187,27 @@ def _in_blocks(points, counts, ends, limits) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(rows), np.concatenate(rms)
 
 
-def _moments(q: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """Per set, the sums of x^i y^j for 1 <= i + j <= 4 (14 columns, x-major)."""
-    rows = np.empty((14, len(q)))
-    rows[0], rows[1] = q[:, 0], q[:, 1]
-    x, y, xx, xy, yy = rows[:5]     # contiguous rows: the products run several times faster than on q's columns
+def _normalised(centred: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """A (14, N) array whose first two rows are the points' x and y divided by ``scale`` (the
+    rest for :func:`_moments`): each coordinate a contiguous row, where products run several
+    times faster than on the columns of an (N, 2) array."""
+    powers = np.empty((14, len(centred)))
+    np.divide(centred[:, 0], scale, out=powers[0])
+    np.divide(centred[:, 1], scale, out=powers[1])
+    return powers
+
+
+def _moments(powers: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Per set, the sums of x^i y^j for 1 <= i + j <= 4 (14 columns, x-major), from the rows x
+    and y of ``powers`` (:func:`_normalised`); the other rows are filled with the monomials."""
+    x, y, xx, xy, yy = powers[:5]
     np.multiply(x, x, out=xx)
     np.multiply(x, y, out=xy)
     np.multiply(y, y, out=yy)
     for k, (first, second) in enumerate(((xx, x), (xx, y), (yy, x), (yy, y), (xx, xx), (xx, xy), (xx, yy),
                                          (xy, yy), (yy, yy)), start=5):
-        np.multiply(first, second, out=rows[k])
-    return np.add.reduceat(rows, start, axis=1).T
+        np.multiply(first, second, out=powers[k])
+    return np.add.reduceat(powers, start, axis=1).T
 
 
 def _solve(m: np.ndarray, counts: np.ndarray):
@@ -255,11 +264,10 @@ def _largest_root(a2, a1, a0):
     return x - step
 
 
-def _sampson_squares(c: np.ndarray, counts: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Squared first-order distance of each point q to its set's row of conic coefficients c
-    (the sets ``counts`` points each); every operand a contiguous array."""
+def _sampson_squares(c: np.ndarray, counts: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Squared first-order distance of each point (x, y) to its set's row of conic coefficients
+    c (the sets ``counts`` points each); every operand a contiguous array."""
     A, B, C, D, E, F = (np.repeat(c[:, j], counts) for j in range(6))
-    x, y = np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1])
     value = A * x * x + B * x * y + C * y * y + D * x + E * y + F
     gx, gy = 2 * A * x + B * y + D, B * x + 2 * C * y + E
     return value * value / np.maximum(gx * gx + gy * gy, 1e-300)
