@@ -73,7 +73,13 @@ def _fits_of(edges: EdgeMap, id_sets: list[np.ndarray], min_axis: float, max_axi
 
 
 def ellipses_of(fits: list) -> list:
-    """The ellipses of direct fits ``(ellipse, rms)``, None where there is no fit."""
+    """The ellipses of direct fits ``(ellipse, rms)``, None where there is no fit.
+
+    Examples
+    --------
+    >>> ellipses_of([(Ellipse((0, 0), (2, 1), 0.0), 0.1), None])[1] is None
+    True
+    """
     return [None if f is None else f[0] for f in fits]
 
 
@@ -112,7 +118,22 @@ class Proposal(NamedTuple):
 
 
 def proposal_sets(edges: EdgeMap, arcs: list[Arc], max_axis: float) -> Proposal:
-    """The point sets of :func:`propose`, to be fitted."""
+    """The point sets of :func:`propose`, to be fitted (their ellipses, or None, then go to
+    :func:`proposed`).
+
+    Examples
+    --------
+    >>> from visionfit.detection.arcs import find_arcs
+    >>> from visionfit.detection.edges import detect_edges
+    >>> yy, xx = np.mgrid[0:80, 0:100]
+    >>> img = np.where(((xx - 50.3) / 30) ** 2 + ((yy - 40) / 20) ** 2 <= 1, 200.0, 30.0).astype(np.float32)
+    >>> edges = detect_edges(img)
+    >>> arcs = find_arcs(edges)
+    >>> proposal = proposal_sets(edges, arcs, 100.0)
+    >>> singles, pairs = proposed(arcs, proposal, _fits_of(edges, proposal.sets, 4.0, 100.0))
+    >>> [round(c.ellipse.a) for c in singles][:1]
+    [30]
+    """
     turning = [(k, arc) for k, arc in enumerate(arcs) if arc.turn >= MIN_SINGLE_TURN]
     pieces = [_split_evenly(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
               if arc.turn >= 2 * MIN_SINGLE_TURN else [] for _, arc in turning]
@@ -123,7 +144,7 @@ def proposal_sets(edges: EdgeMap, arcs: list[Arc], max_axis: float) -> Proposal:
 
 def proposed(arcs: list[Arc], proposal: Proposal, ellipses: list) -> tuple[list, list]:
     """:func:`propose`'s candidates, given the ellipse (or None) of each of ``proposal.sets``
-    (:func:`_fits_of`)."""
+    (as :func:`_fits_of` gives them; example at :func:`proposal_sets`)."""
     fitted = iter(ellipses)
     whole = [next(fitted) for _ in proposal.turning]
     singles = []

@@ -29,7 +29,8 @@ from .edges import EdgeMap
 from .final_corrections import outward_normals, spread
 from .strokes import edge_separation
 
-__all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "slender_kept", "thin_candidates", "tips_in_image"]
+__all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "slender_kept", "thin_candidates", "thin_from_fits",
+           "thin_sets", "tips_in_image"]
 
 #: Largest b / a of a candidate proposed from whole chains: the slender ellipses that
 #: :func:`~visionfit.detection.candidate_fits.axes_in_range` admits below ``min_axis``.
@@ -90,7 +91,21 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
 
 def thin_sets(edges: EdgeMap) -> list[np.ndarray]:
     """The point sets :func:`thin_candidates` fits: the slender sets of connected edge pixels
-    (all of them, and those of coherent gradient direction), then pairs of neighbouring ones."""
+    (all of them, and those of coherent gradient direction), then pairs of neighbouring ones
+    (their direct fits then go to :func:`thin_from_fits`).
+
+    Examples
+    --------
+    >>> from visionfit.detection.edges import detect_edges
+    >>> from visionfit.geometry.conics import Ellipse
+    >>> yy, xx = np.mgrid[0:80, 0:240]
+    >>> inside = Ellipse((120.3, 40.2), (100, 4), 0.1).contains(np.column_stack([xx.ravel(), yy.ravel()]))
+    >>> edges = detect_edges(np.where(inside.reshape(xx.shape), 220.0, 30.0).astype(np.float32))
+    >>> sets = thin_sets(edges)
+    >>> fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets])
+    >>> [round(c.ellipse.a / 10) for c in thin_from_fits(edges, sets, fits, 2.0, 240.0)][:1]
+    [10]
+    """
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
     chains = _components(edges, mask) + _coherent_components(edges, mask.copy())
     if not chains:
@@ -111,7 +126,7 @@ def thin_sets(edges: EdgeMap) -> list[np.ndarray]:
 
 def thin_from_fits(edges: EdgeMap, sets: list[np.ndarray], fits: list, min_axis: float, max_axis: float) -> list[Candidate]:
     """:func:`thin_candidates` given :func:`thin_sets` and their direct fits ``(ellipse, rms)``
-    or None (``max_axis`` the only limit, no RMS limit)."""
+    or None (``max_axis`` the only limit, no RMS limit; example at :func:`thin_sets`)."""
     if not sets:
         return []
     sets, fits = _trimmed_fits(edges, sets, fits, min_axis, max_axis)
