@@ -16,6 +16,7 @@ allows). An arc is a run of vertices between cuts that turns one way only.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import repeat
 
 import cv2
 import numpy as np
@@ -85,11 +86,12 @@ def _chains(edges: EdgeMap, min_points: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`edge_chains` one after another in one array, and their sizes."""
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
     contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
-    borders = [c.reshape(-1, 2) for c in contours if len(c) >= min_points]
-    if not borders:
+    lengths = np.fromiter(map(len, contours), dtype=np.intp, count=len(contours))
+    long = np.flatnonzero(lengths >= min_points).tolist()
+    if not long:
         return np.zeros(0, np.intp), np.zeros(0, np.intp)
-    pix = np.concatenate(borders)
-    sizes = np.array([len(b) for b in borders])
+    pix = np.concatenate([contours[k] for k in long]).reshape(-1, 2)     # (n, 1, 2) each
+    sizes = lengths[long]
     begin = segment_starts(sizes)
     index = edges.index.ravel().take(pix[:, 1] * mask.shape[1] + pix[:, 0])   # border pixels are edge pixels
     starts, ends = _first_visit_runs(index, begin, sizes, len(edges))
@@ -325,10 +327,10 @@ def find_arcs(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[Arc]:
     position = np.zeros(len(edges), dtype=np.int32)
     position[ids] = positions_in_segments(sizes)
     pix32 = pix.astype(np.int32).reshape(-1, 1, 2)
-    polys = [cv2.approxPolyDP(pix32[a:a + n], POLY_EPSILON, False).reshape(-1, 2)
-             for a, n in zip(begin.tolist(), sizes.tolist())]
-    corners = np.concatenate(polys)
-    owner = np.repeat(np.arange(len(sizes)), [len(q) for q in polys])
+    polys = list(map(cv2.approxPolyDP, map(pix32.__getitem__, map(slice, begin.tolist(), (begin + sizes).tolist())),
+                     repeat(POLY_EPSILON), repeat(False)))      # (m, 1, 2) each; no Python frame per chain
+    corners = np.concatenate(polys).reshape(-1, 2)
+    owner = np.repeat(np.arange(len(sizes)), np.fromiter(map(len, polys), dtype=np.intp, count=len(polys)))
     keys = unique_sorted(owner * (int(sizes.max()) + 1) + position[edges.index[corners[:, 1], corners[:, 0]]])
     chain_of_key = keys // (int(sizes.max()) + 1)
     bounds = np.searchsorted(chain_of_key, np.arange(len(sizes) + 1))
