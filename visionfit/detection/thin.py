@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._arrays import segment_starts
+from .._arrays import segment_starts, unique_sorted
 from ..fitting.many.dispatch import fit_many
 from .arcs import MIN_POINTS
 from .candidate_fits import SLENDER_RATIO, direct_fits
@@ -107,21 +107,33 @@ def thin_sets(edges: EdgeMap) -> list[np.ndarray]:
     [10]
     """
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
-    chains = _components(edges, mask) + _coherent_components(edges, mask.copy())
-    if not chains:
+    flat, counts = (np.concatenate(parts) for parts in zip(_components(edges, mask),
+                                                           _coherent_components(edges, mask.copy())))
+    if len(counts) == 0:
         return []
-    centroids, length, slender = _shapes(edges, chains)
-    thin = _unique(chains, np.flatnonzero(slender <= THIN_RATIO))
-    sets = [chains[k] for k in thin]
+    start = segment_starts(counts)
+    centroids, length, slender = _shapes(edges, flat, counts, start)
+    thin = _unique(flat, start, counts, np.flatnonzero(slender <= THIN_RATIO))
+    sets = [flat[a:a + n] for a, n in zip(start[thin].tolist(), counts[thin].tolist())]
     if len(thin) >= 2:
-        k = min(CHAIN_NEIGHBOURS + 1, len(thin))
-        dist, nbr = cKDTree(centroids[thin]).query(centroids[thin], k=k)
-        reach = PAIR_REACH * length[thin]
-        pairs = {(min(i, j), max(i, j)) for i, (row, far) in enumerate(zip(nbr, dist))
-                 for j, d in zip(row[1:].tolist(), far[1:].tolist())
-                 if j < len(thin) and d <= max(reach[i], reach[j])}
-        sets += [np.concatenate([sets[i], sets[j]]) for i, j in sorted(pairs)]
+        sets += [np.concatenate([sets[i], sets[j]]) for i, j in _neighbour_pairs(centroids[thin], length[thin])]
     return sets
+
+
+def _neighbour_pairs(centroids: np.ndarray, length: np.ndarray) -> list[tuple[int, int]]:
+    """Pairs (i, j), i < j, in increasing order, of sets among each other's
+    :data:`CHAIN_NEIGHBOURS` nearest (by centroid) whose centroids are at most
+    :data:`PAIR_REACH` times the longer one's spread ``length`` apart."""
+    n = len(centroids)
+    k = min(CHAIN_NEIGHBOURS + 1, n)
+    dist, nbr = cKDTree(centroids).query(centroids, k=k)
+    i, j, d = np.repeat(np.arange(n), k - 1), nbr[:, 1:].ravel(), dist[:, 1:].ravel()
+    found = j < n
+    i, j, d = i[found], j[found], d[found]
+    reach = PAIR_REACH * length
+    near = d <= np.maximum(reach[i], reach[j])
+    key = unique_sorted(np.minimum(i, j)[near] * n + np.maximum(i, j)[near])
+    return list(zip((key // n).tolist(), (key % n).tolist()))
 
 
 def thin_from_fits(edges: EdgeMap, sets: list[np.ndarray], fits: list, min_axis: float, max_axis: float) -> list[Candidate]:
@@ -190,9 +202,11 @@ def _fits_of(edges: EdgeMap, sets: list[np.ndarray], max_axis: float) -> list:
     return out
 
 
-def _components(edges: EdgeMap, mask: np.ndarray | None = None, fewest: int = 2 * MIN_POINTS) -> list[np.ndarray]:
+def _components(edges: EdgeMap, mask: np.ndarray | None = None,
+                fewest: int = 2 * MIN_POINTS) -> tuple[np.ndarray, np.ndarray]:
     """The edge points of each 8-connected set of edge pixels (of those where the uint8 ``mask``
-    is set, default all) of at least ``fewest`` (unordered: only the sets are fitted)."""
+    is set, default all) of at least ``fewest`` (unordered: only the sets are fitted), set
+    after set in one array, and the sets' sizes."""
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT) if mask is None else mask
     _, labels = cv2.connectedComponents(mask, connectivity=8)
     pix = edges.pixels
@@ -203,11 +217,10 @@ def _components(edges: EdgeMap, mask: np.ndarray | None = None, fewest: int = 2 
     members = np.flatnonzero(big[label])
     # grouped by label, in point order within one: one sort of unique keys (faster than a stable argsort)
     order = np.sort(label[members].astype(np.int64) * len(label) + members) % len(label)
-    bounds = np.concatenate([[0], np.cumsum(counts[big])])
-    return [order[bounds[j]:bounds[j + 1]] for j in range(len(bounds) - 1)]
+    return order, counts[big]
 
 
-def _coherent_components(edges: EdgeMap, mask: np.ndarray | None = None) -> list[np.ndarray]:
+def _coherent_components(edges: EdgeMap, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """As :func:`_components`, without the edge pixels whose gradient direction differs from
     a neighbouring edge pixel's by more than :data:`COHERENCE_ANGLE`: where a line or another
     outline crosses a thin ellipse, the ellipse's outline is one set apart from what crosses
@@ -231,31 +244,29 @@ def _coherent_components(edges: EdgeMap, mask: np.ndarray | None = None) -> list
         broken[here[apart]] = True
         broken[there[apart]] = True
     if not broken.any():
-        return []
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT) if mask is None else mask
     mask[y[broken], x[broken]] = 0
     return _components(edges, mask, COHERENT_POINTS)
 
 
-def _unique(sets: list[np.ndarray], which: np.ndarray) -> np.ndarray:
-    """The indices ``which`` of sets without those that repeat an earlier one (the same points)."""
+def _unique(flat: np.ndarray, start: np.ndarray, counts: np.ndarray, which: np.ndarray) -> np.ndarray:
+    """The indices ``which`` of the sets (``flat[start:start + counts]`` each) without those
+    that repeat an earlier one (the same points)."""
+    first, last = flat[start[which]], flat[start[which] + counts[which] - 1]
     seen, out = set(), []
-    for k in which.tolist():
-        ids = sets[k]
-        key = (len(ids), int(ids[0]), int(ids[-1]))
+    for k, key in zip(which.tolist(), zip(counts[which].tolist(), first.tolist(), last.tolist())):
         if key not in seen:
             seen.add(key)
             out.append(k)
     return np.array(out, dtype=np.intp)
 
 
-def _shapes(edges: EdgeMap, chains: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per set of points, their centroid, their spread along (the square root of the larger
-    eigenvalue of their covariance) and the ratio of their spreads across and along: small
-    for thin shapes."""
-    ids = np.concatenate(chains)
-    counts = np.array([len(c) for c in chains])
-    start = segment_starts(counts)
+def _shapes(edges: EdgeMap, ids: np.ndarray, counts: np.ndarray,
+            start: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per set of points (``ids[start:start + counts]`` each), their centroid, their spread
+    along (the square root of the larger eigenvalue of their covariance) and the ratio of
+    their spreads across and along: small for thin shapes."""
     pts = np.take(edges.points, ids, axis=0)
     centroids = np.add.reduceat(pts, start, axis=0) / counts[:, None]
     dx, dy = (np.ascontiguousarray(pts[:, j]) - np.repeat(centroids[:, j], counts) for j in (0, 1))
