@@ -35,12 +35,11 @@ def all_candidates(edges: EdgeMap, arcs: list[Arc], unexplained: EdgeMap, min_ax
     --------
     >>> from visionfit.detection.arcs import find_arcs
     >>> from visionfit.detection.edges import detect_edges
-    >>> yy, xx = np.mgrid[0:80, 0:100]
-    >>> img = np.where(((xx - 50.3) / 30) ** 2 + ((yy - 40) / 20) ** 2 <= 1, 200.0, 30.0).astype(np.float32)
-    >>> edges = detect_edges(img)
-    >>> singles, pairs, thin = all_candidates(edges, find_arcs(edges), edges, 4.0, 100.0)
-    >>> round(singles[0].ellipse.a)
-    30
+    >>> yy, xx = np.mgrid[0:90, 0:90]
+    >>> edges = detect_edges(np.where(np.hypot(xx - 45.2, yy - 44.7) <= 25, 200.0, 30.0).astype(np.float32))
+    >>> singles, pairs, thin = all_candidates(edges, find_arcs(edges), edges, 4.0, 90.0)
+    >>> round(singles[0].ellipse.a), thin
+    (25, [])
     """
     proposal = proposal_sets(edges, arcs, max_axis)
     arc_sets, chain_sets = proposal.sets, thin_sets(unexplained)
