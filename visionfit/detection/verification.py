@@ -247,27 +247,51 @@ def _support_block(rows, counts, polarities, edges: EdgeMap, tolerance: float, a
 
 def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float, angle_tolerance: float):
     """The edge point found at each probe of each sample, as (probe, sample) arrays, and
-    whether it supports the sample."""
-    h, w = edges.shape
+    whether it supports the sample.
+    """
     probes = _probes(tolerance)
     shape = (len(probes), smp.x.size)
     if len(edges) == 0:
         return np.zeros(shape, dtype=np.intp), np.zeros(shape, dtype=bool)
-    if len(probes) == 1:
-        at_x, at_y = smp.x[None], smp.y[None]
-    else:
-        offsets = np.array(probes)[:, None]
-        at_x, at_y = smp.x + offsets * smp.nx, smp.y + offsets * smp.ny
-    col = np.minimum(np.maximum(np.rint(at_x), 0), w - 1)
-    row = np.minimum(np.maximum(np.rint(at_y), 0), h - 1)
-    eid = edges.nearest_ids(row, col)
+    eid = np.stack([_nearest(edges, *_probe(smp, offset)) for offset in probes])
+    return eid, _supports_sample(eid, smp, polarity, edges, tolerance, angle_tolerance)
+
+
+def _probe(smp: _Samples, offset: float) -> tuple[np.ndarray, np.ndarray]:
+    """x and y of the samples moved ``offset`` px along their normals (``x + offset nx``)."""
+    if offset == 0.0:
+        return smp.x, smp.y
+    if abs(offset) == 1.0:      # x + offset nx, exactly
+        return (smp.x + smp.nx, smp.y + smp.ny) if offset > 0 else (smp.x - smp.nx, smp.y - smp.ny)
+    return smp.x + offset * smp.nx, smp.y + offset * smp.ny
+
+
+def _nearest(edges: EdgeMap, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The nearest-edge map at the pixels of the points (clipped to the image)."""
+    h, w = edges.shape
+    col = np.rint(x)
+    np.maximum(col, 0, out=col)
+    np.minimum(col, w - 1, out=col)
+    row = np.rint(y)
+    np.maximum(row, 0, out=row)
+    np.minimum(row, h - 1, out=row)
+    return edges.nearest_ids(row, col)
+
+
+def _supports_sample(eid: np.ndarray, smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float,
+                     angle_tolerance: float) -> np.ndarray:
+    """Per (probe, sample), whether the edge point ``eid`` found there (-1: none) supports the sample."""
     px, py, gx, gy = edges.columns
     dx, dy = px.take(eid) - smp.x, py.take(eid) - smp.y
-    cosine = gx.take(eid) * smp.nx + gy.take(eid) * smp.ny
-    pol = np.repeat(polarity, smp.count)
-    facing = np.where(pol == 0, np.abs(cosine), pol * cosine) if (polarity == 0).any() else pol * cosine
+    if not (np.abs(polarity) == 1).all():
+        pol = np.repeat(polarity, smp.count)
+        cosine = gx.take(eid) * smp.nx + gy.take(eid) * smp.ny
+        facing = np.where(pol == 0, np.abs(cosine), pol * cosine)
+    else:       # pol (gx nx + gy ny), exactly: pol is +1 or -1
+        pol = np.repeat(polarity.astype(float), smp.count)
+        facing = gx.take(eid) * (pol * smp.nx) + gy.take(eid) * (pol * smp.ny)
     near = (np.abs(dx * smp.nx + dy * smp.ny) <= tolerance) & (np.abs(dx * smp.ny - dy * smp.nx) <= 1.0)
-    return eid, near & (facing >= math.cos(angle_tolerance)) & (eid >= 0)
+    return near & (facing >= math.cos(angle_tolerance)) & (eid >= 0)
 
 
 def _coverage(smp: _Samples, supported: np.ndarray, k: int) -> np.ndarray:
