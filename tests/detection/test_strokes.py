@@ -266,3 +266,28 @@ def test_a_piece_of_a_long_bar_is_no_thin_ellipse():
     img[60:140, 200:204] = 60.0                              # a post crossing it
     img = cv2.GaussianBlur(img, (0, 0), 0.7)
     assert [d for d in vf.detect(img) if d.ellipse.b <= 0.2 * d.ellipse.a] == []
+
+
+@pytest.mark.parametrize(("width", "blur"), [(1.5, 0.6), (2.5, 0.9), (3.0, 0.5)])
+def test_the_band_fit_finds_the_minimum_scipy_least_squares_finds(width, blur):
+    """The band's width and blur are fitted with MINPACK's Levenberg-Marquardt directly; on a
+    noisy profile they agree with scipy's least_squares(method="lm") on the same model."""
+    from scipy.optimize import least_squares
+    from scipy.special import ndtr
+
+    from visionfit.detection.band_profile import _design, _fitted_width
+
+    xs = np.arange(-6.0, 6.0 + 1e-9, 0.25)
+    profile = 200 - 150 * (ndtr((xs + width / 2) / blur) - ndtr((xs - width / 2) / blur))
+    profile += np.random.default_rng(3).normal(0, 2.0, xs.size)
+
+    def residuals(q):
+        design = _design(xs, abs(q[0]), abs(q[1]))
+        gram = design.T @ design + 1e-9 * np.eye(3)
+        return design @ np.linalg.solve(gram, design.T @ profile) - profile
+
+    reference = least_squares(residuals, [3.5, 1.0], method="lm", x_scale=[1.0, 1.0])
+    found = _fitted_width(xs, profile, 3.5)
+    assert reference.success and found is not None
+    assert found == pytest.approx(np.abs(reference.x), abs=1e-6)
+    assert found[0] == pytest.approx(width, abs=0.3)

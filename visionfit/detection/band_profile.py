@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.ndimage import map_coordinates
-from scipy.optimize import least_squares
+from scipy.optimize import leastsq
 from scipy.special import ndtr
 
 from ..geometry.conics import Ellipse
@@ -84,19 +84,64 @@ def _fitted_width(xs: np.ndarray, profile: np.ndarray, separation: float) -> tup
     """(``w``, ``s``) of the blurred-band model (module docstring) fitted to one profile.
 
     ``L``, ``B`` and ``R`` enter linearly: for each (``w``, ``s``) they are the linear least
-    squares solution, and Levenberg-Marquardt searches the two others (``|w|``, ``|s|``).
+    squares solution, and Levenberg-Marquardt (MINPACK's, with forward-difference
+    derivatives: :func:`_forward_differences`) searches the two others (``|w|``, ``|s|``).
     """
     def residuals(q):
         design = _design(xs, abs(q[0]), abs(q[1]))
-        gram = design.T @ design + 1e-9 * np.eye(3)      # a band too thin to show makes B free
+        gram = design.T @ design + _RIDGE
         return design @ np.linalg.solve(gram, design.T @ profile) - profile
 
-    fit = least_squares(residuals, [separation, 1.0], method="lm", x_scale=[1.0, 1.0])
-    width, blur = abs(float(fit.x[0])), abs(float(fit.x[1]))
-    return (width, blur) if fit.success and blur > 0.05 else None
+    start = np.array([separation, 1.0])
+    values, jacobian = _forward_differences(residuals)
+    if not np.all(np.isfinite(values(start))):
+        return None
+    x, _, _, _, status = leastsq(values, start, Dfun=jacobian, full_output=True, ftol=_TOLERANCE, xtol=_TOLERANCE,
+                                 gtol=_TOLERANCE, maxfev=100 * len(start), factor=100.0, diag=[1.0, 1.0])
+    width, blur = abs(float(x[0])), abs(float(x[1]))
+    return (width, blur) if status in (1, 2, 3, 4) and blur > 0.05 else None
+
+
+#: Added to the normal equations of ``L``, ``B``, ``R``: a band too thin to show makes ``B`` free.
+_RIDGE = 1e-9 * np.eye(3)
+
+#: MINPACK's relative tolerances on the cost, the parameters and the gradient.
+_TOLERANCE = 1e-8
+
+#: Relative step of the forward differences (the square root of the float64 epsilon).
+_STEP = np.finfo(np.float64).eps ** 0.5
+
+
+def _forward_differences(residuals):
+    """(values, jacobian): ``residuals`` remembering the point last asked for (MINPACK asks for
+    the Jacobian where it has just asked for the residuals), and its Jacobian by forward
+    differences, step ``_STEP max(1, |q_i|)`` with the sign of ``q_i`` (scipy's default for
+    ``least_squares``)."""
+    last: list = [None, None]
+
+    def values(q):
+        if last[0] is None or not np.array_equal(last[0], q):
+            last[0], last[1] = q.copy(), residuals(q)
+        return last[1]
+
+    def jacobian(q):
+        f0 = values(q)
+        step = _STEP * ((q >= 0).astype(float) * 2 - 1) * np.maximum(1.0, np.abs(q))
+        out = np.empty((f0.size, q.size))
+        for i in range(q.size):
+            moved = q.copy()
+            moved[i] = q[i] + step[i]
+            out[:, i] = (residuals(moved) - f0) / ((q[i] + step[i]) - q[i])
+        return out
+
+    return values, jacobian
 
 
 def _design(xs: np.ndarray, width: float, blur: float) -> np.ndarray:
     """Columns of ``L``, ``B``, ``R`` in the model: ``1 - Phi_in``, ``Phi_in - Phi_out``, ``Phi_out``."""
     inner, outer = ndtr((xs + width / 2) / blur), ndtr((xs - width / 2) / blur)
-    return np.column_stack([1.0 - inner, inner - outer, outer])
+    design = np.empty((xs.size, 3))
+    np.subtract(1.0, inner, out=design[:, 0])
+    np.subtract(inner, outer, out=design[:, 1])
+    design[:, 2] = outer
+    return design
