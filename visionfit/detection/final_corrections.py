@@ -48,7 +48,15 @@ def blur_corrected(ellipses: list[Ellipse], point_sets: list[np.ndarray], varian
         return []
     par = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
     da, db = blur_steps(par, np.concatenate(point_sets), np.array([len(pts) for pts in point_sets]), variance)
-    return [Ellipse(e.center, (e.a + da[k], e.b + db[k]), e.angle) for k, e in enumerate(ellipses)]
+    return [_grown(e, e.a + step_a, e.b + step_b) for e, step_a, step_b in zip(ellipses, da.tolist(), db.tolist())]
+
+
+def _grown(e: Ellipse, a: float, b: float) -> Ellipse:
+    """``Ellipse(e.center, (a, b), e.angle)``, without its checks where ``e`` was checked and
+    ``a >= b > 0`` are finite (the same ellipse)."""
+    if a >= b > 0 and math.isfinite(a):
+        return Ellipse._trusted(e.center, (a, b), e.angle)
+    return Ellipse(e.center, (a, b), e.angle)
 
 
 def blur_steps(par: np.ndarray, pts: np.ndarray, counts: np.ndarray, variance: float) -> tuple[np.ndarray, np.ndarray]:
