@@ -113,17 +113,10 @@ _STEP = np.finfo(np.float64).eps ** 0.5
 
 
 def _forward_differences(residuals):
-    """(values, jacobian): ``residuals`` remembering the point last asked for (MINPACK asks for
-    the Jacobian where it has just asked for the residuals), and its Jacobian by forward
-    differences, step ``_STEP max(1, |q_i|)`` with the sign of ``q_i`` (scipy's default for
-    ``least_squares``)."""
-    last: list = [None, None]
-
-    def values(q):
-        if last[0] is None or not np.array_equal(last[0], q):
-            last[0], last[1] = q.copy(), residuals(q)
-        return last[1]
-
+    """(values, jacobian): ``residuals`` and its Jacobian by forward differences, step
+    ``_STEP max(1, |q_i|)`` with the sign of ``q_i`` (scipy's default for ``least_squares``),
+    each remembering its answer at the point last asked for (MINPACK asks for the Jacobian
+    where it has just asked for the residuals, and scipy checks both at the start first)."""
     def jacobian(q):
         f0 = values(q)
         step = _STEP * ((q >= 0).astype(float) * 2 - 1) * np.maximum(1.0, np.abs(q))
@@ -134,7 +127,22 @@ def _forward_differences(residuals):
             out[:, i] = (residuals(moved) - f0) / ((q[i] + step[i]) - q[i])
         return out
 
-    return values, jacobian
+    values = _remembering_last(residuals)
+    return values, _remembering_last(jacobian)
+
+
+def _remembering_last(function):
+    """``function`` of a parameter vector, computed once for repeated calls at the same point
+    (each caller gets its own copy of the answer)."""
+    last: list = [None, None]
+
+    def remembered(q):
+        key = tuple(q.tolist())
+        if key != last[0]:
+            last[0], last[1] = key, function(q)
+        return last[1].copy()
+
+    return remembered
 
 
 def _design(xs: np.ndarray, width: float, blur: float) -> np.ndarray:
