@@ -74,8 +74,13 @@ def band_width(image: np.ndarray, inner: Ellipse, outer: Ellipse) -> tuple[float
     if np.count_nonzero(inside) < MIN_INSIDE * NORMALS:
         return None
     grid = grid[inside]
-    values = map_coordinates(np.asarray(image, dtype=np.float64), [grid[..., 1].ravel(), grid[..., 0].ravel()],
-                             order=1).reshape(grid.shape[:2])
+    x, y = grid[..., 0].ravel(), grid[..., 1].ravel()
+    # bilinear sampling reads the pixels next to the points only: on the part of the image
+    # around them (a margin of two pixels), at the points shifted by a whole number of pixels
+    # (exact: they all lie past the part's corner), the same values
+    x0, y0 = max(0, int(x.min()) - 2), max(0, int(y.min()) - 2)
+    part = image[y0:min(h, int(y.max()) + 3), x0:min(w, int(x.max()) + 3)]
+    values = map_coordinates(np.asarray(part, dtype=np.float64), [y - y0, x - x0], order=1).reshape(grid.shape[:2])
     profile = np.median(values, axis=0)
     return _fitted_width(xs, profile, separation)
 
