@@ -175,9 +175,10 @@ def with_hidden(detections: list, candidates: list, p: dict) -> list:
     for k in low:
         d = detections[k]
         near = [detections[j] for j in tree.query_ball_point(centres[k], d.ellipse.a + largest) if j != k]
-        if any(id(o) not in marked and _same(o.ellipse, d.ellipse) for o in near):
+        same = _SameAs(d.ellipse, [o.ellipse for o in near])
+        if any(id(o) not in marked and same(i) for i, o in enumerate(near)):
             continue
-        covered = covered_fraction(d.ellipse, d.points, [o.ellipse for o in near])
+        covered = _covered(d.ellipse, d.points, [o.ellipse for i, o in enumerate(near) if not same(i)])
         if covered > 0 and d.score + covered >= p["min_score"]:
             kept.add(k)
     return [d for k, d in enumerate(detections) if id(d) not in marked or k in kept]
@@ -203,14 +204,17 @@ def covered_fraction(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]
     >>> round(covered_fraction(e, seen, [front]), 2)
     0.23
     """
+    return _covered(ellipse, points, [other for other in others if not _same(other, ellipse)])
+
+
+def _covered(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]) -> float:
+    """:func:`covered_fraction` with ``others`` none of which is the same ellipse (:func:`_same`)."""
     outline = by_arc_length(ellipse, SAMPLES)
     supported = _supported(ellipse, points, outline)
     step = ellipse.perimeter / SAMPLES
     reach = max(1, math.ceil(MEETING_DISTANCE / step))
     covered = np.zeros(SAMPLES, dtype=bool)
     for other in others:
-        if _same(other, ellipse):
-            continue                                  # the same ellipse, not another object
         inside = other.contains(outline)
         hidden = inside & ~supported
         if not hidden.any() or inside.mean() > MAX_INSIDE:
@@ -228,12 +232,33 @@ def covered_fraction(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]
 
 def _same(first: Ellipse, second: Ellipse) -> bool:
     """Whether two ellipses overlap by more than 0.8 (IoU; computed only for those close
-    enough to: centres nearer than the smaller semi-minor axis, semi-major axes within a factor of 1.5)."""
+    enough to: centres nearer than the smaller semi-minor axis, semi-major axes within a factor
+    of 1.5, areas within one of 0.8, less a margin for the IoU's rounding: the IoU is at most
+    the smaller area over the larger)."""
     if math.dist(first.center, second.center) >= min(first.b, second.b):
         return False
     if not 1 / 1.5 <= first.a / second.a <= 1.5:
         return False
+    small, big = sorted((first.area, second.area))
+    if small < (0.8 - _IOU_ROUNDING) * big:
+        return False
     return first.iou(second) > 0.8
+
+
+#: More than the rounding error of :meth:`~visionfit.geometry.conics.Ellipse.iou`.
+_IOU_ROUNDING = 1e-6
+
+
+class _SameAs:
+    """``same(i)``: :func:`_same` of ``others[i]`` and ``ellipse``, computed once each."""
+
+    def __init__(self, ellipse: Ellipse, others: list[Ellipse]):
+        self.ellipse, self.others, self.verdicts = ellipse, others, {}
+
+    def __call__(self, i: int) -> bool:
+        if i not in self.verdicts:
+            self.verdicts[i] = _same(self.others[i], self.ellipse)
+        return self.verdicts[i]
 
 
 def by_arc_length(ellipse: Ellipse, n: int) -> np.ndarray:
