@@ -32,7 +32,7 @@ again: reinstall the contrib wheel with ``--no-deps --force-reinstall`` after it
 linear algebra is much faster with a single BLAS thread on this kind of machine, for every
 Python peer alike:
 
-    python scripts/bench_detect.py --color    # everything, writes scripts/results/bench_detect.md
+    python scripts/bench_detect.py --gray     # everything, writes scripts/results/bench_detect.md
     python scripts/bench_detect.py --families strokes,thin --scenes 4 --only-families --out /tmp/quick.md
 """
 
@@ -319,7 +319,8 @@ def parse_args(argv):
     ap.add_argument("--only-families", action="store_true", help="skip coins, photographs, clean and small scenes")
     ap.add_argument("--detectors", default="", help="comma-separated (parts of) detector names to run")
     ap.add_argument("--fitzgibbon", action="store_true", help="also run visionfit with fitter='fitzgibbon'")
-    ap.add_argument("--color", action="store_true", help="also run visionfit with color=True (colour edges)")
+    ap.add_argument("--gray", action="store_true",
+                    help="also run visionfit with color=False (gray edges; the default is colour edges)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_detect.md"))
     args = ap.parse_args(argv)
     args.families = [f for f in args.families.split(",") if f]
@@ -332,7 +333,7 @@ def parse_args(argv):
 def main(argv=None):
     args = parse_args(argv)
     only = [d for d in args.detectors.split(",") if d]
-    dets = detectors(with_fitzgibbon=args.fitzgibbon, only=only, with_color=args.color)
+    dets = detectors(with_fitzgibbon=args.fitzgibbon, only=only, with_gray=args.gray)
     warm_up(dets)
     started = time.perf_counter()
     images = scene_images(args.families, args.scenes, args.large, args.bases)

@@ -38,8 +38,8 @@ def run_visionfit_direct(image):
     return [d.ellipse for d in visionfit.detect(image, fitter="fitzgibbon")]
 
 
-def run_visionfit_color(image):
-    return [d.ellipse for d in visionfit.detect(image, color=True)]
+def run_visionfit_gray(image):
+    return [d.ellipse for d in visionfit.detect(image, color=False)]
 
 
 def run_contours(image):
@@ -134,13 +134,13 @@ def run_hough(image):
     return dedupe(out, 0.5)[:20]
 
 
-def detectors(with_hough: bool = False, with_fitzgibbon: bool = False, only=None, with_color: bool = False):
+def detectors(with_hough: bool = False, with_fitzgibbon: bool = False, only=None, with_gray: bool = False):
     """The detectors available here, by name (``only``: names or parts of names to keep)."""
     found = {"visionfit": run_visionfit}
     if with_fitzgibbon:
         found["visionfit (fitter=fitzgibbon)"] = run_visionfit_direct
-    if with_color:
-        found["visionfit (color=True)"] = run_visionfit_color
+    if with_gray:
+        found["visionfit (color=False)"] = run_visionfit_gray
     found["Canny+findContours+fitEllipse"] = run_contours
     contrib = getattr(cv2, "ximgproc", None)
     if hasattr(contrib, "createEdgeDrawing"):

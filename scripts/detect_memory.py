@@ -6,9 +6,11 @@ its peak resident set size, runs ``visionfit.detect`` once and notes the peak ag
 (``VmHWM`` in ``/proc/self/status``, Linux; a fresh count per process, unlike
 ``getrusage``'s ``ru_maxrss``, which a child inherits from its parent). The
 difference, divided by the number of pixels, is the detector's peak working memory per
-pixel on top of the image itself. Prints a Markdown table. Usage::
+pixel on top of the image itself. ``--color``: the same image as 8-bit RGB, each channel a gain
+and offset of the gray one with its own noise, so that detect takes its colour edges (its default
+for colour pictures). Prints a Markdown table. Usage::
 
-    python scripts/detect_memory.py [--sizes 600x800 1500x2000 3000x4000 6000x8000]
+    python scripts/detect_memory.py [--sizes 600x800 1500x2000 3000x4000 6000x8000] [--color]
 """
 
 from __future__ import annotations
@@ -57,12 +59,20 @@ def synthetic_image(height: int, width: int, seed: int = 0) -> np.ndarray:
     return np.clip(image + noise, 0, 255).astype(np.uint8)
 
 
-def measure(height: int, width: int) -> dict:
+def in_colour(gray: np.ndarray, seed: int = 0) -> np.ndarray:
+    """The gray image as 8-bit RGB: channel gains 1, 0.85, 0.7, offsets 0, 20, 40, noise of 1.5 each."""
+    noise = np.random.default_rng(seed).normal(0, 1.5, gray.shape + (3,)).astype(np.float32)
+    rgb = gray[:, :, None] * np.float32([1.0, 0.85, 0.7]) + np.float32([0, 20, 40]) + noise
+    return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+
+
+def measure(height: int, width: int, colour: bool = False) -> dict:
     """Peak RSS before and after one ``detect`` in a fresh process, and the detections."""
+    made = in_colour if colour else (lambda gray: gray)
     with tempfile.TemporaryDirectory() as folder:
         path, small = Path(folder) / "image.npy", Path(folder) / "small.npy"
-        np.save(path, synthetic_image(height, width))
-        np.save(small, synthetic_image(120, 160))
+        np.save(path, made(synthetic_image(height, width)))
+        np.save(small, made(synthetic_image(120, 160)))
         done = subprocess.run([sys.executable, "-c", CHILD, str(path), str(small)], capture_output=True, text=True,
                               check=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     before, after, found, seconds = done.stdout.split()
@@ -86,11 +96,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", nargs="+", default=["600x800", "1500x2000", "3000x4000", "6000x8000"],
                         help="image sizes as HEIGHTxWIDTH")
+    parser.add_argument("--color", action="store_true", help="RGB images (colour edges) instead of gray ones")
     args = parser.parse_args()
     rows = []
     for size in args.sizes:
         height, width = (int(v) for v in size.lower().split("x"))
-        rows.append(measure(height, width))
+        rows.append(measure(height, width, args.color))
         print(f"measured {size}", file=sys.stderr)
     print(table(rows))
 

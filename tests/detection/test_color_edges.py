@@ -33,10 +33,11 @@ def best(found, truth):
     return max(found, key=lambda d: d.ellipse.iou(truth))
 
 
-def test_colour_only_ellipses_are_found_with_colour_edges_and_not_with_gray():
+def test_colour_only_ellipses_are_found_by_default_and_not_with_gray_edges():
     img = colour_only()
-    assert detect(img) == [] and detect(img, color=False) == []    # gray is the default
-    found = detect(img, color=True)
+    assert detect(img, color=False) == []
+    found = detect(img)                                          # colour edges are the default
+    assert [d.to_dict() for d in found] == [d.to_dict() for d in detect(img, color=True)]
     assert len(found) == 2
     for truth in TRUTH:
         d = best(found, truth)
@@ -102,3 +103,36 @@ def test_the_colour_gradient_of_one_varying_channel_is_its_gradient():
                                    np.full((8, 8, 3), 7, np.uint8)])
 def test_gray_and_constant_pictures_give_the_gray_image(image):
     assert edge_image(image, True, 10_000).ndim == 2
+
+
+def _dense_di_zenzo(stack, sigma=1.0):
+    """The colour gradient computed at every pixel by the 2x2 eigen-decomposition, as
+    :func:`color_gradient` describes it (the reference for its shortcut)."""
+    g = np.stack([np.stack(gradient(np.ascontiguousarray(stack[:, :, c]), sigma)) for c in range(stack.shape[2])])
+    tensor = np.einsum("cihw,cjhw->hwij", g.astype(np.float64), g.astype(np.float64))
+    values, vectors = np.linalg.eigh(tensor)
+    v = vectors[..., :, 1] * np.sqrt(np.maximum(values[..., 1], 0))[..., None]
+    sign = np.ones(v.shape[:2])
+    undecided = np.ones(v.shape[:2], bool)
+    for c in range(g.shape[0]):
+        p = g[c, 0] * v[..., 0] + g[c, 1] * v[..., 1]
+        decided = undecided & (np.abs(p) >= 0.25 * values[..., 1])
+        sign[decided] = np.sign(p[decided])
+        undecided &= ~decided
+    v *= sign[..., None]
+    lead = g[0, 0] ** 2 + g[0, 1] ** 2 >= 0.5 * values[..., 1]
+    return np.where(lead, g[0, 0], v[..., 0]), np.where(lead, g[0, 1], v[..., 1])
+
+
+def test_the_colour_gradient_is_di_zenzos_at_every_pixel():
+    # the eigenvector is computed only where the gray channel may not lead: nowhere else may it differ
+    rng = np.random.default_rng(5)
+    stack = np.zeros((60, 80, 3), np.float32)
+    stack[:, :, 0] = rng.uniform(0, 255, (60, 80))
+    stack[:, :, 1:] = rng.normal(0, 40, (60, 80, 2))
+    stack[:, 40:, 1] += 150.0                                  # a colour edge beside gray texture
+    gx, gy = color_gradient(stack)
+    ex, ey = _dense_di_zenzo(stack)
+    scale = float(np.hypot(ex, ey).max())
+    # float32 against float64 eigenvectors: agreement to a few float32 units of the largest gradient
+    assert np.abs(gx - ex).max() < 1e-5 * scale and np.abs(gy - ey).max() < 1e-5 * scale

@@ -15,7 +15,8 @@ where they stand out of their local surroundings), :mod:`.thin` (thin ellipses p
 from whole slender outlines and refitted) and :mod:`.strokes` (the two edges of a thin
 line-drawn ellipse made one detection of its centre line) and :mod:`.embedded` (crowds of
 similar ellipses joined to other contour, the letter bowls of text, removed). :mod:`.color` makes the
-three-channel image of colour edges; ``detect(source="regions")`` runs :mod:`.regions` (threshold, outlines, sub-pixel points) and :mod:`.region_fits`
+three-channel image of colour edges (the default on colour pictures), whose gradient's
+direction :mod:`.structure_tensor` computes; ``detect(source="regions")`` runs :mod:`.regions` (threshold, outlines, sub-pixel points) and :mod:`.region_fits`
 (robust fits, which outlines are ellipses) instead; :mod:`.final_corrections` holds
 the steps both sources' final fits share.
 

@@ -1,14 +1,14 @@
 """The image detection works on: gray, or, for colour pictures, gray and two colour channels.
 
 :func:`edge_image` gives the gray image of :func:`~visionfit.io.images.to_gray`
-unless colour edges are asked for and the picture has colour. Then it gives three
-channels: the gray image itself, and :data:`CHROMA_WEIGHT` times the colour
-differences R - Y and B - Y (Y the luma the gray image is made of), stretched by the
-gray image's gain (without an offset: they are differences), so that the same picture
-at any gain and offset still gives the same edges. The gradient of the three is
-:func:`~visionfit.detection.edges.color_gradient`: an edge of gray level alone gives
-the gray gradient, one of colour alone the colour channels' step. A picture whose
-channels are all equal (gray stored as RGB) is gray and takes the gray path, bit for bit.
+unless colour edges are asked for (``color=True``, detect's default) and the picture has
+colour. Then it gives three channels: the gray image itself, and :data:`CHROMA_WEIGHT`
+times the colour differences R - Y and B - Y (Y the luma the gray image is made of),
+stretched by the gray image's gain (without an offset: they are differences), so that the
+same picture at any gain and offset still gives the same edges. The gradient of the three
+is :func:`~visionfit.detection.edges.color_gradient`: an edge of gray level alone gives the gray gradient, one of
+colour alone the colour channels' step. A picture whose channels are all equal (gray
+stored as RGB) is gray and takes the gray path, bit for bit.
 
 The colour channels count half (:data:`CHROMA_WEIGHT`): photographs' colour is often
 coarser than their gray level (JPEG stores it at half resolution), and at full weight

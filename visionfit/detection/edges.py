@@ -31,6 +31,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .local_thresholds import canny_gain, seeded
+from .structure_tensor import principal_gradient
 
 #: Gaussian smoothing applied before the gradient, in pixels.
 DEFAULT_SIGMA = 1.0
@@ -166,7 +167,9 @@ def color_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.
     length, else of the next channel's that is. With the gray image first
     (:func:`visionfit.detection.color.edge_image`), edges that are mostly gray are the
     gray edges, where they are, with "darker inside" keeping its meaning, and an edge of
-    colour alone gets one sign all along.
+    colour alone gets one sign all along. J is computed only where ``|g_0|^2`` is under
+    :data:`LEAD_FRACTION` of its trace (4-26 % of a photograph), from the channels' gradients
+    computed again there (kept whole, they would cost memory).
 
     Examples
     --------
@@ -175,41 +178,28 @@ def color_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.
     >>> bool(gx[10, 10] > 0 and abs(gy[10, 10]) < 1e-3)
     True
     """
-    channels = [gradient(np.ascontiguousarray(image[:, :, c]), sigma) for c in range(image.shape[2])]
-    gxx, gyy, gxy = (sum(np.multiply(g[i], g[j], dtype=np.float32) for g in channels)
-                     for i, j in ((0, 0), (1, 1), (0, 1)))
-    half = 0.5 * (gxx - gyy)
-    root = np.sqrt(half * half + gxy * gxy)
-    vx = np.where(half >= 0, half + root, gxy)       # the better conditioned of the eigenvector's two forms
-    vy = np.where(half >= 0, gxy, root - half)
-    del gxy
-    norm = np.sqrt(vx * vx + vy * vy)
-    scale = np.sqrt(np.maximum(0.5 * (gxx + gyy) + root, 0)) / np.where(norm > 0, norm, 1)
-    del gxx, gyy, half, root
-    vx *= scale
-    vy *= scale
-    vx, vy = _signed(vx, vy, channels, scale * norm)
-    lead_x, lead_y = channels[0]
-    lead = np.multiply(lead_x, lead_x, dtype=np.float32)
-    lead += lead_y * lead_y
-    lead = lead >= LEAD_FRACTION * (vx * vx + vy * vy)
-    np.copyto(vx, lead_x, where=lead)
-    np.copyto(vy, lead_y, where=lead)
-    return vx, vy
+    def channel(c):
+        return gradient(np.ascontiguousarray(image[:, :, c]), sigma)
 
-
-def _signed(vx, vy, channels, length):
-    """(vx, vy) with the sign :func:`color_gradient` describes, in place."""
-    sign = np.ones_like(vx)
-    undecided = np.ones(vx.shape, dtype=bool)
-    for gx, gy in channels:
-        p = gx * vx + gy * vy
-        decided = undecided & (np.abs(p) >= SIGN_FRACTION * length * length)
-        sign[decided] = np.sign(p[decided])
-        undecided &= ~decided
-    vx *= sign
-    vy *= sign
-    return vx, vy
+    gx, gy = channel(0)
+    lead = gx * gx
+    lead += gy * gy
+    others = np.zeros_like(lead)
+    for c in range(1, image.shape[2]):
+        x, y = channel(c)
+        others += x * x
+        others += y * y
+        del x, y
+    at = np.flatnonzero((1 - LEAD_FRACTION) * lead < LEAD_FRACTION * others)    # elsewhere g_0 leads
+    del others
+    if at.size:
+        vx, vy = principal_gradient([(gx.ravel().take(at), gy.ravel().take(at))] +
+                                    [tuple(g.ravel().take(at) for g in channel(c)) for c in range(1, image.shape[2])],
+                                    SIGN_FRACTION)
+        other = lead.ravel().take(at) < LEAD_FRACTION * (vx * vx + vy * vy)
+        np.put(gx, at[other], vx[other])
+        np.put(gy, at[other], vy[other])
+    return gx, gy
 
 
 def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO) -> tuple[float, float]:

@@ -35,7 +35,7 @@ DEFAULTS = {
     "max_fit_points": 160,
     "max_pixels": DEFAULT_MAX_PIXELS,
     "source": "edges",
-    "color": False,
+    "color": True,
     "threshold": "otsu",
 }
 
@@ -166,7 +166,7 @@ COMMAND_LINE_PARAMETERS = ("fitter", "min_score", "min_axis", "max_axis", "sigma
 
 def add_detect_options(parser) -> None:
     """Add ``--fitter``, ``--min-score``, ``--min-axis``, ``--max-axis``, ``--sigma``,
-    ``--source`` (and ``--regions``), ``--threshold`` and ``--color`` to an argparse parser;
+    ``--source`` (and ``--regions``), ``--threshold`` and ``--color`` (and ``--gray``) to an argparse parser;
     :func:`given_parameters` reads them back."""
     parser.add_argument("--fitter", choices=("auto", *METHODS),
                         help=f"final fitter (default {DEFAULTS['fitter']}: geometric for partly covered "
@@ -187,7 +187,9 @@ def add_detect_options(parser) -> None:
                         help="with --regions: otsu (default), adaptive, or a gray level 0..255 of the image "
                              "stretched to its own range")
     parser.add_argument("--color", action="store_const", const=True,
-                        help="colour edges (gray and colour differences) instead of gray ones, for colour images")
+                        help="colour edges (gray and colour differences) on colour images: the default")
+    parser.add_argument("--gray", dest="color", action="store_const", const=False,
+                        help="gray edges only, on colour images too (their BT.601 luma)")
 
 
 def threshold_option(text: str):

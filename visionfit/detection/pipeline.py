@@ -228,10 +228,11 @@ def detect(image, **params) -> list[Detection]:
     max_pixels : int, default :data:`visionfit.io.images.DEFAULT_MAX_PIXELS`
         Largest image (width x height) accepted; a larger array or file is refused
         before any work (a file from its header, before it is decoded).
-    color : bool, default False
-        Colour edges on colour images (:mod:`visionfit.detection.color`): ellipses that
-        differ from their background in colour but not in gray level are found. Gray
-        images give the same detections either way.
+    color : bool, default True
+        Colour edges on colour images (:mod:`visionfit.detection.color`): ellipses that differ
+        from their background in colour alone are found too; False: gray (BT.601 luma) edges.
+        Gray images give the same detections either way. Arrays are RGB: reverse a ``cv2.imread``
+        one (BGR), ``image[:, :, ::-1]``.
     source : {"edges", "regions"}, default "edges"
         "regions": fit the outlines of thresholded regions instead of edge arcs
         (:mod:`visionfit.detection.regions`; ``min_contrast`` does not apply).
