@@ -10,7 +10,8 @@ import pytest
 from visionfit import Ellipse, detect
 from visionfit.bench.scenes import paint
 from visionfit.detection.color import edge_image
-from visionfit.detection.edges import color_gradient, gradient
+from visionfit.detection.edges import LEAD_FRACTION, SIGN_FRACTION, color_gradient, gradient
+from visionfit.detection.structure_tensor import banded_gradient
 from visionfit.io.images import RGB_WEIGHTS
 
 BACKGROUND = np.array([60.0, 120.0, 60.0])
@@ -136,3 +137,17 @@ def test_the_colour_gradient_is_di_zenzos_at_every_pixel():
     scale = float(np.hypot(ex, ey).max())
     # float32 against float64 eigenvectors: agreement to a few float32 units of the largest gradient
     assert np.abs(gx - ex).max() < 1e-5 * scale and np.abs(gy - ey).max() < 1e-5 * scale
+
+
+@pytest.mark.parametrize("sigma", [0.0, 1.0, 2.5])
+def test_the_colour_gradient_in_bands_of_rows_is_the_whole_images_to_the_bit(sigma):
+    # each band's gradients see `halo` rows of image beyond it: its rows are those of one pass
+    rng = np.random.default_rng(7)
+    stack = rng.uniform(0, 255, (70, 50, 3)).astype(np.float32)
+    stack[:, :, 1:] *= 0.4
+    whole = color_gradient(stack, sigma)
+    halo = math.ceil(4 * sigma) + 3
+    for band_pixels in (50, 50 * 9, 50 * 64):
+        banded = banded_gradient(stack, lambda plane: gradient(plane, sigma), halo, LEAD_FRACTION, SIGN_FRACTION,
+                                 band_pixels=band_pixels)
+        assert np.array_equal(banded[0], whole[0]) and np.array_equal(banded[1], whole[1])

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .local_thresholds import canny_gain, seeded
-from .structure_tensor import principal_gradient
+from .structure_tensor import banded_gradient
 
 #: Gaussian smoothing applied before the gradient, in pixels.
 DEFAULT_SIGMA = 1.0
@@ -168,8 +168,9 @@ def color_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.
     (:func:`visionfit.detection.color.edge_image`), edges that are mostly gray are the
     gray edges, where they are, with "darker inside" keeping its meaning, and an edge of
     colour alone gets one sign all along. J is computed only where ``|g_0|^2`` is under
-    :data:`LEAD_FRACTION` of its trace (4-26 % of a photograph), from the channels' gradients
-    computed again there (kept whole, they would cost memory).
+    :data:`LEAD_FRACTION` of its trace (4-26 % of a photograph), in bands of rows
+    (:func:`~visionfit.detection.structure_tensor.banded_gradient`: the channels' gradients of
+    one band at a time are held).
 
     Examples
     --------
@@ -178,28 +179,8 @@ def color_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.
     >>> bool(gx[10, 10] > 0 and abs(gy[10, 10]) < 1e-3)
     True
     """
-    def channel(c):
-        return gradient(np.ascontiguousarray(image[:, :, c]), sigma)
-
-    gx, gy = channel(0)
-    lead = gx * gx
-    lead += gy * gy
-    others = np.zeros_like(lead)
-    for c in range(1, image.shape[2]):
-        x, y = channel(c)
-        others += x * x
-        others += y * y
-        del x, y
-    at = np.flatnonzero((1 - LEAD_FRACTION) * lead < LEAD_FRACTION * others)    # elsewhere g_0 leads
-    del others
-    if at.size:
-        vx, vy = principal_gradient([(gx.ravel().take(at), gy.ravel().take(at))] +
-                                    [tuple(g.ravel().take(at) for g in channel(c)) for c in range(1, image.shape[2])],
-                                    SIGN_FRACTION)
-        other = lead.ravel().take(at) < LEAD_FRACTION * (vx * vx + vy * vy)
-        np.put(gx, at[other], vx[other])
-        np.put(gy, at[other], vy[other])
-    return gx, gy
+    halo = math.ceil(4 * sigma) + 3      # the Gaussian's reach (4 sigma on float images) and Sobel's pixel
+    return banded_gradient(image, lambda plane: gradient(plane, sigma), halo, LEAD_FRACTION, SIGN_FRACTION)
 
 
 def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO) -> tuple[float, float]:

@@ -1,13 +1,68 @@
-"""The principal direction of several channels' gradients: Di Zenzo's multi-channel gradient.
+"""Di Zenzo's multi-channel gradient, worked out in bands of rows.
 
-:func:`principal_gradient` works on the gradients of the pixels where
-:func:`~visionfit.detection.edges.color_gradient` needs it, as 1-D arrays; it imports nothing
-of the project.
+:func:`banded_gradient` is the body of :func:`~visionfit.detection.edges.color_gradient`:
+it takes the channels' gradient function as an argument, so that this module imports nothing
+of the project. Each band of rows gets its channels' gradients with a margin of ``halo`` rows
+of image on either side (the smoothing and derivative kernels' reach: the band's rows are then
+what the whole image gives, to the bit), so that no more than a band's channel gradients are held
+at once. Within a band, the structure tensor and its principal direction
+(:func:`principal_gradient`) are computed only at the pixels where the first channel may not lead.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+#: Bands of rows hold about this many pixels (a photograph of up to a megapixel is one band).
+BAND_PIXELS = 1 << 20
+
+
+def banded_gradient(image: np.ndarray, gradient, halo: int, lead_fraction: float, sign_fraction: float,
+                    band_pixels: int = BAND_PIXELS) -> tuple[np.ndarray, np.ndarray]:
+    """The multi-channel gradient (gx, gy) of an (H, W, C) float32 image, as
+    :func:`~visionfit.detection.edges.color_gradient` describes it, band by band.
+
+    ``gradient(plane)`` gives a contiguous (h, w) plane's (d/dx, d/dy); ``halo`` is how many
+    rows of the plane around a row that depends on.
+
+    Examples
+    --------
+    >>> diff = lambda p: (np.gradient(p, axis=1).astype(np.float32), np.gradient(p, axis=0).astype(np.float32))
+    >>> img = np.zeros((6, 8, 2), np.float32); img[:, 4:, 1] = 100
+    >>> gx, gy = banded_gradient(img, diff, 1, 0.5, 0.25, band_pixels=16)
+    >>> gx[3].tolist()
+    [0.0, 0.0, 0.0, 50.0, 50.0, 0.0, 0.0, 0.0]
+    """
+    height, width, channels = image.shape
+    gx, gy = np.empty((height, width), np.float32), np.empty((height, width), np.float32)
+    step = max(1, band_pixels // width)
+    for top in range(0, height, step):
+        bottom = min(height, top + step)
+        above, below = max(0, top - halo), min(height, bottom + halo)
+        band = [tuple(g[top - above:bottom - above] for g in gradient(np.ascontiguousarray(image[above:below, :, c])))
+                for c in range(channels)]
+        _merged(band, gx[top:bottom], gy[top:bottom], lead_fraction, sign_fraction)
+    return gx, gy
+
+
+def _merged(band, out_x, out_y, lead_fraction, sign_fraction):
+    """One band's gradient into ``out_x``, ``out_y`` (contiguous row blocks): the first channel's,
+    and where that carries less than ``lead_fraction`` of the tensor's largest eigenvalue, the
+    principal direction's."""
+    (lead_x, lead_y), rest = band[0], band[1:]
+    out_x[:], out_y[:] = lead_x, lead_y
+    lead = lead_x * lead_x
+    lead += lead_y * lead_y
+    others = np.zeros_like(lead)
+    for x, y in rest:
+        others += x * x
+        others += y * y
+    at = np.flatnonzero((1 - lead_fraction) * lead < lead_fraction * others)   # under that share of the trace
+    if at.size:
+        vx, vy = principal_gradient([(x.ravel().take(at), y.ravel().take(at)) for x, y in band], sign_fraction)
+        other = lead.ravel().take(at) < lead_fraction * (vx * vx + vy * vy)
+        np.put(out_x, at[other], vx[other])
+        np.put(out_y, at[other], vy[other])
 
 
 def principal_gradient(channels, sign_fraction: float) -> tuple[np.ndarray, np.ndarray]:
