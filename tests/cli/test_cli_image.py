@@ -39,6 +39,21 @@ def test_detect_coins_prints_24_detections_in_the_documented_json(images, tmp_pa
     assert drawn.shape == (303, 384, 3)
 
 
+def test_detect_takes_colour_edges_of_a_colour_file_and_gray_ones_with_gray(tmp_path):
+    # a red disc on green of the same gray level, as a file (written BGR, read back RGB)
+    rng = np.random.default_rng(0)
+    yy, xx = np.mgrid[0:120, 0:160]
+    rgb = np.zeros((120, 160, 3)) + (60, 120, 60)
+    rgb[np.hypot(xx - 80.3, yy - 60.2) <= 30] = (180, 58.3, 60)
+    rgb = np.clip(rgb + rng.normal(0, 2, rgb.shape), 0, 255).astype(np.uint8)
+    path = tmp_path / "disc.png"
+    cv2.imwrite(str(path), rgb[:, :, ::-1])
+    found = {flags: json.loads(run("detect", str(path), "--json", *flags).stdout)["detections"]
+             for flags in ((), ("--color",), ("--gray",))}
+    assert len(found[()]) == 1 and found[("--color",)] == found[()]
+    assert abs(found[()][0]["center"][0] - 80.3) < 0.2 and found[("--gray",)] == []
+
+
 def test_detect_several_images_writes_a_folder_and_a_json_list(images, tmp_path):
     r = run("detect", str(GLASS), str(images / "blank.png"), "--json", "-o", str(tmp_path / "out"))
     assert r.returncode == 0, r.stderr
