@@ -1,34 +1,34 @@
-"""The lean per-call path of the geometric fit for small point sets.
+"""The lean per-call path of the geometric fit for small point sets: joint Levenberg-Marquardt.
 
-The same Levenberg-Marquardt iteration as :class:`.geometric.Run` (the same
-damping, acceptance, stopping rules and messages, variable projection onto
-the feet of the points), arranged for tens of points, where each numpy call
-costs more than its arithmetic:
+The general path (:mod:`.geometric`) projects: after every step it solves each point's foot
+on the new ellipse (Newton passes), so its cost is always the orthogonal one. Here, for tens
+of points, where each numpy call costs more than its arithmetic, the foot parameters t_i are
+unknowns of the iteration beside the ellipse's five (Gander, Golub and Strebel's parametric
+problem, as Ahn's): the residuals ``u_i - (a cos t_i, b sin t_i)`` (u_i the point in the
+ellipse's frame), whose joint least-squares minimum is exactly the orthogonal-distance
+minimum (at it every t_i is a foot). Each point's t_i enters only its own two residuals, so
+Levenberg-Marquardt's normal equations reduce (a Schur complement, per point) to 5 x 5: the
+general path's step formula (its damping, the same, diag of the joint J^T J), but no foot
+Newton passes between steps. Per iteration:
 
-- the start is the lean fitzgibbon fit on the points' :func:`.lean.clear_frame`
-  (its normalised coordinates are the iteration's);
-- the step is solved in the ellipse's own frame (the centre's two unknowns
-  rotated with it; the Marquardt damping is the same there): every row of the
-  reduced problem is a sum of products ``n_k v_i`` of the unit normal and the
-  per-point values ``(1, cos t, sin t, x', y', r0, r1)``, so all twelve rows come
-  from one outer product and one constant matrix, their Gram matrix from one
-  product, and the 5 x 5 normal equations are solved by a Cholesky factor written
-  out on Python floats;
-- the feet are refined from the step's warm start by Newton's method on the
-  orthogonality condition, f and f' of all points from one product, until a
-  pass moves them by less than 1e-6 (the step of the joint problem already
-  moves them to second order, so one pass is usually enough); the feet of the
-  answer are checked to the general solver's tolerance at the end;
-- the Gram matrix of a step is kept for the next when the step is rejected
-  (only the damping changes), and each thread keeps the arrays of its last few
-  set sizes.
+- the points' values at the ellipse from one cos call (on rows t and t - pi/2) and one
+  product: (u, the residual) = K (x, y, 1, cos t, sin t), then the cost from one dot;
+- the step's twelve rows (normal and tangent components, unnormalised) from one outer product
+  of the normals ``(b cos t, a sin t)`` with those values and one constant matrix, their two
+  6 x 6 Gram matrices weighted by 1 / |normal|^2 from one batched product (kept when a step is
+  rejected: only the damping changes), the 5 x 5 system solved by a Cholesky factor written out
+  on Python floats, and the step's t part and its predicted cost from one more product.
 
-The rounding differs from the general path's, so where the iteration stops
-(decided by cost differences of a unit in the last place) can differ by a few
-iterations; the minimum is the same. Anything unusual (no clear start, a poorly
-conditioned step, a foot Newton cannot settle, a status other than
-"converged", an answer the runaway rule would restart) returns None, and the
-caller takes the general path.
+The decisions are the general path's (acceptance, damping updates, "step below xtol",
+"relative cost decrease below ftol", no descent), the cost being the joint one, plus
+MINPACK's test: a rejected step whose actual and predicted relative changes of the cost are
+both at most ftol (at damping at most the initial one) ends the run as converged
+("relative cost decrease below ftol"), instead of further steps that differ from the point
+by rounding. At the end the feet are put on the answer's exact feet by Newton passes and
+checked to the general solver's tolerance (and each in its point's quadrant), and the cost
+reported is the orthogonal one there. Anything unusual (no clear start, a poorly conditioned
+step, a foot Newton cannot settle, a status other than "converged", an answer the runaway
+rule would restart) returns None, and the caller takes the general path.
 """
 
 from __future__ import annotations
@@ -44,9 +44,7 @@ from . import lean
 from .geometric import GeometricSolution, _check_iterate, _no_descent
 from .runaway import SUSPECT_EXTENTS
 
-#: Most points of a set this path takes: its 16 x N Gram product stays well under OpenBLAS's
-#: threading size (the general path's blocked kernels take larger sets). Measured: it takes
-#: 1/3 of the general path's time at 100 points, 1/2.5 at 512, 1/2 at 1,000 to 2,000.
+#: Most points of a set this path takes (the general path's blocked kernels take larger sets).
 SMALL_N = 512
 
 #: The general path's defaults, which this path implements (no options).
@@ -56,36 +54,53 @@ _XTOL, _FTOL, _MAX_ITER, _MAX_AXIS_RATIO = 1e-10, 1e-14, 200, 1e3
 #: to QR at 1e4): a clear margin, else the general path answers.
 _COND = 1e3
 
-#: Newton passes on the feet from the start's arg(x'/a + i y'/b).
-_START_PASSES = 12
+#: MINPACK's test (a rejected step, both relative changes at most ftol) is taken only at a
+#: damping no larger than the initial one, where the damped step's predicted decrease is
+#: the Gauss-Newton one's to a small factor.
+_LAM0 = 1e-3
 
-#: A Newton pass on the feet that moves them by less than this (radians, in the 2-norm)
-#: leaves them within about its square (quadratic convergence): the cost is then exact to
-#: rounding (it is stationary in the feet), and the decisions on it are the general path's.
-_FOOT_SETTLED = 1e-6
+#: From this iteration on, the feet of a trial ellipse get a Newton pass before its cost is
+#: taken (the joint model, linear in the feet, then limits the steps no more than the general
+#: path's: on long valleys of short arcs, steps that move the feet far along the ellipse).
+_PROJECT_FROM = 5
 
-#: Most Newton passes on the feet after a step (the general path's Halley iteration takes up
-#: to eight, then a bracketed solver: a set that needs more goes there).
-_FOOT_PASSES = 6
+#: Most Newton passes on the feet of the answer.
+_FOOT_PASSES = 4
 
-#: The general solver's convergence test of a foot, relative to |u1| + |u2| + |a^2 - b^2|.
+#: The general solver's convergence test of a foot, relative to |u1| a + |u2| b + |a^2 - b^2|.
 _FOOT_TOL = 1e-13
 
-#: cos(t - pi/2) = sin t: one cos call gives both rows.
-_QUARTER = np.array([[0.0], [math.pi / 2]])
+#: Rows of a state's values ``Z`` (11, N): the normal (b cos t, a sin t), the points (x, y, 1),
+#: cos t, sin t, the points in the ellipse's frame u and the residual r = u - (a cos t, b sin t).
+_NX, _NY, _X, _Y, _ONE, _C, _S, _U0, _U1, _R0, _R1 = range(11)
 
-#: The rows of the step from ``B`` (21, N): its products ``P[7 k + i] = n_k v_i`` (rows
-#: 0-13; n = (n1, n2) the unit normal) and v = (1, cos t, sin t, x', y', r0, r1) (rows 14-20):
-#: the normal rows A_i of the unknowns i = 0..4 and the residual (i = 5), the tangent rows
-#: T_i likewise, then cos t, sin t, x', y' (their sums of squares damp the step).
-_ROWS = np.zeros((16, 21))
-for _i, (_a, _t) in enumerate([({0: -1}, {7: -1}), ({7: -1}, {0: 1}), ({1: -1}, {8: -1}), ({9: -1}, {2: 1}),
-                               ({4: 1, 10: -1}, {11: 1, 3: 1}), ({5: 1, 13: 1}, {12: 1, 6: -1})]):
-    for _col, _v in _a.items():
-        _ROWS[_i, _col] = _v
-    for _col, _v in _t.items():
-        _ROWS[6 + _i, _col] = _v
-_ROWS[12, 15] = _ROWS[13, 16] = _ROWS[14, 17] = _ROWS[15, 18] = 1.0
+
+def _product_rows():
+    """The (20, 22) matrix that maps the products ``P[11 k + i] = n_k Z_i`` (n the unnormalised
+    normal) to the step's rows: the normal components of the Jacobian's columns (centre in the
+    ellipse's frame, a, b, angle) and of the residual, the same tangent components (twice:
+    the batched Gram product pairs them with two weightings), |n|^2, and a row left for f'
+    (its coefficients depend on a and b: :meth:`SmallRun.grams`)."""
+    def at(k, i):
+        return 11 * k + i
+
+    tangent = [{at(1, _ONE): -1}, {at(0, _ONE): 1}, {at(1, _C): -1}, {at(0, _S): 1},
+               {at(1, _U1): 1, at(0, _U0): 1}, {at(1, _R0): 1, at(0, _R1): -1}]
+    rows = [{at(0, _ONE): -1}, {at(1, _ONE): -1}, {at(0, _C): -1}, {at(1, _S): -1},
+            {at(0, _U1): 1, at(1, _U0): -1}, {at(0, _R0): 1, at(1, _R1): 1},
+            *tangent, *tangent, {at(0, _NX): 1, at(1, _NY): 1}, {}]
+    out = np.zeros((20, 22))
+    for r, entries in enumerate(rows):
+        for col, v in entries.items():
+            out[r, col] = v
+    return out
+
+
+#: The columns of f' = a u0 cos t + b u1 sin t - (a^2 - b^2)(cos^2 t - sin^2 t) in the products.
+_CURVATURE_COLUMNS = (_U0, 11 + _U1, _NX, 11 + _NY)
+
+
+_ROWS = _product_rows()
 
 
 def small_start(framed):
@@ -105,30 +120,18 @@ def small_start(framed):
 
 
 class _State:
-    """The points' values at one ellipse, and views of them for the calls that fill them.
+    """One iterate's values: ``Z`` (:data:`_NX` ...), ``angles`` (2, N) the rows t and
+    t - pi/2 (their cosines are cos t and sin t), ``cost`` (the joint one), ``grams`` the
+    step's two Gram matrices (rows of floats) once a step is taken from here."""
 
-    ``V = B[14:]`` holds v = (1, cos t, sin t, x', y', r0, r1) (rows 0-13 of ``B`` are
-    the step's products); ``angles`` (2, N) the rows t and t - pi/2 (their cosines are
-    cos t and sin t); ``cost`` the sum of r0^2 + r1^2; ``rows`` (16, N) the step's rows
-    (:data:`_ROWS`) and ``gram`` their Gram matrix (rows of floats), once a step is taken
-    from here; ``jn`` the lengths of the curve's tangents at the feet.
-    """
+    __slots__ = ("Z", "angles", "cost", "cs", "flat", "grams", "lines", "local", "normal", "values")
 
-    __slots__ = ("B", "V", "angles", "cost", "cs", "flat", "gram", "jn", "left", "lines", "local",
-                 "products", "residual", "right", "rows", "values")
-
-    def __init__(self, n):
-        self.B = np.empty((21, n))
-        V = self.V = self.B[14:]
-        V[0] = 1.0
-        self.angles = np.empty((2, n))
-        self.cost, self.gram = math.nan, None
-        self.cs, self.lines, self.local, self.residual = V[1:3], V[1:5], V[3:5], V[5:7]
-        self.flat = self.residual.reshape(-1)
-        self.left, self.right = V[1:5, None, :], V[None, 1:3, :]         # the feet's products
-        self.values, self.products = V[None, :7, :], self.B[:14].reshape(2, 7, n)
-        self.rows = np.empty((16, n))
-        self.jn = np.empty(n)
+    def __init__(self, Z):
+        self.Z, self.angles = Z, np.empty((2, Z.shape[1]))
+        self.cost, self.grams = math.nan, None
+        self.normal, self.values, self.cs = Z[_NX:_NY + 1], Z[_X:_S + 1], Z[_C:_S + 1]
+        self.lines, self.local = Z[_U0:_R1 + 1], Z[_U0:_U1 + 1]
+        self.flat = Z[_R0:_R1 + 1].reshape(-1)
 
     @property
     def t(self) -> np.ndarray:
@@ -136,44 +139,170 @@ class _State:
 
 
 class SmallRun:
-    """One lean LM run on the frame's points (``X`` (3, N): rows x, y, 1, normalised), with
-    the small constant-shaped arrays it refills (a numpy array from a list costs more)."""
+    """One lean joint LM run on ``n`` points, with the arrays it refills (cached per size)."""
 
     def __init__(self, n):
-        self.n, self.X, self.extent = n, None, math.nan
+        self.n, self.extent = n, None
+        Zs = np.zeros((2, 11, n))
+        self.states = _State(Zs[0]), _State(Zs[1])
+        self.points = Zs[:, _X:_ONE + 1]
+        self.K = np.zeros((4, 5))                  # (u, r) from (x, y, 1, cos t, sin t)
+        self.Kf = self.K.reshape(-1)
+        self.ab = np.empty((2, 1))
+        self.P = np.empty((2, 11, n))
+        self.rows = _ROWS.copy()
+        # the normal rows A, tangent rows T over |n|^2, T over f'; A, T, T; |n|^2, f'
+        S = self.S = np.empty((38, n))
+        self.weighted, self.plain = S[:18].reshape(3, 6, n), S[18:36].reshape(3, 6, n).transpose(0, 2, 1)
+        self.stepped = S[12:36].reshape(4, 6, n)
+        self.G = np.empty((3, 6, 6))
+        self.S_last = S[36:].reshape(-1)
+        self.signs = np.concatenate([-np.ones(n), np.ones(n)])
+        self.combination = np.ones(6)
+        self.dt_rows = np.empty((4, n))
+        self.dt = self.dt_rows[0]
         self.F = np.empty((8, n))
         self.F4 = self.F.reshape(4, 2, n)
-        self.E = np.empty((2, n))
-        self.E0, self.E1, self.normals = self.E[0], self.E[1], self.E[:, None, :]
-        self.rotation = np.empty((2, 3))
         self.foot_map = np.zeros((2, 8))
-        self.residual_map = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
-        self.axes = np.empty((2, 1))
-        self.combination = np.zeros((2, 16))
-        self.combination[0, 5] = self.combination[1, 11] = 1.0
+        self.scale_map = np.empty(3)
+        self.magnitudes = np.ones((3, n))
 
-    def reset(self, X):
-        """Start on the points X (3, N)."""
-        self.X = X
-        self.extent = float(np.hypot(X[0], X[1]).max())
+    def reset(self, framed):
+        """Start on the points of ``framed`` (rows x, y, 1 of its normalised points)."""
+        np.copyto(self.points, framed.rows[:3])
+        self.extent = None
 
-    def frame(self, p, state):
-        """The points in the frame of p into ``state.local``."""
-        zx, zy, _, _, alpha = p
+    def bounds(self, p) -> bool:
+        """Not "unbounded" or "degenerate" by the general path's per-iterate check (the points'
+        RMS radius is 1, so their extent lies in [1, sqrt(n)]: it is computed only near a bound)."""
+        big, low = max(abs(p[2]), abs(p[3])), min(abs(p[2]), abs(p[3]))
+        if big < 0.999 * _MAX_AXIS_RATIO and math.hypot(p[0], p[1]) < 0.999 * _MAX_AXIS_RATIO \
+                and low > 1.001e-9 * math.sqrt(self.n):
+            return True
+        return _check_iterate(p, big, self.points_extent(), _MAX_AXIS_RATIO)[0] == "running"
+
+    def points_extent(self) -> float:
+        if self.extent is None:
+            X = self.points[0]
+            self.extent = float(np.hypot(X[0], X[1]).max())
+        return self.extent
+
+    def frame_map(self, p):
+        """K of p: u = Q(alpha)^T ((x, y) - z) and r = u - (a cos t, b sin t)."""
+        zx, zy, a, b, alpha = p
         c, s = math.cos(alpha), math.sin(alpha)
-        M = self.rotation
-        M[0, 0] = M[1, 1] = c
-        M[0, 1], M[1, 0] = s, -s
-        M[0, 2], M[1, 2] = -(c * zx + s * zy), s * zx - c * zy
-        np.matmul(M, self.X, out=state.local)
+        t0, t1 = -(c * zx + s * zy), s * zx - c * zy
+        self.Kf[:] = (c, s, t0, 0.0, 0.0, -s, c, t1, 0.0, 0.0, c, s, t0, -a, 0.0, -s, c, t1, 0.0, -b)
+
+    def start(self, p, state):
+        """t = arg(u0 / a + i u1 / b) at the start p, as the general path's, and its cost."""
+        self.frame_map(p)
+        Z = state.Z
+        np.matmul(self.K[:2, :3], Z[_X:_ONE + 1], out=state.local)
+        np.arctan2(Z[_U1], Z[_U0] * (p[3] / p[2]), out=state.angles[0])
+        np.subtract(state.angles[0], math.pi / 2, out=state.angles[1])
+        np.cos(state.angles, out=state.cs)
+        return self.project(p, state)
+
+    def project(self, p, state) -> bool:
+        """One Newton pass on the feet of ``state`` at p (K set; cos t and sin t and u there),
+        then its values; False where some point has f' <= 0."""
+        f, df = self.foot_values(p, state)
+        if not df.min() > 0:
+            return False
+        np.divide(f, df, out=df)
+        np.subtract(state.angles, df, out=state.angles)
+        self.values(state)
+        return True
+
+    def values(self, state):
+        """cos t, sin t, u and r of ``state`` (K set), and its cost."""
+        np.cos(state.angles, out=state.cs)
+        np.matmul(self.K, state.values, out=state.lines)
+        state.cost = float(state.flat @ state.flat)
+        state.grams = None
+
+    def trial(self, p, cur, trial, project: bool) -> bool:
+        """``trial`` at p, its feet t + dt (:meth:`step`), then (``project``) one Newton pass on
+        them; False where that meets f' <= 0."""
+        np.add(cur.angles, self.dt, out=trial.angles)
+        self.frame_map(p)
+        self.values(trial)
+        return self.project(p, trial) if project else True
+
+    def grams(self, p, state) -> bool:
+        """The step's rows at ``state`` and their Gram matrices (once per state); False where
+        some point has f' <= 0 (the cost is not convex in its t)."""
+        _, _, a, b, _ = p
+        ab = self.ab
+        ab[0, 0], ab[1, 0] = b, a
+        np.multiply(state.cs, ab, out=state.normal)
+        np.multiply(state.normal[:, None, :], state.Z[None, :, :], out=self.P)
+        R, (c0, c1, c2, c3), gap = self.rows, _CURVATURE_COLUMNS, a * a - b * b
+        R[19, c0], R[19, c1], R[19, c2], R[19, c3] = a / b, b / a, -gap / (b * b), gap / (a * a)
+        R[14, 11 + _R0], R[15, _R1] = 1 / a, -1 / b
+        S = self.S
+        np.matmul(R, self.P.reshape(22, self.n), out=S[18:])
+        if not S[37].min() > 0:
+            return False
+        np.divide(S[18:30], S[36], out=S[:12])
+        np.divide(S[30:36], S[37], out=S[12:18])
+        np.matmul(self.weighted, self.plain, out=self.G)
+        GA, GT, _ = grams = self.G.tolist()
+        # the angle's second derivatives the Gauss-Newton terms leave out: with the centre's
+        # (sum r1, -sum r0 = the gradient's (-g1, g0)) and its own, -sum r.u = -(cost + sum r.m),
+        # m = (a cos t, b sin t) the model point (r.m = f' - |n|^2)
+        curvature = float(self.S_last @ self.signs)
+        grams.append((-(GA[1][5] + GT[1][5]), GA[0][5] + GT[0][5], -(state.cost + curvature)))
+        state.grams = grams
+        return True
+
+    def step(self, p, state, lam):
+        """(dq, predicted cost) of the damped step at p (dq: the centre's part in the ellipse's
+        frame; the t part into ``self.dt``), or None when its normal equations are not clearly
+        well conditioned.
+
+        The model: Gauss-Newton's in the ellipse's unknowns and in their cross terms with the
+        t_i, Newton's in each t_i (f', the cost's second derivative in t_i, for |n|^2), each
+        damped by lam times its diagonal; with the t_i eliminated, its 5 x 5 matrix is
+        ``GA + GT - GU / (1 + lam)`` (normal and tangent rows weighted by 1 / |n|^2, tangent
+        rows by 1 / f'), and each ``dt_i = -T_i . (dq, 1) / (f'_i (1 + lam))``."""
+        if state.grams is None and not self.grams(p, state):
+            return None
+        GA, GT, GU, second = state.grams
+        k = 1 / (1 + lam)
+        solved = _cholesky_solve(GA, GT, GU, k, lam, second)
+        if solved is None:
+            return None
+        dq, descent = solved
+        v = self.combination
+        v[:] = [-k * dq[0], -k * dq[1], -k * dq[2], -k * dq[3], -k * dq[4], -k]
+        Q = np.matmul(v, self.stepped, out=self.dt_rows)   # dt; -k A . (dq, 1); -k T . (dq, 1)
+        damped = (GA[0][0] + GT[0][0]) * dq[0] * dq[0] + (GA[1][1] + GT[1][1]) * dq[1] * dq[1] \
+            + (GA[2][2] + GT[2][2]) * dq[2] * dq[2] + (GA[3][3] + GT[3][3]) * dq[3] * dq[3] \
+            + (GA[4][4] + GT[4][4]) * dq[4] * dq[4]
+        # the model's decrease -g.x + lam x^T D x over (dq, dt): -g.x from the reduced system's
+        # Cholesky factor, plus k GU[5][5] for the eliminated t; x^T D x's t part, sum f' dt^2
+        reduction = descent + k * GU[5][5] + lam * (damped + float(Q[3] @ Q[0]))
+        return dq, state.cost - reduction
+
+    def gradient_norm(self, p, state) -> float:
+        """The largest entry of the cost's gradient (in the general path's unknowns) at the
+        state whose step was last formed."""
+        GA, GT = state.grams[:2]
+        g = [GA[i][5] + GT[i][5] for i in range(5)]
+        c, s = math.cos(p[4]), math.sin(p[4])
+        g[0], g[1] = c * g[0] - s * g[1], s * g[0] + c * g[1]
+        return max(max(abs(v) for v in g), float(np.abs(self.S[29]).max()))
 
     def foot_values(self, p, state):
-        """(f, f') (2, N) of the orthogonality condition at the feet whose cos and sin are in
-        ``state``."""
+        """(f, f') (2, N) of the orthogonality condition f = a u0 sin t - b u1 cos t -
+        (a^2 - b^2) cos t sin t at the feet of ``state``."""
         _, _, a, b, _ = p
         gap = a * a - b * b
-        np.multiply(state.left, state.right, out=self.F4)
-        # F: cc, cs, sc, ss, x'c, x's, y'c, y's; f = a x' s - b y' c - gap c s, f' its derivative
+        Z = state.Z
+        np.multiply(Z[_C:_U1 + 1, None, :], Z[None, _C:_S + 1, :], out=self.F4)
+        # F: cc, cs, sc, ss, u0 c, u0 s, u1 c, u1 s
         K = self.foot_map
         K[0, 1] = K[1, 0] = -gap
         K[1, 3] = gap
@@ -181,95 +310,50 @@ class SmallRun:
         K[0, 6], K[1, 7] = -b, b
         return K @ self.F
 
-    def newton(self, p, state):
-        """One Newton pass on the feet (cos and sin of the new ones into ``state``); the step,
-        or None where some point has f' <= 0 (its Newton step would lead away from its foot)."""
-        f, df = self.foot_values(p, state)
-        if not df.min() > 0:
-            return None
-        np.divide(f, df, out=f)
-        np.subtract(state.angles, f, out=state.angles)
-        np.cos(state.angles, out=state.cs)
-        return f
-
-    def residuals(self, p, state):
-        """r = (x', y') - (a cos t, b sin t) into ``state.residual``, and the cost."""
-        K = self.residual_map
-        K[0, 0], K[1, 1] = -p[2], -p[3]
-        np.matmul(K, state.lines, out=state.residual)
-        state.cost = float(state.flat @ state.flat)
-        state.gram = None
-
-    def evaluate(self, p, state) -> bool:
-        """The feet of the points on p by Newton passes from ``state.angles`` (see
-        :meth:`feet`), and the cost."""
-        if not (p[2] > 0 and p[3] > 0):
-            return False
-        self.frame(p, state)
-        np.cos(state.angles, out=state.cs)
-        if not self.feet(p, state, _FOOT_PASSES):
-            return False
-        self.residuals(p, state)
-        return True
-
-    def feet(self, p, state, passes) -> bool:
-        """Newton passes on the feet until one moves them by less than :data:`_FOOT_SETTLED`
-        (in the 2-norm; they are then exact to about its square); False when that takes more
-        than ``passes`` or meets a point with f' <= 0."""
-        for _ in range(passes):
-            step = self.newton(p, state)
-            if step is None:
+    def settle(self, p, state) -> bool:
+        """Newton passes on the feet of ``state`` until they pass the general solver's test
+        (|f| within its tolerance, f' > 0, each foot in its point's quadrant); then u, r and
+        the cost there. False when that takes more than :data:`_FOOT_PASSES`."""
+        _, _, a, b, _ = p
+        Z, m, M = state.Z, self.magnitudes, self.scale_map
+        M[0], M[1], M[2] = a, b, abs(a * a - b * b)
+        np.abs(state.local, out=m[:2])
+        scale = M @ m
+        for _ in range(_FOOT_PASSES):
+            f, df = self.foot_values(p, state)
+            if not df.min() > 0:
                 return False
-            if float(step @ step) <= _FOOT_SETTLED * _FOOT_SETTLED:
+            np.divide(f, df, out=df)
+            if float(np.abs(np.divide(f, scale, out=f)).max()) <= _FOOT_TOL:
+                if not float((Z[_U0:_U1 + 1] * state.cs).min()) > 0:
+                    return False
+                self.frame_map(p)
+                np.matmul(self.K[2:], state.values, out=Z[_R0:_R1 + 1])
+                state.cost = float(state.flat @ state.flat)
                 return True
+            np.subtract(state.angles, df, out=state.angles)
+            np.cos(state.angles, out=state.cs)
         return False
 
-    def gram(self, p, state):
-        """The step's rows at ``state`` and their Gram matrix (once per state)."""
-        E, ab = self.E, self.axes
-        ab[0, 0], ab[1, 0] = p[3], p[2]
-        np.multiply(state.cs, ab, out=E)
-        np.hypot(self.E0, self.E1, out=state.jn)
-        np.divide(E, state.jn, out=E)
-        np.multiply(self.normals, state.values, out=state.products)
-        rows = state.rows
-        np.matmul(_ROWS, state.B, out=rows)
-        state.gram = (rows @ rows.T).tolist()
 
-    def step(self, p, state, lam):
-        """(dp in the frame's unknowns, dt, predicted cost) of the damped step at p, or None
-        when its normal equations are not clearly well conditioned."""
-        if state.gram is None:
-            self.gram(p, state)
-        G, n = state.gram, self.n
-        w = lam / (1 + lam)
-        dp = _cholesky_solve(G, w, (lam * n, lam * n, lam * G[12][12], lam * G[13][13],
-                                    lam * (G[14][14] + G[15][15])))
-        if dp is None:
-            return None
-        v = self.combination
-        v[0, :5] = v[1, 6:11] = dp
-        normal, tangential = v @ state.rows
-        predicted = float(normal @ normal) + float(tangential @ tangential) * (w * w)
-        dt = np.divide(tangential, state.jn * (-(1 + lam)), out=tangential)
-        return dp, dt, predicted
-
-
-def _cholesky_solve(G, w, damping):
-    """x with ``(H + diag(damping)) x = -g`` by the Cholesky factor, or None unless its diagonal
-    ratio is below :data:`_COND`; ``H = GA + w GT`` and ``g = gA + w gT`` from the rows of floats
-    G (:meth:`SmallRun.gram`: ``G[i][j]`` for i, j < 6 the normal rows' sums, ``G[6 + i][6 + j]``
-    the tangent rows')."""
-    r0, r1, r2, r3, r4 = G[:5]
-    t0, t1, t2, t3, t4 = G[6:11]
-    d0, d1, d2, d3, d4 = damping
-    h00, g0 = r0[0] + w * t0[6] + d0, r0[5] + w * t0[11]
-    h10, h11, g1 = r1[0] + w * t1[6], r1[1] + w * t1[7] + d1, r1[5] + w * t1[11]
-    h20, h21, h22, g2 = r2[0] + w * t2[6], r2[1] + w * t2[7], r2[2] + w * t2[8] + d2, r2[5] + w * t2[11]
-    h30, h31, h32 = r3[0] + w * t3[6], r3[1] + w * t3[7], r3[2] + w * t3[8]
-    h33, g3 = r3[3] + w * t3[9] + d3, r3[5] + w * t3[11]
-    h40, h41, h42, h43 = r4[0] + w * t4[6], r4[1] + w * t4[7], r4[2] + w * t4[8], r4[3] + w * t4[9]
-    h44, g4 = r4[4] + w * t4[10] + d4, r4[5] + w * t4[11]
+def _cholesky_solve(GA, GT, GU, k, lam, second):
+    """x with ``(H + lam diag(GA + GT)) x = -g``, ``H = GA + GT - k GU`` and g the same
+    combination of the Gram matrices' last columns, by the Cholesky factor, or None unless
+    its diagonal ratio is below :data:`_COND`."""
+    r0, r1, r2, r3, r4 = GA[:5]
+    t0, t1, t2, t3, t4 = GT[:5]
+    u0, u1, u2, u3, u4 = GU[:5]
+    h00, g0 = r0[0] + t0[0] - k * u0[0] + lam * (r0[0] + t0[0]), r0[5] + t0[5] - k * u0[5]
+    h10, g1 = r1[0] + t1[0] - k * u1[0], r1[5] + t1[5] - k * u1[5]
+    h11 = r1[1] + t1[1] - k * u1[1] + lam * (r1[1] + t1[1])
+    h20, h21, g2 = r2[0] + t2[0] - k * u2[0], r2[1] + t2[1] - k * u2[1], r2[5] + t2[5] - k * u2[5]
+    h22 = r2[2] + t2[2] - k * u2[2] + lam * (r2[2] + t2[2])
+    h30, h31, h32 = r3[0] + t3[0] - k * u3[0], r3[1] + t3[1] - k * u3[1], r3[2] + t3[2] - k * u3[2]
+    h33, g3 = r3[3] + t3[3] - k * u3[3] + lam * (r3[3] + t3[3]), r3[5] + t3[5] - k * u3[5]
+    h40, h41 = r4[0] + t4[0] - k * u4[0], r4[1] + t4[1] - k * u4[1]
+    h42, h43 = r4[2] + t4[2] - k * u4[2], r4[3] + t4[3] - k * u4[3]
+    h44, g4 = r4[4] + t4[4] - k * u4[4] + lam * (r4[4] + t4[4]), r4[5] + t4[5] - k * u4[5]
+    h40, h41, h44 = h40 + second[0], h41 + second[1], h44 + second[2]
     if not h00 > 0:
         return None
     l00 = math.sqrt(h00)
@@ -300,12 +384,13 @@ def _cholesky_solve(G, w, damping):
     y2 = (-g2 - l20 * y0 - l21 * y1) / l22
     y3 = (-g3 - l30 * y0 - l31 * y1 - l32 * y2) / l33
     y4 = (-g4 - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3) / l44
+    descent = y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3 + y4 * y4
     x4 = y4 / l44
     x3 = (y3 - l43 * x4) / l33
     x2 = (y2 - l32 * x3 - l42 * x4) / l22
     x1 = (y1 - l21 * x2 - l31 * x3 - l41 * x4) / l11
     x0 = (y0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4) / l00
-    return [x0, x1, x2, x3, x4]
+    return [x0, x1, x2, x3, x4], descent
 
 
 def fit_small(framed) -> GeometricSolution | None:
@@ -325,28 +410,21 @@ def fit_small(framed) -> GeometricSolution | None:
     p = small_start(framed)
     if p is None:
         return None
-    run, cur, trial = _workspace(framed.rows.shape[1])
-    run.reset(framed.rows[:3])
-    V = cur.V
-    run.frame(p, cur)
-    np.arctan2(V[4] * p[2], V[3] * p[3], out=cur.angles[0])    # arg(x'/a + i y'/b), as the general start
-    np.subtract(cur.angles[0], math.pi / 2, out=cur.angles[1])
-    np.cos(cur.angles, out=cur.cs)
-    run.residuals(p, cur)
-    initial_cost = cur.cost
-    if not run.feet(p, cur, _START_PASSES):
+    run = _workspace(framed.rows.shape[1])
+    run.reset(framed)
+    cur, trial = run.states
+    if not run.start(p, cur):
         return None
-    run.residuals(p, cur)
+    initial_cost = cur.cost
     outcome = _iterate(run, p, cur, trial)
     if outcome is None:
         return None
     p, state, iterations, message = outcome
-    if not _settled_feet(run, p, state):
+    if not run.settle(p, state):
         return None
-    run.residuals(p, state)
     if not state.cost < initial_cost * (1 + 1e-12) + 1e-300:
         return None                 # the general path says "stalled"
-    if max(p[2], p[3]) > SUSPECT_EXTENTS * run.extent:
+    if max(p[2], p[3]) > 0.999 * SUSPECT_EXTENTS and max(p[2], p[3]) > SUSPECT_EXTENTS * run.points_extent():
         return None                 # the runaway rule restarts it
     (cx, cy), k = framed.centroid, framed.radius
     zx, zy, a, b, alpha = p
@@ -355,88 +433,60 @@ def fit_small(framed) -> GeometricSolution | None:
                              cost=state.cost * k * k)
 
 
-#: Each thread's workspaces by number of points (a run and its two states), the most recent few.
+#: Each thread's workspaces by number of points, the most recent few.
 _WORKSPACES = threading.local()
 
 
-def _workspace(n):
-    """A run and two states for n points, reused from this thread's last fits (their
-    arrays and views cost more to make than a step)."""
+def _workspace(n) -> SmallRun:
+    """A run for n points, reused from this thread's last fits (its arrays and views cost more
+    to make than a step)."""
     cache = getattr(_WORKSPACES, "by_size", None)
     if cache is None:
         cache = _WORKSPACES.by_size = {}
     work = cache.pop(n, None)
     if work is None:
-        work = (SmallRun(n), _State(n), _State(n))
+        work = SmallRun(n)
     elif len(cache) >= 8:
         cache.pop(next(iter(cache)))
     cache[n] = work                    # the most recently used last
     return work
 
 
-def _settled_feet(run, p, state) -> bool:
-    """Whether the feet pass the general solver's test (|f| within its tolerance, f' > 0,
-    each foot in its point's quadrant), after at most two more Newton passes."""
-    _, _, a, b, _ = p
-    V = state.V
-    for _ in range(3):
-        f, df = run.foot_values(p, state)
-        if not df.min() > 0:
-            return False
-        scale = a * np.abs(V[3]) + b * np.abs(V[4]) + abs(a * a - b * b)
-        if float((np.abs(f) / scale).max()) <= _FOOT_TOL:
-            return float((V[3:5] * V[1:3]).min()) > 0
-        run.newton(p, state)
-    return False
-
-
 def _iterate(run, p, cur, trial):
-    """Run.attempt's decisions on the lean steps: (p, state, iterations, message) of a
-    converged run, or None for any other outcome."""
-    lam, nu = 1e-3, 2.0
+    """Run.attempt's decisions (and MINPACK's test) on the joint steps: (p, state, iterations,
+    message) of a converged run, or None for any other outcome."""
+    lam, nu = _LAM0, 2.0
     xtol, ftol = _XTOL, _FTOL
     for iterations in range(1, _MAX_ITER + 1):
         step = run.step(p, cur, lam)
         if step is None:
             return None
-        dq, dt, predicted = step
+        dq, predicted = step
         c, s = math.cos(p[4]), math.sin(p[4])
         dp = [c * dq[0] - s * dq[1], s * dq[0] + c * dq[1], dq[2], dq[3], dq[4]]
         new_p = [v + d for v, d in zip(p, dp)]
-        np.add(cur.angles, dt, out=trial.angles)
-        if not run.evaluate(new_p, trial):
+        if not (new_p[2] > 0 and new_p[3] > 0):
             return None
-        small = all(abs(d) <= xtol * (1 + abs(v)) for d, v in zip(dp, p)) and float(np.abs(dt).max()) <= xtol
+        if not run.trial(new_p, cur, trial, iterations >= _PROJECT_FROM):
+            return None
+        small = all(abs(d) <= xtol * (1 + abs(v)) for d, v in zip(dp, p)) and float(np.abs(run.dt).max()) <= xtol
         cost, new_cost = cur.cost, trial.cost
         if not new_cost <= cost:
+            if lam <= _LAM0 and new_cost - cost <= ftol * cost and cost - predicted <= ftol * cost:
+                return p, cur, iterations, f"relative cost decrease below ftol={ftol:g}"
             lam, nu = lam * nu, nu * 2
             if lam > 1e12 or small:
-                status, message = _no_descent(partial(_gradient_norm, cur, c, s))
+                status, message = _no_descent(partial(run.gradient_norm, p, cur))
                 return (p, cur, iterations, message) if status == "converged" else None
             continue
         gain = min(1.0, (cost - new_cost) / max(cost - predicted, 1e-300))
         lam, nu = max(lam * max(1 / 3, 1 - (2 * gain - 1) ** 3), 1e-15), 2.0
         relative_drop = (cost - new_cost) / max(cost, 1e-300)
         p, cur, trial = new_p, trial, cur
-        if not _bounded(p, run):
+        if not run.bounds(p):
             return None
         if small:
             return p, cur, iterations, f"step below xtol={xtol:g}"
         if 0 <= relative_drop < ftol:
             return p, cur, iterations, f"relative cost decrease below ftol={ftol:g}"
     return None
-
-
-def _bounded(p, run) -> bool:
-    """Not "unbounded" or "degenerate" by the general path's per-iterate check."""
-    axis = max(abs(p[2]), abs(p[3]))
-    return _check_iterate(p, axis, run.extent, _MAX_AXIS_RATIO)[0] == "running"
-
-
-def _gradient_norm(state, c, s) -> float:
-    """The largest entry of the cost's gradient (in the general path's unknowns) at the
-    ellipse of ``state``, from its step's Gram matrix and rows."""
-    G = state.gram
-    g = [G[i][5] + G[i + 6][11] for i in range(5)]
-    g[0], g[1] = c * g[0] - s * g[1], s * g[0] + c * g[1]
-    return max(max(abs(v) for v in g), float(np.abs(state.rows[11] * state.jn).max()))
