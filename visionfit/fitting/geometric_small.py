@@ -64,15 +64,20 @@ _LAM0 = 1e-3
 #: path's: on long valleys of short arcs, steps that move the feet far along the ellipse).
 _PROJECT_FROM = 5
 
+#: The initial damping (the general path's is 1e-3). With the Newton terms in the feet and the
+#: angle, the model is accurate near the start already; 1e-3 would hold the first steps back
+#: to about that fraction of the way (the path only: not the minimum).
+_LAM_START = 1e-5
+
 #: Most Newton passes on the feet of the answer.
 _FOOT_PASSES = 4
 
 #: The general solver's convergence test of a foot, relative to |u1| a + |u2| b + |a^2 - b^2|.
 _FOOT_TOL = 1e-13
 
-#: Rows of a state's values ``Z`` (11, N): the normal (b cos t, a sin t), the points (x, y, 1),
-#: cos t, sin t, the points in the ellipse's frame u and the residual r = u - (a cos t, b sin t).
-_NX, _NY, _X, _Y, _ONE, _C, _S, _U0, _U1, _R0, _R1 = range(11)
+#: Rows of a state's values ``Z`` (11, N): the points (x, y, 1), cos t, sin t, the points in the
+#: ellipse's frame u, the residual r = u - (a cos t, b sin t) and the normal n = (b cos t, a sin t).
+_X, _Y, _ONE, _C, _S, _U0, _U1, _R0, _R1, _NX, _NY = range(11)
 
 
 def _product_rows():
@@ -88,8 +93,8 @@ def _product_rows():
                {at(1, _U1): 1, at(0, _U0): 1}, {at(1, _R0): 1, at(0, _R1): -1}]
     rows = [{at(0, _ONE): -1}, {at(1, _ONE): -1}, {at(0, _C): -1}, {at(1, _S): -1},
             {at(0, _U1): 1, at(1, _U0): -1}, {at(0, _R0): 1, at(1, _R1): 1},
-            *tangent, *tangent, {at(0, _NX): 1, at(1, _NY): 1}, {}]
-    out = np.zeros((20, 22))
+            *tangent, *tangent, {at(0, _NX): 1, at(1, _NY): 1}, {at(0, _NX): 1, at(1, _NY): 1}, {}]
+    out = np.zeros((21, 22))
     for r, entries in enumerate(rows):
         for col, v in entries.items():
             out[r, col] = v
@@ -130,7 +135,7 @@ class _State:
         self.Z, self.angles = Z, np.empty((2, Z.shape[1]))
         self.cost, self.grams = math.nan, None
         self.normal, self.values, self.cs = Z[_NX:_NY + 1], Z[_X:_S + 1], Z[_C:_S + 1]
-        self.lines, self.local = Z[_U0:_R1 + 1], Z[_U0:_U1 + 1]
+        self.lines, self.local = Z[_U0:_NY + 1], Z[_U0:_U1 + 1]
         self.flat = Z[_R0:_R1 + 1].reshape(-1)
 
     @property
@@ -146,17 +151,17 @@ class SmallRun:
         Zs = np.zeros((2, 11, n))
         self.states = _State(Zs[0]), _State(Zs[1])
         self.points = Zs[:, _X:_ONE + 1]
-        self.K = np.zeros((4, 5))                  # (u, r) from (x, y, 1, cos t, sin t)
+        self.K = np.zeros((6, 5))                  # (u, r, n) from (x, y, 1, cos t, sin t)
         self.Kf = self.K.reshape(-1)
-        self.ab = np.empty((2, 1))
         self.P = np.empty((2, 11, n))
         self.rows = _ROWS.copy()
         # the normal rows A, tangent rows T over |n|^2, T over f'; A, T, T; |n|^2, f'
-        S = self.S = np.empty((38, n))
+        S = self.S = np.empty((39, n))
         self.weighted, self.plain = S[:18].reshape(3, 6, n), S[18:36].reshape(3, 6, n).transpose(0, 2, 1)
+        self.divisors = S[36:].reshape(3, 1, n)
         self.stepped = S[12:36].reshape(4, 6, n)
         self.G = np.empty((3, 6, 6))
-        self.S_last = S[36:].reshape(-1)
+        self.S_last = S[37:].reshape(-1)
         self.signs = np.concatenate([-np.ones(n), np.ones(n)])
         self.combination = np.ones(6)
         self.dt_rows = np.empty((4, n))
@@ -164,8 +169,6 @@ class SmallRun:
         self.F = np.empty((8, n))
         self.F4 = self.F.reshape(4, 2, n)
         self.foot_map = np.zeros((2, 8))
-        self.scale_map = np.empty(3)
-        self.magnitudes = np.ones((3, n))
 
     def reset(self, framed):
         """Start on the points of ``framed`` (rows x, y, 1 of its normalised points)."""
@@ -188,11 +191,12 @@ class SmallRun:
         return self.extent
 
     def frame_map(self, p):
-        """K of p: u = Q(alpha)^T ((x, y) - z) and r = u - (a cos t, b sin t)."""
+        """K of p: u = Q(alpha)^T ((x, y) - z), r = u - (a cos t, b sin t), n = (b cos t, a sin t)."""
         zx, zy, a, b, alpha = p
         c, s = math.cos(alpha), math.sin(alpha)
         t0, t1 = -(c * zx + s * zy), s * zx - c * zy
-        self.Kf[:] = (c, s, t0, 0.0, 0.0, -s, c, t1, 0.0, 0.0, c, s, t0, -a, 0.0, -s, c, t1, 0.0, -b)
+        self.Kf[:] = (c, s, t0, 0.0, 0.0, -s, c, t1, 0.0, 0.0, c, s, t0, -a, 0.0, -s, c, t1, 0.0, -b,
+                      0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, 0.0, 0.0, a)
 
     def start(self, p, state):
         """t = arg(u0 / a + i u1 / b) at the start p, as the general path's, and its cost."""
@@ -216,7 +220,7 @@ class SmallRun:
         return True
 
     def values(self, state):
-        """cos t, sin t, u and r of ``state`` (K set), and its cost."""
+        """cos t, sin t, u, r and n of ``state`` (K set), and its cost."""
         np.cos(state.angles, out=state.cs)
         np.matmul(self.K, state.values, out=state.lines)
         state.cost = float(state.flat @ state.flat)
@@ -234,19 +238,15 @@ class SmallRun:
         """The step's rows at ``state`` and their Gram matrices (once per state); False where
         some point has f' <= 0 (the cost is not convex in its t)."""
         _, _, a, b, _ = p
-        ab = self.ab
-        ab[0, 0], ab[1, 0] = b, a
-        np.multiply(state.cs, ab, out=state.normal)
         np.multiply(state.normal[:, None, :], state.Z[None, :, :], out=self.P)
         R, (c0, c1, c2, c3), gap = self.rows, _CURVATURE_COLUMNS, a * a - b * b
-        R[19, c0], R[19, c1], R[19, c2], R[19, c3] = a / b, b / a, -gap / (b * b), gap / (a * a)
+        R[20, c0], R[20, c1], R[20, c2], R[20, c3] = a / b, b / a, -gap / (b * b), gap / (a * a)
         R[14, 11 + _R0], R[15, _R1] = 1 / a, -1 / b
         S = self.S
         np.matmul(R, self.P.reshape(22, self.n), out=S[18:])
-        if not S[37].min() > 0:
+        if not S[38].min() > 0:
             return False
-        np.divide(S[18:30], S[36], out=S[:12])
-        np.divide(S[30:36], S[37], out=S[12:18])
+        np.divide(self.plain.transpose(0, 2, 1), self.divisors, out=self.weighted)
         np.matmul(self.weighted, self.plain, out=self.G)
         GA, GT, _ = grams = self.G.tolist()
         # the angle's second derivatives the Gauss-Newton terms leave out: with the centre's
@@ -311,29 +311,29 @@ class SmallRun:
         return K @ self.F
 
     def settle(self, p, state) -> bool:
-        """Newton passes on the feet of ``state`` until they pass the general solver's test
-        (|f| within its tolerance, f' > 0, each foot in its point's quadrant); then u, r and
-        the cost there. False when that takes more than :data:`_FOOT_PASSES`."""
-        _, _, a, b, _ = p
-        Z, m, M = state.Z, self.magnitudes, self.scale_map
-        M[0], M[1], M[2] = a, b, abs(a * a - b * b)
-        np.abs(state.local, out=m[:2])
-        scale = M @ m
+        """Newton passes on the feet of ``state`` (each where f' > 0) until one moves them by
+        delta with sum delta^2 <= :data:`_FOOT_TOL`, which leaves |f| <= delta^2 (|a u0| + |b u1|
+        + |a^2 - b^2|) (|f''| is at most twice that): the general solver's test; then each foot
+        must lie in its point's quadrant, and u, r and the cost are set there. False when that
+        takes more than :data:`_FOOT_PASSES`."""
         for _ in range(_FOOT_PASSES):
             f, df = self.foot_values(p, state)
             if not df.min() > 0:
                 return False
-            np.divide(f, df, out=df)
-            if float(np.abs(np.divide(f, scale, out=f)).max()) <= _FOOT_TOL:
-                if not float((Z[_U0:_U1 + 1] * state.cs).min()) > 0:
-                    return False
-                self.frame_map(p)
-                np.matmul(self.K[2:], state.values, out=Z[_R0:_R1 + 1])
-                state.cost = float(state.flat @ state.flat)
-                return True
-            np.subtract(state.angles, df, out=state.angles)
+            delta = np.divide(f, df, out=df)
+            np.subtract(state.angles, delta, out=state.angles)
             np.cos(state.angles, out=state.cs)
-        return False
+            if float(delta @ delta) <= _FOOT_TOL:
+                break
+        else:
+            return False
+        Z = state.Z
+        if not float((Z[_U0:_U1 + 1] * state.cs).min()) > 0:
+            return False
+        self.frame_map(p)
+        np.matmul(self.K[2:4], state.values, out=Z[_R0:_R1 + 1])
+        state.cost = float(state.flat @ state.flat)
+        return True
 
 
 def _cholesky_solve(GA, GT, GU, k, lam, second):
@@ -455,7 +455,7 @@ def _workspace(n) -> SmallRun:
 def _iterate(run, p, cur, trial):
     """Run.attempt's decisions (and MINPACK's test) on the joint steps: (p, state, iterations,
     message) of a converged run, or None for any other outcome."""
-    lam, nu = _LAM0, 2.0
+    lam, nu = _LAM_START, 2.0
     xtol, ftol = _XTOL, _FTOL
     for iterations in range(1, _MAX_ITER + 1):
         step = run.step(p, cur, lam)
