@@ -81,25 +81,33 @@ _X, _Y, _ONE, _C, _S, _U0, _U1, _R0, _R1, _NX, _NY = range(11)
 
 
 def _product_rows():
-    """The (20, 22) matrix that maps the products ``P[11 k + i] = n_k Z_i`` (n the unnormalised
-    normal) to the step's rows: the normal components of the Jacobian's columns (centre in the
-    ellipse's frame, a, b, angle) and of the residual, the same tangent components (twice:
-    the batched Gram product pairs them with two weightings), |n|^2, and a row left for f'
-    (its coefficients depend on a and b: :meth:`SmallRun.grams`)."""
+    """The (28, 22) matrix that maps the products ``P[11 k + i] = n_k Z_i`` (n the unnormalised
+    normal) to the step's rows, each of N values: the normal and tangent components of the
+    Jacobian's columns (centre in the ellipse's frame, a, b, angle) and of the residual,
+    interleaved (A_0, T_0, A_1, ...: as (6, 2N), one Gram product sums both); the rows B_i
+    (the tangent rows with the Newton cross terms of a and b, whose coefficients depend on a
+    and b: :meth:`SmallRun.grams`), each followed by a zero row; then the divisors of the
+    two blocks: |n|^2 twice, f' (coefficients set there too) and |n|^2."""
     def at(k, i):
         return 11 * k + i
 
+    normal = [{at(0, _ONE): -1}, {at(1, _ONE): -1}, {at(0, _C): -1}, {at(1, _S): -1},
+              {at(0, _U1): 1, at(1, _U0): -1}, {at(0, _R0): 1, at(1, _R1): 1}]
     tangent = [{at(1, _ONE): -1}, {at(0, _ONE): 1}, {at(1, _C): -1}, {at(0, _S): 1},
                {at(1, _U1): 1, at(0, _U0): 1}, {at(1, _R0): 1, at(0, _R1): -1}]
-    rows = [{at(0, _ONE): -1}, {at(1, _ONE): -1}, {at(0, _C): -1}, {at(1, _S): -1},
-            {at(0, _U1): 1, at(1, _U0): -1}, {at(0, _R0): 1, at(1, _R1): 1},
-            *tangent, *tangent, {at(0, _NX): 1, at(1, _NY): 1}, {at(0, _NX): 1, at(1, _NY): 1}, {}]
-    out = np.zeros((21, 22))
+    squared = {at(0, _NX): 1, at(1, _NY): 1}
+    rows = [row for pair in zip(normal, tangent) for row in pair] \
+        + [row for t in tangent for row in (t, {})] + [squared, squared, {}, squared]
+    out = np.zeros((28, 22))
     for r, entries in enumerate(rows):
         for col, v in entries.items():
             out[r, col] = v
     return out
 
+
+#: The rows of :func:`_product_rows` set per step: B_2 and B_3 (their cross terms r0 sin t and
+#: -r1 cos t), f'.
+_B2, _B3, _CURVATURE = 16, 18, 26
 
 #: The columns of f' = a u0 cos t + b u1 sin t - (a^2 - b^2)(cos^2 t - sin^2 t) in the products.
 _CURVATURE_COLUMNS = (_U0, 11 + _U1, _NX, 11 + _NY)
@@ -155,16 +163,19 @@ class SmallRun:
         self.Kf = self.K.reshape(-1)
         self.P = np.empty((2, 11, n))
         self.rows = _ROWS.copy()
-        # the normal rows A, tangent rows T over |n|^2, T over f'; A, T, T; |n|^2, f'
-        S = self.S = np.empty((39, n))
-        self.weighted, self.plain = S[:18].reshape(3, 6, n), S[18:36].reshape(3, 6, n).transpose(0, 2, 1)
-        self.divisors = S[36:].reshape(3, 1, n)
-        self.stepped = S[12:36].reshape(4, 6, n)
-        self.G = np.empty((3, 6, 6))
-        self.S_last = S[37:].reshape(-1)
-        self.signs = np.concatenate([-np.ones(n), np.ones(n)])
+        # the rows of _product_rows over their divisors (24), the rows (24), the divisors (4)
+        S = self.S = np.empty((52, n))
+        self.weighted, self.plain = S[:24].reshape(2, 6, 2 * n), S[24:48].reshape(2, 6, 2 * n)
+        self.plain_t = self.plain.transpose(0, 2, 1)
+        self.divisors = S[48:].reshape(2, 1, 2 * n)
+        # B_i / f' and B_i: (2, 6, N), rows 12 + 2 i and 36 + 2 i
+        self.stepped = np.lib.stride_tricks.as_strided(S[12], (2, 6, n), (24 * S.strides[0], 2 * S.strides[0],
+                                                                          S.strides[1]), writeable=False)
+        self.G = np.empty((2, 6, 6))
+        self.S_last = S[50:].reshape(-1)
+        self.signs = np.concatenate([np.ones(n), -np.ones(n)])
         self.combination = np.ones(6)
-        self.dt_rows = np.empty((4, n))
+        self.dt_rows = np.empty((2, n))
         self.dt = self.dt_rows[0]
         self.F = np.empty((8, n))
         self.F4 = self.F.reshape(4, 2, n)
@@ -239,21 +250,21 @@ class SmallRun:
         some point has f' <= 0 (the cost is not convex in its t)."""
         _, _, a, b, _ = p
         np.multiply(state.normal[:, None, :], state.Z[None, :, :], out=self.P)
-        R, (c0, c1, c2, c3), gap = self.rows, _CURVATURE_COLUMNS, a * a - b * b
-        R[20, c0], R[20, c1], R[20, c2], R[20, c3] = a / b, b / a, -gap / (b * b), gap / (a * a)
-        R[14, 11 + _R0], R[15, _R1] = 1 / a, -1 / b
+        R, (c0, c1, c2, c3), gap, f = self.rows, _CURVATURE_COLUMNS, a * a - b * b, _CURVATURE
+        R[f, c0], R[f, c1], R[f, c2], R[f, c3] = a / b, b / a, -gap / (b * b), gap / (a * a)
+        R[_B2, 11 + _R0], R[_B3, _R1] = 1 / a, -1 / b
         S = self.S
-        np.matmul(R, self.P.reshape(22, self.n), out=S[18:])
-        if not S[38].min() > 0:
+        np.matmul(R, self.P.reshape(22, self.n), out=S[24:])
+        if not S[50].min() > 0:
             return False
-        np.divide(self.plain.transpose(0, 2, 1), self.divisors, out=self.weighted)
-        np.matmul(self.weighted, self.plain, out=self.G)
-        GA, GT, _ = grams = self.G.tolist()
+        np.divide(self.plain, self.divisors, out=self.weighted)
+        np.matmul(self.weighted, self.plain_t, out=self.G)
+        H, _ = grams = self.G.tolist()
         # the angle's second derivatives the Gauss-Newton terms leave out: with the centre's
         # (sum r1, -sum r0 = the gradient's (-g1, g0)) and its own, -sum r.u = -(cost + sum r.m),
         # m = (a cos t, b sin t) the model point (r.m = f' - |n|^2)
         curvature = float(self.S_last @ self.signs)
-        grams.append((-(GA[1][5] + GT[1][5]), GA[0][5] + GT[0][5], -(state.cost + curvature)))
+        grams.append((-H[1][5], H[0][5], -(state.cost + curvature)))
         state.grams = grams
         return True
 
@@ -262,38 +273,38 @@ class SmallRun:
         frame; the t part into ``self.dt``), or None when its normal equations are not clearly
         well conditioned.
 
-        The model: Gauss-Newton's in the ellipse's unknowns and in their cross terms with the
-        t_i, Newton's in each t_i (f', the cost's second derivative in t_i, for |n|^2), each
-        damped by lam times its diagonal; with the t_i eliminated, its 5 x 5 matrix is
-        ``GA + GT - GU / (1 + lam)`` (normal and tangent rows weighted by 1 / |n|^2, tangent
-        rows by 1 / f'), and each ``dt_i = -T_i . (dq, 1) / (f'_i (1 + lam))``."""
+        The model: Newton's (the cost's second derivatives), but for Gauss-Newton's in the
+        ellipse's unknowns other than the angle, each unknown damped by lam times its J^T J
+        diagonal; with the t_i eliminated (per point: the tangent row B_i of their cross terms,
+        f'_i their second derivative), its 5 x 5 matrix is ``H - GU / (1 + lam)``, H = J^T J
+        (normal and tangent rows over |n|^2) and GU the B rows' Gram matrix over f', and each
+        ``dt_i = -B_i . (dq, 1) / (f'_i (1 + lam))``."""
         if state.grams is None and not self.grams(p, state):
             return None
-        GA, GT, GU, second = state.grams
+        H, GU, second = state.grams
         k = 1 / (1 + lam)
-        solved = _cholesky_solve(GA, GT, GU, k, lam, second)
+        solved = _cholesky_solve(H, GU, k, lam, second)
         if solved is None:
             return None
         dq, descent = solved
         v = self.combination
         v[:] = [-k * dq[0], -k * dq[1], -k * dq[2], -k * dq[3], -k * dq[4], -k]
-        Q = np.matmul(v, self.stepped, out=self.dt_rows)   # dt; -k A . (dq, 1); -k T . (dq, 1)
-        damped = (GA[0][0] + GT[0][0]) * dq[0] * dq[0] + (GA[1][1] + GT[1][1]) * dq[1] * dq[1] \
-            + (GA[2][2] + GT[2][2]) * dq[2] * dq[2] + (GA[3][3] + GT[3][3]) * dq[3] * dq[3] \
-            + (GA[4][4] + GT[4][4]) * dq[4] * dq[4]
+        Q = np.matmul(v, self.stepped, out=self.dt_rows)   # dt; -k B . (dq, 1)
+        damped = H[0][0] * dq[0] * dq[0] + H[1][1] * dq[1] * dq[1] + H[2][2] * dq[2] * dq[2] \
+            + H[3][3] * dq[3] * dq[3] + H[4][4] * dq[4] * dq[4]
         # the model's decrease -g.x + lam x^T D x over (dq, dt): -g.x from the reduced system's
         # Cholesky factor, plus k GU[5][5] for the eliminated t; x^T D x's t part, sum f' dt^2
-        reduction = descent + k * GU[5][5] + lam * (damped + float(Q[3] @ Q[0]))
+        reduction = descent + k * GU[5][5] + lam * (damped + float(Q[1] @ Q[0]))
         return dq, state.cost - reduction
 
     def gradient_norm(self, p, state) -> float:
         """The largest entry of the cost's gradient (in the general path's unknowns) at the
         state whose step was last formed."""
-        GA, GT = state.grams[:2]
-        g = [GA[i][5] + GT[i][5] for i in range(5)]
+        H = state.grams[0]
+        g = [H[i][5] for i in range(5)]
         c, s = math.cos(p[4]), math.sin(p[4])
         g[0], g[1] = c * g[0] - s * g[1], s * g[0] + c * g[1]
-        return max(max(abs(v) for v in g), float(np.abs(self.S[29]).max()))
+        return max(max(abs(v) for v in g), float(np.abs(self.S[35]).max()))
 
     def foot_values(self, p, state):
         """(f, f') (2, N) of the orthogonality condition f = a u0 sin t - b u1 cos t -
@@ -336,24 +347,21 @@ class SmallRun:
         return True
 
 
-def _cholesky_solve(GA, GT, GU, k, lam, second):
-    """x with ``(H + lam diag(GA + GT)) x = -g``, ``H = GA + GT - k GU`` and g the same
-    combination of the Gram matrices' last columns, by the Cholesky factor, or None unless
-    its diagonal ratio is below :data:`_COND`."""
-    r0, r1, r2, r3, r4 = GA[:5]
-    t0, t1, t2, t3, t4 = GT[:5]
+def _cholesky_solve(H, GU, k, lam, second):
+    """(x, -g.x) with ``(M + lam diag(H)) x = -g``, ``M = H - k GU`` (plus ``second``: the
+    terms of the angle's row 0, 1, 4) and g the same combination of their last columns, by
+    the Cholesky factor, or None unless its diagonal ratio is below :data:`_COND`."""
+    r0, r1, r2, r3, r4 = H[:5]
     u0, u1, u2, u3, u4 = GU[:5]
-    h00, g0 = r0[0] + t0[0] - k * u0[0] + lam * (r0[0] + t0[0]), r0[5] + t0[5] - k * u0[5]
-    h10, g1 = r1[0] + t1[0] - k * u1[0], r1[5] + t1[5] - k * u1[5]
-    h11 = r1[1] + t1[1] - k * u1[1] + lam * (r1[1] + t1[1])
-    h20, h21, g2 = r2[0] + t2[0] - k * u2[0], r2[1] + t2[1] - k * u2[1], r2[5] + t2[5] - k * u2[5]
-    h22 = r2[2] + t2[2] - k * u2[2] + lam * (r2[2] + t2[2])
-    h30, h31, h32 = r3[0] + t3[0] - k * u3[0], r3[1] + t3[1] - k * u3[1], r3[2] + t3[2] - k * u3[2]
-    h33, g3 = r3[3] + t3[3] - k * u3[3] + lam * (r3[3] + t3[3]), r3[5] + t3[5] - k * u3[5]
-    h40, h41 = r4[0] + t4[0] - k * u4[0], r4[1] + t4[1] - k * u4[1]
-    h42, h43 = r4[2] + t4[2] - k * u4[2], r4[3] + t4[3] - k * u4[3]
-    h44, g4 = r4[4] + t4[4] - k * u4[4] + lam * (r4[4] + t4[4]), r4[5] + t4[5] - k * u4[5]
-    h40, h41, h44 = h40 + second[0], h41 + second[1], h44 + second[2]
+    h00, g0 = r0[0] * (1 + lam) - k * u0[0], r0[5] - k * u0[5]
+    h10, h11, g1 = r1[0] - k * u1[0], r1[1] * (1 + lam) - k * u1[1], r1[5] - k * u1[5]
+    h20, h21, g2 = r2[0] - k * u2[0], r2[1] - k * u2[1], r2[5] - k * u2[5]
+    h22 = r2[2] * (1 + lam) - k * u2[2]
+    h30, h31, h32 = r3[0] - k * u3[0], r3[1] - k * u3[1], r3[2] - k * u3[2]
+    h33, g3 = r3[3] * (1 + lam) - k * u3[3], r3[5] - k * u3[5]
+    h40, h41, h42, h43 = r4[0] - k * u4[0] + second[0], r4[1] - k * u4[1] + second[1], \
+        r4[2] - k * u4[2], r4[3] - k * u4[3]
+    h44, g4 = r4[4] * (1 + lam) - k * u4[4] + second[2], r4[5] - k * u4[5]
     if not h00 > 0:
         return None
     l00 = math.sqrt(h00)

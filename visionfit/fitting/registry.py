@@ -396,15 +396,13 @@ def _small_geometric(points, framed) -> FitResult | None:
     try:
         with np.errstate(all="ignore"):
             sol = fit_small(framed)
+            result = None if sol is None else _small_result(points, sol)
     except (ZeroDivisionError, ValueError, OverflowError, ConicError):
-        return None
-    if sol is None:
-        return None
-    with _numerical_failures_as_fit_errors("geometric"):
-        result = _small_result(points, sol)
-        if result is None:
-            result = iterative_result("geometric", points.copy(), True, {"init": "fitzgibbon", "solver": "lm"}, sol)
+        return None                 # the general path answers, or says what is wrong
+    if sol is None or result is not None:
         return result
+    with _numerical_failures_as_fit_errors("geometric"):
+        return iterative_result("geometric", points.copy(), True, {"init": "fitzgibbon", "solver": "lm"}, sol)
 
 
 @contextmanager
