@@ -2,15 +2,14 @@
 
 ``fit(pts, "geometric")`` without options takes :mod:`visionfit.fitting.geometric_small`
 for up to ``SMALL_N`` points; any option takes the general path, which is how these tests
-reach it. The two paths round differently, and where an LM run stops after converging is
-decided by cost differences of a unit in the last place (moving the general path's own
-start by one rounding changes its iteration count on about a third of random sets, by up to
-7 iterations on the reference sets), so the iterations and which of the converged messages is
-given may differ; the minimum may not. Tolerances: the costs to 1e-12 (and the rounding of
-the distances); parameters to 1e-9 of the ellipse's size where the minimum is well
-determined; on flat minima (short arcs) the stopping rule (relative cost decrease below
-1e-14) leaves them determined only to about sqrt(1e-14 (N - 5)) standard errors, so there
-they must agree to 1e-5 of the fit's standard errors.
+reach it. The lean path is another algorithm for the same minimum (Levenberg-Marquardt over
+the ellipse and the feet jointly, with Newton terms, and MINPACK's convergence test besides
+the general path's), so the iterations and which of the converged messages is given may
+differ; the minimum may not. Tolerances: the costs to 1e-12 (and the rounding of the
+distances); parameters to 1e-9 of the ellipse's size where the minimum is well determined;
+on flat minima (short arcs) the stopping rule (relative cost decrease below 1e-14) leaves
+them determined only to about sqrt(1e-14 (N - 5)) standard errors, so there they must agree
+to 1e-5 of the fit's standard errors.
 The covariance (the KCR bound at the fitted ellipse) moves with the ellipse times its
 condition: to 1e-5 of its largest entry (up to 1e-6 on 3,000 random sets).
 """
@@ -106,13 +105,25 @@ def test_the_study_samples_get_the_general_paths_answer(name):
     assert_same_fit(got, want, pts)
 
 
-def test_the_benchmark_set_is_taken_and_iterates_like_the_general_path():
+def test_the_benchmark_set_is_taken_and_takes_fewer_iterations():
+    """The speed benchmark's set (``scripts/bench_fit.py``): its minimum in 3 iterations, where
+    the general path takes 5 (its steps are held back by the damping, and it confirms the
+    minimum by steps that change the cost by rounding)."""
     t = np.linspace(0.0, 2 * math.pi, 20, endpoint=False)
     pts = visionfit.Ellipse((0, 0), (100, 50), 0.0).point_at(t) + np.random.default_rng(1).normal(0, 1, (20, 2))
     assert taken(pts)
     got, want = visionfit.fit(pts, "geometric"), general(pts)
     assert_same_fit(got, want, pts)
-    assert abs(got.iterations - want.iterations) <= 3
+    assert got.iterations <= 3 < want.iterations
+
+
+def test_fewer_iterations_than_the_general_path_on_most_sets():
+    """On random sets the joint Newton-type steps take fewer iterations than the general path's
+    Gauss-Newton ones (a few more on some short arcs, where both walk a long valley)."""
+    differences = [visionfit.fit(pts, "geometric").iterations - general(pts).iterations
+                   for pts in random_sets(150, seed=21) if taken(pts)]
+    assert len(differences) >= 100
+    assert np.median(differences) < 0 and np.mean(np.array(differences) <= 0) >= 0.8
 
 
 @pytest.mark.parametrize("case", ["hyperbola", "line", "exact", "too many", "integer"])

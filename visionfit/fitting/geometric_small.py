@@ -1,34 +1,41 @@
-"""The lean per-call path of the geometric fit for small point sets: joint Levenberg-Marquardt.
+"""The lean per-call path of the geometric fit for small point sets: joint Newton-type LM.
 
 The general path (:mod:`.geometric`) projects: after every step it solves each point's foot
 on the new ellipse (Newton passes), so its cost is always the orthogonal one. Here, for tens
 of points, where each numpy call costs more than its arithmetic, the foot parameters t_i are
 unknowns of the iteration beside the ellipse's five (Gander, Golub and Strebel's parametric
-problem, as Ahn's): the residuals ``u_i - (a cos t_i, b sin t_i)`` (u_i the point in the
-ellipse's frame), whose joint least-squares minimum is exactly the orthogonal-distance
-minimum (at it every t_i is a foot). Each point's t_i enters only its own two residuals, so
-Levenberg-Marquardt's normal equations reduce (a Schur complement, per point) to 5 x 5: the
-general path's step formula (its damping, the same, diag of the joint J^T J), but no foot
-Newton passes between steps. Per iteration:
+problem, as Ahn's): the residuals ``r_i = u_i - (a cos t_i, b sin t_i)`` (u_i the point in the
+ellipse's frame), whose joint least-squares minimum is exactly the orthogonal-distance minimum
+(there every t_i is a foot). The model of each step is Newton's, the cost's second derivatives,
+except Gauss-Newton's among the centre and the semi-axes (whose residuals are linear there):
+f'_i for each t_i (the foot condition's derivative), the cross terms of t_i with a and b, and
+the angle's own. Each t_i enters only its own point's residuals, so the damped normal equations
+reduce per point (a Schur complement) to 5 x 5, and the feet need no Newton passes between
+steps. Per iteration, about 14 numpy calls:
 
-- the points' values at the ellipse from one cos call (on rows t and t - pi/2) and one
-  product: (u, the residual) = K (x, y, 1, cos t, sin t), then the cost from one dot;
-- the step's twelve rows (normal and tangent components, unnormalised) from one outer product
-  of the normals ``(b cos t, a sin t)`` with those values and one constant matrix, their two
-  6 x 6 Gram matrices weighted by 1 / |normal|^2 from one batched product (kept when a step is
-  rejected: only the damping changes), the 5 x 5 system solved by a Cholesky factor written out
-  on Python floats, and the step's t part and its predicted cost from one more product.
+- the values at a trial ellipse from one cos call (on the rows t and t - pi/2) and one product,
+  (u, r, n) = K (x, y, 1, cos t, sin t) with n = (b cos t, a sin t) the unnormalised normal,
+  then the cost from one dot;
+- the step's rows (normal and tangent components, and the tangent rows with the Newton cross
+  terms) from one outer product of n with those values and one matrix, their weightings by
+  1 / |n|^2 and 1 / f' from one division, the two 6 x 6 Gram matrices from one batched product
+  (kept when a step is rejected: only the damping changes), the 5 x 5 system solved by a
+  Cholesky factor written out on Python floats, the step's t part and its model decrease from
+  one more product and a dot.
 
-The decisions are the general path's (acceptance, damping updates, "step below xtol",
-"relative cost decrease below ftol", no descent), the cost being the joint one, plus
-MINPACK's test: a rejected step whose actual and predicted relative changes of the cost are
-both at most ftol (at damping at most the initial one) ends the run as converged
-("relative cost decrease below ftol"), instead of further steps that differ from the point
-by rounding. At the end the feet are put on the answer's exact feet by Newton passes and
-checked to the general solver's tolerance (and each in its point's quadrant), and the cost
-reported is the orthogonal one there. Anything unusual (no clear start, a poorly conditioned
-step, a foot Newton cannot settle, a status other than "converged", an answer the runaway
-rule would restart) returns None, and the caller takes the general path.
+The decisions are the general path's (acceptance by the cost, Marquardt's damping with the
+same scales, the gain-ratio update, "step below xtol", "relative cost decrease below ftol", no
+descent), on the joint cost, with a smaller initial damping, plus MINPACK's convergence test: a
+rejected step whose actual and predicted relative changes of the cost are both at most ftol (at
+damping at most the general path's initial one) ends the run as converged, "relative cost
+decrease below ftol", where the general path goes on with steps that differ from the point by
+rounding. From the fifth iteration on, a trial's feet get one Newton pass before its cost is
+taken (long valleys of short arcs). At the end the feet are put on the answer's exact feet by
+Newton passes, to the general solver's tolerance, each in its point's quadrant, and the cost
+reported is the orthogonal one there. Anything unusual (no clear start, a step whose system is
+not clearly positive definite, f' <= 0 at some point, a foot Newton cannot settle, a status
+other than "converged", an answer the runaway rule would restart) returns None, and the caller
+takes the general path.
 """
 
 from __future__ import annotations
@@ -161,6 +168,7 @@ class SmallRun:
         self.points = Zs[:, _X:_ONE + 1]
         self.K = np.zeros((6, 5))                  # (u, r, n) from (x, y, 1, cos t, sin t)
         self.Kf = self.K.reshape(-1)
+        self.K_local, self.K_residual, self.mapped = self.K[:2, :3], self.K[2:4], None
         self.P = np.empty((2, 11, n))
         self.rows = _ROWS.copy()
         # the rows of _product_rows over their divisors (24), the rows (24), the divisors (4)
@@ -206,6 +214,7 @@ class SmallRun:
         zx, zy, a, b, alpha = p
         c, s = math.cos(alpha), math.sin(alpha)
         t0, t1 = -(c * zx + s * zy), s * zx - c * zy
+        self.mapped = p
         self.Kf[:] = (c, s, t0, 0.0, 0.0, -s, c, t1, 0.0, 0.0, c, s, t0, -a, 0.0, -s, c, t1, 0.0, -b,
                       0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, 0.0, 0.0, a)
 
@@ -213,7 +222,7 @@ class SmallRun:
         """t = arg(u0 / a + i u1 / b) at the start p, as the general path's, and its cost."""
         self.frame_map(p)
         Z = state.Z
-        np.matmul(self.K[:2, :3], Z[_X:_ONE + 1], out=state.local)
+        np.matmul(self.K_local, Z[_X:_ONE + 1], out=state.local)
         np.arctan2(Z[_U1], Z[_U0] * (p[3] / p[2]), out=state.angles[0])
         np.subtract(state.angles[0], math.pi / 2, out=state.angles[1])
         np.cos(state.angles, out=state.cs)
@@ -341,8 +350,9 @@ class SmallRun:
         Z = state.Z
         if not float((Z[_U0:_U1 + 1] * state.cs).min()) > 0:
             return False
-        self.frame_map(p)
-        np.matmul(self.K[2:4], state.values, out=Z[_R0:_R1 + 1])
+        if self.mapped is not p:
+            self.frame_map(p)
+        np.matmul(self.K_residual, state.values, out=Z[_R0:_R1 + 1])
         state.cost = float(state.flat @ state.flat)
         return True
 
