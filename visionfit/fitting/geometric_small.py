@@ -1,41 +1,30 @@
 """The lean per-call path of the geometric fit for small point sets: joint Newton-type LM.
 
 The general path (:mod:`.geometric`) projects: after every step it solves each point's foot
-on the new ellipse (Newton passes), so its cost is always the orthogonal one. Here, for tens
-of points, where each numpy call costs more than its arithmetic, the foot parameters t_i are
-unknowns of the iteration beside the ellipse's five (Gander, Golub and Strebel's parametric
-problem, as Ahn's): the residuals ``r_i = u_i - (a cos t_i, b sin t_i)`` (u_i the point in the
-ellipse's frame), whose joint least-squares minimum is exactly the orthogonal-distance minimum
-(there every t_i is a foot). The model of each step is Newton's, the cost's second derivatives,
-except Gauss-Newton's among the centre and the semi-axes (whose residuals are linear there):
-f'_i for each t_i (the foot condition's derivative), the cross terms of t_i with a and b, and
-the angle's own. Each t_i enters only its own point's residuals, so the damped normal equations
-reduce per point (a Schur complement) to 5 x 5, and the feet need no Newton passes between
-steps. Per iteration, about 14 numpy calls:
+on the new ellipse. Here, for tens of points, where each numpy call costs more than its
+arithmetic, the foot parameters t_i are unknowns beside the ellipse's five (Gander, Golub and
+Strebel's parametric problem): the residuals ``r_i = u_i - (a cos t_i, b sin t_i)`` (u_i the
+point in the ellipse's frame), whose least-squares minimum is the orthogonal-distance minimum.
+Each step's model is Newton's (f'_i for each t_i, its cross terms with a and b, the angle's own
+second derivatives), Gauss-Newton's among the centre and the semi-axes; each t_i enters only its
+own point's residuals, so the damped normal equations reduce per point (a Schur complement) to
+5 x 5. Per iteration, about 14 numpy calls: a trial's values from one cos call (rows t and
+t - pi/2) and one product, (u, r, n) = K (x, y, 1, cos t, sin t) with n = (b cos t, a sin t),
+and one dot; the step's rows from one outer product of n with those values and one matrix, their
+weightings by 1 / |n|^2 and 1 / f' from one division, the two 6 x 6 Gram matrices from one
+batched product (kept when a step is rejected), the 5 x 5 system by a Cholesky factor on Python
+floats, the t part of the step and its model decrease from one product and a dot.
 
-- the values at a trial ellipse from one cos call (on the rows t and t - pi/2) and one product,
-  (u, r, n) = K (x, y, 1, cos t, sin t) with n = (b cos t, a sin t) the unnormalised normal,
-  then the cost from one dot;
-- the step's rows (normal and tangent components, and the tangent rows with the Newton cross
-  terms) from one outer product of n with those values and one matrix, their weightings by
-  1 / |n|^2 and 1 / f' from one division, the two 6 x 6 Gram matrices from one batched product
-  (kept when a step is rejected: only the damping changes), the 5 x 5 system solved by a
-  Cholesky factor written out on Python floats, the step's t part and its model decrease from
-  one more product and a dot.
-
-The decisions are the general path's (acceptance by the cost, Marquardt's damping with the
-same scales, the gain-ratio update, "step below xtol", "relative cost decrease below ftol", no
-descent), on the joint cost, with a smaller initial damping, plus MINPACK's convergence test: a
-rejected step whose actual and predicted relative changes of the cost are both at most ftol (at
-damping at most the general path's initial one) ends the run as converged, "relative cost
-decrease below ftol", where the general path goes on with steps that differ from the point by
-rounding. From the fifth iteration on, a trial's feet get one Newton pass before its cost is
-taken (long valleys of short arcs). At the end the feet are put on the answer's exact feet by
-Newton passes, to the general solver's tolerance, each in its point's quadrant, and the cost
-reported is the orthogonal one there. Anything unusual (no clear start, a step whose system is
-not clearly positive definite, f' <= 0 at some point, a foot Newton cannot settle, a status
-other than "converged", an answer the runaway rule would restart) returns None, and the caller
-takes the general path.
+The decisions are the general path's (acceptance by the cost, Marquardt's damping on the same
+scales, the gain-ratio update, the xtol and ftol tests, no descent) on the joint cost, with a
+smaller initial damping, plus MINPACK's test: a rejected step whose actual and predicted relative
+cost changes are both at most ftol ends the run as converged ("relative cost decrease below
+ftol"). From the fifth iteration on, a trial's feet get a Newton pass before its cost is taken.
+At the end the feet are put on the answer's exact feet (the general solver's tolerance, each in
+its point's quadrant) and the cost is the orthogonal one there. Anything unusual (no clear start,
+a step whose system is not clearly positive definite, f' <= 0 at some point, a foot that will not
+settle, a status other than "converged", an answer the runaway rule would restart) returns None:
+the caller takes the general path.
 """
 
 from __future__ import annotations
