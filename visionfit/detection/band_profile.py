@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.ndimage import map_coordinates
-from scipy.optimize import least_squares
+from scipy.optimize import leastsq
 from scipy.special import ndtr
 
 from ..geometry.conics import Ellipse
@@ -74,8 +74,13 @@ def band_width(image: np.ndarray, inner: Ellipse, outer: Ellipse) -> tuple[float
     if np.count_nonzero(inside) < MIN_INSIDE * NORMALS:
         return None
     grid = grid[inside]
-    values = map_coordinates(np.asarray(image, dtype=np.float64), [grid[..., 1].ravel(), grid[..., 0].ravel()],
-                             order=1).reshape(grid.shape[:2])
+    x, y = grid[..., 0].ravel(), grid[..., 1].ravel()
+    # bilinear sampling reads the pixels next to the points only: on the part of the image
+    # around them (a margin of two pixels), at the points shifted by a whole number of pixels
+    # (exact: they all lie past the part's corner), the same values
+    x0, y0 = max(0, int(x.min()) - 2), max(0, int(y.min()) - 2)
+    part = image[y0:min(h, int(y.max()) + 3), x0:min(w, int(x.max()) + 3)]
+    values = map_coordinates(np.asarray(part, dtype=np.float64), [y - y0, x - x0], order=1).reshape(grid.shape[:2])
     profile = np.median(values, axis=0)
     return _fitted_width(xs, profile, separation)
 
@@ -84,19 +89,72 @@ def _fitted_width(xs: np.ndarray, profile: np.ndarray, separation: float) -> tup
     """(``w``, ``s``) of the blurred-band model (module docstring) fitted to one profile.
 
     ``L``, ``B`` and ``R`` enter linearly: for each (``w``, ``s``) they are the linear least
-    squares solution, and Levenberg-Marquardt searches the two others (``|w|``, ``|s|``).
+    squares solution, and Levenberg-Marquardt (MINPACK's, with forward-difference
+    derivatives: :func:`_forward_differences`) searches the two others (``|w|``, ``|s|``).
     """
     def residuals(q):
         design = _design(xs, abs(q[0]), abs(q[1]))
-        gram = design.T @ design + 1e-9 * np.eye(3)      # a band too thin to show makes B free
+        gram = design.T @ design + _RIDGE
         return design @ np.linalg.solve(gram, design.T @ profile) - profile
 
-    fit = least_squares(residuals, [separation, 1.0], method="lm", x_scale=[1.0, 1.0])
-    width, blur = abs(float(fit.x[0])), abs(float(fit.x[1]))
-    return (width, blur) if fit.success and blur > 0.05 else None
+    start = np.array([separation, 1.0])
+    values, jacobian = _forward_differences(residuals)
+    if not np.all(np.isfinite(values(start))):
+        return None
+    x, _, _, _, status = leastsq(values, start, Dfun=jacobian, full_output=True, ftol=_TOLERANCE, xtol=_TOLERANCE,
+                                 gtol=_TOLERANCE, maxfev=100 * len(start), factor=100.0, diag=[1.0, 1.0])
+    width, blur = abs(float(x[0])), abs(float(x[1]))
+    return (width, blur) if status in (1, 2, 3, 4) and blur > 0.05 else None
+
+
+#: Added to the normal equations of ``L``, ``B``, ``R``: a band too thin to show makes ``B`` free.
+_RIDGE = 1e-9 * np.eye(3)
+
+#: MINPACK's relative tolerances on the cost, the parameters and the gradient.
+_TOLERANCE = 1e-8
+
+#: Relative step of the forward differences (the square root of the float64 epsilon).
+_STEP = np.finfo(np.float64).eps ** 0.5
+
+
+def _forward_differences(residuals):
+    """(values, jacobian): ``residuals`` and its Jacobian by forward differences, step
+    ``_STEP max(1, |q_i|)`` with the sign of ``q_i`` (scipy's default for ``least_squares``),
+    each remembering its answer at the point last asked for (MINPACK asks for the Jacobian
+    where it has just asked for the residuals, and scipy checks both at the start first)."""
+    def jacobian(q):
+        f0 = values(q)
+        step = _STEP * ((q >= 0).astype(float) * 2 - 1) * np.maximum(1.0, np.abs(q))
+        out = np.empty((f0.size, q.size))
+        for i in range(q.size):
+            moved = q.copy()
+            moved[i] = q[i] + step[i]
+            out[:, i] = (residuals(moved) - f0) / ((q[i] + step[i]) - q[i])
+        return out
+
+    values = _remembering_last(residuals)
+    return values, _remembering_last(jacobian)
+
+
+def _remembering_last(function):
+    """``function`` of a parameter vector, computed once for repeated calls at the same point
+    (each caller gets its own copy of the answer)."""
+    last: list = [None, None]
+
+    def remembered(q):
+        key = tuple(q.tolist())
+        if key != last[0]:
+            last[0], last[1] = key, function(q)
+        return last[1].copy()
+
+    return remembered
 
 
 def _design(xs: np.ndarray, width: float, blur: float) -> np.ndarray:
     """Columns of ``L``, ``B``, ``R`` in the model: ``1 - Phi_in``, ``Phi_in - Phi_out``, ``Phi_out``."""
     inner, outer = ndtr((xs + width / 2) / blur), ndtr((xs - width / 2) / blur)
-    return np.column_stack([1.0 - inner, inner - outer, outer])
+    design = np.empty((xs.size, 3))
+    np.subtract(1.0, inner, out=design[:, 0])
+    np.subtract(inner, outer, out=design[:, 1])
+    design[:, 2] = outer
+    return design
