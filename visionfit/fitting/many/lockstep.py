@@ -129,7 +129,8 @@ def geometric_in_lockstep(sets, normalize: bool, options: list[dict]) -> list:
     """The geometric fits of the point sets (options[k] for set k: they may differ only in
     ``init``), their LM runs in lockstep (:func:`fit_geometric_many`). Per set a
     FitResult equal to ``fit(set, "geometric", ...)`` with options (the general path; without
-    any, a small set takes :mod:`visionfit.fitting.geometric_small`: the same minimum to 1e-9),
+    any, a small set takes :mod:`visionfit.fitting.geometric_small`, which reaches the same local
+    minimum to 1e-9 of the ellipse's size except on rare noisy short arcs; see its docstring),
     or None where that set must be fitted alone (it is invalid, or its start failed: the
     single fit gives its error; or it has more than
     :data:`~visionfit.geometry.ellipse_distance.TURNED_FROM` points, whose single fit differs
