@@ -202,18 +202,24 @@ def v0_sum(mom: np.ndarray) -> np.ndarray:
 #: (A^64).
 _SQUARINGS = (3, 5)
 
+#: The first try of :func:`hyper_from_moments`' two eigenvectors: A^8 (the sets it leaves
+#: unconverged, about 1% of noisy arcs, are tried again with :data:`_SQUARINGS`).
+FAST_SQUARINGS = (2,)
+
 #: A dominant eigenvector is accepted when ``||A v - mu v|| <= _EIG_TOL |mu|``.
 _EIG_TOL = 1e-13
 
 
-def dominant_eigenvector(A: np.ndarray):
+def dominant_eigenvector(A: np.ndarray, squarings=_SQUARINGS, seed: np.ndarray | None = None):
     """Unit eigenvectors (K, 6) for the largest |eigenvalue| of symmetric (K, 6, 6) A,
     those eigenvalues, and flags where they converged.
 
     Repeated squaring (each a stacked 6x6 product, far cheaper than a stacked
-    ``eigh``), a residual check and a power step, tried with few squarings first
-    and with more for the sets that did not converge; a set whose two largest
-    |eigenvalues| are too close to separate this way is flagged.
+    ``eigh``), a residual check and a power step, tried with the first number of
+    ``squarings`` first and with each next one for the sets that did not converge; a set
+    whose two largest |eigenvalues| are too close to separate this way is flagged.
+    ``seed`` (K, 6), a guess of the vectors, is what the first try's power is applied to
+    (by default the power's column of largest diagonal).
 
     Examples
     --------
@@ -222,26 +228,30 @@ def dominant_eigenvector(A: np.ndarray):
     >>> np.abs(v).round(12) + 0.0, mu, ok
     (array([[0., 1., 0., 0., 0., 0.]]), array([-3.]), array([ True]))
     """
-    few, many = _SQUARINGS
-    v, mu, ok = _squared_power(A, few)
-    redo = np.nonzero(~ok)[0]
-    if len(redo):
-        v[redo], mu[redo], ok[redo] = _squared_power(A[redo], many)
+    first, *more = squarings
+    v, mu, ok = _squared_power(A, first, seed)
+    for count in more:
+        redo = np.nonzero(~ok)[0]
+        if not len(redo):
+            break
+        v[redo], mu[redo], ok[redo] = _squared_power(A[redo], count)
     return v, mu, ok
 
 
-def _squared_power(A, squarings):
+def _squared_power(A, squarings, seed=None):
     """:func:`dominant_eigenvector` with a given number of squarings of ``A^2 / tr(A^2)``
     (its eigenvalues are at most 1, so the powers cannot overflow): the power's largest
-    column, checked against A, then one power step of it."""
+    column (or the power times ``seed``), checked against A, then one power step of it."""
     P = A @ A
     P /= np.einsum("kii->k", P)[:, None, None]
     spare = np.empty_like(P)
     for _ in range(squarings):
         np.matmul(P, P, out=spare)
         P, spare = spare, P
-    col = np.argmax(np.einsum("kii->ki", P), axis=1)
-    v = P[np.arange(len(P)), :, col]
+    if seed is None:
+        v = P[np.arange(len(P)), :, np.argmax(np.einsum("kii->ki", P), axis=1)]
+    else:
+        v = np.einsum("kij,kj->ki", P, seed)
     v /= np.sqrt(np.einsum("ki,ki->k", v, v))[:, None]
     Av = np.einsum("kij,kj->ki", A, v)
     mu = np.einsum("ki,ki->k", Av, v)
@@ -338,10 +348,28 @@ def _leverage_polynomials(M5: np.ndarray) -> np.ndarray:
 #: 90 coefficients: a (36, 90) matrix.
 _LEVERAGE_MAP = _leverage_polynomials(np.eye(36).reshape(36, 6, 6)).reshape(36, 90)
 
+#: The upper entries (i <= j) of a symmetric 6x6 matrix: rows, columns, flat positions.
+_UPPER_I, _UPPER_J = np.triu_indices(6)
+_UPPER = 6 * _UPPER_I + _UPPER_J
+
+#: :data:`_LEVERAGE_MAP` for a symmetric M5^- given by its 21 upper entries (a (21, 90)
+#: matrix: the rows of (i, j) and (j, i) added).
+_LEVERAGE_UPPER = _LEVERAGE_MAP[_UPPER] + np.where((_UPPER_I != _UPPER_J)[:, None],
+                                                   _LEVERAGE_MAP[6 * _UPPER_J + _UPPER_I], 0.0)
+
+
+def _leverage_sums(mom: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """(K, 6, 6): the sums over the points of the rows ``u = dx gx + dy gy`` (rows 0-4)
+    and of the leverage (row 5) times xi's monomials (columns: x^2, xy, y^2, x, y, 1), from
+    the sums of monomials ``mom`` (K, 28) and M5^-'s upper entries ``upper`` (K, 21);
+    see :func:`_leverage_terms`."""
+    K = len(mom)
+    return rows_times(upper, _LEVERAGE_UPPER).reshape(K, 6, 15) @ mom[:, _H_INDEX]
+
 
 def _leverage_terms(mom: np.ndarray, M5: np.ndarray):
     """``sum_a lev_a xi_a`` (K, 6) and ``sum_a V0[xi_a] M5^- xi_a xi_a^T`` (K, 6, 6) from the
-    sets' sums of monomials up to degree 6 ``mom`` (K, 28) and ``M5^-``.
+    sets' sums of monomials up to degree 6 ``mom`` (K, 28) and symmetric ``M5^-``.
 
     Every per-point quantity is a polynomial in (x, y) whose coefficients are linear in
     ``M5^-`` (:func:`_leverage_polynomials`, applied as :data:`_LEVERAGE_MAP`): with
@@ -349,27 +377,44 @@ def _leverage_terms(mom: np.ndarray, M5: np.ndarray):
     ``u = dx gx + dy gy`` (degree 4) and the leverage ``lev = xi . m`` (degree 4).
     Their sums against xi are those coefficients times moments of degree up to 6 (H).
     """
-    K = len(mom)
-    u = rows_times(M5.reshape(K, 36), _LEVERAGE_MAP).reshape(K, 6, 15)
-    sums = (u @ mom[:, _H_INDEX]) * XI_TO_COEFFS
+    sums = _leverage_sums(mom, M5.reshape(len(M5), 36)[:, _UPPER]) * XI_TO_COEFFS
     weighted = sums[:, 5].copy()
     sums[:, 5] = 0.0
     return weighted, sums
 
 
-def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W: np.ndarray):
+def _hyper_n(mean: np.ndarray, lev: np.ndarray) -> np.ndarray:
+    """HyperLS's N (K, 6, 6) from ``mean = mom_xi / n`` (K, 6; the sums of xi's monomials
+    over n) and ``lev`` = :func:`_leverage_sums` / n^2 (K, 6, 6): with ``mean_xi = (1/n) sum xi``,
+    ``N = (1/n) sum V0 - (1/n^2) sum lev V0 + B + B^T``, ``B = mean_xi e^T - cross / n^2``."""
+    B = lev * -XI_TO_COEFFS
+    B[:, 5] = 0.0
+    for column in np.nonzero(_E)[0]:
+        B[:, :, column] += mean * XI_TO_COEFFS
+    return v0_sum(mean - lev[:, 5]) + B + np.swapaxes(B, 1, 2)
+
+
+#: :func:`_hyper_n` as the linear map it is, from (mean (6), lev (36)) to N's 36 entries.
+_N_MAP = np.concatenate([_hyper_n(np.eye(6), np.zeros((6, 6, 6))).reshape(6, 36),
+                         _hyper_n(np.zeros((36, 6)), np.eye(36).reshape(36, 6, 6)).reshape(36, 36)])
+
+
+def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: np.ndarray | None = None,
+                       squarings=_SQUARINGS):
     """HyperLS coefficients (K, 6) of normalised sets from the sums of their monomials,
     and flags where the fast eigen-solves converged.
 
     ``mom`` (K, 28) holds each set's sums of the monomials of its normalised points up
-    to degree 6 (column :func:`monomial_index`). ``Minv`` is the inverse of
-    ``M = (1/n) sum xi xi^T`` and ``W`` a whitening (``W^T M W = I``), from the
-    caller's factors. The batched form of :func:`fit_stack`'s "hyper":
-    ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest eigenpair found as the
-    dominant one of ``M^-1``; N's terms, leverages included, are polynomial sums read
-    from the moments (:func:`_leverage_terms`); the pencil is the dominant eigenvector
-    of ``W^T N W``. The answers are the single fit's up to the rounding of forming the
-    moments.
+    to degree 6 (column :func:`monomial_index`). ``W`` is a whitening of
+    ``M = (1/n) sum xi xi^T`` (``W^T M W = I``, so ``M^-1 = W W^T``), from the caller's
+    factors, and ``WT`` its transpose, contiguous (made when not given). The batched form
+    of :func:`fit_stack`'s "hyper": ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest
+    eigenpair found as the dominant one of ``M^-1``; N's terms, leverages included, are
+    polynomial sums read from the moments (:func:`_leverage_sums`) and put together by
+    one linear map (:data:`_N_MAP`); the pencil is the dominant eigenvector of ``W^T N W``,
+    its power applied first to ``W^T v`` (the whitened v: hyper's conic is near the least
+    squares one). Both eigenvectors are :func:`dominant_eigenvector`'s with ``squarings``.
+    The answers are the single fit's up to the rounding of forming the moments.
 
     Examples
     --------
@@ -380,25 +425,24 @@ def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, Minv: np.ndarray, W:
     >>> x, y = q.T
     >>> mom = np.array([[np.sum(x**(d - b) * y**b) for d in range(7) for b in range(d + 1)]])
     >>> counts = np.array([30.0])
-    >>> Minv = np.linalg.inv(moment_matrix(mom, counts))
-    >>> coeffs, ok = hyper_from_moments(mom, counts, Minv, np.linalg.cholesky(Minv))
+    >>> W = np.linalg.cholesky(np.linalg.inv(moment_matrix(mom, counts)))
+    >>> coeffs, ok = hyper_from_moments(mom, counts, W)
     >>> single = fit_hyper(q)
     >>> bool(ok[0]), bool(np.allclose(coeffs[0] * np.sign(coeffs[0, 0]), single * np.sign(single[0])))
     (True, True)
     """
-    v6, inv_e6, ok = dominant_eigenvector(Minv)
-    M5 = Minv - inv_e6[:, None, None] * (v6[:, :, None] * v6[:, None, :])
-    weighted, cross = _leverage_terms(mom, M5)
-    n = counts[:, None]
-    mean_xi = mom[:, _XI_TIMES["1"]] * (XI_TO_COEFFS / n)   # (1/n) sum xi
-    # N = (1/n) sum V0 - (1/n^2) sum lev V0 + B + B^T, B = mean_xi e^T - cross / n^2
-    B = cross * (-1.0 / (n * n))[:, :, None]
-    for column in np.nonzero(_E)[0]:
-        B[:, :, column] += mean_xi
-    N = v0_sum((mean_xi - weighted / (n * n)) / XI_TO_COEFFS)
-    N += B
-    N += np.swapaxes(B, 1, 2)
-    w, _, solved = dominant_eigenvector(np.swapaxes(W, 1, 2) @ N @ W)     # symmetric up to rounding
+    K = len(mom)
+    WT = np.ascontiguousarray(np.swapaxes(W, 1, 2)) if WT is None else WT
+    Minv = W @ WT
+    v6, inv_e6, ok = dominant_eigenvector(Minv, squarings)
+    upper = Minv.reshape(K, 36)[:, _UPPER]
+    upper -= inv_e6[:, None] * v6[:, _UPPER_I] * v6[:, _UPPER_J]        # M5^-
+    features = np.empty((K, 42))
+    features[:, :6] = mom[:, _XI_TIMES["1"]] / counts[:, None]
+    features[:, 6:] = _leverage_sums(mom, upper).reshape(K, 36) / (counts * counts)[:, None]
+    N = rows_times(features, _N_MAP).reshape(K, 6, 6)
+    # symmetric up to rounding; its vector w = W^-1 theta is near W^-1 v6, along W^T v6
+    w, _, solved = dominant_eigenvector(WT @ N @ W, squarings, np.einsum("kji,kj->ki", W, v6))
     theta = np.einsum("kij,kj->ki", W, w)
-    theta /= np.linalg.norm(theta, axis=1, keepdims=True)
+    theta /= np.sqrt(np.einsum("ki,ki->k", theta, theta))[:, None]
     return theta * XI_TO_COEFFS, ok & solved

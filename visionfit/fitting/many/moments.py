@@ -32,9 +32,10 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
 
     ``Q`` (K, n, 2) holds the sets, padded with zeros, ``mask`` (K, n) their real points
     (None when there is no padding). A set with a non-finite value gets a non-finite centroid. Block by
-    block, the monomials are built one contiguous plane each and summed along the points
-    by one matrix-vector product per block, small enough to stay in one thread (see
-    :mod:`visionfit.fitting.kernels`).
+    block, the monomials up to degree 4 are built one contiguous plane each and summed along
+    the points by one matrix-vector product per block, small enough to stay in one thread (see
+    :mod:`visionfit.fitting.kernels`); those of degree 5 to 8 are never built: their sums are
+    products of two built planes summed along the points (:func:`_high_sums`).
 
     Examples
     --------
@@ -44,15 +45,17 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
     >>> centroid.tolist(), sums[:, 0].tolist()[:6]       # 1, x, y, x^2, xy, y^2
     ([[0.0, 5.0]], [4.0, 0.0, 0.0, 2.0, 0.0, 8.0])
     """
+    if degree > 2 * BUILT_DEGREE:
+        raise ValueError(f"sums of monomials up to degree {2 * BUILT_DEGREE}, not {degree}")
     K, width = Q.shape[:2]
-    m = monomial_count(degree)
+    m, built = monomial_count(degree), monomial_count(min(degree, BUILT_DEGREE))
     counts = np.full(K, float(width)) if mask is None else mask.sum(axis=1).astype(float)
     coordinate = np.zeros((2 * width, 2))                 # picks the x and the y of each point
     coordinate[0::2, 0] = coordinate[1::2, 1] = 1.0
     centroid = rows_times(Q.reshape(K, 2 * width), coordinate) / counts[:, None]
     per = max(1, (GEMV_THREADED - 1) // width)
     sums = np.empty((m, K))
-    block = np.empty((m, min(per, K), width))      # reused: no page faults per block
+    block = np.empty((built, min(per, K), width))  # reused: no page faults per block
     first_plane = 0 if mask is not None else 1     # without padding, row 0 is the count
     block[0] = 1.0
     sums[0] = counts
@@ -66,15 +69,33 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
         if mask is not None:
             planes[0] = mask[lo:hi]
             planes[1:3] *= planes[0]
-        for d in range(2, degree + 1):
+        for d in range(2, min(degree, BUILT_DEGREE) + 1):
             first, previous = monomial_index(d, 0), monomial_index(d - 1, 0)
             np.multiply(x, planes[previous:first], out=planes[first:first + d])
             np.multiply(y, planes[first - 1], out=planes[first + d])
         if width < GEMV_THREADED:
-            sums[first_plane:, lo:hi] = planes[first_plane:] @ ones
+            sums[first_plane:built, lo:hi] = planes[first_plane:] @ ones
         else:                          # sets too long for one-thread BLAS: numpy's own loop
-            sums[first_plane:, lo:hi] = np.einsum("mkn,n->mk", planes[first_plane:], ones)
+            sums[first_plane:built, lo:hi] = np.einsum("mkn,n->mk", planes[first_plane:], ones)
+        for d in range(BUILT_DEGREE + 1, degree + 1):
+            _high_sums(planes, d, sums[monomial_index(d, 0):monomial_index(d + 1, 0), lo:hi])
     return centroid, sums
+
+
+#: :func:`centred_moments` builds the planes of the monomials up to this degree.
+BUILT_DEGREE = 4
+
+
+def _high_sums(planes: np.ndarray, d: int, out: np.ndarray) -> None:
+    """The sums (d + 1, k) along the points of the monomials of degree ``d`` (above
+    :data:`BUILT_DEGREE`, at most twice it), from the built ``planes`` (m, k, n): with
+    ``a = d - BUILT_DEGREE``, ``x^a`` times each monomial of the top built degree gives
+    x^d down to x^a y^(d-a), and ``y^a`` times its last a monomials the rest (numpy's own
+    loop: no threaded BLAS)."""
+    a, top = d - BUILT_DEGREE, monomial_index(BUILT_DEGREE, 0)
+    row = planes[top:top + BUILT_DEGREE + 1]
+    np.einsum("ikn,kn->ik", row, planes[monomial_index(a, 0)], out=out[:BUILT_DEGREE + 1])
+    np.einsum("ikn,kn->ik", row[BUILT_DEGREE + 1 - a:], planes[monomial_index(0, a)], out=out[BUILT_DEGREE + 1:])
 
 
 def normalised(sums: np.ndarray, radius: np.ndarray) -> np.ndarray:
