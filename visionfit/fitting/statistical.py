@@ -202,24 +202,18 @@ def v0_sum(mom: np.ndarray) -> np.ndarray:
 #: (A^64).
 _SQUARINGS = (3, 5)
 
-#: The first try of :func:`hyper_from_moments`' two eigenvectors: A^8 (the sets it leaves
-#: unconverged, about 1% of noisy arcs, are tried again with :data:`_SQUARINGS`).
-FAST_SQUARINGS = (2,)
-
 #: A dominant eigenvector is accepted when ``||A v - mu v|| <= _EIG_TOL |mu|``.
 _EIG_TOL = 1e-13
 
 
-def dominant_eigenvector(A: np.ndarray, squarings=_SQUARINGS, seed: np.ndarray | None = None):
+def dominant_eigenvector(A: np.ndarray):
     """Unit eigenvectors (K, 6) for the largest |eigenvalue| of symmetric (K, 6, 6) A,
     those eigenvalues, and flags where they converged.
 
     Repeated squaring (each a stacked 6x6 product, far cheaper than a stacked
-    ``eigh``), a residual check and a power step, tried with the first number of
-    ``squarings`` first and with each next one for the sets that did not converge; a set
-    whose two largest |eigenvalues| are too close to separate this way is flagged.
-    ``seed`` (K, 6), a guess of the vectors, is what the first try's power is applied to
-    (by default the power's column of largest diagonal).
+    ``eigh``), a residual check and a power step, tried with few squarings first
+    and with more for the sets that did not converge; a set whose two largest
+    |eigenvalues| are too close to separate this way is flagged.
 
     Examples
     --------
@@ -228,38 +222,77 @@ def dominant_eigenvector(A: np.ndarray, squarings=_SQUARINGS, seed: np.ndarray |
     >>> np.abs(v).round(12) + 0.0, mu, ok
     (array([[0., 1., 0., 0., 0., 0.]]), array([-3.]), array([ True]))
     """
-    first, *more = squarings
-    v, mu, ok = _squared_power(A, first, seed)
-    for count in more:
-        redo = np.nonzero(~ok)[0]
-        if not len(redo):
-            break
-        v[redo], mu[redo], ok[redo] = _squared_power(A[redo], count)
+    few, many = _SQUARINGS
+    v, mu, ok = _squared_power(A, few)
+    redo = np.nonzero(~ok)[0]
+    if len(redo):
+        v[redo], mu[redo], ok[redo] = _squared_power(A[redo], many)
     return v, mu, ok
 
 
-def _squared_power(A, squarings, seed=None):
+def _squared_power(A, squarings):
     """:func:`dominant_eigenvector` with a given number of squarings of ``A^2 / tr(A^2)``
     (its eigenvalues are at most 1, so the powers cannot overflow): the power's largest
-    column (or the power times ``seed``), checked against A, then one power step of it."""
+    column, checked against A, then one power step of it."""
     P = A @ A
-    P /= np.einsum("kii->k", P)[:, None, None]
+    P *= (1.0 / np.einsum("kii->k", P))[:, None, None]       # products, not quotients: faster
     spare = np.empty_like(P)
     for _ in range(squarings):
         np.matmul(P, P, out=spare)
         P, spare = spare, P
-    if seed is None:
-        v = P[np.arange(len(P)), :, np.argmax(np.einsum("kii->ki", P), axis=1)]
-    else:
-        v = np.einsum("kij,kj->ki", P, seed)
-    v /= np.sqrt(np.einsum("ki,ki->k", v, v))[:, None]
+    v = P[np.arange(len(P)), :, np.argmax(np.einsum("kii->ki", P), axis=1)]
+    v *= (1.0 / np.sqrt(np.einsum("ki,ki->k", v, v)))[:, None]
     Av = np.einsum("kij,kj->ki", A, v)
     mu = np.einsum("ki,ki->k", Av, v)
-    step = Av / mu[:, None]                      # A v / mu: the power step, v's orientation kept
+    step = Av * (1.0 / mu)[:, None]              # A v / mu: the power step, v's orientation kept
     Av -= mu[:, None] * v
-    ok = np.sqrt(np.einsum("ki,ki->k", Av, Av)) <= _EIG_TOL * np.abs(mu)
-    step /= np.sqrt(np.einsum("ki,ki->k", step, step))[:, None]
+    ok = np.einsum("ki,ki->k", Av, Av) <= (_EIG_TOL * mu) ** 2
+    step *= (1.0 / np.sqrt(np.einsum("ki,ki->k", step, step)))[:, None]
     return step, mu, ok
+
+
+#: A power of :func:`dominant_power` is taken as rank one when its squared Frobenius norm
+#: falls short of its squared trace by at most this fraction (twice the weight left in the
+#: other eigenvectors; the error of a vector read from it is about as large).
+_RANK_ONE_TOL = 1e-13
+
+
+def dominant_power(A: np.ndarray):
+    """(P, trace, ok): ``P = trace v v^T`` (K, 6, 6), for the unit eigenvector v of the
+    largest |eigenvalue| of each symmetric 6x6 matrix of ``A``, and flags where it is.
+
+    P is ``(A^2 / tr A^2)`` to a power of two (each squaring one stacked 6x6 product; few
+    first, more for the sets where few do not do, as :func:`dominant_eigenvector`): it is
+    ``trace v v^T`` up to the weight of the other eigenvectors, which the flags bound by
+    :data:`_RANK_ONE_TOL` (only a rank-one P has a Frobenius norm equal to its trace).
+    Sets whose two largest |eigenvalues| are too close are flagged.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P, trace, ok = dominant_power(np.diag([1.0, -3.0, 0.5, 0.2, 0.1, 0.0])[None])
+    >>> (P[0] / trace[0]).round(12).diagonal() + 0.0, ok
+    (array([0., 1., 0., 0., 0., 0.]), array([ True]))
+    """
+    few, many = _SQUARINGS
+    P, trace, ok = _squared_trace(A, few)
+    redo = np.nonzero(~ok)[0]
+    if len(redo):
+        P[redo], trace[redo], ok[redo] = _squared_trace(A[redo], many)
+    return P, trace, ok
+
+
+def _squared_trace(A, squarings):
+    """:func:`dominant_power` with a given number of squarings."""
+    P = A @ A
+    P *= (1.0 / np.einsum("kii->k", P))[:, None, None]
+    spare = np.empty_like(P)
+    for _ in range(squarings):
+        np.matmul(P, P, out=spare)
+        P, spare = spare, P
+    trace = np.einsum("kii->k", P)
+    square = trace * trace
+    return P, trace, square - np.einsum("kij,kij->k", P, P) <= _RANK_ONE_TOL * square
 
 
 # --- HyperLS from the moments of each set --------------------------------------------------
@@ -399,8 +432,7 @@ _N_MAP = np.concatenate([_hyper_n(np.eye(6), np.zeros((6, 6, 6))).reshape(6, 36)
                          _hyper_n(np.zeros((36, 6)), np.eye(36).reshape(36, 6, 6)).reshape(36, 36)])
 
 
-def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: np.ndarray | None = None,
-                       squarings=_SQUARINGS):
+def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: np.ndarray | None = None):
     """HyperLS coefficients (K, 6) of normalised sets from the sums of their monomials,
     and flags where the fast eigen-solves converged.
 
@@ -409,11 +441,11 @@ def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: n
     ``M = (1/n) sum xi xi^T`` (``W^T M W = I``, so ``M^-1 = W W^T``), from the caller's
     factors, and ``WT`` its transpose, contiguous (made when not given). The batched form
     of :func:`fit_stack`'s "hyper": ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest
-    eigenpair found as the dominant one of ``M^-1``; N's terms, leverages included, are
-    polynomial sums read from the moments (:func:`_leverage_sums`) and put together by
-    one linear map (:data:`_N_MAP`); the pencil is the dominant eigenvector of ``W^T N W``,
-    its power applied first to ``W^T v`` (the whitened v: hyper's conic is near the least
-    squares one). Both eigenvectors are :func:`dominant_eigenvector`'s with ``squarings``.
+    eigenpair found as the dominant one of ``M^-1`` (``v v^T / e = M^-1 v v^T``, v v^T
+    from :func:`dominant_power`); N's terms, leverages included, are polynomial sums read
+    from the moments (:func:`_leverage_sums`) and put together by one linear map
+    (:data:`_N_MAP`); the pencil is the dominant eigenvector of ``W^T N W`` (the column of
+    largest diagonal of its :func:`dominant_power`).
     The answers are the single fit's up to the rounding of forming the moments.
 
     Examples
@@ -434,15 +466,17 @@ def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: n
     K = len(mom)
     WT = np.ascontiguousarray(np.swapaxes(W, 1, 2)) if WT is None else WT
     Minv = W @ WT
-    v6, inv_e6, ok = dominant_eigenvector(Minv, squarings)
-    upper = Minv.reshape(K, 36)[:, _UPPER]
-    upper -= inv_e6[:, None] * v6[:, _UPPER_I] * v6[:, _UPPER_J]        # M5^-
+    P, trace, ok = dominant_power(Minv)                 # P / trace = v v^T
+    upper = (Minv @ P).reshape(K, 36)[:, _UPPER]
+    upper *= (-1.0 / trace)[:, None]
+    upper += Minv.reshape(K, 36)[:, _UPPER]            # M5^- = M^-1 - M^-1 v v^T
+    inverse = 1.0 / counts
     features = np.empty((K, 42))
-    features[:, :6] = mom[:, _XI_TIMES["1"]] / counts[:, None]
-    features[:, 6:] = _leverage_sums(mom, upper).reshape(K, 36) / (counts * counts)[:, None]
+    np.multiply(mom[:, _XI_TIMES["1"]], inverse[:, None], out=features[:, :6])
+    np.multiply(_leverage_sums(mom, upper).reshape(K, 36), (inverse * inverse)[:, None], out=features[:, 6:])
     N = rows_times(features, _N_MAP).reshape(K, 6, 6)
-    # symmetric up to rounding; its vector w = W^-1 theta is near W^-1 v6, along W^T v6
-    w, _, solved = dominant_eigenvector(WT @ N @ W, squarings, np.einsum("kji,kj->ki", W, v6))
+    P, _, solved = dominant_power(WT @ N @ W)          # symmetric up to rounding
+    w = P[np.arange(K), :, np.argmax(np.einsum("kii->ki", P), axis=1)]     # along P's vector
     theta = np.einsum("kij,kj->ki", W, w)
-    theta /= np.sqrt(np.einsum("ki,ki->k", theta, theta))[:, None]
-    return theta * XI_TO_COEFFS, ok & solved
+    theta *= XI_TO_COEFFS / np.sqrt(np.einsum("ki,ki->k", theta, theta))[:, None]
+    return theta, ok & solved

@@ -22,7 +22,6 @@ import numpy as np
 from ..._arrays import null_vectors_3x3
 from ..algebraic import _BOOKSTEIN_WEIGHTS, RANK_TOL
 from ..statistical import (
-    FAST_SQUARINGS,
     XI_TO_COEFFS,
     dominant_eigenvector,
     fit_stack,
@@ -255,9 +254,7 @@ def solve_hyper(Q, mask, centroid, radius, r, sums):
     monomial, see :func:`~visionfit.fitting.many.moments.centred_moments`) and ``M^-1``
     and a whitening from the factors (see
     :func:`visionfit.fitting.statistical.hyper_from_moments`), in blocks of
-    :data:`_SOLVE_BLOCK` sets, with few squarings for the eigenvectors
-    (:data:`~visionfit.fitting.statistical.FAST_SQUARINGS`); the sets where they do not
-    converge are solved again with more, and those where that fails too get the
+    :data:`_SOLVE_BLOCK` sets; sets whose fast eigen-solves do not converge get the
     QR-based stacked fit.
     """
     n = mask.sum(axis=1).astype(float)
@@ -269,10 +266,7 @@ def solve_hyper(Q, mask, centroid, radius, r, sums):
     size = max(1, -(-len(n) // blocks))          # equal blocks of at most _SOLVE_BLOCK sets
     for lo in range(0, len(n), size):
         part = slice(lo, lo + size)
-        coeffs[part], ok[part] = hyper_from_moments(mom[part], n[part], W[part], WT[part], FAST_SQUARINGS)
-    again = np.nonzero(~ok)[0]
-    if len(again):
-        coeffs[again], ok[again] = hyper_from_moments(mom[again], n[again], W[again], WT[again])
+        coeffs[part], ok[part] = hyper_from_moments(mom[part], n[part], W[part], WT[part])
     ok &= radius >= GRAM_MIN_RADIUS
     redo = np.nonzero(~ok)[0]
     if len(redo):
