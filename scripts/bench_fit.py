@@ -8,6 +8,7 @@ Rerun with::
     python scripts/bench_fit.py --only speed --one-thread --out scripts/results/bench_fit_threads.md
     python scripts/bench_fit.py --only geometric --out scripts/results/bench_fit_geometric.md
     python scripts/bench_fit.py --only geometric --cpu-time --out scripts/results/bench_fit_geometric_cpu.md
+    python scripts/bench_fit.py --only many --busy --out /tmp/many.md   # just the batch part
 
 It writes a markdown report (default ``scripts/results/bench_fit.md``) and
 prints it. Every speed figure is a ratio against the named peer measured in
@@ -306,19 +307,22 @@ def busy_core(on: bool):
         spinner.wait()
 
 
-def speed(quick: bool, repeats: int, geometric_only: bool = False) -> str:
+def speed(quick: bool, repeats: int, only: str | None = None) -> str:
     parts, measured = [], {}
-    if not geometric_only:
+    if only in (None, "speed"):
         sizes = [20, 100] if quick else [20, 100, 1000, 10000]
         text, ratios = latency(sizes, repeats, 0.002 if quick else 0.005)
         parts.append("## Latency per call\n\n" + text)
         measured["fitz20"], measured["geo20"] = ratios["fitzgibbon", 20][1], ratios["geometric", 20][1]
         if 1000 in sizes:
             measured["closed1000"] = max(ratios[m, 1000][0] for m in CLOSED_FORM)
+    if only in (None, "speed", "many"):
         n_sets = 300 if quick else 10000
         text, many = batch(n_sets, 50, 3 if quick else 11)
         measured.update(many)
         parts.append(f"## Many fits at once: {n_sets} sets of 50 points\n\n" + text)
+    if only == "many":
+        return "\n".join(parts + ["## Targets\n\n" + targets_table(measured)])
     gsizes = [1000, 10000] if quick else [1000, 10000, 100000]
     text, times = scaling(gsizes, 1 if quick else 3)
     grow = times[gsizes[-1]][0] / times[gsizes[-2]][0]
@@ -337,8 +341,9 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="few trials and small sizes (smoke run)")
     parser.add_argument("--trials", type=int, default=None, help="Monte-Carlo trials per regime")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bench_fit.md")
-    parser.add_argument("--only", choices=["accuracy", "speed", "geometric"], default=None,
-                        help="one part; geometric: only the geometric fit against cv2.fitEllipse")
+    parser.add_argument("--only", choices=["accuracy", "speed", "geometric", "many"], default=None,
+                        help="one part; geometric: only the geometric fit against cv2.fitEllipse; "
+                             "many: only the fits of many sets at once (fit_many against a cv2 loop)")
     parser.add_argument("--one-thread", action="store_true",
                         help="one BLAS and OpenCV thread (default: the environment as it is)")
     parser.add_argument("--busy", action="store_true",
@@ -371,9 +376,9 @@ def main(argv=None) -> int:
                      "unbiased estimators.\n\n" + accuracy_table(rows)
                      + f"\nMean error / KCR standard deviation (bias) in the hard regime ({hard}):\n\n"
                      + bias_table(rows, hard))
-    if args.only in (None, "speed", "geometric"):
+    if args.only in (None, "speed", "geometric", "many"):
         with busy_core(args.busy):
-            parts.append(speed(quick, repeats, geometric_only=args.only == "geometric"))
+            parts.append(speed(quick, repeats, args.only))
     report = "\n".join(parts)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(report)

@@ -33,3 +33,10 @@ def test_geometric_only_run_times_only_the_geometric_fit(tmp_path):
     assert "times are CPU time of the process" in text
     assert "## Geometric fit against cv2.fitEllipse" in text and "## Latency per call" not in text
     assert "| 10000 |" in text
+
+
+def test_many_only_run_times_only_the_batch(tmp_path):
+    text = _report(tmp_path, "--only", "many", "--quick")
+    assert "## Many fits at once" in text and "## Latency per call" not in text
+    assert "## Geometric fit against cv2.fitEllipse" not in text
+    assert "| batched hyper / batched fitzgibbon | at most 2x |" in text

@@ -32,10 +32,11 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
 
     ``Q`` (K, n, 2) holds the sets, padded with zeros, ``mask`` (K, n) their real points
     (None when there is no padding). A set with a non-finite value gets a non-finite centroid. Block by
-    block, the monomials up to degree 4 are built one contiguous plane each and summed along
+    block, the monomials up to degree 3 are built one contiguous plane each and summed along
     the points by one matrix-vector product per block, small enough to stay in one thread (see
-    :mod:`visionfit.fitting.kernels`); those of degree 5 to 8 are never built: their sums are
-    products of two built planes summed along the points (:func:`_high_sums`).
+    :mod:`visionfit.fitting.kernels`); those of degree 4 to 6 are never built: their sums are
+    products of two built planes summed along the points (:func:`_high_sums`; reading two
+    planes costs less than writing a third and reading it).
 
     Examples
     --------
@@ -83,7 +84,7 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
 
 
 #: :func:`centred_moments` builds the planes of the monomials up to this degree.
-BUILT_DEGREE = 4
+BUILT_DEGREE = 3
 
 
 def _high_sums(planes: np.ndarray, d: int, out: np.ndarray) -> None:
