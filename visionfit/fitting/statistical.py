@@ -441,8 +441,8 @@ def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: n
     ``M = (1/n) sum xi xi^T`` (``W^T M W = I``, so ``M^-1 = W W^T``), from the caller's
     factors, and ``WT`` its transpose, contiguous (made when not given). The batched form
     of :func:`fit_stack`'s "hyper": ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest
-    eigenpair found as the dominant one of ``M^-1`` (``v v^T / e = M^-1 v v^T``, v v^T
-    from :func:`dominant_power`); N's terms, leverages included, are polynomial sums read
+    eigenpair found as the dominant one of ``M^-1`` (v v^T from :func:`dominant_power`,
+    ``1 / e = v^T M^-1 v``); N's terms, leverages included, are polynomial sums read
     from the moments (:func:`_leverage_sums`) and put together by one linear map
     (:data:`_N_MAP`); the pencil is the dominant eigenvector of ``W^T N W`` (the column of
     largest diagonal of its :func:`dominant_power`).
@@ -467,9 +467,10 @@ def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: n
     WT = np.ascontiguousarray(np.swapaxes(W, 1, 2)) if WT is None else WT
     Minv = W @ WT
     P, trace, ok = dominant_power(Minv)                 # P / trace = v v^T
-    upper = (Minv @ P).reshape(K, 36)[:, _UPPER]
-    upper *= (-1.0 / trace)[:, None]
-    upper += Minv.reshape(K, 36)[:, _UPPER]            # M5^- = M^-1 - M^-1 v v^T
+    # M5^- = M^-1 - v v^T / e, with 1 / e = v^T M^-1 v = <M^-1, P> / trace
+    upper = P.reshape(K, 36)[:, _UPPER]
+    upper *= (-np.einsum("kij,kij->k", Minv, P) / (trace * trace))[:, None]
+    upper += Minv.reshape(K, 36)[:, _UPPER]
     inverse = 1.0 / counts
     features = np.empty((K, 42))
     np.multiply(mom[:, _XI_TIMES["1"]], inverse[:, None], out=features[:, :6])
