@@ -62,3 +62,20 @@ def test_dominant_eigenvector_matches_eigh_and_flags_ties():
     tie = (Q * [1.0, -1.0, 0.5, 0.2, 0.1, 0.0]) @ Q.T       # +1 and -1: no dominant one
     tie = tie[None]
     assert not statistical.dominant_eigenvector(tie)[2][0]
+
+
+def test_dominant_power_is_the_projector_of_eighs_vector_and_flags_ties():
+    rng = np.random.default_rng(4)
+    A = rng.normal(size=(200, 6, 6))
+    A = A + np.swapaxes(A, 1, 2)
+    P, trace, ok = statistical.dominant_power(A)
+    e, V = np.linalg.eigh(A)
+    gap = np.sort(np.abs(e), axis=1)
+    clear = gap[:, -2] < 0.5 * gap[:, -1]       # (1/4)^32 of the weight left after the squarings
+    assert clear.sum() >= 20 and np.all(ok[clear])
+    ref = V[np.arange(200), :, np.argmax(np.abs(e), axis=1)]
+    projector = np.einsum("ki,kj->kij", ref, ref)
+    np.testing.assert_allclose((P / trace[:, None, None])[ok], projector[ok], rtol=0, atol=1e-12)
+    Q = np.linalg.qr(rng.normal(size=(6, 6)))[0]
+    tie = (Q * [1.0, -1.0, 0.5, 0.2, 0.1, 0.0]) @ Q.T       # +1 and -1: no dominant one
+    assert not statistical.dominant_power(tie[None])[2][0]
