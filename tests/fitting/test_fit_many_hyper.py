@@ -66,16 +66,14 @@ def test_dominant_eigenvector_matches_eigh_and_flags_ties():
 
 def test_dominant_power_is_the_projector_of_eighs_vector_and_flags_ties():
     rng = np.random.default_rng(4)
-    A = rng.normal(size=(200, 6, 6))
-    A = A + np.swapaxes(A, 1, 2)
+    Q = np.linalg.qr(rng.normal(size=(300, 6, 6)))[0]
+    top = rng.choice([-1.0, 1.0], 300) * rng.uniform(2.0, 1e6, 300)      # at least twice the others
+    mu = np.column_stack([top, rng.uniform(-1.0, 1.0, (300, 5))])
+    A = np.einsum("kij,kj,klj->kil", Q, mu, Q)
     P, trace, ok = statistical.dominant_power(A)
-    e, V = np.linalg.eigh(A)
-    gap = np.sort(np.abs(e), axis=1)
-    clear = gap[:, -2] < 0.5 * gap[:, -1]       # (1/4)^32 of the weight left after the squarings
-    assert clear.sum() >= 20 and np.all(ok[clear])
-    ref = V[np.arange(200), :, np.argmax(np.abs(e), axis=1)]
-    projector = np.einsum("ki,kj->kij", ref, ref)
-    np.testing.assert_allclose((P / trace[:, None, None])[ok], projector[ok], rtol=0, atol=1e-12)
-    Q = np.linalg.qr(rng.normal(size=(6, 6)))[0]
-    tie = (Q * [1.0, -1.0, 0.5, 0.2, 0.1, 0.0]) @ Q.T       # +1 and -1: no dominant one
-    assert not statistical.dominant_power(tie[None])[2][0]
+    assert np.all(ok)                    # (1/4)^32 of the weight is left after the squarings
+    np.testing.assert_allclose(P / trace[:, None, None], np.einsum("ki,kj->kij", Q[:, :, 0], Q[:, :, 0]),
+                               rtol=0, atol=1e-12)
+    tie = (Q[0] * [1.0, -1.0, 0.5, 0.2, 0.1, 0.0]) @ Q[0].T       # +1 and -1: no dominant one
+    close = (Q[0] * [1.0, 0.999, 0.5, 0.2, 0.1, 0.0]) @ Q[0].T
+    assert not np.any(statistical.dominant_power(np.stack([tie, close]))[2])
