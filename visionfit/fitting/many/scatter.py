@@ -257,7 +257,7 @@ def solve_hyper(Q, mask, centroid, radius, r, sums):
     :data:`_SOLVE_BLOCK` sets; sets whose fast eigen-solves do not converge get the
     QR-based stacked fit.
     """
-    n = mask.sum(axis=1).astype(float)
+    n = sums[0]                                  # the counts of points
     W = _whitening(r, n)
     WT = np.ascontiguousarray(np.swapaxes(W, 1, 2))
     mom = np.ascontiguousarray(sums.T)
