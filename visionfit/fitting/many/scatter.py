@@ -257,16 +257,16 @@ def solve_hyper(Q, mask, centroid, radius, r, sums):
     :data:`_SOLVE_BLOCK` sets; sets whose fast eigen-solves do not converge get the
     QR-based stacked fit.
     """
-    n = mask.sum(axis=1).astype(float)
+    n = sums[0]                                  # the counts of points
     W = _whitening(r, n)
+    WT = np.ascontiguousarray(np.swapaxes(W, 1, 2))
     mom = np.ascontiguousarray(sums.T)
     coeffs, ok = np.empty((len(n), 6)), np.empty(len(n), bool)
     blocks = max(1, -(-len(n) // _SOLVE_BLOCK))
     size = max(1, -(-len(n) // blocks))          # equal blocks of at most _SOLVE_BLOCK sets
     for lo in range(0, len(n), size):
         part = slice(lo, lo + size)
-        Wp = W[part]
-        coeffs[part], ok[part] = hyper_from_moments(mom[part], n[part], Wp @ np.swapaxes(Wp, 1, 2), Wp)
+        coeffs[part], ok[part] = hyper_from_moments(mom[part], n[part], W[part], WT[part])
     ok &= radius >= GRAM_MIN_RADIUS
     redo = np.nonzero(~ok)[0]
     if len(redo):
