@@ -39,6 +39,7 @@ from .hidden import HiddenSearch, verified, with_hidden
 from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
+from .significance import significant
 from .strokes import merge_strokes
 from .text_lines import without_letters
 from .thin import refit_thin, slender_kept, thin_candidates
@@ -287,7 +288,7 @@ def detect(image, **params) -> list[Detection]:
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur, gray)
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
-    detections = without_letters(detections, gray, p["sigma"])
+    detections = significant(without_letters(detections, gray, p["sigma"]), gray, p["sigma"])
     return sorted(detections, key=lambda d: -d.score)
 
 

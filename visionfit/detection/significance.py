@@ -1,0 +1,232 @@
+"""Significance: the bar a small faint ellipse must pass grows with the image (a-contrario).
+
+A textured background makes blobs, and a few of them are round enough to pass every test of
+a single detection: a large image holds many more of them than a small one (a 4000 x 3000
+picture has 70 times the places of a 480 x 360 one), so the support and contrast that make a
+small ellipse credible on a small image are met by chance somewhere on a large one. The
+test here asks how often chance would produce an ellipse this contrasted, *in this image*:
+
+- **Statistic**: the ellipse's *flux*, the mean over :data:`SAMPLES` points of its outline of
+  the gradient's component along the outward normal, signed by its polarity (positive when
+  the gray level changes across the outline the way the detection says). A true outline has
+  it all round; a blob of texture has it where its edge happens to run along the ellipse.
+- **Chance model**, measured on the image's own background: the same ellipse (axes and
+  angle) placed at :data:`PLACEMENTS` positions around it, from 2 ``a`` (clear of itself) to
+  :data:`REACH` ``a`` away (its surroundings, at least :data:`MIN_REACH` px), inside the
+  image; their fluxes have a median ``m`` and a Laplace scale ``s = MAD / ln 2``, and the
+  chance of a flux of at least ``F`` is taken as the Laplace tail ``exp(-(F - m) / s) / 2``.
+  Measured on the benchmark's backgrounds (smooth texture, grass, gravel, brick, clutter),
+  the tails of the placements' fluxes lie between the Gaussian's and this one (at 4
+  Gaussian-equivalent deviations: 1e-3 to 4e-3 of the placements against the Laplace
+  model's 1.6e-2), so the model errs on the side of calling a flux chance.
+- **Number of tests**: the places an ellipse of that size has in the image,
+  ``N = W H / (pi a b)``. The expected number of chance ellipses as contrasted as this one
+  is ``NFA = N P``; the detection is kept when ``NFA`` is at most :data:`EPSILON` (one).
+
+So the flux a detection needs, in units of its surroundings' scale, is about ``ln(N / 2)``:
+5 for an ellipse of 10 x 8 px on a 480 x 360 image, 10 for the same ellipse on a
+4000 x 3000 one, and nothing for one that fills the image. Strong detections pass with a
+wide margin (on the benchmark their flux is 39 to over 200 Gaussian-equivalent deviations of
+their surroundings'); true faint outlines on the 480 x 360 scenes measure 8.8 and more,
+the blobs of texture the detector found on 4000 x 3000 scenes 2.6 to 5.5.
+
+An ellipse too large to be placed anywhere clear of itself (fewer than
+:data:`MIN_PLACEMENTS` placements fit in the image) has no chance model and is kept: on an
+image that size it is one of very few possible ones.
+
+It imports only the detection room's own edges module.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from .edges import color_gradient, gradient
+
+__all__ = ["EPSILON", "EXPLAINED_BAND", "MIN_PLACEMENTS", "MIN_REACH", "PLACEMENTS", "REACH", "SAMPLES",
+           "explained_mask", "flux", "log_nfa", "significant"]
+
+#: Largest expected number of chance detections (NFA) of a kept ellipse.
+EPSILON = 1.0
+
+#: Random placements of the ellipse that measure its surroundings.
+PLACEMENTS = 256
+
+#: Fewest placements that make a chance model.
+MIN_PLACEMENTS = 64
+
+#: Farthest placement from the ellipse, in semi-major axes.
+REACH = 6.0
+
+#: Farthest placement from a small ellipse, pixels.
+MIN_REACH = 40.0
+
+#: Points of the outline at which the flux is sampled.
+SAMPLES = 64
+
+#: Half-width (pixels) of the band around the detections' outlines that the chance model
+#: leaves out: the edges there are explained, and belong to no background.
+EXPLAINED_BAND = 4
+
+_T = np.linspace(0.0, 2.0 * math.pi, SAMPLES, endpoint=False)
+_GOLDEN = math.pi * (3.0 - math.sqrt(5.0))
+
+
+def significant(detections: list, gray: np.ndarray, sigma: float) -> list:
+    """The detections whose :func:`log_nfa` is at most ``ln`` :data:`EPSILON`, in order.
+
+    The chance model of each is measured where no detection's outline (within
+    :data:`EXPLAINED_BAND` px) passes: on the background, not on its neighbours.
+
+    Parameters
+    ----------
+    detections : list of Detection
+        The detections (``ellipse``, ``polarity``; a stroke's ``edges``).
+    gray : ndarray
+        The image the detector ran on (gray, or the colour edge image of
+        :mod:`~visionfit.detection.color`).
+    sigma : float
+        The gradient's smoothing, as the detector's.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import detect
+    >>> yy, xx = np.mgrid[0:120, 0:160]
+    >>> img = np.where(np.hypot(xx - 80.3, yy - 59.6) <= 12, 170.0, 90.0)
+    >>> img += np.random.default_rng(1).normal(0, 4, img.shape)
+    >>> [round(d.ellipse.a) for d in detect(img)]
+    [12]
+    """
+    if not detections:
+        return detections
+    gx, gy = gradient(gray, sigma) if gray.ndim == 2 else color_gradient(gray, sigma)
+    tested = [_tested(d) for d in detections]
+    explained = explained_mask([e for parts in tested for e, _ in parts], gx.shape)
+    limit = math.log(EPSILON)
+    return [d for d, parts in zip(detections, tested)
+            if min(log_nfa(e, polarity, gx, gy, explained) for e, polarity in parts) <= limit]
+
+
+def _tested(detection) -> list[tuple]:
+    """(ellipse, polarity) of what carries a detection's evidence: its own outline, or a
+    stroke's two edges (the inner one of the opposite polarity), either of which suffices."""
+    if detection.edges is None:
+        return [(detection.ellipse, detection.polarity)]
+    inner, outer = detection.edges
+    return [(inner, -detection.polarity), (outer, detection.polarity)]
+
+
+def explained_mask(ellipses, shape: tuple[int, int]) -> np.ndarray:
+    """The pixels (uint8, 1) within :data:`EXPLAINED_BAND` px of an outline of ``ellipses``.
+
+    Examples
+    --------
+    >>> from visionfit import Ellipse
+    >>> m = explained_mask([Ellipse((20, 20), (10, 10), 0.0)], (40, 40))
+    >>> int(m[20, 30]), int(m[20, 20])
+    (1, 0)
+    """
+    mask = np.zeros(shape, np.uint8)
+    for e in ellipses:
+        centre = (round(e.center[0] * 16), round(e.center[1] * 16))
+        axes = (round(e.a * 16), round(e.b * 16))
+        cv2.ellipse(mask, centre, axes, math.degrees(e.angle), 0, 360, 1,
+                    thickness=2 * EXPLAINED_BAND + 1, lineType=cv2.LINE_8, shift=4)
+    return mask
+
+
+def log_nfa(ellipse, polarity: int, gx: np.ndarray, gy: np.ndarray, explained: np.ndarray | None = None) -> float:
+    """Natural logarithm of the expected number of ellipses of this size in the image whose
+    chance :func:`flux` is at least this one's (see the module docstring); ``-inf`` for an
+    ellipse with no room for a chance model. Placements whose outline meets ``explained``
+    (a uint8 mask, see :func:`explained_mask`) are left out of it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import Ellipse
+    >>> from visionfit.detection.edges import gradient
+    >>> rng = np.random.default_rng(0)
+    >>> yy, xx = np.mgrid[0:200, 0:200]
+    >>> img = rng.normal(100, 5, (200, 200)).astype(np.float32)
+    >>> img[np.hypot(xx - 100, yy - 100) <= 10] += 30
+    >>> gx, gy = gradient(img, 1.0)
+    >>> log_nfa(Ellipse((100, 100), (10, 10), 0.0), -1, gx, gy) < -10
+    True
+    >>> log_nfa(Ellipse((50, 50), (10, 10), 0.0), -1, gx, gy) > 0
+    True
+    """
+    h, w = gx.shape
+    centres = _placements(ellipse, (h, w), explained)
+    if len(centres) < MIN_PLACEMENTS:
+        return -math.inf
+    chance = flux(ellipse, centres, gx, gy)
+    median = float(np.median(chance))
+    scale = max(float(np.median(np.abs(chance - median))) / math.log(2.0), 1e-9)
+    excess = (polarity * float(flux(ellipse, np.array([ellipse.center]), gx, gy)[0]) - median) / scale
+    log_p = math.log(0.5) - excess if excess >= 0 else math.log1p(-0.5 * math.exp(excess))
+    return math.log(w * h / (math.pi * ellipse.a * ellipse.b)) + log_p
+
+
+def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """Per centre (rows of ``centres``, x y), the mean outward-normal component of the gradient
+    (``gx``, ``gy``) over :data:`SAMPLES` points of the ellipse (axes and angle of
+    ``ellipse``) moved there; bilinear, the border replicated.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from visionfit import Ellipse
+    >>> ramp = np.ones((40, 40), np.float32)         # d/dx = 1 everywhere
+    >>> float(flux(Ellipse((20, 20), (8, 8), 0.0), np.array([[20.0, 20.0]]), ramp, 0 * ramp)[0]) < 1e-6
+    True
+    """
+    x, y = _outline(ellipse, centres)
+    ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    nx, ny = ellipse.b * np.cos(_T), ellipse.a * np.sin(_T)
+    norm = np.hypot(nx, ny)
+    nx, ny = (ca * nx - sa * ny) / norm, (sa * nx + ca * ny) / norm
+    vx = cv2.remap(gx, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    vy = cv2.remap(gy, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return (vx * nx + vy * ny).mean(axis=1)
+
+
+def _outline(ellipse, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x and y (float32, rows per centre) of the :data:`SAMPLES` outline points of the
+    ellipse moved to each centre."""
+    ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    ux, uy = ellipse.a * np.cos(_T), ellipse.b * np.sin(_T)
+    x = (centres[:, :1] + (ca * ux - sa * uy)).astype(np.float32)
+    y = (centres[:, 1:2] + (sa * ux + ca * uy)).astype(np.float32)
+    return x, y
+
+
+def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -> np.ndarray:
+    """Centres (x, y) of :data:`PLACEMENTS` placements spread evenly (a sunflower spiral) over
+    the annulus 2 ``a`` to ``max(REACH a, MIN_REACH)`` around the ellipse's centre, less those
+    that would put the ellipse outside the image or its outline on ``explained``; where fewer
+    than :data:`MIN_PLACEMENTS` remain, the annulus is widened (doubled) until they do or it
+    holds the whole image."""
+    h, w = shape
+    a, angle = ellipse.a, ellipse.angle
+    half_x = math.hypot(a * math.cos(angle), ellipse.b * math.sin(angle))
+    half_y = math.hypot(a * math.sin(angle), ellipse.b * math.cos(angle))
+    k = np.arange(PLACEMENTS) + 0.5
+    inner, outer = 2.0 * a, max(REACH * a, MIN_REACH)
+    while True:
+        radius = np.sqrt(inner ** 2 + k / PLACEMENTS * (outer ** 2 - inner ** 2))
+        centres = np.column_stack([ellipse.center[0] + radius * np.cos(k * _GOLDEN),
+                                   ellipse.center[1] + radius * np.sin(k * _GOLDEN)])
+        x, y = centres[:, 0], centres[:, 1]
+        centres = centres[(x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)]
+        if explained is not None and len(centres):
+            ox, oy = _outline(ellipse, centres)
+            hit = explained[np.rint(oy).astype(np.intp), np.rint(ox).astype(np.intp)]
+            centres = centres[~hit.any(axis=1)]
+        if len(centres) >= MIN_PLACEMENTS or outer > math.hypot(w, h):
+            return centres
+        outer *= 2.0
