@@ -72,7 +72,13 @@ SAMPLES = 64
 EXPLAINED_BAND = 4
 
 _T = np.linspace(0.0, 2.0 * math.pi, SAMPLES, endpoint=False)
-_GOLDEN = math.pi * (3.0 - math.sqrt(5.0))
+_COS, _SIN = np.cos(_T), np.sin(_T)
+
+#: The sunflower spiral of the placements: per placement, its share of the annulus's area
+#: (from the inside) and the direction of its centre (golden-angle steps).
+_K = (np.arange(PLACEMENTS) + 0.5) / PLACEMENTS
+_TURN = (np.arange(PLACEMENTS) + 0.5) * math.pi * (3.0 - math.sqrt(5.0))
+_DIRECTION = np.cos(_TURN), np.sin(_TURN)
 
 
 def significant(detections: list, gray: np.ndarray, sigma: float) -> list:
@@ -187,7 +193,7 @@ def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.nda
     """
     x, y = _outline(ellipse, centres)
     ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    nx, ny = ellipse.b * np.cos(_T), ellipse.a * np.sin(_T)
+    nx, ny = ellipse.b * _COS, ellipse.a * _SIN
     norm = np.hypot(nx, ny)
     nx, ny = (ca * nx - sa * ny) / norm, (sa * nx + ca * ny) / norm
     vx = cv2.remap(gx, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
@@ -199,7 +205,7 @@ def _outline(ellipse, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """x and y (float32, rows per centre) of the :data:`SAMPLES` outline points of the
     ellipse moved to each centre."""
     ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    ux, uy = ellipse.a * np.cos(_T), ellipse.b * np.sin(_T)
+    ux, uy = ellipse.a * _COS, ellipse.b * _SIN
     x = (centres[:, :1] + (ca * ux - sa * uy)).astype(np.float32)
     y = (centres[:, 1:2] + (sa * ux + ca * uy)).astype(np.float32)
     return x, y
@@ -215,14 +221,13 @@ def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -
     a, angle = ellipse.a, ellipse.angle
     half_x = math.hypot(a * math.cos(angle), ellipse.b * math.sin(angle))
     half_y = math.hypot(a * math.sin(angle), ellipse.b * math.cos(angle))
-    k = np.arange(PLACEMENTS) + 0.5
     inner, outer = 2.0 * a, max(REACH * a, MIN_REACH)
     while True:
-        radius = np.sqrt(inner ** 2 + k / PLACEMENTS * (outer ** 2 - inner ** 2))
-        centres = np.column_stack([ellipse.center[0] + radius * np.cos(k * _GOLDEN),
-                                   ellipse.center[1] + radius * np.sin(k * _GOLDEN)])
-        x, y = centres[:, 0], centres[:, 1]
-        centres = centres[(x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)]
+        radius = np.sqrt(inner ** 2 + _K * (outer ** 2 - inner ** 2))
+        x = ellipse.center[0] + radius * _DIRECTION[0]
+        y = ellipse.center[1] + radius * _DIRECTION[1]
+        inside = (x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)
+        centres = np.column_stack([x[inside], y[inside]])
         if explained is not None and len(centres):
             ox, oy = _outline(ellipse, centres)
             hit = explained[np.rint(oy).astype(np.intp), np.rint(ox).astype(np.intp)]
