@@ -13,22 +13,29 @@ test here asks how often chance would produce an ellipse this contrasted, *in th
 - **Chance model**, measured on the image's own background: the same ellipse (axes and
   angle) placed at :data:`PLACEMENTS` positions around it, from 2 ``a`` (clear of itself) to
   :data:`REACH` ``a`` away (its surroundings, at least :data:`MIN_REACH` px), inside the
-  image; their fluxes have a median ``m`` and a Laplace scale ``s = MAD / ln 2``, and the
-  chance of a flux of at least ``F`` is taken as the Laplace tail ``exp(-(F - m) / s) / 2``.
-  Measured on the benchmark's backgrounds (smooth texture, grass, gravel, brick, clutter),
-  the tails of the placements' fluxes lie between the Gaussian's and this one (at 4
-  Gaussian-equivalent deviations: 1e-3 to 4e-3 of the placements against the Laplace
-  model's 1.6e-2), so the model errs on the side of calling a flux chance.
+  image, and with at most :data:`MAX_EXPLAINED` of its outline within :data:`EXPLAINED_BAND`
+  px of a detection's outline, those points left out of its flux: the neighbours' edges are
+  explained, not chance (a crowd of equal coins must not make each coin look ordinary).
+  Where fewer than :data:`MIN_PLACEMENTS` placements fit, the ring widens. Their
+  fluxes have a median ``m`` and a Laplace scale ``s = MAD / ln 2``, and the chance of a
+  flux of at least ``F`` is taken as the Laplace tail ``exp(-(F - m) / s) / 2``. Measured
+  on the benchmark's backgrounds (smooth texture, grass, gravel, brick, clutter), the tails
+  of the fluxes of placements anywhere in the image lie between the Gaussian's and this one
+  (beyond 4 Gaussian-equivalent deviations, 1.48 MAD: 6e-4 to 4.4e-3 of the placements on
+  the texture family, against the Laplace model's 1.6e-2 and the Gaussian's 6e-5), so the
+  model errs on the side of calling a flux chance.
 - **Number of tests**: the places an ellipse of that size has in the image,
   ``N = W H / (pi a b)``. The expected number of chance ellipses as contrasted as this one
   is ``NFA = N P``; the detection is kept when ``NFA`` is at most :data:`EPSILON` (one).
 
-So the flux a detection needs, in units of its surroundings' scale, is about ``ln(N / 2)``:
-5 for an ellipse of 10 x 8 px on a 480 x 360 image, 10 for the same ellipse on a
-4000 x 3000 one, and nothing for one that fills the image. Strong detections pass with a
-wide margin (on the benchmark their flux is 39 to over 200 Gaussian-equivalent deviations of
-their surroundings'); true faint outlines on the 480 x 360 scenes measure 8.8 and more,
-the blobs of texture the detector found on 4000 x 3000 scenes 2.6 to 5.5.
+So the flux a detection needs, in units of its surroundings' scale ``s``, is about
+``ln(N / 2)``: 5.8 for an ellipse of 10 x 8 px on a 480 x 360 image, 10.1 for the same
+ellipse on a 4000 x 3000 one, and nothing for one that fills the image. A thin line's
+centre line has no flux of its own (its two edges cancel): a stroke is tested by its two
+edges, and either suffices. Strong detections pass with a
+wide margin (on the 4000 x 3000 scenes their flux is 39 to over 200 Gaussian-equivalent
+deviations of their surroundings'); the true faint outlines of the 480 x 360 scenes measure
+8.8 and more, the blobs of texture the detector found on 4000 x 3000 scenes 2.6 to 5.5.
 
 An ellipse too large to be placed anywhere clear of itself (fewer than
 :data:`MIN_PLACEMENTS` placements fit in the image) has no chance model and is kept: on an
@@ -46,8 +53,8 @@ import numpy as np
 
 from .edges import color_gradient, gradient
 
-__all__ = ["EPSILON", "EXPLAINED_BAND", "MIN_PLACEMENTS", "MIN_REACH", "PLACEMENTS", "REACH", "SAMPLES",
-           "explained_mask", "flux", "log_nfa", "significant"]
+__all__ = ["EPSILON", "EXPLAINED_BAND", "MAX_EXPLAINED", "MIN_PLACEMENTS", "MIN_REACH", "PLACEMENTS", "REACH",
+           "SAMPLES", "explained_mask", "flux", "log_nfa", "significant"]
 
 #: Largest expected number of chance detections (NFA) of a kept ellipse.
 EPSILON = 1.0
@@ -70,6 +77,10 @@ SAMPLES = 64
 #: Half-width (pixels) of the band around the detections' outlines that the chance model
 #: leaves out: the edges there are explained, and belong to no background.
 EXPLAINED_BAND = 4
+
+#: Largest fraction of a placement's outline points in that band: its flux is the mean over
+#: the others.
+MAX_EXPLAINED = 0.25
 
 _T = np.linspace(0.0, 2.0 * math.pi, SAMPLES, endpoint=False)
 _COS, _SIN = np.cos(_T), np.sin(_T)
@@ -167,10 +178,10 @@ def log_nfa(ellipse, polarity: int, gx: np.ndarray, gy: np.ndarray, explained: n
     True
     """
     h, w = gx.shape
-    centres = _placements(ellipse, (h, w), explained)
+    centres, clean = _placements(ellipse, (h, w), explained)
     if len(centres) < MIN_PLACEMENTS:
         return -math.inf
-    chance = flux(ellipse, centres, gx, gy)
+    chance = flux(ellipse, centres, gx, gy, clean)
     median = float(np.median(chance))
     scale = max(float(np.median(np.abs(chance - median))) / math.log(2.0), 1e-9)
     excess = (polarity * float(flux(ellipse, np.array([ellipse.center]), gx, gy)[0]) - median) / scale
@@ -178,10 +189,11 @@ def log_nfa(ellipse, polarity: int, gx: np.ndarray, gy: np.ndarray, explained: n
     return math.log(w * h / (math.pi * ellipse.a * ellipse.b)) + log_p
 
 
-def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray, clean: np.ndarray | None = None) -> np.ndarray:
     """Per centre (rows of ``centres``, x y), the mean outward-normal component of the gradient
     (``gx``, ``gy``) over :data:`SAMPLES` points of the ellipse (axes and angle of
-    ``ellipse``) moved there; bilinear, the border replicated.
+    ``ellipse``) moved there, or over those of them that ``clean`` (a boolean array, rows per
+    centre) marks; bilinear, the border replicated.
 
     Examples
     --------
@@ -198,7 +210,10 @@ def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.nda
     nx, ny = (ca * nx - sa * ny) / norm, (sa * nx + ca * ny) / norm
     vx = cv2.remap(gx, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     vy = cv2.remap(gy, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    return (vx * nx + vy * ny).mean(axis=1)
+    normal = vx * nx + vy * ny
+    if clean is None:
+        return normal.mean(axis=1)
+    return np.where(clean, normal, 0.0).sum(axis=1) / np.count_nonzero(clean, axis=1)
 
 
 def _outline(ellipse, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -211,12 +226,13 @@ def _outline(ellipse, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
-def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -> np.ndarray:
+def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -> tuple:
     """Centres (x, y) of :data:`PLACEMENTS` placements spread evenly (a sunflower spiral) over
     the annulus 2 ``a`` to ``max(REACH a, MIN_REACH)`` around the ellipse's centre, less those
-    that would put the ellipse outside the image or its outline on ``explained``; where fewer
-    than :data:`MIN_PLACEMENTS` remain, the annulus is widened (doubled) until they do or it
-    holds the whole image."""
+    that would put the ellipse outside the image or more than :data:`MAX_EXPLAINED` of its
+    outline points on ``explained``, and per placement which of its points are off it (None
+    without ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus is
+    widened (doubled) until they do or it holds the whole image."""
     h, w = shape
     a, angle = ellipse.a, ellipse.angle
     half_x = math.hypot(a * math.cos(angle), ellipse.b * math.sin(angle))
@@ -227,11 +243,12 @@ def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -
         x = ellipse.center[0] + radius * _DIRECTION[0]
         y = ellipse.center[1] + radius * _DIRECTION[1]
         inside = (x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)
-        centres = np.column_stack([x[inside], y[inside]])
+        centres, clean = np.column_stack([x[inside], y[inside]]), None
         if explained is not None and len(centres):
             ox, oy = _outline(ellipse, centres)
-            hit = explained[np.rint(oy).astype(np.intp), np.rint(ox).astype(np.intp)]
-            centres = centres[~hit.any(axis=1)]
+            clean = explained[np.rint(oy).astype(np.intp), np.rint(ox).astype(np.intp)] == 0
+            few = np.count_nonzero(clean, axis=1) >= (1.0 - MAX_EXPLAINED) * SAMPLES
+            centres, clean = centres[few], clean[few]
         if len(centres) >= MIN_PLACEMENTS or outer > math.hypot(w, h):
-            return centres
+            return centres, clean
         outer *= 2.0
