@@ -14,7 +14,9 @@ level by level, the levels merged), then :mod:`.plausibility` (faint ellipses ke
 where they stand out of their local surroundings), :mod:`.thin` (thin ellipses proposed
 from whole slender outlines and refitted) and :mod:`.strokes` (the two edges of a thin
 line-drawn ellipse made one detection of its centre line) and :mod:`.embedded` (crowds of
-similar ellipses joined to other contour, the letter bowls of text, removed). :mod:`.color` makes the
+similar ellipses joined to other contour, the letter bowls of text, removed), last :mod:`.significance`
+(a-contrario: an ellipse is kept only where chance would make fewer than one as contrasted in the
+image, a bar that grows with the image). :mod:`.color` makes the
 three-channel image of colour edges; ``detect(source="regions")`` runs :mod:`.regions` (threshold, outlines, sub-pixel points) and :mod:`.region_fits`
 (robust fits, which outlines are ellipses) instead; :mod:`.final_corrections` holds
 the steps both sources' final fits share.

@@ -32,10 +32,12 @@ So the flux a detection needs, in units of its surroundings' scale ``s``, is abo
 ``ln(N / 2)``: 5.8 for an ellipse of 10 x 8 px on a 480 x 360 image, 10.1 for the same
 ellipse on a 4000 x 3000 one, and nothing for one that fills the image. A thin line's
 centre line has no flux of its own (its two edges cancel): a stroke is tested by its two
-edges, and either suffices. Strong detections pass with a
-wide margin (on the 4000 x 3000 scenes their flux is 39 to over 200 Gaussian-equivalent
-deviations of their surroundings'); the true faint outlines of the 480 x 360 scenes measure
-8.8 and more, the blobs of texture the detector found on 4000 x 3000 scenes 2.6 to 5.5.
+edges, and either suffices. Measured before this test, in Gaussian-equivalent deviations
+(1.48 MAD) of the surroundings, on the benchmark's scenes (``large`` seeds 0-10, ``outlines``
+and ``texture`` seeds 0-15): the true ellipses of the 4000 x 3000 scenes 56 and more (NFA
+under e^-54), the blobs of texture the detector found there 1.6 to 6.1 (NFA e^4.2 to e^8.0:
+all removed), the true faint outlines of the 480 x 360 scenes 8.4 and more (NFA under
+e^-3.7), the discs on real textures 10.6 and more (under e^-6).
 
 An ellipse too large to be placed anywhere clear of itself (fewer than
 :data:`MIN_PLACEMENTS` placements fit in the image) has no chance model and is kept: on an
