@@ -4,7 +4,8 @@ The modules read as the pipeline: :mod:`.edges` (gray image, smoothing, Canny
 with automatic thresholds, sub-pixel edge points with gradients, the nearest-edge
 map) -> :mod:`.arcs` (edge chains split at corners, inflections and straight
 runs) -> :mod:`.candidates` (ellipses proposed from single arcs and consistent arc
-pairs) -> :mod:`.candidate_fits` (the batched direct fits of the candidates) ->
+pairs) -> :mod:`.candidate_fits` (the batched direct fits of the candidates;
+:mod:`.proposals` fits the arc candidates and the thin ones of :mod:`.thin` in one batch) ->
 :mod:`.verification` (support of each ellipse by edge points whose gradient agrees
 with its normal, angular coverage) -> :mod:`.duplicates` (of verified ellipses that
 are one, the best supported) -> :mod:`.pipeline` (:func:`~visionfit.detect`:
@@ -17,7 +18,8 @@ line-drawn ellipse made one detection of its centre line) and :mod:`.embedded` (
 similar ellipses joined to other contour, the letter bowls of text, removed), last :mod:`.significance`
 (a-contrario: an ellipse is kept only where chance would make fewer than one as contrasted in the
 image, a bar that grows with the image). :mod:`.color` makes the
-three-channel image of colour edges; ``detect(source="regions")`` runs :mod:`.regions` (threshold, outlines, sub-pixel points) and :mod:`.region_fits`
+three-channel image of colour edges (the default on colour pictures), whose gradient's
+direction :mod:`.structure_tensor` computes; ``detect(source="regions")`` runs :mod:`.regions` (threshold, outlines, sub-pixel points) and :mod:`.region_fits`
 (robust fits, which outlines are ellipses) instead; :mod:`.final_corrections` holds
 the steps both sources' final fits share.
 

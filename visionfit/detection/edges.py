@@ -31,6 +31,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .local_thresholds import canny_gain, seeded
+from .structure_tensor import banded_gradient
 
 #: Gaussian smoothing applied before the gradient, in pixels.
 DEFAULT_SIGMA = 1.0
@@ -166,7 +167,10 @@ def color_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.
     length, else of the next channel's that is. With the gray image first
     (:func:`visionfit.detection.color.edge_image`), edges that are mostly gray are the
     gray edges, where they are, with "darker inside" keeping its meaning, and an edge of
-    colour alone gets one sign all along.
+    colour alone gets one sign all along. J is computed only where ``|g_0|^2`` is under
+    :data:`LEAD_FRACTION` of its trace (4-26 % of a photograph), in bands of rows
+    (:func:`~visionfit.detection.structure_tensor.banded_gradient`: the channels' gradients of
+    one band at a time are held).
 
     Examples
     --------
@@ -175,41 +179,8 @@ def color_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.
     >>> bool(gx[10, 10] > 0 and abs(gy[10, 10]) < 1e-3)
     True
     """
-    channels = [gradient(np.ascontiguousarray(image[:, :, c]), sigma) for c in range(image.shape[2])]
-    gxx, gyy, gxy = (sum(np.multiply(g[i], g[j], dtype=np.float32) for g in channels)
-                     for i, j in ((0, 0), (1, 1), (0, 1)))
-    half = 0.5 * (gxx - gyy)
-    root = np.sqrt(half * half + gxy * gxy)
-    vx = np.where(half >= 0, half + root, gxy)       # the better conditioned of the eigenvector's two forms
-    vy = np.where(half >= 0, gxy, root - half)
-    del gxy
-    norm = np.sqrt(vx * vx + vy * vy)
-    scale = np.sqrt(np.maximum(0.5 * (gxx + gyy) + root, 0)) / np.where(norm > 0, norm, 1)
-    del gxx, gyy, half, root
-    vx *= scale
-    vy *= scale
-    vx, vy = _signed(vx, vy, channels, scale * norm)
-    lead_x, lead_y = channels[0]
-    lead = np.multiply(lead_x, lead_x, dtype=np.float32)
-    lead += lead_y * lead_y
-    lead = lead >= LEAD_FRACTION * (vx * vx + vy * vy)
-    np.copyto(vx, lead_x, where=lead)
-    np.copyto(vy, lead_y, where=lead)
-    return vx, vy
-
-
-def _signed(vx, vy, channels, length):
-    """(vx, vy) with the sign :func:`color_gradient` describes, in place."""
-    sign = np.ones_like(vx)
-    undecided = np.ones(vx.shape, dtype=bool)
-    for gx, gy in channels:
-        p = gx * vx + gy * vy
-        decided = undecided & (np.abs(p) >= SIGN_FRACTION * length * length)
-        sign[decided] = np.sign(p[decided])
-        undecided &= ~decided
-    vx *= sign
-    vy *= sign
-    return vx, vy
+    halo = math.ceil(4 * sigma) + 3      # the Gaussian's reach (4 sigma on float images) and Sobel's pixel
+    return banded_gradient(image, lambda plane: gradient(plane, sigma), halo, LEAD_FRACTION, SIGN_FRACTION)
 
 
 def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO) -> tuple[float, float]:

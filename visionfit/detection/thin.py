@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._arrays import segment_starts
+from .._arrays import segment_starts, unique_sorted
 from ..fitting.many.dispatch import fit_many
 from .arcs import MIN_POINTS
 from .candidate_fits import SLENDER_RATIO, direct_fits
@@ -29,7 +29,8 @@ from .edges import EdgeMap
 from .final_corrections import outward_normals, spread
 from .strokes import edge_separation
 
-__all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "slender_kept", "thin_candidates", "tips_in_image"]
+__all__ = ["THIN_RATIO", "continues_past_tips", "refit_thin", "slender_kept", "thin_candidates", "thin_from_fits",
+           "thin_sets", "tips_in_image"]
 
 #: Largest b / a of a candidate proposed from whole chains: the slender ellipses that
 #: :func:`~visionfit.detection.candidate_fits.axes_in_range` admits below ``min_axis``.
@@ -82,37 +83,78 @@ def thin_candidates(edges: EdgeMap, min_axis: float, max_axis: float) -> list[Ca
     >>> [round(c.ellipse.a / 10) for c in thin_candidates(detect_edges(img), 2.0, 240.0)][:1]
     [10]
     """
+    sets = thin_sets(edges)
+    fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets],
+                       max_axis=max_axis, max_rms=math.inf) if sets else []
+    return thin_from_fits(edges, sets, fits, min_axis, max_axis)
+
+
+def thin_sets(edges: EdgeMap) -> list[np.ndarray]:
+    """The point sets :func:`thin_candidates` fits: the slender sets of connected edge pixels
+    (all of them, and those of coherent gradient direction), then pairs of neighbouring ones
+    (their direct fits then go to :func:`thin_from_fits`).
+
+    Examples
+    --------
+    >>> from visionfit.detection.edges import detect_edges
+    >>> from visionfit.geometry.conics import Ellipse
+    >>> yy, xx = np.mgrid[0:80, 0:240]
+    >>> inside = Ellipse((120.3, 40.2), (100, 4), 0.1).contains(np.column_stack([xx.ravel(), yy.ravel()]))
+    >>> edges = detect_edges(np.where(inside.reshape(xx.shape), 220.0, 30.0).astype(np.float32))
+    >>> sets = thin_sets(edges)
+    >>> fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets])
+    >>> [round(c.ellipse.a / 10) for c in thin_from_fits(edges, sets, fits, 2.0, 240.0)][:1]
+    [10]
+    """
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
-    chains = _components(edges, mask) + _coherent_components(edges, mask.copy())
-    if not chains:
+    flat, counts = (np.concatenate(parts) for parts in zip(_components(edges, mask),
+                                                           _coherent_components(edges, mask.copy())))
+    if len(counts) == 0:
         return []
-    centroids, length, slender = _shapes(edges, chains)
-    thin = _unique(chains, np.flatnonzero(slender <= THIN_RATIO))
-    sets = [chains[k] for k in thin]
+    start = segment_starts(counts)
+    centroids, length, slender = _shapes(edges, flat, counts, start)
+    thin = _unique(flat, start, counts, np.flatnonzero(slender <= THIN_RATIO))
+    sets = [flat[a:a + n] for a, n in zip(start[thin].tolist(), counts[thin].tolist())]
     if len(thin) >= 2:
-        k = min(CHAIN_NEIGHBOURS + 1, len(thin))
-        dist, nbr = cKDTree(centroids[thin]).query(centroids[thin], k=k)
-        reach = PAIR_REACH * length[thin]
-        pairs = {(min(i, j), max(i, j)) for i, (row, far) in enumerate(zip(nbr, dist))
-                 for j, d in zip(row[1:].tolist(), far[1:].tolist())
-                 if j < len(thin) and d <= max(reach[i], reach[j])}
-        sets += [np.concatenate([sets[i], sets[j]]) for i, j in sorted(pairs)]
+        sets += [np.concatenate([sets[i], sets[j]]) for i, j in _neighbour_pairs(centroids[thin], length[thin])]
+    return sets
+
+
+def _neighbour_pairs(centroids: np.ndarray, length: np.ndarray) -> list[tuple[int, int]]:
+    """Pairs (i, j), i < j, in increasing order, of sets among each other's
+    :data:`CHAIN_NEIGHBOURS` nearest (by centroid) whose centroids are at most
+    :data:`PAIR_REACH` times the longer one's spread ``length`` apart."""
+    n = len(centroids)
+    k = min(CHAIN_NEIGHBOURS + 1, n)
+    dist, nbr = cKDTree(centroids).query(centroids, k=k)
+    i, j, d = np.repeat(np.arange(n), k - 1), nbr[:, 1:].ravel(), dist[:, 1:].ravel()
+    found = j < n
+    i, j, d = i[found], j[found], d[found]
+    reach = PAIR_REACH * length
+    near = d <= np.maximum(reach[i], reach[j])
+    key = unique_sorted(np.minimum(i, j)[near] * n + np.maximum(i, j)[near])
+    return list(zip((key // n).tolist(), (key % n).tolist()))
+
+
+def thin_from_fits(edges: EdgeMap, sets: list[np.ndarray], fits: list, min_axis: float, max_axis: float) -> list[Candidate]:
+    """:func:`thin_candidates` given :func:`thin_sets` and their direct fits ``(ellipse, rms)``
+    or None (``max_axis`` the only limit, no RMS limit; example at :func:`thin_sets`)."""
     if not sets:
         return []
-    sets, fits = _trimmed_fits(edges, sets, min_axis, max_axis)
-    out = [Candidate(f[0], _polarity(edges, ids, f[0].center), ids, "chain")
-           for ids, f in zip(sets, fits) if f is not None and f[0].b <= THIN_RATIO * f[0].a]
+    sets, fits = _trimmed_fits(edges, sets, fits, min_axis, max_axis)
+    kept = [(ids, f[0]) for ids, f in zip(sets, fits) if f is not None and f[0].b <= THIN_RATIO * f[0].a]
+    out = [Candidate(e, pol, ids, "chain") for (ids, e), pol in zip(kept, _polarities(edges, kept))]
     out.sort(key=lambda c: -len(c.ids))
     return out
 
 
-def _trimmed_fits(edges: EdgeMap, sets: list[np.ndarray], min_axis: float, max_axis: float) -> tuple[list, list]:
-    """The sets and their direct fits (or None), within :data:`MAX_CANDIDATE_RMS` of their
-    points; a set whose fit is thin but not that close (a crossing line's or a shape's edge
-    pixels joined to it, its RMS distance at most the trim distance) is fitted again without
-    its points farther than each of :data:`TRIM_DISTANCES` from the previous fit."""
-    fits = direct_fits(np.take(edges.points, np.concatenate(sets), axis=0), [len(s) for s in sets],
-                       max_axis=max_axis, max_rms=math.inf)
+def _trimmed_fits(edges: EdgeMap, sets: list[np.ndarray], fits: list, min_axis: float, max_axis: float) -> tuple[list, list]:
+    """The sets and their direct fits (or None; ``fits``, the first ones), within
+    :data:`MAX_CANDIDATE_RMS` of their points; a set whose fit is thin but not that close (a
+    crossing line's or a shape's edge pixels joined to it, its RMS distance at most the trim
+    distance) is fitted again without its points farther than each of :data:`TRIM_DISTANCES`
+    from the previous fit."""
+    sets, fits = list(sets), list(fits)
     for limit in TRIM_DISTANCES:
         redo = [k for k, f in enumerate(fits) if f is not None and MAX_CANDIDATE_RMS < f[1] <= limit
                 and f[0].b <= THIN_RATIO * f[0].a]
@@ -132,9 +174,10 @@ def _within(edges: EdgeMap, sets: list[np.ndarray], ellipses: list, limit: float
     counts = np.array([len(ids) for ids in sets])
     ids = np.concatenate(sets)
     cx, cy, a, b, angle = _repeated(ellipses, counts)
-    d = np.take(edges.points, ids, axis=0) - np.column_stack([cx, cy])
+    x, y, _, _ = edges.columns
+    dx, dy = x.take(ids) - cx, y.take(ids) - cy
     c, s = np.cos(angle), np.sin(angle)
-    u, v = d[:, 0] * c + d[:, 1] * s, d[:, 1] * c - d[:, 0] * s
+    u, v = dx * c + dy * s, dy * c - dx * s
     a2, b2 = a * a, b * b
     dist = np.abs(u * u / a2 + v * v / b2 - 1.0) / np.maximum(2.0 * np.hypot(u / a2, v / b2), 1e-300)
     keep = dist <= limit
@@ -159,9 +202,11 @@ def _fits_of(edges: EdgeMap, sets: list[np.ndarray], max_axis: float) -> list:
     return out
 
 
-def _components(edges: EdgeMap, mask: np.ndarray | None = None, fewest: int = 2 * MIN_POINTS) -> list[np.ndarray]:
+def _components(edges: EdgeMap, mask: np.ndarray | None = None,
+                fewest: int = 2 * MIN_POINTS) -> tuple[np.ndarray, np.ndarray]:
     """The edge points of each 8-connected set of edge pixels (of those where the uint8 ``mask``
-    is set, default all) of at least ``fewest`` (unordered: only the sets are fitted)."""
+    is set, default all) of at least ``fewest`` (unordered: only the sets are fitted), set
+    after set in one array, and the sets' sizes."""
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT) if mask is None else mask
     _, labels = cv2.connectedComponents(mask, connectivity=8)
     pix = edges.pixels
@@ -172,11 +217,10 @@ def _components(edges: EdgeMap, mask: np.ndarray | None = None, fewest: int = 2 
     members = np.flatnonzero(big[label])
     # grouped by label, in point order within one: one sort of unique keys (faster than a stable argsort)
     order = np.sort(label[members].astype(np.int64) * len(label) + members) % len(label)
-    bounds = np.concatenate([[0], np.cumsum(counts[big])])
-    return [order[bounds[j]:bounds[j + 1]] for j in range(len(bounds) - 1)]
+    return order, counts[big]
 
 
-def _coherent_components(edges: EdgeMap, mask: np.ndarray | None = None) -> list[np.ndarray]:
+def _coherent_components(edges: EdgeMap, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """As :func:`_components`, without the edge pixels whose gradient direction differs from
     a neighbouring edge pixel's by more than :data:`COHERENCE_ANGLE`: where a line or another
     outline crosses a thin ellipse, the ellipse's outline is one set apart from what crosses
@@ -200,44 +244,50 @@ def _coherent_components(edges: EdgeMap, mask: np.ndarray | None = None) -> list
         broken[here[apart]] = True
         broken[there[apart]] = True
     if not broken.any():
-        return []
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
     mask = cv2.compare(edges.index, -1, cv2.CMP_GT) if mask is None else mask
     mask[y[broken], x[broken]] = 0
     return _components(edges, mask, COHERENT_POINTS)
 
 
-def _unique(sets: list[np.ndarray], which: np.ndarray) -> np.ndarray:
-    """The indices ``which`` of sets without those that repeat an earlier one (the same points)."""
+def _unique(flat: np.ndarray, start: np.ndarray, counts: np.ndarray, which: np.ndarray) -> np.ndarray:
+    """The indices ``which`` of the sets (``flat[start:start + counts]`` each) without those
+    that repeat an earlier one (the same points)."""
+    first, last = flat[start[which]], flat[start[which] + counts[which] - 1]
     seen, out = set(), []
-    for k in which.tolist():
-        ids = sets[k]
-        key = (len(ids), int(ids[0]), int(ids[-1]))
+    for k, key in zip(which.tolist(), zip(counts[which].tolist(), first.tolist(), last.tolist())):
         if key not in seen:
             seen.add(key)
             out.append(k)
     return np.array(out, dtype=np.intp)
 
 
-def _shapes(edges: EdgeMap, chains: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per set of points, their centroid, their spread along (the square root of the larger
-    eigenvalue of their covariance) and the ratio of their spreads across and along: small
-    for thin shapes."""
-    ids = np.concatenate(chains)
-    counts = np.array([len(c) for c in chains])
-    start = segment_starts(counts)
+def _shapes(edges: EdgeMap, ids: np.ndarray, counts: np.ndarray,
+            start: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per set of points (``ids[start:start + counts]`` each), their centroid, their spread
+    along (the square root of the larger eigenvalue of their covariance) and the ratio of
+    their spreads across and along: small for thin shapes."""
     pts = np.take(edges.points, ids, axis=0)
     centroids = np.add.reduceat(pts, start, axis=0) / counts[:, None]
-    d = pts - np.repeat(centroids, counts, axis=0)
-    sxx, sxy, syy = (np.add.reduceat(v, start) / counts for v in (d[:, 0] ** 2, d[:, 0] * d[:, 1], d[:, 1] ** 2))
+    dx, dy = (np.ascontiguousarray(pts[:, j]) - np.repeat(centroids[:, j], counts) for j in (0, 1))
+    sxx, sxy, syy = (np.add.reduceat(v, start) / counts for v in (dx ** 2, dx * dy, dy ** 2))
     half_gap = np.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
     big, small = 0.5 * (sxx + syy) + half_gap, np.maximum(0.5 * (sxx + syy) - half_gap, 0.0)
     return centroids, np.sqrt(big), np.sqrt(small / np.maximum(big, 1e-300))
 
 
-def _polarity(edges: EdgeMap, ids: np.ndarray, centre) -> int:
-    """+1 when the points' gradients point away from ``centre`` on the whole (darker inside)."""
-    outward = np.einsum("ij,ij->i", edges.normals[ids], edges.points[ids] - np.asarray(centre))
-    return 1 if outward.sum() >= 0 else -1
+def _polarities(edges: EdgeMap, sets: list[tuple]) -> list[int]:
+    """Per (ids, ellipse), +1 when the points' gradients point away from the ellipse's centre
+    on the whole (darker inside), else -1; the products for all sets at once, each set's sum
+    of its own."""
+    if not sets:
+        return []
+    counts = [len(ids) for ids, _ in sets]
+    ids = np.concatenate([ids for ids, _ in sets])
+    centres = np.repeat(np.array([e.center for _, e in sets]), counts, axis=0)
+    outward = np.einsum("ij,ij->i", edges.normals[ids], edges.points[ids] - centres)
+    ends = np.cumsum(counts).tolist()
+    return [1 if outward[b - n:b].sum() >= 0 else -1 for b, n in zip(ends, counts)]
 
 
 #: :func:`continues_past_tips` looks this many semi-minor axes (and at least
