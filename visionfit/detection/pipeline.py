@@ -15,8 +15,7 @@ by level, the levels merged), so that the defaults work at any scale. Ellipses d
 ``min_contrast`` are kept only where their local contrast is high (:mod:`~visionfit.detection.plausibility`),
 down to 0.75 ``min_score`` only where other detections hide the rest (:mod:`~visionfit.detection.hidden`),
 crowds and rows of letter bowls are removed (:mod:`~visionfit.detection.embedded`, ``text_lines``), and
-last only the detections that chance would not make in an image this size are kept
-(:mod:`~visionfit.detection.significance`).
+those that chance would make in an image this size (:mod:`~visionfit.detection.significance`).
 """
 
 from __future__ import annotations
@@ -259,9 +258,8 @@ def detect(image, **params) -> list[Detection]:
         one's semi-minor axis, paired from the outside in; wider bands, such as
         the two sides of a glass rim, stay two detections
         (:mod:`~visionfit.detection.strokes`).
-        Detections that chance would make in an image this size (an expected number of
-        chance ones as contrasted above one, :mod:`~visionfit.detection.significance`) are
-        left out: a faint small ellipse must stand out more on a larger image.
+        Those that chance would make in an image this size are left out: a faint small
+        ellipse must stand out more on a larger image (:mod:`~visionfit.detection.significance`).
         The same picture at any gain and offset, in any dtype, gives the same
         detections (the gray image spans its own range), and two calls on the same
         image give identical ones.
