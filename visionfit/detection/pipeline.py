@@ -14,7 +14,8 @@ level of an image pyramid (:mod:`~visionfit.detection.pyramid`: coarse detection
 by level, the levels merged), so that the defaults work at any scale. Ellipses down to half of
 ``min_contrast`` are kept only where their local contrast is high (:mod:`~visionfit.detection.plausibility`),
 down to 0.75 ``min_score`` only where other detections hide the rest (:mod:`~visionfit.detection.hidden`),
-and crowds and rows of letter bowls are removed (:mod:`~visionfit.detection.embedded`, ``text_lines``).
+crowds and rows of letter bowls are removed (:mod:`~visionfit.detection.embedded`, ``text_lines``), and
+those that chance would make in an image this size (:mod:`~visionfit.detection.significance`).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .proposals import all_candidates
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
+from .significance import significant
 from .strokes import merge_strokes
 from .text_lines import without_letters
 from .thin import refit_thin, slender_kept
@@ -256,6 +258,8 @@ def detect(image, **params) -> list[Detection]:
         one's semi-minor axis, paired from the outside in; wider bands, such as
         the two sides of a glass rim, stay two detections
         (:mod:`~visionfit.detection.strokes`).
+        Those that chance would make in an image this size are left out: a faint small
+        ellipse must stand out more on a larger image (:mod:`~visionfit.detection.significance`).
         The same picture at any gain and offset, in any dtype, gives the same
         detections (the gray image spans its own range), and two calls on the same
         image give identical ones.
@@ -290,7 +294,7 @@ def detect(image, **params) -> list[Detection]:
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur, gray)
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
-    detections = without_letters(detections, gray, p["sigma"])
+    detections = significant(without_letters(detections, gray, p["sigma"]), gray, p["sigma"])
     return sorted(detections, key=lambda d: -d.score)
 
 
