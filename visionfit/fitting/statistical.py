@@ -259,12 +259,14 @@ _RANK_ONE_TOL = 1e-13
 
 def dominant_power(A: np.ndarray):
     """(P, trace, ok): ``P = trace v v^T`` (K, 6, 6), for the unit eigenvector v of the
-    largest |eigenvalue| of each symmetric 6x6 matrix of ``A``, and flags where it is.
+    largest |eigenvalue| of each symmetric 6x6 matrix of ``A``, and flags where it is (for
+    A similar to a symmetric S, ``A = X S X^-1``, P is ``X P_S X^-1``, of rank one too).
 
     P is ``(A^2 / tr A^2)`` to a power of two (each squaring one stacked 6x6 product; few
     first, more for the sets where few do not do, as :func:`dominant_eigenvector`): it is
     ``trace v v^T`` up to the weight of the other eigenvectors, which the flags bound by
-    :data:`_RANK_ONE_TOL` (only a rank-one P has a Frobenius norm equal to its trace).
+    :data:`_RANK_ONE_TOL` (P's eigenvalues are not negative: only at rank one is
+    ``tr(P^2)``, the squared Frobenius norm when P is symmetric, equal to ``tr(P)^2``).
     Sets whose two largest |eigenvalues| are too close are flagged.
 
     Examples
@@ -292,7 +294,7 @@ def _squared_trace(A, squarings):
         P, spare = spare, P
     trace = np.einsum("kii->k", P)
     square = trace * trace
-    return P, trace, square - np.einsum("kij,kij->k", P, P) <= _RANK_ONE_TOL * square
+    return P, trace, square - np.einsum("kij,kji->k", P, P) <= _RANK_ONE_TOL * square
 
 
 # --- HyperLS from the moments of each set --------------------------------------------------
@@ -444,8 +446,8 @@ def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: n
     eigenpair found as the dominant one of ``M^-1`` (v v^T from :func:`dominant_power`,
     ``1 / e = v^T M^-1 v``); N's terms, leverages included, are polynomial sums read
     from the moments (:func:`_leverage_sums`) and put together by one linear map
-    (:data:`_N_MAP`); the pencil is the dominant eigenvector of ``W^T N W`` (the column of
-    largest diagonal of its :func:`dominant_power`).
+    (:data:`_N_MAP`); theta is the dominant eigenvector of ``M^-1 N`` (similar to the
+    symmetric ``W^T N W``; the longest column of its :func:`dominant_power`).
     The answers are the single fit's up to the rounding of forming the moments.
 
     Examples
@@ -476,8 +478,11 @@ def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: n
     np.multiply(mom[:, _XI_TIMES["1"]], inverse[:, None], out=features[:, :6])
     np.multiply(_leverage_sums(mom, upper).reshape(K, 36), (inverse * inverse)[:, None], out=features[:, 6:])
     N = rows_times(features, _N_MAP).reshape(K, 6, 6)
-    P, _, solved = dominant_power(WT @ N @ W)          # symmetric up to rounding
-    w = P[np.arange(K), :, np.argmax(np.einsum("kii->ki", P), axis=1)]     # along P's vector
-    theta = np.einsum("kij,kj->ki", W, w)
-    theta *= XI_TO_COEFFS / np.sqrt(np.einsum("ki,ki->k", theta, theta))[:, None]
+    # M^-1 N = W (W^T N W) W^-1: its power is trace theta phi^T, theta (W times the pencil's
+    # vector) in every column; the one of largest norm is read
+    P, _, solved = dominant_power(Minv @ N)
+    length = np.einsum("kij,kij->kj", P, P)
+    pick = np.argmax(length, axis=1)
+    theta = P[np.arange(K), :, pick]
+    theta *= XI_TO_COEFFS / np.sqrt(length[np.arange(K), pick])[:, None]
     return theta, ok & solved
