@@ -434,20 +434,20 @@ _N_MAP = np.concatenate([_hyper_n(np.eye(6), np.zeros((6, 6, 6))).reshape(6, 36)
                          _hyper_n(np.zeros((36, 6)), np.eye(36).reshape(36, 6, 6)).reshape(36, 36)])
 
 
-def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: np.ndarray | None = None):
+def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, Minv: np.ndarray):
     """HyperLS coefficients (K, 6) of normalised sets from the sums of their monomials,
     and flags where the fast eigen-solves converged.
 
     ``mom`` (K, 28) holds each set's sums of the monomials of its normalised points up
-    to degree 6 (column :func:`monomial_index`). ``W`` is a whitening of
-    ``M = (1/n) sum xi xi^T`` (``W^T M W = I``, so ``M^-1 = W W^T``), from the caller's
-    factors, and ``WT`` its transpose, contiguous (made when not given). The batched form
+    to degree 6 (column :func:`monomial_index`), ``Minv`` (K, 6, 6) the inverse of
+    ``M = (1/n) sum xi xi^T`` (the caller makes it from its factors). The batched form
     of :func:`fit_stack`'s "hyper": ``M5^- = M^-1 - v v^T / e`` with (v, e) M's smallest
     eigenpair found as the dominant one of ``M^-1`` (v v^T from :func:`dominant_power`,
     ``1 / e = v^T M^-1 v``); N's terms, leverages included, are polynomial sums read
     from the moments (:func:`_leverage_sums`) and put together by one linear map
     (:data:`_N_MAP`); theta is the dominant eigenvector of ``M^-1 N`` (similar to the
-    symmetric ``W^T N W``; the longest column of its :func:`dominant_power`).
+    symmetric ``W^T N W`` for any W with ``M^-1 = W W^T``; the longest column of its
+    :func:`dominant_power`).
     The answers are the single fit's up to the rounding of forming the moments.
 
     Examples
@@ -459,15 +459,12 @@ def hyper_from_moments(mom: np.ndarray, counts: np.ndarray, W: np.ndarray, WT: n
     >>> x, y = q.T
     >>> mom = np.array([[np.sum(x**(d - b) * y**b) for d in range(7) for b in range(d + 1)]])
     >>> counts = np.array([30.0])
-    >>> W = np.linalg.cholesky(np.linalg.inv(moment_matrix(mom, counts)))
-    >>> coeffs, ok = hyper_from_moments(mom, counts, W)
+    >>> coeffs, ok = hyper_from_moments(mom, counts, np.linalg.inv(moment_matrix(mom, counts)))
     >>> single = fit_hyper(q)
     >>> bool(ok[0]), bool(np.allclose(coeffs[0] * np.sign(coeffs[0, 0]), single * np.sign(single[0])))
     (True, True)
     """
     K = len(mom)
-    WT = np.ascontiguousarray(np.swapaxes(W, 1, 2)) if WT is None else WT
-    Minv = W @ WT
     P, trace, ok = dominant_power(Minv)                 # P / trace = v v^T
     # M5^- = M^-1 - v v^T / e, with 1 / e = v^T M^-1 v = <M^-1, P> / trace
     upper = P.reshape(K, 36)[:, _UPPER]

@@ -236,12 +236,21 @@ GRAM_MIN_RADIUS = 1e-40
 _SOLVE_BLOCK = 1024
 
 
-def _whitening(r, n):
-    """(K, 6, 6): ``W = R^-1`` in xi's scale, rows in the standard order, for factors given
-    as rows (:func:`~visionfit.fitting.many.moments.cholesky_entries`): ``W^T M W = I`` for
-    ``M = (1/n) sum xi xi^T``, and ``M^-1 = W W^T``."""
-    root_n = np.sqrt(n)
-    return upper_matrix(upper_inverse_entries(r), STANDARD_ORDER, [root_n / x for x in XI_TO_COEFFS])
+def _inverse_moments(r, n):
+    """(K, 6, 6): ``M^-1`` for ``M = (1/n) sum xi xi^T``, rows and columns in the standard
+    order, from factors given as rows (:func:`~visionfit.fitting.many.moments.cholesky_entries`):
+    ``M^-1 = W W^T`` for ``W = R^-1`` in xi's scale, summed entry by entry over R^-1's rows
+    (an upper-triangular R^-1 leaves 56 products of rows, far cheaper than building W)."""
+    t = upper_inverse_entries(r)
+    out = np.empty((6, 6, len(n)))
+    for a, pa in enumerate(STANDARD_ORDER):
+        for b in range(a, 6):
+            pb = STANDARD_ORDER[b]
+            entry = sum(t[pa][j] * t[pb][j] for j in range(max(pa, pb), 6))
+            entry *= n * (1.0 / (XI_TO_COEFFS[a] * XI_TO_COEFFS[b]))
+            out[a, b] = entry
+            out[b, a] = entry
+    return np.ascontiguousarray(np.moveaxis(out, 2, 0))
 
 
 def solve_hyper(Q, mask, centroid, radius, r, sums):
@@ -252,21 +261,20 @@ def solve_hyper(Q, mask, centroid, radius, r, sums):
     :func:`~visionfit.fitting.many.moments.cholesky_entries`). Hyper takes its moments
     from each set's normalised sums of monomials up to degree 6 (``sums``, one row per
     monomial, see :func:`~visionfit.fitting.many.moments.centred_moments`) and ``M^-1``
-    and a whitening from the factors (see
+    from the factors (see
     :func:`visionfit.fitting.statistical.hyper_from_moments`), in blocks of
     :data:`_SOLVE_BLOCK` sets; sets whose fast eigen-solves do not converge get the
     QR-based stacked fit.
     """
     n = sums[0]                                  # the counts of points
-    W = _whitening(r, n)
-    WT = np.ascontiguousarray(np.swapaxes(W, 1, 2))
+    Minv = _inverse_moments(r, n)
     mom = np.ascontiguousarray(sums.T)
     coeffs, ok = np.empty((len(n), 6)), np.empty(len(n), bool)
     blocks = max(1, -(-len(n) // _SOLVE_BLOCK))
     size = max(1, -(-len(n) // blocks))          # equal blocks of at most _SOLVE_BLOCK sets
     for lo in range(0, len(n), size):
         part = slice(lo, lo + size)
-        coeffs[part], ok[part] = hyper_from_moments(mom[part], n[part], W[part], WT[part])
+        coeffs[part], ok[part] = hyper_from_moments(mom[part], n[part], Minv[part])
     ok &= radius >= GRAM_MIN_RADIUS
     redo = np.nonzero(~ok)[0]
     if len(redo):
