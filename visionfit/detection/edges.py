@@ -124,6 +124,32 @@ class EdgeMap:
         return len(self.points)
 
 
+
+def image_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray, np.ndarray]:
+    """The gradient the detector uses: :func:`gradient` of a gray image, :func:`color_gradient`
+    of an (H, W, C) one.
+
+    Examples
+    --------
+    >>> gx, gy = image_gradient(np.zeros((8, 8, 2), np.float32))
+    >>> gx.shape
+    (8, 8)
+    """
+    return gradient(image, sigma) if image.ndim == 2 else color_gradient(image, sigma)
+
+
+def shared_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA):
+    """A callable returning :func:`image_gradient` of ``image``, computed at the first call
+    and held for the later ones (for steps that each need the whole image's gradient).
+
+    Examples
+    --------
+    >>> grad = shared_gradient(np.zeros((8, 8), np.float32))
+    >>> grad() is grad()
+    True
+    """
+    return functools.cache(lambda: image_gradient(image, sigma))
+
 def magnitude(gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
     """``sqrt(gx^2 + gy^2)`` in float32, the same to the bit however the arrays are split.
 
@@ -301,7 +327,7 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     """
     if isinstance(reach, bool) or not isinstance(reach, (int, np.integer)) or reach < 0:
         raise ParameterError(f"reach must be a non-negative integer number of pixels, got {reach!r}")
-    gx, gy = gradient(gray, sigma) if gray.ndim == 2 else color_gradient(gray, sigma)
+    gx, gy = image_gradient(gray, sigma)
     gain = None
     if thresholds is None:
         (low, high), gain = thresholds_and_gain(gx, gy, low_ratio)

@@ -34,7 +34,7 @@ from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range
 from .color import edge_image
 from .duplicates import without_duplicates
-from .edges import EdgeMap, detect_edges
+from .edges import EdgeMap, detect_edges, shared_gradient
 from .final_corrections import blur_corrected as _blur_corrected
 from .final_corrections import spread as _spread
 from .hidden import HiddenSearch, verified, with_hidden
@@ -289,12 +289,13 @@ def detect(image, **params) -> list[Detection]:
         return []
     faint, search = {**p, "min_contrast": FAINT_FRACTION * p["min_contrast"]}, HiddenSearch(_detect_level, gray)
     detections = detect_levels(gray, faint, Stages(search, _refined, _loose_scores, _rescaled)) + search.candidates
-    detections = with_hidden(locally_contrasted(detections, gray, p["min_contrast"], p["sigma"]), search.candidates, p)
+    grad = shared_gradient(gray, p["sigma"])       # the plausibility and significance steps share it
+    detections = with_hidden(locally_contrasted(detections, gray, p["min_contrast"], p["sigma"], grad), search.candidates, p)
     blur = p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur, gray)
     largest = math.inf if p["max_axis"] is None else p["max_axis"]
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
-    detections = significant(without_letters(detections, gray, p["sigma"]), gray, p["sigma"])
+    detections = significant(without_letters(detections, gray, p["sigma"]), gray, p["sigma"], grad)
     return sorted(detections, key=lambda d: -d.score)
 
 

@@ -31,7 +31,7 @@ import math
 import cv2
 import numpy as np
 
-from .edges import color_gradient, gradient, magnitude
+from .edges import image_gradient, magnitude
 
 __all__ = ["BAND", "FAINT_FRACTION", "INSIDE_CONTRAST", "LOCAL_CONTRAST", "MIN_INSIDE_AXIS", "inside_contrast",
            "local_contrast", "locally_contrasted", "sampled"]
@@ -57,10 +57,11 @@ BAND = (3.0, 4.0, 5.0)
 SAMPLES = 64
 
 
-def locally_contrasted(detections: list, gray: np.ndarray, min_contrast: float, sigma: float) -> list:
+def locally_contrasted(detections: list, gray: np.ndarray, min_contrast: float, sigma: float, grad=None) -> list:
     """The detections at or above ``min_contrast``, and the fainter ones whose
     :func:`local_contrast` is at least :data:`LOCAL_CONTRAST`, or whose inside is quiet
-    (:func:`_quiet_inside`).
+    (:func:`_quiet_inside`). ``grad``, when given, returns the image's gradient at ``sigma``
+    (shared with the later steps; see :func:`~visionfit.detection.edges.image_gradient`).
 
     Examples
     --------
@@ -74,7 +75,7 @@ def locally_contrasted(detections: list, gray: np.ndarray, min_contrast: float, 
     faint = [d for d in detections if d.contrast < min_contrast]
     if not faint:
         return detections
-    mag = magnitude(*(gradient(gray, sigma) if gray.ndim == 2 else color_gradient(gray, sigma)))
+    mag = magnitude(*(grad() if grad is not None else image_gradient(gray, sigma)))
     kept = {id(d) for d in faint if local_contrast(d.ellipse, mag) >= LOCAL_CONTRAST or _quiet_inside(d.ellipse, mag)}
     return [d for d in detections if d.contrast >= min_contrast or id(d) in kept]
 
