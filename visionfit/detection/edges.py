@@ -137,19 +137,6 @@ def image_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.
     """
     return gradient(image, sigma) if image.ndim == 2 else color_gradient(image, sigma)
 
-
-def shared_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA):
-    """A callable returning :func:`image_gradient` of ``image``, computed at the first call
-    and held for the later ones (for steps that each need the whole image's gradient).
-
-    Examples
-    --------
-    >>> grad = shared_gradient(np.zeros((8, 8), np.float32))
-    >>> grad() is grad()
-    True
-    """
-    return functools.cache(lambda: image_gradient(image, sigma))
-
 def magnitude(gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
     """``sqrt(gx^2 + gy^2)`` in float32, the same to the bit however the arrays are split.
 
@@ -300,7 +287,7 @@ def percentiles(values: np.ndarray, q) -> np.ndarray:
 
 
 def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None,
-                 low_ratio: float = DEFAULT_LOW_RATIO, reach: int = DEFAULT_REACH) -> EdgeMap:
+                 low_ratio: float = DEFAULT_LOW_RATIO, reach: int = DEFAULT_REACH, gradient=None) -> EdgeMap:
     """Canny edges of a gray float image, refined to sub-pixel positions.
 
     Parameters
@@ -316,6 +303,8 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
         Low threshold as a fraction of the automatic high one.
     reach : int
         How far (pixels) the nearest-edge map ``EdgeMap.nearest`` reaches from the edges.
+    gradient : (ndarray, ndarray), optional
+        The image's :func:`image_gradient` at ``sigma``, when the caller holds it (read only).
 
     Examples
     --------
@@ -327,7 +316,7 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     """
     if isinstance(reach, bool) or not isinstance(reach, (int, np.integer)) or reach < 0:
         raise ParameterError(f"reach must be a non-negative integer number of pixels, got {reach!r}")
-    gx, gy = image_gradient(gray, sigma)
+    gx, gy = image_gradient(gray, sigma) if gradient is None else gradient
     gain = None
     if thresholds is None:
         (low, high), gain = thresholds_and_gain(gx, gy, low_ratio)

@@ -4,24 +4,24 @@ Pipeline (each step its own module): :mod:`~visionfit.io.images` (path or array 
 :mod:`~visionfit.detection.edges` (smoothing, gradient, Canny with automatic thresholds, sub-pixel
 edge points) -> :mod:`~visionfit.detection.arcs` (chains, arcs) -> :mod:`~visionfit.detection.candidates`
 (ellipses from single arcs and arc pairs) -> :mod:`~visionfit.detection.verification` (perimeter
-support with gradient agreement, coverage) -> here: all candidates are verified together, then
-accepted in order (single arcs by size, then arc pairs), each accepted ellipse claiming its edge
-points (candidates made mostly of them are skipped), duplicates of the same polarity are removed
-(:mod:`~visionfit.detection.duplicates`), and the survivors are refitted with the registry fitter on
-all their supporting edge points and sorted by score. Each step works on all its candidates at once
-(supports, fits); Python loops only over candidates, never over points. All of this runs on every
-level of an image pyramid (:mod:`~visionfit.detection.pyramid`: coarse detections refined down level
-by level, the levels merged), so that the defaults work at any scale. Ellipses down to half of
-``min_contrast`` are kept only where their local contrast is high (:mod:`~visionfit.detection.plausibility`),
-down to 0.75 ``min_score`` only where other detections hide the rest (:mod:`~visionfit.detection.hidden`),
-crowds and rows of letter bowls are removed (:mod:`~visionfit.detection.embedded`, ``text_lines``), and
-those that chance would make in an image this size (:mod:`~visionfit.detection.significance`).
+support with gradient agreement, coverage) -> here: all candidates are verified together, then accepted in order
+(single arcs by size, then arc pairs), each accepted ellipse claiming its edge points (candidates made mostly of them
+are skipped), duplicates of the same polarity are removed (:mod:`~visionfit.detection.duplicates`), and the survivors
+are refitted with the registry fitter on all their supporting edge points and sorted by score. Each step works on all
+its candidates at once (supports, fits); Python loops only over candidates, never over points. All of this runs on
+every level of an image pyramid (:mod:`~visionfit.detection.pyramid`: coarse detections refined down level by level,
+the levels merged), so that the defaults work at any scale. Ellipses down to half of ``min_contrast`` are kept only
+where their local contrast is high (:mod:`~visionfit.detection.plausibility`), down to 0.75 ``min_score`` only where
+other detections hide the rest (:mod:`~visionfit.detection.hidden`), crowds and rows of letter bowls are removed
+(:mod:`~visionfit.detection.embedded`, ``text_lines``), and those that chance would make in an image this size
+(:mod:`~visionfit.detection.significance`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
@@ -34,7 +34,7 @@ from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range
 from .color import edge_image
 from .duplicates import without_duplicates
-from .edges import EdgeMap, detect_edges, shared_gradient
+from .edges import EdgeMap, detect_edges
 from .final_corrections import blur_corrected as _blur_corrected
 from .final_corrections import spread as _spread
 from .hidden import HiddenSearch, verified, with_hidden
@@ -42,6 +42,7 @@ from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
 from .proposals import all_candidates
 from .pyramid import Stages, detect_levels, scaled_ellipse, scaled_points
+from .shared_gradient import SharedGradient
 from .significance import significant
 from .strokes import merge_strokes
 from .text_lines import without_letters
@@ -287,22 +288,22 @@ def detect(image, **params) -> list[Detection]:
     gray = edge_image(image, p["color"], p["max_pixels"])
     if min(gray.shape[:2]) < _SMALLEST_SIDE or float(gray.max() - gray.min()) < 1e-3:
         return []
-    faint, search = {**p, "min_contrast": FAINT_FRACTION * p["min_contrast"]}, HiddenSearch(_detect_level, gray)
+    grad = SharedGradient(gray, p["sigma"])     # for the first edge level (small images), plausibility, significance
+    faint, search = {**p, "min_contrast": FAINT_FRACTION * p["min_contrast"]}, HiddenSearch(partial(_detect_level, shared=grad), gray)
     detections = detect_levels(gray, faint, Stages(search, _refined, _loose_scores, _rescaled)) + search.candidates
-    grad = shared_gradient(gray, p["sigma"])       # the plausibility and significance steps share it
     detections = with_hidden(locally_contrasted(detections, gray, p["min_contrast"], p["sigma"], grad), search.candidates, p)
     blur = p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur, gray)
-    largest = math.inf if p["max_axis"] is None else p["max_axis"]
-    detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], largest)]
+    detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], math.inf if p["max_axis"] is None else p["max_axis"])]
     detections = significant(without_letters(detections, gray, p["sigma"]), gray, p["sigma"], grad)
     return sorted(detections, key=lambda d: -d.score)
 
 
-def _detect_level(gray: np.ndarray, p: dict, explained=None) -> tuple[EdgeMap, list[Detection]]:
-    """The edge map and the detections of one image (one level of the pyramid), with no arcs
-    from the edges at the pixels ``explained`` (a boolean image, or None)."""
-    edges = detect_edges(gray, p["sigma"], p["thresholds"], reach=reach(LOOSE_TOLERANCE * p["tolerance"]))
+def _detect_level(gray: np.ndarray, p: dict, explained=None, shared=None) -> tuple[EdgeMap, list[Detection]]:
+    """The edge map and the detections of one image (one level of the pyramid), with no arcs from the edges at the
+    pixels ``explained`` (a boolean image, or None); the gradient from ``shared`` (a SharedGradient) where it has it."""
+    held = None if shared is None else shared.of(gray, p["sigma"])
+    edges = detect_edges(gray, p["sigma"], p["thresholds"], reach=reach(LOOSE_TOLERANCE * p["tolerance"]), gradient=held)
     if len(edges) < 5:
         return edges, []
     unexplained = edges if explained is None else replace(edges, index=np.where(explained, -1, edges.index))
