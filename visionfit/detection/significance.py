@@ -202,7 +202,8 @@ def log_nfas(tested: list[tuple], gx: np.ndarray, gy: np.ndarray, explained: np.
     [True]
     """
     h, w = gx.shape
-    placed = [_placements(e, (h, w), explained) for e, _ in tested]
+    first = _first_placements([e for e, _ in tested], (h, w), explained)
+    placed = [_placements(e, (h, w), explained) if p is None else p for (e, _), p in zip(tested, first)]
     modelled = [i for i, (centres, _) in enumerate(placed) if len(centres) >= MIN_PLACEMENTS]
     out = [-math.inf] * len(tested)
     if not modelled:
@@ -240,8 +241,8 @@ def _batch_flux(ellipses: list, centres: list, gx: np.ndarray, gy: np.ndarray, c
 
 def _sampled(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """``image`` at (x, y), bilinear, the border replicated, in row blocks that OpenCV's
-    remap takes (its maps are at most 32767 rows)."""
-    step = 32767
+    remap takes (its maps have fewer than 32767 rows)."""
+    step = 32766
     return np.concatenate([cv2.remap(image, x[i:i + step], y[i:i + step], cv2.INTER_LINEAR,
                                      borderMode=cv2.BORDER_REPLICATE) for i in range(0, len(x), step)])
 
@@ -283,6 +284,34 @@ def _outline(ellipse, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ellipse moved to each centre."""
     ox, oy = _offsets(ellipse)
     return (centres[:, :1] + ox).astype(np.float32), (centres[:, 1:2] + oy).astype(np.float32)
+
+
+def _first_placements(ellipses: list, shape: tuple[int, int], explained: np.ndarray | None) -> list:
+    """:func:`_placements` of each ellipse where its first annulus holds :data:`MIN_PLACEMENTS`
+    (the same numbers), all ellipses at once; None where the annulus must widen."""
+    h, w = shape
+    table = [(e.center[0], e.center[1], 2.0 * e.a, max(REACH * e.a, MIN_REACH),
+              math.hypot(e.a * math.cos(e.angle), e.b * math.sin(e.angle)),
+              math.hypot(e.a * math.sin(e.angle), e.b * math.cos(e.angle))) for e in ellipses]
+    cx, cy, inner, outer, half_x, half_y = (np.array(column)[:, None] for column in zip(*table))
+    radius = np.sqrt(inner ** 2 + _K * (outer ** 2 - inner ** 2))
+    x, y = cx + radius * _DIRECTION[0], cy + radius * _DIRECTION[1]
+    inside = (x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)
+    centres = np.column_stack([x[inside], y[inside]])
+    counts = np.count_nonzero(inside, axis=1)
+    if explained is None:
+        return [(c, None) if len(c) >= MIN_PLACEMENTS else None for c in np.split(centres, np.cumsum(counts)[:-1])]
+    owner = np.repeat(np.arange(len(ellipses)), counts)
+    offsets = [_offsets(e) for e in ellipses]
+    ox = (centres[:, :1] + np.stack([o[0] for o in offsets])[owner]).astype(np.float32)
+    oy = (centres[:, 1:2] + np.stack([o[1] for o in offsets])[owner]).astype(np.float32)
+    clean = explained[np.rint(oy).astype(np.intp), np.rint(ox).astype(np.intp)] == 0
+    few = np.count_nonzero(clean, axis=1) >= (1.0 - MAX_EXPLAINED) * SAMPLES
+    out = []
+    for rows in np.split(np.arange(len(centres)), np.cumsum(counts)[:-1]):
+        rows = rows[few[rows]]
+        out.append((centres[rows], clean[rows]) if len(rows) >= MIN_PLACEMENTS else None)
+    return out
 
 
 def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -> tuple:
