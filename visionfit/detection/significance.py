@@ -203,7 +203,7 @@ def log_nfas(tested: list[tuple], gx: np.ndarray, gy: np.ndarray, explained: np.
     """
     h, w = gx.shape
     first = _first_placements([e for e, _ in tested], (h, w), explained)
-    placed = [_placements(e, (h, w), explained) if p is None else p for (e, _), p in zip(tested, first)]
+    placed = [_placements(e, (h, w), explained, widened=True) if p is None else p for (e, _), p in zip(tested, first)]
     modelled = [i for i, (centres, _) in enumerate(placed) if len(centres) >= MIN_PLACEMENTS]
     out = [-math.inf] * len(tested)
     if not modelled:
@@ -314,18 +314,23 @@ def _first_placements(ellipses: list, shape: tuple[int, int], explained: np.ndar
     return out
 
 
-def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -> tuple:
+def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None, widened: bool = False) -> tuple:
     """Centres (x, y) of :data:`PLACEMENTS` placements spread evenly (a sunflower spiral) over
     the annulus 2 ``a`` to ``max(REACH a, MIN_REACH)`` around the ellipse's centre, less those
     that would put the ellipse outside the image or more than :data:`MAX_EXPLAINED` of its
     outline points on ``explained``, and per placement which of its points are off it (None
     without ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus is
-    widened (doubled) until they do or it holds the whole image."""
+    widened (doubled) until they do or it holds the whole image (``widened``: the first annulus
+    is known to be too few, see :func:`_first_placements`)."""
     h, w = shape
     a, angle = ellipse.a, ellipse.angle
     half_x = math.hypot(a * math.cos(angle), ellipse.b * math.sin(angle))
     half_y = math.hypot(a * math.sin(angle), ellipse.b * math.cos(angle))
     inner, outer = 2.0 * a, max(REACH * a, MIN_REACH)
+    if widened:
+        if outer > math.hypot(w, h):
+            return np.zeros((0, 2)), None
+        outer *= 2.0
     while True:
         radius = np.sqrt(inner ** 2 + _K * (outer ** 2 - inner ** 2))
         x = ellipse.center[0] + radius * _DIRECTION[0]
