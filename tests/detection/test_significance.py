@@ -11,12 +11,7 @@ from visionfit import Ellipse, detect
 from visionfit.bench.render import paint, paint_stroke, smooth_texture
 from visionfit.bench.scenes import make_scene
 from visionfit.detection.edges import gradient
-from visionfit.detection.significance import (
-    explained_mask,
-    log_nfa,
-    log_nfas,
-    significant,
-)
+from visionfit.detection.significance import explained_mask, log_nfa, significant
 
 
 def _textured(shape, seed=0, amplitude=8.0):
@@ -85,18 +80,3 @@ def test_blobs_of_texture_on_a_large_scene_are_not_detected():
     found = detect(scene.image)
     assert len(found) == len(scene.ellipses)
     assert all(max(d.ellipse.iou(t) for t in scene.ellipses) > 0.9 for d in found)
-
-
-@pytest.mark.parametrize("with_mask", [False, True])
-def test_the_batched_test_gives_each_ellipse_its_own_numbers(with_mask):
-    """All tested outlines in one lookup (here over 32766 rows: several remap blocks), with
-    and without an explained band and with annuli that must widen, give every ellipse
-    exactly the log NFA it gets alone."""
-    rng = np.random.default_rng(4)
-    gx, gy = gradient(_textured((300, 400), seed=2), 1.0)
-    tested = [(Ellipse((rng.uniform(0, 400), rng.uniform(0, 300)), tuple(sorted(rng.uniform(3, 40, 2))[::-1]),
-                       rng.uniform(0, 3)), int(rng.choice([-1, 1]))) for _ in range(200)]
-    mask = explained_mask([e for e, _ in tested[:8]], gx.shape) if with_mask else None
-    alone = [log_nfa(e, polarity, gx, gy, mask) for e, polarity in tested]
-    assert log_nfas(tested, gx, gy, mask) == alone
-    assert sum(math.isfinite(v) for v in alone) >= 100

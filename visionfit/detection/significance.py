@@ -56,7 +56,7 @@ import numpy as np
 from .edges import image_gradient
 
 __all__ = ["EPSILON", "EXPLAINED_BAND", "MAX_EXPLAINED", "MIN_PLACEMENTS", "MIN_REACH", "PLACEMENTS", "REACH",
-           "SAMPLES", "explained_mask", "flux", "log_nfa", "log_nfas", "significant"]
+           "SAMPLES", "explained_mask", "flux", "log_nfa", "significant"]
 
 #: Largest expected number of chance detections (NFA) of a kept ellipse.
 EPSILON = 1.0
@@ -98,8 +98,7 @@ def significant(detections: list, gray: np.ndarray, sigma: float, grad=None) -> 
     """The detections whose :func:`log_nfa` is at most ``ln`` :data:`EPSILON`, in order.
 
     The chance model of each is measured where no detection's outline (within
-    :data:`EXPLAINED_BAND` px) passes: on the background, not on its neighbours. All the
-    tested outlines' placements are sampled in one bilinear lookup (:func:`log_nfas`).
+    :data:`EXPLAINED_BAND` px) passes: on the background, not on its neighbours.
 
     Parameters
     ----------
@@ -111,8 +110,8 @@ def significant(detections: list, gray: np.ndarray, sigma: float, grad=None) -> 
     sigma : float
         The gradient's smoothing, as the detector's.
     grad : callable, optional
-        Returns the image's gradient (gx, gy) at ``sigma``, when the caller already holds
-        or shares it (see :func:`~visionfit.detection.edges.image_gradient`).
+        Returns the image's gradient (gx, gy) at ``sigma`` when the caller holds it
+        (:class:`~visionfit.detection.shared_gradient.SharedGradient`).
 
     Examples
     --------
@@ -128,11 +127,10 @@ def significant(detections: list, gray: np.ndarray, sigma: float, grad=None) -> 
         return detections
     gx, gy = grad() if grad is not None else image_gradient(gray, sigma)
     tested = [_tested(d) for d in detections]
-    flat = [part for parts in tested for part in parts]
-    explained = explained_mask([e for e, _ in flat], gx.shape)
-    nfas = iter(log_nfas(flat, gx, gy, explained))
+    explained = explained_mask([e for parts in tested for e, _ in parts], gx.shape)
     limit = math.log(EPSILON)
-    return [d for d, parts in zip(detections, tested) if min(next(nfas) for _ in parts) <= limit]
+    return [d for d, parts in zip(detections, tested)
+            if min(log_nfa(e, polarity, gx, gy, explained) for e, polarity in parts) <= limit]
 
 
 def _tested(detection) -> list[tuple]:
@@ -184,67 +182,16 @@ def log_nfa(ellipse, polarity: int, gx: np.ndarray, gy: np.ndarray, explained: n
     >>> log_nfa(Ellipse((50, 50), (10, 10), 0.0), -1, gx, gy) > 0
     True
     """
-    return log_nfas([(ellipse, polarity)], gx, gy, explained)[0]
-
-
-def log_nfas(tested: list[tuple], gx: np.ndarray, gy: np.ndarray, explained: np.ndarray | None = None) -> list[float]:
-    """:func:`log_nfa` of each (ellipse, polarity) of ``tested``, the fluxes of all their
-    placements and of the ellipses themselves sampled in one bilinear lookup.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from visionfit import Ellipse
-    >>> from visionfit.detection.edges import gradient
-    >>> img = np.random.default_rng(0).normal(100, 5, (200, 200)).astype(np.float32)
-    >>> gx, gy = gradient(img, 1.0)
-    >>> [v > 0 for v in log_nfas([(Ellipse((50, 50), (10, 10), 0.0), -1)], gx, gy)]
-    [True]
-    """
     h, w = gx.shape
-    first = _first_placements([e for e, _ in tested], (h, w), explained)
-    placed = [_placements(e, (h, w), explained, widened=True) if p is None else p for (e, _), p in zip(tested, first)]
-    modelled = [i for i, (centres, _) in enumerate(placed) if len(centres) >= MIN_PLACEMENTS]
-    out = [-math.inf] * len(tested)
-    if not modelled:
-        return out
-    ellipses = [tested[i][0] for i in modelled]
-    own = _batch_flux(ellipses, [np.array([e.center]) for e in ellipses], gx, gy)
-    cleans = None if explained is None else [placed[i][1] for i in modelled]
-    chance = _batch_flux(ellipses, [placed[i][0] for i in modelled], gx, gy, cleans)
-    for i, e, mine, theirs in zip(modelled, ellipses, own, chance):
-        median = float(np.median(theirs))
-        scale = max(float(np.median(np.abs(theirs - median))) / math.log(2.0), 1e-9)
-        excess = (tested[i][1] * float(mine[0]) - median) / scale
-        log_p = math.log(0.5) - excess if excess >= 0 else math.log1p(-0.5 * math.exp(excess))
-        out[i] = math.log(w * h / (math.pi * e.a * e.b)) + log_p
-    return out
-
-
-def _batch_flux(ellipses: list, centres: list, gx: np.ndarray, gy: np.ndarray, cleans: list | None = None) -> list:
-    """:func:`flux` of each ellipse at its centres (and ``cleans``), the rows of all of them
-    stacked into one lookup: per ellipse, its array of fluxes (the same numbers as one call each)."""
-    offsets = [_offsets(e) for e in ellipses]
-    counts = [len(c) for c in centres]
-    x = np.concatenate([c[:, :1] + ox for c, (ox, _) in zip(centres, offsets)]).astype(np.float32)
-    y = np.concatenate([c[:, 1:2] + oy for c, (_, oy) in zip(centres, offsets)]).astype(np.float32)
-    nx = np.repeat(np.stack([_normals(e)[0] for e in ellipses]), counts, axis=0)
-    ny = np.repeat(np.stack([_normals(e)[1] for e in ellipses]), counts, axis=0)
-    normal = _sampled(gx, x, y) * nx + _sampled(gy, x, y) * ny
-    if cleans is None:
-        values = normal.mean(axis=1)
-    else:
-        clean = np.concatenate(cleans)
-        values = np.where(clean, normal, 0.0).sum(axis=1) / np.count_nonzero(clean, axis=1)
-    return np.split(values, np.cumsum(counts)[:-1])
-
-
-def _sampled(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``image`` at (x, y), bilinear, the border replicated, in row blocks that OpenCV's
-    remap takes (its maps have fewer than 32767 rows)."""
-    step = 32766
-    return np.concatenate([cv2.remap(image, x[i:i + step], y[i:i + step], cv2.INTER_LINEAR,
-                                     borderMode=cv2.BORDER_REPLICATE) for i in range(0, len(x), step)])
+    centres, clean = _placements(ellipse, (h, w), explained)
+    if len(centres) < MIN_PLACEMENTS:
+        return -math.inf
+    chance = flux(ellipse, centres, gx, gy, clean)
+    median = float(np.median(chance))
+    scale = max(float(np.median(np.abs(chance - median))) / math.log(2.0), 1e-9)
+    excess = (polarity * float(flux(ellipse, np.array([ellipse.center]), gx, gy)[0]) - median) / scale
+    log_p = math.log(0.5) - excess if excess >= 0 else math.log1p(-0.5 * math.exp(excess))
+    return math.log(w * h / (math.pi * ellipse.a * ellipse.b)) + log_p
 
 
 def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray, clean: np.ndarray | None = None) -> np.ndarray:
@@ -261,76 +208,41 @@ def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray, clean: np
     >>> float(flux(Ellipse((20, 20), (8, 8), 0.0), np.array([[20.0, 20.0]]), ramp, 0 * ramp)[0]) < 1e-6
     True
     """
-    return _batch_flux([ellipse], [centres], gx, gy, None if clean is None else [clean])[0]
-
-
-def _normals(ellipse) -> tuple[np.ndarray, np.ndarray]:
-    """Unit outward normals (x, y) at the :data:`SAMPLES` outline points of ``ellipse``."""
+    x, y = _outline(ellipse, centres)
     ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
     nx, ny = ellipse.b * _COS, ellipse.a * _SIN
     norm = np.hypot(nx, ny)
-    return (ca * nx - sa * ny) / norm, (sa * nx + ca * ny) / norm
-
-
-def _offsets(ellipse) -> tuple[np.ndarray, np.ndarray]:
-    """The :data:`SAMPLES` outline points of ``ellipse`` relative to its centre (x, y)."""
-    ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    ux, uy = ellipse.a * _COS, ellipse.b * _SIN
-    return ca * ux - sa * uy, sa * ux + ca * uy
+    nx, ny = (ca * nx - sa * ny) / norm, (sa * nx + ca * ny) / norm
+    vx = cv2.remap(gx, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    vy = cv2.remap(gy, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    normal = vx * nx + vy * ny
+    if clean is None:
+        return normal.mean(axis=1)
+    return np.where(clean, normal, 0.0).sum(axis=1) / np.count_nonzero(clean, axis=1)
 
 
 def _outline(ellipse, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """x and y (float32, rows per centre) of the :data:`SAMPLES` outline points of the
     ellipse moved to each centre."""
-    ox, oy = _offsets(ellipse)
-    return (centres[:, :1] + ox).astype(np.float32), (centres[:, 1:2] + oy).astype(np.float32)
+    ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    ux, uy = ellipse.a * _COS, ellipse.b * _SIN
+    x = (centres[:, :1] + (ca * ux - sa * uy)).astype(np.float32)
+    y = (centres[:, 1:2] + (sa * ux + ca * uy)).astype(np.float32)
+    return x, y
 
 
-def _first_placements(ellipses: list, shape: tuple[int, int], explained: np.ndarray | None) -> list:
-    """:func:`_placements` of each ellipse where its first annulus holds :data:`MIN_PLACEMENTS`
-    (the same numbers), all ellipses at once; None where the annulus must widen."""
-    h, w = shape
-    table = [(e.center[0], e.center[1], 2.0 * e.a, max(REACH * e.a, MIN_REACH),
-              math.hypot(e.a * math.cos(e.angle), e.b * math.sin(e.angle)),
-              math.hypot(e.a * math.sin(e.angle), e.b * math.cos(e.angle))) for e in ellipses]
-    cx, cy, inner, outer, half_x, half_y = (np.array(column)[:, None] for column in zip(*table))
-    radius = np.sqrt(inner ** 2 + _K * (outer ** 2 - inner ** 2))
-    x, y = cx + radius * _DIRECTION[0], cy + radius * _DIRECTION[1]
-    inside = (x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)
-    centres = np.column_stack([x[inside], y[inside]])
-    counts = np.count_nonzero(inside, axis=1)
-    if explained is None:
-        return [(c, None) if len(c) >= MIN_PLACEMENTS else None for c in np.split(centres, np.cumsum(counts)[:-1])]
-    owner = np.repeat(np.arange(len(ellipses)), counts)
-    offsets = [_offsets(e) for e in ellipses]
-    ox = (centres[:, :1] + np.stack([o[0] for o in offsets])[owner]).astype(np.float32)
-    oy = (centres[:, 1:2] + np.stack([o[1] for o in offsets])[owner]).astype(np.float32)
-    clean = explained[np.rint(oy).astype(np.intp), np.rint(ox).astype(np.intp)] == 0
-    few = np.count_nonzero(clean, axis=1) >= (1.0 - MAX_EXPLAINED) * SAMPLES
-    out = []
-    for rows in np.split(np.arange(len(centres)), np.cumsum(counts)[:-1]):
-        rows = rows[few[rows]]
-        out.append((centres[rows], clean[rows]) if len(rows) >= MIN_PLACEMENTS else None)
-    return out
-
-
-def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None, widened: bool = False) -> tuple:
+def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -> tuple:
     """Centres (x, y) of :data:`PLACEMENTS` placements spread evenly (a sunflower spiral) over
     the annulus 2 ``a`` to ``max(REACH a, MIN_REACH)`` around the ellipse's centre, less those
     that would put the ellipse outside the image or more than :data:`MAX_EXPLAINED` of its
     outline points on ``explained``, and per placement which of its points are off it (None
     without ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus is
-    widened (doubled) until they do or it holds the whole image (``widened``: the first annulus
-    is known to be too few, see :func:`_first_placements`)."""
+    widened (doubled) until they do or it holds the whole image."""
     h, w = shape
     a, angle = ellipse.a, ellipse.angle
     half_x = math.hypot(a * math.cos(angle), ellipse.b * math.sin(angle))
     half_y = math.hypot(a * math.sin(angle), ellipse.b * math.cos(angle))
     inner, outer = 2.0 * a, max(REACH * a, MIN_REACH)
-    if widened:
-        if outer > math.hypot(w, h):
-            return np.zeros((0, 2)), None
-        outer *= 2.0
     while True:
         radius = np.sqrt(inner ** 2 + _K * (outer ** 2 - inner ** 2))
         x = ellipse.center[0] + radius * _DIRECTION[0]
