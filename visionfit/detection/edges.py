@@ -124,6 +124,19 @@ class EdgeMap:
         return len(self.points)
 
 
+
+def image_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray, np.ndarray]:
+    """The gradient the detector uses: :func:`gradient` of a gray image, :func:`color_gradient`
+    of an (H, W, C) one.
+
+    Examples
+    --------
+    >>> gx, gy = image_gradient(np.zeros((8, 8, 2), np.float32))
+    >>> gx.shape
+    (8, 8)
+    """
+    return gradient(image, sigma) if image.ndim == 2 else color_gradient(image, sigma)
+
 def magnitude(gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
     """``sqrt(gx^2 + gy^2)`` in float32, the same to the bit however the arrays are split.
 
@@ -274,7 +287,7 @@ def percentiles(values: np.ndarray, q) -> np.ndarray:
 
 
 def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None,
-                 low_ratio: float = DEFAULT_LOW_RATIO, reach: int = DEFAULT_REACH) -> EdgeMap:
+                 low_ratio: float = DEFAULT_LOW_RATIO, reach: int = DEFAULT_REACH, gradient=None) -> EdgeMap:
     """Canny edges of a gray float image, refined to sub-pixel positions.
 
     Parameters
@@ -290,6 +303,8 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
         Low threshold as a fraction of the automatic high one.
     reach : int
         How far (pixels) the nearest-edge map ``EdgeMap.nearest`` reaches from the edges.
+    gradient : (ndarray, ndarray), optional
+        The image's :func:`image_gradient` at ``sigma``, when the caller holds it (read only).
 
     Examples
     --------
@@ -301,7 +316,7 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     """
     if isinstance(reach, bool) or not isinstance(reach, (int, np.integer)) or reach < 0:
         raise ParameterError(f"reach must be a non-negative integer number of pixels, got {reach!r}")
-    gx, gy = gradient(gray, sigma) if gray.ndim == 2 else color_gradient(gray, sigma)
+    gx, gy = image_gradient(gray, sigma) if gradient is None else gradient
     gain = None
     if thresholds is None:
         (low, high), gain = thresholds_and_gain(gx, gy, low_ratio)

@@ -53,7 +53,7 @@ import math
 import cv2
 import numpy as np
 
-from .edges import color_gradient, gradient
+from .edges import image_gradient
 
 __all__ = ["EPSILON", "EXPLAINED_BAND", "MAX_EXPLAINED", "MIN_PLACEMENTS", "MIN_REACH", "PLACEMENTS", "REACH",
            "SAMPLES", "explained_mask", "flux", "log_nfa", "significant"]
@@ -94,7 +94,7 @@ _TURN = (np.arange(PLACEMENTS) + 0.5) * math.pi * (3.0 - math.sqrt(5.0))
 _DIRECTION = np.cos(_TURN), np.sin(_TURN)
 
 
-def significant(detections: list, gray: np.ndarray, sigma: float) -> list:
+def significant(detections: list, gray: np.ndarray, sigma: float, grad=None) -> list:
     """The detections whose :func:`log_nfa` is at most ``ln`` :data:`EPSILON`, in order.
 
     The chance model of each is measured where no detection's outline (within
@@ -109,6 +109,9 @@ def significant(detections: list, gray: np.ndarray, sigma: float) -> list:
         :mod:`~visionfit.detection.color`).
     sigma : float
         The gradient's smoothing, as the detector's.
+    grad : callable, optional
+        Returns the image's gradient (gx, gy) at ``sigma`` when the caller holds it
+        (:class:`~visionfit.detection.shared_gradient.SharedGradient`).
 
     Examples
     --------
@@ -122,7 +125,7 @@ def significant(detections: list, gray: np.ndarray, sigma: float) -> list:
     """
     if not detections:
         return detections
-    gx, gy = gradient(gray, sigma) if gray.ndim == 2 else color_gradient(gray, sigma)
+    gx, gy = grad() if grad is not None else image_gradient(gray, sigma)
     tested = [_tested(d) for d in detections]
     explained = explained_mask([e for parts in tested for e, _ in parts], gx.shape)
     limit = math.log(EPSILON)
