@@ -39,16 +39,13 @@ from ..geometry.conic_algebra import _central_geometry, classify
 from . import lean
 from .geometric import GeometricSolution, _check_iterate, _no_descent
 from .runaway import SUSPECT_EXTENTS
+from .small_cholesky import cholesky_solve
 
 #: Most points of a set this path takes (the general path's blocked kernels take larger sets).
 SMALL_N = 512
 
 #: The general path's defaults, which this path implements (no options).
 _XTOL, _FTOL, _MAX_ITER, _MAX_AXIS_RATIO = 1e-10, 1e-14, 200, 1e3
-
-#: A step's Cholesky factor must have a diagonal ratio below this (the general path turns
-#: to QR at 1e4): a clear margin, else the general path answers.
-_COND = 1e3
 
 #: MINPACK's test (a rejected step, both relative changes at most ftol) is taken only at a
 #: damping no larger than the initial one, where the damped step's predicted decrease is
@@ -111,6 +108,9 @@ _CURVATURE_COLUMNS = (_U0, 11 + _U1, _NX, 11 + _NY)
 
 _ROWS = _product_rows()
 
+#: ``x.min()`` without ndarray.min's Python wrapper (the same NaN propagation).
+_MIN, _MAX = np.minimum.reduce, np.maximum.reduce
+
 
 def small_start(framed):
     """The lean fitzgibbon start (zx, zy, a, b, alpha) in the frame's normalised
@@ -118,7 +118,8 @@ def small_start(framed):
     ref = lean.direct_fit(framed, raw=False)
     if ref is None:
         return None
-    norm = math.sqrt(sum(v * v for v in ref))
+    a0, a1, a2, a3, a4, a5 = ref
+    norm = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3 + a4 * a4 + a5 * a5)
     if not norm > 0 or not math.isfinite(norm):
         return None
     unit = [v / norm for v in ref]
@@ -133,12 +134,13 @@ class _State:
     t - pi/2 (their cosines are cos t and sin t), ``cost`` (the joint one), ``grams`` the
     step's two Gram matrices (rows of floats) once a step is taken from here."""
 
-    __slots__ = ("Z", "angles", "cost", "cs", "flat", "grams", "lines", "local", "normal", "values")
+    __slots__ = ("Z", "Z_rows", "angles", "cost", "cs", "flat", "grams", "lines", "local", "normal", "values")
 
     def __init__(self, Z):
         self.Z, self.angles = Z, np.empty((2, Z.shape[1]))
         self.cost, self.grams = math.nan, None
-        self.normal, self.values, self.cs = Z[_NX:_NY + 1], Z[_X:_S + 1], Z[_C:_S + 1]
+        self.normal, self.values, self.cs = Z[_NX:_NY + 1, None, :], Z[_X:_S + 1], Z[_C:_S + 1]
+        self.Z_rows = Z[None, :, :]
         self.lines, self.local = Z[_U0:_NY + 1], Z[_U0:_U1 + 1]
         self.flat = Z[_R0:_R1 + 1].reshape(-1)
 
@@ -159,6 +161,7 @@ class SmallRun:
         self.Kf = self.K.reshape(-1)
         self.K_local, self.K_residual, self.mapped = self.K[:2, :3], self.K[2:4], None
         self.P = np.empty((2, 11, n))
+        self.products, self.gram_state, self.delta = self.P.reshape(22, n), None, np.empty(n)
         self.rows = _ROWS.copy()
         # the rows of _product_rows over their divisors (24), the rows (24), the divisors (4)
         S = self.S = np.empty((52, n))
@@ -221,7 +224,7 @@ class SmallRun:
         """One Newton pass on the feet of ``state`` at p (K set; cos t and sin t and u there),
         then its values; False where some point has f' <= 0."""
         f, df = self.foot_values(p, state)
-        if not df.min() > 0:
+        if not _MIN(df) > 0:
             return False
         np.divide(f, df, out=df)
         np.subtract(state.angles, df, out=state.angles)
@@ -247,13 +250,14 @@ class SmallRun:
         """The step's rows at ``state`` and their Gram matrices (once per state); False where
         some point has f' <= 0 (the cost is not convex in its t)."""
         _, _, a, b, _ = p
-        np.multiply(state.normal[:, None, :], state.Z[None, :, :], out=self.P)
+        np.multiply(state.normal, state.Z_rows, out=self.P)
+        self.gram_state = state
         R, (c0, c1, c2, c3), gap, f = self.rows, _CURVATURE_COLUMNS, a * a - b * b, _CURVATURE
         R[f, c0], R[f, c1], R[f, c2], R[f, c3] = a / b, b / a, -gap / (b * b), gap / (a * a)
         R[_B2, 11 + _R0], R[_B3, _R1] = 1 / a, -1 / b
         S = self.S
-        np.matmul(R, self.P.reshape(22, self.n), out=S[24:])
-        if not S[50].min() > 0:
+        np.matmul(R, self.products, out=S[24:])
+        if not _MIN(S[50]) > 0:
             return False
         np.divide(self.plain, self.divisors, out=self.weighted)
         np.matmul(self.weighted, self.plain_t, out=self.G)
@@ -281,7 +285,7 @@ class SmallRun:
             return None
         H, GU, second = state.grams
         k = 1 / (1 + lam)
-        solved = _cholesky_solve(H, GU, k, lam, second)
+        solved = cholesky_solve(H, GU, k, lam, second)
         if solved is None:
             return None
         dq, descent = solved
@@ -325,11 +329,15 @@ class SmallRun:
         + |a^2 - b^2|) (|f''| is at most twice that): the general solver's test; then each foot
         must lie in its point's quadrant, and u, r and the cost are set there. False when that
         takes more than :data:`_FOOT_PASSES`."""
-        for _ in range(_FOOT_PASSES):
-            f, df = self.foot_values(p, state)
-            if not df.min() > 0:
-                return False
-            delta = np.divide(f, df, out=df)
+        for passes in range(_FOOT_PASSES):
+            if passes == 0 and state.grams is not None and self.gram_state is state:
+                # the step's rows hold f (the residual's tangent row) and f' (> 0) here
+                delta = np.divide(self.S[35], self.S[50], out=self.delta)
+            else:
+                f, df = self.foot_values(p, state)
+                if not _MIN(df) > 0:
+                    return False
+                delta = np.divide(f, df, out=df)
             np.subtract(state.angles, delta, out=state.angles)
             np.cos(state.angles, out=state.cs)
             if float(delta @ delta) <= _FOOT_TOL:
@@ -337,67 +345,13 @@ class SmallRun:
         else:
             return False
         Z = state.Z
-        if not float((Z[_U0:_U1 + 1] * state.cs).min()) > 0:
+        if not float(_MIN(Z[_U0:_U1 + 1] * state.cs, axis=None)) > 0:
             return False
         if self.mapped is not p:
             self.frame_map(p)
         np.matmul(self.K_residual, state.values, out=Z[_R0:_R1 + 1])
         state.cost = float(state.flat @ state.flat)
         return True
-
-
-def _cholesky_solve(H, GU, k, lam, second):
-    """(x, -g.x) with ``(M + lam diag(H)) x = -g``, ``M = H - k GU`` (plus ``second``: the
-    terms of the angle's row 0, 1, 4) and g the same combination of their last columns, by
-    the Cholesky factor, or None unless its diagonal ratio is below :data:`_COND`."""
-    r0, r1, r2, r3, r4 = H[:5]
-    u0, u1, u2, u3, u4 = GU[:5]
-    h00, g0 = r0[0] * (1 + lam) - k * u0[0], r0[5] - k * u0[5]
-    h10, h11, g1 = r1[0] - k * u1[0], r1[1] * (1 + lam) - k * u1[1], r1[5] - k * u1[5]
-    h20, h21, g2 = r2[0] - k * u2[0], r2[1] - k * u2[1], r2[5] - k * u2[5]
-    h22 = r2[2] * (1 + lam) - k * u2[2]
-    h30, h31, h32 = r3[0] - k * u3[0], r3[1] - k * u3[1], r3[2] - k * u3[2]
-    h33, g3 = r3[3] * (1 + lam) - k * u3[3], r3[5] - k * u3[5]
-    h40, h41, h42, h43 = r4[0] - k * u4[0] + second[0], r4[1] - k * u4[1] + second[1], \
-        r4[2] - k * u4[2], r4[3] - k * u4[3]
-    h44, g4 = r4[4] * (1 + lam) - k * u4[4] + second[2], r4[5] - k * u4[5]
-    if not h00 > 0:
-        return None
-    l00 = math.sqrt(h00)
-    l10, l20, l30, l40 = h10 / l00, h20 / l00, h30 / l00, h40 / l00
-    d = h11 - l10 * l10
-    if not d > 0:
-        return None
-    l11 = math.sqrt(d)
-    l21, l31, l41 = (h21 - l20 * l10) / l11, (h31 - l30 * l10) / l11, (h41 - l40 * l10) / l11
-    d = h22 - l20 * l20 - l21 * l21
-    if not d > 0:
-        return None
-    l22 = math.sqrt(d)
-    l32, l42 = (h32 - l30 * l20 - l31 * l21) / l22, (h42 - l40 * l20 - l41 * l21) / l22
-    d = h33 - l30 * l30 - l31 * l31 - l32 * l32
-    if not d > 0:
-        return None
-    l33 = math.sqrt(d)
-    l43 = (h43 - l40 * l30 - l41 * l31 - l42 * l32) / l33
-    d = h44 - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43
-    if not d > 0:
-        return None
-    l44 = math.sqrt(d)
-    if not min(l00, l11, l22, l33, l44) * _COND > max(l00, l11, l22, l33, l44):
-        return None
-    y0 = -g0 / l00
-    y1 = (-g1 - l10 * y0) / l11
-    y2 = (-g2 - l20 * y0 - l21 * y1) / l22
-    y3 = (-g3 - l30 * y0 - l31 * y1 - l32 * y2) / l33
-    y4 = (-g4 - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3) / l44
-    descent = y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3 + y4 * y4
-    x4 = y4 / l44
-    x3 = (y3 - l43 * x4) / l33
-    x2 = (y2 - l32 * x3 - l42 * x4) / l22
-    x1 = (y1 - l21 * x2 - l31 * x3 - l41 * x4) / l11
-    x0 = (y0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4) / l00
-    return [x0, x1, x2, x3, x4], descent
 
 
 def fit_small(framed) -> GeometricSolution | None:
@@ -459,6 +413,13 @@ def _workspace(n) -> SmallRun:
     return work
 
 
+def _below_xtol(dp, p) -> bool:
+    """Whether every entry of the step dp is at most xtol (1 + |p|)."""
+    return abs(dp[0]) <= _XTOL * (1 + abs(p[0])) and abs(dp[1]) <= _XTOL * (1 + abs(p[1])) \
+        and abs(dp[2]) <= _XTOL * (1 + abs(p[2])) and abs(dp[3]) <= _XTOL * (1 + abs(p[3])) \
+        and abs(dp[4]) <= _XTOL * (1 + abs(p[4]))
+
+
 def _iterate(run, p, cur, trial):
     """Run.attempt's decisions (and MINPACK's test) on the joint steps: (p, state, iterations,
     message) of a converged run, or None for any other outcome."""
@@ -470,13 +431,13 @@ def _iterate(run, p, cur, trial):
             return None
         dq, predicted = step
         c, s = math.cos(p[4]), math.sin(p[4])
-        dp = [c * dq[0] - s * dq[1], s * dq[0] + c * dq[1], dq[2], dq[3], dq[4]]
-        new_p = [v + d for v, d in zip(p, dp)]
+        dp = d0, d1, d2, d3, d4 = c * dq[0] - s * dq[1], s * dq[0] + c * dq[1], dq[2], dq[3], dq[4]
+        new_p = [p[0] + d0, p[1] + d1, p[2] + d2, p[3] + d3, p[4] + d4]
         if not (new_p[2] > 0 and new_p[3] > 0):
             return None
         if not run.trial(new_p, cur, trial, iterations >= _PROJECT_FROM):
             return None
-        small = all(abs(d) <= xtol * (1 + abs(v)) for d, v in zip(dp, p)) and float(np.abs(run.dt).max()) <= xtol
+        small = _below_xtol(dp, p) and float(_MAX(np.abs(run.dt))) <= xtol
         cost, new_cost = cur.cost, trial.cost
         if not new_cost <= cost:
             if lam <= _LAM0 and new_cost - cost <= ftol * cost and cost - predicted <= ftol * cost:

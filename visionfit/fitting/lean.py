@@ -94,7 +94,7 @@ def clear_frame(points, keep_rows: bool = True):
     rows = np.empty((6, n))
     xy = rows[:2]
     np.copyto(xy, points.T)              # contiguous x and y: sums along them are fast
-    sx, sy = xy.sum(axis=1).tolist()
+    sx, sy = np.add.reduce(xy, axis=1).tolist()   # ndarray.sum without its Python wrapper
     centroid = cx, cy = sx / n, sy / n
     if not (math.isfinite(cx) and math.isfinite(cy)):
         return None                      # a NaN or an infinity among the points

@@ -135,8 +135,10 @@ class LazyFitResult(FitResult):
 
     @property
     def conic(self) -> Conic | None:
-        if self._conic_parts is not None:
-            self._conic, self._conic_parts = _trusted_conic(*self._conic_parts), None
+        parts = self._conic_parts
+        if parts is not None:
+            self._conic = _trusted_conic(*parts) if len(parts) == 5 else ellipse_conic(parts[0])
+            self._conic_parts = None
         return self._conic
 
     @conic.setter
@@ -162,7 +164,8 @@ class LazyFitResult(FitResult):
         field at its default; the dataclass constructor's work without its per-field calls.
 
         ``conic_parts``: (coefficients in p, origin, scale, unit coefficients in q), lists of
-        finite floats (the conic's kind is ``kind``); ``ellipse_parts``: None or the
+        finite floats (the conic's kind is ``kind``), or (an ellipse,) whose conic (by
+        :func:`ellipse_conic`) is sure to be of that kind; ``ellipse_parts``: None or the
         ellipse's canonical (center, semi_axes, angle)."""
         r = object.__new__(cls)
         r._conic_parts, r._conic, r.kind, r.n_points, r.normalized = \

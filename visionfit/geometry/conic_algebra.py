@@ -89,11 +89,13 @@ def classify(a) -> str:
     disc = B * B - 4 * A * C
     if quad == 0 or abs(disc) <= PARABOLA_TOL * quad:
         return "degenerate" if abs(np.linalg.det(conic_matrix(a))) <= DEGENERATE_TOL else "parabola"
-    if central_value_ratio(a) <= DEGENERATE_TOL:
+    center = _center(a)
+    f0 = _constant_at(a, center)
+    if _value_ratio(a, center, f0) <= DEGENERATE_TOL:
         return "degenerate"
     if disc > 0:
         return "hyperbola"
-    return "ellipse" if _central_constant(a) * (A + C) < 0 else "degenerate"
+    return "ellipse" if f0 * (A + C) < 0 else "degenerate"
 
 
 def central_value_ratio(a) -> float:
@@ -104,10 +106,16 @@ def central_value_ratio(a) -> float:
     pixel-sized ellipse hundreds of pixels from the origin scores far above any
     rounding (an ellipse 252 x 87 px at (265, 452): 0.03).
     """
+    center = _center(a)
+    return _value_ratio(a, center, _constant_at(a, center))
+
+
+def _value_ratio(a, center, f0) -> float:
+    """:func:`central_value_ratio` from the conic's centre and its value ``f0`` there."""
     A, B, C = a[:3]
-    cx, cy = _center(a)
+    cx, cy = center
     quad = math.sqrt(A * A + B * B / 2 + C * C)
-    return abs(_central_constant(a)) / (quad * (1 + cx * cx + cy * cy))
+    return abs(f0) / (quad * (1 + cx * cx + cy * cy))
 
 
 def _center(a) -> tuple[float, float]:
@@ -120,7 +128,12 @@ def _center(a) -> tuple[float, float]:
 
 def _central_constant(a) -> float:
     """F', the conic's value at its centre (the constant term after moving there)."""
-    cx, cy = _center(a)
+    return _constant_at(a, _center(a))
+
+
+def _constant_at(a, center) -> float:
+    """The conic's value at its centre ``center``."""
+    cx, cy = center
     return float(a[5] + (a[3] * cx + a[4] * cy) / 2)
 
 
