@@ -134,19 +134,18 @@ class _State:
     t - pi/2 (their cosines are cos t and sin t), ``cost`` (the joint one), ``grams`` the
     step's two Gram matrices (rows of floats) once a step is taken from here."""
 
-    __slots__ = ("Z", "Z_rows", "angles", "cost", "cs", "flat", "grams", "lines", "local", "normal", "values")
+    __slots__ = ("Z", "Z_rows", "angles", "cost", "cs", "feet_left", "feet_right", "flat", "grams", "lines",
+                 "local", "normal", "points", "residual", "shifted", "t", "u0", "u1", "values")
 
     def __init__(self, Z):
         self.Z, self.angles = Z, np.empty((2, Z.shape[1]))
         self.cost, self.grams = math.nan, None
         self.normal, self.values, self.cs = Z[_NX:_NY + 1, None, :], Z[_X:_S + 1], Z[_C:_S + 1]
-        self.Z_rows = Z[None, :, :]
-        self.lines, self.local = Z[_U0:_NY + 1], Z[_U0:_U1 + 1]
-        self.flat = Z[_R0:_R1 + 1].reshape(-1)
-
-    @property
-    def t(self) -> np.ndarray:
-        return self.angles[0]
+        self.Z_rows, self.points, self.u0, self.u1 = Z[None, :, :], Z[_X:_ONE + 1], Z[_U0], Z[_U1]
+        self.lines, self.local, self.residual = Z[_U0:_NY + 1], Z[_U0:_U1 + 1], Z[_R0:_R1 + 1]
+        self.flat = self.residual.reshape(-1)
+        self.t, self.shifted = self.angles                 # the feet t, and t - pi/2
+        self.feet_left, self.feet_right = Z[_C:_U1 + 1, None, :], Z[None, _C:_S + 1, :]
 
 
 class SmallRun:
@@ -179,7 +178,8 @@ class SmallRun:
         self.dt = self.dt_rows[0]
         self.F = np.empty((8, n))
         self.F4 = self.F.reshape(4, 2, n)
-        self.foot_map = np.zeros((2, 8))
+        self.foot_map, self.foot = np.zeros((2, 8)), np.empty((2, n))
+        self.quadrants = np.empty((2, n))
 
     def reset(self, framed):
         """Start on the points of ``framed`` (rows x, y, 1 of its normalised points)."""
@@ -213,10 +213,9 @@ class SmallRun:
     def start(self, p, state):
         """t = arg(u0 / a + i u1 / b) at the start p, as the general path's, and its cost."""
         self.frame_map(p)
-        Z = state.Z
-        np.matmul(self.K_local, Z[_X:_ONE + 1], out=state.local)
-        np.arctan2(Z[_U1], Z[_U0] * (p[3] / p[2]), out=state.angles[0])
-        np.subtract(state.angles[0], math.pi / 2, out=state.angles[1])
+        np.matmul(self.K_local, state.points, out=state.local)
+        np.arctan2(state.u1, state.u0 * (p[3] / p[2]), out=state.t)
+        np.subtract(state.t, math.pi / 2, out=state.shifted)
         np.cos(state.angles, out=state.cs)
         return self.project(p, state)
 
@@ -313,15 +312,14 @@ class SmallRun:
         (a^2 - b^2) cos t sin t at the feet of ``state``."""
         _, _, a, b, _ = p
         gap = a * a - b * b
-        Z = state.Z
-        np.multiply(Z[_C:_U1 + 1, None, :], Z[None, _C:_S + 1, :], out=self.F4)
+        np.multiply(state.feet_left, state.feet_right, out=self.F4)
         # F: cc, cs, sc, ss, u0 c, u0 s, u1 c, u1 s
         K = self.foot_map
         K[0, 1] = K[1, 0] = -gap
         K[1, 3] = gap
         K[0, 5] = K[1, 4] = a
         K[0, 6], K[1, 7] = -b, b
-        return K @ self.F
+        return np.matmul(K, self.F, out=self.foot)
 
     def settle(self, p, state) -> bool:
         """Newton passes on the feet of ``state`` (each where f' > 0) until one moves them by
@@ -344,12 +342,11 @@ class SmallRun:
                 break
         else:
             return False
-        Z = state.Z
-        if not float(_MIN(Z[_U0:_U1 + 1] * state.cs, axis=None)) > 0:
+        if not float(_MIN(np.multiply(state.local, state.cs, out=self.quadrants), axis=None)) > 0:
             return False
         if self.mapped is not p:
             self.frame_map(p)
-        np.matmul(self.K_residual, state.values, out=Z[_R0:_R1 + 1])
+        np.matmul(self.K_residual, state.values, out=state.residual)
         state.cost = float(state.flat @ state.flat)
         return True
 
