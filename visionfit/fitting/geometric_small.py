@@ -35,7 +35,7 @@ from functools import partial
 
 import numpy as np
 
-from ..geometry.conic_algebra import _central_geometry, classify
+from ..geometry.conic_algebra import ellipse_geometry
 from . import lean
 from .geometric import GeometricSolution, _check_iterate, _no_descent
 from .runaway import SUSPECT_EXTENTS
@@ -122,10 +122,10 @@ def small_start(framed):
     norm = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3 + a4 * a4 + a5 * a5)
     if not norm > 0 or not math.isfinite(norm):
         return None
-    unit = [v / norm for v in ref]
-    if classify(unit) != "ellipse":
+    geometry = ellipse_geometry([v / norm for v in ref])
+    if geometry is None:
         return None
-    (zx, zy), (a, b), alpha = _central_geometry(unit, "ellipse")
+    (zx, zy), (a, b), alpha = geometry
     return [zx, zy, a, b, alpha]
 
 

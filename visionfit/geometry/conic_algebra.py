@@ -152,9 +152,36 @@ def _principal_coefficients(a) -> tuple[float, float, float]:
     return alpha, a1, c1
 
 
+def ellipse_geometry(a):
+    """``(center, semi_axes, angle)`` of the conic with unit-norm coefficients ``a`` when
+    :func:`classify` calls it an ellipse (the same tests, its centre found once), else None.
+
+    Examples
+    --------
+    >>> ellipse_geometry([0.25, 0.0, 1.0, 0.0, 0.0, -1.0])
+    ((0.0, 0.0), (2.0, 1.0), 0.0)
+    >>> ellipse_geometry([1.0, 0.0, -1.0, 0.0, 0.0, -1.0]) is None       # a hyperbola
+    True
+    """
+    A, B, C = a[:3]
+    quad = A * A + B * B / 2 + C * C
+    disc = B * B - 4 * A * C
+    if quad == 0 or abs(disc) <= PARABOLA_TOL * quad or disc > 0:
+        return None
+    center = _center(a)
+    f0 = _constant_at(a, center)
+    if _value_ratio(a, center, f0) <= DEGENERATE_TOL or not f0 * (A + C) < 0:
+        return None
+    return _geometry_at(a, center, f0, "ellipse")
+
+
 def _central_geometry(a, kind):
     center = _center(a)
-    f0 = _central_constant(a)
+    return _geometry_at(a, center, _constant_at(a, center), kind)
+
+
+def _geometry_at(a, center, f0, kind):
+    """:func:`_central_geometry` from the conic's centre and its value ``f0`` there."""
     alpha, a1, c1 = _principal_coefficients(a)
     s1, s2 = -f0 / a1, -f0 / c1
     if kind == "ellipse":
