@@ -175,7 +175,8 @@ class SmallRun:
         self.signs = np.concatenate([np.ones(n), -np.ones(n)])
         self.combination = np.ones(6)
         self.dt_rows = np.empty((2, n))
-        self.dt = self.dt_rows[0]
+        self.dt, self.dt_scaled = self.dt_rows
+        self.step_rows, self.curvatures = S[24:], S[50]
         self.F = np.empty((8, n))
         self.F4 = self.F.reshape(4, 2, n)
         self.foot_map, self.foot = np.zeros((2, 8)), np.empty((2, n))
@@ -254,9 +255,8 @@ class SmallRun:
         R, (c0, c1, c2, c3), gap, f = self.rows, _CURVATURE_COLUMNS, a * a - b * b, _CURVATURE
         R[f, c0], R[f, c1], R[f, c2], R[f, c3] = a / b, b / a, -gap / (b * b), gap / (a * a)
         R[_B2, 11 + _R0], R[_B3, _R1] = 1 / a, -1 / b
-        S = self.S
-        np.matmul(R, self.products, out=S[24:])
-        if not _MIN(S[50]) > 0:
+        np.matmul(R, self.products, out=self.step_rows)
+        if not _MIN(self.curvatures) > 0:
             return False
         np.divide(self.plain, self.divisors, out=self.weighted)
         np.matmul(self.weighted, self.plain_t, out=self.G)
@@ -290,12 +290,12 @@ class SmallRun:
         dq, descent = solved
         v = self.combination
         v[:] = [-k * dq[0], -k * dq[1], -k * dq[2], -k * dq[3], -k * dq[4], -k]
-        Q = np.matmul(v, self.stepped, out=self.dt_rows)   # dt; -k B . (dq, 1)
+        np.matmul(v, self.stepped, out=self.dt_rows)   # dt; -k B . (dq, 1)
         damped = H[0][0] * dq[0] * dq[0] + H[1][1] * dq[1] * dq[1] + H[2][2] * dq[2] * dq[2] \
             + H[3][3] * dq[3] * dq[3] + H[4][4] * dq[4] * dq[4]
         # the model's decrease -g.x + lam x^T D x over (dq, dt): -g.x from the reduced system's
         # Cholesky factor, plus k GU[5][5] for the eliminated t; x^T D x's t part, sum f' dt^2
-        reduction = descent + k * GU[5][5] + lam * (damped + float(Q[1] @ Q[0]))
+        reduction = descent + k * GU[5][5] + lam * (damped + float(self.dt_scaled @ self.dt))
         return dq, state.cost - reduction
 
     def gradient_norm(self, p, state) -> float:
