@@ -89,11 +89,13 @@ def classify(a) -> str:
     disc = B * B - 4 * A * C
     if quad == 0 or abs(disc) <= PARABOLA_TOL * quad:
         return "degenerate" if abs(np.linalg.det(conic_matrix(a))) <= DEGENERATE_TOL else "parabola"
-    if central_value_ratio(a) <= DEGENERATE_TOL:
+    center = _center(a)
+    f0 = _constant_at(a, center)
+    if _value_ratio(a, center, f0) <= DEGENERATE_TOL:
         return "degenerate"
     if disc > 0:
         return "hyperbola"
-    return "ellipse" if _central_constant(a) * (A + C) < 0 else "degenerate"
+    return "ellipse" if f0 * (A + C) < 0 else "degenerate"
 
 
 def central_value_ratio(a) -> float:
@@ -104,10 +106,16 @@ def central_value_ratio(a) -> float:
     pixel-sized ellipse hundreds of pixels from the origin scores far above any
     rounding (an ellipse 252 x 87 px at (265, 452): 0.03).
     """
+    center = _center(a)
+    return _value_ratio(a, center, _constant_at(a, center))
+
+
+def _value_ratio(a, center, f0) -> float:
+    """:func:`central_value_ratio` from the conic's centre and its value ``f0`` there."""
     A, B, C = a[:3]
-    cx, cy = _center(a)
+    cx, cy = center
     quad = math.sqrt(A * A + B * B / 2 + C * C)
-    return abs(_central_constant(a)) / (quad * (1 + cx * cx + cy * cy))
+    return abs(f0) / (quad * (1 + cx * cx + cy * cy))
 
 
 def _center(a) -> tuple[float, float]:
@@ -120,7 +128,12 @@ def _center(a) -> tuple[float, float]:
 
 def _central_constant(a) -> float:
     """F', the conic's value at its centre (the constant term after moving there)."""
-    cx, cy = _center(a)
+    return _constant_at(a, _center(a))
+
+
+def _constant_at(a, center) -> float:
+    """The conic's value at its centre ``center``."""
+    cx, cy = center
     return float(a[5] + (a[3] * cx + a[4] * cy) / 2)
 
 
@@ -139,9 +152,36 @@ def _principal_coefficients(a) -> tuple[float, float, float]:
     return alpha, a1, c1
 
 
+def ellipse_geometry(a):
+    """``(center, semi_axes, angle)`` of the conic with unit-norm coefficients ``a`` when
+    :func:`classify` calls it an ellipse (the same tests, its centre found once), else None.
+
+    Examples
+    --------
+    >>> ellipse_geometry([0.25, 0.0, 1.0, 0.0, 0.0, -1.0])
+    ((0.0, 0.0), (2.0, 1.0), 0.0)
+    >>> ellipse_geometry([1.0, 0.0, -1.0, 0.0, 0.0, -1.0]) is None       # a hyperbola
+    True
+    """
+    A, B, C = a[:3]
+    quad = A * A + B * B / 2 + C * C
+    disc = B * B - 4 * A * C
+    if quad == 0 or abs(disc) <= PARABOLA_TOL * quad or disc > 0:
+        return None
+    center = _center(a)
+    f0 = _constant_at(a, center)
+    if _value_ratio(a, center, f0) <= DEGENERATE_TOL or not f0 * (A + C) < 0:
+        return None
+    return _geometry_at(a, center, f0, "ellipse")
+
+
 def _central_geometry(a, kind):
     center = _center(a)
-    f0 = _central_constant(a)
+    return _geometry_at(a, center, _constant_at(a, center), kind)
+
+
+def _geometry_at(a, center, f0, kind):
+    """:func:`_central_geometry` from the conic's centre and its value ``f0`` there."""
     alpha, a1, c1 = _principal_coefficients(a)
     s1, s2 = -f0 / a1, -f0 / c1
     if kind == "ellipse":
