@@ -222,12 +222,19 @@ def dominant_eigenvector(A: np.ndarray):
     >>> np.abs(v).round(12) + 0.0, mu, ok
     (array([[0., 1., 0., 0., 0., 0.]]), array([-3.]), array([ True]))
     """
+    return _few_then_many(_squared_power, A)
+
+
+def _few_then_many(squared, A):
+    """``squared(A, few)``, redone with more squarings (:data:`_SQUARINGS`) for the sets it
+    flags as not converged; ``squared`` returns arrays indexed by set, the flags last."""
     few, many = _SQUARINGS
-    v, mu, ok = _squared_power(A, few)
-    redo = np.nonzero(~ok)[0]
+    out = squared(A, few)
+    redo = np.nonzero(~out[-1])[0]
     if len(redo):
-        v[redo], mu[redo], ok[redo] = _squared_power(A[redo], many)
-    return v, mu, ok
+        for part, again in zip(out, squared(A[redo], many)):
+            part[redo] = again
+    return out
 
 
 def _squared_power(A, squarings):
@@ -276,12 +283,7 @@ def dominant_power(A: np.ndarray):
     >>> (P[0] / trace[0]).round(12).diagonal() + 0.0, ok
     (array([0., 1., 0., 0., 0., 0.]), array([ True]))
     """
-    few, many = _SQUARINGS
-    P, trace, ok = _squared_trace(A, few)
-    redo = np.nonzero(~ok)[0]
-    if len(redo):
-        P[redo], trace[redo], ok[redo] = _squared_trace(A[redo], many)
-    return P, trace, ok
+    return _few_then_many(_squared_trace, A)
 
 
 def _squared_trace(A, squarings):
