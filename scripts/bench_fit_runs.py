@@ -47,8 +47,9 @@ def one_run(extra: list[str]) -> dict[str, tuple[str, float]]:
 
 
 def met(bound: str, value: float) -> bool:
-    sense, limit = bound.split(" ")[:2], float(bound.split(" ")[2].rstrip("x"))
-    return value <= limit if sense == ["at", "most"] else value >= limit
+    """Whether ``value`` meets ``bound`` ("at most 8x", "at least 2x")."""
+    _, sense, limit = bound.split()
+    return value <= float(limit.rstrip("x")) if sense == "most" else value >= float(limit.rstrip("x"))
 
 
 def table(runs: list[dict]) -> str:

@@ -130,7 +130,7 @@ def significant(detections: list, gray: np.ndarray, sigma: float, grad=None) -> 
     explained = explained_mask([e for parts in tested for e, _ in parts], gx.shape)
     limit = math.log(EPSILON)
     return [d for d, parts in zip(detections, tested)
-            if min(log_nfa(e, polarity, gx, gy, explained) for e, polarity in parts) <= limit]
+            if any(log_nfa(e, polarity, gx, gy, explained) <= limit for e, polarity in parts)]
 
 
 def _tested(detection) -> list[tuple]:
