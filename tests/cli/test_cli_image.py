@@ -81,6 +81,7 @@ def test_blank_image_is_an_empty_list(images):
     (["compare", "{points}/ptsinv1.txt", "--reference", "ransac"], "unknown reference"),
     (["detect", "{glass}", "--fitter", "ransac"], "invalid choice"),
     (["detect", "{glass}", "--min-score", "2"], "--min-score must be in [0, 1]"),
+    (["detect", "{glass}", "--gray", "--color"], "not allowed with argument"),
     (["detect", "{glass}", "{glass}", "-o", "one.png"], "folder"),
     (["fit", "{points}/ptsinv1.txt", "--plot", "fig.gif"], ".png"),
 ])

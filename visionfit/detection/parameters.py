@@ -186,10 +186,11 @@ def add_detect_options(parser) -> None:
     parser.add_argument("--threshold", type=threshold_option, metavar="otsu|adaptive|LEVEL",
                         help="with --regions: otsu (default), adaptive, or a gray level 0..255 of the image "
                              "stretched to its own range")
-    parser.add_argument("--color", action="store_const", const=True,
-                        help="colour edges (gray and colour differences) on colour images: the default")
-    parser.add_argument("--gray", dest="color", action="store_const", const=False,
-                        help="gray edges only, on colour images too (their BT.601 luma)")
+    edges = parser.add_mutually_exclusive_group()
+    edges.add_argument("--color", action="store_const", const=True,
+                       help="colour edges (gray and colour differences) on colour images: the default")
+    edges.add_argument("--gray", dest="color", action="store_const", const=False,
+                       help="gray edges only, on colour images too (their BT.601 luma)")
 
 
 def threshold_option(text: str):
