@@ -296,6 +296,20 @@ def test_the_studio_detects_regions(studio):
     assert studio.post(f"/api/images/{info['id']}/detect", json={"source": "blobs"}).status_code == 422
 
 
+def test_the_studio_detects_with_colour_or_gray_edges(studio):
+    from visionfit.bench.scenes import make_scene
+
+    scene = make_scene("colour", 0)              # ellipses of the background's gray level, another colour
+    info = studio.post("/api/images", files={"file": ("colour.png", _png(scene.image[:, :, ::-1]))}).json()
+    url = f"/api/images/{info['id']}/detect"
+    default = studio.post(url, json={}).json()["detections"]
+    assert len(default) == len(scene.ellipses) == len(studio.post(url, json={"edges": "color"}).json()["detections"])
+    assert studio.post(url, json={"edges": "gray"}).json()["detections"] == []
+    for bad in ("grey", 1, True):
+        response = studio.post(url, json={"edges": bad})
+        assert response.status_code == 422 and "edges" in response.text, bad
+
+
 def test_the_studio_passes_the_regions_threshold(studio):
     from visionfit.bench.blobs import ragged_blobs
 

@@ -316,6 +316,21 @@ def test_a_detect_that_finds_nothing_says_so_on_the_page(page, tmp_path):
     assert page.locator("#detect-note.empty").count() == 1
 
 
+def test_gray_edges_miss_what_differs_in_colour_alone_and_the_page_says_so(page, tmp_path):
+    from visionfit.bench.scenes import make_scene
+
+    scene = make_scene("colour", 0)
+    path = tmp_path / "colour.png"
+    vf.save_image(path, scene.image)
+    open_image(page, path)
+    note = detect_and_read_the_note(page)
+    assert note.startswith(f"{len(scene.ellipses)} ellipses found in colour.png"), note
+    page.select_option("#det-edges", "gray")
+    note = detect_and_read_the_note(page)
+    assert note.startswith("No ellipses found in colour.png (source edges, gray edges)"), note
+    assert "try colour edges" in note and page.locator("ellipse.detection").count() == 0
+
+
 def test_run_an_experiment_and_see_its_tables_and_figures(page):
     page.select_option("#exp-name", "invariance")
     page.click("#run-experiment")

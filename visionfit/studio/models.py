@@ -157,10 +157,15 @@ class DetectRequest(Strict):
     fitter: Literal[("auto",) + METHODS] | None = None  # type: ignore[valid-type]
     source: Literal["edges", "regions"] | None = None
     threshold: Literal["otsu", "adaptive"] | Annotated[float, Field(ge=0.0, le=255.0)] | None = None
+    #: Edges of a colour picture: its colour gradient (detect's default) or its gray level's.
+    edges: Literal["color", "gray"] | None = None
 
     def parameters(self) -> dict:
-        """The parameters given, as :func:`visionfit.detect` keywords."""
-        return {k: v for k, v in self.model_dump().items() if v is not None}
+        """The parameters given, as :func:`visionfit.detect` keywords (``edges`` as ``color``)."""
+        given = {k: v for k, v in self.model_dump().items() if v is not None}
+        if "edges" in given:
+            given["color"] = given.pop("edges") == "color"
+        return given
 
 
 class RenderRequest(DetectRequest):

@@ -16,7 +16,7 @@ function parameters() {
   }
   const threshold = source !== "regions" ? null : rule === "level" ? value("det-level") : rule || null;
   return { min_score: value("det-min-score"), sigma: value("det-sigma"), min_axis: value("det-min-axis"),
-    fitter: $("det-fitter").value || null, source, threshold };
+    fitter: $("det-fitter").value || null, source, threshold, edges: $("det-edges").value || null };
 }
 
 // What a detect found, said on the page above the image; when nothing, why that can happen.
@@ -27,6 +27,11 @@ function foundNote(name, request, count) {
     return `No ellipses found in ${name} (source regions, threshold ${rule}): no outline of a thresholded ` +
       "region is an ellipse. A thin rim or a drawn outline is a region only at a level between it and both " +
       "of its sides: try threshold adaptive or a gray level, or the edges source.";
+  }
+  if (request.edges === "gray") {
+    return `No ellipses found in ${name} (source edges, gray edges): no arcs of the gray level's edges fit ` +
+      "an ellipse well enough. Ellipses that differ from their background in colour alone have no gray " +
+      "edges: try colour edges, a lower min score, or another sigma.";
   }
   return `No ellipses found in ${name} (source edges): no edge arcs fit an ellipse well enough. ` +
     "Try a lower min score, another sigma, or the regions source for filled blobs.";
