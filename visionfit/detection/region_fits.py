@@ -9,10 +9,17 @@ kept points is the geometric (orthogonal-distance) fit started from the robust
 one, unless ``fitter`` names another registry method; the blur correction of
 :func:`~visionfit.detect` follows when ``correct_blur``.
 
-An outline is an ellipse when the fit explains its shape. Its points' signed
-distances to the ellipse are averaged along it over :data:`SMOOTHING` points (the
-outline's shape without its raggedness), and judged at a tolerance that grows with
-the ellipse, ``t = max(tolerance, RAGGED * b)`` (:func:`shape_support`):
+An outline is an ellipse when the fit explains its shape, judged at the outline's own
+scale. Its points' signed distances to the ellipse are averaged along it over a tenth
+of its points (:data:`SMOOTHING`, :func:`window`): the outline's shape without its
+raggedness, whatever its size. Raggedness is what varies along the outline faster
+than a tenth of it; a shape that is not an ellipse differs from its best ellipse
+slowly: a square by a wave of a quarter of its perimeter (order 4), which a moving
+average over a tenth keeps at 0.76 of its height (sin(0.4 pi) / (0.4 pi)), a
+five-pointed star by one of a fifth (kept at 0.64), an egg, a rounded rectangle, a
+bump or a notch by a deviation as wide as themselves. The averaged distances are
+judged at a tolerance that grows with the ellipse, ``t = max(tolerance, RAGGED * b)``
+(:func:`shape_support`):
 
 - ``score``: the share of the ellipse's perimeter where the averaged distance is
   within ``t`` (gaps of up to two samples, about two pixels, bridged), at least ``min_score``;
@@ -20,7 +27,15 @@ the ellipse, ``t = max(tolerance, RAGGED * b)`` (:func:`shape_support`):
 - the RMS of the averaged distances at most ``max(max_rms, RAGGED * b)``.
 
 A square's best ellipse meets its outline only near eight points, a star's less:
-neither is reported.
+neither is reported, ragged or not. Both the window and the tolerance scale with the
+outline, so the rule is the same for a blob of 12 px and one of 120 px: an outline
+blotchy at a scale of 10-40 px (OpenCV's fitEllipse sample picture, ``ellipses.jpg``),
+which an average over a fixed number of points left as ragged as it was, is judged
+at the scale a person judges it, its own. A tenth is the longest window that leaves
+a square's and a star's deviation well above the tolerance; raggedness longer than a
+tenth of the outline counts as shape (a blob whose outline is lumpy at a quarter of
+its perimeter is not an ellipse). Regions cut by the image's border are judged on
+their whole ellipse, as occluded ones: the part outside the image counts as unsupported.
 """
 
 from __future__ import annotations
@@ -60,8 +75,8 @@ INLIER_SIGMAS = 2.5
 #: The tolerance of region scores grows to this fraction of the semi-minor axis.
 RAGGED = 0.05
 
-#: Outline points averaged (at most) for an outline's shape (:func:`window`).
-SMOOTHING = 15
+#: The share of an outline's points averaged for its shape (:func:`window`).
+SMOOTHING = 0.1
 
 #: How far (pixels) on either side of its outline a region's contrast is read.
 CONTRAST_STEP = 2.0
@@ -313,20 +328,20 @@ def _support(ellipses: np.ndarray, outlines: Stack, tolerance: float, distance: 
 
 
 def window(n: int) -> int:
-    """Points averaged along an outline of ``n`` points: :data:`SMOOTHING` of them, or for
-    short outlines the odd number just above a tenth of them.
+    """Points averaged along an outline of ``n`` points: the odd number just above
+    :data:`SMOOTHING` (a tenth) of them.
 
     Examples
     --------
     >>> window(300), window(40), window(15)
-    (15, 5, 1)
+    (31, 5, 1)
     """
     return int(_windows(np.asarray(n)))
 
 
 def _windows(n: np.ndarray) -> np.ndarray:
     """:func:`window` of each outline size."""
-    return np.maximum(1, np.minimum(SMOOTHING, n // 10) // 2 * 2 + 1)
+    return np.floor(np.asarray(n) * SMOOTHING).astype(np.intp) // 2 * 2 + 1
 
 
 def _circular_means(values: np.ndarray, outlines: Stack) -> np.ndarray:
