@@ -8,6 +8,10 @@ the others: semi-minor at least 4 px). Pictures:
 - blobs with ragged outlines (:func:`visionfit.bench.blobs.ragged_blobs`): bright and
   dark blobs, outlines ragged by 0.5, 1 and 2 px RMS, each scene with a square and a
   star that are not ellipses (a detection of them is a false one);
+- lumpy blobs (``lumpy=LUMPY``): outlines pushed also by broad bumps (orders 4-24 of the
+  perimeter, 6% of the semi-minor axis RMS), as the speckled blobs of OpenCV's own
+  fitEllipse picture are, on 640x480 scenes with a square, a star, a rounded rectangle
+  and an egg ragged and lumpy the same way;
 - the shipped photographs with ground truth: ``skimage.data.coins()`` (24 coins) and
   ``coffee()`` (the cup's rim), and the demo's glass rim.
 
@@ -39,10 +43,13 @@ from skimage import data
 
 import visionfit
 from visionfit import Ellipse
-from visionfit.bench.blobs import ragged_blobs
+from visionfit.bench.blobs import OTHERS, ragged_blobs
 
 ROOT = Path(__file__).resolve().parent.parent
 MATCH_IOU = 0.8
+
+#: The lumpy blobs' broad bumps, RMS as a fraction of the semi-minor axis.
+LUMPY = 0.06
 
 
 def opencv_sample(image) -> list[Ellipse]:
@@ -168,6 +175,11 @@ def main(argv=None) -> str:
         lines += [(f"### Blobs with outlines ragged by {ragged:g} px RMS ({args.scenes} scenes of 6 blobs, "
                    "a square and a star)"), "", *HEAD]
         lines += rows(run(scenes, repeat=args.repeat)) + [""]
+    scenes = [ragged_blobs(seed, shape=(480, 640), lumpy=LUMPY, others=OTHERS, ragged_others=True,
+                           bright=seed % 2 == 0)[:2] for seed in range(args.scenes)]
+    lines += [(f"### Lumpy blobs: bumps of {LUMPY:g} b RMS and 1 px raggedness ({args.scenes} scenes of 6 blobs, "
+               "a square, a star, a rounded rectangle and an egg, as lumpy)"), "", *HEAD]
+    lines += rows(run(scenes, repeat=args.repeat)) + [""]
     for title, image, truth in photographs():
         ignore = _ignored(title.split()[0])
         lines += [f"### {title}", "", *HEAD]

@@ -169,3 +169,61 @@ def test_each_region_detection_carries_the_fit_of_its_own_points(fitter):
         assert np.allclose([*d.fit.ellipse.center, *d.fit.ellipse.semi_axes], [*d.ellipse.center, *d.ellipse.semi_axes],
                            atol=1e-9)
         assert d.fit.rms_orthogonal < 1.0
+
+
+def _speckled_lumpy_blob(seed: int):
+    """(image, ellipse): a picture like OpenCV's own fitEllipse sample picture: one bright,
+    speckled blob on black (a = 120, b = 68 px) whose outline is pushed along its normal
+    by bumps 20-100 px long (orders 6-30 of its perimeter of 600 px), 4.6 px (0.068 b) RMS."""
+    rng = np.random.default_rng(seed)
+    e = Ellipse((169.3, 113.6), (120.0, 68.0), 0.05)
+    ys, xs = np.mgrid[0:240, 0:340] + 0.0
+    c, s = math.cos(e.angle), math.sin(e.angle)
+    u, v = (xs - e.center[0]) * c + (ys - e.center[1]) * s, (ys - e.center[1]) * c - (xs - e.center[0]) * s
+    t = np.arctan2(v / e.b, u / e.a)
+    orders = np.arange(6, 31)
+    amplitude, phase = rng.normal(0, 1, orders.size), rng.uniform(0, 2 * math.pi, orders.size)
+    amplitude *= 0.068 * e.b / math.sqrt(0.5 * np.sum(amplitude ** 2))
+    bumps = np.sum(amplitude[:, None, None] * np.cos(orders[:, None, None] * t + phase[:, None, None]), axis=0)
+    rho = np.hypot(u / e.a, v / e.b)
+    distance = (rho - 1) / np.maximum(np.hypot(u / e.a ** 2, v / e.b ** 2) / np.maximum(rho, 1e-12), 1e-12)
+    inside = distance <= bumps
+    speckle = rng.uniform(0.3, 1.0, inside.shape)          # grains from dark gray to white
+    img = 10 + 200 * inside * speckle + rng.normal(0, 5, inside.shape)
+    return np.clip(img, 0, 255).astype(np.uint8), e
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_speckled_blob_lumpy_at_a_tenth_of_its_size_is_found(seed):
+    # its shape is judged at its own scale: distances averaged over a tenth of the outline
+    # (averaged over 15 points, about 9 px, its bumps of 20-100 px were left as they are)
+    img, e = _speckled_lumpy_blob(seed)
+    found = detect(img, source="regions")
+    assert len(found) == 1 and found[0].ellipse.iou(e) > 0.95
+    # about 30 independent bumps of 4.6 px RMS: the fit is good to about a pixel
+    assert math.dist(found[0].ellipse.center, e.center) < 2.0
+    assert np.allclose(found[0].ellipse.semi_axes, e.semi_axes, atol=3.0)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_lumpy_blobs_are_found_and_lumpy_squares_stars_rounded_rectangles_and_eggs_are_not(seed):
+    from visionfit.bench.blobs import OTHERS
+
+    img, truth, others = ragged_blobs(seed, shape=(480, 640), lumpy=0.06, others=OTHERS, ragged_others=True)
+    assert len(others) == 4
+    found = detect(img, source="regions")
+    assert len(matched(found, truth)) == 6 and len(found) == 6
+
+
+@pytest.mark.parametrize("b", [15.0, 60.0])
+def test_a_bump_or_a_notch_of_a_third_of_b_is_not_an_ellipse_at_any_size(b):
+    e = Ellipse((200.3, 150.2), (1.4 * b, b), 0.3)
+    on_outline = e.point_at(np.array([1.2]))[0]
+    rng = np.random.default_rng(int(b))
+    for extra in (None, 190.0, 60.0):          # none, a bump, a notch (a disc on its outline)
+        img = np.full((300, 400), 60.0)
+        paint(img, e, 190.0)
+        if extra is not None:
+            paint(img, Ellipse(tuple(on_outline), (b / 3, b / 3), 0.0), extra)
+        img = np.clip(img + rng.normal(0, 6, img.shape), 0, 255)
+        assert len(detect(img, source="regions")) == (1 if extra is None else 0), extra
