@@ -66,14 +66,30 @@ def test_noiseless_discs_are_sub_pixel_accurate():
     assert len(found) == 2
 
 
-def test_a_region_cut_by_the_border_keeps_its_own_outline():
+def test_a_region_cut_by_the_border_keeps_its_own_outline_and_is_judged_on_its_visible_part():
     img = np.full((150, 200), 40.0)
     e = Ellipse((20.0, 75.3), (50, 35), 0.0)       # its left part is outside the image
     paint(img, e, 200.0)
-    assert detect(img, source="regions") == []       # under two thirds of it is visible: min_score
-    (d,) = detect(img, source="regions", min_score=0.5)
-    assert d.ellipse.iou(e) > 0.99 and d.coverage < 0.8
+    (d,) = detect(img, source="regions")
+    # the frame hides the rest: the score is the supported share of the perimeter inside the
+    # image, the coverage (two thirds of the sectors here) still that of the whole ellipse
+    assert d.ellipse.iou(e) > 0.99 and d.score > 0.97 and 0.6 < d.coverage < 0.8
     assert d.points[:, 0].min() > 0.4                # no point along the image's border
+
+
+def test_regions_cut_by_the_border_need_half_their_ellipse_and_an_elliptical_visible_part():
+    half = Ellipse((-8.0, 75.3), (50, 35), 0.0)             # 45% of its perimeter visible
+    img = np.full((150, 200), 40.0)
+    paint(img, half, 200.0)
+    (d,) = detect(img, source="regions")                     # 12 of the 24 sectors a third supported
+    assert d.coverage == 0.5 and math.dist(d.ellipse.center, half.center) < 0.2
+    img = np.full((150, 200), 40.0)
+    paint(img, Ellipse((-20.0, 75.3), (50, 35), 0.0), 200.0)  # 37% visible: under half the sectors
+    assert detect(img, source="regions") == []
+    img = np.full((150, 200), 40.0)
+    img[40:110, :50] = 200.0                                      # a rectangle cut by the border
+    img[:45, 150:] = 200.0                                        # and a corner
+    assert detect(img, source="regions") == []
 
 
 def test_given_and_adaptive_thresholds():

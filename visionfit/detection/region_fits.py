@@ -78,6 +78,13 @@ RAGGED = 0.05
 #: The share of an outline's points averaged for its shape (:func:`window`).
 SMOOTHING = 0.1
 
+#: An outline whose ends are farther apart than this (pixels) is open: a piece cut by the image's border.
+CLOSED_GAP = 3.0
+
+#: The part of an ellipse within this distance (pixels) of the image's border, whose outline pixels
+#: are cut off (:func:`~.regions.region_outlines`), counts neither for nor against its score.
+FRAME_MARGIN = 1.0
+
 #: How far (pixels) on either side of its outline a region's contrast is read.
 CONTRAST_STEP = 2.0
 
@@ -100,17 +107,19 @@ def region_detections(point_sets: list[np.ndarray], smooth: np.ndarray, p: dict)
     ok &= _in_range(first, p)
     outlines, first = outlines.subset(ok), first[ok]
     at_first = signed_distances(first, outlines)
-    ok = _support(first, outlines, tol, *at_first)[0] >= 0.5 * p["min_score"]
+    frame = smooth.shape
+    ok = _support(first, outlines, tol, *at_first, frame=frame)[0] >= 0.5 * p["min_score"]
     outlines, first, at_first = outlines.subset(ok), first[ok], _of_sets(at_first, outlines, ok)
     robust, keep, ok, at_robust = _robust_fits(first, outlines, tol, at_first)
     ok &= _in_range(robust, p)
-    ok[ok] = _passes(robust[ok], _support(robust[ok], outlines.subset(ok), tol, *_of_sets(at_robust, outlines, ok)), p)
+    ok[ok] = _passes(robust[ok], _support(robust[ok], outlines.subset(ok), tol, *_of_sets(at_robust, outlines, ok),
+                                          frame=frame), p)
     keep = keep[ok[outlines.group]]
     outlines, robust = outlines.subset(ok), robust[ok]
     kept = outlines.masked(keep)
     final, make_fits, method = _final_fits(robust, kept, p)
     ok = _in_range(final, p)
-    score, coverage, rms = shape_support_many(final[ok], outlines.subset(ok), tol)
+    score, coverage, rms = shape_support_many(final[ok], outlines.subset(ok), tol, frame)
     passed = np.flatnonzero(ok)[_passes(final[ok], (score, coverage, rms), p)]
     polarity, contrast = _polarities_and_contrasts(final[passed], kept.subset(_chosen(passed, kept.k)), smooth)
     fits = make_fits(passed)
@@ -304,26 +313,28 @@ def shape_support(ellipse, pts: np.ndarray, tolerance: float) -> tuple[float, fl
     return float(score[0]), float(coverage[0]), float(rms[0])
 
 
-def shape_support_many(ellipses: np.ndarray, outlines: Stack, tolerance: float) -> tuple:
+def shape_support_many(ellipses: np.ndarray, outlines: Stack, tolerance: float, frame=None) -> tuple:
     """(score, coverage, shape RMS), arrays (K,), of each ellipse (K, 5) by its outline
-    (:func:`shape_support`)."""
+    (:func:`shape_support`). With ``frame``, the (height, width) of the image the outlines
+    lie in, the score is the supported share of the part of the perimeter inside the image
+    (at least :data:`FRAME_MARGIN` from its border); the coverage is still of all sectors."""
     if outlines.k == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    return _support(ellipses, outlines, tolerance, *signed_distances(ellipses, outlines))
+    return _support(ellipses, outlines, tolerance, *signed_distances(ellipses, outlines), frame=frame)
 
 
 def _support(ellipses: np.ndarray, outlines: Stack, tolerance: float, distance: np.ndarray,
-             foot: np.ndarray) -> tuple:
+             foot: np.ndarray, frame=None) -> tuple:
     """:func:`shape_support_many` from the points' signed ``distance`` and ``foot`` points
     (:func:`~.region_stack.signed_distances`)."""
     if outlines.k == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    shape = _circular_means(distance, outlines)
+    shape = _running_means(distance, outlines)
     a, b = ellipses[:, 2], ellipses[:, 3]
     near = np.abs(shape) <= np.maximum(tolerance, RAGGED * b)[outlines.group]
     g = outlines.group[near]
     t = np.arctan2(foot[near, 1] / b[g], foot[near, 0] / a[g])
-    score, coverage = _perimeter_shares(t, g, a, b)
+    score, coverage = _perimeter_shares(t, g, ellipses, frame)
     return score, coverage, np.sqrt(outlines.sums(shape * shape) / outlines.sizes)
 
 
@@ -344,25 +355,32 @@ def _windows(n: np.ndarray) -> np.ndarray:
     return np.floor(np.asarray(n) * SMOOTHING).astype(np.intp) // 2 * 2 + 1
 
 
-def _circular_means(values: np.ndarray, outlines: Stack) -> np.ndarray:
-    """Each value averaged with its neighbours along its closed outline, :func:`window` of them."""
+def _running_means(values: np.ndarray, outlines: Stack) -> np.ndarray:
+    """Each value averaged with its neighbours along its outline, :func:`window` of them:
+    around a closed outline, and within an open one (a piece cut by the image's border,
+    whose ends are over :data:`CLOSED_GAP` apart) over the neighbours it has."""
     n = outlines.sizes[outlines.group]
     half = _windows(n) // 2
     c = np.concatenate([[0.0], np.cumsum(values)])
     start = outlines.starts[outlines.group]
     total = c[start + n] - c[start]
+    ends = outlines.points[outlines.starts + outlines.sizes - 1] - outlines.points[outlines.starts]
+    closed = (np.hypot(ends[:, 0], ends[:, 1]) <= CLOSED_GAP)[outlines.group]
 
     def prefix(x):        # sum of the outline's first x values, for -n < x < 2n
         wrapped = np.where(x < 0, x + n, np.where(x > n, x - n, x))
         return c[start + wrapped] - c[start] + np.where(x < 0, -total, np.where(x > n, total, 0.0))
 
     i = outlines.local_index()
-    return (prefix(i + half + 1) - prefix(i - half)) / (2 * half + 1)
+    lo, hi = np.where(closed, i - half, np.maximum(i - half, 0)), np.where(closed, i + half + 1, np.minimum(i + half + 1, n))
+    return (prefix(hi) - prefix(lo)) / (hi - lo)
 
 
-def _perimeter_shares(t: np.ndarray, g: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _perimeter_shares(t: np.ndarray, g: np.ndarray, ellipses: np.ndarray, frame=None) -> tuple[np.ndarray, np.ndarray]:
     """(score, coverage) of each ellipse from the parameters ``t`` of its supporting feet
-    (``g`` their ellipse), on perimeter samples about a pixel apart (see :func:`shape_support`)."""
+    (``g`` their ellipse), on perimeter samples about a pixel apart (see :func:`shape_support`;
+    ``frame``: :func:`shape_support_many`)."""
+    a, b = ellipses[:, 2], ellipses[:, 3]
     k = len(a)
     m = np.maximum(SECTORS, np.ceil(2 * math.pi * a)).astype(np.intp)
     base = segment_starts(m)
@@ -377,8 +395,22 @@ def _perimeter_shares(t: np.ndarray, g: np.ndarray, a: np.ndarray, b: np.ndarray
     supported |= before & after
     ts = local * (2 * math.pi / m[sample])
     speed = np.hypot(a[sample] * np.sin(ts), b[sample] * np.cos(ts))
-    score = np.bincount(sample, speed * supported, minlength=k) / np.bincount(sample, speed, minlength=k)
+    if frame is not None:
+        speed = speed * _in_frame(ellipses[sample], ts, frame)
+        supported &= speed > 0
+    score = np.bincount(sample, speed * supported, minlength=k) / \
+        np.maximum(np.bincount(sample, speed, minlength=k), 1e-300)
     return score, sector_coverage(sample * SECTORS + local * SECTORS // m[sample], supported, k)
+
+
+def _in_frame(rows: np.ndarray, t: np.ndarray, frame) -> np.ndarray:
+    """Whether the points at parameters ``t`` of the ellipses ``rows`` lie at least
+    :data:`FRAME_MARGIN` inside an image of shape ``frame``."""
+    c, s = np.cos(rows[:, 4]), np.sin(rows[:, 4])
+    u, v = rows[:, 2] * np.cos(t), rows[:, 3] * np.sin(t)
+    x, y = rows[:, 0] + c * u - s * v, rows[:, 1] + s * u + c * v
+    h, w = frame
+    return (x >= FRAME_MARGIN) & (x <= w - 1 - FRAME_MARGIN) & (y >= FRAME_MARGIN) & (y <= h - 1 - FRAME_MARGIN)
 
 
 def _polarities_and_contrasts(ellipses: np.ndarray, kept: Stack, smooth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
