@@ -3,8 +3,9 @@
 For every annotated photograph of ``samples/photos/`` (see its README) and the demo's glass
 rim, with ``threshold="otsu"`` (the default), ``"adaptive"`` and, for the glass rim, a gray
 level between the glass and its bright rim: how many annotated ellipses are found (IoU >=
-0.8, one to one; detections of an ``ignore`` ellipse count neither way) and how many
-detections are false, and the drawing of the detections on the picture, to check by eye.
+0.8, one to one; detections of an ``ignore`` ellipse that match no annotated one count neither
+way) and how many detections are false, and the drawing of the detections on the picture, to
+check by eye.
 
     python scripts/regions_examples.py   # writes scripts/results/regions_examples.md and regions/*.png
 """
@@ -20,7 +21,7 @@ from visionfit import Ellipse
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_detect import photo_images, without_ignored
-from bench_regions import match
+from bench_regions import MATCH_IOU, match
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "scripts" / "results"
@@ -45,7 +46,9 @@ def main() -> str:
     for name, image, truth, ignore, thresholds in pictures():
         for threshold in thresholds:
             found = visionfit.detect(image, source="regions", threshold=threshold)
-            kept = without_ignored([d.ellipse for d in found], ignore)
+            ellipses = [d.ellipse for d in found]
+            true = [f for f in ellipses if any(f.iou(t) >= MATCH_IOU for t in truth)]   # never dropped as ignored
+            kept = true + without_ignored([f for f in ellipses if f not in true], ignore)
             hits = len(match(kept, truth))
             label = threshold if isinstance(threshold, str) else f"{threshold:g}"
             drawing = RESULTS / "regions" / f"{name}_{label}.png"
