@@ -29,13 +29,20 @@ judged at a tolerance that grows with the ellipse, ``t = max(tolerance, RAGGED *
 A square's best ellipse meets its outline only near eight points, a star's less:
 neither is reported, ragged or not. Both the window and the tolerance scale with the
 outline, so the rule is the same for a blob of 12 px and one of 120 px: an outline
-blotchy at a scale of 10-40 px (OpenCV's fitEllipse sample picture, ``ellipses.jpg``),
-which an average over a fixed number of points left as ragged as it was, is judged
-at the scale a person judges it, its own. A tenth is the longest window that leaves
-a square's and a star's deviation well above the tolerance; raggedness longer than a
-tenth of the outline counts as shape (a blob whose outline is lumpy at a quarter of
-its perimeter is not an ellipse). Regions cut by the image's border are judged on
-their whole ellipse, as occluded ones: the part outside the image counts as unsupported.
+blotchy at a scale of 10-40 px (the top blob of OpenCV's fitEllipse sample picture,
+``ellipses.jpg``), which an average over a fixed 15 points (about 9 px there) left
+as ragged as it was, is judged at its own scale. Why a tenth, measured on the lumpy
+blobs of ``scripts/bench_regions.py`` (bumps of 0.06 b RMS, 8 scenes): averaged over a
+twentieth of their outlines 16 of the 48 blobs are too ragged; over three twentieths 5
+of the 8 rounded rectangles pass; a tenth finds all 48 and rejects all 32 squares, stars,
+rounded rectangles and eggs, as lumpy as the blobs.
+
+A region cut by the image's border is judged on what the frame lets be seen: the
+score is the supported share of the part of the ellipse's perimeter inside the image
+(at least :data:`FRAME_MARGIN` from its border, where outlines are cut off), while the
+coverage is still the share of all 24 sectors, so ``min_coverage`` asks that about
+half of the ellipse be seen and supported. An outline cut by the border is open: its
+distances are averaged within its ends, not around them.
 """
 
 from __future__ import annotations
