@@ -9,10 +9,17 @@ kept points is the geometric (orthogonal-distance) fit started from the robust
 one, unless ``fitter`` names another registry method; the blur correction of
 :func:`~visionfit.detect` follows when ``correct_blur``.
 
-An outline is an ellipse when the fit explains its shape. Its points' signed
-distances to the ellipse are averaged along it over :data:`SMOOTHING` points (the
-outline's shape without its raggedness), and judged at a tolerance that grows with
-the ellipse, ``t = max(tolerance, RAGGED * b)`` (:func:`shape_support`):
+An outline is an ellipse when the fit explains its shape, judged at the outline's own
+scale. Its points' signed distances to the ellipse are averaged along it over a tenth
+of its points (:data:`SMOOTHING`, :func:`window`): the outline's shape without its
+raggedness, whatever its size. Raggedness is what varies along the outline faster
+than a tenth of it; a shape that is not an ellipse differs from its best ellipse
+slowly: a square by a wave of a quarter of its perimeter (order 4), which a moving
+average over a tenth keeps at 0.76 of its height (sin(0.4 pi) / (0.4 pi)), a
+five-pointed star by one of a fifth (kept at 0.64), an egg, a rounded rectangle, a
+bump or a notch by a deviation as wide as themselves. The averaged distances are
+judged at a tolerance that grows with the ellipse, ``t = max(tolerance, RAGGED * b)``
+(:func:`shape_support`):
 
 - ``score``: the share of the ellipse's perimeter where the averaged distance is
   within ``t`` (gaps of up to two samples, about two pixels, bridged), at least ``min_score``;
@@ -20,7 +27,22 @@ the ellipse, ``t = max(tolerance, RAGGED * b)`` (:func:`shape_support`):
 - the RMS of the averaged distances at most ``max(max_rms, RAGGED * b)``.
 
 A square's best ellipse meets its outline only near eight points, a star's less:
-neither is reported.
+neither is reported, ragged or not. Both the window and the tolerance scale with the
+outline, so the rule is the same for a blob of 12 px and one of 120 px: an outline
+blotchy at a scale of 10-40 px (the top blob of OpenCV's fitEllipse sample picture,
+``ellipses.jpg``), which an average over a fixed 15 points (about 9 px there) left
+as ragged as it was, is judged at its own scale. Why a tenth, measured on the lumpy
+blobs of ``scripts/bench_regions.py`` (bumps of 0.06 b RMS, 8 scenes): averaged over a
+twentieth of their outlines 16 of the 48 blobs are too ragged; over three twentieths 5
+of the 8 rounded rectangles pass; a tenth finds all 48 and rejects all 32 squares, stars,
+rounded rectangles and eggs, as lumpy as the blobs.
+
+A region cut by the image's border is judged on what the frame lets be seen: the
+score is the supported share of the part of the ellipse's perimeter inside the image
+(at least :data:`FRAME_MARGIN` from its border, where outlines are cut off), while the
+coverage is still the share of all 24 sectors, so ``min_coverage`` asks that about
+half of the ellipse be seen and supported. An outline cut by the border is open: its
+distances are averaged within its ends, not around them.
 """
 
 from __future__ import annotations
@@ -60,8 +82,15 @@ INLIER_SIGMAS = 2.5
 #: The tolerance of region scores grows to this fraction of the semi-minor axis.
 RAGGED = 0.05
 
-#: Outline points averaged (at most) for an outline's shape (:func:`window`).
-SMOOTHING = 15
+#: The share of an outline's points averaged for its shape (:func:`window`).
+SMOOTHING = 0.1
+
+#: An outline whose ends are farther apart than this (pixels) is open: a piece cut by the image's border.
+CLOSED_GAP = 3.0
+
+#: The part of an ellipse within this distance (pixels) of the image's border, whose outline pixels
+#: are cut off (:func:`~.regions.region_outlines`), counts neither for nor against its score.
+FRAME_MARGIN = 1.0
 
 #: How far (pixels) on either side of its outline a region's contrast is read.
 CONTRAST_STEP = 2.0
@@ -85,17 +114,19 @@ def region_detections(point_sets: list[np.ndarray], smooth: np.ndarray, p: dict)
     ok &= _in_range(first, p)
     outlines, first = outlines.subset(ok), first[ok]
     at_first = signed_distances(first, outlines)
-    ok = _support(first, outlines, tol, *at_first)[0] >= 0.5 * p["min_score"]
+    frame = smooth.shape
+    ok = _support(first, outlines, tol, *at_first, frame=frame)[0] >= 0.5 * p["min_score"]
     outlines, first, at_first = outlines.subset(ok), first[ok], _of_sets(at_first, outlines, ok)
     robust, keep, ok, at_robust = _robust_fits(first, outlines, tol, at_first)
     ok &= _in_range(robust, p)
-    ok[ok] = _passes(robust[ok], _support(robust[ok], outlines.subset(ok), tol, *_of_sets(at_robust, outlines, ok)), p)
+    ok[ok] = _passes(robust[ok], _support(robust[ok], outlines.subset(ok), tol, *_of_sets(at_robust, outlines, ok),
+                                          frame=frame), p)
     keep = keep[ok[outlines.group]]
     outlines, robust = outlines.subset(ok), robust[ok]
     kept = outlines.masked(keep)
     final, make_fits, method = _final_fits(robust, kept, p)
     ok = _in_range(final, p)
-    score, coverage, rms = shape_support_many(final[ok], outlines.subset(ok), tol)
+    score, coverage, rms = shape_support_many(final[ok], outlines.subset(ok), tol, frame)
     passed = np.flatnonzero(ok)[_passes(final[ok], (score, coverage, rms), p)]
     polarity, contrast = _polarities_and_contrasts(final[passed], kept.subset(_chosen(passed, kept.k)), smooth)
     fits = make_fits(passed)
@@ -289,65 +320,74 @@ def shape_support(ellipse, pts: np.ndarray, tolerance: float) -> tuple[float, fl
     return float(score[0]), float(coverage[0]), float(rms[0])
 
 
-def shape_support_many(ellipses: np.ndarray, outlines: Stack, tolerance: float) -> tuple:
+def shape_support_many(ellipses: np.ndarray, outlines: Stack, tolerance: float, frame=None) -> tuple:
     """(score, coverage, shape RMS), arrays (K,), of each ellipse (K, 5) by its outline
-    (:func:`shape_support`)."""
+    (:func:`shape_support`). With ``frame``, the (height, width) of the image the outlines
+    lie in, the score is the supported share of the part of the perimeter inside the image
+    (at least :data:`FRAME_MARGIN` from its border); the coverage is still of all sectors."""
     if outlines.k == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    return _support(ellipses, outlines, tolerance, *signed_distances(ellipses, outlines))
+    return _support(ellipses, outlines, tolerance, *signed_distances(ellipses, outlines), frame=frame)
 
 
 def _support(ellipses: np.ndarray, outlines: Stack, tolerance: float, distance: np.ndarray,
-             foot: np.ndarray) -> tuple:
+             foot: np.ndarray, frame=None) -> tuple:
     """:func:`shape_support_many` from the points' signed ``distance`` and ``foot`` points
     (:func:`~.region_stack.signed_distances`)."""
     if outlines.k == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    shape = _circular_means(distance, outlines)
+    shape = _running_means(distance, outlines)
     a, b = ellipses[:, 2], ellipses[:, 3]
     near = np.abs(shape) <= np.maximum(tolerance, RAGGED * b)[outlines.group]
     g = outlines.group[near]
     t = np.arctan2(foot[near, 1] / b[g], foot[near, 0] / a[g])
-    score, coverage = _perimeter_shares(t, g, a, b)
+    score, coverage = _perimeter_shares(t, g, ellipses, frame)
     return score, coverage, np.sqrt(outlines.sums(shape * shape) / outlines.sizes)
 
 
 def window(n: int) -> int:
-    """Points averaged along an outline of ``n`` points: :data:`SMOOTHING` of them, or for
-    short outlines the odd number just above a tenth of them.
+    """Points averaged along an outline of ``n`` points: the odd number just above
+    :data:`SMOOTHING` (a tenth) of them.
 
     Examples
     --------
     >>> window(300), window(40), window(15)
-    (15, 5, 1)
+    (31, 5, 1)
     """
     return int(_windows(np.asarray(n)))
 
 
 def _windows(n: np.ndarray) -> np.ndarray:
     """:func:`window` of each outline size."""
-    return np.maximum(1, np.minimum(SMOOTHING, n // 10) // 2 * 2 + 1)
+    return np.floor(np.asarray(n) * SMOOTHING).astype(np.intp) // 2 * 2 + 1
 
 
-def _circular_means(values: np.ndarray, outlines: Stack) -> np.ndarray:
-    """Each value averaged with its neighbours along its closed outline, :func:`window` of them."""
+def _running_means(values: np.ndarray, outlines: Stack) -> np.ndarray:
+    """Each value averaged with its neighbours along its outline, :func:`window` of them:
+    around a closed outline, and within an open one (a piece cut by the image's border,
+    whose ends are over :data:`CLOSED_GAP` apart) over the neighbours it has."""
     n = outlines.sizes[outlines.group]
     half = _windows(n) // 2
     c = np.concatenate([[0.0], np.cumsum(values)])
     start = outlines.starts[outlines.group]
     total = c[start + n] - c[start]
+    ends = outlines.points[outlines.starts + outlines.sizes - 1] - outlines.points[outlines.starts]
+    closed = (np.hypot(ends[:, 0], ends[:, 1]) <= CLOSED_GAP)[outlines.group]
 
     def prefix(x):        # sum of the outline's first x values, for -n < x < 2n
         wrapped = np.where(x < 0, x + n, np.where(x > n, x - n, x))
         return c[start + wrapped] - c[start] + np.where(x < 0, -total, np.where(x > n, total, 0.0))
 
     i = outlines.local_index()
-    return (prefix(i + half + 1) - prefix(i - half)) / (2 * half + 1)
+    lo, hi = np.where(closed, i - half, np.maximum(i - half, 0)), np.where(closed, i + half + 1, np.minimum(i + half + 1, n))
+    return (prefix(hi) - prefix(lo)) / (hi - lo)
 
 
-def _perimeter_shares(t: np.ndarray, g: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _perimeter_shares(t: np.ndarray, g: np.ndarray, ellipses: np.ndarray, frame=None) -> tuple[np.ndarray, np.ndarray]:
     """(score, coverage) of each ellipse from the parameters ``t`` of its supporting feet
-    (``g`` their ellipse), on perimeter samples about a pixel apart (see :func:`shape_support`)."""
+    (``g`` their ellipse), on perimeter samples about a pixel apart (see :func:`shape_support`;
+    ``frame``: :func:`shape_support_many`)."""
+    a, b = ellipses[:, 2], ellipses[:, 3]
     k = len(a)
     m = np.maximum(SECTORS, np.ceil(2 * math.pi * a)).astype(np.intp)
     base = segment_starts(m)
@@ -362,8 +402,22 @@ def _perimeter_shares(t: np.ndarray, g: np.ndarray, a: np.ndarray, b: np.ndarray
     supported |= before & after
     ts = local * (2 * math.pi / m[sample])
     speed = np.hypot(a[sample] * np.sin(ts), b[sample] * np.cos(ts))
-    score = np.bincount(sample, speed * supported, minlength=k) / np.bincount(sample, speed, minlength=k)
+    if frame is not None:
+        speed = speed * _in_frame(ellipses[sample], ts, frame)
+        supported &= speed > 0
+    score = np.bincount(sample, speed * supported, minlength=k) / \
+        np.maximum(np.bincount(sample, speed, minlength=k), 1e-300)
     return score, sector_coverage(sample * SECTORS + local * SECTORS // m[sample], supported, k)
+
+
+def _in_frame(rows: np.ndarray, t: np.ndarray, frame) -> np.ndarray:
+    """Whether the points at parameters ``t`` of the ellipses ``rows`` lie at least
+    :data:`FRAME_MARGIN` inside an image of shape ``frame``."""
+    c, s = np.cos(rows[:, 4]), np.sin(rows[:, 4])
+    u, v = rows[:, 2] * np.cos(t), rows[:, 3] * np.sin(t)
+    x, y = rows[:, 0] + c * u - s * v, rows[:, 1] + s * u + c * v
+    h, w = frame
+    return (x >= FRAME_MARGIN) & (x <= w - 1 - FRAME_MARGIN) & (y >= FRAME_MARGIN) & (y <= h - 1 - FRAME_MARGIN)
 
 
 def _polarities_and_contrasts(ellipses: np.ndarray, kept: Stack, smooth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
