@@ -63,29 +63,38 @@ def edge_image(image, color: bool, max_pixels: int) -> np.ndarray:
     rgb = arr[:, :, :3].view(np.uint8) if arr.dtype == bool else arr[:, :, :3]
     if np.array_equal(rgb[:, :, 0], rgb[:, :, 1]) and np.array_equal(rgb[:, :, 0], rgb[:, :, 2]):
         return gray
-    gain = _half_gain(rgb, bool(gray.any()))
+    step = max(1, _CHUNK_PIXELS // rgb.shape[1])
+    chunks = [slice(r, r + step) for r in range(0, rgb.shape[0], step)]
+    # a picture of one chunk keeps its halves and luma for the channels below (the same arrays)
+    kept = _half_luma(rgb, chunks[0]) if len(chunks) == 1 else None
+    gain = _half_gain(rgb, bool(gray.any()), chunks, kept)
     if gain is None:
         return gray
     out = np.empty(gray.shape + (3,), dtype=np.float32)
     out[:, :, 0] = gray
-    step = max(1, _CHUNK_PIXELS // rgb.shape[1])
-    for r in range(0, rgb.shape[0], step):
-        half = rgb[r:r + step].astype(np.float64) / 2       # halves: no overflow near the float64 limit
-        luma = half @ RGB_WEIGHTS.astype(np.float64)
-        out[r:r + step, :, 1] = (half[:, :, 0] - luma) * gain
-        out[r:r + step, :, 2] = (half[:, :, 2] - luma) * gain
+    for rows in chunks:
+        half, luma = _half_luma(rgb, rows) if kept is None else kept
+        out[rows, :, 1] = (half[:, :, 0] - luma) * gain
+        out[rows, :, 2] = (half[:, :, 2] - luma) * gain
     return out
 
 
-def _half_gain(rgb: np.ndarray, gray_varies: bool):
+def _half_luma(rgb: np.ndarray, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+    """The halves of the rows' channels (float64; halves: no overflow near the float64 limit)
+    and their luma."""
+    half = rgb[rows].astype(np.float64) / 2
+    return half, half @ RGB_WEIGHTS.astype(np.float64)
+
+
+def _half_gain(rgb: np.ndarray, gray_varies: bool, chunks: list[slice], kept=None):
     """:data:`CHROMA_WEIGHT` times the gray image's stretch, per half gray level; None for a
     picture that does not vary at all. A picture of one gray level (colour alone) is
-    stretched by its channels' range instead."""
+    stretched by its channels' range instead. The luma of the halves is taken over the row
+    ``chunks``, or from ``kept`` (:func:`_half_luma` of the one chunk)."""
     if gray_varies:
         lo, hi = np.inf, -np.inf
-        step = max(1, _CHUNK_PIXELS // rgb.shape[1])
-        for r in range(0, rgb.shape[0], step):
-            luma = rgb[r:r + step].astype(np.float64) / 2 @ RGB_WEIGHTS.astype(np.float64)
+        for rows in chunks:
+            luma = (_half_luma(rgb, rows) if kept is None else kept)[1]
             lo, hi = min(lo, float(luma.min())), max(hi, float(luma.max()))
     else:
         lo, hi = float(rgb.min()) / 2, float(rgb.max()) / 2
