@@ -4,11 +4,14 @@ Times (CPU, ``time.process_time``: the machine is shared) the stages that
 ``visionfit.detection.pipeline.detect`` calls — edges, arcs, candidates (those of arcs and arc
 pairs and the thin ones of whole sets of connected edge pixels, fitted in one batch),
 verification, duplicate removal, final fits — by wrapping them where ``detect`` looks them
-up, on the 480x360 benchmark scenes (``visionfit.bench.scenes``, 12 per family) and on
-scikit-image's bundled photographs. Each image runs ``--repeat`` times, and each stage's
+up, on the 480x360 benchmark scenes (``visionfit.bench.scenes``, 12 per family), on
+scikit-image's bundled photographs (gray) and on the annotated photographs of ``samples/photos/``
+as ``scripts/bench_detect.py`` loads them (colour ones in colour, so ``detect`` works on colour
+edges, its default). Each image runs ``--repeat`` times, and each stage's
 least time is kept. When ``cv2.ximgproc`` is present (the OpenCV contrib build, see
 ``scripts/bench_detect.py``) EdgeDrawing's detectEdges + detectEllipses is timed alike on
-the same images. Prints Markdown tables (milliseconds). Usage::
+the same images (on the 8-bit gray image, converted before the clock starts). Prints Markdown
+tables (milliseconds). Usage::
 
     python scripts/detect_stages.py [--scenes 12] [--repeat 3] [--out FILE]
 """
@@ -23,6 +26,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from bench_detect import photo_images
+from bench_detect_peers import gray_uint8
 
 import visionfit
 from visionfit.bench.scenes import FAMILIES, make_scene
@@ -86,7 +91,7 @@ def photos() -> dict:
 def measure(image: np.ndarray, repeat: int, peer) -> dict:
     """Least CPU time of each stage and of the whole ``detect`` (and of the peer), ms."""
     best: dict = {}
-    gray8 = np.clip(np.rint(image), 0, 255).astype(np.uint8)
+    gray8 = gray_uint8(image)
     for _ in range(repeat):
         spent: dict = {}
         with timed_stages(spent):
@@ -130,12 +135,17 @@ def main() -> None:
                           for k in per_scene[0]} for family in FAMILIES}
     shots = {f"{name} {img.shape[1]}x{img.shape[0]}": measure(img, args.repeat, peer)
              for name, img in photos().items()}
+    annotated = {f"{name} {img.shape[1]}x{img.shape[0]}{' colour' if img.ndim == 3 else ''}":
+                 measure(img, args.repeat, peer) for _, name, img, *_ in photo_images()}
     text = "\n\n".join([
         ("CPU time per stage (ms, the least of each image's runs; medians over images), each stage summed over "
          "the pyramid's levels. 'other' is detect's time outside the named stages (gray conversion, halvings, "
-         "claims, local contrast, thin refits, strokes, sorting)."),
+         "claims, local contrast, thin refits, strokes, the letter rules, the significance test, sorting; colour photographs: "
+         "their colour edge image)."),
         table("Benchmark scenes, 480x360", medians | by_family),
-        table("scikit-image's photographs", shots)])
+        table("scikit-image's photographs", shots),
+        table("samples/photos (as scripts/bench_detect.py loads them)", annotated | {
+            "median": {k: statistics.median(r[k] for r in annotated.values()) for k in next(iter(annotated.values()))}})])
     print(text)
     if args.out:
         args.out.write_text(text + "\n")
