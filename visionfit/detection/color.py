@@ -74,16 +74,32 @@ def edge_image(image, color: bool, max_pixels: int) -> np.ndarray:
     out[:, :, 0] = gray
     for rows in chunks:
         half, luma = _half_luma(rgb, rows) if kept is None else kept
-        out[rows, :, 1] = (half[:, :, 0] - luma) * gain
-        out[rows, :, 2] = (half[:, :, 2] - luma) * gain
+        _colour_differences(out[rows], half, luma, gain)
     return out
 
 
 def _half_luma(rgb: np.ndarray, rows: slice) -> tuple[np.ndarray, np.ndarray]:
-    """The halves of the rows' channels (float64; halves: no overflow near the float64 limit)
-    and their luma."""
-    half = rgb[rows].astype(np.float64) / 2
+    """The halves of the rows' channels (float64, in one pass: ``x * 0.5`` is ``x / 2`` exactly;
+    halves: no overflow near the float64 limit) and their luma."""
+    half = np.multiply(rgb[rows], 0.5, dtype=np.float64)
     return half, half @ RGB_WEIGHTS.astype(np.float64)
+
+
+#: The colour differences are worked out in blocks of rows of about this many pixels (their
+#: float64 intermediates then stay in the cache).
+_BLOCK_PIXELS = 1 << 15
+
+
+def _colour_differences(out: np.ndarray, half: np.ndarray, luma: np.ndarray, gain: float) -> None:
+    """``out[:, :, 1]`` and ``out[:, :, 2]`` = (R / 2 - luma) and (B / 2 - luma) times ``gain``
+    (float64, then float32), block of rows by block."""
+    step = max(1, _BLOCK_PIXELS // out.shape[1])
+    for r in range(0, out.shape[0], step):
+        rows = slice(r, r + step)
+        for channel, source in ((1, 0), (2, 2)):
+            difference = half[rows, :, source] - luma[rows]
+            difference *= gain
+            out[rows, :, channel] = difference
 
 
 def _half_gain(rgb: np.ndarray, gray_varies: bool, chunks: list[slice], kept=None):
