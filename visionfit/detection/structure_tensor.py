@@ -34,8 +34,12 @@ def banded_gradient(image: np.ndarray, gradient, halo: int, lead_fraction: float
     [0.0, 0.0, 0.0, 50.0, 50.0, 0.0, 0.0, 0.0]
     """
     height, width, channels = image.shape
-    gx, gy = np.empty((height, width), np.float32), np.empty((height, width), np.float32)
     step = max(1, band_pixels // width)
+    if step >= height:      # one band: the first channel's gradient becomes the result, in place
+        band = [gradient(np.ascontiguousarray(image[:, :, c])) for c in range(channels)]
+        _merged(band, *band[0], lead_fraction, sign_fraction)
+        return band[0]
+    gx, gy = np.empty((height, width), np.float32), np.empty((height, width), np.float32)
     for top in range(0, height, step):
         bottom = min(height, top + step)
         above, below = max(0, top - halo), min(height, bottom + halo)
@@ -45,24 +49,45 @@ def banded_gradient(image: np.ndarray, gradient, halo: int, lead_fraction: float
     return gx, gy
 
 
+#: :func:`_merged` finds the pixels where the first channel may not lead in blocks of rows of
+#: about this many pixels (their intermediates then stay in the cache).
+_BLOCK_PIXELS = 1 << 15
+
+
 def _merged(band, out_x, out_y, lead_fraction, sign_fraction):
-    """One band's gradient into ``out_x``, ``out_y`` (contiguous row blocks): the first channel's,
-    and where that carries less than ``lead_fraction`` of the tensor's largest eigenvalue, the
-    principal direction's."""
+    """One band's gradient into ``out_x``, ``out_y`` (contiguous row blocks, or the first
+    channel's own arrays): the first channel's, and where that carries less than
+    ``lead_fraction`` of the tensor's largest eigenvalue, the principal direction's."""
     (lead_x, lead_y), rest = band[0], band[1:]
-    out_x[:], out_y[:] = lead_x, lead_y
-    lead = lead_x * lead_x
-    lead += lead_y * lead_y
-    others = np.zeros_like(lead)
-    for x, y in rest:
-        others += x * x
-        others += y * y
-    at = np.flatnonzero((1 - lead_fraction) * lead < lead_fraction * others)   # under that share of the trace
+    if out_x is not lead_x:
+        out_x[:], out_y[:] = lead_x, lead_y
+    at = _not_leading(lead_x, lead_y, rest, lead_fraction)
     if at.size:
         vx, vy = principal_gradient([(x.ravel().take(at), y.ravel().take(at)) for x, y in band], sign_fraction)
-        other = lead.ravel().take(at) < lead_fraction * (vx * vx + vy * vy)
+        lx, ly = lead_x.ravel().take(at), lead_y.ravel().take(at)
+        lead = lx * lx
+        lead += ly * ly
+        other = lead < lead_fraction * (vx * vx + vy * vy)
         np.put(out_x, at[other], vx[other])
         np.put(out_y, at[other], vy[other])
+
+
+def _not_leading(lead_x, lead_y, rest, lead_fraction) -> np.ndarray:
+    """Flat indices of the pixels where the first channel's squared gradient is under
+    ``lead_fraction`` of the trace of the structure tensor, block of rows by block."""
+    height, width = lead_x.shape
+    step = max(1, _BLOCK_PIXELS // width)
+    found = []
+    for top in range(0, height, step):
+        rows = slice(top, top + step)
+        lead = lead_x[rows] * lead_x[rows]
+        lead += lead_y[rows] * lead_y[rows]
+        others = np.zeros_like(lead)
+        for x, y in rest:
+            others += x[rows] * x[rows]
+            others += y[rows] * y[rows]
+        found.append(np.flatnonzero((1 - lead_fraction) * lead < lead_fraction * others) + top * width)
+    return np.concatenate(found)
 
 
 def principal_gradient(channels, sign_fraction: float) -> tuple[np.ndarray, np.ndarray]:
