@@ -65,24 +65,28 @@ def edge_image(image, color: bool, max_pixels: int) -> np.ndarray:
         return gray
     step = max(1, _CHUNK_PIXELS // rgb.shape[1])
     chunks = [slice(r, r + step) for r in range(0, rgb.shape[0], step)]
-    # a picture of one chunk keeps its halves and luma for the channels below (the same arrays)
-    kept = _half_luma(rgb, chunks[0]) if len(chunks) == 1 else None
+    # the luma of each chunk's halves, kept for the colour channels below (the same arrays)
+    # unless that would hold more than 8 bytes a pixel of a large picture
+    kept = [_half_luma(rgb, rows) for rows in chunks] if gray.size <= _KEEP_LUMA_PIXELS else None
     gain = _half_gain(rgb, bool(gray.any()), chunks, kept)
     if gain is None:
         return gray
     out = np.empty(gray.shape + (3,), dtype=np.float32)
     out[:, :, 0] = gray
-    for rows in chunks:
-        half, luma = _half_luma(rgb, rows) if kept is None else kept
-        _colour_differences(out[rows], half, luma, gain)
+    for k, rows in enumerate(chunks):
+        _colour_differences(out[rows], rgb[rows], _half_luma(rgb, rows) if kept is None else kept[k], gain)
     return out
 
 
-def _half_luma(rgb: np.ndarray, rows: slice) -> tuple[np.ndarray, np.ndarray]:
-    """The halves of the rows' channels (float64, in one pass: ``x * 0.5`` is ``x / 2`` exactly;
-    halves: no overflow near the float64 limit) and their luma."""
-    half = np.multiply(rgb[rows], 0.5, dtype=np.float64)
-    return half, half @ RGB_WEIGHTS.astype(np.float64)
+#: Pictures of at most this many pixels keep the luma of their halves (float64) from the gain to
+#: the colour channels, as the detector holds their gradient (16 MB at most).
+_KEEP_LUMA_PIXELS = 1 << 21
+
+
+def _half_luma(rgb: np.ndarray, rows: slice) -> np.ndarray:
+    """The luma of the halves of the rows' channels (float64, the halves in one pass: ``x * 0.5``
+    is ``x / 2`` exactly; halves: no overflow near the float64 limit)."""
+    return np.multiply(rgb[rows], 0.5, dtype=np.float64) @ RGB_WEIGHTS.astype(np.float64)
 
 
 #: The colour differences are worked out in blocks of rows of about this many pixels (their
@@ -90,14 +94,15 @@ def _half_luma(rgb: np.ndarray, rows: slice) -> tuple[np.ndarray, np.ndarray]:
 _BLOCK_PIXELS = 1 << 15
 
 
-def _colour_differences(out: np.ndarray, half: np.ndarray, luma: np.ndarray, gain: float) -> None:
+def _colour_differences(out: np.ndarray, rgb: np.ndarray, luma: np.ndarray, gain: float) -> None:
     """``out[:, :, 1]`` and ``out[:, :, 2]`` = (R / 2 - luma) and (B / 2 - luma) times ``gain``
     (float64, then float32), block of rows by block."""
     step = max(1, _BLOCK_PIXELS // out.shape[1])
     for r in range(0, out.shape[0], step):
         rows = slice(r, r + step)
         for channel, source in ((1, 0), (2, 2)):
-            difference = half[rows, :, source] - luma[rows]
+            difference = np.multiply(rgb[rows, :, source], 0.5, dtype=np.float64)
+            difference -= luma[rows]
             difference *= gain
             out[rows, :, channel] = difference
 
@@ -106,11 +111,11 @@ def _half_gain(rgb: np.ndarray, gray_varies: bool, chunks: list[slice], kept=Non
     """:data:`CHROMA_WEIGHT` times the gray image's stretch, per half gray level; None for a
     picture that does not vary at all. A picture of one gray level (colour alone) is
     stretched by its channels' range instead. The luma of the halves is taken over the row
-    ``chunks``, or from ``kept`` (:func:`_half_luma` of the one chunk)."""
+    ``chunks``, or from ``kept`` (:func:`_half_luma` of each chunk)."""
     if gray_varies:
         lo, hi = np.inf, -np.inf
-        for rows in chunks:
-            luma = (_half_luma(rgb, rows) if kept is None else kept)[1]
+        for k, rows in enumerate(chunks):
+            luma = _half_luma(rgb, rows) if kept is None else kept[k]
             lo, hi = min(lo, float(luma.min())), max(hi, float(luma.max()))
     else:
         lo, hi = float(rgb.min()) / 2, float(rgb.max()) / 2
