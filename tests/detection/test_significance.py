@@ -80,3 +80,48 @@ def test_blobs_of_texture_on_a_large_scene_are_not_detected():
     found = detect(scene.image)
     assert len(found) == len(scene.ellipses)
     assert all(max(d.ellipse.iou(t) for t in scene.ellipses) > 0.9 for d in found)
+
+
+def _disc_grid(shape, pitch, radius, skip=lambda x, y: False):
+    """Ellipses of radius ``radius`` on a square grid of ``pitch`` px, less those ``skip`` names."""
+    h, w = shape
+    return [Ellipse((float(x), float(y)), (radius, radius), 0.0)
+            for y in range(pitch // 2, h, pitch) for x in range(pitch // 2, w, pitch) if not skip(x, y)]
+
+
+def test_a_crowd_costs_a_bounded_search_and_keeps_the_ellipse(monkeypatch):
+    """In a crowd that leaves no placement clear of the others' outlines within reach (every
+    cell of a 20 px grid filled), the annulus is widened at most WIDENINGS times (one lookup
+    of the placed outlines per annulus, however large the image), and the ellipse, with no
+    chance model, is kept."""
+    from visionfit.detection import significance
+
+    shape = (1200, 1200)
+    crowd = _disc_grid(shape, 20, 8.0)
+    mask = explained_mask(crowd, shape)
+    rounds = []
+    real = significance._clear_of
+    monkeypatch.setattr(significance, "_clear_of", lambda *args: rounds.append(1) or real(*args))
+    g = gradient(np.zeros(shape, np.float32), 1.0)
+    target = crowd[len(crowd) // 2 + 30]
+    assert log_nfa(target, -1, *g, explained=mask) == -math.inf
+    assert len(rounds) == significance.WIDENINGS + 1
+
+
+def test_widening_escapes_a_local_crowd(monkeypatch):
+    """A strong disc ringed by a local crowd that covers its first annulus (2 to
+    6 semi-major axes): no chance model there, but the widened annulus reaches the clear
+    background beyond, so the disc is measured (and significant) rather than kept untested."""
+    from visionfit.detection import significance
+
+    shape = (600, 600)
+    img = _textured(shape, amplitude=6.0)
+    target = Ellipse((300.0, 300.0), (10.0, 10.0), 0.0)
+    crowd = _disc_grid(shape, 14, 6.0, skip=lambda x, y: not 15 <= math.hypot(x - 300, y - 300) <= 62)
+    for e in crowd + [target]:
+        paint(img, e, 200.0)
+    mask = explained_mask(crowd + [target], shape)
+    g = gradient(img, 1.0)
+    assert log_nfa(target, -1, *g, explained=mask) < -10
+    monkeypatch.setattr(significance, "WIDENINGS", 0)
+    assert log_nfa(target, -1, *g, explained=mask) == -math.inf

@@ -16,7 +16,8 @@ test here asks how often chance would produce an ellipse this contrasted, *in th
   image, and with at most :data:`MAX_EXPLAINED` of its outline within :data:`EXPLAINED_BAND`
   px of a detection's outline, those points left out of its flux: the neighbours' edges are
   explained, not chance (a crowd of equal coins must not make each coin look ordinary).
-  Where fewer than :data:`MIN_PLACEMENTS` placements fit, the ring widens. Their
+  Where fewer than :data:`MIN_PLACEMENTS` placements fit, the ring widens (its outer radius
+  doubled), at most :data:`WIDENINGS` (one) time: below. Their
   fluxes have a median ``m`` and a Laplace scale ``s = MAD / ln 2``, and the chance of a
   flux of at least ``F`` is taken as the Laplace tail ``exp(-(F - m) / s) / 2``. Measured
   on the benchmark's backgrounds (smooth texture, grass, gravel, brick, clutter), the tails
@@ -39,9 +40,17 @@ under e^-54), the blobs of texture the detector found there 1.6 to 6.1 (NFA e^4.
 all removed), the true faint outlines of the 480 x 360 scenes 8.4 and more (NFA under
 e^-3.7), the discs on real textures 10.6 and more (under e^-6).
 
-An ellipse too large to be placed anywhere clear of itself (fewer than
-:data:`MIN_PLACEMENTS` placements fit in the image) has no chance model and is kept: on an
-image that size it is one of very few possible ones.
+An ellipse with fewer than :data:`MIN_PLACEMENTS` placements clear of the border and of
+the other outlines within that reach has no chance model and is kept: one too large to be
+placed anywhere clear of itself is one of very few possible ones on an image that size, and
+one in a crowd (21 of the 24 coins of ``data.coins()``) has no background around it to be
+measured on. The reach is bounded (twice ``max(REACH a, MIN_REACH)``) so that the test's cost
+per detection is bounded too, however crowded the image: two lookups of the placed outlines on
+the explained mask at most. It used to widen until the ring held the whole image: in a crowd
+of 10,000 ellipses filling a 3200 x 3200 image, eight lookups per detection, each over a
+larger ring, and no ring was ever clear (three quarters of ``detect``'s time, for no chance
+model). On the benchmark's scenes and the photographs (below, in the README) every chance
+model came from the first ring or the once-widened one; the rings after that found none.
 
 It imports only the detection room's own edges module.
 """
@@ -56,7 +65,7 @@ import numpy as np
 from .edges import image_gradient
 
 __all__ = ["EPSILON", "EXPLAINED_BAND", "MAX_EXPLAINED", "MIN_PLACEMENTS", "MIN_REACH", "PLACEMENTS", "REACH",
-           "SAMPLES", "explained_mask", "flux", "log_nfa", "significant"]
+           "SAMPLES", "WIDENINGS", "explained_mask", "flux", "log_nfa", "significant"]
 
 #: Largest expected number of chance detections (NFA) of a kept ellipse.
 EPSILON = 1.0
@@ -66,6 +75,10 @@ PLACEMENTS = 256
 
 #: Fewest placements that make a chance model.
 MIN_PLACEMENTS = 64
+
+#: Times the placements' annulus is widened (its outer radius doubled) at most, where too few
+#: placements of it are clear of the image's border and of the other detections' outlines.
+WIDENINGS = 1
 
 #: Farthest placement from the ellipse, in semi-major axes.
 REACH = 6.0
@@ -237,23 +250,32 @@ def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -
     that would put the ellipse outside the image or more than :data:`MAX_EXPLAINED` of its
     outline points on ``explained``, and per placement which of its points are off it (None
     without ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus is
-    widened (doubled) until they do or it holds the whole image."""
+    widened (doubled) at most :data:`WIDENINGS` times, and not past the whole image."""
     h, w = shape
     a, angle = ellipse.a, ellipse.angle
     half_x = math.hypot(a * math.cos(angle), ellipse.b * math.sin(angle))
     half_y = math.hypot(a * math.sin(angle), ellipse.b * math.cos(angle))
     inner, outer = 2.0 * a, max(REACH * a, MIN_REACH)
-    while True:
+    flat = None if explained is None else explained.reshape(-1)
+    for _ in range(WIDENINGS + 1):
         radius = np.sqrt(inner ** 2 + _K * (outer ** 2 - inner ** 2))
         x = ellipse.center[0] + radius * _DIRECTION[0]
         y = ellipse.center[1] + radius * _DIRECTION[1]
         inside = (x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)
         centres, clean = np.column_stack([x[inside], y[inside]]), None
-        if explained is not None and len(centres):
-            ox, oy = _outline(ellipse, centres)
-            clean = explained[np.rint(oy).astype(np.intp), np.rint(ox).astype(np.intp)] == 0
-            few = np.count_nonzero(clean, axis=1) >= (1.0 - MAX_EXPLAINED) * SAMPLES
-            centres, clean = centres[few], clean[few]
+        if flat is not None and len(centres):
+            centres, clean = _clear_of(ellipse, centres, flat, w)
         if len(centres) >= MIN_PLACEMENTS or outer > math.hypot(w, h):
-            return centres, clean
+            break
         outer *= 2.0
+    return centres, clean
+
+
+def _clear_of(ellipse, centres: np.ndarray, flat: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``centres`` (inside the image) whose placed outline has at most :data:`MAX_EXPLAINED` of
+    its points on the explained mask (``flat``, its rows of ``width`` pixels end to end), and per
+    kept centre which of its points are off it; each point read at its nearest pixel."""
+    ox, oy = _outline(ellipse, centres)
+    on = flat.take(np.rint(oy).astype(np.intp) * width + np.rint(ox).astype(np.intp)) != 0
+    few = on.view(np.uint8).sum(axis=1, dtype=np.intp) <= MAX_EXPLAINED * SAMPLES
+    return centres[few], ~on[few]
