@@ -49,8 +49,9 @@ per detection is bounded too, however crowded the image: two lookups of the plac
 the explained mask at most. It used to widen until the ring held the whole image: in a crowd
 of 10,000 ellipses filling a 3200 x 3200 image, eight lookups per detection, each over a
 larger ring, and no ring was ever clear (three quarters of ``detect``'s time, for no chance
-model). On the benchmark's scenes and the photographs (below, in the README) every chance
-model came from the first ring or the once-widened one; the rings after that found none.
+model). On 135 of the benchmark's scenes and its eight photographs every chance model (773
+of 960 searches) came from the first ring or the once-widened one; the 45 searches that went
+on to a third ring or more found none.
 
 It imports only the detection room's own edges module.
 """
