@@ -53,7 +53,7 @@ model). On 135 of the benchmark's scenes and its eight photographs every chance 
 of 960 searches) came from the first ring or the once-widened one; the 45 searches that went
 on to a third ring or more found none.
 
-It imports only the detection room's own edges module.
+It imports only the detection room's own edges module and the package's array helpers.
 """
 
 from __future__ import annotations
@@ -63,6 +63,7 @@ import math
 import cv2
 import numpy as np
 
+from .._arrays import median
 from .edges import image_gradient
 
 __all__ = ["EPSILON", "EXPLAINED_BAND", "MAX_EXPLAINED", "MIN_PLACEMENTS", "MIN_REACH", "PLACEMENTS", "REACH",
@@ -200,10 +201,11 @@ def log_nfa(ellipse, polarity: int, gx: np.ndarray, gy: np.ndarray, explained: n
     centres, clean = _placements(ellipse, (h, w), explained)
     if len(centres) < MIN_PLACEMENTS:
         return -math.inf
-    chance = flux(ellipse, centres, gx, gy, clean)
-    median = float(np.median(chance))
-    scale = max(float(np.median(np.abs(chance - median))) / math.log(2.0), 1e-9)
-    excess = (polarity * float(flux(ellipse, np.array([ellipse.center]), gx, gy)[0]) - median) / scale
+    normal = _normal(ellipse, np.vstack([centres, [ellipse.center]]), gx, gy)     # the placements, then itself
+    chance = _mean(normal[:-1], clean)
+    middle = median(chance)
+    scale = max(median(np.abs(chance - middle)) / math.log(2.0), 1e-9)
+    excess = (polarity * float(normal[-1].mean()) - middle) / scale
     log_p = math.log(0.5) - excess if excess >= 0 else math.log1p(-0.5 * math.exp(excess))
     return math.log(w * h / (math.pi * ellipse.a * ellipse.b)) + log_p
 
@@ -222,6 +224,12 @@ def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray, clean: np
     >>> float(flux(Ellipse((20, 20), (8, 8), 0.0), np.array([[20.0, 20.0]]), ramp, 0 * ramp)[0]) < 1e-6
     True
     """
+    return _mean(_normal(ellipse, centres, gx, gy), clean)
+
+
+def _normal(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """The gradient's outward-normal component (rows per centre) at the :data:`SAMPLES` outline
+    points of the ellipse moved to each centre; bilinear, the border replicated."""
     x, y = _outline(ellipse, centres)
     ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
     nx, ny = ellipse.b * _COS, ellipse.a * _SIN
@@ -229,7 +237,11 @@ def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray, clean: np
     nx, ny = (ca * nx - sa * ny) / norm, (sa * nx + ca * ny) / norm
     vx = cv2.remap(gx, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     vy = cv2.remap(gy, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    normal = vx * nx + vy * ny
+    return vx * nx + vy * ny
+
+
+def _mean(normal: np.ndarray, clean: np.ndarray | None) -> np.ndarray:
+    """Per row of ``normal``, its mean, or the mean of the entries ``clean`` marks."""
     if clean is None:
         return normal.mean(axis=1)
     return np.where(clean, normal, 0.0).sum(axis=1) / np.count_nonzero(clean, axis=1)
