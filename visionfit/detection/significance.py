@@ -48,7 +48,7 @@ measured on. The reach is bounded (twice ``max(REACH a, MIN_REACH)``) so that th
 per detection is bounded too, however crowded the image: two lookups of the placed outlines on
 the explained mask at most. It used to widen until the ring held the whole image: in a crowd
 of 10,000 ellipses filling a 3200 x 3200 image, eight lookups per detection, each over a
-larger ring, and no ring was ever clear (three quarters of ``detect``'s time, for no chance
+larger ring, and no ring was ever clear (seven tenths of ``detect``'s time, for no chance
 model). On 135 of the benchmark's scenes and its eight photographs every chance model (773
 of 960 searches) came from the first ring or the once-widened one; the 45 searches that went
 on to a third ring or more found none.
