@@ -16,7 +16,8 @@ test here asks how often chance would produce an ellipse this contrasted, *in th
   image, and with at most :data:`MAX_EXPLAINED` of its outline within :data:`EXPLAINED_BAND`
   px of a detection's outline, those points left out of its flux: the neighbours' edges are
   explained, not chance (a crowd of equal coins must not make each coin look ordinary).
-  Where fewer than :data:`MIN_PLACEMENTS` placements fit, the ring widens. Their
+  Where fewer than :data:`MIN_PLACEMENTS` placements fit, the ring widens (its outer radius
+  doubled), at most :data:`WIDENINGS` (one) time: below. Their
   fluxes have a median ``m`` and a Laplace scale ``s = MAD / ln 2``, and the chance of a
   flux of at least ``F`` is taken as the Laplace tail ``exp(-(F - m) / s) / 2``. Measured
   on the benchmark's backgrounds (smooth texture, grass, gravel, brick, clutter), the tails
@@ -39,11 +40,20 @@ under e^-54), the blobs of texture the detector found there 1.6 to 6.1 (NFA e^4.
 all removed), the true faint outlines of the 480 x 360 scenes 8.4 and more (NFA under
 e^-3.7), the discs on real textures 10.6 and more (under e^-6).
 
-An ellipse too large to be placed anywhere clear of itself (fewer than
-:data:`MIN_PLACEMENTS` placements fit in the image) has no chance model and is kept: on an
-image that size it is one of very few possible ones.
+An ellipse with fewer than :data:`MIN_PLACEMENTS` placements clear of the border and of
+the other outlines within that reach has no chance model and is kept: one too large to be
+placed anywhere clear of itself is one of very few possible ones on an image that size, and
+one in a crowd (21 of the 24 coins of ``data.coins()``) has no background around it to be
+measured on. The reach is bounded (twice ``max(REACH a, MIN_REACH)``) so that the test's cost
+per detection is bounded too, however crowded the image: two lookups of the placed outlines on
+the explained mask at most. It used to widen until the ring held the whole image: in a crowd
+of 10,000 ellipses filling a 3200 x 3200 image, eight lookups per detection, each over a
+larger ring, and no ring was ever clear (seven tenths of ``detect``'s time, for no chance
+model). On 135 of the benchmark's scenes and its eight photographs every chance model (773
+of 960 searches) came from the first ring or the once-widened one; the 45 searches that went
+on to a third ring or more found none.
 
-It imports only the detection room's own edges module.
+It imports only the detection room's own edges module and the package's array helpers.
 """
 
 from __future__ import annotations
@@ -53,10 +63,11 @@ import math
 import cv2
 import numpy as np
 
+from .._arrays import median
 from .edges import image_gradient
 
 __all__ = ["EPSILON", "EXPLAINED_BAND", "MAX_EXPLAINED", "MIN_PLACEMENTS", "MIN_REACH", "PLACEMENTS", "REACH",
-           "SAMPLES", "explained_mask", "flux", "log_nfa", "significant"]
+           "SAMPLES", "WIDENINGS", "explained_mask", "flux", "log_nfa", "significant"]
 
 #: Largest expected number of chance detections (NFA) of a kept ellipse.
 EPSILON = 1.0
@@ -66,6 +77,10 @@ PLACEMENTS = 256
 
 #: Fewest placements that make a chance model.
 MIN_PLACEMENTS = 64
+
+#: Times the placements' annulus is widened (its outer radius doubled) at most, where too few
+#: placements of it are clear of the image's border and of the other detections' outlines.
+WIDENINGS = 1
 
 #: Farthest placement from the ellipse, in semi-major axes.
 REACH = 6.0
@@ -186,10 +201,11 @@ def log_nfa(ellipse, polarity: int, gx: np.ndarray, gy: np.ndarray, explained: n
     centres, clean = _placements(ellipse, (h, w), explained)
     if len(centres) < MIN_PLACEMENTS:
         return -math.inf
-    chance = flux(ellipse, centres, gx, gy, clean)
-    median = float(np.median(chance))
-    scale = max(float(np.median(np.abs(chance - median))) / math.log(2.0), 1e-9)
-    excess = (polarity * float(flux(ellipse, np.array([ellipse.center]), gx, gy)[0]) - median) / scale
+    normal = _normal(ellipse, np.vstack([centres, [ellipse.center]]), gx, gy)     # the placements, then itself
+    chance = _mean(normal[:-1], clean)
+    middle = median(chance)
+    scale = max(median(np.abs(chance - middle)) / math.log(2.0), 1e-9)
+    excess = (polarity * float(normal[-1].mean()) - middle) / scale
     log_p = math.log(0.5) - excess if excess >= 0 else math.log1p(-0.5 * math.exp(excess))
     return math.log(w * h / (math.pi * ellipse.a * ellipse.b)) + log_p
 
@@ -208,6 +224,12 @@ def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray, clean: np
     >>> float(flux(Ellipse((20, 20), (8, 8), 0.0), np.array([[20.0, 20.0]]), ramp, 0 * ramp)[0]) < 1e-6
     True
     """
+    return _mean(_normal(ellipse, centres, gx, gy), clean)
+
+
+def _normal(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """The gradient's outward-normal component (rows per centre) at the :data:`SAMPLES` outline
+    points of the ellipse moved to each centre; bilinear, the border replicated."""
     x, y = _outline(ellipse, centres)
     ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
     nx, ny = ellipse.b * _COS, ellipse.a * _SIN
@@ -215,7 +237,11 @@ def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray, clean: np
     nx, ny = (ca * nx - sa * ny) / norm, (sa * nx + ca * ny) / norm
     vx = cv2.remap(gx, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     vy = cv2.remap(gy, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    normal = vx * nx + vy * ny
+    return vx * nx + vy * ny
+
+
+def _mean(normal: np.ndarray, clean: np.ndarray | None) -> np.ndarray:
+    """Per row of ``normal``, its mean, or the mean of the entries ``clean`` marks."""
     if clean is None:
         return normal.mean(axis=1)
     return np.where(clean, normal, 0.0).sum(axis=1) / np.count_nonzero(clean, axis=1)
@@ -237,23 +263,32 @@ def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -
     that would put the ellipse outside the image or more than :data:`MAX_EXPLAINED` of its
     outline points on ``explained``, and per placement which of its points are off it (None
     without ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus is
-    widened (doubled) until they do or it holds the whole image."""
+    widened (doubled) at most :data:`WIDENINGS` times, and not past the whole image."""
     h, w = shape
     a, angle = ellipse.a, ellipse.angle
     half_x = math.hypot(a * math.cos(angle), ellipse.b * math.sin(angle))
     half_y = math.hypot(a * math.sin(angle), ellipse.b * math.cos(angle))
     inner, outer = 2.0 * a, max(REACH * a, MIN_REACH)
-    while True:
+    flat = None if explained is None else explained.reshape(-1)
+    for _ in range(WIDENINGS + 1):
         radius = np.sqrt(inner ** 2 + _K * (outer ** 2 - inner ** 2))
         x = ellipse.center[0] + radius * _DIRECTION[0]
         y = ellipse.center[1] + radius * _DIRECTION[1]
         inside = (x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)
         centres, clean = np.column_stack([x[inside], y[inside]]), None
-        if explained is not None and len(centres):
-            ox, oy = _outline(ellipse, centres)
-            clean = explained[np.rint(oy).astype(np.intp), np.rint(ox).astype(np.intp)] == 0
-            few = np.count_nonzero(clean, axis=1) >= (1.0 - MAX_EXPLAINED) * SAMPLES
-            centres, clean = centres[few], clean[few]
+        if flat is not None and len(centres):
+            centres, clean = _clear_of(ellipse, centres, flat, w)
         if len(centres) >= MIN_PLACEMENTS or outer > math.hypot(w, h):
-            return centres, clean
+            break
         outer *= 2.0
+    return centres, clean
+
+
+def _clear_of(ellipse, centres: np.ndarray, flat: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``centres`` (inside the image) whose placed outline has at most :data:`MAX_EXPLAINED` of
+    its points on the explained mask (``flat``, its rows of ``width`` pixels end to end), and per
+    kept centre which of its points are off it; each point read at its nearest pixel."""
+    ox, oy = _outline(ellipse, centres)
+    on = flat.take(np.rint(oy).astype(np.intp) * width + np.rint(ox).astype(np.intp)) != 0
+    few = on.view(np.uint8).sum(axis=1, dtype=np.intp) <= MAX_EXPLAINED * SAMPLES
+    return centres[few], ~on[few]
