@@ -47,7 +47,7 @@ def counts(found, truth, ignore):
     if truth is None:
         return "-"
     kept = [d.ellipse for d in found]
-    kept = without_ignored(kept, ignore) if ignore else kept
+    kept = without_ignored(kept, ignore, truth) if ignore else kept
     tp = len(match(kept, truth))
     return f"{tp}/{len(truth)}, {len(kept) - tp}"
 

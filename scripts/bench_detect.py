@@ -129,7 +129,7 @@ def run_all(dets, images):
             t0 = time.perf_counter()
             found = run(image)
             seconds = time.perf_counter() - t0
-            found = without_ignored(found, ignore[0]) if ignore else found
+            found = without_ignored(found, ignore[0], truth) if ignore else found
             attrs = attributes or [{}] * len(truth)
             pairs = [(d, truth[j], attrs[j]) for d, j in match(found, truth)]
             out[name].append(Result(group, tag, len(found), len(truth), seconds, pairs))
@@ -276,17 +276,21 @@ def _photo(folder, meta):
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB) if image.ndim == 3 else image
 
 
-def without_ignored(found, ignore, min_iou=0.5):
-    """Detections of an ignored ellipse (real, but too faint or cut off to annotate) count neither way."""
-    return [f for f in found if not any(math.dist(f.center, g.center) < f.a + g.a and f.iou(g) >= min_iou
-                                        for g in ignore)]
+def without_ignored(found, ignore, truth=(), min_iou=0.5):
+    """Detections of an ignored ellipse (real, but too faint or cut off to annotate) count neither way;
+    one that matches an annotated ellipse (IoU >= MATCH_IOU) is never dropped, whatever it overlaps."""
+    def ignored(f):
+        return (not any(f.iou(t) >= MATCH_IOU for t in truth)
+                and any(math.dist(f.center, g.center) < f.a + g.a and f.iou(g) >= min_iou for g in ignore))
+    return [f for f in found if not ignored(f)]
 
 
 def photo_table(by_detector):
     names = sorted({r.tag for rs in by_detector.values() for r in rs})
     lines = ["### Photographs: found / annotated, false detections, time (ms) per photo", "",
              ("samples/photos/ (scripts/annotate_photos.py). Detections of an ellipse marked 'ignore' there (real, "
-              "but cut off by the frame or too faint to annotate; IoU >= 0.5) count neither way."), "",
+              "but cut off by the frame or too faint to annotate; IoU >= 0.5) that match no annotated one count "
+              "neither way."), "",
              "| detector | overall P | R | F | time / EdgeDrawing's | " + " | ".join(names) + " |",
              "|---" * (len(names) + 5) + "|"]
     peer = by_detector.get(PEER, [])

@@ -47,8 +47,7 @@ def main() -> str:
         for threshold in thresholds:
             found = visionfit.detect(image, source="regions", threshold=threshold)
             ellipses = [d.ellipse for d in found]
-            true = [f for f in ellipses if any(f.iou(t) >= MATCH_IOU for t in truth)]   # never dropped as ignored
-            kept = true + without_ignored([f for f in ellipses if f not in true], ignore)
+            kept = without_ignored(ellipses, ignore, truth)
             hits = len(match(kept, truth))
             label = threshold if isinstance(threshold, str) else f"{threshold:g}"
             drawing = RESULTS / "regions" / f"{name}_{label}.png"
