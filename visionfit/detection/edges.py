@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .local_thresholds import canny_gain, seeded
-from .structure_tensor import banded_gradient
+from .structure_tensor import PLANE_BAND_PIXELS, banded_gradient, gradient_in_bands
 
 #: Gaussian smoothing applied before the gradient, in pixels.
 DEFAULT_SIGMA = 1.0
@@ -151,11 +151,34 @@ def magnitude(gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
 
 
 def gradient(gray: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray, np.ndarray]:
-    """Smoothed image derivatives (d/dx, d/dy) in gray levels per pixel (Gaussian, then Sobel / 8)."""
-    smooth = cv2.GaussianBlur(gray, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE) if sigma > 0 else gray
-    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3, scale=0.125, borderType=cv2.BORDER_REPLICATE)
-    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3, scale=0.125, borderType=cv2.BORDER_REPLICATE)
+    """Smoothed image derivatives (d/dx, d/dy) in gray levels per pixel (Gaussian, then Sobel / 8).
+
+    Planes of more than four times :data:`~visionfit.detection.structure_tensor.PLANE_BAND_PIXELS`
+    pixels are worked out in bands of rows (the same to the bit,
+    :func:`~visionfit.detection.structure_tensor.gradient_in_bands`): no smoothed copy of the
+    whole image is made.
+    """
+    if gray.ndim == 2 and gray.shape[0] * gray.shape[1] > 4 * PLANE_BAND_PIXELS:
+        return gradient_in_bands(gray, functools.partial(_smoothed_gradient, sigma=sigma), _halo(sigma))
+    return _smoothed_gradient(gray, sigma=sigma)
+
+
+def _smoothed_gradient(gray: np.ndarray, buffers=None, sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`gradient` of a whole image, into ``buffers`` (smoothed image, d/dx, d/dy) if given."""
+    smooth, gx, gy = (None, None, None) if buffers is None else buffers
+    if sigma > 0:
+        smooth = cv2.GaussianBlur(gray, (0, 0), sigma, dst=smooth, borderType=cv2.BORDER_REPLICATE)
+    else:
+        smooth = gray
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, dst=gx, ksize=3, scale=0.125, borderType=cv2.BORDER_REPLICATE)
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, dst=gy, ksize=3, scale=0.125, borderType=cv2.BORDER_REPLICATE)
     return gx, gy
+
+
+def _halo(sigma: float) -> int:
+    """Rows of image a row of :func:`gradient` depends on, either side: the Gaussian's reach (4 sigma on
+    float images) and Sobel's pixel, with a margin."""
+    return math.ceil(4 * sigma) + 3
 
 
 #: A multi-channel gradient is its first channel's where that carries at least this fraction
@@ -192,8 +215,7 @@ def color_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.
     >>> bool(gx[10, 10] > 0 and abs(gy[10, 10]) < 1e-3)
     True
     """
-    halo = math.ceil(4 * sigma) + 3      # the Gaussian's reach (4 sigma on float images) and Sobel's pixel
-    return banded_gradient(image, lambda plane: gradient(plane, sigma), halo, LEAD_FRACTION, SIGN_FRACTION)
+    return banded_gradient(image, lambda plane: gradient(plane, sigma), _halo(sigma), LEAD_FRACTION, SIGN_FRACTION)
 
 
 def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO) -> tuple[float, float]:

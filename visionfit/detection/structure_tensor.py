@@ -7,6 +7,9 @@ of image on either side (the smoothing and derivative kernels' reach: the band's
 what the whole image gives, to the bit), so that no more than a band's channel gradients are held
 at once. Within a band, the structure tensor and its principal direction
 (:func:`principal_gradient`) are computed only at the pixels where the first channel may not lead.
+:func:`gradient_in_bands` does the same for one plane: its gradient band by band into the two
+whole-image outputs, with one set of band buffers for all the bands (no smoothed copy of the
+whole plane is made, and no fresh memory is touched per band).
 """
 
 from __future__ import annotations
@@ -42,6 +45,42 @@ def banded_gradient(image: np.ndarray, gradient, halo: int, lead_fraction: float
         band = [tuple(g[top - above:bottom - above] for g in gradient(np.ascontiguousarray(image[above:below, :, c])))
                 for c in range(channels)]
         _merged(band, gx[top:bottom], gy[top:bottom], lead_fraction, sign_fraction)
+    return gx, gy
+
+
+#: Bands of :func:`gradient_in_bands` hold about this many pixels (2 MB of float32: small enough
+#: for the allocator to reuse their memory rather than map it afresh).
+PLANE_BAND_PIXELS = 1 << 19
+
+
+def gradient_in_bands(plane: np.ndarray, gradient, halo: int,
+                      band_pixels: int = PLANE_BAND_PIXELS) -> tuple[np.ndarray, np.ndarray]:
+    """The gradient (gx, gy) of an (H, W) float32 plane, as ``gradient`` gives it, band by band.
+
+    ``gradient(band, buffers)`` gives a contiguous (h, w) band's (d/dx, d/dy), writing them
+    and any intermediate image into ``buffers`` (three float32 arrays of the band's shape);
+    ``halo`` is how many rows of the plane around a row that depends on, so each band's rows
+    are what the whole plane gives, to the bit.
+
+    Examples
+    --------
+    >>> def diff(band, buffers):
+    ...     buffers[1][:], buffers[2][:] = np.gradient(band, axis=1), np.gradient(band, axis=0)
+    ...     return buffers[1], buffers[2]
+    >>> plane = (np.arange(48, dtype=np.float32).reshape(6, 8) % 7) ** 2
+    >>> gx, gy = gradient_in_bands(plane, diff, 1, band_pixels=16)
+    >>> bool(np.all(gx == np.gradient(plane, axis=1)) and np.all(gy == np.gradient(plane, axis=0)))
+    True
+    """
+    height, width = plane.shape
+    gx, gy = np.empty((height, width), np.float32), np.empty((height, width), np.float32)
+    step = max(1, band_pixels // width)
+    buffers = [np.empty((min(height, step + 2 * halo), width), np.float32) for _ in range(3)]
+    for top in range(0, height, step):
+        bottom = min(height, top + step)
+        above, below = max(0, top - halo), min(height, bottom + halo)
+        bx, by = gradient(np.ascontiguousarray(plane[above:below]), [b[:below - above] for b in buffers])
+        gx[top:bottom], gy[top:bottom] = bx[top - above:bottom - above], by[top - above:bottom - above]
     return gx, gy
 
 
