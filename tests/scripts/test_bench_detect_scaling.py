@@ -23,6 +23,9 @@ def test_quick_run_writes_both_series(tmp_path):
     for how in ("resized (bilinear)", "tiled"):
         assert f"One scene at several sizes, {how}" in text
     assert text.count("| 960x720 | 691,200 |") == 2
+    # the pixels series also gives the first run and the later ones apart, user and system time
+    assert text.count("| image (W x H) | found | first run: time (s) | user ms / MP | system ms / MP |") == 2
+    assert text.count("| 960x720 | ") == 4
 
 
 def test_the_grid_holds_the_ellipses_it_says():
