@@ -73,3 +73,20 @@ def test_the_gain_is_between_one_and_one_over_lowest_and_edge_positions_are_unch
     common = gained.index[fixed.pixels[:, 1], fixed.pixels[:, 0]]
     assert np.all(common >= 0)
     assert np.array_equal(gained.points[common], fixed.points)
+
+
+def test_the_gain_is_resized_into_the_image_sized_map_as_into_its_own_then_padded():
+    # resized in place and padded by repeating the last row and column: what resizing alone and
+    # replicating the border give, for image sizes at, above and below the blocks' size
+    import cv2
+
+    from visionfit.detection.local_thresholds import _upsampled
+
+    rng = np.random.default_rng(2)
+    for hb, wb, size, shape in ((3, 4, 8, (24, 32)), (3, 4, 8, (30, 37)), (5, 2, 7, (33, 13)), (1, 1, 5, (9, 4))):
+        gain = rng.uniform(1, 4, (hb, wb)).astype(np.float32)
+        full = cv2.resize(gain, (wb * size, hb * size), interpolation=cv2.INTER_LINEAR)
+        full = cv2.copyMakeBorder(full, 0, max(0, shape[0] - hb * size), 0, max(0, shape[1] - wb * size),
+                                  cv2.BORDER_REPLICATE)[:shape[0], :shape[1]]
+        got = _upsampled(gain, size, shape)
+        assert got.shape == shape and got.flags.c_contiguous and np.array_equal(got, full)

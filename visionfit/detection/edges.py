@@ -16,8 +16,10 @@ last bit with the way OpenCV splits the image between its threads: detection is
 bit-reproducible. It is computed only where it is needed (a subsample for the
 automatic thresholds, the edge pixels and their neighbours for the refinement), and
 the full-size gradient images are freed before the maps are built: the peak memory
-of edge detection is about 20 bytes per image pixel (float32 image, its smoothed
-copy, two gradient images, Canny's input and output).
+of edge detection is about 20 bytes per image pixel (float32 image and its halvings,
+two gradient images, Canny's int16 input, its output and working map). On images over
+two megapixels the gradient is worked out in bands of rows, so that no smoothed copy
+of the whole image is made (:func:`gradient`).
 """
 
 from __future__ import annotations

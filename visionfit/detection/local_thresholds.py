@@ -71,12 +71,23 @@ def canny_gain(sample: np.ndarray, step: int, shape: tuple[int, int], median: fl
     local = np.maximum(local, min(floor, high))
     if float(local.min()) >= high:
         return None
-    gain = high / local
-    size = BLOCK * step
-    full = cv2.resize(gain, (wb * size, hb * size), interpolation=cv2.INTER_LINEAR)
-    pad_h, pad_w = max(0, shape[0] - full.shape[0]), max(0, shape[1] - full.shape[1])
-    full = cv2.copyMakeBorder(full, 0, pad_h, 0, pad_w, cv2.BORDER_REPLICATE)
-    return np.ascontiguousarray(full[:shape[0], :shape[1]])
+    return _upsampled(high / local, BLOCK * step, shape)
+
+
+def _upsampled(gain: np.ndarray, size: int, shape: tuple[int, int]) -> np.ndarray:
+    """The blocks' gain (hb, wb) resized bilinearly to blocks of ``size`` pixels and cut or
+    padded (the last row and column repeated) to ``shape``; resized into the result itself
+    where it fits (no second image-sized copy)."""
+    rows, cols = gain.shape[0] * size, gain.shape[1] * size
+    if rows > shape[0] or cols > shape[1]:
+        full = cv2.resize(gain, (cols, rows), interpolation=cv2.INTER_LINEAR)
+        full = cv2.copyMakeBorder(full, 0, max(0, shape[0] - rows), 0, max(0, shape[1] - cols), cv2.BORDER_REPLICATE)
+        return np.ascontiguousarray(full[:shape[0], :shape[1]])
+    out = np.empty(shape, np.float32)
+    cv2.resize(gain, (cols, rows), dst=out[:rows, :cols], interpolation=cv2.INTER_LINEAR)
+    out[rows:, :cols] = out[rows - 1, :cols]
+    out[:, cols:] = out[:, cols - 1:cols]
+    return out
 
 
 def seeded(mask: np.ndarray, dx: np.ndarray, dy: np.ndarray, gain: np.ndarray, high: float):
