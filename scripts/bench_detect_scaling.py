@@ -163,8 +163,8 @@ def _table(rows: list[dict], label: str, unit_name: str, units) -> str:
 def _pixels_table(rows: list[dict], peers: list[dict] | None) -> str:
     """The pixels series: first run and least of the later runs, user and system time, faults."""
     head = ("| image (W x H) | found | first run: time (s) | user ms / MP | system ms / MP | faults / MP | "
-            "later runs: time (s) | CPU ms / MP | detect's peak (bytes / pixel) |")
-    rule = "|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+            "later runs: time (s) | CPU ms / MP | system ms / MP | detect's peak (bytes / pixel) |")
+    rule = "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     if peers:
         head += " EdgeDrawing first run: CPU ms / MP | faults / MP | later runs: CPU ms / MP |"
         rule += "---:|---:|---:|"
@@ -174,7 +174,7 @@ def _pixels_table(rows: list[dict], peers: list[dict] | None) -> str:
         line = (f"| {r['label']} | {r['found']:,} | {first['seconds']:.2f} | {first['user'] / mp * 1e3:.0f} | "
                 f"{first['system'] / mp * 1e3:.0f} | {first['faults'] / mp:,.0f} | "
                 + (f"{min(x['seconds'] for x in later):.2f} | {min(x['cpu'] for x in later) / mp * 1e3:.0f} | "
-                   if later else "- | - | ")
+                   f"{min(x['system'] for x in later) / mp * 1e3:.0f} | " if later else "- | - | - | ")
                 + f"{r['per_pixel']:.1f} |")
         if peers:
             pfirst, plater = peers[k]["runs"][0], peers[k]["runs"][1:]
