@@ -48,8 +48,8 @@ def banded_gradient(image: np.ndarray, gradient, halo: int, lead_fraction: float
     return gx, gy
 
 
-#: Bands of :func:`gradient_in_bands` hold about this many pixels (2 MB of float32: small enough
-#: for the allocator to reuse their memory rather than map it afresh).
+#: Bands of :func:`gradient_in_bands` hold about this many pixels (2 MB of float32: under the 4 MB
+#: from which numpy asks for huge pages, and small enough for glibc to reuse heap memory for them).
 PLANE_BAND_PIXELS = 1 << 19
 
 
