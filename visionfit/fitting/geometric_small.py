@@ -122,7 +122,7 @@ def small_start(framed):
     norm = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3 + a4 * a4 + a5 * a5)
     if not norm > 0 or not math.isfinite(norm):
         return None
-    geometry = ellipse_geometry([v / norm for v in ref])
+    geometry = ellipse_geometry((a0 / norm, a1 / norm, a2 / norm, a3 / norm, a4 / norm, a5 / norm))
     if geometry is None:
         return None
     (zx, zy), (a, b), alpha = geometry

@@ -243,12 +243,12 @@ def _small_result(points, sol) -> FitResult | None:
     built as the lean closed-form results are; None where that function must build it (an
     ellipse its own conic does not call one)."""
     (cx, cy), (a, b), angle = sol.center, sol.semi_axes, sol.angle
-    if not (all(map(math.isfinite, (cx, cy, a, b, angle))) and a > 0 and b > 0):
-        return None
+    if not (math.isfinite(cx + cy + a + b + angle) and a > 0 and b > 0):
+        return None                             # (or a sum past the largest float)
     if b > a:                                   # Ellipse's canonical form
         a, b, angle = b, a, angle + math.pi / 2
     ellipse = Ellipse._trusted((cx, cy), (a, b), wrap_angle(angle))
-    if _clearly_an_ellipse(ellipse):
+    if _clearly_an_ellipse(cx, cy, a, b):
         parts = (ellipse,)                      # its conic built when first read
     else:
         local = ellipse.frame_coefficients()
@@ -262,7 +262,7 @@ def _small_result(points, sol) -> FitResult | None:
         parts = (caller, ellipse.center, a, unit)
     n = len(points)
     r = LazyFitResult._closed_form("geometric", parts, "ellipse", None, points, True)
-    r.ellipse = ellipse
+    r._ellipse = ellipse
     r.status, r.message, r.iterations = sol.status, sol.message, sol.iterations
     r.details = {"init": "fitzgibbon", "solver": "lm", "cost": sol.cost}
     r.sigma, r.rms_orthogonal = residual_sigma(sol.cost, n), math.sqrt(sol.cost / n)
@@ -270,15 +270,14 @@ def _small_result(points, sol) -> FitResult | None:
     return r
 
 
-def _clearly_an_ellipse(ellipse) -> bool:
-    """Whether :func:`.result.ellipse_conic` of ``ellipse`` is sure to have finite coefficients
-    and to classify as an ellipse: in its own frame its unit coefficients have
+def _clearly_an_ellipse(cx, cy, a, b) -> bool:
+    """Whether :func:`.result.ellipse_conic` of the ellipse of centre (cx, cy) and semi-axes
+    a >= b is sure to have finite coefficients and to classify as an ellipse: in its own frame its unit coefficients have
     ``|B^2 - 4AC| / (A^2 + B^2/2 + C^2) = 4 r^2 / (1 + r^4)`` and a central value ratio of
     ``r^2 / sqrt(1 + r^4)``, r = b / a: above 1e-6 for r >= 1e-3, far above the tolerances
     (1e-10, 1e-12) and the coefficients' rounding (1e-9 of them); and with a in (1e-100,
     1e100) and the centre within 1e100 a, the coefficients in the caller's coordinates stay
     below 1e210."""
-    (cx, cy), (a, b) = ellipse.center, ellipse.semi_axes
     return b >= 1e-3 * a and 1e-100 < a < 1e100 and abs(cx) + abs(cy) < 1e100 * a
 
 

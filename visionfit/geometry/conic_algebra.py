@@ -154,7 +154,9 @@ def _principal_coefficients(a) -> tuple[float, float, float]:
 
 def ellipse_geometry(a):
     """``(center, semi_axes, angle)`` of the conic with unit-norm coefficients ``a`` when
-    :func:`classify` calls it an ellipse (the same tests, its centre found once), else None.
+    :func:`classify` calls it an ellipse (the same tests), else None: the arithmetic of
+    :func:`_center`, :func:`_value_ratio` and :func:`_geometry_at` in one pass of scalars (it
+    starts every small geometric fit).
 
     Examples
     --------
@@ -163,16 +165,27 @@ def ellipse_geometry(a):
     >>> ellipse_geometry([1.0, 0.0, -1.0, 0.0, 0.0, -1.0]) is None       # a hyperbola
     True
     """
-    A, B, C = a[:3]
+    A, B, C, D, E, F = a
     quad = A * A + B * B / 2 + C * C
     disc = B * B - 4 * A * C
     if quad == 0 or abs(disc) <= PARABOLA_TOL * quad or disc > 0:
         return None
-    center = _center(a)
-    f0 = _constant_at(a, center)
-    if _value_ratio(a, center, f0) <= DEGENERATE_TOL or not f0 * (A + C) < 0:
+    den = 4 * A * C - B * B
+    cx, cy = (B * E - 2 * C * D) / den, (B * D - 2 * A * E) / den
+    f0 = F + (D * cx + E * cy) / 2
+    if abs(f0) / (math.sqrt(quad) * (1 + cx * cx + cy * cy)) <= DEGENERATE_TOL or not f0 * (A + C) < 0:
         return None
-    return _geometry_at(a, center, f0, "ellipse")
+    r, det2 = math.hypot(A - C, B), A * C - B * B / 4
+    if A + C >= 0:
+        a1 = (A + C + r) / 2
+        c1 = det2 / a1 if a1 != 0 else 0.0
+    else:
+        c1 = (A + C - r) / 2
+        a1 = det2 / c1 if c1 != 0 else 0.0
+    ax1, ax2, alpha = math.sqrt(-f0 / a1), math.sqrt(-f0 / c1), 0.5 * math.atan2(B, A - C)
+    if ax1 >= ax2:
+        return (cx, cy), (ax1, ax2), wrap_angle(alpha)
+    return (cx, cy), (ax2, ax1), wrap_angle(alpha + math.pi / 2)
 
 
 def _central_geometry(a, kind):
