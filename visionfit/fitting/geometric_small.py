@@ -30,6 +30,7 @@ the caller takes the general path.
 from __future__ import annotations
 
 import math
+import struct
 import threading
 from functools import partial
 
@@ -108,6 +109,12 @@ _CURVATURE_COLUMNS = (_U0, 11 + _U1, _NX, 11 + _NY)
 
 _ROWS = _product_rows()
 
+def _writer(array: np.ndarray):
+    """A function that writes its float arguments into the C-ordered float64 ``array``, in
+    order (``struct.pack_into`` on its memory: about half of a slice assignment's cost)."""
+    return partial(struct.Struct(f"{array.size}d").pack_into, memoryview(array).cast("B"), 0)
+
+
 #: ``x.min()`` without ndarray.min's Python wrapper (the same NaN propagation).
 _MIN, _MAX = np.minimum.reduce, np.maximum.reduce
 
@@ -157,7 +164,7 @@ class SmallRun:
         self.states = _State(Zs[0]), _State(Zs[1])
         self.points = Zs[:, _X:_ONE + 1]
         self.K = np.zeros((6, 5))                  # (u, r, n) from (x, y, 1, cos t, sin t)
-        self.Kf = self.K.reshape(-1)
+        self.set_K = _writer(self.K)
         self.K_local, self.K_residual, self.mapped = self.K[:2, :3], self.K[2:4], None
         self.P = np.empty((2, 11, n))
         self.products, self.gram_state, self.delta = self.P.reshape(22, n), None, np.empty(n)
@@ -174,6 +181,7 @@ class SmallRun:
         self.S_last = S[50:].reshape(-1)
         self.signs = np.concatenate([np.ones(n), -np.ones(n)])
         self.combination = np.ones(6)
+        self.set_combination = _writer(self.combination)
         self.dt_rows = np.empty((2, n))
         self.dt, self.dt_scaled = self.dt_rows
         self.step_rows, self.curvatures = S[24:], S[50]
@@ -208,13 +216,13 @@ class SmallRun:
         c, s = math.cos(alpha), math.sin(alpha)
         t0, t1 = -(c * zx + s * zy), s * zx - c * zy
         self.mapped = p
-        self.Kf[:] = (c, s, t0, 0.0, 0.0, -s, c, t1, 0.0, 0.0, c, s, t0, -a, 0.0, -s, c, t1, 0.0, -b,
-                      0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, 0.0, 0.0, a)
+        self.set_K(c, s, t0, 0.0, 0.0, -s, c, t1, 0.0, 0.0, c, s, t0, -a, 0.0, -s, c, t1, 0.0, -b,
+                   0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, 0.0, 0.0, a)
 
     def start(self, p, state):
         """t = arg(u0 / a + i u1 / b) at the start p, as the general path's, and its cost."""
         self.frame_map(p)
-        np.matmul(self.K_local, state.points, out=state.local)
+        np.dot(self.K_local, state.points, out=state.local)
         np.arctan2(state.u1, state.u0 * (p[3] / p[2]), out=state.t)
         np.subtract(state.t, math.pi / 2, out=state.shifted)
         np.cos(state.angles, out=state.cs)
@@ -234,8 +242,8 @@ class SmallRun:
     def values(self, state):
         """cos t, sin t, u, r and n of ``state`` (K set), and its cost."""
         np.cos(state.angles, out=state.cs)
-        np.matmul(self.K, state.values, out=state.lines)
-        state.cost = float(state.flat @ state.flat)
+        np.dot(self.K, state.values, out=state.lines)
+        state.cost = float(state.flat.dot(state.flat))
         state.grams = None
 
     def trial(self, p, cur, trial, project: bool) -> bool:
@@ -255,7 +263,7 @@ class SmallRun:
         R, (c0, c1, c2, c3), gap, f = self.rows, _CURVATURE_COLUMNS, a * a - b * b, _CURVATURE
         R[f, c0], R[f, c1], R[f, c2], R[f, c3] = a / b, b / a, -gap / (b * b), gap / (a * a)
         R[_B2, 11 + _R0], R[_B3, _R1] = 1 / a, -1 / b
-        np.matmul(R, self.products, out=self.step_rows)
+        np.dot(R, self.products, out=self.step_rows)
         if not _MIN(self.curvatures) > 0:
             return False
         np.divide(self.plain, self.divisors, out=self.weighted)
@@ -264,7 +272,7 @@ class SmallRun:
         # the angle's second derivatives the Gauss-Newton terms leave out: with the centre's
         # (sum r1, -sum r0 = the gradient's (-g1, g0)) and its own, -sum r.u = -(cost + sum r.m),
         # m = (a cos t, b sin t) the model point (r.m = f' - |n|^2)
-        curvature = float(self.S_last @ self.signs)
+        curvature = float(self.S_last.dot(self.signs))
         grams.append((-H[1][5], H[0][5], -(state.cost + curvature)))
         state.grams = grams
         return True
@@ -288,14 +296,13 @@ class SmallRun:
         if solved is None:
             return None
         dq, descent = solved
-        v = self.combination
-        v[:] = [-k * dq[0], -k * dq[1], -k * dq[2], -k * dq[3], -k * dq[4], -k]
-        np.matmul(v, self.stepped, out=self.dt_rows)   # dt; -k B . (dq, 1)
+        self.set_combination(-k * dq[0], -k * dq[1], -k * dq[2], -k * dq[3], -k * dq[4], -k)
+        np.matmul(self.combination, self.stepped, out=self.dt_rows)   # dt; -k B . (dq, 1)
         damped = H[0][0] * dq[0] * dq[0] + H[1][1] * dq[1] * dq[1] + H[2][2] * dq[2] * dq[2] \
             + H[3][3] * dq[3] * dq[3] + H[4][4] * dq[4] * dq[4]
         # the model's decrease -g.x + lam x^T D x over (dq, dt): -g.x from the reduced system's
         # Cholesky factor, plus k GU[5][5] for the eliminated t; x^T D x's t part, sum f' dt^2
-        reduction = descent + k * GU[5][5] + lam * (damped + float(self.dt_scaled @ self.dt))
+        reduction = descent + k * GU[5][5] + lam * (damped + float(self.dt_scaled.dot(self.dt)))
         return dq, state.cost - reduction
 
     def gradient_norm(self, p, state) -> float:
@@ -319,7 +326,7 @@ class SmallRun:
         K[1, 3] = gap
         K[0, 5] = K[1, 4] = a
         K[0, 6], K[1, 7] = -b, b
-        return np.matmul(K, self.F, out=self.foot)
+        return np.dot(K, self.F, out=self.foot)
 
     def settle(self, p, state) -> bool:
         """Newton passes on the feet of ``state`` (each where f' > 0) until one moves them by
@@ -338,7 +345,7 @@ class SmallRun:
                 delta = np.divide(f, df, out=df)
             np.subtract(state.angles, delta, out=state.angles)
             np.cos(state.angles, out=state.cs)
-            if float(delta @ delta) <= _FOOT_TOL:
+            if float(delta.dot(delta)) <= _FOOT_TOL:
                 break
         else:
             return False
@@ -346,8 +353,8 @@ class SmallRun:
             return False
         if self.mapped is not p:
             self.frame_map(p)
-        np.matmul(self.K_residual, state.values, out=state.residual)
-        state.cost = float(state.flat @ state.flat)
+        np.dot(self.K_residual, state.values, out=state.residual)
+        state.cost = float(state.flat.dot(state.flat))
         return True
 
 
