@@ -48,6 +48,9 @@ SMALL_N = 512
 #: The general path's defaults, which this path implements (no options).
 _XTOL, _FTOL, _MAX_ITER, _MAX_AXIS_RATIO = 1e-10, 1e-14, 200, 1e3
 
+#: Bounds of :meth:`SmallRun.bounds` that hold clearly (then the points' extent is not needed).
+_CLEAR_BOUND = 0.999 * _MAX_AXIS_RATIO
+
 #: MINPACK's test (a rejected step, both relative changes at most ftol) is taken only at a
 #: damping no larger than the initial one, where the damped step's predicted decrease is
 #: the Gauss-Newton one's to a small factor.
@@ -160,6 +163,7 @@ class SmallRun:
 
     def __init__(self, n):
         self.n, self.extent = n, None
+        self.clear_low = 1.001e-9 * math.sqrt(n)
         Zs = np.zeros((2, 11, n))
         self.states = _State(Zs[0]), _State(Zs[1])
         self.points = Zs[:, _X:_ONE + 1]
@@ -198,9 +202,9 @@ class SmallRun:
     def bounds(self, p) -> bool:
         """Not "unbounded" or "degenerate" by the general path's per-iterate check (the points'
         RMS radius is 1, so their extent lies in [1, sqrt(n)]: it is computed only near a bound)."""
-        big, low = max(abs(p[2]), abs(p[3])), min(abs(p[2]), abs(p[3]))
-        if big < 0.999 * _MAX_AXIS_RATIO and math.hypot(p[0], p[1]) < 0.999 * _MAX_AXIS_RATIO \
-                and low > 1.001e-9 * math.sqrt(self.n):
+        a, b = abs(p[2]), abs(p[3])
+        big, low = (a, b) if a >= b else (b, a)
+        if big < _CLEAR_BOUND and math.hypot(p[0], p[1]) < _CLEAR_BOUND and low > self.clear_low:
             return True
         return _check_iterate(p, big, self.points_extent(), _MAX_AXIS_RATIO)[0] == "running"
 
@@ -451,9 +455,14 @@ def _iterate(run, p, cur, trial):
                 status, message = _no_descent(partial(run.gradient_norm, p, cur))
                 return (p, cur, iterations, message) if status == "converged" else None
             continue
-        gain = min(1.0, (cost - new_cost) / max(cost - predicted, 1e-300))
-        lam, nu = max(lam * max(1 / 3, 1 - (2 * gain - 1) ** 3), 1e-15), 2.0
-        relative_drop = (cost - new_cost) / max(cost, 1e-300)
+        # min and max as the builtins decide them (NaN included), without their calls
+        model_drop, drop = cost - predicted, cost - new_cost
+        gain = drop / (1e-300 if 1e-300 > model_drop else model_drop)
+        gain = gain if gain < 1.0 else 1.0
+        shrink = 1 - (2 * gain - 1) ** 3
+        lam, nu = lam * (shrink if shrink > 1 / 3 else 1 / 3), 2.0
+        lam = 1e-15 if 1e-15 > lam else lam
+        relative_drop = drop / (1e-300 if 1e-300 > cost else cost)
         p, cur, trial = new_p, trial, cur
         if not run.bounds(p):
             return None

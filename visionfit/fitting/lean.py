@@ -40,12 +40,14 @@ _FLOAT = np.dtype(np.float64)
 #: The collinearity test is decided here only when the two singular values of the
 #: centred points differ by less than this factor (far from its tolerance, 1e-10).
 _CLEARLY_SPREAD = 1e-6
+_CLEARLY_SPREAD_SQUARED = _CLEARLY_SPREAD**2
 
 #: A pivot of the design matrix's QR factor must keep this fraction (a sine) of its
 #: column's length: the lean fits are taken only on sets this far from rank deficiency,
 #: where their answers match the general path's well under 1e-10. Passing it also
 #: means the design matrix has full rank 6, so there are six distinct points.
 _PIVOT_SCREEN = 1e-3
+_PIVOT_FACTOR = 1 / _PIVOT_SCREEN**2 - 1            # pivot^2 > screen^2 (pivot^2 + the rest)
 
 #: The reduced 3x3 factor's condition bound (Frobenius norms) under which no singular
 #: value can fall below the exact-points tolerance of :func:`.algebraic.no_ellipse_through`.
@@ -124,15 +126,25 @@ def _clearly_full_rank(R) -> bool:
     (r00, r01), r11 = R[0][:2], R[1][1]
     sxx, sxy, syy = r00 * r00, r00 * r01, r01 * r01 + r11 * r11
     big = (sxx + syy + math.hypot(sxx - syy, 2 * sxy)) / 2
-    if not (r00 * r11) ** 2 / big > (_CLEARLY_SPREAD**2) * big:
+    m = r00 * r11
+    if not m * m / big > _CLEARLY_SPREAD_SQUARED * big:
         return False
     r0, r1, r2, r3, r4, r5 = R
-    c1, c2, c3, c4, c5 = r0[1] ** 2, r0[2] ** 2 + r1[2] ** 2, r0[3] ** 2 + r1[3] ** 2 + r2[3] ** 2, \
-        r0[4] ** 2 + r1[4] ** 2 + r2[4] ** 2 + r3[4] ** 2, \
-        r0[5] ** 2 + r1[5] ** 2 + r2[5] ** 2 + r3[5] ** 2 + r4[5] ** 2
-    t = 1 / _PIVOT_SCREEN**2 - 1                     # pivot^2 > screen^2 (pivot^2 + the rest)
-    return r0[0] != 0 and t * r1[1] ** 2 > c1 and t * r2[2] ** 2 > c2 and t * r3[3] ** 2 > c3 \
-        and t * r4[4] ** 2 > c4 and t * r5[5] ** 2 > c5
+    t = _PIVOT_FACTOR
+    p1, p2, p3, p4, p5 = r1[1], r2[2], r3[3], r4[4], r5[5]
+    if not (r00 != 0 and t * (p1 * p1) > r01 * r01):
+        return False
+    x, y = r0[2], r1[2]
+    if not t * (p2 * p2) > x * x + y * y:
+        return False
+    x, y, z = r0[3], r1[3], r2[3]
+    if not t * (p3 * p3) > x * x + y * y + z * z:
+        return False
+    x, y, z, w = r0[4], r1[4], r2[4], r3[4]
+    if not t * (p4 * p4) > x * x + y * y + z * z + w * w:
+        return False
+    x, y, z, w, v = r0[5], r1[5], r2[5], r3[5], r4[5]
+    return t * (p5 * p5) > x * x + y * y + z * z + w * w + v * v
 
 
 def triangular_factor(rows: np.ndarray, keep: bool = True) -> np.ndarray:

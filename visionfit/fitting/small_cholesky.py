@@ -23,16 +23,17 @@ def cholesky_solve(H, GU, k, lam, second):
     ([-1.0, -1.0, -1.0, -1.0, -1.0], 5.0)
     """
     r0, r1, r2, r3, r4 = H[:5]
+    damp = 1 + lam
     u0, u1, u2, u3, u4 = GU[:5]
-    h00, g0 = r0[0] * (1 + lam) - k * u0[0], r0[5] - k * u0[5]
-    h10, h11, g1 = r1[0] - k * u1[0], r1[1] * (1 + lam) - k * u1[1], r1[5] - k * u1[5]
+    h00, g0 = r0[0] * damp - k * u0[0], r0[5] - k * u0[5]
+    h10, h11, g1 = r1[0] - k * u1[0], r1[1] * damp - k * u1[1], r1[5] - k * u1[5]
     h20, h21, g2 = r2[0] - k * u2[0], r2[1] - k * u2[1], r2[5] - k * u2[5]
-    h22 = r2[2] * (1 + lam) - k * u2[2]
+    h22 = r2[2] * damp - k * u2[2]
     h30, h31, h32 = r3[0] - k * u3[0], r3[1] - k * u3[1], r3[2] - k * u3[2]
-    h33, g3 = r3[3] * (1 + lam) - k * u3[3], r3[5] - k * u3[5]
+    h33, g3 = r3[3] * damp - k * u3[3], r3[5] - k * u3[5]
     h40, h41, h42, h43 = r4[0] - k * u4[0] + second[0], r4[1] - k * u4[1] + second[1], \
         r4[2] - k * u4[2], r4[3] - k * u4[3]
-    h44, g4 = r4[4] * (1 + lam) - k * u4[4] + second[2], r4[5] - k * u4[5]
+    h44, g4 = r4[4] * damp - k * u4[4] + second[2], r4[5] - k * u4[5]
     if not h00 > 0:
         return None
     l00 = math.sqrt(h00)
