@@ -118,8 +118,14 @@ def _writer(array: np.ndarray):
     return partial(struct.Struct(f"{array.size}d").pack_into, memoryview(array).cast("B"), 0)
 
 
-#: ``x.min()`` without ndarray.min's Python wrapper (the same NaN propagation).
-_MIN, _MAX = np.minimum.reduce, np.maximum.reduce
+#: ``x.max()`` without ndarray.max's Python wrapper (the same NaN propagation).
+_MAX = np.maximum.reduce
+
+
+def _all_positive(x) -> bool:
+    """Whether every entry of the 1-D array x is > 0 (False where one is NaN): its least entry
+    by argmin, which returns the first NaN, a third of a minimum reduction's cost."""
+    return x[x.argmin()] > 0
 
 
 def small_start(framed):
@@ -193,6 +199,7 @@ class SmallRun:
         self.F4 = self.F.reshape(4, 2, n)
         self.foot_map, self.foot = np.zeros((2, 8)), np.empty((2, n))
         self.quadrants = np.empty((2, n))
+        self.quadrants_flat = self.quadrants.reshape(-1)
 
     def reset(self, framed):
         """Start on the points of ``framed`` (rows x, y, 1 of its normalised points)."""
@@ -236,7 +243,7 @@ class SmallRun:
         """One Newton pass on the feet of ``state`` at p (K set; cos t and sin t and u there),
         then its values; False where some point has f' <= 0."""
         f, df = self.foot_values(p, state)
-        if not _MIN(df) > 0:
+        if not _all_positive(df):
             return False
         np.divide(f, df, out=df)
         np.subtract(state.angles, df, out=state.angles)
@@ -268,7 +275,7 @@ class SmallRun:
         R[f, c0], R[f, c1], R[f, c2], R[f, c3] = a / b, b / a, -gap / (b * b), gap / (a * a)
         R[_B2, 11 + _R0], R[_B3, _R1] = 1 / a, -1 / b
         np.dot(R, self.products, out=self.step_rows)
-        if not _MIN(self.curvatures) > 0:
+        if not _all_positive(self.curvatures):
             return False
         np.divide(self.plain, self.divisors, out=self.weighted)
         np.matmul(self.weighted, self.plain_t, out=self.G)
@@ -344,7 +351,7 @@ class SmallRun:
                 delta = np.divide(self.S[35], self.S[50], out=self.delta)
             else:
                 f, df = self.foot_values(p, state)
-                if not _MIN(df) > 0:
+                if not _all_positive(df):
                     return False
                 delta = np.divide(f, df, out=df)
             np.subtract(state.angles, delta, out=state.angles)
@@ -353,7 +360,8 @@ class SmallRun:
                 break
         else:
             return False
-        if not float(_MIN(np.multiply(state.local, state.cs, out=self.quadrants), axis=None)) > 0:
+        np.multiply(state.local, state.cs, out=self.quadrants)
+        if not _all_positive(self.quadrants_flat):
             return False
         if self.mapped is not p:
             self.frame_map(p)
