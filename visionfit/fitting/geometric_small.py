@@ -405,9 +405,9 @@ def fit_small(framed) -> GeometricSolution | None:
         return None                 # the runaway rule restarts it
     (cx, cy), k = framed.centroid, framed.radius
     zx, zy, a, b, alpha = p
-    return GeometricSolution(center=(zx * k + cx, zy * k + cy), semi_axes=(a * k, b * k), angle=alpha,
-                             t=state.t.copy(), iterations=iterations, status="converged", message=message,
-                             cost=state.cost * k * k)
+    # center, semi_axes, angle, t, iterations, status, message, cost (positional: no keyword matching)
+    return GeometricSolution((zx * k + cx, zy * k + cy), (a * k, b * k), alpha, state.t.copy(), iterations,
+                             "converged", message, state.cost * k * k)
 
 
 #: Each thread's workspaces by number of points, the most recent few.
@@ -417,6 +417,9 @@ _WORKSPACES = threading.local()
 def _workspace(n) -> SmallRun:
     """A run for n points, reused from this thread's last fits (its arrays and views cost more
     to make than a step)."""
+    last = getattr(_WORKSPACES, "last", None)
+    if last is not None and last.n == n:
+        return last                    # the same size as this thread's last fit
     cache = getattr(_WORKSPACES, "by_size", None)
     if cache is None:
         cache = _WORKSPACES.by_size = {}
@@ -425,7 +428,7 @@ def _workspace(n) -> SmallRun:
         work = SmallRun(n)
     elif len(cache) >= 8:
         cache.pop(next(iter(cache)))
-    cache[n] = work                    # the most recently used last
+    cache[n] = _WORKSPACES.last = work   # the most recently used last
     return work
 
 
