@@ -96,12 +96,13 @@ def clear_frame(points, keep_rows: bool = True):
     rows = np.empty((6, n))
     xy = rows[:2]
     np.copyto(xy, points.T)              # contiguous x and y: sums along them are fast
-    sx, sy = np.add.reduce(xy, axis=1).tolist()   # ndarray.sum without its Python wrapper
-    centroid = cx, cy = sx / n, sy / n
+    mean = np.add.reduce(xy, axis=1, keepdims=True)   # ndarray.sum without its Python wrapper
+    np.divide(mean, n, out=mean)
+    (cx,), (cy,) = mean.tolist()
     if not (math.isfinite(cx) and math.isfinite(cy)):
         return None                      # a NaN or an infinity among the points
-    xy[0] -= cx
-    xy[1] -= cy
+    centroid = cx, cy
+    np.subtract(xy, mean, out=xy)
     # vdot and einsum (past OpenBLAS's threading size) overflow to inf without a warning
     total = float(np.vdot(xy, xy) if 2 * n <= DOT_THREADED else np.einsum("ij,ij->", xy, xy))
     if not (_SAFE_RANGE[0] < total < _SAFE_RANGE[1]):

@@ -406,12 +406,18 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
         return _result(method, pts, conic, normalize)
 
 
+@np.errstate(all="ignore")         # as a decorator: no errstate object per call
+def _small_fit_and_result(points, framed):
+    """(:func:`.geometric_small.fit_small`'s solution, its :func:`_small_result`), floating-point
+    warnings off."""
+    sol = fit_small(framed)
+    return sol, None if sol is None else _small_result(points, sol)
+
+
 def _small_geometric(points, framed) -> FitResult | None:
     """The geometric fit by the lean small-set path (:mod:`.geometric_small`), or None."""
     try:
-        with np.errstate(all="ignore"):
-            sol = fit_small(framed)
-            result = None if sol is None else _small_result(points, sol)
+        sol, result = _small_fit_and_result(points, framed)
     except (ZeroDivisionError, ValueError, OverflowError, ConicError):
         return None                 # the general path answers, or says what is wrong
     if sol is None or result is not None:
