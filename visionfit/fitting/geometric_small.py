@@ -307,10 +307,10 @@ class SmallRun:
         if solved is None:
             return None
         dq, descent = solved
-        self.set_combination(-k * dq[0], -k * dq[1], -k * dq[2], -k * dq[3], -k * dq[4], -k)
+        x0, x1, x2, x3, x4 = dq
+        self.set_combination(-k * x0, -k * x1, -k * x2, -k * x3, -k * x4, -k)
         np.matmul(self.combination, self.stepped, out=self.dt_rows)   # dt; -k B . (dq, 1)
-        damped = H[0][0] * dq[0] * dq[0] + H[1][1] * dq[1] * dq[1] + H[2][2] * dq[2] * dq[2] \
-            + H[3][3] * dq[3] * dq[3] + H[4][4] * dq[4] * dq[4]
+        damped = H[0][0] * x0 * x0 + H[1][1] * x1 * x1 + H[2][2] * x2 * x2 + H[3][3] * x3 * x3 + H[4][4] * x4 * x4
         # the model's decrease -g.x + lam x^T D x over (dq, dt): -g.x from the reduced system's
         # Cholesky factor, plus k GU[5][5] for the eliminated t; x^T D x's t part, sum f' dt^2
         reduction = descent + k * GU[5][5] + lam * (damped + float(self.dt_scaled.dot(self.dt)))
@@ -450,7 +450,8 @@ def _iterate(run, p, cur, trial):
             return None
         dq, predicted = step
         c, s = math.cos(p[4]), math.sin(p[4])
-        dp = d0, d1, d2, d3, d4 = c * dq[0] - s * dq[1], s * dq[0] + c * dq[1], dq[2], dq[3], dq[4]
+        q0, q1, d2, d3, d4 = dq
+        dp = d0, d1, d2, d3, d4 = c * q0 - s * q1, s * q0 + c * q1, d2, d3, d4
         new_p = [p[0] + d0, p[1] + d1, p[2] + d2, p[3] + d3, p[4] + d4]
         if not (new_p[2] > 0 and new_p[3] > 0):
             return None
