@@ -273,11 +273,11 @@ def _small_result(points, sol) -> FitResult | None:
 def _clearly_an_ellipse(cx, cy, a, b) -> bool:
     """Whether :func:`.result.ellipse_conic` of the ellipse of centre (cx, cy) and semi-axes
     a >= b is sure to have finite coefficients and to classify as an ellipse: in its own frame
-    its unit coefficients have ``|B^2 - 4AC| / (A^2 + B^2/2 + C^2) = 4 r^2 / (1 + r^4)`` and a central value ratio of
-    ``r^2 / sqrt(1 + r^4)``, r = b / a: above 1e-6 for r >= 1e-3, far above the tolerances
-    (1e-10, 1e-12) and the coefficients' rounding (1e-9 of them); and with a in (1e-100,
-    1e100) and the centre within 1e100 a, the coefficients in the caller's coordinates stay
-    below 1e210."""
+    its unit coefficients have ``|B^2 - 4AC| / (A^2 + B^2/2 + C^2) = 4 r^2 / (1 + r^4)`` and
+    a central value ratio of ``r^2 / sqrt(1 + r^4)``, r = b / a: above 1e-6 for r >= 1e-3, far
+    above the tolerances (1e-10, 1e-12) and the coefficients' rounding (1e-9 of them); and with
+    a in (1e-100, 1e100) and the centre within 1e100 a, the coefficients in the caller's
+    coordinates stay below 1e210."""
     return b >= 1e-3 * a and 1e-100 < a < 1e100 and abs(cx) + abs(cy) < 1e100 * a
 
 
