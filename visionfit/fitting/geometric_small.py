@@ -30,6 +30,7 @@ the caller takes the general path.
 from __future__ import annotations
 
 import math
+import struct
 import threading
 from functools import partial
 
@@ -46,6 +47,9 @@ SMALL_N = 512
 
 #: The general path's defaults, which this path implements (no options).
 _XTOL, _FTOL, _MAX_ITER, _MAX_AXIS_RATIO = 1e-10, 1e-14, 200, 1e3
+
+#: Bounds of :meth:`SmallRun.bounds` that hold clearly (then the points' extent is not needed).
+_CLEAR_BOUND = 0.999 * _MAX_AXIS_RATIO
 
 #: MINPACK's test (a rejected step, both relative changes at most ftol) is taken only at a
 #: damping no larger than the initial one, where the damped step's predicted decrease is
@@ -108,8 +112,20 @@ _CURVATURE_COLUMNS = (_U0, 11 + _U1, _NX, 11 + _NY)
 
 _ROWS = _product_rows()
 
-#: ``x.min()`` without ndarray.min's Python wrapper (the same NaN propagation).
-_MIN, _MAX = np.minimum.reduce, np.maximum.reduce
+def _writer(array: np.ndarray):
+    """A function that writes its float arguments into the C-ordered float64 ``array``, in
+    order (``struct.pack_into`` on its memory: about half of a slice assignment's cost)."""
+    return partial(struct.Struct(f"{array.size}d").pack_into, memoryview(array).cast("B"), 0)
+
+
+#: ``x.max()`` without ndarray.max's Python wrapper (the same NaN propagation).
+_MAX = np.maximum.reduce
+
+
+def _all_positive(x) -> bool:
+    """Whether every entry of the 1-D array x is > 0 (False where one is NaN): its least entry
+    by argmin, which returns the first NaN, a third of a minimum reduction's cost."""
+    return x[x.argmin()] > 0
 
 
 def small_start(framed):
@@ -122,7 +138,7 @@ def small_start(framed):
     norm = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3 + a4 * a4 + a5 * a5)
     if not norm > 0 or not math.isfinite(norm):
         return None
-    geometry = ellipse_geometry([v / norm for v in ref])
+    geometry = ellipse_geometry((a0 / norm, a1 / norm, a2 / norm, a3 / norm, a4 / norm, a5 / norm))
     if geometry is None:
         return None
     (zx, zy), (a, b), alpha = geometry
@@ -153,11 +169,12 @@ class SmallRun:
 
     def __init__(self, n):
         self.n, self.extent = n, None
+        self.clear_low = 1.001e-9 * math.sqrt(n)
         Zs = np.zeros((2, 11, n))
         self.states = _State(Zs[0]), _State(Zs[1])
         self.points = Zs[:, _X:_ONE + 1]
         self.K = np.zeros((6, 5))                  # (u, r, n) from (x, y, 1, cos t, sin t)
-        self.Kf = self.K.reshape(-1)
+        self.set_K = _writer(self.K)
         self.K_local, self.K_residual, self.mapped = self.K[:2, :3], self.K[2:4], None
         self.P = np.empty((2, 11, n))
         self.products, self.gram_state, self.delta = self.P.reshape(22, n), None, np.empty(n)
@@ -174,6 +191,7 @@ class SmallRun:
         self.S_last = S[50:].reshape(-1)
         self.signs = np.concatenate([np.ones(n), -np.ones(n)])
         self.combination = np.ones(6)
+        self.set_combination = _writer(self.combination)
         self.dt_rows = np.empty((2, n))
         self.dt, self.dt_scaled = self.dt_rows
         self.step_rows, self.curvatures = S[24:], S[50]
@@ -181,6 +199,7 @@ class SmallRun:
         self.F4 = self.F.reshape(4, 2, n)
         self.foot_map, self.foot = np.zeros((2, 8)), np.empty((2, n))
         self.quadrants = np.empty((2, n))
+        self.quadrants_flat = self.quadrants.reshape(-1)
 
     def reset(self, framed):
         """Start on the points of ``framed`` (rows x, y, 1 of its normalised points)."""
@@ -190,9 +209,9 @@ class SmallRun:
     def bounds(self, p) -> bool:
         """Not "unbounded" or "degenerate" by the general path's per-iterate check (the points'
         RMS radius is 1, so their extent lies in [1, sqrt(n)]: it is computed only near a bound)."""
-        big, low = max(abs(p[2]), abs(p[3])), min(abs(p[2]), abs(p[3]))
-        if big < 0.999 * _MAX_AXIS_RATIO and math.hypot(p[0], p[1]) < 0.999 * _MAX_AXIS_RATIO \
-                and low > 1.001e-9 * math.sqrt(self.n):
+        a, b = abs(p[2]), abs(p[3])
+        big, low = (a, b) if a >= b else (b, a)
+        if big < _CLEAR_BOUND and math.hypot(p[0], p[1]) < _CLEAR_BOUND and low > self.clear_low:
             return True
         return _check_iterate(p, big, self.points_extent(), _MAX_AXIS_RATIO)[0] == "running"
 
@@ -208,13 +227,13 @@ class SmallRun:
         c, s = math.cos(alpha), math.sin(alpha)
         t0, t1 = -(c * zx + s * zy), s * zx - c * zy
         self.mapped = p
-        self.Kf[:] = (c, s, t0, 0.0, 0.0, -s, c, t1, 0.0, 0.0, c, s, t0, -a, 0.0, -s, c, t1, 0.0, -b,
-                      0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, 0.0, 0.0, a)
+        self.set_K(c, s, t0, 0.0, 0.0, -s, c, t1, 0.0, 0.0, c, s, t0, -a, 0.0, -s, c, t1, 0.0, -b,
+                   0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, 0.0, 0.0, a)
 
     def start(self, p, state):
         """t = arg(u0 / a + i u1 / b) at the start p, as the general path's, and its cost."""
         self.frame_map(p)
-        np.matmul(self.K_local, state.points, out=state.local)
+        np.dot(self.K_local, state.points, out=state.local)
         np.arctan2(state.u1, state.u0 * (p[3] / p[2]), out=state.t)
         np.subtract(state.t, math.pi / 2, out=state.shifted)
         np.cos(state.angles, out=state.cs)
@@ -224,7 +243,7 @@ class SmallRun:
         """One Newton pass on the feet of ``state`` at p (K set; cos t and sin t and u there),
         then its values; False where some point has f' <= 0."""
         f, df = self.foot_values(p, state)
-        if not _MIN(df) > 0:
+        if not _all_positive(df):
             return False
         np.divide(f, df, out=df)
         np.subtract(state.angles, df, out=state.angles)
@@ -234,8 +253,8 @@ class SmallRun:
     def values(self, state):
         """cos t, sin t, u, r and n of ``state`` (K set), and its cost."""
         np.cos(state.angles, out=state.cs)
-        np.matmul(self.K, state.values, out=state.lines)
-        state.cost = float(state.flat @ state.flat)
+        np.dot(self.K, state.values, out=state.lines)
+        state.cost = float(state.flat.dot(state.flat))
         state.grams = None
 
     def trial(self, p, cur, trial, project: bool) -> bool:
@@ -255,8 +274,8 @@ class SmallRun:
         R, (c0, c1, c2, c3), gap, f = self.rows, _CURVATURE_COLUMNS, a * a - b * b, _CURVATURE
         R[f, c0], R[f, c1], R[f, c2], R[f, c3] = a / b, b / a, -gap / (b * b), gap / (a * a)
         R[_B2, 11 + _R0], R[_B3, _R1] = 1 / a, -1 / b
-        np.matmul(R, self.products, out=self.step_rows)
-        if not _MIN(self.curvatures) > 0:
+        np.dot(R, self.products, out=self.step_rows)
+        if not _all_positive(self.curvatures):
             return False
         np.divide(self.plain, self.divisors, out=self.weighted)
         np.matmul(self.weighted, self.plain_t, out=self.G)
@@ -264,7 +283,7 @@ class SmallRun:
         # the angle's second derivatives the Gauss-Newton terms leave out: with the centre's
         # (sum r1, -sum r0 = the gradient's (-g1, g0)) and its own, -sum r.u = -(cost + sum r.m),
         # m = (a cos t, b sin t) the model point (r.m = f' - |n|^2)
-        curvature = float(self.S_last @ self.signs)
+        curvature = float(self.S_last.dot(self.signs))
         grams.append((-H[1][5], H[0][5], -(state.cost + curvature)))
         state.grams = grams
         return True
@@ -288,14 +307,13 @@ class SmallRun:
         if solved is None:
             return None
         dq, descent = solved
-        v = self.combination
-        v[:] = [-k * dq[0], -k * dq[1], -k * dq[2], -k * dq[3], -k * dq[4], -k]
-        np.matmul(v, self.stepped, out=self.dt_rows)   # dt; -k B . (dq, 1)
-        damped = H[0][0] * dq[0] * dq[0] + H[1][1] * dq[1] * dq[1] + H[2][2] * dq[2] * dq[2] \
-            + H[3][3] * dq[3] * dq[3] + H[4][4] * dq[4] * dq[4]
+        x0, x1, x2, x3, x4 = dq
+        self.set_combination(-k * x0, -k * x1, -k * x2, -k * x3, -k * x4, -k)
+        np.matmul(self.combination, self.stepped, out=self.dt_rows)   # dt; -k B . (dq, 1)
+        damped = H[0][0] * x0 * x0 + H[1][1] * x1 * x1 + H[2][2] * x2 * x2 + H[3][3] * x3 * x3 + H[4][4] * x4 * x4
         # the model's decrease -g.x + lam x^T D x over (dq, dt): -g.x from the reduced system's
         # Cholesky factor, plus k GU[5][5] for the eliminated t; x^T D x's t part, sum f' dt^2
-        reduction = descent + k * GU[5][5] + lam * (damped + float(self.dt_scaled @ self.dt))
+        reduction = descent + k * GU[5][5] + lam * (damped + float(self.dt_scaled.dot(self.dt)))
         return dq, state.cost - reduction
 
     def gradient_norm(self, p, state) -> float:
@@ -319,7 +337,7 @@ class SmallRun:
         K[1, 3] = gap
         K[0, 5] = K[1, 4] = a
         K[0, 6], K[1, 7] = -b, b
-        return np.matmul(K, self.F, out=self.foot)
+        return np.dot(K, self.F, out=self.foot)
 
     def settle(self, p, state) -> bool:
         """Newton passes on the feet of ``state`` (each where f' > 0) until one moves them by
@@ -333,21 +351,22 @@ class SmallRun:
                 delta = np.divide(self.S[35], self.S[50], out=self.delta)
             else:
                 f, df = self.foot_values(p, state)
-                if not _MIN(df) > 0:
+                if not _all_positive(df):
                     return False
                 delta = np.divide(f, df, out=df)
             np.subtract(state.angles, delta, out=state.angles)
             np.cos(state.angles, out=state.cs)
-            if float(delta @ delta) <= _FOOT_TOL:
+            if float(delta.dot(delta)) <= _FOOT_TOL:
                 break
         else:
             return False
-        if not float(_MIN(np.multiply(state.local, state.cs, out=self.quadrants), axis=None)) > 0:
+        np.multiply(state.local, state.cs, out=self.quadrants)
+        if not _all_positive(self.quadrants_flat):
             return False
         if self.mapped is not p:
             self.frame_map(p)
-        np.matmul(self.K_residual, state.values, out=state.residual)
-        state.cost = float(state.flat @ state.flat)
+        np.dot(self.K_residual, state.values, out=state.residual)
+        state.cost = float(state.flat.dot(state.flat))
         return True
 
 
@@ -386,9 +405,9 @@ def fit_small(framed) -> GeometricSolution | None:
         return None                 # the runaway rule restarts it
     (cx, cy), k = framed.centroid, framed.radius
     zx, zy, a, b, alpha = p
-    return GeometricSolution(center=(zx * k + cx, zy * k + cy), semi_axes=(a * k, b * k), angle=alpha,
-                             t=state.t.copy(), iterations=iterations, status="converged", message=message,
-                             cost=state.cost * k * k)
+    # center, semi_axes, angle, t, iterations, status, message, cost (positional: no keyword matching)
+    return GeometricSolution((zx * k + cx, zy * k + cy), (a * k, b * k), alpha, state.t.copy(), iterations,
+                             "converged", message, state.cost * k * k)
 
 
 #: Each thread's workspaces by number of points, the most recent few.
@@ -398,6 +417,9 @@ _WORKSPACES = threading.local()
 def _workspace(n) -> SmallRun:
     """A run for n points, reused from this thread's last fits (its arrays and views cost more
     to make than a step)."""
+    last = getattr(_WORKSPACES, "last", None)
+    if last is not None and last.n == n:
+        return last                    # the same size as this thread's last fit
     cache = getattr(_WORKSPACES, "by_size", None)
     if cache is None:
         cache = _WORKSPACES.by_size = {}
@@ -406,7 +428,7 @@ def _workspace(n) -> SmallRun:
         work = SmallRun(n)
     elif len(cache) >= 8:
         cache.pop(next(iter(cache)))
-    cache[n] = work                    # the most recently used last
+    cache[n] = _WORKSPACES.last = work   # the most recently used last
     return work
 
 
@@ -428,7 +450,8 @@ def _iterate(run, p, cur, trial):
             return None
         dq, predicted = step
         c, s = math.cos(p[4]), math.sin(p[4])
-        dp = d0, d1, d2, d3, d4 = c * dq[0] - s * dq[1], s * dq[0] + c * dq[1], dq[2], dq[3], dq[4]
+        q0, q1, d2, d3, d4 = dq
+        dp = d0, d1, d2, d3, d4 = c * q0 - s * q1, s * q0 + c * q1, d2, d3, d4
         new_p = [p[0] + d0, p[1] + d1, p[2] + d2, p[3] + d3, p[4] + d4]
         if not (new_p[2] > 0 and new_p[3] > 0):
             return None
@@ -444,9 +467,14 @@ def _iterate(run, p, cur, trial):
                 status, message = _no_descent(partial(run.gradient_norm, p, cur))
                 return (p, cur, iterations, message) if status == "converged" else None
             continue
-        gain = min(1.0, (cost - new_cost) / max(cost - predicted, 1e-300))
-        lam, nu = max(lam * max(1 / 3, 1 - (2 * gain - 1) ** 3), 1e-15), 2.0
-        relative_drop = (cost - new_cost) / max(cost, 1e-300)
+        # min and max as the builtins decide them (NaN included), without their calls
+        model_drop, drop = cost - predicted, cost - new_cost
+        gain = drop / (1e-300 if 1e-300 > model_drop else model_drop)
+        gain = gain if gain < 1.0 else 1.0
+        shrink = 1 - (2 * gain - 1) ** 3
+        lam, nu = lam * (shrink if shrink > 1 / 3 else 1 / 3), 2.0
+        lam = 1e-15 if 1e-15 > lam else lam
+        relative_drop = drop / (1e-300 if 1e-300 > cost else cost)
         p, cur, trial = new_p, trial, cur
         if not run.bounds(p):
             return None
