@@ -175,14 +175,8 @@ def ellipse_geometry(a):
     f0 = F + (D * cx + E * cy) / 2
     if abs(f0) / (math.sqrt(quad) * (1 + cx * cx + cy * cy)) <= DEGENERATE_TOL or not f0 * (A + C) < 0:
         return None
-    r, det2 = math.hypot(A - C, B), A * C - B * B / 4
-    if A + C >= 0:
-        a1 = (A + C + r) / 2
-        c1 = det2 / a1 if a1 != 0 else 0.0
-    else:
-        c1 = (A + C - r) / 2
-        a1 = det2 / c1 if c1 != 0 else 0.0
-    ax1, ax2, alpha = math.sqrt(-f0 / a1), math.sqrt(-f0 / c1), 0.5 * math.atan2(B, A - C)
+    alpha, a1, c1 = _principal_coefficients(a)
+    ax1, ax2 = math.sqrt(-f0 / a1), math.sqrt(-f0 / c1)
     if ax1 >= ax2:
         return (cx, cy), (ax1, ax2), wrap_angle(alpha)
     return (cx, cy), (ax2, ax1), wrap_angle(alpha + math.pi / 2)
