@@ -263,6 +263,13 @@ def _squared_power(A, squarings):
 #: other eigenvectors; the error of a vector read from it is about as large).
 _RANK_ONE_TOL = 1e-13
 
+#: The same test read one squaring short, on the power whose square is returned (free:
+#: the square's trace is that power's ``tr(P^2)``). Near rank one, with the other
+#: eigenvalues r_i of P / tr(P), the defect is about 2 sum r_i, and the square's about
+#: 2 sum r_i^2 <= (2 sum r_i)^2 / 2: a defect of at most sqrt(2 * :data:`_RANK_ONE_TOL`)
+#: one squaring short leaves at most :data:`_RANK_ONE_TOL` in the returned power.
+_SHORT_RANK_ONE_TOL = math.sqrt(2 * _RANK_ONE_TOL)
+
 
 def dominant_power(A: np.ndarray):
     """(P, trace, ok): ``P = trace v v^T`` (K, 6, 6), for the unit eigenvector v of the
@@ -287,16 +294,19 @@ def dominant_power(A: np.ndarray):
 
 
 def _squared_trace(A, squarings):
-    """:func:`dominant_power` with a given number of squarings."""
+    """:func:`dominant_power` with a given number (at least one) of squarings."""
     P = A @ A
     P *= (1.0 / np.einsum("kii->k", P))[:, None, None]
     spare = np.empty_like(P)
-    for _ in range(squarings):
+    for _ in range(squarings - 1):
         np.matmul(P, P, out=spare)
         P, spare = spare, P
-    trace = np.einsum("kii->k", P)
-    square = trace * trace
-    return P, trace, square - np.einsum("kij,kji->k", P, P) <= _RANK_ONE_TOL * square
+    before = np.einsum("kii->k", P)
+    np.matmul(P, P, out=spare)
+    P = spare
+    trace = np.einsum("kii->k", P)            # tr(P^2) of the power one squaring short
+    square = before * before
+    return P, trace, square - trace <= _SHORT_RANK_ONE_TOL * square
 
 
 # --- HyperLS from the moments of each set --------------------------------------------------

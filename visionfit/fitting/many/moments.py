@@ -95,8 +95,9 @@ def _high_sums(planes: np.ndarray, d: int, out: np.ndarray) -> None:
     loop: no threaded BLAS)."""
     a, top = d - BUILT_DEGREE, monomial_index(BUILT_DEGREE, 0)
     row = planes[top:top + BUILT_DEGREE + 1]
-    np.einsum("ikn,kn->ik", row, planes[monomial_index(a, 0)], out=out[:BUILT_DEGREE + 1])
-    np.einsum("ikn,kn->ik", row[BUILT_DEGREE + 1 - a:], planes[monomial_index(0, a)], out=out[BUILT_DEGREE + 1:])
+    out[:BUILT_DEGREE + 1] = np.matmul(row[:, :, None, :], planes[monomial_index(a, 0), :, :, None])[..., 0, 0]
+    out[BUILT_DEGREE + 1:] = np.matmul(row[BUILT_DEGREE + 1 - a:, :, None, :],
+                                       planes[monomial_index(0, a), :, :, None])[..., 0, 0]
 
 
 def normalised(sums: np.ndarray, radius: np.ndarray) -> np.ndarray:
