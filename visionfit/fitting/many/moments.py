@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import GEMV_THREADED, rows_times
+from ..kernels import GEMM_THREADED, GEMV_THREADED, rows_times
 from ..statistical import monomial_index
 
 #: The columns of the design matrix as powers (p, q) of x^p y^q, linear first:
@@ -35,8 +35,9 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
     block, the monomials up to degree 3 are built one contiguous plane each and summed along
     the points by one matrix-vector product per block, small enough to stay in one thread (see
     :mod:`visionfit.fitting.kernels`); those of degree 4 to 6 are never built: their sums are
-    products of two built planes summed along the points (:func:`_high_sums`; reading two
-    planes costs less than writing a third and reading it).
+    products of two built planes summed along the points (:func:`_high_sums`, one stacked
+    matrix product per block; reading two planes costs less than writing a third and
+    reading it).
 
     Examples
     --------
@@ -78,8 +79,8 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
             sums[first_plane:built, lo:hi] = planes[first_plane:] @ ones
         else:                          # sets too long for one-thread BLAS: numpy's own loop
             sums[first_plane:built, lo:hi] = np.einsum("mkn,n->mk", planes[first_plane:], ones)
-        for d in range(BUILT_DEGREE + 1, degree + 1):
-            _high_sums(planes, d, sums[monomial_index(d, 0):monomial_index(d + 1, 0), lo:hi])
+        if degree > BUILT_DEGREE:
+            sums[built:, lo:hi] = _high_sums(planes, degree).T
     return centroid, sums
 
 
@@ -87,17 +88,42 @@ def centred_moments(Q: np.ndarray, mask: np.ndarray | None, degree: int):
 BUILT_DEGREE = 3
 
 
-def _high_sums(planes: np.ndarray, d: int, out: np.ndarray) -> None:
-    """The sums (d + 1, k) along the points of the monomials of degree ``d`` (above
-    :data:`BUILT_DEGREE`, at most twice it), from the built ``planes`` (m, k, n): with
-    ``a = d - BUILT_DEGREE``, ``x^a`` times each monomial of the top built degree gives
-    x^d down to x^a y^(d-a), and ``y^a`` times its last a monomials the rest (numpy's own
-    loop: no threaded BLAS)."""
-    a, top = d - BUILT_DEGREE, monomial_index(BUILT_DEGREE, 0)
-    row = planes[top:top + BUILT_DEGREE + 1]
-    out[:BUILT_DEGREE + 1] = np.matmul(row[:, :, None, :], planes[monomial_index(a, 0), :, :, None])[..., 0, 0]
-    out[BUILT_DEGREE + 1:] = np.matmul(row[BUILT_DEGREE + 1 - a:, :, None, :],
-                                       planes[monomial_index(0, a), :, :, None])[..., 0, 0]
+def _high_pairs(degree: int) -> tuple[int, np.ndarray]:
+    """(rows, picks) of :func:`_high_sums`: how many built planes from plane 1 on it
+    multiplies by the top-degree ones, and where, among those products flattened (plane
+    major), each monomial of degree above :data:`BUILT_DEGREE` up to ``degree`` is, in
+    the order of :func:`centred_moments`' rows. With ``a = d - BUILT_DEGREE``, ``x^a`` times
+    each top monomial gives x^d down to x^a y^(d-a), and ``y^a`` times the last a of them
+    the rest."""
+    top = BUILT_DEGREE + 1
+    rows = monomial_index(0, degree - BUILT_DEGREE)
+    picks = []
+    for d in range(BUILT_DEGREE + 1, degree + 1):
+        a = d - BUILT_DEGREE
+        picks += [(monomial_index(a, 0) - 1) * top + j for j in range(top)]
+        picks += [(monomial_index(0, a) - 1) * top + j for j in range(top - a, top)]
+    return rows, np.array(picks)
+
+
+_HIGH_PAIRS = {d: _high_pairs(d) for d in range(BUILT_DEGREE + 1, 2 * BUILT_DEGREE + 1)}
+
+
+def _high_sums(planes: np.ndarray, degree: int) -> np.ndarray:
+    """The sums (k, m) along the points of the monomials of degree above
+    :data:`BUILT_DEGREE` up to ``degree`` (at most twice it), from the built ``planes``
+    (monomials, k sets, n points): the products of planes 1 to ``rows`` with the
+    top-degree planes (:func:`_high_pairs`), summed along the points for each set by one
+    stacked matrix product (read through transposed views, no copy; numpy's own loop
+    when one set's product would start threaded BLAS), of which the needed ones are picked."""
+    rows, picks = _HIGH_PAIRS[degree]
+    top = monomial_index(BUILT_DEGREE, 0)
+    left = planes[1:rows + 1].transpose(1, 0, 2)
+    right = planes[top:top + BUILT_DEGREE + 1].transpose(1, 2, 0)
+    if rows * (BUILT_DEGREE + 1) * planes.shape[2] > GEMM_THREADED:
+        products = np.einsum("kin,knj->kij", left, right)
+    else:
+        products = np.matmul(left, right)
+    return products.reshape(len(products), -1)[:, picks]
 
 
 def normalised(sums: np.ndarray, radius: np.ndarray) -> np.ndarray:
