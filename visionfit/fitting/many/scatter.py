@@ -239,15 +239,22 @@ _SOLVE_BLOCK = 1024
 def _inverse_moments(r, n):
     """(K, 6, 6): ``M^-1`` for ``M = (1/n) sum xi xi^T``, rows and columns in the standard
     order, from factors given as rows (:func:`~visionfit.fitting.many.moments.cholesky_entries`):
-    ``M^-1 = W W^T`` for ``W = R^-1`` in xi's scale, summed entry by entry over R^-1's rows
-    (an upper-triangular R^-1 leaves 56 products of rows, far cheaper than building W)."""
+    ``M^-1 = W W^T`` for ``W = R^-1`` in xi's scale (R^-1's rows times ``sqrt(n)`` over
+    xi's factors), summed entry by entry over W's rows (an upper-triangular W leaves 56
+    products of rows, far cheaper than building W)."""
     t = upper_inverse_entries(r)
+    root = np.sqrt(n)
+    w = []
+    for a, pa in enumerate(STANDARD_ORDER):
+        scale = root * (1.0 / XI_TO_COEFFS[a])
+        w.append([None if j < pa else t[pa][j] * scale for j in range(6)])
     out = np.empty((6, 6, len(n)))
     for a, pa in enumerate(STANDARD_ORDER):
         for b in range(a, 6):
-            pb = STANDARD_ORDER[b]
-            entry = sum(t[pa][j] * t[pb][j] for j in range(max(pa, pb), 6))
-            entry *= n * (1.0 / (XI_TO_COEFFS[a] * XI_TO_COEFFS[b]))
+            first = max(pa, STANDARD_ORDER[b])
+            entry = w[a][first] * w[b][first]
+            for j in range(first + 1, 6):
+                entry += w[a][j] * w[b][j]
             out[a, b] = entry
             out[b, a] = entry
     return np.ascontiguousarray(np.moveaxis(out, 2, 0))
