@@ -4,7 +4,8 @@
 stable argsort with ``return_index``); :func:`unique_sorted` and
 :func:`first_occurrences` do the same jobs with one plain sort. Many sets of
 points, samples or vertices are kept one after another in flat arrays;
-:func:`segment_starts` and :func:`positions_in_segments` index them.
+:func:`segment_starts` and :func:`positions_in_segments` index them. Image-sized work
+done a few rows at a time takes its rows from :func:`row_blocks`.
 """
 
 from __future__ import annotations
@@ -85,6 +86,19 @@ def positions_in_segments(sizes) -> np.ndarray:
     """
     sizes = np.asarray(sizes, dtype=np.intp)
     return np.arange(int(sizes.sum())) - np.repeat(segment_starts(sizes), sizes)
+
+
+def row_blocks(height: int, width: int, pixels: int) -> list[slice]:
+    """Slices of consecutive rows of an image ``height`` x ``width``, each about ``pixels``
+    pixels (at least one row), covering all its rows.
+
+    Examples
+    --------
+    >>> [(r.start, r.stop) for r in row_blocks(5, 4, 8)]
+    [(0, 2), (2, 4), (4, 5)]
+    """
+    step = max(1, pixels // max(1, width))
+    return [slice(r, min(r + step, height)) for r in range(0, height, step)]
 
 
 def null_vectors_3x3(r0, r1, r2) -> tuple[np.ndarray, np.ndarray]:

@@ -21,6 +21,7 @@ import os
 
 import numpy as np
 
+from .._arrays import row_blocks
 from ..io.images import RGB_WEIGHTS, read_image, to_gray
 
 #: The weight of the colour differences R - Y and B - Y beside the gray level.
@@ -63,8 +64,7 @@ def edge_image(image, color: bool, max_pixels: int) -> np.ndarray:
     rgb = arr[:, :, :3].view(np.uint8) if arr.dtype == bool else arr[:, :, :3]
     if np.array_equal(rgb[:, :, 0], rgb[:, :, 1]) and np.array_equal(rgb[:, :, 0], rgb[:, :, 2]):
         return gray
-    step = max(1, _CHUNK_PIXELS // rgb.shape[1])
-    chunks = [slice(r, r + step) for r in range(0, rgb.shape[0], step)]
+    chunks = row_blocks(rgb.shape[0], rgb.shape[1], _CHUNK_PIXELS)
     # the luma of each chunk's halves, kept for the colour channels below (the same arrays)
     # unless that would hold more than 8 bytes a pixel of a large picture
     kept = [_half_luma(rgb, rows) for rows in chunks] if gray.size <= _KEEP_LUMA_PIXELS else None
@@ -97,9 +97,7 @@ _BLOCK_PIXELS = 1 << 15
 def _colour_differences(out: np.ndarray, rgb: np.ndarray, luma: np.ndarray, gain: float) -> None:
     """``out[:, :, 1]`` and ``out[:, :, 2]`` = (R / 2 - luma) and (B / 2 - luma) times ``gain``
     (float64, then float32), block of rows by block."""
-    step = max(1, _BLOCK_PIXELS // out.shape[1])
-    for r in range(0, out.shape[0], step):
-        rows = slice(r, r + step)
+    for rows in row_blocks(out.shape[0], out.shape[1], _BLOCK_PIXELS):
         for channel, source in ((1, 0), (2, 2)):
             difference = np.multiply(rgb[rows, :, source], 0.5, dtype=np.float64)
             difference -= luma[rows]

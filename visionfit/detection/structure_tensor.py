@@ -2,7 +2,7 @@
 
 :func:`banded_gradient` is the body of :func:`~visionfit.detection.edges.color_gradient`:
 it takes the channels' gradient function as an argument, so that this module imports nothing
-of the project. Each band of rows gets its channels' gradients with a margin of ``halo`` rows
+of the project but its array helpers (:func:`~visionfit._arrays.row_blocks`). Each band of rows gets its channels' gradients with a margin of ``halo`` rows
 of image on either side (the smoothing and derivative kernels' reach: the band's rows are then
 what the whole image gives, to the bit), so that no more than a band's channel gradients are held
 at once. Within a band, the structure tensor and its principal direction
@@ -15,6 +15,8 @@ whole plane is made, and no fresh memory is touched per band).
 from __future__ import annotations
 
 import numpy as np
+
+from .._arrays import row_blocks
 
 #: Bands of rows hold about this many pixels (a photograph of up to a megapixel is one band).
 BAND_PIXELS = 1 << 20
@@ -37,19 +39,24 @@ def banded_gradient(image: np.ndarray, gradient, halo: int, lead_fraction: float
     [0.0, 0.0, 0.0, 50.0, 50.0, 0.0, 0.0, 0.0]
     """
     height, width, channels = image.shape
-    step = max(1, band_pixels // width)
-    if step >= height:      # one band: the first channel's gradient becomes the result, in place
+    bands = row_blocks(height, width, band_pixels)
+    if len(bands) == 1:     # one band: the first channel's gradient becomes the result, in place
         band = [gradient(np.ascontiguousarray(image[:, :, c])) for c in range(channels)]
         _merged(band, *band[0], lead_fraction, sign_fraction)
         return band[0]
     gx, gy = np.empty((height, width), np.float32), np.empty((height, width), np.float32)
-    for top in range(0, height, step):
-        bottom = min(height, top + step)
-        above, below = max(0, top - halo), min(height, bottom + halo)
-        band = [tuple(g[top - above:bottom - above] for g in gradient(np.ascontiguousarray(image[above:below, :, c])))
-                for c in range(channels)]
-        _merged(band, gx[top:bottom], gy[top:bottom], lead_fraction, sign_fraction)
+    for rows in bands:
+        source, inner = _with_halo(rows, halo, height)
+        band = [tuple(g[inner] for g in gradient(np.ascontiguousarray(image[source, :, c]))) for c in range(channels)]
+        _merged(band, gx[rows], gy[rows], lead_fraction, sign_fraction)
     return gx, gy
+
+
+def _with_halo(rows: slice, halo: int, height: int) -> tuple[slice, slice]:
+    """The rows of the image a band of ``rows`` is computed from (``halo`` more either side,
+    within its ``height``), and where the band's own rows are among them."""
+    above, below = max(0, rows.start - halo), min(height, rows.stop + halo)
+    return slice(above, below), slice(rows.start - above, rows.stop - above)
 
 
 #: Bands of :func:`gradient_in_bands` hold about this many pixels (2 MB of float32: under the 4 MB
@@ -78,13 +85,13 @@ def gradient_in_bands(plane: np.ndarray, gradient, halo: int,
     """
     height, width = plane.shape
     gx, gy = np.empty((height, width), np.float32), np.empty((height, width), np.float32)
-    step = max(1, band_pixels // width)
+    bands = row_blocks(height, width, band_pixels)
+    step = bands[0].stop
     buffers = [np.empty((min(height, step + 2 * halo), width), np.float32) for _ in range(3)]
-    for top in range(0, height, step):
-        bottom = min(height, top + step)
-        above, below = max(0, top - halo), min(height, bottom + halo)
-        bx, by = gradient(np.ascontiguousarray(plane[above:below]), [b[:below - above] for b in buffers])
-        gx[top:bottom], gy[top:bottom] = bx[top - above:bottom - above], by[top - above:bottom - above]
+    for rows in bands:
+        source, inner = _with_halo(rows, halo, height)
+        bx, by = gradient(np.ascontiguousarray(plane[source]), [b[:source.stop - source.start] for b in buffers])
+        gx[rows], gy[rows] = bx[inner], by[inner]
     return gx, gy
 
 
@@ -115,17 +122,15 @@ def _not_leading(lead_x, lead_y, rest, lead_fraction) -> np.ndarray:
     """Flat indices of the pixels where the first channel's squared gradient is under
     ``lead_fraction`` of the trace of the structure tensor, block of rows by block."""
     height, width = lead_x.shape
-    step = max(1, _BLOCK_PIXELS // width)
     found = []
-    for top in range(0, height, step):
-        rows = slice(top, top + step)
+    for rows in row_blocks(height, width, _BLOCK_PIXELS):
         lead = lead_x[rows] * lead_x[rows]
         lead += lead_y[rows] * lead_y[rows]
         others = np.zeros_like(lead)
         for x, y in rest:
             others += x[rows] * x[rows]
             others += y[rows] * y[rows]
-        found.append(np.flatnonzero((1 - lead_fraction) * lead < lead_fraction * others) + top * width)
+        found.append(np.flatnonzero((1 - lead_fraction) * lead < lead_fraction * others) + rows.start * width)
     return np.concatenate(found)
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .._arrays import row_blocks
 from ..errors import DrawError, ImageError, ParameterError
 from .files import describe_os_error, write_bytes
 from .image_header import ORIENTED_FORMATS, apply_orientation, read_header
@@ -197,7 +198,7 @@ def to_gray(image, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
     if luma is not None:
         return _stretched(luma, lo, hi).astype(np.float32)
     out = np.empty(arr.shape[:2], dtype=np.float32)
-    for rows in _row_chunks(arr.shape):
+    for rows in row_blocks(arr.shape[0], arr.shape[1], _CHUNK_PIXELS):
         out[rows] = _stretched(_luma(arr[rows]), lo, hi)
     return out
 
@@ -250,12 +251,6 @@ def _as_array(image, max_pixels: int) -> np.ndarray:
     return arr
 
 
-def _row_chunks(shape: tuple) -> list[slice]:
-    """Slices of rows holding about :data:`_CHUNK_PIXELS` pixels each."""
-    step = max(1, _CHUNK_PIXELS // max(1, shape[1]))
-    return [slice(r, min(r + step, shape[0])) for r in range(0, shape[0], step)]
-
-
 def _luma(arr: np.ndarray) -> np.ndarray:
     """The gray channel in float64: the first of gray(+alpha), the weighted sum of RGB(A);
     alpha ignored."""
@@ -276,7 +271,7 @@ def _gray_range(arr: np.ndarray) -> tuple[float, float, np.ndarray | None]:
         plane = arr if arr.ndim == 2 else arr[:, :, 0]
         lo, hi = float(plane.min()), float(plane.max())
     else:
-        chunks = _row_chunks(arr.shape)
+        chunks = row_blocks(arr.shape[0], arr.shape[1], _CHUNK_PIXELS)
         lumas = map(_luma, (arr[rows] for rows in chunks))
         if len(chunks) == 1:
             luma = next(lumas)
