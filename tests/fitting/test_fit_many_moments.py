@@ -61,7 +61,10 @@ def test_leverage_terms_are_the_per_point_sums():
     M5 = rng.normal(size=(len(pts), 6, 6))
     M5 = M5 + np.swapaxes(M5, 1, 2)
     mom = np.array([[np.sum(x ** (d - b) * y**b) for d in range(7) for b in range(d + 1)] for x, y in (p.T for p in pts)])
-    weighted, cross = statistical._leverage_terms(mom, M5)
+    upper = M5.reshape(len(M5), 36)[:, statistical._UPPER]
+    cross = statistical._leverage_sums(mom, upper) * statistical.XI_TO_COEFFS
+    weighted = cross[:, 5].copy()
+    cross[:, 5] = 0.0
     for k, p in enumerate(pts):
         want_w, want_c = np.zeros(6), np.zeros((6, 6))
         for x, y in p:

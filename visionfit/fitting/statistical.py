@@ -237,16 +237,23 @@ def _few_then_many(squared, A):
     return out
 
 
-def _squared_power(A, squarings):
-    """:func:`dominant_eigenvector` with a given number of squarings of ``A^2 / tr(A^2)``
-    (its eigenvalues are at most 1, so the powers cannot overflow): the power's largest
-    column, checked against A, then one power step of it."""
+def _normalised_power(A, squarings):
+    """``(A^2 / tr(A^2))`` squared ``squarings`` times (one stacked 6x6 product each), and a
+    spare array of its shape for one more product."""
     P = A @ A
     P *= (1.0 / np.einsum("kii->k", P))[:, None, None]       # products, not quotients: faster
     spare = np.empty_like(P)
     for _ in range(squarings):
         np.matmul(P, P, out=spare)
         P, spare = spare, P
+    return P, spare
+
+
+def _squared_power(A, squarings):
+    """:func:`dominant_eigenvector` with a given number of squarings of ``A^2 / tr(A^2)``
+    (its eigenvalues are at most 1, so the powers cannot overflow): the power's largest
+    column, checked against A, then one power step of it."""
+    P, _ = _normalised_power(A, squarings)
     v = P[np.arange(len(P)), :, np.argmax(np.einsum("kii->ki", P), axis=1)]
     v *= (1.0 / np.sqrt(np.einsum("ki,ki->k", v, v)))[:, None]
     Av = np.einsum("kij,kj->ki", A, v)
@@ -295,15 +302,9 @@ def dominant_power(A: np.ndarray):
 
 def _squared_trace(A, squarings):
     """:func:`dominant_power` with a given number (at least one) of squarings."""
-    P = A @ A
-    P *= (1.0 / np.einsum("kii->k", P))[:, None, None]
-    spare = np.empty_like(P)
-    for _ in range(squarings - 1):
-        np.matmul(P, P, out=spare)
-        P, spare = spare, P
+    P, spare = _normalised_power(A, squarings - 1)
     before = np.einsum("kii->k", P)
-    np.matmul(P, P, out=spare)
-    P = spare
+    P = np.matmul(P, P, out=spare)
     trace = np.einsum("kii->k", P)            # tr(P^2) of the power one squaring short
     square = before * before
     return P, trace, square - trace <= _SHORT_RANK_ONE_TOL * square
@@ -329,7 +330,7 @@ _XI_POWERS = ((2, 0), (1, 1), (0, 2), (1, 0), (0, 1), (0, 0))
 
 
 def _tables():
-    """The constant index tables of :func:`_leverage_polynomials`, :func:`_leverage_terms`
+    """The constant index tables of :func:`_leverage_polynomials`, :func:`_leverage_sums`
     and :func:`moment_matrix`."""
     cubic = [(d - b, b) for d in range(4) for b in range(d + 1)]
     times = {s: [monomial_index(p + dp, q + dq) for p, q in cubic] for s, (dp, dq) in (("x", (1, 0)), ("y", (0, 1)))}
@@ -374,7 +375,7 @@ def moment_matrix(mom: np.ndarray, counts: np.ndarray) -> np.ndarray:
 def _leverage_polynomials(M5: np.ndarray) -> np.ndarray:
     """(K, 6, 15): the coefficients, over the quartic monomials, of the per-point rows
     ``u = dx gx + dy gy`` (rows 0-4) and of the leverage ``lev = xi . m`` (row 5), with
-    ``m = M5^- xi``, ``gx = dx . m`` and ``gy = dy . m`` (see :func:`_leverage_terms`)."""
+    ``m = M5^- xi``, ``gx = dx . m`` and ``gy = dy . m`` (see :func:`_leverage_sums`)."""
     K, r = len(M5), math.sqrt(2)
     Mc = M5 * XI_TO_COEFFS                       # m_r = sum_s Mc[r, s] x^p_s y^q_s
     g = np.zeros((K, 2, 10))                     # gx, gy
@@ -408,26 +409,18 @@ _LEVERAGE_UPPER = _LEVERAGE_MAP[_UPPER] + np.where((_UPPER_I != _UPPER_J)[:, Non
 def _leverage_sums(mom: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """(K, 6, 6): the sums over the points of the rows ``u = dx gx + dy gy`` (rows 0-4)
     and of the leverage (row 5) times xi's monomials (columns: x^2, xy, y^2, x, y, 1), from
-    the sums of monomials ``mom`` (K, 28) and M5^-'s upper entries ``upper`` (K, 21);
-    see :func:`_leverage_terms`."""
-    K = len(mom)
-    return rows_times(upper, _LEVERAGE_UPPER).reshape(K, 6, 15) @ mom[:, _H_INDEX]
-
-
-def _leverage_terms(mom: np.ndarray, M5: np.ndarray):
-    """``sum_a lev_a xi_a`` (K, 6) and ``sum_a V0[xi_a] M5^- xi_a xi_a^T`` (K, 6, 6) from the
-    sets' sums of monomials up to degree 6 ``mom`` (K, 28) and symmetric ``M5^-``.
+    the sets' sums of monomials up to degree 6 ``mom`` (K, 28) and the upper entries
+    ``upper`` (K, 21) of the symmetric ``M5^-``. Times :data:`XI_TO_COEFFS`, row 5 is
+    ``sum_a lev_a xi_a`` and rows 0-4 are ``sum_a V0[xi_a] M5^- xi_a xi_a^T`` (whose row 5 is 0).
 
     Every per-point quantity is a polynomial in (x, y) whose coefficients are linear in
-    ``M5^-`` (:func:`_leverage_polynomials`, applied as :data:`_LEVERAGE_MAP`): with
+    ``M5^-`` (:func:`_leverage_polynomials`, applied as :data:`_LEVERAGE_UPPER`): with
     ``m = M5^- xi``, ``gx = dx . m`` and ``gy = dy . m`` (degree 3), the rows
     ``u = dx gx + dy gy`` (degree 4) and the leverage ``lev = xi . m`` (degree 4).
     Their sums against xi are those coefficients times moments of degree up to 6 (H).
     """
-    sums = _leverage_sums(mom, M5.reshape(len(M5), 36)[:, _UPPER]) * XI_TO_COEFFS
-    weighted = sums[:, 5].copy()
-    sums[:, 5] = 0.0
-    return weighted, sums
+    K = len(mom)
+    return rows_times(upper, _LEVERAGE_UPPER).reshape(K, 6, 15) @ mom[:, _H_INDEX]
 
 
 def _hyper_n(mean: np.ndarray, lev: np.ndarray) -> np.ndarray:
