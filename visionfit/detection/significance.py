@@ -198,10 +198,12 @@ def log_nfa(ellipse, polarity: int, gx: np.ndarray, gy: np.ndarray, explained: n
     True
     """
     h, w = gx.shape
-    centres, clean = _placements(ellipse, (h, w), explained)
+    centres, clean, placed = _placements(ellipse, (h, w), explained)
     if len(centres) < MIN_PLACEMENTS:
         return -math.inf
-    normal = _normal(ellipse, np.vstack([centres, [ellipse.center]]), gx, gy)     # the placements, then itself
+    own = _outline(ellipse, np.array([ellipse.center]))
+    placed = _outline(ellipse, centres) if placed is None else placed
+    normal = _normal_at(ellipse, *(np.vstack([p, q]) for p, q in zip(placed, own)), gx, gy)  # the placements, then itself
     chance = _mean(normal[:-1], clean)
     middle = median(chance)
     scale = max(median(np.abs(chance - middle)) / math.log(2.0), 1e-9)
@@ -230,7 +232,11 @@ def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray, clean: np
 def _normal(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
     """The gradient's outward-normal component (rows per centre) at the :data:`SAMPLES` outline
     points of the ellipse moved to each centre; bilinear, the border replicated."""
-    x, y = _outline(ellipse, centres)
+    return _normal_at(ellipse, *_outline(ellipse, centres), gx, gy)
+
+
+def _normal_at(ellipse, x: np.ndarray, y: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """:func:`_normal` at the outline points ``x``, ``y`` (:func:`_outline` of the centres)."""
     ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
     nx, ny = ellipse.b * _COS, ellipse.a * _SIN
     norm = np.hypot(nx, ny)
@@ -261,8 +267,8 @@ def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -
     """Centres (x, y) of :data:`PLACEMENTS` placements spread evenly (a sunflower spiral) over
     the annulus 2 ``a`` to ``max(REACH a, MIN_REACH)`` around the ellipse's centre, less those
     that would put the ellipse outside the image or more than :data:`MAX_EXPLAINED` of its
-    outline points on ``explained``, and per placement which of its points are off it (None
-    without ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus is
+    outline points on ``explained``, per placement which of its points are off it, and the
+    placed outlines' points (:func:`_outline`; both None without ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus is
     widened (doubled) at most :data:`WIDENINGS` times, and not past the whole image."""
     h, w = shape
     a, angle = ellipse.a, ellipse.angle
@@ -275,20 +281,21 @@ def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -
         x = ellipse.center[0] + radius * _DIRECTION[0]
         y = ellipse.center[1] + radius * _DIRECTION[1]
         inside = (x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)
-        centres, clean = np.column_stack([x[inside], y[inside]]), None
+        centres, clean, placed = np.column_stack([x[inside], y[inside]]), None, None
         if flat is not None and len(centres):
-            centres, clean = _clear_of(ellipse, centres, flat, w)
+            centres, clean, placed = _clear_of(ellipse, centres, flat, w)
         if len(centres) >= MIN_PLACEMENTS or outer > math.hypot(w, h):
             break
         outer *= 2.0
-    return centres, clean
+    return centres, clean, placed
 
 
-def _clear_of(ellipse, centres: np.ndarray, flat: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+def _clear_of(ellipse, centres: np.ndarray, flat: np.ndarray, width: int) -> tuple:
     """The ``centres`` (inside the image) whose placed outline has at most :data:`MAX_EXPLAINED` of
-    its points on the explained mask (``flat``, its rows of ``width`` pixels end to end), and per
-    kept centre which of its points are off it; each point read at its nearest pixel."""
+    its points on the explained mask (``flat``, its rows of ``width`` pixels end to end), per
+    kept centre which of its points are off it (each point read at its nearest pixel), and the
+    kept outlines' points (x, y)."""
     ox, oy = _outline(ellipse, centres)
     on = flat.take(np.rint(oy).astype(np.intp) * width + np.rint(ox).astype(np.intp)) != 0
     few = on.view(np.uint8).sum(axis=1, dtype=np.intp) <= MAX_EXPLAINED * SAMPLES
-    return centres[few], ~on[few]
+    return centres[few], ~on[few], (ox[few], oy[few])
