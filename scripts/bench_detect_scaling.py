@@ -22,9 +22,10 @@ into user and system time and the minor page faults (``getrusage``), because on 
 the first run's time is mostly the kernel's, handing out fresh memory. With ``--peer-python``
 (a Python whose OpenCV has the contrib modules) or an OpenCV with them here, EdgeDrawing
 (``detectEdges`` + ``detectEllipses``) runs on the same images in the same way, in its own
-fresh processes. ``--small-pages`` runs the children with numpy's transparent huge pages off
-(``NUMPY_MADVISE_HUGEPAGE=0``), an experiment: it shows how much of the first run is the
-cost of huge-page faults on this machine.
+fresh processes. ``detect`` turns numpy's transparent huge pages off while it runs
+(``visionfit._pages``); ``--huge-pages`` runs the children with ``NUMPY_MADVISE_HUGEPAGE=1``,
+which ``detect`` leaves as the user set it: huge pages on, as before, to show what they cost
+in the first run on this machine.
 
 Prints Markdown tables: wall and CPU time (``time.process_time``: the machine is shared,
 and CPU time is what other processes disturb least), CPU time per ellipse / per
@@ -120,7 +121,7 @@ def scene(factor: int, tiled: bool) -> np.ndarray:
 
 
 def measure(image: np.ndarray, repeat: int, detector: str = "visionfit", python: str = sys.executable,
-            small_pages: bool = False) -> dict:
+            huge_pages: bool = False) -> dict:
     """``repeat`` runs of ``detect`` (or of EdgeDrawing, ``detector="EdgeDrawing"``, in the
     interpreter ``python``) on ``image`` in a fresh process: the runs' times and page faults,
     the least time of all of them, the detections and peak memory."""
@@ -129,8 +130,8 @@ def measure(image: np.ndarray, repeat: int, detector: str = "visionfit", python:
         np.save(path, image)
         np.save(small, ellipse_grid(20, 192))
         env = {**os.environ, "PYTHONPATH": str(ROOT)}     # the user's environment, threads as they are
-        if small_pages:
-            env["NUMPY_MADVISE_HUGEPAGE"] = "0"
+        if huge_pages:
+            env["NUMPY_MADVISE_HUGEPAGE"] = "1"
         done = subprocess.run([python, "-c", CHILD, str(path), str(small), str(repeat), detector], capture_output=True,
                               text=True, check=True, cwd=ROOT, env=env)
     row = json.loads(done.stdout)
@@ -191,15 +192,15 @@ def main() -> None:
     parser.add_argument("--factors", type=int, nargs="*", default=[1, 2, 4, 8, 16])
     parser.add_argument("--repeat", type=int, default=3, help="runs per image")
     parser.add_argument("--peer-python", help="a Python with OpenCV's contrib modules, for EdgeDrawing")
-    parser.add_argument("--small-pages", action="store_true",
-                        help="experiment: children run with NUMPY_MADVISE_HUGEPAGE=0 (numpy's huge pages off)")
+    parser.add_argument("--huge-pages", action="store_true",
+                        help="children run with NUMPY_MADVISE_HUGEPAGE=1 (numpy's huge pages on, kept so by detect)")
     parser.add_argument("--out", type=Path, help="also write the tables to this Markdown file")
     args = parser.parse_args()
     parts = []
     if args.counts:
         rows = []
         for count in args.counts:
-            rows.append(measure(ellipse_grid(count, args.side), args.repeat, small_pages=args.small_pages)
+            rows.append(measure(ellipse_grid(count, args.side), args.repeat, huge_pages=args.huge_pages)
                         | {"label": f"{count:,}"})
             print(f"measured {count} ellipses", file=sys.stderr)
         parts.append(f"Ellipses on a {args.side}x{args.side} canvas:\n\n"
@@ -209,13 +210,13 @@ def main() -> None:
         rows, peers = [], []
         for factor in args.factors:
             image = scene(factor, tiled)
-            rows.append(measure(image, args.repeat, small_pages=args.small_pages)
+            rows.append(measure(image, args.repeat, huge_pages=args.huge_pages)
                         | {"label": f"{image.shape[1]}x{image.shape[0]}"})
             if peer:
-                peers.append(measure(image, args.repeat, "EdgeDrawing", peer, args.small_pages))
+                peers.append(measure(image, args.repeat, "EdgeDrawing", peer, args.huge_pages))
             print(f"measured x{factor}{' tiled' if tiled else ''}", file=sys.stderr)
         how = "tiled" if tiled else "resized (bilinear)"
-        pages = ", numpy's huge pages off (NUMPY_MADVISE_HUGEPAGE=0)" if args.small_pages else ""
+        pages = ", numpy's huge pages on (NUMPY_MADVISE_HUGEPAGE=1)" if args.huge_pages else ""
         parts.append(f"One scene at several sizes, {how}{pages}:\n\n"
                      + _table(rows, "image (W x H)", "ms / megapixel", [r["pixels"] / 1e6 for r in rows])
                      + "\n\nThe same runs, first and later:\n\n" + _pixels_table(rows, peers or None))

@@ -17,7 +17,7 @@ import visionfit
 PACKAGE = Path(visionfit.__file__).resolve().parent
 
 #: Modules at the package root that every room may use and that use no room.
-BASE = {"errors", "_arrays", "_version", "_options"}
+BASE = {"errors", "_arrays", "_pages", "_version", "_options"}
 
 #: The rooms from the bottom up; a room may import only rooms of an earlier step.
 ORDER = [

@@ -26,6 +26,7 @@ from functools import partial
 import numpy as np
 
 from .._arrays import median
+from .._pages import small_pages
 from ..fitting.many.dispatch import fit_many
 from ..fitting.registry import FitResult
 from ..geometry.conics import Conic, Ellipse
@@ -35,8 +36,7 @@ from .candidates import Candidate, in_axis_range
 from .color import edge_image
 from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
-from .final_corrections import blur_corrected as _blur_corrected
-from .final_corrections import spread as _spread
+from .final_corrections import blur_corrected, spread
 from .hidden import HiddenSearch, verified, with_hidden
 from .parameters import DEFAULTS, check_parameters
 from .plausibility import FAINT_FRACTION, locally_contrasted
@@ -174,6 +174,7 @@ def fit_result_from_dict(d: dict) -> FitResult:
                      details={k: v for k, v in d.items() if k not in _FIT_FIELDS})
 
 
+@small_pages
 def detect(image, **params) -> list[Detection]:
     """Find the ellipses in an image.
 
@@ -367,8 +368,7 @@ def _search(edges: EdgeMap, arcs, p: dict, unexplained: EdgeMap | None = None) -
 
 
 def _claiming(candidates: list[Candidate], results: list, claimed: np.ndarray) -> list[tuple]:
-    """The verified results of the candidates in order, each claiming its support (see
-    :func:`_search`)."""
+    """The verified results of the candidates in order, each claiming its support (see :func:`_search`)."""
     out = []
     for cand, result in zip(candidates, results):
         # a candidate that did not verify neither claims nor counts, whatever the claims
@@ -484,7 +484,7 @@ def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
     results = [None] * len(found)
     for method in dict.fromkeys(methods):
         members = [k for k, m in enumerate(methods) if m == method]
-        sets = [_spread(points[k], p["max_fit_points"]) for k in members]
+        sets = [spread(points[k], p["max_fit_points"]) for k in members]
         if method == "geometric":      # from the verified ellipse, not from a new algebraic fit
             fits = fit_many(sets, method, normalize=True, init=[found[k][0] for k in members], xtol=FINAL_XTOL)
         else:
@@ -495,6 +495,6 @@ def _final_fits(found: list[tuple], edges: EdgeMap, p: dict) -> list[tuple]:
             and not r.rms_orthogonal > p["max_rms"]]
     finals = [results[k].ellipse for k in good]
     if p["correct_blur"]:
-        finals = _blur_corrected(finals, [points[k] for k in good], p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
+        finals = blur_corrected(finals, [points[k] for k in good], p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE)
     return [(final, results[k], methods[k], points[k], found[k][2]) for k, final in zip(good, finals)
             if in_axis_range(final, p["min_axis"], p["max_axis"])]
