@@ -9,7 +9,7 @@ half a minute per 160x120 image).
 Sections: every scene family of visionfit.bench.scenes (``--families``), the rescale family
 by factor, the stroke family's centre-line check, noiseless geometry, small scenes with
 hough_ellipse, scikit-image's coins() rescaled 0.25x-8x, and the annotated photographs of
-samples/photos/.
+samples/photos/, as they are and rescaled by 0.5 (pixel areas) and 2 (bilinear).
 
 A detection matches a ground-truth ellipse when their IoU is at least 0.8, one-to-one
 (maximum matching, then largest total IoU): a second detection of the same ellipse (both
@@ -60,6 +60,7 @@ from visionfit.bench.scenes import ALL_FAMILIES, FAMILIES, make_scene
 MATCH_IOU = 0.8
 ROOT = Path(__file__).resolve().parent.parent
 COIN_SCALES = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
+PHOTO_SCALES = (0.5, 2.0)
 
 
 def match(found, truth):
@@ -276,6 +277,35 @@ def _photo(folder, meta):
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB) if image.ndim == 3 else image
 
 
+def photo_rescales(photos, scales=PHOTO_SCALES):
+    """The photographs rescaled (pixel areas when smaller, bilinear when larger), their ellipses
+    mapped as cv2.resize maps pixels: (group, (scale, name), image, truth, [], ignore)."""
+    out = []
+    for s in scales:
+        for _, name, image, truth, _, ignore in photos:
+            size = (round(image.shape[1] * s), round(image.shape[0] * s))
+            small = cv2.resize(image, size, interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)
+            sx, sy = size[0] / image.shape[1], size[1] / image.shape[0]
+            out.append(("photos rescaled", (s, name), small, [rescaled(e, sx, sy) for e in truth], [],
+                        [rescaled(e, sx, sy) for e in ignore]))
+    return out
+
+
+def photo_scales_table(by_detector):
+    lines = ["### Photographs rescaled: F (found / annotated, false)", "",
+             ("samples/photos/ at 0.5x (cv2.INTER_AREA) and 2x (cv2.INTER_LINEAR), the annotations mapped as "
+              "cv2.resize maps pixels; 'ignore' as in the table above."), "",
+             "| detector | " + " | ".join(f"{s:g}x" for s in PHOTO_SCALES) + " |", "|---" * (len(PHOTO_SCALES) + 1) + "|"]
+    for name, results in by_detector.items():
+        cells = []
+        for s in PHOTO_SCALES:
+            mine = [r for r in results if r.tag[0] == s]
+            tp, n, found = sum(r.tp for r in mine), sum(r.n_truth for r in mine), sum(r.n_found for r in mine)
+            cells.append(f"{_fmt(summarise(mine)[2])} ({tp}/{n}, {found - tp})" if mine else "not run")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def without_ignored(found, ignore, truth=(), min_iou=0.5):
     """Detections of an ignored ellipse (real, but too faint or cut off to annotate) count neither way;
     one that matches an annotated ellipse (IoU >= MATCH_IOU) is never dropped, whatever it overlaps."""
@@ -368,6 +398,7 @@ def extra_sections(args, dets, only):
     photos = photo_images()
     if photos:
         parts.append(photo_table(run_all(dets, photos)))
+        parts.append(photo_scales_table(run_all(dets, photo_rescales(photos))))
     parts.append(coins_table(run_all(dets, coins_images())))
     if args.clean:
         clean = scene_images(args.families, args.clean, min(args.clean, args.large), 1, clean=True, seed0=1000)

@@ -6,8 +6,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import visionfit
 from visionfit import Ellipse
 
 SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
@@ -55,3 +57,22 @@ def test_unknown_family_is_one_line_and_a_non_zero_exit():
     done = subprocess.run([sys.executable, str(SCRIPTS / "bench_detect.py"), "--families", "nope"],
                           check=False, capture_output=True, text=True, timeout=60)
     assert done.returncode != 0 and "unknown families" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_rescaled_photographs_keep_their_annotations_on_the_rescaled_ellipses(bench):
+    yy, xx = np.mgrid[0:90, 0:120]
+    truth = Ellipse((60.3, 44.8), (30.0, 18.0), 0.4)
+    c, s = np.cos(truth.angle), np.sin(truth.angle)
+    u, v = (xx - 60.3) * c + (yy - 44.8) * s, -(xx - 60.3) * s + (yy - 44.8) * c
+    image = np.where((u / 30) ** 2 + (v / 18) ** 2 <= 1, 200, 40).astype(np.uint8)
+    photos = [("photos", "disc", image, [truth], [], [])]
+    rescaled = bench.photo_rescales(photos)
+    assert [r[1] for r in rescaled] == [(s, "disc") for s in bench.PHOTO_SCALES]
+    for _, (s, _), small, (e,), _, _ in rescaled:
+        assert small.shape == (round(90 * s), round(120 * s))
+        assert e.semi_axes == pytest.approx((30 * s, 18 * s))
+        found = [d.ellipse for d in visionfit.detect(small)]
+        assert len(bench.match(found, [e])) == 1        # the mapped annotation is where the disc is
+    results = [bench.Result("photos rescaled", r[1], 1, 1, 0.01, [(r[3][0], r[3][0], {})]) for r in rescaled]
+    table = bench.photo_scales_table({"visionfit": results})
+    assert "| visionfit | 1.000 (1/1, 0) | 1.000 (1/1, 0) |" in table
