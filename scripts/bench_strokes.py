@@ -2,7 +2,7 @@
 
 Strokes: one ellipse per image drawn as an anti-aliased line 1.5-3 px wide (every pixel
 within width / 2 of the centre-line ellipse, 8x8 supersampled:
-``visionfit.bench.render.paint_stroke``), sharp, blurred (sigma 0.7 and 1.0, where a
+``visionfit.bench.render.paint_stroke``), sharp, blurred (sigma 0.7, 1.0, 1.3 and 1.5; from 0.7 a
 1.5 px line is a single ridge) or noisy (Gaussian, sigma 4 gray levels); random centres,
 semi-major axes 14-110 px, axis ratios 0.35-1, angles. Reported: the share of images
 with exactly one detection and that one a stroke, and for those the median and largest
@@ -29,7 +29,8 @@ import numpy as np
 import visionfit as vf
 from visionfit.bench.render import paint, paint_stroke
 
-CONDITIONS = {"sharp": (0.0, 0.0), "blur 0.7": (0.7, 0.0), "blur 1.0": (1.0, 0.0), "noise 4": (0.0, 4.0)}
+CONDITIONS = {"sharp": (0.0, 0.0), "blur 0.7": (0.7, 0.0), "blur 1.0": (1.0, 0.0), "blur 1.3": (1.3, 0.0), "blur 1.5": (1.5, 0.0),
+              "noise 4": (0.0, 4.0)}
 WIDTHS = (1.5, 2.0, 2.5, 3.0)
 SHAPE = (260, 320)
 
@@ -86,11 +87,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bench_strokes.md")
     args = ap.parse_args(argv)
     lines = ["# Thin strokes and thin ellipses", "",
-             f"`python scripts/bench_strokes.py --images {args.images}`; {args.images} images per row. "
-             f"Python {platform.python_version()}, OpenCV {cv2.__version__}.", "",
+             (f"`python scripts/bench_strokes.py --images {args.images}`; {args.images} images per row. "
+             f"Python {platform.python_version()}, OpenCV {cv2.__version__}."), "",
              "## Strokes (default parameters)", "",
-             "| condition | width (px) | one stroke | median centre error (px) | largest centre error (px) "
-             "| median semi-axis error (px) | median width error (px) |", "|---|---|---|---|---|---|---|"]
+             ("| condition | width (px) | one stroke | median centre error (px) | largest centre error (px) "
+             "| median semi-axis error (px) | median width error (px) |"), "|---|---|---|---|---|---|---|"]
     for k, (name, (blur, noise)) in enumerate(CONDITIONS.items()):
         for j, width in enumerate(WIDTHS):
             share, centre, axes, widths = stroke_row(width, blur, noise, args.images, 100 * k + j)

@@ -80,6 +80,22 @@ def test_a_thin_line_blurred_into_a_single_ridge_is_one_stroke():
         assert abs(found[0].ellipse.b - truth.b) <= 0.05
 
 
+@pytest.mark.parametrize("width, blur", [(1.5, 1.3), (1.5, 1.5), (2.0, 1.3), (2.0, 1.5)])
+def test_a_thin_line_blurred_past_its_width_is_one_stroke(width, blur):
+    """Blurred by more than about 1.2 px, a 1.5-2 px line is one dip whose width the image
+    cannot show, and its flanks are 3.8-4.2 px apart, farther than three of the detector's
+    blur scales (3.6 px): they are one line by the picture's own blur, which the band fit
+    measures (all 24 of each such row of scripts/bench_strokes.py; none or 7 of 24 before)."""
+    rng = np.random.default_rng(int(100 * width + 10 * blur))
+    for _ in range(3):
+        truth, _ = line = _random_line(rng, width, (25, 100))
+        found = vf.detect(stroke_image((240, 300), [line], blur=blur))
+        assert [d.source for d in found] == ["stroke"]
+        # measured: centre errors under 0.02 px, semi-axes under 0.03 px
+        assert math.dist(found[0].ellipse.center, truth.center) <= 0.05
+        assert abs(found[0].ellipse.a - truth.a) <= 0.05 and abs(found[0].ellipse.b - truth.b) <= 0.05
+
+
 def test_noisy_strokes_are_still_one_detection():
     rng = np.random.default_rng(11)
     for width in (1.5, 3.0):

@@ -18,7 +18,10 @@ px, blurred and noisy). Where the measurement cannot be trusted (a line too thin
 narrower than :data:`RESOLVED_BLURS` times it, or a width more than :data:`PLAUSIBLE_EXCESS`
 over the edges' distance: the next ring of a target in the profile), the edges decide alone:
 a line when at most :data:`EDGE_SIGMAS` blur scales apart (3.6 px at sigma 1: so close that
-the smoothing of one reaches the other). The
+the smoothing of one reaches the other). A line too thin for its blur is one dip in the profile
+whose flanks the picture's own blur ``b`` (the band fit's) pushes apart as well: its scale is then
+the larger of ``s`` and ``sqrt(b^2 + sigma^2)`` (a 1.5 px line blurred by 1.5 px has edges 4.1 px
+apart). The
 edges' distance alone cannot tell: the smoothing pulls the edges of a thin line apart, and
 the picture's own blur farther still (a 3 px line blurred by 1 px has edges 3.8 px apart,
 as far as those of a sharp 4 px band). The rim of a glass, with edges 5-8 px apart, stays two
@@ -237,8 +240,12 @@ def _line_width(inner: Ellipse, outer: Ellipse, separation: float, image, sigma:
     measured = None if image is None else band_width(image if image.ndim == 2 else image[:, :, 0], inner, outer)
     # a band is no wider than its edges are apart (plus the spread of both): more means that
     # something else (the next ring of a target, clutter) is in the profile
-    if measured is None or measured[0] > separation + PLAUSIBLE_EXCESS or measured[0] < RESOLVED_BLURS * measured[1]:
+    if measured is None or measured[0] > separation + PLAUSIBLE_EXCESS:
         return separation <= EDGE_SIGMAS * scale, stroke_width(separation, sigma, blur_variance)
+    if measured[0] < RESOLVED_BLURS * measured[1]:
+        # one blurred dip: its edges are its flanks, as far apart as the picture's blur and the smoothing put them
+        return separation <= EDGE_SIGMAS * max(scale, math.hypot(measured[1], sigma)), \
+            stroke_width(separation, sigma, blur_variance)
     return measured[0] <= MAX_STROKE_SIGMAS * scale, measured[0]
 
 
