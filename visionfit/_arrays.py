@@ -113,20 +113,20 @@ def null_vectors_3x3(r0, r1, r2) -> tuple[np.ndarray, np.ndarray]:
     >>> (v / np.sqrt(n2)[:, None] * np.sqrt(3)).round(6).tolist()
     [[1.0, 1.0, 1.0]]
     """
-    best = _cross(r0, r1)
-    best_norm = _squared_norm(best)
-    for u, v in ((r0, r2), (r1, r2)):
-        c = _cross(u, v)
-        norm = _squared_norm(c)
-        larger = norm > best_norm           # ties keep the earlier product, as argmax would
-        best = tuple(np.where(larger, new, old) for new, old in zip(c, best))
-        best_norm = np.maximum(norm, best_norm)
-    return np.stack(best, axis=1), best_norm
+    rows = np.array([r0, r1, r2], dtype=float)             # (row, column, K)
+    c = rows[_FIRST, _NEXT] * rows[_SECOND, _AFTER] - rows[_FIRST, _AFTER] * rows[_SECOND, _NEXT]
+    square = c * c
+    norm = square[:, 0] + square[:, 1] + square[:, 2]        # (pair, K)
+    # ties keep the earlier product, as argmax would (and a NaN norm the products before it)
+    second = norm[1] > norm[0]
+    best_norm = np.maximum(norm[1], norm[0])
+    third = norm[2] > best_norm
+    best_norm = np.maximum(norm[2], best_norm)
+    choice = np.where(third, 2, second.view(np.int8))
+    return c[choice, :, np.arange(c.shape[2])], best_norm
 
 
-def _squared_norm(v):
-    return v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
-
-
-def _cross(u, v):
-    return u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]
+#: The row pairs (0, 1), (0, 2), (1, 2) whose cross products :func:`null_vectors_3x3` compares,
+#: and the columns of the cross product's terms (``u[1] v[2] - u[2] v[1]``, and cyclically).
+_FIRST, _SECOND = np.array([[0], [0], [1]]), np.array([[1], [2], [2]])
+_NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])

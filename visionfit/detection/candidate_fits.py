@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from .._arrays import null_vectors_3x3, segment_starts
-from ..geometry.conic_arrays import ellipse_geometry_stack
+from ..geometry.conic_arrays import ellipse_rows_geometry
 from ..geometry.conics import Ellipse
 
 #: Sets this small, or this close to collinear (the 3x3 linear block of the normalised
@@ -140,7 +140,7 @@ def direct_fit_rows(points: np.ndarray, counts, *, min_axis: float = 0.0, max_ax
     powers = _normalised(centred, np.repeat(np.where(scale > 0, scale, 1.0), counts))
     coeffs, ok = _solve(_moments(powers, start), counts)
     ok &= scale > 0
-    center, axes, angle, is_ellipse = ellipse_geometry_stack(coeffs)
+    center, axes, angle, is_ellipse = ellipse_rows_geometry(coeffs)
     cx, cy = centroid[:, 0] + scale * center[:, 0], centroid[:, 1] + scale * center[:, 1]
     a, b = axes[:, 0] * scale, axes[:, 1] * scale
     with np.errstate(invalid="ignore"):
@@ -218,8 +218,8 @@ def _solve(m: np.ndarray, counts: np.ndarray):
     adjugate, det = _adjugate(s22)
     ok = (det > _SINGULAR * n**3) & np.isfinite(m).all(axis=1)
     T = -(adjugate @ np.transpose(s12, (0, 2, 1))) / np.where(ok, det, 1.0)[:, None, None]
-    W = s11 + s12 @ T
-    w00, w01, w02, w11, w12, w22 = (0.5 * (W[:, i, j] + W[:, j, i]) for i, j in _UPPER)
+    W = (s11 + s12 @ T).reshape(-1, 9)
+    w00, w01, w02, w11, w12, w22 = (0.5 * (W[:, _UPPER_FLAT] + W[:, _LOWER_FLAT])).T
     # C^-1 W (C the constraint matrix) has the rows (W2 / 2, -W1, W0 / 2)
     rows = ((0.5 * w02, 0.5 * w12, 0.5 * w22), (-w01, -w11, -w12), (0.5 * w00, 0.5 * w01, 0.5 * w02))
     trace = w02 - w11
@@ -234,16 +234,25 @@ def _solve(m: np.ndarray, counts: np.ndarray):
     return np.concatenate([u, np.einsum("kij,kj->ki", T, u)], axis=1), ok
 
 
-_UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+#: The upper triangle of a 3x3 matrix, row by row, as flat indices, and the same entries'
+#: mirror images.
+_UPPER_FLAT = np.array([0, 1, 2, 4, 5, 8])
+_LOWER_FLAT = np.array([0, 3, 6, 4, 7, 8])
+#: The cofactors (0,0), (0,1), (0,2), (1,1), (1,2), (2,2) of a symmetric 3x3 matrix
+#: ``[[a, b, c], [b, d, e], [c, e, f]]`` are ``p q - r s``, with p, q, r, s these flat entries
+#: (``d f - e e``, ``c e - b f``, ``b e - c d``, ``a f - c c``, ``b c - a e``, ``a d - b b``),
+#: and the adjugate's nine entries these cofactors.
+_COFACTOR_TERMS = np.array([[4, 2, 1, 0, 1, 0], [8, 5, 5, 8, 2, 4], [5, 1, 2, 2, 0, 1], [5, 8, 4, 2, 5, 1]])
+_ADJUGATE = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])
 
 
 def _adjugate(s: np.ndarray):
     """Adjugates and determinants of symmetric 3x3 matrices (K, 3, 3)."""
-    a, b, c, d, e, f = (s[:, i, j] for i, j in _UPPER)
-    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
-    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
-    adjugate = np.stack([c00, c01, c02, c01, c11, c12, c02, c12, c22], axis=1).reshape(-1, 3, 3)
-    return adjugate, a * c00 + b * c01 + c * c02
+    flat = s.reshape(-1, 9)
+    p, q, r, t = np.moveaxis(flat[:, _COFACTOR_TERMS], 1, 0)
+    cofactors = p * q - r * t
+    first = flat[:, :3] * cofactors[:, :3]          # a c00, b c01, c c02
+    return cofactors[:, _ADJUGATE].reshape(-1, 3, 3), first[:, 0] + first[:, 1] + first[:, 2]
 
 
 def _largest_root(a2, a1, a0):
@@ -266,8 +275,35 @@ def _largest_root(a2, a1, a0):
 
 def _sampson_squares(c: np.ndarray, counts: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Squared first-order distance of each point (x, y) to its set's row of conic coefficients
-    c (the sets ``counts`` points each); every operand a contiguous array."""
-    A, B, C, D, E, F = (np.repeat(c[:, j], counts) for j in range(6))
-    value = A * x * x + B * x * y + C * y * y + D * x + E * y + F
-    gx, gy = 2 * A * x + B * y + D, B * x + 2 * C * y + E
-    return value * value / np.maximum(gx * gx + gy * gy, 1e-300)
+    c (the sets ``counts`` points each); every operand a contiguous array.
+
+    ``(A x x + B x y + C y y + D x + E y + F)^2 / ((2 A x + B y + D)^2 + (B x + 2 C y + E)^2)``,
+    each sum and product in that order, in place."""
+    A, B, C, D, E, F = np.repeat(c.T, counts, axis=1)
+    value, term = A * x, B * x
+    value *= x
+    term *= y
+    value += term
+    for coefficient, first, second in ((C, y, y), (D, x, None), (E, y, None)):
+        np.multiply(coefficient, first, out=term)
+        if second is not None:
+            term *= second
+        value += term
+    value += F
+    np.multiply(A, 2, out=A)        # gx = 2 A x + B y + D, in A
+    A *= x
+    np.multiply(B, y, out=term)
+    A += term
+    A += D
+    B *= x                          # gy = B x + 2 C y + E, in B
+    C *= 2
+    C *= y
+    B += C
+    B += E
+    A *= A
+    B *= B
+    A += B
+    np.maximum(A, 1e-300, out=A)
+    value *= value
+    value /= A
+    return value

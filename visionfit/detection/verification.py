@@ -253,28 +253,34 @@ def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: flo
     shape = (len(probes), smp.x.size)
     if len(edges) == 0:
         return np.zeros(shape, dtype=np.intp), np.zeros(shape, dtype=bool)
-    eid = np.stack([_nearest(edges, *_probe(smp, offset)) for offset in probes])
+    eid = _nearest(edges, *_probed(smp, probes))
     return eid, _supports_sample(eid, smp, polarity, edges, tolerance, angle_tolerance)
 
 
-def _probe(smp: _Samples, offset: float) -> tuple[np.ndarray, np.ndarray]:
-    """x and y of the samples moved ``offset`` px along their normals (``x + offset nx``)."""
-    if offset == 0.0:
-        return smp.x, smp.y
-    if abs(offset) == 1.0:      # x + offset nx, exactly
-        return (smp.x + smp.nx, smp.y + smp.ny) if offset > 0 else (smp.x - smp.nx, smp.y - smp.ny)
-    return smp.x + offset * smp.nx, smp.y + offset * smp.ny
+def _probed(smp: _Samples, probes: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """x and y (probe, sample) of the samples moved each probe's offset px along their normals
+    (``x + offset nx``; exactly ``x - nx`` and ``x + nx`` for offsets -1 and 1)."""
+    x, y = np.empty((len(probes), smp.x.size)), np.empty((len(probes), smp.x.size))
+    for k, offset in enumerate(probes):
+        if offset == 0.0:
+            x[k], y[k] = smp.x, smp.y
+        elif abs(offset) == 1.0:
+            ufunc = np.add if offset > 0 else np.subtract
+            ufunc(smp.x, smp.nx, out=x[k])
+            ufunc(smp.y, smp.ny, out=y[k])
+        else:
+            np.add(smp.x, offset * smp.nx, out=x[k])
+            np.add(smp.y, offset * smp.ny, out=y[k])
+    return x, y
 
 
 def _nearest(edges: EdgeMap, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The nearest-edge map at the pixels of the points (clipped to the image)."""
     h, w = edges.shape
     col = np.rint(x)
-    np.maximum(col, 0, out=col)
-    np.minimum(col, w - 1, out=col)
+    np.clip(col, 0, w - 1, out=col)
     row = np.rint(y)
-    np.maximum(row, 0, out=row)
-    np.minimum(row, h - 1, out=row)
+    np.clip(row, 0, h - 1, out=row)
     return edges.nearest_ids(row, col)
 
 

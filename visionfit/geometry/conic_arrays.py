@@ -69,13 +69,7 @@ def _central_geometry(a, ell, hyp):
     with np.errstate(divide="ignore", invalid="ignore"):
         cx, cy = _center(A, B, C, D, E)
         f0 = F + (D * cx + E * cy) / 2
-        alpha = 0.5 * np.arctan2(B, A - C)
-        r = np.hypot(A - C, B)
-        det2 = A * C - B * B / 4
-        plus = A + C >= 0
-        a1 = np.where(plus, (A + C + r) / 2, 0.0)
-        c1 = np.where(plus, np.where(a1 != 0, det2 / a1, 0.0), (A + C - r) / 2)
-        a1 = np.where(plus, a1, np.where(c1 != 0, det2 / c1, 0.0))
+        alpha, a1, c1 = _principal(A, B, C)
         s1, s2 = -f0 / a1, -f0 / c1
         e1, e2 = np.sqrt(np.where(ell, s1, 1.0)), np.sqrt(np.where(ell, s2, 1.0))
         major_first = e1 >= e2
@@ -95,6 +89,19 @@ def _central_geometry(a, ell, hyp):
     return center, axes, angle
 
 
+def _principal(A, B, C):
+    """The angle of the quadratic part's principal axes and its eigenvalues along them (the
+    second from the determinant, for accuracy), as :func:`_central_geometry` uses them."""
+    alpha = 0.5 * np.arctan2(B, A - C)
+    r = np.hypot(A - C, B)
+    det2 = A * C - B * B / 4
+    plus = A + C >= 0
+    a1 = np.where(plus, (A + C + r) / 2, 0.0)
+    c1 = np.where(plus, np.where(a1 != 0, det2 / a1, 0.0), (A + C - r) / 2)
+    a1 = np.where(plus, a1, np.where(c1 != 0, det2 / c1, 0.0))
+    return alpha, a1, c1
+
+
 def ellipse_geometry_stack(coeffs):
     """(centre (K, 2), semi-axes (K, 2), angle (K,), is_ellipse (K,)) of coefficient rows of
     any scale; NaN geometry where a row is not an ellipse or hyperbola."""
@@ -104,3 +111,37 @@ def ellipse_geometry_stack(coeffs):
         ell = codes == ELLIPSE
         center, axes, angle = _central_geometry(a, ell, codes == HYPERBOLA)
     return center, axes, angle, ell
+
+
+def ellipse_rows_geometry(coeffs):
+    """:func:`ellipse_geometry_stack` where it matters to a caller that keeps only the
+    ellipses: the same (centre, semi-axes, angle, is_ellipse), to the bit, on the rows that
+    are ellipses, and arbitrary values (no NaN guaranteed) on the others.
+
+    The classification and the closed forms are :func:`kind_codes`' and
+    :func:`_central_geometry`'s, sharing the centre and the value there, and skipping what
+    only the other kinds need.
+
+    Examples
+    --------
+    >>> center, axes, angle, ok = ellipse_rows_geometry(np.array([[1.0, 0, 4, -2, 0, -3]]))
+    >>> center.tolist() == [[1.0, 0.0]], axes.tolist(), angle.tolist(), ok.tolist()
+    (True, [[2.0, 1.0]], [0.0], [True])
+    """
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        a = coeffs / np.sqrt(np.add.reduce(coeffs * coeffs, axis=1))[:, None]
+        A, B, C, D, E, F = a.T
+        quad = A * A + B * B / 2 + C * C
+        disc = B * B - 4 * A * C
+        cx, cy = _center(A, B, C, D, E)
+        f0 = F + (D * cx + E * cy) / 2
+        central_ratio = np.abs(f0) / (np.sqrt(quad) * (1 + cx * cx + cy * cy))
+        ell = ~(disc > 0) & (f0 * (A + C) < 0) & ~(central_ratio <= DEGENERATE_TOL)
+        ell &= ~((quad == 0) | (np.abs(disc) <= PARABOLA_TOL * quad))
+        alpha, a1, c1 = _principal(A, B, C)
+        e1, e2 = np.sqrt(-f0 / a1), np.sqrt(-f0 / c1)
+    center = np.empty((len(a), 2))
+    center[:, 0], center[:, 1] = cx, cy
+    axes = np.empty((len(a), 2))
+    axes[:, 0], axes[:, 1] = np.maximum(e1, e2), np.minimum(e1, e2)
+    return center, axes, _wrap(np.where(e1 >= e2, alpha, alpha + math.pi / 2)), ell
