@@ -114,17 +114,35 @@ def _parameters(ellipses) -> tuple[np.ndarray, list[int]]:
 
 def _samples(rows: np.ndarray, counts: list[int]) -> _Samples:
     """Samples of the ellipses of :func:`_parameters`: parameters t = 2 pi i / m, m the
-    count, points, outward unit normals and speeds |dx/dt|."""
+    count, points, outward unit normals and speeds |dx/dt| (each sum and product in the
+    order ``u ca - v sa + cx``, ``u sa + v ca + cy`` with ``u = a cos t``, ``v = b sin t``, and
+    likewise for the normal from ``(b cos t, a sin t) / speed``, in place)."""
     count = np.array(counts)
     start = segment_starts(count)
     c, s, sector = _tables(counts)
     cx, cy, a, b, ca, sa = np.repeat(rows.T, count, axis=1)
-    u, v = a * c, b * s
-    nu, nv = b * c, a * s
-    speed = np.sqrt(nu * nu + nv * nv)
-    nu, nv = nu / speed, nv / speed
-    return _Samples(count, start, np.repeat(np.arange(len(rows)), count), sector.astype(np.intp),
-                    u * ca - v * sa + cx, u * sa + v * ca + cy, nu * ca - nv * sa, nu * sa + nv * ca, speed)
+    u, v, nu, nv = a * c, b * s, b * c, a * s
+    speed = nu * nu
+    np.multiply(nv, nv, out=a)
+    speed += a
+    np.sqrt(speed, out=speed)
+    nu /= speed
+    nv /= speed
+    x = u * ca
+    np.multiply(v, sa, out=a)
+    x -= a
+    x += cx
+    u *= sa                         # y, in u
+    np.multiply(v, ca, out=b)
+    u += b
+    u += cy
+    nx = nu * ca
+    np.multiply(nv, sa, out=a)
+    nx -= a
+    nu *= sa                        # ny, in nu
+    nv *= ca
+    nu += nv
+    return _Samples(count, start, np.repeat(np.arange(len(rows)), count), sector.astype(np.intp), x, u, nx, nu, speed)
 
 
 #: Probes per sample, as offsets along the ellipse normal in pixels, by tolerance.
@@ -234,8 +252,9 @@ def _support_block(rows, counts, polarities, edges: EdgeMap, tolerance: float, a
     score = np.add.reduceat(smp.speed * supported, smp.start) / np.add.reduceat(smp.speed, smp.start)
     coverage = _coverage(smp, supported, k)
     n = max(len(edges), 1)
-    hit = np.flatnonzero(ok & supported)     # (probe, sample) flattened, probe-major
-    keys = unique_sorted(smp.owner[hit % supported.size if len(ok) > 1 else hit] * n + eid.ravel()[hit])
+    hit = np.flatnonzero(_new_hits(eid, ok & supported))     # (probe, sample) flattened, probe-major
+    keys = smp.owner[hit % supported.size if len(ok) > 1 else hit] * n + eid.ravel()[hit]
+    keys = unique_sorted(keys[_first_of_runs(keys)])
     owner_of_key = keys // n
     bounds = np.searchsorted(owner_of_key, np.arange(k + 1))
     ids = keys - owner_of_key * n
@@ -243,6 +262,24 @@ def _support_block(rows, counts, polarities, edges: EdgeMap, tolerance: float, a
     return [Support(score=sc, coverage=cov, ids=ids[cuts[j]:cuts[j + 1]], supported=supported[first[j]:last[j]],
                     weights=smp.speed[first[j]:last[j]])
             for j, (sc, cov) in enumerate(zip(score.tolist(), coverage.tolist()))]
+
+
+def _new_hits(eid: np.ndarray, hits: np.ndarray) -> np.ndarray:
+    """``hits`` (probe, sample) less those of a probe that found the same edge point as an
+    earlier probe of the sample (whether a point supports a sample does not depend on the
+    probe that found it, so they add no supporting point), in place."""
+    for k in range(1, len(eid)):
+        for earlier in range(k):
+            hits[k] &= eid[k] != eid[earlier]
+    return hits
+
+
+def _first_of_runs(values: np.ndarray) -> np.ndarray:
+    """Where a 1-D array's values differ from the one before (the first always)."""
+    keep = np.empty(values.size, dtype=bool)
+    keep[:1] = True
+    np.not_equal(values[1:], values[:-1], out=keep[1:])
+    return keep
 
 
 def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float, angle_tolerance: float):
