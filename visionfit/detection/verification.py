@@ -252,7 +252,7 @@ def _support_block(rows, counts, polarities, edges: EdgeMap, tolerance: float, a
     score = np.add.reduceat(smp.speed * supported, smp.start) / np.add.reduceat(smp.speed, smp.start)
     coverage = _coverage(smp, supported, k)
     n = max(len(edges), 1)
-    hit = np.flatnonzero(_new_hits(eid, ok & supported))     # (probe, sample) flattened, probe-major
+    hit = np.flatnonzero(ok & supported)     # (probe, sample) flattened, probe-major
     keys = smp.owner[hit % supported.size if len(ok) > 1 else hit] * n + eid.ravel()[hit]
     keys = unique_sorted(keys[_first_of_runs(keys)])
     owner_of_key = keys // n
@@ -262,16 +262,6 @@ def _support_block(rows, counts, polarities, edges: EdgeMap, tolerance: float, a
     return [Support(score=sc, coverage=cov, ids=ids[cuts[j]:cuts[j + 1]], supported=supported[first[j]:last[j]],
                     weights=smp.speed[first[j]:last[j]])
             for j, (sc, cov) in enumerate(zip(score.tolist(), coverage.tolist()))]
-
-
-def _new_hits(eid: np.ndarray, hits: np.ndarray) -> np.ndarray:
-    """``hits`` (probe, sample) less those of a probe that found the same edge point as an
-    earlier probe of the sample (whether a point supports a sample does not depend on the
-    probe that found it, so they add no supporting point), in place."""
-    for k in range(1, len(eid)):
-        for earlier in range(k):
-            hits[k] &= eid[k] != eid[earlier]
-    return hits
 
 
 def _first_of_runs(values: np.ndarray) -> np.ndarray:
@@ -284,14 +274,30 @@ def _first_of_runs(values: np.ndarray) -> np.ndarray:
 
 def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float, angle_tolerance: float):
     """The edge point found at each probe of each sample, as (probe, sample) arrays, and
-    whether it supports the sample.
+    whether it supports the sample and no earlier probe of the sample found it.
+
+    Whether a point supports a sample does not depend on the probe that found it, so a
+    point an earlier probe found is not tested again: it would add nothing to the sample's
+    support, nor to the supporting points.
     """
     probes = _probes(tolerance)
     shape = (len(probes), smp.x.size)
     if len(edges) == 0:
         return np.zeros(shape, dtype=np.intp), np.zeros(shape, dtype=bool)
     eid = _nearest(edges, *_probed(smp, probes))
-    return eid, _supports_sample(eid, smp, polarity, edges, tolerance, angle_tolerance)
+    signed = bool((np.abs(polarity) == 1).all())
+    pol = np.repeat(polarity.astype(float) if signed else polarity, smp.count)
+    columns = (smp.x, smp.y, smp.nx, smp.ny, pol)
+    ok = np.zeros(shape, dtype=bool)
+    ok[0] = _supports_sample(eid[0], columns, signed, edges, tolerance, angle_tolerance)
+    for k in range(1, len(probes)):
+        new = eid[k] != eid[0]
+        for earlier in range(1, k):
+            new &= eid[k] != eid[earlier]
+        at = np.flatnonzero(new)
+        ok[k, at] = _supports_sample(eid[k, at], tuple(c[at] for c in columns), signed, edges, tolerance,
+                                     angle_tolerance)
+    return eid, ok
 
 
 def _probed(smp: _Samples, probes: tuple) -> tuple[np.ndarray, np.ndarray]:
@@ -312,28 +318,35 @@ def _probed(smp: _Samples, probes: tuple) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _nearest(edges: EdgeMap, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The nearest-edge map at the pixels of the points (clipped to the image)."""
+    """The nearest-edge map at the pixels of the points (clipped to the image), as intp (the
+    map's int32 ids index several times faster once converted)."""
     h, w = edges.shape
     col = np.rint(x)
     np.clip(col, 0, w - 1, out=col)
     row = np.rint(y)
     np.clip(row, 0, h - 1, out=row)
-    return edges.nearest_ids(row, col)
+    # edges.nearest_ids(row, col): the flat index (row + m) width + col + m is an exact integer
+    # in floating point in any order of the sums
+    m, width = edges.margin, edges.nearest_grid.shape[1]
+    row *= width
+    row += col
+    row += m * width + m
+    return edges.nearest_grid.ravel().take(row.astype(np.intp)).astype(np.intp)
 
 
-def _supports_sample(eid: np.ndarray, smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float,
+def _supports_sample(eid: np.ndarray, columns: tuple, signed: bool, edges: EdgeMap, tolerance: float,
                      angle_tolerance: float) -> np.ndarray:
-    """Per (probe, sample), whether the edge point ``eid`` found there (-1: none) supports the sample."""
+    """Per sample, whether the edge point ``eid`` found for it (-1: none) supports it; ``columns``
+    the samples' x, y, nx, ny and polarity (floats +1 or -1 if ``signed``, else any of -1, 0, 1)."""
+    x, y, nx, ny, pol = columns
     px, py, gx, gy = edges.columns
-    dx, dy = px.take(eid) - smp.x, py.take(eid) - smp.y
-    if not (np.abs(polarity) == 1).all():
-        pol = np.repeat(polarity, smp.count)
-        cosine = gx.take(eid) * smp.nx + gy.take(eid) * smp.ny
+    dx, dy = px.take(eid) - x, py.take(eid) - y
+    if not signed:
+        cosine = gx.take(eid) * nx + gy.take(eid) * ny
         facing = np.where(pol == 0, np.abs(cosine), pol * cosine)
     else:       # pol (gx nx + gy ny), exactly: pol is +1 or -1
-        pol = np.repeat(polarity.astype(float), smp.count)
-        facing = gx.take(eid) * (pol * smp.nx) + gy.take(eid) * (pol * smp.ny)
-    near = (np.abs(dx * smp.nx + dy * smp.ny) <= tolerance) & (np.abs(dx * smp.ny - dy * smp.nx) <= 1.0)
+        facing = gx.take(eid) * (pol * nx) + gy.take(eid) * (pol * ny)
+    near = (np.abs(dx * nx + dy * ny) <= tolerance) & (np.abs(dx * ny - dy * nx) <= 1.0)
     return near & (facing >= math.cos(angle_tolerance)) & (eid >= 0)
 
 
@@ -356,20 +369,27 @@ def sector_coverage(key: np.ndarray, supported: np.ndarray, k: int) -> np.ndarra
     return np.add.reduce(hits >= np.maximum(1, sizes // 3), axis=1, dtype=np.intp) / SECTORS
 
 
-def _cyclic_shift(values: np.ndarray, smp: _Samples, k: int) -> np.ndarray:
+def _cyclic_shift(values: np.ndarray, ends: dict, k: int) -> np.ndarray:
     """Per sample, ``values`` at the sample ``k`` places before it on its own ellipse (after it
-    for negative ``k``), cyclically; ``|k|`` at most the fewest samples of an ellipse (24)."""
+    for negative ``k``), cyclically; ``ends[abs(k)]`` the positions of the first and of the last
+    ``abs(k)`` samples of each ellipse (:func:`_ends`; ``abs(k)`` at most the fewest samples of
+    an ellipse, 24)."""
     out = np.empty_like(values)
+    heads, tails = ends[abs(k)]
     if k > 0:
         out[k:] = values[:-k]
-        for i in range(k):      # the first k samples of each ellipse take its last k
-            out[smp.start + i] = values[smp.start + smp.count - k + i]
+        out[heads] = values[tails]      # the first k samples of each ellipse take its last k
     else:
-        k = -k
-        out[:-k] = values[k:]
-        for i in range(k):
-            out[smp.start + smp.count - k + i] = values[smp.start + i]
+        out[:k] = values[-k:]
+        out[tails] = values[heads]
     return out
+
+
+def _ends(smp: _Samples, most: int) -> dict:
+    """Per k up to ``most``, the positions of the first k and of the last k samples of each ellipse."""
+    return {k: (np.add.outer(smp.start, np.arange(k)).ravel(), np.add.outer(smp.start + smp.count - k,
+                                                                           np.arange(k)).ravel())
+            for k in range(1, most + 1)}
 
 
 def _in_long_runs(smp: _Samples, supported: np.ndarray, min_run: float) -> np.ndarray:
@@ -378,12 +398,13 @@ def _in_long_runs(smp: _Samples, supported: np.ndarray, min_run: float) -> np.nd
     Runs are labelled by their first sample; the run that wraps round the end of an
     ellipse's samples also takes the samples at its beginning.
     """
-    before, after = _cyclic_shift(supported, smp, 1), _cyclic_shift(supported, smp, -1)
+    ends = _ends(smp, GAP)
+    before, after = _cyclic_shift(supported, ends, 1), _cyclic_shift(supported, ends, -1)
     for gap in range(2, GAP + 1):
-        before |= _cyclic_shift(supported, smp, gap)
-        after |= _cyclic_shift(supported, smp, -gap)
+        before |= _cyclic_shift(supported, ends, gap)
+        after |= _cyclic_shift(supported, ends, -gap)
     bridged = supported | (before & after)
-    first = bridged & ~_cyclic_shift(bridged, smp, 1)
+    first = bridged & ~_cyclic_shift(bridged, ends, 1)
     # an ellipse with no unbridged sample has no run start: all its support counts
     all_round = np.repeat(~np.logical_or.reduceat(~bridged, smp.start), smp.count)
     label = np.cumsum(first)
