@@ -303,6 +303,8 @@ def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: flo
 def _probed(smp: _Samples, probes: tuple) -> tuple[np.ndarray, np.ndarray]:
     """x and y (probe, sample) of the samples moved each probe's offset px along their normals
     (``x + offset nx``; exactly ``x - nx`` and ``x + nx`` for offsets -1 and 1)."""
+    if probes == (0.0,):
+        return smp.x[None], smp.y[None]
     x, y = np.empty((len(probes), smp.x.size)), np.empty((len(probes), smp.x.size))
     for k, offset in enumerate(probes):
         if offset == 0.0:
