@@ -48,6 +48,8 @@ SLENDER_LENGTH = 5.0
 _BLOCKS = np.array([2, 3, 0, 3, 4, 1, 0, 1, 14,
                     5, 6, 2, 6, 7, 3, 7, 8, 4,
                     9, 10, 11, 10, 11, 12, 11, 12, 13])
+#: :data:`_BLOCKS` and the second block transposed.
+_BLOCKS_T = np.concatenate([_BLOCKS, _BLOCKS[9:18].reshape(3, 3).T.ravel()])
 
 
 def direct_fits(points: np.ndarray, counts, *, min_axis: float = 0.0, max_axis: float = math.inf,
@@ -213,11 +215,13 @@ def _moments(powers: np.ndarray, start: np.ndarray) -> np.ndarray:
 def _solve(m: np.ndarray, counts: np.ndarray):
     """Coefficients (A..F, in the normalised frame, 4AC - B^2 = 1) and which sets succeeded."""
     n = counts.astype(float)
-    blocks = np.concatenate([m, n[:, None]], axis=1)[:, _BLOCKS].reshape(len(m), 3, 3, 3)
-    s22, s12, s11 = blocks[:, 0], blocks[:, 1], blocks[:, 2]
+    # each block, and the transposed one of s12, a contiguous stack: the products of stacks
+    # of 3x3 matrices run about twice as fast on them (with the same results)
+    blocks = np.moveaxis(np.concatenate([m, n[:, None]], axis=1)[:, _BLOCKS_T].reshape(len(m), 4, 3, 3), 1, 0)
+    s22, s12, s11, s12_t = np.ascontiguousarray(blocks)
     adjugate, det = _adjugate(s22)
     ok = (det > _SINGULAR * n**3) & np.isfinite(m).all(axis=1)
-    T = -(adjugate @ np.transpose(s12, (0, 2, 1))) / np.where(ok, det, 1.0)[:, None, None]
+    T = -(adjugate @ s12_t) / np.where(ok, det, 1.0)[:, None, None]
     W = (s11 + s12 @ T).reshape(-1, 9)
     w00, w01, w02, w11, w12, w22 = (0.5 * (W[:, _UPPER_FLAT] + W[:, _LOWER_FLAT])).T
     # C^-1 W (C the constraint matrix) has the rows (W2 / 2, -W1, W0 / 2)

@@ -138,8 +138,19 @@ def proposal_sets(edges: EdgeMap, arcs: list[Arc], max_axis: float) -> Proposal:
     pieces = [_split_evenly(arc.ids, min(4, int(arc.turn // MIN_SINGLE_TURN)))
               if arc.turn >= 2 * MIN_SINGLE_TURN else [] for _, arc in turning]
     i, j = _compatible_pairs(edges, arcs, max_axis) if len(arcs) >= 2 else (np.zeros(0, int),) * 2
-    pair_sets = [np.concatenate([arcs[a].ids, arcs[b].ids]) for a, b in zip(i.tolist(), j.tolist())]
-    return Proposal(turning, pieces, (i.tolist(), j.tolist()), pair_sets)
+    i, j = i.tolist(), j.tolist()
+    return Proposal(turning, pieces, (i, j), _joined(arcs, i, j))
+
+
+def _joined(arcs: list[Arc], i: list[int], j: list[int]) -> list[np.ndarray]:
+    """Per pair (i[k], j[k]), the ids of arc i[k] followed by those of arc j[k]: views of one
+    array, concatenated at once (a concatenation per pair costs more than the copying)."""
+    if not i:
+        return []
+    flat = np.concatenate([arcs[k].ids for pair in zip(i, j) for k in pair])
+    sizes = [len(arcs[a].ids) + len(arcs[b].ids) for a, b in zip(i, j)]
+    ends = np.cumsum(sizes).tolist()
+    return [flat[end - size:end] for size, end in zip(sizes, ends)]
 
 
 def proposed(arcs: list[Arc], proposal: Proposal, ellipses: list) -> tuple[list, list]:
