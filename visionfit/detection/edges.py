@@ -126,7 +126,6 @@ class EdgeMap:
         return len(self.points)
 
 
-
 def image_gradient(image: np.ndarray, sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray, np.ndarray]:
     """The gradient the detector uses: :func:`gradient` of a gray image, :func:`color_gradient`
     of an (H, W, C) one.
@@ -354,21 +353,19 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     return _edge_map(*refined, shape, (float(low), float(high)), int(reach))
 
 
-def thresholded_edges(gx: np.ndarray, gy: np.ndarray, low: float, high: float, reach: int = 0) -> EdgeMap:
-    """The edges of a gradient already computed (:func:`gradient`), at the Canny thresholds
-    ``low`` and ``high``: as :func:`detect_edges` would find them, for a caller that needs the
-    gradient itself too (its nearest-edge map reaches ``reach`` pixels, default none; no
-    edge widths, ``blur`` is None).
+def thresholded_points(gx: np.ndarray, gy: np.ndarray, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
+    """The edge pixels (N, 2: x, y) and sub-pixel points (N, 2) of a gradient (:func:`gradient`) at the Canny
+    thresholds ``low`` and ``high``, as :func:`detect_edges` finds them: for a caller with no use for an edge map.
 
     Examples
     --------
     >>> img = np.zeros((40, 40), np.float32); img[:, 20:] = 255
-    >>> em = thresholded_edges(*gradient(img), 10.0, 20.0)
-    >>> bool(np.allclose(em.points[:, 0], 19.5, atol=0.01))
+    >>> pixels, points = thresholded_points(*gradient(img), 10.0, 20.0)
+    >>> bool(np.allclose(points[:, 0], 19.5, atol=0.01))
     True
     """
-    refined = _refine(*_canny_pixels(gx, gy, low, high), gx, gy, with_blur=False)
-    return _edge_map(*refined, gx.shape, (float(low), float(high)), int(reach))
+    xs, ys, offset, horizontal, *_ = _peaks(*_canny_pixels(gx, gy, low, high), gx, gy)
+    return np.column_stack([xs, ys]), _points(xs, ys, offset, horizontal)
 
 
 def _canny_pixels(gx: np.ndarray, gy: np.ndarray, low: float, high: float,
@@ -389,39 +386,44 @@ def _canny_pixels(gx: np.ndarray, gy: np.ndarray, low: float, high: float,
     return found[:, 0], found[:, 1]
 
 
-def _refine(xs, ys, gx, gy, with_blur: bool = True) -> tuple:
-    """(xs, ys, points, normals, magnitudes, blur) of the edge pixels refined to the maximum
-    of the gradient magnitude (see the module docstring; blur: :func:`edge_blur`, None
-    without ``with_blur``); pixels on the border and those whose maximum lies over a pixel
-    away are dropped."""
+def _refine(xs, ys, gx, gy) -> tuple:
+    """(xs, ys, points, normals, magnitudes, blur: :func:`edge_blur`) of the edge pixels refined to
+    the maximum of the gradient magnitude (see the module docstring and :func:`_peaks`)."""
+    xs, ys, offset, horizontal, curvature, gx32, gy32 = _peaks(xs, ys, gx, gy)
+    gxs, gys = gx32.astype(np.float64), gy32.astype(np.float64)
+    norm = np.hypot(gxs, gys)
+    normals = np.column_stack([gxs / norm, gys / norm])
+    blur = edge_blur(curvature, np.maximum(np.abs(gxs), np.abs(gys)) / norm)
+    return xs, ys, _points(xs, ys, offset, horizontal), normals, norm, blur
+
+
+def _peaks(xs, ys, gx, gy) -> tuple:
+    """(xs, ys, offset, horizontal, curvature, gx, gy) of the edge pixels off the border whose log magnitude
+    peaks within a pixel along the row (horizontal) or column: its offset, second difference, float32 gradient."""
     h, w = gx.shape
     inside = (xs > 0) & (xs < w - 1) & (ys > 0) & (ys < h - 1)
     xs, ys = xs[inside], ys[inside]
     flat_x, flat_y = gx.ravel(), gy.ravel()
     at = ys * w + xs
     gx32, gy32 = flat_x.take(at), flat_y.take(at)
-    gxs, gys = gx32.astype(np.float64), gy32.astype(np.float64)
-    horizontal = np.abs(gxs) >= np.abs(gys)
+    horizontal = np.abs(gx32) >= np.abs(gy32)
     step = np.where(horizontal, 1, w)      # to the neighbours along the row, or the column
-    floor = np.float32(1e-6)
-
-    def log_magnitude(x, y):
-        return np.log(np.maximum(magnitude(x, y), floor)).astype(np.float64)
-
-    m0 = log_magnitude(gx32, gy32)
-    mm = log_magnitude(flat_x.take(at - step), flat_y.take(at - step))
-    mp = log_magnitude(flat_x.take(at + step), flat_y.take(at + step))
+    m0 = _log_magnitude(gx32, gy32)
+    mm = _log_magnitude(flat_x.take(at - step), flat_y.take(at - step))
+    mp = _log_magnitude(flat_x.take(at + step), flat_y.take(at + step))
     curvature = mm - 2 * m0 + mp
     with np.errstate(divide="ignore", invalid="ignore"):
         offset = np.where(curvature < 0, 0.5 * (mm - mp) / curvature, 0.0)
     keep = np.abs(offset) <= 1.0
-    xs, ys, offset, horizontal = xs[keep], ys[keep], offset[keep], horizontal[keep]
-    gxs, gys, curvature = gxs[keep], gys[keep], curvature[keep]
-    points = np.column_stack([xs + np.where(horizontal, offset, 0.0), ys + np.where(horizontal, 0.0, offset)])
-    norm = np.hypot(gxs, gys)
-    normals = np.column_stack([gxs / norm, gys / norm])
-    blur = edge_blur(curvature, np.maximum(np.abs(gxs), np.abs(gys)) / norm) if with_blur else None
-    return xs, ys, points, normals, norm, blur
+    return xs[keep], ys[keep], offset[keep], horizontal[keep], curvature[keep], gx32[keep], gy32[keep]
+
+
+def _log_magnitude(x, y):
+    return np.log(np.maximum(magnitude(x, y), np.float32(1e-6))).astype(np.float64)
+
+
+def _points(xs, ys, offset, horizontal) -> np.ndarray:
+    return np.column_stack([xs + np.where(horizontal, offset, 0.0), ys + np.where(horizontal, 0.0, offset)])
 
 
 def edge_blur(curvature: np.ndarray, cosine: np.ndarray) -> np.ndarray:

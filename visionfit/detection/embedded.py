@@ -53,7 +53,7 @@ from scipy.spatial import cKDTree
 
 from .._arrays import median
 from ..geometry.conics import Ellipse
-from .edges import gradient, magnitude, thresholded_edges
+from .edges import gradient, magnitude, thresholded_points
 from .plausibility import sampled
 
 __all__ = ["CROWD", "ISOLATED_SHARE", "SIMILAR", "embedding", "glyphs", "isolation", "without_glyph_crowds"]
@@ -217,10 +217,10 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
     own = _strength(magnitude(gx, gy), e)
     if not own > 0:
         return none
-    edges = thresholded_edges(gx, gy, 0.25 * own, 0.5 * own)
-    if len(edges) == 0:
+    pixels, points = thresholded_points(gx, gy, 0.25 * own, 0.5 * own)
+    if len(points) == 0:
         return none
-    px, py = edges.points[:, 0], edges.points[:, 1]
+    px, py = points[:, 0], points[:, 1]
     dist, u, v = _signed_distance(e, px, py)
     others = [d for d in detections if d is not detection]
     near = [_local(others[k].ellipse, x0, y0, f) for k in _meeting(_boxes(others), detection.ellipse)] if others else []
@@ -228,7 +228,7 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
     half_width = 0.5 * (detection.width or 0.0) / f      # a stroke's own two edges
     off = (np.abs(dist) > OFF + half_width) & ~explained
     support = np.abs(dist) <= 1.0 + half_width
-    joined = np.count_nonzero(off & _connected(edges, support)) / e.perimeter
+    joined = np.count_nonzero(off & _connected(pixels, gx.shape, support)) / e.perimeter
     inside = off & (dist < 0)
     ring = _parallel(u[inside], v[inside], dist[inside])
     inner = 0.0 if ring else np.count_nonzero(inside) / e.perimeter
@@ -299,13 +299,15 @@ def _first_order_distance(cx, cy, a, b, ca, sa, x, y) -> tuple:
     return (u * u + v * v - 1) / (2 * np.sqrt((u / a) ** 2 + (v / b) ** 2) + 1e-12), u, v
 
 
-def _connected(edges, seeds: np.ndarray) -> np.ndarray:
-    """Per edge point, whether its pixel is 8-connected through edge pixels to a seed's."""
+def _connected(pixels: np.ndarray, shape: tuple[int, int], seeds: np.ndarray) -> np.ndarray:
+    """Per edge pixel (rows of ``pixels``, x y, in an image of ``shape``), whether it is 8-connected
+    through edge pixels to a seed's."""
     if not seeds.any():
-        return np.zeros(len(edges), dtype=bool)
-    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
+        return np.zeros(len(pixels), dtype=bool)
+    mask = np.zeros(shape, np.uint8)
+    mask[pixels[:, 1], pixels[:, 0]] = 1
     count, labels = cv2.connectedComponents(mask, connectivity=8)
-    own = labels[edges.pixels[:, 1], edges.pixels[:, 0]]
+    own = labels[pixels[:, 1], pixels[:, 0]]
     reached = np.zeros(count, dtype=bool)
     reached[own[seeds]] = True
     return reached[own]

@@ -275,27 +275,33 @@ def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -
     half_x = math.hypot(a * math.cos(angle), ellipse.b * math.sin(angle))
     half_y = math.hypot(a * math.sin(angle), ellipse.b * math.cos(angle))
     inner, outer = 2.0 * a, max(REACH * a, MIN_REACH)
-    flat = None if explained is None else explained.reshape(-1)
     for _ in range(WIDENINGS + 1):
         radius = np.sqrt(inner ** 2 + _K * (outer ** 2 - inner ** 2))
         x = ellipse.center[0] + radius * _DIRECTION[0]
         y = ellipse.center[1] + radius * _DIRECTION[1]
         inside = (x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)
         centres, clean, placed = np.column_stack([x[inside], y[inside]]), None, None
-        if flat is not None and len(centres):
-            centres, clean, placed = _clear_of(ellipse, centres, flat, w)
+        if explained is not None and len(centres):
+            centres, clean, placed = _clear_of(ellipse, centres, explained)
         if len(centres) >= MIN_PLACEMENTS or outer > math.hypot(w, h):
             break
         outer *= 2.0
     return centres, clean, placed
 
 
-def _clear_of(ellipse, centres: np.ndarray, flat: np.ndarray, width: int) -> tuple:
+def _clear_of(ellipse, centres: np.ndarray, explained: np.ndarray) -> tuple:
     """The ``centres`` (inside the image) whose placed outline has at most :data:`MAX_EXPLAINED` of
-    its points on the explained mask (``flat``, its rows of ``width`` pixels end to end), per
-    kept centre which of its points are off it (each point read at its nearest pixel), and the
-    kept outlines' points (x, y)."""
+    its points on the ``explained`` mask, per kept centre which of its points are off it (each
+    point read at its nearest pixel, halves to even), and the kept outlines' points (x, y)."""
     ox, oy = _outline(ellipse, centres)
-    on = flat.take(np.rint(oy).astype(np.intp) * width + np.rint(ox).astype(np.intp)) != 0
-    few = on.view(np.uint8).sum(axis=1, dtype=np.intp) <= MAX_EXPLAINED * SAMPLES
-    return centres[few], ~on[few], (ox[few], oy[few])
+    on = _nearest(explained, ox, oy)
+    few = cv2.reduce(on, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0] <= MAX_EXPLAINED * SAMPLES
+    return centres[few], on[few] == 0, (ox[few], oy[few])
+
+
+def _nearest(mask: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The uint8 ``mask`` at the pixels nearest the points ``x``, ``y`` (float32, inside it;
+    rounded half to even, as ``np.rint``): one remap, where OpenCV's short pixel indices reach."""
+    if max(mask.shape) < 32767:
+        return cv2.remap(mask, x, y, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+    return mask.reshape(-1).take(np.rint(y).astype(np.intp) * mask.shape[1] + np.rint(x).astype(np.intp))
