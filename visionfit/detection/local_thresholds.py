@@ -62,16 +62,28 @@ def canny_gain(sample: np.ndarray, step: int, shape: tuple[int, int], median: fl
     hb, wb = h // BLOCK, w // BLOCK
     if hb < 1 or wb < 1 or median <= 0:
         return None
-    blocks = sample[:hb * BLOCK, :wb * BLOCK].reshape(hb, BLOCK, wb, BLOCK).swapaxes(1, 2)
-    half = BLOCK * BLOCK // 2    # the lower median: one partition
-    medians = np.partition(blocks.reshape(hb, wb, BLOCK * BLOCK), half - 1, axis=2)[:, :, half - 1]
-    medians = np.ascontiguousarray(medians, dtype=np.float32)
-    quiet = cv2.erode(medians, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
-    local = high * np.clip(quiet / (QUIET * median), LOWEST, 1.0)
+    bar = np.float32(QUIET * median)
+    quiet = cv2.erode(_quiet_medians(sample[:hb * BLOCK, :wb * BLOCK], bar), np.ones((3, 3), np.uint8),
+                      borderType=cv2.BORDER_REPLICATE)
+    local = high * np.clip(quiet / bar, LOWEST, 1.0)
     local = np.maximum(local, min(floor, high))
     if float(local.min()) >= high:
         return None
     return _upsampled(high / local, BLOCK * step, shape)
+
+
+def _quiet_medians(sample: np.ndarray, bar: np.float32) -> np.ndarray:
+    """Per block of :data:`BLOCK` x :data:`BLOCK` samples, its lower median where that is under
+    ``bar`` (at least half its samples are), else infinity: a block at or over the bar sets no
+    local threshold (its gain is 1 either way), so only the quiet blocks are partitioned."""
+    hb, wb = sample.shape[0] // BLOCK, sample.shape[1] // BLOCK
+    half = BLOCK * BLOCK // 2    # the lower median: the half-th smallest
+    # the share of each block's samples under the bar: an exact mean of zeros and ones
+    rows, cols = np.nonzero(cv2.resize((sample < bar).astype(np.float32), (wb, hb), interpolation=cv2.INTER_AREA) >= 0.5)
+    medians = np.full((hb, wb), np.inf, np.float32)
+    blocks = sample.reshape(hb, BLOCK, wb, BLOCK)[rows, :, cols, :].reshape(-1, BLOCK * BLOCK)
+    medians[rows, cols] = np.partition(blocks, half - 1, axis=1)[:, half - 1]
+    return medians
 
 
 def _upsampled(gain: np.ndarray, size: int, shape: tuple[int, int]) -> np.ndarray:
