@@ -201,9 +201,8 @@ def log_nfa(ellipse, polarity: int, gx: np.ndarray, gy: np.ndarray, explained: n
     centres, clean, placed = _placements(ellipse, (h, w), explained)
     if len(centres) < MIN_PLACEMENTS:
         return -math.inf
-    own = _outline(ellipse, np.array([ellipse.center]))
-    placed = _outline(ellipse, centres) if placed is None else placed
-    normal = _normal_at(ellipse, *(np.vstack([p, q]) for p, q in zip(placed, own)), gx, gy)  # the placements, then itself
+    placed = _outline(ellipse, _and_itself(ellipse, centres)) if placed is None else placed
+    normal = _normal_at(ellipse, *placed, gx, gy)      # the placements, then itself
     chance = _mean(normal[:-1], clean)
     middle = median(chance)
     scale = max(median(np.abs(chance - middle)) / math.log(2.0), 1e-9)
@@ -268,8 +267,9 @@ def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -
     the annulus 2 ``a`` to ``max(REACH a, MIN_REACH)`` around the ellipse's centre, less those
     that would put the ellipse outside the image or more than :data:`MAX_EXPLAINED` of its
     outline points on ``explained``, per placement which of its points are off it, and the
-    placed outlines' points (:func:`_outline`; both None without ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus is
-    widened (doubled) at most :data:`WIDENINGS` times, and not past the whole image."""
+    placed outlines' points then the ellipse's own (:func:`_outline`; both None without
+    ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus is widened
+    (doubled) at most :data:`WIDENINGS` times, and not past the whole image."""
     h, w = shape
     a, angle = ellipse.a, ellipse.angle
     half_x = math.hypot(a * math.cos(angle), ellipse.b * math.sin(angle))
@@ -292,11 +292,18 @@ def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -
 def _clear_of(ellipse, centres: np.ndarray, explained: np.ndarray) -> tuple:
     """The ``centres`` (inside the image) whose placed outline has at most :data:`MAX_EXPLAINED` of
     its points on the ``explained`` mask, per kept centre which of its points are off it (each
-    point read at its nearest pixel, halves to even), and the kept outlines' points (x, y)."""
-    ox, oy = _outline(ellipse, centres)
-    on = _nearest(explained, ox, oy)
+    point read at its nearest pixel, halves to even), and the kept outlines' points (x, y)
+    followed by the ellipse's own outline (a last row)."""
+    ox, oy = _outline(ellipse, _and_itself(ellipse, centres))
+    on = _nearest(explained, ox[:-1], oy[:-1])
     few = cv2.reduce(on, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0] <= MAX_EXPLAINED * SAMPLES
-    return centres[few], on[few] == 0, (ox[few], oy[few])
+    rows = np.append(few, True)
+    return centres[few], on[few] == 0, (ox[rows], oy[rows])
+
+
+def _and_itself(ellipse, centres: np.ndarray) -> np.ndarray:
+    """The centres (rows x, y) and the ellipse's own centre last."""
+    return np.vstack([centres, ellipse.center])
 
 
 def _nearest(mask: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
