@@ -229,7 +229,7 @@ def auto_thresholds(magnitude: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO)
     four megapixels (:func:`sample_step`).
     """
     step = sample_step(magnitude.shape)
-    return _thresholds_of_sample(magnitude[::step, ::step], low_ratio)
+    return _thresholds_and_median(magnitude[::step, ::step], low_ratio)[:2]
 
 
 #: The automatic thresholds are percentiles of at most about this many gradient magnitudes.
@@ -247,11 +247,6 @@ def sample_step(shape: tuple[int, int]) -> int:
     (2, 7)
     """
     return max(2, math.ceil(math.sqrt(shape[0] * shape[1] / THRESHOLD_SAMPLE)))
-
-
-def _thresholds_of_sample(sample: np.ndarray, low_ratio: float) -> tuple[float, float]:
-    low, high, _ = _thresholds_and_median(sample, low_ratio)
-    return low, high
 
 
 def thresholds_and_gain(gx: np.ndarray, gy: np.ndarray, low_ratio: float = DEFAULT_LOW_RATIO):
@@ -353,9 +348,10 @@ def detect_edges(gray: np.ndarray, sigma: float = DEFAULT_SIGMA, thresholds=None
     return _edge_map(*refined, shape, (float(low), float(high)), int(reach))
 
 
-def thresholded_points(gx: np.ndarray, gy: np.ndarray, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
+def thresholded_points(gx: np.ndarray, gy: np.ndarray, low: float, high: float, mag=None) -> tuple[np.ndarray, np.ndarray]:
     """The edge pixels (N, 2: x, y) and sub-pixel points (N, 2) of a gradient (:func:`gradient`) at the Canny
-    thresholds ``low`` and ``high``, as :func:`detect_edges` finds them: for a caller with no use for an edge map.
+    thresholds ``low`` and ``high``, as :func:`detect_edges` finds them: for a caller with no use for an edge map
+    (``mag``: the gradient's :func:`magnitude`, when it has it: its logarithm is then taken once, on a small image).
 
     Examples
     --------
@@ -364,7 +360,8 @@ def thresholded_points(gx: np.ndarray, gy: np.ndarray, low: float, high: float) 
     >>> bool(np.allclose(points[:, 0], 19.5, atol=0.01))
     True
     """
-    xs, ys, offset, horizontal, *_ = _peaks(*_canny_pixels(gx, gy, low, high), gx, gy)
+    logs = None if mag is None else np.log(np.maximum(mag, np.float32(1e-6))).astype(np.float64).ravel()
+    xs, ys, offset, horizontal, *_ = _peaks(*_canny_pixels(gx, gy, low, high), gx, gy, logs)
     return np.column_stack([xs, ys]), _points(xs, ys, offset, horizontal)
 
 
@@ -397,9 +394,9 @@ def _refine(xs, ys, gx, gy) -> tuple:
     return xs, ys, _points(xs, ys, offset, horizontal), normals, norm, blur
 
 
-def _peaks(xs, ys, gx, gy) -> tuple:
-    """(xs, ys, offset, horizontal, curvature, gx, gy) of the edge pixels off the border whose log magnitude
-    peaks within a pixel along the row (horizontal) or column: its offset, second difference, float32 gradient."""
+def _peaks(xs, ys, gx, gy, logs=None) -> tuple:
+    """(xs, ys, offset, horizontal, curvature, gx, gy) of the edge pixels off the border whose log magnitude (flat
+    ``logs`` if given) peaks within a pixel along the row (horizontal) or column: offset, 2nd difference, gradient."""
     h, w = gx.shape
     inside = (xs > 0) & (xs < w - 1) & (ys > 0) & (ys < h - 1)
     xs, ys = xs[inside], ys[inside]
@@ -408,9 +405,12 @@ def _peaks(xs, ys, gx, gy) -> tuple:
     gx32, gy32 = flat_x.take(at), flat_y.take(at)
     horizontal = np.abs(gx32) >= np.abs(gy32)
     step = np.where(horizontal, 1, w)      # to the neighbours along the row, or the column
-    m0 = _log_magnitude(gx32, gy32)
-    mm = _log_magnitude(flat_x.take(at - step), flat_y.take(at - step))
-    mp = _log_magnitude(flat_x.take(at + step), flat_y.take(at + step))
+    if logs is not None:
+        m0, mm, mp = logs.take(at), logs.take(at - step), logs.take(at + step)
+    else:
+        m0 = _log_magnitude(gx32, gy32)
+        mm = _log_magnitude(flat_x.take(at - step), flat_y.take(at - step))
+        mp = _log_magnitude(flat_x.take(at + step), flat_y.take(at + step))
     curvature = mm - 2 * m0 + mp
     with np.errstate(divide="ignore", invalid="ignore"):
         offset = np.where(curvature < 0, 0.5 * (mm - mp) / curvature, 0.0)

@@ -130,8 +130,8 @@ def isolation(detections: list, gray: np.ndarray, sigma: float):
 
     def isolated(j: int) -> bool:
         if j not in cache:
-            others = [detections[i] for i in _meeting(boxes, detections[j].ellipse) if i != j]
-            cache[j] = not embedding(detections[j], others, gray, sigma)["embedded"]
+            near = [detections[i].ellipse for i in _meeting(boxes, detections[j].ellipse) if i != j]
+            cache[j] = not _embedding(detections[j], near, gray, sigma)["embedded"]
         return cache[j]
 
     return isolated
@@ -204,6 +204,13 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
     >>> embedding(dets[0], dets, img.astype(np.float32), 1.0)["embedded"]
     False
     """
+    others = [d for d in detections if d is not detection]
+    near = [others[k].ellipse for k in _meeting(_boxes(others), detection.ellipse)] if others else []
+    return _embedding(detection, near, gray, sigma)
+
+
+def _embedding(detection, near: list, gray: np.ndarray, sigma: float) -> dict:
+    """:func:`embedding` given the other detections' ellipses that meet its window (``near``)."""
     x0, y0, crop = _window(gray, detection.ellipse)
     none = {"joined": 0.0, "inner": 0.0, "embedded": False}
     if crop is None:
@@ -214,17 +221,16 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
                           interpolation=cv2.INTER_AREA)
     e = _local(detection.ellipse, x0, y0, f)
     gx, gy = gradient(crop, sigma)
-    own = _strength(magnitude(gx, gy), e)
+    mag = magnitude(gx, gy)
+    own = _strength(mag, e)
     if not own > 0:
         return none
-    pixels, points = thresholded_points(gx, gy, 0.25 * own, 0.5 * own)
+    pixels, points = thresholded_points(gx, gy, 0.25 * own, 0.5 * own, mag)
     if len(points) == 0:
         return none
     px, py = points[:, 0], points[:, 1]
     dist, u, v = _signed_distance(e, px, py)
-    others = [d for d in detections if d is not detection]
-    near = [_local(others[k].ellipse, x0, y0, f) for k in _meeting(_boxes(others), detection.ellipse)] if others else []
-    explained = _explained(near, px, py)
+    explained = _explained(near, px, py, x0, y0, f)
     half_width = 0.5 * (detection.width or 0.0) / f      # a stroke's own two edges
     off = (np.abs(dist) > OFF + half_width) & ~explained
     support = np.abs(dist) <= 1.0 + half_width
@@ -235,12 +241,12 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
     return {"joined": joined, "inner": inner, "embedded": bool(joined >= JOINED or inner >= JOINED)}
 
 
-def _explained(ellipses: list, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Per point, whether it lies within :data:`EXPLAINED` of one of the ellipses."""
+def _explained(ellipses: list, x: np.ndarray, y: np.ndarray, x0: int, y0: int, f: float) -> np.ndarray:
+    """Per point (in the window at ``x0, y0`` reduced ``f`` times, see :func:`_local`), whether it lies
+    within :data:`EXPLAINED` of one of the ellipses (in the image's pixels)."""
     if not ellipses:
         return np.zeros(len(x), dtype=bool)
-    table = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle))
-                      for e in ellipses])
+    table = np.array([(*_local_parts(e, x0, y0, f), math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
     cx, cy, a, b, ca, sa = (table[:, j:j + 1] for j in range(6))
     return (np.abs(_first_order_distance(cx, cy, a, b, ca, sa, x, y)[0]) <= EXPLAINED).any(axis=0)
 
@@ -260,8 +266,13 @@ def _parallel(u: np.ndarray, v: np.ndarray, dist: np.ndarray) -> bool:
 
 def _local(e, x0: int, y0: int, f: float) -> Ellipse:
     """The ellipse in the pixels of the window at ``x0, y0`` reduced ``f`` times."""
-    return Ellipse._trusted(((e.center[0] - x0 + 0.5) / f - 0.5, (e.center[1] - y0 + 0.5) / f - 0.5),
-                            (e.a / f, e.b / f), e.angle)
+    cx, cy, a, b = _local_parts(e, x0, y0, f)
+    return Ellipse._trusted((cx, cy), (a, b), e.angle)
+
+
+def _local_parts(e, x0: int, y0: int, f: float) -> tuple[float, float, float, float]:
+    """Centre x, y and semi-axes of :func:`_local`."""
+    return (e.center[0] - x0 + 0.5) / f - 0.5, (e.center[1] - y0 + 0.5) / f - 0.5, e.a / f, e.b / f
 
 
 def _window(gray: np.ndarray, e):
