@@ -315,10 +315,11 @@ def _connected(pixels: np.ndarray, shape: tuple[int, int], seeds: np.ndarray) ->
     through edge pixels to a seed's."""
     if not seeds.any():
         return np.zeros(len(pixels), dtype=bool)
+    flat = pixels[:, 1] * shape[1] + pixels[:, 0]
     mask = np.zeros(shape, np.uint8)
-    mask[pixels[:, 1], pixels[:, 0]] = 1
+    mask.ravel()[flat] = 1
     count, labels = cv2.connectedComponents(mask, connectivity=8)
-    own = labels[pixels[:, 1], pixels[:, 0]]
+    own = labels.ravel().take(flat)
     reached = np.zeros(count, dtype=bool)
     reached[own[seeds]] = True
     return reached[own]

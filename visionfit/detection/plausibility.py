@@ -143,9 +143,8 @@ def sampled(image: np.ndarray, ellipse, grows) -> np.ndarray:
     """
     cos_t, sin_t = _UNIT
     ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    rows = [(ellipse.a + grow, max(ellipse.b + grow, 0.5)) for grow in grows]
-    ux = np.stack([a * cos_t for a, _ in rows])
-    uy = np.stack([b * sin_t for _, b in rows])
+    axes = np.array([(ellipse.a + grow, max(ellipse.b + grow, 0.5)) for grow in grows])
+    ux, uy = np.multiply.outer(axes[:, 0], cos_t), np.multiply.outer(axes[:, 1], sin_t)
     x = (ellipse.center[0] + ca * ux - sa * uy).astype(np.float32)
     y = (ellipse.center[1] + sa * ux + ca * uy).astype(np.float32)
     return cv2.remap(image, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
