@@ -126,12 +126,25 @@ def _not_leading(lead_x, lead_y, rest, lead_fraction) -> np.ndarray:
     for rows in row_blocks(height, width, _BLOCK_PIXELS):
         lead = lead_x[rows] * lead_x[rows]
         lead += lead_y[rows] * lead_y[rows]
-        others = np.zeros_like(lead)
-        for x, y in rest:
-            others += x[rows] * x[rows]
-            others += y[rows] * y[rows]
-        found.append(np.flatnonzero((1 - lead_fraction) * lead < lead_fraction * others) + rows.start * width)
+        lead *= 1 - lead_fraction
+        others = _squares(rest, rows, lead.shape)
+        others *= lead_fraction
+        found.append(np.flatnonzero(lead < others) + rows.start * width)
     return np.concatenate(found)
+
+
+def _squares(channels, rows: slice, shape: tuple) -> np.ndarray:
+    """The sum of the squares of the ``channels``' (x, y) gradients on ``rows``, in order (the
+    first square stands for zero plus it: squares are not negative zeros)."""
+    if not channels:
+        return np.zeros(shape, np.float32)
+    x, y = channels[0]
+    total = x[rows] * x[rows]
+    total += y[rows] * y[rows]
+    for x, y in channels[1:]:
+        total += x[rows] * x[rows]
+        total += y[rows] * y[rows]
+    return total
 
 
 def principal_gradient(channels, sign_fraction: float) -> tuple[np.ndarray, np.ndarray]:
@@ -148,21 +161,35 @@ def principal_gradient(channels, sign_fraction: float) -> tuple[np.ndarray, np.n
     >>> round(float(vx[0]), 3), abs(float(vy[0]))
     (-4.243, 0.0)
     """
-    gxx, gyy, gxy = (sum(x * y for x, y in pairs) for pairs in
-                     ([(x, x) for x, _ in channels], [(y, y) for _, y in channels], channels))
+    gxx, gyy = _summed([x * x for x, _ in channels]), _summed([y * y for _, y in channels])
+    gxy = _summed([x * y for x, y in channels], signed=True)
     half = 0.5 * (gxx - gyy)
     root = np.sqrt(half * half + gxy * gxy)
-    vx = np.where(half >= 0, half + root, gxy)       # the better conditioned of the eigenvector's two forms
-    vy = np.where(half >= 0, gxy, root - half)
+    ahead = half >= 0
+    vx = np.where(ahead, half + root, gxy)       # the better conditioned of the eigenvector's two forms
+    vy = np.where(ahead, gxy, root - half)
     norm = np.sqrt(vx * vx + vy * vy)
     scale = np.sqrt(np.maximum(0.5 * (gxx + gyy) + root, 0)) / np.where(norm > 0, norm, 1)
     vx *= scale
     vy *= scale
     length = scale * norm
     sign, undecided = np.ones_like(vx), np.ones(vx.shape, dtype=bool)
+    bar = sign_fraction * length * length
     for x, y in channels:
         p = x * vx + y * vy
-        decided = undecided & (np.abs(p) >= sign_fraction * length * length)
+        decided = undecided & (np.abs(p) >= bar)
         sign[decided] = np.sign(p[decided])
         undecided &= ~decided
     return vx * sign, vy * sign
+
+
+def _summed(terms: list, signed: bool = False) -> np.ndarray:
+    """``sum(terms)`` (Python's: ``0 + terms[0]`` first, then the others in order), added up in the
+    first term's array; ``signed``: terms may hold negative zeros, which ``0 +`` makes positive
+    (squares hold none)."""
+    total = terms[0]
+    if signed:
+        total += 0
+    for term in terms[1:]:
+        total += term
+    return total
