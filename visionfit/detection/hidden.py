@@ -165,7 +165,8 @@ def with_hidden(detections: list, candidates: list, p: dict) -> list:
     [45, 50]
     """
     floor, marked = HIDDEN_FRACTION * p["min_score"], {id(d) for d in candidates}
-    low = [k for k, d in enumerate(detections) if id(d) in marked and d.score >= floor and _eligible(d, p)]
+    outlines: dict = {}     # per eligible detection, its outline and which of it is supported (for _covered)
+    low = [k for k, d in enumerate(detections) if id(d) in marked and d.score >= floor and _eligible(d, p, outlines)]
     if not low:
         return [d for d in detections if id(d) not in marked]
     centres = np.array([d.ellipse.center for d in detections])
@@ -178,18 +179,21 @@ def with_hidden(detections: list, candidates: list, p: dict) -> list:
         same = _SameAs(d.ellipse, [o.ellipse for o in near])
         if any(id(o) not in marked and same(i) for i, o in enumerate(near)):
             continue
-        covered = _covered(d.ellipse, d.points, [o.ellipse for i, o in enumerate(near) if not same(i)])
+        covered = _covered(d.ellipse, d.points, [o.ellipse for i, o in enumerate(near) if not same(i)], outlines[id(d)])
         if covered > 0 and d.score + covered >= p["min_score"]:
             kept.add(k)
     return [d for k, d in enumerate(detections) if id(d) not in marked or k in kept]
 
 
-def _eligible(d, p: dict) -> bool:
+def _eligible(d, p: dict, outlines: dict) -> bool:
     """Whether a low detection's support could be that of a partly hidden ellipse (size,
-    residual, spread; module docstring)."""
+    residual, spread; module docstring); the outline and its support it looked at go to
+    ``outlines[id(d)]``."""
     if d.ellipse.b < HIDDEN_AXIS * p["min_axis"] or not d.fit.rms_orthogonal <= HIDDEN_RMS * p["max_rms"]:
         return False
-    return _longest_run(~_supported(d.ellipse, d.points)) <= SAMPLES // 2
+    outline = by_arc_length(d.ellipse, SAMPLES)
+    outlines[id(d)] = outline, _supported(d.ellipse, d.points, outline)
+    return _longest_run(~outlines[id(d)][1]) <= SAMPLES // 2
 
 
 def covered_fraction(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]) -> float:
@@ -207,10 +211,11 @@ def covered_fraction(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]
     return _covered(ellipse, points, [other for other in others if not _same(other, ellipse)])
 
 
-def _covered(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]) -> float:
-    """:func:`covered_fraction` with ``others`` none of which is the same ellipse (:func:`_same`)."""
-    outline = by_arc_length(ellipse, SAMPLES)
-    supported = _supported(ellipse, points, outline)
+def _covered(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse], seen: tuple | None = None) -> float:
+    """:func:`covered_fraction` with ``others`` none of which is the same ellipse (:func:`_same`);
+    ``seen``: the outline and which of it is supported, when the caller has them."""
+    outline = by_arc_length(ellipse, SAMPLES) if seen is None else seen[0]
+    supported = _supported(ellipse, points, outline) if seen is None else seen[1]
     step = ellipse.perimeter / SAMPLES
     reach = max(1, math.ceil(MEETING_DISTANCE / step))
     covered = np.zeros(SAMPLES, dtype=bool)
