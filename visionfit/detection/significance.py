@@ -142,10 +142,17 @@ def significant(detections: list, gray: np.ndarray, sigma: float, grad=None) -> 
         return detections
     gx, gy = grad() if grad is not None else image_gradient(gray, sigma)
     tested = [_tested(d) for d in detections]
-    explained = explained_mask([e for parts in tested for e, _ in parts], gx.shape)
-    limit = math.log(EPSILON)
-    return [d for d, parts in zip(detections, tested)
-            if any(log_nfa(e, polarity, gx, gy, explained) <= limit for e, polarity in parts)]
+    flat = [part for parts in tested for part in parts]
+    explained = explained_mask([e for e, _ in flat], gx.shape)
+    shapes = _shapes([e for e, _ in flat])
+    rings = _rings(shapes, gx.shape)
+    limit, first, kept = math.log(EPSILON), 0, []
+    for d, parts in zip(detections, tested):
+        tests = range(first, first + len(parts))
+        first += len(parts)
+        if any(_log_nfa(shapes[k], flat[k][1], gx, gy, explained, rings[k]) <= limit for k in tests):
+            kept.append(d)
+    return kept
 
 
 def _tested(detection) -> list[tuple]:
@@ -197,12 +204,19 @@ def log_nfa(ellipse, polarity: int, gx: np.ndarray, gy: np.ndarray, explained: n
     >>> log_nfa(Ellipse((50, 50), (10, 10), 0.0), -1, gx, gy) > 0
     True
     """
+    shape = _shapes([ellipse])[0]
+    return _log_nfa(shape, polarity, gx, gy, explained, _rings([shape], gx.shape)[0])
+
+
+def _log_nfa(shape: _Shape, polarity: int, gx: np.ndarray, gy: np.ndarray, explained, ring: tuple) -> float:
+    """:func:`log_nfa` of ``shape``'s ellipse, given its first annulus of placements (:func:`_rings`)."""
     h, w = gx.shape
-    centres, clean, placed = _placements(ellipse, (h, w), explained)
+    ellipse = shape.ellipse
+    centres, clean, placed = _placements(shape, (h, w), explained, ring)
     if len(centres) < MIN_PLACEMENTS:
         return -math.inf
-    placed = _outline(ellipse, _and_itself(ellipse, centres)) if placed is None else placed
-    normal = _normal_at(ellipse, *placed, gx, gy)      # the placements, then itself
+    placed = _outline(shape, _and_itself(shape, centres)) if placed is None else placed
+    normal = _normal_at(shape, *placed, gx, gy)      # the placements, then itself
     chance = _mean(normal[:-1], clean)
     middle = median(chance)
     scale = max(median(np.abs(chance - middle)) / math.log(2.0), 1e-9)
@@ -225,24 +239,44 @@ def flux(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray, clean: np
     >>> float(flux(Ellipse((20, 20), (8, 8), 0.0), np.array([[20.0, 20.0]]), ramp, 0 * ramp)[0]) < 1e-6
     True
     """
-    return _mean(_normal(ellipse, centres, gx, gy), clean)
+    shape = _shapes([ellipse])[0]
+    return _mean(_normal_at(shape, *_outline(shape, centres), gx, gy), clean)
 
 
-def _normal(ellipse, centres: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
-    """The gradient's outward-normal component (rows per centre) at the :data:`SAMPLES` outline
-    points of the ellipse moved to each centre; bilinear, the border replicated."""
-    return _normal_at(ellipse, *_outline(ellipse, centres), gx, gy)
+class _Shape:
+    """What the placed outlines of one ellipse need (:func:`_shapes`): the ellipse, the offsets
+    (``dx``, ``dy``) of its :data:`SAMPLES` outline points from its centre, its unit outward
+    normals (``nx``, ``ny``) there, and its half extents along x and y."""
+
+    __slots__ = ("dx", "dy", "ellipse", "half_x", "half_y", "nx", "ny")
+
+    def __init__(self, ellipse, dx, dy, nx, ny):
+        self.ellipse, self.dx, self.dy, self.nx, self.ny = ellipse, dx, dy, nx, ny
+        a, b, angle = ellipse.a, ellipse.b, ellipse.angle
+        self.half_x = math.hypot(a * math.cos(angle), b * math.sin(angle))
+        self.half_y = math.hypot(a * math.sin(angle), b * math.cos(angle))
 
 
-def _normal_at(ellipse, x: np.ndarray, y: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
-    """:func:`_normal` at the outline points ``x``, ``y`` (:func:`_outline` of the centres)."""
-    ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    nx, ny = ellipse.b * _COS, ellipse.a * _SIN
+def _shapes(ellipses: list) -> list[_Shape]:
+    """The :class:`_Shape` of each ellipse, their rows of :data:`SAMPLES` computed together (the
+    same elementwise operations as one ellipse at a time: the same numbers)."""
+    if not ellipses:
+        return []
+    a, b, ca, sa = (np.array(column).reshape(-1, 1) for column in
+                    zip(*[(e.a, e.b, math.cos(e.angle), math.sin(e.angle)) for e in ellipses]))
+    ux, uy = a * _COS, b * _SIN
+    nx, ny = b * _COS, a * _SIN
     norm = np.hypot(nx, ny)
-    nx, ny = (ca * nx - sa * ny) / norm, (sa * nx + ca * ny) / norm
+    rows = (ca * ux - sa * uy, sa * ux + ca * uy, (ca * nx - sa * ny) / norm, (sa * nx + ca * ny) / norm)
+    return [_Shape(e, *(r[k] for r in rows)) for k, e in enumerate(ellipses)]
+
+
+def _normal_at(shape: _Shape, x: np.ndarray, y: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """The gradient's outward-normal component at the outline points ``x``, ``y`` of ``shape``'s
+    ellipse (:func:`_outline` of some centres); bilinear, the border replicated."""
     vx = cv2.remap(gx, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     vy = cv2.remap(gy, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    return vx * nx + vy * ny
+    return vx * shape.nx + vy * shape.ny
 
 
 def _mean(normal: np.ndarray, clean: np.ndarray | None) -> np.ndarray:
@@ -252,58 +286,67 @@ def _mean(normal: np.ndarray, clean: np.ndarray | None) -> np.ndarray:
     return np.where(clean, normal, 0.0).sum(axis=1) / np.count_nonzero(clean, axis=1)
 
 
-def _outline(ellipse, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """x and y (float32, rows per centre) of the :data:`SAMPLES` outline points of the
+def _outline(shape: _Shape, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x and y (float32, rows per centre) of the :data:`SAMPLES` outline points of ``shape``'s
     ellipse moved to each centre."""
-    ca, sa = math.cos(ellipse.angle), math.sin(ellipse.angle)
-    ux, uy = ellipse.a * _COS, ellipse.b * _SIN
-    x = (centres[:, :1] + (ca * ux - sa * uy)).astype(np.float32)
-    y = (centres[:, 1:2] + (sa * ux + ca * uy)).astype(np.float32)
-    return x, y
+    return (centres[:, :1] + shape.dx).astype(np.float32), (centres[:, 1:2] + shape.dy).astype(np.float32)
 
 
-def _placements(ellipse, shape: tuple[int, int], explained: np.ndarray | None) -> tuple:
-    """Centres (x, y) of :data:`PLACEMENTS` placements spread evenly (a sunflower spiral) over
-    the annulus 2 ``a`` to ``max(REACH a, MIN_REACH)`` around the ellipse's centre, less those
-    that would put the ellipse outside the image or more than :data:`MAX_EXPLAINED` of its
-    outline points on ``explained``, per placement which of its points are off it, and the
-    placed outlines' points then the ellipse's own (:func:`_outline`; both None without
-    ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus is widened
-    (doubled) at most :data:`WIDENINGS` times, and not past the whole image."""
-    h, w = shape
-    a, angle = ellipse.a, ellipse.angle
-    half_x = math.hypot(a * math.cos(angle), ellipse.b * math.sin(angle))
-    half_y = math.hypot(a * math.sin(angle), ellipse.b * math.cos(angle))
-    inner, outer = 2.0 * a, max(REACH * a, MIN_REACH)
-    for _ in range(WIDENINGS + 1):
-        radius = np.sqrt(inner ** 2 + _K * (outer ** 2 - inner ** 2))
-        x = ellipse.center[0] + radius * _DIRECTION[0]
-        y = ellipse.center[1] + radius * _DIRECTION[1]
-        inside = (x >= half_x) & (x <= w - 1 - half_x) & (y >= half_y) & (y <= h - 1 - half_y)
+def _rings(shapes: list, image_shape: tuple[int, int], outers: list | None = None) -> list[tuple]:
+    """Per shape, its :data:`PLACEMENTS` placements' centres (x, y) spread evenly (a sunflower
+    spiral) over the annulus 2 ``a`` to its ``outers`` entry (default ``max(REACH a, MIN_REACH)``)
+    around the ellipse's centre, and which of them keep the ellipse inside the image; all shapes'
+    rows computed together (elementwise: the same numbers as one at a time)."""
+    if not shapes:
+        return []
+    h, w = image_shape
+    inner2 = [(2.0 * s.ellipse.a) ** 2 for s in shapes]
+    outers = [max(REACH * s.ellipse.a, MIN_REACH) for s in shapes] if outers is None else outers
+    span = np.array([outer ** 2 - i2 for outer, i2 in zip(outers, inner2)]).reshape(-1, 1)
+    radius = np.sqrt(np.array(inner2).reshape(-1, 1) + _K * span)
+    cx, cy, half_x, half_y, right, bottom = (np.array(column).reshape(-1, 1) for column in zip(*[
+        (s.ellipse.center[0], s.ellipse.center[1], s.half_x, s.half_y, w - 1 - s.half_x, h - 1 - s.half_y)
+        for s in shapes]))
+    x, y = cx + radius * _DIRECTION[0], cy + radius * _DIRECTION[1]
+    inside = (x >= half_x) & (x <= right) & (y >= half_y) & (y <= bottom)
+    return list(zip(x, y, inside))
+
+
+def _placements(shape: _Shape, image_shape: tuple[int, int], explained: np.ndarray | None, ring: tuple) -> tuple:
+    """Centres (x, y) of the placements of ``shape``'s ellipse on its first annulus (``ring``,
+    see :func:`_rings`) inside the image, less those that would put more than
+    :data:`MAX_EXPLAINED` of its outline points on ``explained``, per placement which of its
+    points are off it, and the placed outlines' points then the ellipse's own (:func:`_outline`;
+    both None without ``explained``); where fewer than :data:`MIN_PLACEMENTS` remain, the annulus
+    is widened (doubled) at most :data:`WIDENINGS` times, and not past the whole image."""
+    h, w = image_shape
+    outer = max(REACH * shape.ellipse.a, MIN_REACH)
+    for widened in range(WIDENINGS + 1):
+        x, y, inside = _rings([shape], image_shape, [outer])[0] if widened else ring
         centres, clean, placed = np.column_stack([x[inside], y[inside]]), None, None
         if explained is not None and len(centres):
-            centres, clean, placed = _clear_of(ellipse, centres, explained)
+            centres, clean, placed = _clear_of(shape, centres, explained)
         if len(centres) >= MIN_PLACEMENTS or outer > math.hypot(w, h):
             break
         outer *= 2.0
     return centres, clean, placed
 
 
-def _clear_of(ellipse, centres: np.ndarray, explained: np.ndarray) -> tuple:
+def _clear_of(shape: _Shape, centres: np.ndarray, explained: np.ndarray) -> tuple:
     """The ``centres`` (inside the image) whose placed outline has at most :data:`MAX_EXPLAINED` of
     its points on the ``explained`` mask, per kept centre which of its points are off it (each
     point read at its nearest pixel, halves to even), and the kept outlines' points (x, y)
     followed by the ellipse's own outline (a last row)."""
-    ox, oy = _outline(ellipse, _and_itself(ellipse, centres))
+    ox, oy = _outline(shape, _and_itself(shape, centres))
     on = _nearest(explained, ox[:-1], oy[:-1])
     few = cv2.reduce(on, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0] <= MAX_EXPLAINED * SAMPLES
     rows = np.append(few, True)
     return centres[few], on[few] == 0, (ox[rows], oy[rows])
 
 
-def _and_itself(ellipse, centres: np.ndarray) -> np.ndarray:
+def _and_itself(shape: _Shape, centres: np.ndarray) -> np.ndarray:
     """The centres (rows x, y) and the ellipse's own centre last."""
-    return np.vstack([centres, ellipse.center])
+    return np.vstack([centres, shape.ellipse.center])
 
 
 def _nearest(mask: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
