@@ -53,7 +53,7 @@ from scipy.spatial import cKDTree
 
 from .._arrays import median
 from ..geometry.conics import Ellipse
-from .edges import gradient, magnitude, thresholded_edges
+from .edges import gradient, magnitude, thresholded_points
 from .plausibility import sampled
 
 __all__ = ["CROWD", "ISOLATED_SHARE", "SIMILAR", "embedding", "glyphs", "isolation", "without_glyph_crowds"]
@@ -130,8 +130,8 @@ def isolation(detections: list, gray: np.ndarray, sigma: float):
 
     def isolated(j: int) -> bool:
         if j not in cache:
-            others = [detections[i] for i in _meeting(boxes, detections[j].ellipse) if i != j]
-            cache[j] = not embedding(detections[j], others, gray, sigma)["embedded"]
+            near = [detections[i].ellipse for i in _meeting(boxes, detections[j].ellipse) if i != j]
+            cache[j] = not _embedding(detections[j], near, gray, sigma)["embedded"]
         return cache[j]
 
     return isolated
@@ -204,6 +204,13 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
     >>> embedding(dets[0], dets, img.astype(np.float32), 1.0)["embedded"]
     False
     """
+    others = [d for d in detections if d is not detection]
+    near = [others[k].ellipse for k in _meeting(_boxes(others), detection.ellipse)] if others else []
+    return _embedding(detection, near, gray, sigma)
+
+
+def _embedding(detection, near: list, gray: np.ndarray, sigma: float) -> dict:
+    """:func:`embedding` given the other detections' ellipses that meet its window (``near``)."""
     x0, y0, crop = _window(gray, detection.ellipse)
     none = {"joined": 0.0, "inner": 0.0, "embedded": False}
     if crop is None:
@@ -214,33 +221,32 @@ def embedding(detection, detections: list, gray: np.ndarray, sigma: float) -> di
                           interpolation=cv2.INTER_AREA)
     e = _local(detection.ellipse, x0, y0, f)
     gx, gy = gradient(crop, sigma)
-    own = _strength(magnitude(gx, gy), e)
+    mag = magnitude(gx, gy)
+    own = _strength(mag, e)
     if not own > 0:
         return none
-    edges = thresholded_edges(gx, gy, 0.25 * own, 0.5 * own)
-    if len(edges) == 0:
+    pixels, points = thresholded_points(gx, gy, 0.25 * own, 0.5 * own, mag)
+    if len(points) == 0:
         return none
-    px, py = edges.points[:, 0], edges.points[:, 1]
+    px, py = points[:, 0], points[:, 1]
     dist, u, v = _signed_distance(e, px, py)
-    others = [d for d in detections if d is not detection]
-    near = [_local(others[k].ellipse, x0, y0, f) for k in _meeting(_boxes(others), detection.ellipse)] if others else []
-    explained = _explained(near, px, py)
+    explained = _explained(near, px, py, x0, y0, f)
     half_width = 0.5 * (detection.width or 0.0) / f      # a stroke's own two edges
     off = (np.abs(dist) > OFF + half_width) & ~explained
     support = np.abs(dist) <= 1.0 + half_width
-    joined = np.count_nonzero(off & _connected(edges, support)) / e.perimeter
+    joined = np.count_nonzero(off & _connected(pixels, gx.shape, support)) / e.perimeter
     inside = off & (dist < 0)
     ring = _parallel(u[inside], v[inside], dist[inside])
     inner = 0.0 if ring else np.count_nonzero(inside) / e.perimeter
     return {"joined": joined, "inner": inner, "embedded": bool(joined >= JOINED or inner >= JOINED)}
 
 
-def _explained(ellipses: list, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Per point, whether it lies within :data:`EXPLAINED` of one of the ellipses."""
+def _explained(ellipses: list, x: np.ndarray, y: np.ndarray, x0: int, y0: int, f: float) -> np.ndarray:
+    """Per point (in the window at ``x0, y0`` reduced ``f`` times, see :func:`_local`), whether it lies
+    within :data:`EXPLAINED` of one of the ellipses (in the image's pixels)."""
     if not ellipses:
         return np.zeros(len(x), dtype=bool)
-    table = np.array([(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle))
-                      for e in ellipses])
+    table = np.array([(*_local_parts(e, x0, y0, f), math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
     cx, cy, a, b, ca, sa = (table[:, j:j + 1] for j in range(6))
     return (np.abs(_first_order_distance(cx, cy, a, b, ca, sa, x, y)[0]) <= EXPLAINED).any(axis=0)
 
@@ -260,8 +266,13 @@ def _parallel(u: np.ndarray, v: np.ndarray, dist: np.ndarray) -> bool:
 
 def _local(e, x0: int, y0: int, f: float) -> Ellipse:
     """The ellipse in the pixels of the window at ``x0, y0`` reduced ``f`` times."""
-    return Ellipse._trusted(((e.center[0] - x0 + 0.5) / f - 0.5, (e.center[1] - y0 + 0.5) / f - 0.5),
-                            (e.a / f, e.b / f), e.angle)
+    cx, cy, a, b = _local_parts(e, x0, y0, f)
+    return Ellipse._trusted((cx, cy), (a, b), e.angle)
+
+
+def _local_parts(e, x0: int, y0: int, f: float) -> tuple[float, float, float, float]:
+    """Centre x, y and semi-axes of :func:`_local`."""
+    return (e.center[0] - x0 + 0.5) / f - 0.5, (e.center[1] - y0 + 0.5) / f - 0.5, e.a / f, e.b / f
 
 
 def _window(gray: np.ndarray, e):
@@ -299,13 +310,16 @@ def _first_order_distance(cx, cy, a, b, ca, sa, x, y) -> tuple:
     return (u * u + v * v - 1) / (2 * np.sqrt((u / a) ** 2 + (v / b) ** 2) + 1e-12), u, v
 
 
-def _connected(edges, seeds: np.ndarray) -> np.ndarray:
-    """Per edge point, whether its pixel is 8-connected through edge pixels to a seed's."""
+def _connected(pixels: np.ndarray, shape: tuple[int, int], seeds: np.ndarray) -> np.ndarray:
+    """Per edge pixel (rows of ``pixels``, x y, in an image of ``shape``), whether it is 8-connected
+    through edge pixels to a seed's."""
     if not seeds.any():
-        return np.zeros(len(edges), dtype=bool)
-    mask = cv2.compare(edges.index, -1, cv2.CMP_GT)
+        return np.zeros(len(pixels), dtype=bool)
+    flat = pixels[:, 1] * shape[1] + pixels[:, 0]
+    mask = np.zeros(shape, np.uint8)
+    mask.ravel()[flat] = 1
     count, labels = cv2.connectedComponents(mask, connectivity=8)
-    own = labels[edges.pixels[:, 1], edges.pixels[:, 0]]
+    own = labels.ravel().take(flat)
     reached = np.zeros(count, dtype=bool)
     reached[own[seeds]] = True
     return reached[own]
