@@ -284,7 +284,7 @@ def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: flo
     shape = (len(probes), smp.x.size)
     if len(edges) == 0:
         return np.zeros(shape, dtype=np.intp), np.zeros(shape, dtype=bool)
-    eid = _nearest(edges, *_probed(smp, probes))
+    eid = _nearest(edges, *_probed(smp, probes), scratch=len(probes) > 1)
     signed = bool((np.abs(polarity) == 1).all())
     pol = np.repeat(polarity.astype(float) if signed else polarity, smp.count)
     columns = (smp.x, smp.y, smp.nx, smp.ny, pol)
@@ -319,13 +319,14 @@ def _probed(smp: _Samples, probes: tuple) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
-def _nearest(edges: EdgeMap, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def _nearest(edges: EdgeMap, x: np.ndarray, y: np.ndarray, scratch: bool = False) -> np.ndarray:
     """The nearest-edge map at the pixels of the points (clipped to the image), as intp (the
-    map's int32 ids index several times faster once converted)."""
+    map's int32 ids index several times faster once converted); ``scratch``: ``x`` and ``y`` may be
+    overwritten."""
     h, w = edges.shape
-    col = np.rint(x)
+    col = np.rint(x, out=x if scratch else None)
     np.clip(col, 0, w - 1, out=col)
-    row = np.rint(y)
+    row = np.rint(y, out=y if scratch else None)
     np.clip(row, 0, h - 1, out=row)
     # edges.nearest_ids(row, col): the flat index (row + m) width + col + m is an exact integer
     # in floating point in any order of the sums
@@ -416,7 +417,8 @@ def _in_long_runs(smp: _Samples, supported: np.ndarray, min_run: float) -> np.nd
     label = np.where(wrapped, np.repeat(label[end], smp.count), label) - 1
     in_run = bridged & ~all_round
     lengths = smp.speed * np.repeat(2 * math.pi / smp.count, smp.count)
-    run_length = np.bincount(label[in_run], weights=lengths[in_run], minlength=int(first.sum()))
+    label = label[in_run]
+    run_length = np.bincount(label, weights=lengths[in_run], minlength=int(first.sum()))
     long_run = np.zeros(supported.size, dtype=bool)
-    long_run[in_run] = run_length[label[in_run]] >= min_run
+    long_run[in_run] = run_length[label] >= min_run
     return long_run | all_round
