@@ -229,8 +229,10 @@ def _embedding(detection, near: list, gray: np.ndarray, sigma: float) -> dict:
     if len(points) == 0:
         return none
     px, py = points[:, 0], points[:, 1]
-    dist, u, v = _signed_distance(e, px, py)
-    explained = _explained(near, px, py, x0, y0, f)
+    # the first-order distances to the ellipse itself (row 0) and to the others that meet the window
+    dists, us, vs = _distances([detection.ellipse, *near], px, py, x0, y0, f)
+    dist, u, v = dists[0], us[0], vs[0]
+    explained = (np.abs(dists[1:]) <= EXPLAINED).any(axis=0)
     half_width = 0.5 * (detection.width or 0.0) / f      # a stroke's own two edges
     off = (np.abs(dist) > OFF + half_width) & ~explained
     support = np.abs(dist) <= 1.0 + half_width
@@ -241,14 +243,12 @@ def _embedding(detection, near: list, gray: np.ndarray, sigma: float) -> dict:
     return {"joined": joined, "inner": inner, "embedded": bool(joined >= JOINED or inner >= JOINED)}
 
 
-def _explained(ellipses: list, x: np.ndarray, y: np.ndarray, x0: int, y0: int, f: float) -> np.ndarray:
-    """Per point (in the window at ``x0, y0`` reduced ``f`` times, see :func:`_local`), whether it lies
-    within :data:`EXPLAINED` of one of the ellipses (in the image's pixels)."""
-    if not ellipses:
-        return np.zeros(len(x), dtype=bool)
+def _distances(ellipses: list, x: np.ndarray, y: np.ndarray, x0: int, y0: int, f: float) -> tuple:
+    """:func:`_first_order_distance` (rows per ellipse: signed distances, ``u``, ``v``) of the points
+    (in the window at ``x0, y0`` reduced ``f`` times, see :func:`_local`) to the ellipses (in the
+    image's pixels)."""
     table = np.array([(*_local_parts(e, x0, y0, f), math.cos(e.angle), math.sin(e.angle)) for e in ellipses])
-    cx, cy, a, b, ca, sa = (table[:, j:j + 1] for j in range(6))
-    return (np.abs(_first_order_distance(cx, cy, a, b, ca, sa, x, y)[0]) <= EXPLAINED).any(axis=0)
+    return _first_order_distance(*(table[:, j:j + 1] for j in range(6)), x, y)
 
 
 def _parallel(u: np.ndarray, v: np.ndarray, dist: np.ndarray) -> bool:
@@ -291,13 +291,6 @@ def _window(gray: np.ndarray, e):
 def _strength(mag: np.ndarray, e) -> float:
     """Median gradient magnitude on the ellipse, the largest within a pixel across it."""
     return median(np.max(sampled(mag, e, (-1.0, -0.5, 0.0, 0.5, 1.0)), axis=0))
-
-
-def _signed_distance(e, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Signed distance (pixels, negative inside) of points to an ellipse, to first order (see
-    :func:`_first_order_distance`), and the points' coordinates in its frame in units of its
-    semi-axes."""
-    return _first_order_distance(e.center[0], e.center[1], e.a, e.b, math.cos(e.angle), math.sin(e.angle), x, y)
 
 
 def _first_order_distance(cx, cy, a, b, ca, sa, x, y) -> tuple:
