@@ -173,13 +173,16 @@ def principal_gradient(channels, sign_fraction: float) -> tuple[np.ndarray, np.n
     vx *= scale
     vy *= scale
     length = scale * norm
-    sign, undecided = np.ones_like(vx), np.ones(vx.shape, dtype=bool)
+    sign, undecided = np.ones_like(vx), np.arange(len(vx))
     bar = sign_fraction * length * length
-    for x, y in channels:
-        p = x * vx + y * vy
-        decided = undecided & (np.abs(p) >= bar)
-        sign[decided] = np.sign(p[decided])
-        undecided &= ~decided
+    for c, (x, y) in enumerate(channels):     # each channel at the pixels no earlier one decided
+        at = slice(None) if c == 0 else undecided
+        p = x[at] * vx[at] + y[at] * vy[at]
+        decided = np.abs(p) >= bar[at]
+        sign[undecided[decided]] = np.sign(p[decided])
+        undecided = undecided[~decided]
+        if len(undecided) == 0:
+            break
     return vx * sign, vy * sign
 
 
