@@ -57,3 +57,38 @@ def test_rows_need_similar_sizes_and_a_common_level():
     assert text_rows(dets(level, [5, 9, 5, 9, 5])) == []                          # sizes alternate by 1.8x
     assert text_rows(dets([(30.0 * k, 40.0 + 6 * (k % 2)) for k in range(5)], [5] * 5)) == []   # a zigzag
     assert text_rows(dets([(80.0 * k, 40.0) for k in range(5)], [5] * 5)) == []   # far apart
+
+
+def _turned(img, degrees):
+    """The image turned by ``degrees`` on a canvas large enough to hold it, background kept."""
+    h, w = img.shape
+    side = int(np.hypot(h, w)) + 8
+    m = cv2.getRotationMatrix2D((w / 2, h / 2), degrees, 1.0)
+    m[:, 2] += (side - w) / 2, (side - h) / 2
+    return cv2.warpAffine(img, m, (side, side), flags=cv2.INTER_LINEAR, borderValue=230)
+
+
+def test_a_line_of_text_turned_a_quarter_turn_or_slanted_gives_no_ellipses(monkeypatch):
+    for degrees in (90.0, 33.0, -61.0):
+        img = _turned(_line_of_text(), degrees)
+        assert detect(img) == [], degrees
+        with monkeypatch.context() as m:
+            m.setattr(text_lines, "without_text_rows", lambda d, gray, sigma, isolated=None: d)
+            bowls = detect(img)
+        assert len(bowls) >= ROW_CROWD, degrees                                  # the rows rule removed them
+        assert sum(len(r) for r in text_rows(bowls)) >= 0.8 * len(bowls), degrees
+
+
+def test_rows_are_found_in_every_direction_but_not_across_a_zigzag():
+    from types import SimpleNamespace
+
+    from visionfit import Ellipse
+
+    for degrees in (0.0, 17.0, 45.0, 90.0, 133.0):
+        u = np.array([np.cos(np.radians(degrees)), np.sin(np.radians(degrees))])
+        v = np.array([-u[1], u[0]])
+        line = [SimpleNamespace(ellipse=Ellipse(tuple(100 + 16.0 * k * u), (6, 5), 0.3)) for k in range(5)]
+        zigzag = [SimpleNamespace(ellipse=Ellipse(tuple(100 + 30.0 * k * u + 6.0 * (k % 2) * v), (6, 5), 0.3))
+                  for k in range(5)]
+        assert [r.tolist() for r in text_rows(line)] == [[0, 1, 2, 3, 4]], degrees
+        assert text_rows(zigzag) == [], degrees

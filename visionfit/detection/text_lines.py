@@ -5,8 +5,8 @@ A line of text has too few bowls ('o', 'e', 'a', 'g', 'd' ...) for the crowd rul
 similar ones in the whole image), but the bowls it has share what makes a line of text:
 the same letter height and a common baseline, one after the other along the line. A
 **row** is a chain of detections, each within :data:`ROW_GAP` semi-minor axes of the next
-along the image's rows and side by side (at least the sum of their semi-minor axes apart
-along them: letters do not overlap), whose centres differ in height by at most
+along the row's direction and side by side (at least the sum of their semi-minor axes apart
+along it: letters do not overlap), whose centres differ in height by at most
 :data:`ROW_OFFSET` of their semi-minor axes and whose semi-minor axes agree within a factor
 :data:`ROW_SIZE` (a 'g' and an 'a' of one font). A row of at least :data:`ROW_CROWD`
 detections at as many distinct places (the two edges of one drawn outline are one place) of
@@ -14,13 +14,20 @@ which fewer than :data:`~visionfit.detection.embedded.ISOLATED_SHARE` are isolat
 of :func:`~visionfit.detection.embedded.embedding`: the outline closes on itself, nothing
 unexplained inside it) is a line of glyphs, and all its members are removed. A row of dots,
 coins or washers stands alone and stays, and so does a row of fewer than
-:data:`ROW_CROWD`. Lines of text are taken along the image's rows (text turned by more
-than a few degrees is not looked for).
+:data:`ROW_CROWD`. Rows are looked for in every direction, :data:`ROW_ANGLE_STEP` degrees
+apart: the image's rows, its columns (the side of a box, a book's spine) and the slants
+between (a label on a turned box). Each pair of similar neighbours is tried only along the
+directions within the angle its height tolerance subtends at its distance, so the cost stays
+that of a few directions per pair. Half a step of direction moves a neighbour at the
+largest gap by 0.2 semi-minor axes, within :data:`ROW_OFFSET`; on the benchmark's scenes
+and photographs the turned rows remove nothing that the level rows kept.
 
 It imports the detection room's embedded and final_corrections modules.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -30,7 +37,7 @@ from scipy.spatial import cKDTree
 from .embedded import SAMPLE, glyphs, isolation, without_glyph_crowds
 from .final_corrections import spread
 
-__all__ = ["ROW_CROWD", "ROW_GAP", "ROW_OFFSET", "ROW_SIZE", "text_rows", "without_letters", "without_text_rows"]
+__all__ = ["ROW_ANGLE_STEP", "ROW_CROWD", "ROW_GAP", "ROW_OFFSET", "ROW_SIZE", "text_rows", "without_letters", "without_text_rows"]
 
 #: Smallest number of detections that make a row.
 ROW_CROWD = 4
@@ -43,6 +50,9 @@ ROW_OFFSET = 0.75
 
 #: Their semi-minor axes agree within this factor.
 ROW_SIZE = 1.5
+
+#: Rows are looked for along directions this many degrees apart (0: the image's rows).
+ROW_ANGLE_STEP = 2.0
 
 
 def without_letters(detections: list, gray: np.ndarray, sigma: float) -> list:
@@ -108,13 +118,51 @@ def text_rows(detections: list) -> list:
     found = cKDTree(centres).query_ball_point(centres, ROW_GAP * b)
     i = np.repeat(np.arange(len(found)), [len(f) for f in found])
     j = np.concatenate([np.asarray(f, dtype=np.intp) for f in found])
-    keep = (i != j) & _neighbours(centres, b, i, j)
-    n = len(detections)
-    graph = coo_matrix((np.ones(np.count_nonzero(keep)), (i[keep], j[keep])), shape=(n, n))
+    pair = (i != j) & (np.maximum(b[i], b[j]) <= ROW_SIZE * np.minimum(b[i], b[j]))
+    i, j = np.unique(np.sort(np.column_stack([i[pair], j[pair]]), axis=1), axis=0).T.reshape(2, -1)
+    rows: list = []
+    seen: set = set()
+    for step, pi, pj in _pairs_by_direction(centres, b, i, j):
+        angle = math.radians(step * ROW_ANGLE_STEP)
+        along = centres @ np.array([math.cos(angle), math.sin(angle)])
+        linked = _neighbours(centres, b, pi, pj, angle)
+        for row in _rows_of(pi[linked], pj[linked], len(b)):
+            if _places(along[row], b[row]) >= ROW_CROWD and (key := tuple(row.tolist())) not in seen:
+                seen.add(key)
+                rows.append(row)
+    return rows
+
+
+def _pairs_by_direction(centres: np.ndarray, b: np.ndarray, i: np.ndarray, j: np.ndarray):
+    """Per direction (its index, a multiple of :data:`ROW_ANGLE_STEP` degrees, 0 the image's
+    rows) the pairs i, j whose line may lie within :data:`ROW_OFFSET` of it: those whose
+    joining direction differs from it by at most the angle that offset subtends at their
+    distance. Directions with fewer than ``ROW_CROWD - 1`` such pairs are left out."""
+    d = centres[j] - centres[i]
+    dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
+    theta = np.degrees(np.arctan2(d[:, 1], d[:, 0])) % 180.0
+    spread = np.degrees(np.arcsin(np.minimum(1.0, ROW_OFFSET * 0.5 * (b[i] + b[j]) / dist)))
+    lo, hi = np.ceil((theta - spread) / ROW_ANGLE_STEP), np.floor((theta + spread) / ROW_ANGLE_STEP)
+    counts = (hi - lo + 1).astype(np.intp)
+    owner = np.repeat(np.arange(len(i)), counts)
+    steps = (np.repeat(lo.astype(np.intp), counts) + np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts))
+    steps %= round(180.0 / ROW_ANGLE_STEP)
+    order = np.argsort(steps, kind="stable")
+    steps, owner = steps[order], owner[order]
+    bounds = np.flatnonzero(np.diff(steps)) + 1
+    for group in np.split(np.arange(len(steps)), bounds):
+        if len(group) >= ROW_CROWD - 1:
+            yield int(steps[group[0]]), i[owner[group]], j[owner[group]]
+
+
+def _rows_of(i: np.ndarray, j: np.ndarray, n: int) -> list:
+    """Index arrays of the connected groups of at least :data:`ROW_CROWD` of ``n`` nodes joined by the pairs i, j."""
+    if len(i) < ROW_CROWD - 1:
+        return []
+    graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
     count, labels = connected_components(graph, directed=False)
     sizes = np.bincount(labels, minlength=count)
-    rows = [np.flatnonzero(labels == lab) for lab in np.flatnonzero(sizes >= ROW_CROWD)]
-    return [r for r in rows if _places(centres[r, 0], b[r]) >= ROW_CROWD]
+    return [np.flatnonzero(labels == lab) for lab in np.flatnonzero(sizes >= ROW_CROWD)]
 
 
 def _places(x: np.ndarray, b: np.ndarray) -> int:
@@ -123,10 +171,13 @@ def _places(x: np.ndarray, b: np.ndarray) -> int:
     return 1 + int(np.count_nonzero(np.diff(np.sort(x)) >= b.min()))
 
 
-def _neighbours(centres: np.ndarray, b: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Whether the detections i and j (index arrays) are next to each other on a line of text."""
+def _neighbours(centres: np.ndarray, b: np.ndarray, i: np.ndarray, j: np.ndarray, angle: float = 0.0) -> np.ndarray:
+    """Whether the detections i and j (index arrays) are next to each other on a line of text
+    running in the direction ``angle`` (radians; 0 along the image's rows)."""
     size = np.maximum(b[i], b[j]) <= ROW_SIZE * np.minimum(b[i], b[j])
-    level = np.abs(centres[i, 1] - centres[j, 1]) <= ROW_OFFSET * 0.5 * (b[i] + b[j])
-    dx = np.abs(centres[i, 0] - centres[j, 0])
+    d = centres[j] - centres[i]
+    c, s = math.cos(angle), math.sin(angle)
+    level = np.abs(c * d[:, 1] - s * d[:, 0]) <= ROW_OFFSET * 0.5 * (b[i] + b[j])
+    dx = np.abs(c * d[:, 0] + s * d[:, 1])
     apart = (dx <= ROW_GAP * np.maximum(b[i], b[j])) & (dx >= b[i] + b[j])
     return size & level & apart
