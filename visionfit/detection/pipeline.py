@@ -12,9 +12,8 @@ its candidates at once (supports, fits); Python loops only over candidates, neve
 every level of an image pyramid (:mod:`~visionfit.detection.pyramid`: coarse detections refined down level by level,
 the levels merged), so that the defaults work at any scale. Ellipses down to half of ``min_contrast`` are kept only
 where their local contrast is high (:mod:`~visionfit.detection.plausibility`), down to 0.75 ``min_score`` only where
-other detections hide the rest (:mod:`~visionfit.detection.hidden`), crowds and rows of letter bowls are removed
-(:mod:`~visionfit.detection.embedded`, ``text_lines``), and those that chance would make in an image this size
-(:mod:`~visionfit.detection.significance`).
+other detections hide the rest (:mod:`~visionfit.detection.hidden`); long ones closed at neither end (``closed_ends``),
+crowds and rows of letter bowls (``embedded``, ``text_lines``) and chance ones (``significance``) are removed.
 """
 
 from __future__ import annotations
@@ -32,6 +31,7 @@ from ..geometry.conics import Conic, Ellipse
 from .arcs import find_arcs
 from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range
+from .closed_ends import with_closed_ends
 from .color import edge_image
 from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
@@ -295,7 +295,7 @@ def detect(image, **params) -> list[Detection]:
     blur = p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur, gray)
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], math.inf if p["max_axis"] is None else p["max_axis"])]
-    detections = significant(without_letters(detections, gray, p["sigma"]), gray, p["sigma"], grad)
+    detections = significant(without_letters(with_closed_ends(detections, blur), gray, p["sigma"]), gray, p["sigma"], grad)
     return sorted(detections, key=lambda d: -d.score)
 
 

@@ -14,13 +14,14 @@ which fewer than :data:`~visionfit.detection.embedded.ISOLATED_SHARE` are isolat
 of :func:`~visionfit.detection.embedded.embedding`: the outline closes on itself, nothing
 unexplained inside it) is a line of glyphs, and all its members are removed. A row of dots,
 coins or washers stands alone and stays, and so does a row of fewer than
-:data:`ROW_CROWD`. Rows are looked for in every direction, :data:`ROW_ANGLE_STEP` degrees
-apart: the image's rows, its columns (the side of a box, a book's spine) and the slants
-between (a label on a turned box). Each pair of similar neighbours is tried only along the
-directions within the angle its height tolerance subtends at its distance, so the cost stays
-that of a few directions per pair. Half a step of direction moves a neighbour at the
-largest gap by 0.2 semi-minor axes, within :data:`ROW_OFFSET`; on the benchmark's scenes
-and photographs the turned rows remove nothing that the level rows kept.
+:data:`ROW_CROWD`. Rows are looked for along directions :data:`ROW_ANGLE_STEP` degrees
+apart: the image's rows and its columns (text turned a quarter turn: the side of a box, a
+book's spine, as common in photographs as level text). Each pair of similar neighbours is
+tried only along the directions within the angle its height tolerance subtends at its
+distance. Slanted rows are not looked for: tried in 2-degree steps, they removed nothing
+on the benchmark, but on scikit-image's ``binary_blobs`` they took 7 of 14 detections,
+round lobes of similar size that, with every direction allowed, line up in fours somewhere
+within the reach of :data:`ROW_GAP` by chance.
 
 It imports the detection room's embedded and final_corrections modules.
 """
@@ -51,8 +52,8 @@ ROW_OFFSET = 0.75
 #: Their semi-minor axes agree within this factor.
 ROW_SIZE = 1.5
 
-#: Rows are looked for along directions this many degrees apart (0: the image's rows).
-ROW_ANGLE_STEP = 2.0
+#: Rows are looked for along directions this many degrees apart (0: the image's rows, 90 its columns).
+ROW_ANGLE_STEP = 90.0
 
 
 def without_letters(detections: list, gray: np.ndarray, sigma: float) -> list:
