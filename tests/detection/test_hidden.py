@@ -76,3 +76,41 @@ def test_by_arc_length_spaces_points_evenly():
     steps = np.hypot(*np.diff(np.vstack([pts, pts[:1]]), axis=0).T)
     # equal arcs; their chords are shorter where the outline turns fastest (the tips: radius 2.5 px)
     assert np.ptp(steps) < 0.01 * steps.mean()
+
+
+def _cut_by_frame(centre, radius=30.0, value=60.0):
+    """A disc of the given centre on the 200 x 260 canvas, cut by the frame, lightly blurred."""
+    import cv2
+
+    img = np.full(XX.shape, 200.0)
+    img[np.hypot(XX - centre[0], YY - centre[1]) <= radius] = value
+    return cv2.GaussianBlur(img, (0, 0), 0.8)
+
+
+@pytest.mark.parametrize("centre", [(100.3, 184.8), (130.3, 9.8), (8.3, 99.8), (250.2, 120.3)])
+def test_a_disc_that_runs_out_of_the_picture_is_found_for_what_the_frame_hides(centre, monkeypatch):
+    from visionfit.detection import pipeline
+
+    img = _cut_by_frame(centre)
+    found = vf.detect(img)
+    # a third of the outline outside: a fit to the visible 60 % of the circle is good to a few tenths of a pixel
+    assert len(found) == 1
+    assert math.dist(found[0].ellipse.center, centre) < 0.5
+    assert found[0].ellipse.a == pytest.approx(30.0, abs=0.6)
+    with_hidden = pipeline.with_hidden
+    monkeypatch.setattr(pipeline, "with_hidden", lambda d, c, p, frame=None: with_hidden(d, c, p))
+    assert vf.detect(img) == []                      # without the frame as an occluder it is missed
+
+
+def test_a_square_cut_by_the_frame_and_an_arc_stopping_short_of_it_give_nothing():
+    img = np.full(XX.shape, 200.0)
+    img[150:, 100:160] = 60.0                           # a square running out of the bottom
+    assert vf.detect(img) == []
+    e = Ellipse((100.0, 185.0), (30.0, 30.0), 0.0)
+    outline = by_arc_length(e, 360)
+    from visionfit.detection.hidden import beyond_frame
+
+    seen = outline[:, 1] < 175.0                         # support ends 25 px before the frame
+    assert not beyond_frame(outline, seen, XX.shape, reach=2).any()
+    seen = outline[:, 1] <= 199.5
+    assert beyond_frame(outline, seen, XX.shape, reach=2).mean() == pytest.approx(np.mean(outline[:, 1] > 199.5))

@@ -21,9 +21,9 @@ ends both have a support under :data:`MIN_END_SUPPORT` is removed; one closed en
 (an ellipse half hidden behind another, a tail seen to end once).
 
 Measured with the rule off on the benchmark's scenes (16 of each family): of the 123 true
-elongated detections, those at least :data:`END_BLURS` blurs wide have a better end of 0.64
-or more (thin ellipses 4 px wide); the narrower ones (3 px) go down to 0.31, which is why
-they are not judged. On pictures the detector was never tuned on, the bands it took for
+elongated detections, those at least :data:`END_BLURS` blurs wide have a better end of 0.65
+or more (thin ellipses 4 px wide; 0.75 in the other families); the narrower ones (3 px) go
+down to 0.31, which is why they are not judged. On pictures the detector was never tuned on, the bands it took for
 ellipses measure 0.0-0.43 (blood vessels of ``data.retina()``, an arm, a strip of a label, a
 wall's coping).
 

@@ -31,7 +31,11 @@ better detections of the coarser levels) and out of the others' way; one of them
 
 Occluders are the other detections of the same search, hidden ones included: ellipses
 that overlap each other (translucent shapes, a pile of coins) each cover a part of the
-other.
+other. **The image's frame** is an occluder too: a coin or a wheel that runs out of the
+picture shows only the part inside it, and a person sees it whole. The outline beyond the
+frame (outside the pixels' extent) counts as covered when it is unsupported, at most
+:data:`MAX_INSIDE` of the outline, and met by the visible support where the outline leaves
+the picture (within :data:`MEETING_DISTANCE` px of a crossing, as for an occluder).
 
 On the benchmark's overlapping family, the partly hidden ellipses that
 ``min_score=0.4`` finds show 50-66 % of their outline, lie 15-56 % inside their occluder,
@@ -51,7 +55,7 @@ from scipy.spatial import cKDTree
 from ..geometry.conics import Ellipse
 
 __all__ = ["HIDDEN_AXIS", "HIDDEN_FRACTION", "HIDDEN_RMS", "LOW", "MAX_INSIDE", "MAX_SHARED", "MEETING_DISTANCE",
-           "MIN_CENTRE_OFFSET", "SEARCH_FRACTION", "HiddenSearch", "covered_fraction", "with_hidden"]
+           "MIN_CENTRE_OFFSET", "SEARCH_FRACTION", "HiddenSearch", "beyond_frame", "covered_fraction", "with_hidden"]
 
 #: Smallest score of a partly hidden ellipse, as a fraction of ``min_score``.
 HIDDEN_FRACTION = 0.75
@@ -149,10 +153,11 @@ def verified(ellipse: Ellipse, support, candidate, p: dict):
     return ellipse, support, replace(candidate, source=candidate.source + LOW)
 
 
-def with_hidden(detections: list, candidates: list, p: dict) -> list:
+def with_hidden(detections: list, candidates: list, p: dict, frame: tuple | None = None) -> list:
     """The ``detections`` that are not ``candidates``, and the candidates among them that are
-    partly hidden ellipses (module docstring: some of the outline hidden, and the rest
-    enough) and not another detection's duplicate (IoU over 0.8), in their order.
+    partly hidden ellipses (module docstring: some of the outline hidden, by other detections
+    or by the edge of the image of shape ``frame`` when given, and the rest enough) and not
+    another detection's duplicate (IoU over 0.8), in their order.
 
     Examples
     --------
@@ -178,7 +183,7 @@ def with_hidden(detections: list, candidates: list, p: dict) -> list:
         same = _SameAs(d.ellipse, [o.ellipse for o in near])
         if any(id(o) not in marked and same(i) for i, o in enumerate(near)):
             continue
-        covered = _covered(d.ellipse, d.points, [o.ellipse for i, o in enumerate(near) if not same(i)])
+        covered = _covered(d.ellipse, d.points, [o.ellipse for i, o in enumerate(near) if not same(i)], frame)
         if covered > 0 and d.score + covered >= p["min_score"]:
             kept.add(k)
     return [d for k, d in enumerate(detections) if id(d) not in marked or k in kept]
@@ -207,13 +212,14 @@ def covered_fraction(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]
     return _covered(ellipse, points, [other for other in others if not _same(other, ellipse)])
 
 
-def _covered(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]) -> float:
-    """:func:`covered_fraction` with ``others`` none of which is the same ellipse (:func:`_same`)."""
+def _covered(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse], frame: tuple | None = None) -> float:
+    """:func:`covered_fraction` with ``others`` none of which is the same ellipse (:func:`_same`),
+    and the image's frame (of shape ``frame``, when given) as one more occluder."""
     outline = by_arc_length(ellipse, SAMPLES)
     supported = _supported(ellipse, points, outline)
     step = ellipse.perimeter / SAMPLES
     reach = max(1, math.ceil(MEETING_DISTANCE / step))
-    covered = np.zeros(SAMPLES, dtype=bool)
+    covered = np.zeros(SAMPLES, dtype=bool) if frame is None else beyond_frame(outline, supported, frame, reach)
     for other in others:
         inside = other.contains(outline)
         hidden = inside & ~supported
@@ -228,6 +234,33 @@ def _covered(ellipse: Ellipse, points: np.ndarray, others: list[Ellipse]) -> flo
         if any(supported[(c + window) % SAMPLES].any() for c in crossings):
             covered |= hidden
     return float(covered.mean())
+
+
+def beyond_frame(outline: np.ndarray, supported: np.ndarray, shape: tuple, reach: int = 1) -> np.ndarray:
+    """Per outline point (equal arc lengths, in order), whether the image's frame hides it:
+    it lies outside the extent of the pixels of an image of ``shape`` (x from -0.5 to
+    width - 0.5, y likewise), is not ``supported``, at most :data:`MAX_INSIDE` of the outline
+    lies outside, and supported points lie within ``reach`` samples of where it leaves the image.
+
+    Examples
+    --------
+    >>> e = Ellipse((50, 90), (30, 30), 0.0)                  # runs out of the bottom of 100 rows
+    >>> outline = by_arc_length(e, SAMPLES)
+    >>> inside = outline[:, 1] <= 99.5
+    >>> round(float(beyond_frame(outline, inside, (100, 120)).mean()), 2)
+    0.4
+    >>> float(beyond_frame(outline, inside & (outline[:, 1] < 80), (100, 120)).mean())   # support stops short
+    0.0
+    """
+    h, w = shape[:2]
+    outside = (outline[:, 0] < -0.5) | (outline[:, 0] > w - 0.5) | (outline[:, 1] < -0.5) | (outline[:, 1] > h - 0.5)
+    hidden = outside & ~supported
+    if not hidden.any() or outside.mean() > MAX_INSIDE:
+        return np.zeros(len(outline), dtype=bool)
+    window = np.arange(-reach - 1, reach + 1)
+    crossings = np.flatnonzero(outside != np.roll(outside, 1))
+    meets = any(supported[(c + window) % len(outline)].any() for c in crossings)
+    return hidden if meets else np.zeros(len(outline), dtype=bool)
 
 
 def _same(first: Ellipse, second: Ellipse) -> bool:

@@ -291,7 +291,7 @@ def detect(image, **params) -> list[Detection]:
     grad = SharedGradient(gray, p["sigma"])     # for the first edge level (small images), plausibility, significance
     faint, search = {**p, "min_contrast": FAINT_FRACTION * p["min_contrast"]}, HiddenSearch(partial(_detect_level, shared=grad), gray)
     detections = detect_levels(gray, faint, Stages(search, _refined, _loose_scores, _rescaled)) + search.candidates
-    detections = with_hidden(locally_contrasted(detections, gray, p["min_contrast"], p["sigma"], grad), search.candidates, p)
+    detections = with_hidden(locally_contrasted(detections, gray, p["min_contrast"], p["sigma"], grad), search.candidates, p, gray.shape)
     blur = p["sigma"] ** 2 + GRADIENT_BLUR_VARIANCE
     detections = merge_strokes(refit_thin(detections, p["sigma"], blur), p["sigma"], blur, gray)
     detections = [d for d in detections if in_axis_range(d.ellipse, p["min_axis"], math.inf if p["max_axis"] is None else p["max_axis"])]
