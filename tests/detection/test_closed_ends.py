@@ -70,3 +70,8 @@ def test_no_piece_of_a_blood_vessel_on_the_retina(monkeypatch):
     assert vessels == []
     monkeypatch.setattr(pipeline, "with_closed_ends", lambda d, blur: d)
     assert len([d for d in detect(img) if d.ellipse.b < 8 and d.ellipse.a > 3 * d.ellipse.b]) >= 2
+
+
+def test_a_detection_without_supporting_points_is_not_judged():
+    bare = SimpleNamespace(ellipse=Ellipse((0.0, 0.0), (40.0, 8.0), 0.0), points=np.zeros((0, 2)), score=0.7)
+    assert with_closed_ends([bare], BLUR) == [bare]

@@ -11,9 +11,9 @@ For a detection at least :data:`ELONGATED` times as long as wide and wide enough
 ends to be told from its flanks (semi-minor axis at least :data:`END_BLURS` times the edge
 blur, the standard deviation of the detector's smoothing and its gradient's together: a
 narrower ellipse's ends are smoothed into a point of edge and their edge points are lost
-whatever the picture), an **end** is the part of
-its outline within :data:`END` of a semi-major axis from a tip (``|u| >= END`` in the
-ellipse's own frame, ``u`` the coordinate along the major axis in units of ``a``). The end's
+whatever the picture), an **end** is the part of its outline within ``1 - END`` of a
+semi-major axis of a tip (``|u| >= END`` in the ellipse's own frame, ``u`` the coordinate
+along the major axis in units of ``a``). The end's
 *support* is the number of the detection's supporting points there over the number a fully
 supported outline would have there (its share of the perimeter, arc length, times the
 detection's points per supported perimeter: ``len(points) / score``). A detection whose two
@@ -23,9 +23,9 @@ ends both have a support under :data:`MIN_END_SUPPORT` is removed; one closed en
 Measured with the rule off on the benchmark's scenes (16 of each family): of the 123 true
 elongated detections, those at least :data:`END_BLURS` blurs wide have a better end of 0.65
 or more (thin ellipses 4 px wide; 0.75 in the other families); the narrower ones (3 px) go
-down to 0.31, which is why they are not judged. On pictures the detector was never tuned on, the bands it took for
-ellipses measure 0.0-0.43 (blood vessels of ``data.retina()``, an arm, a strip of a label, a
-wall's coping).
+down to 0.31, which is why they are not judged. On pictures the detector was never tuned
+on, the bands it took for ellipses measure 0.0-0.43 (blood vessels of ``data.retina()``, an
+arm, a strip of a label, a wall's coping).
 
 It imports nothing of the package: it reads the detections it is given.
 """
@@ -41,7 +41,7 @@ __all__ = ["ELONGATED", "END", "END_BLURS", "MIN_END_SUPPORT", "end_support", "w
 #: Smallest ratio of the semi-axes of a detection the rule looks at.
 ELONGATED = 2.0
 
-#: An end: the outline within this share of a semi-major axis of a tip (|u| >= END).
+#: An end: the outline where |u| >= END (u along the major axis in semi-major axes).
 END = 0.8
 
 #: Smallest support of the better-seen end (a fraction of a fully supported end).
@@ -52,9 +52,9 @@ END_BLURS = 3.0
 
 
 def with_closed_ends(detections: list, blur: float) -> list:
-    """The detections less the elongated ones neither of whose ends is seen (module text);
-    ``blur`` is the variance (pixels squared) of the edge blur: the smoothing's and the
-    gradient's (``sigma ** 2 + 0.47`` in ``detect``).
+    """The detections less the elongated ones neither of whose ends is seen (module text; one
+    without supporting points is not judged). ``blur`` is the variance (pixels squared) of the
+    edge blur: the smoothing's and the gradient's (``sigma ** 2 + 0.47`` in ``detect``).
 
     Examples
     --------
@@ -69,7 +69,7 @@ def with_closed_ends(detections: list, blur: float) -> list:
     """
     narrowest = END_BLURS * math.sqrt(blur)
     return [d for d in detections if d.ellipse.a < ELONGATED * d.ellipse.b or d.ellipse.b < narrowest
-            or max(end_support(d)) >= MIN_END_SUPPORT]
+            or len(d.points) == 0 or max(end_support(d)) >= MIN_END_SUPPORT]
 
 
 def end_support(detection) -> tuple[float, float]:
