@@ -182,7 +182,9 @@ def _within(edges: EdgeMap, sets: list[np.ndarray], ellipses: list, limit: float
     dist = np.abs(u * u / a2 + v * v / b2 - 1.0) / np.maximum(2.0 * np.hypot(u / a2, v / b2), 1e-300)
     keep = dist <= limit
     owner = np.repeat(np.arange(len(sets)), counts)
-    return np.split(ids[keep], np.cumsum(np.bincount(owner[keep], minlength=len(sets)))[:-1])
+    kept = ids[keep]
+    ends = np.cumsum(np.bincount(owner[keep], minlength=len(sets))).tolist()
+    return [kept[lo:hi] for lo, hi in zip([0] + ends[:-1], ends)]
 
 
 def _repeated(ellipses: list, counts: np.ndarray) -> tuple:
@@ -215,7 +217,10 @@ def _components(edges: EdgeMap, mask: np.ndarray | None = None,
     big = counts >= fewest
     big[0] = False          # the background: points whose pixels are not in the mask
     members = np.flatnonzero(big[label])
-    # grouped by label, in point order within one: one sort of unique keys (faster than a stable argsort)
+    # grouped by label, in point order within one: a stable sort, the radix sort of 16-bit labels
+    # when they fit, else one sort of unique keys (faster than a stable argsort of wider ones)
+    if len(counts) <= 1 << 16:
+        return members[np.argsort(label[members].astype(np.uint16), kind="stable")], counts[big]
     order = np.sort(label[members].astype(np.int64) * len(label) + members) % len(label)
     return order, counts[big]
 

@@ -14,11 +14,11 @@ fits (to the last bit on the tests' sets).
 from __future__ import annotations
 
 import inspect
+import itertools
 import math
 
 import numpy as np
 
-from ..._arrays import segment_starts
 from ...errors import FitError
 from ...geometry.conics import Ellipse
 from ...geometry.ellipse_distance import TURNED_FROM
@@ -34,6 +34,7 @@ from ..geometric import (
     step_rows,
     step_solve,
 )
+from ..kernels import dot
 from ..registry import (
     _checked,
     _iterative_start,
@@ -60,13 +61,15 @@ def fit_geometric_many(point_sets, starts: list[Ellipse], **options) -> list[Geo
     """
     runs = [Run(pts, e.center, e.semi_axes, e.angle, **{**_DEFAULTS, **options})
             for pts, e in zip(point_sets, starts)]
-    for run, feet in zip(runs, _feet_many(runs, [r.p for r in runs], [r.t for r in runs])):
-        run.start(*feet)
+    evaluations, batch = _evaluated_together(runs, [r.p for r in runs], [r.t for r in runs], _cuts(runs))
+    for run, (t, cost, evaluated) in zip(runs, evaluations):
+        run.t, run.cost, run.evaluated = t, cost, evaluated       # run.start(t, trig, local), its cost summed here
     active = [r for r in runs if not r.done]
     while active:
-        steps = _steps_many(active)
+        cut = _cuts(active)
+        steps = _steps_many(active, cut, batch)
         new_ps = [r.p + step[0] for r, step in zip(active, steps)]
-        evaluations = _evaluate_many(active, new_ps, [r.t + step[1] for r, step in zip(active, steps)])
+        evaluations, batch = _evaluate_many(active, new_ps, [r.t + step[1] for r, step in zip(active, steps)], cut)
         for r, (dp, dt, predicted, grad), new_p, ev in zip(active, steps, new_ps, evaluations):
             r.attempt(new_p, dp, dt, predicted, grad, *ev)
         active = [r for r in active if not r.done]
@@ -78,25 +81,37 @@ _DEFAULTS = {name: p.default for name, p in inspect.signature(fit_geometric_elli
              if p.kind is inspect.Parameter.KEYWORD_ONLY}
 
 
-def _bounds(runs) -> tuple[np.ndarray, list[int]]:
-    counts = np.array([len(r.q) for r in runs])
-    return counts, segment_starts(counts).tolist() + [int(counts.sum())]
+def _cuts(runs) -> list[int]:
+    """Where each run's points start in the arrays of all runs' points, and their total."""
+    out = [0]
+    for r in runs:
+        out.append(out[-1] + len(r.q))
+    return out
 
 
-def _steps_many(runs) -> list[tuple]:
+def _steps_many(runs, cut, batch) -> list[tuple]:
     """Each run's step (dp, dt, predicted cost, gradient), the rows of all runs computed
     together (:func:`~visionfit.fitting.geometric.step_rows`), each run's reduced problem solved
-    on its own (:func:`~visionfit.fitting.geometric.step_solve`, as in a single fit)."""
-    counts, cut = _bounds(runs)
+    on its own (:func:`~visionfit.fitting.geometric.step_solve`, as in a single fit). ``batch``:
+    the last evaluation's (runs, their evaluations, the arrays of all of them), reused when
+    these runs are those and each still stands at it (no step rejected, none finished)."""
+    counts = np.diff(cut)
     par = np.array([(r.p[2], r.p[3], math.cos(r.p[4]), math.sin(r.p[4])) for r in runs])
     a, b, c, s = np.repeat(par, counts, axis=0).T
-    A, T, jn = step_rows(a, b, c, s, tuple(np.concatenate([r.evaluated[j] for r in runs]) for j in range(4)))
+    if batch is not None and batch[0] == runs and all(r.evaluated is e[2] for r, e in zip(runs, batch[1])):
+        evaluated = batch[2]
+    else:
+        evaluated = tuple(np.concatenate([r.evaluated[j] for r in runs]) for j in range(4))
+    A, T, jn = step_rows(a, b, c, s, evaluated)
     return [step_solve((np.ascontiguousarray(A[:, lo:hi]), np.ascontiguousarray(T[:, lo:hi]), jn[lo:hi]),
                        r.evaluated, r.lam) for r, lo, hi in zip(runs, cut[:-1], cut[1:])]
 
 
-def _evaluate_many(runs, ps, ts) -> list[tuple]:
-    """:func:`~visionfit.fitting.geometric.evaluate` of each run's points on its ellipse p from t."""
+def _evaluate_many(runs, ps, ts, cut) -> tuple[list, tuple | None]:
+    """:func:`~visionfit.fitting.geometric.evaluate` of each run's points on its ellipse p from t,
+    and the batch of :func:`_evaluated_together` (None when some ellipse is degenerate)."""
+    if all(min(abs(p[2]), abs(p[3])) > 0 for p in ps):
+        return _evaluated_together(runs, ps, ts, cut)
     out = [None] * len(runs)
     regular = [k for k, p in enumerate(ps) if min(abs(p[2]), abs(p[3])) > 0]
     for k in set(range(len(runs))) - set(regular):
@@ -105,24 +120,45 @@ def _evaluate_many(runs, ps, ts) -> list[tuple]:
     for k, run, (t, trig, local) in zip(regular, chosen, _feet_many(chosen, [ps[k] for k in regular],
                                                                    [ts[k] for k in regular])):
         out[k] = (t, *_cost(run.q, ps[k], t, trig, local))
-    return out
+    return out, None
+
+
+def _evaluated_together(runs, ps, ts, cut) -> tuple[list, tuple]:
+    """Per run, ``evaluate(run.q, p, t)``'s (t, cost, evaluated) (``cut``: :func:`_cuts`), the
+    feet and residuals of all runs computed together (elementwise: the same numbers) and each
+    run's cost summed on its own; and the batch (runs, those, the arrays of all runs'
+    evaluations) that :func:`_steps_many` may reuse."""
+    t, (ct, st), local, (a, b) = _feet_together(runs, ps, ts, cut)
+    res = np.empty_like(local)
+    np.subtract(local[:, 0], np.multiply(a, ct), out=res[:, 0])
+    np.subtract(local[:, 1], np.multiply(b, st), out=res[:, 1])
+    out = []
+    for lo, hi in itertools.pairwise(cut):
+        r = res[lo:hi]
+        flat = r.reshape(-1)
+        out.append((t[lo:hi], dot(flat, flat), (r, local[lo:hi], ct[lo:hi], st[lo:hi])))
+    return out, (runs, out, (res, local, ct, st))
 
 
 def _feet_many(runs, ps, ts) -> list[tuple]:
     """Per run, ``_feet(run.q, p, t)``: (t, (cos t, sin t), local), for all runs together."""
     if not runs:
         return []
-    counts, cut = _bounds(runs)
+    cut = _cuts(runs)
+    t, (ct, st), local, _ = _feet_together(runs, ps, ts, cut)
+    return [(t[lo:hi], (ct[lo:hi], st[lo:hi]), local[lo:hi]) for lo, hi in itertools.pairwise(cut)]
+
+
+def _feet_together(runs, ps, ts, cut) -> tuple:
+    """:func:`_feet_many` as the arrays of all runs: t, (cos t, sin t), local, and the
+    semi-axes (a, b) of each point's ellipse."""
     par = np.array([(p[0], p[1], p[2], p[3], math.cos(p[4]), math.sin(p[4])) for p in ps])
-    zx, zy, a, b, c, s = np.repeat(par, counts, axis=0).T
+    zx, zy, a, b, c, s = np.repeat(par, np.diff(cut), axis=0).T
     local = in_rotated_frame(np.concatenate([r.q for r in runs]), zx, zy, c, s)
     t, done, ct, st = _foot_newton(local, a, b, np.concatenate(ts))
-    out = []
     for p, lo, hi in zip(ps, cut[:-1], cut[1:]):
-        tk, ck, sk, lk = t[lo:hi], ct[lo:hi], st[lo:hi], local[lo:hi]
-        closed_form_feet(lk, p[2], p[3], ~done[lo:hi], tk, ck, sk)
-        out.append((tk, (ck, sk), lk))
-    return out
+        closed_form_feet(local[lo:hi], p[2], p[3], ~done[lo:hi], t[lo:hi], ct[lo:hi], st[lo:hi])
+    return t, (ct, st), local, (a, b)
 
 
 def geometric_in_lockstep(sets, normalize: bool, options: list[dict]) -> list:
