@@ -95,7 +95,7 @@ def _steps_many(runs, cut, batch) -> list[tuple]:
     on its own (:func:`~visionfit.fitting.geometric.step_solve`, as in a single fit). ``batch``:
     the last evaluation's (runs, their evaluations, the arrays of all of them), reused when
     these runs are those and each still stands at it (no step rejected, none finished)."""
-    counts = np.diff(cut)
+    counts = [hi - lo for lo, hi in itertools.pairwise(cut)]
     par = np.array([(r.p[2], r.p[3], math.cos(r.p[4]), math.sin(r.p[4])) for r in runs])
     a, b, c, s = np.repeat(par, counts, axis=0).T
     if batch is not None and batch[0] == runs and all(r.evaluated is e[2] for r, e in zip(runs, batch[1])):
@@ -103,7 +103,7 @@ def _steps_many(runs, cut, batch) -> list[tuple]:
     else:
         evaluated = tuple(np.concatenate([r.evaluated[j] for r in runs]) for j in range(4))
     A, T, jn = step_rows(a, b, c, s, evaluated)
-    return [step_solve((np.ascontiguousarray(A[:, lo:hi]), np.ascontiguousarray(T[:, lo:hi]), jn[lo:hi]),
+    return [step_solve((A[:, lo:hi], T[:, lo:hi], jn[lo:hi]),
                        r.evaluated, r.lam) for r, lo, hi in zip(runs, cut[:-1], cut[1:])]
 
 
@@ -153,11 +153,12 @@ def _feet_together(runs, ps, ts, cut) -> tuple:
     """:func:`_feet_many` as the arrays of all runs: t, (cos t, sin t), local, and the
     semi-axes (a, b) of each point's ellipse."""
     par = np.array([(p[0], p[1], p[2], p[3], math.cos(p[4]), math.sin(p[4])) for p in ps])
-    zx, zy, a, b, c, s = np.repeat(par, np.diff(cut), axis=0).T
+    zx, zy, a, b, c, s = np.repeat(par, [hi - lo for lo, hi in itertools.pairwise(cut)], axis=0).T
     local = in_rotated_frame(np.concatenate([r.q for r in runs]), zx, zy, c, s)
     t, done, ct, st = _foot_newton(local, a, b, np.concatenate(ts))
-    for p, lo, hi in zip(ps, cut[:-1], cut[1:]):
-        closed_form_feet(local[lo:hi], p[2], p[3], ~done[lo:hi], t[lo:hi], ct[lo:hi], st[lo:hi])
+    if not done.all():          # the points Halley's method left, run by run (usually none)
+        for p, lo, hi in zip(ps, cut[:-1], cut[1:]):
+            closed_form_feet(local[lo:hi], p[2], p[3], ~done[lo:hi], t[lo:hi], ct[lo:hi], st[lo:hi])
     return t, (ct, st), local, (a, b)
 
 
