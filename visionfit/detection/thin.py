@@ -217,10 +217,7 @@ def _components(edges: EdgeMap, mask: np.ndarray | None = None,
     big = counts >= fewest
     big[0] = False          # the background: points whose pixels are not in the mask
     members = np.flatnonzero(big[label])
-    # grouped by label, in point order within one: a stable sort, the radix sort of 16-bit labels
-    # when they fit, else one sort of unique keys (faster than a stable argsort of wider ones)
-    if len(counts) <= 1 << 16:
-        return members[np.argsort(label[members].astype(np.uint16), kind="stable")], counts[big]
+    # grouped by label, in point order within one: one sort of unique keys (faster than a stable argsort)
     order = np.sort(label[members].astype(np.int64) * len(label) + members) % len(label)
     return order, counts[big]
 
