@@ -46,9 +46,10 @@ from ..registry import (
 )
 
 
-def fit_geometric_many(point_sets, starts: list[Ellipse], **options) -> list[GeometricSolution]:
+def fit_geometric_many(point_sets, starts: list[Ellipse], frames=None, **options) -> list[GeometricSolution]:
     """:func:`~visionfit.fitting.geometric.fit_geometric_ellipse` of each point set from its
-    starting ellipse (``options`` as there, shared by all).
+    starting ellipse (``options`` as there, shared by all; ``frames``: each set's ``frame``,
+    when the caller has them).
 
     Examples
     --------
@@ -59,9 +60,10 @@ def fit_geometric_many(point_sets, starts: list[Ellipse], **options) -> list[Geo
     >>> [s.status for s in sols]
     ['converged', 'converged']
     """
-    runs = [Run(pts, e.center, e.semi_axes, e.angle, **{**_DEFAULTS, **options})
-            for pts, e in zip(point_sets, starts)]
-    evaluations, batch = _evaluated_together(runs, [r.p for r in runs], [r.t for r in runs], _cuts(runs))
+    runs = [Run(pts, e.center, e.semi_axes, e.angle, **{**_DEFAULTS, **options, "frame": frame})
+            for pts, e, frame in zip(point_sets, starts, frames or [None] * len(point_sets))]
+    evaluations, batch = _evaluated_together(runs, [r.p for r in runs], [r.t for r in runs], _cuts(runs),
+                                             np.concatenate([r.local for r in runs]))
     for run, (t, cost, evaluated) in zip(runs, evaluations):
         run.t, run.cost, run.evaluated = t, cost, evaluated       # run.start(t, trig, local), its cost summed here
     active = [r for r in runs if not r.done]
@@ -123,12 +125,12 @@ def _evaluate_many(runs, ps, ts, cut) -> tuple[list, tuple | None]:
     return out, None
 
 
-def _evaluated_together(runs, ps, ts, cut) -> tuple[list, tuple]:
+def _evaluated_together(runs, ps, ts, cut, local=None) -> tuple[list, tuple]:
     """Per run, ``evaluate(run.q, p, t)``'s (t, cost, evaluated) (``cut``: :func:`_cuts`), the
     feet and residuals of all runs computed together (elementwise: the same numbers) and each
     run's cost summed on its own; and the batch (runs, those, the arrays of all runs'
-    evaluations) that :func:`_steps_many` may reuse."""
-    t, (ct, st), local, (a, b) = _feet_together(runs, ps, ts, cut)
+    evaluations) that :func:`_steps_many` may reuse; ``local``: the points in their frames, when known."""
+    t, (ct, st), local, (a, b) = _feet_together(runs, ps, ts, cut, local)
     res = np.empty_like(local)
     np.subtract(local[:, 0], np.multiply(a, ct), out=res[:, 0])
     np.subtract(local[:, 1], np.multiply(b, st), out=res[:, 1])
@@ -149,12 +151,13 @@ def _feet_many(runs, ps, ts) -> list[tuple]:
     return [(t[lo:hi], (ct[lo:hi], st[lo:hi]), local[lo:hi]) for lo, hi in itertools.pairwise(cut)]
 
 
-def _feet_together(runs, ps, ts, cut) -> tuple:
-    """:func:`_feet_many` as the arrays of all runs: t, (cos t, sin t), local, and the
-    semi-axes (a, b) of each point's ellipse."""
+def _feet_together(runs, ps, ts, cut, local=None) -> tuple:
+    """:func:`_feet_many` as the arrays of all runs: t, (cos t, sin t), local (given, when
+    known), and the semi-axes (a, b) of each point's ellipse."""
     par = np.array([(p[0], p[1], p[2], p[3], math.cos(p[4]), math.sin(p[4])) for p in ps])
     zx, zy, a, b, c, s = np.repeat(par, [hi - lo for lo, hi in itertools.pairwise(cut)], axis=0).T
-    local = in_rotated_frame(np.concatenate([r.q for r in runs]), zx, zy, c, s)
+    if local is None:
+        local = in_rotated_frame(np.concatenate([r.q for r in runs]), zx, zy, c, s)
     t, done, ct, st = _foot_newton(local, a, b, np.concatenate(ts))
     if not done.all():          # the points Halley's method left, run by run (usually none)
         for p, lo, hi in zip(ps, cut[:-1], cut[1:]):
@@ -182,7 +185,7 @@ def geometric_in_lockstep(sets, normalize: bool, options: list[dict]) -> list:
                 centroid, radius = check_fittable(pts)
                 opts = _checked("geometric", opts)
                 ready.append((i, pts, *_iterative_start("geometric", pts, centroid, radius, opts["init"], normalize,
-                                                        opts.get("solver", "lm"))))
+                                                        opts.get("solver", "lm")), (centroid, radius)))
         except FitError:
             continue
     if not ready:
@@ -190,8 +193,9 @@ def geometric_in_lockstep(sets, normalize: bool, options: list[dict]) -> list:
     shared = {k: v for k, v in options[ready[0][0]].items() if k != "init"}
     try:
         with _numerical_failures_as_fit_errors("geometric"):
-            solutions = fit_geometric_many([r[1] for r in ready], [r[2] for r in ready], **shared)
-            for (i, pts, _, details), sol in zip(ready, solutions):
+            solutions = fit_geometric_many([r[1] for r in ready], [r[2] for r in ready], [r[4] for r in ready],
+                                           **shared)
+            for (i, pts, _, details, _), sol in zip(ready, solutions):
                 sol = settled_fit("geometric", pts, sol, shared)
                 results[i] = iterative_result("geometric", pts, normalize, details, sol)
     except FitError:
