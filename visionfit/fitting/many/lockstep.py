@@ -5,10 +5,10 @@ Each point set keeps its own Levenberg-Marquardt run (:class:`~visionfit.fitting
 its damping, its decisions, its stopping rule), so every fit takes the same steps
 as it would alone. What is shared is the per-point work of an iteration, done for
 the points of all unfinished runs in one array: the frame coordinates, the foot
-points (Halley's iteration with each point's own semi-axes) and the rows of the
-reduced step problem. Each run's small reduced problem is solved on its own,
-with the operations of a single fit, so the answers are those of one-at-a-time
-fits (to the last bit on the tests' sets).
+points (Halley's iteration with each point's own semi-axes), the residuals and the
+rows of the reduced step problem. Each run's cost (a sum over its own points) and
+small reduced problem are computed on their own, with the operations of a single
+fit, so the answers are those of one-at-a-time fits (to the last bit on the tests' sets).
 """
 
 from __future__ import annotations
