@@ -45,10 +45,11 @@ OPENCV_LICENCE = ("OpenCV sample data (samples/data of the OpenCV sources, as sh
                   "package's copyright file (Files: *).")
 
 
-def rough(cx, cy, a, b, deg=0.0, name="", ignore=False):
+def rough(cx, cy, a, b, deg=0.0, name="", ignore=False, skip=None):
     """A hand-placed ellipse; ``ignore``: a real ellipse too faint or cut off to annotate, where a
-    detection counts neither as found nor as false."""
-    return {"name": name, "center": (cx, cy), "axes": (a, b), "angle_deg": deg, "ignore": ignore}
+    detection counts neither as found nor as false; ``skip``: (from, to) degrees, seen from the rough
+    centre (0 = right, 90 = down), where the outline is hidden and no edge point is used."""
+    return {"name": name, "center": (cx, cy), "axes": (a, b), "angle_deg": deg, "ignore": ignore, "skip": skip}
 
 
 #: name -> (where the picture comes from, licence, Canny sigma, rough ellipses, note)
@@ -85,9 +86,51 @@ SOURCES = {
         rough(537, 155, 30, 27, 0, "headlight", ignore=True), rough(355, 330, 37, 35, 0, "engine cover", ignore=True),
     ], ("The metal rims of the two wheels (left image of the stereo pair). Ignored: the tyres (their "
        "outlines are partly hidden and not planar curves), the brake disc, the headlight, the engine cover.")),
+    "logo": ("opencv:opencv-logo.png", OPENCV_LICENCE, 2.0, [
+        rough(297.5, 143.5, 143.5, 143.5, 0, "red ring, outer edge"), rough(297.5, 143.5, 57.5, 57.5, 0, "red ring, inner edge"),
+        rough(144, 414, 144, 144, 0, "green ring, outer edge"), rough(143.5, 414, 57.5, 57.5, 0, "green ring, inner edge"),
+        rough(456, 414.5, 144, 144, 0, "blue ring, outer edge"), rough(457, 414, 57, 57, 0, "blue ring, inner edge"),
+    ], ("OpenCV's logo: three thick rings, each cut open by a wedge; each ring's outer and inner edge is an "
+        "ellipse (the red one touches the top of the picture, the blue one its right side).")),
+    "blobs": ("opencv:detect_blob.png", OPENCV_LICENCE, 1.0, [
+        rough(65, 68, 23, 23, 0, "disc, top left"), rough(181, 61, 16, 16, 0, "small disc, top"),
+        rough(133, 157.5, 53, 51.5, 0, "pale disc"), rough(63, 238, 30, 30, 0, "disc, left"),
+        rough(231, 216, 23, 23, 0, "ring, outer edge"), rough(228.5, 216, 17.7, 14, 0, "ring, inner edge"),
+        rough(112, 363, 98, 29, 90, "blue upright ellipse"), rough(270.5, 287, 104.5, 15, 0, "flat ellipse"),
+        rough(214, 567, 51, 49, 0, "shaded disc"),
+        rough(404.5, 475.5, 15, 15, 0, "cluster: top"), rough(484.5, 487.5, 15, 15, 0, "cluster: top right"),
+        rough(473, 522, 15, 15, 0, "cluster: right"), rough(437.5, 616, 15, 15, 0, "cluster: bottom right"),
+        rough(375, 624, 15, 15, 0, "cluster: bottom left"),
+        *[rough(x, y, 15, 15, 0, "cluster: overlapped", ignore=True) for x, y in (
+            (445, 480), (461, 480), (362.5, 517), (363, 541), (465, 567), (444.5, 563.5), (412, 605.5),
+            (366.5, 601), (374, 578), (412.5, 585.5), (404, 552.5), (421, 549), (415, 500), (391, 510),
+            (445, 514), (415, 522))],
+        rough(322, 703, 67, 15, 0, "ellipse behind the bars", ignore=True),
+    ], ("OpenCV's blob-detection test picture: the discs, ellipses and the ring standing alone (the ring's "
+        "outer and inner edge), and the cluster's circles whose outline is mostly visible. Ignored: the "
+        "cluster's heavily overlapped circles and the ellipse half hidden behind the bars at the bottom.")),
+    "dots": ("opencv:pic1.png", OPENCV_LICENCE, 1.0, [
+        rough(108, 44.3, 6.5, 6.5, 0, "dot 1"), rough(83.3, 61.2, 6.5, 6.5, 0, "dot 2"),
+        rough(155.5, 54.3, 6.5, 6.5, 0, "dot 3"), rough(126.3, 79.2, 6.5, 6.5, 0, "dot 4"),
+        rough(184.2, 76.3, 6.5, 6.5, 0, "dot 5"), rough(151.5, 89.2, 6.5, 6.5, 0, "dot 6"),
+        rough(96.3, 104, 6.5, 6.5, 0, "dot 7"),
+    ], "Seven small white dots on a black rectangle (the other shapes have straight or irregular outlines)."),
+    "messi": ("opencv:messi5.jpg", OPENCV_LICENCE, 2.0, [
+        rough(362.5, 314, 24.5, 24, 0, "football", skip=(45, 135)),
+    ], ("A footballer: the ball (edges of CIELAB's a* channel, yellow against green; none used on its "
+                "lower side, where it meets its shadow).")),
     "coins": ("skimage:coins", "scikit-image data: no known copyright restrictions (Brooklyn Museum).", 2.0,
               "coins", "The 24 coins (rough ellipses: samples/coins_ground_truth.json)."),
 }
+
+
+def lab_a(image):
+    """CIELAB's green-red axis: a yellow ball on green grass, whose gray outline fades by its dark panels."""
+    return cv2.cvtColor(image, cv2.COLOR_RGB2LAB)[:, :, 1]
+
+
+#: pictures whose outlines are edges of another channel than gray (name -> the channel)
+EDGE_CHANNEL = {"messi": lab_a}
 
 
 def load(source: str) -> np.ndarray:
@@ -161,11 +204,14 @@ def edge_points(gray, sigma):
     return np.column_stack([xs, ys]).astype(float), g / np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-9)
 
 
-def snap(points, gradients, rough_fit: Fit, band0):
-    """Robust geometric fit of the outline's edge points around a rough ellipse."""
+def snap(points, gradients, rough_fit: Fit, band0, skip=None):
+    """Robust geometric fit of the outline's edge points around a rough ellipse (none in ``skip``)."""
     fit, band = rough_fit, band0
     near = np.abs(points[:, 0] - fit.params[0]) < fit.params[2] + fit.params[3] + band
     near &= np.abs(points[:, 1] - fit.params[1]) < fit.params[2] + fit.params[3] + band
+    if skip:
+        seen = np.degrees(np.arctan2(points[:, 1] - fit.params[1], points[:, 0] - fit.params[0])) % 360
+        near &= ~((seen - skip[0]) % 360 <= (skip[1] - skip[0]) % 360)
     points, gradients = points[near], gradients[near]
     keep = np.zeros(len(points), bool)
     for _ in range(6):
@@ -197,7 +243,7 @@ def annotate(name):
     source, licence, sigma, spec, note = SOURCES[name]
     image = load(source)
     gray = to_gray(image)
-    points, gradients = edge_points(gray, sigma)
+    points, gradients = edge_points(EDGE_CHANNEL.get(name, to_gray)(image), sigma)
     entries, used, ignored = [], [], []
     for r in rough_list(spec):
         start = Fit.from_rough(r)
@@ -205,7 +251,7 @@ def annotate(name):
             ignored.append({"name": r["name"], **start.as_dict()})
             used.append((start, None, np.zeros((0, 2))))
             continue
-        fit, pts, rms = snap(points, gradients, start, band0=max(4.0, 0.06 * min(r["axes"])))
+        fit, pts, rms = snap(points, gradients, start, band0=max(4.0, 0.06 * min(r["axes"])), skip=r.get("skip"))
         entries.append({"name": r["name"], **fit.as_dict(), "edge_points": len(pts), "rms_residual_px": round(rms, 3)})
         used.append((start, fit, pts))
     target = _store(name, source, image)

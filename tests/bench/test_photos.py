@@ -57,5 +57,8 @@ def test_annotations_sit_on_the_outline_of_the_picture(name):
             return ndimage.map_coordinates(magnitude, [p[:, 1], p[:, 0]], order=1)
 
         # an outline: the gradient is stronger on the ellipse than 2.5 px to either side, on most of it
-        # (occluded or faint stretches are why this is a median and not every point)
-        assert np.median(strength(on)) > 1.4 * max(np.median(strength(p)) for p in off), entry["name"]
+        # (occluded or faint stretches are why this is a median and not every point); less so than
+        # outside against the inside, where an object's own pattern can come close to its outline
+        # (the football's panels)
+        inside, outside = (np.median(strength(p)) for p in off)
+        assert np.median(strength(on)) > max(1.1 * inside, 1.4 * outside), entry["name"]
