@@ -5,9 +5,11 @@ Independent of visionfit's detector and fitters (scikit-image and OpenCV only):
 1. A rough ellipse per object, placed by hand (values read off the image on a pixel grid;
    the lists below).
 2. Edge points: Canny edges (scikit-image, hysteresis on the gradient magnitude) of the
-   gray image, kept where they lie in a band around the current ellipse and where the
-   image gradient is within 35 degrees of the ellipse's normal and points the way most of
-   them do (an edge of the object's outline, not a texture edge crossing it).
+   gray image (or of the channel ``EDGE_CHANNEL`` names for the picture), kept where they lie
+   in a band around the current ellipse and where the image gradient is within 35 degrees of
+   the ellipse's normal and points the way most of them do (an edge of the object's outline,
+   not a texture edge crossing it), and not in a sector of the outline marked hidden by hand
+   (``skip``).
 3. An ellipse fit to those points (skimage EllipseModel), repeated six times with the band
    narrowed (never widened) to 4 robust standard deviations of the orthogonal residuals (at
    least 1.5 px) around the last fit.
@@ -45,11 +47,13 @@ OPENCV_LICENCE = ("OpenCV sample data (samples/data of the OpenCV sources, as sh
                   "package's copyright file (Files: *).")
 
 
-def rough(cx, cy, a, b, deg=0.0, name="", ignore=False, skip=None):
+def rough(cx, cy, a, b, deg=0.0, name="", ignore=False, skip=None, band=None):
     """A hand-placed ellipse; ``ignore``: a real ellipse too faint or cut off to annotate, where a
     detection counts neither as found nor as false; ``skip``: (from, to) degrees, seen from the rough
-    centre (0 = right, 90 = down), where the outline is hidden and no edge point is used."""
-    return {"name": name, "center": (cx, cy), "axes": (a, b), "angle_deg": deg, "ignore": ignore, "skip": skip}
+    centre (0 = right, 90 = down), where the outline is hidden and no edge point is used; ``band``: the
+    first band's half-width in px, narrower than the default for an outline with another edge close by."""
+    return {"name": name, "center": (cx, cy), "axes": (a, b), "angle_deg": deg, "ignore": ignore, "skip": skip,
+            "band": band}
 
 
 #: name -> (where the picture comes from, licence, Canny sigma, rough ellipses, note)
@@ -119,6 +123,13 @@ SOURCES = {
         rough(362.5, 314, 24.5, 24, 0, "football", skip=(45, 135)),
     ], ("A footballer: the ball (edges of CIELAB's a* channel, yellow against green; none used on its "
                 "lower side, where it meets its shadow).")),
+    "robot": ("opencv:ml.png", OPENCV_LICENCE, 1.0, [
+        rough(82, 126.5, 8, 8, 0, "left pupil", band=2.5), rough(127.4, 127.8, 7.8, 7.7, 0, "right pupil", band=2.5),
+        rough(81.8, 126, 13.4, 12.4, 0, "left eye's thin ring", ignore=True),
+        rough(127.9, 127.5, 14, 12.7, 0, "right eye's thin ring", ignore=True),
+    ], ("A drawn robot: the dark pupils of its eyes (a narrow first band: the ring round each is 4-5 px "
+        "away). Ignored: the thin gray ring round each pupil (a line "
+        "1-2 px wide, whose two edges are too close to annotate apart).")),
     "coins": ("skimage:coins", "scikit-image data: no known copyright restrictions (Brooklyn Museum).", 2.0,
               "coins", "The 24 coins (rough ellipses: samples/coins_ground_truth.json)."),
 }
@@ -251,7 +262,8 @@ def annotate(name):
             ignored.append({"name": r["name"], **start.as_dict()})
             used.append((start, None, np.zeros((0, 2))))
             continue
-        fit, pts, rms = snap(points, gradients, start, band0=max(4.0, 0.06 * min(r["axes"])), skip=r.get("skip"))
+        fit, pts, rms = snap(points, gradients, start, band0=r.get("band") or max(4.0, 0.06 * min(r["axes"])),
+                             skip=r.get("skip"))
         entries.append({"name": r["name"], **fit.as_dict(), "edge_points": len(pts), "rms_residual_px": round(rms, 3)})
         used.append((start, fit, pts))
     target = _store(name, source, image)
