@@ -8,7 +8,11 @@ import pytest
 
 import visionfit as vf
 from visionfit.geometry.conic_algebra import classify
-from visionfit.geometry.conic_arrays import classify_stack
+from visionfit.geometry.conic_arrays import (
+    central_geometry_stack,
+    classify_stack,
+    ellipse_rows_geometry,
+)
 
 
 def _coefficients(center, semi_axes, angle):
@@ -79,3 +83,19 @@ def test_stacked_classification_matches_the_single_one():
     unit = np.array(rows) / np.linalg.norm(rows, axis=1, keepdims=True)
     assert list(classify_stack(unit)) == [classify(a) for a in unit]
     assert set(classify_stack(unit)) == {"ellipse", "hyperbola", "degenerate"}
+
+
+def test_the_ellipse_rows_geometry_is_the_stacked_one_on_every_ellipse_row():
+    rng = np.random.default_rng(11)
+    rows = [_coefficients(tuple(rng.uniform(-1e3, 1e3, 2)), tuple(10 ** rng.uniform(-3, 3, 2)),
+                          rng.uniform(0, 3)) * 10 ** rng.uniform(-6, 6) for _ in range(300)]
+    rows += list(rng.normal(size=(300, 6)))
+    rows += [np.array([1.0, 0, -1, 0, 0, 0]), np.array([1.0, 2, 1, 0, 0, 0]), np.array([0.0, 0, 0, 1, 1, 0])]
+    coeffs = np.array(rows)
+    center, axes, angle, ok = ellipse_rows_geometry(coeffs)
+    unit = coeffs / np.linalg.norm(coeffs, axis=1)[:, None]
+    kinds = classify_stack(unit)
+    assert ok.tolist() == (kinds == "ellipse").tolist() and 300 < ok.sum() < len(rows)
+    reference = central_geometry_stack(unit, kinds)
+    for got, want in zip((center, axes, angle), reference):
+        assert np.array_equal(got[ok], want[ok])          # the same bits

@@ -24,19 +24,26 @@ def kind_codes(a) -> np.ndarray:
     """:func:`visionfit.geometry.conic_algebra.classify` for unit-norm coefficient rows, as codes into
     :data:`KIND_NAMES`."""
     A, B, C, D, E, F = a.T
-    quad = A * A + B * B / 2 + C * C
     b, d, e = B / 2, D / 2, E / 2
     det = A * (C * F - e * e) - b * (b * F - e * d) + d * (b * e - C * d)
-    disc = B * B - 4 * A * C
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        cx, cy = _center(A, B, C, D, E)
-        f0 = F + (D * cx + E * cy) / 2
-        central_ratio = np.abs(f0) / (np.sqrt(quad) * (1 + cx * cx + cy * cy))
+        disc, f0, central_ratio, near_parabola, _ = _kind_terms(A, B, C, D, E, F)
     codes = np.where(disc > 0, HYPERBOLA, np.where(f0 * (A + C) < 0, ELLIPSE, DEGENERATE))
     codes[central_ratio <= DEGENERATE_TOL] = DEGENERATE
-    near_parabola = (quad == 0) | (np.abs(disc) <= PARABOLA_TOL * quad)
     codes[near_parabola] = np.where(np.abs(det[near_parabola]) <= DEGENERATE_TOL, DEGENERATE, PARABOLA)
     return codes
+
+
+def _kind_terms(A, B, C, D, E, F) -> tuple:
+    """What :func:`kind_codes` decides on: the discriminant, the value at the centre, its ratio to
+    the coefficients' scale (a degenerate conic's is zero), which rows are near a parabola, and
+    the centre (cx, cy)."""
+    quad = A * A + B * B / 2 + C * C
+    disc = B * B - 4 * A * C
+    cx, cy = _center(A, B, C, D, E)
+    f0 = F + (D * cx + E * cy) / 2
+    central_ratio = np.abs(f0) / (np.sqrt(quad) * (1 + cx * cx + cy * cy))
+    return disc, f0, central_ratio, (quad == 0) | (np.abs(disc) <= PARABOLA_TOL * quad), (cx, cy)
 
 
 def classify_stack(a) -> np.ndarray:
@@ -102,25 +109,15 @@ def _principal(A, B, C):
     return alpha, a1, c1
 
 
-def ellipse_geometry_stack(coeffs):
-    """(centre (K, 2), semi-axes (K, 2), angle (K,), is_ellipse (K,)) of coefficient rows of
-    any scale; NaN geometry where a row is not an ellipse or hyperbola."""
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        a = coeffs / np.linalg.norm(coeffs, axis=1)[:, None]
-        codes = kind_codes(a)
-        ell = codes == ELLIPSE
-        center, axes, angle = _central_geometry(a, ell, codes == HYPERBOLA)
-    return center, axes, angle, ell
-
-
 def ellipse_rows_geometry(coeffs):
-    """:func:`ellipse_geometry_stack` where it matters to a caller that keeps only the
-    ellipses: the same (centre, semi-axes, angle, is_ellipse), to the bit, on the rows that
-    are ellipses, and arbitrary values (no NaN guaranteed) on the others.
+    """(centre (K, 2), semi-axes (K, 2), angle (K,), is_ellipse (K,)) of coefficient rows of any
+    scale, for a caller that keeps only the ellipses: on the rows that are ellipses
+    (:func:`kind_codes` of the rows made unit-norm) the geometry of :func:`_central_geometry`, to
+    the bit; arbitrary values (no NaN guaranteed) on the others.
 
-    The classification and the closed forms are :func:`kind_codes`' and
-    :func:`_central_geometry`'s, sharing the centre and the value there, and skipping what
-    only the other kinds need.
+    The classification and the closed forms are :func:`kind_codes`' (:func:`_kind_terms`) and
+    :func:`_central_geometry`'s (:func:`_principal`), sharing the centre and the value there, and
+    skipping what only the other kinds need.
 
     Examples
     --------
@@ -131,13 +128,8 @@ def ellipse_rows_geometry(coeffs):
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         a = coeffs / np.sqrt(np.add.reduce(coeffs * coeffs, axis=1))[:, None]
         A, B, C, D, E, F = a.T
-        quad = A * A + B * B / 2 + C * C
-        disc = B * B - 4 * A * C
-        cx, cy = _center(A, B, C, D, E)
-        f0 = F + (D * cx + E * cy) / 2
-        central_ratio = np.abs(f0) / (np.sqrt(quad) * (1 + cx * cx + cy * cy))
-        ell = ~(disc > 0) & (f0 * (A + C) < 0) & ~(central_ratio <= DEGENERATE_TOL)
-        ell &= ~((quad == 0) | (np.abs(disc) <= PARABOLA_TOL * quad))
+        disc, f0, central_ratio, near_parabola, (cx, cy) = _kind_terms(A, B, C, D, E, F)
+        ell = ~(disc > 0) & (f0 * (A + C) < 0) & ~(central_ratio <= DEGENERATE_TOL) & ~near_parabola
         alpha, a1, c1 = _principal(A, B, C)
         e1, e2 = np.sqrt(-f0 / a1), np.sqrt(-f0 / c1)
     center = np.empty((len(a), 2))
