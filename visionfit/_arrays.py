@@ -2,9 +2,11 @@
 
 ``np.unique`` costs tens of microseconds even on a handful of integers (and a
 stable argsort with ``return_index``); :func:`unique_sorted` and
-:func:`first_occurrences` do the same jobs with one plain sort. Many sets of
+:func:`first_occurrences` do the same jobs with one plain sort (:func:`first_of_runs` marks where
+a sorted array's values change). Many sets of
 points, samples or vertices are kept one after another in flat arrays;
-:func:`segment_starts` and :func:`positions_in_segments` index them. Image-sized work
+:func:`segment_starts` and :func:`positions_in_segments` index them, and
+:func:`split_by_sizes` cuts them apart. Image-sized work
 done a few rows at a time takes its rows from :func:`row_blocks`.
 """
 
@@ -26,10 +28,34 @@ def unique_sorted(values: np.ndarray) -> np.ndarray:
     s = np.sort(values)
     if s.size < 2:
         return s
-    keep = np.empty(s.size, dtype=bool)
-    keep[0] = True
-    np.not_equal(s[1:], s[:-1], out=keep[1:])
-    return s[keep]
+    return s[first_of_runs(s)]
+
+
+def first_of_runs(values: np.ndarray) -> np.ndarray:
+    """Where a 1-D array's values differ from the one before (the first always).
+
+    Examples
+    --------
+    >>> first_of_runs(np.array([4, 4, 1, 1, 1, 4])).tolist()
+    [True, False, True, False, False, True]
+    """
+    keep = np.empty(values.size, dtype=bool)
+    keep[:1] = True
+    np.not_equal(values[1:], values[:-1], out=keep[1:])
+    return keep
+
+
+def split_by_sizes(flat: np.ndarray, sizes) -> list[np.ndarray]:
+    """``np.split(flat, np.cumsum(sizes)[:-1])`` for ``sizes`` that add up to ``len(flat)``:
+    consecutive views of ``flat``, one per size (none for no sizes), without ``np.split``'s overhead.
+
+    Examples
+    --------
+    >>> [part.tolist() for part in split_by_sizes(np.arange(5), [2, 0, 3])]
+    [[0, 1], [], [2, 3, 4]]
+    """
+    ends = np.cumsum(sizes).tolist()
+    return [flat[lo:hi] for lo, hi in zip([0, *ends[:-1]], ends)]
 
 
 def median(values: np.ndarray) -> float:

@@ -25,6 +25,7 @@ from .._arrays import (
     first_occurrences,
     positions_in_segments,
     segment_starts,
+    split_by_sizes,
     unique_sorted,
 )
 from .edges import EdgeMap
@@ -79,7 +80,7 @@ def edge_chains(edges: EdgeMap, min_points: int = MIN_POINTS) -> list[np.ndarray
     (1, True)
     """
     flat, sizes = _chains(edges, min_points)
-    return np.split(flat, np.cumsum(sizes)[:-1]) if len(sizes) else []
+    return split_by_sizes(flat, sizes)
 
 
 def _chains(edges: EdgeMap, min_points: int) -> tuple[np.ndarray, np.ndarray]:

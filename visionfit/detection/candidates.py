@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._arrays import first_occurrences
+from .._arrays import first_occurrences, split_by_sizes
 from ..geometry.conics import Ellipse
 from .arcs import Arc
 from .candidate_fits import axes_in_range, direct_fits
@@ -148,9 +148,7 @@ def _joined(arcs: list[Arc], i: list[int], j: list[int]) -> list[np.ndarray]:
     if not i:
         return []
     flat = np.concatenate([arcs[k].ids for pair in zip(i, j) for k in pair])
-    sizes = [len(arcs[a].ids) + len(arcs[b].ids) for a, b in zip(i, j)]
-    ends = np.cumsum(sizes).tolist()
-    return [flat[end - size:end] for size, end in zip(sizes, ends)]
+    return split_by_sizes(flat, [len(arcs[a].ids) + len(arcs[b].ids) for a, b in zip(i, j)])
 
 
 def proposed(arcs: list[Arc], proposal: Proposal, ellipses: list) -> tuple[list, list]:

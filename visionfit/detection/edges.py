@@ -107,10 +107,10 @@ class EdgeMap:
         h, w = self.index.shape
         return self.nearest_grid[m:m + h, m:m + w]
 
-    def nearest_ids(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """``nearest[rows, cols]`` for integer-valued arrays inside the image, by one flat lookup."""
-        m = self.margin
-        flat = (rows + m) * self.nearest_grid.shape[1] + (cols + m)
+    def nearest_ids(self, rows: np.ndarray, cols: np.ndarray, overwrite: bool = False) -> np.ndarray:
+        """``nearest[rows, cols]`` for integer-valued float arrays inside the image, by one flat lookup (into ``rows`` if ``overwrite``)."""
+        flat = np.multiply(rows, self.nearest_grid.shape[1], out=rows if overwrite else None)  # exact in any order
+        flat += cols + self.margin * (self.nearest_grid.shape[1] + 1)
         return self.nearest_grid.ravel().take(flat.astype(np.intp))
 
     @functools.cached_property
@@ -360,7 +360,7 @@ def thresholded_points(gx: np.ndarray, gy: np.ndarray, low: float, high: float, 
     >>> bool(np.allclose(points[:, 0], 19.5, atol=0.01))
     True
     """
-    logs = None if mag is None else np.log(np.maximum(mag, np.float32(1e-6))).astype(np.float64).ravel()
+    logs = None if mag is None else _log_magnitude(mag).ravel()
     xs, ys, offset, horizontal, *_ = _peaks(*_canny_pixels(gx, gy, low, high), gx, gy, logs)
     return np.column_stack([xs, ys]), _points(xs, ys, offset, horizontal)
 
@@ -408,9 +408,9 @@ def _peaks(xs, ys, gx, gy, logs=None) -> tuple:
     if logs is not None:
         m0, mm, mp = logs.take(at), logs.take(at - step), logs.take(at + step)
     else:
-        m0 = _log_magnitude(gx32, gy32)
-        mm = _log_magnitude(flat_x.take(at - step), flat_y.take(at - step))
-        mp = _log_magnitude(flat_x.take(at + step), flat_y.take(at + step))
+        m0 = _log_magnitude(magnitude(gx32, gy32))
+        mm = _log_magnitude(magnitude(flat_x.take(at - step), flat_y.take(at - step)))
+        mp = _log_magnitude(magnitude(flat_x.take(at + step), flat_y.take(at + step)))
     curvature = mm - 2 * m0 + mp
     with np.errstate(divide="ignore", invalid="ignore"):
         offset = np.where(curvature < 0, 0.5 * (mm - mp) / curvature, 0.0)
@@ -418,8 +418,8 @@ def _peaks(xs, ys, gx, gy, logs=None) -> tuple:
     return xs[keep], ys[keep], offset[keep], horizontal[keep], curvature[keep], gx32[keep], gy32[keep]
 
 
-def _log_magnitude(x, y):
-    return np.log(np.maximum(magnitude(x, y), np.float32(1e-6))).astype(np.float64)
+def _log_magnitude(mag):
+    return np.log(np.maximum(mag, np.float32(1e-6))).astype(np.float64)
 
 
 def _points(xs, ys, offset, horizontal) -> np.ndarray:

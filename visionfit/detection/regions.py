@@ -31,6 +31,7 @@ import cv2
 import numpy as np
 from skimage.filters import threshold_otsu
 
+from .._arrays import split_by_sizes
 from ..io.images import to_gray
 from .region_fits import region_detections, sample_image
 
@@ -173,7 +174,7 @@ def outlines_points(smooth: np.ndarray, level, outlines: list[np.ndarray]) -> li
     found, points = _crossings(smooth, level, np.concatenate(outlines))
     ends = np.cumsum([len(o) for o in outlines])
     counts = np.diff(np.concatenate([[0], np.cumsum(found)[ends - 1]]))
-    return np.split(points, np.cumsum(counts)[:-1])
+    return split_by_sizes(points, counts)
 
 
 def outline_points(smooth: np.ndarray, level, pixels: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._arrays import segment_starts, unique_sorted
+from .._arrays import segment_starts, split_by_sizes, unique_sorted
 from ..fitting.many.dispatch import fit_many
 from .arcs import MIN_POINTS
 from .candidate_fits import SLENDER_RATIO, direct_fits
@@ -182,9 +182,7 @@ def _within(edges: EdgeMap, sets: list[np.ndarray], ellipses: list, limit: float
     dist = np.abs(u * u / a2 + v * v / b2 - 1.0) / np.maximum(2.0 * np.hypot(u / a2, v / b2), 1e-300)
     keep = dist <= limit
     owner = np.repeat(np.arange(len(sets)), counts)
-    kept = ids[keep]
-    ends = np.cumsum(np.bincount(owner[keep], minlength=len(sets))).tolist()
-    return [kept[lo:hi] for lo, hi in zip([0] + ends[:-1], ends)]
+    return split_by_sizes(ids[keep], np.bincount(owner[keep], minlength=len(sets)))
 
 
 def _repeated(ellipses: list, counts: np.ndarray) -> tuple:

@@ -26,7 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._arrays import positions_in_segments, segment_starts, unique_sorted
+from .._arrays import (
+    first_of_runs,
+    positions_in_segments,
+    segment_starts,
+    unique_sorted,
+)
 from ..errors import ParameterError
 from ..geometry.conics import Ellipse
 from .edges import EdgeMap
@@ -254,7 +259,7 @@ def _support_block(rows, counts, polarities, edges: EdgeMap, tolerance: float, a
     n = max(len(edges), 1)
     hit = np.flatnonzero(ok & supported)     # (probe, sample) flattened, probe-major
     keys = smp.owner[hit % supported.size if len(ok) > 1 else hit] * n + eid.ravel()[hit]
-    keys = unique_sorted(keys[_first_of_runs(keys)])
+    keys = unique_sorted(keys[first_of_runs(keys)])
     owner_of_key = keys // n
     bounds = np.searchsorted(owner_of_key, np.arange(k + 1))
     ids = keys - owner_of_key * n
@@ -262,14 +267,6 @@ def _support_block(rows, counts, polarities, edges: EdgeMap, tolerance: float, a
     return [Support(score=sc, coverage=cov, ids=ids[cuts[j]:cuts[j + 1]], supported=supported[first[j]:last[j]],
                     weights=smp.speed[first[j]:last[j]])
             for j, (sc, cov) in enumerate(zip(score.tolist(), coverage.tolist()))]
-
-
-def _first_of_runs(values: np.ndarray) -> np.ndarray:
-    """Where a 1-D array's values differ from the one before (the first always)."""
-    keep = np.empty(values.size, dtype=bool)
-    keep[:1] = True
-    np.not_equal(values[1:], values[:-1], out=keep[1:])
-    return keep
 
 
 def _matches(smp: _Samples, polarity: np.ndarray, edges: EdgeMap, tolerance: float, angle_tolerance: float):
@@ -328,13 +325,7 @@ def _nearest(edges: EdgeMap, x: np.ndarray, y: np.ndarray, scratch: bool = False
     np.clip(col, 0, w - 1, out=col)
     row = np.rint(y, out=y if scratch else None)
     np.clip(row, 0, h - 1, out=row)
-    # edges.nearest_ids(row, col): the flat index (row + m) width + col + m is an exact integer
-    # in floating point in any order of the sums
-    m, width = edges.margin, edges.nearest_grid.shape[1]
-    row *= width
-    row += col
-    row += m * width + m
-    return edges.nearest_grid.ravel().take(row.astype(np.intp)).astype(np.intp)
+    return edges.nearest_ids(row, col, overwrite=True).astype(np.intp)
 
 
 def _supports_sample(eid: np.ndarray, columns: tuple, signed: bool, edges: EdgeMap, tolerance: float,
