@@ -134,17 +134,11 @@ def _not_leading(lead_x, lead_y, rest, lead_fraction) -> np.ndarray:
 
 
 def _squares(channels, rows: slice, shape: tuple) -> np.ndarray:
-    """The sum of the squares of the ``channels``' (x, y) gradients on ``rows``, in order (the
-    first square stands for zero plus it: squares are not negative zeros)."""
+    """The sum of the squares of the ``channels``' (x, y) gradients on ``rows``, in order
+    (:func:`_summed`)."""
     if not channels:
         return np.zeros(shape, np.float32)
-    x, y = channels[0]
-    total = x[rows] * x[rows]
-    total += y[rows] * y[rows]
-    for x, y in channels[1:]:
-        total += x[rows] * x[rows]
-        total += y[rows] * y[rows]
-    return total
+    return _summed([g[rows] * g[rows] for pair in channels for g in pair])
 
 
 def principal_gradient(channels, sign_fraction: float) -> tuple[np.ndarray, np.ndarray]:

@@ -173,12 +173,12 @@ def _places(x: np.ndarray, b: np.ndarray) -> int:
 
 
 def _neighbours(centres: np.ndarray, b: np.ndarray, i: np.ndarray, j: np.ndarray, angle: float = 0.0) -> np.ndarray:
-    """Whether the detections i and j (index arrays) are next to each other on a line of text
-    running in the direction ``angle`` (radians; 0 along the image's rows)."""
-    size = np.maximum(b[i], b[j]) <= ROW_SIZE * np.minimum(b[i], b[j])
+    """Whether the detections i and j (index arrays, of similar size: :func:`text_rows` pairs only
+    those) are next to each other on a line of text running in the direction ``angle`` (radians;
+    0 along the image's rows)."""
     d = centres[j] - centres[i]
     c, s = math.cos(angle), math.sin(angle)
     level = np.abs(c * d[:, 1] - s * d[:, 0]) <= ROW_OFFSET * 0.5 * (b[i] + b[j])
     dx = np.abs(c * d[:, 0] + s * d[:, 1])
     apart = (dx <= ROW_GAP * np.maximum(b[i], b[j])) & (dx >= b[i] + b[j])
-    return size & level & apart
+    return level & apart
