@@ -424,10 +424,10 @@ class Run:
         self.axis_history = []
         self.done = max_iter <= 0
 
-    def start(self, t, trig, local):
-        """Begin from the feet (t, (cos t, sin t), local) of the points on the start."""
+    def start(self, t, trig, local, evaluation=None):
+        """Begin from the feet (t, (cos t, sin t), local) of the points on the start (``evaluation``: its (cost, evaluated), when known)."""
         self.t = t
-        self.cost, self.evaluated = _cost(self.q, self.p, t, trig, local)
+        self.cost, self.evaluated = _cost(self.q, self.p, t, trig, local) if evaluation is None else evaluation
 
     def near(self, dt):
         """``near`` of :func:`evaluate` for the warm start ``self.t + dt`` (dt None: ``self.t``)."""

@@ -65,7 +65,7 @@ def fit_geometric_many(point_sets, starts: list[Ellipse], frames=None, **options
     evaluations, batch = _evaluated_together(runs, [r.p for r in runs], [r.t for r in runs], _cuts(runs),
                                              np.concatenate([r.local for r in runs]))
     for run, (t, cost, evaluated) in zip(runs, evaluations):
-        run.t, run.cost, run.evaluated = t, cost, evaluated       # run.start(t, trig, local), its cost summed here
+        run.start(t, None, None, (cost, evaluated))
     active = [r for r in runs if not r.done]
     while active:
         cut = _cuts(active)
