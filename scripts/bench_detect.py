@@ -233,11 +233,18 @@ def coins_images():
     truth = [Ellipse.from_dict(e) for e in json.loads((ROOT / "samples" / "coins_ground_truth.json").read_text())["ellipses"]]
     out = []
     for s in COIN_SCALES:
-        size = (round(coins.shape[1] * s), round(coins.shape[0] * s))
-        image = cv2.resize(coins, size, interpolation=cv2.INTER_LINEAR)
-        sx, sy = size[0] / coins.shape[1], size[1] / coins.shape[0]
-        out.append(("coins", s, image, [rescaled(e, sx, sy) for e in truth], []))
+        image, (mapped,) = resized(coins, s, [truth], cv2.INTER_LINEAR)
+        out.append(("coins", s, image, mapped, []))
     return out
+
+
+def resized(image, s, ellipse_lists, interpolation):
+    """``image`` resized by ``s`` (each side rounded) and each list of its ellipses mapped as
+    cv2.resize maps pixels."""
+    size = (round(image.shape[1] * s), round(image.shape[0] * s))
+    sx, sy = size[0] / image.shape[1], size[1] / image.shape[0]
+    return (cv2.resize(image, size, interpolation=interpolation),
+            [[rescaled(e, sx, sy) for e in ellipses] for ellipses in ellipse_lists])
 
 
 def coins_table(by_detector):
@@ -283,11 +290,8 @@ def photo_rescales(photos, scales=PHOTO_SCALES):
     out = []
     for s in scales:
         for _, name, image, truth, _, ignore in photos:
-            size = (round(image.shape[1] * s), round(image.shape[0] * s))
-            small = cv2.resize(image, size, interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)
-            sx, sy = size[0] / image.shape[1], size[1] / image.shape[0]
-            out.append(("photos rescaled", (s, name), small, [rescaled(e, sx, sy) for e in truth], [],
-                        [rescaled(e, sx, sy) for e in ignore]))
+            small, (mapped, ignored) = resized(image, s, [truth, ignore], cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)
+            out.append(("photos rescaled", (s, name), small, mapped, [], ignored))
     return out
 
 

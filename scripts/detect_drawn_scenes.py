@@ -26,7 +26,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from bench_detect import match
+from bench_detect import match, without_ignored
 from bench_detect_peers import PEER, detectors
 
 import visionfit
@@ -86,10 +86,10 @@ def visible_fractions(truth: list[Ellipse], filled: list[bool]) -> list[float]:
 
 
 def scored(found: list[Ellipse], truth: list[Ellipse], visible: list[float]) -> tuple[int, int, int]:
-    """(matches, detections that count, ellipses to find)."""
+    """(matches, detections that count, ellipses to find): the less visible ellipses are ignored
+    as the photographs' "ignore" ones are (``bench_detect.without_ignored``)."""
     seen = [t for t, v in zip(truth, visible) if v >= VISIBLE]
-    hidden = [t for t, v in zip(truth, visible) if v < VISIBLE]
-    counted = [f for f in found if any(f.iou(t) >= 0.8 for t in seen) or not any(f.iou(t) >= 0.5 for t in hidden)]
+    counted = without_ignored(found, [t for t, v in zip(truth, visible) if v < VISIBLE], seen)
     return len(match(counted, seen)), len(counted), len(seen)
 
 
