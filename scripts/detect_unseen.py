@@ -16,6 +16,7 @@ judgement). With the OpenCV contrib build for the peer (without it only visionfi
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -66,6 +67,26 @@ def load(spec: str, data_dir: Path) -> np.ndarray:
     return image
 
 
+def spec_error(spec: str, data_dir: Path) -> str | None:
+    """What is wrong with a picture's name (a file of ``data_dir``, ``skimage:NAME``, either with
+    ``@FACTOR``), or None."""
+    name, at, factor = spec.partition("@")
+    try:
+        scale = float(factor) if at else 1.0
+    except ValueError:
+        scale = math.nan
+    if not (math.isfinite(scale) and scale > 0):
+        return f"{spec}: the factor after @ must be a positive number"
+    if name.startswith("skimage:"):
+        from skimage import data
+
+        if not callable(getattr(data, name.split(":", 1)[1], None)):
+            return f"{spec}: scikit-image has no picture {name.split(':', 1)[1]!r}"
+    elif not (data_dir / name).is_file():
+        return f"{spec}: no such picture in {data_dir}"
+    return None
+
+
 def stem(spec: str) -> str:
     """A file name for a picture's drawing: ``skimage:cat@2`` -> ``skimage_cat_x2``."""
     name, _, factor = spec.partition("@")
@@ -94,11 +115,19 @@ def main(argv=None) -> int:
     if not args.data.is_dir():
         print(f"detect_unseen: {args.data} is missing (apt-get install opencv-doc)", file=sys.stderr)
         return 2
+    wrong = [e for e in (spec_error(spec, args.data) for spec in args.pictures) if e]
+    if wrong:
+        print(f"detect_unseen: {wrong[0]}", file=sys.stderr)
+        return 2
     peer = detectors(only=[PEER]).get(PEER)
     args.out.mkdir(parents=True, exist_ok=True)
     print(f"| picture | size | visionfit | {PEER if peer else '(no peer)'} |\n|---|---|---:|---:|")
     for name in args.pictures:
-        image = load(name, args.data)
+        try:
+            image = load(name, args.data)
+        except visionfit.VisionfitError as error:        # a file that is there but no image
+            print(f"detect_unseen: {name}: {error}", file=sys.stderr)
+            return 2
         found = visionfit.detect(image)
         peer_found = peer(image) if peer else []
         visionfit.save_image(args.out / f"{stem(name)}.png", side_by_side(image, found, peer_found))
