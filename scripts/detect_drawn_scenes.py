@@ -100,6 +100,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.scenes < 1:
         parser.error("--scenes must be at least 1")
+    if args.out and not args.out.parent.is_dir():
+        parser.error(f"--out {args.out}: no folder {args.out.parent}")
     runs = {"visionfit": lambda image: [d.ellipse for d in visionfit.detect(image)]}
     peer = detectors(only=[PEER]).get(PEER)
     if peer:

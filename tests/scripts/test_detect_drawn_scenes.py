@@ -52,3 +52,9 @@ def test_no_scenes_is_an_error_of_one_line():
     done = subprocess.run([sys.executable, str(SCRIPTS / "detect_drawn_scenes.py"), "--scenes", "0"],
                           check=False, capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and "at least 1" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_an_output_in_a_missing_folder_is_an_error_of_one_line(tmp_path):
+    done = subprocess.run([sys.executable, str(SCRIPTS / "detect_drawn_scenes.py"), "--out", str(tmp_path / "no" / "t.md")],
+                          check=False, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "no folder" in done.stderr and "Traceback" not in done.stderr
