@@ -307,3 +307,31 @@ def test_the_band_fit_finds_the_minimum_scipy_least_squares_finds(width, blur):
     assert reference.success and found is not None
     assert found == pytest.approx(np.abs(reference.x), abs=1e-6)
     assert found[0] == pytest.approx(width, abs=0.3)
+
+
+@pytest.mark.parametrize("width", [2.5, 3.0])
+@pytest.mark.parametrize("blur", [0.5, 0.8])
+def test_the_band_width_of_a_line_half_over_another_shape(width, blur):
+    """What lies beside a line changes along it: here half of a ring runs over a shape brighter
+    or darker than the background, on both its sides. Each normal has its own levels, so the
+    width is still measured within 0.2 px (a median profile of both halves read such lines
+    anywhere from 0 to 3 px)."""
+    from visionfit.detection.band_profile import band_width
+
+    rng = np.random.default_rng(int(10 * width + blur * 10))
+    n, ss = 200, 4
+    yy, xx = np.mgrid[0:n * ss, 0:n * ss] / ss - (ss - 1) / (2 * ss)
+    cx, cy, r0 = n / 2 + 0.3, n / 2 - 0.2, 0.3 * n
+    r = np.hypot(xx - cx, yy - cy)
+    for cut in (-6.0, -1.0, 3.0):
+        for shape_level in (100.0, 230.0):
+            img = np.full(r.shape, 170.0)
+            img[(xx > cx + cut) & (r < r0 + 15)] = shape_level
+            img[np.abs(r - r0) <= width / 2] = 60.0
+            img = cv2.GaussianBlur(img.reshape(n, ss, n, ss).mean(axis=(1, 3)), (0, 0), blur)
+            img += rng.normal(0, 4.0, img.shape)
+            edge = width / 2 + 0.5
+            measured = band_width(img, Ellipse((cx, cy), (r0 - edge, r0 - edge), 0.0),
+                                  Ellipse((cx, cy), (r0 + edge, r0 + edge), 0.0))
+            assert measured is not None
+            assert measured[0] == pytest.approx(width, abs=0.2), (cut, shape_level)
