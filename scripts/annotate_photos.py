@@ -65,7 +65,10 @@ SOURCES = {
         rough(33, 228, 27, 27, 0, "red, left"), rough(98, 258, 27, 27, 0, "red, left of the brown one"),
         rough(152, 271, 27, 27, 0, "brown"), rough(219, 305, 28, 28, 0, "red, bottom middle"),
         rough(296, 320, 28, 28, 0, "blue, bottom"), rough(134, 327, 27, 27, 0, "orange, bottom left"),
-    ], "The sweets wholly inside the picture (the three cut by its edges are left out)."),
+        rough(387, 170, 27, 27, 0, "green, cut by the right edge", ignore=True),
+        rough(7, 355, 27, 27, 0, "green, cut by the bottom left corner", ignore=True),
+        rough(79, 363, 27, 27, 0, "brown, cut by the bottom edge", ignore=True),
+    ], "The sweets wholly inside the picture (the three cut by its edges are ignored)."),
     "stuff": ("opencv:stuff.jpg", OPENCV_LICENCE, 2.0, [
         rough(396, 186, 58, 57, 0, "white disc"), rough(209, 306, 19, 17, 0, "coin"),
         rough(229, 57, 37, 35, 0, "black cap"),
