@@ -73,6 +73,20 @@ def median(values: np.ndarray) -> float:
     return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2)
 
 
+def row_medians(values: np.ndarray) -> np.ndarray:
+    """``np.median(values, axis=1)`` of a 2-D array with a few short rows (the same values),
+    without its overhead.
+
+    Examples
+    --------
+    >>> row_medians(np.array([[4.0, 1.0, 3.0, 2.0], [0.0, 5.0, 9.0, 7.0]])).tolist()
+    [2.5, 6.0]
+    """
+    s = np.sort(values, axis=1)
+    n = s.shape[1]
+    return s[:, n // 2] if n % 2 else (s[:, n // 2 - 1] + s[:, n // 2]) / 2
+
+
 def first_occurrences(values: np.ndarray) -> np.ndarray:
     """Positions of the first occurrence of each distinct value of a non-negative integer
     array, in order of the values (``np.unique(values, return_index=True)[1]``).

@@ -19,6 +19,7 @@ def test_one_line_of_text_gives_no_ellipses_though_the_crowd_rule_alone_keeps_it
     img = _line_of_text()
     assert detect(img) == []
     monkeypatch.setattr(text_lines, "without_text_rows", lambda d, gray, sigma, isolated=None: d)
+    monkeypatch.setattr(text_lines, "without_counters", lambda d, gray: list(d))
     bowls = detect(img)
     assert len(bowls) >= ROW_CROWD
     assert sum(len(r) for r in text_rows(bowls)) >= 0.8 * len(bowls)

@@ -12,8 +12,8 @@ its candidates at once (supports, fits); Python loops only over candidates, neve
 every level of an image pyramid (:mod:`~visionfit.detection.pyramid`: coarse detections refined down level by level,
 the levels merged), so that the defaults work at any scale. Ellipses down to half of ``min_contrast`` are kept only
 where their local contrast is high (:mod:`~visionfit.detection.plausibility`), down to 0.75 ``min_score`` only where
-other detections hide the rest (:mod:`~visionfit.detection.hidden`); long ones closed at neither end (``closed_ends``),
-crowds and rows of letter bowls (``embedded``, ``text_lines``) and chance ones (``significance``) are removed.
+other detections hide the rest (:mod:`~visionfit.detection.hidden`); long ones closed at neither end (``closed_ends``), letter
+bowls (crowds, rows, single glyphs: ``embedded``, ``text_lines``, ``counters``) and chance ones (``significance``) are removed.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ on the benchmark, but on scikit-image's ``binary_blobs`` they took 7 of 14 detec
 round lobes of similar size that, with every direction allowed, line up in fours somewhere
 within the reach of :data:`ROW_GAP` by chance.
 
-It imports the detection room's embedded and final_corrections modules.
+It imports the detection room's counters, embedded and final_corrections modules.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from .counters import without_counters
 from .embedded import SAMPLE, glyphs, isolation, without_glyph_crowds
 from .final_corrections import spread
 
@@ -57,9 +58,10 @@ ROW_ANGLE_STEP = 90.0
 
 
 def without_letters(detections: list, gray: np.ndarray, sigma: float) -> list:
-    """The detections less glyph crowds (:func:`~visionfit.detection.embedded.without_glyph_crowds`)
-    and then text rows (:func:`without_text_rows`), each detection's isolation tested once
-    for both while the first removes nothing.
+    """The detections less glyph crowds (:func:`~visionfit.detection.embedded.without_glyph_crowds`),
+    then text rows (:func:`without_text_rows`), each detection's isolation tested once for both
+    while the first removes nothing, then the loops of single glyphs
+    (:func:`~visionfit.detection.counters.without_counters`).
 
     Examples
     --------
@@ -72,7 +74,8 @@ def without_letters(detections: list, gray: np.ndarray, sigma: float) -> list:
     """
     isolated = isolation(detections, gray, sigma)
     kept = without_glyph_crowds(detections, gray, sigma, isolated)
-    return without_text_rows(kept, gray, sigma, isolated if len(kept) == len(detections) else None)
+    kept = without_text_rows(kept, gray, sigma, isolated if len(kept) == len(detections) else None)
+    return without_counters(kept, gray)
 
 
 def without_text_rows(detections: list, gray: np.ndarray, sigma: float, isolated=None) -> list:
