@@ -39,16 +39,16 @@ def same_detections(first, second, tolerance):
 
 # --- parameters ---------------------------------------------------------------------------
 BAD_PARAMETERS = [
-    ("min_axis", [0, -1, "4", None, True, math.nan, math.inf, [4]]),
+    ("min_axis", [0, -1, "4", None, True, math.nan, math.inf, [4], 10**400]),   # 10**400: float() overflowed
     ("max_axis", [0, -3, "x", math.nan, math.inf, True, (10,), 2.0]),
-    ("min_score", [-0.1, 1.5, "0.5", None, math.nan, False]),
+    ("min_score", [-0.1, 1.5, "0.5", None, math.nan, False, -10**400]),
     ("min_coverage", [-0.1, 2, "a", None, math.nan]),
     ("min_contrast", [-1, "1", None, math.nan, math.inf]),
     ("fitter", ["magic", 3, None, ["geometric"], {"a": 1}]),
     ("sigma", [-1, 21, "1", None, math.nan, math.inf]),
     ("thresholds", [5, (1,), (1, 2, 3), (5, 1), (-1, 2), ("a", "b"), (1, math.nan), (1, math.inf), "12",
-                    (True, 2), {1, 2}, np.ones((2, 2))]),
-    ("tolerance", [0, -1, "1", None, math.nan, math.inf]),
+                    (True, 2), {1, 2}, np.ones((2, 2)), np.array(2.0), (0, 0), (1, 10**400)]),   # (0, 0): a division by 0
+    ("tolerance", [0, -1, "1", None, math.nan, math.inf, 1e300, 10**400]),   # 1e300: the reach overflowed
     ("angle_tolerance", [0, 90, -5, "20", None, math.nan]),
     ("max_rms", [0, -0.5, "0.5", None, math.nan, math.inf]),
     ("duplicate_iou", [-0.5, 1.5, "x", None, math.nan]),
@@ -57,7 +57,7 @@ BAD_PARAMETERS = [
     ("max_pixels", [0, -1, 1.5, "100", None, True]),
     ("source", ["region", "", None, 3, ["edges"]]),
     ("color", [1, "yes", None, 0.0]),
-    ("threshold", [math.nan, math.inf, -1, 255.5, "median", "", None, True, [100], (1, 2)]),
+    ("threshold", [math.nan, math.inf, -1, 255.5, "median", "", None, True, [100], (1, 2), 10**400]),
 ]
 
 
@@ -202,6 +202,29 @@ def test_any_array_gives_detections_or_a_visionfit_error(image):
     except VisionfitError:
         return
     assert isinstance(result, list) and all(isinstance(d, Detection) for d in result)
+
+
+@pytest.mark.parametrize("kw", [{}, {"source": "regions"}])
+@pytest.mark.parametrize("dtype", ["m8[s]", "M8[s]"])
+def test_time_dtypes_are_an_image_error(kw, dtype):
+    # numpy counts timedelta64 as an integer type: it reached float() of a timedelta (a TypeError)
+    with pytest.raises(ImageError, match="dtype"):
+        detect(picture().astype(np.int64).astype(dtype), **kw)
+
+
+@pytest.mark.parametrize("kw", [{}, {"source": "regions"}, {"color": False}])
+def test_a_masked_array_with_masked_pixels_is_an_image_error(kw):
+    # the mask was dropped: the masked pixels' values were detected in, silently
+    image = picture().astype(np.uint8)
+    masked = np.ma.masked_array(image, mask=image > 100)
+    with pytest.raises(ImageError, match="masked"):
+        detect(masked, **kw)
+    unmasked = np.ma.masked_array(image, mask=np.zeros_like(image, bool))
+    assert len(detect(unmasked, **kw)) == len(detect(image, **kw)) == 1
+
+
+def test_a_huge_tolerance_below_the_limit_is_accepted():
+    assert len(detect(picture().astype(np.uint8), tolerance=1e6)) == 1
 
 
 @pytest.mark.parametrize("channels", [3, 4])

@@ -182,6 +182,36 @@ def test_bad_files_are_image_errors(tmp_path, kind, message):
         read_image(bad_file(tmp_path, kind))
 
 
+@pytest.mark.parametrize("name, message", [("x" * 300 + ".png", "the file name is too long"),
+                                           ("a\0b.png", "contains a NUL character")])
+def test_a_file_name_the_system_refuses_is_an_image_error(tmp_path, name, message):
+    # os.stat raised OSError (ENAMETOOLONG) or ValueError (embedded null byte) through read_image
+    for read in (read_image, vf.detect, to_gray):
+        with pytest.raises(ImageError, match=message):
+            read(str(tmp_path / name))
+
+
+def test_a_named_pipe_is_refused_without_waiting_for_a_writer(tmp_path):
+    pipe = tmp_path / "pipe.png"
+    os.mkfifo(pipe)
+    code = f"from visionfit.io.images import read_image\ntry:\n    read_image({str(pipe)!r})\nexcept Exception as e: print(e)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert "not a file" in done.stdout
+
+
+def test_a_bytes_path_is_read_like_a_str_path(tmp_path):
+    path = tmp_path / "img.png"
+    save_image(path, colour_image())
+    assert np.array_equal(read_image(os.fsencode(path)), read_image(path))
+
+
+@pytest.mark.parametrize("bad", [None, 3, ["img.png"]])
+def test_read_image_of_no_path_is_an_image_error(bad):
+    with pytest.raises(ImageError, match="expected the path of an image file"):
+        read_image(bad)
+
+
 # --- EXIF orientation --------------------------------------------------------------------
 @pytest.mark.parametrize("fmt", ["JPEG", "PNG"])
 @pytest.mark.parametrize("orientation", range(1, 9))
@@ -217,7 +247,8 @@ def test_render_of_a_huge_float_range_is_not_black():
 
 
 def test_to_rgb8_refuses_what_it_cannot_draw():
-    for bad in (np.ones((4, 4), complex), np.array([[None, 1]], dtype=object), np.full((4, 4), np.nan)):
+    for bad in (np.ones((4, 4), complex), np.array([[None, 1]], dtype=object), np.full((4, 4), np.nan),
+                np.ones((4, 4), "m8[s]"), np.ones((4, 4), "M8[s]")):     # numpy counts timedelta64 an integer
         with pytest.raises(DrawError):
             to_rgb8(bad)
 

@@ -48,6 +48,10 @@ THRESHOLD_RULES = ("otsu", "adaptive")
 #: Largest smoothing, pixels.
 MAX_SIGMA = 20.0
 
+#: Largest ``tolerance``, pixels: farther than across any image of :data:`DEFAULT_MAX_PIXELS`
+#: (the nearest-edge map's reach is worked out from it in floats, which overflow near 1e154).
+MAX_TOLERANCE = 1e6
+
 #: (name, lowest, highest, whether the lowest is allowed) of the real-valued parameters.
 _RANGES = (
     ("min_axis", 0.0, math.inf, False),
@@ -55,7 +59,7 @@ _RANGES = (
     ("min_coverage", 0.0, 1.0, True),
     ("min_contrast", 0.0, math.inf, True),
     ("sigma", 0.0, MAX_SIGMA, True),
-    ("tolerance", 0.0, math.inf, False),
+    ("tolerance", 0.0, MAX_TOLERANCE, False),
     ("max_rms", 0.0, math.inf, False),
     ("duplicate_iou", 0.0, 1.0, True),
 )
@@ -121,7 +125,10 @@ def _number(name: str, value) -> float:
     (strings and booleans included)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, Real):
         raise ParameterError(f"{name} must be a number, got {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:                # an int beyond the float range
+        v = math.inf
     if not math.isfinite(v):
         raise ParameterError(f"{name} must be finite, got {value!r}")
     return v
@@ -149,14 +156,15 @@ def _fitter(value) -> str:
 
 
 def _thresholds(value):
-    """None, or (low, high) as two finite floats with 0 <= low <= high."""
+    """None, or (low, high) as two finite floats with 0 <= low <= high and high > 0 (detections'
+    contrast is measured in units of the high threshold)."""
     if value is None:
         return None
-    if not isinstance(value, (tuple, list, np.ndarray)) or len(value) != 2:
+    if not isinstance(value, (tuple, list, np.ndarray)) or getattr(value, "ndim", 1) != 1 or len(value) != 2:
         raise ParameterError(f"thresholds must be None or a pair (low, high) of numbers, got {value!r}")
     low, high = (_number("thresholds", v) for v in value)
-    if not 0 <= low <= high:
-        raise ParameterError(f"thresholds must be 0 <= low <= high, got {value!r}")
+    if not 0 <= low <= high or high == 0:
+        raise ParameterError(f"thresholds must be 0 <= low <= high with high > 0, got {value!r}")
     return low, high
 
 

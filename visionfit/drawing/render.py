@@ -152,11 +152,13 @@ def as_drawable_image(image) -> np.ndarray:
         image = read_image(image)
     if image is None:
         raise DrawError("no image: got None")
+    if isinstance(image, (bytes, bytearray)):
+        raise DrawError("got bytes; pass the image's path (as str or pathlib.Path) or an array")
     try:
         arr = np.asarray(image)
     except (TypeError, ValueError) as exc:
         raise DrawError(f"the image is not an array of numbers ({exc})") from None
-    if arr.dtype != bool and not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
+    if arr.dtype.kind not in "biuf":      # not numpy's integer test: it counts timedelta64 in
         raise DrawError(f"cannot draw on an image of dtype {arr.dtype}: use bool, integer or float pixels")
     return to_rgb8(arr)
 

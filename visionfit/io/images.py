@@ -18,8 +18,10 @@ whole or not at all.
 
 from __future__ import annotations
 
+import errno
 import math
 import os
+import stat
 from pathlib import Path
 
 import cv2
@@ -50,6 +52,10 @@ IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".
 WRITABLE_EXTENSIONS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".tif": "TIFF", ".tiff": "TIFF",
                        ".bmp": "BMP"}
 
+#: The dtype kinds of pixel values: bool, signed and unsigned integers, floats (numpy counts
+#: timedelta64 as an integer type; it is not one here).
+_PIXEL_KINDS = frozenset("biuf")
+
 #: Rows of pixels converted at a time by :func:`to_gray` hold about this many pixels
 #: (bounds the float64 working copy).
 _CHUNK_PIXELS = 1 << 20
@@ -78,12 +84,12 @@ def read_image(path, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
     Raises
     ------
     ImageError
-        When the file does not exist, is a directory, cannot be read (permission denied),
-        is empty, cannot be decoded as an image, or is larger than ``max_pixels``.
+        When ``path`` is no path, or the file does not exist, is a directory (or another
+        thing than a regular file), cannot be read (permission denied), is empty, cannot
+        be decoded as an image, or is larger than ``max_pixels``.
     """
     max_pixels = check_max_pixels(max_pixels)
-    path = Path(os.fspath(path))
-    return decode_image(_file_bytes(path), str(path), max_pixels=max_pixels)
+    return decode_image(*_file_bytes(path), max_pixels=max_pixels)
 
 
 def decode_image(data: bytes, source: str = "the image", *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
@@ -120,17 +126,28 @@ def decode_image(data: bytes, source: str = "the image", *, max_pixels: int = DE
     return image
 
 
-def _file_bytes(path: Path) -> bytes:
-    if not path.exists():
-        raise ImageError(f"image file not found: {path}")
-    if not path.is_file():
+def _file_bytes(path) -> tuple[bytes, str]:
+    """The bytes of the image file at ``path`` (str, bytes or path-like) and its name for messages."""
+    try:
+        path = Path(os.fsdecode(path))
+    except TypeError:
+        raise ImageError(f"expected the path of an image file, got {type(path).__name__}") from None
+    try:
+        mode = os.stat(path).st_mode
+    except ValueError:                      # os.stat's refusal of a NUL character
+        raise ImageError(f"not a valid file name (it contains a NUL character): {str(path)!r}") from None
+    except OSError as exc:
+        if exc.errno in (errno.ENOENT, errno.ENOTDIR):
+            raise ImageError(f"image file not found: {path}") from None
+        raise ImageError(f"cannot read {path}: {describe_os_error(exc)}") from None
+    if not stat.S_ISREG(mode):              # a folder, a named pipe (whose open would wait), a device
         raise ImageError(f"not a file: {path}")
     try:
         with open(path, "rb") as fh:
             data = fh.read()
     except OSError as exc:
         raise ImageError(f"cannot read {path}: {describe_os_error(exc)}") from None
-    return data
+    return data, str(path)
 
 
 def _check_size(path, width: int, height: int, max_pixels: int) -> None:
@@ -229,13 +246,14 @@ def _stretched_levels(plane: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 def _as_array(image, max_pixels: int) -> np.ndarray:
     if isinstance(image, (bytes, bytearray)):
-        raise ImageError("got bytes; pass a path or an array (decode image bytes with cv2.imdecode)")
+        raise ImageError("got bytes; pass a path (as str or pathlib.Path) or an array "
+                         "(decode an image file's bytes with visionfit.io.images.decode_image)")
+    _refuse_masked(image)
     try:
         arr = np.asarray(image)
     except (TypeError, ValueError) as exc:
         raise ImageError(f"the image is not an array of numbers: {exc}") from None
-    if not (arr.dtype == bool or np.issubdtype(arr.dtype, np.integer)
-            or np.issubdtype(arr.dtype, np.floating)):
+    if arr.dtype.kind not in _PIXEL_KINDS:
         raise ImageError(f"image dtype {arr.dtype} is not supported; use bool, integer or float")
     if arr.ndim not in (2, 3):
         raise ImageError(f"an image must have shape (H, W) or (H, W, C), got {arr.shape}")
@@ -249,6 +267,15 @@ def _as_array(image, max_pixels: int) -> np.ndarray:
         raise ImageError(f"the image is {width}x{height} pixels ({height * width:,}), over the limit of "
                          f"{max_pixels:,} pixels; pass a larger max_pixels to use it")
     return arr
+
+
+def _refuse_masked(image) -> None:
+    """An :class:`ImageError` for a masked array with masked pixels: their values would be used."""
+    if np.ma.isMaskedArray(image) and np.ma.getmaskarray(image).any():
+        masked = int(np.ma.getmaskarray(image).sum())
+        raise ImageError(f"the image is a masked array with {masked:,} masked values, and detection has no use "
+                         "for a mask (their values would count as pixels); fill them first "
+                         "(image.filled(value))")
 
 
 def _luma(arr: np.ndarray) -> np.ndarray:
@@ -330,7 +357,7 @@ def to_rgb8(image) -> np.ndarray:
         out = (img // 257).astype(np.uint8)
     elif img.dtype == bool:
         out = img.astype(np.uint8) * 255
-    elif np.issubdtype(img.dtype, np.integer) or np.issubdtype(img.dtype, np.floating):
+    elif img.dtype.kind in _PIXEL_KINDS:
         out = _stretched_to_uint8(img)
     else:
         raise DrawError(f"cannot draw on an image of dtype {img.dtype}")
