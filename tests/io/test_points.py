@@ -1,10 +1,14 @@
 import math
+import os
+import subprocess
+import sys
+import threading
 
 import numpy as np
 import pytest
 
 import visionfit as vf
-from tests.conftest import SAMPLES
+from tests.conftest import ROOT, SAMPLES
 from visionfit.geometry.points import change_axes
 from visionfit.io.point_files import parse_points
 
@@ -159,3 +163,69 @@ def test_ctrl_c_during_a_save_leaves_no_truncated_file(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         vf.save_points(tmp_path / "new.csv", np.ones((50, 2)))
     assert list(tmp_path.iterdir()) == []
+
+
+def _load_in_a_child(path) -> str:
+    """What load_points says of ``path``, in a child process that a hang cannot stop the tests with."""
+    code = ("import visionfit as vf\ntry:\n    print(len(vf.load_points(%r)))\n"
+            "except vf.PointFileError as e:\n    print(e)") % str(path)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    return done.stdout
+
+
+def test_a_named_pipe_nothing_writes_to_is_no_hang(tmp_path):
+    # open() of a named pipe waits for a writer: `visionfit fit PIPE` hung until killed
+    pipe = tmp_path / "pipe.txt"
+    os.mkfifo(pipe)
+    assert "no points in the file" in _load_in_a_child(pipe)
+
+
+def test_a_named_pipe_is_read_as_its_writer_writes(tmp_path):
+    pipe = tmp_path / "pipe.txt"
+    os.mkfifo(pipe)
+
+    def write():
+        while True:
+            try:
+                pipe.write_text("5\n1 2\n3 4\n5 7\n8 1\n2 9\n")
+                return
+            except BrokenPipeError:    # a reader that came before this writer had opened, and left
+                continue
+
+    writer = threading.Thread(target=write, daemon=True)
+    writer.start()
+    for _ in range(100):               # a reader sees the data once the writer has the pipe open
+        got = _load_in_a_child(pipe).strip()
+        if got == "5":
+            break
+        assert got.endswith("no points in the file")
+    assert got == "5"
+    writer.join(timeout=10)
+
+
+@pytest.mark.parametrize("path, message", [(None, "expected the path"), (3, "expected the path"),
+                                           ("a\0b.txt", "NUL character"), ("x" * 300, "too long")])
+def test_a_path_that_is_no_file_name_is_a_point_file_error(path, message):
+    with pytest.raises(vf.PointFileError, match=message):
+        vf.load_points(path)
+
+
+def test_a_bytes_path_is_read(tmp_path):
+    vf.save_points(tmp_path / "p.txt", [[1, 2], [3, 4]])
+    assert vf.load_points(os.fsencode(tmp_path / "p.txt")).tolist() == [[1, 2], [3, 4]]
+
+
+@pytest.mark.parametrize("points, message", [([1, 2, 3], "shape"), (np.zeros((4, 3)), "shape"), ("abc", "numbers"),
+                                             (None, "shape"), ([[np.nan, 1]], "NaN"), ([[1, 2], [3]], "numbers")])
+def test_points_that_no_point_file_can_hold_are_refused_before_writing(tmp_path, points, message):
+    # (4, 3) was reshaped into six made-up points; [1, 2, 3] and "abc" were ValueError tracebacks
+    with pytest.raises(vf.PointFileError, match=message):
+        vf.save_points(tmp_path / "p.txt", points)
+    assert not (tmp_path / "p.txt").exists()
+
+
+def test_a_contour_and_no_points_are_written():
+    from visionfit.io.point_files import format_points
+    assert format_points(np.array([[[1, 2]], [[3, 4]]])) == "2\n1.000000 2.000000\n3.000000 4.000000\n"
+    assert format_points([]) == "0\n"

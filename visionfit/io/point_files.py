@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 import re
+import stat
 
 import numpy as np
 
@@ -108,15 +109,23 @@ def _first_line(lines: list[tuple[int, str]], source: str):
 def load_points(path) -> np.ndarray:
     """Read an (N, 2) point set from a study point file, a text file or a CSV file.
 
+    A named pipe is read as far as its writer writes; one that nothing writes to is
+    an empty file (its open does not wait for a writer).
+
     Raises
     ------
     PointFileError
-        When the file is missing, unreadable, or holds anything but points.
+        When ``path`` is no path, or the file is missing, unreadable, or holds anything
+        but points.
     """
-    path = os.fspath(path)
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read()
+        path = os.fsdecode(path)
+    except TypeError:
+        raise PointFileError(f"expected the path of a point file, got {type(path).__name__}") from None
+    try:
+        raw = _file_bytes(path)
+    except ValueError:                  # a NUL character in the name
+        raise PointFileError(f"{path!r}: not a valid file name (it contains a NUL character)") from None
     except OSError as exc:
         raise PointFileError(f"{path}: cannot read the point file ({describe_os_error(exc)})") from None
     try:
@@ -126,9 +135,25 @@ def load_points(path) -> np.ndarray:
     return parse_points(text, path)
 
 
+def _file_bytes(path: str) -> bytes:
+    """The file's bytes; a named pipe is opened without waiting for a writer, then read as usual."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    with open(fd, "rb") as fh:
+        if stat.S_ISFIFO(os.fstat(fd).st_mode):
+            os.set_blocking(fd, True)     # with no writer a read ends at once, else it waits for the data
+        return fh.read()
+
+
 def format_points(points, fmt: str = "study") -> str:
-    """Points as text: ``"study"`` (count line, then ``x y`` rows) or ``"csv"`` (``x,y`` header)."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    """Points as text: ``"study"`` (count line, then ``x y`` rows) or ``"csv"`` (``x,y`` header).
+
+    Raises
+    ------
+    PointFileError
+        For an unknown format, or points that are not an (N, 2) array (or an OpenCV
+        contour, (N, 1, 2)) of finite numbers.
+    """
+    pts = _writable_points(points)
     if fmt == "study":
         rows = [str(len(pts))] + [f"{x:.6f} {y:.6f}" for x, y in pts]
     elif fmt == "csv":
@@ -136,6 +161,21 @@ def format_points(points, fmt: str = "study") -> str:
     else:
         raise PointFileError(f"unknown point format {fmt!r}; use 'study' or 'csv'")
     return "\n".join(rows) + "\n"
+
+
+def _writable_points(points) -> np.ndarray:
+    """The points as a float (N, 2) array, or a PointFileError saying why they cannot be written."""
+    try:
+        pts = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PointFileError(f"points to write must be numbers in an (N, 2) array: {exc}") from None
+    if (pts.ndim == 3 and pts.shape[1:] == (1, 2)) or pts.shape == (0,):    # an OpenCV contour; no points
+        pts = pts.reshape(-1, 2)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise PointFileError(f"points to write must have shape (N, 2), got {pts.shape}")
+    if not np.isfinite(pts).all():
+        raise PointFileError("points to write contain NaN or infinity, which a point file cannot hold")
+    return pts
 
 
 def save_points(path, points, fmt: str | None = None) -> None:
@@ -148,7 +188,8 @@ def save_points(path, points, fmt: str | None = None) -> None:
     Raises
     ------
     PointFileError
-        For an unknown format, or a write that fails (saying why: disk full, ...).
+        For an unknown format, points that are not an (N, 2) array of finite numbers, or
+        a write that fails (saying why: disk full, ...).
     """
     path = os.fspath(path)
     fmt = fmt or ("csv" if path.lower().endswith(".csv") else "study")
