@@ -167,8 +167,8 @@ def test_ctrl_c_during_a_save_leaves_no_truncated_file(tmp_path, monkeypatch):
 
 def _load_in_a_child(path) -> str:
     """What load_points says of ``path``, in a child process that a hang cannot stop the tests with."""
-    code = ("import visionfit as vf\ntry:\n    print(len(vf.load_points(%r)))\n"
-            "except vf.PointFileError as e:\n    print(e)") % str(path)
+    code = (f"import visionfit as vf\ntry:\n    print(len(vf.load_points({str(path)!r})))\n"
+            "except vf.PointFileError as e:\n    print(e)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     return done.stdout
