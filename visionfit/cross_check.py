@@ -34,11 +34,19 @@ FALLBACK_REFERENCES = (RECOMMENDED_METHOD, "fitzgibbon", "cv2.fitEllipseDirect")
 NEAR_CIRCLE = 0.01
 
 
+#: OpenCV's fits take float32 points: larger coordinates would become infinities.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def _peer_fit(name: str, pts: np.ndarray) -> Ellipse:
     if name.startswith("cv2."):
         import cv2
 
         func = getattr(cv2, name.split(".", 1)[1])
+        largest = float(np.abs(pts).max())
+        if largest > FLOAT32_MAX:
+            raise FitError(f"{name} takes float32 points, and these reach {largest:.3g}, beyond its range "
+                           f"({FLOAT32_MAX:.3g})")
         try:
             rect = func(pts.astype(np.float32))
         except cv2.error as exc:
@@ -47,7 +55,8 @@ def _peer_fit(name: str, pts: np.ndarray) -> Ellipse:
     from skimage.measure import EllipseModel
 
     try:
-        model = EllipseModel.from_estimate(pts)
+        with np.errstate(all="ignore"):     # its divisions by zero on near-degenerate points: checked below
+            model = EllipseModel.from_estimate(pts)
     except (ArithmeticError, TypeError, ValueError, np.linalg.LinAlgError) as exc:
         # scikit-image's own failures on near-degenerate points (e.g. a complex angle)
         raise FitError(f"{name} failed: {type(exc).__name__}: {exc}") from None

@@ -1,5 +1,6 @@
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -87,3 +88,23 @@ def test_a_peer_that_fails_on_near_degenerate_points_gets_a_row_saying_so():
     pts = [[0, 0], [1e-10, 0], [2e-10, 0], [3e-10, 0], [1e-10, 5e-10]]
     row = vf.crosscheck(pts).row("skimage.EllipseModel")
     assert row.ellipse is None and row.error.startswith("skimage.EllipseModel failed")
+
+
+def test_points_beyond_float32_give_opencv_rows_that_say_so_without_warnings():
+    # they were cast to float32 infinities: an "overflow in cast" warning on stderr, then NaN rows
+    pts = vf.Ellipse((0, 0), (1e40, 5e39), 0.3).sample(40)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check = vf.crosscheck(pts)
+    for name in ("cv2.fitEllipse", "cv2.fitEllipseDirect", "cv2.fitEllipseAMS"):
+        assert check.row(name).ellipse is None and "beyond its range" in check.row(name).error
+    assert np.allclose(check.row("skimage.EllipseModel").ellipse.semi_axes, (1e40, 5e39), rtol=1e-6)
+
+
+def test_scikit_images_floating_point_warnings_stay_off_stderr():
+    # nearly collinear points made EllipseModel warn "divide by zero" and "overflow" (four stderr lines)
+    x = np.arange(20.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        row = vf.crosscheck(np.c_[x, 1e-9 * np.sin(x)]).row("skimage.EllipseModel")
+    assert row.ellipse is None and row.error

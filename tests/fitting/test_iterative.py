@@ -7,6 +7,7 @@ import pytest
 
 import visionfit
 from visionfit import Ellipse, FitError
+from visionfit.fitting.registry import _ITERATIVE_OPTIONS
 from visionfit.io.samples import samples_dir
 
 TRUE = Ellipse((10.0, 5.0), (30.0, 12.0), 2.0)
@@ -71,6 +72,43 @@ def test_options_are_checked(method):
     with pytest.raises(FitError, match="init"):
         visionfit.fit(pts, method, init="nope")
     assert visionfit.fit(pts, method, init="fitzgibbon").details["init"] == "fitzgibbon"
+
+
+BAD_OPTIONS = [("xtol", ["1e-5", None, True, math.nan, math.inf, -1e-9]), ("ftol", ["x", None, math.nan, -1.0]),
+               ("max_iter", ["10", None, True, 2.5, math.nan, -1]), ("max_axis_ratio", ["x", None, 0, -1, math.nan]),
+               ("sigma", ["x", -1.0, math.nan, math.inf])]
+
+
+@pytest.mark.parametrize("method, name, value", [(method, name, v) for method in _ITERATIVE_OPTIONS
+                                                  for name, values in BAD_OPTIONS if name in _ITERATIVE_OPTIONS[method]
+                                                  for v in values])
+def test_a_bad_numeric_option_is_a_fit_error_naming_it(method, name, value):
+    # strings and None were TypeErrors deep in the solvers; NaN, negative or fractional values were
+    # taken (max_iter=nan "converged" without a test, 2.5 ran 3 steps, sigma=-1 was sigma=1)
+    pts = TRUE.sample(20)
+    with pytest.raises(FitError, match=f"{method}: {name} must be"):
+        visionfit.fit(pts, method, **{name: value})
+    with pytest.raises(FitError, match=f"{name} must be"):
+        visionfit.fit_many([pts, pts], method, **{name: value})
+
+
+@pytest.mark.parametrize("method, options", [("geometric", {"xtol": 0, "ftol": 0, "max_iter": np.int64(3)}),
+                                             ("geometric", {"max_iter": 0, "max_axis_ratio": np.float32(50)}),
+                                             ("sampson", {"xtol": 1e-12, "max_iter": 1}),
+                                             ("jeffreys", {"sigma": 0, "max_iter": 10**30}),
+                                             ("jeffreys", {"sigma": None, "xtol": np.float64(1e-6)})])
+def test_numeric_options_in_range_are_taken(method, options):
+    assert visionfit.fit(TRUE.sample(20), method, **options).ellipse is not None
+
+
+@pytest.mark.parametrize("value", ["no", "yes", 1, 0.0, math.nan, [True]])
+def test_normalize_is_true_false_or_none(value):
+    # normalize="no" was truthy: the fit ran normalised
+    with pytest.raises(FitError, match="normalize must be"):
+        visionfit.fit(TRUE.sample(20), "paton", normalize=value)
+    with pytest.raises(FitError, match="normalize must be"):
+        visionfit.fit_many([TRUE.sample(20)], "paton", normalize=value)
+    assert visionfit.fit(TRUE.sample(20), "paton", normalize=np.bool_(False)).normalized is False
 
 
 @pytest.mark.parametrize("method", ["geometric", "sampson", "jeffreys"])

@@ -39,3 +39,18 @@ def test_other_shapes_are_refused_with_their_shape(shape):
         vf.fit(points)
     [r] = vf.fit_many([points])
     assert r.status == "error" and str(shape[0]) in r.message
+
+
+@pytest.mark.parametrize("method", ["fitzgibbon", "hyper", "geometric", "jeffreys"])
+def test_masked_points_are_refused_rather_than_fitted_as_they_are(method):
+    # the mask was dropped: the masked point's value (here far off) was fitted, silently
+    pts = vf.Ellipse((40, 30), (20, 8), 0.3).sample(30)
+    masked = np.ma.masked_array(pts.copy(), mask=np.zeros(pts.shape, bool))
+    masked.data[4], masked.mask[4] = (1e6, 1e6), True
+    with pytest.raises(vf.FitError, match="masked"):
+        vf.fit(masked, method)
+    results = vf.fit_many([masked, pts], method)
+    assert results[0].status == "error" and "masked" in results[0].message
+    assert results[1].ellipse is not None and np.allclose(results[1].ellipse.semi_axes, (20, 8))
+    unmasked = np.ma.masked_array(pts, mask=np.zeros(pts.shape, bool))
+    assert np.allclose(vf.fit(unmasked, method).ellipse.semi_axes, (20, 8))

@@ -31,6 +31,8 @@ from .validation import (  # noqa: F401  (re-exported: fit_many and crosscheck r
     _offset_guard,
     as_points,
     check_fittable,
+    check_normalize,
+    check_options,
     is_complex,
 )
 
@@ -374,6 +376,8 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     """
     if method not in METHODS:
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if not (normalize is None or normalize is True or normalize is False):
+        check_normalize(normalize)
     framed = lean.clear_frame(points, method in ("hyper", "geometric"))
     if framed is None:
         pts = _kept(as_points(points), points)
@@ -454,4 +458,5 @@ def _checked(method: str, options: dict) -> dict:
     unknown = set(options) - _ITERATIVE_OPTIONS[method]
     if unknown:
         raise FitError(f"{method}: unexpected options {sorted(unknown)}")
+    check_options(method, options)
     return {"init": _DEFAULT_INIT[method], **options}

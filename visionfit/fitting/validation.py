@@ -1,6 +1,10 @@
-"""Point sets checked before any fit: shape, numbers, size, position (the error contract's first half)."""
+"""Point sets and options checked before any fit: shape, numbers, size, position; the iterative
+fits' numeric options and ``normalize`` (the error contract's first half)."""
 
 from __future__ import annotations
+
+import math
+from numbers import Integral, Real
 
 import numpy as np
 
@@ -45,12 +49,21 @@ def is_complex(points) -> bool:
         return False
 
 
+def has_masked_values(points) -> bool:
+    """Whether the points are a masked array with masked values (which a float conversion would keep)."""
+    return np.ma.isMaskedArray(points) and bool(np.ma.getmaskarray(points).any())
+
+
 def as_points(points) -> np.ndarray:
     """Validate a point set and return it as a float (N, 2) array.
 
     An (N, 1, 2) array, the shape of an OpenCV contour from ``cv2.findContours``,
     is taken as its N points.
     """
+    if has_masked_values(points):
+        raise FitError(f"the points are a masked array with {int(np.ma.getmaskarray(points).sum())} masked "
+                       "values, which a fit would use as they are; drop those points first "
+                       "(points[~points.mask.any(axis=1)])")
     if is_complex(points):
         raise FitError("points must be real numbers, got complex values")
     try:
@@ -116,3 +129,50 @@ def _offset_guard(method: str, centroid, radius, called: str | None = None) -> N
             f"spread ({radius:.3g}); in raw coordinates beyond {MAX_RAW_OFFSET_RATIO:g} times "
             f"rounding would cost more than {RAW_ERROR_AT_GUARD:g} of the shape; pass normalize=True"
         )
+
+
+#: The iterative fits' numeric options: (least value, whether it is allowed, whole numbers only).
+#: sampson's tolerances go to MINPACK's Levenberg-Marquardt, which needs them at least the
+#: machine epsilon, and its max_iter at least 1.
+_OPTION_RANGES = {"xtol": (0.0, True, False), "ftol": (0.0, True, False), "max_iter": (0, True, True),
+                  "max_axis_ratio": (0.0, False, False), "sigma": (0.0, True, False)}
+_SAMPSON_LEAST = {"xtol": float(np.finfo(float).eps), "ftol": float(np.finfo(float).eps), "max_iter": 1}
+
+
+def check_options(method: str, options: dict) -> None:
+    """A :class:`FitError` naming the option for a numeric option of an iterative fit that is
+    of the wrong type (booleans and strings included), NaN, infinite or out of its range
+    (jeffreys' ``sigma`` may also be None: estimated).
+
+    Examples
+    --------
+    >>> check_options("geometric", {"xtol": 1e-8, "max_iter": 50})
+    >>> check_options("geometric", {"max_iter": 2.5})
+    Traceback (most recent call last):
+    ...
+    visionfit.errors.FitError: geometric: max_iter must be a whole number >= 0, got 2.5
+    """
+    for name, value in options.items():
+        if name not in _OPTION_RANGES or (name == "sigma" and value is None):
+            continue
+        least, closed, whole = _OPTION_RANGES[name]
+        if method == "sampson" and name in _SAMPSON_LEAST:
+            least, closed = _SAMPSON_LEAST[name], True
+        if not _option_in_range(value, least, closed, whole):
+            what = "a whole number" if whole else "a finite number"
+            raise FitError(f"{method}: {name} must be {what} {'>=' if closed else '>'} {least:g}, got {value!r}")
+
+
+def _option_in_range(value, least, closed: bool, whole: bool) -> bool:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, Integral if whole else Real):
+        return False
+    if whole:
+        return value > least or (closed and value == least)
+    v = float(value)
+    return math.isfinite(v) and (v > least or (closed and v == least))
+
+
+def check_normalize(normalize) -> None:
+    """A :class:`FitError` unless ``normalize`` is None, True or False (a string such as "no" is true)."""
+    if not (normalize is None or normalize is True or normalize is False or isinstance(normalize, np.bool_)):
+        raise FitError(f"normalize must be True, False or None, got {normalize!r}")

@@ -33,11 +33,12 @@ from ..registry import (
     METHODS,
     MIN_RAW_RADIUS,
     FitResult,
+    _checked,
     fit,
     is_complex,
 )
 from ..statistical import STATISTICAL_FITTERS
-from ..validation import paton_raw_unclear
+from ..validation import check_normalize, has_masked_values, paton_raw_unclear
 from .lockstep import geometric_in_lockstep
 from .moments import (
     centred_moments,
@@ -141,6 +142,7 @@ def fit_many(point_sets, method: str = "fitzgibbon", *, normalize: bool | None =
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if errors not in ("report", "raise"):
         raise FitError(f"errors must be 'report' or 'raise', got {errors!r}")
+    check_normalize(normalize)
     sets = _listed(point_sets)
     if method in _ITERATIVE_OPTIONS:
         return _fit_iterative(sets, method, normalize, errors, options)
@@ -173,6 +175,7 @@ def _listed(point_sets) -> list:
 
 def _fit_iterative(sets, method, normalize, errors, options) -> FitResults:
     """The iterative fits, ``init`` shared or one per set; the geometric ones in lockstep."""
+    _checked(method, {k: v for k, v in options.items() if k != "init"})    # a bad option is no set's fault
     init = options.get("init")
     if isinstance(init, (list, tuple)):
         if len(init) != len(sets):
@@ -239,7 +242,7 @@ def _as_contour_points(points):
 def _concatenated(sets):
     """All sets as one float (P, 2) array when each is an (N, 2) array of numbers (or
     each an OpenCV contour), else None."""
-    if not sets:
+    if not sets or any(map(has_masked_values, sets)):    # concatenate would drop the masks
         return None
     try:
         flat = np.concatenate(sets)
@@ -253,7 +256,7 @@ def _concatenated(sets):
 
 
 def _as_float(points):
-    if is_complex(points):
+    if is_complex(points) or has_masked_values(points):     # left to the single fit, which says why
         return None
     try:
         return np.asarray(points, dtype=float)
