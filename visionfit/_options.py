@@ -24,3 +24,17 @@ def whole_number(least: int):
             raise argparse.ArgumentTypeError(f"expected {wanted}, got {text!r}")
         return value
     return parse
+
+
+def output_path(text: str) -> str:
+    """An argparse type: the name of a file or folder to write; an empty one (an unset shell
+    variable, ``-o "$OUT"``) is refused rather than taken for the current folder.
+
+    Examples
+    --------
+    >>> output_path("out.png")
+    'out.png'
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected the name of a file or folder to write, got {text!r}")
+    return text

@@ -142,8 +142,49 @@ def test_huge_numbers_print_in_g_style(tmp_path):
     (["detect", GLASS, GLASS, "-o", "one.png"], "need an output folder"),
     (["compare", GLASS, "-o", "folder"], "write the overlay as"),
     (["fit", PTS, "--plot", "fig.gif"], ".png"),
+    # an empty -o (an unset shell variable) was taken for the current folder, or for no output
+    (["experiments", "invariance", "-o", ""], "-o/--output: expected the name of a file or folder"),
+    (["demo", "-o", ""], "-o/--output: expected the name"),
+    (["detect", GLASS, "-o", " "], "-o/--output: expected the name"),
+    (["compare", PTS, "-o", ""], "-o/--output: expected the name"),
+    (["fit", PTS, "--plot", ""], "--plot: expected the name"),
+    (["batch", SAMPLES / "images", "-o", ""], "-o/--output: expected the name"),
 ])
 def test_usage_errors_exit_2_and_name_the_option(tmp_path, args, words):
     r = run_cli(*args, cwd=tmp_path)
     assert r.returncode == 2 and one_line(r) and words in r.stderr, r.stderr
     assert "workers" not in r.stderr and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["fit", "compare"])
+def test_a_named_pipe_as_the_point_file_is_one_line_not_a_hang(tmp_path, command):
+    # opening it waited for a writer: the command hung until killed
+    fifo = tmp_path / "pipe.txt"
+    os.mkfifo(fifo)
+    r = run_cli(command, fifo, timeout=60)
+    assert r.returncode == 1 and one_line(r) and "no points in the file" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("args, words", [(["fit", ""], "no point file named: the path is empty"),
+                                         (["detect", ""], "no image file named: the path is empty")])
+def test_an_empty_input_path_is_said_as_such(tmp_path, args, words):
+    # it was "not a file: ." (the current folder), or ": cannot read the point file"
+    r = run_cli(*args, cwd=tmp_path)
+    assert r.returncode == 1 and one_line(r) and words in r.stderr, r.stderr
+
+
+def test_a_file_where_the_output_folder_should_be_is_said_in_words(tmp_path):
+    (tmp_path / "taken").write_text("")
+    r = run_cli("detect", GLASS, "-o", tmp_path / "taken" / "sub" / "out.png")
+    assert r.returncode == 1 and one_line(r), r.stderr
+    r = run_cli("demo", "-o", tmp_path / "taken")
+    assert r.returncode == 1 and one_line(r) and "a file of that name is in the way" in r.stderr, r.stderr
+
+
+def test_points_beyond_float32_compare_without_warnings(tmp_path):
+    # casting them for OpenCV printed two "overflow encountered in cast" lines on stderr
+    path = tmp_path / "big.txt"
+    vf.save_points(path, vf.Ellipse((0, 0), (1e40, 5e39), 0.3).sample(40))
+    r = run_cli("compare", path)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert "beyond its range" in r.stdout

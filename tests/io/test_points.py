@@ -91,6 +91,30 @@ def test_transforms():
     assert np.std(noisy) == pytest.approx(0.1, rel=0.1)
 
 
+@pytest.mark.parametrize("make", [
+    lambda: vf.ellipse_points((0, 0), (2, 1), n="x"), lambda: vf.ellipse_points((0, 0), (2, 1), n=None),
+    lambda: vf.ellipse_points((0, 0), (2, 1), n=math.inf), lambda: vf.ellipse_points((0, 0), (2, 1), n=5, noise="x"),
+    lambda: vf.ellipse_points((0, 0), (2, 1), n=5, noise=math.inf),
+    lambda: vf.translate([[1, 2]], (1, 2, 3)), lambda: vf.translate("abc", (1, 2)),
+    lambda: vf.translate([[1, 2, 3]], (1, 2)), lambda: vf.rotate([[1, 2]], "x"),
+    lambda: vf.rotate([[1, 2]], math.nan), lambda: vf.rotate([[1, 2]], 1.0, about=None),
+    lambda: change_axes([[1, 2]], "origin"), lambda: vf.perturb([[1, 2]], 0.1, seed="x"),
+    lambda: vf.perturb([[1, 2]], 0.1, seed=-1), lambda: vf.perturb([[1, 2]], "0.1"),
+    lambda: vf.perturb([[1, 2]], math.nan)])
+def test_point_set_helpers_say_what_was_wrong(make):
+    # these were TypeErrors and ValueErrors of math and numpy (broadcast shapes, SeedSequence, int('x'))
+    with pytest.raises(vf.FitError):
+        make()
+
+
+@pytest.mark.parametrize("n", [-1, 2.5, "x", None, True])
+def test_ellipse_sample_refuses_what_is_no_number_of_points(n):
+    with pytest.raises(vf.ConicError, match="number of points"):
+        vf.Ellipse((0, 0), (2, 1), 0).sample(n)
+    assert vf.Ellipse((0, 0), (2, 1), 0).sample(np.int64(3)).shape == (3, 2)
+    assert vf.Ellipse((0, 0), (2, 1), 0).sample(0).shape == (0, 2)
+
+
 # --- nothing dropped or misread on load ----------------------------------------------------
 @pytest.mark.parametrize("count", ["inf", "1e400", "nan", "-3", "2.0", "+2", "0x2", "2_0"])
 def test_a_count_line_that_is_not_a_whole_number_is_an_error_naming_the_line(count):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from contextlib import contextmanager
 
-from .._options import whole_number
+from .._options import output_path, whole_number
 from ..detection.parameters import add_detect_options, given_parameters
 from ..errors import ParameterError, VisionfitError
 from .cluster import import_distributed, local_client
@@ -37,7 +37,7 @@ def add_parser(subparsers):
     p = subparsers.add_parser("batch", help="detect ellipses in folders of images, resumably, on all cores or Dask",
                               description=DESCRIPTION)
     p.add_argument("inputs", nargs="+", metavar="INPUT", help="folder, glob pattern, list file (.txt) or image")
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help="output folder (created if needed)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", type=output_path, help="output folder (created if needed)")
     p.add_argument("--jobs", "-j", type=whole_number(1), metavar="N",
                    help="worker processes, or Dask workers with --dask local (default: one per core)")
     p.add_argument("--dask", metavar="ADDRESS",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .._options import whole_number
+from .._options import output_path, whole_number
 from .._version import __version__
 from ..batch.command import add_parser as add_batch_parser
 from ..cross_check import PEERS
@@ -43,7 +43,7 @@ def _add_fit(sub) -> None:
     p.add_argument("--normalize", action="store_true",
                    help="centre and scale the points before an algebraic fit")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--plot", metavar="OUT", help="also write a figure of the points and fits (.png, .svg, .eps)")
+    p.add_argument("--plot", metavar="OUT", type=output_path, help="also write a figure of the points and fits (.png, .svg, .eps)")
     p.add_argument("--labels", action="store_true", help="number the points in the figure")
     p.set_defaults(func=commands.fit_command)
 
@@ -53,7 +53,7 @@ def _add_detect(sub) -> None:
                        description="Detect ellipses in one or more images; write annotated images, print "
                                    "a table, JSON or CSV.")
     p.add_argument("images", nargs="+", metavar="IMAGE", help="image files (PNG, JPEG, TIFF, BMP, ...)")
-    p.add_argument("-o", "--output", help="annotated images: a .png, .jpg, .tif or .bmp file for one input, "
+    p.add_argument("-o", "--output", type=output_path, help="annotated images: a .png, .jpg, .tif or .bmp file for one input, "
                                           "else a folder (created if needed)")
     fmt = p.add_mutually_exclusive_group()
     fmt.add_argument("--json", action="store_true", help="print JSON (one object per image, a list for several)")
@@ -76,7 +76,7 @@ def _add_compare(sub) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.add_argument("--details", action="store_true",
                    help="for an image: print every detection's full cross-check table, not the summary")
-    p.add_argument("-o", "--output", help="write an overlay of the fits (for an image: .png, .jpg, .tif or .bmp; "
+    p.add_argument("-o", "--output", type=output_path, help="write an overlay of the fits (for an image: .png, .jpg, .tif or .bmp; "
                                           "for a point file: a figure, .png, .svg, .eps or .pdf)")
     add_detect_options(p)
     p.set_defaults(func=image_commands.compare_command)
@@ -87,7 +87,7 @@ def _add_demo(sub) -> None:
                        description="Run the whole pipeline on the shipped glass-rim image: detect the rim, "
                                    "cross-check its points against OpenCV and scikit-image, and write the "
                                    "annotated images and a JSON report into a folder.")
-    p.add_argument("-o", "--output", help="output folder (default: a new ./visionfit-demo-<time> folder)")
+    p.add_argument("-o", "--output", type=output_path, help="output folder (default: a new ./visionfit-demo-<time> folder)")
     p.set_defaults(func=demo.demo_command)
 
 
@@ -98,7 +98,7 @@ def _add_experiments(sub) -> None:
                        description="Rerun the study's experiments on the shipped point sets and write "
                                    "report.md, results.json, tables/*.csv and figures/*.png into a folder.")
     e.add_argument("name", choices=NAMES, help="which experiment (all: every one)")
-    e.add_argument("-o", "--output", default="visionfit-experiments",
+    e.add_argument("-o", "--output", default="visionfit-experiments", type=output_path,
                    help="output folder, created if needed (default: ./visionfit-experiments)")
     e.add_argument("--seed", type=whole_number(0), default=DEFAULT_SEED,
                    help=f"seed of the noise experiment (default: {DEFAULT_SEED})")

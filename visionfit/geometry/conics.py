@@ -426,6 +426,12 @@ class Ellipse:
         For the full turn t1 is excluded, so no point repeats; for an arc both
         ends are included.
         """
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ConicError(f"the number of points to sample must be a whole number >= 0, got {n!r}")
+        try:
+            t0, t1 = float(t0), float(t1)
+        except (TypeError, ValueError):
+            raise ConicError(f"the parameter range must be two numbers, got {t0!r}, {t1!r}") from None
         full = math.isclose(abs(t1 - t0), 2 * math.pi)
         return self.point_at(np.linspace(t0, t1, int(n), endpoint=not full))
 

@@ -28,6 +28,8 @@ def describe_os_error(exc: OSError) -> str:
         return "no such file or folder"
     if code == errno.EISDIR:
         return "it is a folder"
+    if code == errno.EEXIST:          # mkdir of a folder where a file is
+        return "a file of that name is in the way"
     if code == errno.ENOTDIR:
         return "a part of the path is not a folder"
     if code == errno.EROFS:

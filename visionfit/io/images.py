@@ -129,9 +129,12 @@ def decode_image(data: bytes, source: str = "the image", *, max_pixels: int = DE
 def _file_bytes(path) -> tuple[bytes, str]:
     """The bytes of the image file at ``path`` (str, bytes or path-like) and its name for messages."""
     try:
-        path = Path(os.fsdecode(path))
+        name = os.fsdecode(path)
     except TypeError:
         raise ImageError(f"expected the path of an image file, got {type(path).__name__}") from None
+    if not name:
+        raise ImageError("no image file named: the path is empty")     # Path("") would be the current folder
+    path = Path(name)
     try:
         mode = os.stat(path).st_mode
     except ValueError:                      # os.stat's refusal of a NUL character

@@ -122,6 +122,8 @@ def load_points(path) -> np.ndarray:
         path = os.fsdecode(path)
     except TypeError:
         raise PointFileError(f"expected the path of a point file, got {type(path).__name__}") from None
+    if not path:
+        raise PointFileError("no point file named: the path is empty")
     try:
         raw = _file_bytes(path)
     except ValueError:                  # a NUL character in the name
