@@ -206,7 +206,7 @@ def crosscheck(points, reference: str = "geometric", methods=None) -> CrossCheck
     """
     pts = as_points(points)
     check_fittable(pts)
-    methods = list(METHODS if methods is None else methods)
+    methods = _methods(methods)
     names = methods + list(PEERS)
     if reference not in names:
         raise FitError(f"unknown reference {reference!r}; choose one of {', '.join(names)}")
@@ -217,6 +217,18 @@ def crosscheck(points, reference: str = "geometric", methods=None) -> CrossCheck
     for r in rows:
         _compare(r, ref, pts)
     return check
+
+
+def _methods(methods) -> list[str]:
+    """The visionfit methods to cross-check: all by default, else a sequence of their names."""
+    if methods is None:
+        return list(METHODS)
+    if isinstance(methods, str) or not isinstance(methods, (list, tuple)):
+        raise FitError(f"methods must be a list of method names, got {methods!r}")
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise FitError(f"unknown methods {unknown}; choose from {', '.join(METHODS)}")
+    return list(methods)
 
 
 def _choose_reference(check: CrossCheck) -> None:
@@ -256,6 +268,8 @@ def crosscheck_table(check: CrossCheck) -> str:
     """The cross-check as a plain-text table (values truncated to four decimals, %g beyond 1e6)."""
     from .io.tables import format_table
 
+    if not isinstance(check, CrossCheck):
+        raise FitError(f"crosscheck_table needs a CrossCheck (what crosscheck returns), got {type(check).__name__}")
 
     columns = [("name", "method"), ("kind", "kind"), ("center", "centre"), ("axes", "semi-axes"),
                ("angle", "angle"), ("dc", "d centre"), ("da", "d a"), ("db", "d b"), ("dangle", "d angle"),

@@ -1,5 +1,6 @@
 import json
 import math
+import re
 import warnings
 
 import numpy as np
@@ -108,3 +109,19 @@ def test_scikit_images_floating_point_warnings_stay_off_stderr():
         warnings.simplefilter("error")
         row = vf.crosscheck(np.c_[x, 1e-9 * np.sin(x)]).row("skimage.EllipseModel")
     assert row.ellipse is None and row.error
+
+
+@pytest.mark.parametrize("methods, words", [(["nosuch"], "unknown methods ['nosuch']"), ("paton", "a list of method"),
+                                            (3, "a list of method")])
+def test_methods_must_be_a_list_of_known_names(methods, words):
+    # a string was taken letter by letter, and unknown names became rows (or "unknown reference")
+    with pytest.raises(vf.FitError, match=re.escape(words)):
+        crosscheck(vf.Ellipse((0, 0), (5, 3), 0).sample(20), methods=methods)
+    assert [r.name for r in crosscheck(vf.Ellipse((0, 0), (5, 3), 0).sample(20), reference="taubin",
+                                       methods=("taubin",)).rows] == ["taubin", *PEERS]
+
+
+@pytest.mark.parametrize("bad", [None, {}, "table"])
+def test_crosscheck_table_of_something_else_is_a_fit_error(bad):
+    with pytest.raises(vf.FitError, match="needs a CrossCheck"):
+        crosscheck_table(bad)
