@@ -36,7 +36,8 @@ def test_a_list_file_names_paths_relative_to_itself(tree):
 
 
 @pytest.mark.parametrize("item, message", [("nothing_here", "no such file"), ("*.nothing", "matches no file"),
-                                           ("empty_dir", "no images"), ("empty.txt", "no paths")])
+                                           ("empty_dir", "no images"), ("empty.txt", "no paths"),
+                                           ("", "an empty input"), ("  ", "an empty input")])   # "" was "."
 def test_an_input_that_names_nothing_is_a_usage_error(tree, monkeypatch, item, message):
     monkeypatch.chdir(tree)
     (tree / "empty_dir").mkdir()

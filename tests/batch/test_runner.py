@@ -10,6 +10,7 @@ import pytest
 
 from visionfit.batch import iter_results, run
 from visionfit.detection import detect
+from visionfit.errors import ParameterError
 from visionfit.io.images import read_image
 
 from .conftest import BROKEN, GOOD, comparable, read_lines
@@ -147,6 +148,16 @@ def test_the_output_folder_inside_an_input_folder_is_not_an_input(image_folder, 
     (folder / "a.png").write_bytes((image_folder / "plate_a" / "scene_001.png").read_bytes())
     run(str(folder), folder / "out", jobs=1, render=True)
     assert run(str(folder), folder / "out", jobs=1, render=True).total == 1
+
+
+def test_the_input_folder_as_the_output_folder_is_a_usage_error(image_folder, tmp_path):
+    # every input was left out as inside the output folder: a run of 0 images that exited 0
+    folder = tmp_path / "in"
+    folder.mkdir()
+    (folder / "a.png").write_bytes((image_folder / "plate_a" / "scene_001.png").read_bytes())
+    with pytest.raises(ParameterError, match="every input is inside this output folder"):
+        run(str(folder), folder, jobs=1)
+    assert sorted(p.name for p in folder.iterdir()) == ["a.png"]
 
 
 def test_iter_results_yields_records_already_written(image_folder, tmp_path):

@@ -61,6 +61,8 @@ def expand_inputs(inputs) -> list[str]:
 
 
 def _expand_one(item: str) -> list[str]:
+    if not item.strip():                   # Path("") is the current folder
+        raise ParameterError(f"{item!r}: an empty input; name a folder, a glob, a list file or an image")
     path = Path(item)
     if path.is_dir():
         return _nonempty(item, "a folder with no images", _folder_images(path))

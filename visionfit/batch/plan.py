@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass, field
 
 from ..detection.parameters import check_parameters
+from ..errors import ParameterError
 from .journal import file_fingerprint, params_hash, same_file
 from .work import Settings, Task
 
@@ -93,6 +94,12 @@ def render_paths(paths, out: str) -> dict:
 
 
 def outside(paths, out: str) -> list:
-    """The paths that are not inside the output folder (its drawings are not inputs)."""
+    """The paths that are not inside the output folder (its drawings are not inputs); a
+    :class:`~visionfit.ParameterError` when that leaves none of them (``-o`` the input folder
+    itself), which would otherwise be a run of nothing that says it succeeded."""
     root = os.path.abspath(out) + os.sep
-    return [p for p in paths if not os.path.abspath(p).startswith(root)]
+    kept = [p for p in paths if not os.path.abspath(p).startswith(root)]
+    if paths and not kept:
+        raise ParameterError(f"{out}: every input is inside this output folder, whose files are not inputs; "
+                             "write the results to another folder")
+    return kept
