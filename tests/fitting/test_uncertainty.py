@@ -90,3 +90,14 @@ def test_geometric_covariance_read_later_is_the_fit_covariance():
         assert later.covariance is not None
         assert np.allclose(later.covariance, again, rtol=1e-6, atol=1e-6 * np.abs(again).max())
     assert r.covariance is r.covariance                   # computed once
+
+
+@pytest.mark.parametrize("ellipse, t, sigma, words", [
+    (None, np.linspace(0, 6, 10), 0.1, "the true Ellipse"), ((0, 0, 2, 1, 0), np.linspace(0, 6, 10), 0.1, "Ellipse"),
+    (Ellipse((0, 0), (2, 1), 0), "abcde", 0.1, "must be numbers"),
+    (Ellipse((0, 0), (2, 1), 0), np.linspace(0, 6, 10), "x", "sigma must be"),
+    (Ellipse((0, 0), (2, 1), 0), np.linspace(0, 6, 10), True, "sigma must be")])
+def test_the_bound_of_what_is_no_ellipse_positions_or_sigma_is_a_fit_error(ellipse, t, sigma, words):
+    # these were AttributeError, ValueError and TypeError of numpy and math
+    with pytest.raises(FitError, match=words):
+        kcr_bound(ellipse, t, sigma)

@@ -206,6 +206,20 @@ def test_a_bytes_path_is_read_like_a_str_path(tmp_path):
     assert np.array_equal(read_image(os.fsencode(path)), read_image(path))
 
 
+@pytest.mark.parametrize("path, words", [(None, "expected a file name"), ("", "an empty file name"),
+                                         ("a\0b.png", "NUL character")])
+def test_saving_to_no_file_name_is_a_draw_error(path, words):
+    # a TypeError of os.fspath, or a ValueError (embedded null byte) from the write
+    with pytest.raises(DrawError, match=words):
+        save_image(path, colour_image())
+
+
+def test_save_image_takes_a_bytes_path(tmp_path):
+    # it said "cannot write b'.png'"
+    save_image(os.fsencode(tmp_path / "b.png"), colour_image())
+    assert np.array_equal(read_image(tmp_path / "b.png"), colour_image())
+
+
 @pytest.mark.parametrize("bad", [None, 3, ["img.png"]])
 def test_read_image_of_no_path_is_an_image_error(bad):
     with pytest.raises(ImageError, match="expected the path of an image file"):

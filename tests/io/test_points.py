@@ -253,3 +253,11 @@ def test_a_contour_and_no_points_are_written():
     from visionfit.io.point_files import format_points
     assert format_points(np.array([[[1, 2]], [[3, 4]]])) == "2\n1.000000 2.000000\n3.000000 4.000000\n"
     assert format_points([]) == "0\n"
+
+
+@pytest.mark.parametrize("path, words", [(None, "expected a file name"), ("", "an empty file name"),
+                                         ("a\0b.txt", "NUL character")])
+def test_saving_to_no_file_name_is_a_point_file_error(path, words):
+    # a TypeError of os.fspath, or a ValueError (embedded null byte) from the write
+    with pytest.raises(vf.PointFileError, match=words):
+        vf.save_points(path, [[1, 2]])

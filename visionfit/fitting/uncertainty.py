@@ -25,6 +25,7 @@ estimated from the orthogonal residuals: ``sigma^2 = sum d_i^2 / (N - 5)``
 from __future__ import annotations
 
 import math
+from numbers import Real
 
 import numpy as np
 
@@ -76,7 +77,8 @@ def kcr_bound(ellipse: Ellipse, t, sigma: float) -> np.ndarray:
     Raises
     ------
     FitError
-        Fewer than five positions, a non-positive sigma, or a singular
+        No Ellipse, positions that are no numbers or fewer than five, a sigma that is
+        no positive finite number, or a singular
         information matrix (e.g. a circle, whose angle is undefined).
 
     Examples
@@ -88,9 +90,14 @@ def kcr_bound(ellipse: Ellipse, t, sigma: float) -> np.ndarray:
     >>> np.round(sd[:4], 4)
     array([0.1732, 0.1225, 0.2   , 0.1581])
     """
-    if not (math.isfinite(sigma) and sigma > 0):
-        raise FitError(f"sigma must be positive and finite, got {sigma}")
-    t = np.asarray(t, dtype=float).reshape(-1)
+    if not isinstance(ellipse, Ellipse):
+        raise FitError(f"the bound needs the true Ellipse, got {type(ellipse).__name__}")
+    if isinstance(sigma, (bool, np.bool_)) or not isinstance(sigma, Real) or not (math.isfinite(sigma) and sigma > 0):
+        raise FitError(f"sigma must be positive and finite, got {sigma!r}")
+    try:
+        t = np.asarray(t, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise FitError(f"the sample positions must be numbers, got {t!r}") from None
     if len(t) < 5 or not np.all(np.isfinite(t)):
         raise FitError("the bound needs at least five finite sample positions")
     R = tall_qr_r(normal_jacobian(ellipse, t))

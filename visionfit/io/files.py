@@ -39,6 +39,31 @@ def describe_os_error(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
 
+def path_text(path) -> str:
+    """``path`` (str, bytes or path-like) as a str, or an ``OSError`` (EINVAL) whose text says why
+    it names no file: not a path, empty, or with a NUL character. Callers say it with
+    :func:`describe_os_error`, as any other OS error.
+
+    Examples
+    --------
+    >>> path_text(b"out.png")
+    'out.png'
+    >>> describe_os_error(_no_file_name(None))
+    'expected a file name, got NoneType'
+    """
+    try:
+        text = os.fsdecode(path)
+    except TypeError:
+        raise _no_file_name(path) from None
+    if not text or "\0" in text:
+        raise OSError(errno.EINVAL, "an empty file name" if not text else "a file name with a NUL character")
+    return text
+
+
+def _no_file_name(path) -> OSError:
+    return OSError(errno.EINVAL, f"expected a file name, got {type(path).__name__}")
+
+
 @contextmanager
 def replacing(path, *, make_parents: bool = False):
     """Yield a temporary path beside ``path``; on success it replaces ``path``.

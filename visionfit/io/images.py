@@ -29,7 +29,7 @@ import numpy as np
 
 from .._arrays import row_blocks
 from ..errors import DrawError, ImageError, ParameterError
-from .files import describe_os_error, write_bytes
+from .files import describe_os_error, path_text, write_bytes
 from .image_header import ORIENTED_FORMATS, apply_orientation, read_header
 
 #: Luma weights (ITU-R BT.601, as OpenCV and scikit-image's rgb2gray use near enough) for R, G, B.
@@ -403,7 +403,10 @@ def save_image(path, image) -> None:
         For another extension, an image that cannot be drawn or encoded, or a write that
         fails (the message says why: no such folder, permission denied, disk full, ...).
     """
-    path = os.fspath(path)
+    try:
+        path = path_text(path)
+    except OSError as exc:
+        raise DrawError(f"cannot write the image: {describe_os_error(exc)}") from None
     ext = os.path.splitext(path)[1].lower()
     if ext not in WRITABLE_EXTENSIONS:
         raise DrawError(f"{path}: cannot write {ext or 'a file without an extension'}; the image formats are "

@@ -23,7 +23,7 @@ import stat
 import numpy as np
 
 from ..errors import PointFileError
-from .files import describe_os_error, write_text
+from .files import describe_os_error, path_text, write_text
 
 _SEPARATORS = re.compile(r"[\s,;]+")
 
@@ -193,7 +193,10 @@ def save_points(path, points, fmt: str | None = None) -> None:
         For an unknown format, points that are not an (N, 2) array of finite numbers, or
         a write that fails (saying why: disk full, ...).
     """
-    path = os.fspath(path)
+    try:
+        path = path_text(path)
+    except OSError as exc:
+        raise PointFileError(f"cannot write the point file: {describe_os_error(exc)}") from None
     fmt = fmt or ("csv" if path.lower().endswith(".csv") else "study")
     text = format_points(points, fmt)
     try:
