@@ -242,11 +242,13 @@ def _as_contour_points(points):
 def _concatenated(sets):
     """All sets as one float (P, 2) array when each is an (N, 2) array of numbers (or
     each an OpenCV contour), else None."""
-    if not sets or any(map(has_masked_values, sets)):    # concatenate would drop the masks
+    if not sets:
         return None
     try:
         flat = np.concatenate(sets)
     except (TypeError, ValueError):
+        return None
+    if isinstance(flat, np.ma.MaskedArray):     # a masked set among them: each is looked at (_as_float)
         return None
     if flat.ndim == 3 and flat.shape[1:] == (1, 2):
         flat = flat.reshape(-1, 2)
