@@ -34,11 +34,19 @@ FALLBACK_REFERENCES = (RECOMMENDED_METHOD, "fitzgibbon", "cv2.fitEllipseDirect")
 NEAR_CIRCLE = 0.01
 
 
+#: OpenCV's fits take float32 points: larger coordinates would become infinities.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def _peer_fit(name: str, pts: np.ndarray) -> Ellipse:
     if name.startswith("cv2."):
         import cv2
 
         func = getattr(cv2, name.split(".", 1)[1])
+        largest = float(np.abs(pts).max())
+        if largest > FLOAT32_MAX:
+            raise FitError(f"{name} takes float32 points, and these reach {largest:.3g}, beyond its range "
+                           f"({FLOAT32_MAX:.3g})")
         try:
             rect = func(pts.astype(np.float32))
         except cv2.error as exc:
@@ -47,7 +55,8 @@ def _peer_fit(name: str, pts: np.ndarray) -> Ellipse:
     from skimage.measure import EllipseModel
 
     try:
-        model = EllipseModel.from_estimate(pts)
+        with np.errstate(all="ignore"):     # its divisions by zero on near-degenerate points: checked below
+            model = EllipseModel.from_estimate(pts)
     except (ArithmeticError, TypeError, ValueError, np.linalg.LinAlgError) as exc:
         # scikit-image's own failures on near-degenerate points (e.g. a complex angle)
         raise FitError(f"{name} failed: {type(exc).__name__}: {exc}") from None
@@ -197,7 +206,7 @@ def crosscheck(points, reference: str = "geometric", methods=None) -> CrossCheck
     """
     pts = as_points(points)
     check_fittable(pts)
-    methods = list(METHODS if methods is None else methods)
+    methods = _methods(methods)
     names = methods + list(PEERS)
     if reference not in names:
         raise FitError(f"unknown reference {reference!r}; choose one of {', '.join(names)}")
@@ -208,6 +217,18 @@ def crosscheck(points, reference: str = "geometric", methods=None) -> CrossCheck
     for r in rows:
         _compare(r, ref, pts)
     return check
+
+
+def _methods(methods) -> list[str]:
+    """The visionfit methods to cross-check: all by default, else a sequence of their names."""
+    if methods is None:
+        return list(METHODS)
+    if isinstance(methods, str) or not isinstance(methods, (list, tuple)):
+        raise FitError(f"methods must be a list of method names, got {methods!r}")
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise FitError(f"unknown methods {unknown}; choose from {', '.join(METHODS)}")
+    return list(methods)
 
 
 def _choose_reference(check: CrossCheck) -> None:
@@ -247,6 +268,8 @@ def crosscheck_table(check: CrossCheck) -> str:
     """The cross-check as a plain-text table (values truncated to four decimals, %g beyond 1e6)."""
     from .io.tables import format_table
 
+    if not isinstance(check, CrossCheck):
+        raise FitError(f"crosscheck_table needs a CrossCheck (what crosscheck returns), got {type(check).__name__}")
 
     columns = [("name", "method"), ("kind", "kind"), ("center", "centre"), ("axes", "semi-axes"),
                ("angle", "angle"), ("dc", "d centre"), ("da", "d a"), ("db", "d b"), ("dangle", "d angle"),

@@ -1,10 +1,14 @@
 import math
+import os
+import subprocess
+import sys
+import threading
 
 import numpy as np
 import pytest
 
 import visionfit as vf
-from tests.conftest import SAMPLES
+from tests.conftest import ROOT, SAMPLES
 from visionfit.geometry.points import change_axes
 from visionfit.io.point_files import parse_points
 
@@ -87,6 +91,30 @@ def test_transforms():
     assert np.std(noisy) == pytest.approx(0.1, rel=0.1)
 
 
+@pytest.mark.parametrize("make", [
+    lambda: vf.ellipse_points((0, 0), (2, 1), n="x"), lambda: vf.ellipse_points((0, 0), (2, 1), n=None),
+    lambda: vf.ellipse_points((0, 0), (2, 1), n=math.inf), lambda: vf.ellipse_points((0, 0), (2, 1), n=5, noise="x"),
+    lambda: vf.ellipse_points((0, 0), (2, 1), n=5, noise=math.inf),
+    lambda: vf.translate([[1, 2]], (1, 2, 3)), lambda: vf.translate("abc", (1, 2)),
+    lambda: vf.translate([[1, 2, 3]], (1, 2)), lambda: vf.rotate([[1, 2]], "x"),
+    lambda: vf.rotate([[1, 2]], math.nan), lambda: vf.rotate([[1, 2]], 1.0, about=None),
+    lambda: change_axes([[1, 2]], "origin"), lambda: vf.perturb([[1, 2]], 0.1, seed="x"),
+    lambda: vf.perturb([[1, 2]], 0.1, seed=-1), lambda: vf.perturb([[1, 2]], "0.1"),
+    lambda: vf.perturb([[1, 2]], math.nan)])
+def test_point_set_helpers_say_what_was_wrong(make):
+    # these were TypeErrors and ValueErrors of math and numpy (broadcast shapes, SeedSequence, int('x'))
+    with pytest.raises(vf.FitError):
+        make()
+
+
+@pytest.mark.parametrize("n", [-1, 2.5, "x", None, True])
+def test_ellipse_sample_refuses_what_is_no_number_of_points(n):
+    with pytest.raises(vf.ConicError, match="number of points"):
+        vf.Ellipse((0, 0), (2, 1), 0).sample(n)
+    assert vf.Ellipse((0, 0), (2, 1), 0).sample(np.int64(3)).shape == (3, 2)
+    assert vf.Ellipse((0, 0), (2, 1), 0).sample(0).shape == (0, 2)
+
+
 # --- nothing dropped or misread on load ----------------------------------------------------
 @pytest.mark.parametrize("count", ["inf", "1e400", "nan", "-3", "2.0", "+2", "0x2", "2_0"])
 def test_a_count_line_that_is_not_a_whole_number_is_an_error_naming_the_line(count):
@@ -159,3 +187,77 @@ def test_ctrl_c_during_a_save_leaves_no_truncated_file(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         vf.save_points(tmp_path / "new.csv", np.ones((50, 2)))
     assert list(tmp_path.iterdir()) == []
+
+
+def _load_in_a_child(path) -> str:
+    """What load_points says of ``path``, in a child process that a hang cannot stop the tests with."""
+    code = (f"import visionfit as vf\ntry:\n    print(len(vf.load_points({str(path)!r})))\n"
+            "except vf.PointFileError as e:\n    print(e)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    return done.stdout
+
+
+def test_a_named_pipe_nothing_writes_to_is_no_hang(tmp_path):
+    # open() of a named pipe waits for a writer: `visionfit fit PIPE` hung until killed
+    pipe = tmp_path / "pipe.txt"
+    os.mkfifo(pipe)
+    assert "no points in the file" in _load_in_a_child(pipe)
+
+
+def test_a_named_pipe_is_read_as_its_writer_writes(tmp_path):
+    pipe = tmp_path / "pipe.txt"
+    os.mkfifo(pipe)
+
+    def write():
+        while True:
+            try:
+                pipe.write_text("5\n1 2\n3 4\n5 7\n8 1\n2 9\n")
+                return
+            except BrokenPipeError:    # a reader that came before this writer had opened, and left
+                continue
+
+    writer = threading.Thread(target=write, daemon=True)
+    writer.start()
+    for _ in range(100):               # a reader sees the data once the writer has the pipe open
+        got = _load_in_a_child(pipe).strip()
+        if got == "5":
+            break
+        assert got.endswith("no points in the file")
+    assert got == "5"
+    writer.join(timeout=10)
+
+
+@pytest.mark.parametrize("path, message", [(None, "expected the path"), (3, "expected the path"),
+                                           ("a\0b.txt", "NUL character"), ("x" * 300, "too long")])
+def test_a_path_that_is_no_file_name_is_a_point_file_error(path, message):
+    with pytest.raises(vf.PointFileError, match=message):
+        vf.load_points(path)
+
+
+def test_a_bytes_path_is_read(tmp_path):
+    vf.save_points(tmp_path / "p.txt", [[1, 2], [3, 4]])
+    assert vf.load_points(os.fsencode(tmp_path / "p.txt")).tolist() == [[1, 2], [3, 4]]
+
+
+@pytest.mark.parametrize("points, message", [([1, 2, 3], "shape"), (np.zeros((4, 3)), "shape"), ("abc", "numbers"),
+                                             (None, "shape"), ([[np.nan, 1]], "NaN"), ([[1, 2], [3]], "numbers")])
+def test_points_that_no_point_file_can_hold_are_refused_before_writing(tmp_path, points, message):
+    # (4, 3) was reshaped into six made-up points; [1, 2, 3] and "abc" were ValueError tracebacks
+    with pytest.raises(vf.PointFileError, match=message):
+        vf.save_points(tmp_path / "p.txt", points)
+    assert not (tmp_path / "p.txt").exists()
+
+
+def test_a_contour_and_no_points_are_written():
+    from visionfit.io.point_files import format_points
+    assert format_points(np.array([[[1, 2]], [[3, 4]]])) == "2\n1.000000 2.000000\n3.000000 4.000000\n"
+    assert format_points([]) == "0\n"
+
+
+@pytest.mark.parametrize("path, words", [(None, "expected a file name"), ("", "an empty file name"),
+                                         ("a\0b.txt", "NUL character")])
+def test_saving_to_no_file_name_is_a_point_file_error(path, words):
+    # a TypeError of os.fspath, or a ValueError (embedded null byte) from the write
+    with pytest.raises(vf.PointFileError, match=words):
+        vf.save_points(path, [[1, 2]])

@@ -28,6 +28,8 @@ def describe_os_error(exc: OSError) -> str:
         return "no such file or folder"
     if code == errno.EISDIR:
         return "it is a folder"
+    if code == errno.EEXIST:          # mkdir of a folder where a file is
+        return "a file of that name is in the way"
     if code == errno.ENOTDIR:
         return "a part of the path is not a folder"
     if code == errno.EROFS:
@@ -35,6 +37,31 @@ def describe_os_error(exc: OSError) -> str:
     if code == errno.ENAMETOOLONG:
         return "the file name is too long"
     return exc.strerror or str(exc)
+
+
+def path_text(path) -> str:
+    """``path`` (str, bytes or path-like) as a str, or an ``OSError`` (EINVAL) whose text says why
+    it names no file: not a path, empty, or with a NUL character. Callers say it with
+    :func:`describe_os_error`, as any other OS error.
+
+    Examples
+    --------
+    >>> path_text(b"out.png")
+    'out.png'
+    >>> describe_os_error(_no_file_name(None))
+    'expected a file name, got NoneType'
+    """
+    try:
+        text = os.fsdecode(path)
+    except TypeError:
+        raise _no_file_name(path) from None
+    if not text or "\0" in text:
+        raise OSError(errno.EINVAL, "an empty file name" if not text else "a file name with a NUL character")
+    return text
+
+
+def _no_file_name(path) -> OSError:
+    return OSError(errno.EINVAL, f"expected a file name, got {type(path).__name__}")
 
 
 @contextmanager
