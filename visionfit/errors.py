@@ -34,3 +34,8 @@ class ParameterError(VisionfitError, ValueError):
 
 class DrawError(VisionfitError, ValueError):
     """The image or the things to draw cannot be rendered or written."""
+
+
+class RecordError(VisionfitError, ValueError):
+    """A saved record (the dict of a Detection or a FitResult, as their ``to_dict`` make, or
+    its JSON) is not one: a key missing, a value of the wrong type or shape."""

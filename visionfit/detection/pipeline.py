@@ -19,7 +19,7 @@ bowls (crowds, rows, single glyphs: ``embedded``, ``text_lines``, ``counters``) 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from functools import partial
 
 import numpy as np
@@ -27,13 +27,12 @@ import numpy as np
 from .._arrays import median
 from .._pages import small_pages
 from ..fitting.many.dispatch import fit_many
-from ..fitting.registry import FitResult
-from ..geometry.conics import Conic, Ellipse
 from .arcs import find_arcs
 from .candidate_fits import direct_fits
 from .candidates import Candidate, in_axis_range
 from .closed_ends import with_closed_ends
 from .color import edge_image
+from .detections import Detection, fit_result_from_dict
 from .duplicates import without_duplicates
 from .edges import EdgeMap, detect_edges
 from .final_corrections import blur_corrected, spread
@@ -78,100 +77,6 @@ FINAL_XTOL = 1e-4
 
 #: Verified ellipses at least this well supported claim their edge points.
 CLAIM_SCORE = 0.8
-
-
-@dataclass
-class Detection:
-    """One detected ellipse.
-
-    Attributes
-    ----------
-    ellipse : Ellipse
-        The ellipse (after the blur-bias correction when ``correct_blur``).
-    score : float
-        Supported fraction of the perimeter, 0..1.
-    coverage : float
-        Fraction of the ellipse's sectors with support.
-    polarity : int
-        +1 when the ellipse is darker than its outside (gradient points out), -1 when brighter.
-    contrast : float
-        Median gradient magnitude of the supporting points, in units of the high
-        Canny threshold (so 1.0 is the weakest edge Canny starts a chain from).
-    points : ndarray, shape (N, 2)
-        The sub-pixel edge points that support it (those it was fitted to).
-    fit : FitResult
-        The fit to ``points`` (residual ``fit.rms_orthogonal``, status, iterations).
-    method : str
-        The fitter that made ``fit``.
-    source : str
-        What proposed it: "arc" or "arc pair"; "region" (``detect(source="regions")``: an
-        outline of a thresholded region; then ``points`` are the outline points it was fitted
-        to and ``contrast`` is the gray step across the outline as a fraction of the image's
-        range); "stroke" for the centre line of a thin line-drawn ellipse (see
-        :mod:`~visionfit.detection.strokes`).
-    width : float or None
-        A stroke's line width, pixels; None for an edge.
-    edges : (Ellipse, Ellipse) or None
-        A stroke's inner and outer edge; None for an edge.
-    """
-
-    ellipse: Ellipse
-    score: float
-    coverage: float
-    polarity: int
-    contrast: float
-    points: np.ndarray = field(repr=False)
-    fit: FitResult = field(repr=False)
-    method: str = "geometric"
-    source: str = "arc"
-    width: float | None = None
-    edges: tuple[Ellipse, Ellipse] | None = field(default=None, repr=False)
-
-    def to_dict(self) -> dict:
-        """JSON-ready, and :meth:`from_dict` restores it exactly."""
-        return {
-            "ellipse": self.ellipse.to_dict(),
-            "score": self.score,
-            "coverage": self.coverage,
-            "polarity": self.polarity,
-            "contrast": self.contrast,
-            "points": self.points.tolist(),
-            "fit": self.fit.to_dict(),
-            "method": self.method,
-            "source": self.source,
-            "width": self.width,
-            "edges": None if self.edges is None else [e.to_dict() for e in self.edges],
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict) -> Detection:
-        return cls(ellipse=Ellipse.from_dict(d["ellipse"]), score=float(d["score"]),
-                   coverage=float(d["coverage"]), polarity=int(d["polarity"]),
-                   contrast=float(d["contrast"]),
-                   points=np.asarray(d["points"], dtype=float).reshape(-1, 2),
-                   fit=fit_result_from_dict(d["fit"]), method=d["method"], source=d["source"],
-                   width=None if d.get("width") is None else float(d["width"]),
-                   edges=None if d.get("edges") is None else tuple(Ellipse.from_dict(e) for e in d["edges"]))
-
-
-_FIT_FIELDS = {"method", "kind", "coefficients", "rms_algebraic", "rms_orthogonal", "n_points",
-               "normalized", "converged", "status", "message", "iterations", "center",
-               "semi_axes", "angle", "eccentricity", "area", "perimeter", "covariance", "sigma", "std_errors"}
-
-
-def fit_result_from_dict(d: dict) -> FitResult:
-    """Rebuild a :class:`FitResult` from its ``to_dict()``."""
-    conic = None if d["coefficients"] is None else Conic(d["coefficients"])
-    ellipse = Ellipse(d["center"], d["semi_axes"], d["angle"]) if "area" in d else None
-    nan = float("nan")
-    return FitResult(method=d["method"], conic=conic, kind=d["kind"], ellipse=ellipse,
-                     rms_algebraic=nan if d["rms_algebraic"] is None else d["rms_algebraic"],
-                     rms_orthogonal=nan if d["rms_orthogonal"] is None else d["rms_orthogonal"],
-                     n_points=d["n_points"], normalized=d["normalized"], converged=d["converged"],
-                     status=d["status"], message=d["message"], iterations=d["iterations"],
-                     covariance=None if d.get("covariance") is None else np.asarray(d["covariance"], dtype=float),
-                     sigma=nan if d.get("sigma") is None else d["sigma"],
-                     details={k: v for k, v in d.items() if k not in _FIT_FIELDS})
 
 
 @small_pages
