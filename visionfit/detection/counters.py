@@ -101,7 +101,7 @@ def without_counters(detections: list, gray: np.ndarray) -> list:
     >>> detect(cell)             # the loop of a bold 6, on both its edges
     []
     """
-    image = gray if gray.ndim == 2 else gray[:, :, 0]
+    image = gray if gray.ndim == 2 else np.ascontiguousarray(gray[:, :, 0])     # one copy, not one per lookup
     ellipses = [d.ellipse for d in detections]
     return [d for k, d in enumerate(detections) if not glyph_loop(d.ellipse, image, ellipses[:k] + ellipses[k + 1:])]
 
@@ -162,6 +162,10 @@ def _ink_goes_on(ellipse: Ellipse, gray: np.ndarray, level: float, ink_dark: boo
     """Whether the ink connected to the ring (in a window of :data:`REACH` semi-major axes)
     goes on beyond it as a mark of its own: not out of the window (other than at the image's
     border), not inside the ``others`` ellipses, as wide as the ring (:data:`SAME_PEN`)."""
+    margin = _EDGE_MARGIN if ink_inside else max(_EDGE_MARGIN, 0.5 * thickness)
+    far = (0.0 if ink_inside else thickness) + margin
+    if not _ink_on(ellipse, gray, level, ink_dark, far + 1.0, thickness):
+        return False        # nothing crosses a ring just beyond the ink's: it does not go on
     reach = REACH * ellipse.a + 2.0
     x0, y0 = (max(0, math.floor(c - reach)) for c in ellipse.center)
     x1 = min(gray.shape[1], math.ceil(ellipse.center[0] + reach) + 1)
@@ -169,30 +173,44 @@ def _ink_goes_on(ellipse: Ellipse, gray: np.ndarray, level: float, ink_dark: boo
     ink = ((gray[y0:y1, x0:x1] < level) == ink_dark).astype(np.uint8)
     local = Ellipse((ellipse.center[0] - x0, ellipse.center[1] - y0), ellipse.semi_axes, ellipse.angle)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(ink, connectivity=8)
-    sign = -1.0 if ink_inside else 1.0
-    on_ring = np.rint(sampled(labels.astype(np.float32), local, (sign * (1.0 + 0.5 * thickness),))[0]).astype(np.intp)
+    grow = (-1.0 if ink_inside else 1.0) * (1.0 + 0.5 * thickness)
+    on = Ellipse(local.center, (local.a + grow, max(local.b + grow, 0.5)), local.angle).sample(64)
+    columns = np.clip(np.rint(on[:, 0]).astype(np.intp), 0, ink.shape[1] - 1)
+    rows = np.clip(np.rint(on[:, 1]).astype(np.intp), 0, ink.shape[0] - 1)
+    on_ring = labels[rows, columns]
     on_ring = on_ring[on_ring > 0]
     if on_ring.size == 0:
         return False
     ring = np.bincount(on_ring, minlength=count).argmax()
-    left, top, width, height = stats[ring, :4]
+    left, top, width, height = (int(v) for v in stats[ring, :4])
     leaves = (left == 0 < x0, top == 0 < y0, left + width == ink.shape[1] and x1 < gray.shape[1],
               top + height == ink.shape[0] and y1 < gray.shape[0])
     if any(leaves):
         return False
-    # the ring's far side is measured (a hole's), or is the outline itself (a loop's outer edge)
-    margin = _EDGE_MARGIN if ink_inside else max(_EDGE_MARGIN, 0.5 * thickness)
-    near = np.zeros(ink.shape, np.uint8)
-    covers = [(local, (0.0 if ink_inside else thickness) + margin)]
-    covers += [(Ellipse((e.center[0] - x0, e.center[1] - y0), e.semi_axes, e.angle), margin) for e in others
-               if math.dist(e.center, ellipse.center) < reach + e.a]
+    # the mark alone, in its bounding box with a margin of one pixel of no ink all round
+    mark = np.pad((labels[top:top + height, left:left + width] == ring).astype(np.uint8), 1)
+    near = np.zeros(mark.shape, np.uint8)
+    shift = (x0 + left - 1, y0 + top - 1)
+    covers = [(ellipse, far)]
+    covers += [(e, margin) for e in others if math.dist(e.center, ellipse.center) < reach + e.a]
     for e, by in covers:
-        centre = tuple(round(v * 16) for v in e.center)
+        centre = tuple(round((v - origin) * 16) for v, origin in zip(e.center, shift))
         axes = tuple(round((v + by) * 16) for v in e.semi_axes)
         cv2.ellipse(near, centre, axes, math.degrees(e.angle), 0, 360, 1, -1, cv2.LINE_8, 4)
-    mark = (labels == ring).astype(np.uint8)
     beyond = (mark > 0) & (near == 0)
     if np.count_nonzero(beyond) < BEYOND * thickness * ellipse.a:
         return False
     pen = 4.0 * float(cv2.distanceTransform(mark, cv2.DIST_L2, 3)[beyond].mean()) - 2.0
     return SAME_PEN[0] * thickness <= pen <= SAME_PEN[1] * thickness
+
+
+def _ink_on(ellipse: Ellipse, gray: np.ndarray, level: float, ink_dark: bool, grow: float, thickness: float) -> bool:
+    """Whether any ink lies on the ellipse grown by ``grow`` px, looked at every quarter of
+    ``thickness`` along it (the nearest pixels)."""
+    axes = (ellipse.a + grow, max(ellipse.b + grow, 0.5))
+    count = int(np.clip(2.0 * math.pi * axes[0] / max(0.25 * thickness, 0.5), 64, 4096))
+    on = Ellipse(ellipse.center, axes, ellipse.angle).sample(count)
+    columns, rows = (np.rint(on[:, k]).astype(np.intp) for k in (0, 1))
+    inside = (columns >= 0) & (columns < gray.shape[1]) & (rows >= 0) & (rows < gray.shape[0])
+    return bool(np.any((gray[rows[inside], columns[inside]] < level) == ink_dark))
+
