@@ -45,7 +45,8 @@ from .._arrays import median, row_medians
 from ..geometry.conics import Ellipse
 from .plausibility import sampled
 
-__all__ = ["BEYOND", "HOLE_THICKNESS", "INK_CONTRAST", "LOOP_THICKNESS", "REACH", "RING_SHARE", "SAME_PAPER", "SAME_PEN", "glyph_loop", "without_counters"]
+__all__ = ["BEYOND", "HOLE_THICKNESS", "INK_CONTRAST", "LOOP_THICKNESS", "REACH", "RING_SHARE", "SAME_PAPER",
+           "SAME_PEN", "glyph_loop", "without_counters"]
 
 #: Share of the directions in which the ring's ink is within half of its median thickness.
 RING_SHARE = 0.7
@@ -81,7 +82,7 @@ REACH = 4.0
 _LEVEL_OFFSET = 2.0
 _STEP = 0.5
 
-#: The runs are sampled at least this finely per semi-minor axis (a sixteenth of it, or 0.5 px).
+#: The runs are sampled in steps of the semi-minor axis over this (or of ``_STEP``, if more).
 _STEPS_PER_AXIS = 16.0
 
 #: Ink within this distance (px) of the ring's far side is the ring's own (its blurred edge).
