@@ -298,17 +298,6 @@ def closed_form_feet(local, a, b, todo, t, ct, st) -> None:
         ct[todo], st[todo] = np.cos(t[todo]), np.sin(t[todo])
 
 
-def solution_parameters(sol: "GeometricSolution", ellipse) -> np.ndarray:
-    """The solver's foot parameters t_i re-expressed on ``ellipse`` (canonical
-    a >= b and angle, which may swap the solver's axes or flip their signs)."""
-    a, b = sol.semi_axes
-    c, s = math.cos(sol.angle), math.sin(sol.angle)
-    x, y = a * np.cos(sol.t), b * np.sin(sol.t)
-    model = np.column_stack([c * x - s * y + sol.center[0], s * x + c * y + sol.center[1]])
-    local = ellipse.to_local(model)
-    return np.arctan2(local[:, 1] / ellipse.b, local[:, 0] / ellipse.a)
-
-
 def _no_descent(grad, gtol=1e-6):
     """No damped step lowers the cost: a minimum if the gradient (``grad()``) is (numerically) zero."""
     gnorm = float(np.max(np.abs(grad())))
@@ -359,7 +348,8 @@ def fit_geometric_ellipse(
     solver : "lm" (Levenberg-Marquardt, default) or "gn" (Gauss-Newton as in the study).
     xtol : stop when every parameter step is below ``xtol`` relative to the
         parameter (lengths in units of the data's RMS radius, angles in radians).
-    ftol : LM also stops when an accepted step lowers the cost by less than this fraction.
+    ftol : LM also stops when an accepted step lowers the cost by less than this fraction;
+        Gauss-Newton when two steps in a row raise it by at most this fraction, as predicted.
     max_iter : most iterations.
     max_axis_ratio : a semi-axis (or the centre's distance) beyond this many data
         extents means the best ellipse runs off to infinity: status "unbounded".
@@ -421,6 +411,7 @@ class Run:
         self.lam, self.nu = (1e-3, 2.0) if solver == "lm" else (0.0, 2.0)
         self.status, self.message = "max_iterations", f"stopped after {max_iter} iterations without converging"
         self.iterations = 0
+        self.flat = (0, math.inf)    # Gauss-Newton's rounding steps in a row, and the last step
         self.axis_history = []
         self.done = max_iter <= 0
 
@@ -462,8 +453,19 @@ class Run:
             self._stop("converged", f"step below xtol={self.xtol:g}")
         elif lm and 0 <= relative_drop < self.ftol:
             self._stop("converged", f"relative cost decrease below ftol={self.ftol:g}")
+        elif not lm and self._flat_twice(relative_drop, (cost - predicted) / max(cost, 1e-300), dp / (1 + abs(p))):
+            self._stop("converged", f"the cost stopped falling (two rounding steps within ftol={self.ftol:g}: at a minimum)")
         else:          # the status is still the initial "max_iterations": only _stop changes it
             self.done = self.iterations >= self.max_iter
+
+    def _flat_twice(self, drop, predicted_drop, relative_step) -> bool:
+        """This Gauss-Newton step and the last neither lowered the cost nor raised it by over ftol, as predicted,
+        nor shrank below half the step before: rounding steps at a minimum (a flat one may never meet xtol)."""
+        count, last = self.flat
+        step = float(np.abs(relative_step).max())
+        flat = -self.ftol <= drop <= 0 and predicted_drop <= self.ftol and step >= last / 2
+        self.flat = (count + 1 if flat else 0, step)
+        return self.flat[0] >= 2
 
     def _stop(self, status, message):
         self.status, self.message, self.done = status, message, True

@@ -13,7 +13,7 @@ from ..geometry.conic_algebra import _central_geometry, classify, wrap_angle
 from ..geometry.conics import Conic, Ellipse
 from . import lean
 from .algebraic import ALGEBRAIC_FITTERS, fit_fitzgibbon, no_ellipse_through
-from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius, solution_parameters
+from .geometric import SOLVERS, fit_geometric_ellipse, rms_radius
 from .geometric_small import SMALL_N, fit_small
 from .jeffreys import fit_jeffreys_ellipse
 from .lean import caller_coefficients
@@ -22,7 +22,7 @@ from .result import FitResult, LazyFitResult, _kept, ellipse_conic  # noqa: F401
 from .runaway import settled
 from .sampson import fit_sampson_ellipse
 from .statistical import STATISTICAL_FITTERS
-from .uncertainty import bound_at_fit, fit_covariance, residual_sigma
+from .uncertainty import bound_at_fit, fit_covariance, residual_sigma, solution_parameters
 from .validation import (  # noqa: F401  (re-exported: fit_many and crosscheck read them here)
     COLLINEAR_TOL,
     MAX_COORDINATE,

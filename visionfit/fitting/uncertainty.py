@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import FitError
 from ..geometry.conics import Ellipse
 from ..geometry.ellipse_distance import foot_points_local
-from .geometric import tall_qr_r
+from .geometric import GeometricSolution, tall_qr_r
 
 #: Order of the parameters in every covariance matrix.
 PARAMETERS = ("cx", "cy", "a", "b", "angle")
@@ -180,3 +180,14 @@ def standard_errors(covariance) -> dict | None:
     if covariance is None:
         return None
     return {k: float(math.sqrt(max(v, 0.0))) for k, v in zip(PARAMETERS, np.diag(covariance))}
+
+
+def solution_parameters(sol: GeometricSolution, ellipse) -> np.ndarray:
+    """The solver's foot parameters t_i re-expressed on ``ellipse`` (canonical
+    a >= b and angle, which may swap the solver's axes or flip their signs)."""
+    a, b = sol.semi_axes
+    c, s = math.cos(sol.angle), math.sin(sol.angle)
+    x, y = a * np.cos(sol.t), b * np.sin(sol.t)
+    model = np.column_stack([c * x - s * y + sol.center[0], s * x + c * y + sol.center[1]])
+    local = ellipse.to_local(model)
+    return np.arctan2(local[:, 1] / ellipse.b, local[:, 0] / ellipse.a)
