@@ -98,3 +98,5 @@ def test_gauss_newton_stops_at_the_flat_minimum_and_an_early_stop_says_so():
     early = vf.fit(SHORT_ARC, "geometric", init="fitzgibbon", solver="gn", max_iter=3)
     assert early.status == "max_iterations" and not early.converged and early.iterations == 3
     assert early.details["cost"] > default.details["cost"] * (1 + 1e-9)   # not yet at the minimum
+    assert "solver='lm'" in early.message              # what to do about it
+    assert "solver" not in vf.fit(SHORT_ARC, "geometric", init="fitzgibbon", max_iter=3).message
