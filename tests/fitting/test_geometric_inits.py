@@ -100,3 +100,16 @@ def test_gauss_newton_stops_at_the_flat_minimum_and_an_early_stop_says_so():
     assert early.details["cost"] > default.details["cost"] * (1 + 1e-9)   # not yet at the minimum
     assert "solver='lm'" in early.message              # what to do about it
     assert "solver" not in vf.fit(SHORT_ARC, "geometric", init="fitzgibbon", max_iter=3).message
+
+
+def test_an_undamped_gauss_newton_run_off_says_so():
+    """From a start 5% off in its angle, plain Gauss-Newton on this thin ellipse (1:11) overshoots
+    to a semi-axis thousands of extents out, where LM from the same start finds the minimum."""
+    e = vf.Ellipse((0, 0), (55, 5), 0.3)
+    pts = vf.perturb(e.sample(40, 0.0, 3.0), 0.1, seed=2)
+    start = vf.Ellipse(e.center, e.semi_axes, e.angle + 0.05)
+    lm = vf.fit(pts, "geometric", init=start)
+    _assert_honestly_converged(lm)
+    gn = vf.fit(pts, "geometric", init=start, solver="gn")
+    assert gn.status == "unbounded" and not gn.converged and "solver='lm'" in gn.message
+    assert "solver" not in vf.fit(sample_points("ptsesp1"), "geometric").message     # LM's own: no hint

@@ -212,6 +212,8 @@ def iterative_result(method, pts, normalize, details, sol) -> FitResult:
         message += "; or the given starting ellipse is too far from the points (try the default start)"
     if sol.status == "max_iterations" and details.get("solver") == "gn":
         message += "; plain Gauss-Newton does not damp its steps, which can circle a minimum (solver='lm' does)"
+    if sol.status == "unbounded" and details.get("solver") == "gn":
+        message += "; or plain Gauss-Newton's undamped steps ran off (solver='lm' damps them)"
     common = dict(iterations=sol.iterations, status=sol.status, message=message,
                   converged=sol.converged, details=details)
     if sol.status in ("unbounded", "degenerate"):
