@@ -106,8 +106,9 @@ def _fitted_width(xs: np.ndarray, profiles: np.ndarray, separation: float) -> tu
     the levels beside the band (:func:`_levels_agree`), else to each with its own levels, the
     worst fitting left out (:data:`TRIM`)."""
     profiles = np.atleast_2d(profiles)
-    if len(profiles) == 1 or _levels_agree(xs, profiles, separation):
-        return _answer(_fit(xs, np.median(profiles, axis=0)[None, :], np.array([separation, 1.0])))
+    middle = np.median(profiles, axis=0)
+    if len(profiles) == 1 or _levels_agree(xs, profiles, separation, middle):
+        return _answer(_fit(xs, middle[None, :], np.array([separation, 1.0])))
     fitted = _fit(xs, profiles, np.array([separation, 1.0]))
     if fitted is None:
         return None
@@ -118,14 +119,14 @@ def _fitted_width(xs: np.ndarray, profiles: np.ndarray, separation: float) -> tu
     return _answer(fitted)
 
 
-def _levels_agree(xs: np.ndarray, profiles: np.ndarray, separation: float) -> bool:
+def _levels_agree(xs: np.ndarray, profiles: np.ndarray, separation: float, middle: np.ndarray) -> bool:
     """Whether the profiles' levels beyond the edges (farther than :data:`SIDE_MARGIN` from
-    them, on each side) vary between the profiles by at most :data:`LEVELS_AGREE` of the median
-    profile's range (interquartile ranges of each profile's median level there)."""
+    them, on each side) vary between the profiles by at most :data:`LEVELS_AGREE` of the range of
+    ``middle``, their median profile (interquartile ranges of each profile's median level there)."""
     side = 0.5 * separation + SIDE_MARGIN
     inside, outside = (np.median(profiles[:, part], axis=1) for part in (xs < -side, xs > side))
     spread = max(np.subtract(*np.percentile(levels, [75, 25])) for levels in (inside, outside))
-    return bool(spread <= LEVELS_AGREE * np.ptp(np.median(profiles, axis=0)))
+    return bool(spread <= LEVELS_AGREE * np.ptp(middle))
 
 
 def _fit(xs: np.ndarray, profiles: np.ndarray, start: np.ndarray) -> np.ndarray | None:

@@ -119,7 +119,7 @@ def glyph_loop(ellipse: Ellipse, gray: np.ndarray, others=()) -> bool:
     for ink_inside in (False, True):
         ink_dark = bool(inside < outside) == ink_inside
         thickness = _ring_thickness(ellipse, gray, level, ink_dark, ink_inside)
-        if thickness is not None and _same_paper(ellipse, gray, thickness, ink_inside) \
+        if thickness is not None and _same_paper(ellipse, gray, thickness, ink_inside, outside if ink_inside else inside) \
                 and _ink_goes_on(ellipse, gray, level, ink_dark, ink_inside, thickness, others):
             return True
     return False
@@ -150,11 +150,11 @@ def _ring_thickness(ellipse: Ellipse, gray: np.ndarray, level: float, ink_dark: 
     return thickness if low * ellipse.b <= thickness <= high * ellipse.b else None
 
 
-def _same_paper(ellipse: Ellipse, gray: np.ndarray, thickness: float, ink_inside: bool) -> bool:
-    """Whether the gray levels on the ring's two sides agree (:data:`SAME_PAPER`)."""
+def _same_paper(ellipse: Ellipse, gray: np.ndarray, thickness: float, ink_inside: bool, near_side: float) -> bool:
+    """Whether the gray levels on the ring's two sides agree (:data:`SAME_PAPER`): ``near_side``,
+    the outline's level on the paper's side, and the level beyond the ink."""
     sign = -1.0 if ink_inside else 1.0
-    near_side, on_ink, far_side = row_medians(sampled(gray, ellipse, (
-        -sign * _LEVEL_OFFSET, sign * 0.5 * thickness, sign * (thickness + _LEVEL_OFFSET))))
+    on_ink, far_side = row_medians(sampled(gray, ellipse, (sign * 0.5 * thickness, sign * (thickness + _LEVEL_OFFSET))))
     return abs(far_side - near_side) <= SAME_PAPER * abs(on_ink - near_side)
 
 
