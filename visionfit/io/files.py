@@ -60,6 +60,29 @@ def path_text(path) -> str:
     return text
 
 
+def path_to_read(path, what: str, error: type[Exception]) -> str:
+    """``path`` (str, bytes or path-like) of the file to read, as a str, or ``error`` saying that
+    it is no path or an empty one (``Path("")`` would be the current folder); ``what`` names the
+    file with its article ("an image file").
+
+    Examples
+    --------
+    >>> path_to_read(b"rim.png", "an image file", ValueError)
+    'rim.png'
+    >>> path_to_read("", "a point file", ValueError)
+    Traceback (most recent call last):
+    ...
+    ValueError: no point file named: the path is empty
+    """
+    try:
+        text = os.fsdecode(path)
+    except TypeError:
+        raise error(f"expected the path of {what}, got {type(path).__name__}") from None
+    if not text:
+        raise error(f"no {what.split(' ', 1)[1]} named: the path is empty")
+    return text
+
+
 def _no_file_name(path) -> OSError:
     return OSError(errno.EINVAL, f"expected a file name, got {type(path).__name__}")
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from .._arrays import row_blocks
 from ..errors import DrawError, ImageError, ParameterError
-from .files import describe_os_error, path_text, write_bytes
+from .files import describe_os_error, path_text, path_to_read, write_bytes
 from .image_header import ORIENTED_FORMATS, apply_orientation, read_header
 
 #: Luma weights (ITU-R BT.601, as OpenCV and scikit-image's rgb2gray use near enough) for R, G, B.
@@ -128,13 +128,7 @@ def decode_image(data: bytes, source: str = "the image", *, max_pixels: int = DE
 
 def _file_bytes(path) -> tuple[bytes, str]:
     """The bytes of the image file at ``path`` (str, bytes or path-like) and its name for messages."""
-    try:
-        name = os.fsdecode(path)
-    except TypeError:
-        raise ImageError(f"expected the path of an image file, got {type(path).__name__}") from None
-    if not name:
-        raise ImageError("no image file named: the path is empty")     # Path("") would be the current folder
-    path = Path(name)
+    path = Path(path_to_read(path, "an image file", ImageError))
     try:
         mode = os.stat(path).st_mode
     except ValueError:                      # os.stat's refusal of a NUL character

@@ -23,7 +23,7 @@ import stat
 import numpy as np
 
 from ..errors import PointFileError
-from .files import describe_os_error, path_text, write_text
+from .files import describe_os_error, path_text, path_to_read, write_text
 
 _SEPARATORS = re.compile(r"[\s,;]+")
 
@@ -118,12 +118,7 @@ def load_points(path) -> np.ndarray:
         When ``path`` is no path, or the file is missing, unreadable, or holds anything
         but points.
     """
-    try:
-        path = os.fsdecode(path)
-    except TypeError:
-        raise PointFileError(f"expected the path of a point file, got {type(path).__name__}") from None
-    if not path:
-        raise PointFileError("no point file named: the path is empty")
+    path = path_to_read(path, "a point file", PointFileError)
     try:
         raw = _file_bytes(path)
     except ValueError:                  # a NUL character in the name
