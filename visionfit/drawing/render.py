@@ -158,8 +158,6 @@ def as_drawable_image(image) -> np.ndarray:
         arr = np.asarray(image)
     except (TypeError, ValueError) as exc:
         raise DrawError(f"the image is not an array of numbers ({exc})") from None
-    if arr.dtype.kind not in "biuf":      # not numpy's integer test: it counts timedelta64 in
-        raise DrawError(f"cannot draw on an image of dtype {arr.dtype}: use bool, integer or float pixels")
     return to_rgb8(arr)
 
 

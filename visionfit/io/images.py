@@ -357,7 +357,7 @@ def to_rgb8(image) -> np.ndarray:
     elif img.dtype.kind in _PIXEL_KINDS:
         out = _stretched_to_uint8(img)
     else:
-        raise DrawError(f"cannot draw on an image of dtype {img.dtype}")
+        raise DrawError(f"cannot draw on an image of dtype {img.dtype}: use bool, integer or float pixels")
     if out.ndim == 2 or out.shape[2] == 1:
         return cv2.cvtColor(out.reshape(out.shape[0], out.shape[1]), cv2.COLOR_GRAY2RGB)
     if out.shape[2] == 4:
