@@ -22,7 +22,12 @@ from .result import FitResult, LazyFitResult, _kept, ellipse_conic  # noqa: F401
 from .runaway import settled
 from .sampson import fit_sampson_ellipse
 from .statistical import STATISTICAL_FITTERS
-from .uncertainty import bound_at_fit, fit_covariance, residual_sigma, solution_parameters
+from .uncertainty import (
+    bound_at_fit,
+    fit_covariance,
+    residual_sigma,
+    solution_parameters,
+)
 from .validation import (  # noqa: F401  (re-exported: fit_many and crosscheck read them here)
     COLLINEAR_TOL,
     MAX_COORDINATE,
@@ -380,8 +385,7 @@ def fit(points, method: str = "fitzgibbon", *, normalize: bool | None = None, **
     """
     if method not in METHODS:
         raise FitError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    if not (normalize is None or normalize is True or normalize is False):
-        check_normalize(normalize)
+    check_normalize(normalize)
     framed = lean.clear_frame(points, method in ("hyper", "geometric"))
     if framed is None:
         pts = _kept(as_points(points), points)

@@ -33,9 +33,7 @@ def ellipse_points(center, semi_axes, angle=0.0, n=50, t_range=(0.0, 2 * math.pi
     """
     if isinstance(n, (bool, np.bool_)) or not isinstance(n, Real) or not math.isfinite(n) or int(n) != n or n < 1:
         raise FitError(f"the number of points must be a positive whole number, got {n!r}")
-    noise = _finite("noise", noise, "a non-negative standard deviation")
-    if noise < 0:
-        raise FitError(f"noise must be a non-negative standard deviation, got {noise!r}")
+    noise = _noise(noise)
     pts = Ellipse(center, semi_axes, angle).sample(int(n), *t_range)
     return perturb(pts, noise, seed) if noise > 0 else pts
 
@@ -45,6 +43,14 @@ def _finite(name: str, value, what: str = "a finite number") -> float:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, Real) or not math.isfinite(value):
         raise FitError(f"{name} must be {what}, got {value!r}")
     return float(value)
+
+
+def _noise(value) -> float:
+    """A noise level as a float, or a FitError unless it is a finite number >= 0."""
+    noise = _finite("noise", value, "a non-negative standard deviation")
+    if noise < 0:
+        raise FitError(f"noise must be a non-negative standard deviation, got {noise!r}")
+    return noise
 
 
 def _xy(name: str, value) -> np.ndarray:
@@ -90,9 +96,7 @@ def change_axes(points, origin, angle=0.0) -> np.ndarray:
 
 def perturb(points, sigma, seed=None) -> np.ndarray:
     """Points with independent Gaussian noise of standard deviation ``sigma`` on x and y."""
-    sigma = _finite("noise", sigma, "a non-negative standard deviation")
-    if sigma < 0:
-        raise FitError(f"noise must be a non-negative standard deviation, got {sigma!r}")
+    sigma = _noise(sigma)
     pts = _xy("points", points)
     try:
         rng = np.random.default_rng(seed)
